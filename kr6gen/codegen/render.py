@@ -1,0 +1,112 @@
+"""Render a KernelSet into C through the Jinja2 templates of templates/.
+
+Templates see only strings and numbers: every expression is printed here, by
+the variant's printer, before the template is rendered.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from pathlib import Path
+
+import jinja2
+
+from ..kernels import STATUS, Kernel, KernelSet
+from .ir import Block
+from .variants import FloatVariant
+
+TEMPLATE_DIR = Path(__file__).resolve().parents[2] / "templates"
+
+# Position resolution of each variant [m]: the IK's boundary band and base-axis
+# test. f64: 1 nm; f32: 1 um (8 ulp of a 1.6 m coordinate in float32).
+POSITION_RESOLUTION = {"f64": 1e-9, "f32": 1e-6}
+
+
+# The static helpers of templates/helpers.c.j2 each procedural template calls.
+USES = {
+    "ik.c.j2": {"finite", "wrap"},
+    "ik_newton.c.j2": {"finite", "dls", "ldl3"},
+    "joint_velocity.c.j2": {"finite", "dls", "ldl3"},
+    "forward_dynamics.c.j2": {"finite", "ldl3"},
+}
+
+
+def environment() -> jinja2.Environment:
+    return jinja2.Environment(loader=jinja2.FileSystemLoader(str(TEMPLATE_DIR)),
+                              undefined=jinja2.StrictUndefined, keep_trailing_newline=True,
+                              trim_blocks=True, lstrip_blocks=True, autoescape=False)
+
+
+def block_lines(b: Block, v: FloatVariant) -> list[str]:
+    lines = [f"const {v.ctype} {name} = {v.expr(node)};" for name, node in b.temps]
+    lines += [f"{target} = {v.expr(node)};" for target, node in b.outputs]
+    return lines
+
+
+def c_param(a, v: FloatVariant, prefix: str) -> str:
+    t = v.ctype if a.ctype == "real" else "int"
+    if not a.pointer:
+        return f"{t} {a.name}"
+    if a.size == 1:
+        return f"{t} *{a.name}"
+    return f"{'' if a.out else 'const '}{t} {a.name}[{a.size}]"
+
+
+def kernel_context(k: Kernel, ks: KernelSet, v: FloatVariant) -> dict:
+    prefix = ks.model.prefix + "_"
+    ret = "int" if k.returns_status else "void"
+    params = ", ".join(c_param(a, v, prefix) for a in k.args)
+    consts = {name: v.literal(val) for name, val in sorted(k.consts.items())}
+    res = POSITION_RESOLUTION[v.name]
+    consts["POS_RES"] = v.literal(res)
+    consts["POS_RES2"] = v.literal(res * res)
+    consts["EPS16"] = v.literal(16 * v.u)
+    if "REACH_BAND" in k.consts:
+        consts["BAND"] = v.literal(k.consts["REACH_BAND"] * res)
+    return {
+        "name": prefix + k.name,
+        "brief": k.brief,
+        "doc": k.doc,
+        "ret": ret,
+        "params": params,
+        "args": [{"name": a.name, "doc": a.doc, "out": a.out, "size": a.size} for a in k.args],
+        "statuses": [f"{ks.model.prefix.upper()}_{s}" for s in k.statuses],
+        "ops": k.ops.text(),
+        "body": block_lines(k.block, v) if k.block else [],
+        "blocks": {n: block_lines(b, v) for n, b in sorted(k.blocks.items())},
+        "c": consts,
+        "i": dict(sorted(k.ints.items())),
+        "template": k.template,
+    }
+
+
+def render(ks: KernelSet, v: FloatVariant) -> dict[str, str]:
+    env = environment()
+    m = ks.model
+    P = m.prefix.upper()
+    ctx = {
+        "prefix": m.prefix + "_",
+        "P": P + "_",
+        "guard": f"{P}_{v.name.upper()}_H",
+        "robot": m.name,
+        "model_file": Path(m.path).name,
+        "model_sha256": hashlib.sha256(m.source_text.encode()).hexdigest()[:16],
+        "v": {"name": v.name, "title": v.title, "T": v.ctype, "std": v.std,
+              "pos_res": v.literal(POSITION_RESOLUTION[v.name])},
+        "f": {n: v.fn(n) for n in ("sin", "cos", "sqrt", "atan2", "floor", "fabs")},
+        "statuses": [{"name": f"{P}_{n}", "value": val, "doc": d} for n, val, d in STATUS],
+        "kernels": [kernel_context(k, ks, v) for k in ks.kernels],
+        "notes": ks.notes,
+        "header": f"{m.prefix}.h",
+        "lit": {"zero": v.literal(0.0), "one": v.literal(1.0), "two": v.literal(2.0),
+                "half": v.literal(0.5), "two_pi": v.literal(2 * math.pi),
+                "inv_two_pi": v.literal(1 / (2 * math.pi)), "eps16": v.literal(16 * v.u),
+                "pd_tol": v.literal(64 * v.u), "huge": v.literal(1e30)},
+        "uses": sorted(set().union(*(USES.get(k.template, set()) for k in ks.kernels))),
+    }
+    out = {}
+    for tpl, fname in (("kernels.h.j2", f"{m.prefix}.h"), ("kernels.c.j2", f"{m.prefix}.c")):
+        ctx["template"] = tpl
+        out[fname] = env.get_template(tpl).render(**ctx)
+    return out

@@ -1,0 +1,83 @@
+"""Floating-point variants of the generated C: the DSP target (f64) and float32.
+
+A variant is a printer plus its types: how a constant is spelled, which libm
+names are called, the unit roundoff that the error bounds use, and the C
+standard the output must compile under.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .ir import Node
+
+_PREC = {"add": 1, "sub": 1, "mul": 2, "div": 2, "neg": 3}
+
+
+@dataclass(frozen=True)
+class FloatVariant:
+    name: str  # directory under generated/
+    ctype: str  # C type of reals
+    suffix: str  # libm suffix: "" (sin) or "f" (sinf)
+    digits: int  # significant digits that round-trip the type
+    lit_suffix: str  # "" or "F"
+    std: str  # the C standard it compiles under
+    u: float  # unit roundoff
+    libm_ulps: float  # accuracy assumed of sin, cos, atan2 (sqrt is correctly rounded)
+    np_dtype: type
+    title: str
+
+    # -- constants -------------------------------------------------------------
+    def round(self, v: float) -> float:
+        return float(self.np_dtype(v))
+
+    def literal(self, v: float) -> str:
+        v = self.round(v)
+        if v == 0.0:
+            return "0.0" + self.lit_suffix
+        text = format(v, f".{self.digits}g")  # 17 (f64) or 9 (f32) digits round-trip
+        if "e" not in text and "." not in text and "inf" not in text:
+            text += ".0"
+        return text + self.lit_suffix
+
+    def fn(self, name: str) -> str:
+        return name + self.suffix
+
+    # -- expressions -----------------------------------------------------------
+    def expr(self, n: Node) -> str:
+        return self._p(n)[0]
+
+    def _p(self, n: Node) -> tuple[str, int]:
+        kind = n[0]
+        if kind == "var":
+            return n[1], 9
+        if kind == "const":
+            text = self.literal(n[1])
+            return (text, 9) if not text.startswith("-") else (text, 3)
+        if kind == "call":
+            args = ", ".join(self._p(a)[0] for a in n[2:])
+            return f"{self.fn(n[1])}({args})", 9
+        if kind == "neg":
+            a, pa = self._p(n[1])
+            return ("-" + a if pa >= 2 else f"-({a})"), 3
+        p = _PREC[kind]
+        a, pa = self._p(n[1])
+        b, pb = self._p(n[2])
+        if pa < p:
+            a = f"({a})"
+        if pb <= p:  # left-associative: a - (b + c) keeps its parentheses
+            b = f"({b})"
+        op = {"add": " + ", "sub": " - ", "mul": "*", "div": "/"}[kind]
+        return a + op + b, p
+
+
+F64 = FloatVariant(name="f64", ctype="double", suffix="", digits=17, lit_suffix="",
+                   std="c89", u=2.0 ** -53, libm_ulps=1.0, np_dtype=np.float64,
+                   title="DSP target, IEEE double, C89")
+F32 = FloatVariant(name="f32", ctype="float", suffix="f", digits=9, lit_suffix="F",
+                   std="c99", u=2.0 ** -24, libm_ulps=2.0, np_dtype=np.float32,
+                   title="single precision, C99")
+
+VARIANTS = {"f64": F64, "f32": F32}

@@ -1,0 +1,84 @@
+"""Generation: model file -> kernels -> C files for every variant, written atomically.
+
+A failed generation leaves the output folder exactly as it was: everything is
+rendered in memory first, then written to a temporary folder beside the
+target and swapped in with renames.
+"""
+
+from __future__ import annotations
+
+import difflib
+import os
+import shutil
+import tempfile
+import time
+from pathlib import Path
+
+from .codegen.render import render
+from .codegen.variants import VARIANTS
+from .kernels import KernelSet, build_kernels
+from .model import Model, load_model
+
+REPO = Path(__file__).resolve().parents[1]
+DEFAULT_OUT = REPO / "generated"
+
+
+def generate_files(model: Model, progress=None, variants=None) -> tuple[KernelSet, dict[str, str]]:
+    """All generated files as {relative path: text}."""
+    ks = build_kernels(model, progress=progress)
+    files: dict[str, str] = {}
+    for name in variants or VARIANTS:
+        t0 = time.perf_counter()
+        for fname, text in render(ks, VARIANTS[name]).items():
+            files[f"{name}/{fname}"] = text
+        if progress:
+            progress(f"render {name} ({time.perf_counter() - t0:.2f} s)")
+    return ks, files
+
+
+def diff_tree(out: Path, files: dict[str, str]) -> list[str]:
+    """Unified diff lines between the folder and the fresh files (empty if equal)."""
+    lines: list[str] = []
+    existing = {p.relative_to(out).as_posix() for p in out.rglob("*") if p.is_file()} \
+        if out.is_dir() else set()
+    for rel in sorted(set(files) | existing):
+        old = (out / rel).read_text(encoding="utf-8") if rel in existing else None
+        new = files.get(rel)
+        if old == new:
+            continue
+        lines += difflib.unified_diff(
+            [] if old is None else old.splitlines(keepends=True),
+            [] if new is None else new.splitlines(keepends=True),
+            fromfile=f"{out.name}/{rel}" if old is not None else "/dev/null",
+            tofile=f"fresh/{rel}" if new is not None else "/dev/null")
+    return lines
+
+
+def write_tree(out: Path, files: dict[str, str]) -> None:
+    """Replace the folder's content by `files`, atomically per folder swap."""
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.new-", dir=out.parent))
+    try:
+        for rel, text in files.items():
+            p = tmp / rel
+            p.parent.mkdir(parents=True, exist_ok=True)
+            with open(p, "w", encoding="utf-8", newline="\n") as fh:
+                fh.write(text)
+        old = None
+        if out.exists():
+            old = out.parent / f".{out.name}.old-{os.getpid()}"
+            os.replace(out, old)
+        os.replace(tmp, out)
+        if old is not None:
+            shutil.rmtree(old)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+
+
+def generate(model_path=None, out: Path = DEFAULT_OUT, progress=None):
+    model = load_model(model_path)
+    ks, files = generate_files(model, progress=progress)
+    write_tree(Path(out), files)
+    return ks, files

@@ -1,0 +1,147 @@
+"""The transform chain of eq. (2) as SymPy 4x4 homogeneous matrices.
+
+Joint rotations enter through the symbols s_j = sin(q_j), c_j = cos(q_j),
+never through sin(q2 + q3) and the like: the generated kernels compute the
+sine and cosine of each joint angle once (RobCoGen's rule) and everything else
+is products and sums.  d/dq_j acts on such expressions as
+    d f/d q_j = c_j * df/ds_j - s_j * df/dc_j.
+
+Link frames follow Fu (and the grouping of eq. (2)): link frame j is the chain
+up to, not including, the rotation of joint j + 1; the last link's frame is
+the chain's end frame.  So (j-1)A_j = Rz(q_j) F_j with F_j constant, and the
+z axis of frame j - 1 is joint j's axis, as Fu's U_jk formula needs.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cached_property
+
+import sympy as sp
+
+from ..model import Model
+
+
+def _exact_angle(v: float):
+    """cos and sin of a fixed angle; exact when it is a multiple of pi/2."""
+    k = v / (math.pi / 2)
+    if abs(k - round(k)) < 1e-12:
+        k = int(round(k)) % 4
+        return [(1, 0), (0, 1), (-1, 0), (0, -1)][k]
+    return sp.Float(math.cos(v), 17), sp.Float(math.sin(v), 17)
+
+
+def rot(axis: str, c, s) -> sp.Matrix:
+    if axis == "x":
+        return sp.Matrix([[1, 0, 0, 0], [0, c, -s, 0], [0, s, c, 0], [0, 0, 0, 1]])
+    if axis == "y":
+        return sp.Matrix([[c, 0, s, 0], [0, 1, 0, 0], [-s, 0, c, 0], [0, 0, 0, 1]])
+    return sp.Matrix([[c, -s, 0, 0], [s, c, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]])
+
+
+def trans(axis: str, d) -> sp.Matrix:
+    T = sp.eye(4)
+    T["xyz".index(axis), 3] = d
+    return T
+
+
+# The derivative generator of a rotation about z (Fu's Q): d Rz(q)/dq = Q Rz(q).
+Q = sp.Matrix([[0, -1, 0, 0], [1, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0]])
+
+
+@dataclass
+class Chain:
+    model: Model
+    numeric: bool = True  # lengths as numbers (True) or as the symbols L1, L2, ...
+
+    def __post_init__(self):
+        n = self.model.n
+        self.q = sp.symbols(f"q1:{n + 1}", real=True)
+        self.s = sp.symbols(f"s1:{n + 1}", real=True)
+        self.c = sp.symbols(f"c1:{n + 1}", real=True)
+        self.length_symbols = {k: sp.Symbol(k, positive=True) for k in self.model.lengths}
+
+    # -- elementary factors -------------------------------------------------
+    def length(self, f) -> sp.Expr:
+        if f.length_name is None:
+            return sp.Float(f.value, 17)
+        if self.numeric:
+            return sp.Float(f.value, 17)
+        sign = -1 if f.value < 0 else 1
+        return sign * self.length_symbols[f.length_name]
+
+    def factor_matrix(self, f) -> sp.Matrix:
+        if f.joint is not None:
+            return rot("z", self.c[f.joint], self.s[f.joint])
+        if f.kind[0] == "R":
+            c, s = _exact_angle(f.value)
+            return rot(f.kind[1], c, s)
+        return trans(f.kind[1], self.length(f))
+
+    @cached_property
+    def groups(self) -> tuple[sp.Matrix, list[sp.Matrix]]:
+        """(base, [F_1..F_n]): 0A_0 = base, (j-1)A_j = Rz(q_j) F_j."""
+        base = sp.eye(4)
+        after = []
+        for f in self.model.chain:
+            if f.joint is not None:
+                after.append(sp.eye(4))
+            elif after:
+                after[-1] = after[-1] * self.factor_matrix(f)
+            else:
+                base = base * self.factor_matrix(f)
+        return base, after
+
+    def A(self, j: int) -> sp.Matrix:
+        """(j-1)A_j, j = 1..n."""
+        return rot("z", self.c[j - 1], self.s[j - 1]) * self.groups[1][j - 1]
+
+    def A_range(self, i: int, j: int) -> sp.Matrix:
+        """iA_j for 0 <= i <= j <= n (0A_j includes the base factors)."""
+        T = self.groups[0] if i == 0 else sp.eye(4)
+        for k in range(i + 1, j + 1):
+            T = T * self.A(k)
+        return T
+
+    @cached_property
+    def T0(self) -> list[sp.Matrix]:
+        """[0A_0, 0A_1, ..., 0A_n], built incrementally."""
+        out = [self.groups[0]]
+        for j in range(1, self.model.n + 1):
+            out.append(sp.Matrix(out[-1] * self.A(j)).applyfunc(sp.expand))
+        return out
+
+    def joint_frame_to_link(self, j: int) -> sp.Matrix:
+        """T (link frame j <- joint frame j) = F_j^-1, the joint frame being the frame
+        right after Rz(q_j)."""
+        F = self.groups[1][j - 1]
+        R, p = F[:3, :3], F[:3, 3]
+        Ti = sp.eye(4)
+        Ti[:3, :3] = R.T
+        Ti[:3, 3] = -R.T * p
+        return Ti
+
+    # -- derivatives --------------------------------------------------------
+    def d(self, expr, k: int):
+        """d expr / d q_k (k = 1..n) for an expression in the s, c symbols."""
+        s, c = self.s[k - 1], self.c[k - 1]
+        return sp.expand(sp.diff(expr, s) * c - sp.diff(expr, c) * s)
+
+    def trig_subs(self) -> dict:
+        """s_j -> sin(q_j), c_j -> cos(q_j): back to functions of q."""
+        out = {}
+        for j in range(self.model.n):
+            out[self.s[j]] = sp.sin(self.q[j])
+            out[self.c[j]] = sp.cos(self.q[j])
+        return out
+
+    def pythagoras(self, expr):
+        """Reduce a polynomial in s, c modulo s_j^2 + c_j^2 = 1 (c_j^2 -> 1 - s_j^2)."""
+        expr = sp.expand(expr)
+        for s, c in zip(self.s, self.c):
+            expr = sp.expand(expr.subs(c**2, 1 - s**2))
+            # odd powers above 2: c^3 = c (1 - s^2), handled by repeated subs
+            for p in (4, 3):
+                expr = sp.expand(expr.subs(c**p, c**(p - 2) * (1 - s**2)))
+        return expr

@@ -1,0 +1,64 @@
+"""Compile generated C and load it through cffi (API mode).
+
+Each build goes to its own temporary folder under a unique module name: a
+cffi extension must never be reloaded under a name already imported.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import itertools
+import os
+import re
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import cffi
+
+_counter = itertools.count()
+
+STRICT = {
+    "c89": ["-std=c89", "-pedantic", "-Wall", "-Wextra", "-Wconversion", "-Werror"],
+    "c99": ["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Wconversion", "-Wdouble-promotion",
+            "-Wfloat-conversion", "-Werror"],
+}
+
+
+def prototypes(header_text: str) -> str:
+    """The function prototypes of a generated header, for cffi's cdef."""
+    protos = re.findall(r"^(?:void|int) \w+\([^;]*\);$", header_text, flags=re.M)
+    return "\n".join(protos)
+
+
+def compile_strict(src: Path, obj: Path, std: str, opt: str = "-O2", cc: str = None,
+                   extra=()) -> None:
+    """Compile one generated source with the variant's strict warning flags."""
+    cc = cc or os.environ.get("CC", "cc")
+    cmd = [cc, opt, *STRICT[std], *extra, "-c", str(src), "-o", str(obj)]
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    if r.returncode != 0:
+        raise RuntimeError(f"{' '.join(cmd)} failed:\n{r.stderr}")
+
+
+def build(src_dir: Path, prefix: str = "kr6", std: str = "c89", opt: str = "-O2"):
+    """Compile src_dir/<prefix>.c and return the loaded cffi module (lib, ffi)."""
+    src_dir = Path(src_dir).resolve()
+    header = (src_dir / f"{prefix}.h").read_text()
+    ffi = cffi.FFI()
+    ffi.cdef(prototypes(header))
+    name = f"_kr6gen_{os.getpid()}_{next(_counter)}"
+    tmp = Path(tempfile.mkdtemp(prefix="kr6gen-cffi-"))
+    # the kernels are compiled on their own with the strict flags of their
+    # variant; the cffi wrapper (not C89) with the default ones
+    obj = tmp / f"{prefix}.o"
+    compile_strict(src_dir / f"{prefix}.c", obj, std=std, opt=opt, extra=["-fPIC"])
+    ffi.set_source(name, f'#include "{prefix}.h"', include_dirs=[str(src_dir)],
+                   extra_objects=[str(obj)], libraries=["m"])
+    so = ffi.compile(tmpdir=str(tmp), verbose=False)
+    spec = importlib.util.spec_from_file_location(name, so)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    sys.modules[name] = mod
+    return mod.lib, mod.ffi

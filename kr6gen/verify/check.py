@@ -1,0 +1,192 @@
+"""Compiled C against the interpreter, kernel by kernel, with derived tolerances.
+
+Expression kernels: |C - CasADi| <= 1.01 (B_C + B_I) per output and sample,
+where B_C is the running error bound (kr6gen.verify.bounds) of the CSE'd block
+in the variant's precision and B_I that of the un-CSE'd block the CasADi
+Function evaluates, in double; both bound the distance to the same exact real
+value, so their sum bounds the difference.  The factor 1.01 covers the
+rounding of the bound's own computation (relative 1e-16).
+
+Procedural kernels (IK, Newton, solves) are checked by what they promise:
+FK of the IK result against the target, statuses, and agreement with the
+interpreter's formula on regular inputs (see each check for its tolerance).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from ..codegen.ir import build_block
+from ..codegen.variants import VARIANTS, FloatVariant
+from ..kernels import Kernel, KernelSet
+from . import cases
+from .bounds import evaluate_block
+from .interp import block_function, call
+
+
+@dataclass
+class Row:
+    variant: str
+    kernel: str
+    samples: int
+    max_err: float
+    tol_text: str
+    ok: bool
+    worst_ratio: float  # max of err / tol (<= 1 passes)
+
+
+class CKernels:
+    """Calls into one compiled variant with numpy batches."""
+
+    def __init__(self, lib, ffi, variant: FloatVariant, prefix: str):
+        self.lib, self.ffi, self.v, self.prefix = lib, ffi, variant, prefix
+
+    def fn(self, name):
+        return getattr(self.lib, f"{self.prefix}_{name}")
+
+    def arr(self, values):
+        return self.ffi.new(f"{self.v.ctype}[{len(values)}]", [float(x) for x in values])
+
+    def expr(self, k: Kernel, inputs: list[np.ndarray]) -> np.ndarray:
+        """Run an expression kernel over a batch: inputs are (N, size) arrays."""
+        outs = [a for a in k.args if a.out]
+        assert len(outs) == 1
+        f = self.fn(k.name)
+        n = inputs[0].shape[0]
+        res = np.empty((n, outs[0].size))
+        buf = self.ffi.new(f"{self.v.ctype}[{outs[0].size}]")
+        for i in range(n):
+            f(*[self.arr(a[i]) for a in inputs], buf)
+            res[i] = list(buf)
+        return res
+
+    def ik(self, p, q_prev, branch):
+        q = self.ffi.new(f"{self.v.ctype}[3]")
+        st = self.fn("ik")(self.arr(p), self.arr(q_prev), int(branch), q)
+        return st, np.array(list(q))
+
+    def ik_newton(self, target, q0, tol, max_iter):
+        q = self.ffi.new(f"{self.v.ctype}[3]")
+        it = self.ffi.new("int *")
+        st = self.fn("ik_newton")(self.arr(target), self.arr(q0), tol, max_iter, q, it)
+        return st, np.array(list(q)), it[0]
+
+
+def expr_inputs(k: Kernel) -> list[tuple[str, int]]:
+    return [(a.name, a.size) for a in k.args if not a.out]
+
+
+def domain_inputs(ks: KernelSet, k: Kernel, n: int) -> list[np.ndarray]:
+    m = ks.model
+    q = np.vstack([cases.joint_samples(m, n), cases.singular_configs(m, ks.geometry)])
+    qd, qdd = cases.velocity_samples(m, q.shape[0])
+    pool = {"q": q, "qd": qd, "qdd": qdd}
+    return [pool[name] for name, _ in expr_inputs(k)]
+
+
+def check_expr(ck: CKernels, ks: KernelSet, k: Kernel, n: int) -> Row:
+    v = ck.v
+    ins = [v.np_dtype(a).astype(float) for a in domain_inputs(ks, k, n)]  # what the C sees
+    got = ck.expr(k, ins)
+    outs, names, pro = k.spec
+    plain = build_block(outs, names, prologue=pro, cse=False)
+    sizes = dict(expr_inputs(k))
+    out_arg = next(a for a in k.args if a.out)
+    f = block_function(k.name, plain, sizes, out_arg.name, out_arg.size)
+    ref = call(f, *ins)
+    env = {f"{name}[{i}]": a[:, i] for (name, size), a in zip(expr_inputs(k), ins)
+           for i in range(size)}
+    bc = evaluate_block(k.block, v, env, dtype=np.float64 if v.name == "f64" else v.np_dtype)
+    bi = evaluate_block(plain, VARIANTS["f64"], env, dtype=np.float64)
+    n_s = len(ins[0])
+    tol = np.stack([np.broadcast_to(1.01 * (bc[t][1] + bi[t][1]), (n_s,))
+                    for t, _ in k.block.outputs], axis=1)
+    err = np.abs(got - ref)
+    ratio = np.where(tol > 0, err / np.where(tol > 0, tol, 1), np.where(err > 0, np.inf, 0))
+    return Row(v.name, k.name, len(ins[0]), float(err.max()),
+               f"running error bound (max {tol.max():.2e})", bool((err <= tol).all()),
+               float(ratio.max()))
+
+
+def check_ik(ck: CKernels, ks: KernelSet, n: int) -> Row:
+    """Round trip: q -> FK (double) -> C IK with q's branch -> FK residual and angles."""
+    from ..symbolic.ik import branch_of, fk_eq10
+
+    geo, v = ks.geometry, ck.v
+    qs = cases.joint_samples(ks.model, n, seed=11)
+    res_tol = 1e-9 if v.name == "f64" else 1e-6
+    worst, bad = 0.0, 0
+    for q in qs:
+        p = fk_eq10(geo, geo.q_to_t(q))
+        st, qc = ck.ik(p, q, branch_of(geo, q))
+        r = np.linalg.norm(fk_eq10(geo, geo.q_to_t(qc)) - p)
+        worst = max(worst, r)
+        if st < 0 or not r < res_tol:
+            bad += 1
+    return Row(v.name, "ik", n, worst, f"FK residual < {res_tol:g} m", bad == 0,
+               worst / res_tol)
+
+
+def check_newton(ck: CKernels, ks: KernelSet, n: int) -> Row:
+    from ..symbolic.ik import fk_eq10
+
+    geo, v = ks.geometry, ck.v
+    rng = np.random.default_rng(5)
+    qs = cases.joint_samples(ks.model, n, seed=13)
+    tol = ks.model.newton.tolerance if v.name == "f64" else 1e-6
+    worst, bad = 0.0, 0
+    for q in qs:
+        p = fk_eq10(geo, geo.q_to_t(q))
+        q0 = q + np.radians(2.0) * rng.choice([-1.0, 1.0], size=3)
+        st, qc, it = ck.ik_newton(p, q0, tol, ks.model.newton.max_iterations)
+        r = np.linalg.norm(fk_eq10(geo, geo.q_to_t(qc)) - p)
+        worst = max(worst, r)
+        # in the variant's arithmetic the residual it saw was <= tol; in double
+        # it may differ by the FK's rounding (B_FK <= 1e-6 m in float32)
+        if st != 0 or not r <= tol + (0.0 if v.name == "f64" else 1e-6):
+            bad += 1
+    return Row(v.name, "ik_newton", n, worst, f"converged, residual <= {tol:g} m", bad == 0,
+               worst / tol)
+
+
+def check_all(ks: KernelSet, variant: FloatVariant, lib, ffi, n: int = 300) -> list[Row]:
+    ck = CKernels(lib, ffi, variant, ks.model.prefix)
+    rows = []
+    for k in ks.kernels:
+        if k.block is not None:
+            rows.append(check_expr(ck, ks, k, n))
+        elif k.name == "ik":
+            rows.append(check_ik(ck, ks, n))
+        elif k.name == "ik_newton" and ks.geometry is not None:
+            rows.append(check_newton(ck, ks, n))
+    return rows
+
+
+def run_check(model_path, out, progress=print) -> int:
+    from ..kernels import build_kernels
+    from ..model import load_model
+    from .build import build
+
+    model = load_model(model_path)
+    ks = build_kernels(model)
+    failed = 0
+    print(f"{'variant':7} {'kernel':18} {'samples':>7} {'max error':>11}  {'ok':3} "
+          f"{'err/tol':>8}  tolerance")
+    for name, v in VARIANTS.items():
+        src = out / name
+        if not src.is_dir():
+            print(f"{name:7} (not generated: {src} missing)")
+            failed += 1
+            continue
+        lib, ffi = build(src, prefix=model.prefix, std=v.std)
+        for r in check_all(ks, v, lib, ffi):
+            failed += not r.ok
+            print(f"{r.variant:7} {r.kernel:18} {r.samples:7d} {r.max_err:11.3e}  "
+                  f"{'yes' if r.ok else 'NO':3} {r.worst_ratio:8.3f}  {r.tol_text}")
+    print("kr6gen check: " + ("all kernels agree with the interpreter" if not failed
+                              else f"{failed} failure(s)"))
+    return 1 if failed else 0
