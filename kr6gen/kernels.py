@@ -197,10 +197,83 @@ def newton_kernels(model: Model, ch: Chain) -> list[Kernel]:
     return [newton]
 
 
+def dynamics_kernels(model: Model, ch: Chain, dyn) -> list[Kernel]:
+    n = model.n
+    qd = sp.symbols(f"qd1:{n + 1}", real=True)
+    qdd = sp.symbols(f"qdd1:{n + 1}", real=True)
+    tau = sp.symbols(f"tau1:{n + 1}", real=True)
+    v = sp.symbols(f"v1:{n + 1}", real=True)
+    extra = {**array_names(qd, "qd"), **array_names(qdd, "qdd"), **array_names(tau, "tau")}
+    D, H, c = dyn.D, dyn.H, dyn.c
+    h = dyn.h(qd)
+    tau_expr = D * sp.Matrix(qdd) + h + c
+    K = sp.Rational(1, 2) * (sp.Matrix(qd).T * D * sp.Matrix(qd))[0, 0]
+    QD = Arg("qd", 3, "joint velocities [rad/s]")
+    QDD = Arg("qdd", 3, "joint accelerations [rad/s^2]")
+    packed = [(i, k) for i in range(n) for k in range(i + 1)]  # lower triangle, row by row
+    b = sp.Matrix(tau) - h - c
+    fd_outs = [(f"A[{r}]", D[i, k]) for r, (i, k) in enumerate(packed)] + \
+              [(f"b[{i}]", b[i]) for i in range(n)]
+    fd_names = {**base_names(ch), **extra}
+    fd = build_block(fd_outs, fd_names, prologue=trig_prologue(ch))
+    J = kin.jacobian(ch)
+    jv = build_block([(f"J[{i}]", J[i // 3, i % 3]) for i in range(9)], base_names(ch),
+                     prologue=trig_prologue(ch))
+    ns = model.newton
+    return [
+        Kernel("mass_matrix", "dynamics", "inertia matrix D(q) (eq. 17)",
+               ["D_ik = sum_{j >= max(i,k)} Tr(U_jk J_j U_ji^T); symmetric positive definite.",
+                "D[3*i + k], row-major [kg m^2]."],
+               [Q_ARG, Arg("D", 9, "3x3 row-major [kg m^2]", out=True)],
+               **expr_spec(ch, "D", [D[i, k] for i in range(n) for k in range(n)])),
+        Kernel("coriolis_matrices", "dynamics", "Coriolis and centrifugal matrices H_i(q) (eq. 18)",
+               ["h_ikm = sum_{j >= max(i,k,m)} Tr(U_jkm J_j U_ji^T); H[9*i + 3*k + m] = h_ikm.",
+                "Each H_i is symmetric; h_i = qd^T H_i qd [kg m^2]."],
+               [Q_ARG, Arg("H", 27, "H_1, H_2, H_3, each 3x3 row-major [kg m^2]", out=True)],
+               **expr_spec(ch, "H", [H[i][k, m] for i in range(n) for k in range(n)
+                                     for m in range(n)])),
+        Kernel("coriolis", "dynamics", "Coriolis and centrifugal torques h(q, qd) (eq. 18)",
+               ["h_i = qd^T H_i qd [N m]."],
+               [Q_ARG, QD, Arg("h", 3, "torques [N m]", out=True)],
+               **expr_spec(ch, "h", list(h), extra_names=extra)),
+        Kernel("gravity", "dynamics", "gravity torques c(q) (eq. 19)",
+               ["c_i = sum_{j >= i} -m_j g U_ji rbar_j [N m], g from the model file."],
+               [Q_ARG, Arg("c", 3, "torques [N m]", out=True)],
+               **expr_spec(ch, "c", list(c))),
+        Kernel("inverse_dynamics", "dynamics", "inverse dynamics tau = D qdd + h + c (eq. 14)",
+               ["Joint torques that produce qdd at (q, qd) [N m]."],
+               [Q_ARG, QD, QDD, Arg("tau", 3, "torques [N m]", out=True)],
+               **expr_spec(ch, "tau", list(tau_expr), extra_names=extra)),
+        Kernel("forward_dynamics", "dynamics", "forward dynamics qdd = D^-1 (tau - h - c)",
+               ["Closed-form 3x3 L diag(d) L^T solve of D qdd = tau - h - c.",
+                "Returns KR6 OK, or E_NOT_PD (qdd = 0) if D is not positive definite to",
+                "working precision, or E_INPUT (qdd = 0) for non-finite inputs."],
+               [Q_ARG, QD, Arg("tau", 3, "joint torques [N m]"),
+                Arg("qdd", 3, "joint accelerations [rad/s^2]", out=True)],
+               returns_status=True, statuses=["OK", "E_NOT_PD", "E_INPUT"],
+               template="forward_dynamics.c.j2", blocks={"db": fd}),
+        Kernel("joint_velocity", "dynamics", "joint velocities qd = J^-1 v (the paper's Fig. 14)",
+               ["Joint velocities that move the wrist centre at v. Near a singular J the",
+                "damped least-squares solution (lambda_max = %g m/rad, below sigma_min bound"
+                % ns.lambda_max,
+                "%g m/rad) is returned with the DAMPED flag: bounded, but not exact." % ns.sigma_damping],
+               [Q_ARG, Arg("v", 3, "wrist-centre velocity in the base frame [m/s]"),
+                Arg("qd", 3, "joint velocities [rad/s]", out=True)],
+               returns_status=True, statuses=["OK", "DAMPED", "E_INPUT"],
+               template="joint_velocity.c.j2", blocks={"jac": jv},
+               consts={"SIGMA_D": ns.sigma_damping, "LAMBDA_MAX": ns.lambda_max}),
+        Kernel("energy", "dynamics", "kinetic and potential energy",
+               ["E[0] = K = 1/2 qd^T D qd, E[1] = P = -sum_j m_j g 0A_j rbar_j [J]."],
+               [Q_ARG, QD, Arg("E", 2, "kinetic, potential energy [J]", out=True)],
+               **expr_spec(ch, "E", [K, dyn.potential], extra_names=extra)),
+    ]
+
+
 @dataclass
 class KernelSet:
     model: Model
     chain: Chain
+    dynamics: object
     geometry: IKGeometry | None
     kernels: list[Kernel]
     notes: list[str]
@@ -228,4 +301,9 @@ def build_kernels(model: Model, progress=None) -> KernelSet:
     if geo is not None:
         kernels += step("inverse kinematics: closed form", lambda: ik_kernels(model, ch, geo))
     kernels += step("inverse kinematics: Newton (eq. 7)", lambda: newton_kernels(model, ch))
-    return KernelSet(model, ch, geo, kernels, notes)
+    from .symbolic.dynamics import Dynamics
+
+    dyn = Dynamics(ch)
+    kernels += step("dynamics: U_jk, U_jkm, D, H_i, h, c, tau, energies",
+                    lambda: dynamics_kernels(model, ch, dyn))
+    return KernelSet(model, ch, dyn, geo, kernels, notes)

@@ -342,3 +342,250 @@ int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int m
     *iterations = it;
     return status;
 }
+
+/* inertia matrix D(q) (eq. 17); 24 mul, 13 add, 0 div, 2 cos, 2 sin (41 ops) */
+void kr6_mass_matrix(const float q[3], float D[9])
+{
+    const float s2 = sinf(q[1]);
+    const float c2 = cosf(q[1]);
+    const float s3 = sinf(q[2]);
+    const float c3 = cosf(q[2]);
+    const float t0 = s2*s3;
+    const float t1 = s2*s2;
+    const float t2 = s3*s3;
+    const float t3 = c2*c3;
+    const float t4 = -3.55509186F*c2 - 0.00293765659F*s2;
+    const float t5 = 12.3995399F*s3 + 10.427F;
+    D[0] = 9.48200035F*c2*c3 - 0.292461514F*c2*s2 - 24.7990799F*s2*t3 - 18.5293674F*s2 + 24.7990799F*s3*t1 - 20.6940002F*t0*t3 - 9.48200035F*t0 + 20.6940002F*t1*t2 + 18.1981163F*t1 - 10.3470001F*t2 + 24.7156944F;
+    D[1] = t4;
+    D[2] = 0.0F;
+    D[3] = t4;
+    D[4] = 24.7990799F*s3 + 39.924408F;
+    D[5] = t5;
+    D[6] = 0.0F;
+    D[7] = t5;
+    D[8] = 10.427F;
+}
+
+/* Coriolis and centrifugal matrices H_i(q) (eq. 18); 26 mul, 15 add, 0 div, 2 cos, 2 sin (45 ops) */
+void kr6_coriolis_matrices(const float q[3], float H[27])
+{
+    const float s2 = sinf(q[1]);
+    const float c2 = cosf(q[1]);
+    const float s3 = sinf(q[2]);
+    const float c3 = cosf(q[2]);
+    const float t0 = s2*s2;
+    const float t1 = 12.3995399F*c3;
+    const float t2 = -t1;
+    const float t3 = c2*s2;
+    const float t4 = c3*t0;
+    const float t5 = s3*t3;
+    const float t6 = -4.74100018F*c2*s3 - 4.74100018F*c3*s2 - 10.3470001F*c3*s3 + 20.6940002F*(s3*s3)*t3 + 20.6940002F*s3*t4;
+    const float t7 = -9.26468372F*c2 + 0.292461514F*t0 + t2 + 18.1981163F*t3 + 24.7990799F*t4 + 24.7990799F*t5 + t6 - 0.146230757F;
+    const float t8 = t0*t1 - 10.3470001F*t3 + 12.3995399F*t5 + t6;
+    H[0] = 0.0F;
+    H[1] = t7;
+    H[2] = t8;
+    H[3] = t7;
+    H[4] = -0.00293765659F*c2 + 3.55509186F*s2;
+    H[5] = 0.0F;
+    H[6] = t8;
+    H[7] = 0.0F;
+    H[8] = 0.0F;
+    H[9] = -t7;
+    H[10] = 0.0F;
+    H[11] = 0.0F;
+    H[12] = 0.0F;
+    H[13] = 0.0F;
+    H[14] = t1;
+    H[15] = 0.0F;
+    H[16] = t1;
+    H[17] = t1;
+    H[18] = -t8;
+    H[19] = 0.0F;
+    H[20] = 0.0F;
+    H[21] = 0.0F;
+    H[22] = t2;
+    H[23] = 0.0F;
+    H[24] = 0.0F;
+    H[25] = 0.0F;
+    H[26] = 0.0F;
+}
+
+/* Coriolis and centrifugal torques h(q, qd) (eq. 18); 52 mul, 33 add, 0 div, 2 cos, 2 sin (89 ops) */
+void kr6_coriolis(const float q[3], const float qd[3], float h[3])
+{
+    const float s2 = sinf(q[1]);
+    const float c2 = cosf(q[1]);
+    const float s3 = sinf(q[2]);
+    const float c3 = cosf(q[2]);
+    const float t0 = qd[1]*qd[1];
+    const float t1 = c2*s2;
+    const float t2 = 20.6940002F*t1;
+    const float t3 = s2*s2;
+    const float t4 = 24.7990799F*c3;
+    const float t5 = s3*t1;
+    const float t6 = t3*t4 + 24.7990799F*t5;
+    const float t7 = c3*s3;
+    const float t8 = c2*s3;
+    const float t9 = c3*s2;
+    const float t10 = s3*s3;
+    const float t11 = c3*t3;
+    const float t12 = s3*t11;
+    const float t13 = 41.3880005F*t1*t10 + 41.3880005F*t12 - 20.6940002F*t7 - 9.48200035F*t8 - 9.48200035F*t9;
+    const float t14 = 12.3995399F*c3;
+    const float t15 = qd[0]*qd[0];
+    const float t16 = t10*t2 + 20.6940002F*t12 - 10.3470001F*t7 - 4.74100018F*t8 - 4.74100018F*t9;
+    h[0] = qd[0]*qd[1]*(-18.5293674F*c2 + 36.3962326F*t1 + 49.5981598F*t11 + t13 + 0.584923029F*t3 - t4 + 49.5981598F*t5 - 0.292461514F) + qd[0]*qd[2]*(t13 - t2 + t6) - t0*(0.00293765659F*c2 - 3.55509186F*s2);
+    h[1] = qd[1]*qd[2]*t4 + qd[2]*qd[2]*t14 - t15*(-9.26468372F*c2 + 18.1981163F*t1 - t14 + t16 + 0.292461514F*t3 + t6 - 0.146230757F);
+    h[2] = -t0*t14 - t15*(-10.3470001F*t1 + t14*t3 + t16 + 12.3995399F*t5);
+}
+
+/* gravity torques c(q) (eq. 19); 8 mul, 3 add, 0 div, 2 cos, 2 sin (15 ops) */
+void kr6_gravity(const float q[3], float c[3])
+{
+    const float s2 = sinf(q[1]);
+    const float c2 = cosf(q[1]);
+    const float s3 = sinf(q[2]);
+    const float c3 = cosf(q[2]);
+    const float t0 = s2*s3;
+    c[0] = 0.0F;
+    c[1] = 178.881592F*c2*c3 - 349.56366F*s2 - 178.881592F*t0;
+    c[2] = 178.881592F*c2*c3 - 178.881592F*t0;
+}
+
+/* inverse dynamics tau = D qdd + h + c (eq. 14); 81 mul, 57 add, 0 div, 2 cos, 2 sin (142 ops) */
+void kr6_inverse_dynamics(const float q[3], const float qd[3], const float qdd[3], float tau[3])
+{
+    const float s2 = sinf(q[1]);
+    const float c2 = cosf(q[1]);
+    const float s3 = sinf(q[2]);
+    const float c3 = cosf(q[2]);
+    const float t0 = 3.55509186F*c2 + 0.00293765659F*s2;
+    const float t1 = qd[1]*qd[1];
+    const float t2 = c2*s2;
+    const float t3 = s2*s2;
+    const float t4 = 24.7990799F*c3;
+    const float t5 = 24.7990799F*s3;
+    const float t6 = t2*t5 + t3*t4;
+    const float t7 = c3*s3;
+    const float t8 = 20.6940002F*t7;
+    const float t9 = 9.48200035F*s3;
+    const float t10 = 9.48200035F*c3;
+    const float t11 = s3*s3;
+    const float t12 = c3*t3;
+    const float t13 = s3*t12;
+    const float t14 = -c2*t9 - s2*t10 + 41.3880005F*t11*t2 + 41.3880005F*t13 - t8;
+    const float t15 = 20.6940002F*t11;
+    const float t16 = 12.3995399F*s3;
+    const float t17 = t16 + 10.427F;
+    const float t18 = qd[0]*qd[0];
+    const float t19 = 12.3995399F*c3;
+    const float t20 = -4.74100018F*c2*s3 - 4.74100018F*c3*s2 + 20.6940002F*t13 + t15*t2 - 10.3470001F*t7;
+    const float t21 = 178.881592F*c2*c3 - 178.881592F*s2*s3;
+    tau[0] = qd[0]*qd[1]*(-18.5293674F*c2 + 49.5981598F*s3*t2 + 49.5981598F*t12 + t14 + 36.3962326F*t2 + 0.584923029F*t3 - t4 - 0.292461514F) + qd[0]*qd[2]*(t14 - 20.6940002F*t2 + t6) - qdd[0]*(-c2*t10 + s2*t9 + 18.5293674F*s2 + 10.3470001F*t11 - t15*t3 + t2*t4 + t2*t8 + 0.292461514F*t2 - t3*t5 - 18.1981163F*t3 - 24.7156944F) - qdd[1]*t0 - t1*(0.00293765659F*c2 - 3.55509186F*s2);
+    tau[1] = qd[1]*qd[2]*t4 + qd[2]*qd[2]*t19 - qdd[0]*t0 + qdd[1]*(t5 + 39.924408F) + qdd[2]*t17 - 349.56366F*s2 - t18*(-9.26468372F*c2 - t19 + 18.1981163F*t2 + t20 + 0.292461514F*t3 + t6 - 0.146230757F) + t21;
+    tau[2] = qdd[1]*t17 + 10.427F*qdd[2] - t1*t19 - t18*(t16*t2 + t19*t3 - 10.3470001F*t2 + t20) + t21;
+}
+
+/* forward dynamics qdd = D^-1 (tau - h - c); 77 mul, 53 add, 0 div, 2 cos, 2 sin (134 ops) */
+int kr6_forward_dynamics(const float q[3], const float qd[3], const float tau[3], float qdd[3])
+{
+    float A[6], b[3];
+    if (!kr6_finite3_(q) || !kr6_finite3_(qd) || !kr6_finite3_(tau)) {
+        qdd[0] = qdd[1] = qdd[2] = 0.0F;
+        return KR6_E_INPUT;
+    }
+    {
+        /* D (lower triangle, row by row) and b = tau - h - c, one CSE'd block */
+        const float s2 = sinf(q[1]);
+        const float c2 = cosf(q[1]);
+        const float s3 = sinf(q[2]);
+        const float c3 = cosf(q[2]);
+        const float t0 = c2*s2;
+        const float t1 = 9.48200035F*s2;
+        const float t2 = s2*s2;
+        const float t3 = s3*s3;
+        const float t4 = 24.7990799F*c3;
+        const float t5 = c3*s3;
+        const float t6 = 20.6940002F*t5;
+        const float t7 = 24.7990799F*s3;
+        const float t8 = 12.3995399F*s3;
+        const float t9 = qd[1]*qd[1];
+        const float t10 = t0*t7 + t2*t4;
+        const float t11 = c3*t2;
+        const float t12 = s3*t11;
+        const float t13 = -9.48200035F*c2*s3 - c3*t1 + 41.3880005F*t0*t3 + 41.3880005F*t12 - t6;
+        const float t14 = qd[0]*qd[0];
+        const float t15 = 12.3995399F*c3;
+        const float t16 = -4.74100018F*c2*s3 - 4.74100018F*c3*s2 + 20.6940002F*t0*t3 + 20.6940002F*t12 - 10.3470001F*t5;
+        const float t17 = -178.881592F*c2*c3 + 178.881592F*s2*s3;
+        A[0] = 9.48200035F*c2*c3 - 18.5293674F*s2 - s3*t1 + 24.7990799F*s3*t2 - t0*t4 - t0*t6 - 0.292461514F*t0 + 20.6940002F*t2*t3 + 18.1981163F*t2 - 10.3470001F*t3 + 24.7156944F;
+        A[1] = -3.55509186F*c2 - 0.00293765659F*s2;
+        A[2] = t7 + 39.924408F;
+        A[3] = 0.0F;
+        A[4] = t8 + 10.427F;
+        A[5] = 10.427F;
+        b[0] = -qd[0]*qd[1]*(-18.5293674F*c2 + 49.5981598F*s3*t0 + 36.3962326F*t0 + 49.5981598F*t11 + t13 + 0.584923029F*t2 - t4 - 0.292461514F) - qd[0]*qd[2]*(-20.6940002F*t0 + t10 + t13) + t9*(0.00293765659F*c2 - 3.55509186F*s2) + tau[0];
+        b[1] = -qd[1]*qd[2]*t4 - qd[2]*qd[2]*t15 + 349.56366F*s2 + t14*(-9.26468372F*c2 + 18.1981163F*t0 + t10 - t15 + t16 + 0.292461514F*t2 - 0.146230757F) + t17 + tau[1];
+        b[2] = t14*(t0*t8 - 10.3470001F*t0 + t15*t2 + t16) + t15*t9 + t17 + tau[2];
+    }
+    return kr6_ldl3_(A, b, qdd) == 0 ? KR6_OK : KR6_E_NOT_PD;
+}
+
+/* joint velocities qd = J^-1 v (the paper's Fig. 14); 20 mul, 9 add, 0 div, 3 cos, 3 sin (35 ops) */
+int kr6_joint_velocity(const float q[3], const float v[3], float qd[3])
+{
+    float J[9];
+    if (!kr6_finite3_(q) || !kr6_finite3_(v)) {
+        qd[0] = qd[1] = qd[2] = 0.0F;
+        return KR6_E_INPUT;
+    }
+    {
+        const float s1 = sinf(q[0]);
+        const float c1 = cosf(q[0]);
+        const float s2 = sinf(q[1]);
+        const float c2 = cosf(q[1]);
+        const float s3 = sinf(q[2]);
+        const float c3 = cosf(q[2]);
+        const float t0 = 0.680000007F*s2;
+        const float t1 = c2*c3;
+        const float t2 = 0.670913577F*t1;
+        const float t3 = s2*s3;
+        const float t4 = 0.670913577F*t3;
+        const float t5 = -t0 + t2 - t4 + 0.25999999F;
+        const float t6 = c2*s3;
+        const float t7 = c3*s2;
+        const float t8 = 0.680000007F*c2 + 0.670913577F*t6 + 0.670913577F*t7;
+        const float t9 = 0.670913577F*t6 + 0.670913577F*t7;
+        J[0] = -s1*t5;
+        J[1] = -c1*t8;
+        J[2] = -c1*t9;
+        J[3] = c1*t5;
+        J[4] = -s1*t8;
+        J[5] = -s1*t9;
+        J[6] = 0.0F;
+        J[7] = -t0 + t2 - t4;
+        J[8] = 0.670913577F*t1 - 0.670913577F*t3;
+    }
+    return kr6_dls_(J, v, 0.0199999996F, 0.0199999996F, 1.0F, qd)
+        ? KR6_DAMPED : KR6_OK;
+}
+
+/* kinetic and potential energy; 40 mul, 22 add, 0 div, 2 cos, 2 sin (66 ops) */
+void kr6_energy(const float q[3], const float qd[3], float E[2])
+{
+    const float s2 = sinf(q[1]);
+    const float c2 = cosf(q[1]);
+    const float s3 = sinf(q[2]);
+    const float c3 = cosf(q[2]);
+    const float t0 = 12.3995399F*s3 + 10.427F;
+    const float t1 = 24.7990799F*s3;
+    const float t2 = 3.55509186F*c2 + 0.00293765659F*s2;
+    const float t3 = c2*s2;
+    const float t4 = s2*s2;
+    const float t5 = s3*s3;
+    const float t6 = c3*t3;
+    E[0] = -0.5F*qd[0]*(qd[0]*(-9.48200035F*c2*c3 + 9.48200035F*s2*s3 + 18.5293674F*s2 + 20.6940002F*s3*t6 - t1*t4 + 0.292461514F*t3 - 20.6940002F*t4*t5 - 18.1981163F*t4 + 10.3470001F*t5 + 24.7990799F*t6 - 24.7156944F) + qd[1]*t2) + 0.5F*qd[1]*(-qd[0]*t2 + qd[1]*(t1 + 39.924408F) + qd[2]*t0) + 0.5F*qd[2]*(qd[1]*t0 + 10.427F*qd[2]);
+    E[1] = 178.881592F*c2*s3 + 349.56366F*c2 + 178.881592F*c3*s2 + 837.212158F;
+}

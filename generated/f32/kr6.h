@@ -90,6 +90,85 @@ int kr6_ik(const float p[3], const float q_prev[3], int branch, float q[3]);
  */
 int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int max_iter, float q[3], int *iterations);
 
+/* kr6_mass_matrix: inertia matrix D(q) (eq. 17).
+ *   D_ik = sum_{j >= max(i,k)} Tr(U_jk J_j U_ji^T); symmetric positive definite.
+ *   D[3*i + k], row-major [kg m^2].
+ *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
+ *   out D[9]: 3x3 row-major [kg m^2]
+ *   cost: 24 mul, 13 add, 0 div, 2 cos, 2 sin (41 ops)
+ */
+void kr6_mass_matrix(const float q[3], float D[9]);
+
+/* kr6_coriolis_matrices: Coriolis and centrifugal matrices H_i(q) (eq. 18).
+ *   h_ikm = sum_{j >= max(i,k,m)} Tr(U_jkm J_j U_ji^T); H[9*i + 3*k + m] = h_ikm.
+ *   Each H_i is symmetric; h_i = qd^T H_i qd [kg m^2].
+ *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
+ *   out H[27]: H_1, H_2, H_3, each 3x3 row-major [kg m^2]
+ *   cost: 26 mul, 15 add, 0 div, 2 cos, 2 sin (45 ops)
+ */
+void kr6_coriolis_matrices(const float q[3], float H[27]);
+
+/* kr6_coriolis: Coriolis and centrifugal torques h(q, qd) (eq. 18).
+ *   h_i = qd^T H_i qd [N m].
+ *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
+ *   in  qd[3]: joint velocities [rad/s]
+ *   out h[3]: torques [N m]
+ *   cost: 52 mul, 33 add, 0 div, 2 cos, 2 sin (89 ops)
+ */
+void kr6_coriolis(const float q[3], const float qd[3], float h[3]);
+
+/* kr6_gravity: gravity torques c(q) (eq. 19).
+ *   c_i = sum_{j >= i} -m_j g U_ji rbar_j [N m], g from the model file.
+ *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
+ *   out c[3]: torques [N m]
+ *   cost: 8 mul, 3 add, 0 div, 2 cos, 2 sin (15 ops)
+ */
+void kr6_gravity(const float q[3], float c[3]);
+
+/* kr6_inverse_dynamics: inverse dynamics tau = D qdd + h + c (eq. 14).
+ *   Joint torques that produce qdd at (q, qd) [N m].
+ *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
+ *   in  qd[3]: joint velocities [rad/s]
+ *   in  qdd[3]: joint accelerations [rad/s^2]
+ *   out tau[3]: torques [N m]
+ *   cost: 81 mul, 57 add, 0 div, 2 cos, 2 sin (142 ops)
+ */
+void kr6_inverse_dynamics(const float q[3], const float qd[3], const float qdd[3], float tau[3]);
+
+/* kr6_forward_dynamics: forward dynamics qdd = D^-1 (tau - h - c).
+ *   Closed-form 3x3 L diag(d) L^T solve of D qdd = tau - h - c.
+ *   Returns KR6 OK, or E_NOT_PD (qdd = 0) if D is not positive definite to
+ *   working precision, or E_INPUT (qdd = 0) for non-finite inputs.
+ *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
+ *   in  qd[3]: joint velocities [rad/s]
+ *   in  tau[3]: joint torques [N m]
+ *   out qdd[3]: joint accelerations [rad/s^2]
+ *   returns KR6_OK, KR6_E_NOT_PD, KR6_E_INPUT
+ *   cost: 77 mul, 53 add, 0 div, 2 cos, 2 sin (134 ops)
+ */
+int kr6_forward_dynamics(const float q[3], const float qd[3], const float tau[3], float qdd[3]);
+
+/* kr6_joint_velocity: joint velocities qd = J^-1 v (the paper's Fig. 14).
+ *   Joint velocities that move the wrist centre at v. Near a singular J the
+ *   damped least-squares solution (lambda_max = 0.02 m/rad, below sigma_min bound
+ *   0.02 m/rad) is returned with the DAMPED flag: bounded, but not exact.
+ *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
+ *   in  v[3]: wrist-centre velocity in the base frame [m/s]
+ *   out qd[3]: joint velocities [rad/s]
+ *   returns KR6_OK, KR6_DAMPED, KR6_E_INPUT
+ *   cost: 20 mul, 9 add, 0 div, 3 cos, 3 sin (35 ops)
+ */
+int kr6_joint_velocity(const float q[3], const float v[3], float qd[3]);
+
+/* kr6_energy: kinetic and potential energy.
+ *   E[0] = K = 1/2 qd^T D qd, E[1] = P = -sum_j m_j g 0A_j rbar_j [J].
+ *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
+ *   in  qd[3]: joint velocities [rad/s]
+ *   out E[2]: kinetic, potential energy [J]
+ *   cost: 40 mul, 22 add, 0 div, 2 cos, 2 sin (66 ops)
+ */
+void kr6_energy(const float q[3], const float qd[3], float E[2]);
+
 #ifdef __cplusplus
 }
 #endif

@@ -342,3 +342,250 @@ int kr6_ik_newton(const double target[3], const double q_init[3], double tol, in
     *iterations = it;
     return status;
 }
+
+/* inertia matrix D(q) (eq. 17); 24 mul, 13 add, 0 div, 2 cos, 2 sin (41 ops) */
+void kr6_mass_matrix(const double q[3], double D[9])
+{
+    const double s2 = sin(q[1]);
+    const double c2 = cos(q[1]);
+    const double s3 = sin(q[2]);
+    const double c3 = cos(q[2]);
+    const double t0 = s2*s3;
+    const double t1 = s2*s2;
+    const double t2 = s3*s3;
+    const double t3 = c2*c3;
+    const double t4 = -3.5550917549999994*c2 - 0.0029376564999994415*s2;
+    const double t5 = 12.399539492324157*s3 + 10.427;
+    D[0] = 9.4820007882478841*c2*c3 - 0.2924614999999875*c2*s2 - 24.799078984648315*s2*t3 - 18.529368000000002*s2 + 24.799078984648315*s3*t1 - 20.694000000000003*t0*t3 - 9.4820007882478841*t0 + 20.694000000000003*t1*t2 + 18.198116674999969*t1 - 10.347000000000001*t2 + 24.715695025000002;
+    D[1] = t4;
+    D[2] = 0.0;
+    D[3] = t4;
+    D[4] = 24.799078984648315*s3 + 39.924408325000002;
+    D[5] = t5;
+    D[6] = 0.0;
+    D[7] = t5;
+    D[8] = 10.427;
+}
+
+/* Coriolis and centrifugal matrices H_i(q) (eq. 18); 26 mul, 15 add, 0 div, 2 cos, 2 sin (45 ops) */
+void kr6_coriolis_matrices(const double q[3], double H[27])
+{
+    const double s2 = sin(q[1]);
+    const double c2 = cos(q[1]);
+    const double s3 = sin(q[2]);
+    const double c3 = cos(q[2]);
+    const double t0 = s2*s2;
+    const double t1 = 12.399539492324157*c3;
+    const double t2 = -t1;
+    const double t3 = c2*s2;
+    const double t4 = c3*t0;
+    const double t5 = s3*t3;
+    const double t6 = -4.741000394123942*c2*s3 - 4.741000394123942*c3*s2 - 10.347000000000001*c3*s3 + 20.694000000000003*(s3*s3)*t3 + 20.694000000000003*s3*t4;
+    const double t7 = -9.2646840000000008*c2 + 0.2924614999999875*t0 + t2 + 18.198116674999969*t3 + 24.799078984648315*t4 + 24.799078984648315*t5 + t6 - 0.14623074999999375;
+    const double t8 = t0*t1 - 10.347000000000001*t3 + 12.399539492324157*t5 + t6;
+    H[0] = 0.0;
+    H[1] = t7;
+    H[2] = t8;
+    H[3] = t7;
+    H[4] = -0.0029376564999994415*c2 + 3.5550917549999994*s2;
+    H[5] = 0.0;
+    H[6] = t8;
+    H[7] = 0.0;
+    H[8] = 0.0;
+    H[9] = -t7;
+    H[10] = 0.0;
+    H[11] = 0.0;
+    H[12] = 0.0;
+    H[13] = 0.0;
+    H[14] = t1;
+    H[15] = 0.0;
+    H[16] = t1;
+    H[17] = t1;
+    H[18] = -t8;
+    H[19] = 0.0;
+    H[20] = 0.0;
+    H[21] = 0.0;
+    H[22] = t2;
+    H[23] = 0.0;
+    H[24] = 0.0;
+    H[25] = 0.0;
+    H[26] = 0.0;
+}
+
+/* Coriolis and centrifugal torques h(q, qd) (eq. 18); 52 mul, 33 add, 0 div, 2 cos, 2 sin (89 ops) */
+void kr6_coriolis(const double q[3], const double qd[3], double h[3])
+{
+    const double s2 = sin(q[1]);
+    const double c2 = cos(q[1]);
+    const double s3 = sin(q[2]);
+    const double c3 = cos(q[2]);
+    const double t0 = qd[1]*qd[1];
+    const double t1 = c2*s2;
+    const double t2 = 20.694000000000003*t1;
+    const double t3 = s2*s2;
+    const double t4 = 24.799078984648315*c3;
+    const double t5 = s3*t1;
+    const double t6 = t3*t4 + 24.799078984648315*t5;
+    const double t7 = c3*s3;
+    const double t8 = c2*s3;
+    const double t9 = c3*s2;
+    const double t10 = s3*s3;
+    const double t11 = c3*t3;
+    const double t12 = s3*t11;
+    const double t13 = 41.388000000000005*t1*t10 + 41.388000000000005*t12 - 20.694000000000003*t7 - 9.4820007882478841*t8 - 9.4820007882478841*t9;
+    const double t14 = 12.399539492324157*c3;
+    const double t15 = qd[0]*qd[0];
+    const double t16 = t10*t2 + 20.694000000000003*t12 - 10.347000000000001*t7 - 4.741000394123942*t8 - 4.741000394123942*t9;
+    h[0] = qd[0]*qd[1]*(-18.529368000000002*c2 + 36.396233349999939*t1 + 49.598157969296629*t11 + t13 + 0.58492299999997499*t3 - t4 + 49.598157969296629*t5 - 0.2924614999999875) + qd[0]*qd[2]*(t13 - t2 + t6) - t0*(0.0029376564999994415*c2 - 3.5550917549999994*s2);
+    h[1] = qd[1]*qd[2]*t4 + qd[2]*qd[2]*t14 - t15*(-9.2646840000000008*c2 + 18.198116674999969*t1 - t14 + t16 + 0.2924614999999875*t3 + t6 - 0.14623074999999375);
+    h[2] = -t0*t14 - t15*(-10.347000000000001*t1 + t14*t3 + t16 + 12.399539492324157*t5);
+}
+
+/* gravity torques c(q) (eq. 19); 8 mul, 3 add, 0 div, 2 cos, 2 sin (15 ops) */
+void kr6_gravity(const double q[3], double c[3])
+{
+    const double s2 = sin(q[1]);
+    const double c2 = cos(q[1]);
+    const double s3 = sin(q[2]);
+    const double c3 = cos(q[2]);
+    const double t0 = s2*s3;
+    c[0] = 0.0;
+    c[1] = 178.88159179367645*c2*c3 - 349.56365400000004*s2 - 178.88159179367645*t0;
+    c[2] = 178.88159179367645*c2*c3 - 178.88159179367645*t0;
+}
+
+/* inverse dynamics tau = D qdd + h + c (eq. 14); 81 mul, 57 add, 0 div, 2 cos, 2 sin (142 ops) */
+void kr6_inverse_dynamics(const double q[3], const double qd[3], const double qdd[3], double tau[3])
+{
+    const double s2 = sin(q[1]);
+    const double c2 = cos(q[1]);
+    const double s3 = sin(q[2]);
+    const double c3 = cos(q[2]);
+    const double t0 = 3.5550917549999994*c2 + 0.0029376564999994415*s2;
+    const double t1 = qd[1]*qd[1];
+    const double t2 = c2*s2;
+    const double t3 = s2*s2;
+    const double t4 = 24.799078984648315*c3;
+    const double t5 = 24.799078984648315*s3;
+    const double t6 = t2*t5 + t3*t4;
+    const double t7 = c3*s3;
+    const double t8 = 20.694000000000003*t7;
+    const double t9 = 9.4820007882478841*s3;
+    const double t10 = 9.4820007882478841*c3;
+    const double t11 = s3*s3;
+    const double t12 = c3*t3;
+    const double t13 = s3*t12;
+    const double t14 = -c2*t9 - s2*t10 + 41.388000000000005*t11*t2 + 41.388000000000005*t13 - t8;
+    const double t15 = 20.694000000000003*t11;
+    const double t16 = 12.399539492324157*s3;
+    const double t17 = t16 + 10.427;
+    const double t18 = qd[0]*qd[0];
+    const double t19 = 12.399539492324157*c3;
+    const double t20 = -4.741000394123942*c2*s3 - 4.741000394123942*c3*s2 + 20.694000000000003*t13 + t15*t2 - 10.347000000000001*t7;
+    const double t21 = 178.88159179367645*c2*c3 - 178.88159179367645*s2*s3;
+    tau[0] = qd[0]*qd[1]*(-18.529368000000002*c2 + 49.598157969296629*s3*t2 + 49.598157969296629*t12 + t14 + 36.396233349999939*t2 + 0.58492299999997499*t3 - t4 - 0.2924614999999875) + qd[0]*qd[2]*(t14 - 20.694000000000003*t2 + t6) - qdd[0]*(-c2*t10 + s2*t9 + 18.529368000000002*s2 + 10.347000000000001*t11 - t15*t3 + t2*t4 + t2*t8 + 0.2924614999999875*t2 - t3*t5 - 18.198116674999969*t3 - 24.715695025000002) - qdd[1]*t0 - t1*(0.0029376564999994415*c2 - 3.5550917549999994*s2);
+    tau[1] = qd[1]*qd[2]*t4 + qd[2]*qd[2]*t19 - qdd[0]*t0 + qdd[1]*(t5 + 39.924408325000002) + qdd[2]*t17 - 349.56365400000004*s2 - t18*(-9.2646840000000008*c2 - t19 + 18.198116674999969*t2 + t20 + 0.2924614999999875*t3 + t6 - 0.14623074999999375) + t21;
+    tau[2] = qdd[1]*t17 + 10.427*qdd[2] - t1*t19 - t18*(t16*t2 + t19*t3 - 10.347000000000001*t2 + t20) + t21;
+}
+
+/* forward dynamics qdd = D^-1 (tau - h - c); 77 mul, 53 add, 0 div, 2 cos, 2 sin (134 ops) */
+int kr6_forward_dynamics(const double q[3], const double qd[3], const double tau[3], double qdd[3])
+{
+    double A[6], b[3];
+    if (!kr6_finite3_(q) || !kr6_finite3_(qd) || !kr6_finite3_(tau)) {
+        qdd[0] = qdd[1] = qdd[2] = 0.0;
+        return KR6_E_INPUT;
+    }
+    {
+        /* D (lower triangle, row by row) and b = tau - h - c, one CSE'd block */
+        const double s2 = sin(q[1]);
+        const double c2 = cos(q[1]);
+        const double s3 = sin(q[2]);
+        const double c3 = cos(q[2]);
+        const double t0 = c2*s2;
+        const double t1 = 9.4820007882478841*s2;
+        const double t2 = s2*s2;
+        const double t3 = s3*s3;
+        const double t4 = 24.799078984648315*c3;
+        const double t5 = c3*s3;
+        const double t6 = 20.694000000000003*t5;
+        const double t7 = 24.799078984648315*s3;
+        const double t8 = 12.399539492324157*s3;
+        const double t9 = qd[1]*qd[1];
+        const double t10 = t0*t7 + t2*t4;
+        const double t11 = c3*t2;
+        const double t12 = s3*t11;
+        const double t13 = -9.4820007882478841*c2*s3 - c3*t1 + 41.388000000000005*t0*t3 + 41.388000000000005*t12 - t6;
+        const double t14 = qd[0]*qd[0];
+        const double t15 = 12.399539492324157*c3;
+        const double t16 = -4.741000394123942*c2*s3 - 4.741000394123942*c3*s2 + 20.694000000000003*t0*t3 + 20.694000000000003*t12 - 10.347000000000001*t5;
+        const double t17 = -178.88159179367645*c2*c3 + 178.88159179367645*s2*s3;
+        A[0] = 9.4820007882478841*c2*c3 - 18.529368000000002*s2 - s3*t1 + 24.799078984648315*s3*t2 - t0*t4 - t0*t6 - 0.2924614999999875*t0 + 20.694000000000003*t2*t3 + 18.198116674999969*t2 - 10.347000000000001*t3 + 24.715695025000002;
+        A[1] = -3.5550917549999994*c2 - 0.0029376564999994415*s2;
+        A[2] = t7 + 39.924408325000002;
+        A[3] = 0.0;
+        A[4] = t8 + 10.427;
+        A[5] = 10.427;
+        b[0] = -qd[0]*qd[1]*(-18.529368000000002*c2 + 49.598157969296629*s3*t0 + 36.396233349999939*t0 + 49.598157969296629*t11 + t13 + 0.58492299999997499*t2 - t4 - 0.2924614999999875) - qd[0]*qd[2]*(-20.694000000000003*t0 + t10 + t13) + t9*(0.0029376564999994415*c2 - 3.5550917549999994*s2) + tau[0];
+        b[1] = -qd[1]*qd[2]*t4 - qd[2]*qd[2]*t15 + 349.56365400000004*s2 + t14*(-9.2646840000000008*c2 + 18.198116674999969*t0 + t10 - t15 + t16 + 0.2924614999999875*t2 - 0.14623074999999375) + t17 + tau[1];
+        b[2] = t14*(t0*t8 - 10.347000000000001*t0 + t15*t2 + t16) + t15*t9 + t17 + tau[2];
+    }
+    return kr6_ldl3_(A, b, qdd) == 0 ? KR6_OK : KR6_E_NOT_PD;
+}
+
+/* joint velocities qd = J^-1 v (the paper's Fig. 14); 20 mul, 9 add, 0 div, 3 cos, 3 sin (35 ops) */
+int kr6_joint_velocity(const double q[3], const double v[3], double qd[3])
+{
+    double J[9];
+    if (!kr6_finite3_(q) || !kr6_finite3_(v)) {
+        qd[0] = qd[1] = qd[2] = 0.0;
+        return KR6_E_INPUT;
+    }
+    {
+        const double s1 = sin(q[0]);
+        const double c1 = cos(q[0]);
+        const double s2 = sin(q[1]);
+        const double c2 = cos(q[1]);
+        const double s3 = sin(q[2]);
+        const double c3 = cos(q[2]);
+        const double t0 = 0.68000000000000005*s2;
+        const double t1 = c2*c3;
+        const double t2 = 0.67091355627979377*t1;
+        const double t3 = s2*s3;
+        const double t4 = 0.67091355627979377*t3;
+        const double t5 = -t0 + t2 - t4 + 0.26000000000000001;
+        const double t6 = c2*s3;
+        const double t7 = c3*s2;
+        const double t8 = 0.68000000000000005*c2 + 0.67091355627979377*t6 + 0.67091355627979377*t7;
+        const double t9 = 0.67091355627979377*t6 + 0.67091355627979377*t7;
+        J[0] = -s1*t5;
+        J[1] = -c1*t8;
+        J[2] = -c1*t9;
+        J[3] = c1*t5;
+        J[4] = -s1*t8;
+        J[5] = -s1*t9;
+        J[6] = 0.0;
+        J[7] = -t0 + t2 - t4;
+        J[8] = 0.67091355627979377*t1 - 0.67091355627979377*t3;
+    }
+    return kr6_dls_(J, v, 0.02, 0.02, 1.0, qd)
+        ? KR6_DAMPED : KR6_OK;
+}
+
+/* kinetic and potential energy; 40 mul, 22 add, 0 div, 2 cos, 2 sin (66 ops) */
+void kr6_energy(const double q[3], const double qd[3], double E[2])
+{
+    const double s2 = sin(q[1]);
+    const double c2 = cos(q[1]);
+    const double s3 = sin(q[2]);
+    const double c3 = cos(q[2]);
+    const double t0 = 12.399539492324157*s3 + 10.427;
+    const double t1 = 24.799078984648315*s3;
+    const double t2 = 3.5550917549999994*c2 + 0.0029376564999994415*s2;
+    const double t3 = c2*s2;
+    const double t4 = s2*s2;
+    const double t5 = s3*s3;
+    const double t6 = c3*t3;
+    E[0] = -0.5*qd[0]*(qd[0]*(-9.4820007882478841*c2*c3 + 9.4820007882478841*s2*s3 + 18.529368000000002*s2 + 20.694000000000003*s3*t6 - t1*t4 + 0.2924614999999875*t3 - 20.694000000000003*t4*t5 - 18.198116674999969*t4 + 10.347000000000001*t5 + 24.799078984648315*t6 - 24.715695025000002) + qd[1]*t2) + 0.5*qd[1]*(-qd[0]*t2 + qd[1]*(t1 + 39.924408325000002) + qd[2]*t0) + 0.5*qd[2]*(qd[1]*t0 + 10.427*qd[2]);
+    E[1] = 178.88159179367645*c2*s3 + 349.56365400000004*c2 + 178.88159179367645*c3*s2 + 837.21213225000008;
+}

@@ -163,6 +163,15 @@ class Block:
         return total
 
 
+def floatify(e: sp.Expr) -> sp.Expr:
+    """Rational coefficients -> the nearest doubles (integers stay exact).
+
+    Derivations run in exact rational arithmetic; the coefficients are rounded
+    once, here, before CSE, so CSE cannot factor out a huge common rational."""
+    reps = {a: sp.Float(float(a), 17) for a in e.atoms(sp.Rational) if not a.is_Integer}
+    return e.xreplace(reps) if reps else e
+
+
 def build_block(outputs: list[tuple[str, sp.Expr]], names: dict[sp.Symbol, str],
                 prologue: list[tuple[str, sp.Expr]] = (), prefix: str = "t",
                 cse: bool = True) -> Block:
@@ -174,7 +183,7 @@ def build_block(outputs: list[tuple[str, sp.Expr]], names: dict[sp.Symbol, str],
     SymPy's canonical order, so the block does not depend on hashing.
     """
     names = dict(names)
-    exprs = [sp.sympify(e) for _, e in outputs]
+    exprs = [floatify(sp.sympify(e)) for _, e in outputs]
     if cse:
         repl, reduced = sp.cse(exprs, symbols=sp.numbered_symbols(prefix), order="canonical",
                                optimizations="basic")

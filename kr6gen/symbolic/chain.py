@@ -29,7 +29,7 @@ def _exact_angle(v: float):
     if abs(k - round(k)) < 1e-12:
         k = int(round(k)) % 4
         return [(1, 0), (0, 1), (-1, 0), (0, -1)][k]
-    return sp.Float(math.cos(v), 17), sp.Float(math.sin(v), 17)
+    return sp.Rational(math.cos(v)), sp.Rational(math.sin(v))
 
 
 def rot(axis: str, c, s) -> sp.Matrix:
@@ -64,10 +64,8 @@ class Chain:
 
     # -- elementary factors -------------------------------------------------
     def length(self, f) -> sp.Expr:
-        if f.length_name is None:
-            return sp.Float(f.value, 17)
-        if self.numeric:
-            return sp.Float(f.value, 17)
+        if f.length_name is None or self.numeric:
+            return sp.Rational(f.value)  # exact binary value: order-independent sums
         sign = -1 if f.value < 0 else 1
         return sign * self.length_symbols[f.length_name]
 
