@@ -73,20 +73,21 @@ def tensor_from_components(xx, yy, zz, xy, xz, yz, products: str) -> np.ndarray:
 
 
 def check_central(rd: Reader, fld: str, m: float, Ic: np.ndarray, point_mass_ok: bool):
-    """Mass > 0, inertia symmetric positive definite, triangle inequality."""
+    """Mass > 0, inertia symmetric positive definite, triangle inequality.
+    `fld` names the field the inertia came from."""
     if not m > 0:
-        rd.fail(f"{fld}.mass", f"mass must be > 0, got {m}")
+        rd.fail(fld, f"mass must be > 0, got {m}")
     scale = max(np.abs(Ic).max(), 1e-300)
     if np.abs(Ic - Ic.T).max() > _REL * scale:
-        rd.fail(f"{fld}.inertia", "the inertia tensor is not symmetric")
+        rd.fail(fld, "the inertia tensor is not symmetric")
     if point_mass_ok and np.abs(Ic).max() == 0.0:
         return
     w = np.linalg.eigvalsh(0.5 * (Ic + Ic.T))
     if w[0] <= 0:
-        rd.fail(f"{fld}.inertia", "the inertia about the centre of mass is not positive "
+        rd.fail(fld, "the inertia about the centre of mass is not positive "
                                   f"definite: principal moments {_fmt(w)} kg m^2")
     if w[0] + w[1] < w[2] * (1 - _REL):
-        rd.fail(f"{fld}.inertia", "the principal moments about the centre of mass "
+        rd.fail(fld, "the principal moments about the centre of mass "
                                   f"{_fmt(w)} kg m^2 violate the triangle inequality "
                                   "(I1 + I2 >= I3 holds for every real body)")
 
@@ -106,7 +107,7 @@ def check_pseudo(rd: Reader, fld: str, J: np.ndarray, point_mass_ok: bool):
 
 
 def _fmt(w) -> str:
-    return "[" + ", ".join(f"{x:.4g}" for x in w) + "]"
+    return "[" + ", ".join(f"{x:.3g}" for x in w) + "]"
 
 
 def _rotation(rd: Reader, data: dict, fld: str) -> np.ndarray:
@@ -174,7 +175,8 @@ def parse_inertia(rd: Reader, data, fld: str, frames: tuple[str, ...]) -> LinkIn
             check_central(rd, f"{fld}.inertia_about_origin", m, Ic_cad, point_mass_ok=False)
             Ic = R @ Ic_cad @ R.T
             c = R @ (cc - p)
-        check_central(rd, f"{fld}.inertia", m, Ic, point_mass_ok=payload)
+        check_central(rd, f"{fld}.inertia" if form == "central" else f"{fld}.inertia_about_origin",
+                      m, Ic, point_mass_ok=payload)
         J = pseudo_from_central(m, c, Ic)
         check_pseudo(rd, fld, J, point_mass_ok=payload)
     return LinkInertia(name=name, frame=frame, pseudo=tuple(map(tuple, J.tolist())),

@@ -175,13 +175,13 @@ def newton_kernels(model: Model, ch: Chain) -> list[Kernel]:
     pj = build_block(outs, names, prologue=trig_prologue(ch, "x"))
     ns = model.newton
     nconsts = {"TOL": ns.tolerance, "MAX_STEP": ns.max_step, "SIGMA_D": ns.sigma_damping,
-               "LAMBDA_MAX": ns.lambda_max, "INV_F_DAMP": 1.0 / ns.damping_residual}
+               "LAMBDA_MAX": ns.lambda_max, "INV_F_DAMP2": 1.0 / ns.damping_residual**2}
     newton = Kernel(
         "ik_newton", "ik", "Newton inverse kinematics (eq. 7), damped near singularities",
         ["Iterates q <- q - J^-1 f, f = p(q) - target (eq. 7), from q_init.",
          "Near singular J (2 |det J| / |J|_F^2 < sigma_d, a lower bound on sigma_min)",
          "the step is damped least squares, dq = -J^T (J J^T + lambda^2 I)^-1 f, with",
-         "lambda^2 = w lambda_max^2 (1 - (sigma/sigma_d)^2), w = min(1, |f| / f_damp)",
+         "lambda^2 = w lambda_max^2 (1 - (sigma/sigma_d)^2), w = min(1, (|f| / f_damp)^2)",
          "(the damping fades with the residual); each joint's step is capped.",
          "Stops when |f| <= tol [m]; after max_iter iterations returns the best iterate.",
          "*iterations = number of steps taken."],

@@ -180,7 +180,7 @@ void kr6_jacobian(const float q[3], float J[9])
     J[8] = 0.670913577F*t1 - 0.670913577F*t3;
 }
 
-/* closed-form inverse kinematics (eqs. 3-6 corrected, law-of-cosines form); 0 mul, 0 add, 0 div (0 ops) */
+/* closed-form inverse kinematics (eqs. 3-6 corrected, law-of-cosines form); 38 arithmetic operators, 4 atan2, 1 cos, 1 sin, 2 sqrt, 3 wrap_ in the template */
 int kr6_ik(const float p[3], const float q_prev[3], int branch, float q[3])
 {
     float x, y, z, rho, t0, X, Z, r2, c2, s2, k1, k2, t1, t2;
@@ -252,7 +252,7 @@ int kr6_ik(const float p[3], const float q_prev[3], int branch, float q[3])
     return status;
 }
 
-/* Newton inverse kinematics (eq. 7), damped near singularities; 21 mul, 10 add, 0 div, 3 cos, 3 sin (37 ops) */
+/* Newton inverse kinematics (eq. 7), damped near singularities; CSE'd blocks 21 mul, 10 add, 0 div, 3 cos, 3 sin (37 ops); control flow in the template: 15 arithmetic operators, 1 dls_, 1 fabs */
 int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int max_iter, float q[3], int *iterations)
 {
     float x[3], best[3], f[3], dq[3], pk[3], Jk[9], r2, best_r2, m, a;
@@ -318,9 +318,9 @@ int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int m
         if (it >= max_iter) {
             break;
         }
-        /* Levenberg-Marquardt weighting: the damping fades with the residual
-         * below F_DAMP, so reachable near-singular targets still converge fast */
-        a = sqrtf(r2) * 1000.0F;
+        /* Levenberg-Marquardt weighting: the damping fades as |f|^2 below
+         * F_DAMP, so reachable near-singular targets still converge fast */
+        a = r2 * 1000000.0F;
         (void)kr6_dls_(Jk, f, 0.0199999996F, 0.0199999996F,
                         a < 1.0F ? a : 1.0F, dq);
         /* cap the step: no joint moves more than MAX_STEP per iteration */
@@ -488,7 +488,7 @@ void kr6_inverse_dynamics(const float q[3], const float qd[3], const float qdd[3
     tau[2] = qdd[1]*t17 + 10.427F*qdd[2] - t1*t19 - t18*(t16*t2 + t19*t3 - 10.3470001F*t2 + t20) + t21;
 }
 
-/* forward dynamics qdd = D^-1 (tau - h - c); 77 mul, 53 add, 0 div, 2 cos, 2 sin (134 ops) */
+/* forward dynamics qdd = D^-1 (tau - h - c); CSE'd blocks 77 mul, 53 add, 0 div, 2 cos, 2 sin (134 ops); control flow in the template: 0 arithmetic operators, 1 ldl3_ */
 int kr6_forward_dynamics(const float q[3], const float qd[3], const float tau[3], float qdd[3])
 {
     float A[6], b[3];
@@ -533,7 +533,7 @@ int kr6_forward_dynamics(const float q[3], const float qd[3], const float tau[3]
     return kr6_ldl3_(A, b, qdd) == 0 ? KR6_OK : KR6_E_NOT_PD;
 }
 
-/* joint velocities qd = J^-1 v (the paper's Fig. 14); 20 mul, 9 add, 0 div, 3 cos, 3 sin (35 ops) */
+/* joint velocities qd = J^-1 v (the paper's Fig. 14); CSE'd blocks 20 mul, 9 add, 0 div, 3 cos, 3 sin (35 ops); control flow in the template: 0 arithmetic operators, 1 dls_ */
 int kr6_joint_velocity(const float q[3], const float v[3], float qd[3])
 {
     float J[9];

@@ -180,7 +180,7 @@ void kr6_jacobian(const double q[3], double J[9])
     J[8] = 0.67091355627979377*t1 - 0.67091355627979377*t3;
 }
 
-/* closed-form inverse kinematics (eqs. 3-6 corrected, law-of-cosines form); 0 mul, 0 add, 0 div (0 ops) */
+/* closed-form inverse kinematics (eqs. 3-6 corrected, law-of-cosines form); 38 arithmetic operators, 4 atan2, 1 cos, 1 sin, 2 sqrt, 3 wrap_ in the template */
 int kr6_ik(const double p[3], const double q_prev[3], int branch, double q[3])
 {
     double x, y, z, rho, t0, X, Z, r2, c2, s2, k1, k2, t1, t2;
@@ -252,7 +252,7 @@ int kr6_ik(const double p[3], const double q_prev[3], int branch, double q[3])
     return status;
 }
 
-/* Newton inverse kinematics (eq. 7), damped near singularities; 21 mul, 10 add, 0 div, 3 cos, 3 sin (37 ops) */
+/* Newton inverse kinematics (eq. 7), damped near singularities; CSE'd blocks 21 mul, 10 add, 0 div, 3 cos, 3 sin (37 ops); control flow in the template: 15 arithmetic operators, 1 dls_, 1 fabs */
 int kr6_ik_newton(const double target[3], const double q_init[3], double tol, int max_iter, double q[3], int *iterations)
 {
     double x[3], best[3], f[3], dq[3], pk[3], Jk[9], r2, best_r2, m, a;
@@ -318,9 +318,9 @@ int kr6_ik_newton(const double target[3], const double q_init[3], double tol, in
         if (it >= max_iter) {
             break;
         }
-        /* Levenberg-Marquardt weighting: the damping fades with the residual
-         * below F_DAMP, so reachable near-singular targets still converge fast */
-        a = sqrt(r2) * 1000.0;
+        /* Levenberg-Marquardt weighting: the damping fades as |f|^2 below
+         * F_DAMP, so reachable near-singular targets still converge fast */
+        a = r2 * 1000000.0;
         (void)kr6_dls_(Jk, f, 0.02, 0.02,
                         a < 1.0 ? a : 1.0, dq);
         /* cap the step: no joint moves more than MAX_STEP per iteration */
@@ -488,7 +488,7 @@ void kr6_inverse_dynamics(const double q[3], const double qd[3], const double qd
     tau[2] = qdd[1]*t17 + 10.427*qdd[2] - t1*t19 - t18*(t16*t2 + t19*t3 - 10.347000000000001*t2 + t20) + t21;
 }
 
-/* forward dynamics qdd = D^-1 (tau - h - c); 77 mul, 53 add, 0 div, 2 cos, 2 sin (134 ops) */
+/* forward dynamics qdd = D^-1 (tau - h - c); CSE'd blocks 77 mul, 53 add, 0 div, 2 cos, 2 sin (134 ops); control flow in the template: 0 arithmetic operators, 1 ldl3_ */
 int kr6_forward_dynamics(const double q[3], const double qd[3], const double tau[3], double qdd[3])
 {
     double A[6], b[3];
@@ -533,7 +533,7 @@ int kr6_forward_dynamics(const double q[3], const double qd[3], const double tau
     return kr6_ldl3_(A, b, qdd) == 0 ? KR6_OK : KR6_E_NOT_PD;
 }
 
-/* joint velocities qd = J^-1 v (the paper's Fig. 14); 20 mul, 9 add, 0 div, 3 cos, 3 sin (35 ops) */
+/* joint velocities qd = J^-1 v (the paper's Fig. 14); CSE'd blocks 20 mul, 9 add, 0 div, 3 cos, 3 sin (35 ops); control flow in the template: 0 arithmetic operators, 1 dls_ */
 int kr6_joint_velocity(const double q[3], const double v[3], double qd[3])
 {
     double J[9];

@@ -67,7 +67,7 @@ void kr6_jacobian(const double q[3], double J[9]);
  *   in  branch: 0..3, see above
  *   out q[3]: joint angles [rad]
  *   returns KR6_OK, KR6_BOUNDARY, KR6_BASE_AXIS, KR6_LIMITS, KR6_E_UNREACHABLE, KR6_E_SHOULDER_AXIS, KR6_E_INPUT
- *   cost: 0 mul, 0 add, 0 div (0 ops)
+ *   cost: 38 arithmetic operators, 4 atan2, 1 cos, 1 sin, 2 sqrt, 3 wrap_ in the template
  */
 int kr6_ik(const double p[3], const double q_prev[3], int branch, double q[3]);
 
@@ -75,7 +75,7 @@ int kr6_ik(const double p[3], const double q_prev[3], int branch, double q[3]);
  *   Iterates q <- q - J^-1 f, f = p(q) - target (eq. 7), from q_init.
  *   Near singular J (2 |det J| / |J|_F^2 < sigma_d, a lower bound on sigma_min)
  *   the step is damped least squares, dq = -J^T (J J^T + lambda^2 I)^-1 f, with
- *   lambda^2 = w lambda_max^2 (1 - (sigma/sigma_d)^2), w = min(1, |f| / f_damp)
+ *   lambda^2 = w lambda_max^2 (1 - (sigma/sigma_d)^2), w = min(1, (|f| / f_damp)^2)
  *   (the damping fades with the residual); each joint's step is capped.
  *   Stops when |f| <= tol [m]; after max_iter iterations returns the best iterate.
  *   *iterations = number of steps taken.
@@ -86,7 +86,7 @@ int kr6_ik(const double p[3], const double q_prev[3], int branch, double q[3]);
  *   out q[3]: joint angles [rad]
  *   out iterations: steps taken
  *   returns KR6_OK, KR6_E_NOT_CONVERGED, KR6_E_INPUT
- *   cost: 21 mul, 10 add, 0 div, 3 cos, 3 sin (37 ops) per iteration
+ *   cost: CSE'd blocks 21 mul, 10 add, 0 div, 3 cos, 3 sin (37 ops); control flow in the template: 15 arithmetic operators, 1 dls_, 1 fabs per iteration
  */
 int kr6_ik_newton(const double target[3], const double q_init[3], double tol, int max_iter, double q[3], int *iterations);
 
@@ -144,7 +144,7 @@ void kr6_inverse_dynamics(const double q[3], const double qd[3], const double qd
  *   in  tau[3]: joint torques [N m]
  *   out qdd[3]: joint accelerations [rad/s^2]
  *   returns KR6_OK, KR6_E_NOT_PD, KR6_E_INPUT
- *   cost: 77 mul, 53 add, 0 div, 2 cos, 2 sin (134 ops)
+ *   cost: CSE'd blocks 77 mul, 53 add, 0 div, 2 cos, 2 sin (134 ops); control flow in the template: 0 arithmetic operators, 1 ldl3_
  */
 int kr6_forward_dynamics(const double q[3], const double qd[3], const double tau[3], double qdd[3]);
 
@@ -156,7 +156,7 @@ int kr6_forward_dynamics(const double q[3], const double qd[3], const double tau
  *   in  v[3]: wrist-centre velocity in the base frame [m/s]
  *   out qd[3]: joint velocities [rad/s]
  *   returns KR6_OK, KR6_DAMPED, KR6_E_INPUT
- *   cost: 20 mul, 9 add, 0 div, 3 cos, 3 sin (35 ops)
+ *   cost: CSE'd blocks 20 mul, 9 add, 0 div, 3 cos, 3 sin (35 ops); control flow in the template: 0 arithmetic operators, 1 dls_
  */
 int kr6_joint_velocity(const double q[3], const double v[3], double qd[3]);
 

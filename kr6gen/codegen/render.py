@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+import re
 from pathlib import Path
 
 import jinja2
@@ -53,6 +54,36 @@ def c_param(a, v: FloatVariant, prefix: str) -> str:
     return f"{'' if a.out else 'const '}{t} {a.name}[{a.size}]"
 
 
+_CALL_RE = re.compile(r"\b(sin|cos|sqrt|atan2|floor|fabs)f?\s*\(")
+_HELPER_RE = re.compile(r"\b\w+_(dls|ldl3|wrap)_\s*\(")
+_BINOP_RE = re.compile(r"(?<=[\w\)\]])\s*([-+*/])=?\s*(?=[\w\(\.])")
+
+
+def source_ops(c_text: str) -> dict[str, int]:
+    """Arithmetic written in a template's C (comments stripped): binary + - * /
+    (compound assignments included) and libm calls, each counted once as it
+    stands in the source (a loop body counts once)."""
+    text = re.sub(r"/\*.*?\*/", "", c_text, flags=re.S)
+    text = re.sub(r"#.*", "", text)
+    out = {"arith": len(_BINOP_RE.findall(text))}
+    for m in _CALL_RE.finditer(text):
+        out[m.group(1)] = out.get(m.group(1), 0) + 1
+    for m in _HELPER_RE.finditer(text):
+        out[m.group(1) + "_"] = out.get(m.group(1) + "_", 0) + 1
+    return out
+
+
+def ops_text(k: Kernel, template_c: str | None) -> str:
+    if k.template is None:
+        return k.ops.text()
+    src = source_ops(template_c or "")
+    parts = [f"{n} {f}" for f, n in sorted(src.items()) if f != "arith"]
+    extra = f"{src['arith']} arithmetic operators" + (", " + ", ".join(parts) if parts else "")
+    if k.blocks:
+        return f"CSE'd blocks {k.ops.text()}; control flow in the template: {extra}"
+    return f"{extra} in the template"
+
+
 def kernel_context(k: Kernel, ks: KernelSet, v: FloatVariant) -> dict:
     prefix = ks.model.prefix + "_"
     ret = "int" if k.returns_status else "void"
@@ -72,7 +103,7 @@ def kernel_context(k: Kernel, ks: KernelSet, v: FloatVariant) -> dict:
         "params": params,
         "args": [{"name": a.name, "doc": a.doc, "out": a.out, "size": a.size} for a in k.args],
         "statuses": [f"{ks.model.prefix.upper()}_{s}" for s in k.statuses],
-        "ops": k.ops.text(),
+        "ops": k.ops.text(),  # replaced for procedural kernels in render()
         "body": block_lines(k.block, v) if k.block else [],
         "blocks": {n: block_lines(b, v) for n, b in sorted(k.blocks.items())},
         "c": consts,
@@ -105,6 +136,12 @@ def render(ks: KernelSet, v: FloatVariant) -> dict[str, str]:
                 "pd_tol": v.literal(64 * v.u), "huge": v.literal(1e30)},
         "uses": sorted(set().union(*(USES.get(k.template, set()) for k in ks.kernels))),
     }
+    # procedural kernels: count what their template writes, outside the CSE'd blocks
+    for kc, k in zip(ctx["kernels"], ks.kernels):
+        if k.template:
+            body = env.get_template(k.template).render(**ctx, k={**kc, "blocks": {
+                n: [] for n in kc["blocks"]}})
+            kc["ops"] = ops_text(k, body)
     out = {}
     for tpl, fname in (("kernels.h.j2", f"{m.prefix}.h"), ("kernels.c.j2", f"{m.prefix}.c")):
         ctx["template"] = tpl

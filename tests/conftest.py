@@ -1,0 +1,65 @@
+"""Shared fixtures: the built-in model, its kernels, and the compiled C of
+generated/ (each variant built once per session through cffi)."""
+
+from __future__ import annotations
+
+import os
+import shutil
+from pathlib import Path
+
+import pytest
+
+from kr6gen.codegen.variants import VARIANTS
+from kr6gen.kernels import build_kernels
+from kr6gen.model import load_model
+from kr6gen.verify.build import build
+from kr6gen.verify.check import CKernels
+
+REPO = Path(__file__).resolve().parents[1]
+GENERATED = REPO / "generated"
+IN_CI = os.environ.get("CI", "").lower() == "true"
+
+
+def need_tool(name: str, package: str):
+    """Skip when a tool is missing, naming its Debian package; in CI, fail."""
+    if shutil.which(name) is None:
+        msg = f"{name} not found (Debian package {package})"
+        if IN_CI:
+            pytest.fail(msg + ": CI must install it")
+        pytest.skip(msg)
+
+
+@pytest.fixture(scope="session")
+def model():
+    return load_model()
+
+
+@pytest.fixture(scope="session")
+def ks(model):
+    return build_kernels(model)
+
+
+@pytest.fixture(scope="session")
+def geo(ks):
+    return ks.geometry
+
+
+@pytest.fixture(scope="session")
+def compiled():
+    """{variant name: (lib, ffi)} of generated/, built once."""
+    out = {}
+    for name, v in VARIANTS.items():
+        out[name] = build(GENERATED / name, prefix="kr6", std=v.std)
+    return out
+
+
+@pytest.fixture(scope="session")
+def c64(compiled):
+    lib, ffi = compiled["f64"]
+    return CKernels(lib, ffi, VARIANTS["f64"], "kr6")
+
+
+@pytest.fixture(scope="session")
+def c32(compiled):
+    lib, ffi = compiled["f32"]
+    return CKernels(lib, ffi, VARIANTS["f32"], "kr6")

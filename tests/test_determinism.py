@@ -1,0 +1,56 @@
+"""generated/ is byte-for-byte reproducible and matches a fresh generation."""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import sys
+
+from kr6gen.generate import diff_tree, generate_files
+
+from conftest import GENERATED, REPO
+
+DIGEST = ("import hashlib; from kr6gen.generate import generate_files; "
+          "from kr6gen.model import load_model; _, f = generate_files(load_model()); "
+          "print(hashlib.sha256(repr(sorted(f.items())).encode()).hexdigest())")
+
+
+def digest(files) -> str:
+    return hashlib.sha256(repr(sorted(files.items())).encode()).hexdigest()
+
+
+def test_generated_matches_a_fresh_generation(model):
+    _, files = generate_files(model)
+    assert diff_tree(GENERATED, files) == [], "run `kr6gen generate` and commit generated/"
+
+
+def test_two_generations_are_identical(model):
+    assert digest(generate_files(model)[1]) == digest(generate_files(model)[1])
+
+
+def test_generation_does_not_depend_on_hash_seed(model):
+    expected = digest(generate_files(model)[1])
+    for seed in ("0", "1", "4242"):
+        env = {**os.environ, "PYTHONHASHSEED": seed}
+        r = subprocess.run([sys.executable, "-c", DIGEST], capture_output=True, text=True,
+                           env=env, cwd=REPO, check=True)
+        assert r.stdout.strip() == expected, f"PYTHONHASHSEED={seed}"
+
+
+def test_check_flag_reports_a_stale_tree(tmp_path):
+    out = tmp_path / "generated"
+    shutil.copytree(GENERATED, out)
+    ok = subprocess.run([sys.executable, "-m", "kr6gen", "generate", "--check", "--out", str(out)],
+                        capture_output=True, text=True)
+    assert ok.returncode == 0, ok.stdout + ok.stderr
+    src = out / "f64" / "kr6.c"
+    src.write_text(src.read_text().replace("sin(q[0])", "sin(q[1])", 1))
+    before = src.read_text()
+    bad = subprocess.run([sys.executable, "-m", "kr6gen", "generate", "--check", "--out",
+                          str(out)], capture_output=True, text=True)
+    assert bad.returncode == 1
+    assert "-    const double s1 = sin(q[1]);" in bad.stdout
+    assert "+    const double s1 = sin(q[0]);" in bad.stdout
+    assert src.read_text() == before  # --check writes nothing

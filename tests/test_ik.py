@@ -1,0 +1,153 @@
+"""Closed-form IK through the compiled kernel: round trips, branches, edge cases."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from kr6gen.symbolic.ik import branch_of, fk_eq10, ik_cosines, ik_quadratic
+from kr6gen.verify import cases
+
+U = 2.0**-53
+N_ROUND_TRIP = 10_000
+
+
+def ok(status):
+    return status >= 0
+
+
+@pytest.fixture(scope="module")
+def round_trip(model, geo, c64):
+    qs = cases.joint_samples(model, N_ROUND_TRIP, seed=2026)
+    out = []
+    for q in qs:
+        p = fk_eq10(geo, geo.q_to_t(q))
+        st, qc = c64.ik(p, q, branch_of(geo, q))
+        out.append((q, p, st, qc))
+    return out
+
+
+def test_round_trip_recovers_every_configuration(round_trip, geo):
+    """10,000 fixed-seed configurations inside the joint limits: each recovered by its
+    own branch, FK residual < 1e-9 m. Angle tolerance, first-order perturbation of
+    the law of cosines: cos t2 carries ~4u relative error of terms <= 3, so
+    dt2 <= 12u/|sin t2|; t1 inherits it; t0 errs by u |p| / rho."""
+    worst_res, worst_ratio = 0.0, 0.0
+    for q, p, st, qc in round_trip:
+        assert st == 0, (q, st)
+        res = np.linalg.norm(fk_eq10(geo, geo.q_to_t(qc)) - p)
+        assert res < 1e-9
+        t = geo.q_to_t(q)
+        rho = math.hypot(p[0], p[1])
+        tol = 1e-13 + 32 * U * (1 / abs(math.sin(t[2])) + np.linalg.norm(p) / rho)
+        err = np.abs(qc - q).max()
+        assert err <= tol, (q, qc, err, tol)
+        worst_res, worst_ratio = max(worst_res, res), max(worst_ratio, err / tol)
+    print(f"IK round trip: {len(round_trip)} recovered, max FK residual {worst_res:.2e} m, "
+          f"max angle err/tol {worst_ratio:.3f}")
+
+
+def test_other_elbow_branch_reaches_the_same_point(round_trip, geo, c64):
+    for q, p, _, _ in round_trip[:2000]:
+        b = branch_of(geo, q) ^ 1
+        st, qc = c64.ik(p, q, b)
+        assert st >= 0 or st == -0  # LIMITS may be flagged for the mirrored elbow
+        assert np.linalg.norm(fk_eq10(geo, geo.q_to_t(qc)) - p) < 1e-9
+        assert (branch_of(geo, qc) & 1) == (b & 1)
+
+
+def test_float32_round_trip_within_1_micrometre(model, geo, c32):
+    worst = 0.0
+    for q in cases.joint_samples(model, 2000, seed=32):
+        p = fk_eq10(geo, geo.q_to_t(q))
+        st, qc = c32.ik(np.float32(p), q, branch_of(geo, q))
+        assert st >= 0
+        worst = max(worst, np.linalg.norm(fk_eq10(geo, geo.q_to_t(qc)) - p))
+    assert worst < 1e-6
+
+
+def test_law_of_cosines_beats_the_quadratic_method(round_trip, geo):
+    """The paper's quadratic method, corrected (eqs. 3-6, b = 4 Z L4 d, atan2), solves the
+    same targets but divides by X = rho - L2: near X = 0 it loses accuracy or fails."""
+    res_q = []
+    for q, p, _, _ in round_trip:
+        if branch_of(geo, q) & 2:
+            continue  # the quadratic method as printed covers the front family
+        sol = ik_quadratic(geo, p, elbow_down=bool(branch_of(geo, q) & 1))
+        if sol is not None:
+            res_q.append(np.linalg.norm(fk_eq10(geo, geo.q_to_t(sol)) - p))
+    assert np.median(res_q) < 1e-12  # it is right on regular targets
+    # a target on the vertical through the A2 axis: X = 0
+    q = np.array([0.3, -0.2, 1.1])
+    t = geo.q_to_t(q)
+    z = geo.L1 + 0.9
+    p = np.array([geo.L2 * math.cos(t[0]), geo.L2 * math.sin(t[0]), z])
+    assert ik_quadratic(geo, p) is None
+    sol = ik_cosines(geo, p, 0)
+    assert np.linalg.norm(fk_eq10(geo, geo.q_to_t(sol)) - p) < 1e-12
+
+
+def reach_point(geo, t0, elev, radius):
+    """A point at `radius` from the A2 axis in the arm plane of azimuth t0."""
+    X, Z = radius * math.cos(elev), radius * math.sin(elev)
+    rho = X + geo.L2
+    return np.array([rho * math.cos(t0), rho * math.sin(t0), Z + geo.L1])
+
+
+def test_edge_unreachable(geo, c64):
+    q_prev = np.array([0.1, -0.2, 0.3])
+    p = reach_point(geo, 0.4, 0.3, geo.reach + 1e-3)
+    st, q = c64.ik(p, q_prev, 0)
+    assert st == -1 and np.array_equal(q, q_prev)
+
+
+@pytest.mark.parametrize("delta", [0.0, 0.5e-9, -0.5e-9])
+def test_edge_stretched_boundary(geo, c64, delta):
+    """At full reach (+- half the 1 nm band) cos t2 is clamped and BOUNDARY flagged."""
+    p = reach_point(geo, 0.4, 0.3, geo.reach + delta)
+    st, q = c64.ik(p, np.zeros(3), 0)
+    assert st >= 0 and st & 1
+    assert np.all(np.isfinite(q))
+    assert np.linalg.norm(fk_eq10(geo, geo.q_to_t(q)) - p) <= abs(delta) + 1e-12
+    assert abs(geo.q_to_t(q)[2]) < 1e-4  # stretched: t2 ~ 0 (sqrt of the band)
+
+
+def test_edge_folded_boundary(geo, c64):
+    p = reach_point(geo, -1.0, 1.2, abs(geo.L3 - geo.L4))
+    st, q = c64.ik(p, np.zeros(3), 0)
+    assert st >= 0 and st & 1
+    assert np.linalg.norm(fk_eq10(geo, geo.q_to_t(q)) - p) < 1e-9
+
+
+def test_edge_shoulder_axis(geo, c64):
+    q_prev = np.array([0.5, 0.1, 0.2])
+    p = np.array([geo.L2 * math.cos(0.5), geo.L2 * math.sin(0.5), geo.L1])  # X = Z = 0
+    st, q = c64.ik(p, q_prev, 0)
+    assert st == -2 and np.array_equal(q, q_prev)
+
+
+def test_edge_base_axis_keeps_previous_q1(geo, c64):
+    q_prev = np.array([1.234, -0.5, 0.5])
+    p = np.array([0.0, 0.0, 1.3])
+    st, q = c64.ik(p, q_prev, 0)
+    assert st >= 0 and st & 2
+    assert q[0] == q_prev[0]
+    assert np.linalg.norm(fk_eq10(geo, geo.q_to_t(q)) - p) < 1e-9
+
+
+def test_edge_limits_flag(geo, c64):
+    """Elbow down with t2 = +150 deg lies beyond the A3 limit (t2 <= 127 deg)."""
+    q_true = geo.t_to_q([0.2, 0.1, math.radians(150)])
+    p = fk_eq10(geo, geo.q_to_t(q_true))
+    st, q = c64.ik(p, q_true, 1)
+    assert st >= 0 and st & 4
+    assert np.linalg.norm(fk_eq10(geo, geo.q_to_t(q)) - p) < 1e-9
+
+
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
+def test_edge_non_finite_input(c64, bad):
+    q_prev = np.array([0.1, 0.2, 0.3])
+    st, q = c64.ik(np.array([bad, 0.2, 1.0]), q_prev, 0)
+    assert st == -5 and np.array_equal(q, q_prev)

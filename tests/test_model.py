@@ -1,0 +1,138 @@
+"""Model files: the built-in KR 6, and every validation error naming file, field, reason."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from kr6gen.fields import ModelError
+from kr6gen.inertia import central_from_pseudo
+from kr6gen.model import builtin_model_path, load_model, parse_model
+
+BUILTIN = builtin_model_path().read_text()
+
+
+def test_builtin_holds_eq2_and_errata_defaults(model):
+    assert [f.text for f in model.chain] == ["Rz(q1)", "Tz(L1)", "Tx(L2)", "Rx(pi/2)",
+                                             "Rz(pi/2)", "Rz(q2)", "Tx(L3)", "Rz(-pi/2)",
+                                             "Rz(q3)", "Tx(L4)"]
+    assert model.lengths == {"L1": 0.675, "L2": 0.260, "L3": 0.680,
+                             "L4": math.hypot(0.670, 0.035)}
+    assert model.gravity == (0.0, 0.0, -9.81)
+    # KUKA ranges A1 +-185, A2 -155..35, A3 -130..154 deg mapped to eq. (2) angles
+    for j, (lo, hi) in zip(model.joints, [(-185, 185), (-155, 35), (-130, 154)]):
+        a = sorted([(j.lower - j.kuka_offset) / j.kuka_sign, (j.upper - j.kuka_offset) / j.kuka_sign])
+        assert np.allclose(np.degrees(a), [lo, hi], atol=1e-12)
+    assert model.payload.mass == 16.0
+    # every number carries its source
+    assert all(model.length_sources.values())
+    assert all(link.source for link in model.links) and model.payload.source
+
+
+def test_link2_from_tables_1_2(model):
+    """ERRATA section 4: Table 1 read with products +integral(xy dm) gives central
+    principal moments 0.852, 8.955, 9.053 kg m^2."""
+    m, c, Ic = central_from_pseudo(model.links[1].J)
+    assert m == pytest.approx(38.767, rel=1e-15)
+    assert np.allclose(np.linalg.eigvalsh(Ic), [0.852, 8.955, 9.053], atol=6e-4)
+    # the centroid is 0.2 m from the A2 axis point along the arm, 0.3661 m along the axis
+    assert np.allclose(c, [0.2, 0.0, 0.3661], atol=1e-12)
+
+
+def _mutate(old: str, new: str) -> str:
+    assert old in BUILTIN, old
+    return BUILTIN.replace(old, new, 1)
+
+
+TABLE3 = """[[links]]
+name = "link 2 as the paper's Table 3"
+form = "pseudo"
+frame = "joint"
+J = [[2.295, 4.062, 7.170, 0.0], [4.062, 53.840, 22.715, 7.753],
+     [7.170, 22.715, 1.111, 14.195], [0.0, 7.753, 14.195, 38.767]]
+source = "paper Table 3"
+"""
+
+
+def _replace_link2(block: str) -> str:
+    start = BUILTIN.index('[[links]]\nname = "link 2')
+    end = BUILTIN.index("[[links]]", start + 5)
+    return BUILTIN[:start] + block + "\n" + BUILTIN[end:]
+
+
+BAD = [
+    ("syntax", BUILTIN + "\n[[joints]\n", "(syntax)", "TOML syntax error"),
+    ("unknown key", _mutate('[robot]\n', '[robot]\ncolour = "orange"\n'), "robot.colour",
+     "unknown key"),
+    ("missing key", _mutate('upper_deg = 185.0\n', ''), "joints[0].upper_deg", "missing"),
+    ("wrong type", _mutate('L1 = { value = 0.675,', 'L1 = { value = "0.675",'),
+     "lengths.L1.value", "expected a number"),
+    ("non-finite", _mutate('L3 = { value = 0.680,', 'L3 = { value = inf,'), "lengths.L3.value",
+     "finite"),
+    ("nan", _mutate('vector = [0.0, 0.0, -9.81]', 'vector = [0.0, nan, -9.81]'),
+     "gravity.vector[1]", "finite"),
+    ("length <= 0", _mutate('L2 = { value = 0.260,', 'L2 = { value = -0.26,'),
+     "lengths.L2.value", "> 0"),
+    ("limits", _mutate('lower_deg = -125.0', 'lower_deg = 70.0'), "joints[1].lower_deg",
+     "below upper"),
+    ("factor", _mutate('"Tx(L3)"', '"Sx(L3)"'), "chain.factors[6]", "grammar"),
+    ("unknown length", _mutate('"Tx(L3)"', '"Tx(L9)"'), "chain.factors[6]", "neither"),
+    ("joint order", _mutate('"Rz(q2)", "Tx(L3)",\n           "Rz(-pi/2)", "Rz(q3)"',
+                            '"Rz(q3)", "Tx(L3)",\n           "Rz(-pi/2)", "Rz(q2)"'),
+     "chain.factors", "q1..qn in order"),
+    ("joint about x", _mutate('"Rz(q2)"', '"Rx(q2)"'), "chain.factors[5]", "z axis"),
+    ("mass", _mutate('mass = 25.0', 'mass = 0.0'), "links[2].mass", "> 0"),
+    ("not PD", _mutate('xx = 0.08, yy = 0.975', 'xx = -0.08, yy = 0.975'), "links[2].inertia",
+     "positive definite"),
+    ("triangle", _mutate('xx = 0.08, yy = 0.975, zz = 0.975', 'xx = 0.08, yy = 0.975, zz = 2.5'),
+     "links[2].inertia", "triangle inequality"),
+    ("table 3", _replace_link2(TABLE3), "links[1].J", "not positive definite"),
+    ("products as tensor", _mutate('products = "integral"', 'products = "tensor"'),
+     "links[1].inertia_about_origin", "positive definite"),
+    ("axes", _mutate('axes = [[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]]',
+                     'axes = [[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]]'),
+     "links[1].axes", "right-handed"),
+    ("prefix", _mutate('prefix = "kr6"', 'prefix = "KR-6"'), "robot.prefix", "identifier"),
+]
+
+
+@pytest.mark.parametrize("label,text,fld,reason", BAD, ids=[b[0] for b in BAD])
+def test_validation_names_file_field_reason(label, text, fld, reason):
+    with pytest.raises(ModelError) as e:
+        parse_model(text, "bad.toml")
+    assert e.value.path == "bad.toml"
+    assert e.value.field == fld
+    assert reason in e.value.reason
+    assert str(e.value).startswith(f"bad.toml: {fld}: ")
+
+
+def test_table3_message_says_why():
+    with pytest.raises(ModelError) as e:
+        parse_model(_replace_link2(TABLE3), "t3.toml")
+    msg = e.value.reason
+    # eigenvalues -11.9, 3.8, 35.8, 68.3 (ERRATA section 4)
+    assert "-11.9" in msg and "kinetic energy" in msg and "Table 3" in msg
+
+
+def test_cli_bad_model_exits_nonzero_and_writes_nothing(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(_mutate('L2 = { value = 0.260,', 'L2 = { value = 0.0,'))
+    out = tmp_path / "gen"
+    out.mkdir()
+    (out / "keep.txt").write_text("previous generation")
+    r = subprocess.run([sys.executable, "-m", "kr6gen", "generate", "--model", str(bad),
+                        "--out", str(out)], capture_output=True, text=True)
+    assert r.returncode == 2
+    assert f"{bad}: lengths.L2.value: must be > 0" in r.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["keep.txt"]
+    assert (out / "keep.txt").read_text() == "previous generation"
+
+
+def test_missing_file():
+    with pytest.raises(ModelError) as e:
+        load_model("/nonexistent/robot.toml")
+    assert e.value.field == "(file)"
