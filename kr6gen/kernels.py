@@ -31,6 +31,7 @@ class Arg:
     out: bool = False
     ctype: str = "real"  # "real" or "int"
     pointer: bool = True
+    unit: str = ""  # of the values, for the accuracy statements
 
 
 @dataclass
@@ -105,16 +106,17 @@ def kinematics_kernels(model: Model, ch: Chain) -> list[Kernel]:
                ["T = 0A_3, the end (wrist-centre) frame in the base frame, eq. (2).",
                 "Only the top 3 rows are written: T[0..11] = [R | p] row-major;",
                 "the last row of a homogeneous matrix is always [0 0 0 1]."],
-               [Q_ARG, Arg("T", 12, "[R | p], 3x4 row-major (R unitless, p in m)", out=True)],
+               [Q_ARG, Arg("T", 12, "[R | p], 3x4 row-major (R unitless, p in m)", out=True,
+                    unit="(1 for R, m for p)")],
                **expr_spec(ch, "T", tflat)),
         Kernel("fk_position", "kinematics", "forward kinematics: wrist-centre position",
                ["p = position of the end frame in the base frame [m] (eq. 2 = eq. 10)."],
-               [Q_ARG, Arg("p", 3, "x, y, z in the base frame [m]", out=True)],
+               [Q_ARG, Arg("p", 3, "x, y, z in the base frame [m]", out=True, unit="m")],
                **expr_spec(ch, "p", list(p))),
         Kernel("jacobian", "kinematics", "position Jacobian dp/dq (eq. 8)",
                ["J[3*i + k] = d p_i / d q_k, 3x3 row-major [m/rad].",
                 "det J = -L3 L4 r sin t2: singular when stretched or folded and on the base axis."],
-               [Q_ARG, Arg("J", 9, "3x3 row-major [m/rad]", out=True)],
+               [Q_ARG, Arg("J", 9, "3x3 row-major [m/rad]", out=True, unit="m/rad")],
                **expr_spec(ch, "J", jflat)),
     ]
 
@@ -224,25 +226,26 @@ def dynamics_kernels(model: Model, ch: Chain, dyn) -> list[Kernel]:
         Kernel("mass_matrix", "dynamics", "inertia matrix D(q) (eq. 17)",
                ["D_ik = sum_{j >= max(i,k)} Tr(U_jk J_j U_ji^T); symmetric positive definite.",
                 "D[3*i + k], row-major [kg m^2]."],
-               [Q_ARG, Arg("D", 9, "3x3 row-major [kg m^2]", out=True)],
+               [Q_ARG, Arg("D", 9, "3x3 row-major [kg m^2]", out=True, unit="kg m^2")],
                **expr_spec(ch, "D", [D[i, k] for i in range(n) for k in range(n)])),
         Kernel("coriolis_matrices", "dynamics", "Coriolis and centrifugal matrices H_i(q) (eq. 18)",
                ["h_ikm = sum_{j >= max(i,k,m)} Tr(U_jkm J_j U_ji^T); H[9*i + 3*k + m] = h_ikm.",
                 "Each H_i is symmetric; h_i = qd^T H_i qd [kg m^2]."],
-               [Q_ARG, Arg("H", 27, "H_1, H_2, H_3, each 3x3 row-major [kg m^2]", out=True)],
+               [Q_ARG, Arg("H", 27, "H_1, H_2, H_3, each 3x3 row-major [kg m^2]", out=True,
+                   unit="kg m^2")],
                **expr_spec(ch, "H", [H[i][k, m] for i in range(n) for k in range(n)
                                      for m in range(n)])),
         Kernel("coriolis", "dynamics", "Coriolis and centrifugal torques h(q, qd) (eq. 18)",
                ["h_i = qd^T H_i qd [N m]."],
-               [Q_ARG, QD, Arg("h", 3, "torques [N m]", out=True)],
+               [Q_ARG, QD, Arg("h", 3, "torques [N m]", out=True, unit="N m")],
                **expr_spec(ch, "h", list(h), extra_names=extra)),
         Kernel("gravity", "dynamics", "gravity torques c(q) (eq. 19)",
                ["c_i = sum_{j >= i} -m_j g U_ji rbar_j [N m], g from the model file."],
-               [Q_ARG, Arg("c", 3, "torques [N m]", out=True)],
+               [Q_ARG, Arg("c", 3, "torques [N m]", out=True, unit="N m")],
                **expr_spec(ch, "c", list(c))),
         Kernel("inverse_dynamics", "dynamics", "inverse dynamics tau = D qdd + h + c (eq. 14)",
                ["Joint torques that produce qdd at (q, qd) [N m]."],
-               [Q_ARG, QD, QDD, Arg("tau", 3, "torques [N m]", out=True)],
+               [Q_ARG, QD, QDD, Arg("tau", 3, "torques [N m]", out=True, unit="N m")],
                **expr_spec(ch, "tau", list(tau_expr), extra_names=extra)),
         Kernel("forward_dynamics", "dynamics", "forward dynamics qdd = D^-1 (tau - h - c)",
                ["Closed-form 3x3 L diag(d) L^T solve of D qdd = tau - h - c.",
@@ -264,7 +267,7 @@ def dynamics_kernels(model: Model, ch: Chain, dyn) -> list[Kernel]:
                consts={"SIGMA_D": ns.sigma_damping, "LAMBDA_MAX": ns.lambda_max}),
         Kernel("energy", "dynamics", "kinetic and potential energy",
                ["E[0] = K = 1/2 qd^T D qd, E[1] = P = -sum_j m_j g 0A_j rbar_j [J]."],
-               [Q_ARG, QD, Arg("E", 2, "kinetic, potential energy [J]", out=True)],
+               [Q_ARG, QD, Arg("E", 2, "kinetic, potential energy [J]", out=True, unit="J")],
                **expr_spec(ch, "E", [K, dyn.potential], extra_names=extra)),
     ]
 

@@ -84,6 +84,32 @@ def ops_text(k: Kernel, template_c: str | None) -> str:
     return f"{extra} in the template"
 
 
+def domain_box(model) -> dict[str, tuple[float, float]]:
+    """The declared domain: joint limits, speed and acceleration limits."""
+    box = {}
+    for i, j in enumerate(model.joints):
+        box[f"q[{i}]"] = (j.lower, j.upper)
+        box[f"qd[{i}]"] = (-j.max_speed, j.max_speed)
+        box[f"qdd[{i}]"] = (-j.max_accel, j.max_accel)
+    return box
+
+
+def accuracy_text(k: Kernel, ks: KernelSet, v: FloatVariant) -> str | None:
+    """A sound bound on |output - exact| over the declared domain (expression kernels)."""
+    from ..verify.bounds import domain_bounds
+
+    if k.block is None:
+        return None
+    split = {f"q[{i}]": 8 for i in range(ks.model.n)}
+    b = domain_bounds(k.block, v, domain_box(ks.model), split)
+    out = next(a for a in k.args if a.out)
+    return (f"|{out.name}[i] - exact| <= {max(b.values()):.2g} {out.unit} for every q within the joint "
+            f"limits{', |qd| within the speed limits' if any(a.name == 'qd' for a in k.args) else ''}"
+            f"{', |qdd| within the acceleration limits' if any(a.name == 'qdd' for a in k.args) else ''}"
+            " (running error analysis over the domain; libm within "
+            f"{v.libm_ulps:g} ulp)")
+
+
 def kernel_context(k: Kernel, ks: KernelSet, v: FloatVariant) -> dict:
     prefix = ks.model.prefix + "_"
     ret = "int" if k.returns_status else "void"
@@ -104,6 +130,7 @@ def kernel_context(k: Kernel, ks: KernelSet, v: FloatVariant) -> dict:
         "args": [{"name": a.name, "doc": a.doc, "out": a.out, "size": a.size} for a in k.args],
         "statuses": [f"{ks.model.prefix.upper()}_{s}" for s in k.statuses],
         "ops": k.ops.text(),  # replaced for procedural kernels in render()
+        "accuracy": accuracy_text(k, ks, v),
         "body": block_lines(k.block, v) if k.block else [],
         "blocks": {n: block_lines(b, v) for n, b in sorted(k.blocks.items())},
         "c": consts,

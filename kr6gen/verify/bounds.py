@@ -102,3 +102,104 @@ class Evaluator:
 def evaluate_block(b: Block, variant: FloatVariant, inputs: dict[str, np.ndarray], dtype=None):
     ev = Evaluator(variant, inputs, dtype or variant.np_dtype)
     return ev.block(b)
+
+
+# ---------------------------------------------------------------------------
+# Domain-wide bounds: the same recurrences with every |value| replaced by an
+# upper bound of |value| over a box of inputs (interval arithmetic).  The
+# error recurrences are monotone in the magnitudes, so this bounds the error
+# everywhere in the box: it is what the headers state.
+
+
+def _sin_range(lo: float, hi: float) -> tuple[float, float]:
+    import math
+
+    if hi - lo >= 2 * math.pi:
+        return -1.0, 1.0
+    vals = [math.sin(lo), math.sin(hi)]
+    k = math.ceil((lo - math.pi / 2) / math.pi)
+    while math.pi / 2 + k * math.pi <= hi:
+        vals.append(1.0 if k % 2 == 0 else -1.0)
+        k += 1
+    return min(vals), max(vals)
+
+
+class IntervalBound:
+    """(lo, hi, err) per node over a box of inputs."""
+
+    def __init__(self, variant: FloatVariant, box: dict[str, tuple[float, float]]):
+        self.v, self.u, self.k = variant, variant.u, variant.libm_ulps
+        self.env = {name: (lo, hi, 0.0) for name, (lo, hi) in box.items()}
+
+    def node(self, n: Node):
+        import math
+
+        kind, u = n[0], self.u
+        if kind == "var":
+            return self.env[n[1]]
+        if kind == "const":
+            # the printed double is itself the rounding of an exact rational
+            # coefficient: charge u_f64 |c| unless it is an integer
+            c = self.v.round(n[1])
+            e = abs(c - n[1]) + (0.0 if float(n[1]).is_integer() else 2.0**-53 * abs(n[1]))
+            return c, c, e
+        if kind == "neg":
+            lo, hi, e = self.node(n[1])
+            return -hi, -lo, e
+        if kind == "call":
+            f = n[1]
+            lo, hi, e = self.node(n[2])
+            if f in ("sin", "cos"):
+                shift = 0.0 if f == "sin" else math.pi / 2
+                a, b = _sin_range(lo - e + shift, hi + e + shift)
+                return a, b, e + self.k * u
+            if f == "sqrt":
+                if lo - e < 0:
+                    raise ValueError("sqrt of a possibly negative interval")
+                a, b = math.sqrt(lo), math.sqrt(hi)
+                prop = e / (math.sqrt(lo - e) + math.sqrt(lo)) if lo > e else math.sqrt(e)
+                return a, b, prop + u * b
+            raise ValueError(f"no interval model for {f}")
+        (al, ah, ea), (bl, bh, eb) = self.node(n[1]), self.node(n[2])
+        A, B = max(abs(al), abs(ah)), max(abs(bl), abs(bh))
+        if kind in ("add", "sub"):
+            lo, hi = (al + bl, ah + bh) if kind == "add" else (al - bh, ah - bl)
+            prop = ea + eb
+        elif kind == "mul":
+            p = [al * bl, al * bh, ah * bl, ah * bh]
+            lo, hi = min(p), max(p)
+            prop = A * eb + B * ea + ea * eb
+        else:
+            if bl - eb <= 0 <= bh + eb:
+                raise ValueError("division by an interval that may contain 0")
+            p = [al / bl, al / bh, ah / bl, ah / bh]
+            lo, hi = min(p), max(p)
+            bmin = min(abs(bl), abs(bh))
+            prop = (A * eb + B * ea) / (bmin * (bmin - eb))
+        M = max(abs(lo), abs(hi))
+        return lo, hi, prop + u * (M + prop)
+
+    def block(self, b: Block) -> dict[str, tuple[float, float, float]]:
+        for name, n in b.temps:
+            self.env[name] = self.node(n)
+        return {t: self.node(n) for t, n in b.outputs}
+
+
+def domain_bounds(b: Block, variant: FloatVariant, box: dict[str, tuple[float, float]],
+                  split: dict[str, int]) -> dict[str, float]:
+    """Sound error bound of every output over the box, the box's `split` inputs cut
+    into equal pieces (a finer cut tightens the interval magnitudes)."""
+    import itertools
+
+    import numpy as np
+
+    names = [n for n in split if split[n] > 1]
+    edges = {n: np.linspace(box[n][0], box[n][1], split[n] + 1) for n in names}
+    worst: dict[str, float] = {}
+    for idx in itertools.product(*[range(split[n]) for n in names]):
+        sub = dict(box)
+        for n, i in zip(names, idx):
+            sub[n] = (float(edges[n][i]), float(edges[n][i + 1]))
+        for t, (_, _, e) in IntervalBound(variant, sub).block(b).items():
+            worst[t] = max(worst.get(t, 0.0), e)
+    return worst

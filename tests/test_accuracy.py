@@ -1,0 +1,54 @@
+"""The accuracy bounds the headers state hold, and are not vacuous.
+
+Each header states, per expression kernel and variant, a bound on
+|output - exact| over the whole declared domain (interval running error
+analysis, kr6gen.verify.bounds.domain_bounds). Measured: the compiled kernel
+against the CasADi interpreter in double, whose own error is at most its
+sample-wise running bound B_I; so |C - I| <= stated + B_I must hold."""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+
+from kr6gen.codegen.ir import build_block
+from kr6gen.codegen.render import domain_box
+from kr6gen.codegen.variants import F64, VARIANTS
+from kr6gen.verify.bounds import domain_bounds, evaluate_block
+from kr6gen.verify.check import domain_inputs, expr_inputs
+from kr6gen.verify.interp import block_function, call
+
+from conftest import GENERATED
+
+
+@pytest.mark.parametrize("variant", list(VARIANTS))
+def test_stated_domain_bounds_hold(ks, compiled, variant):
+    from kr6gen.verify.check import CKernels
+
+    v = VARIANTS[variant]
+    lib, ffi = compiled[variant]
+    ck = CKernels(lib, ffi, v, "kr6")
+    header = (GENERATED / variant / "kr6.h").read_text()
+    split = {f"q[{i}]": 8 for i in range(3)}
+    for k in ks.kernels:
+        if k.block is None:
+            continue
+        stated = max(domain_bounds(k.block, v, domain_box(ks.model), split).values())
+        out = next(a for a in k.args if a.out)
+        assert f"|{out.name}[i] - exact| <= {stated:.2g}" in header
+        ins = [v.np_dtype(a).astype(float) for a in domain_inputs(ks, k, 400)]
+        got = ck.expr(k, ins)
+        outs, names, pro = k.spec
+        plain = build_block(outs, names, prologue=pro, cse=False)
+        ref = call(block_function(k.name, plain, dict(expr_inputs(k)), out.name, out.size), *ins)
+        env = {f"{n}[{i}]": a[:, i] for (n, size), a in zip(expr_inputs(k), ins)
+               for i in range(size)}
+        bi = evaluate_block(plain, F64, env)
+        b_i = max(float(np.max(e)) for _, e in bi.values())
+        err = float(np.abs(got - ref).max())
+        assert err <= stated + 1.01 * b_i, (k.name, err, stated)
+        if variant == "f32":
+            # not vacuous: the measured error reaches a visible part of the bound
+            assert err >= stated / 100, (k.name, err, stated)
