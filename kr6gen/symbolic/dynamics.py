@@ -42,11 +42,12 @@ class Dynamics:
     def pseudo(self) -> list[np.ndarray]:
         """J_j (numeric 4x4) of every link in its Fu link frame, payload included."""
         model = self.ch.model
+        numeric = self.ch if self.ch.numeric else Chain(model, numeric=True)
         out = []
         for j, link in enumerate(model.links, start=1):
             J = link.J
             if link.frame == "joint":
-                T = np.array(self.ch.joint_frame_to_link(j).evalf(17), dtype=float)
+                T = np.array(numeric.joint_frame_to_link(j).evalf(17), dtype=float)
                 J = T @ J @ T.T
             out.append(J)
         if model.payload is not None:
