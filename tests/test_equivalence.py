@@ -16,8 +16,7 @@ def test_every_kernel_matches_the_interpreter(ks, compiled, variant):
     lib, ffi = compiled[variant]
     rows = check_all(ks, VARIANTS[variant], lib, ffi, n=300)
     names = {r.kernel for r in rows}
-    expected = {k.name for k in ks.kernels} - {"forward_dynamics", "joint_velocity"}
-    assert expected <= names
+    assert {k.name for k in ks.kernels} == names
     bad = [r for r in rows if not r.ok]
     assert not bad, bad
     # the bounds are not vacuous: every expression kernel's error uses a visible

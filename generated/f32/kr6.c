@@ -65,28 +65,39 @@ static int kr6_ldl3_(const float A[6], const float b[3], float x[3])
     return 0;
 }
 
-/* x = J^T (J J^T + lambda^2 I)^-1 v: J^-1 v when J is regular, damped least
- * squares near a singularity. sigma = 2 |det J| / |J|_F^2 is a lower bound on
- * the smallest singular value of J; below sigma_d, lambda^2 grows to
- * weight * lambda_max^2 as sigma falls to 0 (weight in [0, 1]). A floor of
- * 16 u |J|_F^2 on lambda^2 keeps the system positive definite in rounding.
- * Returns 1 if damped, else 0. */
+/* x = J^-1 v when J is regular (adjugate over determinant), damped least
+ * squares x = J^T (J J^T + lambda^2 I)^-1 v near a singularity.
+ * sigma = 2 |det J| / |J|_F^2 is a lower bound on the smallest singular value
+ * of J; below sigma_d, lambda^2 grows to weight * lambda_max^2 as sigma falls
+ * to 0 (weight in [0, 1]). A floor of 16 u |J|_F^2 on lambda^2 keeps the
+ * damped system positive definite in rounding. Returns 1 if damped, else 0. */
 static int kr6_dls_(const float J[9], const float v[3], float sigma_d,
                   float lambda_max, float weight, float x[3])
 {
-    float A[6], y[3], fro2, det, sigma, lam2, r;
-    int damped = 0;
+    float A[6], y[3], C[9], fro2, det, sigma, lam2, r;
     fro2 = J[0] * J[0] + J[1] * J[1] + J[2] * J[2] + J[3] * J[3] + J[4] * J[4]
          + J[5] * J[5] + J[6] * J[6] + J[7] * J[7] + J[8] * J[8];
-    det = J[0] * (J[4] * J[8] - J[5] * J[7]) - J[1] * (J[3] * J[8] - J[5] * J[6])
-        + J[2] * (J[3] * J[7] - J[4] * J[6]);
+    /* adjugate: C = adj(J), so J C = det(J) I */
+    C[0] = J[4] * J[8] - J[5] * J[7];
+    C[1] = J[2] * J[7] - J[1] * J[8];
+    C[2] = J[1] * J[5] - J[2] * J[4];
+    C[3] = J[5] * J[6] - J[3] * J[8];
+    C[4] = J[0] * J[8] - J[2] * J[6];
+    C[5] = J[2] * J[3] - J[0] * J[5];
+    C[6] = J[3] * J[7] - J[4] * J[6];
+    C[7] = J[1] * J[6] - J[0] * J[7];
+    C[8] = J[0] * J[4] - J[1] * J[3];
+    det = J[0] * C[0] + J[1] * C[3] + J[2] * C[6];
     sigma = fro2 > 0.0F ? 2.0F * fabsf(det) / fro2 : 0.0F;
-    lam2 = 9.53674316e-07F * fro2;
-    if (sigma < sigma_d) {
-        r = sigma / sigma_d;
-        lam2 += weight * lambda_max * lambda_max * (1.0F - r * r);
-        damped = 1;
+    if (sigma >= sigma_d) {
+        r = 1.0F / det;
+        x[0] = (C[0] * v[0] + C[1] * v[1] + C[2] * v[2]) * r;
+        x[1] = (C[3] * v[0] + C[4] * v[1] + C[5] * v[2]) * r;
+        x[2] = (C[6] * v[0] + C[7] * v[1] + C[8] * v[2]) * r;
+        return 0;
     }
+    r = sigma / sigma_d;
+    lam2 = 9.53674316e-07F * fro2 + weight * lambda_max * lambda_max * (1.0F - r * r);
     A[0] = J[0] * J[0] + J[1] * J[1] + J[2] * J[2] + lam2;
     A[1] = J[3] * J[0] + J[4] * J[1] + J[5] * J[2];
     A[2] = J[3] * J[3] + J[4] * J[4] + J[5] * J[5] + lam2;
@@ -100,7 +111,7 @@ static int kr6_dls_(const float J[9], const float v[3], float sigma_d,
     x[0] = J[0] * y[0] + J[3] * y[1] + J[6] * y[2];
     x[1] = J[1] * y[0] + J[4] * y[1] + J[7] * y[2];
     x[2] = J[2] * y[0] + J[5] * y[1] + J[8] * y[2];
-    return damped;
+    return 1;
 }
 
 /* forward kinematics: pose of the end frame; 16 mul, 8 add, 0 div, 3 cos, 3 sin (30 ops) */

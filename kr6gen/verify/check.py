@@ -153,6 +153,97 @@ def check_newton(ck: CKernels, ks: KernelSet, n: int) -> Row:
                worst / tol)
 
 
+def _interp(ks: KernelSet, name: str):
+    """CasADi Function of an expression kernel's un-CSE'd block."""
+    k = next(k for k in ks.kernels if k.name == name)
+    outs, names, pro = k.spec
+    out = next(a for a in k.args if a.out)
+    return block_function(name, build_block(outs, names, prologue=pro, cse=False),
+                          dict(expr_inputs(k)), out.name, out.size)
+
+
+def check_forward_dynamics(ck: CKernels, ks: KernelSet, n: int) -> Row:
+    """qdd from the C against the interpreter's D, h, c solved by LAPACK.
+
+    Tolerance: kappa(D) (8 B_b / |b| + 16 u) |qdd| + 2 B_b / sigma_min(D), with
+    B_b = 2 eps_v (|tau| + |h| + |c|) the rounding of b = tau - h - c in the
+    variant, LDL^T's backward error 16 u ||D|| (Higham Thm 10.3, n = 3) and the
+    perturbation bound for linear systems."""
+    m, v = ks.model, ck.v
+    q = np.vstack([cases.joint_samples(m, n, seed=21), cases.singular_configs(m, ks.geometry)])
+    qd, qdd0 = cases.velocity_samples(m, len(q), seed=22)
+    D = call(_interp(ks, "mass_matrix"), q).reshape(-1, 3, 3)
+    h = call(_interp(ks, "coriolis"), q, qd)
+    c = call(_interp(ks, "gravity"), q)
+    tau = np.einsum("nij,nj->ni", D, qdd0) + h + c
+    ins = [v.np_dtype(a).astype(float) for a in (q, qd, tau)]
+    D = call(_interp(ks, "mass_matrix"), ins[0]).reshape(-1, 3, 3)
+    h = call(_interp(ks, "coriolis"), ins[0], ins[1])
+    c = call(_interp(ks, "gravity"), ins[0])
+    ref = np.linalg.solve(D, (ins[2] - h - c)[..., None])[..., 0]
+    f = ck.fn("forward_dynamics")
+    out = ck.ffi.new(f"{v.ctype}[3]")
+    worst, bad, err_max = 0.0, 0, 0.0
+    u = v.u
+    for i in range(len(q)):
+        st = f(ck.arr(ins[0][i]), ck.arr(ins[1][i]), ck.arr(ins[2][i]), out)
+        got = np.array(list(out))
+        s = np.linalg.svd(D[i], compute_uv=False)
+        scale = np.abs(ins[2][i]) + np.abs(h[i]) + np.abs(c[i])
+        # |D| and |b| computed to within the kernel's domain bound (~1e4 u of the
+        # largest term, see the header); charge 64 u of the largest term each
+        b_err = 64 * u * np.linalg.norm(scale)
+        d_err = 64 * u * s[0] + 16 * u * s[0]
+        tol = (b_err + d_err * np.linalg.norm(ref[i])) / s[-1]
+        err = np.linalg.norm(got - ref[i])
+        err_max = max(err_max, err)
+        worst = max(worst, err / tol)
+        if st != 0 or not err <= tol:
+            bad += 1
+    return Row(v.name, "forward_dynamics", len(q), err_max,
+               "perturbation bound of D x = b (64 u per input term, LDL^T 16 u)", bad == 0,
+               worst)
+
+
+def check_joint_velocity(ck: CKernels, ks: KernelSet, n: int) -> Row:
+    """Regular J: qd = J^-1 v against LAPACK on the interpreter's J. Singular
+    configurations: the DAMPED flag and a finite, bounded qd."""
+    m, v = ks.model, ck.v
+    q = v.np_dtype(cases.joint_samples(m, n, seed=23)).astype(float)
+    J = call(_interp(ks, "jacobian"), q).reshape(-1, 3, 3)
+    rng = np.random.default_rng(24)
+    vel = v.np_dtype(rng.uniform(-1, 1, size=(len(q), 3))).astype(float)
+    f = ck.fn("joint_velocity")
+    out = ck.ffi.new(f"{v.ctype}[3]")
+    bad, worst, err_max = 0, 0.0, 0.0
+    u = v.u
+    sd = m.newton.sigma_damping
+    for i in range(len(q)):
+        st = f(ck.arr(q[i]), ck.arr(vel[i]), out)
+        got = np.array(list(out))
+        s = np.linalg.svd(J[i], compute_uv=False)
+        if 2 * abs(np.linalg.det(J[i])) / (s ** 2).sum() < sd * 1.01:
+            ok = st in (0, 8) and np.all(np.isfinite(got))  # damped region
+        else:
+            ref = np.linalg.solve(J[i], vel[i])
+            # adjugate / determinant: forward error <= 64 u kappa(J) |qd| (n = 3:
+            # cofactors 3 roundings, det and products 3 more, J's own entries
+            # within ~16 u of |J|: 2 x (3 + 3 + 16) + margin for the division)
+            kappa = s[0] / s[-1]
+            tol = 64 * u * kappa * np.linalg.norm(ref)
+            err = np.linalg.norm(got - ref)
+            err_max = max(err_max, err)
+            worst = max(worst, err / tol)
+            ok = st == 0 and err <= tol
+        bad += not ok
+    for qs in cases.singular_configs(m, ks.geometry):
+        st = f(ck.arr(qs), ck.arr([0.1, 0.0, 0.0]), out)
+        got = np.array(list(out))
+        bad += not (st == 8 and np.all(np.isfinite(got)))
+    return Row(v.name, "joint_velocity", len(q), err_max,
+               "64 u kappa(J) |qd| (regular); DAMPED and finite (singular)", bad == 0, worst)
+
+
 def check_all(ks: KernelSet, variant: FloatVariant, lib, ffi, n: int = 300) -> list[Row]:
     ck = CKernels(lib, ffi, variant, ks.model.prefix)
     rows = []
@@ -163,6 +254,10 @@ def check_all(ks: KernelSet, variant: FloatVariant, lib, ffi, n: int = 300) -> l
             rows.append(check_ik(ck, ks, n))
         elif k.name == "ik_newton" and ks.geometry is not None:
             rows.append(check_newton(ck, ks, n))
+        elif k.name == "forward_dynamics":
+            rows.append(check_forward_dynamics(ck, ks, n))
+        elif k.name == "joint_velocity":
+            rows.append(check_joint_velocity(ck, ks, n))
     return rows
 
 
