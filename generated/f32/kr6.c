@@ -2,9 +2,14 @@
  * Robot: KUKA KR 6 (model kr6.toml, sha256 ec0d1dc55e8f4b28...).
  * Variant f32: single precision, C99. See kr6.h for the API.
  */
+#include <float.h>
 #include <math.h>
 
 #include "kr6.h"
+
+/* This variant's accuracy statements assume IEEE float (24-bit
+ * significand). A compiler whose float is narrower stops here. */
+typedef char kr6_requires_ieee_float_[(FLT_MANT_DIG == 24) ? 1 : -1];
 
 /* 1 if x is finite (not NaN, not +-Inf): NaN != NaN and Inf - Inf is NaN. */
 static int kr6_finite_(float x)

@@ -2,9 +2,14 @@
  * Robot: KUKA KR 6 (model kr6.toml, sha256 ec0d1dc55e8f4b28...).
  * Variant f64: DSP target, IEEE double, C89. See kr6.h for the API.
  */
+#include <float.h>
 #include <math.h>
 
 #include "kr6.h"
+
+/* This variant's accuracy statements assume IEEE double (53-bit
+ * significand). A compiler whose double is narrower stops here. */
+typedef char kr6_requires_ieee_double_[(DBL_MANT_DIG == 53) ? 1 : -1];
 
 /* 1 if x is finite (not NaN, not +-Inf): NaN != NaN and Inf - Inf is NaN. */
 static int kr6_finite_(double x)

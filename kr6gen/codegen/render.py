@@ -157,6 +157,7 @@ def render(ks: KernelSet, v: FloatVariant) -> dict[str, str]:
         "kernels": [kernel_context(k, ks, v) for k in ks.kernels],
         "notes": ks.notes,
         "header": f"{m.prefix}.h",
+        "mant": 53 if v.ctype == "double" else 24,
         "lit": {"zero": v.literal(0.0), "one": v.literal(1.0), "two": v.literal(2.0),
                 "half": v.literal(0.5), "two_pi": v.literal(2 * math.pi),
                 "inv_two_pi": v.literal(1 / (2 * math.pi)), "eps16": v.literal(16 * v.u),
