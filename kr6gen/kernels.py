@@ -168,13 +168,15 @@ def ik_kernels(model: Model, ch: Chain, geo: IKGeometry) -> list[Kernel]:
 
 
 def newton_kernels(model: Model, ch: Chain) -> list[Kernel]:
-    # Newton: the per-iteration block computes p(q) and J(q) together (shared CSE).
+    # Newton: p(q) every iteration, J(q) only when a step follows; the sines and
+    # cosines live in arrays sn[], cs[] that the template keeps up to date.
     p = kin.fk_position(ch)
     J = kin.jacobian(ch)
-    names = base_names(ch, "x")
-    outs = [(f"pk[{i}]", p[i]) for i in range(3)] + \
-           [(f"Jk[{i}]", J[i // 3, i % 3]) for i in range(9)]
-    pj = build_block(outs, names, prologue=trig_prologue(ch, "x"))
+    names = array_names(ch.q, "x")
+    names.update(array_names(ch.s, "sn"))
+    names.update(array_names(ch.c, "cs"))
+    pblock = build_block([(f"pk[{i}]", p[i]) for i in range(3)], names)
+    jblock = build_block([(f"Jk[{i}]", J[i // 3, i % 3]) for i in range(9)], names)
     ns = model.newton
     nconsts = {"TOL": ns.tolerance, "MAX_STEP": ns.max_step, "SIGMA_D": ns.sigma_damping,
                "LAMBDA_MAX": ns.lambda_max, "INV_F_DAMP2": 1.0 / ns.damping_residual**2}
@@ -186,6 +188,8 @@ def newton_kernels(model: Model, ch: Chain) -> list[Kernel]:
          "lambda^2 = w lambda_max^2 (1 - (sigma/sigma_d)^2), w = min(1, (|f| / f_damp)^2)",
          "(the damping fades with the residual); each joint's step is capped.",
          "Stops when |f| <= tol [m]; after max_iter iterations returns the best iterate.",
+         "sin and cos of q are computed once; after a step of at most 1/16 rad they are",
+         "rotated by the exact step (Taylor series to the 10th order, error < 1e-19).",
          "*iterations = number of steps taken."],
         [Arg("target", 3, "target wrist-centre position [m]"),
          Arg("q_init", 3, "initial joint angles [rad]"),
@@ -194,7 +198,7 @@ def newton_kernels(model: Model, ch: Chain) -> list[Kernel]:
          Arg("q", 3, "joint angles [rad]", out=True),
          Arg("iterations", 1, "steps taken", out=True, ctype="int")],
         returns_status=True, statuses=["OK", "E_NOT_CONVERGED", "E_INPUT"],
-        template="ik_newton.c.j2", blocks={"pj": pj},
+        template="ik_newton.c.j2", blocks={"p": pblock, "J": jblock},
         consts=nconsts, ints={"MAX_ITER_DEFAULT": ns.max_iterations})
     return [newton]
 

@@ -26,7 +26,9 @@ static int kr6_finite3_(const float a[3])
  * lies there; sets the LIMITS flag in *status when none does. */
 static float kr6_wrap_(float a, float ref, float lo, float hi, int *status)
 {
-    a += 6.28318548F * floorf((ref - a) * 0.159154937F + 0.5F);
+    if (a - ref > 3.14159274F || ref - a > 3.14159274F) {
+        a += 6.28318548F * floorf((ref - a) * 0.159154937F + 0.5F);
+    }
     if (a > hi) {
         a -= 6.28318548F;
     } else if (a < lo) {
@@ -268,10 +270,11 @@ int kr6_ik(const float p[3], const float q_prev[3], int branch, float q[3])
     return status;
 }
 
-/* Newton inverse kinematics (eq. 7), damped near singularities; CSE'd blocks 21 mul, 10 add, 0 div, 3 cos, 3 sin (37 ops); control flow in the template: 15 arithmetic operators, 1 dls_, 1 fabs */
+/* Newton inverse kinematics (eq. 7), damped near singularities; CSE'd blocks 30 mul, 15 add, 0 div (45 ops); control flow in the template: 47 arithmetic operators, 2 cos, 1 dls_, 1 fabs, 2 sin */
 int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int max_iter, float q[3], int *iterations)
 {
-    float x[3], best[3], f[3], dq[3], pk[3], Jk[9], r2, best_r2, m, a;
+    float x[3], sn[3], cs[3], best[3], f[3], dq[3], pk[3], Jk[9];
+    float r2, best_r2, m, a, xn, d, d2, sd, cd, s0;
     int it, i, status = KR6_E_NOT_CONVERGED;
     if (!kr6_finite3_(target) || !kr6_finite3_(q_init) || !kr6_finite_(tol)) {
         q[0] = q_init[0];
@@ -282,40 +285,19 @@ int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int m
     }
     for (i = 0; i < 3; ++i) {
         x[i] = best[i] = q_init[i];
+        sn[i] = sinf(x[i]);
+        cs[i] = cosf(x[i]);
     }
     best_r2 = 1.00000002e+30F;
     for (it = 0;; ++it) {
         {
-            /* p(x) and J(x), one CSE'd block */
-            const float s1 = sinf(x[0]);
-            const float c1 = cosf(x[0]);
-            const float s2 = sinf(x[1]);
-            const float c2 = cosf(x[1]);
-            const float s3 = sinf(x[2]);
-            const float c3 = cosf(x[2]);
-            const float t0 = 0.680000007F*s2;
-            const float t1 = c2*c3;
-            const float t2 = 0.670913577F*t1;
-            const float t3 = s2*s3;
-            const float t4 = 0.670913577F*t3;
-            const float t5 = -t0 + t2 - t4 + 0.25999999F;
-            const float t6 = c1*t5;
-            const float t7 = c2*s3;
-            const float t8 = c3*s2;
-            const float t9 = 0.680000007F*c2 + 0.670913577F*t7 + 0.670913577F*t8;
-            const float t10 = 0.670913577F*t7 + 0.670913577F*t8;
-            pk[0] = t6;
-            pk[1] = s1*t5;
-            pk[2] = t9 + 0.675000012F;
-            Jk[0] = -s1*t5;
-            Jk[1] = -c1*t9;
-            Jk[2] = -c1*t10;
-            Jk[3] = t6;
-            Jk[4] = -s1*t9;
-            Jk[5] = -s1*t10;
-            Jk[6] = 0.0F;
-            Jk[7] = -t0 + t2 - t4;
-            Jk[8] = 0.670913577F*t1 - 0.670913577F*t3;
+            /* p(x) */
+            const float t0 = 0.670913577F*cs[1];
+            const float t1 = 0.670913577F*sn[1];
+            const float t2 = cs[2]*t0 - 0.680000007F*sn[1] - sn[2]*t1 + 0.25999999F;
+            pk[0] = cs[0]*t2;
+            pk[1] = sn[0]*t2;
+            pk[2] = 0.680000007F*cs[1] + cs[2]*t1 + sn[2]*t0 + 0.675000012F;
         }
         f[0] = pk[0] - target[0];
         f[1] = pk[1] - target[1];
@@ -334,6 +316,28 @@ int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int m
         if (it >= max_iter) {
             break;
         }
+        {
+            /* J(x) */
+            const float t0 = 0.680000007F*sn[1];
+            const float t1 = cs[1]*cs[2];
+            const float t2 = 0.670913577F*t1;
+            const float t3 = sn[1]*sn[2];
+            const float t4 = 0.670913577F*t3;
+            const float t5 = -t0 + t2 - t4 + 0.25999999F;
+            const float t6 = cs[1]*sn[2];
+            const float t7 = cs[2]*sn[1];
+            const float t8 = 0.680000007F*cs[1] + 0.670913577F*t6 + 0.670913577F*t7;
+            const float t9 = 0.670913577F*t6 + 0.670913577F*t7;
+            Jk[0] = -sn[0]*t5;
+            Jk[1] = -cs[0]*t8;
+            Jk[2] = -cs[0]*t9;
+            Jk[3] = cs[0]*t5;
+            Jk[4] = -sn[0]*t8;
+            Jk[5] = -sn[0]*t9;
+            Jk[6] = 0.0F;
+            Jk[7] = -t0 + t2 - t4;
+            Jk[8] = 0.670913577F*t1 - 0.670913577F*t3;
+        }
         /* Levenberg-Marquardt weighting: the damping fades as |f|^2 below
          * F_DAMP, so reachable near-singular targets still converge fast */
         a = r2 * 1000000.0F;
@@ -349,7 +353,21 @@ int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int m
         }
         a = m > 0.34906584F ? 0.34906584F / m : 1.0F;
         for (i = 0; i < 3; ++i) {
-            x[i] -= a * dq[i];
+            xn = x[i] - a * dq[i];
+            d = xn - x[i]; /* the step actually taken: exact if |d| <= |x| (Fast2Sum) */
+            x[i] = xn;
+            if (m * a <= 0.0625F) {
+                /* rotate (sn, cs) by d: Taylor series of sin d and cos d to d^10 */
+                d2 = d * d;
+                sd = d * (1.0F - d2 * 0.166666672F * (1.0F - d2 * 0.0500000007F * (1.0F - d2 * 0.0238095243F * (1.0F - d2 * 0.013888889F))));
+                cd = 1.0F - d2 * 0.5F * (1.0F - d2 * 0.0833333358F * (1.0F - d2 * 0.0333333351F * (1.0F - d2 * 0.0178571437F)));
+                s0 = sn[i];
+                sn[i] = s0 * cd + cs[i] * sd;
+                cs[i] = cs[i] * cd - s0 * sd;
+            } else {
+                sn[i] = sinf(xn);
+                cs[i] = cosf(xn);
+            }
         }
     }
     q[0] = best[0];

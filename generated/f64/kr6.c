@@ -26,7 +26,9 @@ static int kr6_finite3_(const double a[3])
  * lies there; sets the LIMITS flag in *status when none does. */
 static double kr6_wrap_(double a, double ref, double lo, double hi, int *status)
 {
-    a += 6.2831853071795862 * floor((ref - a) * 0.15915494309189535 + 0.5);
+    if (a - ref > 3.1415926535897931 || ref - a > 3.1415926535897931) {
+        a += 6.2831853071795862 * floor((ref - a) * 0.15915494309189535 + 0.5);
+    }
     if (a > hi) {
         a -= 6.2831853071795862;
     } else if (a < lo) {
@@ -268,10 +270,11 @@ int kr6_ik(const double p[3], const double q_prev[3], int branch, double q[3])
     return status;
 }
 
-/* Newton inverse kinematics (eq. 7), damped near singularities; CSE'd blocks 21 mul, 10 add, 0 div, 3 cos, 3 sin (37 ops); control flow in the template: 15 arithmetic operators, 1 dls_, 1 fabs */
+/* Newton inverse kinematics (eq. 7), damped near singularities; CSE'd blocks 30 mul, 15 add, 0 div (45 ops); control flow in the template: 47 arithmetic operators, 2 cos, 1 dls_, 1 fabs, 2 sin */
 int kr6_ik_newton(const double target[3], const double q_init[3], double tol, int max_iter, double q[3], int *iterations)
 {
-    double x[3], best[3], f[3], dq[3], pk[3], Jk[9], r2, best_r2, m, a;
+    double x[3], sn[3], cs[3], best[3], f[3], dq[3], pk[3], Jk[9];
+    double r2, best_r2, m, a, xn, d, d2, sd, cd, s0;
     int it, i, status = KR6_E_NOT_CONVERGED;
     if (!kr6_finite3_(target) || !kr6_finite3_(q_init) || !kr6_finite_(tol)) {
         q[0] = q_init[0];
@@ -282,40 +285,19 @@ int kr6_ik_newton(const double target[3], const double q_init[3], double tol, in
     }
     for (i = 0; i < 3; ++i) {
         x[i] = best[i] = q_init[i];
+        sn[i] = sin(x[i]);
+        cs[i] = cos(x[i]);
     }
     best_r2 = 1e+30;
     for (it = 0;; ++it) {
         {
-            /* p(x) and J(x), one CSE'd block */
-            const double s1 = sin(x[0]);
-            const double c1 = cos(x[0]);
-            const double s2 = sin(x[1]);
-            const double c2 = cos(x[1]);
-            const double s3 = sin(x[2]);
-            const double c3 = cos(x[2]);
-            const double t0 = 0.68000000000000005*s2;
-            const double t1 = c2*c3;
-            const double t2 = 0.67091355627979377*t1;
-            const double t3 = s2*s3;
-            const double t4 = 0.67091355627979377*t3;
-            const double t5 = -t0 + t2 - t4 + 0.26000000000000001;
-            const double t6 = c1*t5;
-            const double t7 = c2*s3;
-            const double t8 = c3*s2;
-            const double t9 = 0.68000000000000005*c2 + 0.67091355627979377*t7 + 0.67091355627979377*t8;
-            const double t10 = 0.67091355627979377*t7 + 0.67091355627979377*t8;
-            pk[0] = t6;
-            pk[1] = s1*t5;
-            pk[2] = t9 + 0.67500000000000004;
-            Jk[0] = -s1*t5;
-            Jk[1] = -c1*t9;
-            Jk[2] = -c1*t10;
-            Jk[3] = t6;
-            Jk[4] = -s1*t9;
-            Jk[5] = -s1*t10;
-            Jk[6] = 0.0;
-            Jk[7] = -t0 + t2 - t4;
-            Jk[8] = 0.67091355627979377*t1 - 0.67091355627979377*t3;
+            /* p(x) */
+            const double t0 = 0.67091355627979377*cs[1];
+            const double t1 = 0.67091355627979377*sn[1];
+            const double t2 = cs[2]*t0 - 0.68000000000000005*sn[1] - sn[2]*t1 + 0.26000000000000001;
+            pk[0] = cs[0]*t2;
+            pk[1] = sn[0]*t2;
+            pk[2] = 0.68000000000000005*cs[1] + cs[2]*t1 + sn[2]*t0 + 0.67500000000000004;
         }
         f[0] = pk[0] - target[0];
         f[1] = pk[1] - target[1];
@@ -334,6 +316,28 @@ int kr6_ik_newton(const double target[3], const double q_init[3], double tol, in
         if (it >= max_iter) {
             break;
         }
+        {
+            /* J(x) */
+            const double t0 = 0.68000000000000005*sn[1];
+            const double t1 = cs[1]*cs[2];
+            const double t2 = 0.67091355627979377*t1;
+            const double t3 = sn[1]*sn[2];
+            const double t4 = 0.67091355627979377*t3;
+            const double t5 = -t0 + t2 - t4 + 0.26000000000000001;
+            const double t6 = cs[1]*sn[2];
+            const double t7 = cs[2]*sn[1];
+            const double t8 = 0.68000000000000005*cs[1] + 0.67091355627979377*t6 + 0.67091355627979377*t7;
+            const double t9 = 0.67091355627979377*t6 + 0.67091355627979377*t7;
+            Jk[0] = -sn[0]*t5;
+            Jk[1] = -cs[0]*t8;
+            Jk[2] = -cs[0]*t9;
+            Jk[3] = cs[0]*t5;
+            Jk[4] = -sn[0]*t8;
+            Jk[5] = -sn[0]*t9;
+            Jk[6] = 0.0;
+            Jk[7] = -t0 + t2 - t4;
+            Jk[8] = 0.67091355627979377*t1 - 0.67091355627979377*t3;
+        }
         /* Levenberg-Marquardt weighting: the damping fades as |f|^2 below
          * F_DAMP, so reachable near-singular targets still converge fast */
         a = r2 * 1000000.0;
@@ -349,7 +353,21 @@ int kr6_ik_newton(const double target[3], const double q_init[3], double tol, in
         }
         a = m > 0.3490658503988659 ? 0.3490658503988659 / m : 1.0;
         for (i = 0; i < 3; ++i) {
-            x[i] -= a * dq[i];
+            xn = x[i] - a * dq[i];
+            d = xn - x[i]; /* the step actually taken: exact if |d| <= |x| (Fast2Sum) */
+            x[i] = xn;
+            if (m * a <= 0.0625) {
+                /* rotate (sn, cs) by d: Taylor series of sin d and cos d to d^10 */
+                d2 = d * d;
+                sd = d * (1.0 - d2 * 0.16666666666666666 * (1.0 - d2 * 0.050000000000000003 * (1.0 - d2 * 0.023809523809523808 * (1.0 - d2 * 0.013888888888888888))));
+                cd = 1.0 - d2 * 0.5 * (1.0 - d2 * 0.083333333333333329 * (1.0 - d2 * 0.033333333333333333 * (1.0 - d2 * 0.017857142857142856)));
+                s0 = sn[i];
+                sn[i] = s0 * cd + cs[i] * sd;
+                cs[i] = cs[i] * cd - s0 * sd;
+            } else {
+                sn[i] = sin(xn);
+                cs[i] = cos(xn);
+            }
         }
     }
     q[0] = best[0];

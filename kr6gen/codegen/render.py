@@ -159,9 +159,11 @@ def render(ks: KernelSet, v: FloatVariant) -> dict[str, str]:
         "header": f"{m.prefix}.h",
         "mant": 53 if v.ctype == "double" else 24,
         "lit": {"zero": v.literal(0.0), "one": v.literal(1.0), "two": v.literal(2.0),
-                "half": v.literal(0.5), "two_pi": v.literal(2 * math.pi),
+                "half": v.literal(0.5), "pi": v.literal(math.pi), "two_pi": v.literal(2 * math.pi),
                 "inv_two_pi": v.literal(1 / (2 * math.pi)), "eps16": v.literal(16 * v.u),
-                "pd_tol": v.literal(64 * v.u), "huge": v.literal(1e30)},
+                "pd_tol": v.literal(64 * v.u), "huge": v.literal(1e30),
+                "sixteenth": v.literal(1 / 16),
+                **{f"inv{n}": v.literal(1 / n) for n in (6, 12, 20, 30, 42, 56, 72)}},
         "uses": sorted(set().union(*(USES.get(k.template, set()) for k in ks.kernels))),
     }
     # procedural kernels: count what their template writes, outside the CSE'd blocks
