@@ -22,6 +22,26 @@ static int kr6_finite3_(const float a[3])
     return kr6_finite_(a[0]) && kr6_finite_(a[1]) && kr6_finite_(a[2]);
 }
 
+/* atan2(y, x) through atan of a ratio in [-1, 1], with the quadrant restored
+ * by adding +-pi or +-pi/2: about half the cost of libm's atan2 (which keeps
+ * slow paths for correct rounding), within u*pi + 1 ulp of atan. 0 at (0, 0). */
+static float kr6_atan2_(float y, float x)
+{
+    float ax = fabsf(x), ay = fabsf(y), a;
+    if (ax >= ay) {
+        if (ax <= 0.0F) {
+            return 0.0F;
+        }
+        a = atanf(y / x);
+        if (x < 0.0F) {
+            a += y < 0.0F ? -3.14159274F : 3.14159274F;
+        }
+    } else {
+        a = (y > 0.0F ? 1.57079637F : -1.57079637F) - atanf(x / y);
+    }
+    return a;
+}
+
 /* The angle a + 2 pi k nearest ref, moved into [lo, hi] when a representative
  * lies there; sets the LIMITS flag in *status when none does. */
 static float kr6_wrap_(float a, float ref, float lo, float hi, int *status)
@@ -198,7 +218,7 @@ void kr6_jacobian(const float q[3], float J[9])
     J[8] = 0.670913577F*t1 - 0.670913577F*t3;
 }
 
-/* closed-form inverse kinematics (eqs. 3-6 corrected, law-of-cosines form); 38 arithmetic operators, 4 atan2, 1 cos, 1 sin, 2 sqrt, 3 wrap_ in the template */
+/* closed-form inverse kinematics (eqs. 3-6 corrected, law-of-cosines form); 38 arithmetic operators, 4 atan2_, 1 cos, 1 sin, 2 sqrt, 3 wrap_ in the template */
 int kr6_ik(const float p[3], const float q_prev[3], int branch, float q[3])
 {
     float x, y, z, rho, t0, X, Z, r2, c2, s2, k1, k2, t1, t2;
@@ -219,10 +239,10 @@ int kr6_ik(const float p[3], const float q_prev[3], int branch, float q[3])
         X = x * cosf(t0) + y * sinf(t0) - 0.25999999F;
         status |= KR6_BASE_AXIS;
     } else if (branch & 2) {
-        t0 = atan2f(y, x) + 3.14159274F;
+        t0 = kr6_atan2_(y, x) + 3.14159274F;
         X = -rho - 0.25999999F;
     } else {
-        t0 = atan2f(y, x);
+        t0 = kr6_atan2_(y, x);
         X = rho - 0.25999999F;
     }
     Z = z - 0.675000012F;
@@ -259,8 +279,8 @@ int kr6_ik(const float p[3], const float q_prev[3], int branch, float q[3])
     /* t1 = atan2(Z, X) - atan2(L4 s2, L3 + L4 c2), folded into one atan2 */
     k1 = 0.680000007F + 0.670913577F * c2;
     k2 = 0.670913577F * s2;
-    t1 = atan2f(Z * k1 - X * k2, X * k1 + Z * k2);
-    t2 = atan2f(s2, c2);
+    t1 = kr6_atan2_(Z * k1 - X * k2, X * k1 + Z * k2);
+    t2 = kr6_atan2_(s2, c2);
     t0 = kr6_wrap_(t0, q_prev[0], -3.22885919F, 3.22885919F, &status);
     t1 = kr6_wrap_(t1 - 1.57079637F, -0.52359879F, -2.18166161F, 1.13446403F, &status);
     t2 = kr6_wrap_(t2 - -1.57079637F, 1.30916548F, -1.16920209F, 3.78753304F, &status);

@@ -22,6 +22,26 @@ static int kr6_finite3_(const double a[3])
     return kr6_finite_(a[0]) && kr6_finite_(a[1]) && kr6_finite_(a[2]);
 }
 
+/* atan2(y, x) through atan of a ratio in [-1, 1], with the quadrant restored
+ * by adding +-pi or +-pi/2: about half the cost of libm's atan2 (which keeps
+ * slow paths for correct rounding), within u*pi + 1 ulp of atan. 0 at (0, 0). */
+static double kr6_atan2_(double y, double x)
+{
+    double ax = fabs(x), ay = fabs(y), a;
+    if (ax >= ay) {
+        if (ax <= 0.0) {
+            return 0.0;
+        }
+        a = atan(y / x);
+        if (x < 0.0) {
+            a += y < 0.0 ? -3.1415926535897931 : 3.1415926535897931;
+        }
+    } else {
+        a = (y > 0.0 ? 1.5707963267948966 : -1.5707963267948966) - atan(x / y);
+    }
+    return a;
+}
+
 /* The angle a + 2 pi k nearest ref, moved into [lo, hi] when a representative
  * lies there; sets the LIMITS flag in *status when none does. */
 static double kr6_wrap_(double a, double ref, double lo, double hi, int *status)
@@ -198,7 +218,7 @@ void kr6_jacobian(const double q[3], double J[9])
     J[8] = 0.67091355627979377*t1 - 0.67091355627979377*t3;
 }
 
-/* closed-form inverse kinematics (eqs. 3-6 corrected, law-of-cosines form); 38 arithmetic operators, 4 atan2, 1 cos, 1 sin, 2 sqrt, 3 wrap_ in the template */
+/* closed-form inverse kinematics (eqs. 3-6 corrected, law-of-cosines form); 38 arithmetic operators, 4 atan2_, 1 cos, 1 sin, 2 sqrt, 3 wrap_ in the template */
 int kr6_ik(const double p[3], const double q_prev[3], int branch, double q[3])
 {
     double x, y, z, rho, t0, X, Z, r2, c2, s2, k1, k2, t1, t2;
@@ -219,10 +239,10 @@ int kr6_ik(const double p[3], const double q_prev[3], int branch, double q[3])
         X = x * cos(t0) + y * sin(t0) - 0.26000000000000001;
         status |= KR6_BASE_AXIS;
     } else if (branch & 2) {
-        t0 = atan2(y, x) + 3.1415926535897931;
+        t0 = kr6_atan2_(y, x) + 3.1415926535897931;
         X = -rho - 0.26000000000000001;
     } else {
-        t0 = atan2(y, x);
+        t0 = kr6_atan2_(y, x);
         X = rho - 0.26000000000000001;
     }
     Z = z - 0.67500000000000004;
@@ -259,8 +279,8 @@ int kr6_ik(const double p[3], const double q_prev[3], int branch, double q[3])
     /* t1 = atan2(Z, X) - atan2(L4 s2, L3 + L4 c2), folded into one atan2 */
     k1 = 0.68000000000000005 + 0.67091355627979377 * c2;
     k2 = 0.67091355627979377 * s2;
-    t1 = atan2(Z * k1 - X * k2, X * k1 + Z * k2);
-    t2 = atan2(s2, c2);
+    t1 = kr6_atan2_(Z * k1 - X * k2, X * k1 + Z * k2);
+    t2 = kr6_atan2_(s2, c2);
     t0 = kr6_wrap_(t0, q_prev[0], -3.2288591161895095, 3.2288591161895095, &status);
     t1 = kr6_wrap_(t1 - 1.5707963267948966, -0.52359877559829893, -2.1816615649929121, 1.1344640137963142, &status);
     t2 = kr6_wrap_(t2 - -1.5707963267948966, 1.3091654509684734, -1.1692020868634747, 3.7875329888004217, &status);

@@ -70,7 +70,7 @@ void kr6_jacobian(const double q[3], double J[9]);
  *   in  branch: 0..3, see above
  *   out q[3]: joint angles [rad]
  *   returns KR6_OK, KR6_BOUNDARY, KR6_BASE_AXIS, KR6_LIMITS, KR6_E_UNREACHABLE, KR6_E_SHOULDER_AXIS, KR6_E_INPUT
- *   cost: 38 arithmetic operators, 4 atan2, 1 cos, 1 sin, 2 sqrt, 3 wrap_ in the template
+ *   cost: 38 arithmetic operators, 4 atan2_, 1 cos, 1 sin, 2 sqrt, 3 wrap_ in the template
  */
 int kr6_ik(const double p[3], const double q_prev[3], int branch, double q[3]);
 

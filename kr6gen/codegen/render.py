@@ -26,7 +26,7 @@ POSITION_RESOLUTION = {"f64": 1e-9, "f32": 1e-6}
 
 # The static helpers of templates/helpers.c.j2 each procedural template calls.
 USES = {
-    "ik.c.j2": {"finite", "wrap"},
+    "ik.c.j2": {"finite", "wrap", "atan2"},
     "ik_newton.c.j2": {"finite", "dls", "ldl3"},
     "joint_velocity.c.j2": {"finite", "dls", "ldl3"},
     "forward_dynamics.c.j2": {"finite", "ldl3"},
@@ -54,8 +54,8 @@ def c_param(a, v: FloatVariant, prefix: str) -> str:
     return f"{'' if a.out else 'const '}{t} {a.name}[{a.size}]"
 
 
-_CALL_RE = re.compile(r"\b(sin|cos|sqrt|atan2|floor|fabs)f?\s*\(")
-_HELPER_RE = re.compile(r"\b\w+_(dls|ldl3|wrap)_\s*\(")
+_CALL_RE = re.compile(r"\b(sin|cos|sqrt|atan2|atan|floor|fabs)f?\s*\(")
+_HELPER_RE = re.compile(r"\b\w+_(dls|ldl3|wrap|atan2)_\s*\(")
 _BINOP_RE = re.compile(r"(?<=[\w\)\]])\s*([-+*/])=?\s*(?=[\w\(\.])")
 
 
@@ -152,14 +152,14 @@ def render(ks: KernelSet, v: FloatVariant) -> dict[str, str]:
         "model_sha256": hashlib.sha256(m.source_text.encode()).hexdigest()[:16],
         "v": {"name": v.name, "title": v.title, "T": v.ctype, "std": v.std,
               "pos_res": v.literal(POSITION_RESOLUTION[v.name])},
-        "f": {n: v.fn(n) for n in ("sin", "cos", "sqrt", "atan2", "floor", "fabs")},
+        "f": {n: v.fn(n) for n in ("sin", "cos", "sqrt", "atan2", "atan", "floor", "fabs")},
         "statuses": [{"name": f"{P}_{n}", "value": val, "doc": d} for n, val, d in STATUS],
         "kernels": [kernel_context(k, ks, v) for k in ks.kernels],
         "notes": ks.notes,
         "header": f"{m.prefix}.h",
         "mant": 53 if v.ctype == "double" else 24,
         "lit": {"zero": v.literal(0.0), "one": v.literal(1.0), "two": v.literal(2.0),
-                "half": v.literal(0.5), "pi": v.literal(math.pi), "two_pi": v.literal(2 * math.pi),
+                "half": v.literal(0.5), "pi": v.literal(math.pi), "half_pi": v.literal(math.pi / 2), "two_pi": v.literal(2 * math.pi),
                 "inv_two_pi": v.literal(1 / (2 * math.pi)), "eps16": v.literal(16 * v.u),
                 "pd_tol": v.literal(64 * v.u), "huge": v.literal(1e30),
                 "sixteenth": v.literal(1 / 16),
