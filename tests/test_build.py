@@ -12,7 +12,7 @@ from kr6gen.verify.build import compile_strict
 
 from conftest import GENERATED, need_tool
 
-DOUBLE_LIBM = {"sin", "cos", "sqrt", "atan2", "floor", "fabs", "acos"}
+DOUBLE_LIBM = {"sin", "cos", "sqrt", "atan2", "atan", "floor", "fabs", "acos"}
 
 
 @pytest.mark.parametrize("cc", ["gcc", "clang"])
