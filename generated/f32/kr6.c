@@ -115,14 +115,15 @@ static int kr6_dls_(const float J[9], const float v[3], float sigma_d,
     C[7] = J[1] * J[6] - J[0] * J[7];
     C[8] = J[0] * J[4] - J[1] * J[3];
     det = J[0] * C[0] + J[1] * C[3] + J[2] * C[6];
-    sigma = fro2 > 0.0F ? 2.0F * fabsf(det) / fro2 : 0.0F;
-    if (sigma >= sigma_d) {
+    if (2.0F * fabsf(det) >= sigma_d * fro2 && fro2 > 0.0F) {
+        /* sigma >= sigma_d, tested without a division */
         r = 1.0F / det;
         x[0] = (C[0] * v[0] + C[1] * v[1] + C[2] * v[2]) * r;
         x[1] = (C[3] * v[0] + C[4] * v[1] + C[5] * v[2]) * r;
         x[2] = (C[6] * v[0] + C[7] * v[1] + C[8] * v[2]) * r;
         return 0;
     }
+    sigma = fro2 > 0.0F ? 2.0F * fabsf(det) / fro2 : 0.0F;
     r = sigma / sigma_d;
     lam2 = 9.53674316e-07F * fro2 + weight * lambda_max * lambda_max * (1.0F - r * r);
     A[0] = J[0] * J[0] + J[1] * J[1] + J[2] * J[2] + lam2;
@@ -290,7 +291,7 @@ int kr6_ik(const float p[3], const float q_prev[3], int branch, float q[3])
     return status;
 }
 
-/* Newton inverse kinematics (eq. 7), damped near singularities; CSE'd blocks 30 mul, 15 add, 0 div (45 ops); control flow in the template: 47 arithmetic operators, 2 cos, 1 dls_, 1 fabs, 2 sin */
+/* Newton inverse kinematics (eq. 7), damped near singularities; CSE'd blocks 30 mul, 15 add, 0 div (45 ops); control flow in the template: 39 arithmetic operators, 2 cos, 1 dls_, 1 fabs, 2 sin */
 int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int max_iter, float q[3], int *iterations)
 {
     float x[3], sn[3], cs[3], best[3], f[3], dq[3], pk[3], Jk[9];
@@ -377,10 +378,12 @@ int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int m
             d = xn - x[i]; /* the step actually taken: exact if |d| <= |x| (Fast2Sum) */
             x[i] = xn;
             if (m * a <= 0.0625F) {
-                /* rotate (sn, cs) by d: Taylor series of sin d and cos d to d^10 */
+                /* rotate (sn, cs) by d, |d| <= 1/16, with the Taylor polynomials
+                 * sin d ~ d - d^3/3! + d^5/5! - d^7/7!, cos d ~ 1 - ... + d^8/8!
+                 * (truncation below 4e-17) instead of calling sin and cos again */
                 d2 = d * d;
-                sd = d * (1.0F - d2 * 0.166666672F * (1.0F - d2 * 0.0500000007F * (1.0F - d2 * 0.0238095243F * (1.0F - d2 * 0.013888889F))));
-                cd = 1.0F - d2 * 0.5F * (1.0F - d2 * 0.0833333358F * (1.0F - d2 * 0.0333333351F * (1.0F - d2 * 0.0178571437F)));
+                sd = d * (1.0F + d2 * (-0.166666672F + d2 * (0.00833333377F + d2 * -0.000198412701F)));
+                cd = 1.0F + d2 * (-0.5F + d2 * (0.0416666679F + d2 * (-0.00138888892F + d2 * 2.48015876e-05F)));
                 s0 = sn[i];
                 sn[i] = s0 * cd + cs[i] * sd;
                 cs[i] = cs[i] * cd - s0 * sd;

@@ -115,14 +115,15 @@ static int kr6_dls_(const double J[9], const double v[3], double sigma_d,
     C[7] = J[1] * J[6] - J[0] * J[7];
     C[8] = J[0] * J[4] - J[1] * J[3];
     det = J[0] * C[0] + J[1] * C[3] + J[2] * C[6];
-    sigma = fro2 > 0.0 ? 2.0 * fabs(det) / fro2 : 0.0;
-    if (sigma >= sigma_d) {
+    if (2.0 * fabs(det) >= sigma_d * fro2 && fro2 > 0.0) {
+        /* sigma >= sigma_d, tested without a division */
         r = 1.0 / det;
         x[0] = (C[0] * v[0] + C[1] * v[1] + C[2] * v[2]) * r;
         x[1] = (C[3] * v[0] + C[4] * v[1] + C[5] * v[2]) * r;
         x[2] = (C[6] * v[0] + C[7] * v[1] + C[8] * v[2]) * r;
         return 0;
     }
+    sigma = fro2 > 0.0 ? 2.0 * fabs(det) / fro2 : 0.0;
     r = sigma / sigma_d;
     lam2 = 1.7763568394002505e-15 * fro2 + weight * lambda_max * lambda_max * (1.0 - r * r);
     A[0] = J[0] * J[0] + J[1] * J[1] + J[2] * J[2] + lam2;
@@ -290,7 +291,7 @@ int kr6_ik(const double p[3], const double q_prev[3], int branch, double q[3])
     return status;
 }
 
-/* Newton inverse kinematics (eq. 7), damped near singularities; CSE'd blocks 30 mul, 15 add, 0 div (45 ops); control flow in the template: 47 arithmetic operators, 2 cos, 1 dls_, 1 fabs, 2 sin */
+/* Newton inverse kinematics (eq. 7), damped near singularities; CSE'd blocks 30 mul, 15 add, 0 div (45 ops); control flow in the template: 39 arithmetic operators, 2 cos, 1 dls_, 1 fabs, 2 sin */
 int kr6_ik_newton(const double target[3], const double q_init[3], double tol, int max_iter, double q[3], int *iterations)
 {
     double x[3], sn[3], cs[3], best[3], f[3], dq[3], pk[3], Jk[9];
@@ -377,10 +378,12 @@ int kr6_ik_newton(const double target[3], const double q_init[3], double tol, in
             d = xn - x[i]; /* the step actually taken: exact if |d| <= |x| (Fast2Sum) */
             x[i] = xn;
             if (m * a <= 0.0625) {
-                /* rotate (sn, cs) by d: Taylor series of sin d and cos d to d^10 */
+                /* rotate (sn, cs) by d, |d| <= 1/16, with the Taylor polynomials
+                 * sin d ~ d - d^3/3! + d^5/5! - d^7/7!, cos d ~ 1 - ... + d^8/8!
+                 * (truncation below 4e-17) instead of calling sin and cos again */
                 d2 = d * d;
-                sd = d * (1.0 - d2 * 0.16666666666666666 * (1.0 - d2 * 0.050000000000000003 * (1.0 - d2 * 0.023809523809523808 * (1.0 - d2 * 0.013888888888888888))));
-                cd = 1.0 - d2 * 0.5 * (1.0 - d2 * 0.083333333333333329 * (1.0 - d2 * 0.033333333333333333 * (1.0 - d2 * 0.017857142857142856)));
+                sd = d * (1.0 + d2 * (-0.16666666666666666 + d2 * (0.0083333333333333332 + d2 * -0.00019841269841269841)));
+                cd = 1.0 + d2 * (-0.5 + d2 * (0.041666666666666664 + d2 * (-0.0013888888888888889 + d2 * 2.4801587301587302e-05)));
                 s0 = sn[i];
                 sn[i] = s0 * cd + cs[i] * sd;
                 cs[i] = cs[i] * cd - s0 * sd;

@@ -81,8 +81,8 @@ int kr6_ik(const double p[3], const double q_prev[3], int branch, double q[3]);
  *   lambda^2 = w lambda_max^2 (1 - (sigma/sigma_d)^2), w = min(1, (|f| / f_damp)^2)
  *   (the damping fades with the residual); each joint's step is capped.
  *   Stops when |f| <= tol [m]; after max_iter iterations returns the best iterate.
- *   sin and cos of q are computed once; after a step of at most 1/16 rad they are
- *   rotated by the exact step (Taylor series to the 10th order, error < 1e-19).
+ *   After a step of at most 1/16 rad, sin and cos of q are rotated by the exact
+ *   step (Taylor polynomials, truncation < 4e-17) instead of being computed again.
  *   *iterations = number of steps taken.
  *   in  target[3]: target wrist-centre position [m]
  *   in  q_init[3]: initial joint angles [rad]
@@ -91,7 +91,7 @@ int kr6_ik(const double p[3], const double q_prev[3], int branch, double q[3]);
  *   out q[3]: joint angles [rad]
  *   out iterations: steps taken
  *   returns KR6_OK, KR6_E_NOT_CONVERGED, KR6_E_INPUT
- *   cost: CSE'd blocks 30 mul, 15 add, 0 div (45 ops); control flow in the template: 47 arithmetic operators, 2 cos, 1 dls_, 1 fabs, 2 sin per iteration
+ *   cost: CSE'd blocks 30 mul, 15 add, 0 div (45 ops); control flow in the template: 39 arithmetic operators, 2 cos, 1 dls_, 1 fabs, 2 sin per iteration
  */
 int kr6_ik_newton(const double target[3], const double q_init[3], double tol, int max_iter, double q[3], int *iterations);
 

@@ -163,7 +163,9 @@ def render(ks: KernelSet, v: FloatVariant) -> dict[str, str]:
                 "inv_two_pi": v.literal(1 / (2 * math.pi)), "eps16": v.literal(16 * v.u),
                 "pd_tol": v.literal(64 * v.u), "huge": v.literal(1e30),
                 "sixteenth": v.literal(1 / 16),
-                **{f"inv{n}": v.literal(1 / n) for n in (6, 12, 20, 30, 42, 56, 72)}},
+                "s3": v.literal(-1 / 6), "s5": v.literal(1 / 120), "s7": v.literal(-1 / 5040),
+                "c2": v.literal(-1 / 2), "c4": v.literal(1 / 24), "c6": v.literal(-1 / 720),
+                "c8": v.literal(1 / 40320)},
         "uses": sorted(set().union(*(USES.get(k.template, set()) for k in ks.kernels))),
     }
     # procedural kernels: count what their template writes, outside the CSE'd blocks
