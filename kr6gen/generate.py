@@ -27,10 +27,15 @@ def generate_files(model: Model, progress=None, variants=None) -> tuple[KernelSe
     """All generated files as {relative path: text}."""
     ks = build_kernels(model, progress=progress)
     files: dict[str, str] = {}
-    for name in variants or VARIANTS:
+    for name in variants or (*VARIANTS, "fixed"):
         t0 = time.perf_counter()
-        for fname, text in render(ks, VARIANTS[name]).items():
-            files[f"{name}/{fname}"] = text
+        if name == "fixed":
+            from .fixedpoint import fixed_files
+
+            files.update(fixed_files(ks))
+        else:
+            for fname, text in render(ks, VARIANTS[name]).items():
+                files[f"{name}/{fname}"] = text
         if progress:
             progress(f"render {name} ({time.perf_counter() - t0:.2f} s)")
     return ks, files

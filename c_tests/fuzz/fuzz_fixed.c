@@ -1,0 +1,156 @@
+/* libFuzzer harness for the fixed-point variant (generated/fixed/kr6.h).
+ *
+ * Each input is read as a mode byte and little-endian 32-bit words. Mode bit 0
+ * set: the words are mapped into the declared domain (KR6X_*_MIN/MAX), and
+ * every kernel must return KR6X_OK. Clear: the words are used raw (mostly
+ * outside the domain), and every kernel must return KR6X_OK or KR6X_CLAMPED,
+ * the latter exactly when an input lies outside the domain. sincos gets a raw
+ * word and must return |s|, |c| <= 1 + its bound (Q1.30); sqrt gets a raw word
+ * and a scale and must return the correctly rounded root.
+ *
+ * Built with clang -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all
+ * -DKR6X_CHECK_RANGE: any signed overflow, bad shift or out-of-range int64 ->
+ * int32 narrowing (the range analysis' claim) aborts. With
+ * -DKR6X_FUZZ_STANDALONE a main() replays fixed-seed random inputs instead
+ * (for gcc -fsanitize=undefined, no libFuzzer needed).
+ */
+#include <stddef.h>
+#include <stdint.h>
+#include <stdlib.h>
+
+#include "kr6.h"
+
+typedef struct {
+    const uint8_t *d;
+    size_t n, pos;
+} reader;
+
+static int32_t next_word(reader *r)
+{
+    uint32_t w = 0u;
+    int i;
+    for (i = 0; i < 4; ++i) {
+        uint32_t b = r->pos < r->n ? (uint32_t)r->d[r->pos] : 0u;
+        r->pos++;
+        w |= b << (8 * i);
+    }
+    /* uint32 -> int32 without implementation-defined conversion */
+    return w <= (uint32_t)INT32_MAX ? (int32_t)w : (int32_t)(w - 2147483648u) - INT32_MAX - 1;
+}
+
+static int32_t into(int32_t w, int32_t lo, int32_t hi)
+{
+    uint32_t span = (uint32_t)((int64_t)hi - (int64_t)lo) + 1u;
+    uint32_t u = (uint32_t)((int64_t)w - (int64_t)INT32_MIN);
+    return (int32_t)((int64_t)lo + (int64_t)(u % span));
+}
+
+static int outside(const int32_t *x, const int32_t *lo, const int32_t *hi)
+{
+    int i, o = 0;
+    for (i = 0; i < 3; ++i) {
+        o |= x[i] < lo[i] || x[i] > hi[i];
+    }
+    return o;
+}
+
+static void expect(int st, int out)
+{
+    if (st != (out ? KR6X_CLAMPED : KR6X_OK)) {
+        abort();
+    }
+}
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
+{
+    static const int32_t qlo[3] = {KR6X_Q0_MIN, KR6X_Q1_MIN, KR6X_Q2_MIN};
+    static const int32_t qhi[3] = {KR6X_Q0_MAX, KR6X_Q1_MAX, KR6X_Q2_MAX};
+    static const int32_t vlo[3] = {KR6X_QD0_MIN, KR6X_QD1_MIN, KR6X_QD2_MIN};
+    static const int32_t vhi[3] = {KR6X_QD0_MAX, KR6X_QD1_MAX, KR6X_QD2_MAX};
+    static const int32_t alo[3] = {KR6X_QDD0_MIN, KR6X_QDD1_MIN, KR6X_QDD2_MIN};
+    static const int32_t ahi[3] = {KR6X_QDD0_MAX, KR6X_QDD1_MAX, KR6X_QDD2_MAX};
+    reader r;
+    int32_t q[3], qd[3], qdd[3], out[27], s, c, a;
+    int i, mode, oq, oqd, oqdd;
+    if (size < 1) {
+        return 0;
+    }
+    r.d = data;
+    r.n = size;
+    r.pos = 1;
+    mode = data[0] & 1;
+    for (i = 0; i < 3; ++i) {
+        q[i] = next_word(&r);
+        qd[i] = next_word(&r);
+        qdd[i] = next_word(&r);
+        if (mode) {
+            q[i] = into(q[i], qlo[i], qhi[i]);
+            qd[i] = into(qd[i], vlo[i], vhi[i]);
+            qdd[i] = into(qdd[i], alo[i], ahi[i]);
+        }
+    }
+    oq = outside(q, qlo, qhi);
+    oqd = outside(qd, vlo, vhi);
+    oqdd = outside(qdd, alo, ahi);
+    expect(kr6x_fk_pose(q, out), oq);
+    expect(kr6x_fk_position(q, out), oq);
+    expect(kr6x_jacobian(q, out), oq);
+    expect(kr6x_mass_matrix(q, out), oq);
+    expect(kr6x_coriolis_matrices(q, out), oq);
+    expect(kr6x_coriolis(q, qd, out), oq || oqd);
+    expect(kr6x_gravity(q, out), oq);
+    expect(kr6x_inverse_dynamics(q, qd, qdd, out), oq || oqd || oqdd);
+    expect(kr6x_energy(q, qd, out), oq || oqd);
+    a = next_word(&r);
+    kr6x_sincos(a, &s, &c);
+    /* |sin|, |cos| <= 1 + bound: 2^30 + 2 in Q1.30 */
+    if (s > 1073741826 || s < -1073741826 || c > 1073741826 || c < -1073741826) {
+        abort();
+    }
+    /* sqrt: round(sqrt(N)) = x iff (2x - 1)^2 <= 4N <= (2x + 1)^2 */
+    {
+        int32_t w = next_word(&r), x;
+        int sh = (int)(data[size - 1] % 31u);
+        kr6x_sqrt(w, sh, &x);
+        if (w <= 0) {
+            if (x != 0) {
+                abort();
+            }
+        } else {
+            uint64_t n4 = ((uint64_t)w << sh) * 4u, x2 = 2u * (uint64_t)x;
+            if (x < 0 || (x2 > 0u && (x2 - 1u) * (x2 - 1u) > n4) || (x2 + 1u) * (x2 + 1u) < n4) {
+                abort();
+            }
+        }
+    }
+    return 0;
+}
+
+#ifdef KR6X_FUZZ_STANDALONE
+int main(int argc, char **argv)
+{
+    uint8_t buf[64];
+    uint64_t x = 0x9e3779b97f4a7c15u;
+    long n = argc > 1 ? atol(argv[1]) : 200000L, k;
+    size_t j;
+    (void)argv;
+    for (k = 0; k < n; ++k) {
+        for (j = 0; j < sizeof buf; ++j) {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            buf[j] = (uint8_t)(x >> 56);
+        }
+        if (k < 8) { /* extremes: all 0x00, 0xff, 0x7f.., 0x80.. words */
+            for (j = 1; j < sizeof buf; ++j) {
+                buf[j] = (uint8_t)(k < 2 ? 0x00 : k < 4 ? 0xff : ((j - 1) % 4 == 3 ? (k < 6 ? 0x7f : 0x80) : (k < 6 ? 0xff : 0x00)));
+            }
+            buf[0] = (uint8_t)k;
+        }
+        (void)LLVMFuzzerTestOneInput(buf, sizeof buf);
+    }
+    return 0;
+}
+#endif

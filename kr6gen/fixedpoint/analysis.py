@@ -1,0 +1,359 @@
+"""Three-address lowering, range analysis, Q formats and error bounds of a Block.
+
+Every interior node of a Block's op trees becomes one statement
+
+    const int32_t t = kr6x_n_(kr6x_rsh_(E, s));
+
+(kr6x_n_ narrows int64 to int32: a plain cast, or with KR6X_CHECK_RANGE
+defined a checked one that aborts on overflow, for the sanitizer and fuzz
+builds), where E is an exact int64 expression of the operands (a product of two int32
+values, or a sum of two int32 values aligned to a common scale by exact
+multiplications by powers of two), and kr6x_rsh_ divides by 2^s rounding to
+nearest (ties toward +infinity).  So each statement rounds at most once, by at
+most half a unit in the last place of its format, 2^-(f+1).
+
+Range analysis.  The declared domain (a box of input intervals) is cut into
+sub-boxes along the angle inputs; on each sub-box, interval arithmetic (with
+outward rounding, kr6gen.fixedpoint.interval) encloses the exact real value of
+every node.  sin and cos of an angle interval are enclosed exactly (extrema
+tested).  Sub-boxes cover the domain, so the union of their intervals encloses
+every value the node takes over the whole domain.
+
+Error bounds.  With ea, eb bounds on |computed - exact| of the operands and
+A, B their exact ranges on the sub-box:
+
+    add/sub : e = ea + eb                    + rounding (2^-(f+1) if s > 0, else 0)
+    mul     : e = |A| eb + |B| ea + ea eb    + rounding
+    neg     : e = ea                           (exact)
+    const c : e = |c - C 2^-fc|                (computed exactly, in rationals)
+    sin/cos : e = the elementary function's proven bound (kr6gen.fixedpoint.elementary)
+
+These are exact identities on |(a + da)(b + db) - ab| etc. plus the one
+rounding, so the bound holds for every point of the sub-box; the bound of an
+output is the maximum over the sub-boxes.  All bound arithmetic is on
+nonnegative doubles, each result multiplied by (1 + 2^-50) to cover its own
+roundings (interval.up).
+
+Formats.  The computed value lies in [lo - e, hi + e]; a node gets the largest
+number of fraction bits f (no more than its exact int64 expression carries)
+with max(|lo|, |hi|) + e + 2^-(f+1) <= (2^31 - 1) 2^-f, so no int32 can
+overflow anywhere in the domain, and no int64 either: products of two int32
+are below 2^62, aligned sums below 2^62, and the rounding adds at most 2^61.
+A node whose magnitude bound reaches 2^31 (f < 0 would be needed) or is not
+finite stops generation with FixedPointError naming the kernel and the node.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from fractions import Fraction
+
+import numpy as np
+
+from ..codegen.ir import Block, Node
+from . import interval as iv
+
+IMAX = 2 ** 31 - 1
+FMAX = 62  # fraction bits of a constant at most
+MAX_ALIGN = 30  # an int32 aligned by at most 2^30 stays below 2^61
+
+
+class FixedPointError(ValueError):
+    """Generation cannot give a node a 32-bit format; names the kernel and node."""
+
+
+@dataclass
+class Val:
+    c: str  # C spelling: a variable name or an integer literal
+    f: int  # fraction bits: value = integer * 2^-f
+    lo: np.ndarray  # exact range, per sub-box
+    hi: np.ndarray
+    err: np.ndarray  # bound on |computed - exact|, per sub-box
+    kind: str = "temp"  # in | const | temp | trig
+    ival: int | None = None  # the integer, for constants
+
+    @property
+    def rng(self):
+        return (self.lo, self.hi)
+
+    @property
+    def mag(self):
+        return iv.mag(self.rng)
+
+
+@dataclass
+class Stmt:
+    target: str  # C lvalue
+    expr: str  # C expression of type int32_t
+    f: int
+    decl: bool  # declare `const int32_t target`
+    kind: str  # mul add sub neg cvt const sincos
+    comment: str = ""
+
+
+@dataclass
+class Counts:
+    mul: int = 0  # 32x32->64 products
+    add: int = 0  # 64-bit additions/subtractions
+    shift: int = 0  # rounding shifts
+    sincos: int = 0
+
+    def text(self) -> str:
+        return (f"{self.mul} mul (32x32->64), {self.add} add, {self.shift} rounding shifts, "
+                f"{self.sincos} sincos ({self.mul + self.add + self.shift} integer ops "
+                f"+ {self.sincos} sincos)")
+
+
+def fits(f: int, m: float) -> bool:
+    """Does a value of magnitude <= m, rounded to f fraction bits, fit an int32?"""
+    return m + 2.0 ** -(f + 1) <= IMAX * 2.0 ** -f
+
+
+def best_frac(m: float, cap: int) -> int | None:
+    """Largest f <= cap at which magnitude m fits; None if none >= 0."""
+    if not math.isfinite(m):
+        return None
+    f = cap
+    if m > 0:
+        f = min(cap, 30 - math.floor(math.log2(m)) + 1)
+    while f >= 0 and not fits(f, m):
+        f -= 1
+    return f if f >= 0 else None
+
+
+def quantize(c: float, f: int) -> tuple[int, float]:
+    """The integer nearest c 2^f (ties up) and the exact |c - C 2^-f| (upper bound)."""
+    x = Fraction(c) * (Fraction(2) ** f)
+    n = math.floor(x + Fraction(1, 2))
+    e = abs(Fraction(c) - Fraction(n) / (Fraction(2) ** f))
+    return n, float(iv.up(float(e))) if e else 0.0
+
+
+def const_frac(c: float) -> int:
+    if c == 0:
+        return FMAX
+    f = best_frac(abs(c), FMAX)
+    if f is None:
+        raise FixedPointError(f"constant {c!r} does not fit 32 bits")
+    return f
+
+
+def lit(n: int) -> str:
+    return f"({n})" if n < 0 else str(n)
+
+
+def pow2(k: int) -> str:
+    return str(2 ** k) if k <= 30 else f"INT64_C({2 ** k})"
+
+
+class Lowering:
+    """Lowers one Block (or several sharing inputs) to statements, with ranges and bounds.
+
+    inputs: {IR name: Val} for the block's inputs (already clamped locals);
+    angles: {IR name: Val} the same angles, whose sin/cos the block may call;
+    trig:   (bound, f) of the sincos function, and the C name of the function.
+    """
+
+    def __init__(self, kernel: str, inputs: dict[str, Val], trig_err: float, trig_f: int,
+                 sincos: str, nbox: int):
+        self.kernel = kernel
+        self.env: dict[str, Val] = dict(inputs)
+        self.trig_err = trig_err
+        self.trig_f = trig_f
+        self.sincos_fn = sincos
+        self.nbox = nbox
+        self.stmts: list[Stmt] = []
+        self.counts = Counts()
+        self.sincos_done: dict[str, tuple[Val, Val]] = {}
+        self.vals: dict[str, Val] = {}  # every named statement's Val (for the report)
+
+    # -- leaves --------------------------------------------------------------
+    def const(self, c: float) -> Val:
+        f = const_frac(c)
+        n, e = quantize(c, f)
+        z = np.zeros(self.nbox)
+        return Val(lit(n), f, z + c, z + c, z + e, kind="const", ival=n)
+
+    def trig(self, fname: str, arg: Node) -> Val:
+        if arg[0] != "var" or arg[1] not in self.env or self.env[arg[1]].kind != "in":
+            raise FixedPointError(f"kernel {self.kernel}: {fname} of a computed argument "
+                                  f"{arg!r}; the fixed variant takes sin/cos of inputs only")
+        name = arg[1]
+        if name not in self.sincos_done:
+            a = self.env[name]
+            cs = f"sin_{a.c}", f"cos_{a.c}"
+            sl, sh = iv.sin(a.rng)
+            cl, ch = iv.cos(a.rng)
+            e = np.zeros(self.nbox) + self.trig_err
+            sv = Val(cs[0], self.trig_f, sl, sh, e, kind="trig")
+            cv = Val(cs[1], self.trig_f, cl, ch, e, kind="trig")
+            self.stmts.append(Stmt(f"{cs[0]}, {cs[1]}",
+                                   f"{self.sincos_fn}({a.c}, &{cs[0]}, &{cs[1]})",
+                                   self.trig_f, False, "sincos"))
+            self.counts.sincos += 1
+            self.sincos_done[name] = (sv, cv)
+            self.vals[cs[0]], self.vals[cs[1]] = sv, cv
+        return self.sincos_done[name][0 if fname == "sin" else 1]
+
+    # -- statements ----------------------------------------------------------
+    def _finish(self, target: str, decl: bool, kind: str, E: str, FE: int, lo, hi, eprop,
+                force_f: int | None, comment: str = "") -> Val:
+        m = float(np.max(iv.mag((lo, hi)) + eprop))
+        if force_f is None:
+            f = best_frac(m, FE)
+            if f is None:
+                raise FixedPointError(
+                    f"kernel {self.kernel}: temporary {target} needs more than 32 bits: "
+                    f"|value| <= {m:.6g} over the declared domain (>= 2^31); narrow the "
+                    f"domain or rescale the model")
+        else:
+            f = force_f
+            if not fits(f, m):
+                raise FixedPointError(
+                    f"kernel {self.kernel}: output {target} (|value| <= {m:.6g}) does not "
+                    f"fit its format Q{31 - f}.{f}")
+        s = FE - f
+        if s > 62:
+            raise FixedPointError(f"kernel {self.kernel}: temporary {target} needs a shift "
+                                  f"of {s} bits (> 62)")
+        if s > 0:
+            expr = f"kr6x_n_({self.rsh}({E}, {s}))"
+            rnd = 2.0 ** -(f + 1)
+            self.counts.shift += 1
+        elif s == 0:
+            expr = E[len("(int64_t)"):] if kind == "cvt" else f"kr6x_n_({E})"
+            rnd = 0.0
+        else:
+            expr = f"kr6x_n_(({E}) * {pow2(-s)})"
+            rnd = 0.0
+        err = iv.up(eprop + rnd)
+        self.stmts.append(Stmt(target, expr, f, decl, kind, comment))
+        v = Val(target, f, lo, hi, err)
+        self.vals[target] = v
+        return v
+
+    rsh = "kr6x_rsh_"
+
+    @staticmethod
+    def term(v: Val, k: int) -> str:
+        """v as an exact int64 term scaled by 2^k (k <= 30)."""
+        if k == 0:
+            return v.c if v.kind == "const" else f"(int64_t){v.c}"
+        return f"(int64_t){v.c} * {pow2(k)}"
+
+    def mul(self, a: Val, b: Val, target, decl, force_f):
+        if a.kind == "const" and b.kind == "const":
+            raise FixedPointError(f"kernel {self.kernel}: product of two constants at {target}")
+        if a.kind == "const":
+            a, b = b, a
+        same = a is b or (a.c == b.c and a.kind != "const")
+        lo, hi = iv.sqr(a.rng) if same else iv.mul(a.rng, b.rng)
+        eprop = iv.up(a.mag * b.err + b.mag * a.err + a.err * b.err)
+        self.counts.mul += 1
+        return self._finish(target, decl, "mul", f"(int64_t){a.c} * {b.c}", a.f + b.f, lo, hi,
+                            eprop, force_f)
+
+    def addsub(self, op: str, a: Val, b: Val, target, decl, force_f):
+        # pre-round the finer operand if the two scales are more than 2^30 apart
+        for which in (0, 1):
+            x, y = (a, b) if which == 0 else (b, a)
+            if x.f - y.f > MAX_ALIGN:
+                fx = y.f + MAX_ALIGN
+                if x.kind == "const":
+                    n, e = quantize(float(Fraction(x.ival) / Fraction(2) ** x.f), fx)
+                    x2 = Val(lit(n), fx, x.lo, x.hi, iv.up(x.err + e), kind="const", ival=n)
+                else:
+                    x2 = self._finish(f"{target}_r", True, "cvt", f"(int64_t){x.c}", x.f,
+                                      x.lo, x.hi, x.err, fx)
+                if which == 0:
+                    a = x2
+                else:
+                    b = x2
+        if a.kind == "const" and b.kind == "const":
+            raise FixedPointError(f"kernel {self.kernel}: sum of two constants at {target}")
+        F = max(a.f, b.f)
+        ta, tb = self.term(a, F - a.f), self.term(b, F - b.f)
+        lo, hi = iv.add(a.rng, b.rng) if op == "add" else iv.sub(a.rng, b.rng)
+        eprop = iv.up(a.err + b.err)
+        self.counts.add += 1
+        sym = "+" if op == "add" else "-"
+        return self._finish(target, decl, op, f"{ta} {sym} {tb}", F, lo, hi, eprop, force_f)
+
+    def neg(self, a: Val, target, decl, force_f):
+        if a.kind == "const":  # -C at the same scale: exact
+            return Val(lit(-a.ival), a.f, -a.hi, -a.lo, a.err, kind="const", ival=-a.ival)
+        lo, hi = iv.neg(a.rng)
+        return self._finish(target, decl, "neg", f"-(int64_t){a.c}", a.f, lo, hi, a.err, force_f)
+
+    def cvt(self, a: Val, target, decl, force_f):
+        if a.kind == "const":
+            n, e = quantize(float(a.lo[0]), force_f)
+            self.stmts.append(Stmt(target, lit(n), force_f, decl, "const"))
+            v = Val(target, force_f, a.lo, a.hi, np.zeros(self.nbox) + e)
+            self.vals[target] = v
+            return v
+        return self._finish(target, decl, "cvt", f"(int64_t){a.c}", a.f, a.lo, a.hi, a.err,
+                            force_f)
+
+    # -- trees -----------------------------------------------------------------
+    def lower(self, n: Node, target: str, decl: bool = True, force_f: int | None = None,
+              _root: tuple | None = None) -> Val:
+        """Lower node n; the root statement is `target` (formatted at force_f if given).
+
+        Interior sub-trees become temporaries named <root>_1, <root>_2, ..."""
+        root = _root if _root is not None else \
+            (target.replace("[", "_").replace("]", ""), [0])
+
+        def sub(m):
+            if m[0] in ("var", "const", "call"):
+                return self.leaf(m)
+            root[1][0] += 1
+            return self.lower(m, f"{root[0]}_{root[1][0]}", True, None, root)
+
+        kind = n[0]
+        if kind in ("var", "const", "call"):
+            v = self.leaf(n)
+            return v if force_f is None else self.cvt(v, target, decl, force_f)
+        if kind == "neg":
+            return self.neg(sub(n[1]), target, decl, force_f)
+        a, b = sub(n[1]), sub(n[2])
+        if kind == "mul":
+            return self.mul(a, b, target, decl, force_f)
+        if kind in ("add", "sub"):
+            return self.addsub(kind, a, b, target, decl, force_f)
+        raise FixedPointError(f"kernel {self.kernel}: operation {kind} at {target} is not "
+                              f"supported by the fixed-point straight-line lowering")
+
+    def leaf(self, n: Node) -> Val:
+        if n[0] == "var":
+            if n[1] not in self.env:
+                raise FixedPointError(f"kernel {self.kernel}: unknown variable {n[1]}")
+            return self.env[n[1]]
+        if n[0] == "const":
+            return self.const(n[1])
+        if n[0] == "call" and n[1] in ("sin", "cos"):
+            return self.trig(n[1], n[2])
+        raise FixedPointError(f"kernel {self.kernel}: call {n[1]} is not supported in a "
+                              f"straight-line block")
+
+    def block(self, b: Block, out_f: dict[str, int] | None = None) -> dict[str, Val]:
+        """Lower the temps and outputs of b; outputs formatted at out_f[target] if given."""
+        for name, node in b.temps:
+            if node[0] == "var" or (node[0] == "call" and node[1] in ("sin", "cos")):
+                self.env[name] = self.leaf(node)
+                continue
+            if node[0] == "const":
+                self.env[name] = self.const(node[1])
+                continue
+            self.env[name] = self.lower(node, name)
+        outs = {}
+        for target, node in b.outputs:
+            f = None if out_f is None else out_f[target]
+            if f is None:
+                # first pass: natural format, never emitted
+                outs[target] = self.lower(node, target, False, None) \
+                    if node[0] not in ("var", "const", "call") else self.leaf(node)
+            else:
+                outs[target] = self.lower(node, target, False, f)
+        return outs

@@ -1,0 +1,199 @@
+"""The fixed-point variant: lower every kernel, render templates/fixed/, report bounds.
+
+Entry points (the lead wires them into kr6gen.generate and the CLI):
+
+    fixed_files(ks, domain=None)   -> {"fixed/<prefix>.h": ..., "fixed/<prefix>.c": ...}
+    fixed_bounds_table(ks, domain=None) -> [(kernel, output, Q format, bound), ...]
+
+Both are deterministic: no timestamps, no hashing-dependent order (the Blocks
+are already canonical; everything here iterates lists in kernel order).
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass
+from pathlib import Path
+
+import jinja2
+
+from ..kernels import STATUS, KernelSet
+from .analysis import FixedPointError
+from .domain import FixedDomain
+from .elementary import SinCos, make_sincos
+from .expr import FxArg, FxKernel, input_format, lower_expr_kernel
+
+TEMPLATE_DIR = Path(__file__).resolve().parents[2] / "templates" / "fixed"
+
+CLAMPED = ("CLAMPED", 16, "flag: an input lay outside the declared domain and was saturated "
+                          "to it")
+FIXED_STATUS = list(STATUS[:4]) + [CLAMPED] + list(STATUS[4:])
+
+
+@dataclass
+class FixedSet:
+    prefix: str  # C symbol prefix, e.g. "kr6x_"
+    domain: FixedDomain
+    sincos: SinCos
+    kernels: list[FxKernel]
+    skipped: list[tuple[str, str]]  # (kernel, reason) not generated in fixed point
+
+
+_CACHE: dict = {}
+
+
+def build_fixed(ks: KernelSet, domain: FixedDomain | None = None) -> FixedSet:
+    key = (id(ks), domain)
+    if key in _CACHE and _CACHE[key][0] is ks:
+        return _CACHE[key][1]
+    dom = domain or FixedDomain.from_model(ks.model)
+    intervals = {a: dom.intervals(a) for a in ("q", "qd", "qdd")}
+    fq = min(input_format(lo, hi) for lo, hi in intervals["q"])
+    px = ks.model.prefix + "x_"
+    sc = make_sincos(fq, px + "sincos")
+    kernels, skipped = [], []
+    for k in ks.kernels:
+        if k.block is not None:
+            try:
+                kernels.append(lower_expr_kernel(k, intervals, sc))
+            except FixedPointError as e:
+                raise FixedPointError(f"fixed-point generation stopped: {e}") from None
+        else:
+            skipped.append((k.name, "procedural kernel: not yet generated in fixed point"))
+    fs = FixedSet(px, dom, sc, kernels, skipped)
+    _CACHE[key] = (ks, fs)
+    return fs
+
+
+def environment() -> jinja2.Environment:
+    return jinja2.Environment(loader=jinja2.FileSystemLoader(str(TEMPLATE_DIR)),
+                              undefined=jinja2.StrictUndefined, keep_trailing_newline=True,
+                              trim_blocks=True, lstrip_blocks=True, autoescape=False)
+
+
+def _g(x: float) -> str:
+    return format(x, ".3e")
+
+
+def _num(x: float) -> str:
+    return format(x, ".6g")
+
+
+def c_param(a: FxArg) -> str:
+    if a.ctype == "int":
+        return f"int {a.name}"
+    if a.ctype == "intp":
+        return f"int *{a.name}"
+    if not a.pointer:
+        return f"int32_t {a.name}"
+    return f"{'' if a.out else 'const '}int32_t {a.name}[{a.size}]"
+
+
+def arg_doc(a: FxArg) -> list[str]:
+    if a.ctype in ("int", "intp"):
+        return [f"{'out' if a.out else 'in '} {a.name}: {a.doc}"]
+    dim = f"[{a.size}]" if a.size > 1 else ""
+    if not a.out:
+        rng = ", ".join(f"[{_num(lo)}, {_num(hi)}]" for lo, hi in zip(a.lo, a.hi))
+        return [f"in  {a.name}{dim}: {a.doc}",
+                f"      {a.qname} (int32 = value * 2^{a.f}); domain {rng}; saturated"]
+    return [f"out {a.name}{dim}: {a.doc}",
+            f"      {a.qname} (value = int32 * 2^-{a.f})"]
+
+
+def bound_lines(a: FxArg) -> list[str]:
+    out = []
+    for i, (b, lo, hi) in enumerate(zip(a.bounds, a.lo, a.hi)):
+        out.append(f"{a.name}[{i}] {a.qname}: |err| <= {_g(b)}   range [{_num(lo)}, {_num(hi)}]")
+    return out
+
+
+def fix_prefix(text: str, px: str) -> str:
+    return text.replace("kr6x_", px).replace("KR6X_", px.upper())
+
+
+def kernel_ctx(k: FxKernel, px: str) -> dict:
+    argdoc = [line for a in k.args for line in arg_doc(a)]
+    return {
+        "name": px + k.name,
+        "brief": k.brief,
+        "doc": k.doc,
+        "argdoc": argdoc,
+        "statuses": [px.upper() + s for s in k.statuses],
+        "bounds": [line for a in k.args if a.out and a.bounds for line in bound_lines(a)],
+        "ops": k.counts.text(),
+        "ret": "int",
+        "params": ", ".join(c_param(a) for a in k.args),
+        "body": [fix_prefix(line, px) for line in k.lines],
+    }
+
+
+def fixed_files(ks: KernelSet, domain: FixedDomain | None = None) -> dict[str, str]:
+    """The fixed-point variant's files, relative to generated/."""
+    fs = build_fixed(ks, domain)
+    m = ks.model
+    px = fs.prefix
+    P = px.upper()
+    sc = fs.sincos
+    dom = fs.domain
+    dlines = [f"q[{i}] in [{_num(lo)}, {_num(hi)}] rad (joint limits)"
+              for i, (lo, hi) in enumerate(dom.q)]
+    dlines += [f"|qd[{i}]| <= {_num(v)} rad/s (max speed)" for i, v in enumerate(dom.qd)]
+    dlines += [f"|qdd[{i}]| <= {_num(v)} rad/s^2 (max acceleration)"
+               for i, v in enumerate(dom.qdd)]
+    for name, why in fs.skipped:
+        dlines.append(f"not in this variant: {name} ({why})")
+    macros, seen = [], set()
+    for k in fs.kernels:
+        for a in k.args:
+            if a.ctype != "q":
+                continue
+            if not a.out and a.name not in seen:
+                seen.add(a.name)
+                A = a.name.upper()
+                macros.append((f"{P}{A}_FRAC", str(a.f), f"{a.name}: {a.qname}"))
+                for i in range(a.size):
+                    macros.append((f"{P}{A}{i}_MIN", str(a.lo_int[i]), f"{a.name}[{i}] >= "
+                                   f"{_num(a.lo_int[i] / 2 ** a.f)}"))
+                    macros.append((f"{P}{A}{i}_MAX", str(a.hi_int[i]), f"{a.name}[{i}] <= "
+                                   f"{_num(a.hi_int[i] / 2 ** a.f)}"))
+            elif a.out:
+                macros.append((f"{P}{k.name.upper()}_{a.name.upper()}_FRAC", str(a.f),
+                               f"{k.name} output {a.name}: {a.qname}"))
+    ctx = {
+        "macros": [{"name": n, "value": v, "doc": d} for n, v, d in macros],
+        "prefix": px,
+        "P": P,
+        "guard": f"{P}FIXED_H",
+        "robot": m.name,
+        "model_file": Path(m.path).name,
+        "model_sha256": hashlib.sha256(m.source_text.encode()).hexdigest()[:16],
+        "header": f"{m.prefix}.h",
+        "domain_source": dom.source,
+        "domain": dlines,
+        "statuses": [{"name": f"{P}{n}", "value": v, "doc": d} for n, v, d in FIXED_STATUS],
+        "sincos": {"name": sc.name, "fin": f"Q{31 - sc.fa}.{sc.fa}", "bound": _g(sc.bound),
+                   "e_red": _g(sc.parts["reduction"]),
+                   "e_approx": _g(sc.parts["taylor_and_coefficients"]),
+                   "e_horner": _g(sc.parts["horner"]), "ops": sc.counts.text(),
+                   "c": sc.consts, "lines": [fix_prefix(x, px) for x in sc.lines]},
+        "kernels": [kernel_ctx(k, px) for k in fs.kernels],
+    }
+    env = environment()
+    out = {}
+    for tpl, fname in (("fixed.h.j2", f"{m.prefix}.h"), ("fixed.c.j2", f"{m.prefix}.c")):
+        ctx["template"] = f"fixed/{tpl}"
+        out[f"fixed/{fname}"] = env.get_template(tpl).render(**ctx)
+    return out
+
+
+def fixed_bounds_table(ks: KernelSet, domain: FixedDomain | None = None) -> list:
+    """[(kernel, output, Q format, bound), ...] for every output of every fixed kernel."""
+    fs = build_fixed(ks, domain)
+    rows = [("sincos", "sin, cos", "Q1.30", fs.sincos.bound)]
+    for k in fs.kernels:
+        for a in k.args:
+            if a.out and a.bounds:
+                for i, b in enumerate(a.bounds):
+                    rows.append((k.name, f"{a.name}[{i}]", a.qname, b))
+    return rows

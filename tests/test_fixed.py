@@ -1,0 +1,481 @@
+"""The fixed-point variant (issue 5): formats, range analysis, sound and tight bounds, no UB.
+
+Every kernel the variant generates is compiled with the strict flags, loaded
+through cffi and compared with an exact (mpmath, 40 digits) evaluation of its
+Block at the exactly represented inputs, on fixed-seed random points of the
+declared domain, its corners and the singular configurations:
+measured max error <= the generator's bound, and bound <= 100 x measured max.
+It is also held against the f64 variant within the sum of both bounds.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from kr6gen.codegen.ir import build_block
+from kr6gen.codegen.render import render
+from kr6gen.codegen.variants import F64
+from kr6gen.fixedpoint import FixedDomain, FixedPointError, build_fixed, fixed_bounds_table, \
+    fixed_files
+from kr6gen.fixedpoint.verify import FixedLib, domain_points, measure
+from kr6gen.kernels import build_kernels
+from kr6gen.model import load_model
+from kr6gen.verify.bounds import evaluate_block
+from kr6gen.verify.build import build
+
+ROOT = Path(__file__).resolve().parents[1]
+FUZZ = ROOT / "c_tests" / "fuzz" / "fuzz_fixed.c"
+STRICT = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Wconversion", "-Werror"]
+N_RANDOM = 300
+
+
+@pytest.fixture(scope="module")
+def ks():
+    return build_kernels(load_model())
+
+
+@pytest.fixture(scope="module")
+def fs(ks):
+    return build_fixed(ks)
+
+
+@pytest.fixture(scope="module")
+def src(ks):
+    d = Path(tempfile.mkdtemp(prefix="kr6x-src-"))
+    for rel, text in fixed_files(ks).items():
+        p = d / Path(rel).name
+        p.write_text(text)
+    yield d
+    shutil.rmtree(d, ignore_errors=True)
+
+
+@pytest.fixture(scope="module")
+def flib(src, fs):
+    lib, ffi = build(src, prefix="kr6", std="c99")
+    return FixedLib(lib, ffi, fs)
+
+
+@pytest.fixture(scope="module")
+def f64lib(ks):
+    d = Path(tempfile.mkdtemp(prefix="kr6-f64-"))
+    for name, text in render(ks, F64).items():
+        (d / name).write_text(text)
+    return build(d, prefix="kr6", std="c89")
+
+
+@pytest.fixture(scope="module")
+def measured(ks, fs, flib):
+    """{kernel: (inputs, max error per output, statuses, outputs)} over the test points."""
+    kmap = {k.name: k for k in ks.kernels}
+    out = {}
+    for fk in fs.kernels:
+        pts = domain_points(ks, fk, N_RANDOM)
+        err, st, got = measure(kmap[fk.name], fk, flib, pts)
+        out[fk.name] = (pts, err, st, got)
+    return out
+
+
+def out_arg(fk):
+    return next(a for a in fk.args if a.out)
+
+
+# -- what is generated ---------------------------------------------------------
+
+EXPRESSION_KERNELS = ["fk_pose", "fk_position", "jacobian", "mass_matrix", "coriolis_matrices",
+                      "coriolis", "gravity", "inverse_dynamics", "energy"]
+
+
+def test_every_expression_kernel_is_generated(fs):
+    assert [k.name for k in fs.kernels] == EXPRESSION_KERNELS
+
+
+@pytest.mark.parametrize("cc", ["gcc", "clang"])
+def test_strict_flags_and_no_float(src, cc, tmp_path):
+    if shutil.which(cc) is None:
+        pytest.skip(f"{cc} not installed")
+    obj = tmp_path / "kr6.o"
+    r = subprocess.run([cc, "-O2", *STRICT, "-c", str(src / "kr6.c"), "-o", str(obj)],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    undefined = subprocess.run(["nm", "-u", str(obj)], capture_output=True, text=True).stdout
+    assert undefined.split() == [], f"references outside symbols: {undefined}"
+    for name in ("kr6.c", "kr6.h"):
+        text = (src / name).read_text()
+        assert not re.search(r"\b(float|double|math\.h)\b", text), name
+        assert re.findall(r"#include <([^>]+)>", text) in (["stdint.h"], ["stdint.h", "stdlib.h"])
+
+
+def test_header_documents_formats_and_bounds(src, fs):
+    h = (src / "kr6.h").read_text()
+    for k in fs.kernels:
+        block = h[h.index(f"/* kr6x_{k.name}: "):]
+        block = block[:block.index("*/")]
+        for a in k.args:
+            assert f"{a.name}" in block and a.qname in block
+        oa = out_arg(k)
+        for i, b in enumerate(oa.bounds):
+            assert f"{oa.name}[{i}] {oa.qname}: |err| <= {b:.3e}" in block
+        assert "cost:" in block and "returns KR6X_OK, KR6X_CLAMPED" in block
+    assert "radians in Q form, not binary" in h
+
+
+def test_bounds_table(ks, fs):
+    rows = fixed_bounds_table(ks)
+    assert rows[0][0] == "sincos"
+    n = sum(out_arg(k).size for k in fs.kernels)
+    assert len(rows) == n + 1
+    for kernel, output, fmt, bound in rows:
+        assert re.fullmatch(r"Q\d+\.\d+", fmt) and math.isfinite(bound) and bound >= 0
+
+
+def test_formats_from_the_domain(fs, ks):
+    m = ks.model
+    k = next(k for k in fs.kernels if k.name == "inverse_dynamics")
+    fmt = {a.name: a for a in k.args}
+    # q: |q| <= 3.79 rad -> 2 integer bits; qd <= 2.72 rad/s -> 2; qdd <= 5.24 -> 3
+    assert (fmt["q"].f, fmt["qd"].f, fmt["qdd"].f) == (29, 29, 28)
+    for i, j in enumerate(m.joints):
+        assert fmt["q"].lo_int[i] / 2 ** 29 >= j.lower and fmt["q"].hi_int[i] / 2 ** 29 <= j.upper
+        assert j.upper - fmt["q"].hi_int[i] / 2 ** 29 < 2 ** -29
+
+
+# -- sin and cos ---------------------------------------------------------------------
+
+def test_sincos_bound_sound_and_tight(flib, fs):
+    sc = fs.sincos
+    rng = np.random.default_rng(1)
+    a = np.concatenate([
+        rng.integers(-2 ** 31, 2 ** 31, size=40000),  # every int32 is allowed
+        np.arange(-2 ** 31, -2 ** 31 + 200), np.arange(2 ** 31 - 200, 2 ** 31),
+        np.round(np.arange(-8, 9) * (math.pi / 4) * 2 ** sc.fa).astype(np.int64),  # octants
+        np.arange(-3000, 3000)])
+    a = np.clip(a, -2 ** 31, 2 ** 31 - 1)
+    s, c = flib.sincos(a)
+    x = a.astype(np.float64) * 2.0 ** -sc.fa
+    # double sin/cos of |x| <= 4: error <= 2^-52, negligible against the bound
+    es = np.abs(s * 2.0 ** -30 - np.sin(x))
+    ec = np.abs(c * 2.0 ** -30 - np.cos(x))
+    worst = max(es.max(), ec.max())
+    assert worst <= sc.bound - 1e-15
+    assert sc.bound <= 100 * worst
+    # proof terms: reduction, Taylor remainder, rounding of the evaluation
+    assert sc.parts["taylor_and_coefficients"] < 1e-11
+    assert sc.parts["rmax"] < 0.7855
+
+
+# -- expression kernels: bounds ----------------------------------------------------
+
+@pytest.mark.parametrize("name", EXPRESSION_KERNELS)
+def test_measured_error_within_bound(name, fs, measured):
+    fk = next(k for k in fs.kernels if k.name == name)
+    pts, err, st, _ = measured[name]
+    b = np.array(out_arg(fk).bounds)
+    assert (st == 0).all(), "in-domain inputs must return KR6X_OK"
+    assert len(pts[0]) >= N_RANDOM + 27
+    bad = [(i, err[i], b[i]) for i in range(len(b)) if not err[i] <= b[i]]
+    assert not bad, f"{name}: measured error above the bound: {bad}"
+
+
+@pytest.mark.parametrize("name", EXPRESSION_KERNELS)
+def test_bound_not_vacuous(name, fs, measured):
+    fk = next(k for k in fs.kernels if k.name == name)
+    _, err, _, _ = measured[name]
+    b = np.array(out_arg(fk).bounds)
+    for i in range(len(b)):
+        if b[i] == 0.0:
+            assert err[i] == 0.0  # an exact output (a zero entry) is exact
+        else:
+            assert b[i] <= 100 * err[i], f"{name}[{i}]: bound {b[i]:.3e} vs measured {err[i]:.3e}"
+
+
+def test_targets(fs):
+    b = {k.name: out_arg(k).bounds for k in fs.kernels}
+    assert max(b["fk_position"]) <= 1e-6  # 1 micrometre
+    assert max(b["fk_pose"][3::4]) <= 1e-6
+    assert max(b["inverse_dynamics"]) <= 0.01  # N m
+    assert max(b["gravity"] + b["coriolis"]) <= 0.01
+
+
+@pytest.mark.parametrize("name", ["fk_pose", "jacobian", "mass_matrix", "inverse_dynamics"])
+def test_against_f64(name, ks, fs, measured, f64lib):
+    """|fixed - f64| <= fixed bound + 1.01 f64 running bound, sample by sample."""
+    lib, ffi = f64lib
+    k = next(k for k in ks.kernels if k.name == name)
+    fk = next(k for k in fs.kernels if k.name == name)
+    pts, _, _, got = measured[name]
+    ins = [a for a in fk.args if not a.out]
+    oa = out_arg(fk)
+    xs = [p * 2.0 ** -a.f for p, a in zip(pts, ins)]  # exact in double (<= 31 bits)
+    fn = getattr(lib, f"kr6_{name}")
+    buf = ffi.new(f"double[{oa.size}]")
+    ref = np.empty(got.shape)
+    for i in range(got.shape[0]):
+        fn(*[ffi.new(f"double[{a.size}]", [float(v) for v in x[i]]) for a, x in zip(ins, xs)],
+           buf)
+        ref[i] = list(buf)
+    env = {f"{a.name}[{j}]": x[:, j] for a, x in zip(ins, xs) for j in range(a.size)}
+    bf = evaluate_block(k.block, F64, env, dtype=np.float64)
+    tol = np.stack([np.broadcast_to(1.01 * bf[t][1], (got.shape[0],)) for t, _ in
+                    k.block.outputs], axis=1) + np.array(oa.bounds)
+    diff = np.abs(got * 2.0 ** -oa.f - ref)
+    assert (diff <= tol).all()
+
+
+# -- outside the domain ----------------------------------------------------------------
+
+@pytest.mark.parametrize("name", ["fk_pose", "mass_matrix", "inverse_dynamics", "energy"])
+def test_out_of_domain_saturates(name, fs, flib):
+    fk = next(k for k in fs.kernels if k.name == name)
+    ins = [a for a in fk.args if not a.out]
+    rng = np.random.default_rng(3)
+    n = 150
+    raw = [rng.integers(-2 ** 31, 2 ** 31, size=(n, a.size)) for a in ins]
+    for r in raw:
+        r[:4] = [[-2 ** 31] * r.shape[1], [2 ** 31 - 1] * r.shape[1], [0] * r.shape[1],
+                 [-1] * r.shape[1]]
+    clamped = [np.clip(r, a.lo_int, a.hi_int) for r, a in zip(raw, ins)]
+    outside = np.any(np.hstack([r != c for r, c in zip(raw, clamped)]), axis=1)
+    assert outside.sum() > n // 2
+    got, st = flib.call_expr(name, raw)
+    ref, st2 = flib.call_expr(name, clamped)
+    assert (st == np.where(outside, 16, 0)).all()
+    assert (st2 == 0).all()
+    assert (got == ref).all(), "out-of-domain results are those at the saturated inputs"
+
+
+def test_ubsan_and_range_checks(src, tmp_path):
+    """Every kernel under -fsanitize=undefined with the int64->int32 narrowing checked."""
+    exe = tmp_path / "ub"
+    cmd = ["gcc", "-O1", "-g", *STRICT, "-fsanitize=undefined", "-fno-sanitize-recover=all",
+           "-DKR6X_CHECK_RANGE", "-DKR6X_FUZZ_STANDALONE", f"-I{src}", str(FUZZ),
+           str(src / "kr6.c"), "-o", str(exe)]
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    r = subprocess.run([str(exe), "100000"], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0 and "runtime error" not in r.stderr, r.stderr
+
+
+# -- range analysis failures and the domain -------------------------------------------
+
+def test_overflow_stops_generation_naming_kernel_and_temporary(ks):
+    dom = FixedDomain.from_model(ks.model)
+    huge = FixedDomain(q=dom.q, qd=(3e4, 3e4, 3e4), qdd=dom.qdd)
+    with pytest.raises(FixedPointError) as e:
+        build_fixed(ks, huge)
+    msg = str(e.value)
+    assert re.search(r"kernel (coriolis|inverse_dynamics|energy)", msg)
+    assert re.search(r"(temporary|output) \w+ (needs more than 32 bits|\(\|value\|)", msg)
+
+
+def test_narrowed_domain(ks, fs):
+    dom = FixedDomain.from_model(ks.model)
+    with pytest.raises(ValueError):
+        dom.narrow(qd=(10.0, 1.0, 1.0))
+    small = dom.narrow(q=[(-0.5, 0.5), (-1.0, 0.0), (0.0, 1.0)], qd=(1.0, 1.0, 1.0))
+    fn = build_fixed(ks, small)
+    full = {k.name: out_arg(k).bounds for k in fs.kernels}
+    narrow = {k.name: out_arg(k).bounds for k in fn.kernels}
+    # a smaller domain never needs a coarser format, so no bound grows
+    for name in full:
+        assert max(narrow[name]) <= max(full[name]) * (1 + 1e-12), name
+    h = fixed_files(ks, small)["fixed/kr6.h"]
+    assert "narrowed by the user" in h
+
+
+def test_deterministic_under_hash_seeds():
+    code = ("import hashlib; from kr6gen.kernels import build_kernels; "
+            "from kr6gen.model import load_model; from kr6gen.fixedpoint import fixed_files; "
+            "f = fixed_files(build_kernels(load_model())); "
+            "print(hashlib.sha256(repr(sorted(f.items())).encode()).hexdigest())")
+    outs = []
+    for seed in ("0", "4242"):
+        env = dict(os.environ, PYTHONHASHSEED=seed)
+        r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                           env=env, timeout=300)
+        assert r.returncode == 0, r.stderr
+        outs.append(r.stdout.strip())
+    assert outs[0] == outs[1] and len(outs[0]) == 64
+
+
+# -- Cortex-M4F --------------------------------------------------------------------------
+
+def test_cortex_m4f_build_and_size(src, tmp_path):
+    cc = shutil.which("arm-none-eabi-gcc")
+    if cc is None:
+        if os.environ.get("CI") == "true":
+            pytest.fail("arm-none-eabi-gcc missing on CI")
+        pytest.skip("arm-none-eabi-gcc not installed")
+    obj = tmp_path / "kr6_m4.o"
+    r = subprocess.run([cc, "-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16",
+                        "-mfloat-abi=hard", "-Os", *STRICT, "-c", str(src / "kr6.c"), "-o",
+                        str(obj)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    und = subprocess.run(["arm-none-eabi-nm", "-u", str(obj)], capture_output=True,
+                         text=True).stdout.split()
+    # no soft-float or libm helper; 64-bit shifts by a variable may call __aeabi_ll*
+    assert not [s for s in und if not re.fullmatch(r"__aeabi_(llsl|llsr|lasr|lmul)", s)], und
+    size = subprocess.run(["arm-none-eabi-size", str(obj)], capture_output=True,
+                          text=True).stdout
+    text = int(size.splitlines()[1].split()[0])
+    assert 0 < text < 64 * 1024
+
+
+M4_START = r"""
+#include <stdint.h>
+extern int main(void);
+extern uint32_t __stack_top;
+static int sh(int op, const void *arg)
+{
+    register int r0 __asm__("r0") = op;
+    register const void *r1 __asm__("r1") = arg;
+    __asm__ volatile("bkpt 0xab" : "+r"(r0) : "r"(r1) : "memory");
+    return r0;
+}
+void m4_puts(const char *s);
+void m4_puts(const char *s) { (void)sh(0x04, s); }
+static void m4_exit(int ok)
+{
+    (void)sh(0x18, (const void *)(uintptr_t)(ok ? 0x20026u : 0x20023u));
+    for (;;) {
+    }
+}
+void reset_handler(void);
+void reset_handler(void)
+{
+    *(volatile uint32_t *)0xE000ED88u |= 0xFu << 20; /* CP10, CP11: FPU on */
+    m4_exit(main() == 0);
+}
+void fault_handler(void);
+void fault_handler(void) { m4_puts("fault\n"); m4_exit(0); }
+__attribute__((section(".vectors"), used)) static const void *const vectors[16] = {
+    &__stack_top, (void *)reset_handler, (void *)fault_handler, (void *)fault_handler,
+    (void *)fault_handler, (void *)fault_handler, (void *)fault_handler, 0, 0, 0, 0,
+    (void *)fault_handler, (void *)fault_handler, 0, (void *)fault_handler,
+    (void *)fault_handler};
+"""
+
+M4_LD = """MEMORY { ROM (rx) : ORIGIN = 0x00000000, LENGTH = 4M
+         RAM (rwx) : ORIGIN = 0x20000000, LENGTH = 4M }
+SECTIONS {
+  .text : { KEEP(*(.vectors)) *(.text*) *(.rodata*) } > ROM
+  .data : { *(.data*) *(.bss*) *(COMMON) } > RAM
+  __stack_top = ORIGIN(RAM) + LENGTH(RAM);
+}
+"""
+
+
+def test_emulated_cortex_m4f_bit_exact(fs, flib, ks, src, tmp_path):
+    """Golden vectors computed on the host; the emulated Cortex-M4F (QEMU mps2-an386)
+    must reproduce every output and status bit for bit (integer arithmetic only)."""
+    cc, qemu = shutil.which("arm-none-eabi-gcc"), shutil.which("qemu-system-arm")
+    if cc is None or qemu is None:
+        if os.environ.get("CI") == "true":
+            pytest.fail("arm-none-eabi-gcc or qemu-system-arm missing on CI")
+        pytest.skip("arm-none-eabi-gcc or qemu-system-arm not installed")
+    rng = np.random.default_rng(11)
+    body, n_checks = [], 0
+    for fk in fs.kernels:
+        ins = [a for a in fk.args if not a.out]
+        oa = out_arg(fk)
+        pts = domain_points(ks, fk, 12, corners=4)
+        raw = [rng.integers(-2 ** 31, 2 ** 31, size=(6, a.size)) for a in ins]
+        pts = [np.vstack([p, r]) for p, r in zip(pts, raw)]
+        got, st = flib.call_expr(fk.name, pts)
+        n = got.shape[0]
+        arrs = []
+        for a, p in zip(ins, pts):
+            vals = ", ".join(f"{int(v)}" if v > -2 ** 31 else "INT32_MIN" for v in p.ravel())
+            arrs.append(f"static const int32_t {fk.name}_{a.name}[{p.size}] = {{{vals}}};")
+        vals = ", ".join(f"{int(v)}" if v > -2 ** 31 else "INT32_MIN" for v in got.ravel())
+        arrs.append(f"static const int32_t {fk.name}_out[{got.size}] = {{{vals}}};")
+        arrs.append(f"static const int {fk.name}_st[{n}] = {{{', '.join(map(str, st))}}};")
+        call_args = ", ".join(f"{fk.name}_{a.name} + {a.size} * i" for a in ins)
+        body.append("\n".join(arrs))
+        body.append(f"""static int check_{fk.name}(void)
+{{
+    int i, j, bad = 0;
+    int32_t out[{oa.size}];
+    for (i = 0; i < {n}; ++i) {{
+        bad += kr6x_{fk.name}({call_args}, out) != {fk.name}_st[i];
+        for (j = 0; j < {oa.size}; ++j) {{
+            bad += out[j] != {fk.name}_out[{oa.size} * i + j];
+        }}
+    }}
+    return bad;
+}}""")
+        n_checks += 1
+    a = np.concatenate([rng.integers(-2 ** 31, 2 ** 31, size=200), [-2 ** 31, 2 ** 31 - 1, 0]])
+    s, c = flib.sincos(a)
+    lits = lambda v: ", ".join(f"{int(x)}" if x > -2 ** 31 else "INT32_MIN" for x in v)
+    body.append(f"static const int32_t sc_a[{len(a)}] = {{{lits(a)}}};\n"
+                f"static const int32_t sc_s[{len(a)}] = {{{lits(s)}}};\n"
+                f"static const int32_t sc_c[{len(a)}] = {{{lits(c)}}};")
+    calls = " + ".join(f"check_{k.name}()" for k in fs.kernels)
+    main = f"""
+int main(void)
+{{
+    int i, bad = {calls};
+    for (i = 0; i < {len(a)}; ++i) {{
+        int32_t s, c;
+        kr6x_sincos(sc_a[i], &s, &c);
+        bad += (s != sc_s[i]) + (c != sc_c[i]);
+    }}
+    m4_puts(bad == 0 ? "kr6x golden: all equal\\n" : "kr6x golden: MISMATCH\\n");
+    return bad != 0;
+}}"""
+    test_c = tmp_path / "golden.c"
+    test_c.write_text('#include <stdint.h>\n#include "kr6.h"\nvoid m4_puts(const char *s);\n'
+                      + "\n".join(body) + main)
+    (tmp_path / "start.c").write_text(M4_START)
+    (tmp_path / "m4.ld").write_text(M4_LD)
+    elf = tmp_path / "golden.elf"
+    cpu = ["-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16", "-mfloat-abi=hard", "-O2",
+           "-ffreestanding"]
+    objs = []
+    for c_file, strict in ((src / "kr6.c", True), (test_c, True), (tmp_path / "start.c", False)):
+        o = tmp_path / (c_file.stem + ".o")
+        # the kernels and the checks under the strict flags; the startup code is GNU C
+        r = subprocess.run([cc, *cpu, *(STRICT if strict else ["-std=gnu99"]), f"-I{src}", "-c",
+                            str(c_file), "-o", str(o)], capture_output=True, text=True)
+        assert r.returncode == 0, r.stderr
+        objs.append(str(o))
+    r = subprocess.run([cc, *cpu, "-nostdlib", "-T", str(tmp_path / "m4.ld"), *objs, "-o",
+                        str(elf), "-lgcc"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    r = subprocess.run([qemu, "-M", "mps2-an386", "-nographic", "-semihosting", "-kernel",
+                        str(elf)], capture_output=True, text=True, timeout=60)
+    assert "kr6x golden: all equal" in r.stdout + r.stderr, r.stdout + r.stderr
+    assert r.returncode == 0
+
+
+def test_sqrt_correctly_rounded(flib):
+    """round(sqrt(a 2^s)) exactly (math.isqrt), over random and edge radicands and every scale."""
+    rng = np.random.default_rng(5)
+    a = np.concatenate([rng.integers(1, 2 ** 31, size=3000), np.arange(1, 300),
+                        np.arange(2 ** 31 - 300, 2 ** 31), [0, -1, -2 ** 31]])
+    fn, r = flib.lib.kr6x_sqrt, flib.ffi.new("int32_t *")
+    bad = 0
+    for i, x in enumerate(a):
+        s = i % 31
+        fn(int(x), s, r)
+        if x <= 0:
+            bad += r[0] != 0
+            continue
+        n = int(x) << s
+        f = math.isqrt(n)
+        want = f + (n - f * f > f)  # nearest; no ties for integers
+        bad += r[0] != want
+    assert bad == 0
+    fn(5, 99, r)  # scale saturated to 30
+    assert r[0] == round(math.sqrt(5 * 2 ** 30))
