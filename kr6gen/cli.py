@@ -51,6 +51,31 @@ def cmd_check(args) -> int:
     return run_check(args.model, Path(args.out), progress=_progress)
 
 
+def cmd_bounds(args) -> int:
+    """The sound error bounds every header states, as one table."""
+    from .codegen.render import domain_box
+    from .codegen.variants import VARIANTS
+    from .fixedpoint import fixed_bounds_table
+    from .kernels import build_kernels
+    from .model import load_model
+    from .verify.bounds import domain_bounds
+
+    ks = build_kernels(load_model(args.model))
+    print(f"{'kernel':18} {'output':8} {'variant':7} {'format':8} bound on |value - exact| "
+          "over the declared domain")
+    split = {f"q[{i}]": 8 for i in range(ks.model.n)}
+    for k in ks.kernels:
+        if k.block is None:
+            continue
+        out = next(a for a in k.args if a.out)
+        for name, v in VARIANTS.items():
+            b = max(domain_bounds(k.block, v, domain_box(ks.model), split).values())
+            print(f"{k.name:18} {out.name:8} {name:7} {v.ctype:8} {b:.3e} {out.unit}")
+    for kern, out, fmt, b in fixed_bounds_table(ks):
+        print(f"{kern:18} {out:8} {'fixed':7} {fmt:8} {b:.3e}")
+    return 0
+
+
 def main(argv=None) -> int:
     from .generate import DEFAULT_OUT
 
@@ -72,6 +97,25 @@ def main(argv=None) -> int:
     c.add_argument("--model", help="robot model file (TOML); default: the built-in KR 6")
     c.add_argument("--out", default=str(DEFAULT_OUT), help="generated folder to check")
     c.set_defaults(fn=cmd_check)
+
+    bd = sub.add_parser("bounds", help="print the sound error bound of every kernel output "
+                                       "in every variant over the model's domain")
+    bd.add_argument("--model", help="robot model file (TOML); default: the built-in KR 6")
+    bd.set_defaults(fn=cmd_bounds)
+
+    b = sub.add_parser("bench", help="measure every kernel's speed, instructions and op "
+                                     "counts beside CasADi's generated code and Pinocchio")
+    from . import bench
+
+    bench.add_arguments(b)
+    b.set_defaults(fn=bench.run)
+
+    r = sub.add_parser("report", help="reproduce the paper's validation with the generated "
+                                      "kernels: figures and REPORT.md")
+    from . import report
+
+    report.add_arguments(r)
+    r.set_defaults(fn=report.run)
 
     args = ap.parse_args(argv)
     try:

@@ -43,15 +43,16 @@ static float kr6_atan2_(float y, float x)
 }
 
 /* The angle a + 2 pi k nearest ref, moved into [lo, hi] when a representative
- * lies there; sets the LIMITS flag in *status when none does. */
+ * lies there; when none does, the nearest one stays (no 2 pi jump) and the
+ * LIMITS flag is set in *status. */
 static float kr6_wrap_(float a, float ref, float lo, float hi, int *status)
 {
     if (a - ref > 3.14159274F || ref - a > 3.14159274F) {
         a += 6.28318548F * floorf((ref - a) * 0.159154937F + 0.5F);
     }
-    if (a > hi) {
+    if (a > hi && a - 6.28318548F >= lo) {
         a -= 6.28318548F;
-    } else if (a < lo) {
+    } else if (a < lo && a + 6.28318548F <= hi) {
         a += 6.28318548F;
     }
     if (a < lo || a > hi) {
@@ -94,16 +95,16 @@ static int kr6_ldl3_(const float A[6], const float b[3], float x[3])
 
 /* x = J^-1 v when J is regular (adjugate over determinant), damped least
  * squares x = J^T (J J^T + lambda^2 I)^-1 v near a singularity.
- * sigma = 2 |det J| / |J|_F^2 is a lower bound on the smallest singular value
- * of J; below sigma_d, lambda^2 grows to weight * lambda_max^2 as sigma falls
- * to 0 (weight in [0, 1]). A floor of 16 u |J|_F^2 on lambda^2 keeps the
- * damped system positive definite in rounding. Returns 1 if damped, else 0. */
+ * sigma = |det J| / |adj J|_F is a lower bound on the smallest singular value
+ * of J (sigma_3 = |det J| / (sigma_1 sigma_2) and sigma_1 sigma_2 = |adj J|_2),
+ * tight when J is near singular; below sigma_d, lambda^2 grows to
+ * weight * lambda_max^2 as sigma falls to 0 (weight in [0, 1]). A floor of
+ * 16 u |J|_F^2 on lambda^2 keeps the damped system positive definite in
+ * rounding. Returns 1 if damped, else 0. */
 static int kr6_dls_(const float J[9], const float v[3], float sigma_d,
                   float lambda_max, float weight, float x[3])
 {
-    float A[6], y[3], C[9], fro2, det, sigma, lam2, r;
-    fro2 = J[0] * J[0] + J[1] * J[1] + J[2] * J[2] + J[3] * J[3] + J[4] * J[4]
-         + J[5] * J[5] + J[6] * J[6] + J[7] * J[7] + J[8] * J[8];
+    float A[6], y[3], C[9], adj2, det, lam2, r2;
     /* adjugate: C = adj(J), so J C = det(J) I */
     C[0] = J[4] * J[8] - J[5] * J[7];
     C[1] = J[2] * J[7] - J[1] * J[8];
@@ -115,23 +116,30 @@ static int kr6_dls_(const float J[9], const float v[3], float sigma_d,
     C[7] = J[1] * J[6] - J[0] * J[7];
     C[8] = J[0] * J[4] - J[1] * J[3];
     det = J[0] * C[0] + J[1] * C[3] + J[2] * C[6];
-    if (2.0F * fabsf(det) >= sigma_d * fro2 && fro2 > 0.0F) {
-        /* sigma >= sigma_d, tested without a division */
+    adj2 = C[0] * C[0] + C[1] * C[1] + C[2] * C[2] + C[3] * C[3] + C[4] * C[4]
+         + C[5] * C[5] + C[6] * C[6] + C[7] * C[7] + C[8] * C[8];
+    if (det * det >= sigma_d * sigma_d * adj2 && adj2 > 0.0F) {
+        /* sigma >= sigma_d, tested without a division or a square root */
+        float r;
         r = 1.0F / det;
         x[0] = (C[0] * v[0] + C[1] * v[1] + C[2] * v[2]) * r;
         x[1] = (C[3] * v[0] + C[4] * v[1] + C[5] * v[2]) * r;
         x[2] = (C[6] * v[0] + C[7] * v[1] + C[8] * v[2]) * r;
         return 0;
     }
-    sigma = fro2 > 0.0F ? 2.0F * fabsf(det) / fro2 : 0.0F;
-    r = sigma / sigma_d;
-    lam2 = 9.53674316e-07F * fro2 + weight * lambda_max * lambda_max * (1.0F - r * r);
+    /* (sigma / sigma_d)^2 < 1 here */
+    r2 = adj2 > 0.0F ? det * det / (sigma_d * sigma_d * adj2) : 0.0F;
+    lam2 = weight * lambda_max * lambda_max * (1.0F - r2);
     A[0] = J[0] * J[0] + J[1] * J[1] + J[2] * J[2] + lam2;
     A[1] = J[3] * J[0] + J[4] * J[1] + J[5] * J[2];
     A[2] = J[3] * J[3] + J[4] * J[4] + J[5] * J[5] + lam2;
     A[3] = J[6] * J[0] + J[7] * J[1] + J[8] * J[2];
     A[4] = J[6] * J[3] + J[7] * J[4] + J[8] * J[5];
     A[5] = J[6] * J[6] + J[7] * J[7] + J[8] * J[8] + lam2;
+    r2 = 9.53674316e-07F * (A[0] + A[2] + A[5]); /* the floor: 16 u |J|_F^2 */
+    A[0] += r2;
+    A[2] += r2;
+    A[5] += r2;
     if (kr6_ldl3_(A, v, y) != 0) {
         x[0] = x[1] = x[2] = 0.0F;
         return 1;

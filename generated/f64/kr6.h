@@ -76,7 +76,7 @@ int kr6_ik(const double p[3], const double q_prev[3], int branch, double q[3]);
 
 /* kr6_ik_newton: Newton inverse kinematics (eq. 7), damped near singularities.
  *   Iterates q <- q - J^-1 f, f = p(q) - target (eq. 7), from q_init.
- *   Near singular J (2 |det J| / |J|_F^2 < sigma_d, a lower bound on sigma_min)
+ *   Near singular J (|det J| / |adj J|_F < sigma_d, a lower bound on sigma_min)
  *   the step is damped least squares, dq = -J^T (J J^T + lambda^2 I)^-1 f, with
  *   lambda^2 = w lambda_max^2 (1 - (sigma/sigma_d)^2), w = min(1, (|f| / f_damp)^2)
  *   (the damping fades with the residual); each joint's step is capped.

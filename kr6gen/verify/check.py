@@ -222,7 +222,8 @@ def check_joint_velocity(ck: CKernels, ks: KernelSet, n: int) -> Row:
         st = f(ck.arr(q[i]), ck.arr(vel[i]), out)
         got = np.array(list(out))
         s = np.linalg.svd(J[i], compute_uv=False)
-        if 2 * abs(np.linalg.det(J[i])) / (s ** 2).sum() < sd * 1.01:
+        adj_f = np.sqrt((s[0] * s[1]) ** 2 + (s[0] * s[2]) ** 2 + (s[1] * s[2]) ** 2)
+        if abs(np.linalg.det(J[i])) / adj_f < sd * 1.01:  # the kernel's sigma bound
             ok = st in (0, 8) and np.all(np.isfinite(got))  # damped region
         else:
             ref = np.linalg.solve(J[i], vel[i])
