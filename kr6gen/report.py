@@ -1,0 +1,395 @@
+"""kr6gen report: the paper's validation (its Figs. 11-19) with the generated C kernels.
+
+For every generated variant (f64, f32 and, when it exists, fixed) the kernels
+are compiled and loaded through cffi and run along an oblique constant-speed
+line through two singularities of the arm (kr6gen.reporting.trajectory):
+closed-form and Newton IK, joint velocities from the inverse Jacobian,
+accelerations by numerical differentiation, torques by inverse dynamics;
+their time per point is measured in C; the PNG figures, REPORT.md and
+report.json (every number of REPORT.md, with the kernel inputs of each
+maximum) are written to --out.
+
+By default the kernels are generated fresh from --model into a temporary
+folder, so `--model other.toml` reports on that model's kernels;
+--generated DIR uses an existing generated/ folder instead (its headers must
+name the same model file hash).  A bad model file fails before anything is
+written, with the file, the field and the reason.
+
+    kr6gen report [--model FILE] [--out DIR] [--generated DIR] ...
+    python -m kr6gen.report ...        (the same, without the CLI)
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import math
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .fields import ModelError
+
+REPO = Path(__file__).resolve().parents[1]
+DEFAULT_OUT = REPO / "docs" / "report"
+KNOWN_ORDER = ("f64", "f32", "fixed")
+TIMED = ("ik", "ik_newton", "joint_velocity", "inverse_dynamics")
+STEP = ("ik", "joint_velocity", "inverse_dynamics")  # one controller period's work
+USED = TIMED + ("jacobian", "fk_position")
+OPT = "-O2"
+
+
+class ReportError(Exception):
+    pass
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--model", help="robot model file (TOML); default: the built-in KR 6")
+    parser.add_argument("--out", default=str(DEFAULT_OUT),
+                        help="output folder for REPORT.md, report.json and the PNG figures "
+                             "(default: docs/report)")
+    parser.add_argument("--generated", metavar="DIR",
+                        help="use the variants in this generated/ folder (it must come from "
+                             "the same model file); default: generate fresh kernels for the "
+                             "model into a temporary folder")
+    parser.add_argument("--speed", type=float, default=0.5,
+                        help="Cartesian speed along the line [m/s] (default: %(default)s)")
+    parser.add_argument("--period", type=float, default=1.17e-3,
+                        help="sample period [s] (default: %(default)s, the paper's Table 5)")
+    parser.add_argument("--azimuth", type=float, default=30.0,
+                        help="azimuth of the line's vertical plane [deg] (default: %(default)s)")
+    parser.add_argument("--repeats", type=int, default=7,
+                        help="timing: repeats per point, the median is kept "
+                             "(default: %(default)s)")
+    parser.add_argument("--inner", type=int, default=16,
+                        help="timing: calls per repeat (default: %(default)s)")
+    parser.set_defaults(fn=run)
+
+
+def run(args) -> int:
+    try:
+        return _run(args)
+    except ModelError as e:
+        print(f"kr6gen: error: {e}", file=sys.stderr)
+        return 2
+    except ReportError as e:
+        print(f"kr6gen report: error: {e}", file=sys.stderr)
+        return 1
+
+
+# --------------------------------------------------------------------------
+# progress
+
+
+class Progress:
+    def __init__(self, total: int, stream=None):
+        self.total, self.k, self.t0 = total, 0, time.perf_counter()
+        self.out = stream or sys.stdout
+        self.tty = hasattr(self.out, "isatty") and self.out.isatty()
+        self._last = None
+
+    def stage(self, text: str) -> None:
+        self.k += 1
+        print(f"[{self.k}/{self.total}] {text}  ({time.perf_counter() - self.t0:.1f} s)",
+              file=self.out, flush=True)
+
+    def note(self, text: str) -> None:
+        print(f"      {text}", file=self.out, flush=True)
+
+    def bar(self, label: str, i: int, n: int) -> None:
+        """Per-point progress: a bar on a terminal, quarter lines otherwise."""
+        frac = (i + 1) / n
+        step = int(frac * (50 if self.tty else 1))
+        if (label, step) == self._last:
+            return
+        self._last = (label, step)
+        if self.tty:
+            fill = int(frac * 30)
+            end = "\n" if i + 1 == n else ""
+            print(f"\r      {label:28s} [{'#' * fill}{'.' * (30 - fill)}] {frac:4.0%}",
+                  end=end, file=self.out, flush=True)
+        elif step > 0:
+            print(f"      {label}: {i + 1}/{n}", file=self.out, flush=True)
+
+
+# --------------------------------------------------------------------------
+
+
+@dataclass
+class Context:
+    """Everything the figures and the document need from one run."""
+    model: object
+    geo: object
+    line: object
+    runs: dict
+    primary: str
+    fk_q: np.ndarray
+    fk: dict
+    timing: dict
+    timed_kernels: list
+    machine: str
+    machine_info: dict
+    variants_info: dict
+    generated_from: str
+    model_file: str
+    model_sha: str
+    payload_kg: float
+    command: str
+    over_speed: np.ndarray = field(default=None)
+    followable: np.ndarray = field(default=None)
+
+
+def machine_info() -> dict:
+    cpu = ""
+    try:
+        for ln in Path("/proc/cpuinfo").read_text().splitlines():
+            if ln.lower().startswith("model name"):
+                cpu = ln.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    import platform
+
+    cpu = cpu or platform.processor() or platform.machine()
+    cc = os.environ.get("CC", "cc")
+    try:
+        comp = subprocess.run([cc, "--version"], capture_output=True, text=True,
+                              timeout=10).stdout.splitlines()[0]
+    except (OSError, IndexError, subprocess.SubprocessError):
+        comp = cc
+    return {"cpu": cpu, "cores": os.cpu_count(), "compiler": comp, "opt": OPT,
+            "arch": platform.machine()}
+
+
+def discover(gen: Path, prefix: str) -> dict[str, dict]:
+    """{variant: {"present", "dir", "std", "reason"}} for the known variants and any other
+    folder of gen holding <prefix>.h and <prefix>.c."""
+    from .codegen.variants import VARIANTS
+
+    names = list(KNOWN_ORDER) + [n for n in VARIANTS if n not in KNOWN_ORDER]
+    if gen.is_dir():
+        names += sorted(p.name for p in gen.iterdir() if p.is_dir() and p.name not in names
+                        and (p / f"{prefix}.h").is_file())
+    out = {}
+    for n in names:
+        d = gen / n
+        ok = (d / f"{prefix}.h").is_file() and (d / f"{prefix}.c").is_file()
+        std = VARIANTS[n].std if n in VARIANTS else "c99"  # DESIGN.md: f32 and fixed are C99
+        out[n] = {"present": ok, "dir": d, "std": std,
+                  "reason": "" if ok else f"{d.name}/{prefix}.h and .c not in the generated "
+                                          "folder"}
+    return out
+
+
+def _command(args) -> str:
+    parts = ["kr6gen report"]
+    if args.model:
+        parts.append(f"--model {args.model}")
+    out = Path(args.out)
+    try:
+        rel = out.resolve().relative_to(REPO)
+        parts.append(f"--out {rel.as_posix()}")
+    except ValueError:
+        parts.append(f"--out {args.out}")
+    if args.generated:
+        parts.append(f"--generated {args.generated}")
+    for k, d in (("speed", 0.5), ("period", 1.17e-3), ("azimuth", 30.0), ("repeats", 7),
+                 ("inner", 16)):
+        if getattr(args, k) != d:
+            parts.append(f"--{k} {getattr(args, k)}")
+    return " ".join(parts)
+
+
+def _run(args) -> int:
+    from .model import load_model
+    from .symbolic.ik import ChainShapeError, match_chain
+
+    for k, lo in (("speed", 0.0), ("period", 0.0)):
+        if not getattr(args, k) > lo:
+            raise ReportError(f"--{k} must be > 0, got {getattr(args, k)}")
+    if args.repeats < 1 or args.inner < 1:
+        raise ReportError("--repeats and --inner must be >= 1")
+
+    prog = Progress(total=8)
+    model = load_model(args.model)  # ModelError: nothing written yet
+    try:
+        geo = match_chain(model)
+    except ChainShapeError as e:
+        raise ReportError(f"{model.path}: chain: the report follows a line with the "
+                          f"closed-form IK: {e}") from None
+    sha = hashlib.sha256(model.source_text.encode()).hexdigest()
+    model_file = args.model or "kr6gen/robots/kr6.toml (built-in)"
+    prog.stage(f"model {model.name} from {model_file}")
+
+    with tempfile.TemporaryDirectory(prefix="kr6gen-report-") as tmp:
+        tmp = Path(tmp)
+        if args.generated:
+            gen = Path(args.generated)
+            if not gen.is_dir():
+                raise ReportError(f"--generated {gen}: not a folder")
+            generated_from = f"from the folder `{args.generated}`"
+            prog.stage(f"kernels from {gen}")
+        else:
+            from .generate import generate_files, write_tree
+
+            prog.stage("generating fresh kernels for the model")
+            _, files = generate_files(model, progress=prog.note)
+            gen = tmp / "generated"
+            write_tree(gen, files)
+            generated_from = ("generated fresh from the model by `kr6gen.generate` into a "
+                              "temporary folder")
+        found = discover(gen, model.prefix)
+        if args.generated:
+            _check_hash(found, model.prefix, sha, model_file)
+
+        prog.stage("compiling and loading the variants through cffi")
+        from .reporting.cvariant import CVariant
+
+        cvs, info = {}, {}
+        for n, d in found.items():
+            if not d["present"]:
+                info[n] = {"present": False, "reason": d["reason"]}
+                prog.note(f"{n}: skipped ({d['reason']})")
+                continue
+            cv = CVariant(n, d["dir"], model.prefix, d["std"], used=USED)
+            cvs[n] = cv
+            info[n] = {"present": True, "title": cv.title, "std": d["std"],
+                       "not_callable": cv.not_callable,
+                       "sha256": {f.name: hashlib.sha256(f.read_bytes()).hexdigest()
+                                  for f in (d["dir"] / f"{model.prefix}.h",
+                                            d["dir"] / f"{model.prefix}.c")},
+                       "tau_bound": _tau_bound(cv)}
+            prog.note(f"{n}: {cv.title}, {len(cv.protos)} kernels"
+                      + (f"; not callable: {cv.not_callable}" if cv.not_callable else ""))
+        if not cvs:
+            raise ReportError(f"no variant found in {gen}")
+        primary = next((n for n, cv in cvs.items() if cv.has("ik")), None)
+        if primary is None:
+            raise ReportError("no variant has a callable closed-form IK kernel")
+
+        from .reporting.trajectory import design_line, fk_errors, fk_sweep, follow, followable
+
+        line = design_line(geo, args.speed, args.period, math.radians(args.azimuth))
+        prog.stage(f"following the line: {line.n} points, {line.length:.3f} m at "
+                   f"{args.speed:g} m/s")
+        runs = {}
+        order = [primary] + [n for n in cvs if n != primary]
+        for n in order:
+            runs[n] = follow(cvs[n], line, model, geo, ref=runs.get(primary),
+                             tick=lambda st, i, k, n=n: prog.bar(f"{n} {st}", i, k))
+        runs = {n: runs[n] for n in cvs}  # the variants' own order
+
+        prog.stage("forward kinematics sweep (Fig. 11)")
+        fk_q = fk_sweep(model)
+        fk = {n: fk_errors(cv, geo, fk_q) for n, cv in cvs.items() if cv.has("fk_position")}
+
+        prog.stage(f"timing in C: {args.repeats} repeats of {args.inner} calls per point")
+        from .reporting.cvariant import Bench
+
+        timing = {}
+        for n, cv in cvs.items():
+            kern = [k for k in TIMED if cv.has(k)]
+            if not kern:
+                continue
+            timing[n] = _time_variant(Bench(cv, kern, opt=OPT), cv, runs[n], line, model,
+                                      kern, args)
+            prog.note(f"{n}: " + ", ".join(f"{k} {v * 1e9:.0f} ns"
+                                          for k, v in timing[n]["median_s"].items()))
+        timed_kernels = [k for k in TIMED + ("step",) if any(k in t["median_s"]
+                                                            for t in timing.values())]
+
+        mi = machine_info()
+        ctx = Context(model=model, geo=geo, line=line, runs=runs, primary=primary, fk_q=fk_q,
+                      fk=fk, timing=timing, timed_kernels=timed_kernels,
+                      machine=f"{mi['cpu']}, {mi['cores']} cores", machine_info=mi,
+                      variants_info=info, generated_from=generated_from,
+                      model_file=model_file, model_sha=sha, command=_command(args),
+                      payload_kg=float(model.payload.mass) if model.payload else 0.0)
+        ctx.over_speed, ctx.followable = followable(runs[primary], model)
+
+        prog.stage("figures")
+        from .reporting import document, figures
+
+        stage = tmp / "out"
+        stage.mkdir()
+        figures.write_all(stage, ctx, tick=lambda st, i, k: prog.bar(st, i, k))
+        S = document.summarize(ctx)
+        (stage / "report.json").write_text(json.dumps(S, indent=1) + "\n", encoding="utf-8")
+        (stage / "REPORT.md").write_text(document.markdown(S), encoding="utf-8")
+
+        prog.stage(f"writing {args.out}")
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        for f in sorted(stage.iterdir()):
+            part = out / f".{f.name}.part"
+            shutil.copyfile(f, part)
+            os.replace(part, out / f.name)
+            prog.note(f"wrote {out / f.name}")
+    print(f"kr6gen report: {out / 'REPORT.md'} ({time.perf_counter() - prog.t0:.1f} s)",
+          flush=True)
+    return 0
+
+
+def _check_hash(found: dict, prefix: str, sha: str, model_file: str) -> None:
+    for n, d in found.items():
+        if not d["present"]:
+            continue
+        h = (d["dir"] / f"{prefix}.h").read_text(encoding="utf-8")
+        m = re.search(r"sha256 ([0-9a-f]{16})", h)
+        if m and m.group(1) != sha[:16]:
+            raise ReportError(f"{d['dir'] / (prefix + '.h')} was generated from a model file "
+                              f"with sha256 {m.group(1)}..., not {model_file} "
+                              f"({sha[:16]}...): regenerate it or drop --generated")
+
+
+def _tau_bound(cv) -> list | None:
+    """The header's |error| bound of each inverse-dynamics output, if it states them."""
+    if not cv.has("inverse_dynamics"):
+        return None
+    b = re.findall(r"tau\[(\d)\][^|]*\|err\| <= ([0-9.eE+-]+)", cv.protos["inverse_dynamics"].doc)
+    return [float(v) for _, v in sorted(b)] if len(b) == 3 else None
+
+
+def _time_variant(bench, cv, run, line, model, kern, args) -> dict:
+    n = line.n
+    inputs = {
+        "ik": {"p": line.p, "q_prev": run.q_prev, "branch": run.branch},
+        "ik_newton": {"target": line.p, "q_init": run.q_init,
+                      "tol": np.full(n, run.tol_nt if run.tol_nt else 0.0),
+                      "max_iter": np.full(n, model.newton.max_iterations)},
+        "joint_velocity": {"q": run.q, "v": np.tile(line.v, (n, 1))},
+        "inverse_dynamics": {"q": run.q, "qd": run.qd, "qdd": run.qdd},
+    }
+    per = {}
+    for k in kern:
+        names = [a.name for a in bench.inputs[k]]
+        given = inputs[k]
+        if sorted(names) != sorted(given):
+            continue  # a kernel whose arguments differ from the header this report knows
+        per[k] = bench.time(k, given, args.inner, args.repeats)
+    if all(k in per for k in STEP):
+        per["step"] = sum(per[k] for k in STEP)
+    return {"per_point_s": per, "median_s": {k: float(np.median(v)) for k, v in per.items()},
+            "method": (f"a C loop around each call, timed with clock_gettime(CLOCK_MONOTONIC): "
+                       f"per point the median over {args.repeats} repeats of {args.inner} "
+                       f"calls on that point's inputs (Newton warm-started from its previous "
+                       f"solution, as along the line)")}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="kr6gen report", description=__doc__.splitlines()[0])
+    add_arguments(ap)
+    return run(ap.parse_args(argv))
+
+
+if __name__ == "__main__":
+    sys.exit(main())
