@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
-from .codegen.ir import Block, build_block
+from .codegen.ir import Block, OpCount, build_block
 from .model import Model
 from .symbolic import kinematics as kin
 from .symbolic.chain import Chain
@@ -49,20 +49,20 @@ class Kernel:
     template: str | None = None
     blocks: dict[str, Block] = field(default_factory=dict)
     consts: dict[str, float] = field(default_factory=dict)
-    ints: dict[str, int] = field(default_factory=dict)
+    # header macros: name -> (value of the variant, is_integer, doc), e.g. defaults
+    defines: dict[str, tuple] = field(default_factory=dict)
     # for verification: what the block was built from, (outputs, names, prologue)
     spec: tuple | None = None
 
     @property
-    def ops(self):
-        from .codegen.ir import OpCount
+    def ops(self) -> OpCount:
         total = OpCount()
         for b in ([self.block] if self.block else []) + list(self.blocks.values()):
             total = total + b.ops
         return total
 
 
-def trig_prologue(ch: Chain, qname: str = "q"):
+def trig_prologue(ch: Chain):
     """s_j = sin(q_j), c_j = cos(q_j): each computed once, in joint order."""
     pro = []
     for j in range(ch.model.n):
@@ -88,7 +88,7 @@ def expr_spec(ch: Chain, target: str, exprs, qname="q", extra_names=None) -> dic
     names = base_names(ch, qname)
     names.update(extra_names or {})
     outs = [(f"{target}[{i}]", e) for i, e in enumerate(exprs)]
-    pro = trig_prologue(ch, qname)
+    pro = trig_prologue(ch)
     return {"block": build_block(outs, names, prologue=pro), "spec": (outs, names, pro)}
 
 
@@ -178,7 +178,7 @@ def newton_kernels(model: Model, ch: Chain) -> list[Kernel]:
     pblock = build_block([(f"pk[{i}]", p[i]) for i in range(3)], names)
     jblock = build_block([(f"Jk[{i}]", J[i // 3, i % 3]) for i in range(9)], names)
     ns = model.newton
-    nconsts = {"TOL": ns.tolerance, "MAX_STEP": ns.max_step, "SIGMA_D": ns.sigma_damping,
+    nconsts = {"MAX_STEP": ns.max_step, "SIGMA_D": ns.sigma_damping,
                "LAMBDA_MAX": ns.lambda_max, "INV_F_DAMP2": 1.0 / ns.damping_residual**2}
     newton = Kernel(
         "ik_newton", "ik", "Newton inverse kinematics (eq. 7), damped near singularities",
@@ -199,7 +199,12 @@ def newton_kernels(model: Model, ch: Chain) -> list[Kernel]:
          Arg("iterations", 1, "steps taken", out=True, ctype="int")],
         returns_status=True, statuses=["OK", "E_NOT_CONVERGED", "E_INPUT"],
         template="ik_newton.c.j2", blocks={"p": pblock, "J": jblock},
-        consts=nconsts, ints={"MAX_ITER_DEFAULT": ns.max_iterations})
+        consts=nconsts,
+        defines={"IK_NEWTON_TOL": (lambda v: max(ns.tolerance, v.pos_res), False,
+                                   "recommended tol [m]: the model's, at least the variant's "
+                                   "position resolution"),
+                 "IK_NEWTON_MAX_ITER": (lambda v: ns.max_iterations, True,
+                                        "recommended max_iter (model file)")})
     return [newton]
 
 

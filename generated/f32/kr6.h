@@ -94,6 +94,8 @@ int kr6_ik(const float p[3], const float q_prev[3], int branch, float q[3]);
  *   cost: CSE'd blocks 30 mul, 15 add, 0 div (45 ops); control flow in the template: 39 arithmetic operators, 2 cos, 1 dls_, 1 fabs, 2 sin per iteration
  */
 int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int max_iter, float q[3], int *iterations);
+#define KR6_IK_NEWTON_MAX_ITER (30) /* recommended max_iter (model file) */
+#define KR6_IK_NEWTON_TOL (9.99999997e-07F) /* recommended tol [m]: the model's, at least the variant's position resolution */
 
 /* kr6_mass_matrix: inertia matrix D(q) (eq. 17).
  *   D_ik = sum_{j >= max(i,k)} Tr(U_jk J_j U_ji^T); symmetric positive definite.

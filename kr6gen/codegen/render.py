@@ -19,10 +19,6 @@ from .variants import FloatVariant
 
 TEMPLATE_DIR = Path(__file__).resolve().parents[2] / "templates"
 
-# Position resolution of each variant [m]: the IK's boundary band and base-axis
-# test. f64: 1 nm; f32: 1 um (8 ulp of a 1.6 m coordinate in float32).
-POSITION_RESOLUTION = {"f64": 1e-9, "f32": 1e-6}
-
 
 # The static helpers of templates/helpers.c.j2 each procedural template calls.
 USES = {
@@ -115,7 +111,7 @@ def kernel_context(k: Kernel, ks: KernelSet, v: FloatVariant) -> dict:
     ret = "int" if k.returns_status else "void"
     params = ", ".join(c_param(a, v, prefix) for a in k.args)
     consts = {name: v.literal(val) for name, val in sorted(k.consts.items())}
-    res = POSITION_RESOLUTION[v.name]
+    res = v.pos_res
     consts["POS_RES"] = v.literal(res)
     consts["POS_RES2"] = v.literal(res * res)
     consts["EPS16"] = v.literal(16 * v.u)
@@ -134,7 +130,9 @@ def kernel_context(k: Kernel, ks: KernelSet, v: FloatVariant) -> dict:
         "body": block_lines(k.block, v) if k.block else [],
         "blocks": {n: block_lines(b, v) for n, b in sorted(k.blocks.items())},
         "c": consts,
-        "i": dict(sorted(k.ints.items())),
+        "defines": [{"name": f"{ks.model.prefix.upper()}_{n}",
+                     "value": str(val(v)) if is_int else v.literal(val(v)), "doc": doc}
+                    for n, (val, is_int, doc) in sorted(k.defines.items())],
         "template": k.template,
     }
 
@@ -151,7 +149,7 @@ def render(ks: KernelSet, v: FloatVariant) -> dict[str, str]:
         "model_file": Path(m.path).name,
         "model_sha256": hashlib.sha256(m.source_text.encode()).hexdigest()[:16],
         "v": {"name": v.name, "title": v.title, "T": v.ctype, "std": v.std,
-              "pos_res": v.literal(POSITION_RESOLUTION[v.name])},
+              "pos_res": v.literal(v.pos_res)},
         "f": {n: v.fn(n) for n in ("sin", "cos", "sqrt", "atan2", "atan", "floor", "fabs")},
         "statuses": [{"name": f"{P}_{n}", "value": val, "doc": d} for n, val, d in STATUS],
         "kernels": [kernel_context(k, ks, v) for k in ks.kernels],
