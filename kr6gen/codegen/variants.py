@@ -78,7 +78,7 @@ F64 = FloatVariant(name="f64", ctype="double", suffix="", digits=17, lit_suffix=
                    std="c89", u=2.0 ** -53, libm_ulps=1.0, np_dtype=np.float64,
                    title="DSP target, IEEE double, C89", pos_res=1e-9)
 F32 = FloatVariant(name="f32", ctype="float", suffix="f", digits=9, lit_suffix="F",
-                   std="c99", u=2.0 ** -24, libm_ulps=2.0, np_dtype=np.float32,
+                   std="c99", u=2.0 ** -24, libm_ulps=1.0, np_dtype=np.float32,
                    title="single precision, C99", pos_res=1e-6)
 
 VARIANTS = {"f64": F64, "f32": F32}
