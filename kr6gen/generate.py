@@ -38,6 +38,13 @@ def generate_files(model: Model, progress=None, variants=None) -> tuple[KernelSe
                 files[f"{name}/{fname}"] = text
         if progress:
             progress(f"render {name} ({time.perf_counter() - t0:.2f} s)")
+    if variants is None:
+        from .golden import golden_files
+
+        t0 = time.perf_counter()
+        files.update(golden_files(ks))
+        if progress:
+            progress(f"golden vectors for c_tests ({time.perf_counter() - t0:.2f} s)")
     return ks, files
 
 

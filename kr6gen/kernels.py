@@ -132,7 +132,7 @@ STATUS = [
     ("E_SHOULDER_AXIS", -2, "error: target on the A2 axis (X = Z = 0); outputs set to q_prev"),
     ("E_NOT_CONVERGED", -3, "error: Newton iteration did not reach the tolerance; best iterate returned"),
     ("E_NOT_PD", -4, "error: mass matrix not positive definite; outputs set to 0"),
-    ("E_INPUT", -5, "error: non-finite input; outputs set to q_prev (IK) or 0"),
+    ("E_INPUT", -5, "error: non-finite input; outputs set to q_prev / q_init when those are finite, else 0"),
 ]
 
 

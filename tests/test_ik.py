@@ -151,3 +151,9 @@ def test_edge_non_finite_input(c64, bad):
     q_prev = np.array([0.1, 0.2, 0.3])
     st, q = c64.ik(np.array([bad, 0.2, 1.0]), q_prev, 0)
     assert st == -5 and np.array_equal(q, q_prev)
+
+
+def test_edge_non_finite_fallback_writes_zeros(c64):
+    """A non-finite q_prev cannot be the fallback: the outputs are 0, never NaN."""
+    st, q = c64.ik(np.array([0.5, 0.2, 1.0]), np.array([0.1, math.nan, 0.3]), 0)
+    assert st == -5 and np.array_equal(q, np.zeros(3))

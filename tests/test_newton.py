@@ -81,3 +81,8 @@ def test_float32_newton_to_1_micrometre(model, geo, c32):
         # the kernel saw |f| <= 1 um in float32; in exact arithmetic FK differs by at
         # most the f32 FK rounding bound (9.3e-7 m, kr6gen check) and the target's rounding
         assert np.linalg.norm(fk_eq10(geo, geo.q_to_t(qc)) - p) < 1e-6 + 9.3e-7 + 2e-7
+
+
+def test_non_finite_start_writes_zeros(c64):
+    st, q, it = c64.ik_newton(np.array([0.5, 0.0, 1.0]), np.array([0.1, math.inf, 0.3]), 1e-9, 30)
+    assert st == -5 and it == 0 and np.array_equal(q, np.zeros(3))

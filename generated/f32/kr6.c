@@ -45,17 +45,20 @@ static float kr6_atan2_(float y, float x)
 /* The angle a + 2 pi k nearest ref, moved into [lo, hi] when a representative
  * lies there; when none does, the nearest one stays (no 2 pi jump) and the
  * LIMITS flag is set in *status. */
-static float kr6_wrap_(float a, float ref, float lo, float hi, int *status)
+static float kr6_wrap_(float angle, float ref, float lo, float hi, int *status)
 {
-    if (a - ref > 3.14159274F || ref - a > 3.14159274F) {
+    float a = angle;
+    if ((a - ref > 3.14159274F) || (ref - a > 3.14159274F)) {
         a += 6.28318548F * floorf((ref - a) * 0.159154937F + 0.5F);
     }
-    if (a > hi && a - 6.28318548F >= lo) {
+    if ((a > hi) && (a - 6.28318548F >= lo)) {
         a -= 6.28318548F;
-    } else if (a < lo && a + 6.28318548F <= hi) {
+    } else if ((a < lo) && (a + 6.28318548F <= hi)) {
         a += 6.28318548F;
+    } else {
+        /* already the representative nearest the range */
     }
-    if (a < lo || a > hi) {
+    if ((a < lo) || (a > hi)) {
         *status |= KR6_LIMITS;
     }
     return a;
@@ -68,7 +71,9 @@ static float kr6_wrap_(float a, float ref, float lo, float hi, int *status)
 static int kr6_ldl3_(const float A[6], const float b[3], float x[3])
 {
     float d0, d1, d2, l10, l20, l21, y0, y1, y2;
-    x[0] = x[1] = x[2] = 0.0F;
+    x[0] = 0.0F;
+    x[1] = 0.0F;
+    x[2] = 0.0F;
     d0 = A[0];
     if (!(d0 > 0.0F)) {
         return -1;
@@ -141,7 +146,9 @@ static int kr6_dls_(const float J[9], const float v[3], float sigma_d,
     A[2] += r2;
     A[5] += r2;
     if (kr6_ldl3_(A, v, y) != 0) {
-        x[0] = x[1] = x[2] = 0.0F;
+        x[0] = 0.0F;
+    x[1] = 0.0F;
+    x[2] = 0.0F;
         return 1;
     }
     x[0] = J[0] * y[0] + J[3] * y[1] + J[6] * y[2];
@@ -232,7 +239,13 @@ int kr6_ik(const float p[3], const float q_prev[3], int branch, float q[3])
 {
     float x, y, z, rho, t0, X, Z, r2, c2, s2, k1, k2, t1, t2;
     int status = KR6_OK;
-    if (!kr6_finite3_(p) || !kr6_finite3_(q_prev)) {
+    if (!kr6_finite3_(q_prev)) {
+        q[0] = 0.0F;
+        q[1] = 0.0F;
+        q[2] = 0.0F;
+        return KR6_E_INPUT;
+    }
+    if (!kr6_finite3_(p)) {
         q[0] = q_prev[0];
         q[1] = q_prev[1];
         q[2] = q_prev[2];
@@ -247,7 +260,7 @@ int kr6_ik(const float p[3], const float q_prev[3], int branch, float q[3])
         t0 = q_prev[0];
         X = x * cosf(t0) + y * sinf(t0) - 0.25999999F;
         status |= KR6_BASE_AXIS;
-    } else if (branch & 2) {
+    } else if ((branch & 2) != 0) {
         t0 = kr6_atan2_(y, x) + 3.14159274F;
         X = -rho - 0.25999999F;
     } else {
@@ -280,9 +293,11 @@ int kr6_ik(const float p[3], const float q_prev[3], int branch, float q[3])
         if (c2 < -1.0F) {
             c2 = -1.0F;
         }
+    } else {
+        /* inside the reach annulus */
     }
     s2 = sqrtf(1.0F - c2 * c2);
-    if (!(branch & 1)) {
+    if ((branch & 1) == 0) {
         s2 = -s2; /* elbow up: t2 < 0 */
     }
     /* t1 = atan2(Z, X) - atan2(L4 s2, L3 + L4 c2), folded into one atan2 */
@@ -304,8 +319,15 @@ int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int m
 {
     float x[3], sn[3], cs[3], best[3], f[3], dq[3], pk[3], Jk[9];
     float r2, best_r2, m, a, xn, d, d2, sd, cd, s0;
-    int it, i, status = KR6_E_NOT_CONVERGED;
-    if (!kr6_finite3_(target) || !kr6_finite3_(q_init) || !kr6_finite_(tol)) {
+    int it = 0, i, done = 0, status = KR6_E_NOT_CONVERGED;
+    if (!kr6_finite3_(q_init)) {
+        q[0] = 0.0F;
+        q[1] = 0.0F;
+        q[2] = 0.0F;
+        *iterations = 0;
+        return KR6_E_INPUT;
+    }
+    if (!kr6_finite3_(target) || !kr6_finite_(tol)) {
         q[0] = q_init[0];
         q[1] = q_init[1];
         q[2] = q_init[2];
@@ -313,12 +335,13 @@ int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int m
         return KR6_E_INPUT;
     }
     for (i = 0; i < 3; ++i) {
-        x[i] = best[i] = q_init[i];
+        x[i] = q_init[i];
+        best[i] = q_init[i];
         sn[i] = sinf(x[i]);
         cs[i] = cosf(x[i]);
     }
     best_r2 = 1.00000002e+30F;
-    for (it = 0;; ++it) {
+    while (done == 0) {
         {
             /* p(x) */
             const float t0 = 0.670913577F*cs[1];
@@ -340,64 +363,65 @@ int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int m
         }
         if (r2 <= tol * tol) {
             status = KR6_OK;
-            break;
-        }
-        if (it >= max_iter) {
-            break;
-        }
-        {
-            /* J(x) */
-            const float t0 = 0.680000007F*sn[1];
-            const float t1 = cs[1]*cs[2];
-            const float t2 = 0.670913577F*t1;
-            const float t3 = sn[1]*sn[2];
-            const float t4 = 0.670913577F*t3;
-            const float t5 = -t0 + t2 - t4 + 0.25999999F;
-            const float t6 = cs[1]*sn[2];
-            const float t7 = cs[2]*sn[1];
-            const float t8 = 0.680000007F*cs[1] + 0.670913577F*t6 + 0.670913577F*t7;
-            const float t9 = 0.670913577F*t6 + 0.670913577F*t7;
-            Jk[0] = -sn[0]*t5;
-            Jk[1] = -cs[0]*t8;
-            Jk[2] = -cs[0]*t9;
-            Jk[3] = cs[0]*t5;
-            Jk[4] = -sn[0]*t8;
-            Jk[5] = -sn[0]*t9;
-            Jk[6] = 0.0F;
-            Jk[7] = -t0 + t2 - t4;
-            Jk[8] = 0.670913577F*t1 - 0.670913577F*t3;
-        }
-        /* Levenberg-Marquardt weighting: the damping fades as |f|^2 below
-         * F_DAMP, so reachable near-singular targets still converge fast */
-        a = r2 * 1000000.0F;
-        (void)kr6_dls_(Jk, f, 0.0199999996F, 0.0199999996F,
-                        a < 1.0F ? a : 1.0F, dq);
-        /* cap the step: no joint moves more than MAX_STEP per iteration */
-        m = 0.0F;
-        for (i = 0; i < 3; ++i) {
-            a = fabsf(dq[i]);
-            if (a > m) {
-                m = a;
+            done = 1;
+        } else if (it >= max_iter) {
+            done = 1;
+        } else {
+            ++it;
+            {
+                /* J(x) */
+                const float t0 = 0.680000007F*sn[1];
+                const float t1 = cs[1]*cs[2];
+                const float t2 = 0.670913577F*t1;
+                const float t3 = sn[1]*sn[2];
+                const float t4 = 0.670913577F*t3;
+                const float t5 = -t0 + t2 - t4 + 0.25999999F;
+                const float t6 = cs[1]*sn[2];
+                const float t7 = cs[2]*sn[1];
+                const float t8 = 0.680000007F*cs[1] + 0.670913577F*t6 + 0.670913577F*t7;
+                const float t9 = 0.670913577F*t6 + 0.670913577F*t7;
+                Jk[0] = -sn[0]*t5;
+                Jk[1] = -cs[0]*t8;
+                Jk[2] = -cs[0]*t9;
+                Jk[3] = cs[0]*t5;
+                Jk[4] = -sn[0]*t8;
+                Jk[5] = -sn[0]*t9;
+                Jk[6] = 0.0F;
+                Jk[7] = -t0 + t2 - t4;
+                Jk[8] = 0.670913577F*t1 - 0.670913577F*t3;
             }
-        }
-        a = m > 0.34906584F ? 0.34906584F / m : 1.0F;
-        for (i = 0; i < 3; ++i) {
-            xn = x[i] - a * dq[i];
-            d = xn - x[i]; /* the step actually taken: exact if |d| <= |x| (Fast2Sum) */
-            x[i] = xn;
-            if (m * a <= 0.0625F) {
-                /* rotate (sn, cs) by d, |d| <= 1/16, with the Taylor polynomials
-                 * sin d ~ d - d^3/3! + d^5/5! - d^7/7!, cos d ~ 1 - ... + d^8/8!
-                 * (truncation below 4e-17) instead of calling sin and cos again */
-                d2 = d * d;
-                sd = d * (1.0F + d2 * (-0.166666672F + d2 * (0.00833333377F + d2 * -0.000198412701F)));
-                cd = 1.0F + d2 * (-0.5F + d2 * (0.0416666679F + d2 * (-0.00138888892F + d2 * 2.48015876e-05F)));
-                s0 = sn[i];
-                sn[i] = s0 * cd + cs[i] * sd;
-                cs[i] = cs[i] * cd - s0 * sd;
-            } else {
-                sn[i] = sinf(xn);
-                cs[i] = cosf(xn);
+            /* Levenberg-Marquardt weighting: the damping fades as |f|^2 below
+             * F_DAMP, so reachable near-singular targets still converge fast */
+            a = r2 * 1000000.0F;
+            (void)kr6_dls_(Jk, f, 0.0199999996F, 0.0199999996F,
+                            a < 1.0F ? a : 1.0F, dq);
+            /* cap the step: no joint moves more than MAX_STEP per iteration */
+            m = 0.0F;
+            for (i = 0; i < 3; ++i) {
+                a = fabsf(dq[i]);
+                if (a > m) {
+                    m = a;
+                }
+            }
+            a = m > 0.34906584F ? 0.34906584F / m : 1.0F;
+            for (i = 0; i < 3; ++i) {
+                xn = x[i] - a * dq[i];
+                d = xn - x[i]; /* the step actually taken: exact if |d| <= |x| (Fast2Sum) */
+                x[i] = xn;
+                if (m * a <= 0.0625F) {
+                    /* rotate (sn, cs) by d, |d| <= 1/16, with the Taylor polynomials
+                     * sin d ~ d - d^3/3! + d^5/5! - d^7/7!, cos d ~ 1 - ... + d^8/8!
+                     * (truncation below 4e-17) instead of calling sin and cos again */
+                    d2 = d * d;
+                    sd = d * (1.0F + d2 * (-0.166666672F + d2 * (0.00833333377F + d2 * -0.000198412701F)));
+                    cd = 1.0F + d2 * (-0.5F + d2 * (0.0416666679F + d2 * (-0.00138888892F + d2 * 2.48015876e-05F)));
+                    s0 = sn[i];
+                    sn[i] = s0 * cd + cs[i] * sd;
+                    cs[i] = cs[i] * cd - s0 * sd;
+                } else {
+                    sn[i] = sinf(xn);
+                    cs[i] = cosf(xn);
+                }
             }
         }
     }
@@ -558,7 +582,9 @@ int kr6_forward_dynamics(const float q[3], const float qd[3], const float tau[3]
 {
     float A[6], b[3];
     if (!kr6_finite3_(q) || !kr6_finite3_(qd) || !kr6_finite3_(tau)) {
-        qdd[0] = qdd[1] = qdd[2] = 0.0F;
+        qdd[0] = 0.0F;
+        qdd[1] = 0.0F;
+        qdd[2] = 0.0F;
         return KR6_E_INPUT;
     }
     {
@@ -603,7 +629,9 @@ int kr6_joint_velocity(const float q[3], const float v[3], float qd[3])
 {
     float J[9];
     if (!kr6_finite3_(q) || !kr6_finite3_(v)) {
-        qd[0] = qd[1] = qd[2] = 0.0F;
+        qd[0] = 0.0F;
+        qd[1] = 0.0F;
+        qd[2] = 0.0F;
         return KR6_E_INPUT;
     }
     {

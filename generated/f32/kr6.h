@@ -7,6 +7,10 @@
  * the base frame has z up. The caller owns every array; no function allocates,
  * keeps state or touches globals, so all of them are reentrant. Outputs must
  * not overlap inputs unless a function says so.
+ *
+ * The accuracy statements assume every operation rounded on its own, as the
+ * source is written: build with -ffp-contract=off (gcc's default in ISO C
+ * modes) or the equivalent; fused multiply-adds change the last bits.
  */
 #ifndef KR6_F32_H
 #define KR6_F32_H
@@ -26,7 +30,7 @@ extern "C" {
 #define KR6_E_SHOULDER_AXIS (-2) /* error: target on the A2 axis (X = Z = 0); outputs set to q_prev */
 #define KR6_E_NOT_CONVERGED (-3) /* error: Newton iteration did not reach the tolerance; best iterate returned */
 #define KR6_E_NOT_PD (-4) /* error: mass matrix not positive definite; outputs set to 0 */
-#define KR6_E_INPUT (-5) /* error: non-finite input; outputs set to q_prev (IK) or 0 */
+#define KR6_E_INPUT (-5) /* error: non-finite input; outputs set to q_prev / q_init when those are finite, else 0 */
 
 /* kr6_fk_pose: forward kinematics: pose of the end frame.
  *   T = 0A_3, the end (wrist-centre) frame in the base frame, eq. (2).

@@ -45,17 +45,20 @@ static double kr6_atan2_(double y, double x)
 /* The angle a + 2 pi k nearest ref, moved into [lo, hi] when a representative
  * lies there; when none does, the nearest one stays (no 2 pi jump) and the
  * LIMITS flag is set in *status. */
-static double kr6_wrap_(double a, double ref, double lo, double hi, int *status)
+static double kr6_wrap_(double angle, double ref, double lo, double hi, int *status)
 {
-    if (a - ref > 3.1415926535897931 || ref - a > 3.1415926535897931) {
+    double a = angle;
+    if ((a - ref > 3.1415926535897931) || (ref - a > 3.1415926535897931)) {
         a += 6.2831853071795862 * floor((ref - a) * 0.15915494309189535 + 0.5);
     }
-    if (a > hi && a - 6.2831853071795862 >= lo) {
+    if ((a > hi) && (a - 6.2831853071795862 >= lo)) {
         a -= 6.2831853071795862;
-    } else if (a < lo && a + 6.2831853071795862 <= hi) {
+    } else if ((a < lo) && (a + 6.2831853071795862 <= hi)) {
         a += 6.2831853071795862;
+    } else {
+        /* already the representative nearest the range */
     }
-    if (a < lo || a > hi) {
+    if ((a < lo) || (a > hi)) {
         *status |= KR6_LIMITS;
     }
     return a;
@@ -68,7 +71,9 @@ static double kr6_wrap_(double a, double ref, double lo, double hi, int *status)
 static int kr6_ldl3_(const double A[6], const double b[3], double x[3])
 {
     double d0, d1, d2, l10, l20, l21, y0, y1, y2;
-    x[0] = x[1] = x[2] = 0.0;
+    x[0] = 0.0;
+    x[1] = 0.0;
+    x[2] = 0.0;
     d0 = A[0];
     if (!(d0 > 0.0)) {
         return -1;
@@ -141,7 +146,9 @@ static int kr6_dls_(const double J[9], const double v[3], double sigma_d,
     A[2] += r2;
     A[5] += r2;
     if (kr6_ldl3_(A, v, y) != 0) {
-        x[0] = x[1] = x[2] = 0.0;
+        x[0] = 0.0;
+    x[1] = 0.0;
+    x[2] = 0.0;
         return 1;
     }
     x[0] = J[0] * y[0] + J[3] * y[1] + J[6] * y[2];
@@ -232,7 +239,13 @@ int kr6_ik(const double p[3], const double q_prev[3], int branch, double q[3])
 {
     double x, y, z, rho, t0, X, Z, r2, c2, s2, k1, k2, t1, t2;
     int status = KR6_OK;
-    if (!kr6_finite3_(p) || !kr6_finite3_(q_prev)) {
+    if (!kr6_finite3_(q_prev)) {
+        q[0] = 0.0;
+        q[1] = 0.0;
+        q[2] = 0.0;
+        return KR6_E_INPUT;
+    }
+    if (!kr6_finite3_(p)) {
         q[0] = q_prev[0];
         q[1] = q_prev[1];
         q[2] = q_prev[2];
@@ -247,7 +260,7 @@ int kr6_ik(const double p[3], const double q_prev[3], int branch, double q[3])
         t0 = q_prev[0];
         X = x * cos(t0) + y * sin(t0) - 0.26000000000000001;
         status |= KR6_BASE_AXIS;
-    } else if (branch & 2) {
+    } else if ((branch & 2) != 0) {
         t0 = kr6_atan2_(y, x) + 3.1415926535897931;
         X = -rho - 0.26000000000000001;
     } else {
@@ -280,9 +293,11 @@ int kr6_ik(const double p[3], const double q_prev[3], int branch, double q[3])
         if (c2 < -1.0) {
             c2 = -1.0;
         }
+    } else {
+        /* inside the reach annulus */
     }
     s2 = sqrt(1.0 - c2 * c2);
-    if (!(branch & 1)) {
+    if ((branch & 1) == 0) {
         s2 = -s2; /* elbow up: t2 < 0 */
     }
     /* t1 = atan2(Z, X) - atan2(L4 s2, L3 + L4 c2), folded into one atan2 */
@@ -304,8 +319,15 @@ int kr6_ik_newton(const double target[3], const double q_init[3], double tol, in
 {
     double x[3], sn[3], cs[3], best[3], f[3], dq[3], pk[3], Jk[9];
     double r2, best_r2, m, a, xn, d, d2, sd, cd, s0;
-    int it, i, status = KR6_E_NOT_CONVERGED;
-    if (!kr6_finite3_(target) || !kr6_finite3_(q_init) || !kr6_finite_(tol)) {
+    int it = 0, i, done = 0, status = KR6_E_NOT_CONVERGED;
+    if (!kr6_finite3_(q_init)) {
+        q[0] = 0.0;
+        q[1] = 0.0;
+        q[2] = 0.0;
+        *iterations = 0;
+        return KR6_E_INPUT;
+    }
+    if (!kr6_finite3_(target) || !kr6_finite_(tol)) {
         q[0] = q_init[0];
         q[1] = q_init[1];
         q[2] = q_init[2];
@@ -313,12 +335,13 @@ int kr6_ik_newton(const double target[3], const double q_init[3], double tol, in
         return KR6_E_INPUT;
     }
     for (i = 0; i < 3; ++i) {
-        x[i] = best[i] = q_init[i];
+        x[i] = q_init[i];
+        best[i] = q_init[i];
         sn[i] = sin(x[i]);
         cs[i] = cos(x[i]);
     }
     best_r2 = 1e+30;
-    for (it = 0;; ++it) {
+    while (done == 0) {
         {
             /* p(x) */
             const double t0 = 0.67091355627979377*cs[1];
@@ -340,64 +363,65 @@ int kr6_ik_newton(const double target[3], const double q_init[3], double tol, in
         }
         if (r2 <= tol * tol) {
             status = KR6_OK;
-            break;
-        }
-        if (it >= max_iter) {
-            break;
-        }
-        {
-            /* J(x) */
-            const double t0 = 0.68000000000000005*sn[1];
-            const double t1 = cs[1]*cs[2];
-            const double t2 = 0.67091355627979377*t1;
-            const double t3 = sn[1]*sn[2];
-            const double t4 = 0.67091355627979377*t3;
-            const double t5 = -t0 + t2 - t4 + 0.26000000000000001;
-            const double t6 = cs[1]*sn[2];
-            const double t7 = cs[2]*sn[1];
-            const double t8 = 0.68000000000000005*cs[1] + 0.67091355627979377*t6 + 0.67091355627979377*t7;
-            const double t9 = 0.67091355627979377*t6 + 0.67091355627979377*t7;
-            Jk[0] = -sn[0]*t5;
-            Jk[1] = -cs[0]*t8;
-            Jk[2] = -cs[0]*t9;
-            Jk[3] = cs[0]*t5;
-            Jk[4] = -sn[0]*t8;
-            Jk[5] = -sn[0]*t9;
-            Jk[6] = 0.0;
-            Jk[7] = -t0 + t2 - t4;
-            Jk[8] = 0.67091355627979377*t1 - 0.67091355627979377*t3;
-        }
-        /* Levenberg-Marquardt weighting: the damping fades as |f|^2 below
-         * F_DAMP, so reachable near-singular targets still converge fast */
-        a = r2 * 1000000.0;
-        (void)kr6_dls_(Jk, f, 0.02, 0.02,
-                        a < 1.0 ? a : 1.0, dq);
-        /* cap the step: no joint moves more than MAX_STEP per iteration */
-        m = 0.0;
-        for (i = 0; i < 3; ++i) {
-            a = fabs(dq[i]);
-            if (a > m) {
-                m = a;
+            done = 1;
+        } else if (it >= max_iter) {
+            done = 1;
+        } else {
+            ++it;
+            {
+                /* J(x) */
+                const double t0 = 0.68000000000000005*sn[1];
+                const double t1 = cs[1]*cs[2];
+                const double t2 = 0.67091355627979377*t1;
+                const double t3 = sn[1]*sn[2];
+                const double t4 = 0.67091355627979377*t3;
+                const double t5 = -t0 + t2 - t4 + 0.26000000000000001;
+                const double t6 = cs[1]*sn[2];
+                const double t7 = cs[2]*sn[1];
+                const double t8 = 0.68000000000000005*cs[1] + 0.67091355627979377*t6 + 0.67091355627979377*t7;
+                const double t9 = 0.67091355627979377*t6 + 0.67091355627979377*t7;
+                Jk[0] = -sn[0]*t5;
+                Jk[1] = -cs[0]*t8;
+                Jk[2] = -cs[0]*t9;
+                Jk[3] = cs[0]*t5;
+                Jk[4] = -sn[0]*t8;
+                Jk[5] = -sn[0]*t9;
+                Jk[6] = 0.0;
+                Jk[7] = -t0 + t2 - t4;
+                Jk[8] = 0.67091355627979377*t1 - 0.67091355627979377*t3;
             }
-        }
-        a = m > 0.3490658503988659 ? 0.3490658503988659 / m : 1.0;
-        for (i = 0; i < 3; ++i) {
-            xn = x[i] - a * dq[i];
-            d = xn - x[i]; /* the step actually taken: exact if |d| <= |x| (Fast2Sum) */
-            x[i] = xn;
-            if (m * a <= 0.0625) {
-                /* rotate (sn, cs) by d, |d| <= 1/16, with the Taylor polynomials
-                 * sin d ~ d - d^3/3! + d^5/5! - d^7/7!, cos d ~ 1 - ... + d^8/8!
-                 * (truncation below 4e-17) instead of calling sin and cos again */
-                d2 = d * d;
-                sd = d * (1.0 + d2 * (-0.16666666666666666 + d2 * (0.0083333333333333332 + d2 * -0.00019841269841269841)));
-                cd = 1.0 + d2 * (-0.5 + d2 * (0.041666666666666664 + d2 * (-0.0013888888888888889 + d2 * 2.4801587301587302e-05)));
-                s0 = sn[i];
-                sn[i] = s0 * cd + cs[i] * sd;
-                cs[i] = cs[i] * cd - s0 * sd;
-            } else {
-                sn[i] = sin(xn);
-                cs[i] = cos(xn);
+            /* Levenberg-Marquardt weighting: the damping fades as |f|^2 below
+             * F_DAMP, so reachable near-singular targets still converge fast */
+            a = r2 * 1000000.0;
+            (void)kr6_dls_(Jk, f, 0.02, 0.02,
+                            a < 1.0 ? a : 1.0, dq);
+            /* cap the step: no joint moves more than MAX_STEP per iteration */
+            m = 0.0;
+            for (i = 0; i < 3; ++i) {
+                a = fabs(dq[i]);
+                if (a > m) {
+                    m = a;
+                }
+            }
+            a = m > 0.3490658503988659 ? 0.3490658503988659 / m : 1.0;
+            for (i = 0; i < 3; ++i) {
+                xn = x[i] - a * dq[i];
+                d = xn - x[i]; /* the step actually taken: exact if |d| <= |x| (Fast2Sum) */
+                x[i] = xn;
+                if (m * a <= 0.0625) {
+                    /* rotate (sn, cs) by d, |d| <= 1/16, with the Taylor polynomials
+                     * sin d ~ d - d^3/3! + d^5/5! - d^7/7!, cos d ~ 1 - ... + d^8/8!
+                     * (truncation below 4e-17) instead of calling sin and cos again */
+                    d2 = d * d;
+                    sd = d * (1.0 + d2 * (-0.16666666666666666 + d2 * (0.0083333333333333332 + d2 * -0.00019841269841269841)));
+                    cd = 1.0 + d2 * (-0.5 + d2 * (0.041666666666666664 + d2 * (-0.0013888888888888889 + d2 * 2.4801587301587302e-05)));
+                    s0 = sn[i];
+                    sn[i] = s0 * cd + cs[i] * sd;
+                    cs[i] = cs[i] * cd - s0 * sd;
+                } else {
+                    sn[i] = sin(xn);
+                    cs[i] = cos(xn);
+                }
             }
         }
     }
@@ -558,7 +582,9 @@ int kr6_forward_dynamics(const double q[3], const double qd[3], const double tau
 {
     double A[6], b[3];
     if (!kr6_finite3_(q) || !kr6_finite3_(qd) || !kr6_finite3_(tau)) {
-        qdd[0] = qdd[1] = qdd[2] = 0.0;
+        qdd[0] = 0.0;
+        qdd[1] = 0.0;
+        qdd[2] = 0.0;
         return KR6_E_INPUT;
     }
     {
@@ -603,7 +629,9 @@ int kr6_joint_velocity(const double q[3], const double v[3], double qd[3])
 {
     double J[9];
     if (!kr6_finite3_(q) || !kr6_finite3_(v)) {
-        qd[0] = qd[1] = qd[2] = 0.0;
+        qd[0] = 0.0;
+        qd[1] = 0.0;
+        qd[2] = 0.0;
         return KR6_E_INPUT;
     }
     {

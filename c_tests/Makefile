@@ -1,0 +1,166 @@
+# Pure-C tests of the generated kernels: no Python needed.
+#
+#   make -C c_tests              host tests: {gcc, clang} x {f64 (C89), f32 (C99)},
+#                                strict warnings, then the same under ASan + UBSan
+#   make -C c_tests valgrind     the gcc builds under valgrind memcheck
+#   make -C c_tests arm          Cortex-M4F build + run under qemu (mps2-an386)
+#   make -C c_tests nm-check     no double-precision libm symbol / __aeabi_d* helper in f32
+#   make -C c_tests sizes        per-kernel code size and stack table -> build/arm/SIZES.md
+#   make -C c_tests update-sizes the same, copied to the committed arm/SIZES.md
+#   make -C c_tests run-gcc-f32  one configuration (run-<cc>-<variant>[-san])
+#
+# Inputs: GEN (the folder with f64/ and f32/, default ../generated), GOLDEN
+# (the folder with <PREFIX>_golden.h, default $(GEN)/golden) and PREFIX (the
+# model's C prefix, default kr6). Everything is written under BUILD (default
+# build/, gitignored).
+
+GEN ?= ../generated
+GOLDEN ?= $(GEN)/golden
+PREFIX ?= kr6
+BUILD ?= build
+COMPILERS ?= gcc clang
+VARIANTS := f64 f32
+OPT ?= -O2
+
+WARN := -Wall -Wextra -Wpedantic -Wconversion -Werror
+CFLAGS_f64 := -std=c89 $(WARN)
+CFLAGS_f32 := -std=c99 $(WARN) -Wdouble-promotion -Wfloat-conversion
+DEFS_f64 :=
+DEFS_f32 := -DKR6G_F32
+NAMES := -DKR6G_KERNELS_INCLUDE='"$(PREFIX).h"' -DKR6G_GOLDEN_INCLUDE='"$(PREFIX)_golden.h"' \
+         -DKR6G_FN_PREFIX=$(PREFIX)
+# the error bounds model every operation rounded on its own: no contraction to FMA
+FP := -ffp-contract=off
+SAN := -fsanitize=address,undefined,float-divide-by-zero -fno-sanitize-recover=all \
+       -fno-omit-frame-pointer -g
+export ASAN_OPTIONS ?= detect_leaks=0:abort_on_error=0:halt_on_error=1
+export UBSAN_OPTIONS ?= halt_on_error=1:print_stacktrace=1
+
+KSRC = $(GEN)/$(1)/$(PREFIX).c
+KHDR = $(GEN)/$(1)/$(PREFIX).h
+GHDR := $(GOLDEN)/$(PREFIX)_golden.h
+
+HOST_CONFIGS := $(foreach c,$(COMPILERS),$(foreach v,$(VARIANTS),$(c)-$(v)))
+SAN_CONFIGS := $(addsuffix -san,$(HOST_CONFIGS))
+
+.PHONY: all test host san valgrind arm sizes update-sizes nm-check clean \
+        $(addprefix run-,$(HOST_CONFIGS) $(SAN_CONFIGS)) run-arm-f32 run-arm-f64
+
+all test: host san
+
+host: $(addprefix run-,$(HOST_CONFIGS))
+san: $(addprefix run-,$(SAN_CONFIGS))
+
+$(GHDR):
+	@echo "$@ is missing: run 'kr6gen generate' (it writes generated/golden/), or" \
+	  "'python -m kr6gen.golden DIR' and pass GEN=DIR" >&2; exit 1
+
+# $(1) compiler, $(2) variant, $(3) "" or -san, $(4) extra flags
+define HOST
+$(BUILD)/$(1)-$(2)$(3)/kernels.o: $(call KSRC,$(2)) $(call KHDR,$(2)) Makefile
+	@mkdir -p $$(@D)
+	$(1) $(OPT) $(FP) $(CFLAGS_$(2)) $(4) -I$(GEN)/$(2) -c $$< -o $$@
+$(BUILD)/$(1)-$(2)$(3)/runner.o: runner.c $(GHDR) $(call KHDR,$(2)) Makefile
+	@mkdir -p $$(@D)
+	$(1) $(OPT) $(FP) $(CFLAGS_$(2)) $(DEFS_$(2)) $(NAMES) $(4) -I$(GEN)/$(2) -I$(GOLDEN) \
+	  -c $$< -o $$@
+$(BUILD)/$(1)-$(2)$(3)/runner: $(BUILD)/$(1)-$(2)$(3)/runner.o $(BUILD)/$(1)-$(2)$(3)/kernels.o
+	$(1) $(4) $$^ -lm -o $$@
+run-$(1)-$(2)$(3): $(BUILD)/$(1)-$(2)$(3)/runner
+	$(BUILD)/$(1)-$(2)$(3)/runner
+endef
+
+$(foreach c,$(COMPILERS),$(foreach v,$(VARIANTS),\
+  $(eval $(call HOST,$(c),$(v),,))$(eval $(call HOST,$(c),$(v),-san,$(SAN)))))
+
+# valgrind memcheck on the strict gcc builds: reads of uninitialised memory,
+# which ASan does not see
+VALGRIND ?= valgrind
+run-valgrind-%: $(BUILD)/gcc-%/runner
+	$(VALGRIND) -q --error-exitcode=99 --track-origins=yes $<
+valgrind: run-valgrind-f64 run-valgrind-f32
+
+# ---------------------------------------------------------------------------
+# Cortex-M4F (qemu mps2-an386): the f32 kernels with the hardware FPU, and
+# the f64 kernels (software double) for comparison.
+
+ARM_CC ?= arm-none-eabi-gcc
+ARM_NM ?= arm-none-eabi-nm
+QEMU ?= qemu-system-arm
+QEMU_TIMEOUT ?= 120
+ARM_CPU := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
+ARM_OPT ?= -O2
+ARM_LD := -T arm/mps2_an386.ld -nostartfiles --specs=rdimon.specs -Wl,--gc-sections
+ARM_KFLAGS := -ffunction-sections -fstack-usage -fcallgraph-info=su
+A := $(BUILD)/arm
+
+# $(1) variant
+define ARM
+$(A)/$(1)/kernels.o: $(call KSRC,$(1)) $(call KHDR,$(1)) Makefile
+	@mkdir -p $$(@D)
+	$(ARM_CC) $(ARM_CPU) $(ARM_OPT) $(FP) $(CFLAGS_$(1)) $(ARM_KFLAGS) -I$(GEN)/$(1) \
+	  -c $$< -o $$@
+$(A)/$(1)/kernels-Os.o: $(call KSRC,$(1)) $(call KHDR,$(1)) Makefile
+	@mkdir -p $$(@D)
+	$(ARM_CC) $(ARM_CPU) -Os $(FP) $(CFLAGS_$(1)) $(ARM_KFLAGS) -I$(GEN)/$(1) -c $$< -o $$@
+$(A)/$(1)/runner.o: runner.c $(GHDR) $(call KHDR,$(1)) Makefile
+	@mkdir -p $$(@D)
+	$(ARM_CC) $(ARM_CPU) $(ARM_OPT) $(FP) $(CFLAGS_$(1)) $(DEFS_$(1)) $(NAMES) \
+	  -I$(GEN)/$(1) -I$(GOLDEN) -c $$< -o $$@
+$(A)/$(1)/startup.o: arm/startup.c Makefile
+	@mkdir -p $$(@D)
+	$(ARM_CC) $(ARM_CPU) $(ARM_OPT) -std=c99 $(WARN) -c $$< -o $$@
+$(A)/$(1)/runner.elf: $(A)/$(1)/startup.o $(A)/$(1)/runner.o $(A)/$(1)/kernels.o \
+                      arm/mps2_an386.ld
+	$(ARM_CC) $(ARM_CPU) $(ARM_LD) -Wl,-Map=$(A)/$(1)/runner.map \
+	  $(A)/$(1)/startup.o $(A)/$(1)/runner.o $(A)/$(1)/kernels.o -lm -o $$@
+$(A)/$(1)/kernels_only.o: arm/kernels_only.c $(call KHDR,$(1)) Makefile
+	@mkdir -p $$(@D)
+	$(ARM_CC) $(ARM_CPU) $(ARM_OPT) $(FP) $(CFLAGS_$(1)) $(DEFS_$(1)) $(NAMES) \
+	  -I$(GEN)/$(1) -c $$< -o $$@
+$(A)/$(1)/kernels_only.elf: $(A)/$(1)/startup.o $(A)/$(1)/kernels_only.o $(A)/$(1)/kernels.o \
+                            arm/mps2_an386.ld
+	$(ARM_CC) $(ARM_CPU) $(ARM_LD) $(A)/$(1)/startup.o $(A)/$(1)/kernels_only.o \
+	  $(A)/$(1)/kernels.o -lm -o $$@
+run-arm-$(1): $(A)/$(1)/runner.elf
+	timeout $(QEMU_TIMEOUT) $(QEMU) -M mps2-an386 -nographic -monitor none -serial none \
+	  -semihosting-config enable=on,target=native -kernel $$<
+endef
+
+$(foreach v,$(VARIANTS),$(eval $(call ARM,$(v))))
+
+arm: run-arm-f32 run-arm-f64
+
+# nm: no double-precision libm function in the f32 kernels (host objects of
+# both compilers, the Cortex-M4F object and the kernels-only image), and no
+# __aeabi_d* soft-double helper (nor a conversion to double) in the
+# Cortex-M4F object and image.
+DOUBLE_LIBM := sin cos sincos tan sqrt atan2 atan asin acos floor ceil fabs fmod exp log pow \
+               hypot round trunc
+DOUBLE_RE := $(subst $() ,|,$(DOUBLE_LIBM))
+ARM_DOUBLE_RE := $(DOUBLE_RE)|__aeabi_d.*|__aeabi_(u?i|u?l|f)2d|__ieee754_(sqrt|atan2|atan|rem_pio2)|__kernel_(sin|cos|tan|rem_pio2)
+HOST_F32 := $(foreach c,$(COMPILERS),$(BUILD)/$(c)-f32/kernels.o)
+ARM_F32 := $(A)/f32/kernels.o $(A)/f32/kernels_only.elf
+nm-check: $(HOST_F32) $(ARM_F32)
+	@fail=0; \
+	for f in $(HOST_F32); do \
+	  bad=$$(nm $$f | awk '{print $$NF}' | grep -xE '$(DOUBLE_RE)' | tr '\n' ' '); \
+	  if [ -n "$$bad" ]; then echo "FAIL $$f: double libm: $$bad"; fail=1; \
+	  else echo "ok   $$f: no double libm symbol (calls: $$(nm -u $$f | awk '{print $$NF}' | tr '\n' ' '))"; fi; \
+	done; \
+	for f in $(ARM_F32); do \
+	  bad=$$($(ARM_NM) $$f | awk '{print $$NF}' | grep -xE '$(ARM_DOUBLE_RE)' | tr '\n' ' '); \
+	  if [ -n "$$bad" ]; then echo "FAIL $$f: double: $$bad"; fail=1; \
+	  else echo "ok   $$f: no double libm symbol, no __aeabi_d* helper"; fi; \
+	done; \
+	exit $$fail
+
+sizes: $(foreach v,$(VARIANTS),$(A)/$(v)/kernels.o $(A)/$(v)/kernels-Os.o $(A)/$(v)/kernels_only.elf)
+	python3 arm/sizes.py --build $(A) --gen $(GEN) --prefix $(PREFIX) --out $(A)/SIZES.md
+
+# refresh the committed table (c_tests/arm/SIZES.md) from the current generated/
+update-sizes: sizes
+	cp $(A)/SIZES.md arm/SIZES.md
+
+clean:
+	rm -rf $(BUILD)
