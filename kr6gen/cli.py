@@ -103,6 +103,14 @@ def main(argv=None) -> int:
     bd.add_argument("--model", help="robot model file (TOML); default: the built-in KR 6")
     bd.set_defaults(fn=cmd_bounds)
 
+    b = sub.add_parser("bench", help="measure every kernel's speed, instructions and op "
+                                     "counts beside CasADi's generated code, Pinocchio, "
+                                     "SymPy's plain ccode and the trig floor")
+    from . import bench
+
+    bench.add_arguments(b)
+    b.set_defaults(fn=bench.run)
+
     r = sub.add_parser("report", help="reproduce the paper's validation with the generated "
                                       "kernels: figures and REPORT.md")
     from . import report

@@ -1,0 +1,194 @@
+"""Baseline implementations of the same expressions, as C sources.
+
+* CasADi's own C code generator: a CasADi SX Function is built from the IR op
+  trees of the un-CSE'd block (kr6gen.codegen.ir.build_block(..., cse=False) on
+  the kernel's spec: the trig of each joint is still computed once, as the
+  prologue says), with CasADi's own common-subexpression elimination
+  (Function option "cse", CasADi >= 3.6) where the installed CasADi has it,
+  then written by casadi.CodeGenerator(..., {"with_header": True}).
+* SymPy's plain ccode: every output expression printed by
+  sympy.printing.c.ccode with s_j, c_j replaced by sin(q_j), cos(q_j); no CSE.
+* The floor: sin and cos of the joint angles a kernel needs, nothing else.
+
+Each baseline is wrapped in a function with the f64 kernel's C signature, so
+all implementations run through the same benchmark loop.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import sympy as sp
+
+from ..codegen.ir import build_block, floatify
+from ..kernels import Kernel
+from .discover import Proto
+
+
+def expression_kernel_ok(k: Kernel, proto: Proto | None) -> str | None:
+    """None if the kernel can have expression baselines, else the reason."""
+    if proto is None:
+        return "not in generated/f64"
+    if k.spec is None:
+        return "procedural kernel (control flow in a template), no expression to hand over"
+    outs = proto.outputs
+    if len(outs) != 1 or outs[0].size is None or outs[0].ctype not in ("double",):
+        return "not a single real output array"
+    if any(a.size is None or a.ctype != "double" for a in proto.inputs):
+        return "scalar or non-real inputs"
+    targets = {t.split("[")[0] for t, _ in k.spec[0]}
+    if targets != {outs[0].name}:
+        return "spec targets do not match the prototype"
+    return None
+
+
+def unfused_block(k: Kernel):
+    outs, names, pro = k.spec
+    return build_block(outs, names, pro, cse=False)
+
+
+# ---------------------------------------------------------------------------
+# CasADi
+
+
+def casadi_sources(kernels: list[tuple[Kernel, Proto]], outdir: Path) -> dict:
+    """Write kr6_casadi.{c,h} and casadi_wrap.c; return info for the report."""
+    import casadi as ca
+
+    from ..verify.interp import node_to_casadi
+
+    notes = []
+    funcs = []
+    fn_opts = {"cse": True}
+    try:
+        x = ca.SX.sym("x")
+        ca.Function("probe", [x], [ca.sin(x) + ca.sin(x)], fn_opts)
+    except Exception as e:  # older CasADi: no CSE
+        notes.append(f"CasADi {ca.__version__} has no Function option cse ({e}); built without")
+        fn_opts = {}
+    info = {"version": ca.__version__, "function_options": fn_opts,
+            "codegen_options": {"with_header": True}, "kernels": {}}
+    cg = ca.CodeGenerator("kr6_casadi", {"with_header": True})
+    wrap = ['/* written by kr6gen/benchmarks/baselines.py: CasADi baselines with the',
+            ' * signatures of the kr6gen f64 kernels */', '#include "kr6_casadi.h"', ""]
+    for k, proto in kernels:
+        b = unfused_block(k)
+        syms = {a.name: ca.SX.sym(a.name, a.size) for a in proto.inputs}
+        env = {f"{a.name}[{i}]": syms[a.name][i] for a in proto.inputs for i in range(a.size)}
+        for t, n in b.temps:
+            env[t] = node_to_casadi(n, env)
+        out = proto.outputs[0]
+        vals = [ca.SX(0)] * out.size
+        for target, n in b.outputs:
+            vals[int(target.split("[")[1].rstrip("]"))] = node_to_casadi(n, env)
+        name = f"cs_{k.name}"
+        f = ca.Function(name, [syms[a.name] for a in proto.inputs], [ca.vertcat(*vals)],
+                        [a.name for a in proto.inputs], [out.name], fn_opts)
+        cg.add(f)
+        funcs.append(f)
+        info["kernels"][k.name] = {"function": name, "instructions": int(f.n_instructions()),
+                                   "sz_w": int(f.sz_w()), "sz_iw": int(f.sz_iw())}
+        sig = proto.signature(f"bench_casadi_{k.name}")
+        body = [f"{sig}", "{",
+                f"    const casadi_real *arg[{max(1, f.sz_arg())}];",
+                f"    casadi_real *res[{max(1, f.sz_res())}];",
+                f"    casadi_int iw[{max(1, f.sz_iw())}];",
+                f"    casadi_real w[{max(1, f.sz_w())}];"]
+        body += [f"    arg[{i}] = {a.name};" for i, a in enumerate(proto.inputs)]
+        body += [f"    res[0] = {out.name};", f"    {name}(arg, res, iw, w, 0);", "}", ""]
+        wrap += body
+    cg.generate(str(outdir) + "/")
+    (outdir / "casadi_wrap.c").write_text("\n".join(wrap))
+    info["notes"] = notes
+    return info
+
+
+# ---------------------------------------------------------------------------
+# SymPy ccode
+
+
+def sympy_source(kernels: list[tuple[Kernel, Proto]], outdir: Path) -> dict:
+    lines = ["/* written by kr6gen/benchmarks/baselines.py: SymPy's plain ccode of the",
+             " * kernels' expressions, no CSE, sin/cos of the joint angles */",
+             "#include <math.h>", ""]
+    info = {"version": sp.__version__, "kernels": {}}
+    for k, proto in kernels:
+        outs, names, pro = k.spec
+        pro_exprs = dict(pro)
+        subs, ren = {}, {}
+        for sym, cname in names.items():
+            if cname in pro_exprs:
+                subs[sym] = pro_exprs[cname]
+            else:
+                ren[sym] = sp.Symbol(cname)
+        body = []
+        for target, e in outs:
+            e2 = floatify(sp.sympify(e)).xreplace(subs).xreplace(ren)
+            body.append("    " + sp.ccode(e2, assign_to=target, standard="C99"))
+        lines += [proto.signature(f"bench_sympy_{k.name}"), "{", *body, "}", ""]
+        info["kernels"][k.name] = {"chars": sum(len(x) for x in body)}
+    (outdir / "sympy_ccode.c").write_text("\n".join(lines))
+    return info
+
+
+# ---------------------------------------------------------------------------
+# The floor
+
+
+def trig_joints(k: Kernel) -> tuple[int, ...] | None:
+    """Joints (0-based) whose sin/cos the kernel's blocks compute, from the prologue
+    temporaries s1, c1, ...; None if the kernel has no such block (closed-form IK)."""
+    import re
+
+    used = set()
+    blocks = ([k.block] if k.block else []) + list(k.blocks.values())
+    for b in blocks:
+        for name, node in b.temps:
+            m = re.fullmatch(r"[sc](\d+)", name)
+            if m and node[0] == "call" and node[1] in ("sin", "cos"):
+                used.add(int(m.group(1)) - 1)
+    return tuple(sorted(used)) if used else None
+
+
+def floor_name(joints: tuple[int, ...]) -> str:
+    return "sincos_" + "".join(f"q{j + 1}" for j in joints)
+
+
+def floor_source(variant: str, ctype: str, sets: list[tuple[int, ...]], n: int,
+                 sincos: str | None = None) -> str:
+    """sin and cos of the joints in each set: libm (sin/cos, sinf/cosf) for float
+    variants; the variant's own sincos function (e.g. kr6x_sincos) for fixed point."""
+    f = "f" if ctype == "float" else ""
+    lines = [f"/* written by kr6gen/benchmarks/baselines.py: the trig floor ({variant}) */",
+             "#include <math.h>", "#include <stdint.h>", ""]
+    if sincos:
+        lines += [f"void {sincos}({ctype} a, {ctype} *s, {ctype} *c);", ""]
+        for js in sets:
+            lines += [f"void bench_floor_{variant}_{floor_name(js)}(const {ctype} q[{n}], "
+                      f"{ctype} out[{2 * len(js)}])", "{"]
+            lines += [f"    {sincos}(q[{j}], &out[{2 * i}], &out[{2 * i + 1}]);"
+                      for i, j in enumerate(js)]
+            lines += ["}", ""]
+        sets = []
+    for js in sets:
+        lines += [f"void bench_floor_{variant}_{floor_name(js)}(const {ctype} q[{n}], "
+                  f"{ctype} out[{2 * len(js)}])", "{"]
+        # read q first: a store to out could alias q, which would keep the compiler
+        # from merging sin and cos of one angle into one sincos call, as it does
+        # in the kernels' prologues
+        lines += [f"    const {ctype} x{j} = q[{j}];" for j in js]
+        for i, j in enumerate(js):
+            lines += [f"    out[{2 * i}] = sin{f}(x{j});", f"    out[{2 * i + 1}] = cos{f}(x{j});"]
+        lines += ["}", ""]
+    if ctype == "double":
+        # reference only: a branch-free polynomial sincos (bench/poly_sincos.h)
+        lines += ['#include "poly_sincos.h"', ""]
+        for js in sets:
+            lines += [f"void bench_floor_{variant}_poly_{floor_name(js)}(const {ctype} q[{n}], "
+                      f"{ctype} out[{2 * len(js)}])", "{"]
+            lines += [f"    bench_poly_sincos(q[{j}], &out[{2 * i}], &out[{2 * i + 1}]);"
+                      for i, j in enumerate(js)]
+            lines += ["}", ""]
+    lines += [f"void bench_noop_{variant}(const {ctype} q[{n}], {ctype} out[{n}])", "{"]
+    lines += [f"    out[{i}] = q[{i}];" for i in range(n)] + ["}", ""]
+    return "\n".join(lines)
