@@ -63,7 +63,7 @@ extern "C" {
 #define KR6X_E_SHOULDER_AXIS (-2) /* error: target on the A2 axis (X = Z = 0); outputs set to q_prev */
 #define KR6X_E_NOT_CONVERGED (-3) /* error: Newton iteration did not reach the tolerance; best iterate returned */
 #define KR6X_E_NOT_PD (-4) /* error: mass matrix not positive definite; outputs set to 0 */
-#define KR6X_E_INPUT (-5) /* error: non-finite input; outputs set to q_prev (IK) or 0 */
+#define KR6X_E_INPUT (-5) /* error: non-finite input; outputs set to q_prev / q_init when those are finite, else 0 */
 
 /* The domain in integers (saturation limits) and the fraction bits f of each
  * argument and output (value = int32 * 2^-f). */
