@@ -1,0 +1,952 @@
+"""Golden test vectors for the pure-C tests of c_tests/ (no Python needed there).
+
+golden_files(ks) returns {"golden/<prefix>_golden.h": text}: one C89 header of
+fixed-seed inputs, expected outputs from a high-precision reference, expected
+statuses, and a sound tolerance per output and per variant (f64, f32).
+
+Inputs.  Every input is a float32 number stored as a double, so the f64 and
+the f32 kernels see exactly the same values (the C cast is exact) and one
+reference serves both.  The exceptions are the IK edge cases whose geometry
+must hold exactly in each variant's own arithmetic (the shoulder axis and the
+stretched arm at full reach): those carry one input per variant.
+
+Reference.  mpmath at DPS = 50 significant digits evaluates the SymPy
+expressions of k.spec = (outputs, names, prologue) directly (not the IR, the
+CSE or the printer), with the coefficients rounded to doubles exactly as the
+generator rounds them (kr6gen.codegen.ir.floatify): that rounded expression
+is the "exact" value the running error bounds of kr6gen.verify.bounds refer
+to.  Every reference value is evaluated again at GUARD_DPS = 60 digits; the
+two must agree to 1e-6 of the smallest tolerance they are used with (checked
+here; measured: at most 4e-36 of it), so the reference's own error is
+negligible and is not added.  The procedural kernels' references are exact
+solves of the same expressions (mpmath lu_solve) or the closed-form IK in
+mpmath.
+
+Tolerances (expression kernels, forward dynamics, joint velocity regular):
+
+    tol = 1.01 (B_v + 2^-53 |expected|)
+
+B_v is the running error bound of the variant's arithmetic (evaluate_block of
+the kernel's CSE'd block; for the two solves, the bound carried on through an
+IR mirror of templates/helpers.c.j2's kr6_ldl3_ and kr6_dls_, see below);
+2^-53 |expected| covers the rounding of the printed reference to a double;
+1.01 covers the bound's own rounding (relative 1e-16) and the comparison in
+the C runner.  IK and Newton are held to FK residuals (1e-9 m f64, 1e-6 m
+f32, see the cases) and angles within 2 r_tol / sigma_min(J).
+
+Byte-for-byte reproducible: fixed seeds, deterministic order, doubles printed
+with 17 significant digits, no timestamps.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field
+
+import mpmath
+import numpy as np
+import sympy as sp
+
+from .codegen.ir import Block, floatify
+from .codegen.variants import VARIANTS
+from .kernels import STATUS, KernelSet
+from .symbolic.ik import branch_of
+from .verify import cases
+from .verify.bounds import Evaluator
+
+DPS = 50
+GUARD_DPS = 60
+N_RANDOM = 20  # random joint samples per expression kernel (+ the singular configurations)
+VARIANT_ORDER = ("f64", "f32")  # index 0, 1 of every per-variant array
+IK_RES_TOL = {"f64": 1e-9, "f32": 1e-6}  # FK residual tolerances [m] of the IK round trips
+NEWTON_TOL = {"f64": None, "f32": 1e-6}  # tol argument: None = the model's tolerance
+STATUS_VALUE = {name: value for name, value, _ in STATUS}
+U53 = 2.0 ** -53
+
+# poison kinds: replace one input scalar by a non-finite value in the C runner
+NAN, PINF, MINF = 1, 2, 3
+
+
+def f32(x):
+    """float32 rounding, returned as float64 (exactly representable in both)."""
+    return np.asarray(x, dtype=np.float32).astype(np.float64)
+
+
+# --------------------------------------------------------------------------
+# mpmath evaluation of SymPy expressions
+
+
+def _mp_eval(e: sp.Expr, env: dict, cache: dict):
+    """Evaluate e at the current mpmath precision; env maps symbols to mpf."""
+    try:
+        return cache[e]
+    except KeyError:
+        pass
+    if e.is_Symbol:
+        v = env[e]
+    elif e.is_Float:
+        v = mpmath.mpf(e._mpf_)  # the exact binary value (a double after floatify)
+    elif e.is_Rational:
+        v = mpmath.mpf(e.p) / e.q
+    elif e.is_Add:
+        v = mpmath.fsum([_mp_eval(a, env, cache) for a in e.args])
+    elif e.is_Mul:
+        v = mpmath.fprod([_mp_eval(a, env, cache) for a in e.args])
+    elif e.is_Pow:
+        b, x = e.args
+        bv = _mp_eval(b, env, cache)
+        if x.is_Integer:
+            v = bv ** int(x)
+        elif x == sp.Rational(1, 2):
+            v = mpmath.sqrt(bv)
+        elif x == -sp.Rational(1, 2):
+            v = 1 / mpmath.sqrt(bv)
+        else:
+            raise ValueError(f"golden: unsupported power {e}")
+    elif e.func == sp.sin:
+        v = mpmath.sin(_mp_eval(e.args[0], env, cache))
+    elif e.func == sp.cos:
+        v = mpmath.cos(_mp_eval(e.args[0], env, cache))
+    elif e.func == sp.atan2:
+        v = mpmath.atan2(_mp_eval(e.args[0], env, cache), _mp_eval(e.args[1], env, cache))
+    else:
+        raise ValueError(f"golden: no mpmath evaluation for {e.func}")
+    cache[e] = v
+    return v
+
+
+_ARRAY_NAME = re.compile(r"(\w+)\[(\d+)\]")
+
+
+class SpecRef:
+    """High-precision reference of one expression spec (outputs, names, prologue)."""
+
+    def __init__(self, spec):
+        outs, names, pro = spec
+        self.targets = [t for t, _ in outs]
+        self.exprs = [floatify(sp.sympify(e)) for _, e in outs]
+        self.inputs = {}  # symbol -> (array name, index)
+        self.by_name = {}
+        for sym, cname in names.items():
+            m = _ARRAY_NAME.fullmatch(cname)
+            if m:
+                self.inputs[sym] = (m[1], int(m[2]))
+            self.by_name[cname] = sym
+        self.prologue = [(self.by_name[n], e) for n, e in pro if n in self.by_name]
+
+    def eval(self, values: dict, dps: int = DPS) -> list:
+        """values: {array name: sequence of floats or mpf}; returns mpf outputs."""
+        with mpmath.workdps(dps):
+            env = {s: mpmath.mpf(values[a][i]) if isinstance(values[a][i], mpmath.mpf)
+                   else mpmath.mpf(float(values[a][i]))
+                   for s, (a, i) in self.inputs.items() if a in values}
+            cache: dict = {}
+            for sym, e in self.prologue:
+                env[sym] = _mp_eval(e, env, cache)
+            cache = {}
+            return [+_mp_eval(e, env, cache) for e in self.exprs]
+
+
+# --------------------------------------------------------------------------
+# IR mirrors of the solves in templates/helpers.c.j2, for the running bounds
+
+
+def _var(n):
+    return ("var", n)
+
+
+def _const(x):
+    return ("const", float(x))
+
+
+def _add(a, b):
+    return ("add", a, b)
+
+
+def _sub(a, b):
+    return ("sub", a, b)
+
+
+def _mul(a, b):
+    return ("mul", a, b)
+
+
+def _div(a, b):
+    return ("div", a, b)
+
+
+def _dot(pairs):
+    """a0*b0 + a1*b1 + ... left to right, as the C spells it."""
+    out = _mul(*pairs[0])
+    for a, b in pairs[1:]:
+        out = _add(out, _mul(a, b))
+    return out
+
+
+# The running bounds of the two solves are carried through IR mirrors of the C
+# helpers kr6_ldl3_ and kr6_dls_ (templates/helpers.c.j2). Each mirror
+# temporary is named "<tag>:<C name>"; check_mirrors prints every mirrored
+# statement with the variant's own printer and requires it, verbatim up to
+# white space, in the generated helper: when a template changes the arithmetic
+# the bound was derived for, golden_files stops instead of writing a
+# tolerance that is no longer sound.
+
+
+def _m(tag, cname):
+    return f"{tag}:{cname}"
+
+
+def ldl3_block(A: list, b: list, x: list, tag: str) -> Block:
+    """kr6_ldl3_ (A packed lower triangle, row by row), operation for operation.
+
+    A, b: input nodes; x: the names the three results are stored under."""
+    v = {k: _var(_m(tag, k)) for k in ("d0", "l10", "l20", "d1", "l21", "d2", "y0", "y1", "y2",
+                                        "x[2]", "x[1]")}
+    temps = [
+        (_m(tag, "d0"), A[0]),
+        (_m(tag, "l10"), _div(A[1], v["d0"])),
+        (_m(tag, "l20"), _div(A[3], v["d0"])),
+        (_m(tag, "d1"), _sub(A[2], _mul(v["l10"], A[1]))),
+        (_m(tag, "l21"), _div(_sub(A[4], _mul(v["l20"], A[1])), v["d1"])),
+        (_m(tag, "d2"), _sub(_sub(A[5], _mul(v["l20"], A[3])),
+                             _mul(_mul(v["l21"], v["l21"]), v["d1"]))),
+        (_m(tag, "y0"), b[0]),
+        (_m(tag, "y1"), _sub(b[1], _mul(v["l10"], v["y0"]))),
+        (_m(tag, "y2"), _sub(_sub(b[2], _mul(v["l20"], v["y0"])), _mul(v["l21"], v["y1"]))),
+        (_m(tag, "x[2]"), _div(v["y2"], v["d2"])),
+        (_m(tag, "x[1]"), _sub(_div(v["y1"], v["d1"]), _mul(v["l21"], v["x[2]"]))),
+    ]
+    x0 = _sub(_sub(_div(v["y0"], v["d0"]), _mul(v["l10"], v["x[1]"])), _mul(v["l20"], v["x[2]"]))
+    return Block(temps=tuple(temps),
+                 outputs=((x[0], x0), (x[1], v["x[1]"]), (x[2], v["x[2]"])))
+
+
+def dls_regular_block(J: list, vin: list, out: list, tag: str = "dls") -> Block:
+    """kr6_dls_ on its regular path (sigma >= sigma_d): x = adj(J) v / det J."""
+    pairs = [((4, 8), (5, 7)), ((2, 7), (1, 8)), ((1, 5), (2, 4)), ((5, 6), (3, 8)),
+             ((0, 8), (2, 6)), ((2, 3), (0, 5)), ((3, 7), (4, 6)), ((1, 6), (0, 7)),
+             ((0, 4), (1, 3))]
+    temps = [(_m(tag, f"C[{i}]"), _sub(_mul(J[a], J[b]), _mul(J[c], J[d])))
+             for i, ((a, b), (c, d)) in enumerate(pairs)]
+    C = [_var(_m(tag, f"C[{i}]")) for i in range(9)]
+    temps.append((_m(tag, "det"), _dot([(J[0], C[0]), (J[1], C[3]), (J[2], C[6])])))
+    temps.append((_m(tag, "r"), _div(_const(1.0), _var(_m(tag, "det")))))
+    r = _var(_m(tag, "r"))
+    outs = tuple((out[i], _mul(_dot([(C[3 * i], vin[0]), (C[3 * i + 1], vin[1]),
+                                     (C[3 * i + 2], vin[2])]), r)) for i in range(3))
+    return Block(temps=tuple(temps), outputs=outs)
+
+
+class MirrorOutOfDate(RuntimeError):
+    pass
+
+
+def c_function(source: str, name: str) -> str:
+    """The text of `static ... name(...) { ... }` in a generated source."""
+    m = re.search(r"^static [^\n]*\b" + re.escape(name) + r"\(.*?^\}$", source, re.S | re.M)
+    if not m:
+        raise MirrorOutOfDate(f"golden: helper {name} not found in the generated C")
+    return m[0]
+
+
+def _rename(n, names):
+    if n[0] == "var":
+        return ("var", names.get(n[1], n[1].split(":", 1)[-1]))
+    if n[0] == "const":
+        return n
+    if n[0] == "call":
+        return n[:2] + tuple(_rename(a, names) for a in n[2:])
+    return (n[0],) + tuple(_rename(a, names) for a in n[1:])
+
+
+def mirror_statements(b: Block, v, names: dict) -> list[str]:
+    """The block's statements as the C helper spells them (white space removed)."""
+    out = []
+    for target, node in b.temps + b.outputs:
+        lhs = names.get(target, target.split(":", 1)[-1])
+        if node[0] == "var" and names.get(node[1], node[1].split(":", 1)[-1]) == lhs:
+            continue  # an output that only names a temporary
+        out.append("".join(f"{lhs} = {v.expr(_rename(node, names))};".split()))
+    return out
+
+
+def check_mirrors(ks: KernelSet, sources: dict[str, str] | None = None) -> None:
+    """Raise MirrorOutOfDate unless every mirrored statement is in the helpers.
+
+    sources: {variant name: generated .c text}; default: rendered from ks."""
+    from .codegen.render import render as render_c
+
+    P = ks.model.prefix
+    J = [_var(f"J[{i}]") for i in range(9)]
+    outs = {"o0": "x[0]", "o1": "x[1]", "o2": "x[2]"}
+    mirrors = {
+        f"{P}_ldl3_": ldl3_block([_var(f"A[{i}]") for i in range(6)],
+                                 [_var(f"b[{i}]") for i in range(3)], list(outs), "l"),
+        f"{P}_dls_": dls_regular_block(J, [_var(f"v[{i}]") for i in range(3)], list(outs), "d"),
+    }
+    for vn in VARIANT_ORDER:
+        v = VARIANTS[vn]
+        src = sources[vn] if sources is not None else render_c(ks, v)[f"{P}.c"]
+        for fn, blk in mirrors.items():
+            text = "".join(c_function(src, fn).split())
+            for stmt in mirror_statements(blk, v, outs):
+                if stmt not in text:
+                    raise MirrorOutOfDate(
+                        f"golden: {fn} ({vn}) no longer computes `{stmt}`: its arithmetic "
+                        "changed in templates/helpers.c.j2, so the running bound mirrored in "
+                        "kr6gen/golden.py (ldl3_block, dls_regular_block) must follow")
+
+
+def _evaluator(variant, env):
+    dtype = np.float64 if variant.name == "f64" else variant.np_dtype
+    return Evaluator(variant, env, dtype)
+
+
+# --------------------------------------------------------------------------
+# Cases
+
+
+@dataclass
+class ExprKernel:
+    name: str
+    inputs: list[str]
+    nout: int
+    targets: list[str]
+    expected: np.ndarray  # (N, nout)
+    tol: dict[str, np.ndarray]  # variant -> (N, nout)
+    doc: str
+
+
+@dataclass
+class Case:
+    what: str
+    fields: dict = field(default_factory=dict)
+
+
+def _mp_list(xs):
+    return [mpmath.mpf(float(x)) for x in xs]
+
+
+class Golden:
+    def __init__(self, ks: KernelSet):
+        self.ks = ks
+        self.m = ks.model
+        self.geo = ks.geometry
+        self.k = {k.name: k for k in ks.kernels}
+        self.refs = {k.name: SpecRef(k.spec) for k in ks.kernels if k.spec is not None}
+        self.worst_guard = 0.0  # worst (reference error / tolerance) seen
+
+    # -- the reference, with its guard --------------------------------------
+    def ref2(self, name: str, values: dict):
+        """(value at DPS, |value at DPS - value at GUARD_DPS|) per output."""
+        r = self.refs[name]
+        v50 = r.eval(values, DPS)
+        v60 = r.eval(values, GUARD_DPS)
+        return v50, [float(abs(a - b)) for a, b in zip(v50, v60)]
+
+    def guard(self, name, diffs, tols):
+        """The reference's own error must be negligible against every tolerance."""
+        for i, d in enumerate(diffs):
+            t = min(float(tt[i]) for tt in tols)
+            ok = d <= 1e-6 * t if t > 0 else d == 0.0
+            if not ok:
+                raise AssertionError(f"golden: {name} reference not converged: {d} vs tol {t}")
+            if t > 0:
+                self.worst_guard = max(self.worst_guard, d / t)
+
+    def ref(self, name: str, values: dict) -> list:
+        v, diffs = self.ref2(name, values)
+        if not all(d <= 1e-40 * (1 + abs(float(x))) for d, x in zip(diffs, v)):
+            raise AssertionError(f"golden: {name} reference not converged: {diffs}")
+        return v
+
+    # -- expression kernels ---------------------------------------------------
+    def expr_inputs(self):
+        m = self.m
+        q = f32(np.vstack([cases.joint_samples(m, N_RANDOM),
+                           cases.singular_configs(m, self.geo)]))
+        qd, qdd = cases.velocity_samples(m, q.shape[0])
+        return {"q": q, "qd": f32(qd), "qdd": f32(qdd)}
+
+    def expr_kernels(self, pool) -> list[ExprKernel]:
+        out = []
+        n = pool["q"].shape[0]
+        for k in self.ks.kernels:
+            if k.block is None:
+                continue
+            ins = [a.name for a in k.args if not a.out]
+            if ins != ["q", "qd", "qdd"][: len(ins)]:
+                raise ValueError(f"golden: expression kernel {k.name} takes {ins}; the C runner "
+                                 "calls expression kernels with a prefix of (q, qd, qdd)")
+            oarg = next(a for a in k.args if a.out)
+            env = {f"{a}[{i}]": pool[a][:, i] for a in ins for i in range(3)}
+            targets = [t for t, _ in k.block.outputs]
+            tol = {}
+            bounds = {}
+            for vn in VARIANT_ORDER:
+                v = VARIANTS[vn]
+                res = _evaluator(v, {kk: vv.astype(v.np_dtype) for kk, vv in env.items()}) \
+                    .block(k.block)
+                bounds[vn] = np.stack([np.broadcast_to(np.asarray(res[t][1], float), (n,))
+                                       for t in targets], axis=1)
+            exp = np.empty((n, oarg.size))
+            diffs = []
+            for s in range(n):
+                ref, d = self.ref2(k.name, {a: pool[a][s] for a in ins})
+                exp[s] = [float(x) for x in ref]
+                diffs.append(d)
+            for vn in VARIANT_ORDER:
+                tol[vn] = 1.01 * (bounds[vn] + U53 * np.abs(exp))
+            for s in range(n):
+                self.guard(k.name, diffs[s], [tol[vn][s] for vn in VARIANT_ORDER])
+            exp_order = [t for t, _ in k.spec[0]]
+            assert exp_order == targets, (k.name, exp_order, targets)
+            out.append(ExprKernel(k.name, ins, oarg.size, targets, exp, tol, k.brief))
+        return out
+
+    # -- geometry helpers -----------------------------------------------------
+    def fk_mp(self, q) -> list:
+        return self.refs["fk_position"].eval({"q": q})
+
+    def jac_np(self, q) -> np.ndarray:
+        return np.array([float(x) for x in self.refs["jacobian"].eval({"q": q})]).reshape(3, 3)
+
+    def shoulder(self, q1):
+        g = self.geo
+        return np.array([g.L2 * math.cos(q1), g.L2 * math.sin(q1), g.L1])
+
+    def wrap_mp(self, a, ref, lo, hi):
+        """kr6_wrap_: the representative nearest ref, moved into [lo, hi] when that
+        representative lies there; returns (a, out_of_limits)."""
+        tp = 2 * mpmath.pi
+        if abs(a - ref) > mpmath.pi:
+            a = a + tp * mpmath.floor((ref - a) / tp + mpmath.mpf(0.5))
+        if a > hi and a - tp >= lo:
+            a -= tp
+        elif a < lo and a + tp <= hi:
+            a += tp
+        return a, bool(a < lo or a > hi)
+
+    def ik_mp(self, p, q_prev, branch):
+        """The closed form in mpmath (regular targets): q (mpf) and the LIMITS flag."""
+        g = self.geo
+        with mpmath.workdps(DPS):
+            x, y, z = _mp_list(p)
+            L1, L2, L3, L4 = (mpmath.mpf(v) for v in (g.L1, g.L2, g.L3, g.L4))
+            rho = mpmath.sqrt(x * x + y * y)
+            flags = 0
+            if rho == 0:
+                t0 = mpmath.mpf(float(q_prev[0]))
+                X = x * mpmath.cos(t0) + y * mpmath.sin(t0) - L2
+                flags |= STATUS_VALUE["BASE_AXIS"]
+            elif branch & 2:
+                t0 = mpmath.atan2(y, x) + mpmath.pi
+                X = -rho - L2
+            else:
+                t0 = mpmath.atan2(y, x)
+                X = rho - L2
+            Z = z - L1
+            c2 = (X * X + Z * Z - L3 * L3 - L4 * L4) / (2 * L3 * L4)
+            assert abs(c2) < 1, c2
+            s2 = mpmath.sqrt(1 - c2 * c2) * (1 if branch & 1 else -1)
+            k1, k2 = L3 + L4 * c2, L4 * s2
+            t1 = mpmath.atan2(Z * k1 - X * k2, X * k1 + Z * k2)
+            t2 = mpmath.atan2(s2, c2)
+            lo, hi = self.m.lower, self.m.upper
+            mid = 0.5 * (lo + hi)
+            q0, o0 = self.wrap_mp(t0, mpmath.mpf(float(q_prev[0])), lo[0], hi[0])
+            q1, o1 = self.wrap_mp(t1 - mpmath.mpf(g.alpha), mpmath.mpf(mid[1]), lo[1], hi[1])
+            q2, o2 = self.wrap_mp(t2 - mpmath.mpf(g.beta), mpmath.mpf(mid[2]), lo[2], hi[2])
+            if o0 or o1 or o2:
+                flags |= STATUS_VALUE["LIMITS"]
+            return [q0, q1, q2], flags
+
+    def regular_for_ik(self, q) -> bool:
+        g, m = self.geo, self.m
+        t = g.q_to_t(q)
+        r = g.L2 + g.L3 * math.cos(t[1]) + g.L4 * math.cos(t[1] + t[2])
+        X = abs(r) - g.L2 if r >= 0 else -abs(r) - g.L2
+        Z = g.L3 * math.sin(t[1]) + g.L4 * math.sin(t[1] + t[2])
+        inside = np.all(q > m.lower + 1e-3) and np.all(q < m.upper - 1e-3)
+        sv = np.linalg.svd(self.jac_np(q), compute_uv=False)
+        return bool(inside and abs(math.sin(t[2])) > 0.02 and abs(r) > 0.02
+                    and X * X + Z * Z > 0.01 and sv[-1] > 0.05)
+
+    # -- IK ---------------------------------------------------------------------
+    def ik_cases(self) -> list[Case]:
+        g, m = self.geo, self.m
+        out = []
+        qs = f32(cases.joint_samples(m, 200, seed=11))
+        branches = set()
+        picked = 0
+        for q in qs:
+            if not self.regular_for_ik(q):
+                continue
+            b = branch_of(g, q)
+            if picked >= 12 and b in branches:
+                continue
+            p = f32([float(x) for x in self.fk_mp(q)])
+            qe, flags = self.ik_mp(p, q, b)
+            qe = [float(x) for x in qe]
+            assert flags == 0 and np.max(np.abs(np.array(qe) - q)) < 1e-5, (q, qe, flags)
+            sig = np.linalg.svd(self.jac_np(qe), compute_uv=False)[-1]
+            out.append(Case(f"round trip, branch {b}", dict(
+                p=[p, p], q_prev=q, branch=b, status=[0, 0], mode=0, q=qe,
+                ang_tol=[2 * IK_RES_TOL[v] / sig for v in VARIANT_ORDER],
+                res_tol=[IK_RES_TOL[v] for v in VARIANT_ORDER], poison=[0, 0, 0])))
+            branches.add(b)
+            picked += 1
+            if picked >= 16 and branches == {0, 1, 2, 3}:
+                break
+        if branches != {0, 1, 2, 3}:
+            raise AssertionError(f"golden: IK round trips cover branches {sorted(branches)} only")
+
+        res = [IK_RES_TOL[v] for v in VARIANT_ORDER]
+        zero = [0.0, 0.0, 0.0]
+        OK, BND, BASE = (STATUS_VALUE[s] for s in ("OK", "BOUNDARY", "BASE_AXIS"))
+        # boundary: stretched arm exactly at reach (t2 = 0), p exact in each variant
+        for q1, t1 in ((1.0, 0.7), (-2.5, 1.4)):
+            with mpmath.workdps(DPS):
+                qx = [mpmath.mpf(q1), mpmath.mpf(t1) - mpmath.pi / 2, mpmath.pi / 2]
+            p = [float(x) for x in self.refs["fk_position"].eval({"q": qx})]
+            dist = math.dist(p, self.shoulder(q1))
+            assert abs(dist - g.reach) < 1e-15, dist
+            qp = f32([q1, t1 - math.pi / 2 + 0.01, math.pi / 2 - 0.01])
+            out.append(Case(f"boundary: stretched arm at full reach (q1 = {q1})", dict(
+                p=[p, list(f32(p))], q_prev=qp, branch=0, status=[BND, BND], mode=1,
+                q=zero, ang_tol=[0, 0], res_tol=res, poison=[0, 0, 0])))
+        # unreachable: beyond full reach, and inside the folded-arm sphere
+        for q1, scale, what in ((0.4, 1.5, "1.5 x reach"), (-1.2, 0.004 / g.reach,
+                                                           "closer than L3 - L4 to A2")):
+            d = np.array([math.cos(q1), math.sin(q1)])
+            s = scale * g.reach
+            p = f32([(g.L2 + s * 0.6) * d[0], (g.L2 + s * 0.6) * d[1], g.L1 + s * 0.8])
+            qp = f32([0.3, -0.5, 1.2])
+            out.append(Case(f"unreachable: {what}", dict(
+                p=[p, p], q_prev=qp, branch=0, status=[STATUS_VALUE["E_UNREACHABLE"]] * 2,
+                mode=2, q=zero, ang_tol=[0, 0], res_tol=[0, 0], poison=[0, 0, 0])))
+        # shoulder axis X = Z = 0: p = A2's centre, exact in each variant
+        for q1 in (0.0, 0.9):
+            p = self.shoulder(q1)
+            qp = f32([q1 + 0.25, -0.7, 1.0])
+            out.append(Case(f"shoulder axis X = Z = 0 (q1 = {q1})", dict(
+                p=[list(p), list(f32(p))], q_prev=qp, branch=0,
+                status=[STATUS_VALUE["E_SHOULDER_AXIS"]] * 2, mode=2, q=zero,
+                ang_tol=[0, 0], res_tol=[0, 0], poison=[0, 0, 0])))
+        # base axis x = y = 0: q1 kept from q_prev
+        sing = cases.singular_configs(m, g)
+        base = [q for q in sing if abs(g.L2 + g.L3 * math.cos(q[1] + g.alpha)
+                                       + g.L4 * math.cos(q[1] + q[2] + g.alpha + g.beta)) < 1e-12]
+        for j, qb in enumerate(base[:2]):
+            z = float(self.fk_mp(qb)[2])
+            p = f32([0.0, 0.0, z])
+            q0 = 0.7 if j == 0 else -2.0
+            qp = f32([q0, qb[1] + 0.05, qb[2] - 0.05])
+            b = branch_of(g, qb) & 1
+            qe, flags = self.ik_mp(p, qp, b)
+            qe = [float(x) for x in qe]
+            assert qe[0] == qp[0]
+            # the planar 2x2 Jacobian d(r, z)/d(q2, q3) is regular on the base axis
+            t = g.q_to_t(qe)
+            Jp = np.array([[-g.L3 * math.sin(t[1]) - g.L4 * math.sin(t[1] + t[2]),
+                            -g.L4 * math.sin(t[1] + t[2])],
+                           [g.L3 * math.cos(t[1]) + g.L4 * math.cos(t[1] + t[2]),
+                            g.L4 * math.cos(t[1] + t[2])]])
+            sig = np.linalg.svd(Jp, compute_uv=False)[-1]
+            out.append(Case(f"base axis x = y = 0, q1 kept ({q0})", dict(
+                p=[p, p], q_prev=qp, branch=b, status=[flags, flags], mode=3, q=qe,
+                ang_tol=[2 * r / sig for r in res], res_tol=res, poison=[0, 0, 0])))
+        # non-finite inputs
+        qp = f32([0.3, -0.5, 1.2])
+        p = f32([0.9, 0.2, 1.1])
+        EIN = [STATUS_VALUE["E_INPUT"]] * 2
+        for poison, what, mode in (([1, 0, NAN], "p[0] = NaN", 2), ([1, 2, PINF], "p[2] = +Inf", 2),
+                                   ([1, 1, MINF], "p[1] = -Inf", 2),
+                                   ([2, 1, NAN], "q_prev[1] = NaN: q = 0", 4)):
+            out.append(Case(f"non-finite input: {what}", dict(
+                p=[p, p], q_prev=qp, branch=0, status=EIN, mode=mode, q=zero,
+                ang_tol=[0, 0], res_tol=[0, 0], poison=poison)))
+        return out
+
+    # -- Newton -------------------------------------------------------------------
+    def newton_cases(self) -> list[Case]:
+        g, m = self.geo, self.m
+        fk = self.k["fk_position"].block
+        ns = m.newton
+        tol_arg = [ns.tolerance if NEWTON_TOL[v] is None else NEWTON_TOL[v]
+                   for v in VARIANT_ORDER]
+        tol_arg = [t if v == "f64" else float(f32(t)) for t, v in zip(tol_arg, VARIANT_ORDER)]
+        out = []
+        rng = np.random.default_rng(5)
+        qs = f32(cases.joint_samples(m, 100, seed=13))
+        for q in qs:
+            if not self.regular_for_ik(q):
+                continue
+            p = f32([float(x) for x in self.fk_mp(q)])
+            qe, flags = self.ik_mp(p, q, branch_of(g, q))
+            qe = np.array([float(x) for x in qe])
+            q0 = f32(q + np.radians(2.0) * rng.choice([-1.0, 1.0], size=3))
+            sig = np.linalg.svd(self.jac_np(qe), compute_uv=False)[-1]
+            res_tol, ang_tol = [], []
+            for vi, vn in enumerate(VARIANT_ORDER):
+                v = VARIANTS[vn]
+                # B_FK: the running bound of the FK in the variant's arithmetic
+                # (fk_position's block) at the solution: how far the kernel's own
+                # residual can be from the true one
+                env = {f"q[{i}]": np.asarray([qe[i]], v.np_dtype) for i in range(3)}
+                b = _evaluator(v, env).block(fk)
+                bfk = math.sqrt(sum(float(np.max(b[f"p[{i}]"][1])) ** 2 for i in range(3)))
+                rt = 1.01 * (tol_arg[vi] + bfk)
+                res_tol.append(rt)
+                ang_tol.append(2 * rt / sig)
+            out.append(Case("warm start 2 deg off: converges", dict(
+                target=p, q_init=q0, tol=tol_arg, max_iter=ns.max_iterations,
+                status=[0, 0], mode=0, q=list(qe), ang_tol=ang_tol, res_tol=res_tol,
+                res_min=0.0, poison=[0, 0, 0])))
+            if len(out) >= 10:
+                break
+        # 1% outside the reach, in the arm plane of q1: the distance to the
+        # workspace is 0.01 reach, so no iterate can get closer than that
+        for q1, el in ((0.5, 0.3), (-2.0, 1.1)):
+            d = np.array([math.cos(q1) * math.cos(el), math.sin(q1) * math.cos(el), math.sin(el)])
+            target = f32(self.shoulder(q1) + 1.01 * g.reach * d)
+            q0 = f32([q1, el - g.alpha + 0.1, -g.beta - 0.3])
+            out.append(Case("target 1% outside the reach: not converged, finite", dict(
+                target=target, q_init=q0, tol=tol_arg, max_iter=ns.max_iterations,
+                status=[STATUS_VALUE["E_NOT_CONVERGED"]] * 2, mode=1, q=[0.0] * 3,
+                ang_tol=[0, 0], res_tol=[0, 0], res_min=0.99 * 0.01 * g.reach,
+                poison=[0, 0, 0])))
+        target = f32([0.9, 0.2, 1.1])
+        q0 = f32([0.3, -0.5, 1.2])
+        # a non-finite q_init cannot be the fallback: q = 0
+        for poison, what, mode in (([1, 1, NAN], "target[1] = NaN", 2),
+                                   ([2, 0, PINF], "q_init[0] = +Inf: q = 0", 3)):
+            out.append(Case(f"non-finite input: {what}", dict(
+                target=target, q_init=q0, tol=tol_arg, max_iter=ns.max_iterations,
+                status=[STATUS_VALUE["E_INPUT"]] * 2, mode=mode, q=[0.0] * 3, ang_tol=[0, 0],
+                res_tol=[0, 0], res_min=0.0, poison=poison)))
+        return out
+
+    # -- forward dynamics -------------------------------------------------------
+    def fd_cases(self) -> list[Case]:
+        m = self.m
+        db = self.k["forward_dynamics"].blocks["db"]
+        q = f32(np.vstack([cases.joint_samples(m, 12, seed=17),
+                           cases.singular_configs(m, self.geo)[[0, 1, 6]]]))
+        qd, qdd = cases.velocity_samples(m, q.shape[0], seed=19)
+        qd, qdd = f32(qd), f32(qdd)
+        out = []
+        for s in range(q.shape[0]):
+            tau = f32([float(x) for x in self.ref("inverse_dynamics",
+                                                  {"q": q[s], "qd": qd[s], "qdd": qdd[s]})])
+            with mpmath.workdps(DPS):
+                D = mpmath.matrix(3, 3)
+                for i, x in enumerate(self.ref("mass_matrix", {"q": q[s]})):
+                    D[i // 3, i % 3] = x
+                h = self.ref("coriolis", {"q": q[s], "qd": qd[s]})
+                c = self.ref("gravity", {"q": q[s]})
+                b = mpmath.matrix([mpmath.mpf(float(tau[i])) - h[i] - c[i] for i in range(3)])
+                x = mpmath.lu_solve(D, b)
+                exp = [float(x[i]) for i in range(3)]
+            # the round trip: FD(ID(qdd)) = qdd up to the float32 rounding of tau
+            assert np.allclose(exp, qdd[s], rtol=1e-5, atol=1e-4), (exp, qdd[s])
+            tol = []
+            for vn in VARIANT_ORDER:
+                v = VARIANTS[vn]
+                env = {**{f"q[{i}]": q[s:s + 1, i] for i in range(3)},
+                       **{f"qd[{i}]": qd[s:s + 1, i] for i in range(3)},
+                       **{f"tau[{i}]": np.array([tau[i]]) for i in range(3)}}
+                ev = _evaluator(v, {kk: vv.astype(v.np_dtype) for kk, vv in env.items()})
+                res = ev.block(db)
+                for t, val in res.items():
+                    ev.env[t] = val
+                ldl = ldl3_block([_var(f"A[{i}]") for i in range(6)],
+                                 [_var(f"b[{i}]") for i in range(3)],
+                                 [f"qdd[{i}]" for i in range(3)], "fd")
+                r2 = ev.block(ldl)
+                bnd = np.array([float(np.max(r2[f"qdd[{i}]"][1])) for i in range(3)])
+                tol.append(list(1.01 * (bnd + U53 * np.abs(exp))))
+            out.append(Case("round trip tau = ID(q, qd, qdd)", dict(
+                q=q[s], qd=qd[s], tau=tau, status=[0, 0], mode=0, qdd=exp, tol=tol,
+                poison=[0, 0, 0])))
+        for poison, what in (([3, 1, NAN], "tau[1] = NaN"), ([1, 2, PINF], "q[2] = +Inf"),
+                             ([2, 0, MINF], "qd[0] = -Inf")):
+            out.append(Case(f"non-finite input: {what}", dict(
+                q=q[0], qd=qd[0], tau=[1.0, 2.0, 3.0], status=[STATUS_VALUE["E_INPUT"]] * 2,
+                mode=1, qdd=[0.0] * 3, tol=[[0.0] * 3] * 2, poison=poison)))
+        return out
+
+    # -- joint velocity ---------------------------------------------------------
+    def sigma_kernel(self, J: np.ndarray) -> float:
+        """The kernel's lower bound on sigma_min(J): 2 |det J| / |J|_F^2."""
+        return 2 * abs(np.linalg.det(J)) / float(np.sum(J * J))
+
+    def jv_cases(self) -> list[Case]:
+        m, ns = self.m, self.m.newton
+        jac = self.k["joint_velocity"].blocks["jac"]
+        rng = np.random.default_rng(29)
+        out = []
+        for q in f32(cases.joint_samples(m, 100, seed=23)):
+            J = self.jac_np(q)
+            if self.sigma_kernel(J) < 1.5 * ns.sigma_damping:
+                continue
+            v = f32(rng.uniform(-1.0, 1.0, size=3))
+            with mpmath.workdps(DPS):
+                Jm = mpmath.matrix(3, 3)
+                for i, x in enumerate(self.ref("jacobian", {"q": q})):
+                    Jm[i // 3, i % 3] = x
+                x = mpmath.lu_solve(Jm, mpmath.matrix(_mp_list(v)))
+                exp = [float(x[i]) for i in range(3)]
+            tol = []
+            for vn in VARIANT_ORDER:
+                var = VARIANTS[vn]
+                env = {**{f"q[{i}]": np.array([q[i]]) for i in range(3)},
+                       **{f"v[{i}]": np.array([v[i]]) for i in range(3)}}
+                ev = _evaluator(var, {kk: vv.astype(var.np_dtype) for kk, vv in env.items()})
+                for t, val in ev.block(jac).items():
+                    ev.env[t] = val
+                Jv = [_var(f"J[{i}]") for i in range(9)]
+                blk = dls_regular_block(Jv, [_var(f"v[{i}]") for i in range(3)],
+                                        [f"qd[{i}]" for i in range(3)])
+                r = ev.block(blk)
+                bnd = np.array([float(np.max(r[f"qd[{i}]"][1])) for i in range(3)])
+                tol.append(list(1.01 * (bnd + U53 * np.abs(exp))))
+            out.append(Case("regular J: J qd = v", dict(
+                q=q, v=v, status=[0, 0], mode=0, qd=exp, tol=tol, norm_max=0.0,
+                poison=[0, 0, 0])))
+            if len(out) >= 10:
+                break
+        # singular J: the damped least-squares solution minimises |J qd - v|^2 +
+        # lambda^2 |qd|^2, so |qd| <= |v| / (2 lambda) <= |v| / lambda_max while
+        # lambda >= lambda_max / 2 (sigma / sigma_d <= 0.86; here sigma ~ 1e-7)
+        sing = cases.singular_configs(m, self.geo)
+        DMP = STATUS_VALUE["DAMPED"]
+        for idx, what in ((0, "stretched"), (1, "folded"), (6, "wrist centre on the base axis")):
+            q = f32(sing[idx])
+            v = f32([0.3, -0.2, 0.1])
+            assert self.sigma_kernel(self.jac_np(q)) < 1e-3 * ns.sigma_damping
+            out.append(Case(f"singular J ({what}): damped, bounded", dict(
+                q=q, v=v, status=[DMP, DMP], mode=1, qd=[0.0] * 3, tol=[[0.0] * 3] * 2,
+                norm_max=float(np.linalg.norm(v)) / ns.lambda_max, poison=[0, 0, 0])))
+        for poison, what in (([2, 0, NAN], "v[0] = NaN"), ([1, 1, PINF], "q[1] = +Inf")):
+            out.append(Case(f"non-finite input: {what}", dict(
+                q=f32([0.1, -0.6, 1.3]), v=f32([0.3, -0.2, 0.1]),
+                status=[STATUS_VALUE["E_INPUT"]] * 2, mode=2, qd=[0.0] * 3,
+                tol=[[0.0] * 3] * 2, norm_max=0.0, poison=poison)))
+        return out
+
+
+# --------------------------------------------------------------------------
+# C text
+
+
+def lit(x) -> str:
+    x = float(x)
+    if not math.isfinite(x):
+        raise ValueError("golden: non-finite value in a golden file")
+    text = format(x, ".17g")
+    if "e" not in text and "." not in text:
+        text += ".0"
+    return text
+
+
+def arr(xs) -> str:
+    return "{" + ", ".join(lit(x) for x in xs) + "}"
+
+
+def iarr(xs) -> str:
+    return "{" + ", ".join(str(int(x)) for x in xs) + "}"
+
+
+def cstr(s: str) -> str:
+    assert '"' not in s and "\\" not in s and len(s) < 200
+    return f'"{s}"'
+
+
+def _rows(rows, indent="    ") -> list[str]:
+    return [indent + r + ("," if i + 1 < len(rows) else "") for i, r in enumerate(rows)]
+
+
+def render(ks: KernelSet) -> str:
+    g = Golden(ks)
+    m = ks.model
+    P = m.prefix.upper()
+    # the golden header's own names live in kr6gen's namespace (KR6G_, kr6g_),
+    # whatever the model's prefix; the kernels are reached through KR6G_FN
+    G = "KR6G"
+    low = "kr6g"
+    pool = g.expr_inputs()
+    ek = g.expr_kernels(pool)
+    ik = g.ik_cases() if ks.geometry is not None else []
+    nw = g.newton_cases() if ks.geometry is not None else []
+    fd = g.fd_cases()
+    jv = g.jv_cases()
+    n = pool["q"].shape[0]
+    geo = ks.geometry
+    L = []
+    w = L.append
+    w(f"/* generated by kr6gen from kr6gen/golden.py; do not edit.")
+    w(f" * Robot: {m.name}. Golden vectors for the pure-C tests of c_tests/ (C89).")
+    w(" *")
+    w(" * Inputs are float32 numbers stored as doubles: the f64 and f32 kernels see")
+    w(" * the same values (the cast to float is exact). Expected values come from")
+    w(f" * mpmath at {DPS} digits (checked against {GUARD_DPS}: their difference is below 1e-6")
+    w(" * of every tolerance, negligible) evaluating the SymPy expressions with the")
+    w(" * generator's double coefficients. Tolerances, per output and per variant")
+    w(" * ([0] f64, [1] f32): tol = 1.01 (B + 2^-53 |expected|), B the running error")
+    w(" * bound of that variant's arithmetic (kr6gen.verify.bounds), 2^-53 |expected|")
+    w(" * the rounding of the printed reference, 1.01 the bound's own rounding.")
+    w(f" * Seeds: joint samples {N_RANDOM} (seed 20080630) + {n - N_RANDOM} singular configurations;")
+    w(" * velocities seed 7; IK 11, Newton 13 (+5), FD 17/19, joint velocity 23/29.")
+    w(" */")
+    w(f"#ifndef {G}_GOLDEN_H")
+    w(f"#define {G}_GOLDEN_H")
+    w("")
+    w(f"#define {G}_FN(name) {m.prefix}_##name")
+    w(f"#define {G}_PREFIX \"{m.prefix}\"")
+    w("/* which variant's header was included before this one */")
+    w(f"#if defined({P}_F32_H)")
+    w(f"#define {G}_KERNELS_F32 1")
+    w(f"#elif defined({P}_F64_H)")
+    w(f"#define {G}_KERNELS_F64 1")
+    w("#endif")
+    w(f"#define {G}_N {n} /* vectors of every expression kernel */")
+    w(f"#define {G}_MAX_OUT {max(e.nout for e in ek)}")
+    w("")
+    w("/* status codes the golden expectations use: the runner checks the header agrees */")
+    w(f"#define {G}_STATUS_CODES(X) \\")
+    w(" \\\n".join(f"    X({P}_{name}, {value})" for name, value, _ in STATUS))
+    w("")
+    if geo is not None:
+        w("/* geometry of eq. (10), for the runner's double-precision FK residuals [m, rad] */")
+        for nm, val in (("L1", geo.L1), ("L2", geo.L2), ("L3", geo.L3), ("L4", geo.L4),
+                        ("ALPHA", geo.alpha), ("BETA", geo.beta)):
+            w(f"#define {G}_{nm} ({lit(val)})")
+        w("")
+    w("/* poison: {argument (1-based, 0 none), index, kind 1 NaN / 2 +Inf / 3 -Inf} */")
+    w("")
+    for name in ("q", "qd", "qdd"):
+        w(f"static const double {low}_{name}[{G}_N][3] = {{")
+        L.extend(_rows([arr(r) for r in pool[name]]))
+        w("};")
+        w("")
+    xs = []
+    for e in ek:
+        w(f"/* {e.name}: {e.doc}; outputs {', '.join(e.targets[:3])}{', ...' if e.nout > 3 else ''} */")
+        w(f"static const double {low}_{e.name}_out[{G}_N][{e.nout}] = {{")
+        L.extend(_rows([arr(r) for r in e.expected]))
+        w("};")
+        w(f"static const double {low}_{e.name}_tol[2][{G}_N][{e.nout}] = {{")
+        blocks = []
+        for vn in VARIANT_ORDER:
+            blocks.append("{\n" + ",\n".join("        " + arr(r) for r in e.tol[vn]) + "\n    }")
+        L.extend(_rows(blocks))
+        w("};")
+        w("")
+        xs.append(f"    X({e.name}, {len(e.inputs)}, {e.nout})")
+    w("/* X(name, number of inputs (a prefix of q, qd, qdd), number of outputs) */")
+    w(f"#define {G}_EXPR_KERNELS(X) \\")
+    w(" \\\n".join(xs))
+    w("")
+
+    def table(name, fields, rows, doc):
+        w(f"/* {doc} */")
+        w("typedef struct {")
+        for decl in fields:
+            w(f"    {decl};")
+        w(f"}} {low}_{name}_case;")
+        w(f"#define {G}_N_{name.upper()} {len(rows)}")
+        w(f"static const {low}_{name}_case {low}_{name}_cases[{G}_N_{name.upper()}] = {{")
+        L.extend(_rows(rows))
+        w("};")
+        w("")
+
+    if ik:
+        rows = []
+        for c in ik:
+            f = c.fields
+            rows.append("{" + ", ".join([
+                "{" + arr(f["p"][0]) + ", " + arr(f["p"][1]) + "}", arr(f["q_prev"]),
+                str(f["branch"]), iarr(f["status"]), str(f["mode"]), arr(f["q"]),
+                arr(f["ang_tol"]), arr(f["res_tol"]), iarr(f["poison"]), cstr(c.what)]) + "}")
+        table("ik", ["double p[2][3]", "double q_prev[3]", "int branch", "int status[2]",
+                           "int mode", "double q[3]", "double ang_tol[2]", "double res_tol[2]",
+                           "int poison[3]", "const char *what"], rows,
+              "closed-form IK. p per variant; mode 0 round trip (status, FK residual <= "
+              "res_tol [m], |q - q_exp|_2 <= ang_tol [rad]), 1 status + residual, 2 status + "
+              "q == q_prev exactly, 3 base axis: status, q[0] == q_prev[0], residual, "
+              "|q[1..2] - q_exp[1..2]| <= ang_tol, 4 status and q == 0; ang_tol = 2 res_tol / "
+              "sigma_min(J at q_exp) (first order, factor 2 for the second)")
+    if nw:
+        rows = []
+        for c in nw:
+            f = c.fields
+            rows.append("{" + ", ".join([
+                arr(f["target"]), arr(f["q_init"]), arr(f["tol"]), str(f["max_iter"]),
+                iarr(f["status"]), str(f["mode"]), arr(f["q"]), arr(f["ang_tol"]),
+                arr(f["res_tol"]), lit(f["res_min"]), iarr(f["poison"]), cstr(c.what)]) + "}")
+        table("newton", ["double target[3]", "double q_init[3]", "double tol[2]",
+                               "int max_iter", "int status[2]", "int mode", "double q[3]",
+                               "double ang_tol[2]", "double res_tol[2]", "double res_min",
+                               "int poison[3]", "const char *what"], rows,
+              "Newton IK. mode 0 converged (status, 1 <= iterations <= max_iter, residual <= "
+              "res_tol = 1.01 (tol + |B_FK|) in double, angles within ang_tol), 1 not "
+              "converged (status, iterations == max_iter, finite q, residual >= res_min), "
+              "2 input error (status, q == q_init, iterations == 0), 3 status, "
+              "iterations == 0 and q == 0")
+    rows = []
+    for c in fd:
+        f = c.fields
+        rows.append("{" + ", ".join([
+            arr(f["q"]), arr(f["qd"]), arr(f["tau"]), iarr(f["status"]), str(f["mode"]),
+            arr(f["qdd"]), "{" + arr(f["tol"][0]) + ", " + arr(f["tol"][1]) + "}",
+            iarr(f["poison"]), cstr(c.what)]) + "}")
+    table("fd", ["double q[3]", "double qd[3]", "double tau[3]", "int status[2]",
+                       "int mode", "double qdd[3]", "double tol[2][3]", "int poison[3]",
+                       "const char *what"], rows,
+          "forward dynamics. mode 0: status, |qdd - qdd_exp| <= tol (running bound of the "
+          "D, b block and the LDL^T solve); 1: status, qdd == 0")
+    rows = []
+    for c in jv:
+        f = c.fields
+        rows.append("{" + ", ".join([
+            arr(f["q"]), arr(f["v"]), iarr(f["status"]), str(f["mode"]), arr(f["qd"]),
+            "{" + arr(f["tol"][0]) + ", " + arr(f["tol"][1]) + "}", lit(f["norm_max"]),
+            iarr(f["poison"]), cstr(c.what)]) + "}")
+    table("jv", ["double q[3]", "double v[3]", "int status[2]", "int mode",
+                       "double qd[3]", "double tol[2][3]", "double norm_max", "int poison[3]",
+                       "const char *what"], rows,
+          "joint velocity. mode 0: status, |qd - J^-1 v| <= tol (running bound of the J "
+          "block and the adjugate solve); 1 damped: "
+          "status, |qd|_2 <= norm_max; 2: status, qd == 0")
+    w(f"#endif /* {G}_GOLDEN_H */")
+    return "\n".join(L) + "\n"
+
+
+def golden_files(ks: KernelSet) -> dict[str, str]:
+    """The golden files, relative to generated/."""
+    check_mirrors(ks)
+    return {f"golden/{ks.model.prefix}_golden.h": render(ks)}
+
+
+def write_fresh(out, model_path=None) -> dict[str, str]:
+    """A fresh generation of the f64 and f32 kernels and the golden files into `out`."""
+    from pathlib import Path
+
+    from .generate import generate_files, write_tree
+    from .model import load_model
+
+    ks, files = generate_files(load_model(model_path), variants=list(VARIANT_ORDER))
+    files = {**files, **golden_files(ks)}
+    write_tree(Path(out), files)
+    return files
+
+
+if __name__ == "__main__":  # python -m kr6gen.golden OUT_DIR
+    import sys
+
+    if len(sys.argv) != 2:
+        sys.exit("usage: python -m kr6gen.golden OUT_DIR")
+    for rel in sorted(write_fresh(sys.argv[1])):
+        print(f"wrote {sys.argv[1]}/{rel}")
