@@ -1,6 +1,7 @@
 """libFuzzer + ASan + UBSan over the fixed-point variant, for a bounded time.
 
-c_tests/fuzz/fuzz_fixed.c feeds every fixed-point kernel in-domain (mapped) and
+c_tests/fuzz/fuzz_fixed.c feeds every fixed-point kernel (the procedural ones
+forward_dynamics, joint_velocity and ik included) in-domain (mapped) and
 raw (mostly out-of-domain) int32 inputs, checks the documented statuses and
 aborts on any sanitizer report or out-of-range int64 -> int32 narrowing
 (KR6X_CHECK_RANGE). Skipped with a plain reason when clang or libFuzzer is
@@ -53,12 +54,18 @@ def test_fuzz_fixed_variant(tmp_path):
     corpus = tmp_path / "corpus"
     corpus.mkdir()
     # seeds: in-domain (mode 1) and raw (mode 0) inputs, the extremes
-    (corpus / "zero").write_bytes(bytes(41))
-    (corpus / "ones").write_bytes(b"\x01" + b"\xff" * 40)
-    (corpus / "max").write_bytes(b"\x00" + b"\xff\xff\xff\x7f" * 10)
-    (corpus / "min").write_bytes(b"\x01" + b"\x00\x00\x00\x80" * 10)
-    r = subprocess.run([str(exe), f"-max_total_time={SECONDS}", "-rss_limit_mb=2048",
-                        "-max_len=64", str(corpus)], capture_output=True, text=True,
+    (corpus / "zero").write_bytes(bytes(113))
+    (corpus / "ones").write_bytes(b"\x01" + b"\xff" * 112)
+    (corpus / "max").write_bytes(b"\x00" + b"\xff\xff\xff\x7f" * 28)
+    (corpus / "min").write_bytes(b"\x01" + b"\x00\x00\x00\x80" * 28)
+    (corpus / "branch3").write_bytes(b"\x07" + b"\x10\x32\x54\x06" * 28)
+    # -rss_limit_mb=0: Linux carries ru_maxrss across fork and exec, so a child of a large
+    # pytest process "starts" at the parent's peak RSS and libFuzzer would report a false
+    # out-of-memory; a per-allocation limit catches real leaks instead. Crash artifacts go
+    # to tmp_path, never into the working tree.
+    r = subprocess.run([str(exe), f"-max_total_time={SECONDS}", "-rss_limit_mb=0",
+                        "-malloc_limit_mb=2048", f"-artifact_prefix={tmp_path}/",
+                        "-max_len=128", str(corpus)], capture_output=True, text=True,
                        timeout=SECONDS + 120, env=dict(os.environ, UBSAN_OPTIONS="halt_on_error=1"))
     tail = r.stderr[-3000:]
     assert r.returncode == 0, tail

@@ -37,7 +37,7 @@ from kr6gen.codegen.variants import VARIANTS
 from kr6gen.generate import generate_files, write_tree
 from kr6gen.model import load_model
 from kr6gen.reporting import cvariant
-from kr6gen.reporting.document import RPM, _vec, fmt
+from kr6gen.reporting.document import PAPER, RPM, _vec, fmt
 from kr6gen.reporting.figures import FIGURES, pixel_size
 from kr6gen.symbolic.ik import fk_eq10, match_chain
 from kr6gen.verify.build import build
@@ -171,23 +171,33 @@ def test_absent_variants_are_found_absent(kr6_gen, tmp_path):
 
 
 def test_fixed_point_variant(kr6_report, kr6_gen):
-    """The fixed variant has no IK yet: the report gives it the f64 joint angles, rates and
-    accelerations, and prints its FK error and its torques' distance from f64's."""
+    """The fixed variant is reported with the kernels its header declares: its own IK and
+    joint velocities where it has them (else the f64 ones), its torques' distance from
+    f64's, and its position error in REPORT.md equal to a fresh kernel call."""
     if not (kr6_gen / "fixed" / "kr6.h").is_file():
         pytest.skip("no fixed-point variant to report on")
     S, md = load(kr6_report[1])
     R = S["results"]["fixed"]
-    assert R["own"] == {"ik": False, "joint_velocity": False, "inverse_dynamics": True}
+    header = (kr6_gen / "fixed" / "kr6.h").read_text()
+    declared = {k: bool(re.search(rf"\bkr6x_{k}\(", header))
+                for k in ("ik", "joint_velocity", "inverse_dynamics")}
+    assert R["own"] == declared
     cv = cvariant.CVariant("fixed", kr6_gen / "fixed", "kr6", "c99")
-    E = R["err_fk"]
-    _, (p,) = cv.call("fk_position", E["q"])
-    assert np.linalg.norm(p - np.array(E["p"])) * 1e3 == E["max_mm"]
-    assert f"| {fmt(E['max_mm'])} | same |" in _row(
-        md, "Max position error [mm], `fixed` its fk_position kernel at the `f64` solution "
-            "(no IK in this variant)")
-    T = R["tau_vs_primary"]
-    assert T["samples"] == R["statuses"]["inverse_dynamics"].get("OK", 0)
-    assert f"`fixed` on the `f64` inputs: at most {_vec(T['max_abs_Nm'])} N m" in md
+    if declared["ik"]:
+        E = R["err_ik"]
+        assert f"| Max position error [mm], `fixed` closed form | {fmt(PAPER['max_error_mm'])} " \
+               f"(DSP) | {fmt(E['max_mm'])} | same |" in md
+    else:
+        E = R["err_fk"]
+        _, (p,) = cv.call("fk_position", E["q"])
+        assert np.linalg.norm(p - np.array(E["p"])) * 1e3 == E["max_mm"]
+    if not (declared["ik"] or declared["joint_velocity"]):
+        # on the f64 inputs, the torques are compared sample by sample
+        T = R["tau_vs_primary"]
+        assert T["samples"] == R["statuses"]["inverse_dynamics"].get("OK", 0)
+        assert f"`fixed` on the `f64` inputs: at most {_vec(T['max_abs_Nm'])} N m" in md
+    else:
+        assert "tau_vs_primary" not in R  # its own inputs: no sample-by-sample comparison
 
 
 def test_progress_lines(kr6_report):

@@ -6,7 +6,11 @@
  * outside the domain), and every kernel must return KR6X_OK or KR6X_CLAMPED,
  * the latter exactly when an input lies outside the domain. sincos gets a raw
  * word and must return |s|, |c| <= 1 + its bound (Q1.30); sqrt gets a raw word
- * and a scale and must return the correctly rounded root.
+ * and a scale and must return the correctly rounded root. Then forward_dynamics
+ * (OK or CLAMPED as above), joint_velocity (the same, with DAMPED allowed), ik
+ * (documented flags only, CLAMPED exactly when p or q_prev lies outside its box,
+ * angles within the joint limits unless LIMITS, errors only UNREACHABLE and
+ * SHOULDER_AXIS) and atan2 (|result| <= pi + its bound).
  *
  * Built with clang -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all
  * -DKR6X_CHECK_RANGE: any signed overflow, bad shift or out-of-range int64 ->
@@ -103,6 +107,67 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     expect(kr6x_gravity(q, out), oq);
     expect(kr6x_inverse_dynamics(q, qd, qdd, out), oq || oqd || oqdd);
     expect(kr6x_energy(q, qd, out), oq || oqd);
+    /* the procedural kernels: forward dynamics, joint velocities, closed-form IK */
+    {
+        static const int32_t tlo[3] = {KR6X_TAU0_MIN, KR6X_TAU1_MIN, KR6X_TAU2_MIN};
+        static const int32_t thi[3] = {KR6X_TAU0_MAX, KR6X_TAU1_MAX, KR6X_TAU2_MAX};
+        static const int32_t wlo[3] = {KR6X_V0_MIN, KR6X_V1_MIN, KR6X_V2_MIN};
+        static const int32_t whi[3] = {KR6X_V0_MAX, KR6X_V1_MAX, KR6X_V2_MAX};
+        static const int32_t plo[3] = {KR6X_P0_MIN, KR6X_P1_MIN, KR6X_P2_MIN};
+        static const int32_t phi[3] = {KR6X_P0_MAX, KR6X_P1_MAX, KR6X_P2_MAX};
+        int32_t tau[3], v[3], p[3], qp[3], o3[3];
+        int st, op, oqp, branch;
+        for (i = 0; i < 3; ++i) {
+            tau[i] = next_word(&r);
+            v[i] = next_word(&r);
+            p[i] = next_word(&r);
+            qp[i] = next_word(&r);
+            if (mode) {
+                tau[i] = into(tau[i], tlo[i], thi[i]);
+                v[i] = into(v[i], wlo[i], whi[i]);
+                p[i] = into(p[i], plo[i], phi[i]);
+                qp[i] = into(qp[i], qlo[i], qhi[i]);
+            }
+        }
+        branch = (int)(data[0] >> 1) & 3;
+        expect(kr6x_forward_dynamics(q, qd, tau, o3), oq || oqd || outside(tau, tlo, thi));
+        st = kr6x_joint_velocity(q, v, o3);
+        expect(st & ~KR6X_DAMPED, oq || outside(v, wlo, whi));
+        for (i = 0; i < 3; ++i) {
+            /* |qd| within its documented range (the format's, Q11.20 at most) */
+            if (o3[i] == INT32_MIN) {
+                abort();
+            }
+        }
+        op = outside(p, plo, phi);
+        oqp = outside(qp, qlo, qhi);
+        st = kr6x_ik(p, qp, branch, o3);
+        if (st < 0) {
+            if (st != KR6X_E_UNREACHABLE && st != KR6X_E_SHOULDER_AXIS) {
+                abort();
+            }
+        } else {
+            if (((st & KR6X_CLAMPED) != 0) != (op || oqp)) {
+                abort();
+            }
+            if ((st & ~(KR6X_BOUNDARY | KR6X_BASE_AXIS | KR6X_LIMITS | KR6X_CLAMPED)) != 0) {
+                abort();
+            }
+            for (i = 0; i < 3; ++i) {
+                /* in the joint limits, or LIMITS and in [-4, 4) rad */
+                if ((o3[i] < qlo[i] || o3[i] > qhi[i]) && (st & KR6X_LIMITS) == 0) {
+                    abort();
+                }
+            }
+        }
+        {
+            int32_t ya = next_word(&r), xa = next_word(&r);
+            kr6x_atan2(ya, xa, &s);
+        }
+        if (s > 1686629715 || s < -1686629715) { /* |atan2| <= pi + bound, Q2.29 */
+            abort();
+        }
+    }
     a = next_word(&r);
     kr6x_sincos(a, &s, &c);
     /* |sin|, |cos| <= 1 + bound: 2^30 + 2 in Q1.30 */
@@ -131,7 +196,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 #ifdef KR6X_FUZZ_STANDALONE
 int main(int argc, char **argv)
 {
-    uint8_t buf[64];
+    uint8_t buf[128];
     uint64_t x = 0x9e3779b97f4a7c15u;
     long n = argc > 1 ? atol(argv[1]) : 200000L, k;
     size_t j;

@@ -139,6 +139,116 @@ void kr6x_sqrt(int32_t a, int s, int32_t *r)
     *r = (int32_t)x; /* <= sqrt(2^61) + 1 < 2^31 */
 }
 
+/* int64 -> int32 saturated to [-INT32_MAX, INT32_MAX] (the damped solves). */
+static int32_t kr6x_sat_(int64_t x)
+{
+    return x > INT32_MAX ? INT32_MAX : (x < -INT32_MAX ? -INT32_MAX : (int32_t)x);
+}
+
+/* round(n / d) for d > 0, |n| < 2^62, d < 2^62, to nearest with ties toward
+ * +infinity: C99 integer division truncates toward zero and n % d has the
+ * sign of n (6.5.5), so q = n / d, r = n % d and n / d = q + r / d exactly;
+ * 2|r| < 2d < 2^63. The error is at most half a unit of the quotient. */
+static int64_t kr6x_div_(int64_t n, int64_t d)
+{
+    int64_t q = n / d, r = n % d;
+    if (r >= 0) {
+        return 2 * r >= d ? q + 1 : q;
+    }
+    return -2 * r > d ? q - 1 : q;
+}
+
+/* round(2^k / a) for a != 0, 1 <= k <= 61: the reciprocal of a, exactly rounded. */
+static int64_t kr6x_recip_(int32_t a, int k)
+{
+    const int64_t n = (int64_t)1 << k;
+    return a > 0 ? kr6x_div_(n, (int64_t)a) : -kr6x_div_(n, -(int64_t)a);
+}
+
+/* round(sqrt(n)) for every uint64 n: the bit-by-bit square root of kr6x_sqrt
+ * (bit starts at 4^31, the largest power of 4 below 2^64; x + bit < 2^63). */
+static int64_t kr6x_isqrt_(uint64_t n)
+{
+    uint64_t x = 0u, bit = (uint64_t)1 << 62;
+    while (bit > n) {
+        bit >>= 2;
+    }
+    while (bit != 0u) {
+        if (n >= x + bit) {
+            n -= x + bit;
+            x = (x >> 1) + bit;
+        } else {
+            x >>= 1;
+        }
+        bit >>= 2;
+    }
+    if (n > x) {
+        x += 1u;
+    }
+    return (int64_t)x;
+}
+
+/* atan2(y, x) in Q2.29 [rad], in [-pi, pi]; 0 at (0, 0). y and x may have any
+ * common scale. Octant reduction to a ratio t = lo / hi in [0, 1], a second
+ * reduction atan(t) = pi/4 + atan((t - 1)/(t + 1)) for t > tan(pi/8), both
+ * quotients formed from the integers and rounded once (exact int64 division),
+ * the Taylor polynomial of atan on |u| <= 0.4143 in Horner form, the octant
+ * restored in int64 at 2^-61. Bound in kr6.h. */
+void kr6x_atan2(int32_t y, int32_t x, int32_t *a)
+{
+    const int64_t ax = x < 0 ? -(int64_t)x : (int64_t)x;
+    const int64_t ay = y < 0 ? -(int64_t)y : (int64_t)y;
+    const int swap = ay > ax;
+    const int64_t hi = swap ? ay : ax, lo = swap ? ax : ay;
+    int64_t u, th;
+    int oct;
+    if (hi == 0) {
+        *a = 0;
+        return;
+    }
+    /* lo <= hi tan(pi/8): u = lo / hi; else u = (lo - hi) / (lo + hi) */
+    oct = lo * INT64_C(2147483648) > hi * 889516852;
+    u = oct ? kr6x_div_((lo - hi) * INT64_C(2147483648), lo + hi)
+            : kr6x_div_(lo * INT64_C(2147483648), hi);
+    {
+        const int32_t u31 = kr6x_n_(u);
+        int32_t a31;
+        const int32_t z = kr6x_n_(kr6x_rsh_((int64_t)u31 * u31, 29));
+        const int32_t a31_20 = kr6x_n_(kr6x_rsh_((int64_t)z * 1636178018, 31));
+        const int32_t a31_19 = kr6x_n_(kr6x_rsh_((int64_t)(-1808407283) * 4 + (int64_t)a31_20, 2));
+        const int32_t a31_18 = kr6x_n_(kr6x_rsh_((int64_t)z * a31_19, 30));
+        const int32_t a31_17 = kr6x_n_(kr6x_rsh_((int64_t)2021161080 * 8 + (int64_t)a31_18, 3));
+        const int32_t a31_16 = kr6x_n_(kr6x_rsh_((int64_t)z * a31_17, 31));
+        const int32_t a31_15 = kr6x_n_(kr6x_rsh_((int64_t)(-1145324612) * 8 + (int64_t)a31_16, 3));
+        const int32_t a31_14 = kr6x_n_(kr6x_rsh_((int64_t)z * a31_15, 30));
+        const int32_t a31_13 = kr6x_n_(kr6x_rsh_((int64_t)1321528399 * 8 + (int64_t)a31_14, 3));
+        const int32_t a31_12 = kr6x_n_(kr6x_rsh_((int64_t)z * a31_13, 30));
+        const int32_t a31_11 = kr6x_n_(kr6x_rsh_((int64_t)(-1561806289) * 8 + (int64_t)a31_12, 3));
+        const int32_t a31_10 = kr6x_n_(kr6x_rsh_((int64_t)z * a31_11, 30));
+        const int32_t a31_9 = kr6x_n_(kr6x_rsh_((int64_t)1908874354 * 8 + (int64_t)a31_10, 3));
+        const int32_t a31_8 = kr6x_n_(kr6x_rsh_((int64_t)z * a31_9, 31));
+        const int32_t a31_7 = kr6x_n_(kr6x_rsh_((int64_t)(-1227133513) * 8 + (int64_t)a31_8, 3));
+        const int32_t a31_6 = kr6x_n_(kr6x_rsh_((int64_t)z * a31_7, 30));
+        const int32_t a31_5 = kr6x_n_(kr6x_rsh_((int64_t)1717986918 * 8 + (int64_t)a31_6, 3));
+        const int32_t a31_4 = kr6x_n_(kr6x_rsh_((int64_t)z * a31_5, 30));
+        const int32_t a31_3 = kr6x_n_(kr6x_rsh_((int64_t)(-1431655765) * 16 + (int64_t)a31_4, 4));
+        const int32_t a31_2 = kr6x_n_(kr6x_rsh_((int64_t)z * a31_3, 30));
+        const int32_t a31_1 = kr6x_n_(kr6x_rsh_((int64_t)u31 * a31_2, 30));
+        a31 = kr6x_n_(kr6x_rsh_((int64_t)u31 * 32 + (int64_t)a31_1, 5));
+        th = (int64_t)a31 * INT64_C(1073741824) + (oct ? INT64_C(1811004864519280711) : 0);
+    }
+    if (swap) {
+        th = INT64_C(3622009729038561421) - th;
+    }
+    if (x < 0) {
+        th = INT64_C(7244019458077122842) - th;
+    }
+    if (y < 0) {
+        th = -th;
+    }
+    *a = kr6x_n_(kr6x_rsh_(th, 32));
+}
+
 /* forward kinematics: pose of the end frame; 16 mul (32x32->64), 8 add, 28 rounding shifts, 3 sincos (52 integer ops + 3 sincos) */
 int kr6x_fk_pose(const int32_t q[3], int32_t T[12])
 {
@@ -269,6 +379,113 @@ int kr6x_jacobian(const int32_t q[3], int32_t J[9])
     const int32_t J_8_1 = kr6x_n_(kr6x_rsh_((int64_t)t1 * 1440775891, 30));
     const int32_t J_8_2 = kr6x_n_(kr6x_rsh_((int64_t)t3 * 1440775891, 30));
     J[8] = kr6x_n_(kr6x_rsh_((int64_t)J_8_1 - (int64_t)J_8_2, 1));
+    return st;
+}
+
+/* The angle a (Q2.29, in int64) moved to its representative a + 2 pi k nearest ref
+ * (k = round((ref - a) / 2 pi), exact division), then into [lo, hi] by one turn
+ * when a representative lies there, else LIMITS in *st and the representative
+ * in [-4, 4) rad (so it fits Q2.29). 2 pi is TWO_PI 2^-29 (error <= 2^-30). */
+static int32_t kr6x_wrap_(int64_t a, int64_t ref, int32_t lo, int32_t hi, int *st)
+{
+    if (a - ref > INT64_C(1686629713) || ref - a > INT64_C(1686629713)) {
+        a += INT64_C(3373259426) * kr6x_div_(ref - a, INT64_C(3373259426));
+    }
+    if (a > hi) {
+        a -= INT64_C(3373259426);
+    } else if (a < lo) {
+        a += INT64_C(3373259426);
+    }
+    if (a < lo || a > hi) {
+        *st |= KR6X_LIMITS;
+        while (a >= INT64_C(2147483647)) {
+            a -= INT64_C(3373259426);
+        }
+        while (a < -INT64_C(2147483647)) {
+            a += INT64_C(3373259426);
+        }
+    }
+    return (int32_t)a;
+}
+
+/* closed-form inverse kinematics (eqs. 3-6 corrected, law-of-cosines form); see kr6.h */
+int kr6x_ik(const int32_t p[3], const int32_t q_prev[3], int branch, int32_t q[3])
+{
+    int st = KR6X_OK;
+    int sh = 0;
+    const int32_t x = kr6x_clamp_(p[0], (-881784016), 881784016, &st);
+    const int32_t y = kr6x_clamp_(p[1], (-881784016), 881784016, &st);
+    const int32_t z = kr6x_clamp_(p[2], (-249349621), 1104749080, &st);
+    const int32_t qp0 = kr6x_clamp_(q_prev[0], (-1733480538), 1733480538, &st);
+    const int32_t qp1 = kr6x_clamp_(q_prev[1], (-1171270634), 609060729, &st);
+    const int32_t qp2 = kr6x_clamp_(q_prev[2], (-627710590), 2033416289, &st);
+    /* rho = sqrt(x^2 + y^2) at 2^-30, correctly rounded (x^2 + y^2 exact, < 2^62) */
+    const int64_t rho = kr6x_isqrt_(((uint64_t)((int64_t)x * x) + (uint64_t)((int64_t)y * y)) * 4u);
+    /* X, Z in the arm plane at 2^-30 (L1, L2 at 2^-30) */
+    const int64_t Z = (int64_t)z * 2 - INT64_C(724775731);
+    int64_t X, X1, Y1, m;
+    uint64_t r2u;
+    int32_t t0, c2, s2, k1, k2, t1, t2;
+    int64_t c2n;
+    if (rho <= INT64_C(10)) {
+        /* on the base axis q1 is free: keep the caller's */
+        int32_t s0, c0;
+        kr6x_sincos(qp0, &s0, &c0);
+        t0 = qp0;
+        X = kr6x_rsh_((int64_t)x * c0 + (int64_t)y * s0, 29) - INT64_C(279172874);
+        st |= KR6X_BASE_AXIS;
+    } else if (branch & 2) {
+        kr6x_atan2(-y, -x, &t0);
+        X = -rho - INT64_C(279172874);
+    } else {
+        kr6x_atan2(y, x, &t0);
+        X = rho - INT64_C(279172874);
+    }
+    /* r2 = X^2 + Z^2 at 2^-60, exact in uint64 (< 2^64 over the p box) */
+    r2u = (uint64_t)(X * X) + (uint64_t)(Z * Z);
+    if (r2u <= 115u || r2u > 2104044233944742144u || r2u < 95158037984000u) {
+        q[0] = qp0;
+        q[1] = qp1;
+        q[2] = qp2;
+        return r2u <= 115u ? KR6X_E_SHOULDER_AXIS : KR6X_E_UNREACHABLE;
+    }
+    /* cos t2 = (r2 - L3^2 - L4^2) / (2 L3 L4): |r2 - SUMSQ| <= 2 L3 L4 (1 + band) < 1 */
+    c2n = kr6x_rsh_((int64_t)r2u - INT64_C(1052069695991363072), 29); /* 2^-31 */
+    c2 = kr6x_n_(kr6x_rsh_(c2n * 1176777604, 31)); /* Q1.30 */
+    if (c2 >= 1073741824 - 32) {
+        st |= KR6X_BOUNDARY;
+        if (c2 > 1073741824) {
+            c2 = 1073741824;
+        }
+    } else if (c2 <= -1073741824 + 32) {
+        st |= KR6X_BOUNDARY;
+        if (c2 < -1073741824) {
+            c2 = -1073741824;
+        }
+    }
+    s2 = kr6x_n_(kr6x_isqrt_((uint64_t)(INT64_C(1152921504606846976) - (int64_t)c2 * c2)));
+    if (!(branch & 1)) {
+        s2 = -s2; /* elbow up: t2 < 0 */
+    }
+    /* t1 = atan2(Z k1 - X k2, X k1 + Z k2), k1 = L3 + L4 c2, k2 = L4 s2 (Q1.30) */
+    k1 = kr6x_n_(730144440 + kr6x_rsh_((int64_t)720387946 * c2, 30));
+    k2 = kr6x_n_(kr6x_rsh_((int64_t)720387946 * s2, 30));
+    Y1 = Z * k1 - X * k2; /* 2^-60, |.| <= r2 < 2^62 */
+    X1 = X * k1 + Z * k2;
+    /* one common scale for atan2's int32 arguments, with the top bit used */
+    m = (X1 < 0 ? -X1 : X1) > (Y1 < 0 ? -Y1 : Y1) ? (X1 < 0 ? -X1 : X1) : (Y1 < 0 ? -Y1 : Y1);
+    while ((m >> sh) >= INT64_C(1073741824)) {
+        ++sh;
+    }
+    if (sh > 0) {
+        X1 = kr6x_rsh_(X1, sh);
+        Y1 = kr6x_rsh_(Y1, sh);
+    }
+    kr6x_atan2(kr6x_n_(Y1), kr6x_n_(X1), &t1);
+    kr6x_atan2(s2, c2, &t2);
+    q[0] = kr6x_wrap_(t0, qp0, (-1733480538), 1733480538, &st);
+    q[1] = kr6x_wrap_((int64_t)t1 - INT64_C(843314857), INT64_C(-281104952), (-1171270634), 609060729, &st);
+    q[2] = kr6x_wrap_((int64_t)t2 - INT64_C(-843314857), INT64_C(702852850), (-627710590), 2033416289, &st);
     return st;
 }
 
@@ -709,6 +926,368 @@ int kr6x_inverse_dynamics(const int32_t q[3], const int32_t qd[3], const int32_t
     const int32_t tau_2_1 = kr6x_n_(kr6x_rsh_((int64_t)tau_2_2 - (int64_t)tau_2_7, 1));
     tau[2] = kr6x_n_(kr6x_rsh_((int64_t)tau_2_1 * 2 + (int64_t)t21, 3));
     return st;
+}
+
+/* forward dynamics qdd = D^-1 (tau - h - c); 88 mul (32x32->64), 59 add, 142 rounding shifts, 3 div (int64), 2 sincos (292 integer ops + 2 sincos) */
+int kr6x_forward_dynamics(const int32_t q[3], const int32_t qd[3], const int32_t tau[3], int32_t qdd[3])
+{
+    int st = KR6X_OK;
+    (void)kr6x_clamp_(q[0], (-1733480538), 1733480538, &st);
+    const int32_t q_1 = kr6x_clamp_(q[1], (-1171270634), 609060729, &st);
+    const int32_t q_2 = kr6x_clamp_(q[2], (-627710590), 2033416289, &st);
+    const int32_t qd_0 = kr6x_clamp_(qd[0], (-1461745751), 1461745751, &st);
+    const int32_t qd_1 = kr6x_clamp_(qd[1], (-1461745751), 1461745751, &st);
+    const int32_t qd_2 = kr6x_clamp_(qd[2], (-1461745751), 1461745751, &st);
+    const int32_t tau_0 = kr6x_clamp_(tau[0], (-1358439971), 1334978424, &st);
+    const int32_t tau_1 = kr6x_clamp_(tau[1], (-1251930572), 1352872631, &st);
+    const int32_t tau_2 = kr6x_clamp_(tau[2], (-433223639), 512984201, &st);
+    int32_t sin_q_1, cos_q_1;
+    kr6x_sincos(q_1, &sin_q_1, &cos_q_1);
+    int32_t sin_q_2, cos_q_2;
+    kr6x_sincos(q_2, &sin_q_2, &cos_q_2);
+    const int32_t t0 = kr6x_n_(kr6x_rsh_((int64_t)cos_q_1 * sin_q_1, 29));
+    const int32_t t1 = kr6x_n_(kr6x_rsh_((int64_t)sin_q_1 * 1272652603, 30));
+    const int32_t t2 = kr6x_n_(kr6x_rsh_((int64_t)sin_q_1 * sin_q_1, 30));
+    const int32_t t3 = kr6x_n_(kr6x_rsh_((int64_t)sin_q_2 * sin_q_2, 30));
+    const int32_t t4 = kr6x_n_(kr6x_rsh_((int64_t)cos_q_2 * 1664238019, 30));
+    const int32_t t5 = kr6x_n_(kr6x_rsh_((int64_t)cos_q_2 * sin_q_2, 29));
+    const int32_t t6 = kr6x_n_(kr6x_rsh_((int64_t)t5 * 1388750832, 30));
+    const int32_t t7 = kr6x_n_(kr6x_rsh_((int64_t)sin_q_2 * 1664238019, 30));
+    const int32_t t8 = kr6x_n_(kr6x_rsh_((int64_t)sin_q_2 * 1664238019, 30));
+    const int32_t t9 = kr6x_n_(kr6x_rsh_((int64_t)qd_1 * qd_1, 30));
+    const int32_t t10_1 = kr6x_n_(kr6x_rsh_((int64_t)t0 * t7, 30));
+    const int32_t t10_2 = kr6x_n_(kr6x_rsh_((int64_t)t2 * t4, 30));
+    const int32_t t10 = kr6x_n_(kr6x_rsh_((int64_t)t10_1 + (int64_t)t10_2 * 2, 1));
+    const int32_t t11 = kr6x_n_(kr6x_rsh_((int64_t)cos_q_2 * t2, 30));
+    const int32_t t12 = kr6x_n_(kr6x_rsh_((int64_t)sin_q_2 * t11, 29));
+    const int32_t t13_6 = kr6x_n_(kr6x_rsh_((int64_t)cos_q_1 * 1272652603, 30));
+    const int32_t t13_5 = kr6x_n_(kr6x_rsh_((int64_t)t13_6 * sin_q_2, 30));
+    const int32_t t13_4 = kr6x_n_(-(int64_t)t13_5);
+    const int32_t t13_7 = kr6x_n_(kr6x_rsh_((int64_t)cos_q_2 * t1, 30));
+    const int32_t t13_3 = kr6x_n_((int64_t)t13_4 - (int64_t)t13_7);
+    const int32_t t13_9 = kr6x_n_(kr6x_rsh_((int64_t)t0 * 1388750832, 30));
+    const int32_t t13_8 = kr6x_n_(kr6x_rsh_((int64_t)t13_9 * t3, 30));
+    const int32_t t13_2 = kr6x_n_(kr6x_rsh_((int64_t)t13_3 + (int64_t)t13_8 * 2, 1));
+    const int32_t t13_10 = kr6x_n_(kr6x_rsh_((int64_t)t12 * 1388750832, 30));
+    const int32_t t13_1 = kr6x_n_(kr6x_rsh_((int64_t)t13_2 + (int64_t)t13_10, 1));
+    const int32_t t13 = kr6x_n_(kr6x_rsh_((int64_t)t13_1 * 4 - (int64_t)t6, 1));
+    const int32_t t14 = kr6x_n_(kr6x_rsh_((int64_t)qd_0 * qd_0, 30));
+    const int32_t t15 = kr6x_n_(kr6x_rsh_((int64_t)cos_q_2 * 1664238019, 30));
+    const int32_t t16_6 = kr6x_n_(kr6x_rsh_((int64_t)cos_q_1 * 1272652603, 30));
+    const int32_t t16_5 = kr6x_n_(kr6x_rsh_((int64_t)t16_6 * sin_q_2, 30));
+    const int32_t t16_4 = kr6x_n_(-(int64_t)t16_5);
+    const int32_t t16_8 = kr6x_n_(kr6x_rsh_((int64_t)cos_q_2 * 1272652603, 30));
+    const int32_t t16_7 = kr6x_n_(kr6x_rsh_((int64_t)t16_8 * sin_q_1, 30));
+    const int32_t t16_3 = kr6x_n_((int64_t)t16_4 - (int64_t)t16_7);
+    const int32_t t16_10 = kr6x_n_(kr6x_rsh_((int64_t)t0 * 1388750832, 30));
+    const int32_t t16_9 = kr6x_n_(kr6x_rsh_((int64_t)t16_10 * t3, 30));
+    const int32_t t16_2 = kr6x_n_(kr6x_rsh_((int64_t)t16_3 + (int64_t)t16_9 * 2, 1));
+    const int32_t t16_11 = kr6x_n_(kr6x_rsh_((int64_t)t12 * 1388750832, 30));
+    const int32_t t16_1 = kr6x_n_(kr6x_rsh_((int64_t)t16_2 + (int64_t)t16_11, 1));
+    const int32_t t16_12 = kr6x_n_(kr6x_rsh_((int64_t)t5 * 1388750832, 30));
+    const int32_t t16 = kr6x_n_(kr6x_rsh_((int64_t)t16_1 * 4 - (int64_t)t16_12, 1));
+    const int32_t t17_3 = kr6x_n_(kr6x_rsh_((int64_t)cos_q_1 * 1500567552, 30));
+    const int32_t t17_2 = kr6x_n_(kr6x_rsh_((int64_t)t17_3 * cos_q_2, 30));
+    const int32_t t17_1 = kr6x_n_(-(int64_t)t17_2);
+    const int32_t t17_5 = kr6x_n_(kr6x_rsh_((int64_t)sin_q_1 * 1500567552, 30));
+    const int32_t t17_4 = kr6x_n_(kr6x_rsh_((int64_t)t17_5 * sin_q_2, 30));
+    const int32_t t17 = kr6x_n_((int64_t)t17_1 + (int64_t)t17_4);
+    const int32_t A_0_11 = kr6x_n_(kr6x_rsh_((int64_t)cos_q_1 * 1272652603, 30));
+    const int32_t A_0_10 = kr6x_n_(kr6x_rsh_((int64_t)A_0_11 * cos_q_2, 30));
+    const int32_t A_0_12 = kr6x_n_(kr6x_rsh_((int64_t)sin_q_1 * 1243484837, 30));
+    const int32_t A_0_9 = kr6x_n_(kr6x_rsh_((int64_t)A_0_10 - (int64_t)A_0_12 * 2, 1));
+    const int32_t A_0_13 = kr6x_n_(kr6x_rsh_((int64_t)sin_q_2 * t1, 30));
+    const int32_t A_0_8 = kr6x_n_(kr6x_rsh_((int64_t)A_0_9 * 2 - (int64_t)A_0_13, 1));
+    const int32_t A_0_15 = kr6x_n_(kr6x_rsh_((int64_t)sin_q_2 * 1664238019, 30));
+    const int32_t A_0_14 = kr6x_n_(kr6x_rsh_((int64_t)A_0_15 * t2, 30));
+    const int32_t A_0_7 = kr6x_n_(kr6x_rsh_((int64_t)A_0_8 + (int64_t)A_0_14, 1));
+    const int32_t A_0_16 = kr6x_n_(kr6x_rsh_((int64_t)t0 * t4, 30));
+    const int32_t A_0_6 = kr6x_n_(kr6x_rsh_((int64_t)A_0_7 * 4 - (int64_t)A_0_16, 2));
+    const int32_t A_0_17 = kr6x_n_(kr6x_rsh_((int64_t)t0 * t6, 30));
+    const int32_t A_0_5 = kr6x_n_(kr6x_rsh_((int64_t)A_0_6 * 8 - (int64_t)A_0_17, 3));
+    const int32_t A_0_18 = kr6x_n_(kr6x_rsh_((int64_t)t0 * 1256112578, 30));
+    const int32_t A_0_4 = kr6x_n_(kr6x_rsh_((int64_t)A_0_5 * 256 - (int64_t)A_0_18, 8));
+    const int32_t A_0_20 = kr6x_n_(kr6x_rsh_((int64_t)t2 * 1388750832, 30));
+    const int32_t A_0_19 = kr6x_n_(kr6x_rsh_((int64_t)A_0_20 * t3, 30));
+    const int32_t A_0_3 = kr6x_n_(kr6x_rsh_((int64_t)A_0_4 * 2 + (int64_t)A_0_19, 2));
+    const int32_t A_0_21 = kr6x_n_(kr6x_rsh_((int64_t)t2 * 1221254937, 30));
+    const int32_t A_0_2 = kr6x_n_(kr6x_rsh_((int64_t)A_0_3 * 4 + (int64_t)A_0_21, 2));
+    const int32_t A_0_22 = kr6x_n_(kr6x_rsh_((int64_t)t3 * 1388750832, 30));
+    const int32_t A_0_1 = kr6x_n_(kr6x_rsh_((int64_t)A_0_2 * 8 - (int64_t)A_0_22, 3));
+    const int32_t A_0 = kr6x_n_(kr6x_rsh_((int64_t)A_0_1 * 4 + 1658642216, 2));
+    const int32_t A_1_2 = kr6x_n_(kr6x_rsh_((int64_t)cos_q_1 * 1908625353, 30));
+    const int32_t A_1_1 = kr6x_n_(-(int64_t)A_1_2);
+    const int32_t A_1_3 = kr6x_n_(kr6x_rsh_((int64_t)sin_q_1 * 1614993740, 30));
+    const int32_t A_1 = kr6x_n_(kr6x_rsh_((int64_t)A_1_1 * 1024 - (int64_t)A_1_3, 10));
+    const int32_t A_2 = kr6x_n_(kr6x_rsh_((int64_t)t7 + (int64_t)1339640844 * 2, 2));
+    const int32_t A_4 = kr6x_n_(kr6x_rsh_((int64_t)t8 + 1399488250, 1));
+    const int32_t b_0_5 = kr6x_n_(kr6x_rsh_((int64_t)qd_0 * qd_1, 30));
+    const int32_t b_0_14 = kr6x_n_(kr6x_rsh_((int64_t)cos_q_1 * 1243484837, 30));
+    const int32_t b_0_13 = kr6x_n_(-(int64_t)b_0_14);
+    const int32_t b_0_16 = kr6x_n_(kr6x_rsh_((int64_t)sin_q_2 * 1664238019, 30));
+    const int32_t b_0_15 = kr6x_n_(kr6x_rsh_((int64_t)b_0_16 * t0, 30));
+    const int32_t b_0_12 = kr6x_n_(kr6x_rsh_((int64_t)b_0_13 + (int64_t)b_0_15, 1));
+    const int32_t b_0_17 = kr6x_n_(kr6x_rsh_((int64_t)t0 * 1221254937, 30));
+    const int32_t b_0_11 = kr6x_n_(kr6x_rsh_((int64_t)b_0_12 * 2 + (int64_t)b_0_17, 1));
+    const int32_t b_0_18 = kr6x_n_(kr6x_rsh_((int64_t)t11 * 1664238019, 30));
+    const int32_t b_0_10 = kr6x_n_(kr6x_rsh_((int64_t)b_0_11 + (int64_t)b_0_18, 1));
+    const int32_t b_0_9 = kr6x_n_(kr6x_rsh_((int64_t)b_0_10 * 4 + (int64_t)t13, 2));
+    const int32_t b_0_19 = kr6x_n_(kr6x_rsh_((int64_t)t2 * 1256112578, 30));
+    const int32_t b_0_8 = kr6x_n_(kr6x_rsh_((int64_t)b_0_9 * 128 + (int64_t)b_0_19, 7));
+    const int32_t b_0_7 = kr6x_n_(kr6x_rsh_((int64_t)b_0_8 * 4 - (int64_t)t4, 2));
+    const int32_t b_0_6 = kr6x_n_(kr6x_rsh_((int64_t)b_0_7 * 256 - 1256112578, 8));
+    const int32_t b_0_4 = kr6x_n_(kr6x_rsh_((int64_t)b_0_5 * b_0_6, 31));
+    const int32_t b_0_3 = kr6x_n_(-(int64_t)b_0_4);
+    const int32_t b_0_21 = kr6x_n_(kr6x_rsh_((int64_t)qd_0 * qd_2, 30));
+    const int32_t b_0_25 = kr6x_n_(kr6x_rsh_((int64_t)t0 * 1388750832, 30));
+    const int32_t b_0_24 = kr6x_n_(-(int64_t)b_0_25);
+    const int32_t b_0_23 = kr6x_n_(kr6x_rsh_((int64_t)b_0_24 + (int64_t)t10 * 2, 1));
+    const int32_t b_0_22 = kr6x_n_(kr6x_rsh_((int64_t)b_0_23 + (int64_t)t13, 1));
+    const int32_t b_0_20 = kr6x_n_(kr6x_rsh_((int64_t)b_0_21 * b_0_22, 31));
+    const int32_t b_0_2 = kr6x_n_(kr6x_rsh_((int64_t)b_0_3 * 2 - (int64_t)b_0_20, 1));
+    const int32_t b_0_28 = kr6x_n_(kr6x_rsh_((int64_t)cos_q_1 * 1614993740, 30));
+    const int32_t b_0_29 = kr6x_n_(kr6x_rsh_((int64_t)sin_q_1 * 1908625353, 30));
+    const int32_t b_0_27 = kr6x_n_(kr6x_rsh_((int64_t)b_0_28 - (int64_t)b_0_29 * 1024, 10));
+    const int32_t b_0_26 = kr6x_n_(kr6x_rsh_((int64_t)t9 * b_0_27, 31));
+    const int32_t b_0_1 = kr6x_n_(kr6x_rsh_((int64_t)b_0_2 * 32 + (int64_t)b_0_26, 5));
+    const int32_t b_0 = kr6x_n_(kr6x_rsh_((int64_t)b_0_1 + (int64_t)tau_0 * 2, 2));
+    const int32_t b_1_7 = kr6x_n_(kr6x_rsh_((int64_t)qd_1 * qd_2, 30));
+    const int32_t b_1_6 = kr6x_n_(kr6x_rsh_((int64_t)b_1_7 * t4, 31));
+    const int32_t b_1_5 = kr6x_n_(-(int64_t)b_1_6);
+    const int32_t b_1_9 = kr6x_n_(kr6x_rsh_((int64_t)qd_2 * qd_2, 30));
+    const int32_t b_1_8 = kr6x_n_(kr6x_rsh_((int64_t)b_1_9 * t15, 31));
+    const int32_t b_1_4 = kr6x_n_(kr6x_rsh_((int64_t)b_1_5 * 2 - (int64_t)b_1_8, 2));
+    const int32_t b_1_10 = kr6x_n_(kr6x_rsh_((int64_t)sin_q_1 * 1466176232, 30));
+    const int32_t b_1_3 = kr6x_n_(kr6x_rsh_((int64_t)b_1_4 + (int64_t)b_1_10, 1));
+    const int32_t b_1_19 = kr6x_n_(kr6x_rsh_((int64_t)cos_q_1 * 1243484837, 30));
+    const int32_t b_1_18 = kr6x_n_(-(int64_t)b_1_19);
+    const int32_t b_1_20 = kr6x_n_(kr6x_rsh_((int64_t)t0 * 1221254937, 30));
+    const int32_t b_1_17 = kr6x_n_(kr6x_rsh_((int64_t)b_1_18 + (int64_t)b_1_20, 1));
+    const int32_t b_1_16 = kr6x_n_(kr6x_rsh_((int64_t)b_1_17 + (int64_t)t10, 1));
+    const int32_t b_1_15 = kr6x_n_(kr6x_rsh_((int64_t)b_1_16 * 4 - (int64_t)t15, 1));
+    const int32_t b_1_14 = kr6x_n_(kr6x_rsh_((int64_t)b_1_15 * 2 + (int64_t)t16, 2));
+    const int32_t b_1_21 = kr6x_n_(kr6x_rsh_((int64_t)t2 * 1256112578, 30));
+    const int32_t b_1_13 = kr6x_n_(kr6x_rsh_((int64_t)b_1_14 * 128 + (int64_t)b_1_21, 7));
+    const int32_t b_1_12 = kr6x_n_(kr6x_rsh_((int64_t)b_1_13 * 256 - 1256112578, 8));
+    const int32_t b_1_11 = kr6x_n_(kr6x_rsh_((int64_t)t14 * b_1_12, 31));
+    const int32_t b_1_2 = kr6x_n_(kr6x_rsh_((int64_t)b_1_3 * 2 + (int64_t)b_1_11, 1));
+    const int32_t b_1_1 = kr6x_n_(kr6x_rsh_((int64_t)b_1_2 * 4 + (int64_t)t17, 2));
+    const int32_t b_1 = kr6x_n_(kr6x_rsh_((int64_t)b_1_1 + (int64_t)tau_1 * 2, 2));
+    const int32_t b_2_7 = kr6x_n_(kr6x_rsh_((int64_t)t0 * t8, 30));
+    const int32_t b_2_8 = kr6x_n_(kr6x_rsh_((int64_t)t0 * 1388750832, 30));
+    const int32_t b_2_6 = kr6x_n_(kr6x_rsh_((int64_t)b_2_7 - (int64_t)b_2_8, 1));
+    const int32_t b_2_9 = kr6x_n_(kr6x_rsh_((int64_t)t15 * t2, 30));
+    const int32_t b_2_5 = kr6x_n_((int64_t)b_2_6 + (int64_t)b_2_9);
+    const int32_t b_2_4 = kr6x_n_(kr6x_rsh_((int64_t)b_2_5 + (int64_t)t16, 1));
+    const int32_t b_2_3 = kr6x_n_(kr6x_rsh_((int64_t)t14 * b_2_4, 31));
+    const int32_t b_2_10 = kr6x_n_(kr6x_rsh_((int64_t)t15 * t9, 31));
+    const int32_t b_2_2 = kr6x_n_(kr6x_rsh_((int64_t)b_2_3 * 2 + (int64_t)b_2_10, 1));
+    const int32_t b_2_1 = kr6x_n_(kr6x_rsh_((int64_t)b_2_2 + (int64_t)t17, 1));
+    const int32_t b_2 = kr6x_n_(kr6x_rsh_((int64_t)b_2_1 + (int64_t)tau_2 * 4, 1));
+    const int32_t r0 = kr6x_n_(kr6x_recip_(A_0, 55));
+    const int32_t l10 = kr6x_n_(kr6x_rsh_((int64_t)A_1 * r0, 28));
+    const int32_t d1_1 = kr6x_n_(kr6x_rsh_((int64_t)l10 * A_1, 31));
+    const int32_t d1 = kr6x_n_(kr6x_rsh_((int64_t)A_2 * 64 - (int64_t)d1_1, 6));
+    const int32_t r1 = kr6x_n_(kr6x_recip_(d1, 55));
+    const int32_t l21 = kr6x_n_(kr6x_rsh_((int64_t)A_4 * r1, 25));
+    const int32_t d2_1 = kr6x_n_(kr6x_rsh_((int64_t)l21 * A_4, 31));
+    const int32_t d2 = kr6x_n_(1399488250 - (int64_t)d2_1);
+    const int32_t r2 = kr6x_n_(kr6x_recip_(d2, 58));
+    const int32_t y1_1 = kr6x_n_(kr6x_rsh_((int64_t)l10 * b_0, 29));
+    const int32_t y1 = kr6x_n_(kr6x_rsh_((int64_t)b_1 * 8 - (int64_t)y1_1, 3));
+    const int32_t y2_1 = kr6x_n_(kr6x_rsh_((int64_t)l21 * y1, 30));
+    const int32_t y2 = kr6x_n_(kr6x_rsh_((int64_t)b_2 - (int64_t)y2_1, 1));
+    qdd[2] = kr6x_n_(kr6x_rsh_((int64_t)y2 * r2, 29));
+    const int32_t qdd_1_1 = kr6x_n_(kr6x_rsh_((int64_t)y1 * r1, 26));
+    const int32_t qdd_1_2 = kr6x_n_(kr6x_rsh_((int64_t)l21 * qdd[2], 31));
+    qdd[1] = kr6x_n_(kr6x_rsh_((int64_t)qdd_1_1 - (int64_t)qdd_1_2 * 2, 2));
+    const int32_t qdd_0_1 = kr6x_n_(kr6x_rsh_((int64_t)b_0 * r0, 27));
+    const int32_t qdd_0_2 = kr6x_n_(kr6x_rsh_((int64_t)l10 * qdd[1], 30));
+    qdd[0] = kr6x_n_(kr6x_rsh_((int64_t)qdd_0_1 * 2 - (int64_t)qdd_0_2, 2));
+    return st;
+}
+
+/* damped least squares for joint_velocity (kr6gen.fixedpoint.dls): M = J J^T + lambda^2 I
+ * in Q3.28, L in Q8.23, y = L^-1 v in Q11.20, u = M^-1 v in Q16.15,
+ * x = J^T u in Q11.20; pivots checked >= 53687 (P/2 = 0.0002); every narrowing saturates. */
+static void kr6x_dls_joint_velocity_(const int32_t J[9], const int32_t v[3], int32_t det, int32_t den, int32_t w, int32_t x[3])
+{
+    const int64_t ad = det < 0 ? -(int64_t)det : (int64_t)det;
+    int64_t r = den > 0 ? kr6x_div_(ad * INT64_C(34359738368), (int64_t)den) : 0;
+    int64_t lam, s;
+    int32_t M[6], d0, d1, d2, l10, l20, l21, m21, y0, y1, y2, u0, u1, u2;
+    int i, k, j, n = 0;
+    x[0] = x[1] = x[2] = 0;
+    if (r > 1073741824 || den <= 0) {
+        r = 1073741824;
+    }
+    lam = kr6x_rsh_((1073741824 - kr6x_rsh_(r * r, 30)) * 858993, 30);
+    lam = kr6x_rsh_(lam * w, 30) + 0;
+    for (i = 0; i < 3; ++i) {
+        for (k = 0; k <= i; ++k) {
+            s = 0;
+            for (j = 0; j < 3; ++j) {
+                s += kr6x_rsh_((int64_t)J[3 * i + j] * J[3 * k + j], 2);
+            }
+            if (i == k) {
+                s += lam * INT64_C(134217728);
+            }
+            M[n++] = kr6x_sat_(kr6x_rsh_(s, 30));
+        }
+    }
+    d0 = M[0];
+    if (d0 < 53687) {
+        return;
+    }
+    l10 = kr6x_sat_(kr6x_div_((int64_t)M[1] * INT64_C(8388608), d0));
+    l20 = kr6x_sat_(kr6x_div_((int64_t)M[3] * INT64_C(8388608), d0));
+    d1 = kr6x_sat_(kr6x_rsh_((int64_t)M[2] * INT64_C(8388608) - (int64_t)l10 * M[1], 23));
+    if (d1 < 53687) {
+        return;
+    }
+    m21 = kr6x_sat_(kr6x_rsh_((int64_t)M[4] * INT64_C(8388608) - (int64_t)l20 * M[1], 23));
+    l21 = kr6x_sat_(kr6x_div_((int64_t)m21 * INT64_C(8388608), d1));
+    d2 = kr6x_sat_(kr6x_rsh_((int64_t)M[5] * INT64_C(8388608) - (int64_t)l20 * M[3], 23));
+    d2 = kr6x_sat_(kr6x_rsh_((int64_t)d2 * INT64_C(8388608) - (int64_t)l21 * m21, 23));
+    if (d2 < 53687) {
+        return;
+    }
+    y0 = kr6x_sat_(kr6x_rsh_((int64_t)v[0], 8));
+    y1 = kr6x_sat_(kr6x_rsh_((int64_t)v[1] * INT64_C(32768) - (int64_t)l10 * y0, 23));
+    y2 = kr6x_sat_(kr6x_rsh_((int64_t)v[2] * INT64_C(32768) - (int64_t)l20 * y0, 23));
+    y2 = kr6x_sat_(kr6x_rsh_((int64_t)y2 * INT64_C(8388608) - (int64_t)l21 * y1, 23));
+    u2 = kr6x_sat_(kr6x_div_((int64_t)y2 * INT64_C(8388608), d2));
+    u1 = kr6x_sat_(kr6x_div_((int64_t)y1 * INT64_C(8388608), d1) - kr6x_rsh_((int64_t)l21 * u2, 23));
+    u0 = kr6x_sat_(kr6x_div_((int64_t)y0 * INT64_C(8388608), d0) - kr6x_rsh_((int64_t)l10 * u1, 23) - kr6x_rsh_((int64_t)l20 * u2, 23));
+    for (i = 0; i < 3; ++i) {
+        s = kr6x_rsh_((int64_t)J[i] * u0, 25) + kr6x_rsh_((int64_t)J[3 + i] * u1, 25) + kr6x_rsh_((int64_t)J[6 + i] * u2, 25);
+        x[i] = kr6x_sat_(s);
+    }
+}
+
+/* joint velocities qd = J^-1 v (the paper's Fig. 14); 58 mul (32x32->64), 29 add, 81 rounding shifts, 1 div (int64), 3 sincos (169 integer ops + 3 sincos) */
+int kr6x_joint_velocity(const int32_t q[3], const int32_t v[3], int32_t qd[3])
+{
+    int st = KR6X_OK;
+    int32_t J[9];
+    const int32_t q_0 = kr6x_clamp_(q[0], (-1733480538), 1733480538, &st);
+    const int32_t q_1 = kr6x_clamp_(q[1], (-1171270634), 609060729, &st);
+    const int32_t q_2 = kr6x_clamp_(q[2], (-627710590), 2033416289, &st);
+    const int32_t v_0 = kr6x_clamp_(v[0], (-1748014541), 1748014541, &st);
+    const int32_t v_1 = kr6x_clamp_(v[1], (-1746365532), 1746365532, &st);
+    const int32_t v_2 = kr6x_clamp_(v[2], (-1541307944), 1541307944, &st);
+    int32_t sin_q_0, cos_q_0;
+    kr6x_sincos(q_0, &sin_q_0, &cos_q_0);
+    int32_t sin_q_1, cos_q_1;
+    kr6x_sincos(q_1, &sin_q_1, &cos_q_1);
+    int32_t sin_q_2, cos_q_2;
+    kr6x_sincos(q_2, &sin_q_2, &cos_q_2);
+    const int32_t t0 = kr6x_n_(kr6x_rsh_((int64_t)sin_q_1 * 1460288881, 30));
+    const int32_t t1 = kr6x_n_(kr6x_rsh_((int64_t)cos_q_1 * cos_q_2, 30));
+    const int32_t t2 = kr6x_n_(kr6x_rsh_((int64_t)t1 * 1440775891, 30));
+    const int32_t t3 = kr6x_n_(kr6x_rsh_((int64_t)sin_q_1 * sin_q_2, 30));
+    const int32_t t4 = kr6x_n_(kr6x_rsh_((int64_t)t3 * 1440775891, 30));
+    const int32_t t5_3 = kr6x_n_(-(int64_t)t0);
+    const int32_t t5_2 = kr6x_n_(kr6x_rsh_((int64_t)t5_3 + (int64_t)t2, 1));
+    const int32_t t5_1 = kr6x_n_(kr6x_rsh_((int64_t)t5_2 * 2 - (int64_t)t4, 1));
+    const int32_t t5 = kr6x_n_(kr6x_rsh_((int64_t)t5_1 * 4 + 1116691497, 2));
+    const int32_t t6 = kr6x_n_(kr6x_rsh_((int64_t)cos_q_1 * sin_q_2, 30));
+    const int32_t t7 = kr6x_n_(kr6x_rsh_((int64_t)cos_q_2 * sin_q_1, 30));
+    const int32_t t8_2 = kr6x_n_(kr6x_rsh_((int64_t)cos_q_1 * 1460288881, 30));
+    const int32_t t8_3 = kr6x_n_(kr6x_rsh_((int64_t)t6 * 1440775891, 30));
+    const int32_t t8_1 = kr6x_n_(kr6x_rsh_((int64_t)t8_2 + (int64_t)t8_3, 1));
+    const int32_t t8_4 = kr6x_n_(kr6x_rsh_((int64_t)t7 * 1440775891, 30));
+    const int32_t t8 = kr6x_n_(kr6x_rsh_((int64_t)t8_1 * 2 + (int64_t)t8_4, 1));
+    const int32_t t9_1 = kr6x_n_(kr6x_rsh_((int64_t)t6 * 1440775891, 30));
+    const int32_t t9_2 = kr6x_n_(kr6x_rsh_((int64_t)t7 * 1440775891, 30));
+    const int32_t t9 = kr6x_n_((int64_t)t9_1 + (int64_t)t9_2);
+    const int32_t J_0_1 = kr6x_n_(kr6x_rsh_((int64_t)sin_q_0 * t5, 30));
+    J[0] = kr6x_n_(-(int64_t)J_0_1);
+    const int32_t J_1_1 = kr6x_n_(kr6x_rsh_((int64_t)cos_q_0 * t8, 30));
+    J[1] = kr6x_n_(-(int64_t)J_1_1);
+    const int32_t J_2_1 = kr6x_n_(kr6x_rsh_((int64_t)cos_q_0 * t9, 30));
+    J[2] = kr6x_n_(kr6x_rsh_(-(int64_t)J_2_1, 1));
+    J[3] = kr6x_n_(kr6x_rsh_((int64_t)cos_q_0 * t5, 30));
+    const int32_t J_4_1 = kr6x_n_(kr6x_rsh_((int64_t)sin_q_0 * t8, 30));
+    J[4] = kr6x_n_(-(int64_t)J_4_1);
+    const int32_t J_5_1 = kr6x_n_(kr6x_rsh_((int64_t)sin_q_0 * t9, 30));
+    J[5] = kr6x_n_(kr6x_rsh_(-(int64_t)J_5_1, 1));
+    J[6] = 0;
+    const int32_t J_7_2 = kr6x_n_(-(int64_t)t0);
+    const int32_t J_7_1 = kr6x_n_(kr6x_rsh_((int64_t)J_7_2 + (int64_t)t2, 1));
+    J[7] = kr6x_n_(kr6x_rsh_((int64_t)J_7_1 * 2 - (int64_t)t4, 1));
+    const int32_t J_8_1 = kr6x_n_(kr6x_rsh_((int64_t)t1 * 1440775891, 30));
+    const int32_t J_8_2 = kr6x_n_(kr6x_rsh_((int64_t)t3 * 1440775891, 30));
+    J[8] = kr6x_n_(kr6x_rsh_((int64_t)J_8_1 - (int64_t)J_8_2, 1));
+    const int32_t C0_1 = kr6x_n_(kr6x_rsh_((int64_t)J[4] * J[8], 29));
+    const int32_t C0_2 = kr6x_n_(kr6x_rsh_((int64_t)J[5] * J[7], 29));
+    const int32_t C0 = kr6x_n_((int64_t)C0_1 - (int64_t)C0_2);
+    const int32_t C1_1 = kr6x_n_(kr6x_rsh_((int64_t)J[2] * J[7], 29));
+    const int32_t C1_2 = kr6x_n_(kr6x_rsh_((int64_t)J[1] * J[8], 29));
+    const int32_t C1 = kr6x_n_((int64_t)C1_1 - (int64_t)C1_2);
+    const int32_t C2_1 = kr6x_n_(kr6x_rsh_((int64_t)J[1] * J[5], 29));
+    const int32_t C2_2 = kr6x_n_(kr6x_rsh_((int64_t)J[2] * J[4], 29));
+    const int32_t C2 = kr6x_n_((int64_t)C2_1 - (int64_t)C2_2);
+    const int32_t C3_1 = kr6x_n_(kr6x_rsh_((int64_t)J[3] * J[8], 30));
+    const int32_t C3 = kr6x_n_(-(int64_t)C3_1);
+    const int32_t C4 = kr6x_n_(kr6x_rsh_((int64_t)J[0] * J[8], 30));
+    const int32_t C5_1 = kr6x_n_(kr6x_rsh_((int64_t)J[2] * J[3], 29));
+    const int32_t C5_2 = kr6x_n_(kr6x_rsh_((int64_t)J[0] * J[5], 29));
+    const int32_t C5 = kr6x_n_(kr6x_rsh_((int64_t)C5_1 - (int64_t)C5_2, 1));
+    const int32_t C6 = kr6x_n_(kr6x_rsh_((int64_t)J[3] * J[7], 31));
+    const int32_t C7_1 = kr6x_n_(kr6x_rsh_((int64_t)J[0] * J[7], 31));
+    const int32_t C7 = kr6x_n_(-(int64_t)C7_1);
+    const int32_t C8_1 = kr6x_n_(kr6x_rsh_((int64_t)J[0] * J[4], 30));
+    const int32_t C8_2 = kr6x_n_(kr6x_rsh_((int64_t)J[1] * J[3], 30));
+    const int32_t C8 = kr6x_n_((int64_t)C8_1 - (int64_t)C8_2);
+    const int32_t det_2 = kr6x_n_(kr6x_rsh_((int64_t)J[0] * C0, 30));
+    const int32_t det_3 = kr6x_n_(kr6x_rsh_((int64_t)J[1] * C3, 29));
+    const int32_t det_1 = kr6x_n_((int64_t)det_2 + (int64_t)det_3);
+    const int32_t det_4 = kr6x_n_(kr6x_rsh_((int64_t)J[2] * C6, 28));
+    const int32_t det = kr6x_n_(kr6x_rsh_((int64_t)det_1 + (int64_t)det_4, 1));
+    const int32_t fro2_7 = kr6x_n_(kr6x_rsh_((int64_t)J[0] * J[0], 31));
+    const int32_t fro2_8 = kr6x_n_(kr6x_rsh_((int64_t)J[1] * J[1], 30));
+    const int32_t fro2_6 = kr6x_n_(kr6x_rsh_((int64_t)fro2_7 * 2 + (int64_t)fro2_8, 1));
+    const int32_t fro2_9 = kr6x_n_(kr6x_rsh_((int64_t)J[2] * J[2], 29));
+    const int32_t fro2_5 = kr6x_n_(kr6x_rsh_((int64_t)fro2_6 * 4 + (int64_t)fro2_9, 2));
+    const int32_t fro2_10 = kr6x_n_(kr6x_rsh_((int64_t)J[3] * J[3], 31));
+    const int32_t fro2_4 = kr6x_n_((int64_t)fro2_5 + (int64_t)fro2_10);
+    const int32_t fro2_11 = kr6x_n_(kr6x_rsh_((int64_t)J[4] * J[4], 30));
+    const int32_t fro2_3 = kr6x_n_(kr6x_rsh_((int64_t)fro2_4 * 2 + (int64_t)fro2_11, 1));
+    const int32_t fro2_12 = kr6x_n_(kr6x_rsh_((int64_t)J[5] * J[5], 29));
+    const int32_t fro2_2 = kr6x_n_(kr6x_rsh_((int64_t)fro2_3 * 4 + (int64_t)fro2_12, 2));
+    const int32_t fro2_13 = kr6x_n_(kr6x_rsh_((int64_t)J[7] * J[7], 30));
+    const int32_t fro2_1 = kr6x_n_(kr6x_rsh_((int64_t)fro2_2 * 2 + (int64_t)fro2_13, 2));
+    const int32_t fro2_14 = kr6x_n_(kr6x_rsh_((int64_t)J[8] * J[8], 29));
+    const int32_t fro2 = kr6x_n_(kr6x_rsh_((int64_t)fro2_1 * 8 + (int64_t)fro2_14, 3));
+    const int32_t den = kr6x_n_(kr6x_rsh_((int64_t)fro2 * 1374389535, 30));
+    if (((int64_t)det < 0 ? -(int64_t)det : (int64_t)det) * 32 >= (int64_t)den * 1) {
+        const int32_t rdet = kr6x_n_(kr6x_recip_(det, 53));
+        const int32_t w0_2 = kr6x_n_(kr6x_rsh_((int64_t)C0 * v_0, 31));
+        const int32_t w0_3 = kr6x_n_(kr6x_rsh_((int64_t)C1 * v_1, 31));
+        const int32_t w0_1 = kr6x_n_((int64_t)w0_2 + (int64_t)w0_3);
+        const int32_t w0_4 = kr6x_n_(kr6x_rsh_((int64_t)C2 * v_2, 29));
+        const int32_t w0 = kr6x_n_(kr6x_rsh_((int64_t)w0_1 * 4 + (int64_t)w0_4, 3));
+        qd[0] = kr6x_n_(kr6x_rsh_((int64_t)w0 * rdet, 30));
+        const int32_t w1_2 = kr6x_n_(kr6x_rsh_((int64_t)C3 * v_0, 30));
+        const int32_t w1_3 = kr6x_n_(kr6x_rsh_((int64_t)C4 * v_1, 30));
+        const int32_t w1_1 = kr6x_n_(kr6x_rsh_((int64_t)w1_2 + (int64_t)w1_3, 1));
+        const int32_t w1_4 = kr6x_n_(kr6x_rsh_((int64_t)C5 * v_2, 30));
+        const int32_t w1 = kr6x_n_(kr6x_rsh_((int64_t)w1_1 * 2 + (int64_t)w1_4, 1));
+        qd[1] = kr6x_n_(kr6x_rsh_((int64_t)w1 * rdet, 30));
+        const int32_t w2_2 = kr6x_n_(kr6x_rsh_((int64_t)C6 * v_0, 30));
+        const int32_t w2_3 = kr6x_n_(kr6x_rsh_((int64_t)C7 * v_1, 30));
+        const int32_t w2_1 = kr6x_n_(kr6x_rsh_((int64_t)w2_2 + (int64_t)w2_3, 1));
+        const int32_t w2_4 = kr6x_n_(kr6x_rsh_((int64_t)C8 * v_2, 31));
+        const int32_t w2 = kr6x_n_(kr6x_rsh_((int64_t)w2_1 * 2 + (int64_t)w2_4, 1));
+        qd[2] = kr6x_n_(kr6x_rsh_((int64_t)w2 * rdet, 29));
+        return st;
+    }
+    {
+        const int32_t vv[3] = {v_0, v_1, v_2};
+        kr6x_dls_joint_velocity_(J, vv, det, den, 1073741824, qd);
+    }
+    return st | KR6X_DAMPED;
 }
 
 /* kinetic and potential energy; 40 mul (32x32->64), 22 add, 61 rounding shifts, 2 sincos (123 integer ops + 2 sincos) */

@@ -28,14 +28,20 @@
  *   |qdd[0]| <= 5.23599 rad/s^2 (max acceleration)
  *   |qdd[1]| <= 5.23599 rad/s^2 (max acceleration)
  *   |qdd[2]| <= 5.23599 rad/s^2 (max acceleration)
- *   not in this variant: ik (procedural kernel: not yet generated in fixed point)
+ *   tau[i] within [-1295.51, 1273.13], [-1193.93, 1290.2], [-413.154, 489.22] N m: the interval
+ *     bound of the inverse dynamics D qdd + h + c over the (q, qd, qdd) domain
+ *   p[i] within [-1.64245, 1.64245], [-1.64245, 1.64245], [-0.46445, 2.05776] m: the interval bound
+ *     of the forward kinematics over the joint limits (the workspace box)
+ *   v[i] within [-6.51186, 6.51186], [-6.50572, 6.50572], [-5.74182, 5.74182] m/s: the interval bound
+ *     of J(q) qd over the (q, qd) domain
  *   not in this variant: ik_newton (procedural kernel: not yet generated in fixed point)
- *   not in this variant: forward_dynamics (procedural kernel: not yet generated in fixed point)
- *   not in this variant: joint_velocity (procedural kernel: not yet generated in fixed point)
  * Inputs outside the domain are saturated to it and the function returns the
  * KR6X_CLAMPED flag; the results are then those at the saturated inputs.
  * Every intermediate was given its format by interval analysis over the domain
- * (cut into sub-boxes), so no integer overflow can happen for any input.
+ * (cut into sub-boxes), so no integer overflow can happen for any input; in the
+ * IK and the damped least-squares branch of joint_velocity, by the magnitude
+ * bounds derived in kr6gen.fixedpoint.ik and .dls (with saturating narrowings
+ * in the damped branch), checked at generation.
  *
  * Error bounds: each output's bound is a sound bound on |fixed-point result -
  * exact real arithmetic| (on the same, exactly represented, inputs) over the
@@ -77,6 +83,21 @@ extern "C" {
 #define KR6X_FK_POSE_T_FRAC (29) /* fk_pose output T: Q2.29 */
 #define KR6X_FK_POSITION_P_FRAC (29) /* fk_position output p: Q2.29 */
 #define KR6X_JACOBIAN_J_FRAC (30) /* jacobian output J: Q1.30 */
+#define KR6X_P_FRAC (29) /* p: Q2.29 */
+#define KR6X_P0_MIN (-881784016) /* p[0] >= -1.64245 */
+#define KR6X_P0_MAX (881784016) /* p[0] <= 1.64245 */
+#define KR6X_P1_MIN (-881784016) /* p[1] >= -1.64245 */
+#define KR6X_P1_MAX (881784016) /* p[1] <= 1.64245 */
+#define KR6X_P2_MIN (-249349621) /* p[2] >= -0.46445 */
+#define KR6X_P2_MAX (1104749080) /* p[2] <= 2.05776 */
+#define KR6X_Q_PREV_FRAC (29) /* q_prev: Q2.29 */
+#define KR6X_Q_PREV0_MIN (-1733480538) /* q_prev[0] >= -3.22886 */
+#define KR6X_Q_PREV0_MAX (1733480538) /* q_prev[0] <= 3.22886 */
+#define KR6X_Q_PREV1_MIN (-1171270634) /* q_prev[1] >= -2.18166 */
+#define KR6X_Q_PREV1_MAX (609060729) /* q_prev[1] <= 1.13446 */
+#define KR6X_Q_PREV2_MIN (-627710590) /* q_prev[2] >= -1.1692 */
+#define KR6X_Q_PREV2_MAX (2033416289) /* q_prev[2] <= 3.78753 */
+#define KR6X_IK_Q_FRAC (29) /* ik output q: Q2.29 */
 #define KR6X_MASS_MATRIX_D_FRAC (24) /* mass_matrix output D: Q7.24 */
 #define KR6X_CORIOLIS_MATRICES_H_FRAC (25) /* coriolis_matrices output H: Q6.25 */
 #define KR6X_QD_FRAC (29) /* qd: Q2.29 */
@@ -96,6 +117,22 @@ extern "C" {
 #define KR6X_QDD2_MIN (-1405524760) /* qdd[2] >= -5.23599 */
 #define KR6X_QDD2_MAX (1405524760) /* qdd[2] <= 5.23599 */
 #define KR6X_INVERSE_DYNAMICS_TAU_FRAC (20) /* inverse_dynamics output tau: Q11.20 */
+#define KR6X_TAU_FRAC (20) /* tau: Q11.20 */
+#define KR6X_TAU0_MIN (-1358439971) /* tau[0] >= -1295.51 */
+#define KR6X_TAU0_MAX (1334978424) /* tau[0] <= 1273.13 */
+#define KR6X_TAU1_MIN (-1251930572) /* tau[1] >= -1193.93 */
+#define KR6X_TAU1_MAX (1352872631) /* tau[1] <= 1290.2 */
+#define KR6X_TAU2_MIN (-433223639) /* tau[2] >= -413.154 */
+#define KR6X_TAU2_MAX (512984201) /* tau[2] <= 489.22 */
+#define KR6X_FORWARD_DYNAMICS_QDD_FRAC (22) /* forward_dynamics output qdd: Q9.22 */
+#define KR6X_V_FRAC (28) /* v: Q3.28 */
+#define KR6X_V0_MIN (-1748014541) /* v[0] >= -6.51186 */
+#define KR6X_V0_MAX (1748014541) /* v[0] <= 6.51186 */
+#define KR6X_V1_MIN (-1746365532) /* v[1] >= -6.50572 */
+#define KR6X_V1_MAX (1746365532) /* v[1] <= 6.50572 */
+#define KR6X_V2_MIN (-1541307944) /* v[2] >= -5.74182 */
+#define KR6X_V2_MAX (1541307944) /* v[2] <= 5.74182 */
+#define KR6X_JOINT_VELOCITY_QD_FRAC (20) /* joint_velocity output qd: Q11.20 */
 #define KR6X_ENERGY_E_FRAC (20) /* energy output E: Q11.20 */
 
 /* kr6x_sincos: sine and cosine of a joint angle.
@@ -115,6 +152,17 @@ void kr6x_sincos(int32_t a, int32_t *s, int32_t *c);
  *   cost: 31 iterations of shift/compare/subtract on uint64 at most
  */
 void kr6x_sqrt(int32_t a, int s, int32_t *r);
+
+/* kr6x_atan2: four-quadrant arc tangent.
+ *   in  y, x: int32 of one common scale (any Q format); (0, 0) gives 0
+ *   out a: atan2(y, x) [rad] in [-pi, pi], Q2.29
+ *   |error| <= 1.542e-09 for every input pair (proven: quotient rounding and
+ *   Horner evaluation 5.421e-10, Taylor remainder 6.830e-11,
+ *   coefficients 1.469e-18, octant constants and final rounding
+ *   9.313e-10).
+ *   cost: 1 exact int64 division, 12 mul (32x32->64), 10 add, 22 rounding shifts, 0 sincos (44 integer ops + 0 sincos)
+ */
+void kr6x_atan2(int32_t y, int32_t x, int32_t *a);
 
 /* kr6x_fk_pose: forward kinematics: pose of the end frame.
  *   T = 0A_3, the end (wrist-centre) frame in the base frame, eq. (2).
@@ -178,6 +226,39 @@ int kr6x_fk_position(const int32_t q[3], int32_t p[3]);
  *   cost: 20 mul (32x32->64), 9 add, 30 rounding shifts, 3 sincos (59 integer ops + 3 sincos)
  */
 int kr6x_jacobian(const int32_t q[3], int32_t J[9]);
+
+/* kr6x_ik: closed-form inverse kinematics (eqs. 3-6 corrected, law-of-cosines form).
+ *   Joint angles q (eq. 2) that put the wrist centre at p.
+ *   branch: bit 0 = 1 elbow down (t2 > 0), 0 elbow up (t2 < 0, KUKA's working posture);
+ *           bit 1 = 1 over the shoulder (t0 = atan2(y, x) + pi).
+ *   Angles are wrapped into the joint limits where possible: q1 to the representative
+ *   nearest q_prev[0]. q_prev also gives q1 on the base axis, and the outputs on error.
+ *   Returns 0, a sum of flags (>0), or an error (<0); never writes NaN or Inf.
+ *   Integer law-of-cosines form (kr6gen.fixedpoint.ik): exact rho, r2, correctly
+ *   rounded square roots and divisions, the proven kr6x_atan2.
+ *   Bounds below (angles on the circle, modulo 2 pi) hold on the sub-domain S:
+ *   target reachable with |sin t2| >= 0.05 (not within 2.87 deg of the
+ *   stretched or folded arm) and rho = |(x, y)| > 1e-08 m + 2^-31 m (off the
+ *   base axis). Outside S the statuses and angles are those of the f64 and f32 variants'
+ *   method without an accuracy claim. Position resolution 1e-08 m: base axis
+ *   rho <= it (BASE_AXIS), shoulder axis r <= it (E_SHOULDER_AXIS), boundary band
+ *   |cos t2| >= 1 - 2.96e-08 (BOUNDARY). p and q_prev outside their boxes
+ *   are saturated (CLAMPED). On LIMITS the angle is the representative in [-4, 4) rad.
+ *   in  p[3]: target wrist-centre position in the base frame [m]
+ *         Q2.29 (int32 = value * 2^29); domain [-1.64245, 1.64245], [-1.64245, 1.64245], [-0.46445, 2.05776]; saturated
+ *   in  q_prev[3]: previous joint angles [rad] (continuity and fallback)
+ *         Q2.29 (int32 = value * 2^29); domain [-3.22886, 3.22886], [-2.18166, 1.13446], [-1.1692, 3.78753]; saturated
+ *   in  branch: 0..3, see above
+ *   out q[3]: joint angles [rad]
+ *         Q2.29 (value = int32 * 2^-29)
+ *   returns KR6X_OK, KR6X_BOUNDARY, KR6X_BASE_AXIS, KR6X_LIMITS, KR6X_CLAMPED, KR6X_E_UNREACHABLE, KR6X_E_SHOULDER_AXIS
+ *   error bounds on S, |result - exact| on the circle [rad]:
+ *     q[0] Q2.29: |err| <= 2.028e-09   range [-4, 4]
+ *     q[1] Q2.29: |err| <= 1.422e-06   range [-4, 4]
+ *     q[2] Q2.29: |err| <= 7.456e-08   range [-4, 4]
+ *   cost: integer control flow in templates/fixed/ik.c.j2
+ */
+int kr6x_ik(const int32_t p[3], const int32_t q_prev[3], int branch, int32_t q[3]);
 
 /* kr6x_mass_matrix: inertia matrix D(q) (eq. 17).
  *   D_ik = sum_{j >= max(i,k)} Tr(U_jk J_j U_ji^T); symmetric positive definite.
@@ -291,6 +372,50 @@ int kr6x_gravity(const int32_t q[3], int32_t c[3]);
  *   cost: 81 mul (32x32->64), 57 add, 133 rounding shifts, 2 sincos (271 integer ops + 2 sincos)
  */
 int kr6x_inverse_dynamics(const int32_t q[3], const int32_t qd[3], const int32_t qdd[3], int32_t tau[3]);
+
+/* kr6x_forward_dynamics: forward dynamics qdd = D^-1 (tau - h - c).
+ *   Closed-form 3x3 L diag(d) L^T solve of D qdd = tau - h - c, with reciprocals
+ *   of the pivots by exact int64 division. D is proven positive definite over the
+ *   domain (interval pivots d0 >= 10.08, d1 >= 16.37, d2 >= 2.228), so KR6X_E_NOT_PD cannot occur.
+ *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
+ *         Q2.29 (int32 = value * 2^29); domain [-3.22886, 3.22886], [-2.18166, 1.13446], [-1.1692, 3.78753]; saturated
+ *   in  qd[3]: joint velocities [rad/s]
+ *         Q2.29 (int32 = value * 2^29); domain [-2.72271, 2.72271], [-2.72271, 2.72271], [-2.72271, 2.72271]; saturated
+ *   in  tau[3]: joint torques [N m]
+ *         Q11.20 (int32 = value * 2^20); domain [-1295.51, 1273.13], [-1193.93, 1290.2], [-413.154, 489.22]; saturated
+ *   out qdd[3]: joint accelerations [rad/s^2]
+ *         Q9.22 (value = int32 * 2^-22)
+ *   returns KR6X_OK, KR6X_CLAMPED
+ *   error bounds over the domain, |result - exact|, in the output's units:
+ *     qdd[0] Q9.22: |err| <= 1.928e-05   range [-200.574, 198.23]
+ *     qdd[1] Q9.22: |err| <= 2.333e-05   range [-205.714, 202.871]
+ *     qdd[2] Q9.22: |err| <= 5.189e-05   range [-483.206, 499.601]
+ *   cost: 88 mul (32x32->64), 59 add, 142 rounding shifts, 3 div (int64), 2 sincos (292 integer ops + 2 sincos)
+ */
+int kr6x_forward_dynamics(const int32_t q[3], const int32_t qd[3], const int32_t tau[3], int32_t qdd[3]);
+
+/* kr6x_joint_velocity: joint velocities qd = J^-1 v (the paper's Fig. 14).
+ *   Joint velocities that move the wrist centre at v.
+ *   Regular (2 |det J| >= sigma_d |J|_F^2, sigma_d = 0.02 m/rad, computed): qd =
+ *   adj(J) v / det J, the reciprocal by exact int64 division; the bounds below hold
+ *   there (on it |det J| >= 0.005441 is proven). Otherwise the damped
+ *   least-squares solution (lambda^2 = lambda_max^2 (1 - (sigma/sigma_d)^2),
+ *   lambda_max = 0.02) with the DAMPED flag: no accuracy claim,
+ *   |qd| <= 767.1 rad/s (the components saturate there), never garbage.
+ *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
+ *         Q2.29 (int32 = value * 2^29); domain [-3.22886, 3.22886], [-2.18166, 1.13446], [-1.1692, 3.78753]; saturated
+ *   in  v[3]: wrist-centre velocity in the base frame [m/s]
+ *         Q3.28 (int32 = value * 2^28); domain [-6.51186, 6.51186], [-6.50572, 6.50572], [-5.74182, 5.74182]; saturated
+ *   out qd[3]: joint velocities [rad/s]
+ *         Q11.20 (value = int32 * 2^-20)
+ *   returns KR6X_OK, KR6X_CLAMPED, KR6X_DAMPED
+ *   error bounds on the regular branch (status without DAMPED), |result - exact|:
+ *     qd[0] Q11.20: |err| <= 2.022e-03   range [-1089.94, 1089.94]
+ *     qd[1] Q11.20: |err| <= 9.304e-04   range [-767.128, 767.128]
+ *     qd[2] Q11.20: |err| <= 1.652e-03   range [-947.567, 947.567]
+ *   cost: 58 mul (32x32->64), 29 add, 81 rounding shifts, 1 div (int64), 3 sincos (169 integer ops + 3 sincos)
+ */
+int kr6x_joint_velocity(const int32_t q[3], const int32_t v[3], int32_t qd[3]);
 
 /* kr6x_energy: kinetic and potential energy.
  *   E[0] = K = 1/2 qd^T D qd, E[1] = P = -sum_j m_j g 0A_j rbar_j [J].

@@ -98,11 +98,13 @@ class Counts:
     add: int = 0  # 64-bit additions/subtractions
     shift: int = 0  # rounding shifts
     sincos: int = 0
+    div: int = 0  # exact int64 divisions (reciprocals)
 
     def text(self) -> str:
-        return (f"{self.mul} mul (32x32->64), {self.add} add, {self.shift} rounding shifts, "
-                f"{self.sincos} sincos ({self.mul + self.add + self.shift} integer ops "
-                f"+ {self.sincos} sincos)")
+        d = f", {self.div} div (int64)" if self.div else ""
+        return (f"{self.mul} mul (32x32->64), {self.add} add, {self.shift} rounding shifts{d}, "
+                f"{self.sincos} sincos ({self.mul + self.add + self.shift + self.div} integer "
+                f"ops + {self.sincos} sincos)")
 
 
 def fits(f: int, m: float) -> bool:
@@ -295,6 +297,67 @@ class Lowering:
             return v
         return self._finish(target, decl, "cvt", f"(int64_t){a.c}", a.f, a.lo, a.hi, a.err,
                             force_f)
+
+    def recip(self, a: Val, amin, target, decl=True, force_f=None) -> Val:
+        """1/a by an exact int64 division rounded once (kr6x_recip_).
+
+        amin (per box) is a proven lower bound on |exact a| on the boxes where the
+        statement runs (the range analysis' own or a branch condition's); the exact
+        range of 1/a follows, and |1/a~ - 1/a| = |a - a~| / (|a| |a~|) <= ea / (amin
+        (amin - ea)) + the rounding (half a unit)."""
+        amin = np.maximum(np.asarray(amin, float), 0.0)
+        if not np.all(amin > a.err):
+            raise FixedPointError(f"kernel {self.kernel}: divisor of {target} not bounded "
+                                  f"away from 0 over the domain (|{a.c}| >= {float(amin.min()):.3g}"
+                                  f", error {float(a.err.max()):.3g})")
+        lo, hi = a.lo, a.hi
+        pos, neg = lo >= amin, hi <= -amin
+        big = 1.0 / amin
+        rlo = np.where(pos, 1.0 / np.maximum(hi, amin), np.where(neg, 1.0 / np.minimum(lo, -amin), -big))
+        rhi = np.where(pos, 1.0 / np.maximum(lo, amin), np.where(neg, 1.0 / np.minimum(hi, -amin), big))
+        rlo, rhi = iv.widen(np.minimum(rlo, rhi), np.maximum(rlo, rhi))
+        eprop = iv.up(a.err / (amin * (amin - a.err)))
+        m = float(np.max(iv.mag((rlo, rhi)) + eprop))
+        cap = min(62 - 1 - a.f, 31)
+        f = best_frac(m, cap) if force_f is None else force_f
+        if f is None or not fits(f, m):
+            raise FixedPointError(f"kernel {self.kernel}: temporary {target} = 1/{a.c} needs "
+                                  f"more than 32 bits: |value| <= {m:.6g}")
+        k = f + a.f
+        if k > 61:
+            raise FixedPointError(f"kernel {self.kernel}: 1/{a.c} at {target} needs 2^{k}")
+        self.counts.div += 1
+        err = iv.up(eprop + 2.0 ** -(f + 1))
+        self.stmts.append(Stmt(target, f"kr6x_n_(kr6x_recip_({a.c}, {k}))", f, decl, "recip"))
+        v = Val(target, f, rlo, rhi, err)
+        self.vals[target] = v
+        return v
+
+    def restrict(self, mask) -> "Lowering":
+        """A child lowering over the boxes in mask (the statements of one branch)."""
+        mask = np.asarray(mask, bool)
+        child = Lowering(self.kernel, {}, self.trig_err, self.trig_f, self.sincos_fn,
+                         int(mask.sum()))
+        child.rsh = self.rsh
+        child.counts = self.counts
+
+        def cut(v: Val) -> Val:
+            return Val(v.c, v.f, v.lo[mask], v.hi[mask], v.err[mask], v.kind, v.ival)
+
+        child.env = {k: cut(v) for k, v in self.env.items()}
+        child.sincos_done = {k: (cut(a), cut(b)) for k, (a, b) in self.sincos_done.items()}
+        child.vals = {}
+        return child
+
+    def lower_temps(self, temps) -> None:
+        """Lower (name, node) pairs into the environment, in order."""
+        for name, node in temps:
+            if node[0] == "var" or (node[0] == "call" and node[1] in ("sin", "cos")):
+                self.env[name] = self.leaf(node)
+            elif node[0] == "const":
+                self.env[name] = self.const(node[1])
+            else:
+                self.env[name] = self.lower(node, name)
 
     # -- trees -----------------------------------------------------------------
     def lower(self, n: Node, target: str, decl: bool = True, force_f: int | None = None,

@@ -36,9 +36,19 @@ def _driver(variant: str, fs, ks: KernelSet, rng) -> str:
              "#include <string.h>", "#include <time.h>", f'#include "{ks.model.prefix}.h"',
              "static volatile int32_t sink_i; static volatile double sink_d;"]
     for fk in fs.kernels:
-        ins = [a for a in fk.args if not a.out]
+        ins = [a for a in fk.args if not a.out and a.ctype == "q"]
         for a in ins:
             lo, hi = np.array(a.lo_int), np.array(a.hi_int)
+            if fk.name == "ik" and a.name == "p":  # reachable targets: FK of joint samples
+                from ..symbolic.ik import fk_eq10
+                geo = ks.geometry
+                qs = rng.uniform(ks.model.lower, ks.model.upper, size=(NSETS, 3))
+                pv = fk_eq10(geo, geo.q_to_t(qs))
+                v = np.clip(np.round(pv * 2.0 ** a.f).astype(np.int64), lo, hi)
+                vals = ", ".join(str(int(x)) if variant == "fixed" else repr(float(x) * 2.0 ** -a.f)
+                                 for x in v.ravel())
+                lines.append(f"static const {ctype} in_{fk.name}_{a.name}[{v.size}] = {{{vals}}};")
+                continue
             v = rng.integers(lo, hi + 1, size=(NSETS, a.size))
             if variant == "fixed":
                 vals = ", ".join(str(int(x)) for x in v.ravel())
@@ -50,7 +60,8 @@ def _driver(variant: str, fs, ks: KernelSet, rng) -> str:
     for idx, fk in enumerate(fs.kernels):
         ins = [a for a in fk.args if not a.out]
         oa = next(a for a in fk.args if a.out)
-        args = ", ".join(f"in_{fk.name}_{a.name} + {a.size} * (i & {NSETS - 1})" for a in ins)
+        args = ", ".join(f"in_{fk.name}_{a.name} + {a.size} * (i & {NSETS - 1})"
+                         if a.ctype == "q" else "0" for a in ins)
         sink = "sink_i" if variant == "fixed" else "sink_d"
         lines.append(f"    if (k == {idx}) {{ {ctype} o[{oa.size}]; for (i = 0; i < n; ++i) "
                      f"{{ (void){pre}{fk.name}({args}, o); {sink} = o[0]; }} }}")

@@ -6,9 +6,11 @@
     tau    |tau_i| <= TAU_MAX_i [N m]: the interval-arithmetic bound of the inverse
            dynamics tau = D qdd + h + c over the (q, qd, qdd) domain (sound: every
            torque the arm can need inside the domain lies within it), derived by
-           kr6gen.fixedpoint.generate
-    p      IK targets within the workspace box |x|, |y| <= L2 + L3 + L4,
-           L1 - L3 - L4 <= z <= L1 + L3 + L4 (the reach sphere's bounding box)
+           kr6gen.fixedpoint.solve.tau_domain
+    v      joint_velocity's wrist velocities: the interval bound of J(q) qd over the
+           (q, qd) domain (kr6gen.fixedpoint.solve.v_domain)
+    p      IK targets within the workspace box: the interval bound of the forward
+           kinematics over the joint limits, which encloses every reachable target
 
 The user can narrow every interval (FixedDomain.narrow); widening beyond the
 model's limits is refused.  Each kernel saturates inputs outside its domain to

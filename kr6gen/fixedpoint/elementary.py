@@ -121,3 +121,70 @@ def sincos_reference(a: np.ndarray, fa: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 __all__ = ["SinCos", "make_sincos", "sincos_reference", "TRIG_F", "lit"]
+
+
+# -- atan2 ---------------------------------------------------------------------------
+
+ATAN_F = 29  # atan2 result in Q2.29 [rad], in [-pi, pi]
+ATAN_N = 10  # Taylor terms after u: degree 2 ATAN_N + 1
+
+
+@dataclass
+class Atan2:
+    name: str
+    lines: list[str]  # polynomial statements (u31 -> a31)
+    consts: dict[str, str]
+    bound: float  # |computed - atan2(y, x)| for every int32 pair but (0, 0)
+    parts: dict[str, float]
+    counts: object
+
+
+def make_atan2(name: str, nbox: int = 512) -> Atan2:
+    """atan2(y, x) of two int32 of one scale, in Q2.29, proven for every input pair.
+
+    1. ax = |x|, ay = |y| (int64), hi = max, lo = min; (0, 0) gives 0.
+    2. lo <= hi T 2^-31 (T = round(tan(pi/8) 2^31)): u = lo / hi, base = 0;
+       else u = (lo - hi) / (lo + hi), base = pi/4 (atan(t) = pi/4 + atan((t-1)/(t+1))).
+       Both quotients are exact rationals rounded once to Q0.31 by an exact int64
+       division (|u| <= U = T 2^-31 + 2^-31 < 0.4143): error <= 2^-32.
+    3. atan(u) by its Taylor polynomial u - u^3/3 + ... of degree 2N+1 in Horner
+       form (the lowering's running error bound over |u| <= U); the series is
+       alternating with decreasing terms, so the remainder is <= U^(2N+3)/(2N+3).
+    4. the octant (swap: pi/2 - a; x < 0: pi - a; y < 0: -a) in int64 at 2^-61,
+       constants rounded to 2^-61 (<= 2^-62 each, three at most), one final
+       rounding to Q2.29 (2^-30).
+    """
+    mpmath.mp.dps = 60
+    T = int(mpmath.nint(mpmath.tan(mpmath.pi / 8) * 2 ** 31))
+    U = float(iv.up(T / 2 ** 31 + 2.0 ** -31 + 2.0 ** -32))
+    assert U < 0.4143
+    coef = [float(Fraction((-1) ** n, 2 * n + 1)) for n in range(1, ATAN_N + 1)]
+    z = ("var", "z")
+    poly = ("mul", z, ("const", coef[-1]))
+    for c in reversed(coef[:-1]):
+        poly = ("mul", z, ("add", ("const", c), poly))
+    block = Block(temps=(("z", ("mul", ("var", "u"), ("var", "u"))),),
+                  outputs=(("a31", ("add", ("var", "u"), ("mul", ("var", "u"), poly))),))
+    edges = np.linspace(-U, U, nbox + 1)
+    lo, hi = iv.widen(edges[:-1], edges[1:])
+    u = Val("u31", 31, lo, hi, np.zeros(nbox) + 2.0 ** -32, kind="in")
+    low = Lowering("atan2", {"u": u}, 0.0, TRIG_F, "", nbox)
+    outs = low.block(block, {"a31": 31})
+    # the running bound includes the propagated 2^-32 of u (|d atan/du| <= 1 is what the
+    # lowering charges, through |d poly/du| <= 1 + ... : it charges the polynomial's own
+    # magnitudes, a sound over-estimate of the derivative)
+    horner = float(outs["a31"].err.max())
+    taylor = U ** (2 * ATAN_N + 3) / (2 * ATAN_N + 3)
+    coefs = float(sum(abs(Fraction(c) - Fraction((-1) ** n, 2 * n + 1)) *
+                      Fraction(U) ** (2 * n + 1) for n, c in zip(range(1, ATAN_N + 1), coef)))
+    P61 = {k: int(mpmath.nint(v * 2 ** 61)) for k, v in
+           (("PI", mpmath.pi), ("PI2", mpmath.pi / 2), ("PI4", mpmath.pi / 4))}
+    assert max(P61.values()) < 2 ** 63
+    e_const = 3 * 2.0 ** -62
+    bound = float(iv.up(horner + taylor + coefs + e_const + 2.0 ** -30))
+    lines = [(f"const int32_t {st.target} = " if st.decl else f"{st.target} = ") + st.expr + ";"
+             for st in low.stmts]
+    consts = {"T": str(T), **{k: f"INT64_C({v})" for k, v in P61.items()}}
+    parts = {"quotient_and_horner": horner, "taylor": taylor, "coefficients": coefs,
+             "constants_and_final_rounding": e_const + 2.0 ** -30, "U": U}
+    return Atan2(name, lines, consts, bound, parts, low.counts)

@@ -56,6 +56,8 @@ class FxKernel:
     blocks: dict = field(default_factory=dict)
     vals: dict = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
+    statics: list[str] = field(default_factory=list)  # static helpers emitted before it
+    extra: dict = field(default_factory=dict)  # kernel-specific analysis results
 
 
 def walk(n: Node, fn):

@@ -12,15 +12,18 @@ are already canonical; everything here iterates lists in kernel order).
 from __future__ import annotations
 
 import hashlib
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import jinja2
 
 from ..kernels import STATUS, KernelSet
-from .analysis import FixedPointError
+from .analysis import Counts, FixedPointError
 from .domain import FixedDomain
-from .elementary import SinCos, make_sincos
+from .elementary import Atan2, SinCos, make_atan2, make_sincos
+from .ik import S_MIN, analyse_ik, ik_args
+from .solve import lower_forward_dynamics, lower_joint_velocity, tau_domain, v_domain
 from .expr import FxArg, FxKernel, input_format, lower_expr_kernel
 
 TEMPLATE_DIR = Path(__file__).resolve().parents[2] / "templates" / "fixed"
@@ -37,6 +40,8 @@ class FixedSet:
     sincos: SinCos
     kernels: list[FxKernel]
     skipped: list[tuple[str, str]]  # (kernel, reason) not generated in fixed point
+    atan2: Atan2 | None = None
+    derived: dict | None = None  # derived input domains: tau, v, p
 
 
 _CACHE: dict = {}
@@ -51,18 +56,62 @@ def build_fixed(ks: KernelSet, domain: FixedDomain | None = None) -> FixedSet:
     fq = min(input_format(lo, hi) for lo, hi in intervals["q"])
     px = ks.model.prefix + "x_"
     sc = make_sincos(fq, px + "sincos")
+    at = make_atan2(px + "atan2")
     kernels, skipped = [], []
-    for k in ks.kernels:
-        if k.block is not None:
-            try:
+    try:
+        for k in ks.kernels:
+            if k.block is not None:
                 kernels.append(lower_expr_kernel(k, intervals, sc))
-            except FixedPointError as e:
-                raise FixedPointError(f"fixed-point generation stopped: {e}") from None
-        else:
-            skipped.append((k.name, "procedural kernel: not yet generated in fixed point"))
-    fs = FixedSet(px, dom, sc, kernels, skipped)
+        by = {k.name: k for k in kernels}
+        derived = {}
+        for k in ks.kernels:
+            if k.block is not None:
+                continue
+            if k.name == "forward_dynamics" and "inverse_dynamics" in by:
+                intervals["tau"] = tau_domain(by["inverse_dynamics"])
+                derived["tau"] = intervals["tau"]
+                kernels.append(lower_forward_dynamics(k, intervals, sc))
+            elif k.name == "ik" and "fk_position" in by:
+                kernels.append(lower_ik(k, by["fk_position"], at))
+                derived["p"] = kernels[-1].extra["pbox"]
+            elif k.name == "joint_velocity":
+                intervals["v"] = v_domain(k, intervals, sc)
+                derived["v"] = intervals["v"]
+                kernels.append(lower_joint_velocity(k, intervals, sc))
+            else:
+                skipped.append((k.name, "procedural kernel: not yet generated in fixed point"))
+    except FixedPointError as e:
+        raise FixedPointError(f"fixed-point generation stopped: {e}") from None
+    order = {k.name: i for i, k in enumerate(ks.kernels)}
+    kernels.sort(key=lambda k: order[k.name])
+    fs = FixedSet(px, dom, sc, kernels, skipped, at, derived)
     _CACHE[key] = (ks, fs)
     return fs
+
+
+def lower_ik(k, fkp: FxKernel, at: Atan2) -> FxKernel:
+    qa = next(a for a in fkp.args if a.name == "q")
+    qlim = list(zip(qa.lo_int, qa.hi_int))
+    oa = next(a for a in fkp.args if a.out)
+    info = analyse_ik(k, list(zip(oa.lo, oa.hi)), qlim, at)
+    pp = info.parts
+    doc = list(k.doc) + [
+        "Integer law-of-cosines form (kr6gen.fixedpoint.ik): exact rho, r2, correctly",
+        "rounded square roots and divisions, the proven kr6x_atan2.",
+        f"Bounds below (angles on the circle, modulo 2 pi) hold on the sub-domain S:",
+        f"target reachable with |sin t2| >= {S_MIN:g} (not within {math.degrees(math.asin(S_MIN)):.2f} deg of the",
+        f"stretched or folded arm) and rho = |(x, y)| > {pp['POS_RES']:g} m + 2^-31 m (off the",
+        "base axis). Outside S the statuses and angles are those of the f64 and f32 variants'",
+        f"method without an accuracy claim. Position resolution {pp['POS_RES']:g} m: base axis",
+        f"rho <= it (BASE_AXIS), shoulder axis r <= it (E_SHOULDER_AXIS), boundary band",
+        f"|cos t2| >= 1 - {pp['band']:.3g} (BOUNDARY). p and q_prev outside their boxes",
+        "are saturated (CLAMPED). On LIMITS the angle is the representative in [-4, 4) rad."]
+    fk = FxKernel(k.name, k.brief, doc, ik_args(k, info, qlim), [], Counts(),
+                  ["OK", "BOUNDARY", "BASE_AXIS", "LIMITS", "CLAMPED", "E_UNREACHABLE",
+                   "E_SHOULDER_AXIS"], template="ik.c.j2")
+    fk.extra = {"consts": info.consts, "pbox": info.pbox, "parts": info.parts,
+                "bounds_title": "error bounds on S, |result - exact| on the circle [rad]:"}
+    return fk
 
 
 def environment() -> jinja2.Environment:
@@ -112,19 +161,31 @@ def fix_prefix(text: str, px: str) -> str:
     return text.replace("kr6x_", px).replace("KR6X_", px.upper())
 
 
-def kernel_ctx(k: FxKernel, px: str) -> dict:
+def kernel_ctx(k: FxKernel, px: str, fs=None) -> dict:
     argdoc = [line for a in k.args for line in arg_doc(a)]
+    text = ""
+    if k.template:
+        P = px.upper()
+        text = environment().get_template(k.template).render(
+            prefix=px, P=P, c=k.extra["consts"], header=f"{px[:-2]}.h",
+            atan2=fs.atan2.name, k={"name": px + k.name, "brief": k.brief})
+        text = fix_prefix(text, px)
     return {
+        "text": text,
+        "bounds_title": k.extra.get("bounds_title", "error bounds over the domain, |result - "
+                                                    "exact|, in the output's units:"),
         "name": px + k.name,
         "brief": k.brief,
         "doc": k.doc,
         "argdoc": argdoc,
         "statuses": [px.upper() + s for s in k.statuses],
         "bounds": [line for a in k.args if a.out and a.bounds for line in bound_lines(a)],
-        "ops": k.counts.text(),
+        "ops": k.counts.text() if not k.template else "integer control flow in templates/fixed/"
+                + k.template + (f" ({k.extra['cost']})" if "cost" in k.extra else ""),
         "ret": "int",
         "params": ", ".join(c_param(a) for a in k.args),
         "body": [fix_prefix(line, px) for line in k.lines],
+        "statics": [fix_prefix(line, px) for line in k.statics],
     }
 
 
@@ -141,6 +202,19 @@ def fixed_files(ks: KernelSet, domain: FixedDomain | None = None) -> dict[str, s
     dlines += [f"|qd[{i}]| <= {_num(v)} rad/s (max speed)" for i, v in enumerate(dom.qd)]
     dlines += [f"|qdd[{i}]| <= {_num(v)} rad/s^2 (max acceleration)"
                for i, v in enumerate(dom.qdd)]
+    der = fs.derived or {}
+    if "tau" in der:
+        dlines.append("tau[i] within " + ", ".join(f"[{_num(lo)}, {_num(hi)}]" for lo, hi in
+                                                       der["tau"]) + " N m: the interval")
+        dlines.append("  bound of the inverse dynamics D qdd + h + c over the (q, qd, qdd) domain")
+    if "p" in der:
+        dlines.append("p[i] within " + ", ".join(f"[{_num(lo)}, {_num(hi)}]" for lo, hi in
+                                                  der["p"]) + " m: the interval bound")
+        dlines.append("  of the forward kinematics over the joint limits (the workspace box)")
+    if "v" in der:
+        dlines.append("v[i] within " + ", ".join(f"[{_num(lo)}, {_num(hi)}]" for lo, hi in
+                                                  der["v"]) + " m/s: the interval bound")
+        dlines.append("  of J(q) qd over the (q, qd) domain")
     for name, why in fs.skipped:
         dlines.append(f"not in this variant: {name} ({why})")
     macros, seen = [], set()
@@ -177,7 +251,11 @@ def fixed_files(ks: KernelSet, domain: FixedDomain | None = None) -> dict[str, s
                    "e_approx": _g(sc.parts["taylor_and_coefficients"]),
                    "e_horner": _g(sc.parts["horner"]), "ops": sc.counts.text(),
                    "c": sc.consts, "lines": [fix_prefix(x, px) for x in sc.lines]},
-        "kernels": [kernel_ctx(k, px) for k in fs.kernels],
+        "kernels": [kernel_ctx(k, px, fs) for k in fs.kernels],
+        "atan2": None if fs.atan2 is None or not any(k.name == "ik" for k in fs.kernels) else {
+            "name": fs.atan2.name, "bound": _g(fs.atan2.bound), "c": fs.atan2.consts,
+            "lines": [fix_prefix(x, px) for x in fs.atan2.lines], "ops": fs.atan2.counts.text(),
+            "parts": {k: _g(v) for k, v in fs.atan2.parts.items()}},
     }
     env = environment()
     out = {}

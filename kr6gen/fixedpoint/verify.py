@@ -143,3 +143,202 @@ def measure(k: Kernel, fk: FxKernel, lib: FixedLib, inputs: list[np.ndarray]):
             if e > err[j]:
                 err[j] = e
     return err, st, got
+
+
+# -- procedural kernels ------------------------------------------------------------------
+
+def call_kernel(lib: FixedLib, name: str, inputs: list[np.ndarray], nout: int = 3,
+                scalars: list | None = None):
+    """Call a kernel taking 3-vectors (and trailing by-value scalars) writing one 3-vector."""
+    fn = getattr(lib.lib, lib.fs.prefix + name)
+    n = inputs[0].shape[0]
+    res = np.empty((n, nout), np.int64)
+    st = np.empty(n, np.int64)
+    buf = lib.ffi.new(f"int32_t[{nout}]")
+    for i in range(n):
+        args = [lib.ffi.new(f"int32_t[{a.shape[1]}]", [int(x) for x in a[i]]) for a in inputs]
+        st[i] = fn(*args, *(scalars or []), buf)
+        res[i] = list(buf)
+    return res, st
+
+
+def _env(fk: FxKernel, inputs, i):
+    env = {}
+    for a, col in zip(in_args(fk), inputs):
+        for j in range(a.size):
+            env[f"{a.name}[{j}]"] = mpmath.ldexp(int(col[i, j]), -a.f)
+    return env
+
+
+def fd_reference(k: Kernel, fk: FxKernel, inputs, i) -> list:
+    """Exact D^-1 b of the block's D and b at the exactly represented inputs (mpmath)."""
+    mpmath.mp.dps = 40
+    vals = mp_eval(k.blocks["db"], _env(fk, inputs, i))
+    A = [vals[f"A[{r}]"] for r in range(6)]
+    D = mpmath.matrix([[A[0], A[1], A[3]], [A[1], A[2], A[4]], [A[3], A[4], A[5]]])
+    b = mpmath.matrix([vals[f"b[{r}]"] for r in range(3)])
+    return list(mpmath.lu_solve(D, b))
+
+
+def jacobian_exact(k: Kernel, fk: FxKernel, inputs, i):
+    mpmath.mp.dps = 40
+    vals = mp_eval(k.blocks["jac"], _env(fk, inputs, i))
+    return mpmath.matrix([[vals[f"J[{3 * r + c}]"] for c in range(3)] for r in range(3)])
+
+
+def jv_reference(k: Kernel, fk: FxKernel, inputs, i) -> list:
+    J = jacobian_exact(k, fk, inputs, i)
+    v = mpmath.matrix([mpmath.ldexp(int(inputs[1][i, j]), -in_args(fk)[1].f) for j in range(3)])
+    return list(mpmath.lu_solve(J, v))
+
+
+def measure_solve(k: Kernel, fk: FxKernel, lib: FixedLib, inputs, ref, ok_status=(0,)):
+    """(max error per output over the samples whose status is in ok_status, statuses, outputs,
+    errors per sample)."""
+    got, st = call_kernel(lib, k.name, inputs)
+    out = next(a for a in fk.args if a.out)
+    errs = np.full((got.shape[0], 3), np.nan)
+    for i in range(got.shape[0]):
+        if st[i] not in ok_status:
+            continue
+        r = ref(k, fk, inputs, i)
+        for j in range(3):
+            errs[i, j] = float(abs(mpmath.ldexp(int(got[i, j]), -out.f) - r[j]))
+    mx = np.nanmax(np.where(np.isnan(errs), -1, errs), axis=0)
+    return mx, st, got, errs
+
+
+def jacobian_f64(geo, q: np.ndarray) -> np.ndarray:
+    """Position Jacobian (ERRATA.md section 1, eq. 10 angles) in double, (N, 3, 3)."""
+    t = geo.q_to_t(q)
+    t0, t1, t2 = t[:, 0], t[:, 1], t[:, 2]
+    s0, c0, s1, c1 = np.sin(t0), np.cos(t0), np.sin(t1), np.cos(t1)
+    s12, c12 = np.sin(t1 + t2), np.cos(t1 + t2)
+    r = geo.L2 + geo.L3 * c1 + geo.L4 * c12
+    a = geo.L3 * s1 + geo.L4 * s12
+    z = np.zeros_like(t0)
+    return np.stack([np.stack([-r * s0, -a * c0, -geo.L4 * s12 * c0], -1),
+                     np.stack([r * c0, -a * s0, -geo.L4 * s12 * s0], -1),
+                     np.stack([z, geo.L3 * c1 + geo.L4 * c12, geo.L4 * c12], -1)], 1)
+
+
+def jv_hard_points(ks: KernelSet, fk: FxKernel, n: int, sigma_d: float, seed: int = 7):
+    """Regular-branch inputs where the bound is approached: sigma = 2|det J|/|J|_F^2 just
+    above sigma_d (t2 solved by bisection near the stretched and the folded arm, random q1,
+    q2) and v along the smallest singular direction of J, as far as the v box allows."""
+    geo = ks.geometry
+    qa, va = in_args(fk)
+    rng = np.random.default_rng(seed)
+    lo, hi = np.array(qa.lo_int) * 2.0 ** -qa.f, np.array(qa.hi_int) * 2.0 ** -qa.f
+    q = rng.uniform(lo, hi, size=(n, 3))
+    want = sigma_d * (1 + rng.uniform(0.00002, 0.002, size=n))
+    folded = rng.random(n) < 0.5
+    side = rng.choice([-1.0, 1.0], size=n)
+
+    def sig(t2):
+        qq = q.copy()
+        qq[:, 2] = t2 - geo.beta
+        J = jacobian_f64(geo, qq)
+        return 2 * np.abs(np.linalg.det(J)) / (J ** 2).sum(axis=(1, 2))
+
+    a = np.zeros(n)  # offset from the singular t2 (sigma = 0) ...
+    b = np.full(n, 0.3)  # ... to where sigma > want
+    for _ in range(50):
+        m = 0.5 * (a + b)
+        t2 = np.where(folded, np.pi, 0.0) + side * m
+        below = sig(t2) < want
+        a = np.where(below, m, a)
+        b = np.where(below, b, m)
+    q[:, 2] = np.where(folded, np.pi, 0.0) + side * b - geo.beta
+    # a third of the points near the base axis instead: t1 offset from r = 0
+    nb = n // 3
+    qb = rng.uniform(lo, hi, size=(nb, 3))
+    t2 = geo.q_to_t(qb)[:, 2]
+    K = np.abs(geo.L3 + geo.L4 * np.exp(1j * t2))
+    phi = np.angle(geo.L3 + geo.L4 * np.exp(1j * t2))
+    root = np.arccos(np.clip(-geo.L2 / K, -1, 1)) * rng.choice([-1.0, 1.0], size=nb) - phi
+    sb = rng.choice([-1.0, 1.0], size=nb)
+
+    def sig_b(t1):
+        qq = qb.copy()
+        qq[:, 1] = t1 - geo.alpha
+        J = jacobian_f64(geo, qq)
+        return 2 * np.abs(np.linalg.det(J)) / (J ** 2).sum(axis=(1, 2))
+
+    a, b = np.zeros(nb), np.full(nb, 0.3)
+    for _ in range(50):
+        m = 0.5 * (a + b)
+        below = sig_b(root + sb * m) < want[:nb]
+        a = np.where(below, m, a)
+        b = np.where(below, b, m)
+    qb[:, 1] = np.angle(np.exp(1j * (root + sb * b))) - geo.alpha
+    q = np.vstack([q, qb])
+    ok = np.all((q >= lo) & (q <= hi), axis=1)
+    q = q[ok]
+    J = jacobian_f64(geo, q)
+    vmax = np.array([min(abs(x), abs(y)) for x, y in zip(va.lo, va.hi)])
+    qs, vs = [], []
+    for qq, Ji in zip(q, J):
+        Ji_inv = np.linalg.inv(Ji)
+        for i in range(3):  # the v corner that maximises |qd_i|
+            qs.append(qq)
+            vs.append(np.sign(Ji_inv[i]) * vmax)
+    qi = np.clip(to_int(np.array(qs), qa.f), qa.lo_int, qa.hi_int)
+    vi = np.clip(to_int(np.array(vs), va.f), va.lo_int, va.hi_int)
+    return [qi, vi]
+
+
+def ik_reference(k: Kernel, p_int, branch: int) -> list:
+    """Exact closed-form angles (eq. 2) at the exactly represented target p_int 2^-29, or None
+    where the target is unreachable (mpmath, 40 digits)."""
+    mpmath.mp.dps = 40
+    c = k.consts
+    x, y, z = (mpmath.ldexp(int(v), -29) for v in p_int)
+    rho = mpmath.sqrt(x * x + y * y)
+    if branch & 2:
+        t0 = mpmath.atan2(-y, -x)
+        X = -rho - c["L2"]
+    else:
+        t0 = mpmath.atan2(y, x)
+        X = rho - c["L2"]
+    Z = z - c["L1"]
+    c2 = (X * X + Z * Z - c["SUMSQ"]) * mpmath.mpf(c["INV2L3L4"])
+    if abs(c2) > 1:
+        return None
+    s2 = mpmath.sqrt(1 - c2 * c2) * (1 if branch & 1 else -1)
+    k1, k2 = c["L3"] + c["L4"] * c2, c["L4"] * s2
+    t1 = mpmath.atan2(Z * k1 - X * k2, X * k1 + Z * k2)
+    t2 = mpmath.atan2(s2, c2)
+    return [t0, t1 - c["ALPHA"], t2 - c["BETA"]], float(abs(s2))
+
+
+def circ(a, b) -> float:
+    """Distance of two angles on the circle."""
+    d = mpmath.fmod(mpmath.mpf(a) - b, 2 * mpmath.pi)
+    d = abs(d)
+    return float(min(d, 2 * mpmath.pi - d))
+
+
+def call_ik(lib: FixedLib, p, qp, branch):
+    q = lib.ffi.new("int32_t[3]")
+    st = lib.lib.kr6x_ik(lib.ffi.new("int32_t[3]", [int(v) for v in p]),
+                         lib.ffi.new("int32_t[3]", [int(v) for v in qp]), int(branch), q)
+    return st, np.array(list(q), np.int64)
+
+
+def ik_points(ks: KernelSet, n: int, s_min: float, seed: int = 31):
+    """Targets from joint samples (their branch and q_prev = the sample), a third of them
+    with |sin t2| just above s_min (near the stretched and the folded arm)."""
+    from ..symbolic.ik import branch_of, fk_eq10
+
+    geo = ks.geometry
+    rng = np.random.default_rng(seed)
+    q = cases.joint_samples(ks.model, n, seed=seed)
+    m = n // 3
+    t2 = np.arcsin(s_min * (1 + rng.uniform(1e-4, 0.05, m)))
+    t2 = np.where(rng.random(m) < 0.5, t2, np.pi - t2) * rng.choice([-1.0, 1.0], m)
+    q[:m, 2] = t2 - geo.beta
+    q = np.clip(q, ks.model.lower, ks.model.upper)
+    p = fk_eq10(geo, geo.q_to_t(q))
+    br = np.array([branch_of(geo, qq) for qq in q])
+    return to_int(p, 29), to_int(q, 29), br

@@ -1,0 +1,365 @@
+"""Fixed-point forward dynamics and joint velocities: the two kernels with a 3x3 solve.
+
+Both lower the kernel's CSE'd block (D and b = tau - h - c, or J) with the
+expression kernels' machinery (kr6gen.fixedpoint.analysis: sub-boxes of the
+angle inputs, interval ranges, a running error bound per statement) and then
+the solve as more op trees over the block's results, with one new operation:
+a reciprocal 1/a by an exact int64 division rounded once (kr6x_recip_), whose
+divisor is proven bounded away from zero on every box where it runs.
+
+forward_dynamics: D qdd = b by D = L diag(d) L^T with reciprocals of the
+pivots; every pivot's interval lies above zero on every box (D is proven
+positive definite over the domain, generation stops otherwise), so
+KR6X_E_NOT_PD cannot happen and is not returned.  The tau domain is the
+interval bound of the inverse dynamics over the (q, qd, qdd) domain.
+
+joint_velocity: qd = adj(J) v / det J where the regular test 2 |det J| >=
+sigma_d |J|_F^2 holds (sigma = 2 |det J| / |J|_F^2 is a lower bound on the
+smallest singular value); the boxes where the test can pass are kept, and the
+test itself bounds |det J| from below on them.  Elsewhere the damped
+least-squares solution (kr6gen.fixedpoint.dls) with the DAMPED flag.  The v
+domain is the interval bound of J(q) qd over the (q, qd) domain.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..codegen.ir import Block
+from ..kernels import Kernel
+from . import interval as iv
+from .analysis import FixedPointError, Lowering, Val, fits, lit
+from .dls import make_dls
+from .elementary import TRIG_F, SinCos
+from .expr import FxArg, FxKernel, block_vars, clamp_lines, make_inputs, out_format, \
+    stmt_lines
+
+V = lambda n: ("var", n)  # noqa: E731
+
+
+def _is_zero(low: Lowering, n) -> bool:
+    if n[0] == "const":
+        return n[1] == 0.0
+    if n[0] == "var" and n[1] in low.env:
+        v = low.env[n[1]]
+        return bool(np.all(v.lo == 0) and np.all(v.hi == 0) and np.all(v.err == 0))
+    return False
+
+
+class Ops:
+    """Op-tree constructors that drop exact zeros (structural zeros of D and J)."""
+
+    def __init__(self, low: Lowering):
+        self.low = low
+
+    def z(self, n):
+        return _is_zero(self.low, n)
+
+    def mul(self, a, b):
+        if self.z(a) or self.z(b):
+            return ("const", 0.0)
+        return ("mul", a, b)
+
+    def add(self, a, b):
+        if self.z(a):
+            return b
+        if self.z(b):
+            return a
+        return ("add", a, b)
+
+    def sub(self, a, b):
+        if self.z(b):
+            return a
+        if self.z(a):
+            return ("neg", b)
+        return ("sub", a, b)
+
+
+def lower_named(low: Lowering, name: str, node) -> Val:
+    """Lower node as temporary `name` (a var or a zero is passed through)."""
+    if node[0] == "var":
+        v = low.env[node[1]]
+    elif node[0] == "const":
+        v = low.const(node[1])
+        if node[1] == 0.0:
+            v = Val("0", 62, v.lo, v.hi, v.err, kind="const", ival=0)
+    elif node[0] == "neg" and node[1][0] == "var":
+        v = low.neg(low.env[node[1][1]], name, True, None)
+    else:
+        v = low.lower(node, name)
+    low.env[name] = v
+    return v
+
+
+def block_as_temps(b: Block, rename) -> list:
+    return list(b.temps) + [(rename(t), n) for t, n in b.outputs]
+
+
+def _arr_name(t: str) -> str:
+    return t.replace("[", "_").replace("]", "")
+
+
+def tau_domain(fid: FxKernel) -> list[tuple[float, float]]:
+    """The interval bound of the inverse dynamics (with its rounding errors) over the domain."""
+    oa = next(a for a in fid.args if a.out)
+    return [(lo, hi) for lo, hi in zip(oa.lo, oa.hi)]
+
+
+# -- forward dynamics ---------------------------------------------------------------
+
+def _fd_pass(k: Kernel, vals, nbox, sc: SinCos, out_f):
+    low = Lowering(k.name, vals, sc.bound, TRIG_F, sc.name, nbox)
+    blk = k.blocks["db"]
+    low.lower_temps(block_as_temps(blk, _arr_name))
+    o = Ops(low)
+    A = [V(f"A_{i}") for i in range(6)]
+    b = [V(f"b_{i}") for i in range(3)]
+    piv = {}
+    r0 = _pivot(low, "d0", A[0], "r0", piv)
+    lower_named(low, "l10", o.mul(A[1], V("r0")))
+    lower_named(low, "l20", o.mul(A[3], V("r0")))
+    lower_named(low, "d1", o.sub(A[2], o.mul(V("l10"), A[1])))
+    _pivot(low, "d1", V("d1"), "r1", piv)
+    lower_named(low, "m21", o.sub(A[4], o.mul(V("l20"), A[1])))
+    lower_named(low, "l21", o.mul(V("m21"), V("r1")))
+    lower_named(low, "d2", o.sub(o.sub(A[5], o.mul(V("l20"), A[3])), o.mul(V("l21"), V("m21"))))
+    _pivot(low, "d2", V("d2"), "r2", piv)
+    lower_named(low, "y1", o.sub(b[1], o.mul(V("l10"), b[0])))
+    lower_named(low, "y2", o.sub(o.sub(b[2], o.mul(V("l20"), b[0])), o.mul(V("l21"), V("y1"))))
+    outs = {}
+    x2 = o.mul(V("y2"), V("r2"))
+    outs["qdd[2]"] = _out(low, "qdd[2]", x2, out_f)
+    low.env["x2"] = outs["qdd[2]"]
+    x1 = o.sub(o.mul(V("y1"), V("r1")), o.mul(V("l21"), V("x2")))
+    outs["qdd[1]"] = _out(low, "qdd[1]", x1, out_f)
+    low.env["x1"] = outs["qdd[1]"]
+    x0 = o.sub(o.sub(o.mul(b[0], V("r0")), o.mul(V("l10"), V("x1"))), o.mul(V("l20"), V("x2")))
+    outs["qdd[0]"] = _out(low, "qdd[0]", x0, out_f)
+    del r0
+    return low, outs, piv
+
+
+def _pivot(low: Lowering, dname: str, node, rname: str, piv: dict) -> Val:
+    d = low.env[dname] if node[0] == "var" and node[1] == dname else lower_named(low, dname, node)
+    if d.kind == "const":
+        if not d.lo[0] > 0:
+            raise FixedPointError(f"kernel {low.kernel}: pivot {dname} = {d.lo[0]} <= 0")
+    if not np.all(d.lo > d.err):
+        i = int(np.argmin(d.lo - d.err))
+        raise FixedPointError(
+            f"kernel {low.kernel}: pivot {dname} of D = L diag(d) L^T not proven positive "
+            f"over the domain (box {i}: [{d.lo[i]:.4g}, {d.hi[i]:.4g}], error {d.err[i]:.3g}); "
+            f"narrow the domain")
+    piv[dname] = (float(np.min(d.lo)), float(np.max(d.err)))
+    if d.kind == "const":
+        v = low.const(1.0 / d.lo[0])
+        # 1/d of a constant pivot: the reciprocal's quantisation plus |1/d - 1/dq|
+        v = Val(v.c, v.f, v.lo, v.hi, iv.up(v.err + d.err / (d.lo * (d.lo - d.err))),
+                kind="const", ival=v.ival)
+        low.env[rname] = v
+        return v
+    v = low.recip(d, d.lo, rname)
+    low.env[rname] = v
+    return v
+
+
+def _out(low, target, node, out_f):
+    f = None if out_f is None else out_f
+    if node[0] == "var" and f is None:
+        return low.env[node[1]]
+    return low.lower(node, target, False, f)
+
+
+def lower_forward_dynamics(k: Kernel, intervals: dict, sc: SinCos) -> FxKernel:
+    ins = [a for a in k.args if not a.out]
+    out_arg = next(a for a in k.args if a.out)
+    used, angles = block_vars(k.blocks["db"])
+    fxargs, vals, nbox, _ = make_inputs(ins, intervals, angles, used)
+    _, first, _ = _fd_pass(k, vals, nbox, sc, None)
+    f = out_format(first)
+    low, outs, piv = _fd_pass(k, vals, nbox, sc, f)
+    targets = [f"qdd[{i}]" for i in range(3)]
+    oa = FxArg(out_arg.name, out_arg.size, True, f, out_arg.doc,
+               [float(np.min(outs[t].lo - outs[t].err)) for t in targets],
+               [float(np.max(outs[t].hi + outs[t].err)) for t in targets],
+               bounds=[float(np.max(outs[t].err)) for t in targets])
+    lines = ["int st = KR6X_OK;"] + clamp_lines(fxargs, used) + stmt_lines(low.stmts) + \
+            ["return st;"]
+    pv = ", ".join(f"{n} >= {lo:.4g}" for n, (lo, _) in piv.items())
+    doc = ["Closed-form 3x3 L diag(d) L^T solve of D qdd = tau - h - c, with reciprocals",
+           "of the pivots by exact int64 division. D is proven positive definite over the",
+           f"domain (interval pivots {pv}), so KR6X_E_NOT_PD cannot occur."]
+    return FxKernel(k.name, k.brief, doc, fxargs + [oa], lines, low.counts,
+                    ["OK", "CLAMPED"], vals=low.vals,
+                    notes=[f"pivots: {pv}"])
+
+
+# -- joint velocity ----------------------------------------------------------------
+
+def v_domain(k: Kernel, intervals: dict, sc: SinCos) -> list[tuple[float, float]]:
+    """Interval bound of v = J(q) qd over the (q, qd) domain (exact values)."""
+    from ..kernels import Arg
+
+    blk = k.blocks["jac"]
+    args = [Arg("q", 3, ""), Arg("qd", 3, "")]
+    used, angles = block_vars(blk)
+    used |= {f"qd[{i}]" for i in range(3)}
+    _, vals, nbox, _ = make_inputs(args, intervals, angles, used)
+    low = Lowering("joint_velocity (v domain)", vals, sc.bound, TRIG_F, sc.name, nbox)
+    low.lower_temps(block_as_temps(blk, _arr_name))
+    o = Ops(low)
+    out = []
+    for i in range(3):
+        n = ("const", 0.0)
+        for j in range(3):
+            n = o.add(n, o.mul(V(f"J_{3 * i + j}"), V(f"qd[{j}]")))
+        v = lower_named(low, f"v{i}", n)
+        out.append((float(np.min(v.lo)), float(np.max(v.hi))))
+    return out
+
+
+def det_enclosure(Jr: list, rng) -> tuple:
+    """det J enclosed by each cofactor expansion of a 3x3 J (interval ranges Jr[9])."""
+    lo, hi = np.array(rng[0], float), np.array(rng[1], float)
+
+    def m(a, b):
+        return iv.mul(Jr[a], Jr[b])
+
+    def minor(r0, r1, c0, c1):
+        return iv.sub(m(3 * r0 + c0, 3 * r1 + c1), m(3 * r0 + c1, 3 * r1 + c0))
+
+    for line in range(3):
+        for by_row in (True, False):
+            terms = []
+            for t in range(3):
+                r, c = (line, t) if by_row else (t, line)
+                rows = [x for x in range(3) if x != r]
+                cols = [x for x in range(3) if x != c]
+                cof = minor(rows[0], rows[1], cols[0], cols[1])
+                if (r + c) % 2:
+                    cof = iv.neg(cof)
+                terms.append(iv.mul(Jr[3 * r + c], cof))
+            tot = iv.add(iv.add(terms[0], terms[1]), terms[2])
+            lo, hi = np.maximum(lo, tot[0]), np.minimum(hi, tot[1])
+    return lo, hi
+
+
+def _jv_pass(k: Kernel, vals, nbox, sc: SinCos, fJ: int | None, out_f: int | None):
+    low = Lowering(k.name, vals, sc.bound, TRIG_F, sc.name, nbox)
+    blk = k.blocks["jac"]
+    low.lower_temps(blk.temps)
+    J = {}
+    for t, n in blk.outputs:
+        J[t] = low.lower(n, t, False, fJ) if fJ is not None else \
+            (low.lower(n, t, False, None) if n[0] not in ("var", "const", "call")
+             else low.leaf(n))
+        low.env[t] = J[t]
+    if fJ is None:
+        return low, J, None
+    o = Ops(low)
+    j = [V(f"J[{i}]") for i in range(9)]
+    C = [o.sub(o.mul(j[4], j[8]), o.mul(j[5], j[7])), o.sub(o.mul(j[2], j[7]), o.mul(j[1], j[8])),
+         o.sub(o.mul(j[1], j[5]), o.mul(j[2], j[4])), o.sub(o.mul(j[5], j[6]), o.mul(j[3], j[8])),
+         o.sub(o.mul(j[0], j[8]), o.mul(j[2], j[6])), o.sub(o.mul(j[2], j[3]), o.mul(j[0], j[5])),
+         o.sub(o.mul(j[3], j[7]), o.mul(j[4], j[6])), o.sub(o.mul(j[1], j[6]), o.mul(j[0], j[7])),
+         o.sub(o.mul(j[0], j[4]), o.mul(j[1], j[3]))]
+    for i, c in enumerate(C):
+        lower_named(low, f"C{i}", c)
+    cv = [V(f"C{i}") for i in range(9)]
+    det = lower_named(low, "det", o.add(o.add(o.mul(j[0], cv[0]), o.mul(j[1], cv[3])),
+                                        o.mul(j[2], cv[6])))
+    # the exact det J is one real number: intersect the enclosures of its six cofactor
+    # expansions (rows and columns), evaluated on the exact ranges of the J entries
+    det.lo, det.hi = det_enclosure([low.env[f"J[{i}]"].rng for i in range(9)], det.rng)
+    fro = ("const", 0.0)
+    for i in range(9):
+        fro = o.add(fro, o.mul(j[i], j[i]))
+    fro2 = lower_named(low, "fro2", fro)
+    den = lower_named(low, "den", ("mul", ("const", k.consts["SIGMA_D"]), V("fro2")))
+    if not np.all(den.lo > den.err):
+        raise FixedPointError(f"kernel {k.name}: |J|_F^2 not bounded away from 0")
+    # regular branch: computed 2|det~| >= den~  =>  2|det| >= den_lo - e_den - 2 e_det
+    dmag_hi = iv.mag(det.rng) + det.err
+    feasible = 2 * dmag_hi >= den.lo - den.err
+    amin = (den.lo - den.err - 2 * det.err) / 2 * (1 - 2.0 ** -40)
+    reg = low.restrict(feasible)
+    dv = reg.env["det"]
+    dmin_int = np.where((dv.lo > 0) | (dv.hi < 0), np.minimum(np.abs(dv.lo), np.abs(dv.hi)), 0.0)
+    am = np.maximum(amin[feasible], dmin_int)
+    reg.recip(dv, am, "rdet")
+    reg.env["rdet"] = reg.vals["rdet"]
+    o2 = Ops(reg)
+    outs = {}
+    for i in range(3):
+        n = ("const", 0.0)
+        for jj in range(3):
+            n = o2.add(n, o2.mul(V(f"C{3 * i + jj}"), V(f"v[{jj}]")))
+        lower_named(reg, f"w{i}", n)
+        outs[f"qd[{i}]"] = reg.lower(("mul", V(f"w{i}"), V("rdet")), f"qd[{i}]", False, out_f) \
+            if out_f is not None else reg.lower(("mul", V(f"w{i}"), V("rdet")), f"qd[{i}]",
+                                                False, None)
+    info = {"det": det, "den": den, "fro2": fro2, "feasible": feasible, "reg": reg,
+            "amin": float(np.min(am))}
+    return low, outs, info
+
+
+def lower_joint_velocity(k: Kernel, intervals: dict, sc: SinCos) -> FxKernel:
+    ins = [a for a in k.args if not a.out]
+    out_arg = next(a for a in k.args if a.out)
+    blk = k.blocks["jac"]
+    used, angles = block_vars(blk)
+    used |= {f"v[{i}]" for i in range(3)}
+    fxargs, vals, nbox, _ = make_inputs(ins, intervals, angles, used)
+    for i in range(3):  # v enters through op trees, not the block
+        vals[f"v[{i}]"] = vals[f"v[{i}]"]
+    _, J0, _ = _jv_pass(k, vals, nbox, sc, None, None)
+    fJ = out_format(J0)
+    _, first, info0 = _jv_pass(k, vals, nbox, sc, fJ, None)
+    va = next(a for a in fxargs if a.name == "v")
+    vmax = [max(abs(lo), abs(hi)) for lo, hi in zip(va.lo, va.hi)]
+    jmax = [float(np.max(J0[f"J[{i}]"].mag + J0[f"J[{i}]"].err)) for i in range(9)]
+
+    def dls_for(xf):
+        return make_dls(k.name, fJ, va.f, vmax, jmax, info0["det"].f, info0["den"].f,
+                        k.consts["SIGMA_D"], k.consts["LAMBDA_MAX"], 0.0, True, xf)
+
+    f = min(out_format(first), dls_for(None).xf)
+    low, outs, info = _jv_pass(k, vals, nbox, sc, fJ, f)
+    dls = dls_for(f)
+    targets = [f"qd[{i}]" for i in range(3)]
+    reg = info["reg"]
+    det, den = info["det"], info["den"]
+    # the computed test 2|det~| >= den~, aligned exactly in int64
+    F = max(det.f, den.f)
+    lhs = f"((int64_t)det < 0 ? -(int64_t)det : (int64_t)det) * {2 ** (F - det.f + 1)}"
+    rhs = f"(int64_t)den * {2 ** (F - den.f)}"
+    xmax = dls.xmax
+    oa = FxArg(out_arg.name, out_arg.size, True, f, out_arg.doc,
+               [min(float(np.min(outs[t].lo - outs[t].err)), -xmax) for t in targets],
+               [max(float(np.max(outs[t].hi + outs[t].err)), xmax) for t in targets],
+               bounds=[float(np.max(outs[t].err)) for t in targets])
+    lines = ["int st = KR6X_OK;", "int32_t J[9];"] + clamp_lines(fxargs, used) + \
+        stmt_lines(low.stmts) + \
+        [f"if ({lhs} >= {rhs}) {{"] + ["    " + x for x in stmt_lines(reg.stmts)] + \
+        ["    return st;", "}",
+         "{",
+         "    const int32_t vv[3] = {v_0, v_1, v_2};",
+         f"    {dls.name}(J, vv, det, den, 1073741824, qd);",
+         "}",
+         "return st | KR6X_DAMPED;"]
+    sd = k.consts["SIGMA_D"]
+    doc = ["Joint velocities that move the wrist centre at v.",
+        f"Regular (2 |det J| >= sigma_d |J|_F^2, sigma_d = {sd:g} m/rad, computed): qd =",
+        "adj(J) v / det J, the reciprocal by exact int64 division; the bounds below hold",
+        f"there (on it |det J| >= {info['amin']:.4g} is proven). Otherwise the damped",
+        "least-squares solution (lambda^2 = lambda_max^2 (1 - (sigma/sigma_d)^2),",
+        f"lambda_max = {k.consts['LAMBDA_MAX']:g}) with the DAMPED flag: no accuracy claim,",
+        f"|qd| <= {xmax:.4g} rad/s (the components saturate there), never garbage."]
+    fk = FxKernel(k.name, k.brief, doc, fxargs + [oa], lines, low.counts,
+                  ["OK", "CLAMPED", "DAMPED"], vals=low.vals,
+                  notes=[f"regular branch: |det J| >= {info['amin']:.4g}"])
+    fk.statics = dls.lines
+    fk.extra["bounds_title"] = ("error bounds on the regular branch (status without DAMPED), "
+                                "|result - exact|:")
+    fk.extra = {**fk.extra, "fJ": fJ, "det_f": det.f, "den_f": den.f, "amin": info["amin"], "dls": dls}
+    return fk
