@@ -132,7 +132,8 @@ STATUS = [
     ("E_SHOULDER_AXIS", -2, "error: target on the A2 axis (X = Z = 0); outputs set to q_prev"),
     ("E_NOT_CONVERGED", -3, "error: Newton iteration did not reach the tolerance; best iterate returned"),
     ("E_NOT_PD", -4, "error: mass matrix not positive definite; outputs set to 0"),
-    ("E_INPUT", -5, "error: non-finite input; outputs set to q_prev / q_init when those are finite, else 0"),
+    ("E_INPUT", -5, "error: non-finite or invalid input; outputs: see the function"),
+    ("E_RANGE", -6, "error: a result overflowed (inputs far outside any physical range); outputs set to 0"),
 ]
 
 
@@ -141,22 +142,23 @@ def ik_kernels(model: Model, ch: Chain, geo: IKGeometry) -> list[Kernel]:
     consts = {
         "L1": geo.L1, "L2": geo.L2, "L3": geo.L3, "L4": geo.L4,
         "SUMSQ": geo.L3**2 + geo.L4**2, "INV2L3L4": 1.0 / (2 * geo.L3 * geo.L4),
-        "ALPHA": geo.alpha, "BETA": geo.beta, "PI": math.pi, "TWO_PI": 2 * math.pi,
-        "INV_TWO_PI": 1 / (2 * math.pi),
+        "ALPHA": geo.alpha, "BETA": geo.beta, "PI": math.pi,
         "REACH_BAND": (geo.L3 + geo.L4) / (geo.L3 * geo.L4),  # d cos t2 / d R at full reach
     }
     for i, (lo, hi) in enumerate(lim):
         consts[f"LO{i}"], consts[f"HI{i}"] = lo, hi
         consts[f"MID{i}"] = 0.5 * (lo + hi)
     st = ["OK", "BOUNDARY", "BASE_AXIS", "LIMITS", "E_UNREACHABLE", "E_SHOULDER_AXIS",
-          "E_INPUT"]
+          "E_INPUT"]  # no E_RANGE: every output is an angle
     closed = Kernel(
         "ik", "ik", "closed-form inverse kinematics (eqs. 3-6 corrected, law-of-cosines form)",
         ["Joint angles q (eq. 2) that put the wrist centre at p.",
          "branch: bit 0 = 1 elbow down (t2 > 0), 0 elbow up (t2 < 0, KUKA's working posture);",
          "        bit 1 = 1 over the shoulder (t0 = atan2(y, x) + pi).",
          "Angles are wrapped into the joint limits where possible: q1 to the representative",
-         "nearest q_prev[0]. q_prev also gives q1 on the base axis, and the outputs on error.",
+         "nearest q_prev[0] (clamped into its limits). q_prev also gives q1 on the base axis",
+         "(clamped into its limits) and the outputs on error: q = q_prev, or 0 when q_prev",
+         "is not finite. branch outside 0..3 or a non-finite p: E_INPUT.",
          "Returns 0, a sum of flags (>0), or an error (<0); never writes NaN or Inf."],
         [Arg("p", 3, "target wrist-centre position in the base frame [m]"),
          Arg("q_prev", 3, "previous joint angles [rad] (continuity and fallback)"),
@@ -190,7 +192,8 @@ def newton_kernels(model: Model, ch: Chain) -> list[Kernel]:
          "Stops when |f| <= tol [m]; after max_iter iterations returns the best iterate.",
          "After a step of at most 1/16 rad, sin and cos of q are rotated by the exact",
          "step (Taylor polynomials, truncation < 4e-17) instead of being computed again.",
-         "*iterations = number of steps taken."],
+         "*iterations = number of steps taken. E_INPUT (q = q_init, or 0 when q_init is not",
+         "finite; *iterations = 0) for a non-finite target or tol, tol < 0 or max_iter < 0."],
         [Arg("target", 3, "target wrist-centre position [m]"),
          Arg("q_init", 3, "initial joint angles [rad]"),
          Arg("tol", 1, "stopping rule: |p(q) - target| <= tol [m]", pointer=False),
@@ -258,20 +261,21 @@ def dynamics_kernels(model: Model, ch: Chain, dyn) -> list[Kernel]:
                **expr_spec(ch, "tau", list(tau_expr), extra_names=extra)),
         Kernel("forward_dynamics", "dynamics", "forward dynamics qdd = D^-1 (tau - h - c)",
                ["Closed-form 3x3 L diag(d) L^T solve of D qdd = tau - h - c.",
-                "Returns KR6 OK, or E_NOT_PD (qdd = 0) if D is not positive definite to",
-                "working precision, or E_INPUT (qdd = 0) for non-finite inputs."],
+                "Errors (qdd = 0): E_NOT_PD if D is not positive definite to working",
+                "precision, E_INPUT for non-finite inputs, E_RANGE if qdd overflowed."],
                [Q_ARG, QD, Arg("tau", 3, "joint torques [N m]"),
                 Arg("qdd", 3, "joint accelerations [rad/s^2]", out=True)],
-               returns_status=True, statuses=["OK", "E_NOT_PD", "E_INPUT"],
+               returns_status=True, statuses=["OK", "E_NOT_PD", "E_INPUT", "E_RANGE"],
                template="forward_dynamics.c.j2", blocks={"db": fd}),
         Kernel("joint_velocity", "dynamics", "joint velocities qd = J^-1 v (the paper's Fig. 14)",
-               ["Joint velocities that move the wrist centre at v. Near a singular J the",
-                "damped least-squares solution (lambda_max = %g m/rad, below sigma_min bound"
-                % ns.lambda_max,
-                "%g m/rad) is returned with the DAMPED flag: bounded, but not exact." % ns.sigma_damping],
+               ["Joint velocities that move the wrist centre at v. Where the lower bound",
+                "|det J| / |adj J|_F of sigma_min(J) falls below %g m/rad, the damped" % ns.sigma_damping,
+                "least-squares solution (damping up to lambda_max = %g m/rad) is returned" % ns.lambda_max,
+                "with the DAMPED flag: bounded, but not exact. Errors (qd = 0): E_INPUT for",
+                "non-finite inputs, E_RANGE if qd overflowed."],
                [Q_ARG, Arg("v", 3, "wrist-centre velocity in the base frame [m/s]"),
                 Arg("qd", 3, "joint velocities [rad/s]", out=True)],
-               returns_status=True, statuses=["OK", "DAMPED", "E_INPUT"],
+               returns_status=True, statuses=["OK", "DAMPED", "E_INPUT", "E_RANGE"],
                template="joint_velocity.c.j2", blocks={"jac": jv},
                consts={"SIGMA_D": ns.sigma_damping, "LAMBDA_MAX": ns.lambda_max}),
         Kernel("energy", "dynamics", "kinetic and potential energy",

@@ -35,9 +35,12 @@ def test_stated_domain_bounds_hold(ks, compiled, variant):
     for k in ks.kernels:
         if k.block is None:
             continue
-        stated = max(domain_bounds(k.block, v, domain_box(ks.model), split).values())
+        computed = max(domain_bounds(k.block, v, domain_box(ks.model), split).values())
         out = next(a for a in k.args if a.out)
-        assert f"|{out.name}[i] - exact| <= {stated:.2g}" in header
+        section = header[header.index(f" *   cost", header.index(f"/* kr6_{k.name}:")):]
+        m = re.search(rf"accuracy: \|{out.name}\[i\] - exact\| <= ([0-9.e+-]+)", section)
+        stated = float(m.group(1))
+        assert computed <= stated <= computed * 1.11  # rounded up to 2 digits, never down
         ins = [v.np_dtype(a).astype(float) for a in domain_inputs(ks, k, 400)]
         got = ck.expr(k, ins)
         outs, names, pro = k.spec
@@ -48,7 +51,7 @@ def test_stated_domain_bounds_hold(ks, compiled, variant):
         bi = evaluate_block(plain, F64, env)
         b_i = max(float(np.max(e)) for _, e in bi.values())
         err = float(np.abs(got - ref).max())
-        assert err <= stated + 1.01 * b_i, (k.name, err, stated)
+        assert err <= computed + 1.01 * b_i, (k.name, err, computed)
         if variant == "f32":
             # not vacuous: the measured error reaches a visible part of the bound
             assert err >= stated / 100, (k.name, err, stated)

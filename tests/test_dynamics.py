@@ -170,3 +170,29 @@ def test_free_motion_conserves_energy(c64):
     assert d2 <= d1 / 8
     assert d2 <= 1e-6 * 150 * 9.81
     print(f"energy drift over 2 s: {d1:.3e} J (dt = 2 ms), {d2:.3e} J (dt = 1 ms)")
+
+
+def test_overflowing_inputs_give_a_status_not_nan(c64):
+    """Finite but absurd inputs (1e308 N m, 1e308 m/s) overflow: E_RANGE and zeros."""
+    out = c64.ffi.new("double[3]")
+    st = c64.fn("forward_dynamics")(c64.arr([0.3, 0.2, 0.1]), c64.arr([0, 0, 0]),
+                                    c64.arr([1.7e308, -1.7e308, 1.7e308]), out)
+    assert st == -6 and list(out) == [0.0, 0.0, 0.0]
+    st = c64.fn("joint_velocity")(c64.arr([0.0, 0.0, 1.0]), c64.arr([1.7e308, -1.7e308, 0]), out)
+    assert st == -6 and list(out) == [0.0, 0.0, 0.0]
+
+
+def test_joint_velocity_at_a_rank_one_jacobian(ks, geo, c64):
+    """Stretched arm with the wrist centre on the base axis: J has rank 1. The damped
+    solution is finite and not zero, and moves the wrist along J's range."""
+    t1 = math.acos(-geo.L2 / (geo.L3 + geo.L4))
+    q = geo.t_to_q([0.4, t1, 0.0])
+    J = c64.expr(_kernel(ks, "jacobian"), [q[None, :]]).reshape(3, 3)
+    assert np.linalg.matrix_rank(J, tol=1e-9) == 1
+    v = J @ np.array([0.0, 1.0, 0.0])
+    out = c64.ffi.new("double[3]")
+    st = c64.fn("joint_velocity")(c64.arr(q), c64.arr(v), out)
+    qd = np.array(list(out))
+    assert st == 8 and np.all(np.isfinite(qd)) and np.linalg.norm(qd) > 0.1
+    # damped least squares: J qd is the part of v the damping lets through, in v's direction
+    assert np.dot(J @ qd, v) > 0

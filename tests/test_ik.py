@@ -53,7 +53,7 @@ def test_other_elbow_branch_reaches_the_same_point(round_trip, geo, c64):
     for q, p, _, _ in round_trip[:2000]:
         b = branch_of(geo, q) ^ 1
         st, qc = c64.ik(p, q, b)
-        assert st >= 0 or st == -0  # LIMITS may be flagged for the mirrored elbow
+        assert st >= 0  # LIMITS may be flagged for the mirrored elbow
         assert np.linalg.norm(fk_eq10(geo, geo.q_to_t(qc)) - p) < 1e-9
         assert (branch_of(geo, qc) & 1) == (b & 1)
 
@@ -157,3 +157,21 @@ def test_edge_non_finite_fallback_writes_zeros(c64):
     """A non-finite q_prev cannot be the fallback: the outputs are 0, never NaN."""
     st, q = c64.ik(np.array([0.5, 0.2, 1.0]), np.array([0.1, math.nan, 0.3]), 0)
     assert st == -5 and np.array_equal(q, np.zeros(3))
+
+
+@pytest.mark.parametrize("q1_prev", [10.0, -40.0, 1e15, 1e17])
+def test_wild_q_prev_cannot_pull_the_solution_out_of_range(geo, c64, q1_prev):
+    """q_prev[0] far outside the limits is clamped before it picks the representative:
+    the in-range solution comes back, without LIMITS."""
+    q_true = np.array([0.5, -0.3, 0.8])
+    p = fk_eq10(geo, geo.q_to_t(q_true))
+    st, q = c64.ik(p, np.array([q1_prev, 0.0, 0.0]), branch_of(geo, q_true))
+    assert st == 0
+    assert np.allclose(q, q_true, atol=1e-12)
+
+
+@pytest.mark.parametrize("branch", [-1, 4, 5, 7])
+def test_branch_outside_0_to_3_is_an_input_error(c64, branch):
+    q_prev = np.array([0.1, 0.2, 0.3])
+    st, q = c64.ik(np.array([0.9, 0.2, 1.1]), q_prev, branch)
+    assert st == -5 and np.array_equal(q, q_prev)

@@ -79,10 +79,17 @@ def test_float32_newton_to_1_micrometre(model, geo, c32):
         st, qc, it = c32.ik_newton(np.float32(p), q0, 1e-6, 30)
         assert st == 0
         # the kernel saw |f| <= 1 um in float32; in exact arithmetic FK differs by at
-        # most the f32 FK rounding bound (9.3e-7 m, kr6gen check) and the target's rounding
-        assert np.linalg.norm(fk_eq10(geo, geo.q_to_t(qc)) - p) < 1e-6 + 9.3e-7 + 2e-7
+        # most the f32 FK rounding bound (8.6e-7 m, stated in the header) and the target's rounding
+        assert np.linalg.norm(fk_eq10(geo, geo.q_to_t(qc)) - p) < 1e-6 + 8.6e-7 + 2e-7
 
 
 def test_non_finite_start_writes_zeros(c64):
     st, q, it = c64.ik_newton(np.array([0.5, 0.0, 1.0]), np.array([0.1, math.inf, 0.3]), 1e-9, 30)
     assert st == -5 and it == 0 and np.array_equal(q, np.zeros(3))
+
+
+def test_negative_tol_or_max_iter_is_an_input_error(c64):
+    q0 = np.array([0.1, 0.2, 0.3])
+    for tol, max_iter in ((-1.0, 30), (-1e-3, 30), (1e-9, -1)):
+        st, q, it = c64.ik_newton(np.array([0.9, 0.2, 1.1]), q0, tol, max_iter)
+        assert st == -5 and it == 0 and np.array_equal(q, q0)

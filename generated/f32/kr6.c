@@ -42,14 +42,30 @@ static float kr6_atan2_(float y, float x)
     return a;
 }
 
-/* The angle a + 2 pi k nearest ref, moved into [lo, hi] when a representative
- * lies there; when none does, the nearest one stays (no 2 pi jump) and the
- * LIMITS flag is set in *status. */
+/* x clamped into [lo, hi]. */
+static float kr6_clamp_(float x, float lo, float hi)
+{
+    float r = x;
+    if (r < lo) {
+        r = lo;
+    } else if (r > hi) {
+        r = hi;
+    } else {
+        /* inside */
+    }
+    return r;
+}
+
+/* The angle a + 2 pi k nearest ref (ref clamped into [lo, hi] first, so a
+ * wild ref cannot pull the result away), moved into [lo, hi] when a
+ * representative lies there; when none does, the nearest one stays (no 2 pi
+ * jump) and the LIMITS flag is set in *status. |angle| <= 2 pi. */
 static float kr6_wrap_(float angle, float ref, float lo, float hi, int *status)
 {
     float a = angle;
-    if ((a - ref > 3.14159274F) || (ref - a > 3.14159274F)) {
-        a += 6.28318548F * floorf((ref - a) * 0.159154937F + 0.5F);
+    float r = kr6_clamp_(ref, lo, hi);
+    if ((a - r > 3.14159274F) || (r - a > 3.14159274F)) {
+        a += 6.28318548F * floorf((r - a) * 0.159154937F + 0.5F);
     }
     if ((a > hi) && (a - 6.28318548F >= lo)) {
         a -= 6.28318548F;
@@ -103,13 +119,16 @@ static int kr6_ldl3_(const float A[6], const float b[3], float x[3])
  * sigma = |det J| / |adj J|_F is a lower bound on the smallest singular value
  * of J (sigma_3 = |det J| / (sigma_1 sigma_2) and sigma_1 sigma_2 = |adj J|_2),
  * tight when J is near singular; below sigma_d, lambda^2 grows to
- * weight * lambda_max^2 as sigma falls to 0 (weight in [0, 1]). A floor of
- * 16 u |J|_F^2 on lambda^2 keeps the damped system positive definite in
- * rounding. Returns 1 if damped, else 0. */
+ * weight * lambda_max^2 as sigma falls to 0 (weight in [0, 1]); a floor of
+ * 16 u |J|_F^2 on lambda^2 absorbs the rounding of J J^T. Should a pivot
+ * still fail kr6_ldl3_'s test (a rank-1 J and a tiny weight), the system is
+ * solved again with weight 1; x = 0 only if that fails too (lambda_max = 0).
+ * Returns 1 if damped, else 0. */
 static int kr6_dls_(const float J[9], const float v[3], float sigma_d,
                   float lambda_max, float weight, float x[3])
 {
-    float A[6], y[3], C[9], adj2, det, lam2, r2;
+    float A[6], G[6], y[3], C[9], adj2, det, r2, floor2;
+    int attempt;
     /* adjugate: C = adj(J), so J C = det(J) I */
     C[0] = J[4] * J[8] - J[5] * J[7];
     C[1] = J[2] * J[7] - J[1] * J[8];
@@ -134,26 +153,34 @@ static int kr6_dls_(const float J[9], const float v[3], float sigma_d,
     }
     /* (sigma / sigma_d)^2 < 1 here */
     r2 = adj2 > 0.0F ? det * det / (sigma_d * sigma_d * adj2) : 0.0F;
-    lam2 = weight * lambda_max * lambda_max * (1.0F - r2);
-    A[0] = J[0] * J[0] + J[1] * J[1] + J[2] * J[2] + lam2;
-    A[1] = J[3] * J[0] + J[4] * J[1] + J[5] * J[2];
-    A[2] = J[3] * J[3] + J[4] * J[4] + J[5] * J[5] + lam2;
-    A[3] = J[6] * J[0] + J[7] * J[1] + J[8] * J[2];
-    A[4] = J[6] * J[3] + J[7] * J[4] + J[8] * J[5];
-    A[5] = J[6] * J[6] + J[7] * J[7] + J[8] * J[8] + lam2;
-    r2 = 9.53674316e-07F * (A[0] + A[2] + A[5]); /* the floor: 16 u |J|_F^2 */
-    A[0] += r2;
-    A[2] += r2;
-    A[5] += r2;
-    if (kr6_ldl3_(A, v, y) != 0) {
-        x[0] = 0.0F;
+    G[0] = J[0] * J[0] + J[1] * J[1] + J[2] * J[2];
+    G[1] = J[3] * J[0] + J[4] * J[1] + J[5] * J[2];
+    G[2] = J[3] * J[3] + J[4] * J[4] + J[5] * J[5];
+    G[3] = J[6] * J[0] + J[7] * J[1] + J[8] * J[2];
+    G[4] = J[6] * J[3] + J[7] * J[4] + J[8] * J[5];
+    G[5] = J[6] * J[6] + J[7] * J[7] + J[8] * J[8];
+    floor2 = 9.53674316e-07F * (G[0] + G[2] + G[5]); /* 16 u |J|_F^2 */
+    /* with a small weight and a rank-1 J the pivots can fall under kr6_ldl3_'s
+     * threshold: the second attempt damps with the full weight 1 */
+    for (attempt = 0; attempt < 2; ++attempt) {
+        float lam2 = (attempt == 0 ? weight : 1.0F) * lambda_max * lambda_max
+                     * (1.0F - r2) + floor2;
+        A[0] = G[0] + lam2;
+        A[1] = G[1];
+        A[2] = G[2] + lam2;
+        A[3] = G[3];
+        A[4] = G[4];
+        A[5] = G[5] + lam2;
+        if (kr6_ldl3_(A, v, y) == 0) {
+            x[0] = J[0] * y[0] + J[3] * y[1] + J[6] * y[2];
+            x[1] = J[1] * y[0] + J[4] * y[1] + J[7] * y[2];
+            x[2] = J[2] * y[0] + J[5] * y[1] + J[8] * y[2];
+            return 1;
+        }
+    }
+    x[0] = 0.0F;
     x[1] = 0.0F;
     x[2] = 0.0F;
-        return 1;
-    }
-    x[0] = J[0] * y[0] + J[3] * y[1] + J[6] * y[2];
-    x[1] = J[1] * y[0] + J[4] * y[1] + J[7] * y[2];
-    x[2] = J[2] * y[0] + J[5] * y[1] + J[8] * y[2];
     return 1;
 }
 
@@ -234,7 +261,7 @@ void kr6_jacobian(const float q[3], float J[9])
     J[8] = 0.670913577F*t1 - 0.670913577F*t3;
 }
 
-/* closed-form inverse kinematics (eqs. 3-6 corrected, law-of-cosines form); 38 arithmetic operators, 4 atan2_, 1 cos, 1 sin, 2 sqrt, 3 wrap_ in the template */
+/* closed-form inverse kinematics (eqs. 3-6 corrected, law-of-cosines form); template: 38 arithmetic operators, 4 atan2_, 1 cos, 1 sin, 2 sqrt, 3 wrap_ (counted as written: loop bodies once, helpers_ by name, not expanded) */
 int kr6_ik(const float p[3], const float q_prev[3], int branch, float q[3])
 {
     float x, y, z, rho, t0, X, Z, r2, c2, s2, k1, k2, t1, t2;
@@ -245,7 +272,7 @@ int kr6_ik(const float p[3], const float q_prev[3], int branch, float q[3])
         q[2] = 0.0F;
         return KR6_E_INPUT;
     }
-    if (!kr6_finite3_(p)) {
+    if (!kr6_finite3_(p) || (branch < 0) || (branch > 3)) {
         q[0] = q_prev[0];
         q[1] = q_prev[1];
         q[2] = q_prev[2];
@@ -256,8 +283,8 @@ int kr6_ik(const float p[3], const float q_prev[3], int branch, float q[3])
     z = p[2];
     rho = sqrtf(x * x + y * y);
     if (rho <= 9.99999997e-07F) {
-        /* on the base axis q1 is free: keep the caller's */
-        t0 = q_prev[0];
+        /* on the base axis q1 is free: keep the caller's (within the limits) */
+        t0 = kr6_clamp_(q_prev[0], -3.22885919F, 3.22885919F);
         X = x * cosf(t0) + y * sinf(t0) - 0.25999999F;
         status |= KR6_BASE_AXIS;
     } else if ((branch & 2) != 0) {
@@ -314,7 +341,7 @@ int kr6_ik(const float p[3], const float q_prev[3], int branch, float q[3])
     return status;
 }
 
-/* Newton inverse kinematics (eq. 7), damped near singularities; CSE'd blocks 30 mul, 15 add, 0 div (45 ops); control flow in the template: 39 arithmetic operators, 2 cos, 1 dls_, 1 fabs, 2 sin */
+/* Newton inverse kinematics (eq. 7), damped near singularities; CSE'd blocks 30 mul, 15 add, 0 div (45 ops); around them in the template: 39 arithmetic operators, 2 cos, 1 dls_, 1 fabs, 2 sin (counted as written: loop bodies once, helpers_ by name, not expanded) */
 int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int max_iter, float q[3], int *iterations)
 {
     float x[3], sn[3], cs[3], best[3], f[3], dq[3], pk[3], Jk[9];
@@ -327,7 +354,8 @@ int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int m
         *iterations = 0;
         return KR6_E_INPUT;
     }
-    if (!kr6_finite3_(target) || !kr6_finite_(tol)) {
+    if (!kr6_finite3_(target) || !kr6_finite_(tol) || (tol < 0.0F)
+        || (max_iter < 0)) {
         q[0] = q_init[0];
         q[1] = q_init[1];
         q[2] = q_init[2];
@@ -364,7 +392,7 @@ int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int m
         if (r2 <= tol * tol) {
             status = KR6_OK;
             done = 1;
-        } else if (it >= max_iter) {
+        } else if ((it >= max_iter) || !kr6_finite_(r2)) {
             done = 1;
         } else {
             ++it;
@@ -577,7 +605,7 @@ void kr6_inverse_dynamics(const float q[3], const float qd[3], const float qdd[3
     tau[2] = qdd[1]*t17 + 10.427F*qdd[2] - t1*t19 - t18*(t16*t2 + t19*t3 - 10.3470001F*t2 + t20) + t21;
 }
 
-/* forward dynamics qdd = D^-1 (tau - h - c); CSE'd blocks 77 mul, 53 add, 0 div, 2 cos, 2 sin (134 ops); control flow in the template: 0 arithmetic operators, 1 ldl3_ */
+/* forward dynamics qdd = D^-1 (tau - h - c); CSE'd blocks 77 mul, 53 add, 0 div, 2 cos, 2 sin (134 ops); around them in the template: 0 arithmetic operators, 1 ldl3_ (counted as written: loop bodies once, helpers_ by name, not expanded) */
 int kr6_forward_dynamics(const float q[3], const float qd[3], const float tau[3], float qdd[3])
 {
     float A[6], b[3];
@@ -621,13 +649,24 @@ int kr6_forward_dynamics(const float q[3], const float qd[3], const float tau[3]
         b[1] = -qd[1]*qd[2]*t4 - qd[2]*qd[2]*t15 + 349.56366F*s2 + t14*(-9.26468372F*c2 + 18.1981163F*t0 + t10 - t15 + t16 + 0.292461514F*t2 - 0.146230757F) + t17 + tau[1];
         b[2] = t14*(t0*t8 - 10.3470001F*t0 + t15*t2 + t16) + t15*t9 + t17 + tau[2];
     }
-    return kr6_ldl3_(A, b, qdd) == 0 ? KR6_OK : KR6_E_NOT_PD;
+    if (kr6_ldl3_(A, b, qdd) != 0) {
+        return KR6_E_NOT_PD;
+    }
+    if (!kr6_finite3_(qdd)) {
+        /* inputs far outside any physical range overflowed */
+        qdd[0] = 0.0F;
+        qdd[1] = 0.0F;
+        qdd[2] = 0.0F;
+        return KR6_E_RANGE;
+    }
+    return KR6_OK;
 }
 
-/* joint velocities qd = J^-1 v (the paper's Fig. 14); CSE'd blocks 20 mul, 9 add, 0 div, 3 cos, 3 sin (35 ops); control flow in the template: 0 arithmetic operators, 1 dls_ */
+/* joint velocities qd = J^-1 v (the paper's Fig. 14); CSE'd blocks 20 mul, 9 add, 0 div, 3 cos, 3 sin (35 ops); around them in the template: 0 arithmetic operators, 1 dls_ (counted as written: loop bodies once, helpers_ by name, not expanded) */
 int kr6_joint_velocity(const float q[3], const float v[3], float qd[3])
 {
     float J[9];
+    int status;
     if (!kr6_finite3_(q) || !kr6_finite3_(v)) {
         qd[0] = 0.0F;
         qd[1] = 0.0F;
@@ -661,8 +700,19 @@ int kr6_joint_velocity(const float q[3], const float v[3], float qd[3])
         J[7] = -t0 + t2 - t4;
         J[8] = 0.670913577F*t1 - 0.670913577F*t3;
     }
-    return kr6_dls_(J, v, 0.0199999996F, 0.0199999996F, 1.0F, qd)
-        ? KR6_DAMPED : KR6_OK;
+    if (kr6_dls_(J, v, 0.0199999996F, 0.0199999996F, 1.0F, qd) != 0) {
+        status = KR6_DAMPED;
+    } else {
+        status = KR6_OK;
+    }
+    if (!kr6_finite3_(qd)) {
+        /* inputs far outside any physical range overflowed */
+        qd[0] = 0.0F;
+        qd[1] = 0.0F;
+        qd[2] = 0.0F;
+        status = KR6_E_RANGE;
+    }
+    return status;
 }
 
 /* kinetic and potential energy; 40 mul, 22 add, 0 div, 2 cos, 2 sin (66 ops) */

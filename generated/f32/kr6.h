@@ -30,7 +30,8 @@ extern "C" {
 #define KR6_E_SHOULDER_AXIS (-2) /* error: target on the A2 axis (X = Z = 0); outputs set to q_prev */
 #define KR6_E_NOT_CONVERGED (-3) /* error: Newton iteration did not reach the tolerance; best iterate returned */
 #define KR6_E_NOT_PD (-4) /* error: mass matrix not positive definite; outputs set to 0 */
-#define KR6_E_INPUT (-5) /* error: non-finite input; outputs set to q_prev / q_init when those are finite, else 0 */
+#define KR6_E_INPUT (-5) /* error: non-finite or invalid input; outputs: see the function */
+#define KR6_E_RANGE (-6) /* error: a result overflowed (inputs far outside any physical range); outputs set to 0 */
 
 /* kr6_fk_pose: forward kinematics: pose of the end frame.
  *   T = 0A_3, the end (wrist-centre) frame in the base frame, eq. (2).
@@ -67,14 +68,16 @@ void kr6_jacobian(const float q[3], float J[9]);
  *   branch: bit 0 = 1 elbow down (t2 > 0), 0 elbow up (t2 < 0, KUKA's working posture);
  *           bit 1 = 1 over the shoulder (t0 = atan2(y, x) + pi).
  *   Angles are wrapped into the joint limits where possible: q1 to the representative
- *   nearest q_prev[0]. q_prev also gives q1 on the base axis, and the outputs on error.
+ *   nearest q_prev[0] (clamped into its limits). q_prev also gives q1 on the base axis
+ *   (clamped into its limits) and the outputs on error: q = q_prev, or 0 when q_prev
+ *   is not finite. branch outside 0..3 or a non-finite p: E_INPUT.
  *   Returns 0, a sum of flags (>0), or an error (<0); never writes NaN or Inf.
  *   in  p[3]: target wrist-centre position in the base frame [m]
  *   in  q_prev[3]: previous joint angles [rad] (continuity and fallback)
  *   in  branch: 0..3, see above
  *   out q[3]: joint angles [rad]
  *   returns KR6_OK, KR6_BOUNDARY, KR6_BASE_AXIS, KR6_LIMITS, KR6_E_UNREACHABLE, KR6_E_SHOULDER_AXIS, KR6_E_INPUT
- *   cost: 38 arithmetic operators, 4 atan2_, 1 cos, 1 sin, 2 sqrt, 3 wrap_ in the template
+ *   cost: template: 38 arithmetic operators, 4 atan2_, 1 cos, 1 sin, 2 sqrt, 3 wrap_ (counted as written: loop bodies once, helpers_ by name, not expanded)
  */
 int kr6_ik(const float p[3], const float q_prev[3], int branch, float q[3]);
 
@@ -87,7 +90,8 @@ int kr6_ik(const float p[3], const float q_prev[3], int branch, float q[3]);
  *   Stops when |f| <= tol [m]; after max_iter iterations returns the best iterate.
  *   After a step of at most 1/16 rad, sin and cos of q are rotated by the exact
  *   step (Taylor polynomials, truncation < 4e-17) instead of being computed again.
- *   *iterations = number of steps taken.
+ *   *iterations = number of steps taken. E_INPUT (q = q_init, or 0 when q_init is not
+ *   finite; *iterations = 0) for a non-finite target or tol, tol < 0 or max_iter < 0.
  *   in  target[3]: target wrist-centre position [m]
  *   in  q_init[3]: initial joint angles [rad]
  *   in  tol: stopping rule: |p(q) - target| <= tol [m]
@@ -95,7 +99,7 @@ int kr6_ik(const float p[3], const float q_prev[3], int branch, float q[3]);
  *   out q[3]: joint angles [rad]
  *   out iterations: steps taken
  *   returns KR6_OK, KR6_E_NOT_CONVERGED, KR6_E_INPUT
- *   cost: CSE'd blocks 30 mul, 15 add, 0 div (45 ops); control flow in the template: 39 arithmetic operators, 2 cos, 1 dls_, 1 fabs, 2 sin per iteration
+ *   cost: CSE'd blocks 30 mul, 15 add, 0 div (45 ops); around them in the template: 39 arithmetic operators, 2 cos, 1 dls_, 1 fabs, 2 sin (counted as written: loop bodies once, helpers_ by name, not expanded) per iteration
  */
 int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int max_iter, float q[3], int *iterations);
 #define KR6_IK_NEWTON_MAX_ITER (30) /* recommended max_iter (model file) */
@@ -136,7 +140,7 @@ void kr6_coriolis(const float q[3], const float qd[3], float h[3]);
  *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
  *   out c[3]: torques [N m]
  *   cost: 8 mul, 3 add, 0 div, 2 cos, 2 sin (15 ops)
- *   accuracy: |c[i] - exact| <= 0.00017 N m for every q within the joint limits (running error analysis over the domain; libm within 1 ulp)
+ *   accuracy: |c[i] - exact| <= 0.00018 N m for every q within the joint limits (running error analysis over the domain; libm within 1 ulp)
  */
 void kr6_gravity(const float q[3], float c[3]);
 
@@ -147,32 +151,34 @@ void kr6_gravity(const float q[3], float c[3]);
  *   in  qdd[3]: joint accelerations [rad/s^2]
  *   out tau[3]: torques [N m]
  *   cost: 81 mul, 57 add, 0 div, 2 cos, 2 sin (142 ops)
- *   accuracy: |tau[i] - exact| <= 0.0027 N m for every q within the joint limits, |qd| within the speed limits, |qdd| within the acceleration limits (running error analysis over the domain; libm within 1 ulp)
+ *   accuracy: |tau[i] - exact| <= 0.0028 N m for every q within the joint limits, |qd| within the speed limits, |qdd| within the acceleration limits (running error analysis over the domain; libm within 1 ulp)
  */
 void kr6_inverse_dynamics(const float q[3], const float qd[3], const float qdd[3], float tau[3]);
 
 /* kr6_forward_dynamics: forward dynamics qdd = D^-1 (tau - h - c).
  *   Closed-form 3x3 L diag(d) L^T solve of D qdd = tau - h - c.
- *   Returns KR6 OK, or E_NOT_PD (qdd = 0) if D is not positive definite to
- *   working precision, or E_INPUT (qdd = 0) for non-finite inputs.
+ *   Errors (qdd = 0): E_NOT_PD if D is not positive definite to working
+ *   precision, E_INPUT for non-finite inputs, E_RANGE if qdd overflowed.
  *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
  *   in  qd[3]: joint velocities [rad/s]
  *   in  tau[3]: joint torques [N m]
  *   out qdd[3]: joint accelerations [rad/s^2]
- *   returns KR6_OK, KR6_E_NOT_PD, KR6_E_INPUT
- *   cost: CSE'd blocks 77 mul, 53 add, 0 div, 2 cos, 2 sin (134 ops); control flow in the template: 0 arithmetic operators, 1 ldl3_
+ *   returns KR6_OK, KR6_E_NOT_PD, KR6_E_INPUT, KR6_E_RANGE
+ *   cost: CSE'd blocks 77 mul, 53 add, 0 div, 2 cos, 2 sin (134 ops); around them in the template: 0 arithmetic operators, 1 ldl3_ (counted as written: loop bodies once, helpers_ by name, not expanded)
  */
 int kr6_forward_dynamics(const float q[3], const float qd[3], const float tau[3], float qdd[3]);
 
 /* kr6_joint_velocity: joint velocities qd = J^-1 v (the paper's Fig. 14).
- *   Joint velocities that move the wrist centre at v. Near a singular J the
- *   damped least-squares solution (lambda_max = 0.02 m/rad, below sigma_min bound
- *   0.02 m/rad) is returned with the DAMPED flag: bounded, but not exact.
+ *   Joint velocities that move the wrist centre at v. Where the lower bound
+ *   |det J| / |adj J|_F of sigma_min(J) falls below 0.02 m/rad, the damped
+ *   least-squares solution (damping up to lambda_max = 0.02 m/rad) is returned
+ *   with the DAMPED flag: bounded, but not exact. Errors (qd = 0): E_INPUT for
+ *   non-finite inputs, E_RANGE if qd overflowed.
  *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
  *   in  v[3]: wrist-centre velocity in the base frame [m/s]
  *   out qd[3]: joint velocities [rad/s]
- *   returns KR6_OK, KR6_DAMPED, KR6_E_INPUT
- *   cost: CSE'd blocks 20 mul, 9 add, 0 div, 3 cos, 3 sin (35 ops); control flow in the template: 0 arithmetic operators, 1 dls_
+ *   returns KR6_OK, KR6_DAMPED, KR6_E_INPUT, KR6_E_RANGE
+ *   cost: CSE'd blocks 20 mul, 9 add, 0 div, 3 cos, 3 sin (35 ops); around them in the template: 0 arithmetic operators, 1 dls_ (counted as written: loop bodies once, helpers_ by name, not expanded)
  */
 int kr6_joint_velocity(const float q[3], const float v[3], float qd[3]);
 

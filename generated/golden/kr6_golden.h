@@ -37,7 +37,8 @@
     X(KR6_E_SHOULDER_AXIS, -2) \
     X(KR6_E_NOT_CONVERGED, -3) \
     X(KR6_E_NOT_PD, -4) \
-    X(KR6_E_INPUT, -5)
+    X(KR6_E_INPUT, -5) \
+    X(KR6_E_RANGE, -6)
 
 /* geometry of eq. (10), for the runner's double-precision FK residuals [m, rad] */
 #define KR6G_L1 (0.67500000000000004)

@@ -75,9 +75,18 @@ def ops_text(k: Kernel, template_c: str | None) -> str:
     src = source_ops(template_c or "")
     parts = [f"{n} {f}" for f, n in sorted(src.items()) if f != "arith"]
     extra = f"{src['arith']} arithmetic operators" + (", " + ", ".join(parts) if parts else "")
+    note = " (counted as written: loop bodies once, helpers_ by name, not expanded)"
     if k.blocks:
-        return f"CSE'd blocks {k.ops.text()}; control flow in the template: {extra}"
-    return f"{extra} in the template"
+        return f"CSE'd blocks {k.ops.text()}; around them in the template: {extra}{note}"
+    return f"template: {extra}{note}"
+
+
+def round_up(x: float, digits: int = 2) -> str:
+    """x rounded UP to `digits` significant digits: a stated bound never understates."""
+    from decimal import ROUND_CEILING, Context, Decimal
+
+    d = Context(prec=digits, rounding=ROUND_CEILING).create_decimal(Decimal(repr(x)))
+    return format(float(d), f".{digits}g")
 
 
 def domain_box(model) -> dict[str, tuple[float, float]]:
@@ -99,7 +108,7 @@ def accuracy_text(k: Kernel, ks: KernelSet, v: FloatVariant) -> str | None:
     split = {f"q[{i}]": 8 for i in range(ks.model.n)}
     b = domain_bounds(k.block, v, domain_box(ks.model), split)
     out = next(a for a in k.args if a.out)
-    return (f"|{out.name}[i] - exact| <= {max(b.values()):.2g} {out.unit} for every q within the joint "
+    return (f"|{out.name}[i] - exact| <= {round_up(max(b.values()))} {out.unit} for every q within the joint "
             f"limits{', |qd| within the speed limits' if any(a.name == 'qd' for a in k.args) else ''}"
             f"{', |qdd| within the acceleration limits' if any(a.name == 'qdd' for a in k.args) else ''}"
             " (running error analysis over the domain; libm within "
@@ -114,7 +123,6 @@ def kernel_context(k: Kernel, ks: KernelSet, v: FloatVariant) -> dict:
     res = v.pos_res
     consts["POS_RES"] = v.literal(res)
     consts["POS_RES2"] = v.literal(res * res)
-    consts["EPS16"] = v.literal(16 * v.u)
     if "REACH_BAND" in k.consts:
         consts["BAND"] = v.literal(k.consts["REACH_BAND"] * res)
     return {
