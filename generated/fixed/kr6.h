@@ -69,7 +69,8 @@ extern "C" {
 #define KR6X_E_SHOULDER_AXIS (-2) /* error: target on the A2 axis (X = Z = 0); outputs set to q_prev */
 #define KR6X_E_NOT_CONVERGED (-3) /* error: Newton iteration did not reach the tolerance; best iterate returned */
 #define KR6X_E_NOT_PD (-4) /* error: mass matrix not positive definite; outputs set to 0 */
-#define KR6X_E_INPUT (-5) /* error: non-finite input; outputs set to q_prev / q_init when those are finite, else 0 */
+#define KR6X_E_INPUT (-5) /* error: non-finite or invalid input; outputs: see the function */
+#define KR6X_E_RANGE (-6) /* error: a result overflowed (inputs far outside any physical range); outputs set to 0 */
 
 /* The domain in integers (saturation limits) and the fraction bits f of each
  * argument and output (value = int32 * 2^-f). */
@@ -232,7 +233,9 @@ int kr6x_jacobian(const int32_t q[3], int32_t J[9]);
  *   branch: bit 0 = 1 elbow down (t2 > 0), 0 elbow up (t2 < 0, KUKA's working posture);
  *           bit 1 = 1 over the shoulder (t0 = atan2(y, x) + pi).
  *   Angles are wrapped into the joint limits where possible: q1 to the representative
- *   nearest q_prev[0]. q_prev also gives q1 on the base axis, and the outputs on error.
+ *   nearest q_prev[0] (clamped into its limits). q_prev also gives q1 on the base axis
+ *   (clamped into its limits) and the outputs on error: q = q_prev, or 0 when q_prev
+ *   is not finite. branch outside 0..3 or a non-finite p: E_INPUT.
  *   Returns 0, a sum of flags (>0), or an error (<0); never writes NaN or Inf.
  *   Integer law-of-cosines form (kr6gen.fixedpoint.ik): exact rho, r2, correctly
  *   rounded square roots and divisions, the proven kr6x_atan2.
