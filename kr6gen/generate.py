@@ -67,26 +67,33 @@ def diff_tree(out: Path, files: dict[str, str]) -> list[str]:
 
 
 def write_tree(out: Path, files: dict[str, str]) -> None:
-    """Replace the folder's content by `files`, atomically per folder swap."""
+    """Replace the folder's content by `files`: everything is written to a sibling
+    folder first, then swapped in with two renames; on any failure (or Ctrl-C) the
+    previous folder is put back as it was."""
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.new-", dir=out.parent))
+    umask = os.umask(0)
+    os.umask(umask)
+    old = None
     try:
+        os.chmod(tmp, 0o777 & ~umask)  # mkdtemp makes it 0700
         for rel, text in files.items():
             p = tmp / rel
             p.parent.mkdir(parents=True, exist_ok=True)
             with open(p, "w", encoding="utf-8", newline="\n") as fh:
                 fh.write(text)
-        old = None
         if out.exists():
             old = out.parent / f".{out.name}.old-{os.getpid()}"
             os.replace(out, old)
         os.replace(tmp, out)
-        if old is not None:
-            shutil.rmtree(old)
     except BaseException:
+        if old is not None and not out.exists():
+            os.replace(old, out)
         shutil.rmtree(tmp, ignore_errors=True)
         raise
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
 
 
 def generate(model_path=None, out: Path = DEFAULT_OUT, progress=None):

@@ -19,6 +19,7 @@ Conventions (ERRATA.md section 4):
 from __future__ import annotations
 
 from dataclasses import dataclass
+from fractions import Fraction
 
 import numpy as np
 
@@ -46,16 +47,45 @@ class LinkInertia:
         return self.pseudo[3][3]
 
 
+def _q(x) -> Fraction:
+    return Fraction(float(x))  # the exact binary value
+
+
+def _mat(A) -> list[list[Fraction]]:
+    return [[_q(x) for x in row] for row in np.asarray(A, float)]
+
+
+def _mm(A, B):
+    return [[sum((A[i][k] * B[k][j] for k in range(len(B))), Fraction(0))
+             for j in range(len(B[0]))] for i in range(len(A))]
+
+
+def _t(A):
+    return [list(r) for r in zip(*A)]
+
+
 def pseudo_from_central(m: float, c: np.ndarray, Ic: np.ndarray) -> np.ndarray:
     """Pseudo-inertia about the origin of a body with mass m, centre of mass c and
-    inertia tensor Ic about the centre of mass (all in the same axes)."""
-    c = np.asarray(c, float)
-    sigma = 0.5 * np.trace(Ic) * np.eye(3) - Ic + m * np.outer(c, c)
-    J = np.zeros((4, 4))
-    J[:3, :3] = sigma
-    J[:3, 3] = J[3, :3] = m * c
-    J[3, 3] = m
+    inertia tensor Ic about the centre of mass (all in the same axes).
+
+    Computed in exact rational arithmetic from the binary values of the inputs and
+    rounded once, so the result does not depend on the machine's BLAS or FMA."""
+    return _float4(_pseudo_exact(_q(m), [_q(x) for x in c], _mat(Ic)))
+
+
+def _pseudo_exact(m: Fraction, c: list[Fraction], Ic: list[list[Fraction]]):
+    tr = Ic[0][0] + Ic[1][1] + Ic[2][2]
+    J = [[Fraction(0)] * 4 for _ in range(4)]
+    for i in range(3):
+        for j in range(3):
+            J[i][j] = (tr / 2 if i == j else 0) - Ic[i][j] + m * c[i] * c[j]
+        J[i][3] = J[3][i] = m * c[i]
+    J[3][3] = m
     return J
+
+
+def _float4(J) -> np.ndarray:
+    return np.array([[float(x) for x in row] for row in J])
 
 
 def central_from_pseudo(J: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
@@ -93,6 +123,9 @@ def check_central(rd: Reader, fld: str, m: float, Ic: np.ndarray, point_mass_ok:
 
 
 def check_pseudo(rd: Reader, fld: str, J: np.ndarray, point_mass_ok: bool):
+    if not np.all(np.isfinite(J)) or np.abs(J).max() > 1e12:
+        rd.fail(fld, "the pseudo-inertia is not finite or beyond any robot's (entries up to "
+                     f"{np.abs(J).max():.3g}): check the mass, centre of mass and inertia")
     if np.abs(J - J.T).max() > _REL * np.abs(J).max():
         rd.fail(fld, "the pseudo-inertia is not symmetric")
     w = np.linalg.eigvalsh(J)
@@ -154,8 +187,17 @@ def parse_inertia(rd: Reader, data, fld: str, frames: tuple[str, ...]) -> LinkIn
         check_central(rd, f"{fld}.J", m, Ic, point_mass_ok=payload)
     else:
         m = rd.number(data, "mass", fld, positive=True)
+        if m > 1e6:
+            rd.fail(f"{fld}.mass", f"{m} kg is beyond any robot link (at most 1e6 kg)")
+
+        def point(key):
+            v = np.array(rd.vector(data, key, fld, 3))
+            if np.abs(v).max() > 1e3:
+                rd.fail(f"{fld}.{key}", f"{v.tolist()} m is beyond any robot (at most 1000 m)")
+            return v
+
         if form == "central":
-            c = np.array(rd.vector(data, "com", fld, 3))
+            c = point("com")
             if "inertia" in data:
                 products = rd.string(data, "products", fld, choices=("tensor", "integral"))
                 Ic = _components(rd, data, "inertia", fld, products)
@@ -167,17 +209,26 @@ def parse_inertia(rd: Reader, data, fld: str, frames: tuple[str, ...]) -> LinkIn
         else:  # CAD data, Tables 1-2 of the paper
             products = rd.string(data, "products", fld, choices=("tensor", "integral"))
             I_O = _components(rd, data, "inertia_about_origin", fld, products)
-            cc = np.array(rd.vector(data, "centroid", fld, 3))
-            p = np.array(rd.vector(data, "axis_point", fld, 3))
+            cc = point("centroid")
+            p = point("axis_point")
             R = _rotation(rd, data, fld)
-            # parallel axis: CAD origin -> centre of mass
-            Ic_cad = I_O - m * (cc @ cc * np.eye(3) - np.outer(cc, cc))
-            check_central(rd, f"{fld}.inertia_about_origin", m, Ic_cad, point_mass_ok=False)
-            Ic = R @ Ic_cad @ R.T
-            c = R @ (cc - p)
-        check_central(rd, f"{fld}.inertia" if form == "central" else f"{fld}.inertia_about_origin",
-                      m, Ic, point_mass_ok=payload)
-        J = pseudo_from_central(m, c, Ic)
+            # parallel axis: CAD origin -> centre of mass; then the frame's axes.
+            # Exact rational arithmetic on the binary inputs, rounded once at the end.
+            mq, ccq, pq, Rq = _q(m), [_q(x) for x in cc], [_q(x) for x in p], _mat(R)
+            c2 = sum(x * x for x in ccq)
+            Icq = [[_q(I_O[i][j]) - mq * ((c2 if i == j else 0) - ccq[i] * ccq[j])
+                    for j in range(3)] for i in range(3)]
+            check_central(rd, f"{fld}.inertia_about_origin", m, _float4(Icq)[:3, :3],
+                          point_mass_ok=False)
+            Icq = _mm(_mm(Rq, Icq), _t(Rq))
+            cq = [sum((Rq[i][k] * (ccq[k] - pq[k]) for k in range(3)), Fraction(0))
+                  for i in range(3)]
+            Ic = _float4(Icq)
+            check_central(rd, f"{fld}.inertia_about_origin", m, Ic, point_mass_ok=False)
+            J = _float4(_pseudo_exact(mq, cq, Icq))
+        if form == "central":
+            check_central(rd, f"{fld}.inertia", m, Ic, point_mass_ok=payload)
+            J = pseudo_from_central(m, c, Ic)
         check_pseudo(rd, fld, J, point_mass_ok=payload)
     return LinkInertia(name=name, frame=frame, pseudo=tuple(map(tuple, J.tolist())),
                        source=source)

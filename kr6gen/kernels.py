@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 import sympy as sp
 
 from .codegen.ir import Block, OpCount, build_block
+from .fields import ModelError
 from .model import Model
 from .symbolic import kinematics as kin
 from .symbolic.chain import Chain
@@ -312,10 +313,9 @@ def build_kernels(model: Model, progress=None) -> KernelSet:
     try:
         geo = match_chain(model)
     except ChainShapeError as e:
-        geo = None
-        notes.append(f"closed-form and Newton IK not generated: {e}")
-    if geo is not None:
-        kernels += step("inverse kinematics: closed form", lambda: ik_kernels(model, ch, geo))
+        # the closed-form IK, its golden vectors and the fixed-point variant need it
+        raise ModelError(model.path, "chain.factors", str(e)) from None
+    kernels += step("inverse kinematics: closed form", lambda: ik_kernels(model, ch, geo))
     kernels += step("inverse kinematics: Newton (eq. 7)", lambda: newton_kernels(model, ch))
     from .symbolic.dynamics import Dynamics
 

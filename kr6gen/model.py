@@ -111,6 +111,8 @@ def _parse_angle(text: str) -> float | None:
     sign = -1.0 if m.group(1) == "-" else 1.0
     num = float(m.group(2)) if m.group(2) else 1.0
     den = float(m.group(3)) if m.group(3) else 1.0
+    if den == 0.0:
+        return None
     return sign * num * math.pi / den
 
 
@@ -139,14 +141,21 @@ def parse_chain(rd: Reader, factors, lengths: dict[str, float], joint_names: lis
             if v is None:
                 rd.fail(fld, f"{text!r}: angle {arg!r} is not a number, a joint qN, "
                              "or a multiple of pi such as pi/2 or -pi/2")
+            if not (math.isfinite(v) and abs(v) <= 4 * math.pi):
+                rd.fail(fld, f"{text!r}: a fixed angle must be finite and within +-4 pi rad "
+                             "(angles are in radians: write pi/2, not 90)")
             out.append(Factor(kind, None, v, text))
         else:
             sign = -1.0 if arg.startswith("-") else 1.0
-            name = arg.lstrip("+-").strip()
+            name = arg[1:].strip() if arg[:1] in "+-" else arg
             if name in lengths:
                 out.append(Factor(kind, None, sign * lengths[name], text, name))
             elif _NUMBER.match(arg.replace(" ", "")):
-                out.append(Factor(kind, None, float(arg), text))
+                v = float(arg)
+                if not (math.isfinite(v) and abs(v) <= 1e3):
+                    rd.fail(fld, f"{text!r}: a fixed length must be finite and within "
+                                 "+-1000 m")
+                out.append(Factor(kind, None, v, text))
             else:
                 rd.fail(fld, f"{text!r}: {name!r} is neither a number nor a length "
                              f"defined in [lengths] ({', '.join(sorted(lengths))})")
@@ -196,6 +205,9 @@ def parse_model(text: str, path: str | Path = "<string>") -> Model:
 
     robot = rd.table(data["robot"], "robot", {"name", "prefix", "source"}, {"name", "prefix"})
     name = rd.string(robot, "name", "robot")
+    if "*/" in name or "/*" in name or not name.isprintable():
+        rd.fail("robot.name", f"{name!r}: it is printed in C comments, so it may not contain "
+                              "'/*', '*/' or control characters")
     prefix = rd.string(robot, "prefix", "robot")
     if not re.fullmatch(r"[a-z][a-z0-9]{0,15}", prefix):
         rd.fail("robot.prefix", f"{prefix!r} must be a C identifier prefix: a lower-case "
@@ -212,6 +224,8 @@ def parse_model(text: str, path: str | Path = "<string>") -> Model:
             rd.fail(fld, "a length name must be an identifier other than pi or qN")
         entry = rd.table(lens_raw[key], fld, {"value", "source"}, {"value", "source"})
         lengths[key] = rd.number(entry, "value", fld, positive=True)
+        if lengths[key] > 1e3:
+            rd.fail(f"{fld}.value", f"{lengths[key]} m is not a robot link length (at most 1000 m)")
         length_sources[key] = rd.string(entry, "source", fld)
 
     # joints
@@ -272,16 +286,23 @@ def parse_model(text: str, path: str | Path = "<string>") -> Model:
     rd.table(nt, "ik_newton", {"tolerance_m", "max_iterations", "max_step_deg",
                                "sigma_damping", "lambda_max", "damping_residual_m", "source"},
              set())
+    def ranged(key, lo, hi, default):
+        v = rd.number(nt, key, "ik_newton", positive=True, default=default)
+        if not lo <= v <= hi:
+            rd.fail(f"ik_newton.{key}", f"{v} is outside [{lo:g}, {hi:g}]")
+        return v
+
     newton = NewtonSettings(
-        tolerance=rd.number(nt, "tolerance_m", "ik_newton", positive=True, default=1e-9),
+        tolerance=ranged("tolerance_m", 1e-15, 1e-2, 1e-9),
         max_iterations=rd.integer(nt, "max_iterations", "ik_newton", 1, 30),
-        max_step=math.radians(rd.number(nt, "max_step_deg", "ik_newton", positive=True,
-                                        default=20.0)),
-        sigma_damping=rd.number(nt, "sigma_damping", "ik_newton", positive=True, default=0.02),
-        lambda_max=rd.number(nt, "lambda_max", "ik_newton", positive=True, default=0.02),
-        damping_residual=rd.number(nt, "damping_residual_m", "ik_newton", positive=True,
-                                   default=1e-3),
+        max_step=math.radians(ranged("max_step_deg", 1e-3, 180.0, 20.0)),
+        sigma_damping=ranged("sigma_damping", 1e-9, 10.0, 0.02),
+        lambda_max=ranged("lambda_max", 1e-9, 10.0, 0.02),
+        damping_residual=ranged("damping_residual_m", 1e-12, 1.0, 1e-3),
     )
+    if newton.max_iterations > 10000:
+        rd.fail("ik_newton.max_iterations", f"{newton.max_iterations} is above 10000 "
+                                            "(it must fit a 16-bit int on old DSPs)")
 
     return Model(path=str(path), name=name, prefix=prefix, lengths=lengths,
                  length_sources=length_sources, chain=chain, joints=tuple(joints),

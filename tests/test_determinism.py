@@ -54,3 +54,38 @@ def test_check_flag_reports_a_stale_tree(tmp_path):
     assert "-    const double s1 = sin(q[1]);" in bad.stdout
     assert "+    const double s1 = sin(q[0]);" in bad.stdout
     assert src.read_text() == before  # --check writes nothing
+
+
+def test_write_tree_restores_the_old_folder_on_failure(tmp_path, monkeypatch):
+    from kr6gen import generate as gen
+
+    out = tmp_path / "generated"
+    out.mkdir()
+    (out / "keep.c").write_text("previous")
+    real = os.replace
+    calls = []
+
+    def failing_second_rename(a, b):
+        calls.append((a, b))
+        if len(calls) == 2:
+            raise KeyboardInterrupt  # between the two renames
+        return real(a, b)
+
+    monkeypatch.setattr(gen.os, "replace", failing_second_rename)
+    try:
+        gen.write_tree(out, {"f64/kr6.c": "new"})
+    except KeyboardInterrupt:
+        pass
+    monkeypatch.setattr(gen.os, "replace", real)
+    assert sorted(p.name for p in out.iterdir()) == ["keep.c"]
+    assert (out / "keep.c").read_text() == "previous"
+    assert [p.name for p in tmp_path.iterdir()] == ["generated"]  # no leftovers
+
+
+def test_write_tree_folder_mode_follows_the_umask(tmp_path):
+    from kr6gen.generate import write_tree
+
+    write_tree(tmp_path / "g", {"a/b.c": "x"})
+    umask = os.umask(0)
+    os.umask(umask)
+    assert (tmp_path / "g").stat().st_mode & 0o777 == 0o777 & ~umask

@@ -97,6 +97,18 @@ BAD = [
                      'axes = [[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]]'),
      "links[1].axes", "right-handed"),
     ("prefix", _mutate('prefix = "kr6"', 'prefix = "KR-6"'), "robot.prefix", "identifier"),
+    ("angle / 0", _mutate('"Rx(pi/2)"', '"Rx(pi/0)"'), "chain.factors[3]", "multiple of pi"),
+    ("degrees", _mutate('"Rx(pi/2)"', '"Rx(90)"'), "chain.factors[3]", "radians"),
+    ("huge literal", _mutate('"Tx(L3)"', '"Tx(1e400)"'), "chain.factors[6]", "finite"),
+    ("double sign", _mutate('"Tx(L2)"', '"Tx(+-L2)"'), "chain.factors[2]", "neither"),
+    ("name in C comments", _mutate('name = "KUKA KR 6"', 'name = "KUKA */ KR 6"'), "robot.name",
+     "C comments"),
+    ("damping residual", _mutate('damping_residual_m = 1e-3', 'damping_residual_m = 1e-300'),
+     "ik_newton.damping_residual_m", "outside"),
+    ("iterations", _mutate('max_iterations = 30', 'max_iterations = 99999999999'),
+     "ik_newton.max_iterations", "16-bit"),
+    ("com", _mutate('com = [0.13, 0.0, 0.45]', 'com = [1e200, 0.0, 0.45]'), "links[0].com",
+     "beyond any robot"),
 ]
 
 
@@ -136,3 +148,15 @@ def test_missing_file():
     with pytest.raises(ModelError) as e:
         load_model("/nonexistent/robot.toml")
     assert e.value.field == "(file)"
+
+
+def test_chain_of_another_shape_is_rejected_before_writing(tmp_path):
+    """Kernels, golden vectors and the fixed-point variant need the closed-form IK's shape."""
+    bad = tmp_path / "ty.toml"
+    bad.write_text(_mutate('"Tx(L3)",', '"Tx(L3)", "Ty(0.1)",'))
+    out = tmp_path / "gen"
+    r = subprocess.run([sys.executable, "-m", "kr6gen", "generate", "--model", str(bad),
+                        "--out", str(out)], capture_output=True, text=True)
+    assert r.returncode == 2
+    assert f"{bad}: chain.factors: the closed-form IK needs a chain of the shape" in r.stderr
+    assert not out.exists()

@@ -131,7 +131,7 @@ void kr6_coriolis_matrices(const float q[3], float H[27]);
  *   in  qd[3]: joint velocities [rad/s]
  *   out h[3]: torques [N m]
  *   cost: 52 mul, 33 add, 0 div, 2 cos, 2 sin (89 ops)
- *   accuracy: |h[i] - exact| <= 0.002 N m for every q within the joint limits, |qd| within the speed limits (running error analysis over the domain; libm within 1 ulp)
+ *   accuracy: |h[i] - exact| <= 0.0021 N m for every q within the joint limits, |qd| within the speed limits (running error analysis over the domain; libm within 1 ulp)
  */
 void kr6_coriolis(const float q[3], const float qd[3], float h[3]);
 
@@ -151,7 +151,7 @@ void kr6_gravity(const float q[3], float c[3]);
  *   in  qdd[3]: joint accelerations [rad/s^2]
  *   out tau[3]: torques [N m]
  *   cost: 81 mul, 57 add, 0 div, 2 cos, 2 sin (142 ops)
- *   accuracy: |tau[i] - exact| <= 0.0028 N m for every q within the joint limits, |qd| within the speed limits, |qdd| within the acceleration limits (running error analysis over the domain; libm within 1 ulp)
+ *   accuracy: |tau[i] - exact| <= 0.0027 N m for every q within the joint limits, |qd| within the speed limits, |qdd| within the acceleration limits (running error analysis over the domain; libm within 1 ulp)
  */
 void kr6_inverse_dynamics(const float q[3], const float qd[3], const float qdd[3], float tau[3]);
 
@@ -188,7 +188,7 @@ int kr6_joint_velocity(const float q[3], const float v[3], float qd[3]);
  *   in  qd[3]: joint velocities [rad/s]
  *   out E[2]: kinetic, potential energy [J]
  *   cost: 40 mul, 22 add, 0 div, 2 cos, 2 sin (66 ops)
- *   accuracy: |E[i] - exact| <= 0.00072 J for every q within the joint limits, |qd| within the speed limits (running error analysis over the domain; libm within 1 ulp)
+ *   accuracy: |E[i] - exact| <= 0.00074 J for every q within the joint limits, |qd| within the speed limits (running error analysis over the domain; libm within 1 ulp)
  */
 void kr6_energy(const float q[3], const float qd[3], float E[2]);
 

@@ -131,7 +131,7 @@ void kr6_coriolis_matrices(const double q[3], double H[27]);
  *   in  qd[3]: joint velocities [rad/s]
  *   out h[3]: torques [N m]
  *   cost: 52 mul, 33 add, 0 div, 2 cos, 2 sin (89 ops)
- *   accuracy: |h[i] - exact| <= 3.9e-12 N m for every q within the joint limits, |qd| within the speed limits (running error analysis over the domain; libm within 1 ulp)
+ *   accuracy: |h[i] - exact| <= 4e-12 N m for every q within the joint limits, |qd| within the speed limits (running error analysis over the domain; libm within 1 ulp)
  */
 void kr6_coriolis(const double q[3], const double qd[3], double h[3]);
 
@@ -151,7 +151,7 @@ void kr6_gravity(const double q[3], double c[3]);
  *   in  qdd[3]: joint accelerations [rad/s^2]
  *   out tau[3]: torques [N m]
  *   cost: 81 mul, 57 add, 0 div, 2 cos, 2 sin (142 ops)
- *   accuracy: |tau[i] - exact| <= 5.3e-12 N m for every q within the joint limits, |qd| within the speed limits, |qdd| within the acceleration limits (running error analysis over the domain; libm within 1 ulp)
+ *   accuracy: |tau[i] - exact| <= 5.2e-12 N m for every q within the joint limits, |qd| within the speed limits, |qdd| within the acceleration limits (running error analysis over the domain; libm within 1 ulp)
  */
 void kr6_inverse_dynamics(const double q[3], const double qd[3], const double qdd[3], double tau[3]);
 

@@ -39,23 +39,29 @@ class Dynamics:
 
     # -- inertial data in Fu's link frames -------------------------------------
     @cached_property
-    def pseudo(self) -> list[np.ndarray]:
-        """J_j (numeric 4x4) of every link in its Fu link frame, payload included."""
+    def pseudo_exact(self) -> list[sp.Matrix]:
+        """J_j of every link in its Fu link frame, payload included, exactly:
+        J_link = T J_joint T^T with T (link <- joint) the exact inverse of F_j."""
         model = self.ch.model
         numeric = self.ch if self.ch.numeric else Chain(model, numeric=True)
         out = []
         for j, link in enumerate(model.links, start=1):
-            J = link.J
+            J = sp.Matrix(4, 4, lambda a, b: _num(link.pseudo[a][b]))
             if link.frame == "joint":
-                T = np.array(numeric.joint_frame_to_link(j).evalf(17), dtype=float)
-                J = T @ J @ T.T
+                T = numeric.joint_frame_to_link(j)
+                J = T * J * T.T
             out.append(J)
-        if model.payload is not None:
-            out[-1] = out[-1] + model.payload.J  # "end" is the last link's frame
+        if model.payload is not None:  # "end" is the last link's frame
+            out[-1] = out[-1] + sp.Matrix(4, 4, lambda a, b: _num(model.payload.pseudo[a][b]))
         return out
 
+    @cached_property
+    def pseudo(self) -> list[np.ndarray]:
+        """The same, rounded to doubles (for numeric users)."""
+        return [np.array(J.evalf(17), dtype=float) for J in self.pseudo_exact]
+
     def J(self, j: int) -> sp.Matrix:
-        return sp.Matrix(4, 4, lambda a, b: _num(self.pseudo[j - 1][a, b]))
+        return self.pseudo_exact[j - 1]
 
     # -- Fu's U matrices ----------------------------------------------------------
     @cached_property
