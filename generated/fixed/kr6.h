@@ -119,7 +119,7 @@ extern "C" {
 #define KR6X_QDD2_MAX (1405524760) /* qdd[2] <= 5.23599 */
 #define KR6X_INVERSE_DYNAMICS_TAU_FRAC (20) /* inverse_dynamics output tau: Q11.20 */
 #define KR6X_TAU_FRAC (20) /* tau: Q11.20 */
-#define KR6X_TAU0_MIN (-1358439971) /* tau[0] >= -1295.51 */
+#define KR6X_TAU0_MIN (-1358439970) /* tau[0] >= -1295.51 */
 #define KR6X_TAU0_MAX (1334978424) /* tau[0] <= 1273.13 */
 #define KR6X_TAU1_MIN (-1251930572) /* tau[1] >= -1193.93 */
 #define KR6X_TAU1_MAX (1352872631) /* tau[1] <= 1290.2 */
@@ -335,9 +335,9 @@ int kr6x_coriolis_matrices(const int32_t q[3], int32_t H[27]);
  *         Q10.21 (value = int32 * 2^-21)
  *   returns KR6X_OK, KR6X_CLAMPED
  *   error bounds over the domain, |result - exact|, in the output's units:
- *     h[0] Q10.21: |err| <= 1.389e-05   range [-915.618, 895.52]
- *     h[1] Q10.21: |err| <= 5.118e-06   range [-416.17, 492.004]
- *     h[2] Q10.21: |err| <= 3.014e-06   range [-238.647, 238.65]
+ *     h[0] Q10.21: |err| <= 1.411e-05   range [-915.618, 895.52]
+ *     h[1] Q10.21: |err| <= 5.173e-06   range [-416.17, 492.004]
+ *     h[2] Q10.21: |err| <= 3.069e-06   range [-238.647, 238.65]
  *   cost: 52 mul (32x32->64), 33 add, 82 rounding shifts, 2 sincos (167 integer ops + 2 sincos)
  */
 int kr6x_coriolis(const int32_t q[3], const int32_t qd[3], int32_t h[3]);
@@ -369,10 +369,10 @@ int kr6x_gravity(const int32_t q[3], int32_t c[3]);
  *         Q11.20 (value = int32 * 2^-20)
  *   returns KR6X_OK, KR6X_CLAMPED
  *   error bounds over the domain, |result - exact|, in the output's units:
- *     tau[0] Q11.20: |err| <= 1.892e-05   range [-1295.51, 1273.13]
+ *     tau[0] Q11.20: |err| <= 1.855e-05   range [-1295.51, 1273.13]
  *     tau[1] Q11.20: |err| <= 9.045e-06   range [-1193.93, 1290.2]
  *     tau[2] Q11.20: |err| <= 4.605e-06   range [-413.154, 489.22]
- *   cost: 81 mul (32x32->64), 57 add, 133 rounding shifts, 2 sincos (271 integer ops + 2 sincos)
+ *   cost: 81 mul (32x32->64), 57 add, 131 rounding shifts, 2 sincos (269 integer ops + 2 sincos)
  */
 int kr6x_inverse_dynamics(const int32_t q[3], const int32_t qd[3], const int32_t qdd[3], int32_t tau[3]);
 
@@ -430,9 +430,9 @@ int kr6x_joint_velocity(const int32_t q[3], const int32_t v[3], int32_t qd[3]);
  *         Q11.20 (value = int32 * 2^-20)
  *   returns KR6X_OK, KR6X_CLAMPED
  *   error bounds over the domain, |result - exact|, in the output's units:
- *     E[0] Q11.20: |err| <= 5.194e-06   range [-842.946, 842.946]
+ *     E[0] Q11.20: |err| <= 5.260e-06   range [-842.946, 842.946]
  *     E[1] Q11.20: |err| <= 2.760e-06   range [454.025, 1365.86]
- *   cost: 40 mul (32x32->64), 22 add, 61 rounding shifts, 2 sincos (123 integer ops + 2 sincos)
+ *   cost: 40 mul (32x32->64), 22 add, 62 rounding shifts, 2 sincos (124 integer ops + 2 sincos)
  */
 int kr6x_energy(const int32_t q[3], const int32_t qd[3], int32_t E[2]);
 
