@@ -30,6 +30,9 @@ USES = {
 
 
 def environment() -> jinja2.Environment:
+    if not TEMPLATE_DIR.is_dir():
+        raise RuntimeError(f"templates not found at {TEMPLATE_DIR}: install kr6gen editable "
+                           "from its repository (pip install -e .)")
     return jinja2.Environment(loader=jinja2.FileSystemLoader(str(TEMPLATE_DIR)),
                               undefined=jinja2.StrictUndefined, keep_trailing_newline=True,
                               trim_blocks=True, lstrip_blocks=True, autoescape=False)
