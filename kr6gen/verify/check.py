@@ -165,11 +165,16 @@ def _interp(ks: KernelSet, name: str):
 def check_forward_dynamics(ck: CKernels, ks: KernelSet, n: int) -> Row:
     """qdd from the C against the interpreter's D, h, c solved by LAPACK.
 
-    Tolerance: kappa(D) (8 B_b / |b| + 16 u) |qdd| + 2 B_b / sigma_min(D), with
-    B_b = 2 eps_v (|tau| + |h| + |c|) the rounding of b = tau - h - c in the
-    variant, LDL^T's backward error 16 u ||D|| (Higham Thm 10.3, n = 3) and the
-    perturbation bound for linear systems."""
+    Tolerance, per sample, from the perturbation bound of D x = b:
+        |dx| <= (|dD| |x| + |db|) / sigma_min(D)
+    where |dD|, |db| are the running error bounds of the kernel's own block that
+    computes D and b = tau - h - c (its CSE'd 'db' block, evaluated at the same
+    inputs, Frobenius and 2-norms), plus LDL^T's backward error 16 u |D| |x|
+    (Higham Thm 10.3, n = 3) and the final divisions; doubled, since the
+    reference (double, LAPACK, un-CSE'd expressions) obeys a bound of the same
+    form in double, at most the variant's."""
     m, v = ks.model, ck.v
+    k = next(k for k in ks.kernels if k.name == "forward_dynamics")
     q = np.vstack([cases.joint_samples(m, n, seed=21), cases.singular_configs(m, ks.geometry)])
     qd, qdd0 = cases.velocity_samples(m, len(q), seed=22)
     D = call(_interp(ks, "mass_matrix"), q).reshape(-1, 3, 3)
@@ -181,28 +186,32 @@ def check_forward_dynamics(ck: CKernels, ks: KernelSet, n: int) -> Row:
     h = call(_interp(ks, "coriolis"), ins[0], ins[1])
     c = call(_interp(ks, "gravity"), ins[0])
     ref = np.linalg.solve(D, (ins[2] - h - c)[..., None])[..., 0]
+    env = {f"{name}[{i}]": a[:, i] for name, a in zip(("q", "qd", "tau"), ins) for i in range(3)}
+    bd = evaluate_block(k.blocks["db"], v, env, dtype=np.float64 if v.name == "f64" else v.np_dtype)
+    nq = len(q)
+    BA = np.stack([np.broadcast_to(bd[f"A[{r}]"][1], (nq,)) for r in range(6)], axis=1)
+    Bb = np.stack([np.broadcast_to(bd[f"b[{r}]"][1], (nq,)) for r in range(3)], axis=1)
+    lower = [(0, 0), (1, 0), (1, 1), (2, 0), (2, 1), (2, 2)]
     f = ck.fn("forward_dynamics")
     out = ck.ffi.new(f"{v.ctype}[3]")
     worst, bad, err_max = 0.0, 0, 0.0
     u = v.u
-    for i in range(len(q)):
+    for i in range(nq):
         st = f(ck.arr(ins[0][i]), ck.arr(ins[1][i]), ck.arr(ins[2][i]), out)
         got = np.array(list(out))
         s = np.linalg.svd(D[i], compute_uv=False)
-        scale = np.abs(ins[2][i]) + np.abs(h[i]) + np.abs(c[i])
-        # |D| and |b| computed to within the kernel's domain bound (~1e4 u of the
-        # largest term, see the header); charge 64 u of the largest term each
-        b_err = 64 * u * np.linalg.norm(scale)
-        d_err = 64 * u * s[0] + 16 * u * s[0]
-        tol = (b_err + d_err * np.linalg.norm(ref[i])) / s[-1]
+        dD = np.sqrt(sum((2 if r != cc else 1) * BA[i, j] ** 2 for j, (r, cc) in enumerate(lower)))
+        x = np.linalg.norm(ref[i])
+        tol = 2 * 1.01 * ((dD + 16 * u * s[0]) * x + np.linalg.norm(Bb[i]) + 4 * u * s[0] * x) \
+            / s[-1]
         err = np.linalg.norm(got - ref[i])
         err_max = max(err_max, err)
         worst = max(worst, err / tol)
         if st != 0 or not err <= tol:
             bad += 1
-    return Row(v.name, "forward_dynamics", len(q), err_max,
-               "perturbation bound of D x = b (64 u per input term, LDL^T 16 u)", bad == 0,
-               worst)
+    return Row(v.name, "forward_dynamics", nq, err_max,
+               "perturbation bound of D x = b from the block's running bounds + LDL^T",
+               bad == 0, worst)
 
 
 def check_joint_velocity(ck: CKernels, ks: KernelSet, n: int) -> Row:
@@ -213,6 +222,10 @@ def check_joint_velocity(ck: CKernels, ks: KernelSet, n: int) -> Row:
     J = call(_interp(ks, "jacobian"), q).reshape(-1, 3, 3)
     rng = np.random.default_rng(24)
     vel = v.np_dtype(rng.uniform(-1, 1, size=(len(q), 3))).astype(float)
+    kj = next(k for k in ks.kernels if k.name == "joint_velocity")
+    env = {f"q[{i}]": q[:, i] for i in range(3)}
+    bj = evaluate_block(kj.blocks["jac"], v, env, dtype=np.float64 if v.name == "f64" else v.np_dtype)
+    BJ = np.sqrt(sum(np.broadcast_to(bj[f"J[{r}]"][1], (len(q),)) ** 2 for r in range(9)))
     f = ck.fn("joint_velocity")
     out = ck.ffi.new(f"{v.ctype}[3]")
     bad, worst, err_max = 0, 0.0, 0.0
@@ -227,11 +240,13 @@ def check_joint_velocity(ck: CKernels, ks: KernelSet, n: int) -> Row:
             ok = st in (0, 8) and np.all(np.isfinite(got))  # damped region
         else:
             ref = np.linalg.solve(J[i], vel[i])
-            # adjugate / determinant: forward error <= 64 u kappa(J) |qd| (n = 3:
-            # cofactors 3 roundings, det and products 3 more, J's own entries
-            # within ~16 u of |J|: 2 x (3 + 3 + 16) + margin for the division)
+            # perturbation of J x = v: |dx| <= |dJ|_F |x| / sigma_min, dJ the running
+            # bound of the kernel's own J block; plus the adjugate solve's rounding,
+            # cofactors, determinant and products: <= 16 u kappa(J) |x| (8 roundings
+            # on any path, doubled); doubled for the reference's own error in double
             kappa = s[0] / s[-1]
-            tol = 64 * u * kappa * np.linalg.norm(ref)
+            xn = np.linalg.norm(ref)
+            tol = 2 * 1.01 * (BJ[i] * xn / s[-1] + 16 * u * kappa * xn)
             err = np.linalg.norm(got - ref)
             err_max = max(err_max, err)
             worst = max(worst, err / tol)
@@ -242,7 +257,7 @@ def check_joint_velocity(ck: CKernels, ks: KernelSet, n: int) -> Row:
         got = np.array(list(out))
         bad += not (st == 8 and np.all(np.isfinite(got)))
     return Row(v.name, "joint_velocity", len(q), err_max,
-               "64 u kappa(J) |qd| (regular); DAMPED and finite (singular)", bad == 0, worst)
+               "perturbation bound from J's running bound + 16 u kappa |qd| (regular); DAMPED, finite (singular)", bad == 0, worst)
 
 
 def check_all(ks: KernelSet, variant: FloatVariant, lib, ffi, n: int = 300) -> list[Row]:
