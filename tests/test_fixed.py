@@ -98,7 +98,7 @@ EXPRESSION_KERNELS = ["fk_pose", "fk_position", "jacobian", "mass_matrix", "cori
                       "coriolis", "gravity", "inverse_dynamics", "energy"]
 
 
-PROCEDURAL_KERNELS = ["ik", "forward_dynamics", "joint_velocity"]
+PROCEDURAL_KERNELS = ["ik", "ik_newton", "forward_dynamics", "joint_velocity"]
 
 
 def test_every_expression_kernel_is_generated(fs):
@@ -142,7 +142,8 @@ def test_header_documents_formats_and_bounds(src, fs):
 def test_bounds_table(ks, fs):
     rows = fixed_bounds_table(ks)
     assert rows[0][0] == "sincos"
-    n = sum(out_arg(k).size for k in fs.kernels)
+    n = sum(len(a.bounds) for k in fs.kernels for a in k.args if a.out)
+    n += sum("guarantee" in k.extra for k in fs.kernels)  # ik_newton: one residual bound
     assert len(rows) == n + 1
     for kernel, output, fmt, bound in rows:
         assert re.fullmatch(r"Q\d+\.\d+", fmt) and math.isfinite(bound) and bound >= 0

@@ -179,8 +179,8 @@ def test_fixed_point_variant(kr6_report, kr6_gen):
     S, md = load(kr6_report[1])
     R = S["results"]["fixed"]
     header = (kr6_gen / "fixed" / "kr6.h").read_text()
-    declared = {k: bool(re.search(rf"\bkr6x_{k}\(", header))
-                for k in ("ik", "joint_velocity", "inverse_dynamics")}
+    declared = {k: bool(re.search(rf"\bkr6x_{k}\(", header)) for k in R["own"]}
+    assert {"ik", "joint_velocity", "inverse_dynamics"} <= set(R["own"])
     assert R["own"] == declared
     cv = cvariant.CVariant("fixed", kr6_gen / "fixed", "kr6", "c99")
     if declared["ik"]:

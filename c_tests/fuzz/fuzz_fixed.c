@@ -10,7 +10,10 @@
  * (OK or CLAMPED as above), joint_velocity (the same, with DAMPED allowed), ik
  * (documented flags only, CLAMPED exactly when p or q_prev lies outside its box,
  * angles within the joint limits unless LIMITS, errors only UNREACHABLE and
- * SHOULDER_AXIS) and atan2 (|result| <= pi + its bound).
+ * SHOULDER_AXIS), ik_newton (max_iter 0..23 in-domain, -4..19 raw; statuses,
+ * CLAMPED exactly when target, q_init, tol or max_iter is saturated, iterations,
+ * q in the joint limits, the stopping rule re-checked by kr6x_fk_position) and
+ * atan2 (|result| <= pi + its bound).
  *
  * Built with clang -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all
  * -DKR6X_CHECK_RANGE: any signed overflow, bad shift or out-of-range int64 ->
@@ -156,6 +159,50 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             for (i = 0; i < 3; ++i) {
                 /* in the joint limits, or LIMITS and in [-4, 4) rad */
                 if ((o3[i] < qlo[i] || o3[i] > qhi[i]) && (st & KR6X_LIMITS) == 0) {
+                    abort();
+                }
+            }
+        }
+        /* Newton IK: status OK (| CLAMPED exactly when an input is saturated) or
+         * E_NOT_CONVERGED with iterations == max_iter; q within the joint limits; on a
+         * success the computed residual |fk_position(q) - target| <= tol exactly */
+        {
+            static const int32_t nlo[3] = {KR6X_TARGET0_MIN, KR6X_TARGET1_MIN, KR6X_TARGET2_MIN};
+            static const int32_t nhi[3] = {KR6X_TARGET0_MAX, KR6X_TARGET1_MAX, KR6X_TARGET2_MAX};
+            int32_t tg[3], qi[3], tol = next_word(&r), tc[3], pk[3];
+            int mi = (int)(uint8_t)next_word(&r) % 24 - (mode ? 0 : 4), iters = -1, ot;
+            for (i = 0; i < 3; ++i) {
+                tg[i] = next_word(&r);
+                qi[i] = next_word(&r);
+                if (mode) {
+                    tg[i] = into(tg[i], nlo[i], nhi[i]);
+                    qi[i] = into(qi[i], qlo[i], qhi[i]);
+                }
+            }
+            if (mode) {
+                tol = into(tol, 0, (int32_t)1 << (10 + ((data[size - 1] >> 3) & 15)));
+            }
+            ot = outside(tg, nlo, nhi) || outside(qi, qlo, qhi) || tol < 0 || mi < 0;
+            st = kr6x_ik_newton(tg, qi, tol, mi, o3, &iters);
+            mi = mi < 0 ? 0 : mi;
+            if (st == KR6X_E_NOT_CONVERGED) {
+                if (iters != mi) {
+                    abort();
+                }
+            } else if (st != (ot ? KR6X_CLAMPED : KR6X_OK) || iters < 0 || iters > mi) {
+                abort();
+            }
+            if (outside(o3, qlo, qhi)) {
+                abort();
+            }
+            if (st >= 0) {
+                int64_t e2 = 0, tl = tol < 0 ? 0 : tol;
+                (void)kr6x_fk_position(o3, pk);
+                for (i = 0; i < 3; ++i) {
+                    tc[i] = tg[i] < nlo[i] ? nlo[i] : (tg[i] > nhi[i] ? nhi[i] : tg[i]);
+                    e2 += ((int64_t)pk[i] - tc[i]) * ((int64_t)pk[i] - tc[i]) / 4;
+                }
+                if (e2 > tl * tl / 4) {
                     abort();
                 }
             }

@@ -489,6 +489,98 @@ int kr6x_ik(const int32_t p[3], const int32_t q_prev[3], int branch, int32_t q[3
     return st;
 }
 
+/* Newton inverse kinematics (eq. 7), damped near singularities; see kr6.h. Sizes of every integer: kr6gen.fixedpoint.newton. */
+int kr6x_ik_newton(const int32_t target[3], const int32_t q_init[3], int32_t tol, int max_iter, int32_t q[3], int *iterations)
+{
+    static const int32_t lo[3] = { (-1733480538), (-1171270634), (-627710590) };
+    static const int32_t hi[3] = { 1733480538, 609060729, 2033416289 };
+    int st = KR6X_OK;
+    int status = KR6X_E_NOT_CONVERGED;
+    int it = 0, i, k;
+    int32_t t[3], x[3], best[3], pk[3], f[3], v[3], qd[3];
+    uint64_t r2, tol2, best_r2 = UINT64_MAX;
+    int64_t m;
+    t[0] = kr6x_clamp_(target[0], (-881784016), 881784016, &st);
+    t[1] = kr6x_clamp_(target[1], (-881784016), 881784016, &st);
+    t[2] = kr6x_clamp_(target[2], (-249349621), 1104749080, &st);
+    for (i = 0; i < 3; ++i) {
+        x[i] = kr6x_clamp_(q_init[i], lo[i], hi[i], &st);
+        best[i] = x[i];
+    }
+    if (tol < 0) {
+        tol = 0;
+        st |= KR6X_CLAMPED;
+    }
+    if (max_iter < 0) {
+        max_iter = 0;
+        st |= KR6X_CLAMPED;
+    }
+    tol2 = (uint64_t)((int64_t)tol * tol); /* < 2^62, at 2^-58 */
+    for (;;) {
+        /* x lies within the joint limits: fk_position does not saturate it */
+        (void)kr6x_fk_position(x, pk);
+        m = 0;
+        for (i = 0; i < 3; ++i) {
+            f[i] = kr6x_n_((int64_t)pk[i] - t[i]); /* |f_i| < 2^31: the p box and the fk range */
+            if ((f[i] < 0 ? -(int64_t)f[i] : (int64_t)f[i]) > m) {
+                m = f[i] < 0 ? -(int64_t)f[i] : (int64_t)f[i];
+            }
+        }
+        /* r2 = |f|^2 at 2^-58, exact: each square < 2^62, the sum < 2^64 */
+        r2 = (uint64_t)((int64_t)f[0] * f[0]) + (uint64_t)((int64_t)f[1] * f[1]) +
+             (uint64_t)((int64_t)f[2] * f[2]);
+        if (r2 < best_r2) {
+            best_r2 = r2;
+            best[0] = x[0];
+            best[1] = x[1];
+            best[2] = x[2];
+        }
+        if (r2 <= tol2) {
+            status = KR6X_OK;
+            break;
+        }
+        if (it >= max_iter) {
+            break;
+        }
+        ++it;
+        /* v = f 2^k in Q3.28 with |v_i| <= 4 m/s (m > 0 here since r2 > tol2 >= 0) */
+        k = 0;
+        while (k < 31 && m * ((int64_t)1 << k) <= 1073741824) {
+            ++k;
+        }
+        for (i = 0; i < 3; ++i) {
+            v[i] = k == 0 ? kr6x_n_(kr6x_rsh_((int64_t)f[i], 1))
+                          : kr6x_n_((int64_t)f[i] * ((int64_t)1 << (k - 1)));
+        }
+        /* qd = J^-1 v (or the damped step), Q11.20; x and v lie inside its domain */
+        (void)kr6x_joint_velocity(x, v, qd);
+        m = 0;
+        for (i = 0; i < 3; ++i) {
+            if ((qd[i] < 0 ? -(int64_t)qd[i] : (int64_t)qd[i]) > m) {
+                m = qd[i] < 0 ? -(int64_t)qd[i] : (int64_t)qd[i];
+            }
+        }
+        /* dq = qd 2^-k in Q2.29, capped at MAX_STEP; x <- clamp(x - dq) */
+        for (i = 0; i < 3; ++i) {
+            int64_t dq, xn;
+            if (m * INT64_C(512) > (int64_t)187403301 * ((int64_t)1 << k)) {
+                dq = kr6x_div_((int64_t)qd[i] * 187403301, m);
+            } else if (k <= 9) {
+                dq = (int64_t)qd[i] * ((int64_t)1 << (9 - k));
+            } else {
+                dq = kr6x_rsh_((int64_t)qd[i], k - 9);
+            }
+            xn = (int64_t)x[i] - dq;
+            x[i] = xn < lo[i] ? lo[i] : (xn > hi[i] ? hi[i] : (int32_t)xn);
+        }
+    }
+    q[0] = best[0];
+    q[1] = best[1];
+    q[2] = best[2];
+    *iterations = it;
+    return status == KR6X_OK ? st : status;
+}
+
 /* inertia matrix D(q) (eq. 17); 24 mul (32x32->64), 13 add, 41 rounding shifts, 2 sincos (78 integer ops + 2 sincos) */
 int kr6x_mass_matrix(const int32_t q[3], int32_t D[9])
 {

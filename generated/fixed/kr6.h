@@ -34,14 +34,14 @@
  *     of the forward kinematics over the joint limits (the workspace box)
  *   v[i] within [-6.51186, 6.51186], [-6.50572, 6.50572], [-5.74182, 5.74182] m/s: the interval bound
  *     of J(q) qd over the (q, qd) domain
- *   not in this variant: ik_newton (procedural kernel: not yet generated in fixed point)
  * Inputs outside the domain are saturated to it and the function returns the
  * KR6X_CLAMPED flag; the results are then those at the saturated inputs.
  * Every intermediate was given its format by interval analysis over the domain
  * (cut into sub-boxes), so no integer overflow can happen for any input; in the
  * IK and the damped least-squares branch of joint_velocity, by the magnitude
  * bounds derived in kr6gen.fixedpoint.ik and .dls (with saturating narrowings
- * in the damped branch), checked at generation.
+ * in the damped branch), checked at generation; ik_newton keeps its iterates
+ * within the joint limits and sizes its own integers in kr6gen.fixedpoint.newton.
  *
  * Error bounds: each output's bound is a sound bound on |fixed-point result -
  * exact real arithmetic| (on the same, exactly represented, inputs) over the
@@ -99,6 +99,24 @@ extern "C" {
 #define KR6X_Q_PREV2_MIN (-627710590) /* q_prev[2] >= -1.1692 */
 #define KR6X_Q_PREV2_MAX (2033416289) /* q_prev[2] <= 3.78753 */
 #define KR6X_IK_Q_FRAC (29) /* ik output q: Q2.29 */
+#define KR6X_TARGET_FRAC (29) /* target: Q2.29 */
+#define KR6X_TARGET0_MIN (-881784016) /* target[0] >= -1.64245 */
+#define KR6X_TARGET0_MAX (881784016) /* target[0] <= 1.64245 */
+#define KR6X_TARGET1_MIN (-881784016) /* target[1] >= -1.64245 */
+#define KR6X_TARGET1_MAX (881784016) /* target[1] <= 1.64245 */
+#define KR6X_TARGET2_MIN (-249349621) /* target[2] >= -0.46445 */
+#define KR6X_TARGET2_MAX (1104749080) /* target[2] <= 2.05776 */
+#define KR6X_Q_INIT_FRAC (29) /* q_init: Q2.29 */
+#define KR6X_Q_INIT0_MIN (-1733480538) /* q_init[0] >= -3.22886 */
+#define KR6X_Q_INIT0_MAX (1733480538) /* q_init[0] <= 3.22886 */
+#define KR6X_Q_INIT1_MIN (-1171270634) /* q_init[1] >= -2.18166 */
+#define KR6X_Q_INIT1_MAX (609060729) /* q_init[1] <= 1.13446 */
+#define KR6X_Q_INIT2_MIN (-627710590) /* q_init[2] >= -1.1692 */
+#define KR6X_Q_INIT2_MAX (2033416289) /* q_init[2] <= 3.78753 */
+#define KR6X_TOL_FRAC (29) /* tol: Q2.29 */
+#define KR6X_TOL0_MIN (0) /* tol[0] >= 0 */
+#define KR6X_TOL0_MAX (2147483647) /* tol[0] <= 4 */
+#define KR6X_IK_NEWTON_Q_FRAC (29) /* ik_newton output q: Q2.29 */
 #define KR6X_MASS_MATRIX_D_FRAC (24) /* mass_matrix output D: Q7.24 */
 #define KR6X_CORIOLIS_MATRICES_H_FRAC (25) /* coriolis_matrices output H: Q6.25 */
 #define KR6X_QD_FRAC (29) /* qd: Q2.29 */
@@ -262,6 +280,43 @@ int kr6x_jacobian(const int32_t q[3], int32_t J[9]);
  *   cost: integer control flow in templates/fixed/ik.c.j2
  */
 int kr6x_ik(const int32_t p[3], const int32_t q_prev[3], int branch, int32_t q[3]);
+
+/* kr6x_ik_newton: Newton inverse kinematics (eq. 7), damped near singularities.
+ *   Iterates x <- x - J^-1 f, f = p(x) - target (eq. 7), from q_init, in Q2.29.
+ *   Each step is kr6x_joint_velocity(x, v) at v = f 2^k (block scaling: the largest
+ *   k in [0, 31] with max|f_i| 2^k <= 2 m, so v stays inside its box and the step
+ *   keeps its relative precision), then dq = qd 2^-k: J^-1 f where the regular test
+ *   2 |det J| >= sigma_d |J|_F^2 holds (sigma_d = 0.02 m/rad), else the
+ *   damped least-squares step (lambda_max = 0.02; unlike the f64 and
+ *   f32 variants the damping does not fade with the residual). The step is capped
+ *   (all components scaled) at 20 deg per joint, and every
+ *   iterate is clamped to the joint limits (the domain over which fk_position and
+ *   joint_velocity are range-analysed: no overflow is possible for any input).
+ *   Stops when the computed |p~(x) - target| <= tol (exact integer test on the
+ *   squared norm); after max_iter steps returns the best iterate with
+ *   KR6X_E_NOT_CONVERGED and *iterations = max_iter. target is saturated to the
+ *   p box of kr6x_ik, q_init to the joint limits, tol and max_iter to >= 0: the
+ *   CLAMPED flag is OR-ed into a success (E_NOT_CONVERGED is returned alone).
+ *   q is always within the joint limits; *iterations = number of steps taken.
+ *   Guarantee: on a success |FK(q) - target| <= tol + 1.568e-08 m, the Euclidean norm
+ *   of kr6x_fk_position's bounds (FK(q) the exact real value, target and tol the
+ *   saturated ones). tol below ~1e-8 m may not be reachable (the position and
+ *   angle resolution is 2^-29).
+ *   in  target[3]: target wrist-centre position [m]
+ *         Q2.29 (int32 = value * 2^29); domain [-1.64245, 1.64245], [-1.64245, 1.64245], [-0.46445, 2.05776]; saturated
+ *   in  q_init[3]: initial joint angles [rad]
+ *         Q2.29 (int32 = value * 2^29); domain [-3.22886, 3.22886], [-2.18166, 1.13446], [-1.1692, 3.78753]; saturated
+ *   in  tol: stopping rule: |p(q) - target| <= tol [m]
+ *         Q2.29 (int32 = value * 2^29); domain [0, 4]; saturated
+ *   in  max_iter: iteration cap (>= 0; model: 30)
+ *   out q[3]: joint angles [rad], within the joint limits
+ *         Q2.29 (value = int32 * 2^-29)
+ *   out iterations: steps taken
+ *   returns KR6X_OK, KR6X_CLAMPED, KR6X_E_NOT_CONVERGED
+ *   guarantee on success: |FK(q) - target| <= tol + 1.568e-08 m (no per-component bound)
+ *   cost: integer control flow in templates/fixed/ik_newton.c.j2 (per iteration one kr6x_fk_position and one kr6x_joint_velocity: 68 mul (32x32->64), 35 add, 97 rounding shifts, 1 div (int64), 6 sincos (201 integer ops + 6 sincos), plus about 40 integer ops of residual, scaling and step cap; one more kr6x_fk_position at the end)
+ */
+int kr6x_ik_newton(const int32_t target[3], const int32_t q_init[3], int32_t tol, int max_iter, int32_t q[3], int *iterations);
 
 /* kr6x_mass_matrix: inertia matrix D(q) (eq. 17).
  *   D_ik = sum_{j >= max(i,k)} Tr(U_jk J_j U_ji^T); symmetric positive definite.

@@ -288,8 +288,10 @@ def write_markdown(doc, path: Path) -> None:
          "run's, and every ratio compares measurements from that same run and binary.", "",
          *headline(doc),
          "## Reproduce", "", "```", doc["command"], "```", "",
-         "(Until `kr6gen bench` is wired into the CLI: `python -m kr6gen.bench` with the same "
-         "options.)  Machine-readable results: `bench/out/bench.json`; callgrind profiles: "
+         "(`python -m kr6gen.bench` takes the same options.) The first run compiles "
+         "Pinocchio header-only (minutes); with `pip install pin==4.1.0` missing, that "
+         "baseline is skipped and said so. Machine-readable results: "
+         "`bench/out/bench.json`; callgrind profiles: "
          "`bench/out/callgrind.*.out`; the Pinocchio model as URDF: `bench/out/kr6.urdf`.", "",
          "## Machine and build", "",
          f"- CPU: {m.get('cpu')}, {m.get('cores')} cores"

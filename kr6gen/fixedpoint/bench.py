@@ -1,7 +1,8 @@
 """Cost of the fixed-point variant beside f64 and f32 (issue 5, section 6).
 
 For every kernel the fixed variant generates: ns/call on the host (-O2, a
-timing loop over 64 in-domain inputs), instructions/call on the host
+timing loop over 64 in-domain inputs; ik_newton: 64 warm starts, 2 deg off the
+joint sample whose FK is the target, to 1 um in at most 30 iterations), instructions/call on the host
 (valgrind callgrind, inclusive Ir of the kernel, when valgrind is installed),
 and code bytes on Cortex-M4F (arm-none-eabi-gcc -Os, symbol sizes, when the
 cross compiler is installed; the float variants with -mfpu=fpv4-sp-d16
@@ -37,6 +38,20 @@ def _driver(variant: str, fs, ks: KernelSet, rng) -> str:
              "static volatile int32_t sink_i; static volatile double sink_d;"]
     for fk in fs.kernels:
         ins = [a for a in fk.args if not a.out and a.ctype == "q"]
+        if fk.name == "ik_newton":  # warm starts: FK of joint samples, q_init 2 deg off
+            from ..symbolic.ik import fk_eq10
+            geo = ks.geometry
+            qa = next(a for a in fk.args if a.name == "q_init")
+            qs = rng.uniform(ks.model.lower, ks.model.upper, size=(NSETS, 3))
+            q0 = np.clip(qs + np.radians(2.0) * rng.choice([-1.0, 1.0], size=qs.shape),
+                         np.array(qa.lo_int) * 2.0 ** -29, np.array(qa.hi_int) * 2.0 ** -29)
+            pv = fk_eq10(geo, geo.q_to_t(qs))
+            for nm, v in (("target", pv), ("q_init", q0)):
+                vi = np.round(v * 2.0 ** 29).astype(np.int64)
+                vals = ", ".join(str(int(x)) if variant == "fixed" else repr(float(x) * 2.0 ** -29)
+                                 for x in vi.ravel())
+                lines.append(f"static const {ctype} in_ik_newton_{nm}[{vi.size}] = {{{vals}}};")
+            continue
         for a in ins:
             lo, hi = np.array(a.lo_int), np.array(a.hi_int)
             if fk.name == "ik" and a.name == "p":  # reachable targets: FK of joint samples
@@ -60,6 +75,14 @@ def _driver(variant: str, fs, ks: KernelSet, rng) -> str:
     for idx, fk in enumerate(fs.kernels):
         ins = [a for a in fk.args if not a.out]
         oa = next(a for a in fk.args if a.out)
+        if fk.name == "ik_newton":  # to 1 um, at most 30 iterations
+            tol = "537" if variant == "fixed" else "1e-6"
+            sink = "sink_i" if variant == "fixed" else "sink_d"
+            lines.append(f"    if (k == {idx}) {{ {ctype} o[3]; int it; for (i = 0; i < n; ++i) "
+                         f"{{ (void){pre}ik_newton(in_ik_newton_target + 3 * (i & {NSETS - 1}), "
+                         f"in_ik_newton_q_init + 3 * (i & {NSETS - 1}), {tol}, 30, o, &it); "
+                         f"{sink} = o[0]; sink_i = it; }} }}")
+            continue
         args = ", ".join(f"in_{fk.name}_{a.name} + {a.size} * (i & {NSETS - 1})"
                          if a.ctype == "q" else "0" for a in ins)
         sink = "sink_i" if variant == "fixed" else "sink_d"

@@ -23,6 +23,7 @@ from .analysis import Counts, FixedPointError
 from .domain import FixedDomain
 from .elementary import Atan2, SinCos, make_atan2, make_sincos
 from .ik import S_MIN, analyse_ik, ik_args
+from .newton import lower_ik_newton, newton_unsupported
 from .solve import lower_forward_dynamics, lower_joint_velocity, tau_domain, v_domain
 from .expr import FxArg, FxKernel, input_format, lower_expr_kernel
 
@@ -78,8 +79,20 @@ def build_fixed(ks: KernelSet, domain: FixedDomain | None = None) -> FixedSet:
                 intervals["v"] = v_domain(k, intervals, sc)
                 derived["v"] = intervals["v"]
                 kernels.append(lower_joint_velocity(k, intervals, sc))
+            elif k.name == "ik_newton" and {"fk_position", "joint_velocity"} <= {
+                    x.name for x in ks.kernels}:
+                continue  # lowered below, once joint_velocity is
             else:
                 skipped.append((k.name, "procedural kernel: not yet generated in fixed point"))
+        by = {k.name: k for k in kernels}
+        for k in ks.kernels:
+            if k.name == "ik_newton" and "joint_velocity" in by and "fk_position" in by:
+                why = newton_unsupported(by["fk_position"], by["joint_velocity"])
+                if why or "p" not in derived:
+                    skipped.append((k.name, why or "needs the closed-form IK's p box"))
+                    continue
+                kernels.append(lower_ik_newton(k, by["fk_position"], by["joint_velocity"],
+                                               derived["p"], ks.model.newton.max_iterations))
     except FixedPointError as e:
         raise FixedPointError(f"fixed-point generation stopped: {e}") from None
     order = {k.name: i for i, k in enumerate(ks.kernels)}
@@ -274,4 +287,6 @@ def fixed_bounds_table(ks: KernelSet, domain: FixedDomain | None = None) -> list
             if a.out and a.bounds:
                 for i, b in enumerate(a.bounds):
                     rows.append((k.name, f"{a.name}[{i}]", a.qname, b))
+        if "guarantee" in k.extra:  # ik_newton: |FK(q) - target| - tol on a success [m]
+            rows.append((k.name, "|FK(q) - target| - tol", "Q2.29", k.extra["guarantee"]))
     return rows
