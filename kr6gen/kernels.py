@@ -217,7 +217,6 @@ def dynamics_kernels(model: Model, ch: Chain, dyn) -> list[Kernel]:
     qd = sp.symbols(f"qd1:{n + 1}", real=True)
     qdd = sp.symbols(f"qdd1:{n + 1}", real=True)
     tau = sp.symbols(f"tau1:{n + 1}", real=True)
-    v = sp.symbols(f"v1:{n + 1}", real=True)
     extra = {**array_names(qd, "qd"), **array_names(qdd, "qdd"), **array_names(tau, "tau")}
     D, H, c = dyn.D, dyn.H, dyn.c
     h = dyn.h(qd)

@@ -129,7 +129,7 @@ def parse_chain(rd: Reader, factors, lengths: dict[str, float], joint_names: lis
         if not m:
             rd.fail(fld, f"{text!r} is not a factor the chain grammar knows "
                          "(Rx|Ry|Rz(angle) or Tx|Ty|Tz(length))")
-        kind, axis, arg = m.group(1) + m.group(2), m.group(2), m.group(3)
+        kind, arg = m.group(1) + m.group(2), m.group(3)
         if kind[0] == "R" and re.fullmatch(r"q\d+", arg):
             if kind != "Rz":
                 rd.fail(fld, f"{text!r}: joints rotate about their frame's z axis; write Rz({arg})")

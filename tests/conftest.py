@@ -63,3 +63,43 @@ def c64(compiled):
 def c32(compiled):
     lib, ffi = compiled["f32"]
     return CKernels(lib, ffi, VARIANTS["f32"], "kr6")
+
+
+# -- the fixed-point variant, built once for tests/test_fixed*.py ---------------
+
+
+@pytest.fixture(scope="session")
+def fs(ks):
+    from kr6gen.fixedpoint import build_fixed
+
+    return build_fixed(ks)
+
+
+@pytest.fixture(scope="session")
+def src(ks, tmp_path_factory):
+    """A fresh generation of the fixed-point variant (never generated/ itself)."""
+    from kr6gen.fixedpoint import fixed_files
+
+    d = tmp_path_factory.mktemp("kr6x-src")
+    for rel, text in fixed_files(ks).items():
+        (d / Path(rel).name).write_text(text)
+    return d
+
+
+@pytest.fixture(scope="session")
+def flib(src, fs):
+    from kr6gen.fixedpoint.verify import FixedLib
+
+    lib, ffi = build(src, prefix="kr6", std="c99")
+    return FixedLib(lib, ffi, fs)
+
+
+@pytest.fixture(scope="session")
+def f64lib(ks, tmp_path_factory):
+    """A fresh f64 build of the same kernels, the fixed tests' double reference."""
+    from kr6gen.codegen.render import render
+
+    d = tmp_path_factory.mktemp("kr6-f64")
+    for name, text in render(ks, VARIANTS["f64"]).items():
+        (d / name).write_text(text)
+    return build(d, prefix="kr6", std="c89")

@@ -37,7 +37,7 @@ def test_stated_domain_bounds_hold(ks, compiled, variant):
             continue
         computed = max(domain_bounds(k.block, v, domain_box(ks.model), split).values())
         out = next(a for a in k.args if a.out)
-        section = header[header.index(f" *   cost", header.index(f"/* kr6_{k.name}:")):]
+        section = header[header.index(" *   cost", header.index(f"/* kr6_{k.name}:")):]
         m = re.search(rf"accuracy: \|{out.name}\[i\] - exact\| <= ([0-9.e+-]+)", section)
         stated = float(m.group(1))
         assert computed <= stated <= computed * 1.11  # rounded up to 2 digits, never down

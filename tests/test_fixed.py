@@ -10,68 +10,27 @@ It is also held against the f64 variant within the sum of both bounds.
 
 from __future__ import annotations
 
-import hashlib
 import math
 import os
 import re
 import shutil
 import subprocess
 import sys
-import tempfile
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from kr6gen.codegen.ir import build_block
-from kr6gen.codegen.render import render
 from kr6gen.codegen.variants import F64
 from kr6gen.fixedpoint import FixedDomain, FixedPointError, build_fixed, fixed_bounds_table, \
     fixed_files
-from kr6gen.fixedpoint.verify import FixedLib, domain_points, measure
-from kr6gen.kernels import build_kernels
-from kr6gen.model import load_model
+from kr6gen.fixedpoint.verify import domain_points, measure
 from kr6gen.verify.bounds import evaluate_block
-from kr6gen.verify.build import build
 
 ROOT = Path(__file__).resolve().parents[1]
 FUZZ = ROOT / "c_tests" / "fuzz" / "fuzz_fixed.c"
 STRICT = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Wconversion", "-Werror"]
 N_RANDOM = 300
-
-
-@pytest.fixture(scope="module")
-def ks():
-    return build_kernels(load_model())
-
-
-@pytest.fixture(scope="module")
-def fs(ks):
-    return build_fixed(ks)
-
-
-@pytest.fixture(scope="module")
-def src(ks):
-    d = Path(tempfile.mkdtemp(prefix="kr6x-src-"))
-    for rel, text in fixed_files(ks).items():
-        p = d / Path(rel).name
-        p.write_text(text)
-    yield d
-    shutil.rmtree(d, ignore_errors=True)
-
-
-@pytest.fixture(scope="module")
-def flib(src, fs):
-    lib, ffi = build(src, prefix="kr6", std="c99")
-    return FixedLib(lib, ffi, fs)
-
-
-@pytest.fixture(scope="module")
-def f64lib(ks):
-    d = Path(tempfile.mkdtemp(prefix="kr6-f64-"))
-    for name, text in render(ks, F64).items():
-        (d / name).write_text(text)
-    return build(d, prefix="kr6", std="c89")
 
 
 @pytest.fixture(scope="module")

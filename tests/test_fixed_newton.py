@@ -16,50 +16,20 @@ import math
 import shutil
 import os
 import subprocess
-import tempfile
-from pathlib import Path
 
 import mpmath
 import numpy as np
 import pytest
 
-from kr6gen.fixedpoint import build_fixed, fixed_bounds_table, fixed_files
-from kr6gen.fixedpoint.verify import FixedLib, jacobian_f64, mp_eval
-from kr6gen.kernels import build_kernels
-from kr6gen.model import load_model
+from kr6gen.fixedpoint import fixed_bounds_table, fixed_files
+from kr6gen.fixedpoint.verify import jacobian_f64, mp_eval
 from kr6gen.symbolic.ik import fk_eq10
 from kr6gen.verify import cases
-from kr6gen.verify.build import build
 
 from test_fixed import M4_LD, M4_START, STRICT  # noqa: E402  (tests/ is on sys.path)
 
 F = 2.0 ** 29
 SIGMA_REGULAR = 0.05
-
-
-@pytest.fixture(scope="module")
-def ks():
-    return build_kernels(load_model())
-
-
-@pytest.fixture(scope="module")
-def fs(ks):
-    return build_fixed(ks)
-
-
-@pytest.fixture(scope="module")
-def src(ks):
-    d = Path(tempfile.mkdtemp(prefix="kr6x-newton-"))
-    for rel, text in fixed_files(ks).items():
-        (d / Path(rel).name).write_text(text)
-    yield d
-    shutil.rmtree(d, ignore_errors=True)
-
-
-@pytest.fixture(scope="module")
-def flib(src, fs):
-    lib, ffi = build(src, prefix="kr6", std="c99")
-    return FixedLib(lib, ffi, fs)
 
 
 def fk_of(fs, name):

@@ -13,64 +13,23 @@ velocities, |sin t2| just above S_MIN for the IK).
 
 from __future__ import annotations
 
-import math
 import os
 import shutil
 import subprocess
-import tempfile
-from pathlib import Path
 
 import mpmath
 import numpy as np
 import pytest
 
-from kr6gen.codegen.render import render
-from kr6gen.codegen.variants import F64
-from kr6gen.fixedpoint import build_fixed, fixed_bounds_table, fixed_files
+from kr6gen.fixedpoint import fixed_bounds_table
 from kr6gen.fixedpoint.ik import S_MIN
-from kr6gen.fixedpoint.verify import FixedLib, call_ik, call_kernel, circ, domain_points, \
+from kr6gen.fixedpoint.verify import call_ik, call_kernel, circ, domain_points, \
     fd_reference, ik_points, ik_reference, jacobian_f64, jv_hard_points, jv_reference, \
     measure_solve, to_int
-from kr6gen.kernels import build_kernels
-from kr6gen.model import load_model
 from kr6gen.symbolic.ik import fk_eq10
 from kr6gen.verify import cases
-from kr6gen.verify.build import build
 
 from test_fixed import M4_LD, M4_START, STRICT  # noqa: E402  (tests/ is on sys.path)
-
-
-@pytest.fixture(scope="module")
-def ks():
-    return build_kernels(load_model())
-
-
-@pytest.fixture(scope="module")
-def fs(ks):
-    return build_fixed(ks)
-
-
-@pytest.fixture(scope="module")
-def src(ks):
-    d = Path(tempfile.mkdtemp(prefix="kr6x-proc-"))
-    for rel, text in fixed_files(ks).items():
-        (d / Path(rel).name).write_text(text)
-    yield d
-    shutil.rmtree(d, ignore_errors=True)
-
-
-@pytest.fixture(scope="module")
-def flib(src, fs):
-    lib, ffi = build(src, prefix="kr6", std="c99")
-    return FixedLib(lib, ffi, fs)
-
-
-@pytest.fixture(scope="module")
-def f64lib(ks):
-    d = Path(tempfile.mkdtemp(prefix="kr6-f64-"))
-    for name, text in render(ks, F64).items():
-        (d / name).write_text(text)
-    return build(d, prefix="kr6", std="c89")
 
 
 def kern(ks, fs, name):

@@ -8,7 +8,6 @@ import sympy as sp
 
 from kr6gen.codegen.ir import build_block
 from kr6gen.codegen.variants import F64
-from kr6gen.kernels import base_names, trig_prologue
 from kr6gen.symbolic import kinematics as kin
 from kr6gen.symbolic.chain import Chain
 from kr6gen.verify import cases

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import subprocess
 
-import pytest
 
 from kr6gen.codegen.variants import VARIANTS
 

@@ -46,7 +46,7 @@ finite stops generation with FixedPointError naming the kernel and the node.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from fractions import Fraction
 
 import numpy as np

@@ -15,7 +15,6 @@ import numpy as np
 
 from ..codegen.ir import Block, Node
 from ..kernels import Kernel
-from . import interval as iv
 from .analysis import Counts, FixedPointError, Lowering, Stmt, Val, best_frac, lit
 from .elementary import TRIG_F, SinCos
 

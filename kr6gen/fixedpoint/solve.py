@@ -28,7 +28,7 @@ import numpy as np
 from ..codegen.ir import Block
 from ..kernels import Kernel
 from . import interval as iv
-from .analysis import FixedPointError, Lowering, Val, fits, lit
+from .analysis import FixedPointError, Lowering, Val
 from .dls import make_dls
 from .elementary import TRIG_F, SinCos
 from .expr import FxArg, FxKernel, block_vars, clamp_lines, make_inputs, out_format, \

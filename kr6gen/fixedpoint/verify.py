@@ -8,7 +8,6 @@ exactly represented inputs int * 2^-f, evaluated in mpmath at 40 digits
 
 from __future__ import annotations
 
-import math
 
 import mpmath
 import numpy as np

@@ -14,10 +14,8 @@ interpreter's formula on regular inputs (see each check for its tolerance).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
-import casadi as ca
 import numpy as np
 
 from ..codegen.ir import build_block
