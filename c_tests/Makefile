@@ -43,7 +43,7 @@ GHDR := $(GOLDEN)/$(PREFIX)_golden.h
 HOST_CONFIGS := $(foreach c,$(COMPILERS),$(foreach v,$(VARIANTS),$(c)-$(v)))
 SAN_CONFIGS := $(addsuffix -san,$(HOST_CONFIGS))
 
-.PHONY: all test host san valgrind arm sizes update-sizes nm-check clean \
+.PHONY: all test host san valgrind arm sizes update-sizes nm-check clean fixed fixed-arm \
         $(addprefix run-,$(HOST_CONFIGS) $(SAN_CONFIGS)) run-arm-f32 run-arm-f64
 
 all test: host san
@@ -164,3 +164,28 @@ update-sizes: sizes
 
 clean:
 	rm -rf $(BUILD)
+
+# The fixed-point variant: its property harness (c_tests/fuzz/fuzz_fixed.c:
+# every kernel on fixed-seed in-domain and raw inputs; statuses, saturation,
+# the stopping rule, outputs in range, every int64 -> int32 narrowing checked)
+# replayed without libFuzzer, on the host under UBSan and on the Cortex-M4F.
+FX := $(BUILD)/fixed
+fixed: $(FX)/host/fuzz_fixed
+	$< 100000
+$(FX)/host/fuzz_fixed: fuzz/fuzz_fixed.c $(GEN)/fixed/kr6.c $(GEN)/fixed/kr6.h Makefile
+	@mkdir -p $(@D)
+	gcc -O1 -g -std=c99 $(WARN) -fsanitize=undefined -fno-sanitize-recover=all \
+	  -DKR6X_CHECK_RANGE -DKR6X_FUZZ_STANDALONE -I$(GEN)/fixed fuzz/fuzz_fixed.c \
+	  $(GEN)/fixed/kr6.c -o $@
+$(FX)/arm/fuzz_fixed.elf: fuzz/fuzz_fixed.c $(GEN)/fixed/kr6.c $(GEN)/fixed/kr6.h \
+                          $(A)/f32/startup.o arm/mps2_an386.ld Makefile
+	@mkdir -p $(@D)
+	$(ARM_CC) $(ARM_CPU) $(ARM_OPT) -std=c99 $(WARN) -DKR6X_CHECK_RANGE -DKR6X_FUZZ_STANDALONE \
+	  -DKR6X_FUZZ_N=5000L -I$(GEN)/fixed -c fuzz/fuzz_fixed.c -o $(FX)/arm/fuzz_fixed.o
+	$(ARM_CC) $(ARM_CPU) $(ARM_OPT) -std=c99 $(WARN) -DKR6X_CHECK_RANGE -I$(GEN)/fixed \
+	  -c $(GEN)/fixed/kr6.c -o $(FX)/arm/kr6.o
+	$(ARM_CC) $(ARM_CPU) $(ARM_LD) $(A)/f32/startup.o $(FX)/arm/fuzz_fixed.o $(FX)/arm/kr6.o \
+	  -o $@
+fixed-arm: $(FX)/arm/fuzz_fixed.elf
+	timeout $(QEMU_TIMEOUT) $(QEMU) -M mps2-an386 -nographic -monitor none -serial none \
+	  -semihosting-config enable=on,target=native -kernel $<

@@ -241,11 +241,15 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 }
 
 #ifdef KR6X_FUZZ_STANDALONE
+#include <stdio.h>
+#ifndef KR6X_FUZZ_N
+#define KR6X_FUZZ_N 200000L
+#endif
 int main(int argc, char **argv)
 {
     uint8_t buf[128];
     uint64_t x = 0x9e3779b97f4a7c15u;
-    long n = argc > 1 ? atol(argv[1]) : 200000L, k;
+    long n = argc > 1 ? atol(argv[1]) : KR6X_FUZZ_N, k;
     size_t j;
     (void)argv;
     for (k = 0; k < n; ++k) {
@@ -263,6 +267,8 @@ int main(int argc, char **argv)
         }
         (void)LLVMFuzzerTestOneInput(buf, sizeof buf);
     }
+    /* every check aborts on failure: reaching here means all inputs passed */
+    printf("%ld passed, 0 failed\n", n);
     return 0;
 }
 #endif
