@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 import subprocess
 import sys
 
@@ -14,6 +15,7 @@ from kr6gen.inertia import central_from_pseudo
 from kr6gen.model import builtin_model_path, load_model, parse_model
 
 BUILTIN = builtin_model_path().read_text()
+N_MANGLED = int(os.environ.get("KR6_MANGLED", "2000"))  # KR6_MANGLED=20000: a longer run
 
 
 def test_builtin_holds_eq2_and_errata_defaults(model):
@@ -160,3 +162,31 @@ def test_chain_of_another_shape_is_rejected_before_writing(tmp_path):
     assert r.returncode == 2
     assert f"{bad}: chain.factors: the closed-form IK needs a chain of the shape" in r.stderr
     assert not out.exists()
+
+
+def test_mangled_model_files_never_crash_the_parser():
+    """Fixed-seed mutations of the built-in file (characters deleted, duplicated or
+    replaced, numbers swapped for extreme or malformed ones): each either parses or
+    raises a ModelError naming the file; never another exception."""
+    import random
+
+    rng = random.Random(2008)
+    junk = ["0", "-1", "1e400", "nan", "inf", "-0.0", "1e-320", "\"x\"", "[]", "{}", "pi/0",
+            "*/", "\n", "=", "[[links]]", "q4", "Rz(q1)", "true", "1e30"]
+    for i in range(N_MANGLED):
+        text = list(BUILTIN)
+        for _ in range(rng.randint(1, 4)):
+            pos = rng.randrange(len(text))
+            op = rng.random()
+            if op < 0.3:
+                del text[pos]
+            elif op < 0.5:
+                text.insert(pos, text[pos])
+            elif op < 0.8:
+                text[pos:pos + rng.randint(1, 6)] = list(rng.choice(junk))
+            else:
+                text[pos] = chr(rng.randrange(32, 127))
+        try:
+            parse_model("".join(text), f"mangled-{i}.toml")
+        except ModelError as e:
+            assert e.path == f"mangled-{i}.toml" and e.field and e.reason
