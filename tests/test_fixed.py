@@ -347,6 +347,34 @@ SECTIONS {
 """
 
 
+def run_m4_golden(tmp_path, src, c_text: str, marker: str, cc: str, qemu: str) -> None:
+    """Build c_text (a program calling the kernels in src and printing "<marker>: all
+    equal" through m4_puts) for the Cortex-M4F and run it on qemu mps2-an386."""
+    test_c = tmp_path / "golden.c"
+    test_c.write_text('#include <stdint.h>\n#include "kr6.h"\nvoid m4_puts(const char *s);\n'
+                      + c_text)
+    (tmp_path / "start.c").write_text(M4_START)
+    (tmp_path / "m4.ld").write_text(M4_LD)
+    elf = tmp_path / "golden.elf"
+    cpu = ["-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16", "-mfloat-abi=hard", "-O2",
+           "-ffreestanding"]
+    objs = []
+    for c_file, strict in ((src / "kr6.c", True), (test_c, True), (tmp_path / "start.c", False)):
+        o = tmp_path / (c_file.stem + ".o")
+        # the kernels and the checks under the strict flags; the startup code is GNU C
+        r = subprocess.run([cc, *cpu, *(STRICT if strict else ["-std=gnu99"]), f"-I{src}", "-c",
+                            str(c_file), "-o", str(o)], capture_output=True, text=True)
+        assert r.returncode == 0, r.stderr
+        objs.append(str(o))
+    r = subprocess.run([cc, *cpu, "-nostdlib", "-T", str(tmp_path / "m4.ld"), *objs, "-o",
+                        str(elf), "-lgcc"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    r = subprocess.run([qemu, "-M", "mps2-an386", "-nographic", "-semihosting", "-kernel",
+                        str(elf)], capture_output=True, text=True, timeout=60)
+    assert f"{marker}: all equal" in r.stdout + r.stderr, r.stdout + r.stderr
+    assert r.returncode == 0
+
+
 def test_emulated_cortex_m4f_bit_exact(fs, flib, ks, src, tmp_path):
     """Golden vectors computed on the host; the emulated Cortex-M4F (QEMU mps2-an386)
     must reproduce every output and status bit for bit (integer arithmetic only)."""
@@ -408,29 +436,7 @@ int main(void)
     m4_puts(bad == 0 ? "kr6x golden: all equal\\n" : "kr6x golden: MISMATCH\\n");
     return bad != 0;
 }}"""
-    test_c = tmp_path / "golden.c"
-    test_c.write_text('#include <stdint.h>\n#include "kr6.h"\nvoid m4_puts(const char *s);\n'
-                      + "\n".join(body) + main)
-    (tmp_path / "start.c").write_text(M4_START)
-    (tmp_path / "m4.ld").write_text(M4_LD)
-    elf = tmp_path / "golden.elf"
-    cpu = ["-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16", "-mfloat-abi=hard", "-O2",
-           "-ffreestanding"]
-    objs = []
-    for c_file, strict in ((src / "kr6.c", True), (test_c, True), (tmp_path / "start.c", False)):
-        o = tmp_path / (c_file.stem + ".o")
-        # the kernels and the checks under the strict flags; the startup code is GNU C
-        r = subprocess.run([cc, *cpu, *(STRICT if strict else ["-std=gnu99"]), f"-I{src}", "-c",
-                            str(c_file), "-o", str(o)], capture_output=True, text=True)
-        assert r.returncode == 0, r.stderr
-        objs.append(str(o))
-    r = subprocess.run([cc, *cpu, "-nostdlib", "-T", str(tmp_path / "m4.ld"), *objs, "-o",
-                        str(elf), "-lgcc"], capture_output=True, text=True)
-    assert r.returncode == 0, r.stderr
-    r = subprocess.run([qemu, "-M", "mps2-an386", "-nographic", "-semihosting", "-kernel",
-                        str(elf)], capture_output=True, text=True, timeout=60)
-    assert "kr6x golden: all equal" in r.stdout + r.stderr, r.stdout + r.stderr
-    assert r.returncode == 0
+    run_m4_golden(tmp_path, src, "\n".join(body) + main, "kr6x golden", cc, qemu)
 
 
 def test_sqrt_correctly_rounded(flib):

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import os
 import shutil
-import subprocess
 
 import mpmath
 import numpy as np
@@ -29,7 +28,7 @@ from kr6gen.fixedpoint.verify import call_ik, call_kernel, circ, domain_points, 
 from kr6gen.symbolic.ik import fk_eq10
 from kr6gen.verify import cases
 
-from test_fixed import M4_LD, M4_START, STRICT  # noqa: E402  (tests/ is on sys.path)
+from test_fixed import run_m4_golden  # noqa: E402  (tests/ is on sys.path)
 
 
 def kern(ks, fs, name):
@@ -328,25 +327,4 @@ int main(void)
     m4_puts(bad == 0 ? "kr6x procedural golden: all equal\\n" : "kr6x procedural golden: MISMATCH\\n");
     return bad != 0;
 }}"""
-    test_c = tmp_path / "golden.c"
-    test_c.write_text('#include <stdint.h>\n#include "kr6.h"\nvoid m4_puts(const char *s);\n'
-                      + "\n".join(body) + main)
-    (tmp_path / "start.c").write_text(M4_START)
-    (tmp_path / "m4.ld").write_text(M4_LD)
-    cpu = ["-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16", "-mfloat-abi=hard", "-O2",
-           "-ffreestanding"]
-    objs = []
-    for c_file, strict in ((src / "kr6.c", True), (test_c, True), (tmp_path / "start.c", False)):
-        o = tmp_path / (c_file.stem + ".o")
-        r = subprocess.run([cc, *cpu, *(STRICT if strict else ["-std=gnu99"]), f"-I{src}", "-c",
-                            str(c_file), "-o", str(o)], capture_output=True, text=True)
-        assert r.returncode == 0, r.stderr
-        objs.append(str(o))
-    elf = tmp_path / "golden.elf"
-    r = subprocess.run([cc, *cpu, "-nostdlib", "-T", str(tmp_path / "m4.ld"), *objs, "-o",
-                        str(elf), "-lgcc"], capture_output=True, text=True)
-    assert r.returncode == 0, r.stderr
-    r = subprocess.run([qemu, "-M", "mps2-an386", "-nographic", "-semihosting", "-kernel",
-                        str(elf)], capture_output=True, text=True, timeout=60)
-    assert "kr6x procedural golden: all equal" in r.stdout + r.stderr, r.stdout + r.stderr
-    assert r.returncode == 0
+    run_m4_golden(tmp_path, src, "\n".join(body) + main, "kr6x procedural golden", cc, qemu)
