@@ -96,12 +96,17 @@ def expr_spec(ch: Chain, target: str, exprs, qname="q", extra_names=None) -> dic
 Q_ARG = Arg("q", 3, "joint angles q1..q3 of eq. (2) [rad]")
 
 
+def jacobian_spec(ch: Chain) -> dict:
+    """The Jacobian kernel's block; kr6_joint_velocity calls that kernel, and its
+    analyses (bounds, fixed point, golden vectors) read this same block."""
+    J = kin.jacobian(ch)
+    return expr_spec(ch, "J", [J[i, j] for i in range(3) for j in range(3)])
+
+
 def kinematics_kernels(model: Model, ch: Chain) -> list[Kernel]:
     T = kin.fk_pose(ch)
     p = kin.fk_position(ch)
-    J = kin.jacobian(ch)
     tflat = [T[i, j] for i in range(3) for j in range(4)]
-    jflat = [J[i, j] for i in range(3) for j in range(3)]
     return [
         Kernel("fk_pose", "kinematics", "forward kinematics: pose of the end frame",
                ["T = 0A_3, the end (wrist-centre) frame in the base frame, eq. (2).",
@@ -118,7 +123,7 @@ def kinematics_kernels(model: Model, ch: Chain) -> list[Kernel]:
                ["J[3*i + k] = d p_i / d q_k, 3x3 row-major [m/rad].",
                 "det J = -L3 L4 r sin t2: singular when stretched or folded and on the base axis."],
                [Q_ARG, Arg("J", 9, "3x3 row-major [m/rad]", out=True, unit="m/rad")],
-               **expr_spec(ch, "J", jflat)),
+               **jacobian_spec(ch)),
     ]
 
 
@@ -230,9 +235,7 @@ def dynamics_kernels(model: Model, ch: Chain, dyn) -> list[Kernel]:
               [(f"b[{i}]", b[i]) for i in range(n)]
     fd_names = {**base_names(ch), **extra}
     fd = build_block(fd_outs, fd_names, prologue=trig_prologue(ch))
-    J = kin.jacobian(ch)
-    jv = build_block([(f"J[{i}]", J[i // 3, i % 3]) for i in range(9)], base_names(ch),
-                     prologue=trig_prologue(ch))
+    jv = jacobian_spec(ch)["block"]
     ns = model.newton
     return [
         Kernel("mass_matrix", "dynamics", "inertia matrix D(q) (eq. 17)",
@@ -268,11 +271,11 @@ def dynamics_kernels(model: Model, ch: Chain, dyn) -> list[Kernel]:
                returns_status=True, statuses=["OK", "E_NOT_PD", "E_INPUT", "E_RANGE"],
                template="forward_dynamics.c.j2", blocks={"db": fd}),
         Kernel("joint_velocity", "dynamics", "joint velocities qd = J^-1 v (the paper's Fig. 14)",
-               ["Joint velocities that move the wrist centre at v. Where the lower bound",
-                "|det J| / |adj J|_F of sigma_min(J) falls below %g m/rad, the damped" % ns.sigma_damping,
-                "least-squares solution (damping up to lambda_max = %g m/rad) is returned" % ns.lambda_max,
-                "with the DAMPED flag: bounded, but not exact. Errors (qd = 0): E_INPUT for",
-                "non-finite inputs, E_RANGE if qd overflowed."],
+               ["Joint velocities that move the wrist centre at v (J from kr6_jacobian).",
+                "Where the lower bound |det J| / |adj J|_F of sigma_min(J) falls below",
+                "%g m/rad, the damped least-squares solution (damping up to lambda_max =" % ns.sigma_damping,
+                "%g m/rad) is returned with the DAMPED flag: bounded, but not exact." % ns.lambda_max,
+                "Errors (qd = 0): E_INPUT for non-finite inputs, E_RANGE if qd overflowed."],
                [Q_ARG, Arg("v", 3, "wrist-centre velocity in the base frame [m/s]"),
                 Arg("qd", 3, "joint velocities [rad/s]", out=True)],
                returns_status=True, statuses=["OK", "DAMPED", "E_INPUT", "E_RANGE"],

@@ -673,33 +673,7 @@ int kr6_joint_velocity(const float q[3], const float v[3], float qd[3])
         qd[2] = 0.0F;
         return KR6_E_INPUT;
     }
-    {
-        const float s1 = sinf(q[0]);
-        const float c1 = cosf(q[0]);
-        const float s2 = sinf(q[1]);
-        const float c2 = cosf(q[1]);
-        const float s3 = sinf(q[2]);
-        const float c3 = cosf(q[2]);
-        const float t0 = 0.680000007F*s2;
-        const float t1 = c2*c3;
-        const float t2 = 0.670913577F*t1;
-        const float t3 = s2*s3;
-        const float t4 = 0.670913577F*t3;
-        const float t5 = -t0 + t2 - t4 + 0.25999999F;
-        const float t6 = c2*s3;
-        const float t7 = c3*s2;
-        const float t8 = 0.680000007F*c2 + 0.670913577F*t6 + 0.670913577F*t7;
-        const float t9 = 0.670913577F*t6 + 0.670913577F*t7;
-        J[0] = -s1*t5;
-        J[1] = -c1*t8;
-        J[2] = -c1*t9;
-        J[3] = c1*t5;
-        J[4] = -s1*t8;
-        J[5] = -s1*t9;
-        J[6] = 0.0F;
-        J[7] = -t0 + t2 - t4;
-        J[8] = 0.670913577F*t1 - 0.670913577F*t3;
-    }
+    kr6_jacobian(q, J);
     if (kr6_dls_(J, v, 0.0199999996F, 0.0199999996F, 1.0F, qd) != 0) {
         status = KR6_DAMPED;
     } else {

@@ -673,33 +673,7 @@ int kr6_joint_velocity(const double q[3], const double v[3], double qd[3])
         qd[2] = 0.0;
         return KR6_E_INPUT;
     }
-    {
-        const double s1 = sin(q[0]);
-        const double c1 = cos(q[0]);
-        const double s2 = sin(q[1]);
-        const double c2 = cos(q[1]);
-        const double s3 = sin(q[2]);
-        const double c3 = cos(q[2]);
-        const double t0 = 0.68000000000000005*s2;
-        const double t1 = c2*c3;
-        const double t2 = 0.67091355627979377*t1;
-        const double t3 = s2*s3;
-        const double t4 = 0.67091355627979377*t3;
-        const double t5 = -t0 + t2 - t4 + 0.26000000000000001;
-        const double t6 = c2*s3;
-        const double t7 = c3*s2;
-        const double t8 = 0.68000000000000005*c2 + 0.67091355627979377*t6 + 0.67091355627979377*t7;
-        const double t9 = 0.67091355627979377*t6 + 0.67091355627979377*t7;
-        J[0] = -s1*t5;
-        J[1] = -c1*t8;
-        J[2] = -c1*t9;
-        J[3] = c1*t5;
-        J[4] = -s1*t8;
-        J[5] = -s1*t9;
-        J[6] = 0.0;
-        J[7] = -t0 + t2 - t4;
-        J[8] = 0.67091355627979377*t1 - 0.67091355627979377*t3;
-    }
+    kr6_jacobian(q, J);
     if (kr6_dls_(J, v, 0.02, 0.02, 1.0, qd) != 0) {
         status = KR6_DAMPED;
     } else {

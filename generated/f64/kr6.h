@@ -169,11 +169,11 @@ void kr6_inverse_dynamics(const double q[3], const double qd[3], const double qd
 int kr6_forward_dynamics(const double q[3], const double qd[3], const double tau[3], double qdd[3]);
 
 /* kr6_joint_velocity: joint velocities qd = J^-1 v (the paper's Fig. 14).
- *   Joint velocities that move the wrist centre at v. Where the lower bound
- *   |det J| / |adj J|_F of sigma_min(J) falls below 0.02 m/rad, the damped
- *   least-squares solution (damping up to lambda_max = 0.02 m/rad) is returned
- *   with the DAMPED flag: bounded, but not exact. Errors (qd = 0): E_INPUT for
- *   non-finite inputs, E_RANGE if qd overflowed.
+ *   Joint velocities that move the wrist centre at v (J from kr6_jacobian).
+ *   Where the lower bound |det J| / |adj J|_F of sigma_min(J) falls below
+ *   0.02 m/rad, the damped least-squares solution (damping up to lambda_max =
+ *   0.02 m/rad) is returned with the DAMPED flag: bounded, but not exact.
+ *   Errors (qd = 0): E_INPUT for non-finite inputs, E_RANGE if qd overflowed.
  *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
  *   in  v[3]: wrist-centre velocity in the base frame [m/s]
  *   out qd[3]: joint velocities [rad/s]
