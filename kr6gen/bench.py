@@ -7,7 +7,10 @@ one run), instructions per call (valgrind --tool=callgrind), op counts before
 and after CSE, and the generation time per kernel group.  Baselines, built
 with the same compiler and flags and linked into the same binary:
 
-    casadi     CasADi's own C code generator, on the same expressions
+    casadi     CasADi's own C code generator, on the same expressions, and on the
+               robot built natively in CasADi from its URDF-level model (what a
+               CasADi user would write without kr6gen: transforms, AD Jacobians,
+               textbook Lagrangian)
     sympy      SymPy's plain ccode of the same expressions, without CSE
     pinocchio  rnea, crba, computeGeneralizedGravity, aba on the same robot
                (checked against kr6gen's f64 kernels before it is timed)
@@ -63,14 +66,22 @@ SCALAR_ARGS = ("tol", "max_iter", "branch")  # by-value inputs the harness knows
 TARGETS = [
     ("inverse_dynamics_vs_pinocchio", "inverse dynamics >= 5x faster than Pinocchio RNEA",
      "speedup", ("pinocchio/inverse_dynamics", "f64/inverse_dynamics"), 5.0),
-    ("inverse_dynamics_vs_casadi", "inverse dynamics >= 2x faster than CasADi's generated code",
+    ("inverse_dynamics_vs_casadi", "inverse dynamics >= 2x faster than CasADi's generated code "
+     "(CasADi fed kr6gen's own expressions)",
      "speedup", ("casadi/inverse_dynamics", "f64/inverse_dynamics"), 2.0),
+    ("inverse_dynamics_vs_casadi_model", "inverse dynamics >= 2x faster than CasADi's generated "
+     "code (robot built in CasADi from the model)",
+     "speedup", ("casadi_model/inverse_dynamics", "f64/inverse_dynamics"), 2.0),
     ("inverse_dynamics_vs_floor", "inverse dynamics within 2.5x of the trig floor",
      "floor", ("f64/inverse_dynamics",), 2.5),
-    ("mass_matrix_vs_casadi", "mass matrix >= 2x faster than CasADi",
+    ("mass_matrix_vs_casadi", "mass matrix >= 2x faster than CasADi (kr6gen's expressions)",
      "speedup", ("casadi/mass_matrix", "f64/mass_matrix"), 2.0),
-    ("gravity_vs_casadi", "gravity >= 2x faster than CasADi",
+    ("mass_matrix_vs_casadi_model", "mass matrix >= 2x faster than CasADi (from the model)",
+     "speedup", ("casadi_model/mass_matrix", "f64/mass_matrix"), 2.0),
+    ("gravity_vs_casadi", "gravity >= 2x faster than CasADi (kr6gen's expressions)",
      "speedup", ("casadi/gravity", "f64/gravity"), 2.0),
+    ("gravity_vs_casadi_model", "gravity >= 2x faster than CasADi (from the model)",
+     "speedup", ("casadi_model/gravity", "f64/gravity"), 2.0),
     ("ik_closed_form_ns", "closed-form IK < 60 ns/call", "below", ("f64/ik",), 60.0),
     ("ik_newton_warm_ns", "Newton IK from a warm start (2 deg off) < 150 ns per solve to 1 um",
      "below", ("f64/ik_newton",), 150.0),
@@ -355,11 +366,15 @@ def make_items(ks, variants, st: Settings, notes: list[str]):
             why = expression_kernel_ok(k, f64.proto(k.name))
             if why is None:
                 expr.append((k, f64.proto(k.name)))
-    for b in ("casadi", "sympy"):
-        if b in st.baselines:
+    from .benchmarks.baselines import CASADI_MODEL_KERNELS
+    labels = {"casadi": "CasADi codegen", "casadi_model": "CasADi from the model",
+              "sympy": "SymPy ccode"}
+    for b in ("casadi", "casadi_model", "sympy"):
+        if ("casadi" if b == "casadi_model" else b) in st.baselines:
             for k, p in expr:
-                items.append(Item(f"{b}/{k.name}", b, k.name,
-                                  "CasADi codegen" if b == "casadi" else "SymPy ccode",
+                if b == "casadi_model" and k.name not in CASADI_MODEL_KERNELS:
+                    continue
+                items.append(Item(f"{b}/{k.name}", b, k.name, labels[b],
                                   f"bench_{b}_{k.name}", p, ref=f"f64/{k.name}"))
     if "pinocchio" in st.baselines and f64 is not None:
         for kname, (alg, fn, shape) in PIN_MAP.items():
@@ -408,9 +423,17 @@ def write_sources(build: Path, ks, variants, items, expr, st: Settings, notes, i
             info["casadi"] = bl.casadi_sources(expr, build)
             notes.extend(info["casadi"].get("notes", []))
             groups["casadi"] = [(build / "kr6_casadi.c", "c", "c99", []),
-                                (build / "casadi_wrap.c", "c", "c99", [])]
+                                (build / "kr6_casadi_wrap.c", "c", "c99", [])]
         except Exception as e:  # noqa: BLE001 - a baseline must not stop the run
             info["casadi"] = {"available": False, "reason": f"code generation failed: {e}"}
+        try:
+            info["casadi_model"] = bl.casadi_model_sources(expr, ks.model, build)
+            notes.extend(info["casadi_model"].get("notes", []))
+            groups["casadi_model"] = [(build / "kr6_casadi_model.c", "c", "c99", []),
+                                      (build / "kr6_casadi_model_wrap.c", "c", "c99", [])]
+        except Exception as e:  # noqa: BLE001 - a baseline must not stop the run
+            info["casadi_model"] = {"available": False,
+                                    "reason": f"code generation failed: {e}"}
     if "sympy" in st.baselines and expr:
         info["sympy"] = bl.sympy_source(expr, build)
         groups["sympy"] = [(build / "sympy_ccode.c", "c", "c99", [])]
@@ -470,7 +493,7 @@ def compile_all(build: Path, groups: dict, st: Settings, tc, info, notes) -> dic
             failed.setdefault(owner[obj][1], err)
     for g, err in failed.items():
         notes.append(f"{g}: does not compile, left out")
-        b = g if g in ("casadi", "sympy", "pinocchio") else None
+        b = g if g in ("casadi", "casadi_model", "sympy", "pinocchio") else None
         if b:
             info.setdefault(b, {})
             info[b]["available"] = False
@@ -567,17 +590,18 @@ def run(args) -> int:
     items, expr, skipped = make_items(ks, variants, st, notes)
     data, dnotes = make_inputs(model)
     notes += dnotes
-    for b in ("casadi", "sympy", "pinocchio", "floor"):
-        info.setdefault(b, {"available": b in st.baselines,
-                            "reason": "" if b in st.baselines else
+    for b in ("casadi", "casadi_model", "sympy", "pinocchio", "floor"):
+        chosen = ("casadi" if b == "casadi_model" else b) in st.baselines
+        info.setdefault(b, {"available": chosen,
+                            "reason": "" if chosen else
                             ("left out by --quick (pass --with-pinocchio)"
                              if b == "pinocchio" and args.quick and "pinocchio" not in args.skip
                              else "left out by --skip")})
     _log(f"  {len(variants)} variant(s) ({', '.join(v.name for v in variants)}), "
          f"{len(items)} items; building at {', '.join(st.opts)}")
     groups = write_sources(build, ks, variants, items, expr, st, notes, info)
-    for b in ("casadi", "sympy"):
-        if b in st.baselines and b in groups:
+    for b in ("casadi", "casadi_model", "sympy"):
+        if b in groups:
             info[b]["available"] = True
     if "pinocchio" in info and not info["pinocchio"].get("available", False):
         if "pinocchio" in st.baselines:
@@ -587,7 +611,7 @@ def run(args) -> int:
     failed = comp["failed"]
 
     def group_of(it):
-        if it.impl in ("casadi", "sympy", "pinocchio"):
+        if it.impl in ("casadi", "casadi_model", "sympy", "pinocchio"):
             return it.impl
         if it.impl.startswith(("floor-", "noop-")):
             return "floor-" + it.impl.split("-", 1)[1]
@@ -766,6 +790,14 @@ def evaluate_targets(doc) -> list[dict]:
                 row["value"] = base / ours
                 row["met"] = row["value"] >= thr
                 row["detail"] = f"{base:.1f} ns / {ours:.1f} ns"
+                # what any code calling libm's sin and cos could reach at most: the
+                # baseline's time over the trig floor (its own arithmetic for free)
+                fl = doc["results"].get(ids[1], {}).get("floor")
+                fns = _ns(doc, fl) if fl else None
+                if fns:
+                    row["ceiling"] = base / fns
+                    row["detail"] += (f"; at most {base / fns:.2f}x with libm's sin and cos "
+                                      f"({base:.1f} ns / floor {fns:.1f} ns)")
         elif kind == "floor":
             ours = _ns(doc, ids[0])
             fl = doc["results"].get(ids[0], {}).get("floor")

@@ -80,7 +80,7 @@ def test_op_counts_before_and_after_cse(quick):
 
 def test_baselines_and_ratios(quick):
     _, doc = quick
-    for b in ("casadi", "sympy"):
+    for b in ("casadi", "casadi_model", "sympy"):
         assert doc["baselines"][b]["available"], doc["baselines"][b]
         assert f"{b}/inverse_dynamics" in doc["results"]
         assert doc["ratios"]["inverse_dynamics"][b]["O2"] > 0
@@ -94,12 +94,23 @@ def test_baselines_and_ratios(quick):
 
 
 def test_baselines_compute_the_same_numbers(quick):
-    """Correctness, not speed: CasADi's and SymPy's code agree with kr6gen f64."""
+    """Correctness, not speed: CasADi's and SymPy's code agree with kr6gen f64.
+
+    The model-built CasADi baseline is an independent derivation (the chain of
+    transforms and the Lagrangian by CasADi's automatic differentiation, from
+    the URDF-level model): a modelling slip on either side (an axis, a sign, an
+    inertia entry) moves results by far more than 1e-6, while two double
+    evaluations of the same function differ by a few hundred ulp at most."""
     _, doc = quick
     checks = doc["checks"]["O2"]
+    seen = set()
     for cid, c in checks.items():
-        if cid.split("/")[0] in ("casadi", "sympy"):
+        if cid.split("/")[0] in ("casadi", "casadi_model", "sympy"):
+            seen.add(cid.split("/")[0])
             assert c["max_rel"] < 1e-12, (cid, c)
+    assert seen == {"casadi", "casadi_model", "sympy"}
+    assert {f"casadi_model/{k}" for k in ("fk_pose", "jacobian", "mass_matrix", "coriolis",
+                                          "gravity", "inverse_dynamics")} <= set(checks)
     s = doc["ik_stats"]
     assert s["f64/ik_newton.converged"] == s["f64/ik_newton.solves"]
     assert s["f64/ik_newton.max_residual_m"] <= 1e-6

@@ -6,6 +6,14 @@
   prologue says), with CasADi's own common-subexpression elimination
   (Function option "cse", CasADi >= 3.6) where the installed CasADi has it,
   then written by casadi.CodeGenerator(..., {"with_header": True}).
+* CasADi from the model: what a CasADi user would write without kr6gen. The
+  robot as its URDF describes it (kr6gen.benchmarks.pin_model: joint
+  placements, masses, centres of mass, central inertias), the chain of
+  transforms multiplied out in CasADi SX, and the textbook Lagrangian built
+  with CasADi's automatic differentiation: Jv_j = jacobian(p_cj, q), Jw_j from
+  the joint axes, D = sum m Jv^T Jv + Jw^T R I R^T Jw, c = gradient(P, q),
+  h = jacobian(D qd, q) qd - gradient(K, q), tau = D qdd + h + c; the same
+  Function option "cse" and CodeGenerator options.
 * SymPy's plain ccode: every output expression printed by
   sympy.printing.c.ccode with s_j, c_j replaced by sin(q_j), cos(q_j); no CSE.
 * The floor: sin and cos of the joint angles a kernel needs, nothing else.
@@ -51,26 +59,57 @@ def unfused_block(k: Kernel):
 # CasADi
 
 
+def _casadi_options(notes: list[str]) -> dict:
+    import casadi as ca
+
+    try:
+        x = ca.SX.sym("x")
+        ca.Function("probe", [x], [ca.sin(x) + ca.sin(x)], {"cse": True})
+        return {"cse": True}
+    except Exception as e:  # older CasADi: no CSE
+        notes.append(f"CasADi {ca.__version__} has no Function option cse ({e}); built without")
+        return {}
+
+
+def _casadi_write(stem: str, impl: str, made: list, outdir: Path, info: dict) -> None:
+    """Generate <stem>.{c,h} from the (kernel, proto, Function) list and the
+    wrappers bench_<impl>_<kernel> with the kr6gen signatures in <stem>_wrap.c."""
+    import casadi as ca
+
+    cg = ca.CodeGenerator(stem, {"with_header": True})
+    wrap = [f"/* written by kr6gen/benchmarks/baselines.py: {impl} baselines with the",
+            " * signatures of the kr6gen f64 kernels */", f'#include "{stem}.h"', ""]
+    for k, proto, f in made:
+        cg.add(f)
+        name = f.name()
+        out = proto.outputs[0]
+        info["kernels"][k.name] = {"function": name, "instructions": int(f.n_instructions()),
+                                   "sz_w": int(f.sz_w()), "sz_iw": int(f.sz_iw())}
+        sig = proto.signature(f"bench_{impl}_{k.name}")
+        body = [f"{sig}", "{",
+                f"    const casadi_real *arg[{max(1, f.sz_arg())}];",
+                f"    casadi_real *res[{max(1, f.sz_res())}];",
+                f"    casadi_int iw[{max(1, f.sz_iw())}];",
+                f"    casadi_real w[{max(1, f.sz_w())}];"]
+        body += [f"    arg[{i}] = {a.name};" for i, a in enumerate(proto.inputs)]
+        body += [f"    res[0] = {out.name};", f"    {name}(arg, res, iw, w, 0);", "}", ""]
+        wrap += body
+    cg.generate(str(outdir) + "/")
+    (outdir / f"{stem}_wrap.c").write_text("\n".join(wrap))
+
+
 def casadi_sources(kernels: list[tuple[Kernel, Proto]], outdir: Path) -> dict:
-    """Write kr6_casadi.{c,h} and casadi_wrap.c; return info for the report."""
+    """Write kr6_casadi.{c,h} and kr6_casadi_wrap.c (CasADi on kr6gen's expressions);
+    return info for the report."""
     import casadi as ca
 
     from ..verify.interp import node_to_casadi
 
-    notes = []
-    funcs = []
-    fn_opts = {"cse": True}
-    try:
-        x = ca.SX.sym("x")
-        ca.Function("probe", [x], [ca.sin(x) + ca.sin(x)], fn_opts)
-    except Exception as e:  # older CasADi: no CSE
-        notes.append(f"CasADi {ca.__version__} has no Function option cse ({e}); built without")
-        fn_opts = {}
+    notes: list[str] = []
+    fn_opts = _casadi_options(notes)
     info = {"version": ca.__version__, "function_options": fn_opts,
             "codegen_options": {"with_header": True}, "kernels": {}}
-    cg = ca.CodeGenerator("kr6_casadi", {"with_header": True})
-    wrap = ['/* written by kr6gen/benchmarks/baselines.py: CasADi baselines with the',
-            ' * signatures of the kr6gen f64 kernels */', '#include "kr6_casadi.h"', ""]
+    made = []
     for k, proto in kernels:
         b = unfused_block(k)
         syms = {a.name: ca.SX.sym(a.name, a.size) for a in proto.inputs}
@@ -81,24 +120,91 @@ def casadi_sources(kernels: list[tuple[Kernel, Proto]], outdir: Path) -> dict:
         vals = [ca.SX(0)] * out.size
         for target, n in b.outputs:
             vals[int(target.split("[")[1].rstrip("]"))] = node_to_casadi(n, env)
-        name = f"cs_{k.name}"
-        f = ca.Function(name, [syms[a.name] for a in proto.inputs], [ca.vertcat(*vals)],
-                        [a.name for a in proto.inputs], [out.name], fn_opts)
-        cg.add(f)
-        funcs.append(f)
-        info["kernels"][k.name] = {"function": name, "instructions": int(f.n_instructions()),
-                                   "sz_w": int(f.sz_w()), "sz_iw": int(f.sz_iw())}
-        sig = proto.signature(f"bench_casadi_{k.name}")
-        body = [f"{sig}", "{",
-                f"    const casadi_real *arg[{max(1, f.sz_arg())}];",
-                f"    casadi_real *res[{max(1, f.sz_res())}];",
-                f"    casadi_int iw[{max(1, f.sz_iw())}];",
-                f"    casadi_real w[{max(1, f.sz_w())}];"]
-        body += [f"    arg[{i}] = {a.name};" for i, a in enumerate(proto.inputs)]
-        body += [f"    res[0] = {out.name};", f"    {name}(arg, res, iw, w, 0);", "}", ""]
-        wrap += body
-    cg.generate(str(outdir) + "/")
-    (outdir / "casadi_wrap.c").write_text("\n".join(wrap))
+        f = ca.Function(f"cs_{k.name}", [syms[a.name] for a in proto.inputs],
+                        [ca.vertcat(*vals)], [a.name for a in proto.inputs], [out.name], fn_opts)
+        made.append((k, proto, f))
+    _casadi_write("kr6_casadi", "casadi", made, outdir, info)
+    info["notes"] = notes
+    return info
+
+
+# The kernels the model-built CasADi baseline provides (the issue's list:
+# FK, Jacobian, D, h, c, inverse dynamics; and the energies)
+CASADI_MODEL_KERNELS = ("fk_pose", "fk_position", "jacobian", "mass_matrix", "coriolis",
+                        "gravity", "inverse_dynamics", "energy")
+
+
+def casadi_model_exprs(model) -> dict:
+    """The KR 6 built natively in CasADi from its URDF-level description: SX
+    expressions of every kernel in CASADI_MODEL_KERNELS, with kr6gen's output
+    layouts (row-major), keyed by kernel name; and the SX inputs."""
+    import casadi as ca
+    import numpy as np
+
+    from .pin_model import pin_model
+
+    pm = pin_model(model)
+    n = len(pm.bodies)
+    q, qd, qdd = ca.SX.sym("q", n), ca.SX.sym("qd", n), ca.SX.sym("qdd", n)
+
+    def rz(a):
+        c, s = ca.cos(a), ca.sin(a)
+        return ca.vertcat(ca.horzcat(c, -s, 0, 0), ca.horzcat(s, c, 0, 0),
+                          ca.horzcat(0, 0, 1, 0), ca.horzcat(0, 0, 0, 1))
+
+    T = ca.SX.eye(4)
+    frames = []
+    for j, b in enumerate(pm.bodies):
+        T = ca.mtimes(ca.mtimes(T, ca.DM(b.placement)), rz(q[j]))
+        frames.append(T)
+    end = ca.mtimes(T, ca.DM(pm.end))
+    p = end[:3, 3]
+    g = ca.DM(pm.gravity)
+    D = ca.SX.zeros(n, n)
+    P = ca.SX(0)
+    for j, b in enumerate(pm.bodies):
+        F = frames[j]
+        R = F[:3, :3]
+        pc = ca.mtimes(F, ca.DM(np.append(b.com, 1.0)))[:3]
+        Jv = ca.jacobian(pc, q)
+        Jw = ca.horzcat(*[frames[i][:3, 2] if i <= j else ca.SX.zeros(3, 1) for i in range(n)])
+        Iw = ca.mtimes(ca.mtimes(R, ca.DM(b.inertia)), R.T)
+        D += b.mass * ca.mtimes(Jv.T, Jv) + ca.mtimes(ca.mtimes(Jw.T, Iw), Jw)
+        P -= b.mass * ca.dot(g, pc)
+    K = 0.5 * ca.dot(qd, ca.mtimes(D, qd))
+    c = ca.gradient(P, q)
+    h = ca.mtimes(ca.jacobian(ca.mtimes(D, qd), q), qd) - ca.gradient(K, q)
+    rows = lambda M: ca.vertcat(*[M[i, k] for i in range(M.shape[0])  # noqa: E731
+                                  for k in range(M.shape[1])])
+    return {"inputs": {"q": q, "qd": qd, "qdd": qdd},
+            "fk_pose": rows(end[:3, :]), "fk_position": p, "jacobian": rows(ca.jacobian(p, q)),
+            "mass_matrix": rows(D), "coriolis": h, "gravity": c,
+            "inverse_dynamics": ca.mtimes(D, qdd) + h + c, "energy": ca.vertcat(K, P)}
+
+
+def casadi_model_sources(kernels: list[tuple[Kernel, Proto]], model, outdir: Path) -> dict:
+    """Write kr6_casadi_model.{c,h} and kr6_casadi_model_wrap.c; return info."""
+    import casadi as ca
+
+    notes: list[str] = []
+    fn_opts = _casadi_options(notes)
+    info = {"version": ca.__version__, "function_options": fn_opts,
+            "codegen_options": {"with_header": True}, "kernels": {}}
+    ex = casadi_model_exprs(model)
+    made = []
+    for k, proto in kernels:
+        if k.name not in CASADI_MODEL_KERNELS:
+            continue
+        names = [a.name for a in proto.inputs]
+        if any(nm not in ex["inputs"] for nm in names):
+            notes.append(f"casadi_model {k.name}: unexpected inputs {names}; left out")
+            continue
+        # dense: CasADi's C writes only the structural nonzeros of a sparse output
+        # (the Jacobian's d p_z / d q1 is one), and the kr6gen layout has them all
+        f = ca.Function(f"cm_{k.name}", [ex["inputs"][nm] for nm in names],
+                        [ca.densify(ex[k.name])], names, [proto.outputs[0].name], fn_opts)
+        made.append((k, proto, f))
+    _casadi_write("kr6_casadi_model", "casadi_model", made, outdir, info)
     info["notes"] = notes
     return info
 

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-IMPL_ORDER = ["f64", "f32", "fixed", "casadi", "sympy", "pinocchio"]
+IMPL_ORDER = ["f64", "f32", "fixed", "casadi", "casadi_model", "sympy", "pinocchio"]
+BASELINE_IMPLS = ("casadi", "casadi_model", "sympy", "pinocchio")
 IMPL_LABEL = {"f64": "kr6gen f64", "f32": "kr6gen f32", "fixed": "kr6gen fixed",
-              "casadi": "CasADi codegen",
+              "casadi": "CasADi codegen", "casadi_model": "CasADi from the model",
               "sympy": "SymPy ccode", "pinocchio": "Pinocchio", "floor": "trig floor"}
 
 
@@ -156,7 +157,7 @@ def main_table(doc) -> list[list[str]]:
 
 def baseline_table(doc) -> list[list[str]]:
     opts = opts_of(doc)
-    impls = [i for i in ("casadi", "sympy", "pinocchio")
+    impls = [i for i in BASELINE_IMPLS
              if any(r["impl"] == i for r in doc["results"].values())]
     head = ["kernel", *[f"f64 ns {o}" for o in opts]]
     for i in impls:
@@ -177,7 +178,7 @@ def baseline_table(doc) -> list[list[str]]:
 
 
 def instr_table(doc) -> list[list[str]]:
-    impls = timed_variants(doc) + [i for i in ("casadi", "sympy", "pinocchio")
+    impls = timed_variants(doc) + [i for i in BASELINE_IMPLS
                                    if any(r["impl"] == i for r in doc["results"].values())]
     cg_opts = [o for o in opts_of(doc)
                if any(r["instructions"].get(o) for r in doc["results"].values())]
@@ -279,6 +280,7 @@ def write_markdown(doc, path: Path) -> None:
     flags = doc["flags"]
     pin = doc["baselines"].get("pinocchio", {})
     cas = doc["baselines"].get("casadi", {})
+    cam = doc["baselines"].get("casadi_model", {})
     sym = doc["baselines"].get("sympy", {})
     meth = doc["method"]
     paper = doc["paper_reference"]
@@ -355,6 +357,16 @@ def write_markdown(doc, path: Path) -> None:
                 "(kr6gen.verify.interp.node_to_casadi), called through its "
                 "`f(arg, res, iw, w, mem)` API with stack work arrays."
                 if cas.get("available") else f"not built: {cas.get('reason')}"))
+    L.append("- CasADi from the model: the robot written natively in CasADi SX from the "
+             "URDF-level model (joint placements, masses, centres of mass, central inertias: "
+             "kr6gen/benchmarks/pin_model.py), forward kinematics as the product of the "
+             "transforms, Jacobians by `casadi.jacobian`, D = sum m Jv^T Jv + Jw^T R I R^T Jw, "
+             "c = gradient(P, q), h = jacobian(D qd, q) qd - gradient(K, q), tau = D qdd + h + c "
+             "(kr6gen/benchmarks/baselines.py: casadi_model_exprs); same Function and "
+             "CodeGenerator options. What a CasADi user would write without kr6gen; it "
+             "agrees with kr6gen (worst relative difference below)."
+             if cam.get("available") else
+             f"- CasADi from the model: not built: {cam.get('reason')}")
     L.append(f"- SymPy {sym.get('version', '?')}: `sympy.printing.c.ccode` of every output, "
              "s_j and c_j replaced by sin(q_j), cos(q_j), no CSE."
              if sym.get("available") else f"- SymPy: not built: {sym.get('reason')}")
@@ -437,7 +449,10 @@ def headline(doc) -> list[str]:
     if idn:
         parts.append(f"inverse dynamics (f64, -O2) {idn:.1f} ns per call")
         for key, what in (("inverse_dynamics_vs_pinocchio", "Pinocchio's RNEA"),
-                          ("inverse_dynamics_vs_casadi", "CasADi's generated code")):
+                          ("inverse_dynamics_vs_casadi_model",
+                           "CasADi's generated code for the robot built in CasADi"),
+                          ("inverse_dynamics_vs_casadi",
+                           "CasADi's generated code fed kr6gen's own expressions")):
             if t.get(key, {}).get("value"):
                 parts.append(f"{t[key]['value']:.2f}x faster than {what}")
         if t.get("inverse_dynamics_vs_floor", {}).get("value"):
@@ -479,7 +494,7 @@ def write_chart(doc, path: Path) -> str | None:
     impls = [i for i in IMPL_ORDER if any(r["impl"] == i for r in doc["results"].values())]
     series = impls + ["floor"]
     colors = {"f64": "#1f77b4", "f32": "#6baed6", "fixed": "#9467bd", "casadi": "#ff7f0e",
-              "sympy": "#2ca02c",
+              "casadi_model": "#ffbb78", "sympy": "#2ca02c",
               "pinocchio": "#d62728", "floor": "#7f7f7f"}
     fig, axes = plt.subplots(len(opts), 1, figsize=(13, 4.2 * len(opts)), squeeze=False)
     w = 0.8 / len(series)
