@@ -341,7 +341,7 @@ int kr6_ik(const float p[3], const float q_prev[3], int branch, float q[3])
     return status;
 }
 
-/* Newton inverse kinematics (eq. 7), damped near singularities; CSE'd blocks 30 mul, 15 add, 0 div (45 ops); around them in the template: 39 arithmetic operators, 2 cos, 1 dls_, 1 fabs, 2 sin (counted as written: loop bodies once, helpers_ by name, not expanded) */
+/* Newton inverse kinematics (eq. 7), damped near singularities; CSE'd blocks 30 mul, 15 add, 0 div (45 ops); around them in the template: 46 arithmetic operators, 2 cos, 1 dls_, 1 fabs, 2 sin (counted as written: loop bodies once, helpers_ by name, not expanded) */
 int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int max_iter, float q[3], int *iterations)
 {
     float x[3], sn[3], cs[3], best[3], f[3], dq[3], pk[3], Jk[9];
@@ -437,12 +437,19 @@ int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int m
                 d = xn - x[i]; /* the step actually taken: exact if |d| <= |x| (Fast2Sum) */
                 x[i] = xn;
                 if (m * a <= 0.0625F) {
-                    /* rotate (sn, cs) by d, |d| <= 1/16, with the Taylor polynomials
-                     * sin d ~ d - d^3/3! + d^5/5! - d^7/7!, cos d ~ 1 - ... + d^8/8!
-                     * (truncation below 4e-17) instead of calling sin and cos again */
+                    /* rotate (sn, cs) by d instead of calling sin and cos again, with
+                     * Taylor polynomials: for |d| <= 0.03125F (every step once Newton
+                     * converges) sin d ~ d - d^3/3!, cos d ~ 1 - d^2/2! + d^4/4!
+                     * (truncation below 2.5e-10); else, |d| <= 1/16, to d^7/7! and
+                     * d^8/8! (truncation below 4e-17) */
                     d2 = d * d;
-                    sd = d * (1.0F + d2 * (-0.166666672F + d2 * (0.00833333377F + d2 * -0.000198412701F)));
-                    cd = 1.0F + d2 * (-0.5F + d2 * (0.0416666679F + d2 * (-0.00138888892F + d2 * 2.48015876e-05F)));
+                    if (m * a <= 0.03125F) {
+                        sd = d * (1.0F + d2 * -0.166666672F);
+                        cd = 1.0F + d2 * (-0.5F + d2 * 0.0416666679F);
+                    } else {
+                        sd = d * (1.0F + d2 * (-0.166666672F + d2 * (0.00833333377F + d2 * -0.000198412701F)));
+                        cd = 1.0F + d2 * (-0.5F + d2 * (0.0416666679F + d2 * (-0.00138888892F + d2 * 2.48015876e-05F)));
+                    }
                     s0 = sn[i];
                     sn[i] = s0 * cd + cs[i] * sd;
                     cs[i] = cs[i] * cd - s0 * sd;

@@ -341,7 +341,7 @@ int kr6_ik(const double p[3], const double q_prev[3], int branch, double q[3])
     return status;
 }
 
-/* Newton inverse kinematics (eq. 7), damped near singularities; CSE'd blocks 30 mul, 15 add, 0 div (45 ops); around them in the template: 39 arithmetic operators, 2 cos, 1 dls_, 1 fabs, 2 sin (counted as written: loop bodies once, helpers_ by name, not expanded) */
+/* Newton inverse kinematics (eq. 7), damped near singularities; CSE'd blocks 30 mul, 15 add, 0 div (45 ops); around them in the template: 46 arithmetic operators, 2 cos, 1 dls_, 1 fabs, 2 sin (counted as written: loop bodies once, helpers_ by name, not expanded) */
 int kr6_ik_newton(const double target[3], const double q_init[3], double tol, int max_iter, double q[3], int *iterations)
 {
     double x[3], sn[3], cs[3], best[3], f[3], dq[3], pk[3], Jk[9];
@@ -437,12 +437,19 @@ int kr6_ik_newton(const double target[3], const double q_init[3], double tol, in
                 d = xn - x[i]; /* the step actually taken: exact if |d| <= |x| (Fast2Sum) */
                 x[i] = xn;
                 if (m * a <= 0.0625) {
-                    /* rotate (sn, cs) by d, |d| <= 1/16, with the Taylor polynomials
-                     * sin d ~ d - d^3/3! + d^5/5! - d^7/7!, cos d ~ 1 - ... + d^8/8!
-                     * (truncation below 4e-17) instead of calling sin and cos again */
+                    /* rotate (sn, cs) by d instead of calling sin and cos again, with
+                     * Taylor polynomials: for |d| <= 0.0009765625 (every step once Newton
+                     * converges) sin d ~ d - d^3/3!, cos d ~ 1 - d^2/2! + d^4/4!
+                     * (truncation below 7.5e-18); else, |d| <= 1/16, to d^7/7! and
+                     * d^8/8! (truncation below 4e-17) */
                     d2 = d * d;
-                    sd = d * (1.0 + d2 * (-0.16666666666666666 + d2 * (0.0083333333333333332 + d2 * -0.00019841269841269841)));
-                    cd = 1.0 + d2 * (-0.5 + d2 * (0.041666666666666664 + d2 * (-0.0013888888888888889 + d2 * 2.4801587301587302e-05)));
+                    if (m * a <= 0.0009765625) {
+                        sd = d * (1.0 + d2 * -0.16666666666666666);
+                        cd = 1.0 + d2 * (-0.5 + d2 * 0.041666666666666664);
+                    } else {
+                        sd = d * (1.0 + d2 * (-0.16666666666666666 + d2 * (0.0083333333333333332 + d2 * -0.00019841269841269841)));
+                        cd = 1.0 + d2 * (-0.5 + d2 * (0.041666666666666664 + d2 * (-0.0013888888888888889 + d2 * 2.4801587301587302e-05)));
+                    }
                     s0 = sn[i];
                     sn[i] = s0 * cd + cs[i] * sd;
                     cs[i] = cs[i] * cd - s0 * sd;

@@ -118,6 +118,12 @@ def accuracy_text(k: Kernel, ks: KernelSet, v: FloatVariant) -> str | None:
             f"{v.libm_ulps:g} ulp)")
 
 
+def _rot_small(v: FloatVariant) -> float:
+    d = 2.0 ** -10 if v.ctype == "double" else 2.0 ** -5
+    assert d ** 5 / 120 < v.u / 10 and d ** 6 / 720 < v.u / 10
+    return d
+
+
 def kernel_context(k: Kernel, ks: KernelSet, v: FloatVariant) -> dict:
     prefix = ks.model.prefix + "_"
     ret = "int" if k.returns_status else "void"
@@ -174,7 +180,11 @@ def render(ks: KernelSet, v: FloatVariant) -> dict[str, str]:
                 "sixteenth": v.literal(1 / 16),
                 "s3": v.literal(-1 / 6), "s5": v.literal(1 / 120), "s7": v.literal(-1 / 5040),
                 "c2": v.literal(-1 / 2), "c4": v.literal(1 / 24), "c6": v.literal(-1 / 720),
-                "c8": v.literal(1 / 40320)},
+                "c8": v.literal(1 / 40320),
+                # Newton's short rotation, |d| <= rot_small: truncation d^5/5! (sin; cos:
+                # d^6/6!, smaller) below u/10 of the variant (f64: 2^-10, f32: 2^-5)
+                "rot_small": v.literal(_rot_small(v)),
+                "rot_small_err": "below " + round_up(_rot_small(v) ** 5 / 120)},
         "uses": sorted(set().union(*(USES.get(k.template, set()) for k in ks.kernels))),
     }
     # procedural kernels: count what their template writes, outside the CSE'd blocks
