@@ -563,6 +563,10 @@ def run(args) -> int:
             _log(f"kr6gen bench: wrote {report}" + (f"; no chart: {why}" if why else
                                                     f" and {chart}"))
         return 0
+    if not (BENCH_DIR / "driver.c").is_file():
+        _log(f"kr6gen bench: {BENCH_DIR / 'driver.c'} not found: the benchmark runs from a "
+             "checkout of the kr6gen repository (pip install -e . there)")
+        return 2
     st = settings(args)
     t_start = time.perf_counter()
     machine = machine_info()

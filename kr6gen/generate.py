@@ -18,9 +18,9 @@ from .codegen.render import render
 from .codegen.variants import VARIANTS
 from .kernels import KernelSet, build_kernels
 from .model import Model, load_model
+from .paths import default_dir
 
-REPO = Path(__file__).resolve().parents[1]
-DEFAULT_OUT = REPO / "generated"
+DEFAULT_OUT = default_dir("generated")
 
 
 def generate_files(model: Model, progress=None, variants=None) -> tuple[KernelSet, dict[str, str]]:

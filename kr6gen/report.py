@@ -38,9 +38,9 @@ from pathlib import Path
 import numpy as np
 
 from .fields import ModelError
+from .paths import REPO, default_dir
 
-REPO = Path(__file__).resolve().parents[1]
-DEFAULT_OUT = REPO / "docs" / "report"
+DEFAULT_OUT = default_dir("docs/report")
 KNOWN_ORDER = ("f64", "f32", "fixed")
 TIMED = ("ik", "ik_newton", "joint_velocity", "inverse_dynamics")
 STEP = ("ik", "joint_velocity", "inverse_dynamics")  # one controller period's work

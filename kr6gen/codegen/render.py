@@ -14,10 +14,9 @@ from pathlib import Path
 import jinja2
 
 from ..kernels import STATUS, Kernel, KernelSet
+from ..paths import TEMPLATE_DIR
 from .ir import Block
 from .variants import FloatVariant
-
-TEMPLATE_DIR = Path(__file__).resolve().parents[2] / "templates"
 
 
 # The static helpers of templates/helpers.c.j2 each procedural template calls.
@@ -31,8 +30,9 @@ USES = {
 
 def environment() -> jinja2.Environment:
     if not TEMPLATE_DIR.is_dir():
-        raise RuntimeError(f"templates not found at {TEMPLATE_DIR}: install kr6gen editable "
-                           "from its repository (pip install -e .)")
+        raise RuntimeError(f"templates not found at {TEMPLATE_DIR} (the package's link to the "
+                           "repository's templates/): reinstall kr6gen (pip install -e . from "
+                           "its repository, or pip install of a wheel built from it)")
     return jinja2.Environment(loader=jinja2.FileSystemLoader(str(TEMPLATE_DIR)),
                               undefined=jinja2.StrictUndefined, keep_trailing_newline=True,
                               trim_blocks=True, lstrip_blocks=True, autoescape=False)

@@ -19,6 +19,7 @@ from pathlib import Path
 import jinja2
 
 from ..kernels import STATUS, KernelSet
+from ..paths import TEMPLATE_DIR as _TEMPLATES
 from .analysis import Counts, FixedPointError
 from .domain import FixedDomain
 from .elementary import Atan2, SinCos, make_atan2, make_sincos
@@ -27,7 +28,7 @@ from .newton import lower_ik_newton, newton_unsupported
 from .solve import lower_forward_dynamics, lower_joint_velocity, tau_domain, v_domain
 from .expr import FxArg, FxKernel, input_format, lower_expr_kernel
 
-TEMPLATE_DIR = Path(__file__).resolve().parents[2] / "templates" / "fixed"
+TEMPLATE_DIR = _TEMPLATES / "fixed"
 
 CLAMPED = ("CLAMPED", 16, "flag: an input lay outside the declared domain and was saturated "
                           "to it")
