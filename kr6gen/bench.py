@@ -554,8 +554,10 @@ def run(args) -> int:
 
     if args.from_json:
         doc = json.loads(Path(args.from_json).read_text())
-        report = Path(args.report) if args.report else REPO / "BENCHMARKS.md"
-        chart = Path(args.chart) if args.chart else REPO / "docs" / "bench.png"
+        from .paths import default_dir
+
+        report = Path(args.report) if args.report else default_dir("BENCHMARKS.md")
+        chart = Path(args.chart) if args.chart else default_dir("docs/bench.png")
         print_tables(doc)
         if not args.no_report:
             write_markdown(doc, report)
@@ -605,8 +607,13 @@ def run(args) -> int:
          f"{len(items)} items; building at {', '.join(st.opts)}")
     groups = write_sources(build, ks, variants, items, expr, st, notes, info)
     for b in ("casadi", "casadi_model", "sympy"):
-        if b in groups:
-            info[b]["available"] = True
+        info[b]["available"] = b in groups
+        if b not in groups and not info[b].get("reason"):
+            info[b]["reason"] = "no f64 expression kernels to compare with"
+        if b in groups and b != "sympy":
+            # a kernel the baseline left out (see its notes) has no wrapper to link
+            built = set(info[b].get("kernels", {}))
+            items = [it for it in items if it.impl != b or it.kernel in built]
     if "pinocchio" in info and not info["pinocchio"].get("available", False):
         if "pinocchio" in st.baselines:
             notes.append(f"pinocchio: {info['pinocchio'].get('reason')}; not compared")

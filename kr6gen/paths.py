@@ -2,7 +2,8 @@
 
 The templates live in the repository's templates/; the package reaches them
 through kr6gen/_templates, a symbolic link that a wheel turns into files, so an
-editable install and a plain `pip install` read the same templates.  Default
+editable install and a plain `pip install` read the same templates (a checkout
+without symbolic links reads templates/ directly).  Default
 output folders are the repository's (generated/, docs/report/) when kr6gen
 runs from a checkout, else folders of the same names in the working directory.
 """
@@ -12,9 +13,12 @@ from __future__ import annotations
 from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parent
-TEMPLATE_DIR = PACKAGE / "_templates"
 REPO = PACKAGE.parent
 IN_CHECKOUT = (REPO / "pyproject.toml").is_file() and (REPO / "templates").is_dir()
+# where git checks links out as plain files (Windows, core.symlinks false), the
+# checkout's own templates/
+TEMPLATE_DIR = (PACKAGE / "_templates" if (PACKAGE / "_templates").is_dir()
+                else REPO / "templates")
 
 
 def default_dir(relative: str) -> Path:

@@ -109,8 +109,8 @@ def test_baselines_compute_the_same_numbers(quick):
             seen.add(cid.split("/")[0])
             assert c["max_rel"] < 1e-12, (cid, c)
     assert seen == {"casadi", "casadi_model", "sympy"}
-    assert {f"casadi_model/{k}" for k in ("fk_pose", "jacobian", "mass_matrix", "coriolis",
-                                          "gravity", "inverse_dynamics")} <= set(checks)
+    from kr6gen.benchmarks.baselines import CASADI_MODEL_KERNELS
+    assert {f"casadi_model/{k}" for k in CASADI_MODEL_KERNELS} <= set(checks)
     s = doc["ik_stats"]
     assert s["f64/ik_newton.converged"] == s["f64/ik_newton.solves"]
     assert s["f64/ik_newton.max_residual_m"] <= 1e-6

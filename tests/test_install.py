@@ -16,14 +16,17 @@ def test_a_wheel_install_generates_the_checked_in_kernels(tmp_path):
     # from a copy: setuptools' build/ folder in the checkout could hold stale files
     src = tmp_path / "src"
     shutil.copytree(REPO, src, symlinks=True, ignore=shutil.ignore_patterns(
-        ".git", "build", "out", "*.egg-info", "__pycache__", ".pytest_cache"))
+        ".git", "build", "out", "*.egg-info", "__pycache__", ".pytest_cache", ".venv", "venv",
+        "docs"))
     wheels = tmp_path / "wheels"
     subprocess.run([sys.executable, "-m", "pip", "wheel", str(src), "--no-deps",
-                    "--no-build-isolation", "-q", "-w", str(wheels)], check=True)
+                    "--no-build-isolation", "--disable-pip-version-check", "-q", "-w",
+                    str(wheels)], check=True)
     (wheel,) = wheels.glob("kr6gen-*.whl")
     site = tmp_path / "site"
-    subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target",
-                    str(site), str(wheel)], check=True)
+    subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "-q",
+                    "--disable-pip-version-check", "--target", str(site), str(wheel)],
+                   check=True)
     work = tmp_path / "work"
     work.mkdir()
     env = {**os.environ, "PYTHONPATH": str(site)}

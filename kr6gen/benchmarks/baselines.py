@@ -199,10 +199,16 @@ def casadi_model_sources(kernels: list[tuple[Kernel, Proto]], model, outdir: Pat
         if any(nm not in ex["inputs"] for nm in names):
             notes.append(f"casadi_model {k.name}: unexpected inputs {names}; left out")
             continue
+        out = ca.densify(ex[k.name])
+        if out.numel() != proto.outputs[0].size or any(
+                ex["inputs"][nm].numel() != a.size for nm, a in zip(names, proto.inputs)):
+            notes.append(f"casadi_model {k.name}: sizes differ from the kr6gen kernel's; "
+                         "left out")
+            continue
         # dense: CasADi's C writes only the structural nonzeros of a sparse output
         # (the Jacobian's d p_z / d q1 is one), and the kr6gen layout has them all
-        f = ca.Function(f"cm_{k.name}", [ex["inputs"][nm] for nm in names],
-                        [ca.densify(ex[k.name])], names, [proto.outputs[0].name], fn_opts)
+        f = ca.Function(f"cm_{k.name}", [ex["inputs"][nm] for nm in names], [out], names,
+                        [proto.outputs[0].name], fn_opts)
         made.append((k, proto, f))
     _casadi_write("kr6_casadi_model", "casadi_model", made, outdir, info)
     info["notes"] = notes

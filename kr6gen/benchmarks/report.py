@@ -216,6 +216,10 @@ def target_table(doc) -> list[list[str]]:
         else:
             now = f"{v:.2f}x"
         met = {True: "yes", False: "**no**", None: "not measured"}[t["met"]]
+        if t["met"] is False and t.get("ceiling") is not None and t["ceiling"] < t["threshold"]:
+            # even with its own arithmetic for free, code calling libm's sin and cos
+            # could not get there
+            met += " (out of reach with libm's sin and cos)"
         rows.append([t["target"], now, met, t["detail"]])
     return rows
 

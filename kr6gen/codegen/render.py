@@ -119,8 +119,10 @@ def accuracy_text(k: Kernel, ks: KernelSet, v: FloatVariant) -> str | None:
 
 
 def _rot_small(v: FloatVariant) -> float:
-    d = 2.0 ** -10 if v.ctype == "double" else 2.0 ** -5
-    assert d ** 5 / 120 < v.u / 10 and d ** 6 / 720 < v.u / 10
+    """The largest power of 2 d with d^5/5! < u/10 (f64: 2^-10, f32: 2^-5)."""
+    d = 1.0
+    while d ** 5 / 120 >= v.u / 10:
+        d /= 2
     return d
 
 
