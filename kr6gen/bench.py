@@ -266,7 +266,7 @@ def generation(model, notes):
 
 
 def op_counts(ks, variants) -> dict:
-    from .benchmarks.baselines import trig_joints
+    from .benchmarks.baselines import floor_name, trig_joints, trig_spec
     from .benchmarks.discover import header_costs
     from .codegen.ir import build_block
 
@@ -284,6 +284,7 @@ def op_counts(ks, variants) -> dict:
                        "ops_after_cse": k.ops.as_dict(),
                        "procedural": k.spec is None,
                        "trig_joints": [j + 1 for j in tj] if tj else None,
+                       "trig_floor": floor_name(trig_spec(k)) if tj else None,
                        "header_cost": {v: c.get(k.name) for v, c in costs.items()}}
     return out
 
@@ -297,7 +298,8 @@ def _shape(p):
 
 
 def make_items(ks, variants, st: Settings, notes: list[str]):
-    from .benchmarks.baselines import expression_kernel_ok, floor_name, trig_joints
+    from .benchmarks.baselines import (expression_kernel_ok, floor_name, floor_what,
+                                       joints_spec, spec_joints, trig_spec)
     from .benchmarks.csrc import Item, floor_proto, noop_proto
 
     items, skipped = [], []
@@ -332,23 +334,27 @@ def make_items(ks, variants, st: Settings, notes: list[str]):
                               ref=None if v.name == "f64" or f64 is None or not f64.proto(p.name)
                               else f"f64/{p.name}"))
         if "floor" in st.baselines and (not v.fixed or sincos is not None):
-            sets = {tuple(range(n))}
+            specs = {joints_spec(range(n))}
             for p in v.protos:
                 if p.name in kern:
-                    tj = trig_joints(kern[p.name])
-                    if tj:
-                        sets.add(tj)
-            for js in sorted(sets, key=lambda s: (-len(s), s)):
-                nm = floor_name(js)
-                what = (f"{sincos.cname} of " if sincos else "sin+cos of ") + \
-                    ", ".join(f"q{j + 1}" for j in js) + f" ({v.real})"
+                    # the fixed-point variant: one sincos per joint (block_per_joint)
+                    spec = trig_spec(kern[p.name], per_joint=v.fixed)
+                    if spec:
+                        specs.add(joints_spec(spec_joints(spec)) if v.fixed else spec)
+            for spec in sorted(specs, key=lambda s: (-len(spec_joints(s)), -len(s), s)):
+                nm = floor_name(spec)
+                js = spec_joints(spec)
+                what = (f"{sincos.cname} of " + ", ".join(f"q{j + 1}" for j in js)
+                        if sincos else floor_what(spec)) + f" ({v.real})"
+                n_out = 2 * len(js) if sincos else len(spec)
                 items.append(Item(f"floor-{v.name}/{nm}", f"floor-{v.name}", nm, what,
                                   f"bench_floor_{v.name}_{nm}",
-                                  floor_proto(v.name, v.real, nm, 2 * len(js), n, frac_q),
+                                  floor_proto(v.name, v.real, nm, n_out, n, frac_q),
                                   extra={"joints": list(js),
+                                         "spec": [[fn, list(a)] for fn, a in spec],
                                          "sincos": f"bench_{v.name}_{sincos.cname}"
                                          if sincos else None}))
-                if v.real == "double":
+                if v.real == "double" and spec == joints_spec(js):
                     items.append(Item(f"floor-{v.name}/poly_{nm}", f"floor-{v.name}",
                                       f"poly_{nm}",
                                       f"reference only: polynomial sincos of "
@@ -409,8 +415,8 @@ def write_sources(build: Path, ks, variants, items, expr, st: Settings, notes, i
                                         ["-include", str(build / f"rename_{v.name}.h"),
                                          "-I", str(v.dir)])]
         if "floor" in st.baselines:
-            sets = [tuple(it.extra["joints"]) for it in items if it.impl == f"floor-{v.name}"
-                    and not it.extra.get("reference_only")]
+            sets = [tuple((fn, tuple(a)) for fn, a in it.extra["spec"]) for it in items
+                    if it.impl == f"floor-{v.name}" and not it.extra.get("reference_only")]
             if not sets:
                 continue
             sincos = next((it.extra.get("sincos") for it in items

@@ -11,6 +11,7 @@ Everything here is variant-independent; kr6gen.codegen.render prints it.
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, field
 
@@ -54,6 +55,9 @@ class Kernel:
     defines: dict[str, tuple] = field(default_factory=dict)
     # for verification: what the block was built from, (outputs, names, prologue)
     spec: tuple | None = None
+    # the block with one sin and cos per joint, when `block` uses an angle sum
+    # instead (see angle_sum_block); the fixed-point variant lowers this one
+    block_per_joint: Block | None = None
 
     @property
     def ops(self) -> OpCount:
@@ -84,13 +88,90 @@ def base_names(ch: Chain, qname: str = "q") -> dict:
     return names
 
 
+# libm time of a lone sin (or cos) against a sin and cos of one angle, which
+# compilers merge into one sincos call: 10.9 ns for sin(q2) + cos(q2 + q3) against
+# 15.2 ns for the two pairs of q2 and q3 (glibc, x86-64, -O2)
+LONE_TRIG_COST = 0.72
+
+
+def trig_cost(b: Block) -> float:
+    """sin and cos calls of a block's prologue, in sincos pairs."""
+    by_arg: dict = {}
+    for name, node in b.temps:
+        if node[0] == "call" and node[1] in ("sin", "cos"):
+            by_arg.setdefault(node[2], set()).add(node[1])
+    return sum(1.0 if len(f) == 2 else LONE_TRIG_COST for f in by_arg.values())
+
+
+def _circle_reduce(e: sp.Expr, a: sp.Symbol, b: sp.Symbol) -> sp.Expr:
+    """e with every a^2 replaced by 1 - b^2 (exact when a, b are sin and cos of
+    one angle): a^d b^m -> a^(d mod 2) b^m (1 - b^2)^(d div 2)."""
+    p = sp.Poly(e, a, b)
+    out = sp.Integer(0)
+    for (d, m), coef in p.terms():
+        out += coef * a ** (d % 2) * b ** m * (1 - b ** 2) ** (d // 2)
+    return sp.expand(out)
+
+
+def angle_sum_block(ch: Chain, outs, names, plain: Block):
+    """The block rewritten with the angle sum of two consecutive joints, if that
+    needs fewer sin/cos calls, else None.
+
+    With s_jk = sin(q_j + q_k), c_jk = cos(q_j + q_k) (k = j + 1), s_k = s_jk c_j - c_jk s_j
+    and c_k = c_jk c_j + s_jk s_j exactly; after reduction modulo s^2 + c^2 = 1 an
+    output may need fewer of the four: gravity's c_i(q) of the KR 6 needs only
+    s_2 and c_23, one sin and one cos instead of two sincos pairs.  A rewriting
+    is abandoned as soon as its outputs use all four (no call saved)."""
+    best, best_cost = None, trig_cost(plain)
+    used = set().union(*(sp.sympify(e).free_symbols for _, e in outs))
+    for j in range(ch.model.n - 1):
+        k = j + 1
+        sj, cj, sk, ck = ch.s[j], ch.c[j], ch.s[k], ch.c[k]
+        if not ({sk, ck} & used):
+            continue
+        tag = f"{j + 1}{k + 1}"
+        S, C = sp.Symbol(f"s{tag}", real=True), sp.Symbol(f"c{tag}", real=True)
+        sub = {sk: S * cj - C * sj, ck: C * cj + S * sj}
+        four = {sj, cj, S, C}
+        for first in itertools.product(((sj, cj), (cj, sj)), ((S, C), (C, S))):
+            new, seen = [], set()
+            # smallest outputs first: they tell soonest that all four are needed
+            for t, e in sorted(outs, key=lambda te: sp.count_ops(te[1])):
+                e = sp.expand(sp.sympify(e).xreplace(sub))
+                for a, b in first:
+                    if e.has(a):
+                        e = _circle_reduce(e, a, b)
+                new.append((t, e))
+                seen |= e.free_symbols & four
+                if seen == four:
+                    break
+            if seen == four:
+                continue
+            order = {t: i for i, (t, _) in enumerate(outs)}
+            new.sort(key=lambda te: order[te[0]])
+            nm = dict(names)
+            nm[S], nm[C] = str(S), str(C)
+            angle = ch.q[j] + ch.q[k]
+            pro = trig_prologue(ch) + [(str(S), sp.sin(angle)), (str(C), sp.cos(angle))]
+            b = build_block(new, nm, prologue=pro)
+            cost = trig_cost(b)
+            if cost < best_cost - 1e-9 or (best is not None and cost == best_cost
+                                             and b.ops.total < best.ops.total):
+                best, best_cost = b, cost
+    return best
+
+
 def expr_spec(ch: Chain, target: str, exprs, qname="q", extra_names=None) -> dict:
     """Keyword arguments of Kernel for an expression kernel writing target[i] = exprs[i]."""
     names = base_names(ch, qname)
     names.update(extra_names or {})
     outs = [(f"{target}[{i}]", e) for i, e in enumerate(exprs)]
     pro = trig_prologue(ch)
-    return {"block": build_block(outs, names, prologue=pro), "spec": (outs, names, pro)}
+    plain = build_block(outs, names, prologue=pro)
+    summed = angle_sum_block(ch, outs, names, plain)
+    if summed is not None:
+        return {"block": summed, "block_per_joint": plain, "spec": (outs, names, pro)}
+    return {"block": plain, "spec": (outs, names, pro)}
 
 
 Q_ARG = Arg("q", 3, "joint angles q1..q3 of eq. (2) [rad]")

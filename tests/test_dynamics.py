@@ -196,3 +196,23 @@ def test_joint_velocity_at_a_rank_one_jacobian(ks, geo, c64):
     assert st == 8 and np.all(np.isfinite(qd)) and np.linalg.norm(qd) > 0.1
     # damped least squares: J qd is the part of v the damping lets through, in v's direction
     assert np.dot(J @ qd, v) > 0
+
+
+def test_gravity_uses_the_angle_sum_and_saves_libm_calls(ks):
+    """kernels.angle_sum_block: gravity's torques need only sin q2 and cos(q2 + q3)
+    (one call each instead of two sincos pairs); the kernels that would still need
+    all four keep one sin and cos per joint; the fixed-point variant lowers the
+    per-joint block (q2 + q3 leaves its Q2.29 angle range). Equality with the
+    un-rewritten expressions is checked with every kernel (test_equivalence)."""
+    from kr6gen.kernels import trig_cost
+
+    k = next(k for k in ks.kernels if k.name == "gravity")
+    calls = [(n[1], n[2]) for _, n in k.block.temps if n[0] == "call"]
+    assert calls == [("sin", ("var", "q[1]")),
+                     ("cos", ("add", ("var", "q[1]"), ("var", "q[2]")))]
+    assert trig_cost(k.block) < trig_cost(k.block_per_joint) == 2.0
+    per_joint = [(n[1], n[2]) for _, n in k.block_per_joint.temps if n[0] == "call"]
+    assert all(arg[0] == "var" for _, arg in per_joint)
+    for other in ks.kernels:
+        if other.block is not None and other.name != "gravity":
+            assert other.block_per_joint is None, other.name

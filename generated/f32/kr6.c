@@ -565,17 +565,15 @@ void kr6_coriolis(const float q[3], const float qd[3], float h[3])
     h[2] = -t0*t14 - t15*(-10.3470001F*t1 + t14*t3 + t16 + 12.3995399F*t5);
 }
 
-/* gravity torques c(q) (eq. 19); 8 mul, 3 add, 0 div, 2 cos, 2 sin (15 ops) */
+/* gravity torques c(q) (eq. 19); 2 mul, 2 add, 0 div, 1 cos, 1 sin (6 ops) */
 void kr6_gravity(const float q[3], float c[3])
 {
     const float s2 = sinf(q[1]);
-    const float c2 = cosf(q[1]);
-    const float s3 = sinf(q[2]);
-    const float c3 = cosf(q[2]);
-    const float t0 = s2*s3;
+    const float c23 = cosf(q[1] + q[2]);
+    const float t0 = 178.881592F*c23;
     c[0] = 0.0F;
-    c[1] = 178.881592F*c2*c3 - 349.56366F*s2 - 178.881592F*t0;
-    c[2] = 178.881592F*c2*c3 - 178.881592F*t0;
+    c[1] = -349.56366F*s2 + t0;
+    c[2] = t0;
 }
 
 /* inverse dynamics tau = D qdd + h + c (eq. 14); 81 mul, 57 add, 0 div, 2 cos, 2 sin (142 ops) */

@@ -565,17 +565,15 @@ void kr6_coriolis(const double q[3], const double qd[3], double h[3])
     h[2] = -t0*t14 - t15*(-10.347*t1 + t14*t3 + t16 + 12.399539492324157*t5);
 }
 
-/* gravity torques c(q) (eq. 19); 8 mul, 3 add, 0 div, 2 cos, 2 sin (15 ops) */
+/* gravity torques c(q) (eq. 19); 2 mul, 2 add, 0 div, 1 cos, 1 sin (6 ops) */
 void kr6_gravity(const double q[3], double c[3])
 {
     const double s2 = sin(q[1]);
-    const double c2 = cos(q[1]);
-    const double s3 = sin(q[2]);
-    const double c3 = cos(q[2]);
-    const double t0 = s2*s3;
+    const double c23 = cos(q[1] + q[2]);
+    const double t0 = 178.88159179367645*c23;
     c[0] = 0.0;
-    c[1] = 178.88159179367645*c2*c3 - 349.56365400000004*s2 - 178.88159179367645*t0;
-    c[2] = 178.88159179367645*c2*c3 - 178.88159179367645*t0;
+    c[1] = -349.56365400000004*s2 + t0;
+    c[2] = t0;
 }
 
 /* inverse dynamics tau = D qdd + h + c (eq. 14); 81 mul, 57 add, 0 div, 2 cos, 2 sin (142 ops) */

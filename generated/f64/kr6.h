@@ -139,8 +139,8 @@ void kr6_coriolis(const double q[3], const double qd[3], double h[3]);
  *   c_i = sum_{j >= i} -m_j g U_ji rbar_j [N m], g from the model file.
  *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
  *   out c[3]: torques [N m]
- *   cost: 8 mul, 3 add, 0 div, 2 cos, 2 sin (15 ops)
- *   accuracy: |c[i] - exact| <= 3.8e-13 N m for every q within the joint limits (running error analysis over the domain; libm within 1 ulp)
+ *   cost: 2 mul, 2 add, 0 div, 1 cos, 1 sin (6 ops)
+ *   accuracy: |c[i] - exact| <= 3.1e-13 N m for every q within the joint limits (running error analysis over the domain; libm within 1 ulp)
  */
 void kr6_gravity(const double q[3], double c[3]);
 

@@ -247,58 +247,102 @@ def sympy_source(kernels: list[tuple[Kernel, Proto]], outdir: Path) -> dict:
 # The floor
 
 
+def _angle_joints(node) -> tuple[int, ...] | None:
+    """(i,) for q[i], (i, j) for q[i] + q[j]; None for anything else."""
+    if node[0] == "var" and node[1].startswith("q["):
+        return (int(node[1][2:-1]),)
+    if node[0] == "add":
+        a, b = _angle_joints(node[1]), _angle_joints(node[2])
+        if a and b:
+            return tuple(sorted(a + b))
+    return None
+
+
+def trig_spec(k: Kernel, per_joint: bool = False) -> tuple | None:
+    """The sin and cos calls of the kernel's blocks, ((fn, joints), ...), e.g.
+    (("cos", (1,)), ("sin", (1,))) for sin and cos of q2, (("sin", (1,)), ("cos",
+    (1, 2))) for sin q2 and cos(q2 + q3); per_joint: the block the fixed-point
+    variant lowers (one sin and cos per joint). None without such calls."""
+    main = (k.block_per_joint if per_joint and k.block_per_joint else k.block)
+    calls = set()
+    for b in ([main] if main else []) + list(k.blocks.values()):
+        for _, node in b.temps:
+            if node[0] == "call" and node[1] in ("sin", "cos"):
+                js = _angle_joints(node[2])
+                if js:
+                    calls.add((node[1], js))
+    return tuple(sorted(calls, key=lambda c: (c[1], c[0]))) or None
+
+
+def joints_spec(joints) -> tuple:
+    """sin and cos of each joint."""
+    return tuple((fn, (j,)) for j in sorted(joints) for fn in ("cos", "sin"))
+
+
+def spec_joints(spec) -> tuple[int, ...]:
+    return tuple(sorted({j for _, js in spec for j in js}))
+
+
 def trig_joints(k: Kernel) -> tuple[int, ...] | None:
-    """Joints (0-based) whose sin/cos the kernel's blocks compute, from the prologue
-    temporaries s1, c1, ...; None if the kernel has no such block (closed-form IK)."""
-    import re
-
-    used = set()
-    blocks = ([k.block] if k.block else []) + list(k.blocks.values())
-    for b in blocks:
-        for name, node in b.temps:
-            m = re.fullmatch(r"[sc](\d+)", name)
-            if m and node[0] == "call" and node[1] in ("sin", "cos"):
-                used.add(int(m.group(1)) - 1)
-    return tuple(sorted(used)) if used else None
+    """Joints (0-based) whose angles the kernel's sin and cos take."""
+    spec = trig_spec(k)
+    return spec_joints(spec) if spec else None
 
 
-def floor_name(joints: tuple[int, ...]) -> str:
-    return "sincos_" + "".join(f"q{j + 1}" for j in joints)
+def floor_name(spec) -> str:
+    """sincos_q2q3 for sin and cos of each of q2, q3; else e.g. sin_q2_cos_q2q3."""
+    if spec == joints_spec(spec_joints(spec)):
+        return "sincos_" + "".join(f"q{j + 1}" for j in spec_joints(spec))
+    return "_".join(f"{fn}_" + "".join(f"q{j + 1}" for j in js) for fn, js in spec)
 
 
-def floor_source(variant: str, ctype: str, sets: list[tuple[int, ...]], n: int,
+def floor_what(spec) -> str:
+    if spec == joints_spec(spec_joints(spec)):
+        return "sin+cos of " + ", ".join(f"q{j + 1}" for j in spec_joints(spec))
+    return ", ".join(f"{fn}(" + " + ".join(f"q{j + 1}" for j in js) + ")" for fn, js in spec)
+
+
+def floor_source(variant: str, ctype: str, specs: list[tuple], n: int,
                  sincos: str | None = None) -> str:
-    """sin and cos of the joints in each set: libm (sin/cos, sinf/cosf) for float
-    variants; the variant's own sincos function (e.g. kr6x_sincos) for fixed point."""
+    """The calls of each trig spec (trig_spec): libm (sin/cos, sinf/cosf) for float
+    variants; the variant's own sincos function (e.g. kr6x_sincos) of each joint
+    for fixed point."""
     f = "f" if ctype == "float" else ""
     lines = [f"/* written by kr6gen/benchmarks/baselines.py: the trig floor ({variant}) */",
              "#include <math.h>", "#include <stdint.h>", ""]
     if sincos:
         lines += [f"void {sincos}({ctype} a, {ctype} *s, {ctype} *c);", ""]
-        for js in sets:
-            lines += [f"void bench_floor_{variant}_{floor_name(js)}(const {ctype} q[{n}], "
+        for spec in specs:
+            js = spec_joints(spec)
+            lines += [f"void bench_floor_{variant}_{floor_name(spec)}(const {ctype} q[{n}], "
                       f"{ctype} out[{2 * len(js)}])", "{"]
             lines += [f"    {sincos}(q[{j}], &out[{2 * i}], &out[{2 * i + 1}]);"
                       for i, j in enumerate(js)]
             lines += ["}", ""]
-        sets = []
-    for js in sets:
-        lines += [f"void bench_floor_{variant}_{floor_name(js)}(const {ctype} q[{n}], "
-                  f"{ctype} out[{2 * len(js)}])", "{"]
+        specs = []
+    for spec in specs:
+        js = spec_joints(spec)
+        lines += [f"void bench_floor_{variant}_{floor_name(spec)}(const {ctype} q[{n}], "
+                  f"{ctype} out[{len(spec)}])", "{"]
         # read q first: a store to out could alias q, which would keep the compiler
         # from merging sin and cos of one angle into one sincos call, as it does
         # in the kernels' prologues
         lines += [f"    const {ctype} x{j} = q[{j}];" for j in js]
-        for i, j in enumerate(js):
-            lines += [f"    out[{2 * i}] = sin{f}(x{j});", f"    out[{2 * i + 1}] = cos{f}(x{j});"]
+        for i, (fn, angle) in enumerate(spec):
+            arg = " + ".join(f"x{j}" for j in angle)
+            lines += [f"    out[{i}] = {fn}{f}({arg});"]
         lines += ["}", ""]
     if ctype == "double":
         # reference only: a branch-free polynomial sincos (bench/poly_sincos.h)
         lines += ['#include "poly_sincos.h"', ""]
-        for js in sets:
-            lines += [f"void bench_floor_{variant}_poly_{floor_name(js)}(const {ctype} q[{n}], "
+        for spec in specs:
+            if spec != joints_spec(spec_joints(spec)):
+                continue
+            js = spec_joints(spec)
+            lines += [f"void bench_floor_{variant}_poly_{floor_name(spec)}(const {ctype} q[{n}], "
                       f"{ctype} out[{2 * len(js)}])", "{"]
-            lines += [f"    bench_poly_sincos(q[{j}], &out[{2 * i}], &out[{2 * i + 1}]);"
+            # the same order as the libm floor: cos, sin of each joint
+            lines += [f"    bench_poly_sincos(q[{j}], &out[{2 * i + 1}], &out[{2 * i}]);"
                       for i, j in enumerate(js)]
             lines += ["}", ""]
     lines += [f"void bench_noop_{variant}(const {ctype} q[{n}], {ctype} out[{n}])", "{"]

@@ -31,8 +31,8 @@ def summarize_results(items, timing, callgrind, breakdowns, ops, excluded, opts)
         # the floor a kernel is held against: trig of the joints it needs
         variant = it.impl if it.impl in ("f64", "f32") else "f64"
         k = ops.get(it.kernel)
-        if k and k.get("trig_joints") and not it.impl.startswith(("floor", "noop")):
-            fid = f"floor-{variant}/sincos_" + "".join(f"q{j}" for j in k["trig_joints"])
+        if k and k.get("trig_floor") and not it.impl.startswith(("floor", "noop")):
+            fid = f"floor-{variant}/{k['trig_floor']}"
             if any(x.id == fid for x in items):
                 r["floor"] = fid
         if it.extra:

@@ -11,6 +11,7 @@ are already canonical; everything here iterates lists in kernel order).
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import math
 from dataclasses import dataclass
@@ -63,7 +64,9 @@ def build_fixed(ks: KernelSet, domain: FixedDomain | None = None) -> FixedSet:
     try:
         for k in ks.kernels:
             if k.block is not None:
-                kernels.append(lower_expr_kernel(k, intervals, sc))
+                # one sin and cos per joint (an angle sum can leave the Q2.29 angles)
+                kp = dataclasses.replace(k, block=k.block_per_joint) if k.block_per_joint else k
+                kernels.append(lower_expr_kernel(kp, intervals, sc))
         by = {k.name: k for k in kernels}
         derived = {}
         for k in ks.kernels:
