@@ -115,12 +115,12 @@ def lower_ik(k, fkp: FxKernel, at: Atan2) -> FxKernel:
     doc = list(k.doc) + [
         "Integer law-of-cosines form (kr6gen.fixedpoint.ik): exact rho, r2, correctly",
         "rounded square roots and divisions, the proven kr6x_atan2.",
-        f"Bounds below (angles on the circle, modulo 2 pi) hold on the sub-domain S:",
+        "Bounds below (angles on the circle, modulo 2 pi) hold on the sub-domain S:",
         f"target reachable with |sin t2| >= {S_MIN:g} (not within {math.degrees(math.asin(S_MIN)):.2f} deg of the",
         f"stretched or folded arm) and rho = |(x, y)| > {pp['POS_RES']:g} m + 2^-31 m (off the",
         "base axis). Outside S the statuses and angles are those of the f64 and f32 variants'",
         f"method without an accuracy claim. Position resolution {pp['POS_RES']:g} m: base axis",
-        f"rho <= it (BASE_AXIS), shoulder axis r <= it (E_SHOULDER_AXIS), boundary band",
+        "rho <= it (BASE_AXIS), shoulder axis r <= it (E_SHOULDER_AXIS), boundary band",
         f"|cos t2| >= 1 - {pp['band']:.3g} (BOUNDARY). p and q_prev outside their boxes",
         "are saturated (CLAMPED). On LIMITS the angle is the representative in [-4, 4) rad."]
     fk = FxKernel(k.name, k.brief, doc, ik_args(k, info, qlim), [], Counts(),
