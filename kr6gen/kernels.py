@@ -97,7 +97,7 @@ LONE_TRIG_COST = 0.72
 def trig_cost(b: Block) -> float:
     """sin and cos calls of a block's prologue, in sincos pairs."""
     by_arg: dict = {}
-    for name, node in b.temps:
+    for _, node in b.temps:
         if node[0] == "call" and node[1] in ("sin", "cos"):
             by_arg.setdefault(node[2], set()).add(node[1])
     return sum(1.0 if len(f) == 2 else LONE_TRIG_COST for f in by_arg.values())
