@@ -345,7 +345,8 @@ def make_items(ks, variants, st: Settings, notes: list[str]):
                 nm = floor_name(spec)
                 js = spec_joints(spec)
                 what = (f"{sincos.cname} of " + ", ".join(f"q{j + 1}" for j in js)
-                        if sincos else floor_what(spec)) + f" ({v.real})"
+                        if sincos else floor_what(spec) + ", the kernels' inline table") \
+                    + f" ({v.real})"
                 n_out = 2 * len(js) if sincos else len(spec)
                 items.append(Item(f"floor-{v.name}/{nm}", f"floor-{v.name}", nm, what,
                                   f"bench_floor_{v.name}_{nm}",
@@ -354,13 +355,12 @@ def make_items(ks, variants, st: Settings, notes: list[str]):
                                          "spec": [[fn, list(a)] for fn, a in spec],
                                          "sincos": f"bench_{v.name}_{sincos.cname}"
                                          if sincos else None}))
-                if v.real == "double" and spec == joints_spec(js):
-                    items.append(Item(f"floor-{v.name}/poly_{nm}", f"floor-{v.name}",
-                                      f"poly_{nm}",
-                                      f"reference only: polynomial sincos of "
-                                      f"{', '.join(f'q{j + 1}' for j in js)} (bench/poly_sincos.h)",
-                                      f"bench_floor_{v.name}_poly_{nm}",
-                                      floor_proto(v.name, v.real, nm, 2 * len(js), n),
+                if not sincos:
+                    items.append(Item(f"floor-{v.name}/libm_{nm}", f"floor-{v.name}",
+                                      f"libm_{nm}",
+                                      f"reference only: libm's {floor_what(spec)} ({v.real})",
+                                      f"bench_floor_{v.name}_libm_{nm}",
+                                      floor_proto(v.name, v.real, f"libm_{nm}", n_out, n),
                                       ref=f"floor-{v.name}/{nm}",
                                       extra={"joints": list(js), "reference_only": True}))
             items.append(Item(f"noop-{v.name}/noop", f"noop-{v.name}", "noop",
@@ -807,14 +807,14 @@ def evaluate_targets(doc) -> list[dict]:
                 row["value"] = base / ours
                 row["met"] = row["value"] >= thr
                 row["detail"] = f"{base:.1f} ns / {ours:.1f} ns"
-                # what any code calling libm's sin and cos could reach at most: the
-                # baseline's time over the trig floor (its own arithmetic for free)
+                # what kr6gen could reach at most with its sin and cos as they are:
+                # the baseline's time over the trig floor (its arithmetic for free)
                 fl = doc["results"].get(ids[1], {}).get("floor")
                 fns = _ns(doc, fl) if fl else None
                 if fns:
                     row["ceiling"] = base / fns
-                    row["detail"] += (f"; at most {base / fns:.2f}x with libm's sin and cos "
-                                      f"({base:.1f} ns / floor {fns:.1f} ns)")
+                    row["detail"] += (f"; at most {base / fns:.2f}x with the kernels' sin "
+                                      f"and cos ({base:.1f} ns / floor {fns:.1f} ns)")
         elif kind == "floor":
             ours = _ns(doc, ids[0])
             fl = doc["results"].get(ids[0], {}).get("floor")

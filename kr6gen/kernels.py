@@ -88,10 +88,11 @@ def base_names(ch: Chain, qname: str = "q") -> dict:
     return names
 
 
-# libm time of a lone sin (or cos) against a sin and cos of one angle, which
-# compilers merge into one sincos call: 10.9 ns for sin(q2) + cos(q2 + q3) against
-# 15.2 ns for the two pairs of q2 and q3 (glibc, x86-64, -O2)
-LONE_TRIG_COST = 0.72
+# time of a lone sin (or cos) against a sin and cos of one angle, both by the
+# inline table (kr6gen.codegen.trig; they share its lookup and polynomials): the
+# bench's floors, 8.0 ns for sin(q2) + cos(q2 + q3) against 9.9 ns for the two pairs
+# of q2 and q3, 2.3 ns of loop overhead in both (x86-64, -O2). With libm it was 0.72.
+LONE_TRIG_COST = 0.75
 
 
 def trig_cost(b: Block) -> float:

@@ -46,13 +46,15 @@ def test_check_flag_reports_a_stale_tree(tmp_path):
                         capture_output=True, text=True)
     assert ok.returncode == 0, ok.stdout + ok.stderr
     src = out / "f64" / "kr6.c"
-    src.write_text(src.read_text().replace("sin(q[0])", "sin(q[1])", 1))
+    text = src.read_text()
+    line = next(x for x in text.splitlines() if x.startswith("    const double s1 = "))
+    src.write_text(text.replace(line, line.replace("sin(q[0])", "sin(q[1])"), 1))
     before = src.read_text()
     bad = subprocess.run([sys.executable, "-m", "kr6gen", "generate", "--check", "--out",
                           str(out)], capture_output=True, text=True)
     assert bad.returncode == 1
-    assert "-    const double s1 = sin(q[1]);" in bad.stdout
-    assert "+    const double s1 = sin(q[0]);" in bad.stdout
+    assert "-" + line.replace("sin(q[0])", "sin(q[1])") in bad.stdout.splitlines()
+    assert "+" + line in bad.stdout.splitlines()
     assert src.read_text() == before  # --check writes nothing
 
 

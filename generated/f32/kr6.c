@@ -11,6 +11,155 @@
  * significand). A compiler whose float is narrower stops here. */
 typedef char kr6_requires_ieee_float_[(FLT_MANT_DIG == 24) ? 1 : -1];
 
+/* The blocks' sin and cos are computed inline from the table below (see the
+ * header): (x/h + 1.5*2^23) - 1.5*2^23 rounds x/h to an integer only
+ * in IEEE arithmetic as written. Reassociation (-ffast-math) or evaluation in
+ * wider registers (x87) would break that, so such builds stop here. */
+#if defined(__FAST_MATH__)
+#error "kr6_: compile without -ffast-math (the kernels need IEEE arithmetic as written)"
+#endif
+#if defined(__FLT_EVAL_METHOD__)
+#if __FLT_EVAL_METHOD__ != 0
+#error "kr6_: floating-point evaluation wider than the type (FLT_EVAL_METHOD != 0)"
+#endif
+#endif
+
+/* sin(k h), cos(k h) for k = -64 .. 64, h = 1/8 rad, correctly rounded:
+ * sin x = S_k + (C_k sin d + S_k (cos d - 1)), cos x = C_k + (C_k (cos d - 1) - S_k sin d),
+ * k = round(x/h), d = x - k h (exact), both in error <= 1.186 ulp for |x| < 8.0
+ * (proven: kr6gen/codegen/trig.py); libm's sin and cos beyond. */
+static const float kr6_sincos_[129][2] = {
+    {-0.989358246F, -0.145500034F},
+    {-0.999779105F, -0.0210168194F},
+    {-0.994598806F, 0.103794359F},
+    {-0.973898053F, 0.226985857F},
+    {-0.937999964F, 0.346635312F},
+    {-0.887464702F, 0.46087566F},
+    {-0.823080897F, 0.567924201F},
+    {-0.745853126F, 0.666110456F},
+    {-0.656986594F, 0.753902256F},
+    {-0.557868004F, 0.829929709F},
+    {-0.450044066F, 0.893006325F},
+    {-0.335197359F, 0.942147911F},
+    {-0.215119988F, 0.976587653F},
+    {-0.0916857496F, 0.995787978F},
+    {0.0331792161F, 0.999449432F},
+    {0.157526433F, 0.987514794F},
+    {0.279415488F, 0.960170269F},
+    {0.396944374F, 0.917842686F},
+    {0.508279085F, 0.861192405F},
+    {0.611682236F, 0.791103542F},
+    {0.705540299F, 0.708669782F},
+    {0.788388669F, 0.615177453F},
+    {0.858934522F, 0.512085497F},
+    {0.916076899F, 0.401002586F},
+    {0.958924294F, 0.2836622F},
+    {0.986807942F, 0.161895335F},
+    {0.999292791F, 0.0376021527F},
+    {0.996183991F, -0.0872777924F},
+    {0.977530122F, -0.210795805F},
+    {0.943622172F, -0.331024408F},
+    {0.894989371F, -0.44608748F},
+    {0.832390487F, -0.554189503F},
+    {0.756802499F, -0.653643608F},
+    {0.669404805F, -0.742897809F},
+    {0.571561337F, -0.820559382F},
+    {0.464798778F, -0.885416329F},
+    {0.350783229F, -0.93645668F},
+    {0.231293812F, -0.97288394F},
+    {0.108195134F, -0.994129658F},
+    {-0.0165918916F, -0.999862373F},
+    {-0.141120002F, -0.989992499F},
+    {-0.263446003F, -0.964674175F},
+    {-0.381660998F, -0.924302399F},
+    {-0.493920296F, -0.869507194F},
+    {-0.598472118F, -0.801143587F},
+    {-0.693685055F, -0.720278442F},
+    {-0.778073192F, -0.628173649F},
+    {-0.850319803F, -0.526266336F},
+    {-0.909297407F, -0.416146845F},
+    {-0.954085767F, -0.299533516F},
+    {-0.98398596F, -0.178246051F},
+    {-0.998531342F, -0.0541771352F},
+    {-0.997494996F, 0.070737198F},
+    {-0.980893075F, 0.194547713F},
+    {-0.948984623F, 0.315322369F},
+    {-0.902267575F, 0.431176513F},
+    {-0.841470957F, 0.540302277F},
+    {-0.767543495F, 0.640996873F},
+    {-0.681638777F, 0.731688857F},
+    {-0.585097253F, 0.810963094F},
+    {-0.47942555F, 0.87758255F},
+    {-0.366272539F, 0.9305076F},
+    {-0.247403964F, 0.968912423F},
+    {-0.12467473F, 0.992197692F},
+    {0.0F, 1.0F},
+    {0.12467473F, 0.992197692F},
+    {0.247403964F, 0.968912423F},
+    {0.366272539F, 0.9305076F},
+    {0.47942555F, 0.87758255F},
+    {0.585097253F, 0.810963094F},
+    {0.681638777F, 0.731688857F},
+    {0.767543495F, 0.640996873F},
+    {0.841470957F, 0.540302277F},
+    {0.902267575F, 0.431176513F},
+    {0.948984623F, 0.315322369F},
+    {0.980893075F, 0.194547713F},
+    {0.997494996F, 0.070737198F},
+    {0.998531342F, -0.0541771352F},
+    {0.98398596F, -0.178246051F},
+    {0.954085767F, -0.299533516F},
+    {0.909297407F, -0.416146845F},
+    {0.850319803F, -0.526266336F},
+    {0.778073192F, -0.628173649F},
+    {0.693685055F, -0.720278442F},
+    {0.598472118F, -0.801143587F},
+    {0.493920296F, -0.869507194F},
+    {0.381660998F, -0.924302399F},
+    {0.263446003F, -0.964674175F},
+    {0.141120002F, -0.989992499F},
+    {0.0165918916F, -0.999862373F},
+    {-0.108195134F, -0.994129658F},
+    {-0.231293812F, -0.97288394F},
+    {-0.350783229F, -0.93645668F},
+    {-0.464798778F, -0.885416329F},
+    {-0.571561337F, -0.820559382F},
+    {-0.669404805F, -0.742897809F},
+    {-0.756802499F, -0.653643608F},
+    {-0.832390487F, -0.554189503F},
+    {-0.894989371F, -0.44608748F},
+    {-0.943622172F, -0.331024408F},
+    {-0.977530122F, -0.210795805F},
+    {-0.996183991F, -0.0872777924F},
+    {-0.999292791F, 0.0376021527F},
+    {-0.986807942F, 0.161895335F},
+    {-0.958924294F, 0.2836622F},
+    {-0.916076899F, 0.401002586F},
+    {-0.858934522F, 0.512085497F},
+    {-0.788388669F, 0.615177453F},
+    {-0.705540299F, 0.708669782F},
+    {-0.611682236F, 0.791103542F},
+    {-0.508279085F, 0.861192405F},
+    {-0.396944374F, 0.917842686F},
+    {-0.279415488F, 0.960170269F},
+    {-0.157526433F, 0.987514794F},
+    {-0.0331792161F, 0.999449432F},
+    {0.0916857496F, 0.995787978F},
+    {0.215119988F, 0.976587653F},
+    {0.335197359F, 0.942147911F},
+    {0.450044066F, 0.893006325F},
+    {0.557868004F, 0.829929709F},
+    {0.656986594F, 0.753902256F},
+    {0.745853126F, 0.666110456F},
+    {0.823080897F, 0.567924201F},
+    {0.887464702F, 0.46087566F},
+    {0.937999964F, 0.346635312F},
+    {0.973898053F, 0.226985857F},
+    {0.994598806F, 0.103794359F},
+    {0.999779105F, -0.0210168194F},
+    {0.989358246F, -0.145500034F}
+};
+
 /* 1 if x is finite (not NaN, not +-Inf): NaN != NaN and Inf - Inf is NaN. */
 static int kr6_finite_(float x)
 {
@@ -187,12 +336,36 @@ static int kr6_dls_(const float J[9], const float v[3], float sigma_d,
 /* forward kinematics: pose of the end frame; 16 mul, 8 add, 0 div, 3 cos, 3 sin (30 ops) */
 void kr6_fk_pose(const float q[3], float T[12])
 {
-    const float s1 = sinf(q[0]);
-    const float c1 = cosf(q[0]);
-    const float s2 = sinf(q[1]);
-    const float c2 = cosf(q[1]);
-    const float s3 = sinf(q[2]);
-    const float c3 = cosf(q[2]);
+    /* s1, c1 = sin and cos of q[0] */
+    const float x1_ = (fabsf(q[0]) < 8.0F) ? q[0] : 0.0F;
+    const float k1_ = (x1_*8.0F + 12582912.0F) - 12582912.0F;
+    const float d1_ = x1_ - 0.125F*k1_;
+    const float z1_ = d1_*d1_;
+    const float p1_ = d1_ + d1_*z1_*(-0.166666672F + z1_*0.00833333377F);
+    const float m1_ = z1_*(-0.5F + z1_*0.0416666679F);
+    const float *const e1_ = kr6_sincos_[(int)k1_ + 64];
+    const float s1 = (fabsf(q[0]) < 8.0F) ? e1_[0] + (e1_[1]*p1_ + e1_[0]*m1_) : sinf(q[0]);
+    const float c1 = (fabsf(q[0]) < 8.0F) ? e1_[1] + (e1_[1]*m1_ - e1_[0]*p1_) : cosf(q[0]);
+    /* s2, c2 = sin and cos of q[1] */
+    const float x2_ = (fabsf(q[1]) < 8.0F) ? q[1] : 0.0F;
+    const float k2_ = (x2_*8.0F + 12582912.0F) - 12582912.0F;
+    const float d2_ = x2_ - 0.125F*k2_;
+    const float z2_ = d2_*d2_;
+    const float p2_ = d2_ + d2_*z2_*(-0.166666672F + z2_*0.00833333377F);
+    const float m2_ = z2_*(-0.5F + z2_*0.0416666679F);
+    const float *const e2_ = kr6_sincos_[(int)k2_ + 64];
+    const float s2 = (fabsf(q[1]) < 8.0F) ? e2_[0] + (e2_[1]*p2_ + e2_[0]*m2_) : sinf(q[1]);
+    const float c2 = (fabsf(q[1]) < 8.0F) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cosf(q[1]);
+    /* s3, c3 = sin and cos of q[2] */
+    const float x3_ = (fabsf(q[2]) < 8.0F) ? q[2] : 0.0F;
+    const float k3_ = (x3_*8.0F + 12582912.0F) - 12582912.0F;
+    const float d3_ = x3_ - 0.125F*k3_;
+    const float z3_ = d3_*d3_;
+    const float p3_ = d3_ + d3_*z3_*(-0.166666672F + z3_*0.00833333377F);
+    const float m3_ = z3_*(-0.5F + z3_*0.0416666679F);
+    const float *const e3_ = kr6_sincos_[(int)k3_ + 64];
+    const float s3 = (fabsf(q[2]) < 8.0F) ? e3_[0] + (e3_[1]*p3_ + e3_[0]*m3_) : sinf(q[2]);
+    const float c3 = (fabsf(q[2]) < 8.0F) ? e3_[1] + (e3_[1]*m3_ - e3_[0]*p3_) : cosf(q[2]);
     const float t0 = c2*c3;
     const float t1 = s2*s3;
     const float t2 = t0 - t1;
@@ -217,12 +390,36 @@ void kr6_fk_pose(const float q[3], float T[12])
 /* forward kinematics: wrist-centre position; 10 mul, 6 add, 0 div, 3 cos, 3 sin (22 ops) */
 void kr6_fk_position(const float q[3], float p[3])
 {
-    const float s1 = sinf(q[0]);
-    const float c1 = cosf(q[0]);
-    const float s2 = sinf(q[1]);
-    const float c2 = cosf(q[1]);
-    const float s3 = sinf(q[2]);
-    const float c3 = cosf(q[2]);
+    /* s1, c1 = sin and cos of q[0] */
+    const float x1_ = (fabsf(q[0]) < 8.0F) ? q[0] : 0.0F;
+    const float k1_ = (x1_*8.0F + 12582912.0F) - 12582912.0F;
+    const float d1_ = x1_ - 0.125F*k1_;
+    const float z1_ = d1_*d1_;
+    const float p1_ = d1_ + d1_*z1_*(-0.166666672F + z1_*0.00833333377F);
+    const float m1_ = z1_*(-0.5F + z1_*0.0416666679F);
+    const float *const e1_ = kr6_sincos_[(int)k1_ + 64];
+    const float s1 = (fabsf(q[0]) < 8.0F) ? e1_[0] + (e1_[1]*p1_ + e1_[0]*m1_) : sinf(q[0]);
+    const float c1 = (fabsf(q[0]) < 8.0F) ? e1_[1] + (e1_[1]*m1_ - e1_[0]*p1_) : cosf(q[0]);
+    /* s2, c2 = sin and cos of q[1] */
+    const float x2_ = (fabsf(q[1]) < 8.0F) ? q[1] : 0.0F;
+    const float k2_ = (x2_*8.0F + 12582912.0F) - 12582912.0F;
+    const float d2_ = x2_ - 0.125F*k2_;
+    const float z2_ = d2_*d2_;
+    const float p2_ = d2_ + d2_*z2_*(-0.166666672F + z2_*0.00833333377F);
+    const float m2_ = z2_*(-0.5F + z2_*0.0416666679F);
+    const float *const e2_ = kr6_sincos_[(int)k2_ + 64];
+    const float s2 = (fabsf(q[1]) < 8.0F) ? e2_[0] + (e2_[1]*p2_ + e2_[0]*m2_) : sinf(q[1]);
+    const float c2 = (fabsf(q[1]) < 8.0F) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cosf(q[1]);
+    /* s3, c3 = sin and cos of q[2] */
+    const float x3_ = (fabsf(q[2]) < 8.0F) ? q[2] : 0.0F;
+    const float k3_ = (x3_*8.0F + 12582912.0F) - 12582912.0F;
+    const float d3_ = x3_ - 0.125F*k3_;
+    const float z3_ = d3_*d3_;
+    const float p3_ = d3_ + d3_*z3_*(-0.166666672F + z3_*0.00833333377F);
+    const float m3_ = z3_*(-0.5F + z3_*0.0416666679F);
+    const float *const e3_ = kr6_sincos_[(int)k3_ + 64];
+    const float s3 = (fabsf(q[2]) < 8.0F) ? e3_[0] + (e3_[1]*p3_ + e3_[0]*m3_) : sinf(q[2]);
+    const float c3 = (fabsf(q[2]) < 8.0F) ? e3_[1] + (e3_[1]*m3_ - e3_[0]*p3_) : cosf(q[2]);
     const float t0 = 0.670913577F*c2;
     const float t1 = 0.670913577F*s2;
     const float t2 = c3*t0 - 0.680000007F*s2 - s3*t1 + 0.25999999F;
@@ -234,12 +431,36 @@ void kr6_fk_position(const float q[3], float p[3])
 /* position Jacobian dp/dq (eq. 8); 20 mul, 9 add, 0 div, 3 cos, 3 sin (35 ops) */
 void kr6_jacobian(const float q[3], float J[9])
 {
-    const float s1 = sinf(q[0]);
-    const float c1 = cosf(q[0]);
-    const float s2 = sinf(q[1]);
-    const float c2 = cosf(q[1]);
-    const float s3 = sinf(q[2]);
-    const float c3 = cosf(q[2]);
+    /* s1, c1 = sin and cos of q[0] */
+    const float x1_ = (fabsf(q[0]) < 8.0F) ? q[0] : 0.0F;
+    const float k1_ = (x1_*8.0F + 12582912.0F) - 12582912.0F;
+    const float d1_ = x1_ - 0.125F*k1_;
+    const float z1_ = d1_*d1_;
+    const float p1_ = d1_ + d1_*z1_*(-0.166666672F + z1_*0.00833333377F);
+    const float m1_ = z1_*(-0.5F + z1_*0.0416666679F);
+    const float *const e1_ = kr6_sincos_[(int)k1_ + 64];
+    const float s1 = (fabsf(q[0]) < 8.0F) ? e1_[0] + (e1_[1]*p1_ + e1_[0]*m1_) : sinf(q[0]);
+    const float c1 = (fabsf(q[0]) < 8.0F) ? e1_[1] + (e1_[1]*m1_ - e1_[0]*p1_) : cosf(q[0]);
+    /* s2, c2 = sin and cos of q[1] */
+    const float x2_ = (fabsf(q[1]) < 8.0F) ? q[1] : 0.0F;
+    const float k2_ = (x2_*8.0F + 12582912.0F) - 12582912.0F;
+    const float d2_ = x2_ - 0.125F*k2_;
+    const float z2_ = d2_*d2_;
+    const float p2_ = d2_ + d2_*z2_*(-0.166666672F + z2_*0.00833333377F);
+    const float m2_ = z2_*(-0.5F + z2_*0.0416666679F);
+    const float *const e2_ = kr6_sincos_[(int)k2_ + 64];
+    const float s2 = (fabsf(q[1]) < 8.0F) ? e2_[0] + (e2_[1]*p2_ + e2_[0]*m2_) : sinf(q[1]);
+    const float c2 = (fabsf(q[1]) < 8.0F) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cosf(q[1]);
+    /* s3, c3 = sin and cos of q[2] */
+    const float x3_ = (fabsf(q[2]) < 8.0F) ? q[2] : 0.0F;
+    const float k3_ = (x3_*8.0F + 12582912.0F) - 12582912.0F;
+    const float d3_ = x3_ - 0.125F*k3_;
+    const float z3_ = d3_*d3_;
+    const float p3_ = d3_ + d3_*z3_*(-0.166666672F + z3_*0.00833333377F);
+    const float m3_ = z3_*(-0.5F + z3_*0.0416666679F);
+    const float *const e3_ = kr6_sincos_[(int)k3_ + 64];
+    const float s3 = (fabsf(q[2]) < 8.0F) ? e3_[0] + (e3_[1]*p3_ + e3_[0]*m3_) : sinf(q[2]);
+    const float c3 = (fabsf(q[2]) < 8.0F) ? e3_[1] + (e3_[1]*m3_ - e3_[0]*p3_) : cosf(q[2]);
     const float t0 = 0.680000007F*s2;
     const float t1 = c2*c3;
     const float t2 = 0.670913577F*t1;
@@ -470,10 +691,26 @@ int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int m
 /* inertia matrix D(q) (eq. 17); 24 mul, 13 add, 0 div, 2 cos, 2 sin (41 ops) */
 void kr6_mass_matrix(const float q[3], float D[9])
 {
-    const float s2 = sinf(q[1]);
-    const float c2 = cosf(q[1]);
-    const float s3 = sinf(q[2]);
-    const float c3 = cosf(q[2]);
+    /* s2, c2 = sin and cos of q[1] */
+    const float x2_ = (fabsf(q[1]) < 8.0F) ? q[1] : 0.0F;
+    const float k2_ = (x2_*8.0F + 12582912.0F) - 12582912.0F;
+    const float d2_ = x2_ - 0.125F*k2_;
+    const float z2_ = d2_*d2_;
+    const float p2_ = d2_ + d2_*z2_*(-0.166666672F + z2_*0.00833333377F);
+    const float m2_ = z2_*(-0.5F + z2_*0.0416666679F);
+    const float *const e2_ = kr6_sincos_[(int)k2_ + 64];
+    const float s2 = (fabsf(q[1]) < 8.0F) ? e2_[0] + (e2_[1]*p2_ + e2_[0]*m2_) : sinf(q[1]);
+    const float c2 = (fabsf(q[1]) < 8.0F) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cosf(q[1]);
+    /* s3, c3 = sin and cos of q[2] */
+    const float x3_ = (fabsf(q[2]) < 8.0F) ? q[2] : 0.0F;
+    const float k3_ = (x3_*8.0F + 12582912.0F) - 12582912.0F;
+    const float d3_ = x3_ - 0.125F*k3_;
+    const float z3_ = d3_*d3_;
+    const float p3_ = d3_ + d3_*z3_*(-0.166666672F + z3_*0.00833333377F);
+    const float m3_ = z3_*(-0.5F + z3_*0.0416666679F);
+    const float *const e3_ = kr6_sincos_[(int)k3_ + 64];
+    const float s3 = (fabsf(q[2]) < 8.0F) ? e3_[0] + (e3_[1]*p3_ + e3_[0]*m3_) : sinf(q[2]);
+    const float c3 = (fabsf(q[2]) < 8.0F) ? e3_[1] + (e3_[1]*m3_ - e3_[0]*p3_) : cosf(q[2]);
     const float t0 = s2*s3;
     const float t1 = s2*s2;
     const float t2 = s3*s3;
@@ -494,10 +731,26 @@ void kr6_mass_matrix(const float q[3], float D[9])
 /* Coriolis and centrifugal matrices H_i(q) (eq. 18); 26 mul, 15 add, 0 div, 2 cos, 2 sin (45 ops) */
 void kr6_coriolis_matrices(const float q[3], float H[27])
 {
-    const float s2 = sinf(q[1]);
-    const float c2 = cosf(q[1]);
-    const float s3 = sinf(q[2]);
-    const float c3 = cosf(q[2]);
+    /* s2, c2 = sin and cos of q[1] */
+    const float x2_ = (fabsf(q[1]) < 8.0F) ? q[1] : 0.0F;
+    const float k2_ = (x2_*8.0F + 12582912.0F) - 12582912.0F;
+    const float d2_ = x2_ - 0.125F*k2_;
+    const float z2_ = d2_*d2_;
+    const float p2_ = d2_ + d2_*z2_*(-0.166666672F + z2_*0.00833333377F);
+    const float m2_ = z2_*(-0.5F + z2_*0.0416666679F);
+    const float *const e2_ = kr6_sincos_[(int)k2_ + 64];
+    const float s2 = (fabsf(q[1]) < 8.0F) ? e2_[0] + (e2_[1]*p2_ + e2_[0]*m2_) : sinf(q[1]);
+    const float c2 = (fabsf(q[1]) < 8.0F) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cosf(q[1]);
+    /* s3, c3 = sin and cos of q[2] */
+    const float x3_ = (fabsf(q[2]) < 8.0F) ? q[2] : 0.0F;
+    const float k3_ = (x3_*8.0F + 12582912.0F) - 12582912.0F;
+    const float d3_ = x3_ - 0.125F*k3_;
+    const float z3_ = d3_*d3_;
+    const float p3_ = d3_ + d3_*z3_*(-0.166666672F + z3_*0.00833333377F);
+    const float m3_ = z3_*(-0.5F + z3_*0.0416666679F);
+    const float *const e3_ = kr6_sincos_[(int)k3_ + 64];
+    const float s3 = (fabsf(q[2]) < 8.0F) ? e3_[0] + (e3_[1]*p3_ + e3_[0]*m3_) : sinf(q[2]);
+    const float c3 = (fabsf(q[2]) < 8.0F) ? e3_[1] + (e3_[1]*m3_ - e3_[0]*p3_) : cosf(q[2]);
     const float t0 = s2*s2;
     const float t1 = 12.3995399F*c3;
     const float t2 = -t1;
@@ -539,10 +792,26 @@ void kr6_coriolis_matrices(const float q[3], float H[27])
 /* Coriolis and centrifugal torques h(q, qd) (eq. 18); 52 mul, 33 add, 0 div, 2 cos, 2 sin (89 ops) */
 void kr6_coriolis(const float q[3], const float qd[3], float h[3])
 {
-    const float s2 = sinf(q[1]);
-    const float c2 = cosf(q[1]);
-    const float s3 = sinf(q[2]);
-    const float c3 = cosf(q[2]);
+    /* s2, c2 = sin and cos of q[1] */
+    const float x2_ = (fabsf(q[1]) < 8.0F) ? q[1] : 0.0F;
+    const float k2_ = (x2_*8.0F + 12582912.0F) - 12582912.0F;
+    const float d2_ = x2_ - 0.125F*k2_;
+    const float z2_ = d2_*d2_;
+    const float p2_ = d2_ + d2_*z2_*(-0.166666672F + z2_*0.00833333377F);
+    const float m2_ = z2_*(-0.5F + z2_*0.0416666679F);
+    const float *const e2_ = kr6_sincos_[(int)k2_ + 64];
+    const float s2 = (fabsf(q[1]) < 8.0F) ? e2_[0] + (e2_[1]*p2_ + e2_[0]*m2_) : sinf(q[1]);
+    const float c2 = (fabsf(q[1]) < 8.0F) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cosf(q[1]);
+    /* s3, c3 = sin and cos of q[2] */
+    const float x3_ = (fabsf(q[2]) < 8.0F) ? q[2] : 0.0F;
+    const float k3_ = (x3_*8.0F + 12582912.0F) - 12582912.0F;
+    const float d3_ = x3_ - 0.125F*k3_;
+    const float z3_ = d3_*d3_;
+    const float p3_ = d3_ + d3_*z3_*(-0.166666672F + z3_*0.00833333377F);
+    const float m3_ = z3_*(-0.5F + z3_*0.0416666679F);
+    const float *const e3_ = kr6_sincos_[(int)k3_ + 64];
+    const float s3 = (fabsf(q[2]) < 8.0F) ? e3_[0] + (e3_[1]*p3_ + e3_[0]*m3_) : sinf(q[2]);
+    const float c3 = (fabsf(q[2]) < 8.0F) ? e3_[1] + (e3_[1]*m3_ - e3_[0]*p3_) : cosf(q[2]);
     const float t0 = qd[1]*qd[1];
     const float t1 = c2*s2;
     const float t2 = 20.6940002F*t1;
@@ -568,8 +837,25 @@ void kr6_coriolis(const float q[3], const float qd[3], float h[3])
 /* gravity torques c(q) (eq. 19); 2 mul, 2 add, 0 div, 1 cos, 1 sin (6 ops) */
 void kr6_gravity(const float q[3], float c[3])
 {
-    const float s2 = sinf(q[1]);
-    const float c23 = cosf(q[1] + q[2]);
+    /* s2 = sin of q[1] */
+    const float x2_ = (fabsf(q[1]) < 8.0F) ? q[1] : 0.0F;
+    const float k2_ = (x2_*8.0F + 12582912.0F) - 12582912.0F;
+    const float d2_ = x2_ - 0.125F*k2_;
+    const float z2_ = d2_*d2_;
+    const float p2_ = d2_ + d2_*z2_*(-0.166666672F + z2_*0.00833333377F);
+    const float m2_ = z2_*(-0.5F + z2_*0.0416666679F);
+    const float *const e2_ = kr6_sincos_[(int)k2_ + 64];
+    const float s2 = (fabsf(q[1]) < 8.0F) ? e2_[0] + (e2_[1]*p2_ + e2_[0]*m2_) : sinf(q[1]);
+    /* c23 = cos of q[1] + q[2] */
+    const float a23_ = q[1] + q[2];
+    const float x23_ = (fabsf(a23_) < 8.0F) ? a23_ : 0.0F;
+    const float k23_ = (x23_*8.0F + 12582912.0F) - 12582912.0F;
+    const float d23_ = x23_ - 0.125F*k23_;
+    const float z23_ = d23_*d23_;
+    const float p23_ = d23_ + d23_*z23_*(-0.166666672F + z23_*0.00833333377F);
+    const float m23_ = z23_*(-0.5F + z23_*0.0416666679F);
+    const float *const e23_ = kr6_sincos_[(int)k23_ + 64];
+    const float c23 = (fabsf(a23_) < 8.0F) ? e23_[1] + (e23_[1]*m23_ - e23_[0]*p23_) : cosf(a23_);
     const float t0 = 178.881592F*c23;
     c[0] = 0.0F;
     c[1] = -349.56366F*s2 + t0;
@@ -579,10 +865,26 @@ void kr6_gravity(const float q[3], float c[3])
 /* inverse dynamics tau = D qdd + h + c (eq. 14); 81 mul, 57 add, 0 div, 2 cos, 2 sin (142 ops) */
 void kr6_inverse_dynamics(const float q[3], const float qd[3], const float qdd[3], float tau[3])
 {
-    const float s2 = sinf(q[1]);
-    const float c2 = cosf(q[1]);
-    const float s3 = sinf(q[2]);
-    const float c3 = cosf(q[2]);
+    /* s2, c2 = sin and cos of q[1] */
+    const float x2_ = (fabsf(q[1]) < 8.0F) ? q[1] : 0.0F;
+    const float k2_ = (x2_*8.0F + 12582912.0F) - 12582912.0F;
+    const float d2_ = x2_ - 0.125F*k2_;
+    const float z2_ = d2_*d2_;
+    const float p2_ = d2_ + d2_*z2_*(-0.166666672F + z2_*0.00833333377F);
+    const float m2_ = z2_*(-0.5F + z2_*0.0416666679F);
+    const float *const e2_ = kr6_sincos_[(int)k2_ + 64];
+    const float s2 = (fabsf(q[1]) < 8.0F) ? e2_[0] + (e2_[1]*p2_ + e2_[0]*m2_) : sinf(q[1]);
+    const float c2 = (fabsf(q[1]) < 8.0F) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cosf(q[1]);
+    /* s3, c3 = sin and cos of q[2] */
+    const float x3_ = (fabsf(q[2]) < 8.0F) ? q[2] : 0.0F;
+    const float k3_ = (x3_*8.0F + 12582912.0F) - 12582912.0F;
+    const float d3_ = x3_ - 0.125F*k3_;
+    const float z3_ = d3_*d3_;
+    const float p3_ = d3_ + d3_*z3_*(-0.166666672F + z3_*0.00833333377F);
+    const float m3_ = z3_*(-0.5F + z3_*0.0416666679F);
+    const float *const e3_ = kr6_sincos_[(int)k3_ + 64];
+    const float s3 = (fabsf(q[2]) < 8.0F) ? e3_[0] + (e3_[1]*p3_ + e3_[0]*m3_) : sinf(q[2]);
+    const float c3 = (fabsf(q[2]) < 8.0F) ? e3_[1] + (e3_[1]*m3_ - e3_[0]*p3_) : cosf(q[2]);
     const float t0 = 3.55509186F*c2 + 0.00293765659F*s2;
     const float t1 = qd[1]*qd[1];
     const float t2 = c2*s2;
@@ -622,10 +924,26 @@ int kr6_forward_dynamics(const float q[3], const float qd[3], const float tau[3]
     }
     {
         /* D (lower triangle, row by row) and b = tau - h - c, one CSE'd block */
-        const float s2 = sinf(q[1]);
-        const float c2 = cosf(q[1]);
-        const float s3 = sinf(q[2]);
-        const float c3 = cosf(q[2]);
+        /* s2, c2 = sin and cos of q[1] */
+        const float x2_ = (fabsf(q[1]) < 8.0F) ? q[1] : 0.0F;
+        const float k2_ = (x2_*8.0F + 12582912.0F) - 12582912.0F;
+        const float d2_ = x2_ - 0.125F*k2_;
+        const float z2_ = d2_*d2_;
+        const float p2_ = d2_ + d2_*z2_*(-0.166666672F + z2_*0.00833333377F);
+        const float m2_ = z2_*(-0.5F + z2_*0.0416666679F);
+        const float *const e2_ = kr6_sincos_[(int)k2_ + 64];
+        const float s2 = (fabsf(q[1]) < 8.0F) ? e2_[0] + (e2_[1]*p2_ + e2_[0]*m2_) : sinf(q[1]);
+        const float c2 = (fabsf(q[1]) < 8.0F) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cosf(q[1]);
+        /* s3, c3 = sin and cos of q[2] */
+        const float x3_ = (fabsf(q[2]) < 8.0F) ? q[2] : 0.0F;
+        const float k3_ = (x3_*8.0F + 12582912.0F) - 12582912.0F;
+        const float d3_ = x3_ - 0.125F*k3_;
+        const float z3_ = d3_*d3_;
+        const float p3_ = d3_ + d3_*z3_*(-0.166666672F + z3_*0.00833333377F);
+        const float m3_ = z3_*(-0.5F + z3_*0.0416666679F);
+        const float *const e3_ = kr6_sincos_[(int)k3_ + 64];
+        const float s3 = (fabsf(q[2]) < 8.0F) ? e3_[0] + (e3_[1]*p3_ + e3_[0]*m3_) : sinf(q[2]);
+        const float c3 = (fabsf(q[2]) < 8.0F) ? e3_[1] + (e3_[1]*m3_ - e3_[0]*p3_) : cosf(q[2]);
         const float t0 = c2*s2;
         const float t1 = 9.48200035F*s2;
         const float t2 = s2*s2;
@@ -697,10 +1015,26 @@ int kr6_joint_velocity(const float q[3], const float v[3], float qd[3])
 /* kinetic and potential energy; 40 mul, 22 add, 0 div, 2 cos, 2 sin (66 ops) */
 void kr6_energy(const float q[3], const float qd[3], float E[2])
 {
-    const float s2 = sinf(q[1]);
-    const float c2 = cosf(q[1]);
-    const float s3 = sinf(q[2]);
-    const float c3 = cosf(q[2]);
+    /* s2, c2 = sin and cos of q[1] */
+    const float x2_ = (fabsf(q[1]) < 8.0F) ? q[1] : 0.0F;
+    const float k2_ = (x2_*8.0F + 12582912.0F) - 12582912.0F;
+    const float d2_ = x2_ - 0.125F*k2_;
+    const float z2_ = d2_*d2_;
+    const float p2_ = d2_ + d2_*z2_*(-0.166666672F + z2_*0.00833333377F);
+    const float m2_ = z2_*(-0.5F + z2_*0.0416666679F);
+    const float *const e2_ = kr6_sincos_[(int)k2_ + 64];
+    const float s2 = (fabsf(q[1]) < 8.0F) ? e2_[0] + (e2_[1]*p2_ + e2_[0]*m2_) : sinf(q[1]);
+    const float c2 = (fabsf(q[1]) < 8.0F) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cosf(q[1]);
+    /* s3, c3 = sin and cos of q[2] */
+    const float x3_ = (fabsf(q[2]) < 8.0F) ? q[2] : 0.0F;
+    const float k3_ = (x3_*8.0F + 12582912.0F) - 12582912.0F;
+    const float d3_ = x3_ - 0.125F*k3_;
+    const float z3_ = d3_*d3_;
+    const float p3_ = d3_ + d3_*z3_*(-0.166666672F + z3_*0.00833333377F);
+    const float m3_ = z3_*(-0.5F + z3_*0.0416666679F);
+    const float *const e3_ = kr6_sincos_[(int)k3_ + 64];
+    const float s3 = (fabsf(q[2]) < 8.0F) ? e3_[0] + (e3_[1]*p3_ + e3_[0]*m3_) : sinf(q[2]);
+    const float c3 = (fabsf(q[2]) < 8.0F) ? e3_[1] + (e3_[1]*m3_ - e3_[0]*p3_) : cosf(q[2]);
     const float t0 = 12.3995399F*s3 + 10.427F;
     const float t1 = 24.7990799F*s3;
     const float t2 = 3.55509186F*c2 + 0.00293765659F*s2;

@@ -308,11 +308,17 @@ def floor_what(spec) -> str:
     return ", ".join(f"{fn}(" + " + ".join(f"q{j + 1}" for j in js) + ")" for fn, js in spec)
 
 
+def _angle_name(js) -> str:
+    return "".join(f"q{j + 1}" for j in js)
+
+
 def floor_source(variant: str, ctype: str, specs: list[tuple], n: int,
                  sincos: str | None = None) -> str:
-    """The calls of each trig spec (trig_spec): libm (sin/cos, sinf/cosf) for float
-    variants; the variant's own sincos function (e.g. kr6x_sincos) of each joint
-    for fixed point."""
+    """The sin and cos of each trig spec (trig_spec) as the kernels compute them:
+    for float variants the inline table evaluation kr6gen prints into the
+    kernels (kr6gen.codegen.trig), and libm's sin/cos (sinf/cosf) as a reference
+    (bench_floor_<variant>_libm_<name>); for fixed point the variant's own
+    sincos function (e.g. kr6x_sincos) of each joint."""
     f = "f" if ctype == "float" else ""
     lines = [f"/* written by kr6gen/benchmarks/baselines.py: the trig floor ({variant}) */",
              "#include <math.h>", "#include <stdint.h>", ""]
@@ -326,31 +332,40 @@ def floor_source(variant: str, ctype: str, specs: list[tuple], n: int,
                       for i, j in enumerate(js)]
             lines += ["}", ""]
         specs = []
+    else:
+        from ..codegen.trig import table_for
+        from ..codegen.variants import VARIANTS
+
+        tab = table_for(VARIANTS[variant])
+        lines += tab.table_c("bench_sincos_tab_") + [""]
     for spec in specs:
         js = spec_joints(spec)
         lines += [f"void bench_floor_{variant}_{floor_name(spec)}(const {ctype} q[{n}], "
                   f"{ctype} out[{len(spec)}])", "{"]
+        lines += [f"    const {ctype} x{j} = q[{j}];" for j in js]
+        by_angle: dict = {}
+        for fn, angle in spec:
+            by_angle.setdefault(angle, set()).add(fn)
+        for angle, fns in by_angle.items():
+            nm = _angle_name(angle)
+            lines += ["    " + line for line in tab.expand(
+                "bench_sincos_tab_", " + ".join(f"x{j}" for j in angle), nm,
+                f"s_{nm}" if "sin" in fns else None, f"c_{nm}" if "cos" in fns else None,
+                f"{', '.join(sorted(fns))} of {nm}")]
+        for i, (fn, angle) in enumerate(spec):
+            lines += [f"    out[{i}] = {fn[0]}_{_angle_name(angle)};"]
+        lines += ["}", ""]
+    for spec in specs:
+        js = spec_joints(spec)
+        lines += [f"void bench_floor_{variant}_libm_{floor_name(spec)}(const {ctype} q[{n}], "
+                  f"{ctype} out[{len(spec)}])", "{"]
         # read q first: a store to out could alias q, which would keep the compiler
-        # from merging sin and cos of one angle into one sincos call, as it does
-        # in the kernels' prologues
+        # from merging sin and cos of one angle into one sincos call
         lines += [f"    const {ctype} x{j} = q[{j}];" for j in js]
         for i, (fn, angle) in enumerate(spec):
             arg = " + ".join(f"x{j}" for j in angle)
             lines += [f"    out[{i}] = {fn}{f}({arg});"]
         lines += ["}", ""]
-    if ctype == "double":
-        # reference only: a branch-free polynomial sincos (bench/poly_sincos.h)
-        lines += ['#include "poly_sincos.h"', ""]
-        for spec in specs:
-            if spec != joints_spec(spec_joints(spec)):
-                continue
-            js = spec_joints(spec)
-            lines += [f"void bench_floor_{variant}_poly_{floor_name(spec)}(const {ctype} q[{n}], "
-                      f"{ctype} out[{2 * len(js)}])", "{"]
-            # the same order as the libm floor: sin, cos of each joint
-            lines += [f"    bench_poly_sincos(q[{j}], &out[{2 * i}], &out[{2 * i + 1}]);"
-                      for i, j in enumerate(js)]
-            lines += ["}", ""]
     lines += [f"void bench_noop_{variant}(const {ctype} q[{n}], {ctype} out[{n}])", "{"]
     lines += [f"    out[{i}] = q[{i}];" for i in range(n)] + ["}", ""]
     return "\n".join(lines)

@@ -217,9 +217,9 @@ def target_table(doc) -> list[list[str]]:
             now = f"{v:.2f}x"
         met = {True: "yes", False: "**no**", None: "not measured"}[t["met"]]
         if t["met"] is False and t.get("ceiling") is not None and t["ceiling"] < t["threshold"]:
-            # even with its own arithmetic for free, code calling libm's sin and cos
-            # could not get there
-            met += " (out of reach with libm's sin and cos)"
+            # even with its own arithmetic for free, code computing sin and cos as
+            # the kernels do could not get there
+            met += " (out of reach with the kernels' sin and cos)"
         rows.append([t["target"], now, met, t["detail"]])
     return rows
 
@@ -343,7 +343,10 @@ def write_markdown(doc, path: Path) -> None:
          "the time is per solve. Closed-form IK: targets FK(q) for q uniform in the limits, "
          "branch 0.",
          "- floor: sin and cos of only the joint angles the kernel's code uses "
-         "(`sincos_q2q3` for the dynamics), through the same loop.", "",
+         "(`sincos_q2q3` for the dynamics), computed as the kernels compute them (the "
+         "inline table of kr6gen/codegen/trig.py; the fixed-point variant's sincos), "
+         "through the same loop; `libm_` rows: the same with libm's sin and cos, "
+         "for reference.", "",
          "## kr6gen kernels", "", _md(main_table(doc)), ""]
     bt = baseline_table(doc)
     if len(bt) > 1:
@@ -394,8 +397,9 @@ def write_markdown(doc, path: Path) -> None:
             impl, k = cid.split("/", 1)
             if impl != "pinocchio" and c["max_rel"] >= worst.get(impl, (-1.0, ""))[0]:
                 worst[impl] = (c["max_rel"], k)
-        L.append("- every other implementation is checked against kr6gen f64 (the floors "
-                 "against libm) on all input sets; worst relative 2-norm difference: "
+        L.append("- every other implementation is checked against kr6gen f64 (libm's "
+                 "floors against the table floors) on all input sets; worst relative 2-norm "
+                 "difference: "
                  + ", ".join(f"{i} {v:.1e} ({k})" for i, (v, k) in worst.items())
                  + ". f32 and fixed are there for information: their own precision, and "
                    "near a singular J the damped solve of joint_velocity amplifies it.")

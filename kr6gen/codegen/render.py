@@ -15,7 +15,8 @@ import jinja2
 
 from ..kernels import STATUS, Kernel, KernelSet
 from ..paths import TEMPLATE_DIR
-from .ir import Block
+from .ir import Block, Node
+from .trig import RANGE, table_for, trig_ulps
 from .variants import FloatVariant
 
 
@@ -38,10 +39,58 @@ def environment() -> jinja2.Environment:
                               trim_blocks=True, lstrip_blocks=True, autoescape=False)
 
 
-def block_lines(b: Block, v: FloatVariant) -> list[str]:
-    lines = [f"const {v.ctype} {name} = {v.expr(node)};" for name, node in b.temps]
-    lines += [f"{target} = {v.expr(node)};" for target, node in b.outputs]
+def _trig_base(sin_name: str | None, cos_name: str | None, used: set[str]) -> str:
+    """The suffix naming a sin/cos expansion's temporaries: (s2, c2) -> 2,
+    (None, c23) -> 23; the whole name if that suffix is taken."""
+    one = sin_name or cos_name
+    base = one[1:] if one[0] in "sc" and one[1:] else one
+    if base in used or (sin_name and cos_name and sin_name[1:] != cos_name[1:]):
+        base = one
+    used.add(base)
+    return base
+
+
+def block_lines(b: Block, v: FloatVariant, table: str) -> list[str]:
+    """The block's C. A temporary sin(x) or cos(x) (the blocks' trig prologue)
+    becomes the inline table evaluation of kr6gen.codegen.trig, sin and cos of
+    the same x sharing it; a sin or cos anywhere else would silently be
+    libm's and is refused."""
+    tab = table_for(v)
+    trig: dict[Node, dict[str, str]] = {}
+    for name, node in b.temps:
+        if node[0] == "call" and node[1] in ("sin", "cos"):
+            trig.setdefault(node[2], {})[node[1]] = name
+    lines: list[str] = []
+    done: set[Node] = set()
+    bases: set[str] = set()
+    for name, node in b.temps:
+        if node[0] == "call" and node[1] in ("sin", "cos"):
+            arg = node[2]
+            if arg in done:
+                continue
+            done.add(arg)
+            names = trig[arg]
+            s, c = names.get("sin"), names.get("cos")
+            what = ", ".join(x for x in (s, c) if x)
+            fns = " and ".join(f for f, x in (("sin", s), ("cos", c)) if x)
+            lines += tab.expand(table, v.expr(arg), _trig_base(s, c, bases), s, c,
+                                f"{what} = {fns} of {v.expr(arg)}")
+            continue
+        if _has_trig(node):
+            raise ValueError(f"{name}: sin/cos inside an expression; the blocks take them "
+                             "from the trig prologue")
+        lines.append(f"const {v.ctype} {name} = {v.expr(node)};")
+    for target, node in b.outputs:
+        if _has_trig(node):
+            raise ValueError(f"{target}: sin/cos inside an expression")
+        lines.append(f"{target} = {v.expr(node)};")
     return lines
+
+
+def _has_trig(n: Node) -> bool:
+    if n[0] == "call" and n[1] in ("sin", "cos"):
+        return True
+    return any(isinstance(a, tuple) and _has_trig(a) for a in n[1:])
 
 
 def c_param(a, v: FloatVariant, prefix: str) -> str:
@@ -114,8 +163,8 @@ def accuracy_text(k: Kernel, ks: KernelSet, v: FloatVariant) -> str | None:
     return (f"|{out.name}[i] - exact| <= {round_up(max(b.values()))} {out.unit} for every q within the joint "
             f"limits{', |qd| within the speed limits' if any(a.name == 'qd' for a in k.args) else ''}"
             f"{', |qdd| within the acceleration limits' if any(a.name == 'qdd' for a in k.args) else ''}"
-            " (running error analysis over the domain; libm within "
-            f"{v.libm_ulps:g} ulp)")
+            " (running error analysis over the domain; the table's sin and cos within "
+            f"{trig_ulps(v):.4g} ulp)")
 
 
 def _rot_small(v: FloatVariant) -> float:
@@ -128,6 +177,7 @@ def _rot_small(v: FloatVariant) -> float:
 
 def kernel_context(k: Kernel, ks: KernelSet, v: FloatVariant) -> dict:
     prefix = ks.model.prefix + "_"
+    table = prefix + "sincos_"
     ret = "int" if k.returns_status else "void"
     params = ", ".join(c_param(a, v, prefix) for a in k.args)
     consts = {name: v.literal(val) for name, val in sorted(k.consts.items())}
@@ -146,8 +196,8 @@ def kernel_context(k: Kernel, ks: KernelSet, v: FloatVariant) -> dict:
         "statuses": [f"{ks.model.prefix.upper()}_{s}" for s in k.statuses],
         "ops": k.ops.text(),  # replaced for procedural kernels in render()
         "accuracy": accuracy_text(k, ks, v),
-        "body": block_lines(k.block, v) if k.block else [],
-        "blocks": {n: block_lines(b, v) for n, b in sorted(k.blocks.items())},
+        "body": block_lines(k.block, v, table) if k.block else [],
+        "blocks": {n: block_lines(b, v, table) for n, b in sorted(k.blocks.items())},
         "c": consts,
         "defines": [{"name": f"{ks.model.prefix.upper()}_{n}",
                      "value": str(val(v)) if is_int else v.literal(val(v)), "doc": doc}
@@ -189,6 +239,13 @@ def render(ks: KernelSet, v: FloatVariant) -> dict[str, str]:
                 "rot_small_err": "below " + round_up(_rot_small(v) ** 5 / 120)},
         "uses": sorted(set().union(*(USES.get(k.template, set()) for k in ks.kernels))),
     }
+    tab = table_for(v)
+    uses_trig = any(_has_trig(n) for k in ks.kernels
+                    for b in ([k.block] if k.block else []) + list(k.blocks.values())
+                    for _, n in b.temps + b.outputs)
+    ctx["trig"] = {"table": tab.table_c(m.prefix + "_sincos_") if uses_trig else [],
+                   "n": tab.n, "h": f"1/{round(1 / tab.h)}", "range": v.literal(RANGE).rstrip("F"),
+                   "ulps": f"{trig_ulps(v):.4g}", "bytes": tab.nbytes}
     # procedural kernels: count what their template writes, outside the CSE'd blocks
     for kc, k in zip(ctx["kernels"], ks.kernels):
         if k.template:

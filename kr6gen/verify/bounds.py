@@ -9,7 +9,8 @@ With unit roundoff u, for an operation o on operands (a, ea), (b, eb):
     mul     : e = |a| eb + |b| ea + ea eb        + u (|v| + ...)
     div     : e = (|a| eb + |b| ea) / (|b| (|b| - eb)) + u (|v| + ...)
     sqrt    : e = ea / (sqrt(a - ea) + sqrt(a))  + u |v|         (correctly rounded)
-    sin/cos : e = ea                             + k u           (libm within k ulp, |v| <= 1)
+    sin/cos : e = ea                             + k_t u         (the inline table, proven
+                                                                  k_t ulp; libm's k beyond it)
     atan2   : e = (|x| ey + |y| ex) / (x^2 + y^2 - 2 (|x| ex + |y| ey)) + k u |v|
     const c : e = |c - fl(c)|
 
@@ -25,10 +26,18 @@ from __future__ import annotations
 import numpy as np
 
 from ..codegen.ir import Block, Node
+from ..codegen.trig import RANGE, trig_ulps
 from ..codegen.variants import FloatVariant
 
 
-class Evaluator:
+class _TrigK:
+    @property
+    def kt(self) -> float:
+        """Proven ulps of the blocks' table sin and cos (computed once per variant)."""
+        return trig_ulps(self.v)
+
+
+class Evaluator(_TrigK):
     def __init__(self, variant: FloatVariant, env: dict[str, np.ndarray], dtype=np.float64):
         self.v = variant
         self.u = variant.u
@@ -52,12 +61,10 @@ class Evaluator:
             args = [self.node(a) for a in n[2:]]
             f = n[1]
             (a, ea) = args[0]
-            if f == "sin":
-                v = np.sin(a)
-                return v, ea + self.k * u
-            if f == "cos":
-                v = np.cos(a)
-                return v, ea + self.k * u
+            if f in ("sin", "cos"):
+                v = np.sin(a) if f == "sin" else np.cos(a)
+                far = np.abs(a.astype(float)) + ea >= RANGE
+                return v, ea + np.where(far, max(self.kt, self.k), self.kt) * u
             if f == "sqrt":
                 v = np.sqrt(a)
                 af = np.abs(a.astype(float))
@@ -124,7 +131,7 @@ def _sin_range(lo: float, hi: float) -> tuple[float, float]:
     return min(vals), max(vals)
 
 
-class IntervalBound:
+class IntervalBound(_TrigK):
     """(lo, hi, err) per node over a box of inputs."""
 
     def __init__(self, variant: FloatVariant, box: dict[str, tuple[float, float]]):
@@ -152,7 +159,8 @@ class IntervalBound:
             if f in ("sin", "cos"):
                 shift = 0.0 if f == "sin" else math.pi / 2
                 a, b = _sin_range(lo - e + shift, hi + e + shift)
-                return a, b, e + self.k * u
+                k = self.kt if max(abs(lo), abs(hi)) + e < RANGE else max(self.kt, self.k)
+                return a, b, e + k * u
             if f == "sqrt":
                 if lo - e < 0:
                     raise ValueError("sqrt of a possibly negative interval")

@@ -1,0 +1,260 @@
+"""sin and cos of the CSE'd blocks: a table of sin and cos at multiples of h
+plus short Taylor polynomials, written inline in each kernel.
+
+For |x| < R (R = 8 rad covers every joint range we know, +-350 deg is 6.1 rad):
+
+    k = round(x / h)          (x/h + 1.5 2^p) - 1.5 2^p, p the significand bits - 1:
+                              round to nearest, no libm call, no int conversion
+    d = x - k h               exact: k h is exact, and Sterbenz's lemma for k != 0
+    sin x = S_k + (C_k sin d + S_k (cos d - 1))
+    cos x = C_k + (C_k (cos d - 1) - S_k sin d)
+
+with S_k, C_k the correctly rounded sin(k h), cos(k h) of the table and
+|d| <= h/2. Beyond R (and for NaN and infinities) the kernel calls libm, whose
+accuracy the bounds then assume (FloatVariant.libm_ulps).
+
+Why: libm's sin and cos were most of every kernel's time (glibc's sincos is
+about 120 instructions a call and a call the compiler cannot see through);
+the inline table form is a few multiplications, lets the out-of-order core
+overlap the angles, and gives the same bits on every platform with IEEE
+arithmetic, whatever its libm.
+
+The error of the table path is proven here (`TrigTable.bound`), not assumed:
+the table's actual rounding errors (computed exactly with mpmath), the Taylor
+truncation, and every rounding of the polynomial and of the combination
+(kr6gen.verify.bounds.IntervalBound over d in [-h/2, h/2]); the header
+bounds charge it for every sin and cos of a block.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from fractions import Fraction
+from functools import cached_property, lru_cache
+
+import mpmath
+
+from .ir import Node
+from .variants import FloatVariant
+
+RANGE = 8.0  # |x| < RANGE takes the table; a power of 2
+
+# table step h = 2^-bits: f64 1/16 (257 entries, 4112 bytes), f32 1/8 (129, 1032)
+TABLE_BITS = {"f64": 4, "f32": 3}
+
+
+def _taylor_terms(half_step: float, u: float, odd: bool) -> int:
+    """Fewest Taylor terms beyond the leading one (sin: d; cos - 1: none) whose
+    remainder, bounded by the first omitted term (the series alternate and
+    their terms decrease for |d| <= 1), is below u/64 at |d| <= half_step."""
+    n = 0
+    while True:
+        deg = (2 * n + 3) if odd else (2 * n + 2)
+        if half_step ** deg / math.factorial(deg) <= u / 64:
+            return n
+        n += 1
+
+
+@dataclass(frozen=True)
+class TrigTable:
+    v: FloatVariant
+    bits: int
+
+    @property
+    def h(self) -> float:
+        return 2.0 ** -self.bits
+
+    @property
+    def n(self) -> int:
+        """Entries k = -n .. n."""
+        return int(RANGE / self.h)
+
+    @property
+    def size(self) -> int:
+        return 2 * self.n + 1
+
+    @property
+    def nbytes(self) -> int:
+        return self.size * 2 * (8 if self.v.ctype == "double" else 4)
+
+    @property
+    def shift(self) -> float:
+        """1.5 2^p: adding and subtracting it rounds to an integer."""
+        p = 52 if self.v.ctype == "double" else 23
+        return 1.5 * 2.0 ** p
+
+    @property
+    def sin_coeffs(self) -> list[Fraction]:
+        """Exact Taylor coefficients of (sin d - d) / d^3 in z = d^2: -1/6, 1/120, ..."""
+        m = _taylor_terms(self.h / 2, self.v.u, odd=True)
+        return [Fraction((-1) ** (i + 1), math.factorial(2 * i + 3)) for i in range(m)]
+
+    @property
+    def cos_coeffs(self) -> list[Fraction]:
+        """Exact Taylor coefficients of (cos d - 1) / d^2 in z: -1/2, 1/24, ..."""
+        m = _taylor_terms(self.h / 2, self.v.u, odd=False)
+        return [Fraction((-1) ** (i + 1), math.factorial(2 * i + 2)) for i in range(m)]
+
+    @property
+    def truncation(self) -> tuple[float, float]:
+        """Bounds of |sin d - P(d)| and |cos d - 1 - M(d)| for |d| <= h/2 (the
+        first omitted term; rounded up by 1%)."""
+        d = self.h / 2
+        ds = 2 * len(self.sin_coeffs) + 3
+        dc = 2 * len(self.cos_coeffs) + 2
+        return (1.01 * d ** ds / math.factorial(ds), 1.01 * d ** dc / math.factorial(dc))
+
+    @cached_property
+    def entries(self) -> list[tuple[float, float, float, float]]:
+        """(S_k, C_k, |S_k - sin kh|, |C_k - cos kh|) for k = -n .. n, correctly
+        rounded from 60-digit values; the errors are rounded up by 1e-6 relative."""
+        out = []
+        with mpmath.workdps(60):
+            for k in range(-self.n, self.n + 1):
+                x = mpmath.mpf(k) * mpmath.mpf(self.h)  # exact: h is a power of 2
+                s, c = mpmath.sin(x), mpmath.cos(x)
+                S, C = self._round(s), self._round(c)
+                es = float(abs(mpmath.mpf(S) - s)) * (1 + 1e-6)
+                ec = float(abs(mpmath.mpf(C) - c)) * (1 + 1e-6)
+                out.append((S, C, es, ec))
+        return out
+
+    def _round(self, x) -> float:
+        """Correct rounding of an mpmath value to the variant's type."""
+        prec = 53 if self.v.ctype == "double" else 24
+        with mpmath.workprec(prec):
+            r = +x  # mpmath rounds to nearest at the working precision
+        return float(r)
+
+    # -- the proof ----------------------------------------------------------
+    @cached_property
+    def bound(self) -> float:
+        """A sound bound, in units of u, on |computed - exact| of sin and cos
+        on the table path, over every entry and every |d| <= h/2.
+
+        Per entry k, IntervalBound (the same recurrences as the header
+        bounds) bounds the error of w = C p + S m (sin) and C m - S p (cos)
+        with S, C carrying their exact table errors and p, m their rounding
+        plus the Taylor truncation. The final y = S + w has exact value v,
+        |v| <= 1, and |y - v| <= E; if |y| <= 1 its rounding is at most half
+        an ulp of [1/2, 1), u/2; if |y| > 1 then E < u implies |y| < 1 + u,
+        which rounds to 1, between v and y: no worse than E. So the error is
+        at most E + u/2 in both cases (checked: E < u)."""
+        from ..verify.bounds import IntervalBound
+
+        u, hd = self.v.u, self.h / 2
+        ts, tc = self.truncation
+        poly = _poly_block(self)
+        pieces = 8
+        ep = em = 0.0
+        P = M = 0.0
+        for j in range(pieces):
+            lo, hi = -hd + 2 * hd * j / pieces, -hd + 2 * hd * (j + 1) / pieces
+            r = IntervalBound(self.v, {"d": (lo, hi)}).block(poly)
+            P = max(P, abs(r["p"][0]), abs(r["p"][1]))
+            M = max(M, abs(r["m"][0]), abs(r["m"][1]))
+            ep, em = max(ep, r["p"][2]), max(em, r["m"][2])
+        comb = _combine_block()
+        worst = 0.0
+        for S, C, es, ec in self.entries:
+            env = {"S": (S, S), "C": (C, C), "p": (-P, P), "m": (-M, M)}
+            ib = IntervalBound(self.v, env)
+            ib.env["S"], ib.env["C"] = (S, S, es), (C, C, ec)
+            ib.env["p"], ib.env["m"] = (-P, P, ep + ts), (-M, M, em + tc)
+            r = ib.block(comb)
+            E_s = es + r["ws"][2]
+            E_c = ec + r["wc"][2]
+            E = max(E_s, E_c)
+            if E >= u:
+                raise AssertionError(f"table sin/cos: pre-rounding error {E / u:.3f} u >= u")
+            worst = max(worst, E + u / 2)
+        return worst / u
+
+    # -- C --------------------------------------------------------------------
+    def table_c(self, name: str) -> list[str]:
+        v = self.v
+        lines = [f"static const {v.ctype} {name}[{self.size}][2] = {{"]
+        for i, (S, C, _, _) in enumerate(self.entries):
+            end = "," if i + 1 < self.size else ""
+            lines.append(f"    {{{v.literal(S)}, {v.literal(C)}}}{end}")
+        lines.append("};")
+        return lines
+
+    def expand(self, table: str, arg: str, base: str, sin_name: str | None,
+               cos_name: str | None, comment: str) -> list[str]:
+        """C declarations computing sin_name = sin(arg) and/or cos_name = cos(arg)."""
+        v = self.v
+        T, L = v.ctype, v.literal
+        fabs = v.fn("fabs")
+        x, k, d, z, p, m, e = (f"{c}{base}_" for c in "xkdzpme")
+
+        pn, mn = _poly_nodes(self, d_name=d, z_name=z)
+        lines = [f"/* {comment} */"]
+        if not _is_lvalue(arg):
+            a = f"a{base}_"
+            lines.append(f"const {T} {a} = {arg};")
+            arg = a
+        cond = f"({fabs}({arg}) < {L(RANGE)})"
+        lines += [f"const {T} {x} = {cond} ? {arg} : {L(0.0)};",
+                 f"const {T} {k} = ({x}*{L(1 / self.h)} + {L(self.shift)}) - {L(self.shift)};",
+                 f"const {T} {d} = {x} - {L(self.h)}*{k};",
+                 f"const {T} {z} = {d}*{d};",
+                 f"const {T} {p} = {v.expr(pn)};",
+                 f"const {T} {m} = {v.expr(mn)};",
+                 f"const {T} *const {e} = {table}[(int){k} + {self.n}];"]
+        if sin_name:
+            lines.append(f"const {T} {sin_name} = {cond} ? {e}[0] + ({e}[1]*{p} + {e}[0]*{m})"
+                         f" : {v.fn('sin')}({arg});")
+        if cos_name:
+            lines.append(f"const {T} {cos_name} = {cond} ? {e}[1] + ({e}[1]*{m} - {e}[0]*{p})"
+                         f" : {v.fn('cos')}({arg});")
+        return lines
+
+
+def _is_lvalue(text: str) -> bool:
+    """q[1], x: printed once; anything else gets a temporary."""
+    import re
+
+    return re.fullmatch(r"[A-Za-z_]\w*(\[\d+\])?", text) is not None
+
+
+def _poly_nodes(tab: TrigTable, d_name: str = "d", z_name: str = "z") -> tuple[Node, Node]:
+    """p = d + d z (s0 + z (s1 + ...)), m = z (c0 + z (c1 + ...)) as IR: what is
+    printed is what is bounded."""
+    d, z = ("var", d_name), ("var", z_name)
+
+    def horner(coeffs):
+        out = ("const", float(coeffs[-1]))
+        for c in reversed(coeffs[:-1]):
+            out = ("add", ("const", float(c)), ("mul", z, out))
+        return out
+
+    p = ("add", d, ("mul", ("mul", d, z), horner(tab.sin_coeffs)))
+    m = ("mul", z, horner(tab.cos_coeffs))
+    return p, m
+
+
+def _poly_block(tab: TrigTable):
+    from .ir import Block
+
+    p, m = _poly_nodes(tab)
+    return Block(temps=(("z", ("mul", ("var", "d"), ("var", "d"))),), outputs=(("p", p), ("m", m)))
+
+
+def _combine_block():
+    from .ir import Block
+
+    ws = ("add", ("mul", ("var", "C"), ("var", "p")), ("mul", ("var", "S"), ("var", "m")))
+    wc = ("sub", ("mul", ("var", "C"), ("var", "m")), ("mul", ("var", "S"), ("var", "p")))
+    return Block(temps=(), outputs=(("ws", ws), ("wc", wc)))
+
+
+@lru_cache(maxsize=None)
+def table_for(v: FloatVariant) -> TrigTable:
+    return TrigTable(v, TABLE_BITS[v.name])
+
+
+def trig_ulps(v: FloatVariant) -> float:
+    """The proven bound of the table path, rounded up to 1/1024 u."""
+    return math.ceil(table_for(v).bound * 1024) / 1024

@@ -1,0 +1,166 @@
+"""The blocks' inline sin and cos (kr6gen.codegen.trig): the table is correctly
+rounded, the C that kr6gen prints stays within the proven bound on dense
+samples (and at the worst places: half-way between table points, near the
+zeros of sin and cos), and beyond the table it is libm's, bit for bit."""
+
+from __future__ import annotations
+
+import importlib.util
+import itertools
+import sys
+import tempfile
+from pathlib import Path
+
+import cffi
+import mpmath
+import numpy as np
+import pytest
+
+from kr6gen.codegen.trig import RANGE, table_for, trig_ulps
+from kr6gen.codegen.variants import VARIANTS
+from kr6gen.verify.build import compile_strict
+
+_count = itertools.count()
+
+
+def _ulp_half(x, prec: int):
+    """Half an ulp of the exact value x at `prec` significand bits (x != 0)."""
+    e = mpmath.floor(mpmath.log(abs(x), 2))
+    return mpmath.mpf(2) ** (e - prec)
+
+
+@pytest.mark.parametrize("variant", list(VARIANTS))
+def test_table_is_correctly_rounded(variant):
+    tab = table_for(VARIANTS[variant])
+    prec = 53 if variant == "f64" else 24
+    assert tab.size == 2 * int(RANGE / tab.h) + 1
+    with mpmath.workdps(80):
+        for k, (S, C, es, ec) in zip(range(-tab.n, tab.n + 1), tab.entries):
+            x = mpmath.mpf(k) / 2 ** tab.bits
+            for got, exact, err in ((S, mpmath.sin(x), es), (C, mpmath.cos(x), ec)):
+                if exact == 0:
+                    assert got == 0.0
+                    continue
+                actual = abs(mpmath.mpf(got) - exact)
+                assert actual <= _ulp_half(exact, prec), (k, got)  # nearest
+                assert err >= float(actual)  # the proof charges at least the real error
+
+
+def _compile(variant: str):
+    """The expansion kr6gen prints, wrapped in a batch function, built with the
+    variant's strict flags (and -ffp-contract=off, as the bounds assume)."""
+    v = VARIANTS[variant]
+    tab = table_for(v)
+    T = v.ctype
+    body = tab.expand("tab_", "x[i]", "x", "sx", "cx", "sin, cos of x[i]")
+    src = "\n".join([
+        "#include <math.h>",
+        '#include "trig.h"',
+        *tab.table_c("tab_"),
+        f"void trig_batch(const {T} *x, {T} *s, {T} *c, int n)",
+        "{",
+        "    int i;",
+        "    for (i = 0; i < n; ++i) {",
+        *("        " + line for line in body),
+        "        s[i] = sx;",
+        "        c[i] = cx;",
+        "    }",
+        "}",
+        ""])
+    tmp = Path(tempfile.mkdtemp(prefix="kr6gen-trig-"))
+    decl = f"void trig_batch(const {T} *x, {T} *s, {T} *c, int n);"
+    (tmp / "trig.h").write_text(decl + "\n")
+    (tmp / "trig.c").write_text(src)
+    obj = tmp / "trig.o"
+    compile_strict(tmp / "trig.c", obj, std=v.std, extra=["-fPIC", "-ffp-contract=off"])
+    ffi = cffi.FFI()
+    ffi.cdef(decl)
+    name = f"_kr6gen_trig_{next(_count)}"
+    ffi.set_source(name, '#include "trig.h"', include_dirs=[str(tmp)], extra_objects=[str(obj)],
+                   libraries=["m"])
+    so = ffi.compile(tmpdir=str(tmp), verbose=False)
+    spec = importlib.util.spec_from_file_location(name, so)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    sys.modules[name] = mod
+    lib, ffi = mod.lib, mod.ffi
+
+    def run(x: np.ndarray):
+        x = np.ascontiguousarray(x, dtype=v.np_dtype)
+        s, c = np.empty_like(x), np.empty_like(x)
+        lib.trig_batch(ffi.from_buffer(f"{T}[]", x), ffi.from_buffer(f"{T}[]", s),
+                       ffi.from_buffer(f"{T}[]", c), len(x))
+        return s, c
+
+    return run
+
+
+def _samples(variant: str, n: int) -> np.ndarray:
+    v = VARIANTS[variant]
+    tab = table_for(v)
+    rng = np.random.default_rng(20261212)
+    k = np.arange(-tab.n, tab.n + 1) * tab.h
+    near = np.concatenate([np.arange(-2, 3) * np.pi, np.arange(-2, 2) * np.pi + np.pi / 2])
+    x = np.concatenate([
+        rng.uniform(-RANGE, RANGE, n),
+        k + tab.h / 2, k - tab.h / 2,  # |d| = h/2, the polynomials' worst
+        np.nextafter(k + tab.h / 2, -np.inf), k,
+        np.repeat(near, 200) + rng.uniform(-1e-3, 1e-3, len(near) * 200),
+    ])
+    x = x[np.abs(x) < RANGE].astype(v.np_dtype)
+    return x
+
+
+@pytest.mark.parametrize("variant", list(VARIANTS))
+def test_printed_sin_cos_within_the_proven_bound(variant):
+    v = VARIANTS[variant]
+    run = _compile(variant)
+    x = _samples(variant, 200_000)
+    s, c = run(x)
+    # reference: long double (64-bit significand) for f64, double for f32; its own
+    # error is below 2^-63 and 2^-53 absolute, charged on top
+    wide = np.longdouble if variant == "f64" else np.float64
+    xr = x.astype(wide)
+    ref_err = 2.0**-63 if variant == "f64" else 2.0**-53
+    es = np.abs(s.astype(wide) - np.sin(xr)).astype(float)
+    ec = np.abs(c.astype(wide) - np.cos(xr)).astype(float)
+    worst = max(es.max(), ec.max()) / v.u
+    bound = trig_ulps(v)
+    print(f"{variant}: {len(x)} points, worst {worst:.3f} u, proven {bound:.4f} u")
+    assert worst <= bound + ref_err / v.u
+    # the bound is not vacuous: the rounding shows on these samples
+    assert worst > 0.25
+
+
+@pytest.mark.parametrize("variant", list(VARIANTS))
+def test_beyond_the_table_is_libm(variant):
+    v = VARIANTS[variant]
+    run = _compile(variant)
+    x = np.array([RANGE, -RANGE, 8.5, -12.0, 100.0, 1e6, -3e7, np.inf, -np.inf, np.nan],
+                 dtype=v.np_dtype)
+    s, c = run(x)
+    ok = np.isfinite(x)
+    # the C calls libm's sin/cos (sinf/cosf); numpy's are glibc's too on this platform,
+    # but not guaranteed bit-equal: compare within libm's own 1 ulp each
+    tol = 2 * v.u
+    assert np.all(np.abs(s[ok] - np.sin(x[ok])) <= tol)
+    assert np.all(np.abs(c[ok] - np.cos(x[ok])) <= tol)
+    assert np.all(np.isnan(s[~ok])) and np.all(np.isnan(c[~ok]))
+
+
+def test_kernels_beyond_the_table_match_the_interpreter(ks, c64):
+    """A wound-up joint (|q| >= 8 rad) takes libm's path inside a kernel."""
+    from kr6gen.verify.interp import block_function, call
+
+    k = next(k for k in ks.kernels if k.name == "fk_pose")
+    q = np.array([[9.0, -10.5, 20.25], [-8.0, 8.0, 7.99], [1e3, -2e3, 0.5]])
+    got = c64.expr(k, [q])
+    outs, names, pro = k.spec
+    from kr6gen.codegen.ir import build_block
+
+    plain = build_block(outs, names, prologue=pro, cse=False)
+    out = next(a for a in k.args if a.out)
+    ref = call(block_function(k.name, plain, {"q": 3}, out.name, out.size), q)
+    # libm within 1 ulp on both sides, arguments up to 2e3 rad (their reduction is
+    # libm's): a few hundred u of the pose's entries of size <= 2 m
+    assert np.allclose(got, ref, rtol=0, atol=1e-12)
