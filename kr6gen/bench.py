@@ -712,7 +712,7 @@ def run(args) -> int:
             for it in cg_items:
                 inc = measure.inclusive(cg, it.run_fn)
                 per[it.id] = None if inc is None else inc / st.callgrind_calls
-                bd = measure.breakdown(cg, it.func, st.callgrind_calls)
+                bd = measure.breakdown(cg, it.func, st.callgrind_calls, caller=it.run_fn)
                 breakdowns.setdefault(opt, {})[it.id] = bd
             callgrind[opt] = {"instructions_per_call": per}
     else:

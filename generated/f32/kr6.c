@@ -562,7 +562,7 @@ int kr6_ik(const float p[3], const float q_prev[3], int branch, float q[3])
     return status;
 }
 
-/* Newton inverse kinematics (eq. 7), damped near singularities; CSE'd blocks 30 mul, 15 add, 0 div (45 ops); around them in the template: 46 arithmetic operators, 2 cos, 1 dls_, 1 fabs, 2 sin (counted as written: loop bodies once, helpers_ by name, not expanded) */
+/* Newton inverse kinematics (eq. 7), damped near singularities; CSE'd blocks 30 mul, 15 add, 0 div (45 ops); around them in the template: 46 arithmetic operators, 1 dls_, 1 fabs, 4 sincos_ (counted as written: loop bodies once, helpers_ by name, not expanded) */
 int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int max_iter, float q[3], int *iterations)
 {
     float x[3], sn[3], cs[3], best[3], f[3], dq[3], pk[3], Jk[9];
@@ -586,8 +586,45 @@ int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int m
     for (i = 0; i < 3; ++i) {
         x[i] = q_init[i];
         best[i] = q_init[i];
-        sn[i] = sinf(x[i]);
-        cs[i] = cosf(x[i]);
+    }
+    {
+        /* sin and cos of the start by the table, as in the expression kernels */
+        /* s0_, c0_ = sin and cos of x[0] */
+        const float x0_ = (fabsf(x[0]) < 8.0F) ? x[0] : 0.0F;
+        const float k0_ = (x0_*8.0F + 12582912.0F) - 12582912.0F;
+        const float d0_ = x0_ - 0.125F*k0_;
+        const float z0_ = d0_*d0_;
+        const float p0_ = d0_ + d0_*z0_*(-0.166666672F + z0_*0.00833333377F);
+        const float m0_ = z0_*(-0.5F + z0_*0.0416666679F);
+        const float *const e0_ = kr6_sincos_[(int)k0_ + 64];
+        const float s0_ = (fabsf(x[0]) < 8.0F) ? e0_[0] + (e0_[1]*p0_ + e0_[0]*m0_) : sinf(x[0]);
+        const float c0_ = (fabsf(x[0]) < 8.0F) ? e0_[1] + (e0_[1]*m0_ - e0_[0]*p0_) : cosf(x[0]);
+        /* s1_, c1_ = sin and cos of x[1] */
+        const float x1_ = (fabsf(x[1]) < 8.0F) ? x[1] : 0.0F;
+        const float k1_ = (x1_*8.0F + 12582912.0F) - 12582912.0F;
+        const float d1_ = x1_ - 0.125F*k1_;
+        const float z1_ = d1_*d1_;
+        const float p1_ = d1_ + d1_*z1_*(-0.166666672F + z1_*0.00833333377F);
+        const float m1_ = z1_*(-0.5F + z1_*0.0416666679F);
+        const float *const e1_ = kr6_sincos_[(int)k1_ + 64];
+        const float s1_ = (fabsf(x[1]) < 8.0F) ? e1_[0] + (e1_[1]*p1_ + e1_[0]*m1_) : sinf(x[1]);
+        const float c1_ = (fabsf(x[1]) < 8.0F) ? e1_[1] + (e1_[1]*m1_ - e1_[0]*p1_) : cosf(x[1]);
+        /* s2_, c2_ = sin and cos of x[2] */
+        const float x2_ = (fabsf(x[2]) < 8.0F) ? x[2] : 0.0F;
+        const float k2_ = (x2_*8.0F + 12582912.0F) - 12582912.0F;
+        const float d2_ = x2_ - 0.125F*k2_;
+        const float z2_ = d2_*d2_;
+        const float p2_ = d2_ + d2_*z2_*(-0.166666672F + z2_*0.00833333377F);
+        const float m2_ = z2_*(-0.5F + z2_*0.0416666679F);
+        const float *const e2_ = kr6_sincos_[(int)k2_ + 64];
+        const float s2_ = (fabsf(x[2]) < 8.0F) ? e2_[0] + (e2_[1]*p2_ + e2_[0]*m2_) : sinf(x[2]);
+        const float c2_ = (fabsf(x[2]) < 8.0F) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cosf(x[2]);
+        sn[0] = s0_;
+        cs[0] = c0_;
+        sn[1] = s1_;
+        cs[1] = c1_;
+        sn[2] = s2_;
+        cs[2] = c2_;
     }
     best_r2 = 1.00000002e+30F;
     while (done == 0) {
@@ -675,8 +712,18 @@ int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int m
                     sn[i] = s0 * cd + cs[i] * sd;
                     cs[i] = cs[i] * cd - s0 * sd;
                 } else {
-                    sn[i] = sinf(xn);
-                    cs[i] = cosf(xn);
+                    /* sn_, cn_ = sin and cos of xn */
+                    const float xn_ = (fabsf(xn) < 8.0F) ? xn : 0.0F;
+                    const float kn_ = (xn_*8.0F + 12582912.0F) - 12582912.0F;
+                    const float dn_ = xn_ - 0.125F*kn_;
+                    const float zn_ = dn_*dn_;
+                    const float pn_ = dn_ + dn_*zn_*(-0.166666672F + zn_*0.00833333377F);
+                    const float mn_ = zn_*(-0.5F + zn_*0.0416666679F);
+                    const float *const en_ = kr6_sincos_[(int)kn_ + 64];
+                    const float sn_ = (fabsf(xn) < 8.0F) ? en_[0] + (en_[1]*pn_ + en_[0]*mn_) : sinf(xn);
+                    const float cn_ = (fabsf(xn) < 8.0F) ? en_[1] + (en_[1]*mn_ - en_[0]*pn_) : cosf(xn);
+                    sn[i] = sn_;
+                    cs[i] = cn_;
                 }
             }
         }

@@ -690,7 +690,7 @@ int kr6_ik(const double p[3], const double q_prev[3], int branch, double q[3])
     return status;
 }
 
-/* Newton inverse kinematics (eq. 7), damped near singularities; CSE'd blocks 30 mul, 15 add, 0 div (45 ops); around them in the template: 46 arithmetic operators, 2 cos, 1 dls_, 1 fabs, 2 sin (counted as written: loop bodies once, helpers_ by name, not expanded) */
+/* Newton inverse kinematics (eq. 7), damped near singularities; CSE'd blocks 30 mul, 15 add, 0 div (45 ops); around them in the template: 46 arithmetic operators, 1 dls_, 1 fabs, 4 sincos_ (counted as written: loop bodies once, helpers_ by name, not expanded) */
 int kr6_ik_newton(const double target[3], const double q_init[3], double tol, int max_iter, double q[3], int *iterations)
 {
     double x[3], sn[3], cs[3], best[3], f[3], dq[3], pk[3], Jk[9];
@@ -714,8 +714,45 @@ int kr6_ik_newton(const double target[3], const double q_init[3], double tol, in
     for (i = 0; i < 3; ++i) {
         x[i] = q_init[i];
         best[i] = q_init[i];
-        sn[i] = sin(x[i]);
-        cs[i] = cos(x[i]);
+    }
+    {
+        /* sin and cos of the start by the table, as in the expression kernels */
+        /* s0_, c0_ = sin and cos of x[0] */
+        const double x0_ = (fabs(x[0]) < 8.0) ? x[0] : 0.0;
+        const double k0_ = (x0_*16.0 + 6755399441055744.0) - 6755399441055744.0;
+        const double d0_ = x0_ - 0.0625*k0_;
+        const double z0_ = d0_*d0_;
+        const double p0_ = d0_ + d0_*z0_*(-0.16666666666666666 + z0_*(0.0083333333333333332 + z0_*-0.00019841269841269841));
+        const double m0_ = z0_*(-0.5 + z0_*(0.041666666666666664 + z0_*(-0.0013888888888888889 + z0_*2.4801587301587302e-05)));
+        const double *const e0_ = kr6_sincos_[(int)k0_ + 128];
+        const double s0_ = (fabs(x[0]) < 8.0) ? e0_[0] + (e0_[1]*p0_ + e0_[0]*m0_) : sin(x[0]);
+        const double c0_ = (fabs(x[0]) < 8.0) ? e0_[1] + (e0_[1]*m0_ - e0_[0]*p0_) : cos(x[0]);
+        /* s1_, c1_ = sin and cos of x[1] */
+        const double x1_ = (fabs(x[1]) < 8.0) ? x[1] : 0.0;
+        const double k1_ = (x1_*16.0 + 6755399441055744.0) - 6755399441055744.0;
+        const double d1_ = x1_ - 0.0625*k1_;
+        const double z1_ = d1_*d1_;
+        const double p1_ = d1_ + d1_*z1_*(-0.16666666666666666 + z1_*(0.0083333333333333332 + z1_*-0.00019841269841269841));
+        const double m1_ = z1_*(-0.5 + z1_*(0.041666666666666664 + z1_*(-0.0013888888888888889 + z1_*2.4801587301587302e-05)));
+        const double *const e1_ = kr6_sincos_[(int)k1_ + 128];
+        const double s1_ = (fabs(x[1]) < 8.0) ? e1_[0] + (e1_[1]*p1_ + e1_[0]*m1_) : sin(x[1]);
+        const double c1_ = (fabs(x[1]) < 8.0) ? e1_[1] + (e1_[1]*m1_ - e1_[0]*p1_) : cos(x[1]);
+        /* s2_, c2_ = sin and cos of x[2] */
+        const double x2_ = (fabs(x[2]) < 8.0) ? x[2] : 0.0;
+        const double k2_ = (x2_*16.0 + 6755399441055744.0) - 6755399441055744.0;
+        const double d2_ = x2_ - 0.0625*k2_;
+        const double z2_ = d2_*d2_;
+        const double p2_ = d2_ + d2_*z2_*(-0.16666666666666666 + z2_*(0.0083333333333333332 + z2_*-0.00019841269841269841));
+        const double m2_ = z2_*(-0.5 + z2_*(0.041666666666666664 + z2_*(-0.0013888888888888889 + z2_*2.4801587301587302e-05)));
+        const double *const e2_ = kr6_sincos_[(int)k2_ + 128];
+        const double s2_ = (fabs(x[2]) < 8.0) ? e2_[0] + (e2_[1]*p2_ + e2_[0]*m2_) : sin(x[2]);
+        const double c2_ = (fabs(x[2]) < 8.0) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cos(x[2]);
+        sn[0] = s0_;
+        cs[0] = c0_;
+        sn[1] = s1_;
+        cs[1] = c1_;
+        sn[2] = s2_;
+        cs[2] = c2_;
     }
     best_r2 = 1e+30;
     while (done == 0) {
@@ -803,8 +840,18 @@ int kr6_ik_newton(const double target[3], const double q_init[3], double tol, in
                     sn[i] = s0 * cd + cs[i] * sd;
                     cs[i] = cs[i] * cd - s0 * sd;
                 } else {
-                    sn[i] = sin(xn);
-                    cs[i] = cos(xn);
+                    /* sn_, cn_ = sin and cos of xn */
+                    const double xn_ = (fabs(xn) < 8.0) ? xn : 0.0;
+                    const double kn_ = (xn_*16.0 + 6755399441055744.0) - 6755399441055744.0;
+                    const double dn_ = xn_ - 0.0625*kn_;
+                    const double zn_ = dn_*dn_;
+                    const double pn_ = dn_ + dn_*zn_*(-0.16666666666666666 + zn_*(0.0083333333333333332 + zn_*-0.00019841269841269841));
+                    const double mn_ = zn_*(-0.5 + zn_*(0.041666666666666664 + zn_*(-0.0013888888888888889 + zn_*2.4801587301587302e-05)));
+                    const double *const en_ = kr6_sincos_[(int)kn_ + 128];
+                    const double sn_ = (fabs(xn) < 8.0) ? en_[0] + (en_[1]*pn_ + en_[0]*mn_) : sin(xn);
+                    const double cn_ = (fabs(xn) < 8.0) ? en_[1] + (en_[1]*mn_ - en_[0]*pn_) : cos(xn);
+                    sn[i] = sn_;
+                    cs[i] = cn_;
                 }
             }
         }

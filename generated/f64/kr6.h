@@ -106,7 +106,7 @@ int kr6_ik(const double p[3], const double q_prev[3], int branch, double q[3]);
  *   out q[3]: joint angles [rad]
  *   out iterations: steps taken
  *   returns KR6_OK, KR6_E_NOT_CONVERGED, KR6_E_INPUT
- *   cost: CSE'd blocks 30 mul, 15 add, 0 div (45 ops); around them in the template: 46 arithmetic operators, 2 cos, 1 dls_, 1 fabs, 2 sin (counted as written: loop bodies once, helpers_ by name, not expanded) per iteration
+ *   cost: CSE'd blocks 30 mul, 15 add, 0 div (45 ops); around them in the template: 46 arithmetic operators, 1 dls_, 1 fabs, 4 sincos_ (counted as written: loop bodies once, helpers_ by name, not expanded) per iteration
  */
 int kr6_ik_newton(const double target[3], const double q_init[3], double tol, int max_iter, double q[3], int *iterations);
 #define KR6_IK_NEWTON_MAX_ITER (30) /* recommended max_iter (model file) */

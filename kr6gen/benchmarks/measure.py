@@ -166,10 +166,21 @@ def inclusive(cg: dict, fn: str) -> int | None:
     return cg["self"].get(fn, 0) + sum(v[1] for v in cg["calls"].get(fn, {}).values())
 
 
-def breakdown(cg: dict, fn: str, per: int) -> dict:
-    """Self instructions and callees of fn, per call of the loop (per = N)."""
-    out = {"self": cg["self"].get(fn, 0) / per, "callees": {}}
+def breakdown(cg: dict, fn: str, per: int, caller: str | None = None) -> dict:
+    """Self instructions and callees of fn, per call of the loop (per = N).
+
+    callgrind's self cost of fn sums every caller (kr6_jacobian is also called by
+    kr6_joint_velocity's loop); with `caller` (the loop function) the costs are
+    scaled by the share of fn's calls made from it."""
+    share = 1.0
+    if caller is not None:
+        total = sum(d[fn][0] for d in cg["calls"].values() if fn in d)
+        mine = cg["calls"].get(caller, {}).get(fn, (0, 0))[0]
+        if total > 0 and mine > 0:
+            share = mine / total
+    out = {"self": share * cg["self"].get(fn, 0) / per, "callees": {}}
     for callee, (count, cost) in sorted(cg["calls"].get(fn, {}).items(),
                                         key=lambda kv: -kv[1][1]):
-        out["callees"][callee] = {"calls": count / per, "instructions": cost / per}
+        out["callees"][callee] = {"calls": share * count / per,
+                                  "instructions": share * cost / per}
     return out

@@ -103,7 +103,7 @@ def c_param(a, v: FloatVariant, prefix: str) -> str:
 
 
 _CALL_RE = re.compile(r"\b(sin|cos|sqrt|atan2|atan|floor|fabs)f?\s*\(")
-_HELPER_RE = re.compile(r"\b\w+_(dls|ldl3|wrap|atan2)_\s*\(")
+_HELPER_RE = re.compile(r"\b\w+_(dls|ldl3|wrap|atan2|sincos)_\s*\(")
 _BINOP_RE = re.compile(r"(?<=[\w\)\]])\s*([-+*/])=?\s*(?=[\w\(\.])")
 
 
@@ -239,19 +239,36 @@ def render(ks: KernelSet, v: FloatVariant) -> dict[str, str]:
                 "rot_small_err": "below " + round_up(_rot_small(v) ** 5 / 120)},
         "uses": sorted(set().union(*(USES.get(k.template, set()) for k in ks.kernels))),
     }
+    # sin and cos in a template: the same inline table evaluation as the blocks'
+    # (declarations: the template opens a block for them)
     tab = table_for(v)
-    uses_trig = any(_has_trig(n) for k in ks.kernels
-                    for b in ([k.block] if k.block else []) + list(k.blocks.values())
-                    for _, n in b.temps + b.outputs)
-    ctx["trig"] = {"table": tab.table_c(m.prefix + "_sincos_") if uses_trig else [],
-                   "n": tab.n, "h": f"1/{round(1 / tab.h)}", "range": v.literal(RANGE).rstrip("F"),
-                   "ulps": f"{trig_ulps(v):.4g}", "bytes": tab.nbytes}
+    template_trig: list[str] = []
+
+    counting = [False]
+
+    def sincos(arg: str, base: str, s: str, c: str) -> list[str]:
+        template_trig.append(arg)
+        if counting[0]:  # one table evaluation, counted by name as the helpers are
+            return [f"{m.prefix}_sincos_({arg});"]
+        return tab.expand(m.prefix + "_sincos_", arg, base, s, c,
+                          f"{s}, {c} = sin and cos of {arg}")
+
+    ctx["sincos"] = sincos
     # procedural kernels: count what their template writes, outside the CSE'd blocks
+    counting[0] = True
     for kc, k in zip(ctx["kernels"], ks.kernels):
         if k.template:
             body = env.get_template(k.template).render(**ctx, k={**kc, "blocks": {
                 n: [] for n in kc["blocks"]}})
             kc["ops"] = ops_text(k, body)
+    counting[0] = False
+    uses_trig = bool(template_trig) or any(
+        _has_trig(n) for k in ks.kernels
+        for b in ([k.block] if k.block else []) + list(k.blocks.values())
+        for _, n in b.temps + b.outputs)
+    ctx["trig"] = {"table": tab.table_c(m.prefix + "_sincos_") if uses_trig else [],
+                   "n": tab.n, "h": f"1/{round(1 / tab.h)}", "range": v.literal(RANGE).rstrip("F"),
+                   "ulps": f"{trig_ulps(v):.4g}", "bytes": tab.nbytes}
     out = {}
     for tpl, fname in (("kernels.h.j2", f"{m.prefix}.h"), ("kernels.c.j2", f"{m.prefix}.c")):
         ctx["template"] = tpl
