@@ -97,39 +97,61 @@ def _compile(variant: str):
 
 def _samples(variant: str, n: int) -> np.ndarray:
     v = VARIANTS[variant]
+    t = v.np_dtype
     tab = table_for(v)
     rng = np.random.default_rng(20261212)
-    k = np.arange(-tab.n, tab.n + 1) * tab.h
+    k = (np.arange(-tab.n, tab.n + 1) * tab.h).astype(t)
+    mid = (k + t(tab.h / 2)).astype(t)  # |d| = h/2, the polynomials' worst
     near = np.concatenate([np.arange(-2, 3) * np.pi, np.arange(-2, 2) * np.pi + np.pi / 2])
+    tiny = np.array([np.finfo(t).smallest_subnormal, np.finfo(t).tiny, 1e-30, 1e-10, 0.0, -0.0],
+                    dtype=t)
+    below = np.nextafter(t(RANGE), t(0)) - np.arange(50, dtype=t) * np.spacing(t(RANGE))
     x = np.concatenate([
-        rng.uniform(-RANGE, RANGE, n),
-        k + tab.h / 2, k - tab.h / 2,  # |d| = h/2, the polynomials' worst
-        np.nextafter(k + tab.h / 2, -np.inf), k,
-        np.repeat(near, 200) + rng.uniform(-1e-3, 1e-3, len(near) * 200),
+        rng.uniform(-RANGE, RANGE, n).astype(t), k, mid, -mid,
+        np.nextafter(mid, t(0)), np.nextafter(mid, t(2 * RANGE)),  # either side of a tie
+        (np.repeat(near, 200) + rng.uniform(-1e-3, 1e-3, len(near) * 200)).astype(t),
+        tiny, -tiny, below, -below,
     ])
-    x = x[np.abs(x) < RANGE].astype(v.np_dtype)
-    return x
+    return x[np.abs(x) < RANGE]
+
+
+def _reference(x: np.ndarray, variant: str):
+    """sin, cos of x and the reference's own absolute error: long double with a
+    64-bit significand (or mpmath where long double is only double) for f64,
+    double for f32."""
+    if variant == "f32":
+        xr = x.astype(np.float64)
+        return np.sin(xr), np.cos(xr), 2.0**-53
+    if np.finfo(np.longdouble).nmant >= 63:
+        xr = x.astype(np.longdouble)
+        return np.sin(xr), np.cos(xr), 2.0**-63
+    with mpmath.workdps(30):
+        s = np.array([mpmath.sin(mpmath.mpf(float(a))) for a in x], dtype=object)
+        c = np.array([mpmath.cos(mpmath.mpf(float(a))) for a in x], dtype=object)
+    return s, c, 2.0**-90
 
 
 @pytest.mark.parametrize("variant", list(VARIANTS))
 def test_printed_sin_cos_within_the_proven_bound(variant):
     v = VARIANTS[variant]
     run = _compile(variant)
-    x = _samples(variant, 200_000)
+    x = _samples(variant, 200_000 if np.finfo(np.longdouble).nmant >= 63 or variant == "f32"
+                 else 20_000)
     s, c = run(x)
-    # reference: long double (64-bit significand) for f64, double for f32; its own
-    # error is below 2^-63 and 2^-53 absolute, charged on top
-    wide = np.longdouble if variant == "f64" else np.float64
-    xr = x.astype(wide)
-    ref_err = 2.0**-63 if variant == "f64" else 2.0**-53
-    es = np.abs(s.astype(wide) - np.sin(xr)).astype(float)
-    ec = np.abs(c.astype(wide) - np.cos(xr)).astype(float)
+    rs, rc, ref_err = _reference(x, variant)
+    wide = rs.dtype if rs.dtype != object else object
+    es = np.array(np.abs(s.astype(wide) - rs), dtype=float)
+    ec = np.array(np.abs(c.astype(wide) - rc), dtype=float)
     worst = max(es.max(), ec.max()) / v.u
     bound = trig_ulps(v)
     print(f"{variant}: {len(x)} points, worst {worst:.3f} u, proven {bound:.4f} u")
     assert worst <= bound + ref_err / v.u
-    # the bound is not vacuous: the rounding shows on these samples
-    assert worst > 0.25
+    # the bound is tight, not just sound: these samples come within 20% of it
+    # (measured: f64 1.03 of 1.08 u, f32 1.07 of 1.19 u)
+    assert worst >= 0.8 * bound
+    # odd and even, zero at zero
+    zero = x == 0
+    assert np.all(s[zero] == 0) and np.all(c[zero] == 1)
 
 
 @pytest.mark.parametrize("variant", list(VARIANTS))
@@ -164,3 +186,22 @@ def test_kernels_beyond_the_table_match_the_interpreter(ks, c64):
     # libm within 1 ulp on both sides, arguments up to 2e3 rad (their reduction is
     # libm's): a few hundred u of the pose's entries of size <= 2 m
     assert np.allclose(got, ref, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("variant", list(VARIANTS))
+def test_builds_that_would_break_the_rounding_stop(variant, tmp_path):
+    """-ffast-math would fold (x/h + 1.5 2^p) - 1.5 2^p into x/h: the generated
+    source refuses to compile, naming the flag."""
+    import shutil
+    import subprocess
+
+    from conftest import GENERATED, need_tool
+
+    need_tool("gcc", "gcc")
+    v = VARIANTS[variant]
+    shutil.copytree(GENERATED / variant, tmp_path / variant)
+    r = subprocess.run(["gcc", f"-std={v.std}", "-O2", "-ffast-math", "-c",
+                        str(tmp_path / variant / "kr6.c"), "-o", str(tmp_path / "k.o")],
+                       capture_output=True, text=True)
+    assert r.returncode != 0
+    assert "compile without -ffast-math" in r.stderr

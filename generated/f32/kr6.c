@@ -13,20 +13,26 @@ typedef char kr6_requires_ieee_float_[(FLT_MANT_DIG == 24) ? 1 : -1];
 
 /* The blocks' sin and cos are computed inline from the table below (see the
  * header): (x/h + 1.5*2^23) - 1.5*2^23 rounds x/h to an integer only
- * in IEEE arithmetic as written. Reassociation (-ffast-math) or evaluation in
- * wider registers (x87) would break that, so such builds stop here. */
+ * in IEEE arithmetic as written, rounding to nearest. Reassociation
+ * (-ffast-math, -fassociative-math) or evaluation in wider registers (x87)
+ * would break that and the accuracy statements, so such builds stop here
+ * where the compiler says so (-fassociative-math alone it does not say). */
 #if defined(__FAST_MATH__)
 #error "kr6_: compile without -ffast-math (the kernels need IEEE arithmetic as written)"
 #endif
-#if defined(__FLT_EVAL_METHOD__)
-#if __FLT_EVAL_METHOD__ != 0
+#if defined(FLT_EVAL_METHOD)
+#if FLT_EVAL_METHOD != 0
 #error "kr6_: floating-point evaluation wider than the type (FLT_EVAL_METHOD != 0)"
+#endif
+#elif defined(__FLT_EVAL_METHOD__)
+#if __FLT_EVAL_METHOD__ != 0
+#error "kr6_: floating-point evaluation wider than the type (__FLT_EVAL_METHOD__ != 0)"
 #endif
 #endif
 
 /* sin(k h), cos(k h) for k = -64 .. 64, h = 1/8 rad, correctly rounded:
  * sin x = S_k + (C_k sin d + S_k (cos d - 1)), cos x = C_k + (C_k (cos d - 1) - S_k sin d),
- * k = round(x/h), d = x - k h (exact), both in error <= 1.186 ulp for |x| < 8.0
+ * k = round(x/h), d = x - k h (exact), both in error <= 1.197 ulp for |x| < 8.0
  * (proven: kr6gen/codegen/trig.py); libm's sin and cos beyond. */
 static const float kr6_sincos_[129][2] = {
     {-0.989358246F, -0.145500034F},
@@ -338,7 +344,8 @@ void kr6_fk_pose(const float q[3], float T[12])
 {
     /* s1, c1 = sin and cos of q[0] */
     const float x1_ = (fabsf(q[0]) < 8.0F) ? q[0] : 0.0F;
-    const float k1_ = (x1_*8.0F + 12582912.0F) - 12582912.0F;
+    const float r1_ = x1_*8.0F + 12582912.0F;
+    const float k1_ = r1_ - 12582912.0F;
     const float d1_ = x1_ - 0.125F*k1_;
     const float z1_ = d1_*d1_;
     const float p1_ = d1_ + d1_*z1_*(-0.166666672F + z1_*0.00833333377F);
@@ -348,7 +355,8 @@ void kr6_fk_pose(const float q[3], float T[12])
     const float c1 = (fabsf(q[0]) < 8.0F) ? e1_[1] + (e1_[1]*m1_ - e1_[0]*p1_) : cosf(q[0]);
     /* s2, c2 = sin and cos of q[1] */
     const float x2_ = (fabsf(q[1]) < 8.0F) ? q[1] : 0.0F;
-    const float k2_ = (x2_*8.0F + 12582912.0F) - 12582912.0F;
+    const float r2_ = x2_*8.0F + 12582912.0F;
+    const float k2_ = r2_ - 12582912.0F;
     const float d2_ = x2_ - 0.125F*k2_;
     const float z2_ = d2_*d2_;
     const float p2_ = d2_ + d2_*z2_*(-0.166666672F + z2_*0.00833333377F);
@@ -358,7 +366,8 @@ void kr6_fk_pose(const float q[3], float T[12])
     const float c2 = (fabsf(q[1]) < 8.0F) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cosf(q[1]);
     /* s3, c3 = sin and cos of q[2] */
     const float x3_ = (fabsf(q[2]) < 8.0F) ? q[2] : 0.0F;
-    const float k3_ = (x3_*8.0F + 12582912.0F) - 12582912.0F;
+    const float r3_ = x3_*8.0F + 12582912.0F;
+    const float k3_ = r3_ - 12582912.0F;
     const float d3_ = x3_ - 0.125F*k3_;
     const float z3_ = d3_*d3_;
     const float p3_ = d3_ + d3_*z3_*(-0.166666672F + z3_*0.00833333377F);
@@ -392,7 +401,8 @@ void kr6_fk_position(const float q[3], float p[3])
 {
     /* s1, c1 = sin and cos of q[0] */
     const float x1_ = (fabsf(q[0]) < 8.0F) ? q[0] : 0.0F;
-    const float k1_ = (x1_*8.0F + 12582912.0F) - 12582912.0F;
+    const float r1_ = x1_*8.0F + 12582912.0F;
+    const float k1_ = r1_ - 12582912.0F;
     const float d1_ = x1_ - 0.125F*k1_;
     const float z1_ = d1_*d1_;
     const float p1_ = d1_ + d1_*z1_*(-0.166666672F + z1_*0.00833333377F);
@@ -402,7 +412,8 @@ void kr6_fk_position(const float q[3], float p[3])
     const float c1 = (fabsf(q[0]) < 8.0F) ? e1_[1] + (e1_[1]*m1_ - e1_[0]*p1_) : cosf(q[0]);
     /* s2, c2 = sin and cos of q[1] */
     const float x2_ = (fabsf(q[1]) < 8.0F) ? q[1] : 0.0F;
-    const float k2_ = (x2_*8.0F + 12582912.0F) - 12582912.0F;
+    const float r2_ = x2_*8.0F + 12582912.0F;
+    const float k2_ = r2_ - 12582912.0F;
     const float d2_ = x2_ - 0.125F*k2_;
     const float z2_ = d2_*d2_;
     const float p2_ = d2_ + d2_*z2_*(-0.166666672F + z2_*0.00833333377F);
@@ -412,7 +423,8 @@ void kr6_fk_position(const float q[3], float p[3])
     const float c2 = (fabsf(q[1]) < 8.0F) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cosf(q[1]);
     /* s3, c3 = sin and cos of q[2] */
     const float x3_ = (fabsf(q[2]) < 8.0F) ? q[2] : 0.0F;
-    const float k3_ = (x3_*8.0F + 12582912.0F) - 12582912.0F;
+    const float r3_ = x3_*8.0F + 12582912.0F;
+    const float k3_ = r3_ - 12582912.0F;
     const float d3_ = x3_ - 0.125F*k3_;
     const float z3_ = d3_*d3_;
     const float p3_ = d3_ + d3_*z3_*(-0.166666672F + z3_*0.00833333377F);
@@ -433,7 +445,8 @@ void kr6_jacobian(const float q[3], float J[9])
 {
     /* s1, c1 = sin and cos of q[0] */
     const float x1_ = (fabsf(q[0]) < 8.0F) ? q[0] : 0.0F;
-    const float k1_ = (x1_*8.0F + 12582912.0F) - 12582912.0F;
+    const float r1_ = x1_*8.0F + 12582912.0F;
+    const float k1_ = r1_ - 12582912.0F;
     const float d1_ = x1_ - 0.125F*k1_;
     const float z1_ = d1_*d1_;
     const float p1_ = d1_ + d1_*z1_*(-0.166666672F + z1_*0.00833333377F);
@@ -443,7 +456,8 @@ void kr6_jacobian(const float q[3], float J[9])
     const float c1 = (fabsf(q[0]) < 8.0F) ? e1_[1] + (e1_[1]*m1_ - e1_[0]*p1_) : cosf(q[0]);
     /* s2, c2 = sin and cos of q[1] */
     const float x2_ = (fabsf(q[1]) < 8.0F) ? q[1] : 0.0F;
-    const float k2_ = (x2_*8.0F + 12582912.0F) - 12582912.0F;
+    const float r2_ = x2_*8.0F + 12582912.0F;
+    const float k2_ = r2_ - 12582912.0F;
     const float d2_ = x2_ - 0.125F*k2_;
     const float z2_ = d2_*d2_;
     const float p2_ = d2_ + d2_*z2_*(-0.166666672F + z2_*0.00833333377F);
@@ -453,7 +467,8 @@ void kr6_jacobian(const float q[3], float J[9])
     const float c2 = (fabsf(q[1]) < 8.0F) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cosf(q[1]);
     /* s3, c3 = sin and cos of q[2] */
     const float x3_ = (fabsf(q[2]) < 8.0F) ? q[2] : 0.0F;
-    const float k3_ = (x3_*8.0F + 12582912.0F) - 12582912.0F;
+    const float r3_ = x3_*8.0F + 12582912.0F;
+    const float k3_ = r3_ - 12582912.0F;
     const float d3_ = x3_ - 0.125F*k3_;
     const float z3_ = d3_*d3_;
     const float p3_ = d3_ + d3_*z3_*(-0.166666672F + z3_*0.00833333377F);
@@ -591,7 +606,8 @@ int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int m
         /* sin and cos of the start by the table, as in the expression kernels */
         /* s0_, c0_ = sin and cos of x[0] */
         const float x0_ = (fabsf(x[0]) < 8.0F) ? x[0] : 0.0F;
-        const float k0_ = (x0_*8.0F + 12582912.0F) - 12582912.0F;
+        const float r0_ = x0_*8.0F + 12582912.0F;
+        const float k0_ = r0_ - 12582912.0F;
         const float d0_ = x0_ - 0.125F*k0_;
         const float z0_ = d0_*d0_;
         const float p0_ = d0_ + d0_*z0_*(-0.166666672F + z0_*0.00833333377F);
@@ -601,7 +617,8 @@ int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int m
         const float c0_ = (fabsf(x[0]) < 8.0F) ? e0_[1] + (e0_[1]*m0_ - e0_[0]*p0_) : cosf(x[0]);
         /* s1_, c1_ = sin and cos of x[1] */
         const float x1_ = (fabsf(x[1]) < 8.0F) ? x[1] : 0.0F;
-        const float k1_ = (x1_*8.0F + 12582912.0F) - 12582912.0F;
+        const float r1_ = x1_*8.0F + 12582912.0F;
+        const float k1_ = r1_ - 12582912.0F;
         const float d1_ = x1_ - 0.125F*k1_;
         const float z1_ = d1_*d1_;
         const float p1_ = d1_ + d1_*z1_*(-0.166666672F + z1_*0.00833333377F);
@@ -611,7 +628,8 @@ int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int m
         const float c1_ = (fabsf(x[1]) < 8.0F) ? e1_[1] + (e1_[1]*m1_ - e1_[0]*p1_) : cosf(x[1]);
         /* s2_, c2_ = sin and cos of x[2] */
         const float x2_ = (fabsf(x[2]) < 8.0F) ? x[2] : 0.0F;
-        const float k2_ = (x2_*8.0F + 12582912.0F) - 12582912.0F;
+        const float r2_ = x2_*8.0F + 12582912.0F;
+        const float k2_ = r2_ - 12582912.0F;
         const float d2_ = x2_ - 0.125F*k2_;
         const float z2_ = d2_*d2_;
         const float p2_ = d2_ + d2_*z2_*(-0.166666672F + z2_*0.00833333377F);
@@ -714,7 +732,8 @@ int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int m
                 } else {
                     /* sn_, cn_ = sin and cos of xn */
                     const float xn_ = (fabsf(xn) < 8.0F) ? xn : 0.0F;
-                    const float kn_ = (xn_*8.0F + 12582912.0F) - 12582912.0F;
+                    const float rn_ = xn_*8.0F + 12582912.0F;
+                    const float kn_ = rn_ - 12582912.0F;
                     const float dn_ = xn_ - 0.125F*kn_;
                     const float zn_ = dn_*dn_;
                     const float pn_ = dn_ + dn_*zn_*(-0.166666672F + zn_*0.00833333377F);
@@ -740,7 +759,8 @@ void kr6_mass_matrix(const float q[3], float D[9])
 {
     /* s2, c2 = sin and cos of q[1] */
     const float x2_ = (fabsf(q[1]) < 8.0F) ? q[1] : 0.0F;
-    const float k2_ = (x2_*8.0F + 12582912.0F) - 12582912.0F;
+    const float r2_ = x2_*8.0F + 12582912.0F;
+    const float k2_ = r2_ - 12582912.0F;
     const float d2_ = x2_ - 0.125F*k2_;
     const float z2_ = d2_*d2_;
     const float p2_ = d2_ + d2_*z2_*(-0.166666672F + z2_*0.00833333377F);
@@ -750,7 +770,8 @@ void kr6_mass_matrix(const float q[3], float D[9])
     const float c2 = (fabsf(q[1]) < 8.0F) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cosf(q[1]);
     /* s3, c3 = sin and cos of q[2] */
     const float x3_ = (fabsf(q[2]) < 8.0F) ? q[2] : 0.0F;
-    const float k3_ = (x3_*8.0F + 12582912.0F) - 12582912.0F;
+    const float r3_ = x3_*8.0F + 12582912.0F;
+    const float k3_ = r3_ - 12582912.0F;
     const float d3_ = x3_ - 0.125F*k3_;
     const float z3_ = d3_*d3_;
     const float p3_ = d3_ + d3_*z3_*(-0.166666672F + z3_*0.00833333377F);
@@ -780,7 +801,8 @@ void kr6_coriolis_matrices(const float q[3], float H[27])
 {
     /* s2, c2 = sin and cos of q[1] */
     const float x2_ = (fabsf(q[1]) < 8.0F) ? q[1] : 0.0F;
-    const float k2_ = (x2_*8.0F + 12582912.0F) - 12582912.0F;
+    const float r2_ = x2_*8.0F + 12582912.0F;
+    const float k2_ = r2_ - 12582912.0F;
     const float d2_ = x2_ - 0.125F*k2_;
     const float z2_ = d2_*d2_;
     const float p2_ = d2_ + d2_*z2_*(-0.166666672F + z2_*0.00833333377F);
@@ -790,7 +812,8 @@ void kr6_coriolis_matrices(const float q[3], float H[27])
     const float c2 = (fabsf(q[1]) < 8.0F) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cosf(q[1]);
     /* s3, c3 = sin and cos of q[2] */
     const float x3_ = (fabsf(q[2]) < 8.0F) ? q[2] : 0.0F;
-    const float k3_ = (x3_*8.0F + 12582912.0F) - 12582912.0F;
+    const float r3_ = x3_*8.0F + 12582912.0F;
+    const float k3_ = r3_ - 12582912.0F;
     const float d3_ = x3_ - 0.125F*k3_;
     const float z3_ = d3_*d3_;
     const float p3_ = d3_ + d3_*z3_*(-0.166666672F + z3_*0.00833333377F);
@@ -841,7 +864,8 @@ void kr6_coriolis(const float q[3], const float qd[3], float h[3])
 {
     /* s2, c2 = sin and cos of q[1] */
     const float x2_ = (fabsf(q[1]) < 8.0F) ? q[1] : 0.0F;
-    const float k2_ = (x2_*8.0F + 12582912.0F) - 12582912.0F;
+    const float r2_ = x2_*8.0F + 12582912.0F;
+    const float k2_ = r2_ - 12582912.0F;
     const float d2_ = x2_ - 0.125F*k2_;
     const float z2_ = d2_*d2_;
     const float p2_ = d2_ + d2_*z2_*(-0.166666672F + z2_*0.00833333377F);
@@ -851,7 +875,8 @@ void kr6_coriolis(const float q[3], const float qd[3], float h[3])
     const float c2 = (fabsf(q[1]) < 8.0F) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cosf(q[1]);
     /* s3, c3 = sin and cos of q[2] */
     const float x3_ = (fabsf(q[2]) < 8.0F) ? q[2] : 0.0F;
-    const float k3_ = (x3_*8.0F + 12582912.0F) - 12582912.0F;
+    const float r3_ = x3_*8.0F + 12582912.0F;
+    const float k3_ = r3_ - 12582912.0F;
     const float d3_ = x3_ - 0.125F*k3_;
     const float z3_ = d3_*d3_;
     const float p3_ = d3_ + d3_*z3_*(-0.166666672F + z3_*0.00833333377F);
@@ -886,7 +911,8 @@ void kr6_gravity(const float q[3], float c[3])
 {
     /* s2 = sin of q[1] */
     const float x2_ = (fabsf(q[1]) < 8.0F) ? q[1] : 0.0F;
-    const float k2_ = (x2_*8.0F + 12582912.0F) - 12582912.0F;
+    const float r2_ = x2_*8.0F + 12582912.0F;
+    const float k2_ = r2_ - 12582912.0F;
     const float d2_ = x2_ - 0.125F*k2_;
     const float z2_ = d2_*d2_;
     const float p2_ = d2_ + d2_*z2_*(-0.166666672F + z2_*0.00833333377F);
@@ -896,7 +922,8 @@ void kr6_gravity(const float q[3], float c[3])
     /* c23 = cos of q[1] + q[2] */
     const float a23_ = q[1] + q[2];
     const float x23_ = (fabsf(a23_) < 8.0F) ? a23_ : 0.0F;
-    const float k23_ = (x23_*8.0F + 12582912.0F) - 12582912.0F;
+    const float r23_ = x23_*8.0F + 12582912.0F;
+    const float k23_ = r23_ - 12582912.0F;
     const float d23_ = x23_ - 0.125F*k23_;
     const float z23_ = d23_*d23_;
     const float p23_ = d23_ + d23_*z23_*(-0.166666672F + z23_*0.00833333377F);
@@ -914,7 +941,8 @@ void kr6_inverse_dynamics(const float q[3], const float qd[3], const float qdd[3
 {
     /* s2, c2 = sin and cos of q[1] */
     const float x2_ = (fabsf(q[1]) < 8.0F) ? q[1] : 0.0F;
-    const float k2_ = (x2_*8.0F + 12582912.0F) - 12582912.0F;
+    const float r2_ = x2_*8.0F + 12582912.0F;
+    const float k2_ = r2_ - 12582912.0F;
     const float d2_ = x2_ - 0.125F*k2_;
     const float z2_ = d2_*d2_;
     const float p2_ = d2_ + d2_*z2_*(-0.166666672F + z2_*0.00833333377F);
@@ -924,7 +952,8 @@ void kr6_inverse_dynamics(const float q[3], const float qd[3], const float qdd[3
     const float c2 = (fabsf(q[1]) < 8.0F) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cosf(q[1]);
     /* s3, c3 = sin and cos of q[2] */
     const float x3_ = (fabsf(q[2]) < 8.0F) ? q[2] : 0.0F;
-    const float k3_ = (x3_*8.0F + 12582912.0F) - 12582912.0F;
+    const float r3_ = x3_*8.0F + 12582912.0F;
+    const float k3_ = r3_ - 12582912.0F;
     const float d3_ = x3_ - 0.125F*k3_;
     const float z3_ = d3_*d3_;
     const float p3_ = d3_ + d3_*z3_*(-0.166666672F + z3_*0.00833333377F);
@@ -973,7 +1002,8 @@ int kr6_forward_dynamics(const float q[3], const float qd[3], const float tau[3]
         /* D (lower triangle, row by row) and b = tau - h - c, one CSE'd block */
         /* s2, c2 = sin and cos of q[1] */
         const float x2_ = (fabsf(q[1]) < 8.0F) ? q[1] : 0.0F;
-        const float k2_ = (x2_*8.0F + 12582912.0F) - 12582912.0F;
+        const float r2_ = x2_*8.0F + 12582912.0F;
+        const float k2_ = r2_ - 12582912.0F;
         const float d2_ = x2_ - 0.125F*k2_;
         const float z2_ = d2_*d2_;
         const float p2_ = d2_ + d2_*z2_*(-0.166666672F + z2_*0.00833333377F);
@@ -983,7 +1013,8 @@ int kr6_forward_dynamics(const float q[3], const float qd[3], const float tau[3]
         const float c2 = (fabsf(q[1]) < 8.0F) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cosf(q[1]);
         /* s3, c3 = sin and cos of q[2] */
         const float x3_ = (fabsf(q[2]) < 8.0F) ? q[2] : 0.0F;
-        const float k3_ = (x3_*8.0F + 12582912.0F) - 12582912.0F;
+        const float r3_ = x3_*8.0F + 12582912.0F;
+        const float k3_ = r3_ - 12582912.0F;
         const float d3_ = x3_ - 0.125F*k3_;
         const float z3_ = d3_*d3_;
         const float p3_ = d3_ + d3_*z3_*(-0.166666672F + z3_*0.00833333377F);
@@ -1064,7 +1095,8 @@ void kr6_energy(const float q[3], const float qd[3], float E[2])
 {
     /* s2, c2 = sin and cos of q[1] */
     const float x2_ = (fabsf(q[1]) < 8.0F) ? q[1] : 0.0F;
-    const float k2_ = (x2_*8.0F + 12582912.0F) - 12582912.0F;
+    const float r2_ = x2_*8.0F + 12582912.0F;
+    const float k2_ = r2_ - 12582912.0F;
     const float d2_ = x2_ - 0.125F*k2_;
     const float z2_ = d2_*d2_;
     const float p2_ = d2_ + d2_*z2_*(-0.166666672F + z2_*0.00833333377F);
@@ -1074,7 +1106,8 @@ void kr6_energy(const float q[3], const float qd[3], float E[2])
     const float c2 = (fabsf(q[1]) < 8.0F) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cosf(q[1]);
     /* s3, c3 = sin and cos of q[2] */
     const float x3_ = (fabsf(q[2]) < 8.0F) ? q[2] : 0.0F;
-    const float k3_ = (x3_*8.0F + 12582912.0F) - 12582912.0F;
+    const float r3_ = x3_*8.0F + 12582912.0F;
+    const float k3_ = r3_ - 12582912.0F;
     const float d3_ = x3_ - 0.125F*k3_;
     const float z3_ = d3_*d3_;
     const float p3_ = d3_ + d3_*z3_*(-0.166666672F + z3_*0.00833333377F);

@@ -13,20 +13,26 @@ typedef char kr6_requires_ieee_double_[(DBL_MANT_DIG == 53) ? 1 : -1];
 
 /* The blocks' sin and cos are computed inline from the table below (see the
  * header): (x/h + 1.5*2^52) - 1.5*2^52 rounds x/h to an integer only
- * in IEEE arithmetic as written. Reassociation (-ffast-math) or evaluation in
- * wider registers (x87) would break that, so such builds stop here. */
+ * in IEEE arithmetic as written, rounding to nearest. Reassociation
+ * (-ffast-math, -fassociative-math) or evaluation in wider registers (x87)
+ * would break that and the accuracy statements, so such builds stop here
+ * where the compiler says so (-fassociative-math alone it does not say). */
 #if defined(__FAST_MATH__)
 #error "kr6_: compile without -ffast-math (the kernels need IEEE arithmetic as written)"
 #endif
-#if defined(__FLT_EVAL_METHOD__)
-#if __FLT_EVAL_METHOD__ != 0
+#if defined(FLT_EVAL_METHOD)
+#if FLT_EVAL_METHOD != 0
 #error "kr6_: floating-point evaluation wider than the type (FLT_EVAL_METHOD != 0)"
+#endif
+#elif defined(__FLT_EVAL_METHOD__)
+#if __FLT_EVAL_METHOD__ != 0
+#error "kr6_: floating-point evaluation wider than the type (__FLT_EVAL_METHOD__ != 0)"
 #endif
 #endif
 
 /* sin(k h), cos(k h) for k = -128 .. 128, h = 1/16 rad, correctly rounded:
  * sin x = S_k + (C_k sin d + S_k (cos d - 1)), cos x = C_k + (C_k (cos d - 1) - S_k sin d),
- * k = round(x/h), d = x - k h (exact), both in error <= 1.082 ulp for |x| < 8.0
+ * k = round(x/h), d = x - k h (exact), both in error <= 1.093 ulp for |x| < 8.0
  * (proven: kr6gen/codegen/trig.py); libm's sin and cos beyond. */
 static const double kr6_sincos_[257][2] = {
     {-0.98935824662338179, -0.14550003380861354},
@@ -466,7 +472,8 @@ void kr6_fk_pose(const double q[3], double T[12])
 {
     /* s1, c1 = sin and cos of q[0] */
     const double x1_ = (fabs(q[0]) < 8.0) ? q[0] : 0.0;
-    const double k1_ = (x1_*16.0 + 6755399441055744.0) - 6755399441055744.0;
+    const double r1_ = x1_*16.0 + 6755399441055744.0;
+    const double k1_ = r1_ - 6755399441055744.0;
     const double d1_ = x1_ - 0.0625*k1_;
     const double z1_ = d1_*d1_;
     const double p1_ = d1_ + d1_*z1_*(-0.16666666666666666 + z1_*(0.0083333333333333332 + z1_*-0.00019841269841269841));
@@ -476,7 +483,8 @@ void kr6_fk_pose(const double q[3], double T[12])
     const double c1 = (fabs(q[0]) < 8.0) ? e1_[1] + (e1_[1]*m1_ - e1_[0]*p1_) : cos(q[0]);
     /* s2, c2 = sin and cos of q[1] */
     const double x2_ = (fabs(q[1]) < 8.0) ? q[1] : 0.0;
-    const double k2_ = (x2_*16.0 + 6755399441055744.0) - 6755399441055744.0;
+    const double r2_ = x2_*16.0 + 6755399441055744.0;
+    const double k2_ = r2_ - 6755399441055744.0;
     const double d2_ = x2_ - 0.0625*k2_;
     const double z2_ = d2_*d2_;
     const double p2_ = d2_ + d2_*z2_*(-0.16666666666666666 + z2_*(0.0083333333333333332 + z2_*-0.00019841269841269841));
@@ -486,7 +494,8 @@ void kr6_fk_pose(const double q[3], double T[12])
     const double c2 = (fabs(q[1]) < 8.0) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cos(q[1]);
     /* s3, c3 = sin and cos of q[2] */
     const double x3_ = (fabs(q[2]) < 8.0) ? q[2] : 0.0;
-    const double k3_ = (x3_*16.0 + 6755399441055744.0) - 6755399441055744.0;
+    const double r3_ = x3_*16.0 + 6755399441055744.0;
+    const double k3_ = r3_ - 6755399441055744.0;
     const double d3_ = x3_ - 0.0625*k3_;
     const double z3_ = d3_*d3_;
     const double p3_ = d3_ + d3_*z3_*(-0.16666666666666666 + z3_*(0.0083333333333333332 + z3_*-0.00019841269841269841));
@@ -520,7 +529,8 @@ void kr6_fk_position(const double q[3], double p[3])
 {
     /* s1, c1 = sin and cos of q[0] */
     const double x1_ = (fabs(q[0]) < 8.0) ? q[0] : 0.0;
-    const double k1_ = (x1_*16.0 + 6755399441055744.0) - 6755399441055744.0;
+    const double r1_ = x1_*16.0 + 6755399441055744.0;
+    const double k1_ = r1_ - 6755399441055744.0;
     const double d1_ = x1_ - 0.0625*k1_;
     const double z1_ = d1_*d1_;
     const double p1_ = d1_ + d1_*z1_*(-0.16666666666666666 + z1_*(0.0083333333333333332 + z1_*-0.00019841269841269841));
@@ -530,7 +540,8 @@ void kr6_fk_position(const double q[3], double p[3])
     const double c1 = (fabs(q[0]) < 8.0) ? e1_[1] + (e1_[1]*m1_ - e1_[0]*p1_) : cos(q[0]);
     /* s2, c2 = sin and cos of q[1] */
     const double x2_ = (fabs(q[1]) < 8.0) ? q[1] : 0.0;
-    const double k2_ = (x2_*16.0 + 6755399441055744.0) - 6755399441055744.0;
+    const double r2_ = x2_*16.0 + 6755399441055744.0;
+    const double k2_ = r2_ - 6755399441055744.0;
     const double d2_ = x2_ - 0.0625*k2_;
     const double z2_ = d2_*d2_;
     const double p2_ = d2_ + d2_*z2_*(-0.16666666666666666 + z2_*(0.0083333333333333332 + z2_*-0.00019841269841269841));
@@ -540,7 +551,8 @@ void kr6_fk_position(const double q[3], double p[3])
     const double c2 = (fabs(q[1]) < 8.0) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cos(q[1]);
     /* s3, c3 = sin and cos of q[2] */
     const double x3_ = (fabs(q[2]) < 8.0) ? q[2] : 0.0;
-    const double k3_ = (x3_*16.0 + 6755399441055744.0) - 6755399441055744.0;
+    const double r3_ = x3_*16.0 + 6755399441055744.0;
+    const double k3_ = r3_ - 6755399441055744.0;
     const double d3_ = x3_ - 0.0625*k3_;
     const double z3_ = d3_*d3_;
     const double p3_ = d3_ + d3_*z3_*(-0.16666666666666666 + z3_*(0.0083333333333333332 + z3_*-0.00019841269841269841));
@@ -561,7 +573,8 @@ void kr6_jacobian(const double q[3], double J[9])
 {
     /* s1, c1 = sin and cos of q[0] */
     const double x1_ = (fabs(q[0]) < 8.0) ? q[0] : 0.0;
-    const double k1_ = (x1_*16.0 + 6755399441055744.0) - 6755399441055744.0;
+    const double r1_ = x1_*16.0 + 6755399441055744.0;
+    const double k1_ = r1_ - 6755399441055744.0;
     const double d1_ = x1_ - 0.0625*k1_;
     const double z1_ = d1_*d1_;
     const double p1_ = d1_ + d1_*z1_*(-0.16666666666666666 + z1_*(0.0083333333333333332 + z1_*-0.00019841269841269841));
@@ -571,7 +584,8 @@ void kr6_jacobian(const double q[3], double J[9])
     const double c1 = (fabs(q[0]) < 8.0) ? e1_[1] + (e1_[1]*m1_ - e1_[0]*p1_) : cos(q[0]);
     /* s2, c2 = sin and cos of q[1] */
     const double x2_ = (fabs(q[1]) < 8.0) ? q[1] : 0.0;
-    const double k2_ = (x2_*16.0 + 6755399441055744.0) - 6755399441055744.0;
+    const double r2_ = x2_*16.0 + 6755399441055744.0;
+    const double k2_ = r2_ - 6755399441055744.0;
     const double d2_ = x2_ - 0.0625*k2_;
     const double z2_ = d2_*d2_;
     const double p2_ = d2_ + d2_*z2_*(-0.16666666666666666 + z2_*(0.0083333333333333332 + z2_*-0.00019841269841269841));
@@ -581,7 +595,8 @@ void kr6_jacobian(const double q[3], double J[9])
     const double c2 = (fabs(q[1]) < 8.0) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cos(q[1]);
     /* s3, c3 = sin and cos of q[2] */
     const double x3_ = (fabs(q[2]) < 8.0) ? q[2] : 0.0;
-    const double k3_ = (x3_*16.0 + 6755399441055744.0) - 6755399441055744.0;
+    const double r3_ = x3_*16.0 + 6755399441055744.0;
+    const double k3_ = r3_ - 6755399441055744.0;
     const double d3_ = x3_ - 0.0625*k3_;
     const double z3_ = d3_*d3_;
     const double p3_ = d3_ + d3_*z3_*(-0.16666666666666666 + z3_*(0.0083333333333333332 + z3_*-0.00019841269841269841));
@@ -719,7 +734,8 @@ int kr6_ik_newton(const double target[3], const double q_init[3], double tol, in
         /* sin and cos of the start by the table, as in the expression kernels */
         /* s0_, c0_ = sin and cos of x[0] */
         const double x0_ = (fabs(x[0]) < 8.0) ? x[0] : 0.0;
-        const double k0_ = (x0_*16.0 + 6755399441055744.0) - 6755399441055744.0;
+        const double r0_ = x0_*16.0 + 6755399441055744.0;
+        const double k0_ = r0_ - 6755399441055744.0;
         const double d0_ = x0_ - 0.0625*k0_;
         const double z0_ = d0_*d0_;
         const double p0_ = d0_ + d0_*z0_*(-0.16666666666666666 + z0_*(0.0083333333333333332 + z0_*-0.00019841269841269841));
@@ -729,7 +745,8 @@ int kr6_ik_newton(const double target[3], const double q_init[3], double tol, in
         const double c0_ = (fabs(x[0]) < 8.0) ? e0_[1] + (e0_[1]*m0_ - e0_[0]*p0_) : cos(x[0]);
         /* s1_, c1_ = sin and cos of x[1] */
         const double x1_ = (fabs(x[1]) < 8.0) ? x[1] : 0.0;
-        const double k1_ = (x1_*16.0 + 6755399441055744.0) - 6755399441055744.0;
+        const double r1_ = x1_*16.0 + 6755399441055744.0;
+        const double k1_ = r1_ - 6755399441055744.0;
         const double d1_ = x1_ - 0.0625*k1_;
         const double z1_ = d1_*d1_;
         const double p1_ = d1_ + d1_*z1_*(-0.16666666666666666 + z1_*(0.0083333333333333332 + z1_*-0.00019841269841269841));
@@ -739,7 +756,8 @@ int kr6_ik_newton(const double target[3], const double q_init[3], double tol, in
         const double c1_ = (fabs(x[1]) < 8.0) ? e1_[1] + (e1_[1]*m1_ - e1_[0]*p1_) : cos(x[1]);
         /* s2_, c2_ = sin and cos of x[2] */
         const double x2_ = (fabs(x[2]) < 8.0) ? x[2] : 0.0;
-        const double k2_ = (x2_*16.0 + 6755399441055744.0) - 6755399441055744.0;
+        const double r2_ = x2_*16.0 + 6755399441055744.0;
+        const double k2_ = r2_ - 6755399441055744.0;
         const double d2_ = x2_ - 0.0625*k2_;
         const double z2_ = d2_*d2_;
         const double p2_ = d2_ + d2_*z2_*(-0.16666666666666666 + z2_*(0.0083333333333333332 + z2_*-0.00019841269841269841));
@@ -842,7 +860,8 @@ int kr6_ik_newton(const double target[3], const double q_init[3], double tol, in
                 } else {
                     /* sn_, cn_ = sin and cos of xn */
                     const double xn_ = (fabs(xn) < 8.0) ? xn : 0.0;
-                    const double kn_ = (xn_*16.0 + 6755399441055744.0) - 6755399441055744.0;
+                    const double rn_ = xn_*16.0 + 6755399441055744.0;
+                    const double kn_ = rn_ - 6755399441055744.0;
                     const double dn_ = xn_ - 0.0625*kn_;
                     const double zn_ = dn_*dn_;
                     const double pn_ = dn_ + dn_*zn_*(-0.16666666666666666 + zn_*(0.0083333333333333332 + zn_*-0.00019841269841269841));
@@ -868,7 +887,8 @@ void kr6_mass_matrix(const double q[3], double D[9])
 {
     /* s2, c2 = sin and cos of q[1] */
     const double x2_ = (fabs(q[1]) < 8.0) ? q[1] : 0.0;
-    const double k2_ = (x2_*16.0 + 6755399441055744.0) - 6755399441055744.0;
+    const double r2_ = x2_*16.0 + 6755399441055744.0;
+    const double k2_ = r2_ - 6755399441055744.0;
     const double d2_ = x2_ - 0.0625*k2_;
     const double z2_ = d2_*d2_;
     const double p2_ = d2_ + d2_*z2_*(-0.16666666666666666 + z2_*(0.0083333333333333332 + z2_*-0.00019841269841269841));
@@ -878,7 +898,8 @@ void kr6_mass_matrix(const double q[3], double D[9])
     const double c2 = (fabs(q[1]) < 8.0) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cos(q[1]);
     /* s3, c3 = sin and cos of q[2] */
     const double x3_ = (fabs(q[2]) < 8.0) ? q[2] : 0.0;
-    const double k3_ = (x3_*16.0 + 6755399441055744.0) - 6755399441055744.0;
+    const double r3_ = x3_*16.0 + 6755399441055744.0;
+    const double k3_ = r3_ - 6755399441055744.0;
     const double d3_ = x3_ - 0.0625*k3_;
     const double z3_ = d3_*d3_;
     const double p3_ = d3_ + d3_*z3_*(-0.16666666666666666 + z3_*(0.0083333333333333332 + z3_*-0.00019841269841269841));
@@ -908,7 +929,8 @@ void kr6_coriolis_matrices(const double q[3], double H[27])
 {
     /* s2, c2 = sin and cos of q[1] */
     const double x2_ = (fabs(q[1]) < 8.0) ? q[1] : 0.0;
-    const double k2_ = (x2_*16.0 + 6755399441055744.0) - 6755399441055744.0;
+    const double r2_ = x2_*16.0 + 6755399441055744.0;
+    const double k2_ = r2_ - 6755399441055744.0;
     const double d2_ = x2_ - 0.0625*k2_;
     const double z2_ = d2_*d2_;
     const double p2_ = d2_ + d2_*z2_*(-0.16666666666666666 + z2_*(0.0083333333333333332 + z2_*-0.00019841269841269841));
@@ -918,7 +940,8 @@ void kr6_coriolis_matrices(const double q[3], double H[27])
     const double c2 = (fabs(q[1]) < 8.0) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cos(q[1]);
     /* s3, c3 = sin and cos of q[2] */
     const double x3_ = (fabs(q[2]) < 8.0) ? q[2] : 0.0;
-    const double k3_ = (x3_*16.0 + 6755399441055744.0) - 6755399441055744.0;
+    const double r3_ = x3_*16.0 + 6755399441055744.0;
+    const double k3_ = r3_ - 6755399441055744.0;
     const double d3_ = x3_ - 0.0625*k3_;
     const double z3_ = d3_*d3_;
     const double p3_ = d3_ + d3_*z3_*(-0.16666666666666666 + z3_*(0.0083333333333333332 + z3_*-0.00019841269841269841));
@@ -969,7 +992,8 @@ void kr6_coriolis(const double q[3], const double qd[3], double h[3])
 {
     /* s2, c2 = sin and cos of q[1] */
     const double x2_ = (fabs(q[1]) < 8.0) ? q[1] : 0.0;
-    const double k2_ = (x2_*16.0 + 6755399441055744.0) - 6755399441055744.0;
+    const double r2_ = x2_*16.0 + 6755399441055744.0;
+    const double k2_ = r2_ - 6755399441055744.0;
     const double d2_ = x2_ - 0.0625*k2_;
     const double z2_ = d2_*d2_;
     const double p2_ = d2_ + d2_*z2_*(-0.16666666666666666 + z2_*(0.0083333333333333332 + z2_*-0.00019841269841269841));
@@ -979,7 +1003,8 @@ void kr6_coriolis(const double q[3], const double qd[3], double h[3])
     const double c2 = (fabs(q[1]) < 8.0) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cos(q[1]);
     /* s3, c3 = sin and cos of q[2] */
     const double x3_ = (fabs(q[2]) < 8.0) ? q[2] : 0.0;
-    const double k3_ = (x3_*16.0 + 6755399441055744.0) - 6755399441055744.0;
+    const double r3_ = x3_*16.0 + 6755399441055744.0;
+    const double k3_ = r3_ - 6755399441055744.0;
     const double d3_ = x3_ - 0.0625*k3_;
     const double z3_ = d3_*d3_;
     const double p3_ = d3_ + d3_*z3_*(-0.16666666666666666 + z3_*(0.0083333333333333332 + z3_*-0.00019841269841269841));
@@ -1014,7 +1039,8 @@ void kr6_gravity(const double q[3], double c[3])
 {
     /* s2 = sin of q[1] */
     const double x2_ = (fabs(q[1]) < 8.0) ? q[1] : 0.0;
-    const double k2_ = (x2_*16.0 + 6755399441055744.0) - 6755399441055744.0;
+    const double r2_ = x2_*16.0 + 6755399441055744.0;
+    const double k2_ = r2_ - 6755399441055744.0;
     const double d2_ = x2_ - 0.0625*k2_;
     const double z2_ = d2_*d2_;
     const double p2_ = d2_ + d2_*z2_*(-0.16666666666666666 + z2_*(0.0083333333333333332 + z2_*-0.00019841269841269841));
@@ -1024,7 +1050,8 @@ void kr6_gravity(const double q[3], double c[3])
     /* c23 = cos of q[1] + q[2] */
     const double a23_ = q[1] + q[2];
     const double x23_ = (fabs(a23_) < 8.0) ? a23_ : 0.0;
-    const double k23_ = (x23_*16.0 + 6755399441055744.0) - 6755399441055744.0;
+    const double r23_ = x23_*16.0 + 6755399441055744.0;
+    const double k23_ = r23_ - 6755399441055744.0;
     const double d23_ = x23_ - 0.0625*k23_;
     const double z23_ = d23_*d23_;
     const double p23_ = d23_ + d23_*z23_*(-0.16666666666666666 + z23_*(0.0083333333333333332 + z23_*-0.00019841269841269841));
@@ -1042,7 +1069,8 @@ void kr6_inverse_dynamics(const double q[3], const double qd[3], const double qd
 {
     /* s2, c2 = sin and cos of q[1] */
     const double x2_ = (fabs(q[1]) < 8.0) ? q[1] : 0.0;
-    const double k2_ = (x2_*16.0 + 6755399441055744.0) - 6755399441055744.0;
+    const double r2_ = x2_*16.0 + 6755399441055744.0;
+    const double k2_ = r2_ - 6755399441055744.0;
     const double d2_ = x2_ - 0.0625*k2_;
     const double z2_ = d2_*d2_;
     const double p2_ = d2_ + d2_*z2_*(-0.16666666666666666 + z2_*(0.0083333333333333332 + z2_*-0.00019841269841269841));
@@ -1052,7 +1080,8 @@ void kr6_inverse_dynamics(const double q[3], const double qd[3], const double qd
     const double c2 = (fabs(q[1]) < 8.0) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cos(q[1]);
     /* s3, c3 = sin and cos of q[2] */
     const double x3_ = (fabs(q[2]) < 8.0) ? q[2] : 0.0;
-    const double k3_ = (x3_*16.0 + 6755399441055744.0) - 6755399441055744.0;
+    const double r3_ = x3_*16.0 + 6755399441055744.0;
+    const double k3_ = r3_ - 6755399441055744.0;
     const double d3_ = x3_ - 0.0625*k3_;
     const double z3_ = d3_*d3_;
     const double p3_ = d3_ + d3_*z3_*(-0.16666666666666666 + z3_*(0.0083333333333333332 + z3_*-0.00019841269841269841));
@@ -1101,7 +1130,8 @@ int kr6_forward_dynamics(const double q[3], const double qd[3], const double tau
         /* D (lower triangle, row by row) and b = tau - h - c, one CSE'd block */
         /* s2, c2 = sin and cos of q[1] */
         const double x2_ = (fabs(q[1]) < 8.0) ? q[1] : 0.0;
-        const double k2_ = (x2_*16.0 + 6755399441055744.0) - 6755399441055744.0;
+        const double r2_ = x2_*16.0 + 6755399441055744.0;
+        const double k2_ = r2_ - 6755399441055744.0;
         const double d2_ = x2_ - 0.0625*k2_;
         const double z2_ = d2_*d2_;
         const double p2_ = d2_ + d2_*z2_*(-0.16666666666666666 + z2_*(0.0083333333333333332 + z2_*-0.00019841269841269841));
@@ -1111,7 +1141,8 @@ int kr6_forward_dynamics(const double q[3], const double qd[3], const double tau
         const double c2 = (fabs(q[1]) < 8.0) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cos(q[1]);
         /* s3, c3 = sin and cos of q[2] */
         const double x3_ = (fabs(q[2]) < 8.0) ? q[2] : 0.0;
-        const double k3_ = (x3_*16.0 + 6755399441055744.0) - 6755399441055744.0;
+        const double r3_ = x3_*16.0 + 6755399441055744.0;
+        const double k3_ = r3_ - 6755399441055744.0;
         const double d3_ = x3_ - 0.0625*k3_;
         const double z3_ = d3_*d3_;
         const double p3_ = d3_ + d3_*z3_*(-0.16666666666666666 + z3_*(0.0083333333333333332 + z3_*-0.00019841269841269841));
@@ -1192,7 +1223,8 @@ void kr6_energy(const double q[3], const double qd[3], double E[2])
 {
     /* s2, c2 = sin and cos of q[1] */
     const double x2_ = (fabs(q[1]) < 8.0) ? q[1] : 0.0;
-    const double k2_ = (x2_*16.0 + 6755399441055744.0) - 6755399441055744.0;
+    const double r2_ = x2_*16.0 + 6755399441055744.0;
+    const double k2_ = r2_ - 6755399441055744.0;
     const double d2_ = x2_ - 0.0625*k2_;
     const double z2_ = d2_*d2_;
     const double p2_ = d2_ + d2_*z2_*(-0.16666666666666666 + z2_*(0.0083333333333333332 + z2_*-0.00019841269841269841));
@@ -1202,7 +1234,8 @@ void kr6_energy(const double q[3], const double qd[3], double E[2])
     const double c2 = (fabs(q[1]) < 8.0) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cos(q[1]);
     /* s3, c3 = sin and cos of q[2] */
     const double x3_ = (fabs(q[2]) < 8.0) ? q[2] : 0.0;
-    const double k3_ = (x3_*16.0 + 6755399441055744.0) - 6755399441055744.0;
+    const double r3_ = x3_*16.0 + 6755399441055744.0;
+    const double k3_ = r3_ - 6755399441055744.0;
     const double d3_ = x3_ - 0.0625*k3_;
     const double z3_ = d3_*d3_;
     const double p3_ = d3_ + d3_*z3_*(-0.16666666666666666 + z3_*(0.0083333333333333332 + z3_*-0.00019841269841269841));

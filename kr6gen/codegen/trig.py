@@ -1,7 +1,10 @@
 """sin and cos of the CSE'd blocks: a table of sin and cos at multiples of h
 plus short Taylor polynomials, written inline in each kernel.
 
-For |x| < R (R = 8 rad covers every joint range we know, +-350 deg is 6.1 rad):
+For |x| < R (R = 8 rad covers every joint range we know, +-350 deg is 6.1 rad),
+in IEEE arithmetic rounding to nearest, each operation rounded to the type
+(FLT_EVAL_METHOD 0; the generated source refuses to compile otherwise, and under
+-ffast-math, whose reassociation would fold the rounding step below away):
 
     k = round(x / h)          (x/h + 1.5 2^p) - 1.5 2^p, p the significand bits - 1:
                               round to nearest, no libm call, no int conversion
@@ -16,8 +19,9 @@ accuracy the bounds then assume (FloatVariant.libm_ulps).
 Why: libm's sin and cos were most of every kernel's time (glibc's sincos is
 about 120 instructions a call and a call the compiler cannot see through);
 the inline table form is a few multiplications, lets the out-of-order core
-overlap the angles, and gives the same bits on every platform with IEEE
-arithmetic, whatever its libm.
+overlap the angles, and gives the same bits on every platform that evaluates
+IEEE arithmetic as written, whatever its libm. (One difference from libm:
+sin(-0.0) is +0.0.)
 
 The error of the table path is proven here (`TrigTable.bound`), not assumed:
 the table's actual rounding errors (computed exactly with mpmath), the Taylor
@@ -187,7 +191,7 @@ class TrigTable:
         v = self.v
         T, L = v.ctype, v.literal
         fabs = v.fn("fabs")
-        x, k, d, z, p, m, e = (f"{c}{base}_" for c in "xkdzpme")
+        x, r, k, d, z, p, m, e = (f"{c}{base}_" for c in "xrkdzpme")
 
         pn, mn = _poly_nodes(self, d_name=d, z_name=z)
         lines = [f"/* {comment} */"]
@@ -197,7 +201,10 @@ class TrigTable:
             arg = a
         cond = f"({fabs}({arg}) < {L(RANGE)})"
         lines += [f"const {T} {x} = {cond} ? {arg} : {L(0.0)};",
-                 f"const {T} {k} = ({x}*{L(1 / self.h)} + {L(self.shift)}) - {L(self.shift)};",
+                 # two declarations: the sum is rounded to the type where the
+                 # compiler keeps wider intermediates (C99: assignments round)
+                 f"const {T} {r} = {x}*{L(1 / self.h)} + {L(self.shift)};",
+                 f"const {T} {k} = {r} - {L(self.shift)};",
                  f"const {T} {d} = {x} - {L(self.h)}*{k};",
                  f"const {T} {z} = {d}*{d};",
                  f"const {T} {p} = {v.expr(pn)};",
@@ -256,5 +263,7 @@ def table_for(v: FloatVariant) -> TrigTable:
 
 
 def trig_ulps(v: FloatVariant) -> float:
-    """The proven bound of the table path, rounded up to 1/1024 u."""
-    return math.ceil(table_for(v).bound * 1024) / 1024
+    """The proven bound of the table path, times 1.01 for the double-precision
+    evaluation of the bound itself (as the callers of kr6gen.verify.bounds do),
+    rounded up to 1/1024 u."""
+    return math.ceil(table_for(v).bound * 1.01 * 1024) / 1024
