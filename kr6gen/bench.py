@@ -14,7 +14,11 @@ with the same compiler and flags and linked into the same binary:
     sympy      SymPy's plain ccode of the same expressions, without CSE
     pinocchio  rnea, crba, computeGeneralizedGravity, aba on the same robot
                (checked against kr6gen's f64 kernels before it is timed)
-    floor      sin and cos of the joint angles the kernel needs
+    floor      sin and cos of the joint angles the kernel needs, as the kernels
+               compute them (and with libm's sin and cos, for reference)
+    m4f        not on the host: instructions per call of the f32 and f64 kernels
+               and floors on the Cortex-M4F (arm-none-eabi-gcc, qemu mps2-an386
+               with -icount; full runs only)
 
 A baseline that cannot be built is reported as such and the rest goes on.
 
@@ -47,7 +51,7 @@ SCHEMA = 1
 FULL = {"reps": 41, "batch_ms": 4.0, "callgrind_calls": 2560, "opt": ["O2", "O3-native"]}
 QUICK = {"reps": 5, "batch_ms": 0.1, "callgrind_calls": 256, "opt": ["O2"]}
 
-BASELINES = ("casadi", "sympy", "pinocchio", "floor")
+BASELINES = ("casadi", "sympy", "pinocchio", "floor", "m4f")
 
 # Pinocchio algorithm per kr6gen kernel: (algorithm, wrapper, (ret, [(const, size)]))
 PIN_MAP = {
@@ -168,6 +172,8 @@ def settings(args) -> Settings:
     baselines = [b for b in BASELINES if b not in args.skip]
     if args.quick and not args.with_pinocchio and "pinocchio" in baselines:
         baselines.remove("pinocchio")
+    if args.quick and "m4f" in baselines:
+        baselines.remove("m4f")
     report = chart = None
     if not args.no_report:
         report = Path(args.report) if args.report else (None if args.quick else
@@ -717,6 +723,20 @@ def run(args) -> int:
             callgrind[opt] = {"instructions_per_call": per}
     else:
         notes.append(f"instruction counts: {cg_reason}")
+
+    # the firmware target: instructions per call on the Cortex-M4F (qemu)
+    if "m4f" in st.baselines:
+        from .benchmarks import m4f
+
+        specs = sorted({tuple((fn, tuple(a)) for fn, a in it.extra["spec"]) for it in items
+                        if it.impl == "floor-f64" and not it.extra.get("reference_only")})
+        _log("  Cortex-M4F: cross-compiling and counting instructions on qemu (mps2-an386)")
+        info["m4f"] = m4f.measure(REPO, st.generated, build, specs, ks.model.n)
+        if not info["m4f"]["available"]:
+            notes.append(f"m4f: {info['m4f']['reason']}; not measured")
+    else:
+        info["m4f"] = {"available": False,
+                       "reason": "left out by --quick" if args.quick else "left out by --skip"}
 
     results = summarize_results(items, timing, callgrind, breakdowns, ops, excluded, st.opts)
     doc = {

@@ -213,3 +213,31 @@ def test_quick_with_pinocchio(tmp_path):
     assert pin_["available"] and pin_["agrees"], pin_
     assert pin_["agreement"]["pinocchio/inverse_dynamics"] <= 1e-9
     assert math.isfinite(doc["ratios"]["inverse_dynamics"]["pinocchio"]["O2"])
+
+
+def test_m4f_instruction_counts_harness(tmp_path):
+    """The Cortex-M4F harness cross-compiles both float variants with their trig
+    floors and reads a count for every expression kernel (no value asserted)."""
+    from conftest import GENERATED, need_tool
+
+    from kr6gen.benchmarks import m4f
+    from kr6gen.benchmarks.baselines import joints_spec
+
+    need_tool("arm-none-eabi-gcc", "gcc-arm-none-eabi")
+    need_tool("qemu-system-arm", "qemu-system-arm")
+    spec = joints_spec((1, 2))
+    r = m4f.measure(bench.REPO, GENERATED, tmp_path, [spec], 3)
+    assert r["available"], r
+    for v in ("f32", "f64"):
+        got = r["results"][v]
+        assert "error" not in got, got
+        ctype = "float" if v == "f32" else "double"
+        kernels = [n for n, _, _ in m4f._kernels((GENERATED / v / "kr6.h").read_text(), ctype)]
+        assert {"kr6_mass_matrix", "kr6_inverse_dynamics", "kr6_fk_pose"} <= set(kernels)
+        expect = {k[len("kr6_"):] for k in kernels} | {"loop", "floor/sincos_q2q3",
+                                                        "floor/libm_sincos_q2q3"}
+        assert set(got) == expect
+        # every count is a whole number of SysTick ticks (40 instructions) over the calls
+        for name, x in got.items():
+            assert x > 0 and math.isclose(x * m4f.CALLS / m4f.TICK_INSNS,
+                                          round(x * m4f.CALLS / m4f.TICK_INSNS), abs_tol=1e-6)

@@ -260,6 +260,31 @@ def print_tables(doc) -> None:
 # ---------------------------------------------------------------------------
 
 
+def m4f_section(doc) -> list[str]:
+    m = doc["baselines"].get("m4f", {})
+    if not m.get("available"):
+        return []
+    res = {v: r for v, r in m.get("results", {}).items() if "error" not in r}
+    if not res:
+        return []
+    vs = [v for v in ("f32", "f64") if v in res]
+    names = list(dict.fromkeys(n for v in vs for n in res[v]))
+    rows = [["item", *[f"{v} instructions" for v in vs]]]
+    for n in names:
+        rows.append([n.replace("floor/libm_", "floor/libm: ").replace("floor/", "floor: "),
+                     *[_f(res[v].get(n), 0) for v in vs]])
+    L = ["## Cortex-M4F, the firmware target (instructions per call)", "",
+         f"The same generated sources cross-compiled (`{m['cc']}`, "
+         f"`{' '.join(m['flags'])}`; f64 in software double precision) and run on "
+         f"qemu's mps2-an386 (`{m['qemu']}`) with `-icount shift=0`: qemu's clock advances "
+         "1 ns per instruction and SysTick counts it, so these are exactly repeatable "
+         "instruction counts per call (loop included, see `loop`), not cycles. "
+         "`floor:` rows are the kernels' table sin and cos, `floor: libm:` the same "
+         "angles through newlib's sinf/cosf (f32) and sin/cos (f64) "
+         "(kr6gen/benchmarks/m4f.py).", "", _md(rows), ""]
+    return L
+
+
 def _cost_hotspots(doc) -> list[str]:
     """From callgrind: how the f64 kernels' instructions split between own code and calls."""
     lines = []
@@ -357,6 +382,7 @@ def write_markdown(doc, path: Path) -> None:
     if len(it[0]) > 1:
         L += ["## Instructions per call (callgrind)", "", _md(it), ""]
     L += ["## Floor and overhead", "", _md(floor_table(doc)), ""]
+    L += m4f_section(doc)
     L += ["## Baseline details", ""]
     L.append(f"- CasADi {cas.get('version', '?')}: "
              + (f"Function options `{cas.get('function_options')}`, CodeGenerator options "

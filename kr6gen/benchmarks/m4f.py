@@ -1,0 +1,165 @@
+"""Instructions per call on the Cortex-M4F, the firmware target: the generated
+kernels and the trig floors (the kernels' table sin/cos against newlib's
+sinf/cosf, sin/cos), cross-compiled with arm-none-eabi-gcc and run on qemu's
+mps2-an386 with -icount shift=0.
+
+With -icount shift=0 qemu advances its virtual clock by 1 ns per executed
+instruction, and the SysTick timer (processor clock, 25 MHz on mps2-an386)
+counts that clock: one tick is 40 instructions, and a loop of N calls is read
+to 40/N instructions. These are instruction counts, exactly repeatable, not
+cycles: the M4F's loads, branches and (for f64) the soft-float calls cost more
+than one cycle each. The loop's own cost is the `loop` row.
+"""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+CPU = ["-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16", "-mfloat-abi=hard"]
+CALLS = 2048  # per kernel; 64 input sets cycled
+TICK_INSNS = 40  # 25 MHz SysTick against qemu's 1 ns per instruction
+
+
+def unavailable(repo: Path) -> str | None:
+    for tool, pkg in (("arm-none-eabi-gcc", "gcc-arm-none-eabi, libnewlib-arm-none-eabi"),
+                      ("qemu-system-arm", "qemu-system-arm")):
+        if shutil.which(tool) is None:
+            return f"{tool} not found (Debian package {pkg})"
+    for f in ("startup.c", "mps2_an386.ld"):
+        if not (repo / "c_tests" / "arm" / f).is_file():
+            return f"c_tests/arm/{f} missing (needs a kr6gen checkout)"
+    return None
+
+
+_PROTO = re.compile(r"^void (\w+)\(([^;]*)\);$", re.M)
+
+
+def _kernels(header: str, ctype: str):
+    """(name, inputs, n_out) of the header's expression kernels: const arrays of
+    q, qd, qdd in, one array out."""
+    out = []
+    for name, params in _PROTO.findall(header):
+        ps = [p.strip() for p in params.split(",")]
+        ins = []
+        for p in ps[:-1]:
+            m = re.fullmatch(rf"const {ctype} (q|qd|qdd)\[3\]", p)
+            if not m:
+                break
+            ins.append(m.group(1))
+        else:
+            m = re.fullmatch(rf"{ctype} \w+\[(\d+)\]", ps[-1])
+            if m and ins:
+                out.append((name, ins, int(m.group(1))))
+    return out
+
+
+def driver_source(kernels, floors, ctype: str, prefix: str) -> str:
+    f = "f" if ctype == "float" else ""
+    L = ["/* written by kr6gen/benchmarks/m4f.py: instructions per call on qemu */",
+         "#include <stdio.h>", "#include <stdint.h>", f'#include "{prefix}.h"', "",
+         "#define SYST_CSR (*(volatile uint32_t *)0xE000E010)",
+         "#define SYST_RVR (*(volatile uint32_t *)0xE000E014)",
+         "#define SYST_CVR (*(volatile uint32_t *)0xE000E018)",
+         f"volatile {ctype} sink;",
+         f"static {ctype} Q[64][3], QD[64][3], QDD[64][3];",
+         "static uint32_t lcg = 12345u;",
+         f"static {ctype} uni({ctype} lo, {ctype} hi)",
+         "{",
+         "    lcg = lcg * 1664525u + 1013904223u;",
+         f"    return lo + (hi - lo) * ({ctype})(lcg >> 8) * ({ctype})(1.0 / 16777216.0);",
+         "}"]
+    L += [f"void {fn}(const {ctype} q[3], {ctype} out[{n}]);" for fn, n in floors]
+    L += [f"#define N {CALLS}L",
+          "#define TIME(name, body) do { uint32_t t0, t1; long i; " + ctype + " acc = 0; \\",
+          "    t0 = SYST_CVR; for (i = 0; i < N; ++i) { int j = (int)(i & 63); body; } \\",
+          "    t1 = SYST_CVR; sink = acc; \\",
+          "    printf(\"I %s %lu\\n\", name, (unsigned long)((t0 - t1) & 0xFFFFFFu)); \\",
+          "} while (0)",
+          "int main(void)", "{", f"    {ctype} o[64];", "    int i;",
+          "    SYST_RVR = 0xFFFFFFu;", "    SYST_CVR = 0u;", "    SYST_CSR = 5u;",
+          "    for (i = 0; i < 64; ++i) {",
+          "        int k;",
+          "        for (k = 0; k < 3; ++k) {",
+          f"            Q[i][k] = uni(-2.6{f}, 2.6{f});",
+          f"            QD[i][k] = uni(-2{'.0' + f if f else '.0'}, 2.0{f});",
+          f"            QDD[i][k] = uni(-5.0{f}, 5.0{f});",
+          "        }", "    }",
+          '    TIME("loop", acc += Q[j][0]);']
+    arr = {"q": "Q[j]", "qd": "QD[j]", "qdd": "QDD[j]"}
+    for name, ins, _ in kernels:
+        short = name[len(prefix) + 1:]
+        L.append(f'    TIME("{short}", {name}({", ".join(arr[a] for a in ins)}, o); acc += o[0]);')
+    for fn, _ in floors:
+        short = fn.split("_floor_", 1)[1].split("_", 1)[1]
+        L.append(f'    TIME("floor/{short}", {fn}(Q[j], o); acc += o[0]);')
+    L += ["    return 0;", "}", ""]
+    return "\n".join(L)
+
+
+def measure(repo: Path, generated: Path, build: Path, floor_specs, n: int,
+            variants=("f32", "f64"), timeout: int = 300) -> dict:
+    """{"available", "reason", "qemu", "results": {variant: {name: instructions}}}."""
+    from .baselines import floor_name, floor_source
+
+    why = unavailable(repo)
+    if why:
+        return {"available": False, "reason": why}
+    qemu = subprocess.run(["qemu-system-arm", "--version"], capture_output=True,
+                          text=True).stdout.splitlines()[0]
+    gcc = subprocess.run(["arm-none-eabi-gcc", "--version"], capture_output=True,
+                         text=True).stdout.splitlines()[0]
+    res: dict = {"available": True, "reason": "", "qemu": qemu, "cc": gcc,
+                 "flags": CPU + ["-O2", "-ffp-contract=off"], "results": {}}
+    arm = repo / "c_tests" / "arm"
+    for v in variants:
+        src_dir = generated / v
+        if not (src_dir / "kr6.c").is_file():
+            continue
+        ctype = "double" if v == "f64" else "float"
+        std = "c89" if v == "f64" else "c99"
+        d = build / f"m4f-{v}"
+        if d.exists():
+            shutil.rmtree(d)
+        d.mkdir(parents=True)
+        kernels = _kernels((src_dir / "kr6.h").read_text(), ctype)
+        specs = list(floor_specs)
+        (d / "floor.c").write_text(floor_source(v, ctype, specs, n))
+        floors = []
+        for spec in specs:
+            nm = floor_name(spec)
+            floors += [(f"bench_floor_{v}_{nm}", len(spec)),
+                       (f"bench_floor_{v}_libm_{nm}", len(spec))]
+        (d / "driver.c").write_text(driver_source(kernels, floors, ctype, "kr6"))
+        cc = ["arm-none-eabi-gcc", *CPU, "-O2", "-ffp-contract=off"]
+        try:
+            for src, obj, s in ((arm / "startup.c", "startup.o", "c99"),
+                                (src_dir / "kr6.c", "kr6.o", std),
+                                (d / "floor.c", "floor.o", "c99"),
+                                (d / "driver.c", "driver.o", "c99")):
+                subprocess.run([*cc, f"-std={s}", "-I", str(src_dir), "-c", str(src), "-o",
+                                str(d / obj)], check=True, capture_output=True, text=True)
+            elf = d / "m4f.elf"
+            subprocess.run([*cc, "-T", str(arm / "mps2_an386.ld"), "-nostartfiles",
+                            "--specs=rdimon.specs", "-Wl,--gc-sections",
+                            *[str(d / o) for o in ("startup.o", "driver.o", "kr6.o", "floor.o")],
+                            "-lm", "-o", str(elf)], check=True, capture_output=True, text=True)
+            run = subprocess.run(["qemu-system-arm", "-M", "mps2-an386", "-nographic",
+                                  "-monitor", "none", "-serial", "none", "-icount", "shift=0",
+                                  "-semihosting-config", "enable=on,target=native",
+                                  "-kernel", str(elf)], capture_output=True, text=True,
+                                 timeout=timeout, check=True)
+        except (subprocess.CalledProcessError, subprocess.TimeoutExpired) as e:
+            err = getattr(e, "stderr", "") or ""
+            res["results"][v] = {"error": f"{e}: {err[-400:]}"}
+            continue
+        vals = {}
+        for line in run.stdout.splitlines():
+            if line.startswith("I "):
+                _, name, ticks = line.split()
+                vals[name] = int(ticks) * TICK_INSNS / CALLS
+        res["results"][v] = vals
+        res["calls_per_item"] = CALLS
+    return res
