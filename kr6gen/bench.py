@@ -305,7 +305,7 @@ def _shape(p):
 
 def make_items(ks, variants, st: Settings, notes: list[str]):
     from .benchmarks.baselines import (expression_kernel_ok, floor_name, floor_what,
-                                       joints_spec, spec_joints, trig_spec)
+                                       has_table, joints_spec, spec_joints, trig_spec)
     from .benchmarks.csrc import Item, floor_proto, noop_proto
 
     items, skipped = [], []
@@ -340,6 +340,7 @@ def make_items(ks, variants, st: Settings, notes: list[str]):
                               ref=None if v.name == "f64" or f64 is None or not f64.proto(p.name)
                               else f"f64/{p.name}"))
         if "floor" in st.baselines and (not v.fixed or sincos is not None):
+            table = not v.fixed and has_table(v.source.read_text(), v.prefix)
             specs = {joints_spec(range(n))}
             for p in v.protos:
                 if p.name in kern:
@@ -351,7 +352,8 @@ def make_items(ks, variants, st: Settings, notes: list[str]):
                 nm = floor_name(spec)
                 js = spec_joints(spec)
                 what = (f"{sincos.cname} of " + ", ".join(f"q{j + 1}" for j in js)
-                        if sincos else floor_what(spec) + ", the kernels' inline table") \
+                        if sincos else floor_what(spec) + (", the kernels' inline table"
+                                                           if table else ", libm's")) \
                     + f" ({v.real})"
                 n_out = 2 * len(js) if sincos else len(spec)
                 items.append(Item(f"floor-{v.name}/{nm}", f"floor-{v.name}", nm, what,
@@ -361,7 +363,7 @@ def make_items(ks, variants, st: Settings, notes: list[str]):
                                          "spec": [[fn, list(a)] for fn, a in spec],
                                          "sincos": f"bench_{v.name}_{sincos.cname}"
                                          if sincos else None}))
-                if not sincos:
+                if table:
                     items.append(Item(f"floor-{v.name}/libm_{nm}", f"floor-{v.name}",
                                       f"libm_{nm}",
                                       f"reference only: libm's {floor_what(spec)} ({v.real})",
@@ -428,7 +430,8 @@ def write_sources(build: Path, ks, variants, items, expr, st: Settings, notes, i
             sincos = next((it.extra.get("sincos") for it in items
                            if it.impl == f"floor-{v.name}"), None)
             src = build / f"floor_{v.name}.c"
-            src.write_text(bl.floor_source(v.name, v.real, sets, ks.model.n, sincos))
+            src.write_text(bl.floor_source(v.name, v.real, sets, ks.model.n, sincos,
+                                           table=bl.has_table(v.source.read_text(), v.prefix)))
             groups[f"floor-{v.name}"] = [(src, "c", "c99", ["-I", str(BENCH_DIR)])]
     if "casadi" in st.baselines and expr:
         try:
@@ -734,6 +737,9 @@ def run(args) -> int:
         info["m4f"] = m4f.measure(REPO, st.generated, build, specs, ks.model.n)
         if not info["m4f"]["available"]:
             notes.append(f"m4f: {info['m4f']['reason']}; not measured")
+        for vname, r in info["m4f"].get("results", {}).items():
+            if "error" in r:
+                notes.append(f"m4f: {vname} not measured: {r['error']}")
     else:
         info["m4f"] = {"available": False,
                        "reason": "left out by --quick" if args.quick else "left out by --skip"}

@@ -16,7 +16,7 @@ import mpmath
 import numpy as np
 import pytest
 
-from kr6gen.codegen.trig import RANGE, table_for, trig_ulps
+from kr6gen.codegen.trig import RANGE, guard_lines, table_for, trig_ulps
 from kr6gen.codegen.variants import VARIANTS
 from kr6gen.verify.build import compile_strict
 
@@ -46,16 +46,19 @@ def test_table_is_correctly_rounded(variant):
                 assert err >= float(actual)  # the proof charges at least the real error
 
 
-def _compile(variant: str):
-    """The expansion kr6gen prints, wrapped in a batch function, built with the
-    variant's strict flags (and -ffp-contract=off, as the bounds assume)."""
+def _compile(variant: str, cc: str | None = None, flags=("-ffp-contract=off",)):
+    """The expansion kr6gen prints, after the guards the generated sources carry,
+    wrapped in a batch function, built with the variant's strict flags (and
+    -ffp-contract=off, as the bounds assume, unless `flags` says otherwise)."""
     v = VARIANTS[variant]
     tab = table_for(v)
     T = v.ctype
     body = tab.expand("tab_", "x[i]", "x", "sx", "cx", "sin, cos of x[i]")
     src = "\n".join([
+        "#include <float.h>",
         "#include <math.h>",
         '#include "trig.h"',
+        *guard_lines(v, "trig test"),
         *tab.table_c("tab_"),
         f"void trig_batch(const {T} *x, {T} *s, {T} *c, int n)",
         "{",
@@ -72,7 +75,7 @@ def _compile(variant: str):
     (tmp / "trig.h").write_text(decl + "\n")
     (tmp / "trig.c").write_text(src)
     obj = tmp / "trig.o"
-    compile_strict(tmp / "trig.c", obj, std=v.std, extra=["-fPIC", "-ffp-contract=off"])
+    compile_strict(tmp / "trig.c", obj, std=v.std, cc=cc, extra=["-fPIC", *flags])
     ffi = cffi.FFI()
     ffi.cdef(decl)
     name = f"_kr6gen_trig_{next(_count)}"
@@ -188,10 +191,20 @@ def test_kernels_beyond_the_table_match_the_interpreter(ks, c64):
     assert np.allclose(got, ref, rtol=0, atol=1e-12)
 
 
+BREAKING = {
+    "fast-math": ["-ffast-math"],
+    "unsafe-math": ["-funsafe-math-optimizations"],
+    "associative-math": ["-fassociative-math", "-fno-signed-zeros", "-fno-trapping-math"],
+    "x87-style evaluation": ["-U__FLT_EVAL_METHOD__", "-D__FLT_EVAL_METHOD__=2"],
+}
+
+
+@pytest.mark.parametrize("flags", list(BREAKING))
 @pytest.mark.parametrize("variant", list(VARIANTS))
-def test_builds_that_would_break_the_rounding_stop(variant, tmp_path):
-    """-ffast-math would fold (x/h + 1.5 2^p) - 1.5 2^p into x/h: the generated
-    source refuses to compile, naming the flag."""
+def test_builds_that_would_break_the_rounding_stop(variant, flags, tmp_path):
+    """Reassociation would fold (x/h + 1.5 2^p) - 1.5 2^p into x/h, wider
+    evaluation would keep it from rounding: gcc announces both, and the
+    generated source refuses to compile, saying why."""
     import shutil
     import subprocess
 
@@ -200,8 +213,29 @@ def test_builds_that_would_break_the_rounding_stop(variant, tmp_path):
     need_tool("gcc", "gcc")
     v = VARIANTS[variant]
     shutil.copytree(GENERATED / variant, tmp_path / variant)
-    r = subprocess.run(["gcc", f"-std={v.std}", "-O2", "-ffast-math", "-c",
+    r = subprocess.run(["gcc", f"-std={v.std}", "-O2", *BREAKING[flags], "-c",
                         str(tmp_path / variant / "kr6.c"), "-o", str(tmp_path / "k.o")],
                        capture_output=True, text=True)
     assert r.returncode != 0
-    assert "compile without -ffast-math" in r.stderr
+    assert "#error" in r.stderr
+    assert ("wider than the type" if flags.startswith("x87") else
+            "compile without -ffast-math") in r.stderr
+
+
+@pytest.mark.parametrize("variant", list(VARIANTS))
+def test_clang_keeps_the_written_order_under_unsafe_math(variant):
+    """clang announces no macro for -funsafe-math-optimizations (and contracts
+    a*b + c by default): the guards' pragma keeps the source's order and
+    roundings, so the proven bound still holds."""
+    from conftest import need_tool
+
+    need_tool("clang", "clang")
+    v = VARIANTS[variant]
+    run = _compile(variant, cc="clang", flags=("-funsafe-math-optimizations", "-ffp-contract=fast"))
+    x = _samples(variant, 20_000)
+    s, c = run(x)
+    rs, rc, ref_err = _reference(x, variant)
+    wide = rs.dtype if rs.dtype != object else object
+    worst = max(np.array(np.abs(s.astype(wide) - rs), dtype=float).max(),
+                np.array(np.abs(c.astype(wide) - rc), dtype=float).max()) / v.u
+    assert worst <= trig_ulps(v) + ref_err / v.u

@@ -12,12 +12,14 @@
  * source is written: build with -ffp-contract=off (gcc's default in ISO C
  * modes) or the equivalent; fused multiply-adds change the last bits.
  *
- * sin and cos of the joint angles: the expression kernels evaluate them
- * inline, from a table of sin(k h), cos(k h) (1032 bytes, h = 1/8 rad) and short
- * Taylor polynomials, within 1.197 ulp for |angle| < 8.0 rad (a proven bound,
- * kr6gen/codegen/trig.py), the same bits on every IEEE platform; libm's
- * sin and cos beyond. The source stops compiling under -ffast-math and where
- * float arithmetic is evaluated wider (FLT_EVAL_METHOD != 0), which would break it.
+ * sin and cos of the joint angles: the kernels evaluate them inline, from a
+ * table of sin(k h), cos(k h) (1032 bytes, h = 1/8 rad) and short Taylor
+ * polynomials, within 1.198 * 2^-24 absolute for |angle| < 8.0 rad (a proven
+ * bound, kr6gen/codegen/trig.py), the same bits wherever float arithmetic is
+ * IEEE and evaluated as written; libm's sin and cos beyond. The cost lines
+ * count each of these sin or cos as one operation. The source stops
+ * compiling under -ffast-math and the like, and where float arithmetic is
+ * evaluated wider (FLT_EVAL_METHOD != 0), which would break it.
  */
 #ifndef KR6_F32_H
 #define KR6_F32_H
@@ -47,7 +49,7 @@ extern "C" {
  *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
  *   out T[12]: [R | p], 3x4 row-major (R unitless, p in m)
  *   cost: 16 mul, 8 add, 0 div, 3 cos, 3 sin (30 ops)
- *   accuracy: |T[i] - exact| <= 9.2e-07 (1 for R, m for p) for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.197 ulp)
+ *   accuracy: |T[i] - exact| <= 9.2e-07 (1 for R, m for p) for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)
  */
 void kr6_fk_pose(const float q[3], float T[12]);
 
@@ -56,7 +58,7 @@ void kr6_fk_pose(const float q[3], float T[12]);
  *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
  *   out p[3]: x, y, z in the base frame [m]
  *   cost: 10 mul, 6 add, 0 div, 3 cos, 3 sin (22 ops)
- *   accuracy: |p[i] - exact| <= 9.2e-07 m for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.197 ulp)
+ *   accuracy: |p[i] - exact| <= 9.2e-07 m for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)
  */
 void kr6_fk_position(const float q[3], float p[3]);
 
@@ -66,7 +68,7 @@ void kr6_fk_position(const float q[3], float p[3]);
  *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
  *   out J[9]: 3x3 row-major [m/rad]
  *   cost: 20 mul, 9 add, 0 div, 3 cos, 3 sin (35 ops)
- *   accuracy: |J[i] - exact| <= 9.2e-07 m/rad for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.197 ulp)
+ *   accuracy: |J[i] - exact| <= 9.2e-07 m/rad for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)
  */
 void kr6_jacobian(const float q[3], float J[9]);
 
@@ -118,7 +120,7 @@ int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int m
  *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
  *   out D[9]: 3x3 row-major [kg m^2]
  *   cost: 24 mul, 13 add, 0 div, 2 cos, 2 sin (41 ops)
- *   accuracy: |D[i] - exact| <= 8.8e-05 kg m^2 for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.197 ulp)
+ *   accuracy: |D[i] - exact| <= 8.8e-05 kg m^2 for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)
  */
 void kr6_mass_matrix(const float q[3], float D[9]);
 
@@ -128,7 +130,7 @@ void kr6_mass_matrix(const float q[3], float D[9]);
  *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
  *   out H[27]: H_1, H_2, H_3, each 3x3 row-major [kg m^2]
  *   cost: 26 mul, 15 add, 0 div, 2 cos, 2 sin (45 ops)
- *   accuracy: |H[i] - exact| <= 6e-05 kg m^2 for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.197 ulp)
+ *   accuracy: |H[i] - exact| <= 6e-05 kg m^2 for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)
  */
 void kr6_coriolis_matrices(const float q[3], float H[27]);
 
@@ -138,7 +140,7 @@ void kr6_coriolis_matrices(const float q[3], float H[27]);
  *   in  qd[3]: joint velocities [rad/s]
  *   out h[3]: torques [N m]
  *   cost: 52 mul, 33 add, 0 div, 2 cos, 2 sin (89 ops)
- *   accuracy: |h[i] - exact| <= 0.0022 N m for every q within the joint limits, |qd| within the speed limits (running error analysis over the domain; the table's sin and cos within 1.197 ulp)
+ *   accuracy: |h[i] - exact| <= 0.0022 N m for every q within the joint limits, |qd| within the speed limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)
  */
 void kr6_coriolis(const float q[3], const float qd[3], float h[3]);
 
@@ -147,7 +149,7 @@ void kr6_coriolis(const float q[3], const float qd[3], float h[3]);
  *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
  *   out c[3]: torques [N m]
  *   cost: 2 mul, 2 add, 0 div, 1 cos, 1 sin (6 ops)
- *   accuracy: |c[i] - exact| <= 0.00015 N m for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.197 ulp)
+ *   accuracy: |c[i] - exact| <= 0.00015 N m for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)
  */
 void kr6_gravity(const float q[3], float c[3]);
 
@@ -158,7 +160,7 @@ void kr6_gravity(const float q[3], float c[3]);
  *   in  qdd[3]: joint accelerations [rad/s^2]
  *   out tau[3]: torques [N m]
  *   cost: 81 mul, 57 add, 0 div, 2 cos, 2 sin (142 ops)
- *   accuracy: |tau[i] - exact| <= 0.0028 N m for every q within the joint limits, |qd| within the speed limits, |qdd| within the acceleration limits (running error analysis over the domain; the table's sin and cos within 1.197 ulp)
+ *   accuracy: |tau[i] - exact| <= 0.0028 N m for every q within the joint limits, |qd| within the speed limits, |qdd| within the acceleration limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)
  */
 void kr6_inverse_dynamics(const float q[3], const float qd[3], const float qdd[3], float tau[3]);
 
@@ -195,7 +197,7 @@ int kr6_joint_velocity(const float q[3], const float v[3], float qd[3]);
  *   in  qd[3]: joint velocities [rad/s]
  *   out E[2]: kinetic, potential energy [J]
  *   cost: 40 mul, 22 add, 0 div, 2 cos, 2 sin (66 ops)
- *   accuracy: |E[i] - exact| <= 0.00076 J for every q within the joint limits, |qd| within the speed limits (running error analysis over the domain; the table's sin and cos within 1.197 ulp)
+ *   accuracy: |E[i] - exact| <= 0.00076 J for every q within the joint limits, |qd| within the speed limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)
  */
 void kr6_energy(const float q[3], const float qd[3], float E[2]);
 

@@ -11,14 +11,18 @@
  * significand). A compiler whose double is narrower stops here. */
 typedef char kr6_requires_ieee_double_[(DBL_MANT_DIG == 53) ? 1 : -1];
 
-/* The blocks' sin and cos are computed inline from the table below (see the
- * header): (x/h + 1.5*2^52) - 1.5*2^52 rounds x/h to an integer only
- * in IEEE arithmetic as written, rounding to nearest. Reassociation
- * (-ffast-math, -fassociative-math) or evaluation in wider registers (x87)
- * would break that and the accuracy statements, so such builds stop here
- * where the compiler says so (-fassociative-math alone it does not say). */
-#if defined(__FAST_MATH__)
-#error "kr6_: compile without -ffast-math (the kernels need IEEE arithmetic as written)"
+/* The blocks' sin and cos are computed inline from a table (see the header):
+ * (x/h + 1.5*2^52) - 1.5*2^52 rounds x/h to an integer only in IEEE arithmetic
+ * as written, rounding to nearest. Reassociation (-ffast-math,
+ * -fassociative-math, -funsafe-math-optimizations) or evaluation in wider
+ * registers (x87) would break that and the accuracy statements: such builds
+ * stop here where the compiler says so, and clang is told to keep the order
+ * and the roundings as written. */
+#if defined(__FAST_MATH__) || defined(__ASSOCIATIVE_MATH__)
+#error "kr6_: compile without -ffast-math, -fassociative-math or -funsafe-math-optimizations (the kernels need IEEE arithmetic as written)"
+#endif
+#if defined(__clang__)
+#pragma clang fp reassociate(off) contract(off)
 #endif
 #if defined(FLT_EVAL_METHOD)
 #if FLT_EVAL_METHOD != 0
@@ -32,8 +36,8 @@ typedef char kr6_requires_ieee_double_[(DBL_MANT_DIG == 53) ? 1 : -1];
 
 /* sin(k h), cos(k h) for k = -128 .. 128, h = 1/16 rad, correctly rounded:
  * sin x = S_k + (C_k sin d + S_k (cos d - 1)), cos x = C_k + (C_k (cos d - 1) - S_k sin d),
- * k = round(x/h), d = x - k h (exact), both in error <= 1.093 ulp for |x| < 8.0
- * (proven: kr6gen/codegen/trig.py); libm's sin and cos beyond. */
+ * k = round(x/h), d = x - k h (exact), both within 1.093 * 2^-53 absolute for
+ * |x| < 8.0 (proven: kr6gen/codegen/trig.py); libm's sin and cos beyond. */
 static const double kr6_sincos_[257][2] = {
     {-0.98935824662338179, -0.14550003380861354},
     {-0.99651436809081018, -0.083421305363637219},

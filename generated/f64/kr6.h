@@ -12,12 +12,14 @@
  * source is written: build with -ffp-contract=off (gcc's default in ISO C
  * modes) or the equivalent; fused multiply-adds change the last bits.
  *
- * sin and cos of the joint angles: the expression kernels evaluate them
- * inline, from a table of sin(k h), cos(k h) (4112 bytes, h = 1/16 rad) and short
- * Taylor polynomials, within 1.093 ulp for |angle| < 8.0 rad (a proven bound,
- * kr6gen/codegen/trig.py), the same bits on every IEEE platform; libm's
- * sin and cos beyond. The source stops compiling under -ffast-math and where
- * double arithmetic is evaluated wider (FLT_EVAL_METHOD != 0), which would break it.
+ * sin and cos of the joint angles: the kernels evaluate them inline, from a
+ * table of sin(k h), cos(k h) (4112 bytes, h = 1/16 rad) and short Taylor
+ * polynomials, within 1.093 * 2^-53 absolute for |angle| < 8.0 rad (a proven
+ * bound, kr6gen/codegen/trig.py), the same bits wherever double arithmetic is
+ * IEEE and evaluated as written; libm's sin and cos beyond. The cost lines
+ * count each of these sin or cos as one operation. The source stops
+ * compiling under -ffast-math and the like, and where double arithmetic is
+ * evaluated wider (FLT_EVAL_METHOD != 0), which would break it.
  */
 #ifndef KR6_F64_H
 #define KR6_F64_H
@@ -47,7 +49,7 @@ extern "C" {
  *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
  *   out T[12]: [R | p], 3x4 row-major (R unitless, p in m)
  *   cost: 16 mul, 8 add, 0 div, 3 cos, 3 sin (30 ops)
- *   accuracy: |T[i] - exact| <= 1.8e-15 (1 for R, m for p) for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.093 ulp)
+ *   accuracy: |T[i] - exact| <= 1.8e-15 (1 for R, m for p) for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.093 * 2^-53 absolute)
  */
 void kr6_fk_pose(const double q[3], double T[12]);
 
@@ -56,7 +58,7 @@ void kr6_fk_pose(const double q[3], double T[12]);
  *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
  *   out p[3]: x, y, z in the base frame [m]
  *   cost: 10 mul, 6 add, 0 div, 3 cos, 3 sin (22 ops)
- *   accuracy: |p[i] - exact| <= 1.8e-15 m for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.093 ulp)
+ *   accuracy: |p[i] - exact| <= 1.8e-15 m for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.093 * 2^-53 absolute)
  */
 void kr6_fk_position(const double q[3], double p[3]);
 
@@ -66,7 +68,7 @@ void kr6_fk_position(const double q[3], double p[3]);
  *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
  *   out J[9]: 3x3 row-major [m/rad]
  *   cost: 20 mul, 9 add, 0 div, 3 cos, 3 sin (35 ops)
- *   accuracy: |J[i] - exact| <= 1.8e-15 m/rad for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.093 ulp)
+ *   accuracy: |J[i] - exact| <= 1.8e-15 m/rad for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.093 * 2^-53 absolute)
  */
 void kr6_jacobian(const double q[3], double J[9]);
 
@@ -118,7 +120,7 @@ int kr6_ik_newton(const double target[3], const double q_init[3], double tol, in
  *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
  *   out D[9]: 3x3 row-major [kg m^2]
  *   cost: 24 mul, 13 add, 0 div, 2 cos, 2 sin (41 ops)
- *   accuracy: |D[i] - exact| <= 1.7e-13 kg m^2 for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.093 ulp)
+ *   accuracy: |D[i] - exact| <= 1.7e-13 kg m^2 for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.093 * 2^-53 absolute)
  */
 void kr6_mass_matrix(const double q[3], double D[9]);
 
@@ -128,7 +130,7 @@ void kr6_mass_matrix(const double q[3], double D[9]);
  *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
  *   out H[27]: H_1, H_2, H_3, each 3x3 row-major [kg m^2]
  *   cost: 26 mul, 15 add, 0 div, 2 cos, 2 sin (45 ops)
- *   accuracy: |H[i] - exact| <= 1.2e-13 kg m^2 for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.093 ulp)
+ *   accuracy: |H[i] - exact| <= 1.2e-13 kg m^2 for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.093 * 2^-53 absolute)
  */
 void kr6_coriolis_matrices(const double q[3], double H[27]);
 
@@ -138,7 +140,7 @@ void kr6_coriolis_matrices(const double q[3], double H[27]);
  *   in  qd[3]: joint velocities [rad/s]
  *   out h[3]: torques [N m]
  *   cost: 52 mul, 33 add, 0 div, 2 cos, 2 sin (89 ops)
- *   accuracy: |h[i] - exact| <= 4e-12 N m for every q within the joint limits, |qd| within the speed limits (running error analysis over the domain; the table's sin and cos within 1.093 ulp)
+ *   accuracy: |h[i] - exact| <= 4e-12 N m for every q within the joint limits, |qd| within the speed limits (running error analysis over the domain; the table's sin and cos within 1.093 * 2^-53 absolute)
  */
 void kr6_coriolis(const double q[3], const double qd[3], double h[3]);
 
@@ -147,7 +149,7 @@ void kr6_coriolis(const double q[3], const double qd[3], double h[3]);
  *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
  *   out c[3]: torques [N m]
  *   cost: 2 mul, 2 add, 0 div, 1 cos, 1 sin (6 ops)
- *   accuracy: |c[i] - exact| <= 3.2e-13 N m for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.093 ulp)
+ *   accuracy: |c[i] - exact| <= 3.2e-13 N m for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.093 * 2^-53 absolute)
  */
 void kr6_gravity(const double q[3], double c[3]);
 
@@ -158,7 +160,7 @@ void kr6_gravity(const double q[3], double c[3]);
  *   in  qdd[3]: joint accelerations [rad/s^2]
  *   out tau[3]: torques [N m]
  *   cost: 81 mul, 57 add, 0 div, 2 cos, 2 sin (142 ops)
- *   accuracy: |tau[i] - exact| <= 5.3e-12 N m for every q within the joint limits, |qd| within the speed limits, |qdd| within the acceleration limits (running error analysis over the domain; the table's sin and cos within 1.093 ulp)
+ *   accuracy: |tau[i] - exact| <= 5.3e-12 N m for every q within the joint limits, |qd| within the speed limits, |qdd| within the acceleration limits (running error analysis over the domain; the table's sin and cos within 1.093 * 2^-53 absolute)
  */
 void kr6_inverse_dynamics(const double q[3], const double qd[3], const double qdd[3], double tau[3]);
 
@@ -195,7 +197,7 @@ int kr6_joint_velocity(const double q[3], const double v[3], double qd[3]);
  *   in  qd[3]: joint velocities [rad/s]
  *   out E[2]: kinetic, potential energy [J]
  *   cost: 40 mul, 22 add, 0 div, 2 cos, 2 sin (66 ops)
- *   accuracy: |E[i] - exact| <= 1.6e-12 J for every q within the joint limits, |qd| within the speed limits (running error analysis over the domain; the table's sin and cos within 1.093 ulp)
+ *   accuracy: |E[i] - exact| <= 1.6e-12 J for every q within the joint limits, |qd| within the speed limits (running error analysis over the domain; the table's sin and cos within 1.093 * 2^-53 absolute)
  */
 void kr6_energy(const double q[3], const double qd[3], double E[2]);
 

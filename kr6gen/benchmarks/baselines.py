@@ -312,13 +312,20 @@ def _angle_name(js) -> str:
     return "".join(f"q{j + 1}" for j in js)
 
 
+def has_table(source_text: str, prefix: str) -> bool:
+    """Whether generated float kernels compute sin and cos from kr6gen's table
+    (older generations, and other generators, call libm)."""
+    return f"{prefix}_sincos_[" in source_text
+
+
 def floor_source(variant: str, ctype: str, specs: list[tuple], n: int,
-                 sincos: str | None = None) -> str:
+                 sincos: str | None = None, table: bool = True) -> str:
     """The sin and cos of each trig spec (trig_spec) as the kernels compute them:
     for float variants the inline table evaluation kr6gen prints into the
     kernels (kr6gen.codegen.trig), and libm's sin/cos (sinf/cosf) as a reference
-    (bench_floor_<variant>_libm_<name>); for fixed point the variant's own
-    sincos function (e.g. kr6x_sincos) of each joint."""
+    (bench_floor_<variant>_libm_<name>); with table=False (kernels that call
+    libm) libm's under both names; for fixed point the variant's own sincos
+    function (e.g. kr6x_sincos) of each joint."""
     f = "f" if ctype == "float" else ""
     lines = [f"/* written by kr6gen/benchmarks/baselines.py: the trig floor ({variant}) */",
              "#include <math.h>", "#include <stdint.h>", ""]
@@ -332,13 +339,13 @@ def floor_source(variant: str, ctype: str, specs: list[tuple], n: int,
                       for i, j in enumerate(js)]
             lines += ["}", ""]
         specs = []
-    else:
+    elif table:
         from ..codegen.trig import table_for
-        from ..codegen.variants import VARIANTS
+        from ..codegen.variants import F32, F64
 
-        tab = table_for(VARIANTS[variant])
+        tab = table_for(F64 if ctype == "double" else F32)
         lines += tab.table_c("bench_sincos_tab_") + [""]
-    for spec in specs:
+    for spec in (specs if table else []):
         js = spec_joints(spec)
         lines += [f"void bench_floor_{variant}_{floor_name(spec)}(const {ctype} q[{n}], "
                   f"{ctype} out[{len(spec)}])", "{"]
@@ -355,9 +362,10 @@ def floor_source(variant: str, ctype: str, specs: list[tuple], n: int,
         for i, (fn, angle) in enumerate(spec):
             lines += [f"    out[{i}] = {fn[0]}_{_angle_name(angle)};"]
         lines += ["}", ""]
-    for spec in specs:
+    for spec, name in [(sp_, f"libm_{floor_name(sp_)}") for sp_ in specs] + \
+            ([] if table else [(sp_, floor_name(sp_)) for sp_ in specs]):
         js = spec_joints(spec)
-        lines += [f"void bench_floor_{variant}_libm_{floor_name(spec)}(const {ctype} q[{n}], "
+        lines += [f"void bench_floor_{variant}_{name}(const {ctype} q[{n}], "
                   f"{ctype} out[{len(spec)}])", "{"]
         # read q first: a store to out could alias q, which would keep the compiler
         # from merging sin and cos of one angle into one sincos call

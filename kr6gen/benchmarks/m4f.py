@@ -20,7 +20,7 @@ from pathlib import Path
 
 CPU = ["-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16", "-mfloat-abi=hard"]
 CALLS = 2048  # per kernel; 64 input sets cycled
-TICK_INSNS = 40  # 25 MHz SysTick against qemu's 1 ns per instruction
+TICK_INSNS = 40  # SysTick at mps2-an386's 25 MHz system clock, qemu's 1 ns per instruction
 
 
 def unavailable(repo: Path) -> str | None:
@@ -28,6 +28,10 @@ def unavailable(repo: Path) -> str | None:
                       ("qemu-system-arm", "qemu-system-arm")):
         if shutil.which(tool) is None:
             return f"{tool} not found (Debian package {pkg})"
+    lib = subprocess.run(["arm-none-eabi-gcc", *CPU, "-print-file-name=librdimon.a"],
+                         capture_output=True, text=True).stdout.strip()
+    if not Path(lib).is_file():
+        return "newlib's librdimon.a not found (Debian package libnewlib-arm-none-eabi)"
     for f in ("startup.c", "mps2_an386.ld"):
         if not (repo / "c_tests" / "arm" / f).is_file():
             return f"c_tests/arm/{f} missing (needs a kr6gen checkout)"
@@ -102,7 +106,7 @@ def driver_source(kernels, floors, ctype: str, prefix: str) -> str:
 def measure(repo: Path, generated: Path, build: Path, floor_specs, n: int,
             variants=("f32", "f64"), timeout: int = 300) -> dict:
     """{"available", "reason", "qemu", "results": {variant: {name: instructions}}}."""
-    from .baselines import floor_name, floor_source
+    from .baselines import floor_name, floor_source, has_table
 
     why = unavailable(repo)
     if why:
@@ -126,12 +130,14 @@ def measure(repo: Path, generated: Path, build: Path, floor_specs, n: int,
         d.mkdir(parents=True)
         kernels = _kernels((src_dir / "kr6.h").read_text(), ctype)
         specs = list(floor_specs)
-        (d / "floor.c").write_text(floor_source(v, ctype, specs, n))
+        table = has_table((src_dir / "kr6.c").read_text(), "kr6")
+        (d / "floor.c").write_text(floor_source(v, ctype, specs, n, table=table))
         floors = []
         for spec in specs:
             nm = floor_name(spec)
-            floors += [(f"bench_floor_{v}_{nm}", len(spec)),
-                       (f"bench_floor_{v}_libm_{nm}", len(spec))]
+            floors += [(f"bench_floor_{v}_{nm}", len(spec))]
+            if table:
+                floors += [(f"bench_floor_{v}_libm_{nm}", len(spec))]
         (d / "driver.c").write_text(driver_source(kernels, floors, ctype, "kr6"))
         cc = ["arm-none-eabi-gcc", *CPU, "-O2", "-ffp-contract=off"]
         try:
@@ -152,14 +158,20 @@ def measure(repo: Path, generated: Path, build: Path, floor_specs, n: int,
                                   "-kernel", str(elf)], capture_output=True, text=True,
                                  timeout=timeout, check=True)
         except (subprocess.CalledProcessError, subprocess.TimeoutExpired) as e:
-            err = getattr(e, "stderr", "") or ""
+            err = getattr(e, "stderr", None) or b""
+            if isinstance(err, bytes):  # TimeoutExpired keeps bytes even with text=True
+                err = err.decode(errors="replace")
             res["results"][v] = {"error": f"{e}: {err[-400:]}"}
             continue
         vals = {}
         for line in run.stdout.splitlines():
             if line.startswith("I "):
                 _, name, ticks = line.split()
+                if int(ticks) >= 0xFFFFFF:  # the 24-bit SysTick would have wrapped
+                    res["results"][v] = {"error": f"{name}: SysTick wrapped; lower CALLS"}
+                    break
                 vals[name] = int(ticks) * TICK_INSNS / CALLS
-        res["results"][v] = vals
+        else:
+            res["results"][v] = vals
         res["calls_per_item"] = CALLS
     return res

@@ -16,7 +16,7 @@ import jinja2
 from ..kernels import STATUS, Kernel, KernelSet
 from ..paths import TEMPLATE_DIR
 from .ir import Block, Node
-from .trig import RANGE, table_for, trig_ulps
+from .trig import RANGE, guard_lines, table_for, trig_ulps
 from .variants import FloatVariant
 
 
@@ -164,7 +164,7 @@ def accuracy_text(k: Kernel, ks: KernelSet, v: FloatVariant) -> str | None:
             f"limits{', |qd| within the speed limits' if any(a.name == 'qd' for a in k.args) else ''}"
             f"{', |qdd| within the acceleration limits' if any(a.name == 'qdd' for a in k.args) else ''}"
             " (running error analysis over the domain; the table's sin and cos within "
-            f"{trig_ulps(v):.4g} ulp)")
+            f"{round_up(trig_ulps(v), 4)} * 2^-{53 if v.ctype == 'double' else 24} absolute)")
 
 
 def _rot_small(v: FloatVariant) -> float:
@@ -268,7 +268,8 @@ def render(ks: KernelSet, v: FloatVariant) -> dict[str, str]:
         for _, n in b.temps + b.outputs)
     ctx["trig"] = {"table": tab.table_c(m.prefix + "_sincos_") if uses_trig else [],
                    "n": tab.n, "h": f"1/{round(1 / tab.h)}", "range": v.literal(RANGE).rstrip("F"),
-                   "ulps": f"{trig_ulps(v):.4g}", "bytes": tab.nbytes}
+                   "ulps": round_up(trig_ulps(v), 4), "bytes": tab.nbytes,
+                   "guards": guard_lines(v, m.prefix + "_")}
     out = {}
     for tpl, fname in (("kernels.h.j2", f"{m.prefix}.h"), ("kernels.c.j2", f"{m.prefix}.c")):
         ctx["template"] = tpl

@@ -257,6 +257,43 @@ def _combine_block():
     return Block(temps=(), outputs=(("ws", ws), ("wc", wc)))
 
 
+def guard_lines(v: FloatVariant, who: str) -> list[str]:
+    """Preprocessor lines that stop a build in which the table's rounding step,
+    or the per-operation rounding the bounds assume, would not hold: gcc and
+    clang announce -ffast-math (__FAST_MATH__) and gcc reassociation
+    (__ASSOCIATIVE_MATH__, also set by -funsafe-math-optimizations); clang,
+    which announces neither for -fassociative-math and contracts a*b + c by
+    default, is told to keep the source's order and roundings; wider evaluation
+    (x87) shows in FLT_EVAL_METHOD (C99 <float.h>) or gcc's __FLT_EVAL_METHOD__."""
+    p = 52 if v.ctype == "double" else 23
+    return [
+        f"/* The blocks' sin and cos are computed inline from a table (see the header):",
+        f" * (x/h + 1.5*2^{p}) - 1.5*2^{p} rounds x/h to an integer only in IEEE arithmetic",
+        " * as written, rounding to nearest. Reassociation (-ffast-math,",
+        " * -fassociative-math, -funsafe-math-optimizations) or evaluation in wider",
+        " * registers (x87) would break that and the accuracy statements: such builds",
+        " * stop here where the compiler says so, and clang is told to keep the order",
+        " * and the roundings as written. */",
+        "#if defined(__FAST_MATH__) || defined(__ASSOCIATIVE_MATH__)",
+        f'#error "{who}: compile without -ffast-math, -fassociative-math or '
+        '-funsafe-math-optimizations (the kernels need IEEE arithmetic as written)"',
+        "#endif",
+        "#if defined(__clang__)",
+        "#pragma clang fp reassociate(off) contract(off)",
+        "#endif",
+        "#if defined(FLT_EVAL_METHOD)",
+        "#if FLT_EVAL_METHOD != 0",
+        f'#error "{who}: floating-point evaluation wider than the type (FLT_EVAL_METHOD != 0)"',
+        "#endif",
+        "#elif defined(__FLT_EVAL_METHOD__)",
+        "#if __FLT_EVAL_METHOD__ != 0",
+        f'#error "{who}: floating-point evaluation wider than the type '
+        '(__FLT_EVAL_METHOD__ != 0)"',
+        "#endif",
+        "#endif",
+    ]
+
+
 @lru_cache(maxsize=None)
 def table_for(v: FloatVariant) -> TrigTable:
     return TrigTable(v, TABLE_BITS[v.name])
