@@ -58,6 +58,8 @@ class Kernel:
     # the block with one sin and cos per joint, when `block` uses an angle sum
     # instead (see angle_sum_block); the fixed-point variant lowers this one
     block_per_joint: Block | None = None
+    # the same for a procedural kernel's blocks (joint_velocity's Jacobian)
+    blocks_per_joint: dict[str, Block] = field(default_factory=dict)
 
     @property
     def ops(self) -> OpCount:
@@ -107,22 +109,28 @@ def trig_cost(b: Block) -> float:
 def _circle_reduce(e: sp.Expr, a: sp.Symbol, b: sp.Symbol) -> sp.Expr:
     """e with every a^2 replaced by 1 - b^2 (exact when a, b are sin and cos of
     one angle): a^d b^m -> a^(d mod 2) b^m (1 - b^2)^(d div 2)."""
-    p = sp.Poly(e, a, b)
-    out = sp.Integer(0)
-    for (d, m), coef in p.terms():
-        out += coef * a ** (d % 2) * b ** m * (1 - b ** 2) ** (d // 2)
-    return sp.expand(out)
+    keep, reduced = [], []
+    for t in sp.Add.make_args(sp.expand(e)):
+        d = int(t.as_powers_dict().get(a, 0))
+        if d < 2:
+            keep.append(t)
+        else:  # term by term, without building a Poly: the slow part of the search
+            reduced.append(sp.expand(t / a ** d * a ** (d % 2) * (1 - b ** 2) ** (d // 2)))
+    return sp.Add(*keep, *reduced)
 
 
 def angle_sum_block(ch: Chain, outs, names, plain: Block):
     """The block rewritten with the angle sum of two consecutive joints, if that
-    needs fewer sin/cos calls, else None.
+    needs fewer sin/cos evaluations, or as many and fewer operations; else None.
 
     With s_jk = sin(q_j + q_k), c_jk = cos(q_j + q_k) (k = j + 1), s_k = s_jk c_j - c_jk s_j
     and c_k = c_jk c_j + s_jk s_j exactly; after reduction modulo s^2 + c^2 = 1 an
     output may need fewer of the four: gravity's c_i(q) of the KR 6 needs only
-    s_2 and c_23, one sin and one cos instead of two sincos pairs.  A rewriting
-    is abandoned as soon as its outputs use all four (no call saved)."""
+    s_2 and c_23, one sin and one cos instead of two sincos pairs.  With the
+    four, the arm's plane geometry often reads shorter in q_2 and q_2 + q_3:
+    the KR 6's Jacobian 35 -> 21 operations, FK 30 -> 22, D 41 -> 33, H 45 -> 37
+    (the inverse dynamics, h and the energies grow, and keep q_3). Cost: the
+    rewriting and reduction of every kernel, about 4 s of the derivation."""
     best, best_cost = None, trig_cost(plain)
     used = set().union(*(sp.sympify(e).free_symbols for _, e in outs))
     for j in range(ch.model.n - 1):
@@ -134,30 +142,28 @@ def angle_sum_block(ch: Chain, outs, names, plain: Block):
         S, C = sp.Symbol(f"s{tag}", real=True), sp.Symbol(f"c{tag}", real=True)
         sub = {sk: S * cj - C * sj, ck: C * cj + S * sj}
         four = {sj, cj, S, C}
+        expanded = [(t, sp.expand(sp.sympify(e).xreplace(sub))) for t, e in outs]
+        # of the four reductions modulo s^2 + c^2 = 1, CSE only the shortest
+        # (SymPy's operation count before CSE; CSE is the expensive step)
+        cands = []
         for first in itertools.product(((sj, cj), (cj, sj)), ((S, C), (C, S))):
-            new, seen = [], set()
-            # smallest outputs first: they tell soonest that all four are needed
-            for t, e in sorted(outs, key=lambda te: sp.count_ops(te[1])):
-                e = sp.expand(sp.sympify(e).xreplace(sub))
+            new = []
+            for t, e in expanded:
                 for a, b in first:
                     if e.has(a):
                         e = _circle_reduce(e, a, b)
                 new.append((t, e))
-                seen |= e.free_symbols & four
-                if seen == four:
-                    break
-            if seen == four:
-                continue
-            order = {t: i for i, (t, _) in enumerate(outs)}
-            new.sort(key=lambda te: order[te[0]])
+            cands.append((sum(sp.count_ops(e) for _, e in new), len(cands), new))
+        for _, _, new in sorted(cands, key=lambda c: c[:2])[:1]:
             nm = dict(names)
             nm[S], nm[C] = str(S), str(C)
             angle = ch.q[j] + ch.q[k]
             pro = trig_prologue(ch) + [(str(S), sp.sin(angle)), (str(C), sp.cos(angle))]
             b = build_block(new, nm, prologue=pro)
             cost = trig_cost(b)
-            if cost < best_cost - 1e-9 or (best is not None and cost == best_cost
-                                             and b.ops.total < best.ops.total):
+            ref = best if best is not None else plain
+            if cost < best_cost - 1e-9 or (abs(cost - best_cost) < 1e-9
+                                             and b.ops.total < ref.ops.total):
                 best, best_cost = b, cost
     return best
 
@@ -317,7 +323,8 @@ def dynamics_kernels(model: Model, ch: Chain, dyn) -> list[Kernel]:
               [(f"b[{i}]", b[i]) for i in range(n)]
     fd_names = {**base_names(ch), **extra}
     fd = build_block(fd_outs, fd_names, prologue=trig_prologue(ch))
-    jv = jacobian_spec(ch)["block"]
+    jspec = jacobian_spec(ch)
+    jv = jspec["block"]
     ns = model.newton
     return [
         Kernel("mass_matrix", "dynamics", "inertia matrix D(q) (eq. 17)",
@@ -362,6 +369,8 @@ def dynamics_kernels(model: Model, ch: Chain, dyn) -> list[Kernel]:
                 Arg("qd", 3, "joint velocities [rad/s]", out=True)],
                returns_status=True, statuses=["OK", "DAMPED", "E_INPUT", "E_RANGE"],
                template="joint_velocity.c.j2", blocks={"jac": jv},
+               blocks_per_joint={"jac": jspec["block_per_joint"]}
+               if "block_per_joint" in jspec else {},
                consts={"SIGMA_D": ns.sigma_damping, "LAMBDA_MAX": ns.lambda_max}),
         Kernel("energy", "dynamics", "kinetic and potential energy",
                ["E[0] = K = 1/2 qd^T D qd, E[1] = P = -sum_j m_j g 0A_j rbar_j [J]."],

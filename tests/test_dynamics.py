@@ -200,10 +200,11 @@ def test_joint_velocity_at_a_rank_one_jacobian(ks, geo, c64):
 
 def test_gravity_uses_the_angle_sum_and_saves_libm_calls(ks):
     """kernels.angle_sum_block: gravity's torques need only sin q2 and cos(q2 + q3)
-    (one call each instead of two sincos pairs); the kernels that would still need
-    all four keep one sin and cos per joint; the fixed-point variant lowers the
-    per-joint block (q2 + q3 leaves its Q2.29 angle range). Equality with the
-    un-rewritten expressions is checked with every kernel (test_equivalence)."""
+    (one evaluation each instead of two sincos pairs); a kernel that needs all
+    four takes the angle sum only when it has fewer operations, else keeps one
+    sin and cos per joint; the fixed-point variant lowers the per-joint block
+    (q2 + q3 leaves its Q2.29 angle range). Equality with the un-rewritten
+    expressions is checked with every kernel (test_equivalence)."""
     from kr6gen.kernels import trig_cost
 
     k = next(k for k in ks.kernels if k.name == "gravity")
@@ -213,6 +214,24 @@ def test_gravity_uses_the_angle_sum_and_saves_libm_calls(ks):
     assert trig_cost(k.block) < trig_cost(k.block_per_joint) == 2.0
     per_joint = [(n[1], n[2]) for _, n in k.block_per_joint.temps if n[0] == "call"]
     assert all(arg[0] == "var" for _, arg in per_joint)
+    summed = set()
     for other in ks.kernels:
-        if other.block is not None and other.name != "gravity":
-            assert other.block_per_joint is None, other.name
+        if other.block is None or other.name == "gravity":
+            continue
+        if other.block_per_joint is None:
+            continue
+        summed.add(other.name)
+        # as many sin/cos evaluations, fewer operations, sin and cos of q2 + q3
+        assert trig_cost(other.block) == trig_cost(other.block_per_joint), other.name
+        assert other.block.ops.total < other.block_per_joint.ops.total, other.name
+        args = {n[2] for _, n in other.block.temps if n[0] == "call"}
+        assert ("add", ("var", "q[1]"), ("var", "q[2]")) in args, other.name
+        assert all(a[0] == "var" for _, n in other.block_per_joint.temps if n[0] == "call"
+                   for a in [n[2]])
+    # the KR 6's plane geometry: FK, the Jacobian and D are shorter in q2, q2 + q3;
+    # the inverse dynamics is not
+    assert {"fk_pose", "fk_position", "jacobian", "mass_matrix"} <= summed
+    assert "inverse_dynamics" not in summed
+    jv = next(k for k in ks.kernels if k.name == "joint_velocity")
+    assert jv.blocks_per_joint["jac"] == next(
+        k for k in ks.kernels if k.name == "jacobian").block_per_joint

@@ -343,7 +343,7 @@ static int kr6_dls_(const float J[9], const float v[3], float sigma_d,
     return 1;
 }
 
-/* forward kinematics: pose of the end frame; 16 mul, 8 add, 0 div, 3 cos, 3 sin (30 ops) */
+/* forward kinematics: pose of the end frame; 10 mul, 6 add, 0 div, 3 cos, 3 sin (22 ops) */
 void kr6_fk_pose(const float q[3], float T[12])
 {
     /* s1, c1 = sin and cos of q[0] */
@@ -368,39 +368,34 @@ void kr6_fk_pose(const float q[3], float T[12])
     const float *const e2_ = kr6_sincos_[(int)k2_ + 64];
     const float s2 = (fabsf(q[1]) < 8.0F) ? e2_[0] + (e2_[1]*p2_ + e2_[0]*m2_) : sinf(q[1]);
     const float c2 = (fabsf(q[1]) < 8.0F) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cosf(q[1]);
-    /* s3, c3 = sin and cos of q[2] */
-    const float x3_ = (fabsf(q[2]) < 8.0F) ? q[2] : 0.0F;
-    const float r3_ = x3_*8.0F + 12582912.0F;
-    const float k3_ = r3_ - 12582912.0F;
-    const float d3_ = x3_ - 0.125F*k3_;
-    const float z3_ = d3_*d3_;
-    const float p3_ = d3_ + d3_*z3_*(-0.166666672F + z3_*0.00833333377F);
-    const float m3_ = z3_*(-0.5F + z3_*0.0416666679F);
-    const float *const e3_ = kr6_sincos_[(int)k3_ + 64];
-    const float s3 = (fabsf(q[2]) < 8.0F) ? e3_[0] + (e3_[1]*p3_ + e3_[0]*m3_) : sinf(q[2]);
-    const float c3 = (fabsf(q[2]) < 8.0F) ? e3_[1] + (e3_[1]*m3_ - e3_[0]*p3_) : cosf(q[2]);
-    const float t0 = c2*c3;
-    const float t1 = s2*s3;
-    const float t2 = t0 - t1;
-    const float t3 = c2*s3;
-    const float t4 = c3*s2;
-    const float t5 = t3 + t4;
-    const float t6 = -0.680000007F*s2 + 0.670913577F*t0 - 0.670913577F*t1 + 0.25999999F;
-    T[0] = c1*t2;
-    T[1] = -c1*t5;
+    /* s23, c23 = sin and cos of q[1] + q[2] */
+    const float a23_ = q[1] + q[2];
+    const float x23_ = (fabsf(a23_) < 8.0F) ? a23_ : 0.0F;
+    const float r23_ = x23_*8.0F + 12582912.0F;
+    const float k23_ = r23_ - 12582912.0F;
+    const float d23_ = x23_ - 0.125F*k23_;
+    const float z23_ = d23_*d23_;
+    const float p23_ = d23_ + d23_*z23_*(-0.166666672F + z23_*0.00833333377F);
+    const float m23_ = z23_*(-0.5F + z23_*0.0416666679F);
+    const float *const e23_ = kr6_sincos_[(int)k23_ + 64];
+    const float s23 = (fabsf(a23_) < 8.0F) ? e23_[0] + (e23_[1]*p23_ + e23_[0]*m23_) : sinf(a23_);
+    const float c23 = (fabsf(a23_) < 8.0F) ? e23_[1] + (e23_[1]*m23_ - e23_[0]*p23_) : cosf(a23_);
+    const float t0 = 0.670913577F*c23 - 0.680000007F*s2 + 0.25999999F;
+    T[0] = c1*c23;
+    T[1] = -c1*s23;
     T[2] = s1;
-    T[3] = c1*t6;
-    T[4] = s1*t2;
-    T[5] = -s1*t5;
+    T[3] = c1*t0;
+    T[4] = c23*s1;
+    T[5] = -s1*s23;
     T[6] = -c1;
-    T[7] = s1*t6;
-    T[8] = t5;
-    T[9] = t2;
+    T[7] = s1*t0;
+    T[8] = s23;
+    T[9] = c23;
     T[10] = 0.0F;
-    T[11] = 0.680000007F*c2 + 0.670913577F*t3 + 0.670913577F*t4 + 0.675000012F;
+    T[11] = 0.680000007F*c2 + 0.670913577F*s23 + 0.675000012F;
 }
 
-/* forward kinematics: wrist-centre position; 10 mul, 6 add, 0 div, 3 cos, 3 sin (22 ops) */
+/* forward kinematics: wrist-centre position; 6 mul, 6 add, 0 div, 3 cos, 3 sin (18 ops) */
 void kr6_fk_position(const float q[3], float p[3])
 {
     /* s1, c1 = sin and cos of q[0] */
@@ -425,26 +420,25 @@ void kr6_fk_position(const float q[3], float p[3])
     const float *const e2_ = kr6_sincos_[(int)k2_ + 64];
     const float s2 = (fabsf(q[1]) < 8.0F) ? e2_[0] + (e2_[1]*p2_ + e2_[0]*m2_) : sinf(q[1]);
     const float c2 = (fabsf(q[1]) < 8.0F) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cosf(q[1]);
-    /* s3, c3 = sin and cos of q[2] */
-    const float x3_ = (fabsf(q[2]) < 8.0F) ? q[2] : 0.0F;
-    const float r3_ = x3_*8.0F + 12582912.0F;
-    const float k3_ = r3_ - 12582912.0F;
-    const float d3_ = x3_ - 0.125F*k3_;
-    const float z3_ = d3_*d3_;
-    const float p3_ = d3_ + d3_*z3_*(-0.166666672F + z3_*0.00833333377F);
-    const float m3_ = z3_*(-0.5F + z3_*0.0416666679F);
-    const float *const e3_ = kr6_sincos_[(int)k3_ + 64];
-    const float s3 = (fabsf(q[2]) < 8.0F) ? e3_[0] + (e3_[1]*p3_ + e3_[0]*m3_) : sinf(q[2]);
-    const float c3 = (fabsf(q[2]) < 8.0F) ? e3_[1] + (e3_[1]*m3_ - e3_[0]*p3_) : cosf(q[2]);
-    const float t0 = 0.670913577F*c2;
-    const float t1 = 0.670913577F*s2;
-    const float t2 = c3*t0 - 0.680000007F*s2 - s3*t1 + 0.25999999F;
-    p[0] = c1*t2;
-    p[1] = s1*t2;
-    p[2] = 0.680000007F*c2 + c3*t1 + s3*t0 + 0.675000012F;
+    /* s23, c23 = sin and cos of q[1] + q[2] */
+    const float a23_ = q[1] + q[2];
+    const float x23_ = (fabsf(a23_) < 8.0F) ? a23_ : 0.0F;
+    const float r23_ = x23_*8.0F + 12582912.0F;
+    const float k23_ = r23_ - 12582912.0F;
+    const float d23_ = x23_ - 0.125F*k23_;
+    const float z23_ = d23_*d23_;
+    const float p23_ = d23_ + d23_*z23_*(-0.166666672F + z23_*0.00833333377F);
+    const float m23_ = z23_*(-0.5F + z23_*0.0416666679F);
+    const float *const e23_ = kr6_sincos_[(int)k23_ + 64];
+    const float s23 = (fabsf(a23_) < 8.0F) ? e23_[0] + (e23_[1]*p23_ + e23_[0]*m23_) : sinf(a23_);
+    const float c23 = (fabsf(a23_) < 8.0F) ? e23_[1] + (e23_[1]*m23_ - e23_[0]*p23_) : cosf(a23_);
+    const float t0 = 0.670913577F*c23 - 0.680000007F*s2 + 0.25999999F;
+    p[0] = c1*t0;
+    p[1] = s1*t0;
+    p[2] = 0.680000007F*c2 + 0.670913577F*s23 + 0.675000012F;
 }
 
-/* position Jacobian dp/dq (eq. 8); 20 mul, 9 add, 0 div, 3 cos, 3 sin (35 ops) */
+/* position Jacobian dp/dq (eq. 8); 10 mul, 5 add, 0 div, 3 cos, 3 sin (21 ops) */
 void kr6_jacobian(const float q[3], float J[9])
 {
     /* s1, c1 = sin and cos of q[0] */
@@ -469,36 +463,32 @@ void kr6_jacobian(const float q[3], float J[9])
     const float *const e2_ = kr6_sincos_[(int)k2_ + 64];
     const float s2 = (fabsf(q[1]) < 8.0F) ? e2_[0] + (e2_[1]*p2_ + e2_[0]*m2_) : sinf(q[1]);
     const float c2 = (fabsf(q[1]) < 8.0F) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cosf(q[1]);
-    /* s3, c3 = sin and cos of q[2] */
-    const float x3_ = (fabsf(q[2]) < 8.0F) ? q[2] : 0.0F;
-    const float r3_ = x3_*8.0F + 12582912.0F;
-    const float k3_ = r3_ - 12582912.0F;
-    const float d3_ = x3_ - 0.125F*k3_;
-    const float z3_ = d3_*d3_;
-    const float p3_ = d3_ + d3_*z3_*(-0.166666672F + z3_*0.00833333377F);
-    const float m3_ = z3_*(-0.5F + z3_*0.0416666679F);
-    const float *const e3_ = kr6_sincos_[(int)k3_ + 64];
-    const float s3 = (fabsf(q[2]) < 8.0F) ? e3_[0] + (e3_[1]*p3_ + e3_[0]*m3_) : sinf(q[2]);
-    const float c3 = (fabsf(q[2]) < 8.0F) ? e3_[1] + (e3_[1]*m3_ - e3_[0]*p3_) : cosf(q[2]);
-    const float t0 = 0.680000007F*s2;
-    const float t1 = c2*c3;
-    const float t2 = 0.670913577F*t1;
-    const float t3 = s2*s3;
-    const float t4 = 0.670913577F*t3;
-    const float t5 = -t0 + t2 - t4 + 0.25999999F;
-    const float t6 = c2*s3;
-    const float t7 = c3*s2;
-    const float t8 = 0.680000007F*c2 + 0.670913577F*t6 + 0.670913577F*t7;
-    const float t9 = 0.670913577F*t6 + 0.670913577F*t7;
-    J[0] = -s1*t5;
-    J[1] = -c1*t8;
-    J[2] = -c1*t9;
-    J[3] = c1*t5;
-    J[4] = -s1*t8;
-    J[5] = -s1*t9;
+    /* s23, c23 = sin and cos of q[1] + q[2] */
+    const float a23_ = q[1] + q[2];
+    const float x23_ = (fabsf(a23_) < 8.0F) ? a23_ : 0.0F;
+    const float r23_ = x23_*8.0F + 12582912.0F;
+    const float k23_ = r23_ - 12582912.0F;
+    const float d23_ = x23_ - 0.125F*k23_;
+    const float z23_ = d23_*d23_;
+    const float p23_ = d23_ + d23_*z23_*(-0.166666672F + z23_*0.00833333377F);
+    const float m23_ = z23_*(-0.5F + z23_*0.0416666679F);
+    const float *const e23_ = kr6_sincos_[(int)k23_ + 64];
+    const float s23 = (fabsf(a23_) < 8.0F) ? e23_[0] + (e23_[1]*p23_ + e23_[0]*m23_) : sinf(a23_);
+    const float c23 = (fabsf(a23_) < 8.0F) ? e23_[1] + (e23_[1]*m23_ - e23_[0]*p23_) : cosf(a23_);
+    const float t0 = 0.670913577F*c23;
+    const float t1 = -0.680000007F*s2 + t0;
+    const float t2 = t1 + 0.25999999F;
+    const float t3 = 0.670913577F*s23;
+    const float t4 = 0.680000007F*c2 + t3;
+    J[0] = -s1*t2;
+    J[1] = -c1*t4;
+    J[2] = -c1*t3;
+    J[3] = c1*t2;
+    J[4] = -s1*t4;
+    J[5] = -s1*t3;
     J[6] = 0.0F;
-    J[7] = -t0 + t2 - t4;
-    J[8] = 0.670913577F*t1 - 0.670913577F*t3;
+    J[7] = t1;
+    J[8] = t0;
 }
 
 /* closed-form inverse kinematics (eqs. 3-6 corrected, law-of-cosines form); template: 38 arithmetic operators, 4 atan2_, 1 cos, 1 sin, 2 sqrt, 3 wrap_ (counted as written: loop bodies once, helpers_ by name, not expanded) */
@@ -758,7 +748,7 @@ int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int m
     return status;
 }
 
-/* inertia matrix D(q) (eq. 17); 24 mul, 13 add, 0 div, 2 cos, 2 sin (41 ops) */
+/* inertia matrix D(q) (eq. 17); 16 mul, 13 add, 0 div, 2 cos, 2 sin (33 ops) */
 void kr6_mass_matrix(const float q[3], float D[9])
 {
     /* s2, c2 = sin and cos of q[1] */
@@ -772,35 +762,35 @@ void kr6_mass_matrix(const float q[3], float D[9])
     const float *const e2_ = kr6_sincos_[(int)k2_ + 64];
     const float s2 = (fabsf(q[1]) < 8.0F) ? e2_[0] + (e2_[1]*p2_ + e2_[0]*m2_) : sinf(q[1]);
     const float c2 = (fabsf(q[1]) < 8.0F) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cosf(q[1]);
-    /* s3, c3 = sin and cos of q[2] */
-    const float x3_ = (fabsf(q[2]) < 8.0F) ? q[2] : 0.0F;
-    const float r3_ = x3_*8.0F + 12582912.0F;
-    const float k3_ = r3_ - 12582912.0F;
-    const float d3_ = x3_ - 0.125F*k3_;
-    const float z3_ = d3_*d3_;
-    const float p3_ = d3_ + d3_*z3_*(-0.166666672F + z3_*0.00833333377F);
-    const float m3_ = z3_*(-0.5F + z3_*0.0416666679F);
-    const float *const e3_ = kr6_sincos_[(int)k3_ + 64];
-    const float s3 = (fabsf(q[2]) < 8.0F) ? e3_[0] + (e3_[1]*p3_ + e3_[0]*m3_) : sinf(q[2]);
-    const float c3 = (fabsf(q[2]) < 8.0F) ? e3_[1] + (e3_[1]*m3_ - e3_[0]*p3_) : cosf(q[2]);
-    const float t0 = s2*s3;
-    const float t1 = s2*s2;
-    const float t2 = s3*s3;
-    const float t3 = c2*c3;
-    const float t4 = -3.55509186F*c2 - 0.00293765659F*s2;
-    const float t5 = 12.3995399F*s3 + 10.427F;
-    D[0] = 9.48200035F*c2*c3 - 0.292461514F*c2*s2 - 24.7990799F*s2*t3 - 18.5293674F*s2 + 24.7990799F*s3*t1 - 20.6940002F*t0*t3 - 9.48200035F*t0 + 20.6940002F*t1*t2 + 18.1981163F*t1 - 10.3470001F*t2 + 24.7156944F;
-    D[1] = t4;
+    /* s23, c23 = sin and cos of q[1] + q[2] */
+    const float a23_ = q[1] + q[2];
+    const float x23_ = (fabsf(a23_) < 8.0F) ? a23_ : 0.0F;
+    const float r23_ = x23_*8.0F + 12582912.0F;
+    const float k23_ = r23_ - 12582912.0F;
+    const float d23_ = x23_ - 0.125F*k23_;
+    const float z23_ = d23_*d23_;
+    const float p23_ = d23_ + d23_*z23_*(-0.166666672F + z23_*0.00833333377F);
+    const float m23_ = z23_*(-0.5F + z23_*0.0416666679F);
+    const float *const e23_ = kr6_sincos_[(int)k23_ + 64];
+    const float s23 = (fabsf(a23_) < 8.0F) ? e23_[0] + (e23_[1]*p23_ + e23_[0]*m23_) : sinf(a23_);
+    const float c23 = (fabsf(a23_) < 8.0F) ? e23_[1] + (e23_[1]*m23_ - e23_[0]*p23_) : cosf(a23_);
+    const float t0 = c23*s2;
+    const float t1 = 24.7990799F*t0;
+    const float t2 = -3.55509186F*c2 - 0.00293765659F*s2;
+    const float t3 = c2*s23;
+    const float t4 = -12.3995399F*t0 + 12.3995399F*t3 + 10.427F;
+    D[0] = -28.5451164F*(c2*c2) - 0.292461514F*c2*s2 + 10.3470001F*(c23*c23) + 9.48200035F*c23 - 18.5293674F*s2 - t1 + 42.9138107F;
+    D[1] = t2;
     D[2] = 0.0F;
-    D[3] = t4;
-    D[4] = 24.7990799F*s3 + 39.924408F;
-    D[5] = t5;
+    D[3] = t2;
+    D[4] = -t1 + 24.7990799F*t3 + 39.924408F;
+    D[5] = t4;
     D[6] = 0.0F;
-    D[7] = t5;
+    D[7] = t4;
     D[8] = 10.427F;
 }
 
-/* Coriolis and centrifugal matrices H_i(q) (eq. 18); 26 mul, 15 add, 0 div, 2 cos, 2 sin (45 ops) */
+/* Coriolis and centrifugal matrices H_i(q) (eq. 18); 20 mul, 13 add, 0 div, 2 cos, 2 sin (37 ops) */
 void kr6_coriolis_matrices(const float q[3], float H[27])
 {
     /* s2, c2 = sin and cos of q[1] */
@@ -814,49 +804,48 @@ void kr6_coriolis_matrices(const float q[3], float H[27])
     const float *const e2_ = kr6_sincos_[(int)k2_ + 64];
     const float s2 = (fabsf(q[1]) < 8.0F) ? e2_[0] + (e2_[1]*p2_ + e2_[0]*m2_) : sinf(q[1]);
     const float c2 = (fabsf(q[1]) < 8.0F) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cosf(q[1]);
-    /* s3, c3 = sin and cos of q[2] */
-    const float x3_ = (fabsf(q[2]) < 8.0F) ? q[2] : 0.0F;
-    const float r3_ = x3_*8.0F + 12582912.0F;
-    const float k3_ = r3_ - 12582912.0F;
-    const float d3_ = x3_ - 0.125F*k3_;
-    const float z3_ = d3_*d3_;
-    const float p3_ = d3_ + d3_*z3_*(-0.166666672F + z3_*0.00833333377F);
-    const float m3_ = z3_*(-0.5F + z3_*0.0416666679F);
-    const float *const e3_ = kr6_sincos_[(int)k3_ + 64];
-    const float s3 = (fabsf(q[2]) < 8.0F) ? e3_[0] + (e3_[1]*p3_ + e3_[0]*m3_) : sinf(q[2]);
-    const float c3 = (fabsf(q[2]) < 8.0F) ? e3_[1] + (e3_[1]*m3_ - e3_[0]*p3_) : cosf(q[2]);
-    const float t0 = s2*s2;
-    const float t1 = 12.3995399F*c3;
-    const float t2 = -t1;
-    const float t3 = c2*s2;
-    const float t4 = c3*t0;
-    const float t5 = s3*t3;
-    const float t6 = -4.74100018F*c2*s3 - 4.74100018F*c3*s2 - 10.3470001F*c3*s3 + 20.6940002F*(s3*s3)*t3 + 20.6940002F*s3*t4;
-    const float t7 = -9.26468372F*c2 + 0.292461514F*t0 + t2 + 18.1981163F*t3 + 24.7990799F*t4 + 24.7990799F*t5 + t6 - 0.146230757F;
-    const float t8 = t0*t1 - 10.3470001F*t3 + 12.3995399F*t5 + t6;
+    /* s23, c23 = sin and cos of q[1] + q[2] */
+    const float a23_ = q[1] + q[2];
+    const float x23_ = (fabsf(a23_) < 8.0F) ? a23_ : 0.0F;
+    const float r23_ = x23_*8.0F + 12582912.0F;
+    const float k23_ = r23_ - 12582912.0F;
+    const float d23_ = x23_ - 0.125F*k23_;
+    const float z23_ = d23_*d23_;
+    const float p23_ = d23_ + d23_*z23_*(-0.166666672F + z23_*0.00833333377F);
+    const float m23_ = z23_*(-0.5F + z23_*0.0416666679F);
+    const float *const e23_ = kr6_sincos_[(int)k23_ + 64];
+    const float s23 = (fabsf(a23_) < 8.0F) ? e23_[0] + (e23_[1]*p23_ + e23_[0]*m23_) : sinf(a23_);
+    const float c23 = (fabsf(a23_) < 8.0F) ? e23_[1] + (e23_[1]*m23_ - e23_[0]*p23_) : cosf(a23_);
+    const float t0 = c2*c23;
+    const float t1 = 10.3470001F*c23;
+    const float t2 = 0.292461514F*(c2*c2) - 28.5451164F*c2*s2 + 9.26468372F*c2 - 12.3995399F*s2*s23 + s23*t1 + 4.74100018F*s23 + 12.3995399F*t0 - 0.146230757F;
+    const float t3 = -t2;
+    const float t4 = -12.3995399F*s2 + t1 + 4.74100018F;
+    const float t5 = -s23*t4;
+    const float t6 = 12.3995399F*s2*s23 + 12.3995399F*t0;
     H[0] = 0.0F;
-    H[1] = t7;
-    H[2] = t8;
-    H[3] = t7;
+    H[1] = t3;
+    H[2] = t5;
+    H[3] = t3;
     H[4] = -0.00293765659F*c2 + 3.55509186F*s2;
     H[5] = 0.0F;
-    H[6] = t8;
+    H[6] = t5;
     H[7] = 0.0F;
     H[8] = 0.0F;
-    H[9] = -t7;
+    H[9] = t2;
     H[10] = 0.0F;
     H[11] = 0.0F;
     H[12] = 0.0F;
     H[13] = 0.0F;
-    H[14] = t1;
+    H[14] = t6;
     H[15] = 0.0F;
-    H[16] = t1;
-    H[17] = t1;
-    H[18] = -t8;
+    H[16] = t6;
+    H[17] = t6;
+    H[18] = s23*t4;
     H[19] = 0.0F;
     H[20] = 0.0F;
     H[21] = 0.0F;
-    H[22] = t2;
+    H[22] = -t6;
     H[23] = 0.0F;
     H[24] = 0.0F;
     H[25] = 0.0F;
@@ -1067,7 +1056,7 @@ int kr6_forward_dynamics(const float q[3], const float qd[3], const float tau[3]
     return KR6_OK;
 }
 
-/* joint velocities qd = J^-1 v (the paper's Fig. 14); CSE'd blocks 20 mul, 9 add, 0 div, 3 cos, 3 sin (35 ops); around them in the template: 0 arithmetic operators, 1 dls_ (counted as written: loop bodies once, helpers_ by name, not expanded) */
+/* joint velocities qd = J^-1 v (the paper's Fig. 14); CSE'd blocks 10 mul, 5 add, 0 div, 3 cos, 3 sin (21 ops); around them in the template: 0 arithmetic operators, 1 dls_ (counted as written: loop bodies once, helpers_ by name, not expanded) */
 int kr6_joint_velocity(const float q[3], const float v[3], float qd[3])
 {
     float J[9];

@@ -48,8 +48,8 @@ extern "C" {
  *   the last row of a homogeneous matrix is always [0 0 0 1].
  *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
  *   out T[12]: [R | p], 3x4 row-major (R unitless, p in m)
- *   cost: 16 mul, 8 add, 0 div, 3 cos, 3 sin (30 ops)
- *   accuracy: |T[i] - exact| <= 9.2e-07 (1 for R, m for p) for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)
+ *   cost: 10 mul, 6 add, 0 div, 3 cos, 3 sin (22 ops)
+ *   accuracy: |T[i] - exact| <= 6.6e-07 (1 for R, m for p) for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)
  */
 void kr6_fk_pose(const float q[3], float T[12]);
 
@@ -57,8 +57,8 @@ void kr6_fk_pose(const float q[3], float T[12]);
  *   p = position of the end frame in the base frame [m] (eq. 2 = eq. 10).
  *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
  *   out p[3]: x, y, z in the base frame [m]
- *   cost: 10 mul, 6 add, 0 div, 3 cos, 3 sin (22 ops)
- *   accuracy: |p[i] - exact| <= 9.2e-07 m for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)
+ *   cost: 6 mul, 6 add, 0 div, 3 cos, 3 sin (18 ops)
+ *   accuracy: |p[i] - exact| <= 6.6e-07 m for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)
  */
 void kr6_fk_position(const float q[3], float p[3]);
 
@@ -67,8 +67,8 @@ void kr6_fk_position(const float q[3], float p[3]);
  *   det J = -L3 L4 r sin t2: singular when stretched or folded and on the base axis.
  *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
  *   out J[9]: 3x3 row-major [m/rad]
- *   cost: 20 mul, 9 add, 0 div, 3 cos, 3 sin (35 ops)
- *   accuracy: |J[i] - exact| <= 9.2e-07 m/rad for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)
+ *   cost: 10 mul, 5 add, 0 div, 3 cos, 3 sin (21 ops)
+ *   accuracy: |J[i] - exact| <= 6.6e-07 m/rad for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)
  */
 void kr6_jacobian(const float q[3], float J[9]);
 
@@ -119,8 +119,8 @@ int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int m
  *   D[3*i + k], row-major [kg m^2].
  *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
  *   out D[9]: 3x3 row-major [kg m^2]
- *   cost: 24 mul, 13 add, 0 div, 2 cos, 2 sin (41 ops)
- *   accuracy: |D[i] - exact| <= 8.8e-05 kg m^2 for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)
+ *   cost: 16 mul, 13 add, 0 div, 2 cos, 2 sin (33 ops)
+ *   accuracy: |D[i] - exact| <= 4.6e-05 kg m^2 for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)
  */
 void kr6_mass_matrix(const float q[3], float D[9]);
 
@@ -129,8 +129,8 @@ void kr6_mass_matrix(const float q[3], float D[9]);
  *   Each H_i is symmetric; h_i = qd^T H_i qd [kg m^2].
  *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
  *   out H[27]: H_1, H_2, H_3, each 3x3 row-major [kg m^2]
- *   cost: 26 mul, 15 add, 0 div, 2 cos, 2 sin (45 ops)
- *   accuracy: |H[i] - exact| <= 6e-05 kg m^2 for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)
+ *   cost: 20 mul, 13 add, 0 div, 2 cos, 2 sin (37 ops)
+ *   accuracy: |H[i] - exact| <= 4e-05 kg m^2 for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)
  */
 void kr6_coriolis_matrices(const float q[3], float H[27]);
 
@@ -187,7 +187,7 @@ int kr6_forward_dynamics(const float q[3], const float qd[3], const float tau[3]
  *   in  v[3]: wrist-centre velocity in the base frame [m/s]
  *   out qd[3]: joint velocities [rad/s]
  *   returns KR6_OK, KR6_DAMPED, KR6_E_INPUT, KR6_E_RANGE
- *   cost: CSE'd blocks 20 mul, 9 add, 0 div, 3 cos, 3 sin (35 ops); around them in the template: 0 arithmetic operators, 1 dls_ (counted as written: loop bodies once, helpers_ by name, not expanded)
+ *   cost: CSE'd blocks 10 mul, 5 add, 0 div, 3 cos, 3 sin (21 ops); around them in the template: 0 arithmetic operators, 1 dls_ (counted as written: loop bodies once, helpers_ by name, not expanded)
  */
 int kr6_joint_velocity(const float q[3], const float v[3], float qd[3]);
 

@@ -471,7 +471,7 @@ static int kr6_dls_(const double J[9], const double v[3], double sigma_d,
     return 1;
 }
 
-/* forward kinematics: pose of the end frame; 16 mul, 8 add, 0 div, 3 cos, 3 sin (30 ops) */
+/* forward kinematics: pose of the end frame; 10 mul, 6 add, 0 div, 3 cos, 3 sin (22 ops) */
 void kr6_fk_pose(const double q[3], double T[12])
 {
     /* s1, c1 = sin and cos of q[0] */
@@ -496,39 +496,34 @@ void kr6_fk_pose(const double q[3], double T[12])
     const double *const e2_ = kr6_sincos_[(int)k2_ + 128];
     const double s2 = (fabs(q[1]) < 8.0) ? e2_[0] + (e2_[1]*p2_ + e2_[0]*m2_) : sin(q[1]);
     const double c2 = (fabs(q[1]) < 8.0) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cos(q[1]);
-    /* s3, c3 = sin and cos of q[2] */
-    const double x3_ = (fabs(q[2]) < 8.0) ? q[2] : 0.0;
-    const double r3_ = x3_*16.0 + 6755399441055744.0;
-    const double k3_ = r3_ - 6755399441055744.0;
-    const double d3_ = x3_ - 0.0625*k3_;
-    const double z3_ = d3_*d3_;
-    const double p3_ = d3_ + d3_*z3_*(-0.16666666666666666 + z3_*(0.0083333333333333332 + z3_*-0.00019841269841269841));
-    const double m3_ = z3_*(-0.5 + z3_*(0.041666666666666664 + z3_*(-0.0013888888888888889 + z3_*2.4801587301587302e-05)));
-    const double *const e3_ = kr6_sincos_[(int)k3_ + 128];
-    const double s3 = (fabs(q[2]) < 8.0) ? e3_[0] + (e3_[1]*p3_ + e3_[0]*m3_) : sin(q[2]);
-    const double c3 = (fabs(q[2]) < 8.0) ? e3_[1] + (e3_[1]*m3_ - e3_[0]*p3_) : cos(q[2]);
-    const double t0 = c2*c3;
-    const double t1 = s2*s3;
-    const double t2 = t0 - t1;
-    const double t3 = c2*s3;
-    const double t4 = c3*s2;
-    const double t5 = t3 + t4;
-    const double t6 = -0.68000000000000005*s2 + 0.67091355627979377*t0 - 0.67091355627979377*t1 + 0.26000000000000001;
-    T[0] = c1*t2;
-    T[1] = -c1*t5;
+    /* s23, c23 = sin and cos of q[1] + q[2] */
+    const double a23_ = q[1] + q[2];
+    const double x23_ = (fabs(a23_) < 8.0) ? a23_ : 0.0;
+    const double r23_ = x23_*16.0 + 6755399441055744.0;
+    const double k23_ = r23_ - 6755399441055744.0;
+    const double d23_ = x23_ - 0.0625*k23_;
+    const double z23_ = d23_*d23_;
+    const double p23_ = d23_ + d23_*z23_*(-0.16666666666666666 + z23_*(0.0083333333333333332 + z23_*-0.00019841269841269841));
+    const double m23_ = z23_*(-0.5 + z23_*(0.041666666666666664 + z23_*(-0.0013888888888888889 + z23_*2.4801587301587302e-05)));
+    const double *const e23_ = kr6_sincos_[(int)k23_ + 128];
+    const double s23 = (fabs(a23_) < 8.0) ? e23_[0] + (e23_[1]*p23_ + e23_[0]*m23_) : sin(a23_);
+    const double c23 = (fabs(a23_) < 8.0) ? e23_[1] + (e23_[1]*m23_ - e23_[0]*p23_) : cos(a23_);
+    const double t0 = 0.67091355627979377*c23 - 0.68000000000000005*s2 + 0.26000000000000001;
+    T[0] = c1*c23;
+    T[1] = -c1*s23;
     T[2] = s1;
-    T[3] = c1*t6;
-    T[4] = s1*t2;
-    T[5] = -s1*t5;
+    T[3] = c1*t0;
+    T[4] = c23*s1;
+    T[5] = -s1*s23;
     T[6] = -c1;
-    T[7] = s1*t6;
-    T[8] = t5;
-    T[9] = t2;
+    T[7] = s1*t0;
+    T[8] = s23;
+    T[9] = c23;
     T[10] = 0.0;
-    T[11] = 0.68000000000000005*c2 + 0.67091355627979377*t3 + 0.67091355627979377*t4 + 0.67500000000000004;
+    T[11] = 0.68000000000000005*c2 + 0.67091355627979377*s23 + 0.67500000000000004;
 }
 
-/* forward kinematics: wrist-centre position; 10 mul, 6 add, 0 div, 3 cos, 3 sin (22 ops) */
+/* forward kinematics: wrist-centre position; 6 mul, 6 add, 0 div, 3 cos, 3 sin (18 ops) */
 void kr6_fk_position(const double q[3], double p[3])
 {
     /* s1, c1 = sin and cos of q[0] */
@@ -553,26 +548,25 @@ void kr6_fk_position(const double q[3], double p[3])
     const double *const e2_ = kr6_sincos_[(int)k2_ + 128];
     const double s2 = (fabs(q[1]) < 8.0) ? e2_[0] + (e2_[1]*p2_ + e2_[0]*m2_) : sin(q[1]);
     const double c2 = (fabs(q[1]) < 8.0) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cos(q[1]);
-    /* s3, c3 = sin and cos of q[2] */
-    const double x3_ = (fabs(q[2]) < 8.0) ? q[2] : 0.0;
-    const double r3_ = x3_*16.0 + 6755399441055744.0;
-    const double k3_ = r3_ - 6755399441055744.0;
-    const double d3_ = x3_ - 0.0625*k3_;
-    const double z3_ = d3_*d3_;
-    const double p3_ = d3_ + d3_*z3_*(-0.16666666666666666 + z3_*(0.0083333333333333332 + z3_*-0.00019841269841269841));
-    const double m3_ = z3_*(-0.5 + z3_*(0.041666666666666664 + z3_*(-0.0013888888888888889 + z3_*2.4801587301587302e-05)));
-    const double *const e3_ = kr6_sincos_[(int)k3_ + 128];
-    const double s3 = (fabs(q[2]) < 8.0) ? e3_[0] + (e3_[1]*p3_ + e3_[0]*m3_) : sin(q[2]);
-    const double c3 = (fabs(q[2]) < 8.0) ? e3_[1] + (e3_[1]*m3_ - e3_[0]*p3_) : cos(q[2]);
-    const double t0 = 0.67091355627979377*c2;
-    const double t1 = 0.67091355627979377*s2;
-    const double t2 = c3*t0 - 0.68000000000000005*s2 - s3*t1 + 0.26000000000000001;
-    p[0] = c1*t2;
-    p[1] = s1*t2;
-    p[2] = 0.68000000000000005*c2 + c3*t1 + s3*t0 + 0.67500000000000004;
+    /* s23, c23 = sin and cos of q[1] + q[2] */
+    const double a23_ = q[1] + q[2];
+    const double x23_ = (fabs(a23_) < 8.0) ? a23_ : 0.0;
+    const double r23_ = x23_*16.0 + 6755399441055744.0;
+    const double k23_ = r23_ - 6755399441055744.0;
+    const double d23_ = x23_ - 0.0625*k23_;
+    const double z23_ = d23_*d23_;
+    const double p23_ = d23_ + d23_*z23_*(-0.16666666666666666 + z23_*(0.0083333333333333332 + z23_*-0.00019841269841269841));
+    const double m23_ = z23_*(-0.5 + z23_*(0.041666666666666664 + z23_*(-0.0013888888888888889 + z23_*2.4801587301587302e-05)));
+    const double *const e23_ = kr6_sincos_[(int)k23_ + 128];
+    const double s23 = (fabs(a23_) < 8.0) ? e23_[0] + (e23_[1]*p23_ + e23_[0]*m23_) : sin(a23_);
+    const double c23 = (fabs(a23_) < 8.0) ? e23_[1] + (e23_[1]*m23_ - e23_[0]*p23_) : cos(a23_);
+    const double t0 = 0.67091355627979377*c23 - 0.68000000000000005*s2 + 0.26000000000000001;
+    p[0] = c1*t0;
+    p[1] = s1*t0;
+    p[2] = 0.68000000000000005*c2 + 0.67091355627979377*s23 + 0.67500000000000004;
 }
 
-/* position Jacobian dp/dq (eq. 8); 20 mul, 9 add, 0 div, 3 cos, 3 sin (35 ops) */
+/* position Jacobian dp/dq (eq. 8); 10 mul, 5 add, 0 div, 3 cos, 3 sin (21 ops) */
 void kr6_jacobian(const double q[3], double J[9])
 {
     /* s1, c1 = sin and cos of q[0] */
@@ -597,36 +591,32 @@ void kr6_jacobian(const double q[3], double J[9])
     const double *const e2_ = kr6_sincos_[(int)k2_ + 128];
     const double s2 = (fabs(q[1]) < 8.0) ? e2_[0] + (e2_[1]*p2_ + e2_[0]*m2_) : sin(q[1]);
     const double c2 = (fabs(q[1]) < 8.0) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cos(q[1]);
-    /* s3, c3 = sin and cos of q[2] */
-    const double x3_ = (fabs(q[2]) < 8.0) ? q[2] : 0.0;
-    const double r3_ = x3_*16.0 + 6755399441055744.0;
-    const double k3_ = r3_ - 6755399441055744.0;
-    const double d3_ = x3_ - 0.0625*k3_;
-    const double z3_ = d3_*d3_;
-    const double p3_ = d3_ + d3_*z3_*(-0.16666666666666666 + z3_*(0.0083333333333333332 + z3_*-0.00019841269841269841));
-    const double m3_ = z3_*(-0.5 + z3_*(0.041666666666666664 + z3_*(-0.0013888888888888889 + z3_*2.4801587301587302e-05)));
-    const double *const e3_ = kr6_sincos_[(int)k3_ + 128];
-    const double s3 = (fabs(q[2]) < 8.0) ? e3_[0] + (e3_[1]*p3_ + e3_[0]*m3_) : sin(q[2]);
-    const double c3 = (fabs(q[2]) < 8.0) ? e3_[1] + (e3_[1]*m3_ - e3_[0]*p3_) : cos(q[2]);
-    const double t0 = 0.68000000000000005*s2;
-    const double t1 = c2*c3;
-    const double t2 = 0.67091355627979377*t1;
-    const double t3 = s2*s3;
-    const double t4 = 0.67091355627979377*t3;
-    const double t5 = -t0 + t2 - t4 + 0.26000000000000001;
-    const double t6 = c2*s3;
-    const double t7 = c3*s2;
-    const double t8 = 0.68000000000000005*c2 + 0.67091355627979377*t6 + 0.67091355627979377*t7;
-    const double t9 = 0.67091355627979377*t6 + 0.67091355627979377*t7;
-    J[0] = -s1*t5;
-    J[1] = -c1*t8;
-    J[2] = -c1*t9;
-    J[3] = c1*t5;
-    J[4] = -s1*t8;
-    J[5] = -s1*t9;
+    /* s23, c23 = sin and cos of q[1] + q[2] */
+    const double a23_ = q[1] + q[2];
+    const double x23_ = (fabs(a23_) < 8.0) ? a23_ : 0.0;
+    const double r23_ = x23_*16.0 + 6755399441055744.0;
+    const double k23_ = r23_ - 6755399441055744.0;
+    const double d23_ = x23_ - 0.0625*k23_;
+    const double z23_ = d23_*d23_;
+    const double p23_ = d23_ + d23_*z23_*(-0.16666666666666666 + z23_*(0.0083333333333333332 + z23_*-0.00019841269841269841));
+    const double m23_ = z23_*(-0.5 + z23_*(0.041666666666666664 + z23_*(-0.0013888888888888889 + z23_*2.4801587301587302e-05)));
+    const double *const e23_ = kr6_sincos_[(int)k23_ + 128];
+    const double s23 = (fabs(a23_) < 8.0) ? e23_[0] + (e23_[1]*p23_ + e23_[0]*m23_) : sin(a23_);
+    const double c23 = (fabs(a23_) < 8.0) ? e23_[1] + (e23_[1]*m23_ - e23_[0]*p23_) : cos(a23_);
+    const double t0 = 0.67091355627979377*c23;
+    const double t1 = -0.68000000000000005*s2 + t0;
+    const double t2 = t1 + 0.26000000000000001;
+    const double t3 = 0.67091355627979377*s23;
+    const double t4 = 0.68000000000000005*c2 + t3;
+    J[0] = -s1*t2;
+    J[1] = -c1*t4;
+    J[2] = -c1*t3;
+    J[3] = c1*t2;
+    J[4] = -s1*t4;
+    J[5] = -s1*t3;
     J[6] = 0.0;
-    J[7] = -t0 + t2 - t4;
-    J[8] = 0.67091355627979377*t1 - 0.67091355627979377*t3;
+    J[7] = t1;
+    J[8] = t0;
 }
 
 /* closed-form inverse kinematics (eqs. 3-6 corrected, law-of-cosines form); template: 38 arithmetic operators, 4 atan2_, 1 cos, 1 sin, 2 sqrt, 3 wrap_ (counted as written: loop bodies once, helpers_ by name, not expanded) */
@@ -886,7 +876,7 @@ int kr6_ik_newton(const double target[3], const double q_init[3], double tol, in
     return status;
 }
 
-/* inertia matrix D(q) (eq. 17); 24 mul, 13 add, 0 div, 2 cos, 2 sin (41 ops) */
+/* inertia matrix D(q) (eq. 17); 16 mul, 13 add, 0 div, 2 cos, 2 sin (33 ops) */
 void kr6_mass_matrix(const double q[3], double D[9])
 {
     /* s2, c2 = sin and cos of q[1] */
@@ -900,35 +890,35 @@ void kr6_mass_matrix(const double q[3], double D[9])
     const double *const e2_ = kr6_sincos_[(int)k2_ + 128];
     const double s2 = (fabs(q[1]) < 8.0) ? e2_[0] + (e2_[1]*p2_ + e2_[0]*m2_) : sin(q[1]);
     const double c2 = (fabs(q[1]) < 8.0) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cos(q[1]);
-    /* s3, c3 = sin and cos of q[2] */
-    const double x3_ = (fabs(q[2]) < 8.0) ? q[2] : 0.0;
-    const double r3_ = x3_*16.0 + 6755399441055744.0;
-    const double k3_ = r3_ - 6755399441055744.0;
-    const double d3_ = x3_ - 0.0625*k3_;
-    const double z3_ = d3_*d3_;
-    const double p3_ = d3_ + d3_*z3_*(-0.16666666666666666 + z3_*(0.0083333333333333332 + z3_*-0.00019841269841269841));
-    const double m3_ = z3_*(-0.5 + z3_*(0.041666666666666664 + z3_*(-0.0013888888888888889 + z3_*2.4801587301587302e-05)));
-    const double *const e3_ = kr6_sincos_[(int)k3_ + 128];
-    const double s3 = (fabs(q[2]) < 8.0) ? e3_[0] + (e3_[1]*p3_ + e3_[0]*m3_) : sin(q[2]);
-    const double c3 = (fabs(q[2]) < 8.0) ? e3_[1] + (e3_[1]*m3_ - e3_[0]*p3_) : cos(q[2]);
-    const double t0 = s2*s3;
-    const double t1 = s2*s2;
-    const double t2 = s3*s3;
-    const double t3 = c2*c3;
-    const double t4 = -3.5550917549999981*c2 - 0.0029376565000001032*s2;
-    const double t5 = 12.399539492324157*s3 + 10.427;
-    D[0] = 9.4820007882478841*c2*c3 - 0.29246149999999188*c2*s2 - 24.799078984648315*s2*t3 - 18.529368000000002*s2 + 24.799078984648315*s3*t1 - 20.693999999999999*t0*t3 - 9.4820007882478841*t0 + 20.693999999999999*t1*t2 + 18.198116674999991*t1 - 10.347*t2 + 24.715695024999999;
-    D[1] = t4;
+    /* s23, c23 = sin and cos of q[1] + q[2] */
+    const double a23_ = q[1] + q[2];
+    const double x23_ = (fabs(a23_) < 8.0) ? a23_ : 0.0;
+    const double r23_ = x23_*16.0 + 6755399441055744.0;
+    const double k23_ = r23_ - 6755399441055744.0;
+    const double d23_ = x23_ - 0.0625*k23_;
+    const double z23_ = d23_*d23_;
+    const double p23_ = d23_ + d23_*z23_*(-0.16666666666666666 + z23_*(0.0083333333333333332 + z23_*-0.00019841269841269841));
+    const double m23_ = z23_*(-0.5 + z23_*(0.041666666666666664 + z23_*(-0.0013888888888888889 + z23_*2.4801587301587302e-05)));
+    const double *const e23_ = kr6_sincos_[(int)k23_ + 128];
+    const double s23 = (fabs(a23_) < 8.0) ? e23_[0] + (e23_[1]*p23_ + e23_[0]*m23_) : sin(a23_);
+    const double c23 = (fabs(a23_) < 8.0) ? e23_[1] + (e23_[1]*m23_ - e23_[0]*p23_) : cos(a23_);
+    const double t0 = c23*s2;
+    const double t1 = 24.799078984648315*t0;
+    const double t2 = -3.5550917549999981*c2 - 0.0029376565000001032*s2;
+    const double t3 = c2*s23;
+    const double t4 = -12.399539492324157*t0 + 12.399539492324157*t3 + 10.427;
+    D[0] = -28.545116674999989*(c2*c2) - 0.29246149999999188*c2*s2 + 10.347*(c23*c23) + 9.4820007882478841*c23 - 18.529368000000002*s2 - t1 + 42.913811699999989;
+    D[1] = t2;
     D[2] = 0.0;
-    D[3] = t4;
-    D[4] = 24.799078984648315*s3 + 39.924408324999995;
-    D[5] = t5;
+    D[3] = t2;
+    D[4] = -t1 + 24.799078984648315*t3 + 39.924408324999995;
+    D[5] = t4;
     D[6] = 0.0;
-    D[7] = t5;
+    D[7] = t4;
     D[8] = 10.427;
 }
 
-/* Coriolis and centrifugal matrices H_i(q) (eq. 18); 26 mul, 15 add, 0 div, 2 cos, 2 sin (45 ops) */
+/* Coriolis and centrifugal matrices H_i(q) (eq. 18); 20 mul, 13 add, 0 div, 2 cos, 2 sin (37 ops) */
 void kr6_coriolis_matrices(const double q[3], double H[27])
 {
     /* s2, c2 = sin and cos of q[1] */
@@ -942,49 +932,48 @@ void kr6_coriolis_matrices(const double q[3], double H[27])
     const double *const e2_ = kr6_sincos_[(int)k2_ + 128];
     const double s2 = (fabs(q[1]) < 8.0) ? e2_[0] + (e2_[1]*p2_ + e2_[0]*m2_) : sin(q[1]);
     const double c2 = (fabs(q[1]) < 8.0) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cos(q[1]);
-    /* s3, c3 = sin and cos of q[2] */
-    const double x3_ = (fabs(q[2]) < 8.0) ? q[2] : 0.0;
-    const double r3_ = x3_*16.0 + 6755399441055744.0;
-    const double k3_ = r3_ - 6755399441055744.0;
-    const double d3_ = x3_ - 0.0625*k3_;
-    const double z3_ = d3_*d3_;
-    const double p3_ = d3_ + d3_*z3_*(-0.16666666666666666 + z3_*(0.0083333333333333332 + z3_*-0.00019841269841269841));
-    const double m3_ = z3_*(-0.5 + z3_*(0.041666666666666664 + z3_*(-0.0013888888888888889 + z3_*2.4801587301587302e-05)));
-    const double *const e3_ = kr6_sincos_[(int)k3_ + 128];
-    const double s3 = (fabs(q[2]) < 8.0) ? e3_[0] + (e3_[1]*p3_ + e3_[0]*m3_) : sin(q[2]);
-    const double c3 = (fabs(q[2]) < 8.0) ? e3_[1] + (e3_[1]*m3_ - e3_[0]*p3_) : cos(q[2]);
-    const double t0 = s2*s2;
-    const double t1 = 12.399539492324157*c3;
-    const double t2 = -t1;
-    const double t3 = c2*s2;
-    const double t4 = c3*t0;
-    const double t5 = s3*t3;
-    const double t6 = -4.741000394123942*c2*s3 - 4.741000394123942*c3*s2 - 10.347*c3*s3 + 20.693999999999999*(s3*s3)*t3 + 20.693999999999999*s3*t4;
-    const double t7 = -9.2646840000000008*c2 + 0.29246149999999188*t0 + t2 + 18.198116674999991*t3 + 24.799078984648315*t4 + 24.799078984648315*t5 + t6 - 0.14623074999999594;
-    const double t8 = t0*t1 - 10.347*t3 + 12.399539492324157*t5 + t6;
+    /* s23, c23 = sin and cos of q[1] + q[2] */
+    const double a23_ = q[1] + q[2];
+    const double x23_ = (fabs(a23_) < 8.0) ? a23_ : 0.0;
+    const double r23_ = x23_*16.0 + 6755399441055744.0;
+    const double k23_ = r23_ - 6755399441055744.0;
+    const double d23_ = x23_ - 0.0625*k23_;
+    const double z23_ = d23_*d23_;
+    const double p23_ = d23_ + d23_*z23_*(-0.16666666666666666 + z23_*(0.0083333333333333332 + z23_*-0.00019841269841269841));
+    const double m23_ = z23_*(-0.5 + z23_*(0.041666666666666664 + z23_*(-0.0013888888888888889 + z23_*2.4801587301587302e-05)));
+    const double *const e23_ = kr6_sincos_[(int)k23_ + 128];
+    const double s23 = (fabs(a23_) < 8.0) ? e23_[0] + (e23_[1]*p23_ + e23_[0]*m23_) : sin(a23_);
+    const double c23 = (fabs(a23_) < 8.0) ? e23_[1] + (e23_[1]*m23_ - e23_[0]*p23_) : cos(a23_);
+    const double t0 = c2*c23;
+    const double t1 = 10.347*c23;
+    const double t2 = 0.29246149999999188*(c2*c2) - 28.545116674999989*c2*s2 + 9.2646840000000008*c2 - 12.399539492324157*s2*s23 + s23*t1 + 4.741000394123942*s23 + 12.399539492324157*t0 - 0.14623074999999594;
+    const double t3 = -t2;
+    const double t4 = -12.399539492324157*s2 + t1 + 4.741000394123942;
+    const double t5 = -s23*t4;
+    const double t6 = 12.399539492324157*s2*s23 + 12.399539492324157*t0;
     H[0] = 0.0;
-    H[1] = t7;
-    H[2] = t8;
-    H[3] = t7;
+    H[1] = t3;
+    H[2] = t5;
+    H[3] = t3;
     H[4] = -0.0029376565000001032*c2 + 3.5550917549999981*s2;
     H[5] = 0.0;
-    H[6] = t8;
+    H[6] = t5;
     H[7] = 0.0;
     H[8] = 0.0;
-    H[9] = -t7;
+    H[9] = t2;
     H[10] = 0.0;
     H[11] = 0.0;
     H[12] = 0.0;
     H[13] = 0.0;
-    H[14] = t1;
+    H[14] = t6;
     H[15] = 0.0;
-    H[16] = t1;
-    H[17] = t1;
-    H[18] = -t8;
+    H[16] = t6;
+    H[17] = t6;
+    H[18] = s23*t4;
     H[19] = 0.0;
     H[20] = 0.0;
     H[21] = 0.0;
-    H[22] = t2;
+    H[22] = -t6;
     H[23] = 0.0;
     H[24] = 0.0;
     H[25] = 0.0;
@@ -1195,7 +1184,7 @@ int kr6_forward_dynamics(const double q[3], const double qd[3], const double tau
     return KR6_OK;
 }
 
-/* joint velocities qd = J^-1 v (the paper's Fig. 14); CSE'd blocks 20 mul, 9 add, 0 div, 3 cos, 3 sin (35 ops); around them in the template: 0 arithmetic operators, 1 dls_ (counted as written: loop bodies once, helpers_ by name, not expanded) */
+/* joint velocities qd = J^-1 v (the paper's Fig. 14); CSE'd blocks 10 mul, 5 add, 0 div, 3 cos, 3 sin (21 ops); around them in the template: 0 arithmetic operators, 1 dls_ (counted as written: loop bodies once, helpers_ by name, not expanded) */
 int kr6_joint_velocity(const double q[3], const double v[3], double qd[3])
 {
     double J[9];

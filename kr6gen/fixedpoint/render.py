@@ -72,6 +72,8 @@ def build_fixed(ks: KernelSet, domain: FixedDomain | None = None) -> FixedSet:
         for k in ks.kernels:
             if k.block is not None:
                 continue
+            if k.blocks_per_joint:  # as above: one sin and cos per joint
+                k = dataclasses.replace(k, blocks={**k.blocks, **k.blocks_per_joint})
             if k.name == "forward_dynamics" and "inverse_dynamics" in by:
                 intervals["tau"] = tau_domain(by["inverse_dynamics"])
                 derived["tau"] = intervals["tau"]

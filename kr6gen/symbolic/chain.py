@@ -5,7 +5,8 @@ never through sin(q2 + q3) and the like: the generated kernels compute the
 sine and cosine of each joint angle once (RobCoGen's rule) and everything else
 is products and sums.  (The one exception is made at code generation, not
 here: kr6gen.kernels.angle_sum_block rewrites a kernel with sin and cos of
-q_j + q_{j+1} when that saves sin/cos evaluations, as for gravity.)  d/dq_j acts on such
+q_j + q_{j+1} when that saves sin/cos evaluations, as for gravity, or
+operations, as for FK, the Jacobian and D.)  d/dq_j acts on such
 expressions as
     d f/d q_j = c_j * df/ds_j - s_j * df/dc_j.
 
