@@ -141,7 +141,6 @@ def angle_sum_block(ch: Chain, outs, names, plain: Block):
         tag = f"{j + 1}{k + 1}"
         S, C = sp.Symbol(f"s{tag}", real=True), sp.Symbol(f"c{tag}", real=True)
         sub = {sk: S * cj - C * sj, ck: C * cj + S * sj}
-        four = {sj, cj, S, C}
         expanded = [(t, sp.expand(sp.sympify(e).xreplace(sub))) for t, e in outs]
         # of the four reductions modulo s^2 + c^2 = 1, CSE only the shortest
         # (SymPy's operation count before CSE; CSE is the expensive step)

@@ -5,9 +5,7 @@ zeros of sin and cos), and beyond the table it is libm's, bit for bit."""
 
 from __future__ import annotations
 
-import importlib.util
 import itertools
-import sys
 import tempfile
 from pathlib import Path
 
@@ -18,7 +16,7 @@ import pytest
 
 from kr6gen.codegen.trig import RANGE, guard_lines, table_for, trig_ulps
 from kr6gen.codegen.variants import VARIANTS
-from kr6gen.verify.build import compile_strict
+from kr6gen.verify.build import compile_strict, load_module
 
 _count = itertools.count()
 
@@ -81,11 +79,7 @@ def _compile(variant: str, cc: str | None = None, flags=("-ffp-contract=off",)):
     name = f"_kr6gen_trig_{next(_count)}"
     ffi.set_source(name, '#include "trig.h"', include_dirs=[str(tmp)], extra_objects=[str(obj)],
                    libraries=["m"])
-    so = ffi.compile(tmpdir=str(tmp), verbose=False)
-    spec = importlib.util.spec_from_file_location(name, so)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    sys.modules[name] = mod
+    mod = load_module(ffi, name, tmp)
     lib, ffi = mod.lib, mod.ffi
 
     def run(x: np.ndarray):

@@ -267,7 +267,7 @@ def guard_lines(v: FloatVariant, who: str) -> list[str]:
     (x87) shows in FLT_EVAL_METHOD (C99 <float.h>) or gcc's __FLT_EVAL_METHOD__."""
     p = 52 if v.ctype == "double" else 23
     return [
-        f"/* The blocks' sin and cos are computed inline from a table (see the header):",
+        "/* The blocks' sin and cos are computed inline from a table (see the header):",
         f" * (x/h + 1.5*2^{p}) - 1.5*2^{p} rounds x/h to an integer only in IEEE arithmetic",
         " * as written, rounding to nearest. Reassociation (-ffast-math,",
         " * -fassociative-math, -funsafe-math-optimizations) or evaluation in wider",

@@ -17,18 +17,16 @@ kernels and not cffi's per-call overhead (about 1 us, ten times the kernels).
 
 from __future__ import annotations
 
-import importlib.util
 import itertools
 import os
 import re
-import sys
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from ..verify.build import build, compile_strict, prototypes
+from ..verify.build import build, compile_strict, load_module, prototypes
 
 FLOAT_TYPES = {"double": np.float64, "float": np.float32}
 FIXED_TYPES = {"int8_t": 8, "int16_t": 16, "int32_t": 32, "int64_t": 64}
@@ -302,11 +300,7 @@ class Bench:
         compile_strict(cv.src_dir / f"{cv.prefix}.c", obj, std=cv.std, opt=opt, extra=["-fPIC"])
         ffi.set_source(name, src, include_dirs=[str(cv.src_dir)], extra_objects=[str(obj)],
                        libraries=["m"])
-        so = ffi.compile(tmpdir=str(tmp), verbose=False)
-        spec = importlib.util.spec_from_file_location(name, so)
-        mod = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(mod)
-        sys.modules[name] = mod
+        mod = load_module(ffi, name, tmp)
         self.lib, self.ffi = mod.lib, mod.ffi
 
     def time(self, kernel: str, per_point: dict[str, np.ndarray], inner: int,

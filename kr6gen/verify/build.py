@@ -56,9 +56,16 @@ def build(src_dir: Path, prefix: str = "kr6", std: str = "c89", opt: str = "-O2"
     compile_strict(src_dir / f"{prefix}.c", obj, std=std, opt=opt, extra=["-fPIC"])
     ffi.set_source(name, f'#include "{prefix}.h"', include_dirs=[str(src_dir)],
                    extra_objects=[str(obj)], libraries=["m"])
+    mod = load_module(ffi, name, tmp)
+    return mod.lib, mod.ffi
+
+
+def load_module(ffi, name: str, tmp: Path):
+    """Compile a cffi FFI whose source is set (API mode) in tmp and import it
+    under `name`, which must be new to this process."""
     so = ffi.compile(tmpdir=str(tmp), verbose=False)
     spec = importlib.util.spec_from_file_location(name, so)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     sys.modules[name] = mod
-    return mod.lib, mod.ffi
+    return mod
