@@ -129,8 +129,9 @@ def angle_sum_block(ch: Chain, outs, names, plain: Block):
     s_2 and c_23, one sin and one cos instead of two sincos pairs.  With the
     four, the arm's plane geometry often reads shorter in q_2 and q_2 + q_3:
     the KR 6's Jacobian 35 -> 21 operations, FK 30 -> 22, D 41 -> 33, H 45 -> 37
-    (the inverse dynamics and h grow, the energies do not shrink: they keep q_3). Cost: the
-    rewriting and reduction of every kernel, about 4 s of the derivation."""
+    (the inverse dynamics and h grow, the energies do not shrink: they keep
+    q_3). Cost: the rewriting and reduction of every kernel, about 2 s of the
+    derivation."""
     best, best_cost = None, trig_cost(plain)
     used = set().union(*(sp.sympify(e).free_symbols for _, e in outs))
     for j in range(ch.model.n - 1):
