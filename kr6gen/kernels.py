@@ -60,6 +60,8 @@ class Kernel:
     block_per_joint: Block | None = None
     # the same for a procedural kernel's blocks (joint_velocity's Jacobian)
     blocks_per_joint: dict[str, Block] = field(default_factory=dict)
+    # header lines on how `block` / `blocks` are written (not the per-joint ones)
+    block_doc: list[str] = field(default_factory=list)
 
     @property
     def ops(self) -> OpCount:
@@ -119,7 +121,7 @@ def _circle_reduce(e: sp.Expr, a: sp.Symbol, b: sp.Symbol) -> sp.Expr:
     return sp.Add(*keep, *reduced)
 
 
-def angle_sum_block(ch: Chain, outs, names, plain: Block):
+def angle_sum_block(ch: Chain, outs, names, plain: Block, defs=()):
     """The block rewritten with the angle sum of two consecutive joints, if that
     needs fewer sin/cos evaluations, or as many and fewer operations; else None.
 
@@ -129,10 +131,13 @@ def angle_sum_block(ch: Chain, outs, names, plain: Block):
     s_2 and c_23, one sin and one cos instead of two sincos pairs.  With the
     four, the arm's plane geometry often reads shorter in q_2 and q_2 + q_3:
     the KR 6's Jacobian 35 -> 21 operations, FK 30 -> 22, D 41 -> 33, H 45 -> 37
-    (the inverse dynamics and h grow, the energies do not shrink: they keep
-    q_3). Cost: the rewriting and reduction of every kernel, about 2 s of the
-    derivation."""
+    (the dynamics written in D and its derivatives go further, see
+    LagrangeForm.in_angle_sum). Cost: the rewriting and reduction, about 0.7 s
+    of the derivation. `defs` (named intermediates, see build_block) are
+    rewritten alike."""
     best, best_cost = None, trig_cost(plain)
+    nd = len(defs)
+    outs = list(defs) + list(outs)
     used = set().union(*(sp.sympify(e).free_symbols for _, e in outs))
     for j in range(ch.model.n - 1):
         k = j + 1
@@ -159,7 +164,7 @@ def angle_sum_block(ch: Chain, outs, names, plain: Block):
             nm[S], nm[C] = str(S), str(C)
             angle = ch.q[j] + ch.q[k]
             pro = trig_prologue(ch) + [(str(S), sp.sin(angle)), (str(C), sp.cos(angle))]
-            b = build_block(new, nm, prologue=pro)
+            b = build_block(new[nd:], nm, prologue=pro, defs=new[:nd])
             cost = trig_cost(b)
             ref = best if best is not None else plain
             if cost < best_cost - 1e-9 or (abs(cost - best_cost) < 1e-9
@@ -168,17 +173,200 @@ def angle_sum_block(ch: Chain, outs, names, plain: Block):
     return best
 
 
+def best_block(ch: Chain, outs, names, candidates, blocks=(), spec_sums: bool = True) -> dict:
+    """Keyword arguments of Kernel for an expression kernel whose outputs `outs`
+    (the spec: what the kernel computes, as derived) may also be written other
+    ways: `candidates` is a list of (outputs, defs), each the same functions in
+    named intermediates (build_block's defs).  Every form is tried with one
+    sin and cos per joint and with angle sums (angle_sum_block); the block is
+    the one with the fewest sin/cos evaluations, then the fewest operations.
+    block_per_joint (the fixed-point variant's) is the per-joint block of the
+    spec's own form.  `blocks` are further candidates, already built.
+    `candidates` may be (outputs, defs, False): tried with one sin and cos per
+    joint only (LagrangeForm.in_angle_sum builds its angle-sum forms itself);
+    spec_sums=False does the same for the spec's own form, when the
+    candidates already cover its angle sums (the dynamics: the search on the
+    expanded h, tau costs seconds and loses to LagrangeForm.in_angle_sum)."""
+    pro = trig_prologue(ch)
+    plain = build_block(outs, names, prologue=pro)
+    best, key = plain, (trig_cost(plain), plain.ops.total)
+    tries = []
+    for c_outs, c_defs, *summed in [(outs, (), spec_sums)] + list(candidates):
+        pj = plain if not c_defs else build_block(c_outs, names, prologue=pro, defs=c_defs)
+        tries.append(pj)
+        if not summed or summed[0]:
+            tries.append(angle_sum_block(ch, c_outs, names, pj, c_defs))
+    for b in tries + list(blocks):
+        if b is None:
+            continue
+        kb = (trig_cost(b), b.ops.total)
+        if kb[0] < key[0] - 1e-9 or (abs(kb[0] - key[0]) < 1e-9 and kb[1] < key[1]):
+            best, key = b, kb
+    kw = {"block": best, "spec": (outs, names, pro)}
+    if best is not plain:
+        kw["block_per_joint"] = plain
+    return kw
+
+
 def expr_spec(ch: Chain, target: str, exprs, qname="q", extra_names=None) -> dict:
     """Keyword arguments of Kernel for an expression kernel writing target[i] = exprs[i]."""
     names = base_names(ch, qname)
     names.update(extra_names or {})
     outs = [(f"{target}[{i}]", e) for i, e in enumerate(exprs)]
-    pro = trig_prologue(ch)
-    plain = build_block(outs, names, prologue=pro)
-    summed = angle_sum_block(ch, outs, names, plain)
-    if summed is not None:
-        return {"block": summed, "block_per_joint": plain, "spec": (outs, names, pro)}
-    return {"block": plain, "spec": (outs, names, pro)}
+    return best_block(ch, outs, names, [])
+
+
+@dataclass
+class LagrangeForm:
+    """The dynamics in named intermediates: D_ik (i <= k) and its derivatives
+    dD_ik/dq_j, the symbols the Christoffel form of h reads.
+
+    D_ik   entries of D(q) that are not constant (constants stay inline)
+    dD     (i, k, j) -> d D_ik / d q_j as a symbol, or 0
+    h_i = sum_{k,m} G_ikm qd_k qd_m,  G_ikm = (dD_ik/dq_m + dD_im/dq_k - dD_km/dq_i) / 2,
+    the Christoffel symbols of the first kind: Fu's h_ikm (eq. 18) are these,
+    both being symmetric in (k, m) with the same quadratic form in qd (the
+    Lagrange equations), which tests/test_dynamics.py checks exactly.  Written
+    so, h shares the derivatives of D (d D_11 / d q_2 appears in h_1 and in h_2)
+    instead of expanding every h_ikm separately."""
+    D: sp.Matrix
+    dD: dict
+    D_defs: list
+    dD_defs: list
+    # in_angle_sum: the prologue entries of s_jk, c_jk, and the rewriting of
+    # other expressions of the kernel (gravity, potential) into that basis
+    prologue: list = field(default_factory=list)
+    sub: dict = field(default_factory=dict)
+    first: tuple = ()
+
+    def rewrite(self, e: sp.Expr) -> sp.Expr:
+        """An expression in one sin and cos per joint, in this form's angles."""
+        if not self.sub:
+            return e
+        e = sp.expand(sp.sympify(e).xreplace(self.sub))
+        for a, b in self.first:
+            if e.has(a):
+                e = _circle_reduce(e, a, b)
+        return sp.expand(e)
+
+    @classmethod
+    def of(cls, ch: Chain, D: sp.Matrix) -> "LagrangeForm":
+        n = ch.model.n
+        Dn, dD, D_defs, dD_defs = sp.zeros(n, n), {}, [], []
+        for i in range(n):
+            for k in range(i, n):
+                e = D[i, k]
+                if e.free_symbols:
+                    sym = sp.Symbol(f"D{i + 1}{k + 1}", real=True)
+                    D_defs.append((sym, e))
+                    Dn[i, k] = Dn[k, i] = sym
+                else:
+                    Dn[i, k] = Dn[k, i] = e
+                for j in range(n):
+                    d = ch.pythagoras(ch.d(e, j + 1)) if e.free_symbols else sp.Integer(0)
+                    if d.free_symbols:
+                        sym = sp.Symbol(f"dD{i + 1}{k + 1}_q{j + 1}", real=True)
+                        dD_defs.append((sym, d))
+                        d = sym
+                    dD[(i, k, j)] = dD[(k, i, j)] = d
+        return cls(Dn, dD, D_defs, dD_defs)
+
+    @classmethod
+    def in_angle_sum(cls, ch: Chain, D: sp.Matrix, j: int):
+        """The same in the angles a_j = q_j and a_jk = q_j + q_k (k = j + 1, see
+        angle_sum_block): D_ik rewritten in s_j, c_j, s_jk, c_jk and reduced
+        modulo s^2 + c^2 = 1 (of the four reductions the shortest), and its
+        partial derivatives in those angles, d/dq_k = d/da_jk and
+        d/dq_j = d/da_j + d/da_jk: the term d/da_j (named dD.._a<j>) is often
+        much shorter than d/dq_j (the KR 6's d D_11 / d a_2 is 4 terms, d D_11 / d q_2
+        is 9).  None if D does not depend on q_k."""
+        n, k = ch.model.n, j + 1
+        sj, cj, sk, ck = ch.s[j], ch.c[j], ch.s[k], ch.c[k]
+        if not any(e.has(sk) or e.has(ck) for e in D):
+            return None
+        tag = f"{j + 1}{k + 1}"
+        S, C = sp.Symbol(f"s{tag}", real=True), sp.Symbol(f"c{tag}", real=True)
+        sub = {sk: S * cj - C * sj, ck: C * cj + S * sj}
+        upper = [(i, m) for i in range(n) for m in range(i, n)]
+        new = {im: sp.expand(D[im].xreplace(sub)) for im in upper}
+
+        def reduce(e, first):
+            for a, b in first:
+                if e.has(a):
+                    e = _circle_reduce(e, a, b)
+            return sp.expand(e)
+
+        firsts = list(itertools.product(((sj, cj), (cj, sj)), ((S, C), (C, S))))
+        first = min(firsts, key=lambda f: (sum(sp.count_ops(reduce(e, f)) for e in new.values()),
+                                           firsts.index(f)))
+        # basis angles: every joint but k by its own s, c; a_jk by S, C
+        basis = {i: (ch.s[i], ch.c[i]) for i in range(n) if i != k}
+        basis["jk"] = (S, C)
+
+        def partial(e, x):
+            s_, c_ = basis[x]
+            return reduce(sp.diff(e, s_) * c_ - sp.diff(e, c_) * s_, first)
+
+        Dn, dD, D_defs, dD_defs = sp.zeros(n, n), {}, [], []
+        for i, m in upper:
+            e = reduce(new[(i, m)], first)
+            if not e.free_symbols:
+                Dn[i, m] = Dn[m, i] = e
+                for x in range(n):
+                    dD[(i, m, x)] = dD[(m, i, x)] = sp.Integer(0)
+                continue
+            sym = sp.Symbol(f"D{i + 1}{m + 1}", real=True)
+            D_defs.append((sym, e))
+            Dn[i, m] = Dn[m, i] = sym
+            parts = {x: partial(e, x) for x in basis}
+
+            def atom(label, d):
+                if not d.free_symbols:
+                    return d
+                ps = sp.Symbol(f"dD{i + 1}{m + 1}_{label}", real=True)
+                dD_defs.append((ps, d))
+                return ps
+
+            for x in basis:
+                if x not in (j, "jk"):
+                    dD[(i, m, x)] = dD[(m, i, x)] = atom(f"q{x + 1}", parts[x])
+            dk = atom(f"q{k + 1}", parts["jk"])
+            if reduce(parts[j] + parts["jk"], first) == 0:  # D_im depends on q_k alone
+                dj = sp.Integer(0)
+            elif parts["jk"] == 0:
+                dj = atom(f"q{j + 1}", parts[j])
+            else:  # d/dq_j, read by several h_i: a named sum
+                dj = atom(f"q{j + 1}", atom(f"a{j + 1}", parts[j]) + dk)
+            dD[(i, m, k)] = dD[(m, i, k)] = dk
+            dD[(i, m, j)] = dD[(m, i, j)] = dj
+        angle = ch.q[j] + ch.q[k]
+        return cls(Dn, dD, D_defs, dD_defs,
+                   prologue=[(str(S), sp.sin(angle)), (str(C), sp.cos(angle))],
+                   sub=sub, first=first)
+
+    @staticmethod
+    def doc_lines(entries: bool, derivatives: bool) -> list[str]:
+        """What a kernel's header says when its C reads these intermediates."""
+        if not derivatives:
+            return ["Computed with named intermediates D11, D12, ...: the entries D_ik of D(q)."]
+        first = (["Computed with named intermediates D11, D12, ... (the entries D_ik of D(q))",
+                  "and dD11_q2, ... (d D_ik / d q_j):"] if entries else
+                 ["Computed with named intermediates dD11_q2, ... (d D_ik / d q_j of D(q)):"])
+        return first + ["h_i = sum_km G_ikm qd_k qd_m, G_ikm = (dD_ik/dq_m + dD_im/dq_k - dD_km/dq_i) / 2,",
+                        "eq. 18's h_ikm written as the Christoffel symbols of D."]
+
+    def h(self, qd) -> list[sp.Expr]:
+        """h_i, each velocity product once: qd_k^2 (G_ikk) and qd_k qd_m, k < m (2 G_ikm)."""
+        n, d = len(qd), self.dD
+        out = []
+        for i in range(n):
+            e = sp.Integer(0)
+            for k in range(n):
+                e += (d[(i, k, k)] - sp.Rational(1, 2) * d[(k, k, i)]) * qd[k] ** 2
+                for m in range(k + 1, n):
+                    e += (d[(i, k, m)] + d[(i, m, k)] - d[(k, m, i)]) * qd[k] * qd[m]
+            out.append(e)
+        return out
 
 
 Q_ARG = Arg("q", 3, "joint angles q1..q3 of eq. (2) [rad]")
@@ -318,15 +506,65 @@ def dynamics_kernels(model: Model, ch: Chain, dyn) -> list[Kernel]:
     QD = Arg("qd", 3, "joint velocities [rad/s]")
     QDD = Arg("qdd", 3, "joint accelerations [rad/s^2]")
     packed = [(i, k) for i in range(n) for k in range(i + 1)]  # lower triangle, row by row
+    # the same terms in named intermediates D_ik, dD_ik/dq_j (LagrangeForm): with one
+    # sin and cos per joint (angle_sum_block tries its angle sums), and written
+    # in each angle sum of two joints (as blocks of their own)
+    forms = [LagrangeForm.of(ch, D)]
+    forms += [f for f in (LagrangeForm.in_angle_sum(ch, D, j) for j in range(n - 1)) if f]
+    names = {**base_names(ch), **extra}
+
+    def outs(target, exprs):
+        return [(f"{target}[{i}]", e) for i, e in enumerate(exprs)]
+
+    def hc_of(f):
+        return [hi + f.rewrite(ci) for hi, ci in zip(f.h(qd), c)]
+
+    def tau_of(f):
+        return [sum((f.D[i, k] * qdd[k] for k in range(n)), hc) for i, hc in enumerate(hc_of(f))]
+
+    def forms_of(make):
+        """best_block's candidates and blocks: make(form) -> (outputs, defs)."""
+        cands, blocks = [], []
+        for f in forms:
+            o, d = make(f)
+            if f.prologue:
+                nm = {**names, **{sp.Symbol(t, real=True): t for t, _ in f.prologue}}
+                blocks.append(build_block(o, nm, prologue=trig_prologue(ch) + f.prologue,
+                                          defs=d))
+            else:  # its angle sums are the in_angle_sum forms
+                cands.append((o, d, len(forms) == 1))
+        return cands, blocks
+
+    def spec(target, exprs, make):
+        cands, blocks = forms_of(lambda f: (outs(target, make(f)[0]), make(f)[1]))
+        return best_block(ch, outs(target, exprs), names, cands, blocks,
+                          spec_sums=len(forms) == 1)
+
     b = sp.Matrix(tau) - h - c
     fd_outs = [(f"A[{r}]", D[i, k]) for r, (i, k) in enumerate(packed)] + \
               [(f"b[{i}]", b[i]) for i in range(n)]
-    fd_names = {**base_names(ch), **extra}
-    fd = build_block(fd_outs, fd_names, prologue=trig_prologue(ch))
+
+    def fd_of(f):
+        return ([(f"A[{r}]", f.D[i, k]) for r, (i, k) in enumerate(packed)]
+                + [(f"b[{i}]", tau[i] - hc) for i, hc in enumerate(hc_of(f))],
+                f.D_defs + f.dD_defs)
+
+    fdk = best_block(ch, fd_outs, names, *forms_of(fd_of), spec_sums=len(forms) == 1)
+    fd = fdk["block"]
+
+    def H_of(f):
+        return ([sp.Rational(1, 2) * (f.dD[(i, k, m)] + f.dD[(i, m, k)] - f.dD[(k, m, i)])
+                 for i in range(n) for k in range(n) for m in range(n)], f.dD_defs)
+
+    def K_of(f):
+        K_f = sp.Rational(1, 2) * sum(f.D[i, k] * qd[i] * qd[k]
+                                      for i in range(n) for k in range(n))
+        return [K_f, f.rewrite(dyn.potential)], f.D_defs
+
     jspec = jacobian_spec(ch)
     jv = jspec["block"]
     ns = model.newton
-    return [
+    out = [
         Kernel("mass_matrix", "dynamics", "inertia matrix D(q) (eq. 17)",
                ["D_ik = sum_{j >= max(i,k)} Tr(U_jk J_j U_ji^T); symmetric positive definite.",
                 "D[3*i + k], row-major [kg m^2]."],
@@ -337,12 +575,12 @@ def dynamics_kernels(model: Model, ch: Chain, dyn) -> list[Kernel]:
                 "Each H_i is symmetric; h_i = qd^T H_i qd [kg m^2]."],
                [Q_ARG, Arg("H", 27, "H_1, H_2, H_3, each 3x3 row-major [kg m^2]", out=True,
                    unit="kg m^2")],
-               **expr_spec(ch, "H", [H[i][k, m] for i in range(n) for k in range(n)
-                                     for m in range(n)])),
+               **spec("H", [H[i][k, m] for i in range(n) for k in range(n) for m in range(n)],
+                      H_of)),
         Kernel("coriolis", "dynamics", "Coriolis and centrifugal torques h(q, qd) (eq. 18)",
                ["h_i = qd^T H_i qd [N m]."],
                [Q_ARG, QD, Arg("h", 3, "torques [N m]", out=True, unit="N m")],
-               **expr_spec(ch, "h", list(h), extra_names=extra)),
+               **spec("h", list(h), lambda f: (f.h(qd), f.dD_defs))),
         Kernel("gravity", "dynamics", "gravity torques c(q) (eq. 19)",
                ["c_i = sum_{j >= i} -m_j g U_ji rbar_j [N m], g from the model file."],
                [Q_ARG, Arg("c", 3, "torques [N m]", out=True, unit="N m")],
@@ -350,7 +588,7 @@ def dynamics_kernels(model: Model, ch: Chain, dyn) -> list[Kernel]:
         Kernel("inverse_dynamics", "dynamics", "inverse dynamics tau = D qdd + h + c (eq. 14)",
                ["Joint torques that produce qdd at (q, qd) [N m]."],
                [Q_ARG, QD, QDD, Arg("tau", 3, "torques [N m]", out=True, unit="N m")],
-               **expr_spec(ch, "tau", list(tau_expr), extra_names=extra)),
+               **spec("tau", list(tau_expr), lambda f: (tau_of(f), f.D_defs + f.dD_defs))),
         Kernel("forward_dynamics", "dynamics", "forward dynamics qdd = D^-1 (tau - h - c)",
                ["Closed-form 3x3 L diag(d) L^T solve of D qdd = tau - h - c.",
                 "Errors (qdd = 0): E_NOT_PD if D is not positive definite to working",
@@ -358,7 +596,8 @@ def dynamics_kernels(model: Model, ch: Chain, dyn) -> list[Kernel]:
                [Q_ARG, QD, Arg("tau", 3, "joint torques [N m]"),
                 Arg("qdd", 3, "joint accelerations [rad/s^2]", out=True)],
                returns_status=True, statuses=["OK", "E_NOT_PD", "E_INPUT", "E_RANGE"],
-               template="forward_dynamics.c.j2", blocks={"db": fd}),
+               template="forward_dynamics.c.j2", blocks={"db": fd},
+               blocks_per_joint={"db": fdk["block_per_joint"]} if "block_per_joint" in fdk else {}),
         Kernel("joint_velocity", "dynamics", "joint velocities qd = J^-1 v (the paper's Fig. 14)",
                ["Joint velocities that move the wrist centre at v (J from kr6_jacobian).",
                 "Where the lower bound |det J| / |adj J|_F of sigma_min(J) falls below",
@@ -375,8 +614,16 @@ def dynamics_kernels(model: Model, ch: Chain, dyn) -> list[Kernel]:
         Kernel("energy", "dynamics", "kinetic and potential energy",
                ["E[0] = K = 1/2 qd^T D qd, E[1] = P = -sum_j m_j g 0A_j rbar_j [J]."],
                [Q_ARG, QD, Arg("E", 2, "kinetic, potential energy [J]", out=True, unit="J")],
-               **expr_spec(ch, "E", [K, dyn.potential], extra_names=extra)),
+               **spec("E", [K, dyn.potential], K_of)),
     ]
+    named = {str(sym) for f in forms for sym, _ in f.D_defs + f.dD_defs}
+    for k in out:
+        used = {name for b in [k.block] + list(k.blocks.values()) if b
+                for name, _ in b.temps} & named
+        if used:
+            k.block_doc = LagrangeForm.doc_lines(any(u.startswith("D") for u in used),
+                                                   any(u.startswith("dD") for u in used))
+    return out
 
 
 @dataclass

@@ -84,7 +84,10 @@ def test_baselines_and_ratios(quick):
         assert doc["baselines"][b]["available"], doc["baselines"][b]
         assert f"{b}/inverse_dynamics" in doc["results"]
         assert doc["ratios"]["inverse_dynamics"][b]["O2"] > 0
-    assert doc["results"]["f64/inverse_dynamics"]["floor"] == "floor-f64/sincos_q2q3"
+    # the floor is the sin and cos the kernel's block computes: for the KR 6's
+    # inverse dynamics those of q2 and q2 + q3 (kernels.best_block's choice)
+    assert doc["results"]["f64/inverse_dynamics"]["floor"] == \
+        "floor-f64/sin_q2_cos_q2_sin_q2q3_cos_q2q3"
     assert doc["ratios"]["inverse_dynamics"]["floor"]["O2"] > 0
     # quick leaves Pinocchio out and says why
     assert not doc["baselines"]["pinocchio"]["available"]

@@ -228,10 +228,55 @@ def test_gravity_uses_the_angle_sum_and_saves_libm_calls(ks):
         assert ("add", ("var", "q[1]"), ("var", "q[2]")) in args, other.name
         assert all(a[0] == "var" for _, n in other.block_per_joint.temps if n[0] == "call"
                    for a in [n[2]])
-    # the KR 6's plane geometry: FK, the Jacobian and D are shorter in q2, q2 + q3;
-    # the inverse dynamics is not
-    assert {"fk_pose", "fk_position", "jacobian", "mass_matrix"} <= summed
-    assert "inverse_dynamics" not in summed
+    # the KR 6's plane geometry: FK, the Jacobian, D and the dynamics written in
+    # D and its derivatives are shorter in q2, q2 + q3
+    assert {"fk_pose", "fk_position", "jacobian", "mass_matrix", "inverse_dynamics",
+            "coriolis", "energy"} <= summed
     jv = next(k for k in ks.kernels if k.name == "joint_velocity")
     assert jv.blocks_per_joint["jac"] == next(
         k for k in ks.kernels if k.name == "jacobian").block_per_joint
+
+
+def test_lagrange_form_is_the_derivation_exactly(dyn):
+    """kernels.LagrangeForm: h_i = sum G_ikm qd_k qd_m with G_ikm from the named
+    derivatives dD_ik/dq_j is Fu's qd^T H_i qd (eq. 18), and 1/2 sum D_ik qd_i qd_k
+    with the named D_ik is the kinetic energy: substituted back, exactly."""
+    from kr6gen.kernels import LagrangeForm
+
+    ch = dyn.ch
+    lf = LagrangeForm.of(ch, dyn.D)
+    back = {s: e for s, e in lf.D_defs + lf.dD_defs}
+    assert {str(s) for s, _ in lf.D_defs} == {"D11", "D12", "D22", "D23"}  # D13 = 0, D33 const
+    for (i, k, j), d in lf.dD.items():
+        assert ch.pythagoras(sp.sympify(d).xreplace(back) - ch.d(dyn.D[i, k], j + 1)) == 0
+        assert d == 0 or j > 0  # nothing depends on q1
+    qd = sp.symbols("qd1:4", real=True)
+    for got, want in zip(lf.h(qd), dyn.h(qd)):
+        assert ch.pythagoras(got.xreplace(back) - want) == 0
+    K = sp.Rational(1, 2) * sum(lf.D[i, k] * qd[i] * qd[k] for i in range(3) for k in range(3))
+    want = sp.Rational(1, 2) * (sp.Matrix(qd).T * dyn.D * sp.Matrix(qd))[0, 0]
+    assert ch.pythagoras(K.xreplace(back) - want) == 0
+
+
+def test_inverse_dynamics_reads_D_and_its_derivatives(ks):
+    """The inverse dynamics kernel is printed in D_ik and dD_ik/dq_j (shared by
+    h_1 and h_2, h_3), with fewer operations than the derivation's flat form."""
+    k = next(k for k in ks.kernels if k.name == "inverse_dynamics")
+    temps = [name for name, _ in k.block.temps]
+    assert {"D11", "D12", "D22", "D23", "dD11_q2", "dD11_q3"} <= set(temps)
+    # each named intermediate after everything it reads
+    seen = {f"{a}[{i}]" for a in ("q", "qd", "qdd") for i in range(3)}
+
+    def reads(n, out):
+        if n[0] == "var":
+            out.add(n[1])
+        elif n[0] != "const":
+            for a in n[1:]:
+                if isinstance(a, tuple):
+                    reads(a, out)
+        return out
+
+    for name, node in k.block.temps:
+        assert reads(node, set()) <= seen, name
+        seen.add(name)
+    assert k.block.ops.total < k.block_per_joint.ops.total

@@ -748,7 +748,7 @@ int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int m
     return status;
 }
 
-/* inertia matrix D(q) (eq. 17); 16 mul, 13 add, 0 div, 2 cos, 2 sin (33 ops) */
+/* inertia matrix D(q) (eq. 17); 15 mul, 12 add, 0 div, 2 cos, 2 sin (31 ops) */
 void kr6_mass_matrix(const float q[3], float D[9])
 {
     /* s2, c2 = sin and cos of q[1] */
@@ -775,22 +775,21 @@ void kr6_mass_matrix(const float q[3], float D[9])
     const float s23 = (fabsf(a23_) < 8.0F) ? e23_[0] + (e23_[1]*p23_ + e23_[0]*m23_) : sinf(a23_);
     const float c23 = (fabsf(a23_) < 8.0F) ? e23_[1] + (e23_[1]*m23_ - e23_[0]*p23_) : cosf(a23_);
     const float t0 = c23*s2;
-    const float t1 = 24.7990799F*t0;
-    const float t2 = -3.55509186F*c2 - 0.00293765659F*s2;
-    const float t3 = c2*s23;
-    const float t4 = -12.3995399F*t0 + 12.3995399F*t3 + 10.427F;
-    D[0] = -28.5451164F*(c2*c2) - 0.292461514F*c2*s2 + 10.3470001F*(c23*c23) + 9.48200035F*c23 - 18.5293674F*s2 - t1 + 42.9138107F;
-    D[1] = t2;
+    const float t1 = -3.55509186F*c2 - 0.00293765659F*s2;
+    const float u0 = c2*s23 - t0;
+    const float t2 = 12.3995399F*u0 + 10.427F;
+    D[0] = -28.5451164F*(c2*c2) - 0.292461514F*c2*s2 + 10.3470001F*(c23*c23) + 9.48200035F*c23 - 18.5293674F*s2 - 24.7990799F*t0 + 42.9138107F;
+    D[1] = t1;
     D[2] = 0.0F;
-    D[3] = t2;
-    D[4] = -t1 + 24.7990799F*t3 + 39.924408F;
-    D[5] = t4;
+    D[3] = t1;
+    D[4] = 24.7990799F*u0 + 39.924408F;
+    D[5] = t2;
     D[6] = 0.0F;
-    D[7] = t4;
+    D[7] = t2;
     D[8] = 10.427F;
 }
 
-/* Coriolis and centrifugal matrices H_i(q) (eq. 18); 20 mul, 13 add, 0 div, 2 cos, 2 sin (37 ops) */
+/* Coriolis and centrifugal matrices H_i(q) (eq. 18); 18 mul, 11 add, 0 div, 2 cos, 2 sin (33 ops) */
 void kr6_coriolis_matrices(const float q[3], float H[27])
 {
     /* s2, c2 = sin and cos of q[1] */
@@ -817,42 +816,46 @@ void kr6_coriolis_matrices(const float q[3], float H[27])
     const float s23 = (fabsf(a23_) < 8.0F) ? e23_[0] + (e23_[1]*p23_ + e23_[0]*m23_) : sinf(a23_);
     const float c23 = (fabsf(a23_) < 8.0F) ? e23_[1] + (e23_[1]*m23_ - e23_[0]*p23_) : cosf(a23_);
     const float t0 = c2*c23;
-    const float t1 = 10.3470001F*c23;
-    const float t2 = 0.292461514F*(c2*c2) - 28.5451164F*c2*s2 + 9.26468372F*c2 - 12.3995399F*s2*s23 + s23*t1 + 4.74100018F*s23 + 12.3995399F*t0 - 0.146230757F;
-    const float t3 = -t2;
-    const float t4 = -12.3995399F*s2 + t1 + 4.74100018F;
-    const float t5 = -s23*t4;
-    const float t6 = 12.3995399F*s2*s23 + 12.3995399F*t0;
+    const float t1 = s2*s23 + t0;
+    const float dD11_q3 = s23*(-20.6940002F*c23 + 24.7990799F*s2 - 9.48200035F);
+    const float t3 = 0.5F*dD11_q3;
+    const float dD11_a2 = -0.584923029F*(c2*c2) + 57.0902328F*c2*s2 - 18.5293674F*c2 - 24.7990799F*t0 + 0.292461514F;
+    const float dD11_q2 = dD11_a2 + dD11_q3;
+    const float t2 = 0.5F*dD11_q2;
+    const float dD12_q2 = -0.00293765659F*c2 + 3.55509186F*s2;
+    const float dD22_q3 = 24.7990799F*t1;
+    const float t4 = 0.5F*dD22_q3;
+    const float dD23_q3 = 12.3995399F*t1;
     H[0] = 0.0F;
-    H[1] = t3;
-    H[2] = t5;
-    H[3] = t3;
-    H[4] = -0.00293765659F*c2 + 3.55509186F*s2;
+    H[1] = t2;
+    H[2] = t3;
+    H[3] = t2;
+    H[4] = dD12_q2;
     H[5] = 0.0F;
-    H[6] = t5;
+    H[6] = t3;
     H[7] = 0.0F;
     H[8] = 0.0F;
-    H[9] = t2;
+    H[9] = -t2;
     H[10] = 0.0F;
     H[11] = 0.0F;
     H[12] = 0.0F;
     H[13] = 0.0F;
-    H[14] = t6;
+    H[14] = t4;
     H[15] = 0.0F;
-    H[16] = t6;
-    H[17] = t6;
-    H[18] = s23*t4;
+    H[16] = t4;
+    H[17] = dD23_q3;
+    H[18] = -t3;
     H[19] = 0.0F;
     H[20] = 0.0F;
     H[21] = 0.0F;
-    H[22] = -t6;
+    H[22] = -t4;
     H[23] = 0.0F;
     H[24] = 0.0F;
     H[25] = 0.0F;
     H[26] = 0.0F;
 }
 
-/* Coriolis and centrifugal torques h(q, qd) (eq. 18); 52 mul, 33 add, 0 div, 2 cos, 2 sin (89 ops) */
+/* Coriolis and centrifugal torques h(q, qd) (eq. 18); 31 mul, 16 add, 0 div, 2 cos, 2 sin (51 ops) */
 void kr6_coriolis(const float q[3], const float qd[3], float h[3])
 {
     /* s2, c2 = sin and cos of q[1] */
@@ -866,37 +869,32 @@ void kr6_coriolis(const float q[3], const float qd[3], float h[3])
     const float *const e2_ = kr6_sincos_[(int)k2_ + 64];
     const float s2 = (fabsf(q[1]) < 8.0F) ? e2_[0] + (e2_[1]*p2_ + e2_[0]*m2_) : sinf(q[1]);
     const float c2 = (fabsf(q[1]) < 8.0F) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cosf(q[1]);
-    /* s3, c3 = sin and cos of q[2] */
-    const float x3_ = (fabsf(q[2]) < 8.0F) ? q[2] : 0.0F;
-    const float r3_ = x3_*8.0F + 12582912.0F;
-    const float k3_ = r3_ - 12582912.0F;
-    const float d3_ = x3_ - 0.125F*k3_;
-    const float z3_ = d3_*d3_;
-    const float p3_ = d3_ + d3_*z3_*(-0.166666672F + z3_*0.00833333377F);
-    const float m3_ = z3_*(-0.5F + z3_*0.0416666679F);
-    const float *const e3_ = kr6_sincos_[(int)k3_ + 64];
-    const float s3 = (fabsf(q[2]) < 8.0F) ? e3_[0] + (e3_[1]*p3_ + e3_[0]*m3_) : sinf(q[2]);
-    const float c3 = (fabsf(q[2]) < 8.0F) ? e3_[1] + (e3_[1]*m3_ - e3_[0]*p3_) : cosf(q[2]);
-    const float t0 = qd[1]*qd[1];
-    const float t1 = c2*s2;
-    const float t2 = 20.6940002F*t1;
-    const float t3 = s2*s2;
-    const float t4 = 24.7990799F*c3;
-    const float t5 = s3*t1;
-    const float t6 = t3*t4 + 24.7990799F*t5;
-    const float t7 = c2*s3;
-    const float t8 = c3*s2;
-    const float t9 = c3*s3;
-    const float t10 = s3*s3;
-    const float t11 = c3*t3;
-    const float t12 = s3*t11;
-    const float t13 = 41.3880005F*t1*t10 + 41.3880005F*t12 - 9.48200035F*t7 - 9.48200035F*t8 - 20.6940002F*t9;
-    const float t14 = 12.3995399F*c3;
-    const float t15 = qd[0]*qd[0];
-    const float t16 = t10*t2 + 20.6940002F*t12 - 4.74100018F*t7 - 4.74100018F*t8 - 10.3470001F*t9;
-    h[0] = qd[0]*qd[1]*(-18.5293674F*c2 + 36.3962326F*t1 + 49.5981598F*t11 + t13 + 0.584923029F*t3 - t4 + 49.5981598F*t5 - 0.292461514F) + qd[0]*qd[2]*(t13 - t2 + t6) - t0*(0.00293765659F*c2 - 3.55509186F*s2);
-    h[1] = qd[1]*qd[2]*t4 + qd[2]*qd[2]*t14 - t15*(-9.26468372F*c2 + 18.1981163F*t1 - t14 + t16 + 0.292461514F*t3 + t6 - 0.146230757F);
-    h[2] = -t0*t14 - t15*(-10.3470001F*t1 + t14*t3 + t16 + 12.3995399F*t5);
+    /* s23, c23 = sin and cos of q[1] + q[2] */
+    const float a23_ = q[1] + q[2];
+    const float x23_ = (fabsf(a23_) < 8.0F) ? a23_ : 0.0F;
+    const float r23_ = x23_*8.0F + 12582912.0F;
+    const float k23_ = r23_ - 12582912.0F;
+    const float d23_ = x23_ - 0.125F*k23_;
+    const float z23_ = d23_*d23_;
+    const float p23_ = d23_ + d23_*z23_*(-0.166666672F + z23_*0.00833333377F);
+    const float m23_ = z23_*(-0.5F + z23_*0.0416666679F);
+    const float *const e23_ = kr6_sincos_[(int)k23_ + 64];
+    const float s23 = (fabsf(a23_) < 8.0F) ? e23_[0] + (e23_[1]*p23_ + e23_[0]*m23_) : sinf(a23_);
+    const float c23 = (fabsf(a23_) < 8.0F) ? e23_[1] + (e23_[1]*m23_ - e23_[0]*p23_) : cosf(a23_);
+    const float t0 = c2*c23;
+    const float t1 = qd[0]*qd[0];
+    const float t2 = qd[1]*qd[1];
+    const float u0 = s2*s23 + t0;
+    const float dD11_q3 = s23*(-20.6940002F*c23 + 24.7990799F*s2 - 9.48200035F);
+    const float dD11_a2 = -0.584923029F*(c2*c2) + 57.0902328F*c2*s2 - 18.5293674F*c2 - 24.7990799F*t0 + 0.292461514F;
+    const float dD11_q2 = dD11_a2 + dD11_q3;
+    const float dD12_q2 = -0.00293765659F*c2 + 3.55509186F*s2;
+    const float dD22_q3 = 24.7990799F*u0;
+    const float u1 = -dD11_q3*t1 - dD22_q3*t2;
+    const float dD23_q3 = 12.3995399F*u0;
+    h[0] = dD11_q2*qd[0]*qd[1] + dD11_q3*qd[0]*qd[2] + dD12_q2*t2;
+    h[1] = -0.5F*dD11_q2*t1 + dD22_q3*qd[1]*qd[2] + dD23_q3*(qd[2]*qd[2]);
+    h[2] = 0.5F*u1;
 }
 
 /* gravity torques c(q) (eq. 19); 2 mul, 2 add, 0 div, 1 cos, 1 sin (6 ops) */
@@ -929,7 +927,7 @@ void kr6_gravity(const float q[3], float c[3])
     c[2] = t0;
 }
 
-/* inverse dynamics tau = D qdd + h + c (eq. 14); 81 mul, 57 add, 0 div, 2 cos, 2 sin (142 ops) */
+/* inverse dynamics tau = D qdd + h + c (eq. 14); 54 mul, 36 add, 0 div, 2 cos, 2 sin (94 ops) */
 void kr6_inverse_dynamics(const float q[3], const float qd[3], const float qdd[3], float tau[3])
 {
     /* s2, c2 = sin and cos of q[1] */
@@ -943,45 +941,43 @@ void kr6_inverse_dynamics(const float q[3], const float qd[3], const float qdd[3
     const float *const e2_ = kr6_sincos_[(int)k2_ + 64];
     const float s2 = (fabsf(q[1]) < 8.0F) ? e2_[0] + (e2_[1]*p2_ + e2_[0]*m2_) : sinf(q[1]);
     const float c2 = (fabsf(q[1]) < 8.0F) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cosf(q[1]);
-    /* s3, c3 = sin and cos of q[2] */
-    const float x3_ = (fabsf(q[2]) < 8.0F) ? q[2] : 0.0F;
-    const float r3_ = x3_*8.0F + 12582912.0F;
-    const float k3_ = r3_ - 12582912.0F;
-    const float d3_ = x3_ - 0.125F*k3_;
-    const float z3_ = d3_*d3_;
-    const float p3_ = d3_ + d3_*z3_*(-0.166666672F + z3_*0.00833333377F);
-    const float m3_ = z3_*(-0.5F + z3_*0.0416666679F);
-    const float *const e3_ = kr6_sincos_[(int)k3_ + 64];
-    const float s3 = (fabsf(q[2]) < 8.0F) ? e3_[0] + (e3_[1]*p3_ + e3_[0]*m3_) : sinf(q[2]);
-    const float c3 = (fabsf(q[2]) < 8.0F) ? e3_[1] + (e3_[1]*m3_ - e3_[0]*p3_) : cosf(q[2]);
-    const float t0 = 3.55509186F*c2 + 0.00293765659F*s2;
-    const float t1 = qd[1]*qd[1];
-    const float t2 = c2*s2;
-    const float t3 = s2*s2;
-    const float t4 = 24.7990799F*c3;
-    const float t5 = 24.7990799F*s3;
-    const float t6 = t2*t5 + t3*t4;
-    const float t7 = 9.48200035F*s3;
-    const float t8 = 9.48200035F*c3;
-    const float t9 = c3*s3;
-    const float t10 = 20.6940002F*t9;
-    const float t11 = s3*s3;
-    const float t12 = c3*t3;
-    const float t13 = s3*t12;
-    const float t14 = -c2*t7 - s2*t8 - t10 + 41.3880005F*t11*t2 + 41.3880005F*t13;
-    const float t15 = 20.6940002F*t11;
-    const float t16 = 12.3995399F*s3;
-    const float t17 = t16 + 10.427F;
-    const float t18 = qd[0]*qd[0];
-    const float t19 = 12.3995399F*c3;
-    const float t20 = -4.74100018F*c2*s3 - 4.74100018F*c3*s2 + 20.6940002F*t13 + t15*t2 - 10.3470001F*t9;
-    const float t21 = 178.881592F*c2*c3 - 178.881592F*s2*s3;
-    tau[0] = qd[0]*qd[1]*(-18.5293674F*c2 + 49.5981598F*s3*t2 + 49.5981598F*t12 + t14 + 36.3962326F*t2 + 0.584923029F*t3 - t4 - 0.292461514F) + qd[0]*qd[2]*(t14 - 20.6940002F*t2 + t6) - qdd[0]*(-c2*t8 + s2*t7 + 18.5293674F*s2 + t10*t2 + 10.3470001F*t11 - t15*t3 + t2*t4 + 0.292461514F*t2 - t3*t5 - 18.1981163F*t3 - 24.7156944F) - qdd[1]*t0 - t1*(0.00293765659F*c2 - 3.55509186F*s2);
-    tau[1] = qd[1]*qd[2]*t4 + qd[2]*qd[2]*t19 - qdd[0]*t0 + qdd[1]*(t5 + 39.924408F) + qdd[2]*t17 - 349.56366F*s2 - t18*(-9.26468372F*c2 - t19 + 18.1981163F*t2 + t20 + 0.292461514F*t3 + t6 - 0.146230757F) + t21;
-    tau[2] = qdd[1]*t17 + 10.427F*qdd[2] - t1*t19 - t18*(t16*t2 + t19*t3 - 10.3470001F*t2 + t20) + t21;
+    /* s23, c23 = sin and cos of q[1] + q[2] */
+    const float a23_ = q[1] + q[2];
+    const float x23_ = (fabsf(a23_) < 8.0F) ? a23_ : 0.0F;
+    const float r23_ = x23_*8.0F + 12582912.0F;
+    const float k23_ = r23_ - 12582912.0F;
+    const float d23_ = x23_ - 0.125F*k23_;
+    const float z23_ = d23_*d23_;
+    const float p23_ = d23_ + d23_*z23_*(-0.166666672F + z23_*0.00833333377F);
+    const float m23_ = z23_*(-0.5F + z23_*0.0416666679F);
+    const float *const e23_ = kr6_sincos_[(int)k23_ + 64];
+    const float s23 = (fabsf(a23_) < 8.0F) ? e23_[0] + (e23_[1]*p23_ + e23_[0]*m23_) : sinf(a23_);
+    const float c23 = (fabsf(a23_) < 8.0F) ? e23_[1] + (e23_[1]*m23_ - e23_[0]*p23_) : cosf(a23_);
+    const float t0 = c23*s2;
+    const float t1 = c2*c23;
+    const float t2 = qd[0]*qd[0];
+    const float t3 = qd[1]*qd[1];
+    const float t4 = c2*c2;
+    const float t5 = 178.881592F*c23;
+    const float u0 = c2*s23 - t0;
+    const float u1 = s2*s23 + t1;
+    const float D11 = -0.292461514F*c2*s2 + 10.3470001F*(c23*c23) + 9.48200035F*c23 - 18.5293674F*s2 - 24.7990799F*t0 - 28.5451164F*t4 + 42.9138107F;
+    const float D12 = -3.55509186F*c2 - 0.00293765659F*s2;
+    const float D22 = 24.7990799F*u0 + 39.924408F;
+    const float D23 = 12.3995399F*u0 + 10.427F;
+    const float dD11_q3 = s23*(-20.6940002F*c23 + 24.7990799F*s2 - 9.48200035F);
+    const float dD11_a2 = 57.0902328F*c2*s2 - 18.5293674F*c2 - 24.7990799F*t1 - 0.584923029F*t4 + 0.292461514F;
+    const float dD11_q2 = dD11_a2 + dD11_q3;
+    const float dD12_q2 = -0.00293765659F*c2 + 3.55509186F*s2;
+    const float dD22_q3 = 24.7990799F*u1;
+    const float u2 = -dD11_q3*t2 - dD22_q3*t3;
+    const float dD23_q3 = 12.3995399F*u1;
+    tau[0] = D11*qdd[0] + D12*qdd[1] + dD11_q2*qd[0]*qd[1] + dD11_q3*qd[0]*qd[2] + dD12_q2*t3;
+    tau[1] = D12*qdd[0] + D22*qdd[1] + D23*qdd[2] - 0.5F*dD11_q2*t2 + dD22_q3*qd[1]*qd[2] + dD23_q3*(qd[2]*qd[2]) - 349.56366F*s2 + t5;
+    tau[2] = D23*qdd[1] + 10.427F*qdd[2] + t5 + 0.5F*u2;
 }
 
-/* forward dynamics qdd = D^-1 (tau - h - c); CSE'd blocks 77 mul, 53 add, 0 div, 2 cos, 2 sin (134 ops); around them in the template: 0 arithmetic operators, 1 ldl3_ (counted as written: loop bodies once, helpers_ by name, not expanded) */
+/* forward dynamics qdd = D^-1 (tau - h - c); CSE'd blocks 47 mul, 32 add, 0 div, 2 cos, 2 sin (83 ops); around them in the template: 0 arithmetic operators, 1 ldl3_ (counted as written: loop bodies once, helpers_ by name, not expanded) */
 int kr6_forward_dynamics(const float q[3], const float qd[3], const float tau[3], float qdd[3])
 {
     float A[6], b[3];
@@ -1004,44 +1000,46 @@ int kr6_forward_dynamics(const float q[3], const float qd[3], const float tau[3]
         const float *const e2_ = kr6_sincos_[(int)k2_ + 64];
         const float s2 = (fabsf(q[1]) < 8.0F) ? e2_[0] + (e2_[1]*p2_ + e2_[0]*m2_) : sinf(q[1]);
         const float c2 = (fabsf(q[1]) < 8.0F) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cosf(q[1]);
-        /* s3, c3 = sin and cos of q[2] */
-        const float x3_ = (fabsf(q[2]) < 8.0F) ? q[2] : 0.0F;
-        const float r3_ = x3_*8.0F + 12582912.0F;
-        const float k3_ = r3_ - 12582912.0F;
-        const float d3_ = x3_ - 0.125F*k3_;
-        const float z3_ = d3_*d3_;
-        const float p3_ = d3_ + d3_*z3_*(-0.166666672F + z3_*0.00833333377F);
-        const float m3_ = z3_*(-0.5F + z3_*0.0416666679F);
-        const float *const e3_ = kr6_sincos_[(int)k3_ + 64];
-        const float s3 = (fabsf(q[2]) < 8.0F) ? e3_[0] + (e3_[1]*p3_ + e3_[0]*m3_) : sinf(q[2]);
-        const float c3 = (fabsf(q[2]) < 8.0F) ? e3_[1] + (e3_[1]*m3_ - e3_[0]*p3_) : cosf(q[2]);
-        const float t0 = c2*s2;
-        const float t1 = 9.48200035F*s2;
-        const float t2 = s2*s2;
-        const float t3 = s3*s3;
-        const float t4 = 24.7990799F*c3;
-        const float t5 = c3*s3;
-        const float t6 = 20.6940002F*t5;
-        const float t7 = 24.7990799F*s3;
-        const float t8 = 12.3995399F*s3;
-        const float t9 = qd[1]*qd[1];
-        const float t10 = t0*t7 + t2*t4;
-        const float t11 = c3*t2;
-        const float t12 = s3*t11;
-        const float t13 = -9.48200035F*c2*s3 - c3*t1 + 41.3880005F*t0*t3 + 41.3880005F*t12 - t6;
-        const float t14 = qd[0]*qd[0];
-        const float t15 = 12.3995399F*c3;
-        const float t16 = -4.74100018F*c2*s3 - 4.74100018F*c3*s2 + 20.6940002F*t0*t3 + 20.6940002F*t12 - 10.3470001F*t5;
-        const float t17 = -178.881592F*c2*c3 + 178.881592F*s2*s3;
-        A[0] = 9.48200035F*c2*c3 - 18.5293674F*s2 - s3*t1 + 24.7990799F*s3*t2 - t0*t4 - t0*t6 - 0.292461514F*t0 + 20.6940002F*t2*t3 + 18.1981163F*t2 - 10.3470001F*t3 + 24.7156944F;
-        A[1] = -3.55509186F*c2 - 0.00293765659F*s2;
-        A[2] = t7 + 39.924408F;
+        /* s23, c23 = sin and cos of q[1] + q[2] */
+        const float a23_ = q[1] + q[2];
+        const float x23_ = (fabsf(a23_) < 8.0F) ? a23_ : 0.0F;
+        const float r23_ = x23_*8.0F + 12582912.0F;
+        const float k23_ = r23_ - 12582912.0F;
+        const float d23_ = x23_ - 0.125F*k23_;
+        const float z23_ = d23_*d23_;
+        const float p23_ = d23_ + d23_*z23_*(-0.166666672F + z23_*0.00833333377F);
+        const float m23_ = z23_*(-0.5F + z23_*0.0416666679F);
+        const float *const e23_ = kr6_sincos_[(int)k23_ + 64];
+        const float s23 = (fabsf(a23_) < 8.0F) ? e23_[0] + (e23_[1]*p23_ + e23_[0]*m23_) : sinf(a23_);
+        const float c23 = (fabsf(a23_) < 8.0F) ? e23_[1] + (e23_[1]*m23_ - e23_[0]*p23_) : cosf(a23_);
+        const float t0 = c23*s2;
+        const float t1 = c2*c23;
+        const float t2 = qd[0]*qd[0];
+        const float t3 = qd[1]*qd[1];
+        const float t4 = c2*c2;
+        const float t5 = 178.881592F*c23;
+        const float u0 = c2*s23 - t0;
+        const float u1 = s2*s23 + t1;
+        const float D11 = -0.292461514F*c2*s2 + 10.3470001F*(c23*c23) + 9.48200035F*c23 - 18.5293674F*s2 - 24.7990799F*t0 - 28.5451164F*t4 + 42.9138107F;
+        const float D12 = -3.55509186F*c2 - 0.00293765659F*s2;
+        const float D22 = 24.7990799F*u0 + 39.924408F;
+        const float D23 = 12.3995399F*u0 + 10.427F;
+        const float dD11_q3 = s23*(-20.6940002F*c23 + 24.7990799F*s2 - 9.48200035F);
+        const float dD11_a2 = 57.0902328F*c2*s2 - 18.5293674F*c2 - 24.7990799F*t1 - 0.584923029F*t4 + 0.292461514F;
+        const float dD11_q2 = dD11_a2 + dD11_q3;
+        const float dD12_q2 = -0.00293765659F*c2 + 3.55509186F*s2;
+        const float dD22_q3 = 24.7990799F*u1;
+        const float u2 = dD11_q3*t2 + dD22_q3*t3;
+        const float dD23_q3 = 12.3995399F*u1;
+        A[0] = D11;
+        A[1] = D12;
+        A[2] = D22;
         A[3] = 0.0F;
-        A[4] = t8 + 10.427F;
+        A[4] = D23;
         A[5] = 10.427F;
-        b[0] = -qd[0]*qd[1]*(-18.5293674F*c2 + 49.5981598F*s3*t0 + 36.3962326F*t0 + 49.5981598F*t11 + t13 + 0.584923029F*t2 - t4 - 0.292461514F) - qd[0]*qd[2]*(-20.6940002F*t0 + t10 + t13) + t9*(0.00293765659F*c2 - 3.55509186F*s2) + tau[0];
-        b[1] = -qd[1]*qd[2]*t4 - qd[2]*qd[2]*t15 + 349.56366F*s2 + t14*(-9.26468372F*c2 + 18.1981163F*t0 + t10 - t15 + t16 + 0.292461514F*t2 - 0.146230757F) + t17 + tau[1];
-        b[2] = t14*(t0*t8 - 10.3470001F*t0 + t15*t2 + t16) + t15*t9 + t17 + tau[2];
+        b[0] = -dD11_q2*qd[0]*qd[1] - dD11_q3*qd[0]*qd[2] - dD12_q2*t3 + tau[0];
+        b[1] = 0.5F*dD11_q2*t2 - dD22_q3*qd[1]*qd[2] - dD23_q3*(qd[2]*qd[2]) + 349.56366F*s2 - t5 + tau[1];
+        b[2] = -t5 + tau[2] + 0.5F*u2;
     }
     if (kr6_ldl3_(A, b, qdd) != 0) {
         return KR6_E_NOT_PD;
@@ -1083,7 +1081,7 @@ int kr6_joint_velocity(const float q[3], const float v[3], float qd[3])
     return status;
 }
 
-/* kinetic and potential energy; 40 mul, 22 add, 0 div, 2 cos, 2 sin (66 ops) */
+/* kinetic and potential energy; 28 mul, 18 add, 0 div, 2 cos, 2 sin (50 ops) */
 void kr6_energy(const float q[3], const float qd[3], float E[2])
 {
     /* s2, c2 = sin and cos of q[1] */
@@ -1097,25 +1095,25 @@ void kr6_energy(const float q[3], const float qd[3], float E[2])
     const float *const e2_ = kr6_sincos_[(int)k2_ + 64];
     const float s2 = (fabsf(q[1]) < 8.0F) ? e2_[0] + (e2_[1]*p2_ + e2_[0]*m2_) : sinf(q[1]);
     const float c2 = (fabsf(q[1]) < 8.0F) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cosf(q[1]);
-    /* s3, c3 = sin and cos of q[2] */
-    const float x3_ = (fabsf(q[2]) < 8.0F) ? q[2] : 0.0F;
-    const float r3_ = x3_*8.0F + 12582912.0F;
-    const float k3_ = r3_ - 12582912.0F;
-    const float d3_ = x3_ - 0.125F*k3_;
-    const float z3_ = d3_*d3_;
-    const float p3_ = d3_ + d3_*z3_*(-0.166666672F + z3_*0.00833333377F);
-    const float m3_ = z3_*(-0.5F + z3_*0.0416666679F);
-    const float *const e3_ = kr6_sincos_[(int)k3_ + 64];
-    const float s3 = (fabsf(q[2]) < 8.0F) ? e3_[0] + (e3_[1]*p3_ + e3_[0]*m3_) : sinf(q[2]);
-    const float c3 = (fabsf(q[2]) < 8.0F) ? e3_[1] + (e3_[1]*m3_ - e3_[0]*p3_) : cosf(q[2]);
-    const float t0 = 12.3995399F*s3 + 10.427F;
-    const float t1 = 24.7990799F*s3;
-    const float t2 = 3.55509186F*c2 + 0.00293765659F*s2;
-    const float t3 = c2*c3;
-    const float t4 = c2*s2;
-    const float t5 = s2*s3;
-    const float t6 = s2*s2;
-    const float t7 = s3*s3;
-    E[0] = -0.5F*qd[0]*(qd[0]*(24.7990799F*c3*t4 + 18.5293674F*s2 - t1*t6 + 20.6940002F*t3*t5 - 9.48200035F*t3 + 0.292461514F*t4 + 9.48200035F*t5 - 20.6940002F*t6*t7 - 18.1981163F*t6 + 10.3470001F*t7 - 24.7156944F) + qd[1]*t2) + 0.5F*qd[1]*(-qd[0]*t2 + qd[1]*(t1 + 39.924408F) + qd[2]*t0) + 0.5F*qd[2]*(qd[1]*t0 + 10.427F*qd[2]);
-    E[1] = 178.881592F*c2*s3 + 349.56366F*c2 + 178.881592F*c3*s2 + 837.212158F;
+    /* s23, c23 = sin and cos of q[1] + q[2] */
+    const float a23_ = q[1] + q[2];
+    const float x23_ = (fabsf(a23_) < 8.0F) ? a23_ : 0.0F;
+    const float r23_ = x23_*8.0F + 12582912.0F;
+    const float k23_ = r23_ - 12582912.0F;
+    const float d23_ = x23_ - 0.125F*k23_;
+    const float z23_ = d23_*d23_;
+    const float p23_ = d23_ + d23_*z23_*(-0.166666672F + z23_*0.00833333377F);
+    const float m23_ = z23_*(-0.5F + z23_*0.0416666679F);
+    const float *const e23_ = kr6_sincos_[(int)k23_ + 64];
+    const float s23 = (fabsf(a23_) < 8.0F) ? e23_[0] + (e23_[1]*p23_ + e23_[0]*m23_) : sinf(a23_);
+    const float c23 = (fabsf(a23_) < 8.0F) ? e23_[1] + (e23_[1]*m23_ - e23_[0]*p23_) : cosf(a23_);
+    const float t0 = c23*s2;
+    const float u0 = c2*s23 - t0;
+    const float D11 = -28.5451164F*(c2*c2) - 0.292461514F*c2*s2 + 10.3470001F*(c23*c23) + 9.48200035F*c23 - 18.5293674F*s2 - 24.7990799F*t0 + 42.9138107F;
+    const float D12 = -3.55509186F*c2 - 0.00293765659F*s2;
+    const float D22 = 24.7990799F*u0 + 39.924408F;
+    const float u1 = D11*(qd[0]*qd[0]) + D22*(qd[1]*qd[1]);
+    const float D23 = 12.3995399F*u0 + 10.427F;
+    E[0] = D12*qd[0]*qd[1] + D23*qd[1]*qd[2] + 5.21350002F*(qd[2]*qd[2]) + 0.5F*u1;
+    E[1] = 349.56366F*c2 + 178.881592F*s23 + 837.212158F;
 }

@@ -119,7 +119,7 @@ int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int m
  *   D[3*i + k], row-major [kg m^2].
  *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
  *   out D[9]: 3x3 row-major [kg m^2]
- *   cost: 16 mul, 13 add, 0 div, 2 cos, 2 sin (33 ops)
+ *   cost: 15 mul, 12 add, 0 div, 2 cos, 2 sin (31 ops)
  *   accuracy: |D[i] - exact| <= 4.6e-05 kg m^2 for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)
  */
 void kr6_mass_matrix(const float q[3], float D[9]);
@@ -127,20 +127,26 @@ void kr6_mass_matrix(const float q[3], float D[9]);
 /* kr6_coriolis_matrices: Coriolis and centrifugal matrices H_i(q) (eq. 18).
  *   h_ikm = sum_{j >= max(i,k,m)} Tr(U_jkm J_j U_ji^T); H[9*i + 3*k + m] = h_ikm.
  *   Each H_i is symmetric; h_i = qd^T H_i qd [kg m^2].
+ *   Computed with named intermediates dD11_q2, ... (d D_ik / d q_j of D(q)):
+ *   h_i = sum_km G_ikm qd_k qd_m, G_ikm = (dD_ik/dq_m + dD_im/dq_k - dD_km/dq_i) / 2,
+ *   eq. 18's h_ikm written as the Christoffel symbols of D.
  *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
  *   out H[27]: H_1, H_2, H_3, each 3x3 row-major [kg m^2]
- *   cost: 20 mul, 13 add, 0 div, 2 cos, 2 sin (37 ops)
- *   accuracy: |H[i] - exact| <= 4e-05 kg m^2 for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)
+ *   cost: 18 mul, 11 add, 0 div, 2 cos, 2 sin (33 ops)
+ *   accuracy: |H[i] - exact| <= 3.9e-05 kg m^2 for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)
  */
 void kr6_coriolis_matrices(const float q[3], float H[27]);
 
 /* kr6_coriolis: Coriolis and centrifugal torques h(q, qd) (eq. 18).
  *   h_i = qd^T H_i qd [N m].
+ *   Computed with named intermediates dD11_q2, ... (d D_ik / d q_j of D(q)):
+ *   h_i = sum_km G_ikm qd_k qd_m, G_ikm = (dD_ik/dq_m + dD_im/dq_k - dD_km/dq_i) / 2,
+ *   eq. 18's h_ikm written as the Christoffel symbols of D.
  *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
  *   in  qd[3]: joint velocities [rad/s]
  *   out h[3]: torques [N m]
- *   cost: 52 mul, 33 add, 0 div, 2 cos, 2 sin (89 ops)
- *   accuracy: |h[i] - exact| <= 0.0022 N m for every q within the joint limits, |qd| within the speed limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)
+ *   cost: 31 mul, 16 add, 0 div, 2 cos, 2 sin (51 ops)
+ *   accuracy: |h[i] - exact| <= 0.0011 N m for every q within the joint limits, |qd| within the speed limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)
  */
 void kr6_coriolis(const float q[3], const float qd[3], float h[3]);
 
@@ -155,12 +161,16 @@ void kr6_gravity(const float q[3], float c[3]);
 
 /* kr6_inverse_dynamics: inverse dynamics tau = D qdd + h + c (eq. 14).
  *   Joint torques that produce qdd at (q, qd) [N m].
+ *   Computed with named intermediates D11, D12, ... (the entries D_ik of D(q))
+ *   and dD11_q2, ... (d D_ik / d q_j):
+ *   h_i = sum_km G_ikm qd_k qd_m, G_ikm = (dD_ik/dq_m + dD_im/dq_k - dD_km/dq_i) / 2,
+ *   eq. 18's h_ikm written as the Christoffel symbols of D.
  *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
  *   in  qd[3]: joint velocities [rad/s]
  *   in  qdd[3]: joint accelerations [rad/s^2]
  *   out tau[3]: torques [N m]
- *   cost: 81 mul, 57 add, 0 div, 2 cos, 2 sin (142 ops)
- *   accuracy: |tau[i] - exact| <= 0.0028 N m for every q within the joint limits, |qd| within the speed limits, |qdd| within the acceleration limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)
+ *   cost: 54 mul, 36 add, 0 div, 2 cos, 2 sin (94 ops)
+ *   accuracy: |tau[i] - exact| <= 0.0015 N m for every q within the joint limits, |qd| within the speed limits, |qdd| within the acceleration limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)
  */
 void kr6_inverse_dynamics(const float q[3], const float qd[3], const float qdd[3], float tau[3]);
 
@@ -168,12 +178,16 @@ void kr6_inverse_dynamics(const float q[3], const float qd[3], const float qdd[3
  *   Closed-form 3x3 L diag(d) L^T solve of D qdd = tau - h - c.
  *   Errors (qdd = 0): E_NOT_PD if D is not positive definite to working
  *   precision, E_INPUT for non-finite inputs, E_RANGE if qdd overflowed.
+ *   Computed with named intermediates D11, D12, ... (the entries D_ik of D(q))
+ *   and dD11_q2, ... (d D_ik / d q_j):
+ *   h_i = sum_km G_ikm qd_k qd_m, G_ikm = (dD_ik/dq_m + dD_im/dq_k - dD_km/dq_i) / 2,
+ *   eq. 18's h_ikm written as the Christoffel symbols of D.
  *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
  *   in  qd[3]: joint velocities [rad/s]
  *   in  tau[3]: joint torques [N m]
  *   out qdd[3]: joint accelerations [rad/s^2]
  *   returns KR6_OK, KR6_E_NOT_PD, KR6_E_INPUT, KR6_E_RANGE
- *   cost: CSE'd blocks 77 mul, 53 add, 0 div, 2 cos, 2 sin (134 ops); around them in the template: 0 arithmetic operators, 1 ldl3_ (counted as written: loop bodies once, helpers_ by name, not expanded)
+ *   cost: CSE'd blocks 47 mul, 32 add, 0 div, 2 cos, 2 sin (83 ops); around them in the template: 0 arithmetic operators, 1 ldl3_ (counted as written: loop bodies once, helpers_ by name, not expanded)
  */
 int kr6_forward_dynamics(const float q[3], const float qd[3], const float tau[3], float qdd[3]);
 
@@ -193,11 +207,12 @@ int kr6_joint_velocity(const float q[3], const float v[3], float qd[3]);
 
 /* kr6_energy: kinetic and potential energy.
  *   E[0] = K = 1/2 qd^T D qd, E[1] = P = -sum_j m_j g 0A_j rbar_j [J].
+ *   Computed with named intermediates D11, D12, ...: the entries D_ik of D(q).
  *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
  *   in  qd[3]: joint velocities [rad/s]
  *   out E[2]: kinetic, potential energy [J]
- *   cost: 40 mul, 22 add, 0 div, 2 cos, 2 sin (66 ops)
- *   accuracy: |E[i] - exact| <= 0.00076 J for every q within the joint limits, |qd| within the speed limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)
+ *   cost: 28 mul, 18 add, 0 div, 2 cos, 2 sin (50 ops)
+ *   accuracy: |E[i] - exact| <= 0.00059 J for every q within the joint limits, |qd| within the speed limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)
  */
 void kr6_energy(const float q[3], const float qd[3], float E[2]);
 

@@ -876,7 +876,7 @@ int kr6_ik_newton(const double target[3], const double q_init[3], double tol, in
     return status;
 }
 
-/* inertia matrix D(q) (eq. 17); 16 mul, 13 add, 0 div, 2 cos, 2 sin (33 ops) */
+/* inertia matrix D(q) (eq. 17); 15 mul, 12 add, 0 div, 2 cos, 2 sin (31 ops) */
 void kr6_mass_matrix(const double q[3], double D[9])
 {
     /* s2, c2 = sin and cos of q[1] */
@@ -903,22 +903,21 @@ void kr6_mass_matrix(const double q[3], double D[9])
     const double s23 = (fabs(a23_) < 8.0) ? e23_[0] + (e23_[1]*p23_ + e23_[0]*m23_) : sin(a23_);
     const double c23 = (fabs(a23_) < 8.0) ? e23_[1] + (e23_[1]*m23_ - e23_[0]*p23_) : cos(a23_);
     const double t0 = c23*s2;
-    const double t1 = 24.799078984648315*t0;
-    const double t2 = -3.5550917549999981*c2 - 0.0029376565000001032*s2;
-    const double t3 = c2*s23;
-    const double t4 = -12.399539492324157*t0 + 12.399539492324157*t3 + 10.427;
-    D[0] = -28.545116674999989*(c2*c2) - 0.29246149999999188*c2*s2 + 10.347*(c23*c23) + 9.4820007882478841*c23 - 18.529368000000002*s2 - t1 + 42.913811699999989;
-    D[1] = t2;
+    const double t1 = -3.5550917549999981*c2 - 0.0029376565000001032*s2;
+    const double u0 = c2*s23 - t0;
+    const double t2 = 12.399539492324157*u0 + 10.427;
+    D[0] = -28.545116674999989*(c2*c2) - 0.29246149999999188*c2*s2 + 10.347*(c23*c23) + 9.4820007882478841*c23 - 18.529368000000002*s2 - 24.799078984648315*t0 + 42.913811699999989;
+    D[1] = t1;
     D[2] = 0.0;
-    D[3] = t2;
-    D[4] = -t1 + 24.799078984648315*t3 + 39.924408324999995;
-    D[5] = t4;
+    D[3] = t1;
+    D[4] = 24.799078984648315*u0 + 39.924408324999995;
+    D[5] = t2;
     D[6] = 0.0;
-    D[7] = t4;
+    D[7] = t2;
     D[8] = 10.427;
 }
 
-/* Coriolis and centrifugal matrices H_i(q) (eq. 18); 20 mul, 13 add, 0 div, 2 cos, 2 sin (37 ops) */
+/* Coriolis and centrifugal matrices H_i(q) (eq. 18); 18 mul, 11 add, 0 div, 2 cos, 2 sin (33 ops) */
 void kr6_coriolis_matrices(const double q[3], double H[27])
 {
     /* s2, c2 = sin and cos of q[1] */
@@ -945,42 +944,46 @@ void kr6_coriolis_matrices(const double q[3], double H[27])
     const double s23 = (fabs(a23_) < 8.0) ? e23_[0] + (e23_[1]*p23_ + e23_[0]*m23_) : sin(a23_);
     const double c23 = (fabs(a23_) < 8.0) ? e23_[1] + (e23_[1]*m23_ - e23_[0]*p23_) : cos(a23_);
     const double t0 = c2*c23;
-    const double t1 = 10.347*c23;
-    const double t2 = 0.29246149999999188*(c2*c2) - 28.545116674999989*c2*s2 + 9.2646840000000008*c2 - 12.399539492324157*s2*s23 + s23*t1 + 4.741000394123942*s23 + 12.399539492324157*t0 - 0.14623074999999594;
-    const double t3 = -t2;
-    const double t4 = -12.399539492324157*s2 + t1 + 4.741000394123942;
-    const double t5 = -s23*t4;
-    const double t6 = 12.399539492324157*s2*s23 + 12.399539492324157*t0;
+    const double t1 = s2*s23 + t0;
+    const double dD11_q3 = s23*(-20.693999999999999*c23 + 24.799078984648315*s2 - 9.4820007882478841);
+    const double t3 = 0.5*dD11_q3;
+    const double dD11_a2 = -0.58492299999998376*(c2*c2) + 57.090233349999977*c2*s2 - 18.529368000000002*c2 - 24.799078984648315*t0 + 0.29246149999999188;
+    const double dD11_q2 = dD11_a2 + dD11_q3;
+    const double t2 = 0.5*dD11_q2;
+    const double dD12_q2 = -0.0029376565000001032*c2 + 3.5550917549999981*s2;
+    const double dD22_q3 = 24.799078984648315*t1;
+    const double t4 = 0.5*dD22_q3;
+    const double dD23_q3 = 12.399539492324157*t1;
     H[0] = 0.0;
-    H[1] = t3;
-    H[2] = t5;
-    H[3] = t3;
-    H[4] = -0.0029376565000001032*c2 + 3.5550917549999981*s2;
+    H[1] = t2;
+    H[2] = t3;
+    H[3] = t2;
+    H[4] = dD12_q2;
     H[5] = 0.0;
-    H[6] = t5;
+    H[6] = t3;
     H[7] = 0.0;
     H[8] = 0.0;
-    H[9] = t2;
+    H[9] = -t2;
     H[10] = 0.0;
     H[11] = 0.0;
     H[12] = 0.0;
     H[13] = 0.0;
-    H[14] = t6;
+    H[14] = t4;
     H[15] = 0.0;
-    H[16] = t6;
-    H[17] = t6;
-    H[18] = s23*t4;
+    H[16] = t4;
+    H[17] = dD23_q3;
+    H[18] = -t3;
     H[19] = 0.0;
     H[20] = 0.0;
     H[21] = 0.0;
-    H[22] = -t6;
+    H[22] = -t4;
     H[23] = 0.0;
     H[24] = 0.0;
     H[25] = 0.0;
     H[26] = 0.0;
 }
 
-/* Coriolis and centrifugal torques h(q, qd) (eq. 18); 52 mul, 33 add, 0 div, 2 cos, 2 sin (89 ops) */
+/* Coriolis and centrifugal torques h(q, qd) (eq. 18); 31 mul, 16 add, 0 div, 2 cos, 2 sin (51 ops) */
 void kr6_coriolis(const double q[3], const double qd[3], double h[3])
 {
     /* s2, c2 = sin and cos of q[1] */
@@ -994,37 +997,32 @@ void kr6_coriolis(const double q[3], const double qd[3], double h[3])
     const double *const e2_ = kr6_sincos_[(int)k2_ + 128];
     const double s2 = (fabs(q[1]) < 8.0) ? e2_[0] + (e2_[1]*p2_ + e2_[0]*m2_) : sin(q[1]);
     const double c2 = (fabs(q[1]) < 8.0) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cos(q[1]);
-    /* s3, c3 = sin and cos of q[2] */
-    const double x3_ = (fabs(q[2]) < 8.0) ? q[2] : 0.0;
-    const double r3_ = x3_*16.0 + 6755399441055744.0;
-    const double k3_ = r3_ - 6755399441055744.0;
-    const double d3_ = x3_ - 0.0625*k3_;
-    const double z3_ = d3_*d3_;
-    const double p3_ = d3_ + d3_*z3_*(-0.16666666666666666 + z3_*(0.0083333333333333332 + z3_*-0.00019841269841269841));
-    const double m3_ = z3_*(-0.5 + z3_*(0.041666666666666664 + z3_*(-0.0013888888888888889 + z3_*2.4801587301587302e-05)));
-    const double *const e3_ = kr6_sincos_[(int)k3_ + 128];
-    const double s3 = (fabs(q[2]) < 8.0) ? e3_[0] + (e3_[1]*p3_ + e3_[0]*m3_) : sin(q[2]);
-    const double c3 = (fabs(q[2]) < 8.0) ? e3_[1] + (e3_[1]*m3_ - e3_[0]*p3_) : cos(q[2]);
-    const double t0 = qd[1]*qd[1];
-    const double t1 = c2*s2;
-    const double t2 = 20.693999999999999*t1;
-    const double t3 = s2*s2;
-    const double t4 = 24.799078984648315*c3;
-    const double t5 = s3*t1;
-    const double t6 = t3*t4 + 24.799078984648315*t5;
-    const double t7 = c2*s3;
-    const double t8 = c3*s2;
-    const double t9 = c3*s3;
-    const double t10 = s3*s3;
-    const double t11 = c3*t3;
-    const double t12 = s3*t11;
-    const double t13 = 41.387999999999998*t1*t10 + 41.387999999999998*t12 - 9.4820007882478841*t7 - 9.4820007882478841*t8 - 20.693999999999999*t9;
-    const double t14 = 12.399539492324157*c3;
-    const double t15 = qd[0]*qd[0];
-    const double t16 = t10*t2 + 20.693999999999999*t12 - 4.741000394123942*t7 - 4.741000394123942*t8 - 10.347*t9;
-    h[0] = qd[0]*qd[1]*(-18.529368000000002*c2 + 36.396233349999981*t1 + 49.598157969296629*t11 + t13 + 0.58492299999998376*t3 - t4 + 49.598157969296629*t5 - 0.29246149999999188) + qd[0]*qd[2]*(t13 - t2 + t6) - t0*(0.0029376565000001032*c2 - 3.5550917549999981*s2);
-    h[1] = qd[1]*qd[2]*t4 + qd[2]*qd[2]*t14 - t15*(-9.2646840000000008*c2 + 18.198116674999991*t1 - t14 + t16 + 0.29246149999999188*t3 + t6 - 0.14623074999999594);
-    h[2] = -t0*t14 - t15*(-10.347*t1 + t14*t3 + t16 + 12.399539492324157*t5);
+    /* s23, c23 = sin and cos of q[1] + q[2] */
+    const double a23_ = q[1] + q[2];
+    const double x23_ = (fabs(a23_) < 8.0) ? a23_ : 0.0;
+    const double r23_ = x23_*16.0 + 6755399441055744.0;
+    const double k23_ = r23_ - 6755399441055744.0;
+    const double d23_ = x23_ - 0.0625*k23_;
+    const double z23_ = d23_*d23_;
+    const double p23_ = d23_ + d23_*z23_*(-0.16666666666666666 + z23_*(0.0083333333333333332 + z23_*-0.00019841269841269841));
+    const double m23_ = z23_*(-0.5 + z23_*(0.041666666666666664 + z23_*(-0.0013888888888888889 + z23_*2.4801587301587302e-05)));
+    const double *const e23_ = kr6_sincos_[(int)k23_ + 128];
+    const double s23 = (fabs(a23_) < 8.0) ? e23_[0] + (e23_[1]*p23_ + e23_[0]*m23_) : sin(a23_);
+    const double c23 = (fabs(a23_) < 8.0) ? e23_[1] + (e23_[1]*m23_ - e23_[0]*p23_) : cos(a23_);
+    const double t0 = c2*c23;
+    const double t1 = qd[0]*qd[0];
+    const double t2 = qd[1]*qd[1];
+    const double u0 = s2*s23 + t0;
+    const double dD11_q3 = s23*(-20.693999999999999*c23 + 24.799078984648315*s2 - 9.4820007882478841);
+    const double dD11_a2 = -0.58492299999998376*(c2*c2) + 57.090233349999977*c2*s2 - 18.529368000000002*c2 - 24.799078984648315*t0 + 0.29246149999999188;
+    const double dD11_q2 = dD11_a2 + dD11_q3;
+    const double dD12_q2 = -0.0029376565000001032*c2 + 3.5550917549999981*s2;
+    const double dD22_q3 = 24.799078984648315*u0;
+    const double u1 = -dD11_q3*t1 - dD22_q3*t2;
+    const double dD23_q3 = 12.399539492324157*u0;
+    h[0] = dD11_q2*qd[0]*qd[1] + dD11_q3*qd[0]*qd[2] + dD12_q2*t2;
+    h[1] = -0.5*dD11_q2*t1 + dD22_q3*qd[1]*qd[2] + dD23_q3*(qd[2]*qd[2]);
+    h[2] = 0.5*u1;
 }
 
 /* gravity torques c(q) (eq. 19); 2 mul, 2 add, 0 div, 1 cos, 1 sin (6 ops) */
@@ -1057,7 +1055,7 @@ void kr6_gravity(const double q[3], double c[3])
     c[2] = t0;
 }
 
-/* inverse dynamics tau = D qdd + h + c (eq. 14); 81 mul, 57 add, 0 div, 2 cos, 2 sin (142 ops) */
+/* inverse dynamics tau = D qdd + h + c (eq. 14); 54 mul, 36 add, 0 div, 2 cos, 2 sin (94 ops) */
 void kr6_inverse_dynamics(const double q[3], const double qd[3], const double qdd[3], double tau[3])
 {
     /* s2, c2 = sin and cos of q[1] */
@@ -1071,45 +1069,43 @@ void kr6_inverse_dynamics(const double q[3], const double qd[3], const double qd
     const double *const e2_ = kr6_sincos_[(int)k2_ + 128];
     const double s2 = (fabs(q[1]) < 8.0) ? e2_[0] + (e2_[1]*p2_ + e2_[0]*m2_) : sin(q[1]);
     const double c2 = (fabs(q[1]) < 8.0) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cos(q[1]);
-    /* s3, c3 = sin and cos of q[2] */
-    const double x3_ = (fabs(q[2]) < 8.0) ? q[2] : 0.0;
-    const double r3_ = x3_*16.0 + 6755399441055744.0;
-    const double k3_ = r3_ - 6755399441055744.0;
-    const double d3_ = x3_ - 0.0625*k3_;
-    const double z3_ = d3_*d3_;
-    const double p3_ = d3_ + d3_*z3_*(-0.16666666666666666 + z3_*(0.0083333333333333332 + z3_*-0.00019841269841269841));
-    const double m3_ = z3_*(-0.5 + z3_*(0.041666666666666664 + z3_*(-0.0013888888888888889 + z3_*2.4801587301587302e-05)));
-    const double *const e3_ = kr6_sincos_[(int)k3_ + 128];
-    const double s3 = (fabs(q[2]) < 8.0) ? e3_[0] + (e3_[1]*p3_ + e3_[0]*m3_) : sin(q[2]);
-    const double c3 = (fabs(q[2]) < 8.0) ? e3_[1] + (e3_[1]*m3_ - e3_[0]*p3_) : cos(q[2]);
-    const double t0 = 3.5550917549999981*c2 + 0.0029376565000001032*s2;
-    const double t1 = qd[1]*qd[1];
-    const double t2 = c2*s2;
-    const double t3 = s2*s2;
-    const double t4 = 24.799078984648315*c3;
-    const double t5 = 24.799078984648315*s3;
-    const double t6 = t2*t5 + t3*t4;
-    const double t7 = 9.4820007882478841*s3;
-    const double t8 = 9.4820007882478841*c3;
-    const double t9 = c3*s3;
-    const double t10 = 20.693999999999999*t9;
-    const double t11 = s3*s3;
-    const double t12 = c3*t3;
-    const double t13 = s3*t12;
-    const double t14 = -c2*t7 - s2*t8 - t10 + 41.387999999999998*t11*t2 + 41.387999999999998*t13;
-    const double t15 = 20.693999999999999*t11;
-    const double t16 = 12.399539492324157*s3;
-    const double t17 = t16 + 10.427;
-    const double t18 = qd[0]*qd[0];
-    const double t19 = 12.399539492324157*c3;
-    const double t20 = -4.741000394123942*c2*s3 - 4.741000394123942*c3*s2 + 20.693999999999999*t13 + t15*t2 - 10.347*t9;
-    const double t21 = 178.88159179367645*c2*c3 - 178.88159179367645*s2*s3;
-    tau[0] = qd[0]*qd[1]*(-18.529368000000002*c2 + 49.598157969296629*s3*t2 + 49.598157969296629*t12 + t14 + 36.396233349999981*t2 + 0.58492299999998376*t3 - t4 - 0.29246149999999188) + qd[0]*qd[2]*(t14 - 20.693999999999999*t2 + t6) - qdd[0]*(-c2*t8 + s2*t7 + 18.529368000000002*s2 + t10*t2 + 10.347*t11 - t15*t3 + t2*t4 + 0.29246149999999188*t2 - t3*t5 - 18.198116674999991*t3 - 24.715695024999999) - qdd[1]*t0 - t1*(0.0029376565000001032*c2 - 3.5550917549999981*s2);
-    tau[1] = qd[1]*qd[2]*t4 + qd[2]*qd[2]*t19 - qdd[0]*t0 + qdd[1]*(t5 + 39.924408324999995) + qdd[2]*t17 - 349.56365400000004*s2 - t18*(-9.2646840000000008*c2 - t19 + 18.198116674999991*t2 + t20 + 0.29246149999999188*t3 + t6 - 0.14623074999999594) + t21;
-    tau[2] = qdd[1]*t17 + 10.427*qdd[2] - t1*t19 - t18*(t16*t2 + t19*t3 - 10.347*t2 + t20) + t21;
+    /* s23, c23 = sin and cos of q[1] + q[2] */
+    const double a23_ = q[1] + q[2];
+    const double x23_ = (fabs(a23_) < 8.0) ? a23_ : 0.0;
+    const double r23_ = x23_*16.0 + 6755399441055744.0;
+    const double k23_ = r23_ - 6755399441055744.0;
+    const double d23_ = x23_ - 0.0625*k23_;
+    const double z23_ = d23_*d23_;
+    const double p23_ = d23_ + d23_*z23_*(-0.16666666666666666 + z23_*(0.0083333333333333332 + z23_*-0.00019841269841269841));
+    const double m23_ = z23_*(-0.5 + z23_*(0.041666666666666664 + z23_*(-0.0013888888888888889 + z23_*2.4801587301587302e-05)));
+    const double *const e23_ = kr6_sincos_[(int)k23_ + 128];
+    const double s23 = (fabs(a23_) < 8.0) ? e23_[0] + (e23_[1]*p23_ + e23_[0]*m23_) : sin(a23_);
+    const double c23 = (fabs(a23_) < 8.0) ? e23_[1] + (e23_[1]*m23_ - e23_[0]*p23_) : cos(a23_);
+    const double t0 = c23*s2;
+    const double t1 = c2*c23;
+    const double t2 = qd[0]*qd[0];
+    const double t3 = qd[1]*qd[1];
+    const double t4 = c2*c2;
+    const double t5 = 178.88159179367645*c23;
+    const double u0 = c2*s23 - t0;
+    const double u1 = s2*s23 + t1;
+    const double D11 = -0.29246149999999188*c2*s2 + 10.347*(c23*c23) + 9.4820007882478841*c23 - 18.529368000000002*s2 - 24.799078984648315*t0 - 28.545116674999989*t4 + 42.913811699999989;
+    const double D12 = -3.5550917549999981*c2 - 0.0029376565000001032*s2;
+    const double D22 = 24.799078984648315*u0 + 39.924408324999995;
+    const double D23 = 12.399539492324157*u0 + 10.427;
+    const double dD11_q3 = s23*(-20.693999999999999*c23 + 24.799078984648315*s2 - 9.4820007882478841);
+    const double dD11_a2 = 57.090233349999977*c2*s2 - 18.529368000000002*c2 - 24.799078984648315*t1 - 0.58492299999998376*t4 + 0.29246149999999188;
+    const double dD11_q2 = dD11_a2 + dD11_q3;
+    const double dD12_q2 = -0.0029376565000001032*c2 + 3.5550917549999981*s2;
+    const double dD22_q3 = 24.799078984648315*u1;
+    const double u2 = -dD11_q3*t2 - dD22_q3*t3;
+    const double dD23_q3 = 12.399539492324157*u1;
+    tau[0] = D11*qdd[0] + D12*qdd[1] + dD11_q2*qd[0]*qd[1] + dD11_q3*qd[0]*qd[2] + dD12_q2*t3;
+    tau[1] = D12*qdd[0] + D22*qdd[1] + D23*qdd[2] - 0.5*dD11_q2*t2 + dD22_q3*qd[1]*qd[2] + dD23_q3*(qd[2]*qd[2]) - 349.56365400000004*s2 + t5;
+    tau[2] = D23*qdd[1] + 10.427*qdd[2] + t5 + 0.5*u2;
 }
 
-/* forward dynamics qdd = D^-1 (tau - h - c); CSE'd blocks 77 mul, 53 add, 0 div, 2 cos, 2 sin (134 ops); around them in the template: 0 arithmetic operators, 1 ldl3_ (counted as written: loop bodies once, helpers_ by name, not expanded) */
+/* forward dynamics qdd = D^-1 (tau - h - c); CSE'd blocks 47 mul, 32 add, 0 div, 2 cos, 2 sin (83 ops); around them in the template: 0 arithmetic operators, 1 ldl3_ (counted as written: loop bodies once, helpers_ by name, not expanded) */
 int kr6_forward_dynamics(const double q[3], const double qd[3], const double tau[3], double qdd[3])
 {
     double A[6], b[3];
@@ -1132,44 +1128,46 @@ int kr6_forward_dynamics(const double q[3], const double qd[3], const double tau
         const double *const e2_ = kr6_sincos_[(int)k2_ + 128];
         const double s2 = (fabs(q[1]) < 8.0) ? e2_[0] + (e2_[1]*p2_ + e2_[0]*m2_) : sin(q[1]);
         const double c2 = (fabs(q[1]) < 8.0) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cos(q[1]);
-        /* s3, c3 = sin and cos of q[2] */
-        const double x3_ = (fabs(q[2]) < 8.0) ? q[2] : 0.0;
-        const double r3_ = x3_*16.0 + 6755399441055744.0;
-        const double k3_ = r3_ - 6755399441055744.0;
-        const double d3_ = x3_ - 0.0625*k3_;
-        const double z3_ = d3_*d3_;
-        const double p3_ = d3_ + d3_*z3_*(-0.16666666666666666 + z3_*(0.0083333333333333332 + z3_*-0.00019841269841269841));
-        const double m3_ = z3_*(-0.5 + z3_*(0.041666666666666664 + z3_*(-0.0013888888888888889 + z3_*2.4801587301587302e-05)));
-        const double *const e3_ = kr6_sincos_[(int)k3_ + 128];
-        const double s3 = (fabs(q[2]) < 8.0) ? e3_[0] + (e3_[1]*p3_ + e3_[0]*m3_) : sin(q[2]);
-        const double c3 = (fabs(q[2]) < 8.0) ? e3_[1] + (e3_[1]*m3_ - e3_[0]*p3_) : cos(q[2]);
-        const double t0 = c2*s2;
-        const double t1 = 9.4820007882478841*s2;
-        const double t2 = s2*s2;
-        const double t3 = s3*s3;
-        const double t4 = 24.799078984648315*c3;
-        const double t5 = c3*s3;
-        const double t6 = 20.693999999999999*t5;
-        const double t7 = 24.799078984648315*s3;
-        const double t8 = 12.399539492324157*s3;
-        const double t9 = qd[1]*qd[1];
-        const double t10 = t0*t7 + t2*t4;
-        const double t11 = c3*t2;
-        const double t12 = s3*t11;
-        const double t13 = -9.4820007882478841*c2*s3 - c3*t1 + 41.387999999999998*t0*t3 + 41.387999999999998*t12 - t6;
-        const double t14 = qd[0]*qd[0];
-        const double t15 = 12.399539492324157*c3;
-        const double t16 = -4.741000394123942*c2*s3 - 4.741000394123942*c3*s2 + 20.693999999999999*t0*t3 + 20.693999999999999*t12 - 10.347*t5;
-        const double t17 = -178.88159179367645*c2*c3 + 178.88159179367645*s2*s3;
-        A[0] = 9.4820007882478841*c2*c3 - 18.529368000000002*s2 - s3*t1 + 24.799078984648315*s3*t2 - t0*t4 - t0*t6 - 0.29246149999999188*t0 + 20.693999999999999*t2*t3 + 18.198116674999991*t2 - 10.347*t3 + 24.715695024999999;
-        A[1] = -3.5550917549999981*c2 - 0.0029376565000001032*s2;
-        A[2] = t7 + 39.924408324999995;
+        /* s23, c23 = sin and cos of q[1] + q[2] */
+        const double a23_ = q[1] + q[2];
+        const double x23_ = (fabs(a23_) < 8.0) ? a23_ : 0.0;
+        const double r23_ = x23_*16.0 + 6755399441055744.0;
+        const double k23_ = r23_ - 6755399441055744.0;
+        const double d23_ = x23_ - 0.0625*k23_;
+        const double z23_ = d23_*d23_;
+        const double p23_ = d23_ + d23_*z23_*(-0.16666666666666666 + z23_*(0.0083333333333333332 + z23_*-0.00019841269841269841));
+        const double m23_ = z23_*(-0.5 + z23_*(0.041666666666666664 + z23_*(-0.0013888888888888889 + z23_*2.4801587301587302e-05)));
+        const double *const e23_ = kr6_sincos_[(int)k23_ + 128];
+        const double s23 = (fabs(a23_) < 8.0) ? e23_[0] + (e23_[1]*p23_ + e23_[0]*m23_) : sin(a23_);
+        const double c23 = (fabs(a23_) < 8.0) ? e23_[1] + (e23_[1]*m23_ - e23_[0]*p23_) : cos(a23_);
+        const double t0 = c23*s2;
+        const double t1 = c2*c23;
+        const double t2 = qd[0]*qd[0];
+        const double t3 = qd[1]*qd[1];
+        const double t4 = c2*c2;
+        const double t5 = 178.88159179367645*c23;
+        const double u0 = c2*s23 - t0;
+        const double u1 = s2*s23 + t1;
+        const double D11 = -0.29246149999999188*c2*s2 + 10.347*(c23*c23) + 9.4820007882478841*c23 - 18.529368000000002*s2 - 24.799078984648315*t0 - 28.545116674999989*t4 + 42.913811699999989;
+        const double D12 = -3.5550917549999981*c2 - 0.0029376565000001032*s2;
+        const double D22 = 24.799078984648315*u0 + 39.924408324999995;
+        const double D23 = 12.399539492324157*u0 + 10.427;
+        const double dD11_q3 = s23*(-20.693999999999999*c23 + 24.799078984648315*s2 - 9.4820007882478841);
+        const double dD11_a2 = 57.090233349999977*c2*s2 - 18.529368000000002*c2 - 24.799078984648315*t1 - 0.58492299999998376*t4 + 0.29246149999999188;
+        const double dD11_q2 = dD11_a2 + dD11_q3;
+        const double dD12_q2 = -0.0029376565000001032*c2 + 3.5550917549999981*s2;
+        const double dD22_q3 = 24.799078984648315*u1;
+        const double u2 = dD11_q3*t2 + dD22_q3*t3;
+        const double dD23_q3 = 12.399539492324157*u1;
+        A[0] = D11;
+        A[1] = D12;
+        A[2] = D22;
         A[3] = 0.0;
-        A[4] = t8 + 10.427;
+        A[4] = D23;
         A[5] = 10.427;
-        b[0] = -qd[0]*qd[1]*(-18.529368000000002*c2 + 49.598157969296629*s3*t0 + 36.396233349999981*t0 + 49.598157969296629*t11 + t13 + 0.58492299999998376*t2 - t4 - 0.29246149999999188) - qd[0]*qd[2]*(-20.693999999999999*t0 + t10 + t13) + t9*(0.0029376565000001032*c2 - 3.5550917549999981*s2) + tau[0];
-        b[1] = -qd[1]*qd[2]*t4 - qd[2]*qd[2]*t15 + 349.56365400000004*s2 + t14*(-9.2646840000000008*c2 + 18.198116674999991*t0 + t10 - t15 + t16 + 0.29246149999999188*t2 - 0.14623074999999594) + t17 + tau[1];
-        b[2] = t14*(t0*t8 - 10.347*t0 + t15*t2 + t16) + t15*t9 + t17 + tau[2];
+        b[0] = -dD11_q2*qd[0]*qd[1] - dD11_q3*qd[0]*qd[2] - dD12_q2*t3 + tau[0];
+        b[1] = 0.5*dD11_q2*t2 - dD22_q3*qd[1]*qd[2] - dD23_q3*(qd[2]*qd[2]) + 349.56365400000004*s2 - t5 + tau[1];
+        b[2] = -t5 + tau[2] + 0.5*u2;
     }
     if (kr6_ldl3_(A, b, qdd) != 0) {
         return KR6_E_NOT_PD;
@@ -1211,7 +1209,7 @@ int kr6_joint_velocity(const double q[3], const double v[3], double qd[3])
     return status;
 }
 
-/* kinetic and potential energy; 40 mul, 22 add, 0 div, 2 cos, 2 sin (66 ops) */
+/* kinetic and potential energy; 28 mul, 18 add, 0 div, 2 cos, 2 sin (50 ops) */
 void kr6_energy(const double q[3], const double qd[3], double E[2])
 {
     /* s2, c2 = sin and cos of q[1] */
@@ -1225,25 +1223,25 @@ void kr6_energy(const double q[3], const double qd[3], double E[2])
     const double *const e2_ = kr6_sincos_[(int)k2_ + 128];
     const double s2 = (fabs(q[1]) < 8.0) ? e2_[0] + (e2_[1]*p2_ + e2_[0]*m2_) : sin(q[1]);
     const double c2 = (fabs(q[1]) < 8.0) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cos(q[1]);
-    /* s3, c3 = sin and cos of q[2] */
-    const double x3_ = (fabs(q[2]) < 8.0) ? q[2] : 0.0;
-    const double r3_ = x3_*16.0 + 6755399441055744.0;
-    const double k3_ = r3_ - 6755399441055744.0;
-    const double d3_ = x3_ - 0.0625*k3_;
-    const double z3_ = d3_*d3_;
-    const double p3_ = d3_ + d3_*z3_*(-0.16666666666666666 + z3_*(0.0083333333333333332 + z3_*-0.00019841269841269841));
-    const double m3_ = z3_*(-0.5 + z3_*(0.041666666666666664 + z3_*(-0.0013888888888888889 + z3_*2.4801587301587302e-05)));
-    const double *const e3_ = kr6_sincos_[(int)k3_ + 128];
-    const double s3 = (fabs(q[2]) < 8.0) ? e3_[0] + (e3_[1]*p3_ + e3_[0]*m3_) : sin(q[2]);
-    const double c3 = (fabs(q[2]) < 8.0) ? e3_[1] + (e3_[1]*m3_ - e3_[0]*p3_) : cos(q[2]);
-    const double t0 = 12.399539492324157*s3 + 10.427;
-    const double t1 = 24.799078984648315*s3;
-    const double t2 = 3.5550917549999981*c2 + 0.0029376565000001032*s2;
-    const double t3 = c2*c3;
-    const double t4 = c2*s2;
-    const double t5 = s2*s3;
-    const double t6 = s2*s2;
-    const double t7 = s3*s3;
-    E[0] = -0.5*qd[0]*(qd[0]*(24.799078984648315*c3*t4 + 18.529368000000002*s2 - t1*t6 + 20.693999999999999*t3*t5 - 9.4820007882478841*t3 + 0.29246149999999188*t4 + 9.4820007882478841*t5 - 20.693999999999999*t6*t7 - 18.198116674999991*t6 + 10.347*t7 - 24.715695024999999) + qd[1]*t2) + 0.5*qd[1]*(-qd[0]*t2 + qd[1]*(t1 + 39.924408324999995) + qd[2]*t0) + 0.5*qd[2]*(qd[1]*t0 + 10.427*qd[2]);
-    E[1] = 178.88159179367645*c2*s3 + 349.56365400000004*c2 + 178.88159179367645*c3*s2 + 837.21213225000008;
+    /* s23, c23 = sin and cos of q[1] + q[2] */
+    const double a23_ = q[1] + q[2];
+    const double x23_ = (fabs(a23_) < 8.0) ? a23_ : 0.0;
+    const double r23_ = x23_*16.0 + 6755399441055744.0;
+    const double k23_ = r23_ - 6755399441055744.0;
+    const double d23_ = x23_ - 0.0625*k23_;
+    const double z23_ = d23_*d23_;
+    const double p23_ = d23_ + d23_*z23_*(-0.16666666666666666 + z23_*(0.0083333333333333332 + z23_*-0.00019841269841269841));
+    const double m23_ = z23_*(-0.5 + z23_*(0.041666666666666664 + z23_*(-0.0013888888888888889 + z23_*2.4801587301587302e-05)));
+    const double *const e23_ = kr6_sincos_[(int)k23_ + 128];
+    const double s23 = (fabs(a23_) < 8.0) ? e23_[0] + (e23_[1]*p23_ + e23_[0]*m23_) : sin(a23_);
+    const double c23 = (fabs(a23_) < 8.0) ? e23_[1] + (e23_[1]*m23_ - e23_[0]*p23_) : cos(a23_);
+    const double t0 = c23*s2;
+    const double u0 = c2*s23 - t0;
+    const double D11 = -28.545116674999989*(c2*c2) - 0.29246149999999188*c2*s2 + 10.347*(c23*c23) + 9.4820007882478841*c23 - 18.529368000000002*s2 - 24.799078984648315*t0 + 42.913811699999989;
+    const double D12 = -3.5550917549999981*c2 - 0.0029376565000001032*s2;
+    const double D22 = 24.799078984648315*u0 + 39.924408324999995;
+    const double u1 = D11*(qd[0]*qd[0]) + D22*(qd[1]*qd[1]);
+    const double D23 = 12.399539492324157*u0 + 10.427;
+    E[0] = D12*qd[0]*qd[1] + D23*qd[1]*qd[2] + 5.2134999999999998*(qd[2]*qd[2]) + 0.5*u1;
+    E[1] = 349.56365400000004*c2 + 178.88159179367645*s23 + 837.21213225000008;
 }

@@ -28,7 +28,7 @@
  *   |qdd[0]| <= 5.23599 rad/s^2 (max acceleration)
  *   |qdd[1]| <= 5.23599 rad/s^2 (max acceleration)
  *   |qdd[2]| <= 5.23599 rad/s^2 (max acceleration)
- *   tau[i] within [-1295.51, 1273.13], [-1193.93, 1290.2], [-413.154, 489.22] N m: the interval
+ *   tau[i] within [-1295.03, 1272.65], [-1191.53, 1288.01], [-413.154, 488.787] N m: the interval
  *     bound of the inverse dynamics D qdd + h + c over the (q, qd, qdd) domain
  *   p[i] within [-1.64245, 1.64245], [-1.64245, 1.64245], [-0.46445, 2.05776] m: the interval bound
  *     of the forward kinematics over the joint limits (the workspace box)
@@ -137,12 +137,12 @@ extern "C" {
 #define KR6X_QDD2_MAX (1405524760) /* qdd[2] <= 5.23599 */
 #define KR6X_INVERSE_DYNAMICS_TAU_FRAC (20) /* inverse_dynamics output tau: Q11.20 */
 #define KR6X_TAU_FRAC (20) /* tau: Q11.20 */
-#define KR6X_TAU0_MIN (-1358439970) /* tau[0] >= -1295.51 */
-#define KR6X_TAU0_MAX (1334978424) /* tau[0] <= 1273.13 */
-#define KR6X_TAU1_MIN (-1251930572) /* tau[1] >= -1193.93 */
-#define KR6X_TAU1_MAX (1352872631) /* tau[1] <= 1290.2 */
+#define KR6X_TAU0_MIN (-1357934604) /* tau[0] >= -1295.03 */
+#define KR6X_TAU0_MAX (1334473058) /* tau[0] <= 1272.65 */
+#define KR6X_TAU1_MIN (-1249410492) /* tau[1] >= -1191.53 */
+#define KR6X_TAU1_MAX (1350578335) /* tau[1] <= 1288.01 */
 #define KR6X_TAU2_MIN (-433223639) /* tau[2] >= -413.154 */
-#define KR6X_TAU2_MAX (512984201) /* tau[2] <= 489.22 */
+#define KR6X_TAU2_MAX (512530694) /* tau[2] <= 488.787 */
 #define KR6X_FORWARD_DYNAMICS_QDD_FRAC (22) /* forward_dynamics output qdd: Q9.22 */
 #define KR6X_V_FRAC (28) /* v: Q3.28 */
 #define KR6X_V0_MIN (-1748014541) /* v[0] >= -6.51186 */
@@ -327,7 +327,7 @@ int kr6x_ik_newton(const int32_t target[3], const int32_t q_init[3], int32_t tol
  *         Q7.24 (value = int32 * 2^-24)
  *   returns KR6X_OK, KR6X_CLAMPED
  *   error bounds over the domain, |result - exact|, in the output's units:
- *     D[0] Q7.24: |err| <= 7.246e-07   range [10.0752, 106.19]
+ *     D[0] Q7.24: |err| <= 6.615e-07   range [10.3216, 106.19]
  *     D[1] Q7.24: |err| <= 3.723e-08   range [-3.55514, 2.04155]
  *     D[2] Q7.24: |err| <= 0.000e+00   range [0, 0]
  *     D[3] Q7.24: |err| <= 3.723e-08   range [-3.55514, 2.04155]
@@ -336,7 +336,7 @@ int kr6x_ik_newton(const int32_t target[3], const int32_t q_init[3], int32_t tol
  *     D[6] Q7.24: |err| <= 0.000e+00   range [0, 0]
  *     D[7] Q7.24: |err| <= 6.053e-08   range [-0.98602, 22.8265]
  *     D[8] Q7.24: |err| <= 1.383e-08   range [10.427, 10.427]
- *   cost: 24 mul (32x32->64), 13 add, 41 rounding shifts, 2 sincos (78 integer ops + 2 sincos)
+ *   cost: 18 mul (32x32->64), 11 add, 32 rounding shifts, 2 sincos (61 integer ops + 2 sincos)
  */
 int kr6x_mass_matrix(const int32_t q[3], int32_t D[9]);
 
@@ -350,15 +350,15 @@ int kr6x_mass_matrix(const int32_t q[3], int32_t D[9]);
  *   returns KR6X_OK, KR6X_CLAMPED
  *   error bounds over the domain, |result - exact|, in the output's units:
  *     H[0] Q6.25: |err| <= 0.000e+00   range [0, 0]
- *     H[1] Q6.25: |err| <= 5.038e-07   range [-43.4407, 41.474]
- *     H[2] Q6.25: |err| <= 3.361e-07   range [-20.2942, 20.2941]
- *     H[3] Q6.25: |err| <= 5.038e-07   range [-43.4407, 41.474]
+ *     H[1] Q6.25: |err| <= 5.182e-07   range [-43.4407, 41.474]
+ *     H[2] Q6.25: |err| <= 3.437e-07   range [-20.2942, 20.2941]
+ *     H[3] Q6.25: |err| <= 5.182e-07   range [-43.4407, 41.474]
  *     H[4] Q6.25: |err| <= 2.140e-08   range [-3.55513, 3.22077]
  *     H[5] Q6.25: |err| <= 0.000e+00   range [0, 0]
- *     H[6] Q6.25: |err| <= 3.361e-07   range [-20.2942, 20.2941]
+ *     H[6] Q6.25: |err| <= 3.437e-07   range [-20.2942, 20.2941]
  *     H[7] Q6.25: |err| <= 0.000e+00   range [0, 0]
  *     H[8] Q6.25: |err| <= 0.000e+00   range [0, 0]
- *     H[9] Q6.25: |err| <= 5.038e-07   range [-41.474, 43.4407]
+ *     H[9] Q6.25: |err| <= 5.182e-07   range [-41.474, 43.4407]
  *     H[10] Q6.25: |err| <= 0.000e+00   range [0, 0]
  *     H[11] Q6.25: |err| <= 0.000e+00   range [0, 0]
  *     H[12] Q6.25: |err| <= 0.000e+00   range [0, 0]
@@ -367,7 +367,7 @@ int kr6x_mass_matrix(const int32_t q[3], int32_t D[9]);
  *     H[15] Q6.25: |err| <= 0.000e+00   range [0, 0]
  *     H[16] Q6.25: |err| <= 3.710e-08   range [-12.3995, 12.3995]
  *     H[17] Q6.25: |err| <= 3.710e-08   range [-12.3995, 12.3995]
- *     H[18] Q6.25: |err| <= 3.361e-07   range [-20.2941, 20.2942]
+ *     H[18] Q6.25: |err| <= 3.437e-07   range [-20.2941, 20.2942]
  *     H[19] Q6.25: |err| <= 0.000e+00   range [0, 0]
  *     H[20] Q6.25: |err| <= 0.000e+00   range [0, 0]
  *     H[21] Q6.25: |err| <= 0.000e+00   range [0, 0]
@@ -376,7 +376,7 @@ int kr6x_mass_matrix(const int32_t q[3], int32_t D[9]);
  *     H[24] Q6.25: |err| <= 0.000e+00   range [0, 0]
  *     H[25] Q6.25: |err| <= 0.000e+00   range [0, 0]
  *     H[26] Q6.25: |err| <= 0.000e+00   range [0, 0]
- *   cost: 26 mul (32x32->64), 15 add, 44 rounding shifts, 2 sincos (85 integer ops + 2 sincos)
+ *   cost: 19 mul (32x32->64), 13 add, 38 rounding shifts, 2 sincos (70 integer ops + 2 sincos)
  */
 int kr6x_coriolis_matrices(const int32_t q[3], int32_t H[27]);
 
@@ -390,10 +390,10 @@ int kr6x_coriolis_matrices(const int32_t q[3], int32_t H[27]);
  *         Q10.21 (value = int32 * 2^-21)
  *   returns KR6X_OK, KR6X_CLAMPED
  *   error bounds over the domain, |result - exact|, in the output's units:
- *     h[0] Q10.21: |err| <= 1.411e-05   range [-915.618, 895.52]
- *     h[1] Q10.21: |err| <= 5.173e-06   range [-416.17, 492.004]
- *     h[2] Q10.21: |err| <= 3.069e-06   range [-238.647, 238.65]
- *   cost: 52 mul (32x32->64), 33 add, 82 rounding shifts, 2 sincos (167 integer ops + 2 sincos)
+ *     h[0] Q10.21: |err| <= 1.361e-05   range [-915.618, 895.52]
+ *     h[1] Q10.21: |err| <= 5.143e-06   range [-416.17, 490.327]
+ *     h[2] Q10.21: |err| <= 2.976e-06   range [-238.512, 238.517]
+ *   cost: 42 mul (32x32->64), 28 add, 68 rounding shifts, 2 sincos (138 integer ops + 2 sincos)
  */
 int kr6x_coriolis(const int32_t q[3], const int32_t qd[3], int32_t h[3]);
 
@@ -406,9 +406,9 @@ int kr6x_coriolis(const int32_t q[3], const int32_t qd[3], int32_t h[3]);
  *   returns KR6X_OK, KR6X_CLAMPED
  *   error bounds over the domain, |result - exact|, in the output's units:
  *     c[0] Q10.21: |err| <= 0.000e+00   range [0, 0]
- *     c[1] Q10.21: |err| <= 2.002e-06   range [-498.881, 528.65]
- *     c[2] Q10.21: |err| <= 1.223e-06   range [-182.966, 182.965]
- *   cost: 8 mul (32x32->64), 3 add, 11 rounding shifts, 2 sincos (22 integer ops + 2 sincos)
+ *     c[1] Q10.21: |err| <= 1.862e-06   range [-498.881, 528.65]
+ *     c[2] Q10.21: |err| <= 1.142e-06   range [-182.966, 182.965]
+ *   cost: 5 mul (32x32->64), 2 add, 6 rounding shifts, 2 sincos (13 integer ops + 2 sincos)
  */
 int kr6x_gravity(const int32_t q[3], int32_t c[3]);
 
@@ -424,31 +424,31 @@ int kr6x_gravity(const int32_t q[3], int32_t c[3]);
  *         Q11.20 (value = int32 * 2^-20)
  *   returns KR6X_OK, KR6X_CLAMPED
  *   error bounds over the domain, |result - exact|, in the output's units:
- *     tau[0] Q11.20: |err| <= 1.855e-05   range [-1295.51, 1273.13]
- *     tau[1] Q11.20: |err| <= 9.045e-06   range [-1193.93, 1290.2]
- *     tau[2] Q11.20: |err| <= 4.605e-06   range [-413.154, 489.22]
- *   cost: 81 mul (32x32->64), 57 add, 131 rounding shifts, 2 sincos (269 integer ops + 2 sincos)
+ *     tau[0] Q11.20: |err| <= 1.829e-05   range [-1295.03, 1272.65]
+ *     tau[1] Q11.20: |err| <= 8.897e-06   range [-1191.53, 1288.01]
+ *     tau[2] Q11.20: |err| <= 4.660e-06   range [-413.154, 488.787]
+ *   cost: 67 mul (32x32->64), 49 add, 113 rounding shifts, 2 sincos (229 integer ops + 2 sincos)
  */
 int kr6x_inverse_dynamics(const int32_t q[3], const int32_t qd[3], const int32_t qdd[3], int32_t tau[3]);
 
 /* kr6x_forward_dynamics: forward dynamics qdd = D^-1 (tau - h - c).
  *   Closed-form 3x3 L diag(d) L^T solve of D qdd = tau - h - c, with reciprocals
  *   of the pivots by exact int64 division. D is proven positive definite over the
- *   domain (interval pivots d0 >= 10.08, d1 >= 16.37, d2 >= 2.228), so KR6X_E_NOT_PD cannot occur.
+ *   domain (interval pivots d0 >= 10.32, d1 >= 16.37, d2 >= 2.228), so KR6X_E_NOT_PD cannot occur.
  *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
  *         Q2.29 (int32 = value * 2^29); domain [-3.22886, 3.22886], [-2.18166, 1.13446], [-1.1692, 3.78753]; saturated
  *   in  qd[3]: joint velocities [rad/s]
  *         Q2.29 (int32 = value * 2^29); domain [-2.72271, 2.72271], [-2.72271, 2.72271], [-2.72271, 2.72271]; saturated
  *   in  tau[3]: joint torques [N m]
- *         Q11.20 (int32 = value * 2^20); domain [-1295.51, 1273.13], [-1193.93, 1290.2], [-413.154, 489.22]; saturated
+ *         Q11.20 (int32 = value * 2^20); domain [-1295.03, 1272.65], [-1191.53, 1288.01], [-413.154, 488.787]; saturated
  *   out qdd[3]: joint accelerations [rad/s^2]
  *         Q9.22 (value = int32 * 2^-22)
  *   returns KR6X_OK, KR6X_CLAMPED
  *   error bounds over the domain, |result - exact|, in the output's units:
- *     qdd[0] Q9.22: |err| <= 1.928e-05   range [-200.574, 198.23]
- *     qdd[1] Q9.22: |err| <= 2.333e-05   range [-205.714, 202.871]
- *     qdd[2] Q9.22: |err| <= 5.189e-05   range [-483.206, 499.601]
- *   cost: 88 mul (32x32->64), 59 add, 142 rounding shifts, 3 div (int64), 2 sincos (292 integer ops + 2 sincos)
+ *     qdd[0] Q9.22: |err| <= 1.669e-05   range [-198.221, 195.664]
+ *     qdd[1] Q9.22: |err| <= 2.290e-05   range [-205.452, 202.334]
+ *     qdd[2] Q9.22: |err| <= 5.095e-05   range [-481.99, 498.981]
+ *   cost: 71 mul (32x32->64), 51 add, 118 rounding shifts, 3 div (int64), 2 sincos (243 integer ops + 2 sincos)
  */
 int kr6x_forward_dynamics(const int32_t q[3], const int32_t qd[3], const int32_t tau[3], int32_t qdd[3]);
 
@@ -485,9 +485,9 @@ int kr6x_joint_velocity(const int32_t q[3], const int32_t v[3], int32_t qd[3]);
  *         Q11.20 (value = int32 * 2^-20)
  *   returns KR6X_OK, KR6X_CLAMPED
  *   error bounds over the domain, |result - exact|, in the output's units:
- *     E[0] Q11.20: |err| <= 5.260e-06   range [-842.946, 842.946]
- *     E[1] Q11.20: |err| <= 2.760e-06   range [454.025, 1365.86]
- *   cost: 40 mul (32x32->64), 22 add, 62 rounding shifts, 2 sincos (124 integer ops + 2 sincos)
+ *     E[0] Q11.20: |err| <= 4.933e-06   range [-842.946, 842.946]
+ *     E[1] Q11.20: |err| <= 2.543e-06   range [454.025, 1365.86]
+ *   cost: 33 mul (32x32->64), 20 add, 51 rounding shifts, 2 sincos (104 integer ops + 2 sincos)
  */
 int kr6x_energy(const int32_t q[3], const int32_t qd[3], int32_t E[2]);
 

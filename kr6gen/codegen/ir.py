@@ -172,18 +172,130 @@ def floatify(e: sp.Expr) -> sp.Expr:
     return e.xreplace(reps) if reps else e
 
 
+def _depends(n: Node, out: set) -> set:
+    if n[0] == "var":
+        out.add(n[1])
+    elif n[0] != "const":
+        for a in n[1:]:
+            if isinstance(a, tuple):
+                _depends(a, out)
+    return out
+
+
+class _Groups:
+    """k a + k b - k c  ->  k u, u = a + b - c: the terms of a sum that share a
+    numeric coefficient up to sign, factored (one multiplication instead of
+    several).  Each distinct factored sum becomes a named intermediate u<i>
+    (SymPy would distribute k back over an Add); the same sum (up to sign) in
+    another expression is the same u, so D_22 = k (c2 s23 - c23 s2) + d and
+    D_23 = k/2 (c2 s23 - c23 s2) + d' share it.  In exact arithmetic, before
+    the coefficients are rounded."""
+
+    def __init__(self, prefix: str):
+        self.prefix = prefix
+        self.defs: list[tuple[sp.Symbol, sp.Expr]] = []
+        self.by_sum: dict = {}
+
+    def name(self, e: sp.Expr) -> sp.Expr:
+        """The symbol of sum e, or minus the symbol of -e."""
+        if -e in self.by_sum:
+            return -self.by_sum[-e]
+        if e not in self.by_sum:
+            sym = sp.Symbol(f"{self.prefix}{len(self.defs)}", real=True)
+            self.by_sum[e] = sym
+            self.defs.append((sym, e))
+        return self.by_sum[e]
+
+    def __call__(self, e: sp.Expr) -> sp.Expr:
+        if e.is_Atom:
+            return e
+        args = [self(a) for a in e.args]
+        if not e.is_Add:
+            return e.func(*args)
+        groups: dict = {}
+        for t in sorted(args, key=sp.default_sort_key):
+            coeff, rest = t.as_coeff_Mul()
+            if coeff.is_Rational and coeff not in (1, -1) and rest != 1:
+                groups.setdefault(abs(coeff), []).append((coeff, rest))
+            else:
+                groups.setdefault(None, []).append((1, t))
+        out = []
+        for k in sorted(groups, key=lambda x: (x is not None, sp.default_sort_key(x))):
+            ts = groups[k]
+            if k is None or len(ts) == 1:
+                out += [c * r for c, r in ts]
+            else:
+                out.append(k * self.name(sp.Add(*[(c / k) * r for c, r in ts])))
+        return sp.Add(*out)
+
+
+def _reachable(temps: list[tuple[str, Node]], outs) -> list[tuple[str, Node]]:
+    """The temporaries the outputs read, directly or through others (a def
+    that no output needs is dropped)."""
+    node_of = dict(temps)
+    need, todo = set(), [n for _, n in outs]
+    while todo:
+        for name in _depends(todo.pop(), set()):
+            if name in node_of and name not in need:
+                need.add(name)
+                todo.append(node_of[name])
+    return [(name, node) for name, node in temps if name in need]
+
+
+def _dependency_order(temps: list[tuple[str, Node]]) -> list[tuple[str, Node]]:
+    """The temporaries, each after those it reads; otherwise in the given order
+    (deterministic: the first ready temporary in the list goes next)."""
+    own = {name for name, _ in temps}
+    deps = [(name, node, _depends(node, set()) & own) for name, node in temps]
+    done, out = set(), []
+    while deps:
+        for i, (name, node, d) in enumerate(deps):
+            if d <= done:
+                out.append((name, node))
+                done.add(name)
+                del deps[i]
+                break
+        else:
+            raise ValueError(f"cyclic temporaries: {[n for n, _, _ in deps]}")
+    return out
+
+
 def build_block(outputs: list[tuple[str, sp.Expr]], names: dict[sp.Symbol, str],
                 prologue: list[tuple[str, sp.Expr]] = (), prefix: str = "t",
-                cse: bool = True) -> Block:
-    """CSE a list of (target, expr) into a Block.
+                cse: bool = True, defs: list[tuple[sp.Symbol, sp.Expr]] = (),
+                group: bool = True) -> Block:
+    """CSE a list of (target, expr) into a Block; with `group`, also with the
+    shared coefficients factored (_Groups), keeping whichever has fewer
+    operations (ties: the plain one).
 
     `names` maps the input symbols to their C spelling.  `prologue` holds
     named temporaries computed before everything else (s1 = sin(q1), ...);
-    only those the block uses are kept.  The CSE symbols are numbered in
-    SymPy's canonical order, so the block does not depend on hashing.
+    only those the block uses are kept.  `defs` are named intermediates
+    (symbol, expr) that the outputs (and later defs) may use, such as the
+    entries of D and their derivatives in the inverse dynamics: they are CSE'd
+    together with the outputs and become temporaries named after their symbols.
+    The CSE symbols are numbered in SymPy's canonical order, so the block does
+    not depend on hashing.
     """
+    exprs = [sp.sympify(e) for _, e in list(defs) + list(outputs)]
+    plain = _build(outputs, names, prologue, prefix, cse, list(defs), exprs)
+    if not (group and cse):
+        return plain
+    grouping = _Groups("u")
+    gexprs = [grouping(e) for e in exprs]
+    if not grouping.defs:
+        return plain
+    grouped = _build(outputs, names, prologue, prefix, cse, grouping.defs + list(defs),
+                     [e for _, e in grouping.defs] + gexprs)
+    return grouped if grouped.ops.total < plain.ops.total else plain
+
+
+def _build(outputs, names, prologue, prefix, cse, defs, exprs) -> Block:
+    """build_block's work: exprs are those of defs, then of outputs."""
     names = dict(names)
-    exprs = [floatify(sp.sympify(e)) for _, e in outputs]
+    for sym, _ in defs:
+        names[sym] = str(sym)
+    exprs = [floatify(e) for e in exprs]
     if cse:
         repl, reduced = sp.cse(exprs, symbols=sp.numbered_symbols(prefix), order="canonical",
                                optimizations="basic")
@@ -191,24 +303,19 @@ def build_block(outputs: list[tuple[str, sp.Expr]], names: dict[sp.Symbol, str],
         repl, reduced = [], exprs
     for sym, _ in repl:
         names[sym] = str(sym)
+    nd = len(defs)
     temps = [(str(sym), to_node(val, names)) for sym, val in repl]
-    outs = tuple((t, to_node(r, names)) for (t, _), r in zip(outputs, reduced))
+    temps += [(str(sym), to_node(r, names)) for (sym, _), r in zip(defs, reduced[:nd])]
+    outs = tuple((t, to_node(r, names)) for (t, _), r in zip(outputs, reduced[nd:]))
+    if defs:
+        temps = _dependency_order(_reachable(temps, outs))
 
     # keep the prologue temporaries that are used, in their declared order
     used = set()
-
-    def walk(n):
-        if n[0] == "var":
-            used.add(n[1])
-        elif n[0] != "const":
-            for a in n[1:]:
-                if isinstance(a, tuple):
-                    walk(a)
-
     for _, n in temps:
-        walk(n)
+        _depends(n, used)
     for _, n in outs:
-        walk(n)
+        _depends(n, used)
     pro = []
     for name, e in prologue:
         if name in used:

@@ -189,7 +189,7 @@ def kernel_context(k: Kernel, ks: KernelSet, v: FloatVariant) -> dict:
     return {
         "name": prefix + k.name,
         "brief": k.brief,
-        "doc": k.doc,
+        "doc": k.doc + k.block_doc,
         "ret": ret,
         "params": params,
         "args": [{"name": a.name, "doc": a.doc, "out": a.out, "size": a.size} for a in k.args],

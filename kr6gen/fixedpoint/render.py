@@ -65,7 +65,8 @@ def build_fixed(ks: KernelSet, domain: FixedDomain | None = None) -> FixedSet:
         for k in ks.kernels:
             if k.block is not None:
                 # one sin and cos per joint (an angle sum can leave the Q2.29 angles)
-                kp = dataclasses.replace(k, block=k.block_per_joint) if k.block_per_joint else k
+                kp = (dataclasses.replace(k, block=k.block_per_joint) if k.block_per_joint
+                      else dataclasses.replace(k, doc=k.doc + k.block_doc))
                 kernels.append(lower_expr_kernel(kp, intervals, sc))
         by = {k.name: k for k in kernels}
         derived = {}
@@ -74,6 +75,8 @@ def build_fixed(ks: KernelSet, domain: FixedDomain | None = None) -> FixedSet:
                 continue
             if k.blocks_per_joint:  # as above: one sin and cos per joint
                 k = dataclasses.replace(k, blocks={**k.blocks, **k.blocks_per_joint})
+            else:
+                k = dataclasses.replace(k, doc=k.doc + k.block_doc)
             if k.name == "forward_dynamics" and "inverse_dynamics" in by:
                 intervals["tau"] = tau_domain(by["inverse_dynamics"])
                 derived["tau"] = intervals["tau"]
