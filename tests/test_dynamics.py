@@ -261,22 +261,14 @@ def test_lagrange_form_is_the_derivation_exactly(dyn):
 def test_inverse_dynamics_reads_D_and_its_derivatives(ks):
     """The inverse dynamics kernel is printed in D_ik and dD_ik/dq_j (shared by
     h_1 and h_2, h_3), with fewer operations than the derivation's flat form."""
+    from kr6gen.codegen.ir import reads
+
     k = next(k for k in ks.kernels if k.name == "inverse_dynamics")
     temps = [name for name, _ in k.block.temps]
     assert {"D11", "D12", "D22", "D23", "dD11_q2", "dD11_q3"} <= set(temps)
     # each named intermediate after everything it reads
     seen = {f"{a}[{i}]" for a in ("q", "qd", "qdd") for i in range(3)}
-
-    def reads(n, out):
-        if n[0] == "var":
-            out.add(n[1])
-        elif n[0] != "const":
-            for a in n[1:]:
-                if isinstance(a, tuple):
-                    reads(a, out)
-        return out
-
     for name, node in k.block.temps:
-        assert reads(node, set()) <= seen, name
+        assert reads(node) <= seen, name
         seen.add(name)
     assert k.block.ops.total < k.block_per_joint.ops.total

@@ -172,13 +172,15 @@ def floatify(e: sp.Expr) -> sp.Expr:
     return e.xreplace(reps) if reps else e
 
 
-def _depends(n: Node, out: set) -> set:
+def reads(n: Node, out: set | None = None) -> set:
+    """The variable names an op tree reads (added to `out`, if given)."""
+    out = set() if out is None else out
     if n[0] == "var":
         out.add(n[1])
     elif n[0] != "const":
         for a in n[1:]:
             if isinstance(a, tuple):
-                _depends(a, out)
+                reads(a, out)
     return out
 
 
@@ -235,7 +237,7 @@ def _reachable(temps: list[tuple[str, Node]], outs) -> list[tuple[str, Node]]:
     node_of = dict(temps)
     need, todo = set(), [n for _, n in outs]
     while todo:
-        for name in _depends(todo.pop(), set()):
+        for name in reads(todo.pop()):
             if name in node_of and name not in need:
                 need.add(name)
                 todo.append(node_of[name])
@@ -246,7 +248,7 @@ def _dependency_order(temps: list[tuple[str, Node]]) -> list[tuple[str, Node]]:
     """The temporaries, each after those it reads; otherwise in the given order
     (deterministic: the first ready temporary in the list goes next)."""
     own = {name for name, _ in temps}
-    deps = [(name, node, _depends(node, set()) & own) for name, node in temps]
+    deps = [(name, node, reads(node) & own) for name, node in temps]
     done, out = set(), []
     while deps:
         for i, (name, node, d) in enumerate(deps):
@@ -313,9 +315,9 @@ def _build(outputs, names, prologue, prefix, cse, defs, exprs) -> Block:
     # keep the prologue temporaries that are used, in their declared order
     used = set()
     for _, n in temps:
-        _depends(n, used)
+        reads(n, used)
     for _, n in outs:
-        _depends(n, used)
+        reads(n, used)
     pro = []
     for name, e in prologue:
         if name in used:
