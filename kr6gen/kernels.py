@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import re
 from dataclasses import dataclass, field
 
 import sympy as sp
@@ -60,8 +61,6 @@ class Kernel:
     block_per_joint: Block | None = None
     # the same for a procedural kernel's blocks (joint_velocity's Jacobian)
     blocks_per_joint: dict[str, Block] = field(default_factory=dict)
-    # header lines on how `block` / `blocks` are written (not the per-joint ones)
-    block_doc: list[str] = field(default_factory=list)
 
     @property
     def ops(self) -> OpCount:
@@ -142,8 +141,8 @@ def angle_sum_block(ch: Chain, outs, names, plain: Block, defs=()):
     for j in range(ch.model.n - 1):
         k = j + 1
         sj, cj, sk, ck = ch.s[j], ch.c[j], ch.s[k], ch.c[k]
-        if not ({sk, ck} & used):
-            continue
+        if not ({sk, ck} & used and {sj, cj} & used):
+            continue  # it would only add the sin and cos of a joint the block does not read
         tag = f"{j + 1}{k + 1}"
         S, C = sp.Symbol(f"s{tag}", real=True), sp.Symbol(f"c{tag}", real=True)
         sub = {sk: S * cj - C * sj, ck: C * cj + S * sj}
@@ -180,8 +179,10 @@ def best_block(ch: Chain, outs, names, candidates, blocks=(), spec_sums: bool = 
     named intermediates (build_block's defs).  Every form is tried with one
     sin and cos per joint and with angle sums (angle_sum_block); the block is
     the one with the fewest sin/cos evaluations, then the fewest operations.
-    block_per_joint (the fixed-point variant's) is the per-joint block of the
-    spec's own form.  `blocks` are further candidates, already built.
+    block_per_joint (what the fixed-point variant lowers: its Q2.29 angles
+    cannot hold an angle sum) is the per-joint form with the fewest
+    operations, set when it is not the block.  `blocks` are further
+    candidates, already built.
     `candidates` may be (outputs, defs, False): tried with one sin and cos per
     joint only (LagrangeForm.in_angle_sum builds its angle-sum forms itself);
     spec_sums=False does the same for the spec's own form, when the
@@ -190,10 +191,12 @@ def best_block(ch: Chain, outs, names, candidates, blocks=(), spec_sums: bool = 
     pro = trig_prologue(ch)
     plain = build_block(outs, names, prologue=pro)
     best, key = plain, (trig_cost(plain), plain.ops.total)
-    tries = []
+    tries, per_joint = [], plain
     for c_outs, c_defs, *summed in [(outs, (), spec_sums)] + list(candidates):
         pj = plain if not c_defs else build_block(c_outs, names, prologue=pro, defs=c_defs)
         tries.append(pj)
+        if pj.ops.total < per_joint.ops.total:
+            per_joint = pj
         if not summed or summed[0]:
             tries.append(angle_sum_block(ch, c_outs, names, pj, c_defs))
     for b in tries + list(blocks):
@@ -203,8 +206,8 @@ def best_block(ch: Chain, outs, names, candidates, blocks=(), spec_sums: bool = 
         if kb[0] < key[0] - 1e-9 or (abs(kb[0] - key[0]) < 1e-9 and kb[1] < key[1]):
             best, key = b, kb
     kw = {"block": best, "spec": (outs, names, pro)}
-    if best is not plain:
-        kw["block_per_joint"] = plain
+    if best is not per_joint:
+        kw["block_per_joint"] = per_joint
     return kw
 
 
@@ -279,11 +282,11 @@ class LagrangeForm:
         partial derivatives in those angles, d/dq_k = d/da_jk and
         d/dq_j = d/da_j + d/da_jk: the term d/da_j (named dD.._a<j>) is often
         much shorter than d/dq_j (the KR 6's d D_11 / d a_2 is 4 terms, d D_11 / d q_2
-        is 9).  None if D does not depend on q_k."""
+        is 9).  None unless D depends on both q_j and q_k."""
         n, k = ch.model.n, j + 1
         sj, cj, sk, ck = ch.s[j], ch.c[j], ch.s[k], ch.c[k]
-        if not any(e.has(sk) or e.has(ck) for e in D):
-            return None
+        if not (any(e.has(sk) or e.has(ck) for e in D) and any(e.has(sj) or e.has(cj) for e in D)):
+            return None  # it would only add the sin and cos of a joint D does not read
         tag = f"{j + 1}{k + 1}"
         S, C = sp.Symbol(f"s{tag}", real=True), sp.Symbol(f"c{tag}", real=True)
         sub = {sk: S * cj - C * sj, ck: C * cj + S * sj}
@@ -345,15 +348,31 @@ class LagrangeForm:
                    sub=sub, first=first)
 
     @staticmethod
-    def doc_lines(entries: bool, derivatives: bool) -> list[str]:
-        """What a kernel's header says when its C reads these intermediates."""
-        if not derivatives:
-            return ["Computed with named intermediates D11, D12, ...: the entries D_ik of D(q)."]
-        first = (["Computed with named intermediates D11, D12, ... (the entries D_ik of D(q))",
-                  "and dD11_q2, ... (d D_ik / d q_j):"] if entries else
-                 ["Computed with named intermediates dD11_q2, ... (d D_ik / d q_j of D(q)):"])
-        return first + ["h_i = sum_km G_ikm qd_k qd_m, G_ikm = (dD_ik/dq_m + dD_im/dq_k - dD_km/dq_i) / 2,",
-                        "eq. 18's h_ikm written as the Christoffel symbols of D."]
+    def doc_lines(blocks) -> list[str]:
+        """What a kernel's header says when the C of its blocks reads these
+        intermediates (D11, ..., dD11_q2, dD11_a2, ...); [] if it does not."""
+        names = {name for b in blocks if b for name, _ in b.temps}
+        entries = any(re.fullmatch(r"D\d\d", n) for n in names)
+        derivatives = any(re.fullmatch(r"dD\d\d_[aq]\d+", n) for n in names)
+        if not (entries or derivatives):
+            return []
+        held = sorted({m.group(1) for n in names
+                       for m in [re.fullmatch(r"dD\d\d_a(\d+)", n)] if m})
+        lines = ["Computed with named intermediates (indices 1-based, as in the paper):"]
+        if entries:
+            lines.append("  D11, D12, ...: the entries D_ik of D(q);")
+        if derivatives:
+            lines.append("  dD11_q2, ...: d D_ik / d q_j;")
+        for j in held:  # LagrangeForm.in_angle_sum
+            k = int(j) + 1
+            lines.append(f"  dD11_a{j}, ...: d D_ik / d q{j} with q{j} + q{k} held fixed "
+                         f"(dDik_q{j} = dDik_a{j} + dDik_q{k});")
+        if derivatives:
+            lines += ["  eq. 18's h_ikm = (dD_ik/dq_m + dD_im/dq_k - dD_km/dq_i) / 2, the Christoffel",
+                      "  symbols of D (h_i = sum_km h_ikm qd_k qd_m)."]
+        else:
+            lines[-1] = lines[-1][:-1] + "."
+        return lines
 
     def h(self, qd) -> list[sp.Expr]:
         """h_i, each velocity product once: qd_k^2 (G_ikk) and qd_k qd_m, k < m (2 G_ikm)."""
@@ -536,7 +555,11 @@ def dynamics_kernels(model: Model, ch: Chain, dyn) -> list[Kernel]:
         return cands, blocks
 
     def spec(target, exprs, make):
-        cands, blocks = forms_of(lambda f: (outs(target, make(f)[0]), make(f)[1]))
+        def made(f):
+            o, d = make(f)
+            return outs(target, o), d
+
+        cands, blocks = forms_of(made)
         return best_block(ch, outs(target, exprs), names, cands, blocks,
                           spec_sums=len(forms) == 1)
 
@@ -616,13 +639,6 @@ def dynamics_kernels(model: Model, ch: Chain, dyn) -> list[Kernel]:
                [Q_ARG, QD, Arg("E", 2, "kinetic, potential energy [J]", out=True, unit="J")],
                **spec("E", [K, dyn.potential], K_of)),
     ]
-    named = {str(sym) for f in forms for sym, _ in f.D_defs + f.dD_defs}
-    for k in out:
-        used = {name for b in [k.block] + list(k.blocks.values()) if b
-                for name, _ in b.temps} & named
-        if used:
-            k.block_doc = LagrangeForm.doc_lines(any(u.startswith("D") for u in used),
-                                                   any(u.startswith("dD") for u in used))
     return out
 
 

@@ -11,6 +11,12 @@
  * significand). A compiler whose double is narrower stops here. */
 typedef char kr6_requires_ieee_double_[(DBL_MANT_DIG == 53) ? 1 : -1];
 
+/* Names in the function bodies: s2, c2 = sin and cos of q2 (s23, c23 of
+ * q2 + q3); t<i>: common subexpressions; u<i>: a sum whose terms shared a
+ * coefficient, factored out (k a + k b = k u); D11, dD11_q2, ...: the
+ * dynamics' named intermediates, see the header. Names ending in _ belong to
+ * the inline sin and cos. */
+
 /* The blocks' sin and cos are computed inline from a table (see the header):
  * (x/h + 1.5*2^52) - 1.5*2^52 rounds x/h to an integer only in IEEE arithmetic
  * as written, rounding to nearest. Reassociation (-ffast-math,

@@ -127,9 +127,11 @@ void kr6_mass_matrix(const double q[3], double D[9]);
 /* kr6_coriolis_matrices: Coriolis and centrifugal matrices H_i(q) (eq. 18).
  *   h_ikm = sum_{j >= max(i,k,m)} Tr(U_jkm J_j U_ji^T); H[9*i + 3*k + m] = h_ikm.
  *   Each H_i is symmetric; h_i = qd^T H_i qd [kg m^2].
- *   Computed with named intermediates dD11_q2, ... (d D_ik / d q_j of D(q)):
- *   h_i = sum_km G_ikm qd_k qd_m, G_ikm = (dD_ik/dq_m + dD_im/dq_k - dD_km/dq_i) / 2,
- *   eq. 18's h_ikm written as the Christoffel symbols of D.
+ *   Computed with named intermediates (indices 1-based, as in the paper):
+ *     dD11_q2, ...: d D_ik / d q_j;
+ *     dD11_a2, ...: d D_ik / d q2 with q2 + q3 held fixed (dDik_q2 = dDik_a2 + dDik_q3);
+ *     eq. 18's h_ikm = (dD_ik/dq_m + dD_im/dq_k - dD_km/dq_i) / 2, the Christoffel
+ *     symbols of D (h_i = sum_km h_ikm qd_k qd_m).
  *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
  *   out H[27]: H_1, H_2, H_3, each 3x3 row-major [kg m^2]
  *   cost: 18 mul, 11 add, 0 div, 2 cos, 2 sin (33 ops)
@@ -139,9 +141,11 @@ void kr6_coriolis_matrices(const double q[3], double H[27]);
 
 /* kr6_coriolis: Coriolis and centrifugal torques h(q, qd) (eq. 18).
  *   h_i = qd^T H_i qd [N m].
- *   Computed with named intermediates dD11_q2, ... (d D_ik / d q_j of D(q)):
- *   h_i = sum_km G_ikm qd_k qd_m, G_ikm = (dD_ik/dq_m + dD_im/dq_k - dD_km/dq_i) / 2,
- *   eq. 18's h_ikm written as the Christoffel symbols of D.
+ *   Computed with named intermediates (indices 1-based, as in the paper):
+ *     dD11_q2, ...: d D_ik / d q_j;
+ *     dD11_a2, ...: d D_ik / d q2 with q2 + q3 held fixed (dDik_q2 = dDik_a2 + dDik_q3);
+ *     eq. 18's h_ikm = (dD_ik/dq_m + dD_im/dq_k - dD_km/dq_i) / 2, the Christoffel
+ *     symbols of D (h_i = sum_km h_ikm qd_k qd_m).
  *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
  *   in  qd[3]: joint velocities [rad/s]
  *   out h[3]: torques [N m]
@@ -161,10 +165,12 @@ void kr6_gravity(const double q[3], double c[3]);
 
 /* kr6_inverse_dynamics: inverse dynamics tau = D qdd + h + c (eq. 14).
  *   Joint torques that produce qdd at (q, qd) [N m].
- *   Computed with named intermediates D11, D12, ... (the entries D_ik of D(q))
- *   and dD11_q2, ... (d D_ik / d q_j):
- *   h_i = sum_km G_ikm qd_k qd_m, G_ikm = (dD_ik/dq_m + dD_im/dq_k - dD_km/dq_i) / 2,
- *   eq. 18's h_ikm written as the Christoffel symbols of D.
+ *   Computed with named intermediates (indices 1-based, as in the paper):
+ *     D11, D12, ...: the entries D_ik of D(q);
+ *     dD11_q2, ...: d D_ik / d q_j;
+ *     dD11_a2, ...: d D_ik / d q2 with q2 + q3 held fixed (dDik_q2 = dDik_a2 + dDik_q3);
+ *     eq. 18's h_ikm = (dD_ik/dq_m + dD_im/dq_k - dD_km/dq_i) / 2, the Christoffel
+ *     symbols of D (h_i = sum_km h_ikm qd_k qd_m).
  *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
  *   in  qd[3]: joint velocities [rad/s]
  *   in  qdd[3]: joint accelerations [rad/s^2]
@@ -178,10 +184,12 @@ void kr6_inverse_dynamics(const double q[3], const double qd[3], const double qd
  *   Closed-form 3x3 L diag(d) L^T solve of D qdd = tau - h - c.
  *   Errors (qdd = 0): E_NOT_PD if D is not positive definite to working
  *   precision, E_INPUT for non-finite inputs, E_RANGE if qdd overflowed.
- *   Computed with named intermediates D11, D12, ... (the entries D_ik of D(q))
- *   and dD11_q2, ... (d D_ik / d q_j):
- *   h_i = sum_km G_ikm qd_k qd_m, G_ikm = (dD_ik/dq_m + dD_im/dq_k - dD_km/dq_i) / 2,
- *   eq. 18's h_ikm written as the Christoffel symbols of D.
+ *   Computed with named intermediates (indices 1-based, as in the paper):
+ *     D11, D12, ...: the entries D_ik of D(q);
+ *     dD11_q2, ...: d D_ik / d q_j;
+ *     dD11_a2, ...: d D_ik / d q2 with q2 + q3 held fixed (dDik_q2 = dDik_a2 + dDik_q3);
+ *     eq. 18's h_ikm = (dD_ik/dq_m + dD_im/dq_k - dD_km/dq_i) / 2, the Christoffel
+ *     symbols of D (h_i = sum_km h_ikm qd_k qd_m).
  *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
  *   in  qd[3]: joint velocities [rad/s]
  *   in  tau[3]: joint torques [N m]
@@ -207,7 +215,8 @@ int kr6_joint_velocity(const double q[3], const double v[3], double qd[3]);
 
 /* kr6_energy: kinetic and potential energy.
  *   E[0] = K = 1/2 qd^T D qd, E[1] = P = -sum_j m_j g 0A_j rbar_j [J].
- *   Computed with named intermediates D11, D12, ...: the entries D_ik of D(q).
+ *   Computed with named intermediates (indices 1-based, as in the paper):
+ *     D11, D12, ...: the entries D_ik of D(q).
  *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
  *   in  qd[3]: joint velocities [rad/s]
  *   out E[2]: kinetic, potential energy [J]

@@ -138,7 +138,7 @@ extern "C" {
 #define KR6X_INVERSE_DYNAMICS_TAU_FRAC (20) /* inverse_dynamics output tau: Q11.20 */
 #define KR6X_TAU_FRAC (20) /* tau: Q11.20 */
 #define KR6X_TAU0_MIN (-1357934604) /* tau[0] >= -1295.03 */
-#define KR6X_TAU0_MAX (1334473058) /* tau[0] <= 1272.65 */
+#define KR6X_TAU0_MAX (1334473057) /* tau[0] <= 1272.65 */
 #define KR6X_TAU1_MIN (-1249410492) /* tau[1] >= -1191.53 */
 #define KR6X_TAU1_MAX (1350578335) /* tau[1] <= 1288.01 */
 #define KR6X_TAU2_MIN (-433223639) /* tau[2] >= -413.154 */
@@ -382,6 +382,10 @@ int kr6x_coriolis_matrices(const int32_t q[3], int32_t H[27]);
 
 /* kr6x_coriolis: Coriolis and centrifugal torques h(q, qd) (eq. 18).
  *   h_i = qd^T H_i qd [N m].
+ *   Computed with named intermediates (indices 1-based, as in the paper):
+ *     dD11_q2, ...: d D_ik / d q_j;
+ *     eq. 18's h_ikm = (dD_ik/dq_m + dD_im/dq_k - dD_km/dq_i) / 2, the Christoffel
+ *     symbols of D (h_i = sum_km h_ikm qd_k qd_m).
  *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
  *         Q2.29 (int32 = value * 2^29); domain [-3.22886, 3.22886], [-2.18166, 1.13446], [-1.1692, 3.78753]; saturated
  *   in  qd[3]: joint velocities [rad/s]
@@ -390,10 +394,10 @@ int kr6x_coriolis_matrices(const int32_t q[3], int32_t H[27]);
  *         Q10.21 (value = int32 * 2^-21)
  *   returns KR6X_OK, KR6X_CLAMPED
  *   error bounds over the domain, |result - exact|, in the output's units:
- *     h[0] Q10.21: |err| <= 1.361e-05   range [-915.618, 895.52]
- *     h[1] Q10.21: |err| <= 5.143e-06   range [-416.17, 490.327]
- *     h[2] Q10.21: |err| <= 2.976e-06   range [-238.512, 238.517]
- *   cost: 42 mul (32x32->64), 28 add, 68 rounding shifts, 2 sincos (138 integer ops + 2 sincos)
+ *     h[0] Q10.21: |err| <= 1.370e-05   range [-915.618, 895.52]
+ *     h[1] Q10.21: |err| <= 5.169e-06   range [-416.17, 490.327]
+ *     h[2] Q10.21: |err| <= 3.035e-06   range [-238.512, 238.517]
+ *   cost: 36 mul (32x32->64), 18 add, 53 rounding shifts, 2 sincos (107 integer ops + 2 sincos)
  */
 int kr6x_coriolis(const int32_t q[3], const int32_t qd[3], int32_t h[3]);
 
@@ -414,6 +418,11 @@ int kr6x_gravity(const int32_t q[3], int32_t c[3]);
 
 /* kr6x_inverse_dynamics: inverse dynamics tau = D qdd + h + c (eq. 14).
  *   Joint torques that produce qdd at (q, qd) [N m].
+ *   Computed with named intermediates (indices 1-based, as in the paper):
+ *     D11, D12, ...: the entries D_ik of D(q);
+ *     dD11_q2, ...: d D_ik / d q_j;
+ *     eq. 18's h_ikm = (dD_ik/dq_m + dD_im/dq_k - dD_km/dq_i) / 2, the Christoffel
+ *     symbols of D (h_i = sum_km h_ikm qd_k qd_m).
  *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
  *         Q2.29 (int32 = value * 2^29); domain [-3.22886, 3.22886], [-2.18166, 1.13446], [-1.1692, 3.78753]; saturated
  *   in  qd[3]: joint velocities [rad/s]
@@ -424,10 +433,10 @@ int kr6x_gravity(const int32_t q[3], int32_t c[3]);
  *         Q11.20 (value = int32 * 2^-20)
  *   returns KR6X_OK, KR6X_CLAMPED
  *   error bounds over the domain, |result - exact|, in the output's units:
- *     tau[0] Q11.20: |err| <= 1.829e-05   range [-1295.03, 1272.65]
- *     tau[1] Q11.20: |err| <= 8.897e-06   range [-1191.53, 1288.01]
+ *     tau[0] Q11.20: |err| <= 1.798e-05   range [-1295.03, 1272.65]
+ *     tau[1] Q11.20: |err| <= 9.198e-06   range [-1191.53, 1288.01]
  *     tau[2] Q11.20: |err| <= 4.660e-06   range [-413.154, 488.787]
- *   cost: 67 mul (32x32->64), 49 add, 113 rounding shifts, 2 sincos (229 integer ops + 2 sincos)
+ *   cost: 61 mul (32x32->64), 39 add, 97 rounding shifts, 2 sincos (197 integer ops + 2 sincos)
  */
 int kr6x_inverse_dynamics(const int32_t q[3], const int32_t qd[3], const int32_t qdd[3], int32_t tau[3]);
 
@@ -445,10 +454,10 @@ int kr6x_inverse_dynamics(const int32_t q[3], const int32_t qd[3], const int32_t
  *         Q9.22 (value = int32 * 2^-22)
  *   returns KR6X_OK, KR6X_CLAMPED
  *   error bounds over the domain, |result - exact|, in the output's units:
- *     qdd[0] Q9.22: |err| <= 1.669e-05   range [-198.221, 195.664]
- *     qdd[1] Q9.22: |err| <= 2.290e-05   range [-205.452, 202.334]
- *     qdd[2] Q9.22: |err| <= 5.095e-05   range [-481.99, 498.981]
- *   cost: 71 mul (32x32->64), 51 add, 118 rounding shifts, 3 div (int64), 2 sincos (243 integer ops + 2 sincos)
+ *     qdd[0] Q9.22: |err| <= 1.674e-05   range [-198.221, 195.664]
+ *     qdd[1] Q9.22: |err| <= 2.295e-05   range [-205.452, 202.334]
+ *     qdd[2] Q9.22: |err| <= 5.107e-05   range [-481.99, 498.981]
+ *   cost: 65 mul (32x32->64), 41 add, 103 rounding shifts, 3 div (int64), 2 sincos (212 integer ops + 2 sincos)
  */
 int kr6x_forward_dynamics(const int32_t q[3], const int32_t qd[3], const int32_t tau[3], int32_t qdd[3]);
 
@@ -477,6 +486,8 @@ int kr6x_joint_velocity(const int32_t q[3], const int32_t v[3], int32_t qd[3]);
 
 /* kr6x_energy: kinetic and potential energy.
  *   E[0] = K = 1/2 qd^T D qd, E[1] = P = -sum_j m_j g 0A_j rbar_j [J].
+ *   Computed with named intermediates (indices 1-based, as in the paper):
+ *     D11, D12, ...: the entries D_ik of D(q).
  *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
  *         Q2.29 (int32 = value * 2^29); domain [-3.22886, 3.22886], [-2.18166, 1.13446], [-1.1692, 3.78753]; saturated
  *   in  qd[3]: joint velocities [rad/s]
@@ -485,9 +496,9 @@ int kr6x_joint_velocity(const int32_t q[3], const int32_t v[3], int32_t qd[3]);
  *         Q11.20 (value = int32 * 2^-20)
  *   returns KR6X_OK, KR6X_CLAMPED
  *   error bounds over the domain, |result - exact|, in the output's units:
- *     E[0] Q11.20: |err| <= 4.933e-06   range [-842.946, 842.946]
+ *     E[0] Q11.20: |err| <= 4.592e-06   range [-195.572, 842.946]
  *     E[1] Q11.20: |err| <= 2.543e-06   range [454.025, 1365.86]
- *   cost: 33 mul (32x32->64), 20 add, 51 rounding shifts, 2 sincos (104 integer ops + 2 sincos)
+ *   cost: 33 mul (32x32->64), 18 add, 49 rounding shifts, 2 sincos (100 integer ops + 2 sincos)
  */
 int kr6x_energy(const int32_t q[3], const int32_t qd[3], int32_t E[2]);
 

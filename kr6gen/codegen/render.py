@@ -13,7 +13,7 @@ from pathlib import Path
 
 import jinja2
 
-from ..kernels import STATUS, Kernel, KernelSet
+from ..kernels import STATUS, Kernel, KernelSet, LagrangeForm
 from ..paths import TEMPLATE_DIR
 from .ir import Block, Node
 from .trig import RANGE, guard_lines, table_for, trig_ulps
@@ -189,7 +189,7 @@ def kernel_context(k: Kernel, ks: KernelSet, v: FloatVariant) -> dict:
     return {
         "name": prefix + k.name,
         "brief": k.brief,
-        "doc": k.doc + k.block_doc,
+        "doc": k.doc + LagrangeForm.doc_lines([k.block, *k.blocks.values()]),
         "ret": ret,
         "params": params,
         "args": [{"name": a.name, "doc": a.doc, "out": a.out, "size": a.size} for a in k.args],

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import jinja2
 
-from ..kernels import STATUS, KernelSet
+from ..kernels import STATUS, KernelSet, LagrangeForm
 from ..paths import TEMPLATE_DIR as _TEMPLATES
 from .analysis import Counts, FixedPointError
 from .domain import FixedDomain
@@ -65,8 +65,8 @@ def build_fixed(ks: KernelSet, domain: FixedDomain | None = None) -> FixedSet:
         for k in ks.kernels:
             if k.block is not None:
                 # one sin and cos per joint (an angle sum can leave the Q2.29 angles)
-                kp = (dataclasses.replace(k, block=k.block_per_joint) if k.block_per_joint
-                      else dataclasses.replace(k, doc=k.doc + k.block_doc))
+                kp = dataclasses.replace(k, block=k.block_per_joint) if k.block_per_joint else k
+                kp = dataclasses.replace(kp, doc=kp.doc + LagrangeForm.doc_lines([kp.block]))
                 kernels.append(lower_expr_kernel(kp, intervals, sc))
         by = {k.name: k for k in kernels}
         derived = {}
@@ -75,8 +75,7 @@ def build_fixed(ks: KernelSet, domain: FixedDomain | None = None) -> FixedSet:
                 continue
             if k.blocks_per_joint:  # as above: one sin and cos per joint
                 k = dataclasses.replace(k, blocks={**k.blocks, **k.blocks_per_joint})
-            else:
-                k = dataclasses.replace(k, doc=k.doc + k.block_doc)
+            k = dataclasses.replace(k, doc=k.doc + LagrangeForm.doc_lines(k.blocks.values()))
             if k.name == "forward_dynamics" and "inverse_dynamics" in by:
                 intervals["tau"] = tau_domain(by["inverse_dynamics"])
                 derived["tau"] = intervals["tau"]

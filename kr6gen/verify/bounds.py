@@ -12,7 +12,9 @@ With unit roundoff u, for an operation o on operands (a, ea), (b, eb):
     sin/cos : e = ea                             + k_t u         (the inline table, proven
                                                                   k_t ulp; libm's k beyond it)
     atan2   : e = (|x| ey + |y| ex) / (x^2 + y^2 - 2 (|x| ex + |y| ey)) + k u |v|
-    const c : e = |c - fl(c)|
+    const c : e = |c - fl(c)| + u_f64 |c|       (fl: to the variant; u_f64 |c|: the
+                                                 coefficient's own rounding from its exact
+                                                 rational, not charged for integers)
 
 Each rounding is bounded by u times the magnitude of the operation's exact
 result, which is at most |v| + (the propagated bound), so the bound is sound
@@ -52,8 +54,12 @@ class Evaluator(_TrigK):
         if kind == "var":
             return self.env[n[1]]
         if kind == "const":
+            # as IntervalBound: the printed double is itself the rounding of an
+            # exact rational coefficient (of this block's form, which need not be
+            # the spec's), so u_f64 |c| is charged unless it is an integer
             c = self.v.round(n[1])
-            return np.asarray(c, self.dtype), np.asarray(abs(c - n[1]), float)
+            e = abs(c - n[1]) + (0.0 if float(n[1]).is_integer() else 2.0**-53 * abs(n[1]))
+            return np.asarray(c, self.dtype), np.asarray(e, float)
         if kind == "neg":
             a, ea = self.node(n[1])
             return -a, ea
