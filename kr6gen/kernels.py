@@ -587,7 +587,7 @@ def dynamics_kernels(model: Model, ch: Chain, dyn) -> list[Kernel]:
     jspec = jacobian_spec(ch)
     jv = jspec["block"]
     ns = model.newton
-    out = [
+    return [
         Kernel("mass_matrix", "dynamics", "inertia matrix D(q) (eq. 17)",
                ["D_ik = sum_{j >= max(i,k)} Tr(U_jk J_j U_ji^T); symmetric positive definite.",
                 "D[3*i + k], row-major [kg m^2]."],
@@ -639,7 +639,6 @@ def dynamics_kernels(model: Model, ch: Chain, dyn) -> list[Kernel]:
                [Q_ARG, QD, Arg("E", 2, "kinetic, potential energy [J]", out=True, unit="J")],
                **spec("E", [K, dyn.potential], K_of)),
     ]
-    return out
 
 
 @dataclass
