@@ -95,17 +95,24 @@ def cmd_bounds(args) -> int:
     from .kernels import build_kernels
     from .model import load_model
     from .verify.bounds import domain_bounds
+    from .verify.solve_bounds import forward_dynamics_bound
 
     ks = build_kernels(load_model(args.model))
     print(f"{'kernel':18} {'output':8} {'variant':7} {'format':8} bound on |value - exact| "
           "over the declared domain")
     split = {f"q[{i}]": 8 for i in range(ks.model.n)}
     for k in ks.kernels:
-        if k.block is None:
-            continue
         out = next(a for a in k.args if a.out)
         for name, v in VARIANTS.items():
-            b = max(domain_bounds(k.block, v, domain_box(ks.model), split).values())
+            if k.name == "forward_dynamics":
+                fb = forward_dynamics_bound(ks, v).bound
+                if fb is None:
+                    continue
+                b = max(fb)
+            elif k.block is not None:
+                b = max(domain_bounds(k.block, v, domain_box(ks.model), split).values())
+            else:
+                continue
             print(f"{k.name:18} {out.name:8} {name:7} {v.ctype:8} {b:.3e} {out.unit}")
     for kern, out, fmt, b in fixed_bounds_table(ks):
         print(f"{kern:18} {out:8} {'fixed':7} {fmt:8} {b:.3e}")

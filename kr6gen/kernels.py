@@ -619,7 +619,7 @@ def dynamics_kernels(model: Model, ch: Chain, dyn) -> list[Kernel]:
                 "Errors (qdd = 0): E_NOT_PD if D is not positive definite to working",
                 "precision, E_INPUT for non-finite inputs, E_RANGE if qdd overflowed."],
                [Q_ARG, QD, Arg("tau", 3, "joint torques [N m]"),
-                Arg("qdd", 3, "joint accelerations [rad/s^2]", out=True)],
+                Arg("qdd", 3, "joint accelerations [rad/s^2]", out=True, unit="rad/s^2")],
                returns_status=True, statuses=["OK", "E_NOT_PD", "E_INPUT", "E_RANGE"],
                template="forward_dynamics.c.j2", blocks={"db": fd},
                blocks_per_joint={"db": fdk["block_per_joint"]} if "block_per_joint" in fdk else {}),

@@ -76,3 +76,90 @@ def test_header_states_the_domain_of_its_accuracy_statements(model, variant):
     assert g and np.allclose([float(x) for x in g.groups()], model.gravity, rtol=5e-6, atol=0)
     p = re.search(r"payload (\S+) kg", header)
     assert p and abs(float(p[1]) - model.payload.mass) <= 5e-6 * model.payload.mass
+
+
+def test_box_bound_agrees_with_interval_bound_box_by_box(ks):
+    """domain_bounds evaluates all pieces of the domain at once (BoxBound, numpy);
+    it must compute what IntervalBound computes for each piece alone, bit for bit."""
+    import itertools
+
+    from kr6gen.verify.bounds import BoxBound, IntervalBound, split_boxes
+
+    box = domain_box(ks.model)
+    split = {"q[1]": 3, "q[2]": 4}
+    edges = {n: np.linspace(*box[n], s + 1) for n, s in split.items()}
+    for k in ks.kernels:
+        if k.name not in ("inverse_dynamics", "fk_pose"):
+            continue
+        for v in VARIANTS.values():
+            many = BoxBound(v, split_boxes(box, split)).block(k.block)
+            for j, (a, b) in enumerate(itertools.product(range(3), range(4))):
+                sub = {**box, "q[1]": (edges["q[1]"][a], edges["q[1]"][a + 1]),
+                       "q[2]": (edges["q[2]"][b], edges["q[2]"][b + 1])}
+                one = IntervalBound(v, sub).block(k.block)
+                for t, val in one.items():
+                    assert tuple(float(x[j]) for x in many[t]) == tuple(val), (k.name, t, j)
+
+
+@pytest.mark.parametrize("variant", list(VARIANTS))
+def test_forward_dynamics_statement_holds(ks, compiled, variant):
+    """The header's forward-dynamics bound (block and L diag(d) L^T solve, interval
+    running error analysis) is what kr6gen.verify.solve_bounds computes, and holds
+    against an exact reference: D, h, c at 30 digits (mpmath, from the kernels'
+    specs, independent of the CSE'd code), solved by mpmath; inputs uniform over
+    the stated domain (joint limits, speed limits, the stated torque box)."""
+    import mpmath
+
+    from kr6gen.golden import SpecRef
+    from kr6gen.verify import cases
+    from kr6gen.verify.solve_bounds import forward_dynamics_bound
+
+    v = VARIANTS[variant]
+    lib, ffi = compiled[variant]
+    m = ks.model
+    header = (GENERATED / variant / "kr6.h").read_text()
+    section = header[header.index("/* kr6_forward_dynamics:"):]
+    section = section[:section.index("*/")]
+    got = re.search(r"accuracy: \|qdd\[i\] - exact\| <= (\S+) rad/s\^2 .*? inverse dynamics over "
+                    r"the domain \((.*?) N m\)", " ".join(section.split()))
+    assert got, "no forward-dynamics accuracy statement"
+    stated = float(got[1])
+    tau_box = [tuple(float(x) for x in t.split(", ")) for t in re.findall(r"\[([^\]]+)\]", got[2])]
+    fb = forward_dynamics_bound(ks, v)
+    assert fb.bound is not None
+    assert max(fb.bound) <= stated <= max(fb.bound) * 1.11  # rounded up to 2 digits
+    for (lo, hi), (flo, fhi) in zip(tau_box, fb.tau_box):
+        # printed to 6 digits; the test draws inside the printed box
+        assert abs(lo - flo) <= 5e-6 * abs(flo) and abs(hi - fhi) <= 5e-6 * abs(fhi)
+    K = {k.name: k for k in ks.kernels}
+    ref = {n: SpecRef(K[n].spec) for n in ("mass_matrix", "coriolis", "gravity")}
+    n = 150
+    rng = np.random.default_rng(43)
+    q = cases.joint_samples(m, n, seed=44)
+    qd = rng.uniform(-1, 1, (n, 3)) * np.array([j.max_speed for j in m.joints])
+    tau = np.stack([rng.uniform(max(lo, flo), min(hi, fhi), n)
+                    for (lo, hi), (flo, fhi) in zip(tau_box, fb.tau_box)], axis=1)
+    q, qd, tau = (v.np_dtype(a).astype(float) for a in (q, qd, tau))
+    out = ffi.new(f"{v.ctype}[3]")
+    worst = 0.0
+    for i in range(n):
+        st = lib.kr6_forward_dynamics(ffi.new(f"{v.ctype}[3]", list(q[i])),
+                                      ffi.new(f"{v.ctype}[3]", list(qd[i])),
+                                      ffi.new(f"{v.ctype}[3]", list(tau[i])), out)
+        assert st == 0
+        with mpmath.workdps(30):
+            D = mpmath.matrix(3, 3)
+            for j, x in enumerate(ref["mass_matrix"].eval({"q": q[i]}, 30)):
+                D[j // 3, j % 3] = x
+            h = ref["coriolis"].eval({"q": q[i], "qd": qd[i]}, 30)
+            c = ref["gravity"].eval({"q": q[i]}, 30)
+            x = mpmath.lu_solve(D, mpmath.matrix([mpmath.mpf(tau[i][j]) - h[j] - c[j]
+                                                  for j in range(3)]))
+            # the reference's own error: 30 digits times cond(D) < 1e3 (checked), so
+            # below 1e-24 |x|, nothing beside the bounds
+            assert np.linalg.cond(np.array(D.tolist(), dtype=float)) < 1e3
+            worst = max(worst, max(abs(float(out[j] - x[j])) for j in range(3)))
+    assert worst <= stated, (worst, stated)
+    if variant == "f32":
+        # not vacuous: the measured error reaches a visible part of the bound
+        assert worst >= stated / 100, (worst, stated)

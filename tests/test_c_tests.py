@@ -174,7 +174,7 @@ def test_golden_mirror_detects_a_changed_helper(kernel_set):
     """The solves' bounds are mirrored in IR: a changed helper must stop golden_files."""
     from kr6gen.codegen.render import render
     from kr6gen.codegen.variants import VARIANTS
-    from kr6gen.golden import MirrorOutOfDate, check_mirrors
+    from kr6gen.verify.mirrors import MirrorOutOfDate, check_mirrors
 
     src = {v: render(kernel_set, VARIANTS[v])["kr6.c"] for v in ("f64", "f32")}
     check_mirrors(kernel_set, src)

@@ -274,7 +274,9 @@ def test_bounds_agree_with_the_float_headers(bounds_rows, ks):
         ours = {kern for (var, kern) in printed if var == name}
         # every kernel with an accuracy line is printed, and nothing else
         assert ours == set(stated), (name, sorted(ours), sorted(stated))
-        assert ours == {k.name for k in ks.kernels if k.block is not None}, name
+        # the expression kernels, and the forward dynamics (block and solve)
+        assert ours == {k.name for k in ks.kernels
+                        if k.block is not None or k.name == "forward_dynamics"}, name
         for kernel, (out, b_header, unit_header) in stated.items():
             p_out, fmt, p, unit = printed[name, kernel]
             assert (p_out, unit) == (out, unit_header), (name, kernel)

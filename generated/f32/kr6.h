@@ -206,6 +206,7 @@ void kr6_inverse_dynamics(const float q[3], const float qd[3], const float qdd[3
  *   out qdd[3]: joint accelerations [rad/s^2]
  *   returns KR6_OK, KR6_E_NOT_PD, KR6_E_INPUT, KR6_E_RANGE
  *   cost: CSE'd blocks 47 mul, 32 add, 0 div, 2 cos, 2 sin (83 ops); around them in the template: 0 arithmetic operators, 1 ldl3_ (counted as written: loop bodies once, helpers_ by name, not expanded)
+ *   accuracy: |qdd[i] - exact| <= 0.0074 rad/s^2 for every q within the joint limits, |qd| within the speed limits and tau within the torques of the inverse dynamics over the domain ([-1266.59, 1266.59], [-1184, 1283.23], [-440.607, 484.537] N m) (running error analysis over the domain, the L diag(d) L^T solve included; the table's sin and cos within 1.198 * 2^-24 absolute)
  */
 int kr6_forward_dynamics(const float q[3], const float qd[3], const float tau[3], float qdd[3]);
 

@@ -206,6 +206,7 @@ void kr6_inverse_dynamics(const double q[3], const double qd[3], const double qd
  *   out qdd[3]: joint accelerations [rad/s^2]
  *   returns KR6_OK, KR6_E_NOT_PD, KR6_E_INPUT, KR6_E_RANGE
  *   cost: CSE'd blocks 47 mul, 32 add, 0 div, 2 cos, 2 sin (83 ops); around them in the template: 0 arithmetic operators, 1 ldl3_ (counted as written: loop bodies once, helpers_ by name, not expanded)
+ *   accuracy: |qdd[i] - exact| <= 1.5e-11 rad/s^2 for every q within the joint limits, |qd| within the speed limits and tau within the torques of the inverse dynamics over the domain ([-1266.59, 1266.59], [-1184, 1283.22], [-440.607, 484.537] N m) (running error analysis over the domain, the L diag(d) L^T solve included; the table's sin and cos within 1.093 * 2^-53 absolute)
  */
 int kr6_forward_dynamics(const double q[3], const double qd[3], const double tau[3], double qdd[3]);
 

@@ -168,6 +168,8 @@ def accuracy_text(k: Kernel, ks: KernelSet, v: FloatVariant) -> str | None:
     """A sound bound on |output - exact| over the declared domain (expression kernels)."""
     from ..verify.bounds import domain_bounds
 
+    if k.name == "forward_dynamics":
+        return forward_dynamics_accuracy(ks, v)
     if k.block is None:
         return None
     split = {f"q[{i}]": 8 for i in range(ks.model.n)}
@@ -176,8 +178,27 @@ def accuracy_text(k: Kernel, ks: KernelSet, v: FloatVariant) -> str | None:
     return (f"|{out.name}[i] - exact| <= {round_up(max(b.values()))} {out.unit} for every q within the joint "
             f"limits{', |qd| within the speed limits' if any(a.name == 'qd' for a in k.args) else ''}"
             f"{', |qdd| within the acceleration limits' if any(a.name == 'qdd' for a in k.args) else ''}"
-            " (running error analysis over the domain; the table's sin and cos within "
-            f"{round_up(trig_ulps(v), 4)} * 2^-{53 if v.ctype == 'double' else 24} absolute)")
+            f" (running error analysis over the domain; {trig_note(v)})")
+
+
+def trig_note(v: FloatVariant) -> str:
+    return (f"the table's sin and cos within {round_up(trig_ulps(v), 4)} * "
+            f"2^-{53 if v.ctype == 'double' else 24} absolute")
+
+
+def forward_dynamics_accuracy(ks: KernelSet, v: FloatVariant) -> str:
+    """The forward dynamics' statement: block and L diag(d) L^T solve, over the
+    joint and speed limits and the torques of the inverse dynamics over the domain."""
+    from ..verify.solve_bounds import forward_dynamics_bound
+
+    fb = forward_dynamics_bound(ks, v)
+    taus = ", ".join(f"[{lo:.6g}, {hi:.6g}]" for lo, hi in fb.tau_box)
+    if fb.bound is None:
+        return f"not stated: {fb.reason}"
+    return (f"|qdd[i] - exact| <= {round_up(max(fb.bound))} rad/s^2 for every q within the "
+            "joint limits, |qd| within the speed limits and tau within the torques of the "
+            f"inverse dynamics over the domain ({taus} N m) (running error analysis over the "
+            f"domain, the L diag(d) L^T solve included; {trig_note(v)})")
 
 
 def _rot_small(v: FloatVariant) -> float:

@@ -199,21 +199,128 @@ class IntervalBound(_TrigK):
         return {t: self.node(n) for t, n in b.outputs}
 
 
-def domain_bounds(b: Block, variant: FloatVariant, box: dict[str, tuple[float, float]],
-                  split: dict[str, int]) -> dict[str, float]:
-    """Sound error bound of every output over the box, the box's `split` inputs cut
-    into equal pieces (a finer cut tightens the interval magnitudes)."""
-    import itertools
+class BoxBound(_TrigK):
+    """IntervalBound over many boxes at once: every node is (lo, hi, err), each an
+    array with one entry per box. The same recurrences, operation for operation,
+    as IntervalBound (tests/test_accuracy.py checks that the two agree box by box);
+    numpy evaluates them for thousands of boxes in the time Python takes for a few.
 
-    import numpy as np
+    refine: {temporary name: (lo, hi)} enclosures of exact values known from
+    elsewhere (arrays over the boxes); each is intersected with the interval the
+    recurrences give, which stays sound because both enclose the same value."""
 
+    def __init__(self, variant: FloatVariant, boxes: dict[str, tuple[np.ndarray, np.ndarray]],
+                 refine: dict | None = None):
+        self.v, self.u, self.k = variant, variant.u, variant.libm_ulps
+        self.nb = len(next(iter(boxes.values()))[0])
+        self.env = {name: (np.asarray(lo, float), np.asarray(hi, float), np.zeros(self.nb))
+                    for name, (lo, hi) in boxes.items()}
+        self.refine = refine or {}
+
+    def _sin_range(self, lo: np.ndarray, hi: np.ndarray):
+        # math.sin, point by point: the same roundings as IntervalBound's
+        out_lo, out_hi = np.empty(self.nb), np.empty(self.nb)
+        for i, (a, b) in enumerate(zip(lo.tolist(), hi.tolist())):
+            out_lo[i], out_hi[i] = _sin_range(a, b)
+        return out_lo, out_hi
+
+    def node(self, n: Node):
+        import math
+
+        kind, u, nb = n[0], self.u, self.nb
+        if kind == "var":
+            return self.env[n[1]]
+        if kind == "const":
+            c = self.v.round(n[1])
+            e = abs(c - n[1]) + (0.0 if float(n[1]).is_integer() else 2.0**-53 * abs(n[1]))
+            return np.full(nb, c), np.full(nb, c), np.full(nb, e)
+        if kind == "neg":
+            lo, hi, e = self.node(n[1])
+            return -hi, -lo, e
+        if kind == "call":
+            f = n[1]
+            lo, hi, e = self.node(n[2])
+            if f in ("sin", "cos"):
+                shift = 0.0 if f == "sin" else math.pi / 2
+                a, b = self._sin_range(lo - e + shift, hi + e + shift)
+                far = np.maximum(np.abs(lo), np.abs(hi)) + e >= RANGE
+                k = np.where(far, max(self.kt, self.k), self.kt)
+                return a, b, e + k * u
+            if f == "sqrt":
+                if np.any(lo - e < 0):
+                    raise ValueError("sqrt of a possibly negative interval")
+                a, b = np.sqrt(lo), np.sqrt(hi)
+                prop = np.where(lo > e, e / (np.sqrt(np.maximum(lo - e, 0.0)) + np.sqrt(lo)),
+                                np.sqrt(e))
+                return a, b, prop + u * b
+            raise ValueError(f"no interval model for {f}")
+        (al, ah, ea), (bl, bh, eb) = self.node(n[1]), self.node(n[2])
+        A, B = np.maximum(np.abs(al), np.abs(ah)), np.maximum(np.abs(bl), np.abs(bh))
+        if kind in ("add", "sub"):
+            lo, hi = (al + bl, ah + bh) if kind == "add" else (al - bh, ah - bl)
+            prop = ea + eb
+        elif kind == "mul":
+            p = np.array([al * bl, al * bh, ah * bl, ah * bh])
+            lo, hi = p.min(axis=0), p.max(axis=0)
+            prop = A * eb + B * ea + ea * eb
+        else:
+            bad = (bl - eb <= 0) & (0 <= bh + eb)
+            if np.any(bad):
+                i = int(np.argmax(bad))
+                raise ValueError(f"division by an interval that may contain 0 (box {i}: "
+                                 f"[{bl[i]:.4g}, {bh[i]:.4g}], error {eb[i]:.3g})")
+            p = np.array([al / bl, al / bh, ah / bl, ah / bh])
+            lo, hi = p.min(axis=0), p.max(axis=0)
+            bmin = np.minimum(np.abs(bl), np.abs(bh))
+            prop = (A * eb + B * ea) / (bmin * (bmin - eb))
+        M = np.maximum(np.abs(lo), np.abs(hi))
+        return lo, hi, prop + u * (M + prop)
+
+    def _set(self, name: str, val):
+        if name in self.refine:
+            lo, hi, e = val
+            rlo, rhi = self.refine[name]
+            lo, hi = np.maximum(lo, rlo), np.minimum(hi, rhi)
+            if np.any(lo > hi):
+                raise ValueError(f"refinement of {name} disjoint from its interval")
+            val = (lo, hi, e)
+        self.env[name] = val
+        return val
+
+    def block(self, b: Block) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        for name, n in b.temps:
+            self._set(name, self.node(n))
+        return {t: self.node(n) for t, n in b.outputs}
+
+
+def split_boxes(box: dict[str, tuple[float, float]], split: dict[str, int]):
+    """The box cut into equal pieces along `split`'s inputs, as BoxBound's arrays
+    (the last input varies fastest, as itertools.product orders them)."""
     names = [n for n in split if split[n] > 1]
     edges = {n: np.linspace(box[n][0], box[n][1], split[n] + 1) for n in names}
-    worst: dict[str, float] = {}
-    for idx in itertools.product(*[range(split[n]) for n in names]):
-        sub = dict(box)
-        for n, i in zip(names, idx):
-            sub[n] = (float(edges[n][i]), float(edges[n][i + 1]))
-        for t, (_, _, e) in IntervalBound(variant, sub).block(b).items():
-            worst[t] = max(worst.get(t, 0.0), e)
-    return worst
+    grids = np.meshgrid(*[np.arange(split[n]) for n in names], indexing="ij")
+    idx = {n: g.ravel() for n, g in zip(names, grids)}
+    nb = int(np.prod([split[n] for n in names])) if names else 1
+    out = {}
+    for name, (lo, hi) in box.items():
+        if name in idx:
+            out[name] = (edges[name][idx[name]], edges[name][idx[name] + 1])
+        else:
+            out[name] = (np.full(nb, float(lo)), np.full(nb, float(hi)))
+    return out
+
+
+def domain_bounds(b: Block, variant: FloatVariant, box: dict[str, tuple[float, float]],
+                  split: dict[str, int], refine=None) -> dict[str, float]:
+    """Sound error bound of every output over the box, the box's `split` inputs cut
+    into equal pieces (a finer cut tightens the interval magnitudes)."""
+    res = BoxBound(variant, split_boxes(box, split), refine).block(b)
+    return {t: float(np.max(e)) for t, (_, _, e) in res.items()}
+
+
+def domain_ranges(b: Block, variant: FloatVariant, box: dict[str, tuple[float, float]],
+                  split: dict[str, int]) -> dict[str, tuple[float, float]]:
+    """An enclosure of every output as computed (exact range widened by its error
+    bound) over the box."""
+    res = BoxBound(variant, split_boxes(box, split)).block(b)
+    return {t: (float(np.min(lo - e)), float(np.max(hi + e))) for t, (lo, hi, e) in res.items()}

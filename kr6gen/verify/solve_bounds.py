@@ -1,0 +1,82 @@
+"""Accuracy statements over the declared domain for the forward dynamics.
+
+kr6_forward_dynamics computes D and b = tau - h - c in its CSE'd block "db",
+then solves D qdd = b with the helper kr6_ldl3_. Its IR mirror
+(kr6gen/verify/mirrors.py, checked statement by statement against the
+generated helper) is appended to the block, and the interval running error
+analysis of kr6gen.verify.bounds runs over the whole composite: every
+rounding of the block and of the solve, divisions by the pivots included.
+
+The domain: the joint limits and speed limits of the model file, and for tau
+the torques the inverse dynamics produces over the domain (joint limits,
+speed and acceleration limits), enclosed by the same interval analysis of the
+inverse-dynamics kernel's block. The angles the blocks read are cut into
+equal pieces, as finely as the pivots d1 and d2 need to be proven positive
+and the bound to settle (naive intervals lose the correlation of the sin and
+cos products, so coarse pieces would let a pivot's interval reach 0).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ..codegen.ir import Block
+from ..codegen.variants import FloatVariant
+from .bounds import domain_bounds, domain_ranges
+from .mirrors import _var, ldl3_block
+
+BOXES = 65536  # pieces of the angle box (2 angles: 256 x 256)
+
+
+def angles_read(*blocks: Block) -> list[str]:
+    """The joint angles q[i] the blocks read, in order."""
+    from ..codegen.ir import reads
+
+    names: set = set()
+    for b in blocks:
+        for _, n in b.temps + b.outputs:
+            reads(n, names)
+    return sorted(x for x in names if x.startswith("q["))
+
+
+def angle_split(angles: list[str]) -> dict[str, int]:
+    if not angles:
+        return {}
+    per = max(1, int(round(BOXES ** (1.0 / len(angles)))))
+    while per ** len(angles) > BOXES:
+        per -= 1
+    return {a: per for a in angles}
+
+
+@dataclass(frozen=True)
+class FdBound:
+    tau_box: list[tuple[float, float]]  # the torque domain [N m]
+    bound: list[float] | None  # per qdd[i] [rad/s^2]; None: not proven
+    reason: str = ""  # why not, when bound is None
+
+
+def fd_block(db: Block, n: int = 3) -> Block:
+    """The forward dynamics as one straight-line block: db, then kr6_ldl3_."""
+    ldl = ldl3_block([_var(f"A[{i}]") for i in range(6)], [_var(f"b[{i}]") for i in range(n)],
+                     [f"qdd[{i}]" for i in range(n)], "fd")
+    return Block(temps=tuple(db.temps) + tuple(db.outputs) + ldl.temps, outputs=ldl.outputs)
+
+
+def forward_dynamics_bound(ks, v: FloatVariant) -> FdBound:
+    from ..codegen.render import domain_box
+
+    kfd = next(k for k in ks.kernels if k.name == "forward_dynamics")
+    kid = next(k for k in ks.kernels if k.name == "inverse_dynamics")
+    n = ks.model.n
+    box = domain_box(ks.model)
+    comp = fd_block(kfd.blocks["db"], n)
+    split = angle_split(angles_read(comp, kid.block))
+    tr = domain_ranges(kid.block, v, box, split)
+    tau_box = [tr[f"tau[{i}]"] for i in range(n)]
+    fbox = {**box, **{f"tau[{i}]": tau_box[i] for i in range(n)}}
+    try:
+        b = domain_bounds(comp, v, fbox, split)
+    except ValueError as e:
+        return FdBound(tau_box, None, f"a pivot of D = L diag(d) L^T is not proven positive "
+                                      f"over the domain by intervals ({e})")
+    return FdBound(tau_box, [b[f"qdd[{i}]"] for i in range(n)])
