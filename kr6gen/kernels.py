@@ -483,6 +483,8 @@ def newton_kernels(model: Model, ch: Chain) -> list[Kernel]:
     ns = model.newton
     nconsts = {"MAX_STEP": ns.max_step, "SIGMA_D": ns.sigma_damping,
                "LAMBDA_MAX": ns.lambda_max, "INV_F_DAMP2": 1.0 / ns.damping_residual**2}
+    for i, j in enumerate(model.joints):
+        nconsts[f"LO{i}"], nconsts[f"HI{i}"] = j.lower, j.upper
     newton = Kernel(
         "ik_newton", "ik", "Newton inverse kinematics (eq. 7), damped near singularities",
         ["Iterates q <- q - J^-1 f, f = p(q) - target (eq. 7), from q_init.",
@@ -495,6 +497,11 @@ def newton_kernels(model: Model, ch: Chain) -> list[Kernel]:
          "success |FK_exact(q) - target| <= tol + the 2-norm of that kernel's accuracy bound.",
          "After a step of at most 1/16 rad, sin and cos of q are rotated by the exact",
          "step (Taylor polynomials, truncation < 4e-17) instead of being computed again.",
+         "The iteration is unconstrained. On success an angle outside its joint limits is",
+         "moved by 2 pi into them where a representative lies there, and the residual test",
+         f"is repeated on the moved angles ({model.prefix}_fk_position; should it fail, q stays",
+         "unmoved); an angle left outside its limits sets the LIMITS flag (status > 0, still",
+         "success).",
          "*iterations = number of steps taken. E_INPUT (q = q_init, or 0 when q_init is not",
          "finite; *iterations = 0) for a non-finite target or tol, tol < 0 or max_iter < 0."],
         [Arg("target", 3, "target wrist-centre position [m]"),
@@ -503,7 +510,7 @@ def newton_kernels(model: Model, ch: Chain) -> list[Kernel]:
          Arg("max_iter", 1, "iteration cap", ctype="int", pointer=False),
          Arg("q", 3, "joint angles [rad]", out=True),
          Arg("iterations", 1, "steps taken", out=True, ctype="int")],
-        returns_status=True, statuses=["OK", "E_NOT_CONVERGED", "E_INPUT"],
+        returns_status=True, statuses=["OK", "LIMITS", "E_NOT_CONVERGED", "E_INPUT"],
         template="ik_newton.c.j2", blocks={"p": pblock, "J": jblock},
         consts=nconsts,
         defines={"IK_NEWTON_TOL": (lambda v: max(ns.tolerance, v.pos_res), False,
@@ -617,7 +624,8 @@ def dynamics_kernels(model: Model, ch: Chain, dyn) -> list[Kernel]:
         Kernel("forward_dynamics", "dynamics", "forward dynamics qdd = D^-1 (tau - h - c)",
                ["Closed-form 3x3 L diag(d) L^T solve of D qdd = tau - h - c.",
                 "Errors (qdd = 0): E_NOT_PD if D is not positive definite to working",
-                "precision, E_INPUT for non-finite inputs, E_RANGE if qdd overflowed."],
+                "precision, E_INPUT for non-finite inputs, E_RANGE if D, b or qdd overflowed",
+                "(finite inputs far outside any physical range)."],
                [Q_ARG, QD, Arg("tau", 3, "joint torques [N m]"),
                 Arg("qdd", 3, "joint accelerations [rad/s^2]", out=True, unit="rad/s^2")],
                returns_status=True, statuses=["OK", "E_NOT_PD", "E_INPUT", "E_RANGE"],
@@ -628,7 +636,8 @@ def dynamics_kernels(model: Model, ch: Chain, dyn) -> list[Kernel]:
                 "Where the lower bound |det J| / |adj J|_F of sigma_min(J) falls below",
                 "%g m/rad, the damped least-squares solution (damping up to lambda_max =" % ns.sigma_damping,
                 "%g m/rad) is returned with the DAMPED flag: bounded, but not exact." % ns.lambda_max,
-                "Errors (qd = 0): E_INPUT for non-finite inputs, E_RANGE if qd overflowed."],
+                "Errors (qd = 0): E_INPUT for non-finite inputs, E_RANGE if J or qd overflowed",
+                "(finite inputs far outside any physical range)."],
                [Q_ARG, Arg("v", 3, "wrist-centre velocity in the base frame [m/s]"),
                 Arg("qd", 3, "joint velocities [rad/s]", out=True)],
                returns_status=True, statuses=["OK", "DAMPED", "E_INPUT", "E_RANGE"],

@@ -138,3 +138,40 @@ def test_negative_tol_or_max_iter_is_an_input_error(c64):
     for tol, max_iter in ((-1.0, 30), (-1e-3, 30), (1e-9, -1)):
         st, q, it = c64.ik_newton(np.array([0.9, 0.2, 1.1]), q0, tol, max_iter)
         assert st == status("f64", "E_INPUT") and it == 0 and np.array_equal(q, q0)
+
+
+def test_solution_moved_into_the_joint_limits_or_flagged(model, geo, c64, c32):
+    """Newton's iteration is unconstrained. An angle it ends outside its joint
+    limits is moved by 2 pi into them when a representative lies there (and the
+    residual test still holds on the moved angles); one without such a
+    representative is kept and flagged LIMITS, a success (status > 0). Residuals
+    against eq. (10) in double, whose own rounding fk_eq10_error bounds, at the
+    target as the variant holds it."""
+    lo = np.array([j.lower for j in model.joints])
+    hi = np.array([j.upper for j in model.joints])
+    q_in = np.array([-2.5067, 0.640822, 0.194594])  # q1 within its limits, near -pi
+    q_out = np.array([0.3, 1.6946, 0.2])  # q2 past its upper limit; q2 - 2 pi past the lower
+    assert np.all((q_in >= lo) & (q_in <= hi))
+    assert q_out[1] > hi[1] and q_out[1] - 2 * math.pi < lo[1]
+
+    def residual(p, qc):
+        t = geo.q_to_t(qc)
+        return float(np.linalg.norm(fk_eq10(geo, t) - p)) - fk_eq10_error(geo, t)
+
+    for ck, variant, tol, dt in ((c64, "f64", 1e-9, np.float64), (c32, "f32", 1e-6, np.float32)):
+        bound = math.sqrt(3) * stated_accuracy(variant, "fk_position", "p")
+        # the start is the solution's 2 pi alias outside the limits: Newton stops there at once
+        p = dt(fk_eq10(geo, geo.q_to_t(q_in))).astype(float)
+        start = q_in + np.array([2 * math.pi, 0, 0])
+        assert start[0] > hi[0]
+        st, qc, _ = ck.ik_newton(p, start, tol, 30)
+        assert st == status(variant, "OK"), (variant, st)
+        assert np.all((qc >= lo) & (qc <= hi)), (variant, qc)
+        assert abs(qc[0] - q_in[0]) < 1e-5, (variant, qc)
+        assert residual(p, qc) <= tol + bound, variant
+        # no representative of q2 within its limits: kept, flagged
+        p = dt(fk_eq10(geo, geo.q_to_t(q_out))).astype(float)
+        st, qc, _ = ck.ik_newton(p, q_out, tol, 30)
+        assert st == status(variant, "LIMITS"), (variant, st)
+        assert abs(qc[1] - q_out[1]) < 1e-5 and qc[1] > hi[1], (variant, qc)
+        assert residual(p, qc) <= tol + bound, variant

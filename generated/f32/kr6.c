@@ -21,11 +21,17 @@ typedef char kr6_requires_ieee_float_[(FLT_MANT_DIG == 24) ? 1 : -1];
  * (x/h + 1.5*2^23) - 1.5*2^23 rounds x/h to an integer only in IEEE arithmetic
  * as written, rounding to nearest. Reassociation (-ffast-math,
  * -fassociative-math, -funsafe-math-optimizations) or evaluation in wider
- * registers (x87) would break that and the accuracy statements: such builds
- * stop here where the compiler says so, and clang is told to keep the order
- * and the roundings as written. */
+ * registers (x87) would break that and the accuracy statements, and
+ * -ffinite-math-only would delete the NaN and Inf checks behind the statuses:
+ * such builds stop here where the compiler says so, and clang is told to keep
+ * the order and the roundings as written. */
 #if defined(__FAST_MATH__) || defined(__ASSOCIATIVE_MATH__)
 #error "kr6_: compile without -ffast-math, -fassociative-math or -funsafe-math-optimizations (the kernels need IEEE arithmetic as written)"
+#endif
+#if defined(__FINITE_MATH_ONLY__)
+#if __FINITE_MATH_ONLY__
+#error "kr6_: compile without -ffinite-math-only (the kernels test their inputs and results for NaN and Inf)"
+#endif
 #endif
 #if defined(__clang__)
 #pragma clang fp reassociate(off) contract(off)
@@ -176,10 +182,10 @@ static const float kr6_sincos_[129][2] = {
     {0.989358246F, -0.145500034F}
 };
 
-/* 1 if x is finite (not NaN, not +-Inf): NaN != NaN and Inf - Inf is NaN. */
+/* 1 if x is finite (not NaN, not +-Inf): every comparison with NaN is false. */
 static int kr6_finite_(float x)
 {
-    return (x == x) && (x - x == 0.0F);
+    return (x >= -FLT_MAX) && (x <= FLT_MAX);
 }
 
 static int kr6_finite3_(const float a[3])
@@ -577,7 +583,7 @@ int kr6_ik(const float p[3], const float q_prev[3], int branch, float q[3])
     return status;
 }
 
-/* Newton inverse kinematics (eq. 7), damped near singularities; CSE'd blocks 30 mul, 15 add, 0 div (45 ops); around them in the template: 46 arithmetic operators, 1 dls_, 1 fabs, 4 sincos_ (counted as written: loop bodies once, helpers_ by name, not expanded) */
+/* Newton inverse kinematics (eq. 7), damped near singularities; CSE'd blocks 30 mul, 15 add, 0 div (45 ops); around them in the template: 55 arithmetic operators, 1 dls_, 1 fabs, 4 sincos_, 3 wrap_ (counted as written: loop bodies once, helpers_ by name, not expanded) */
 int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int max_iter, float q[3], int *iterations)
 {
     float x[3], sn[3], cs[3], best[3], f[3], dq[3], pk[3], Jk[9];
@@ -750,6 +756,45 @@ int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int m
     q[0] = best[0];
     q[1] = best[1];
     q[2] = best[2];
+    if (status == KR6_OK) {
+        /* The iteration is unconstrained: an angle outside its joint limits is
+         * moved by 2 pi into them where a representative lies there. The move
+         * rounds, so the residual test is repeated on the moved angles with
+         * kr6_fk_position; should it fail, the unmoved solution stays. */
+        int moved = 0, flags = KR6_OK;
+        if ((q[0] < -3.22885919F) || (q[0] > 3.22885919F)) {
+            x[0] = kr6_wrap_(q[0], q[0], -3.22885919F, 3.22885919F, &flags);
+            moved = 1;
+        } else {
+            x[0] = q[0];
+        }
+        if ((q[1] < -2.18166161F) || (q[1] > 1.13446403F)) {
+            x[1] = kr6_wrap_(q[1], q[1], -2.18166161F, 1.13446403F, &flags);
+            moved = 1;
+        } else {
+            x[1] = q[1];
+        }
+        if ((q[2] < -1.16920209F) || (q[2] > 3.78753304F)) {
+            x[2] = kr6_wrap_(q[2], q[2], -1.16920209F, 3.78753304F, &flags);
+            moved = 1;
+        } else {
+            x[2] = q[2];
+        }
+        if (moved != 0) {
+            kr6_fk_position(x, pk);
+            f[0] = pk[0] - target[0];
+            f[1] = pk[1] - target[1];
+            f[2] = pk[2] - target[2];
+            if (f[0] * f[0] + f[1] * f[1] + f[2] * f[2] <= tol * tol) {
+                q[0] = x[0];
+                q[1] = x[1];
+                q[2] = x[2];
+                status = flags;
+            } else {
+                status = KR6_LIMITS;
+            }
+        }
+    }
     *iterations = it;
     return status;
 }
@@ -1048,6 +1093,11 @@ int kr6_forward_dynamics(const float q[3], const float qd[3], const float tau[3]
         b[2] = -t5 + tau[2] + 0.5F*u2;
     }
     if (kr6_ldl3_(A, b, qdd) != 0) {
+        if (!kr6_finite3_(A) || !kr6_finite3_(&A[3]) || !kr6_finite3_(b)) {
+            /* finite inputs far outside any physical range overflowed D or b
+             * (an angle sum beyond the type's range) */
+            return KR6_E_RANGE;
+        }
         return KR6_E_NOT_PD;
     }
     if (!kr6_finite3_(qdd)) {
@@ -1074,6 +1124,14 @@ int kr6_joint_velocity(const float q[3], const float v[3], float qd[3])
     kr6_jacobian(q, J);
     if (kr6_dls_(J, v, 0.0199999996F, 0.0199999996F, 1.0F, qd) != 0) {
         status = KR6_DAMPED;
+        if (!kr6_finite3_(J) || !kr6_finite3_(&J[3]) || !kr6_finite3_(&J[6])) {
+            /* finite inputs far outside any physical range overflowed J (an
+             * angle sum beyond the type's range): no damped solution either */
+            qd[0] = 0.0F;
+            qd[1] = 0.0F;
+            qd[2] = 0.0F;
+            status = KR6_E_RANGE;
+        }
     } else {
         status = KR6_OK;
     }

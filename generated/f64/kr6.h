@@ -32,6 +32,10 @@
 #ifndef KR6_F64_H
 #define KR6_F64_H
 
+#ifdef KR6_F32_H
+#error "kr6_: the f64 and f32 variants declare the same kr6_ names: include and link one of them (the fixed-point kr6x_ kernels link beside either)"
+#endif
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -109,6 +113,11 @@ int kr6_ik(const double p[3], const double q_prev[3], int branch, double q[3]);
  *   success |FK_exact(q) - target| <= tol + the 2-norm of that kernel's accuracy bound.
  *   After a step of at most 1/16 rad, sin and cos of q are rotated by the exact
  *   step (Taylor polynomials, truncation < 4e-17) instead of being computed again.
+ *   The iteration is unconstrained. On success an angle outside its joint limits is
+ *   moved by 2 pi into them where a representative lies there, and the residual test
+ *   is repeated on the moved angles (kr6_fk_position; should it fail, q stays
+ *   unmoved); an angle left outside its limits sets the LIMITS flag (status > 0, still
+ *   success).
  *   *iterations = number of steps taken. E_INPUT (q = q_init, or 0 when q_init is not
  *   finite; *iterations = 0) for a non-finite target or tol, tol < 0 or max_iter < 0.
  *   in  target[3]: target wrist-centre position [m]
@@ -117,8 +126,8 @@ int kr6_ik(const double p[3], const double q_prev[3], int branch, double q[3]);
  *   in  max_iter: iteration cap
  *   out q[3]: joint angles [rad]
  *   out iterations: steps taken
- *   returns KR6_OK, KR6_E_NOT_CONVERGED, KR6_E_INPUT
- *   cost: CSE'd blocks 30 mul, 15 add, 0 div (45 ops); around them in the template: 46 arithmetic operators, 1 dls_, 1 fabs, 4 sincos_ (counted as written: loop bodies once, helpers_ by name, not expanded) per iteration
+ *   returns KR6_OK, KR6_LIMITS, KR6_E_NOT_CONVERGED, KR6_E_INPUT
+ *   cost: CSE'd blocks 30 mul, 15 add, 0 div (45 ops); around them in the template: 55 arithmetic operators, 1 dls_, 1 fabs, 4 sincos_, 3 wrap_ (counted as written: loop bodies once, helpers_ by name, not expanded) per iteration
  */
 int kr6_ik_newton(const double target[3], const double q_init[3], double tol, int max_iter, double q[3], int *iterations);
 #define KR6_IK_NEWTON_MAX_ITER (30) /* recommended max_iter (model file) */
@@ -193,7 +202,8 @@ void kr6_inverse_dynamics(const double q[3], const double qd[3], const double qd
 /* kr6_forward_dynamics: forward dynamics qdd = D^-1 (tau - h - c).
  *   Closed-form 3x3 L diag(d) L^T solve of D qdd = tau - h - c.
  *   Errors (qdd = 0): E_NOT_PD if D is not positive definite to working
- *   precision, E_INPUT for non-finite inputs, E_RANGE if qdd overflowed.
+ *   precision, E_INPUT for non-finite inputs, E_RANGE if D, b or qdd overflowed
+ *   (finite inputs far outside any physical range).
  *   Computed with named intermediates (indices 1-based, as in the paper):
  *     D11, D12, ...: the entries D_ik of D(q);
  *     dD11_q2, ...: d D_ik / d q_j;
@@ -215,7 +225,8 @@ int kr6_forward_dynamics(const double q[3], const double qd[3], const double tau
  *   Where the lower bound |det J| / |adj J|_F of sigma_min(J) falls below
  *   0.02 m/rad, the damped least-squares solution (damping up to lambda_max =
  *   0.02 m/rad) is returned with the DAMPED flag: bounded, but not exact.
- *   Errors (qd = 0): E_INPUT for non-finite inputs, E_RANGE if qd overflowed.
+ *   Errors (qd = 0): E_INPUT for non-finite inputs, E_RANGE if J or qd overflowed
+ *   (finite inputs far outside any physical range).
  *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
  *   in  v[3]: wrist-centre velocity in the base frame [m/s]
  *   out qd[3]: joint velocities [rad/s]

@@ -22,7 +22,7 @@ from .variants import FloatVariant
 # The static helpers of templates/helpers.c.j2 each procedural template calls.
 USES = {
     "ik.c.j2": {"finite", "wrap", "atan2"},
-    "ik_newton.c.j2": {"finite", "dls", "ldl3"},
+    "ik_newton.c.j2": {"finite", "dls", "ldl3", "wrap"},
     "joint_velocity.c.j2": {"finite", "dls", "ldl3"},
     "forward_dynamics.c.j2": {"finite", "ldl3"},
 }
@@ -248,6 +248,9 @@ def render(ks: KernelSet, v: FloatVariant) -> dict[str, str]:
         "prefix": m.prefix + "_",
         "P": P + "_",
         "guard": f"{P}_{v.name.upper()}_H",
+        # the other float variant's guard: the two declare the same names
+        "other_guard": f"{P}_{'F32' if v.name == 'f64' else 'F64'}_H",
+        "other_variant": "f32" if v.name == "f64" else "f64",
         "robot": m.name,
         "model_file": Path(m.path).name,
         "model_sha256": m.digest,
@@ -264,6 +267,7 @@ def render(ks: KernelSet, v: FloatVariant) -> dict[str, str]:
                 "half": v.literal(0.5), "pi": v.literal(math.pi), "half_pi": v.literal(math.pi / 2), "two_pi": v.literal(2 * math.pi),
                 "inv_two_pi": v.literal(1 / (2 * math.pi)), "eps16": v.literal(16 * v.u),
                 "pd_tol": v.literal(64 * v.u), "huge": v.literal(1e30),
+                "max": "DBL_MAX" if v.ctype == "double" else "FLT_MAX",  # <float.h>
                 "sixteenth": v.literal(1 / 16),
                 "s3": v.literal(-1 / 6), "s5": v.literal(1 / 120), "s7": v.literal(-1 / 5040),
                 "c2": v.literal(-1 / 2), "c4": v.literal(1 / 24), "c6": v.literal(-1 / 720),
