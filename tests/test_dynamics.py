@@ -181,6 +181,21 @@ def test_overflowing_inputs_give_a_status_not_nan(c64):
     assert st == -6 and list(out) == [0.0, 0.0, 0.0]
 
 
+@pytest.mark.parametrize("variant", ["f64", "f32"])
+def test_overflowing_angle_sum_gives_e_range(variant, c64, c32):
+    """Finite angles whose sum q2 + q3 overflows to Inf (both at the type's largest
+    value): sin and cos of it are NaN, so D, b and J are too. The solves must say
+    E_RANGE with zeros, not E_NOT_PD or a damped success."""
+    ck = c64 if variant == "f64" else c32
+    big = float(np.finfo(ck.v.np_dtype).max)
+    out = ck.ffi.new(f"{ck.v.ctype}[3]")
+    q = ck.arr([0.3, big, big])
+    st = ck.fn("forward_dynamics")(q, ck.arr([0, 0, 0]), ck.arr([1.0, 2.0, 3.0]), out)
+    assert st == -6 and list(out) == [0.0, 0.0, 0.0], st
+    st = ck.fn("joint_velocity")(q, ck.arr([0.3, -0.2, 0.1]), out)
+    assert st == -6 and list(out) == [0.0, 0.0, 0.0], st
+
+
 def test_joint_velocity_at_a_rank_one_jacobian(ks, geo, c64):
     """Stretched arm with the wrist centre on the base axis: J has rank 1. The damped
     solution is finite and not zero, and moves the wrist along J's range."""

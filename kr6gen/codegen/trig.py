@@ -261,7 +261,9 @@ def guard_lines(v: FloatVariant, who: str) -> list[str]:
     """Preprocessor lines that stop a build in which the table's rounding step,
     or the per-operation rounding the bounds assume, would not hold: gcc and
     clang announce -ffast-math (__FAST_MATH__) and gcc reassociation
-    (__ASSOCIATIVE_MATH__, also set by -funsafe-math-optimizations); clang,
+    (__ASSOCIATIVE_MATH__, also set by -funsafe-math-optimizations) and
+    -ffinite-math-only (__FINITE_MATH_ONLY__ 1, which would fold away the NaN and
+    Inf checks); clang,
     which announces neither for -fassociative-math and contracts a*b + c by
     default, is told to keep the source's order and roundings; wider evaluation
     (x87) shows in FLT_EVAL_METHOD (C99 <float.h>) or gcc's __FLT_EVAL_METHOD__."""
@@ -271,12 +273,19 @@ def guard_lines(v: FloatVariant, who: str) -> list[str]:
         f" * (x/h + 1.5*2^{p}) - 1.5*2^{p} rounds x/h to an integer only in IEEE arithmetic",
         " * as written, rounding to nearest. Reassociation (-ffast-math,",
         " * -fassociative-math, -funsafe-math-optimizations) or evaluation in wider",
-        " * registers (x87) would break that and the accuracy statements: such builds",
-        " * stop here where the compiler says so, and clang is told to keep the order",
-        " * and the roundings as written. */",
+        " * registers (x87) would break that and the accuracy statements, and",
+        " * -ffinite-math-only would delete the NaN and Inf checks behind the statuses:",
+        " * such builds stop here where the compiler says so, and clang is told to keep",
+        " * the order and the roundings as written. */",
         "#if defined(__FAST_MATH__) || defined(__ASSOCIATIVE_MATH__)",
         f'#error "{who}: compile without -ffast-math, -fassociative-math or '
         '-funsafe-math-optimizations (the kernels need IEEE arithmetic as written)"',
+        "#endif",
+        "#if defined(__FINITE_MATH_ONLY__)",
+        "#if __FINITE_MATH_ONLY__",
+        f'#error "{who}: compile without -ffinite-math-only (the kernels test their inputs '
+        'and results for NaN and Inf)"',
+        "#endif",
         "#endif",
         "#if defined(__clang__)",
         "#pragma clang fp reassociate(off) contract(off)",
