@@ -1,7 +1,7 @@
 """Static analysis of the generated C: cppcheck with its MISRA C:2012 addon,
 and clang's static analyzer.
 
-cppcheck runs over generated/f64 (C89) and generated/f32 (C99), on copies
+cppcheck runs over generated/f64 (C89), generated/f32 and generated/fixed (C99), on copies
 under c_tests/build/ (cppcheck's addon writes dump files beside its input).
 Every finding must be covered by a row of c_tests/MISRA_DEVIATIONS.md (same
 id, flagged line matching the row's pattern); rows nothing matches any more
@@ -26,7 +26,7 @@ CT = REPO / "c_tests"
 BUILD = CT / "build" / "pytest" / "static"
 DEVIATIONS = CT / "MISRA_DEVIATIONS.md"
 IN_CI = os.environ.get("CI", "").lower() == "true"
-STD = {"f64": "c89", "f32": "c99"}
+STD = {"f64": "c89", "f32": "c99", "fixed": "c99"}
 TEMPLATE = "{file}\t{line}\t{column}\t{severity}\t{id}\t{message}"
 
 
@@ -109,7 +109,7 @@ def run_cppcheck(src_dir: Path, std: str, work: Path) -> tuple[list[tuple], str]
 def findings() -> list[Finding]:
     need("cppcheck", "cppcheck")
     out = []
-    for v in ("f64", "f32"):
+    for v in STD:
         src = gen_dir() / v
         assert (src / "kr6.c").is_file(), src
         raw, other = run_cppcheck(src, STD[v], BUILD / v)
@@ -158,7 +158,7 @@ def test_deviation_file_is_well_formed():
         assert len(r.reason) > 40 and r.where, r
 
 
-@pytest.mark.parametrize("variant", ["f64", "f32"])
+@pytest.mark.parametrize("variant", list(STD))
 def test_cppcheck_findings_are_all_listed(findings, variant):
     rows = deviation_rows()
     mine = [f for f in findings if f.variant == variant]
@@ -185,7 +185,7 @@ def test_misra_open_defects(findings):
                        + "; ".join(sorted({f"{r.id} {r.finding}" for _, r in open_})))
 
 
-@pytest.mark.parametrize("variant", ["f64", "f32"])
+@pytest.mark.parametrize("variant", list(STD))
 def test_clang_static_analyzer(variant):
     need("clang", "clang")
     src = gen_dir() / variant

@@ -165,11 +165,11 @@ static int64_t kr6x_recip_(int32_t a, int k)
     return a > 0 ? kr6x_div_(n, (int64_t)a) : -kr6x_div_(n, -(int64_t)a);
 }
 
-/* round(sqrt(n)) for every uint64 n: the bit-by-bit square root of kr6x_sqrt
+/* round(sqrt(a)) for every uint64 a: the bit-by-bit square root of kr6x_sqrt
  * (bit starts at 4^31, the largest power of 4 below 2^64; x + bit < 2^63). */
-static int64_t kr6x_isqrt_(uint64_t n)
+static int64_t kr6x_isqrt_(uint64_t a)
 {
-    uint64_t x = 0u, bit = (uint64_t)1 << 62;
+    uint64_t n = a, x = 0u, bit = (uint64_t)1 << 62;
     while (bit > n) {
         bit >>= 2;
     }
@@ -198,8 +198,7 @@ void kr6x_atan2(int32_t y, int32_t x, int32_t *a)
 {
     const int64_t ax = x < 0 ? -(int64_t)x : (int64_t)x;
     const int64_t ay = y < 0 ? -(int64_t)y : (int64_t)y;
-    const int swap = ay > ax;
-    const int64_t hi = swap ? ay : ax, lo = swap ? ax : ay;
+    const int64_t hi = (ay > ax) ? ay : ax, lo = (ay > ax) ? ax : ay;
     int64_t u, th;
     int oct;
     if (hi == 0) {
@@ -207,9 +206,13 @@ void kr6x_atan2(int32_t y, int32_t x, int32_t *a)
         return;
     }
     /* lo <= hi tan(pi/8): u = lo / hi; else u = (lo - hi) / (lo + hi) */
-    oct = lo * INT64_C(2147483648) > hi * 889516852;
-    u = oct ? kr6x_div_((lo - hi) * INT64_C(2147483648), lo + hi)
-            : kr6x_div_(lo * INT64_C(2147483648), hi);
+    if (lo * INT64_C(2147483648) > hi * 889516852) {
+        oct = 1;
+        u = kr6x_div_((lo - hi) * INT64_C(2147483648), lo + hi);
+    } else {
+        oct = 0;
+        u = kr6x_div_(lo * INT64_C(2147483648), hi);
+    }
     {
         const int32_t u31 = kr6x_n_(u);
         int32_t a31;
@@ -235,9 +238,9 @@ void kr6x_atan2(int32_t y, int32_t x, int32_t *a)
         const int32_t a31_2 = kr6x_n_(kr6x_rsh_((int64_t)z * a31_3, 30));
         const int32_t a31_1 = kr6x_n_(kr6x_rsh_((int64_t)u31 * a31_2, 30));
         a31 = kr6x_n_(kr6x_rsh_((int64_t)u31 * 32 + (int64_t)a31_1, 5));
-        th = (int64_t)a31 * INT64_C(1073741824) + (oct ? INT64_C(1811004864519280711) : 0);
+        th = (int64_t)a31 * INT64_C(1073741824) + ((oct != 0) ? INT64_C(1811004864519280711) : 0);
     }
-    if (swap) {
+    if (ay > ax) {
         th = INT64_C(3622009729038561421) - th;
     }
     if (x < 0) {
@@ -386,8 +389,9 @@ int kr6x_jacobian(const int32_t q[3], int32_t J[9])
  * (k = round((ref - a) / 2 pi), exact division), then into [lo, hi] by one turn
  * when a representative lies there, else LIMITS in *st and the representative
  * in [-4, 4) rad (so it fits Q2.29). 2 pi is TWO_PI 2^-29 (error <= 2^-30). */
-static int32_t kr6x_wrap_(int64_t a, int64_t ref, int32_t lo, int32_t hi, int *st)
+static int32_t kr6x_wrap_(int64_t angle, int64_t ref, int32_t lo, int32_t hi, int *st)
 {
+    int64_t a = angle;
     if (a - ref > INT64_C(1686629713) || ref - a > INT64_C(1686629713)) {
         a += INT64_C(3373259426) * kr6x_div_(ref - a, INT64_C(3373259426));
     }
@@ -395,6 +399,8 @@ static int32_t kr6x_wrap_(int64_t a, int64_t ref, int32_t lo, int32_t hi, int *s
         a -= INT64_C(3373259426);
     } else if (a < lo) {
         a += INT64_C(3373259426);
+    } else {
+        /* within [lo, hi] */
     }
     if (a < lo || a > hi) {
         *st |= KR6X_LIMITS;
@@ -420,7 +426,9 @@ int kr6x_ik(const int32_t p[3], const int32_t q_prev[3], int branch, int32_t q[3
     const int32_t qp1 = kr6x_clamp_(q_prev[1], (-1171270634), 609060729, &st);
     const int32_t qp2 = kr6x_clamp_(q_prev[2], (-627710590), 2033416289, &st);
     /* rho = sqrt(x^2 + y^2) at 2^-30, correctly rounded (x^2 + y^2 exact, < 2^62) */
-    const int64_t rho = kr6x_isqrt_(((uint64_t)((int64_t)x * x) + (uint64_t)((int64_t)y * y)) * 4u);
+    const int64_t x2 = (int64_t)x * x;
+    const int64_t y2 = (int64_t)y * y;
+    const int64_t rho = kr6x_isqrt_(((uint64_t)x2 + (uint64_t)y2) * 4u);
     /* X, Z in the arm plane at 2^-30 (L1, L2 at 2^-30) */
     const int64_t Z = (int64_t)z * 2 - INT64_C(724775731);
     int64_t X, X1, Y1, m;
@@ -449,7 +457,7 @@ int kr6x_ik(const int32_t p[3], const int32_t q_prev[3], int branch, int32_t q[3
         t0 = qp0;
         X = kr6x_rsh_((int64_t)x * c0 + (int64_t)y * s0, 29) - INT64_C(279172874);
         st |= KR6X_BASE_AXIS;
-    } else if (branch & 2) {
+    } else if ((branch & 2) != 0) {
         kr6x_atan2(-y, -x, &t0);
         X = -rho - INT64_C(279172874);
     } else {
@@ -457,7 +465,11 @@ int kr6x_ik(const int32_t p[3], const int32_t q_prev[3], int branch, int32_t q[3
         X = rho - INT64_C(279172874);
     }
     /* r2 = X^2 + Z^2 at 2^-60, exact in uint64 (< 2^64: |X| within the reach + L2, Z over the p box) */
-    r2u = (uint64_t)(X * X) + (uint64_t)(Z * Z);
+    {
+        const int64_t X2 = X * X;
+        const int64_t Z2 = Z * Z;
+        r2u = (uint64_t)X2 + (uint64_t)Z2;
+    }
     if (r2u <= 115u || r2u > 2104044233944742144u || r2u < 95158037984000u) {
         q[0] = qp0;
         q[1] = qp1;
@@ -477,9 +489,11 @@ int kr6x_ik(const int32_t p[3], const int32_t q_prev[3], int branch, int32_t q[3
         if (c2 < -1073741824) {
             c2 = -1073741824;
         }
+    } else {
+        /* off the reach boundary */
     }
     s2 = kr6x_n_(kr6x_isqrt_((uint64_t)(INT64_C(1152921504606846976) - (int64_t)c2 * c2)));
-    if (!(branch & 1)) {
+    if ((branch & 1) == 0) {
         s2 = -s2; /* elbow up: t2 < 0 */
     }
     /* t1 = atan2(Z k1 - X k2, X k1 + Z k2), k1 = L3 + L4 c2, k2 = L4 s2 (Q1.30) */
@@ -511,10 +525,12 @@ int kr6x_ik_newton(const int32_t target[3], const int32_t q_init[3], int32_t tol
     static const int32_t hi[3] = { 1733480538, 609060729, 2033416289 };
     int st = KR6X_OK;
     int status = KR6X_E_NOT_CONVERGED;
-    int it = 0, i, k;
+    int it = 0, i, done = 0;
     int32_t t[3], x[3], best[3], pk[3], f[3], v[3], qd[3];
-    uint64_t r2, tol2, best_r2 = UINT64_MAX;
-    int64_t m;
+    int32_t tol_q = tol;
+    int cap = max_iter;
+    uint64_t tol2, best_r2 = UINT64_MAX;
+    int64_t tol_sq;
     t[0] = kr6x_clamp_(target[0], (-881784016), 881784016, &st);
     t[1] = kr6x_clamp_(target[1], (-881784016), 881784016, &st);
     t[2] = kr6x_clamp_(target[2], (-249349621), 1104749080, &st);
@@ -522,19 +538,22 @@ int kr6x_ik_newton(const int32_t target[3], const int32_t q_init[3], int32_t tol
         x[i] = kr6x_clamp_(q_init[i], lo[i], hi[i], &st);
         best[i] = x[i];
     }
-    if (tol < 0) {
-        tol = 0;
+    if (tol_q < 0) {
+        tol_q = 0;
         st |= KR6X_CLAMPED;
     }
-    if (max_iter < 0) {
-        max_iter = 0;
+    if (cap < 0) {
+        cap = 0;
         st |= KR6X_CLAMPED;
     }
-    tol2 = (uint64_t)((int64_t)tol * tol); /* < 2^62, at 2^-58 */
-    for (;;) {
+    tol_sq = (int64_t)tol_q * tol_q;
+    tol2 = (uint64_t)tol_sq; /* < 2^62, at 2^-58 */
+    while (done == 0) {
+        int64_t m = 0;
+        uint64_t r2;
+        int64_t sq[3];
         /* x lies within the joint limits: fk_position does not saturate it */
         (void)kr6x_fk_position(x, pk);
-        m = 0;
         for (i = 0; i < 3; ++i) {
             f[i] = kr6x_n_((int64_t)pk[i] - t[i]); /* |f_i| < 2^31: the p box and the fk range */
             if ((f[i] < 0 ? -(int64_t)f[i] : (int64_t)f[i]) > m) {
@@ -542,8 +561,10 @@ int kr6x_ik_newton(const int32_t target[3], const int32_t q_init[3], int32_t tol
             }
         }
         /* r2 = |f|^2 at 2^-58, exact: each square < 2^62, the sum < 2^64 */
-        r2 = (uint64_t)((int64_t)f[0] * f[0]) + (uint64_t)((int64_t)f[1] * f[1]) +
-             (uint64_t)((int64_t)f[2] * f[2]);
+        for (i = 0; i < 3; ++i) {
+            sq[i] = (int64_t)f[i] * f[i];
+        }
+        r2 = (uint64_t)sq[0] + (uint64_t)sq[1] + (uint64_t)sq[2];
         if (r2 < best_r2) {
             best_r2 = r2;
             best[0] = x[0];
@@ -552,41 +573,41 @@ int kr6x_ik_newton(const int32_t target[3], const int32_t q_init[3], int32_t tol
         }
         if (r2 <= tol2) {
             status = KR6X_OK;
-            break;
-        }
-        if (it >= max_iter) {
-            break;
-        }
-        ++it;
-        /* v = f 2^k in Q3.28 with |v_i| <= 4 m/s (m > 0 here since r2 > tol2 >= 0) */
-        k = 0;
-        while (k < 31 && m * ((int64_t)1 << k) <= 1073741824) {
-            ++k;
-        }
-        for (i = 0; i < 3; ++i) {
-            v[i] = k == 0 ? kr6x_n_(kr6x_rsh_((int64_t)f[i], 1))
-                          : kr6x_n_((int64_t)f[i] * ((int64_t)1 << (k - 1)));
-        }
-        /* qd = J^-1 v (or the damped step), Q11.20; x and v lie inside its domain */
-        (void)kr6x_joint_velocity(x, v, qd);
-        m = 0;
-        for (i = 0; i < 3; ++i) {
-            if ((qd[i] < 0 ? -(int64_t)qd[i] : (int64_t)qd[i]) > m) {
-                m = qd[i] < 0 ? -(int64_t)qd[i] : (int64_t)qd[i];
+            done = 1;
+        } else if (it >= cap) {
+            done = 1;
+        } else {
+            int k = 0;
+            ++it;
+            /* v = f 2^k in Q3.28 with |v_i| <= 4 m/s (m > 0 here since r2 > tol2 >= 0) */
+            while (k < 31 && m * ((int64_t)1 << k) <= 1073741824) {
+                ++k;
             }
-        }
-        /* dq = qd 2^-k in Q2.29, capped at MAX_STEP; x <- clamp(x - dq) */
-        for (i = 0; i < 3; ++i) {
-            int64_t dq, xn;
-            if (m * INT64_C(512) > (int64_t)187403301 * ((int64_t)1 << k)) {
-                dq = kr6x_div_((int64_t)qd[i] * 187403301, m);
-            } else if (k <= 9) {
-                dq = (int64_t)qd[i] * ((int64_t)1 << (9 - k));
-            } else {
-                dq = kr6x_rsh_((int64_t)qd[i], k - 9);
+            for (i = 0; i < 3; ++i) {
+                v[i] = k == 0 ? kr6x_n_(kr6x_rsh_((int64_t)f[i], 1))
+                              : kr6x_n_((int64_t)f[i] * ((int64_t)1 << (k - 1)));
             }
-            xn = (int64_t)x[i] - dq;
-            x[i] = xn < lo[i] ? lo[i] : (xn > hi[i] ? hi[i] : (int32_t)xn);
+            /* qd = J^-1 v (or the damped step), Q11.20; x and v lie inside its domain */
+            (void)kr6x_joint_velocity(x, v, qd);
+            m = 0;
+            for (i = 0; i < 3; ++i) {
+                if ((qd[i] < 0 ? -(int64_t)qd[i] : (int64_t)qd[i]) > m) {
+                    m = qd[i] < 0 ? -(int64_t)qd[i] : (int64_t)qd[i];
+                }
+            }
+            /* dq = qd 2^-k in Q2.29, capped at MAX_STEP; x <- clamp(x - dq) */
+            for (i = 0; i < 3; ++i) {
+                int64_t dq, xn;
+                if (m * INT64_C(512) > (int64_t)187403301 * ((int64_t)1 << k)) {
+                    dq = kr6x_div_((int64_t)qd[i] * 187403301, m);
+                } else if (k <= 9) {
+                    dq = (int64_t)qd[i] * ((int64_t)1 << (9 - k));
+                } else {
+                    dq = kr6x_rsh_((int64_t)qd[i], k - 9);
+                }
+                xn = (int64_t)x[i] - dq;
+                x[i] = xn < lo[i] ? lo[i] : (xn > hi[i] ? hi[i] : (int32_t)xn);
+            }
         }
     }
     q[0] = best[0];
@@ -1102,12 +1123,14 @@ static void kr6x_dls_joint_velocity_(const int32_t J[9], const int32_t v[3], int
     int64_t lam, s;
     int32_t M[6], d0, d1, d2, l10, l20, l21, m21, y0, y1, y2, u0, u1, u2;
     int i, k, j, n = 0;
-    x[0] = x[1] = x[2] = 0;
+    x[0] = 0;
+    x[1] = 0;
+    x[2] = 0;
     if (r > 1073741824 || den <= 0) {
         r = 1073741824;
     }
     lam = kr6x_rsh_((1073741824 - kr6x_rsh_(r * r, 30)) * 858993, 30);
-    lam = kr6x_rsh_(lam * w, 30) + 0;
+    lam = kr6x_rsh_(lam * w, 30);
     for (i = 0; i < 3; ++i) {
         for (k = 0; k <= i; ++k) {
             s = 0;
@@ -1117,7 +1140,8 @@ static void kr6x_dls_joint_velocity_(const int32_t J[9], const int32_t v[3], int
             if (i == k) {
                 s += lam * INT64_C(134217728);
             }
-            M[n++] = kr6x_sat_(kr6x_rsh_(s, 30));
+            M[n] = kr6x_sat_(kr6x_rsh_(s, 30));
+            ++n;
         }
     }
     d0 = M[0];
@@ -1246,7 +1270,7 @@ int kr6x_joint_velocity(const int32_t q[3], const int32_t v[3], int32_t qd[3])
     const int32_t fro2_14 = kr6x_n_(kr6x_rsh_((int64_t)J[8] * J[8], 29));
     const int32_t fro2 = kr6x_n_(kr6x_rsh_((int64_t)fro2_1 * 8 + (int64_t)fro2_14, 3));
     const int32_t den = kr6x_n_(kr6x_rsh_((int64_t)fro2 * 1374389535, 30));
-    if (((int64_t)det < 0 ? -(int64_t)det : (int64_t)det) * 32 >= (int64_t)den * 1) {
+    if (((int64_t)det < 0 ? -(int64_t)det : (int64_t)det) * 32 >= (int64_t)den && det != 0) {
         const int32_t rdet = kr6x_n_(kr6x_recip_(det, 53));
         const int32_t w0_2 = kr6x_n_(kr6x_rsh_((int64_t)C0 * v_0, 31));
         const int32_t w0_3 = kr6x_n_(kr6x_rsh_((int64_t)C1 * v_1, 31));

@@ -332,16 +332,21 @@ def lower_joint_velocity(k: Kernel, intervals: dict, sc: SinCos) -> FxKernel:
     det, den = info["det"], info["den"]
     # the computed test 2|det~| >= den~, aligned exactly in int64
     F = max(det.f, den.f)
-    lhs = f"((int64_t)det < 0 ? -(int64_t)det : (int64_t)det) * {2 ** (F - det.f + 1)}"
-    rhs = f"(int64_t)den * {2 ** (F - den.f)}"
+    def times(e: str, p: int) -> str:  # no "* 1": MISRA 2.2, an operation without effect
+        return e if p == 0 else f"{e} * {2 ** p}"
+
+    lhs = times("((int64_t)det < 0 ? -(int64_t)det : (int64_t)det)", F - det.f + 1)
+    rhs = times("(int64_t)den", F - den.f)
     xmax = dls.xmax
     oa = FxArg(out_arg.name, out_arg.size, True, f, out_arg.doc,
                [min(float(np.min(outs[t].lo - outs[t].err)), -xmax) for t in targets],
                [max(float(np.max(outs[t].hi + outs[t].err)), xmax) for t in targets],
                bounds=[float(np.max(outs[t].err)) for t in targets])
+    # det != 0 follows from the test and den > 0 (proven): written out for the
+    # static analysers, which cannot see that proof
     lines = ["int st = KR6X_OK;", "int32_t J[9];"] + clamp_lines(fxargs, used) + \
         stmt_lines(low.stmts) + \
-        [f"if ({lhs} >= {rhs}) {{"] + ["    " + x for x in stmt_lines(reg.stmts)] + \
+        [f"if ({lhs} >= {rhs} && det != 0) {{"] + ["    " + x for x in stmt_lines(reg.stmts)] + \
         ["    return st;", "}",
          "{",
          "    const int32_t vv[3] = {v_0, v_1, v_2};",
