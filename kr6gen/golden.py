@@ -50,7 +50,7 @@ import sympy as sp
 
 from .codegen.ir import floatify
 from .codegen.variants import VARIANTS
-from .kernels import STATUS, KernelSet
+from .kernels import STATUS, KernelSet, newton_tol
 from .symbolic.ik import branch_of
 from .verify import cases
 from .verify.bounds import Evaluator
@@ -61,7 +61,6 @@ from .verify.ik_error import ik_error, residual_tolerance
 DPS = 50
 GUARD_DPS = 60
 N_RANDOM = 20  # random joint samples per expression kernel (+ the singular configurations)
-NEWTON_TOL = {"f64": None, "f32": 1e-6}  # tol argument: None = the model's tolerance
 STATUS_VALUE = {name: value for name, value, _ in STATUS}
 U53 = 2.0 ** -53
 
@@ -341,10 +340,17 @@ class Golden:
             b = branch_of(g, q)
             if picked >= 12 and b in branches:
                 continue
-            p = f32([float(x) for x in self.fk_mp(q)])
+            p_exact = np.array([float(x) for x in self.fk_mp(q)])
+            p = f32(p_exact)
             qe, flags = self.ik_mp(p, q, b)
             qe = [float(x) for x in qe]
-            assert flags == 0 and np.max(np.abs(np.array(qe) - q)) < 1e-5, (q, qe, flags)
+            # the float32 rounding of the target moves the solution by at most
+            # |dp| / sigma_min(J) to first order (regular_for_ik: sigma_min > 0.05),
+            # doubled for the second order; 1e-15 rad for qe's own rounding
+            sv = np.linalg.svd(self.jac_np(q), compute_uv=False)
+            moved = float(np.linalg.norm(p - p_exact)) + U53 * float(np.linalg.norm(p))
+            assert flags == 0 and float(np.linalg.norm(np.array(qe) - q)) <= \
+                2.0 * moved / sv[-1] + 1e-15, (q, qe, flags)
             # p is exact in both variants and qe its exact solution: the kernel's
             # first-order bounds (kr6gen.verify.ik_error), the residual's plus that
             # of the runner's fk_ref in double
@@ -367,8 +373,12 @@ class Golden:
             with mpmath.workdps(DPS):
                 qx = [mpmath.mpf(q1), mpmath.mpf(t1) - mpmath.pi / 2, mpmath.pi / 2]
             p = [float(x) for x in self.refs["fk_position"].eval({"q": qx})]
-            dist = math.dist(p, self.shoulder(q1))
-            assert abs(dist - g.reach) < 1e-15, dist
+            sh = self.shoulder(q1)
+            dist = math.dist(p, sh)
+            # p rounded from 50 digits (u |p|), A2's centre in double (a few u |A2|),
+            # the distance's own rounding (a few u of it)
+            scale = float(np.linalg.norm(p)) + float(np.linalg.norm(sh)) + g.reach
+            assert abs(dist - g.reach) <= 8 * U53 * scale, (dist, g.reach)
             qp = f32([q1, t1 - math.pi / 2 + 0.01, math.pi / 2 - 0.01])
             # rounded to the variant, p may lie up to u |p| beyond the reach; the
             # kernel's residual bound holds at t2 = 0 (kr6gen.verify.ik_error)
@@ -378,9 +388,13 @@ class Golden:
             out.append(Case(f"boundary: stretched arm at full reach (q1 = {q1})", dict(
                 p=[p, list(f32(p))], q_prev=qp, branch=0, status=[BND, BND], mode=1,
                 q=zero, ang_tol=[0, 0], res_tol=res, poison=[0, 0, 0])))
-        # unreachable: beyond full reach, and inside the folded-arm sphere
-        for q1, scale, what in ((0.4, 1.5, "1.5 x reach"), (-1.2, 0.004 / g.reach,
-                                                           "closer than L3 - L4 to A2")):
+        # unreachable: beyond full reach, and inside the folded-arm sphere (radius
+        # |L3 - L4|; none when L3 = L4, where the folded arm reaches A2 itself)
+        unreachable = [(0.4, 1.5, "1.5 x reach")]
+        inner = min(0.004, abs(g.L3 - g.L4) / 2)
+        if inner > 1e-3:
+            unreachable.append((-1.2, inner / g.reach, "closer than L3 - L4 to A2"))
+        for q1, scale, what in unreachable:
             d = np.array([math.cos(q1), math.sin(q1)])
             s = scale * g.reach
             p = f32([(g.L2 + s * 0.6) * d[0], (g.L2 + s * 0.6) * d[1], g.L1 + s * 0.8])
@@ -400,7 +414,10 @@ class Golden:
         sing = cases.singular_configs(m, g)
         base = [q for q in sing if abs(g.L2 + g.L3 * math.cos(q[1] + g.alpha)
                                        + g.L4 * math.cos(q[1] + q[2] + g.alpha + g.beta)) < 1e-12]
-        for j, qb in enumerate(base[:2]):
+        j = 0
+        for qb in base:
+            if j == 2:
+                break
             z = float(self.fk_mp(qb)[2])
             p = f32([0.0, 0.0, z])
             q0 = 0.7 if j == 0 else -2.0
@@ -413,6 +430,12 @@ class Golden:
             # the in-plane angles' bounds
             te = g.q_to_t(np.array(qe))
             bounds = [ik_error(g, te, VARIANTS[v]) for v in VARIANT_ORDER]
+            if not all(math.isfinite(bd.angles[1]) and math.isfinite(bd.angles[2])
+                       for bd in bounds):
+                # too near the stretched or folded arm for a first-order claim in
+                # some variant (ik_error): another base-axis configuration
+                continue
+            j += 1
             out.append(Case(f"base axis x = y = 0, q1 kept ({q0})", dict(
                 p=[p, p], q_prev=qp, branch=b, status=[flags, flags], mode=3, q=qe,
                 ang_tol=[1.01 * math.hypot(bd.angles[1], bd.angles[2]) for bd in bounds],
@@ -435,8 +458,8 @@ class Golden:
         g, m = self.geo, self.m
         fk = self.k["fk_position"].block
         ns = m.newton
-        tol_arg = [ns.tolerance if NEWTON_TOL[v] is None else NEWTON_TOL[v]
-                   for v in VARIANT_ORDER]
+        # tol argument: the header's recommended KR6_IK_NEWTON_TOL of each variant
+        tol_arg = [newton_tol(m, VARIANTS[v]) for v in VARIANT_ORDER]
         tol_arg = [t if v == "f64" else float(f32(t)) for t, v in zip(tol_arg, VARIANT_ORDER)]
         out = []
         rng = np.random.default_rng(5)
@@ -510,8 +533,13 @@ class Golden:
                 b = mpmath.matrix([mpmath.mpf(float(tau[i])) - h[i] - c[i] for i in range(3)])
                 x = mpmath.lu_solve(D, b)
                 exp = [float(x[i]) for i in range(3)]
-            # the round trip: FD(ID(qdd)) = qdd up to the float32 rounding of tau
-            assert np.allclose(exp, qdd[s], rtol=1e-5, atol=1e-4), (exp, qdd[s])
+                Dinv = np.array((D ** -1).tolist(), dtype=float)
+            # the round trip: FD(ID(qdd)) = qdd + D^-1 dtau exactly, dtau the float32
+            # rounding of tau (|dtau_i| <= 2^-24 |tau_i| (1 + 2^-23), from 50 digits
+            # through double); exp's own rounding u |exp|; 1.01 for evaluating it
+            dtau = (2.0 ** -24 + 2.0 ** -46) * np.abs(np.array(tau, dtype=float))
+            lim = 1.01 * (np.abs(Dinv) @ dtau + U53 * np.abs(np.array(exp)))
+            assert np.all(np.abs(np.array(exp) - qdd[s]) <= lim), (exp, qdd[s], lim)
             tol = []
             for vn in VARIANT_ORDER:
                 v = VARIANTS[vn]

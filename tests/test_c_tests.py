@@ -260,6 +260,39 @@ def test_another_model(make_tool, tmp_path_factory):
         assert passed == golden_counts(out / "golden", prefix)
 
 
+LARGE = {
+    # lengths 6x the KR 6's upper arm and forearm: the golden round trips' sanity
+    # checks and tolerances must scale with the arm (they once had absolute ones)
+    "4 m links": (("L3 = { value = 0.680,", "L3 = { value = 4.0,"),
+                  ("L4 = { value = 0.6709135562797938,", "L4 = { value = 4.0,")),
+    # a payload 190x the KR 6's: tau's float32 rounding moves qdd by D^-1 dtau
+    "3000 kg payload": (("mass = 16.0\n", "mass = 3000.0\n"),),
+}
+
+
+@pytest.mark.parametrize("case", list(LARGE))
+def test_large_arms(case, make_tool, tmp_path):
+    """Models far from the KR 6 (a 4 m upper arm and forearm, a 3000 kg payload)
+    generate golden vectors, and the kernels pass them, f64 and f32."""
+    need("gcc", "gcc")
+    from kr6gen.golden import write_fresh
+    from kr6gen.model import builtin_model_path
+
+    text = builtin_model_path().read_text()
+    for old, new in LARGE[case]:
+        assert text.count(old) == 1, old
+        text = text.replace(old, new)
+    model = tmp_path / "large.toml"
+    model.write_text(text)
+    out = BUILD / f"large-{case.split()[0]}"
+    write_fresh(out, model)
+    for v in ("f64", "f32"):
+        r = make(f"run-gcc-{v}", (out, out / "golden"), build=BUILD / f"large-{case.split()[0]}-build")
+        passed, failed = closing_line(r.stdout)
+        assert failed == 0 and r.returncode == 0, r.stdout[-3000:] + r.stderr[-2000:]
+        assert passed == golden_counts(out / "golden", "kr6")
+
+
 def _mutant(gen_dirs, name: str, sources: dict[str, str]) -> tuple[Path, Path]:
     """A copy of the kernels with some files replaced ({"f64/kr6.c": text})."""
     g, gd = gen_dirs
