@@ -470,6 +470,17 @@ def ik_kernels(model: Model, ch: Chain, geo: IKGeometry) -> list[Kernel]:
     return [closed]
 
 
+def newton_tol(model: Model, v) -> float:
+    """The recommended tol [m] of ik_newton in variant v: the model file's, at least
+    the variant's position resolution and the rounding floor of the residual the
+    kernel computes, 4 units in the last place of the largest |p| (at most the sum
+    of the model's lengths): below that floor the iteration may never see
+    |f| <= tol (a large arm in float32)."""
+    reach = sum(abs(x) for x in model.lengths.values())
+    ulp = 2.0 * v.u * 2.0 ** math.floor(math.log2(reach)) if reach > 0 else 0.0
+    return max(model.newton.tolerance, v.pos_res, 4.0 * ulp)
+
+
 def newton_kernels(model: Model, ch: Chain) -> list[Kernel]:
     # Newton: p(q) every iteration, J(q) only when a step follows; the sines and
     # cosines live in arrays sn[], cs[] that the template keeps up to date.
@@ -513,9 +524,9 @@ def newton_kernels(model: Model, ch: Chain) -> list[Kernel]:
         returns_status=True, statuses=["OK", "LIMITS", "E_NOT_CONVERGED", "E_INPUT"],
         template="ik_newton.c.j2", blocks={"p": pblock, "J": jblock},
         consts=nconsts,
-        defines={"IK_NEWTON_TOL": (lambda v: max(ns.tolerance, v.pos_res), False,
+        defines={"IK_NEWTON_TOL": (lambda v: newton_tol(model, v), False,
                                    "recommended tol [m]: the model's, at least the variant's "
-                                   "position resolution"),
+                                   "position resolution and its residual's rounding floor"),
                  "IK_NEWTON_MAX_ITER": (lambda v: ns.max_iterations, True,
                                         "recommended max_iter (model file)")})
     return [newton]

@@ -131,7 +131,7 @@ int kr6_ik(const float p[3], const float q_prev[3], int branch, float q[3]);
  */
 int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int max_iter, float q[3], int *iterations);
 #define KR6_IK_NEWTON_MAX_ITER (30) /* recommended max_iter (model file) */
-#define KR6_IK_NEWTON_TOL (9.99999997e-07F) /* recommended tol [m]: the model's, at least the variant's position resolution */
+#define KR6_IK_NEWTON_TOL (9.99999997e-07F) /* recommended tol [m]: the model's, at least the variant's position resolution and its residual's rounding floor */
 
 /* kr6_mass_matrix: inertia matrix D(q) (eq. 17).
  *   D_ik = sum_{j >= max(i,k)} Tr(U_jk J_j U_ji^T); symmetric positive definite.

@@ -131,7 +131,7 @@ int kr6_ik(const double p[3], const double q_prev[3], int branch, double q[3]);
  */
 int kr6_ik_newton(const double target[3], const double q_init[3], double tol, int max_iter, double q[3], int *iterations);
 #define KR6_IK_NEWTON_MAX_ITER (30) /* recommended max_iter (model file) */
-#define KR6_IK_NEWTON_TOL (1.0000000000000001e-09) /* recommended tol [m]: the model's, at least the variant's position resolution */
+#define KR6_IK_NEWTON_TOL (1.0000000000000001e-09) /* recommended tol [m]: the model's, at least the variant's position resolution and its residual's rounding floor */
 
 /* kr6_mass_matrix: inertia matrix D(q) (eq. 17).
  *   D_ik = sum_{j >= max(i,k)} Tr(U_jk J_j U_ji^T); symmetric positive definite.

@@ -22,7 +22,7 @@ import numpy as np
 
 from ..codegen.ir import build_block
 from ..codegen.variants import VARIANTS, FloatVariant
-from ..kernels import Kernel, KernelSet
+from ..kernels import STATUS, Kernel, KernelSet
 from . import cases
 from .bounds import evaluate_block
 from .interp import block_function, call
@@ -136,12 +136,16 @@ def check_ik(ck: CKernels, ks: KernelSet, n: int) -> Row:
                worst_ratio)
 
 
+NOT_CONVERGED = next(value for name, value, _ in STATUS if name == "E_NOT_CONVERGED")
+
+
 def check_newton(ck: CKernels, ks: KernelSet, n: int) -> Row:
     """Warm starts 2 deg off: converged, and the residual in double within tol plus
     what separates it from the residual the kernel saw: the kernel's FK rounding
     at the solution (the running bound of fk_position's block, as the golden
     vectors charge it), the target's rounding to the variant's type and
     fk_eq10's own (kr6gen.verify.ik_error)."""
+    from ..kernels import newton_tol
     from ..symbolic.ik import fk_eq10
     from .ik_error import fk_eq10_error
 
@@ -149,12 +153,20 @@ def check_newton(ck: CKernels, ks: KernelSet, n: int) -> Row:
     fk = next(k for k in ks.kernels if k.name == "fk_position")
     rng = np.random.default_rng(5)
     qs = cases.joint_samples(ks.model, n, seed=13)
-    tol = ks.model.newton.tolerance if v.name == "f64" else 1e-6
+    tol = newton_tol(ks.model, v)  # the header's recommended KR6_IK_NEWTON_TOL
+    # where sigma_min(J) < 2 sigma_d the steps are damped (damped least squares,
+    # slow near the singularity by design): there E_NOT_CONVERGED is allowed, a
+    # success must still meet the residual bound
+    smin = np.linalg.svd(call(_interp(ks, "jacobian"), qs).reshape(-1, 3, 3),
+                         compute_uv=False)[:, -1]
+    damped = smin < 2.0 * ks.model.newton.sigma_damping
     worst, worst_ratio, bad = 0.0, 0.0, 0
-    for q in qs:
+    for q, near_singular in zip(qs, damped):
         p = fk_eq10(geo, geo.q_to_t(q))
         q0 = q + np.radians(2.0) * rng.choice([-1.0, 1.0], size=3)
         st, qc, it = ck.ik_newton(p, q0, tol, ks.model.newton.max_iterations)
+        if near_singular and st == NOT_CONVERGED:
+            continue
         r = np.linalg.norm(fk_eq10(geo, geo.q_to_t(qc)) - p)
         env = {f"q[{i}]": np.asarray([qc[i]], v.np_dtype) for i in range(3)}
         b = evaluate_block(fk.block, v, env, dtype=np.float64 if v.name == "f64" else v.np_dtype)
@@ -165,7 +177,8 @@ def check_newton(ck: CKernels, ks: KernelSet, n: int) -> Row:
         if st != 0 or not r <= allowed:
             bad += 1
     return Row(v.name, "ik_newton", n, worst,
-               f"converged, residual <= {tol:g} m + the FK's rounding bounds", bad == 0,
+               f"converged, residual <= {tol:g} m + the FK's rounding bounds (E_NOT_CONVERGED "
+               f"allowed where sigma_min(J) < 2 sigma_d: {int(damped.sum())} samples)", bad == 0,
                worst_ratio)
 
 
