@@ -202,6 +202,10 @@ def parse_inertia(rd: Reader, data, fld: str, frames: tuple[str, ...]) -> LinkIn
                 products = rd.string(data, "products", fld, choices=("tensor", "integral"))
                 Ic = _components(rd, data, "inertia", fld, products)
             elif payload:
+                if "products" in data:
+                    rd.fail(f"{fld}.products", "given without inertia: a point-mass payload "
+                                               "has no products of inertia (add inertia, or "
+                                               "drop products)")
                 Ic = np.zeros((3, 3))  # point mass
             else:
                 rd.fail(f"{fld}.inertia", "missing required key (only a payload may be a "

@@ -120,6 +120,10 @@ BAD = [
      "gravity.vector", "beyond any robot"),
     ("length", _mutate('L3 = { value = 0.680,', 'L3 = { value = 1e200,'), "lengths.L3.value",
      "beyond any robot"),
+    ("point payload with products", _mutate('mass = 16.0\ncom = [0.0, 0.0, 0.0]\n',
+                                            'mass = 16.0\ncom = [0.0, 0.0, 0.0]\n'
+                                            'products = "tensor"\n'),
+     "payload.products", "given without inertia"),
 ]
 
 
