@@ -55,9 +55,16 @@ def newton_unsupported(fkp: FxKernel, jv: FxKernel) -> str | None:
     kernel (with this reason in the header) rather than guess."""
     got = (next(a for a in fkp.args if a.name == "q").f, next(a for a in fkp.args if a.out).f,
            next(a for a in jv.args if a.name == "v").f, next(a for a in jv.args if a.out).f)
-    if got != (QF, QF, 28, 20):
-        return (f"not generated for this domain: the loop needs q, p in Q2.29, v in Q3.28, qd "
-                f"in Q11.20; the domain gives fractions {got}")
+    need = (QF, QF, 28, 20)
+    if got != need:
+        what = ("q (joint angles)", "p (wrist-centre positions)",
+                "v (wrist-centre velocities, from the speed limits)",
+                "qd (joint velocities of the solve)")
+        diff = "; ".join(f"{w} Q{31 - g}.{g} instead of Q{31 - n}.{n}"
+                         for w, g, n in zip(what, got, need) if g != n)
+        return (f"not generated for this domain: the loop's integer sizes are written for "
+                f"q, p in Q2.29, v in Q3.28 and qd in Q11.20, and this model's domain gives "
+                f"{diff}")
     return None
 
 
