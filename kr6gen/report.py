@@ -146,6 +146,18 @@ class Context:
     command: str
     over_speed: np.ndarray = field(default=None)
     followable: np.ndarray = field(default=None)
+    # the paper's and the KR 6 datasheet's numbers (Table 4) apply: the model has
+    # the built-in KR 6's lengths (a new payload or inertia keeps the arm)
+    kr6_arm: bool = True
+
+
+def is_kr6_arm(model) -> bool:
+    """The model's named lengths are the built-in KR 6's (to 1e-9 m)."""
+    from .model import load_model
+
+    builtin = load_model().lengths
+    return set(model.lengths) == set(builtin) and all(
+        abs(model.lengths[k] - v) <= 1e-9 for k, v in builtin.items())
 
 
 def machine_info() -> dict:
@@ -313,7 +325,8 @@ def _run(args) -> int:
                       machine=f"{mi['cpu']}, {mi['cores']} cores", machine_info=mi,
                       variants_info=info, generated_from=generated_from,
                       model_file=model_file, model_sha=sha, command=_command(args),
-                      payload_kg=float(model.payload.mass) if model.payload else 0.0)
+                      payload_kg=float(model.payload.mass) if model.payload else 0.0,
+                      kr6_arm=is_kr6_arm(model))
         ctx.over_speed, ctx.followable = followable(runs[primary], model)
 
         prog.stage("figures")

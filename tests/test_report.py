@@ -269,6 +269,15 @@ def test_report_md_prints_the_json_numbers(which, kr6_report, other_report):
         assert f"| {fmt(R['err_ik']['max_mm'])} |" in row
         t = S["timing"][n]["ik"]["median_s"] * 1e3
         assert f"| {fmt(t)} (median;" in _row(md, f"Time per IK point [ms], `{n}` closed form")
+    if which == "other":
+        # Table 4 is the KR 6's datasheet: another arm is not held against it, and the
+        # kernels are named with the model's prefix
+        assert S["kr6_arm"] is False
+        assert not [ln for ln in md.splitlines() if "(Table 4) |" in ln], md
+        assert "Table 4 (the KR 6's datasheet" in md and "is not compared" in md
+        assert "`kr6_" not in md and "`arm2_ik`" in md
+        return
+    assert S["kr6_arm"] is True
     row = _row(md, "Max torque (Table 4)")
     # the limit is the report's own Table 4 constant, as report.json records it
     lim = S["table4"]["max_torque_Nm"]

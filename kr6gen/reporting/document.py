@@ -110,7 +110,7 @@ def summarize(ctx) -> dict:
         "fk": {n: float(err.max()) for n, (_, err) in ctx.fk.items()},
         "kernels": ctx.generated_from,
         "machine": ctx.machine_info,
-        "paper": PAPER, "table4": TABLE4, "period_ms": PERIOD_MS,
+        "paper": PAPER, "table4": TABLE4, "period_ms": PERIOD_MS, "kr6_arm": ctx.kr6_arm,
         "line": {**line.to_json(), "s_axis_m": float(line.s[line.i_axis]),
                  "design": {"cross_height_R": CROSS_HEIGHT,
                             "end_elevation_deg": END_ELEVATION_DEG, "behind_R": BEHIND}},
@@ -254,6 +254,9 @@ def _vec(v, sig=4) -> str:
 def markdown(S: dict) -> str:
     m, L, fol = S["model"], S["line"], S["followable"]
     prim = S["primary"]
+    pre = m["prefix"]
+    # the paper's results and Table 4 (the KR 6 datasheet) describe the KR 6's arm
+    kr6 = S.get("kr6_arm", True)
     P = S["results"][prim]
     W, F = P["whole"], P["followable"]
     present = [n for n, v in S["variants"].items() if v["present"]]
@@ -299,6 +302,10 @@ def markdown(S: dict) -> str:
       "can follow the line at this speed there. *Whole line*: every sample, up to and "
       "including the stretched arm at B.")
     w("")
+    if not kr6:
+        w("The paper's numbers are those of the KR 6; this model's lengths differ from the "
+          "built-in KR 6's, so its column is a reference point only, not a target.")
+        w("")
     w("| Quantity | Paper | Ours, followable part | Ours, whole line |")
     w("|---|---|---|---|")
     w(f"| Max joint torque [N m] | {fmt(PAPER['max_torque_Nm'])} | "
@@ -344,10 +351,19 @@ def markdown(S: dict) -> str:
     w("")
 
     # ---- limits
-    w("## Limits: the manufacturer's (Table 4) and the model's")
-    w("")
-    w(f"Variant `{prim}`. Table 4's 600 deg/s is a wrist-axis speed (ERRATA.md section 6); "
-      "the model's limits for A1-A3 are the binding ones.")
+    if kr6:
+        w("## Limits: the manufacturer's (Table 4) and the model's")
+        w("")
+        w(f"Variant `{prim}`. Table 4's 600 deg/s is a wrist-axis speed (ERRATA.md section 6); "
+          "the model's limits for A1-A3 are the binding ones.")
+    else:
+        w("## Limits: the model's")
+        w("")
+        w(f"Variant `{prim}`. Table 4 (the KR 6's datasheet: "
+          f"{fmt(TABLE4['max_torque_Nm'])} N m, {fmt(TABLE4['max_speed_deg_s'])} deg/s, "
+          f"repeatability {fmt(TABLE4['repeatability_mm'])} mm) is not compared: this "
+          "model's lengths differ from the built-in KR 6's. The model file states no torque "
+          "limit.")
     w("")
     w("| Limit | Value | Ours, followable part | Ours, whole line |")
     w("|---|---|---|---|")
@@ -356,19 +372,20 @@ def markdown(S: dict) -> str:
         w(f"| {label} | {fmt(lim)} {unit} | {_cell(fv, lim, unit)}{fnote} | "
           f"{_cell(wv, lim, unit)}{wnote} |")
 
-    row("Max torque (Table 4)", TABLE4["max_torque_Nm"], "N m", F["torque_Nm"]["value"],
-        W["torque_Nm"]["value"], f" (joint {F['torque_Nm']['joint']})",
-        f" (joint {W['torque_Nm']['joint']})")
-    row("Max speed (Table 4)", TABLE4["max_speed_deg_s"], "deg/s", F["speed_deg_s"]["value"],
-        W["speed_deg_s"]["value"], f" (joint {F['speed_deg_s']['joint']})",
-        f" (joint {W['speed_deg_s']['joint']})")
+    if kr6:
+        row("Max torque (Table 4)", TABLE4["max_torque_Nm"], "N m", F["torque_Nm"]["value"],
+            W["torque_Nm"]["value"], f" (joint {F['torque_Nm']['joint']})",
+            f" (joint {W['torque_Nm']['joint']})")
+        row("Max speed (Table 4)", TABLE4["max_speed_deg_s"], "deg/s",
+            F["speed_deg_s"]["value"], W["speed_deg_s"]["value"],
+            f" (joint {F['speed_deg_s']['joint']})", f" (joint {W['speed_deg_s']['joint']})")
     for j in range(3):
         row(f"q{j + 1} speed (model)", m["max_speed_deg_s"][j], "deg/s",
             F["per_joint"]["speed_deg_s"][j], W["per_joint"]["speed_deg_s"][j])
     for j in range(3):
         row(f"q{j + 1} acceleration (model, an estimate)", m["max_accel_deg_s2"][j], "deg/s^2",
             F["per_joint"]["accel_deg_s2"][j], W["per_joint"]["accel_deg_s2"][j])
-    for n in present:
+    for n in present if kr6 else []:
         R = S["results"][n]
         errs = [("closed form", R["err_ik"]["max_mm"])] if R["own"].get("ik") else []
         if "err_nt" in R:
@@ -425,19 +442,19 @@ def markdown(S: dict) -> str:
     w("")
     w("How each quantity is computed, for every variant:")
     w("")
-    w("- joint positions: `kr6_ik` (closed form) with q_prev = the previous solution; "
+    w(f"- joint positions: `{pre}_ik` (closed form) with q_prev = the previous solution; "
       "branch: elbow up, plus the over-the-shoulder bit while the target is behind the base "
       "axis in the current arm plane (x cos q1_prev + y sin q1_prev < 0), so q1 does not "
       "turn by 180 deg at C;")
-    w("- Newton's method (`kr6_ik_newton`, the paper's DSP algorithm, eq. 7) on the same "
+    w(f"- Newton's method (`{pre}_ik_newton`, the paper's DSP algorithm, eq. 7) on the same "
       "targets, warm-started from its previous solution, at most "
       f"{S['model']['newton_max_iter']} iterations;")
-    w("- joint velocities: `kr6_joint_velocity` (J^-1 v, damped least squares near a "
+    w(f"- joint velocities: `{pre}_joint_velocity` (J^-1 v, damped least squares near a "
       "singular J) with the constant line velocity v;")
     w("- joint accelerations: numerical differentiation of those velocities, second-order "
       "central differences dq'(i) = (qd(i+1) - qd(i-1)) / (2 dt), second-order one-sided at "
       "the two ends (numpy.gradient, edge_order=2);")
-    w(f"- torques: `kr6_inverse_dynamics`, with the model's {fmt(m['payload_kg'])} kg payload;")
+    w(f"- torques: `{pre}_inverse_dynamics`, with the model's {fmt(m['payload_kg'])} kg payload;")
     w("- position error: |FK(q) - target|, FK in double (eq. 10) on the variant's q, "
       "against the exact (double) target.")
     w("")
@@ -457,7 +474,7 @@ def markdown(S: dict) -> str:
 
     fig("fig11_fk.png", "Fig. 11: forward kinematics",
         "Input: every joint ramps from its lower to its upper limit (361 samples); output: "
-        "the wrist centre from `kr6_fk_position`. Below, its distance from eq. (10) "
+        f"the wrist centre from `{pre}_fk_position`. Below, its distance from eq. (10) "
         "evaluated independently in double: " + ", ".join(
             f"`{n}` at most {fmt(v * 1e3)} mm" for n, v in fk.items()) + ".")
     br = P["branch_switch"]
@@ -477,7 +494,7 @@ def markdown(S: dict) -> str:
         f"{fmt(r['to_B_m'][0] * 1e3)} mm before B." for r in fol["over_speed_runs"])
     dm = P["damped"]
     fig("fig14_velocities.png", "Fig. 14: joint velocities",
-        f"From `kr6_joint_velocity`. Max joint-2 speed on the followable part "
+        f"From `{pre}_joint_velocity`. Max joint-2 speed on the followable part "
         f"{fmt(F['joint2_speed_rpm']['value'])} rpm (paper: {fmt(PAPER['joint2_speed_rpm'])} "
         f"rpm), on the whole line {fmt(W['joint2_speed_rpm']['value'])} rpm. {fo_txt} "
         "Grey: the kernel returned DAMPED on samples "
@@ -493,11 +510,12 @@ def markdown(S: dict) -> str:
         "stretch show as small kinks (the damping fades to zero at sigma_d, its slope does "
         "not), the approach to B and the damped last samples as spikes.")
     fig("fig16_torques.png", "Fig. 16: joint torques",
-        f"`kr6_inverse_dynamics` on (q, qd, qdd) with the {fmt(m['payload_kg'])} kg payload. "
+        f"`{pre}_inverse_dynamics` on (q, qd, qdd) with the {fmt(m['payload_kg'])} kg payload. "
         f"Max |tau| on the followable part {fmt(F['torque_Nm']['value'])} N m (joint "
         f"{F['torque_Nm']['joint']}), whole line {fmt(W['torque_Nm']['value'])} N m (joint "
-        f"{W['torque_Nm']['joint']}); paper {fmt(PAPER['max_torque_Nm'])} N m, Table 4 "
-        f"{fmt(TABLE4['max_torque_Nm'])} N m." + "".join(
+        f"{W['torque_Nm']['joint']})"
+        + (f"; paper {fmt(PAPER['max_torque_Nm'])} N m, Table 4 "
+           f"{fmt(TABLE4['max_torque_Nm'])} N m." if kr6 else ".") + "".join(
             f" `{n}` on the `{prim}` inputs: at most {_vec(R['tau_vs_primary']['max_abs_Nm'])} "
             f"N m from `{prim}` on its {R['tau_vs_primary']['samples']} unclamped samples"
             + (f" (header bound {_vec(R['tau_vs_primary']['bound_Nm'])} N m)"
@@ -534,14 +552,15 @@ def markdown(S: dict) -> str:
                      f"{fmt(R['err_fk']['max_mm'])} mm (no IK in this variant)")
         err_txt.append(f"`{n}` " + ", ".join(t))
     fig("fig19_error.png", "Fig. 19: position error",
-        "; ".join(err_txt) + f". Paper: {fmt(PAPER['max_error_mm'])} mm; repeatability "
-        f"{fmt(TABLE4['repeatability_mm'])} mm. Errors that are exactly zero are drawn at "
+        "; ".join(err_txt) + (f". Paper: {fmt(PAPER['max_error_mm'])} mm; repeatability "
+                              f"{fmt(TABLE4['repeatability_mm'])} mm" if kr6 else "")
+        + ". Errors that are exactly zero are drawn at "
         "the floor of the plot. Newton's method stops when the residual it computes in its "
         "own arithmetic is below its tolerance; measured in double, the error can exceed "
         "the tolerance by that arithmetic's rounding of the residual (a few units in the "
         "last place of the coordinates: about 1e-4 mm in float32).")
     fig("statuses.png", "The kernels' statuses along the line",
-        "IK flags, Newton's iterations, and the velocity error of `kr6_joint_velocity` "
+        f"IK flags, Newton's iterations, and the velocity error of `{pre}_joint_velocity` "
         "(|J qd - v| / |v|, with the variant's own Jacobian kernel).")
 
     # ---- statuses
@@ -553,32 +572,32 @@ def markdown(S: dict) -> str:
         R = S["results"][n]
         st = R["statuses"]
         if "ik" in st:
-            w(f"| `{n}` | kr6_ik | " + ", ".join(f"{k} {v}" for k, v in st["ik"].items())
+            w(f"| `{n}` | {pre}_ik | " + ", ".join(f"{k} {v}" for k, v in st["ik"].items())
               + " | " + ", ".join(f"{x} at {i} (s = {fmt(s_)} m)" for i, s_, x in R["flags"]["ik"])
               + " |")
         if "ik_newton" in st:
             it = R["newton_iterations"]
-            w(f"| `{n}` | kr6_ik_newton | " + ", ".join(
+            w(f"| `{n}` | {pre}_ik_newton | " + ", ".join(
                 f"{k} {v}" for k, v in st["ik_newton"].items())
               + f" | median {fmt(it['median'])} iterations, max {it['max']} at sample "
               f"{it['i']} (s = {fmt(it['s_m'])} m) |")
         if "joint_velocity" in st:
-            w(f"| `{n}` | kr6_joint_velocity | " + ", ".join(
+            w(f"| `{n}` | {pre}_joint_velocity | " + ", ".join(
                 f"{k} {v}" for k, v in st["joint_velocity"].items()) + " | DAMPED on "
               + ", ".join(f"{a}-{b}" for a, b, *_ in R["damped"]["runs"]) + " |")
         if "inverse_dynamics" in st:
-            w(f"| `{n}` | kr6_inverse_dynamics | " + ", ".join(
+            w(f"| `{n}` | {pre}_inverse_dynamics | " + ", ".join(
                 f"{k} {v}" for k, v in st["inverse_dynamics"].items()) + " | flagged on "
               + ", ".join(f"{a}-{b}" for a, b, _, _ in R["flags"]["inverse_dynamics"]) + " |")
         missing = [k for k in ("ik", "joint_velocity") if not R["own"].get(k)]
         if missing:
-            w(f"| `{n}` | " + ", ".join(f"kr6_{k}" for k in missing) + " | not in this "
+            w(f"| `{n}` | " + ", ".join(f"{pre}_{k}" for k in missing) + " | not in this "
               f"variant | its later stages take the `{prim}` results as inputs |")
     w("")
     w(f"Around C and B (`{prim}`): the kernel's joint velocities and the exact "
-      "minimum-norm ones (pinv(J) v in double, J from `kr6_jacobian`).")
+      f"minimum-norm ones (pinv(J) v in double, J from `{pre}_jacobian`).")
     w("")
-    w("| Sample | i | s [m] | to B [mm] | kr6_ik | kr6_joint_velocity | qd [deg/s] | "
+    w(f"| Sample | i | s [m] | to B [mm] | {pre}_ik | {pre}_joint_velocity | qd [deg/s] | "
       "pinv(J) v [deg/s] | \\|J qd - v\\| / \\|v\\| | singular values of J [m/rad] | "
       "kernel's bound on sigma_min |")
     w("|---|---|---|---|---|---|---|---|---|---|---|")

@@ -108,7 +108,7 @@ def fig11(out, ctx):
     k = np.arange(len(ctx.fk_q))
     p = ctx.fk[ctx.primary][0]
     for j, lab in enumerate("xyz"):
-        a1.plot(k, p[:, j], color=JOINT_COLORS[j], label=f"{lab} (kr6_fk_position, {ctx.primary})")
+        a1.plot(k, p[:, j], color=JOINT_COLORS[j], label=f"{lab} ({ctx.model.prefix}_fk_position, {ctx.primary})")
     a1.set_ylabel("wrist centre [m]")
     a1.set_title("Fig. 11: forward kinematics over a joint sweep (every joint lower -> upper "
                  "limit)")
@@ -116,7 +116,8 @@ def fig11(out, ctx):
     for name, (_, err) in ctx.fk.items():
         a2.semilogy(k, np.maximum(err * 1e3, ERR_FLOOR_MM), _style(name),
                     label=f"{name}: |p_C - p_eq10| (max {err.max() * 1e3:.2e} mm)")
-    a2.axhline(0.1, color="red", lw=1, label="repeatability 0.1 mm (Table 4)")
+    if ctx.kr6_arm:
+        a2.axhline(0.1, color="red", lw=1, label="repeatability 0.1 mm (Table 4)")
     a2.set_ylabel("difference from eq. (10) [mm]")
     a2.set_xlabel("sample of the sweep")
     a2.legend(loc="best")
@@ -186,7 +187,7 @@ def fig13(out, ctx):
     _mark_events(ax, line)
     ax.set_xlabel("t [s]")
     ax.set_ylabel("joint angle, eq. (2) convention [deg]")
-    ax.set_title(f"Fig. 13: joint positions from kr6_ik ({ctx.primary}); dashed: joint limits",
+    ax.set_title(f"Fig. 13: joint positions from {ctx.model.prefix}_ik ({ctx.primary}); dashed: joint limits",
                  loc="left")
     ax.legend(loc="best")
     return _save(fig, out, "fig13_positions.png")
@@ -204,15 +205,18 @@ def fig14(out, ctx):
     vmax = math.degrees(max(jt.max_speed for jt in model.joints))
     for s in (1, -1):
         h1 = ax.axhline(s * vmax, color="k", lw=0.8, ls="--")
-        h2 = ax.axhline(s * 600.0, color="red", lw=0.8, ls="--")
+        if ctx.kr6_arm:
+            h2 = ax.axhline(s * 600.0, color="red", lw=0.8, ls="--")
     h1.set_label(f"model limit {vmax:.0f} deg/s")
-    h2.set_label("Table 4: 600 deg/s")
-    handles += [h1, h2]
+    handles.append(h1)
+    if ctx.kr6_arm:
+        h2.set_label("Table 4: 600 deg/s")
+        handles.append(h2)
     ax.set_yscale("symlog", linthresh=vmax, linscale=2.0)
     _mark_events(ax, line)
     ax.set_xlabel("t [s]")
     ax.set_ylabel(f"joint velocity [deg/s] (linear up to {vmax:.0f}, then log)")
-    ax.set_title(f"Fig. 14: joint velocities from kr6_joint_velocity ({ctx.primary})", loc="left")
+    ax.set_title(f"Fig. 14: joint velocities from {ctx.model.prefix}_joint_velocity ({ctx.primary})", loc="left")
     ax.legend(handles=handles, loc="upper left", fontsize=7)
     return _save(fig, out, "fig14_velocities.png")
 
@@ -248,17 +252,18 @@ def fig16(out, ctx):
     for j in range(3):
         h, = ax.plot(line.t, run.tau[:, j], color=JOINT_COLORS[j], label=f"tau{j + 1}")
         handles.append(h)
-    for s in (1, -1):
-        h1 = ax.axhline(s * 3400.0, color="red", lw=0.8, ls="--")
-        h2 = ax.axhline(s * 1250.0, color="k", lw=0.8, ls=":")
-    h1.set_label("Table 4: 3400 N m")
-    h2.set_label("paper: max 1250 N m")
-    handles += [h1, h2]
+    if ctx.kr6_arm:
+        for s in (1, -1):
+            h1 = ax.axhline(s * 3400.0, color="red", lw=0.8, ls="--")
+            h2 = ax.axhline(s * 1250.0, color="k", lw=0.8, ls=":")
+        h1.set_label("Table 4: 3400 N m")
+        h2.set_label("paper: max 1250 N m")
+        handles += [h1, h2]
     ax.set_yscale("symlog", linthresh=1000.0, linscale=2.0)
     _mark_events(ax, line)
     ax.set_xlabel("t [s]")
     ax.set_ylabel("joint torque [N m] (linear up to 1000, then log)")
-    ax.set_title(f"Fig. 16: torques from kr6_inverse_dynamics ({ctx.primary}), "
+    ax.set_title(f"Fig. 16: torques from {ctx.model.prefix}_inverse_dynamics ({ctx.primary}), "
                  f"{ctx.payload_kg:g} kg payload", loc="left")
     ax.legend(handles=handles, loc="upper left", fontsize=7)
     return _save(fig, out, "fig16_torques.png")
@@ -319,15 +324,15 @@ def fig19(out, ctx):
     for n, (name, run) in enumerate(ctx.runs.items()):
         if run.own.get("ik"):
             ax.semilogy(line.t, np.maximum(run.err_ik * 1e3, ERR_FLOOR_MM), _style(name),
-                        color=f"C{2 * n}", lw=0.8, label=f"{name} kr6_ik")
+                        color=f"C{2 * n}", lw=0.8, label=f"{name} {ctx.model.prefix}_ik")
         if run.err_nt is not None:
             ax.semilogy(line.t, np.maximum(run.err_nt * 1e3, ERR_FLOOR_MM), _style(name),
                         color=f"C{2 * n + 1}", lw=0.8,
-                        label=f"{name} kr6_ik_newton (tol {run.tol_nt * 1e3:.0e} mm)")
+                        label=f"{name} {ctx.model.prefix}_ik_newton (tol {run.tol_nt * 1e3:.0e} mm)")
         if not run.own.get("ik") and run.err_fk is not None:
             ax.semilogy(line.t, np.maximum(run.err_fk * 1e3, ERR_FLOOR_MM), _style(name),
                         color=f"C{2 * n}", lw=0.8,
-                        label=f"{name} kr6_fk_position at the {ctx.primary} solution")
+                        label=f"{name} {ctx.model.prefix}_fk_position at the {ctx.primary} solution")
     ax.axhline(0.1, color="red", lw=1, ls="--", label="repeatability 0.1 mm (Table 4)")
     ax.axhline(0.08, color="k", lw=1, ls="--", label="paper: DSP max 0.08 mm")
     _mark_events(ax, line)
@@ -368,16 +373,16 @@ def fig_statuses(out, ctx):
                         label=f"{name} |J qd - v| / |v|")
     a1.set_yticks(range(len(names)), names)
     a1.set_ylim(-0.5, len(names) - 0.5)
-    a1.set_title("kr6_ik flags along the line (every other sample: OK)", loc="left")
+    a1.set_title(f"{ctx.model.prefix}_ik flags along the line (every other sample: OK)", loc="left")
     a1.legend(loc="center left", fontsize=7)
     a2.set_ylabel("iterations")
-    a2.set_title("kr6_ik_newton iterations (warm start from the previous point)", loc="left")
+    a2.set_title(f"{ctx.model.prefix}_ik_newton iterations (warm start from the previous point)", loc="left")
     a2.legend(loc="upper left", fontsize=7)
     run = ctx.runs[ctx.primary]
     for a, b in _intervals((run.st_jv & 8) != 0, line.t):
         a3.axvspan(a, b, color="0.6", alpha=0.25, lw=0)
     a3.set_ylabel("relative residual")
-    a3.set_title(f"kr6_joint_velocity: velocity error of its qd; grey: DAMPED ({ctx.primary})",
+    a3.set_title(f"{ctx.model.prefix}_joint_velocity: velocity error of its qd; grey: DAMPED ({ctx.primary})",
                  loc="left")
     a3.legend(loc="center left", fontsize=7)
     a3.set_xlabel("t [s]")
