@@ -12,10 +12,13 @@ stretched arm at full reach): those carry one input per variant.
 
 Reference.  mpmath at DPS = 50 significant digits evaluates the SymPy
 expressions of k.spec = (outputs, names, prologue) directly (not the IR, the
-CSE or the printer), with the coefficients rounded to doubles exactly as the
-generator rounds them (kr6gen.codegen.ir.floatify): that rounded expression
-is the "exact" value the running error bounds of kr6gen.verify.bounds refer
-to.  Every reference value is evaluated again at GUARD_DPS = 60 digits; the
+CSE or the printer), with their exact rational coefficients: the model's own
+function, which the running error bounds of kr6gen.verify.bounds refer to
+(they charge each printed coefficient its rounding from the exact rational of
+the form the kernel computes, which need not be the spec's form; a reference
+with the spec's coefficients rounded would differ from the exact function by
+their roundings, which nothing charges: visible where large coefficients
+cancel, a centre of mass 45 m out).  Every reference value is evaluated again at GUARD_DPS = 60 digits; the
 two must agree to 1e-6 of the smallest tolerance they are used with (checked
 here; measured: at most 4e-36 of it), so the reference's own error is
 negligible and is not added.  The procedural kernels' references are exact
@@ -48,7 +51,6 @@ import mpmath
 import numpy as np
 import sympy as sp
 
-from .codegen.ir import floatify
 from .codegen.variants import VARIANTS
 from .kernels import STATUS, KernelSet, newton_tol
 from .symbolic.ik import branch_of
@@ -86,7 +88,7 @@ def _mp_eval(e: sp.Expr, env: dict, cache: dict):
     if e.is_Symbol:
         v = env[e]
     elif e.is_Float:
-        v = mpmath.mpf(e._mpf_)  # the exact binary value (a double after floatify)
+        v = mpmath.mpf(e._mpf_)  # the exact binary value
     elif e.is_Rational:
         v = mpmath.mpf(e.p) / e.q
     elif e.is_Add:
@@ -125,7 +127,7 @@ class SpecRef:
     def __init__(self, spec):
         outs, names, pro = spec
         self.targets = [t for t, _ in outs]
-        self.exprs = [floatify(sp.sympify(e)) for _, e in outs]
+        self.exprs = [sp.sympify(e) for _, e in outs]  # exact rational coefficients
         self.inputs = {}  # symbol -> (array name, index)
         self.by_name = {}
         for sym, cname in names.items():
@@ -682,7 +684,7 @@ def render(ks: KernelSet) -> str:
     w(" * the same values (the cast to float is exact). Expected values come from")
     w(f" * mpmath at {DPS} digits (checked against {GUARD_DPS}: their difference is below 1e-6")
     w(" * of every tolerance, negligible) evaluating the SymPy expressions with the")
-    w(" * generator's double coefficients. Tolerances, per output and per variant")
+    w(" * model's exact rational coefficients. Tolerances, per output and per variant")
     w(" * ([0] f64, [1] f32): tol = 1.01 (B + 2^-53 |expected|), B the running error")
     w(" * bound of that variant's arithmetic (kr6gen.verify.bounds), 2^-53 |expected|")
     w(" * the rounding of the printed reference, 1.01 the bound's own rounding.")
