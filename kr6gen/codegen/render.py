@@ -16,7 +16,7 @@ from ..kernels import STATUS, Kernel, KernelSet, LagrangeForm
 from ..paths import TEMPLATE_DIR
 from .ir import Block, Node
 from .trig import RANGE, guard_lines, table_for, trig_ulps
-from .variants import FloatVariant
+from .variants import FloatVariant, position_resolution
 
 
 # The static helpers of templates/helpers.c.j2 each procedural template calls.
@@ -215,7 +215,7 @@ def kernel_context(k: Kernel, ks: KernelSet, v: FloatVariant) -> dict:
     ret = "int" if k.returns_status else "void"
     params = ", ".join(c_param(a, v, prefix) for a in k.args)
     consts = {name: v.literal(val) for name, val in sorted(k.consts.items())}
-    res = v.pos_res
+    res = position_resolution(v, ks.geometry)
     consts["POS_RES"] = v.literal(res)
     consts["POS_RES2"] = v.literal(res * res)
     if "REACH_BAND" in k.consts:
@@ -255,7 +255,7 @@ def render(ks: KernelSet, v: FloatVariant) -> dict[str, str]:
         "model_file": Path(m.path).name,
         "model_sha256": m.digest,
         "v": {"name": v.name, "title": v.title, "T": v.ctype, "std": v.std,
-              "pos_res": v.literal(v.pos_res)},
+              "pos_res": v.literal(position_resolution(v, ks.geometry))},
         "f": {n: v.fn(n) for n in ("sin", "cos", "sqrt", "atan2", "atan", "floor", "fabs")},
         "statuses": [{"name": f"{P}_{n}", "value": val, "doc": d} for n, val, d in STATUS],
         "kernels": [kernel_context(k, ks, v) for k in ks.kernels],

@@ -7,6 +7,8 @@ standard the output must compile under.
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass
 
 import numpy as np
@@ -82,3 +84,16 @@ F32 = FloatVariant(name="f32", ctype="float", suffix="f", digits=9, lit_suffix="
                    title="single precision, C99", pos_res=1e-6)
 
 VARIANTS = {"f64": F64, "f32": F32}
+
+
+def position_resolution(v: FloatVariant, geo) -> float:
+    """The closed-form IK's position resolution [m] (its base-axis and shoulder-axis
+    tests, its reach band): the variant's pos_res, and at least 4 units in the last
+    place of the arm's size |L1| + |L2| + L3 + L4, the rounding of a target in the
+    variant's type (a float32 target 80 m out is only resolved to about 8e-6 m).
+    The KR 6's is the variant's own in both."""
+    if geo is None:
+        return v.pos_res
+    size = abs(geo.L1) + abs(geo.L2) + abs(geo.L3) + abs(geo.L4)
+    ulp = 2.0 * v.u * 2.0 ** math.floor(math.log2(size)) if size > 0 else 0.0
+    return max(v.pos_res, 4.0 * ulp)

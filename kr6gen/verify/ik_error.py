@@ -92,7 +92,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..codegen.variants import FloatVariant
+from ..codegen.variants import FloatVariant, position_resolution
 from ..symbolic.ik import IKGeometry
 
 
@@ -140,7 +140,7 @@ def ik_error(geo: IKGeometry, t, v: FloatVariant, e_p: float = 0.0) -> IKErrorBo
     dk1_own, dk2_own = u * (L4 * abs(c) + abs(k1)), u * abs(k2)
     own = (2.0 * u * (abs(Z) * abs(k1) + abs(X) * k2) + abs(Z) * dk1_own + abs(X) * dk2_own
            + 2.0 * u * (abs(X) * abs(k1) + abs(Z) * k2) + abs(X) * dk1_own + abs(Z) * dk2_own)
-    base_axis = rho <= v.pos_res
+    base_axis = rho <= position_resolution(v, geo)
     lengths = 0.0 if v.name == "f64" else sum(
         abs(float(np.float32(x)) - x) for x in (geo.L1, geo.L2, geo.L3, geo.L4))
     res = (math.hypot(dX0, dZ0) + L3 * L4 * dc2_own / r + L3 * L4 * (u / 2 + u * s * s) / r
