@@ -265,6 +265,10 @@ LARGE = {
     # checks and tolerances must scale with the arm (they once had absolute ones)
     "4 m links": (("L3 = { value = 0.680,", "L3 = { value = 4.0,"),
                   ("L4 = { value = 0.6709135562797938,", "L4 = { value = 4.0,")),
+    # 60x: a float32 target at full reach is only resolved to ~8e-6 m, which the IK's
+    # position resolution (its reach band) must follow
+    "40 m links": (("L3 = { value = 0.680,", "L3 = { value = 40.0,"),
+                   ("L4 = { value = 0.6709135562797938,", "L4 = { value = 40.0,")),
     # a payload 190x the KR 6's: tau's float32 rounding moves qdd by D^-1 dtau
     "3000 kg payload": (("mass = 16.0\n", "mass = 3000.0\n"),),
 }
@@ -272,8 +276,8 @@ LARGE = {
 
 @pytest.mark.parametrize("case", list(LARGE))
 def test_large_arms(case, make_tool, tmp_path):
-    """Models far from the KR 6 (a 4 m upper arm and forearm, a 3000 kg payload)
-    generate golden vectors, and the kernels pass them, f64 and f32."""
+    """Models far from the KR 6 (4 m and 40 m upper arm and forearm, a 3000 kg
+    payload) generate golden vectors, and the kernels pass them, f64 and f32."""
     need("gcc", "gcc")
     from kr6gen.golden import write_fresh
     from kr6gen.model import builtin_model_path
@@ -284,10 +288,11 @@ def test_large_arms(case, make_tool, tmp_path):
         text = text.replace(old, new)
     model = tmp_path / "large.toml"
     model.write_text(text)
-    out = BUILD / f"large-{case.split()[0]}"
+    tag = "-".join(case.split()[:2])
+    out = BUILD / f"large-{tag}"
     write_fresh(out, model)
     for v in ("f64", "f32"):
-        r = make(f"run-gcc-{v}", (out, out / "golden"), build=BUILD / f"large-{case.split()[0]}-build")
+        r = make(f"run-gcc-{v}", (out, out / "golden"), build=BUILD / f"large-{tag}-build")
         passed, failed = closing_line(r.stdout)
         assert failed == 0 and r.returncode == 0, r.stdout[-3000:] + r.stderr[-2000:]
         assert passed == golden_counts(out / "golden", "kr6")
