@@ -470,14 +470,20 @@ def ik_kernels(model: Model, ch: Chain, geo: IKGeometry) -> list[Kernel]:
     return [closed]
 
 
+def arm_size(model: Model) -> float:
+    """The sum of |d| over the chain's translations, named (L1, ...) or literal: no
+    point the arm reaches lies farther from the base frame's origin."""
+    return sum(abs(f.value) for f in model.chain if f.joint is None and f.kind[0] == "T")
+
+
 def newton_tol(model: Model, v) -> float:
     """The recommended tol [m] of ik_newton in variant v: the model file's, at least
     the variant's position resolution and the rounding floor of the residual the
-    kernel computes, 4 units in the last place of the largest |p| (at most the sum
-    of the model's lengths): below that floor the iteration may never see
-    |f| <= tol (a large arm in float32)."""
-    reach = sum(abs(x) for x in model.lengths.values())
-    ulp = 2.0 * v.u * 2.0 ** math.floor(math.log2(reach)) if reach > 0 else 0.0
+    kernel computes, 4 units in the last place of the largest |p| (at most
+    arm_size): below that floor the iteration may never see |f| <= tol (a large
+    arm in float32)."""
+    size = arm_size(model)
+    ulp = 2.0 * v.u * 2.0 ** math.floor(math.log2(size)) if size > 0 else 0.0
     return max(model.newton.tolerance, v.pos_res, 4.0 * ulp)
 
 
@@ -508,10 +514,11 @@ def newton_kernels(model: Model, ch: Chain) -> list[Kernel]:
          "success |FK_exact(q) - target| <= tol + the 2-norm of that kernel's accuracy bound.",
          "After a step of at most 1/16 rad, sin and cos of q are rotated by the exact",
          "step (Taylor polynomials, truncation < 4e-17) instead of being computed again.",
-         "The iteration is unconstrained. On success an angle outside its joint limits is",
-         "moved by 2 pi into them where a representative lies there, and the residual test",
-         f"is repeated on the moved angles ({model.prefix}_fk_position; should it fail, q stays",
-         "unmoved); an angle left outside its limits sets the LIMITS flag (status > 0, still",
+         "The iteration is unconstrained. A solution with an angle outside its joint limits",
+         "has its angles moved by 2 pi towards the limits (into them where a representative",
+         "lies there; else to the one nearest them) and the residual tested there, iterating",
+         "on if needed; should that not converge within max_iter, the solution found first",
+         "stands. An angle left outside its limits sets the LIMITS flag (status > 0, still",
          "success).",
          "*iterations = number of steps taken. E_INPUT (q = q_init, or 0 when q_init is not",
          "finite; *iterations = 0) for a non-finite target or tol, tol < 0 or max_iter < 0."],

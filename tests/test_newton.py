@@ -143,8 +143,8 @@ def test_negative_tol_or_max_iter_is_an_input_error(c64):
 def test_solution_moved_into_the_joint_limits_or_flagged(model, geo, c64, c32):
     """Newton's iteration is unconstrained. An angle it ends outside its joint
     limits is moved by 2 pi into them when a representative lies there (and the
-    residual test still holds on the moved angles); one without such a
-    representative is kept and flagged LIMITS, a success (status > 0). Residuals
+    residual test holds on the moved angles); one without such a representative
+    stays outside and is flagged LIMITS, a success (status > 0). Residuals
     against eq. (10) in double, whose own rounding fk_eq10_error bounds, at the
     target as the variant holds it."""
     lo = np.array([j.lower for j in model.joints])
@@ -175,3 +175,26 @@ def test_solution_moved_into_the_joint_limits_or_flagged(model, geo, c64, c32):
         assert st == status(variant, "LIMITS"), (variant, st)
         assert abs(qc[1] - q_out[1]) < 1e-5 and qc[1] > hi[1], (variant, qc)
         assert residual(p, qc) <= tol + bound, variant
+
+
+def test_recommended_tol_follows_the_arm_however_its_lengths_are_written():
+    """KR6_IK_NEWTON_TOL is at least 4 ulps of the arm's size in the variant (a
+    float32 residual cannot be resolved below it), the size summed over the chain's
+    translations whether named (Tx(L3)) or literal (Tx(40.0)): the same arm written
+    both ways gets the same tolerance, and the KR 6 keeps the model file's."""
+    from kr6gen.codegen.variants import VARIANTS
+    from kr6gen.kernels import arm_size, newton_tol
+    from kr6gen.model import builtin_model_path, load_model, parse_model
+
+    text = builtin_model_path().read_text()
+    named = text.replace("L3 = { value = 0.680,", "L3 = { value = 40.0,").replace(
+        "L4 = { value = 0.6709135562797938,", "L4 = { value = 40.0,")
+    literal = text.replace('"Tx(L3)"', '"Tx(40.0)"').replace('"Tx(L4)"', '"Tx(40.0)"')
+    assert named != text and literal != text
+    a, b = parse_model(named, "named.toml"), parse_model(literal, "literal.toml")
+    assert arm_size(a) == arm_size(b) > 80.0
+    f32 = VARIANTS["f32"]
+    assert newton_tol(a, f32) == newton_tol(b, f32) == 4 * 2.0 ** -23 * 64  # ulp(80.9) = 2^6 2^-23
+    kr6 = load_model()
+    assert newton_tol(kr6, f32) == max(kr6.newton.tolerance, f32.pos_res) == 1e-6
+    assert newton_tol(kr6, VARIANTS["f64"]) == kr6.newton.tolerance

@@ -583,12 +583,12 @@ int kr6_ik(const float p[3], const float q_prev[3], int branch, float q[3])
     return status;
 }
 
-/* Newton inverse kinematics (eq. 7), damped near singularities; CSE'd blocks 30 mul, 15 add, 0 div (45 ops); around them in the template: 55 arithmetic operators, 1 dls_, 1 fabs, 4 sincos_, 3 wrap_ (counted as written: loop bodies once, helpers_ by name, not expanded) */
+/* Newton inverse kinematics (eq. 7), damped near singularities; CSE'd blocks 30 mul, 15 add, 0 div (45 ops); around them in the template: 48 arithmetic operators, 1 dls_, 1 fabs, 5 sincos_, 3 wrap_ (counted as written: loop bodies once, helpers_ by name, not expanded) */
 int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int max_iter, float q[3], int *iterations)
 {
-    float x[3], sn[3], cs[3], best[3], f[3], dq[3], pk[3], Jk[9];
+    float x[3], sn[3], cs[3], best[3], sol[3], f[3], dq[3], pk[3], Jk[9];
     float r2, best_r2, m, a, xn, d, d2, sd, cd, s0;
-    int it = 0, i, done = 0, status = KR6_E_NOT_CONVERGED;
+    int it = 0, i, done = 0, moved = 0, status = KR6_E_NOT_CONVERGED;
     if (!kr6_finite3_(q_init)) {
         q[0] = 0.0F;
         q[1] = 0.0F;
@@ -671,7 +671,41 @@ int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int m
             best[1] = x[1];
             best[2] = x[2];
         }
-        if (r2 <= tol * tol) {
+        if ((r2 <= tol * tol) && (moved == 0) && ((x[0] < -3.22885919F) || (x[0] > 3.22885919F) ||
+            (x[1] < -2.18166161F) || (x[1] > 1.13446403F) ||
+            (x[2] < -1.16920209F) || (x[2] > 3.78753304F))) {
+            /* A solution outside the joint limits (the iteration is unconstrained):
+             * kept in sol, its angles moved by 2 pi towards the limits (into them
+             * where a representative lies there), and the residual tested there on
+             * the next pass, iterating on from there if needed. */
+            int ignored = KR6_OK;
+            moved = 1;
+            best_r2 = 1.00000002e+30F;
+            for (i = 0; i < 3; ++i) {
+                sol[i] = x[i];
+            }
+            x[0] = kr6_wrap_(x[0], x[0], -3.22885919F, 3.22885919F, &ignored);
+            x[1] = kr6_wrap_(x[1], x[1], -2.18166161F, 1.13446403F, &ignored);
+            x[2] = kr6_wrap_(x[2], x[2], -1.16920209F, 3.78753304F, &ignored);
+            for (i = 0; i < 3; ++i) {
+                xn = x[i];
+                {
+                    /* sw_, cw_ = sin and cos of xn */
+                    const float xw_ = (fabsf(xn) < 8.0F) ? xn : 0.0F;
+                    const float rw_ = xw_*8.0F + 12582912.0F;
+                    const float kw_ = rw_ - 12582912.0F;
+                    const float dw_ = xw_ - 0.125F*kw_;
+                    const float zw_ = dw_*dw_;
+                    const float pw_ = dw_ + dw_*zw_*(-0.166666672F + zw_*0.00833333377F);
+                    const float mw_ = zw_*(-0.5F + zw_*0.0416666679F);
+                    const float *const ew_ = kr6_sincos_[(int)kw_ + 64];
+                    const float sw_ = (fabsf(xn) < 8.0F) ? ew_[0] + (ew_[1]*pw_ + ew_[0]*mw_) : sinf(xn);
+                    const float cw_ = (fabsf(xn) < 8.0F) ? ew_[1] + (ew_[1]*mw_ - ew_[0]*pw_) : cosf(xn);
+                    sn[i] = sw_;
+                    cs[i] = cw_;
+                }
+            }
+        } else if (r2 <= tol * tol) {
             status = KR6_OK;
             done = 1;
         } else if ((it >= max_iter) || !kr6_finite_(r2)) {
@@ -753,47 +787,21 @@ int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int m
             }
         }
     }
+    if ((status != KR6_OK) && (moved != 0)) {
+        /* the moved angles did not converge again within max_iter: the solution
+         * found outside the limits stands */
+        best[0] = sol[0];
+        best[1] = sol[1];
+        best[2] = sol[2];
+        status = KR6_OK;
+    }
     q[0] = best[0];
     q[1] = best[1];
     q[2] = best[2];
-    if (status == KR6_OK) {
-        /* The iteration is unconstrained: an angle outside its joint limits is
-         * moved by 2 pi into them where a representative lies there. The move
-         * rounds, so the residual test is repeated on the moved angles with
-         * kr6_fk_position; should it fail, the unmoved solution stays. */
-        int moved = 0, flags = KR6_OK;
-        if ((q[0] < -3.22885919F) || (q[0] > 3.22885919F)) {
-            x[0] = kr6_wrap_(q[0], q[0], -3.22885919F, 3.22885919F, &flags);
-            moved = 1;
-        } else {
-            x[0] = q[0];
-        }
-        if ((q[1] < -2.18166161F) || (q[1] > 1.13446403F)) {
-            x[1] = kr6_wrap_(q[1], q[1], -2.18166161F, 1.13446403F, &flags);
-            moved = 1;
-        } else {
-            x[1] = q[1];
-        }
-        if ((q[2] < -1.16920209F) || (q[2] > 3.78753304F)) {
-            x[2] = kr6_wrap_(q[2], q[2], -1.16920209F, 3.78753304F, &flags);
-            moved = 1;
-        } else {
-            x[2] = q[2];
-        }
-        if (moved != 0) {
-            kr6_fk_position(x, pk);
-            f[0] = pk[0] - target[0];
-            f[1] = pk[1] - target[1];
-            f[2] = pk[2] - target[2];
-            if (f[0] * f[0] + f[1] * f[1] + f[2] * f[2] <= tol * tol) {
-                q[0] = x[0];
-                q[1] = x[1];
-                q[2] = x[2];
-                status = flags;
-            } else {
-                status = KR6_LIMITS;
-            }
-        }
+    if ((status == KR6_OK) && ((q[0] < -3.22885919F) || (q[0] > 3.22885919F) ||
+        (q[1] < -2.18166161F) || (q[1] > 1.13446403F) ||
+        (q[2] < -1.16920209F) || (q[2] > 3.78753304F))) {
+        status = KR6_LIMITS;
     }
     *iterations = it;
     return status;

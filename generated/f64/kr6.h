@@ -113,10 +113,11 @@ int kr6_ik(const double p[3], const double q_prev[3], int branch, double q[3]);
  *   success |FK_exact(q) - target| <= tol + the 2-norm of that kernel's accuracy bound.
  *   After a step of at most 1/16 rad, sin and cos of q are rotated by the exact
  *   step (Taylor polynomials, truncation < 4e-17) instead of being computed again.
- *   The iteration is unconstrained. On success an angle outside its joint limits is
- *   moved by 2 pi into them where a representative lies there, and the residual test
- *   is repeated on the moved angles (kr6_fk_position; should it fail, q stays
- *   unmoved); an angle left outside its limits sets the LIMITS flag (status > 0, still
+ *   The iteration is unconstrained. A solution with an angle outside its joint limits
+ *   has its angles moved by 2 pi towards the limits (into them where a representative
+ *   lies there; else to the one nearest them) and the residual tested there, iterating
+ *   on if needed; should that not converge within max_iter, the solution found first
+ *   stands. An angle left outside its limits sets the LIMITS flag (status > 0, still
  *   success).
  *   *iterations = number of steps taken. E_INPUT (q = q_init, or 0 when q_init is not
  *   finite; *iterations = 0) for a non-finite target or tol, tol < 0 or max_iter < 0.
@@ -127,7 +128,7 @@ int kr6_ik(const double p[3], const double q_prev[3], int branch, double q[3]);
  *   out q[3]: joint angles [rad]
  *   out iterations: steps taken
  *   returns KR6_OK, KR6_LIMITS, KR6_E_NOT_CONVERGED, KR6_E_INPUT
- *   cost: CSE'd blocks 30 mul, 15 add, 0 div (45 ops); around them in the template: 55 arithmetic operators, 1 dls_, 1 fabs, 4 sincos_, 3 wrap_ (counted as written: loop bodies once, helpers_ by name, not expanded) per iteration
+ *   cost: CSE'd blocks 30 mul, 15 add, 0 div (45 ops); around them in the template: 48 arithmetic operators, 1 dls_, 1 fabs, 5 sincos_, 3 wrap_ (counted as written: loop bodies once, helpers_ by name, not expanded) per iteration
  */
 int kr6_ik_newton(const double target[3], const double q_init[3], double tol, int max_iter, double q[3], int *iterations);
 #define KR6_IK_NEWTON_MAX_ITER (30) /* recommended max_iter (model file) */
@@ -216,7 +217,7 @@ void kr6_inverse_dynamics(const double q[3], const double qd[3], const double qd
  *   out qdd[3]: joint accelerations [rad/s^2]
  *   returns KR6_OK, KR6_E_NOT_PD, KR6_E_INPUT, KR6_E_RANGE
  *   cost: CSE'd blocks 47 mul, 32 add, 0 div, 2 cos, 2 sin (83 ops); around them in the template: 0 arithmetic operators, 1 ldl3_ (counted as written: loop bodies once, helpers_ by name, not expanded)
- *   accuracy: |qdd[i] - exact| <= 1.5e-11 rad/s^2 for every q within the joint limits, |qd| within the speed limits and tau within the torques of the inverse dynamics over the domain ([-1266.59, 1266.59], [-1184, 1283.22], [-440.607, 484.537] N m) (running error analysis over the domain, the L diag(d) L^T solve included; the table's sin and cos within 1.093 * 2^-53 absolute)
+ *   accuracy: |qdd[i] - exact| <= 1.5e-11 rad/s^2 for every q within the joint limits, |qd| within the speed limits and tau within the torques of the inverse dynamics over the domain ([-1266.6, 1266.6], [-1184.01, 1283.23], [-440.607, 484.537] N m) (running error analysis over the domain, the L diag(d) L^T solve included; the table's sin and cos within 1.093 * 2^-53 absolute)
  */
 int kr6_forward_dynamics(const double q[3], const double qd[3], const double tau[3], double qdd[3]);
 
