@@ -129,8 +129,10 @@ def test_forward_dynamics_statement_holds(ks, compiled, variant):
     assert fb.bound is not None
     assert max(fb.bound) <= stated <= max(fb.bound) * 1.11  # rounded up to 2 digits
     for (lo, hi), (flo, fhi) in zip(tau_box, fb.tau_box):
-        # printed to 6 digits; the test draws inside the printed box
-        assert abs(lo - flo) <= 5e-6 * abs(flo) and abs(hi - fhi) <= 5e-6 * abs(fhi)
+        # printed to 6 digits, rounded outwards: it contains the proven box; the test
+        # draws inside the proven one
+        assert lo <= flo and fhi <= hi, ((lo, hi), (flo, fhi))
+        assert abs(lo - flo) <= 1e-5 * abs(flo) and abs(hi - fhi) <= 1e-5 * abs(fhi)
     K = {k.name: k for k in ks.kernels}
     ref = {n: SpecRef(K[n].spec) for n in ("mass_matrix", "coriolis", "gravity")}
     n = 150

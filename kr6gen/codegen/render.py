@@ -132,6 +132,16 @@ def ops_text(k: Kernel, template_c: str | None) -> str:
     return f"template: {extra}{note}"
 
 
+def round_out(lo: float, hi: float, digits: int = 6) -> str:
+    """[lo, hi] printed to `digits` significant digits, rounded outwards: the printed
+    interval contains the one computed."""
+    from decimal import ROUND_CEILING, ROUND_FLOOR, Context, Decimal
+
+    a = Context(prec=digits, rounding=ROUND_FLOOR).create_decimal(Decimal(repr(lo)))
+    b = Context(prec=digits, rounding=ROUND_CEILING).create_decimal(Decimal(repr(hi)))
+    return f"[{float(a):.{digits}g}, {float(b):.{digits}g}]"
+
+
 def round_up(x: float, digits: int = 2) -> str:
     """x rounded UP to `digits` significant digits: a stated bound never understates."""
     from decimal import ROUND_CEILING, Context, Decimal
@@ -192,7 +202,7 @@ def forward_dynamics_accuracy(ks: KernelSet, v: FloatVariant) -> str:
     from ..verify.solve_bounds import forward_dynamics_bound
 
     fb = forward_dynamics_bound(ks, v)
-    taus = ", ".join(f"[{lo:.6g}, {hi:.6g}]" for lo, hi in fb.tau_box)
+    taus = ", ".join(round_out(lo, hi) for lo, hi in fb.tau_box)
     if fb.bound is None:
         return f"not stated: {fb.reason}"
     return (f"|qdd[i] - exact| <= {round_up(max(fb.bound))} rad/s^2 for every q within the "

@@ -91,7 +91,8 @@ def position_resolution(v: FloatVariant, geo) -> float:
     tests, its reach band): the variant's pos_res, and at least 4 units in the last
     place of the arm's size |L1| + |L2| + L3 + L4, the rounding of a target in the
     variant's type (a float32 target 80 m out is only resolved to about 8e-6 m).
-    The KR 6's is the variant's own in both."""
+    The KR 6's is the variant's own in both. (The chain the IK accepts translates
+    by L1..L4 only, so this size is kernels.arm_size, which Newton's tol uses.)"""
     if geo is None:
         return v.pos_res
     size = abs(geo.L1) + abs(geo.L2) + abs(geo.L3) + abs(geo.L4)
