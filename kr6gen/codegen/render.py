@@ -132,6 +132,12 @@ def ops_text(k: Kernel, template_c: str | None) -> str:
     return f"template: {extra}{note}"
 
 
+def stated(bound: float) -> str:
+    """A computed bound as a header states it: times 1 + 2^-40 (the bound is itself
+    computed in double, relative error far below that), rounded up to 2 digits."""
+    return round_up(bound * (1.0 + 2.0 ** -40))
+
+
 def round_out(lo: float, hi: float, digits: int = 6) -> str:
     """[lo, hi] printed to `digits` significant digits, rounded outwards: the printed
     interval contains the one computed."""
@@ -185,7 +191,7 @@ def accuracy_text(k: Kernel, ks: KernelSet, v: FloatVariant) -> str | None:
     split = {f"q[{i}]": 8 for i in range(ks.model.n)}
     b = domain_bounds(k.block, v, domain_box(ks.model), split)
     out = next(a for a in k.args if a.out)
-    return (f"|{out.name}[i] - exact| <= {round_up(max(b.values()))} {out.unit} for every q within the joint "
+    return (f"|{out.name}[i] - exact| <= {stated(max(b.values()))} {out.unit} for every q within the joint "
             f"limits{', |qd| within the speed limits' if any(a.name == 'qd' for a in k.args) else ''}"
             f"{', |qdd| within the acceleration limits' if any(a.name == 'qdd' for a in k.args) else ''}"
             f" (running error analysis over the domain; {trig_note(v)})")
@@ -205,7 +211,7 @@ def forward_dynamics_accuracy(ks: KernelSet, v: FloatVariant) -> str:
     taus = ", ".join(round_out(lo, hi) for lo, hi in fb.tau_box)
     if fb.bound is None:
         return f"not stated: {fb.reason}"
-    return (f"|qdd[i] - exact| <= {round_up(max(fb.bound))} rad/s^2 for every q within the "
+    return (f"|qdd[i] - exact| <= {stated(max(fb.bound))} rad/s^2 for every q within the "
             "joint limits, |qd| within the speed limits and tau within the torques of the "
             f"inverse dynamics over the domain ({taus} N m) (running error analysis over the "
             f"domain, the L diag(d) L^T solve included; {trig_note(v)})")

@@ -19,8 +19,9 @@ With unit roundoff u, for an operation o on operands (a, ea), (b, eb):
 Each rounding is bounded by u times the magnitude of the operation's exact
 result, which is at most |v| + (the propagated bound), so the bound is sound
 and no first-order term is dropped.  The bound itself is computed in double
-precision, a relative perturbation of order 1e-16 of a bound: the callers
-multiply by 1.01 (stated where used).
+precision, a relative perturbation of order 1e-16 of a bound: the golden
+tolerances multiply it by 1.01, the headers' statements by 1 + 2^-40 before
+rounding up to two digits (kr6gen.codegen.render.stated).
 """
 
 from __future__ import annotations
