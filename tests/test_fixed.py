@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 
 from kr6gen.codegen.variants import F64
-from kr6gen.fixedpoint import FixedDomain, FixedPointError, build_fixed, fixed_bounds_table, \
+from kr6gen.fixedpoint import FixedDomain, build_fixed, fixed_bounds_table, \
     fixed_files
 from kr6gen.fixedpoint.verify import domain_points, measure
 from kr6gen.verify.bounds import evaluate_block

@@ -269,7 +269,7 @@ def test_a_changed_fixed_point_format_is_noted(fresh, cached, tmp_path):
     assert m, "no _FRAC macro in the fixed header"
     old = int(m[2]) + 1
     h.write_text(text.replace(m[0], f"#define {m[1]} ({old})", 1)
-                 + f"#define KR6X_GONE_FRAC (3) /* a kernel of an older model */\n")
+                 + "#define KR6X_GONE_FRAC (3) /* a kernel of an older model */\n")
     rc, stdout, err = run(["generate", "--out", str(out)])
     assert rc == 0, stdout + err
     notes = [ln.strip() for ln in err.splitlines() if "note: fixed point: KR6X_" in ln]

@@ -27,7 +27,7 @@ import numpy as np
 from ..kernels import STATUS, KernelSet
 from ..verify.check import Row
 from .render import build_fixed
-from .verify import (FixedLib, call_ik, call_kernel, circ, domain_points, fd_reference,
+from .verify import (FixedLib, call_ik, circ, domain_points, fd_reference,
                      ik_points, ik_reference, jv_reference, measure, measure_solve, to_int)
 
 F = 2 ** 29  # Q2.29: angles and positions
