@@ -1,5 +1,6 @@
-"""kr6gen.codegen.ir.build_block: named intermediates (defs) and the factoring
-of shared coefficients, on small expressions whose best block is known."""
+"""kr6gen.codegen.ir.build_block: named intermediates (defs), the factoring
+of shared coefficients, the Horner form and the re-association for short
+dependency chains, on small expressions whose best block is known."""
 
 from __future__ import annotations
 
@@ -7,7 +8,9 @@ import random
 
 import sympy as sp
 
-from kr6gen.codegen.ir import _Groups, build_block
+from fractions import Fraction
+
+from kr6gen.codegen.ir import Block, _Groups, build_block, count, horner, schedule
 
 
 def _eval(block, env):
@@ -80,3 +83,81 @@ def test_defs_come_after_what_they_read_and_unused_ones_are_dropped():
     env = {"a": 0.5, "b": -1.25, "c": 3.0, "d": 7.0}
     X = 0.5 * -1.25 + 3.0
     assert _eval(blk, env)["o[0]"] == (X * 2 + 0.5) * 3.0 + X
+
+
+def _exact(block, env):
+    """Evaluate a Block's op trees in exact rational arithmetic."""
+    env = {k: Fraction(v) for k, v in env.items()}
+
+    def ev(n):
+        kind = n[0]
+        if kind == "var":
+            return env[n[1]]
+        if kind == "const":
+            return Fraction(n[1])
+        if kind == "neg":
+            return -ev(n[1])
+        x, y = ev(n[1]), ev(n[2])
+        return {"add": x + y, "sub": x - y, "mul": x * y, "div": x / y}[kind]
+
+    for name, node in block.temps:
+        env[name] = ev(node)
+    return {t: ev(n) for t, n in block.outputs}
+
+
+def _depth(n, ready):
+    """Longest chain of operations behind a node (inputs at 0)."""
+    if n[0] == "var":
+        return ready.get(n[1], 0)
+    if n[0] == "const":
+        return 0
+    if n[0] == "neg":
+        return _depth(n[1], ready)
+    return 1 + max(_depth(x, ready) for x in n[1:])
+
+
+def test_horner_is_exact_and_saves_multiplications():
+    """a b c + a b d + a c + 2 d: a (b (c + d) + c) + 2 d, 4 mul 3 add -> 3 mul 3 add."""
+    e = a * b * c + a * b * d + a * c + 2 * d
+    h = horner(e)
+    assert sp.expand(h - e) == 0
+    assert sp.count_ops(h) < sp.count_ops(e)
+    blk = build_block([("o[0]", e)], NAMES)
+    assert blk.ops.mul == 3 and blk.ops.add == 3
+    env = {"a": 0.75, "b": -1.5, "c": 2.25, "d": 0.5}  # every partial result exact
+    assert _eval(blk, env)["o[0]"] == 0.75 * -1.5 * 2.25 + 0.75 * -1.5 * 0.5 + 0.75 * 2.25 + 1.0
+
+
+def test_horner_is_dropped_where_it_costs_a_shared_product():
+    """o0 = a b + a c, o1 = a b d: factoring o0 as a (b + c) loses the a b that
+    o1 shares (3 mul 1 add either way): build_block keeps the cheaper, never more."""
+    outs = [("o[0]", a * b + a * c), ("o[1]", a * b * d)]
+    assert build_block(outs, NAMES).ops.total <= build_block(outs, NAMES, group=False).ops.total
+
+
+def test_schedule_shortens_the_chain_keeps_the_ops_and_the_exact_value():
+    """L = a b c d a (a chain of 4 multiplications) read first in ((L + a) - b) + c:
+    the scheduled block multiplies as a tree and adds the early terms first."""
+    v = lambda x: ("var", x)  # noqa: E731
+    L = ("mul", ("mul", ("mul", ("mul", v("a"), v("b")), v("c")), v("d")), v("a"))
+    o0 = ("add", ("sub", ("add", v("L"), v("a")), v("b")), v("c"))
+    o1 = ("neg", ("add", ("mul", ("const", 3.0), v("a")), v("L")))  # -(3 a + L)
+    o2 = ("sub", ("sub", ("neg", v("L")), v("b")), ("mul", v("c"), ("const", 0.5)))
+    blk = Block(temps=(("L", L),), outputs=(("o[0]", o0), ("o[1]", o1), ("o[2]", o2)))
+    s = schedule(blk)
+    before = {t: _depth(n, {"L": _depth(L, {})}) for t, n in blk.outputs}
+    ready = {"L": _depth(s.temps[0][1], {})}
+    after = {t: _depth(n, ready) for t, n in s.outputs}
+    assert _depth(L, {}) == 4 and ready["L"] == 3
+    assert before["o[0]"] == 7 and after["o[0]"] == 4
+    assert all(after[t] <= before[t] for t in before)
+    for (t, n), (_, m) in zip(blk.outputs, s.outputs):
+        ops, ops2 = count(n), count(m)
+        assert (ops.mul, ops.add) == (ops2.mul, ops2.add), t
+    # the all-negative sums carry their sign in a constant or one negation, not two
+    assert count(s.outputs[1][1]).neg == 0
+    assert count(s.outputs[2][1]).neg <= 1
+    rng = random.Random(5)
+    for _ in range(20):
+        env = {x: rng.uniform(-2, 2) for x in "abcd"}
+        assert _exact(s, env) == _exact(blk, env)

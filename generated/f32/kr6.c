@@ -50,136 +50,72 @@ typedef char kr6_requires_ieee_float_[(FLT_MANT_DIG == 24) ? 1 : -1];
  * sin x = S_k + (C_k sin d + S_k (cos d - 1)), cos x = C_k + (C_k (cos d - 1) - S_k sin d),
  * k = round(x/h), d = x - k h (exact), both within 1.198 * 2^-24 absolute for
  * |x| < 8.0 (proven: kr6gen/codegen/trig.py); libm's sin and cos beyond. */
-static const float kr6_sincos_[129][2] = {
-    {-0.989358246F, -0.145500034F},
-    {-0.999779105F, -0.0210168194F},
-    {-0.994598806F, 0.103794359F},
-    {-0.973898053F, 0.226985857F},
-    {-0.937999964F, 0.346635312F},
-    {-0.887464702F, 0.46087566F},
-    {-0.823080897F, 0.567924201F},
-    {-0.745853126F, 0.666110456F},
-    {-0.656986594F, 0.753902256F},
-    {-0.557868004F, 0.829929709F},
-    {-0.450044066F, 0.893006325F},
-    {-0.335197359F, 0.942147911F},
-    {-0.215119988F, 0.976587653F},
-    {-0.0916857496F, 0.995787978F},
-    {0.0331792161F, 0.999449432F},
-    {0.157526433F, 0.987514794F},
-    {0.279415488F, 0.960170269F},
-    {0.396944374F, 0.917842686F},
-    {0.508279085F, 0.861192405F},
-    {0.611682236F, 0.791103542F},
-    {0.705540299F, 0.708669782F},
-    {0.788388669F, 0.615177453F},
-    {0.858934522F, 0.512085497F},
-    {0.916076899F, 0.401002586F},
-    {0.958924294F, 0.2836622F},
-    {0.986807942F, 0.161895335F},
-    {0.999292791F, 0.0376021527F},
-    {0.996183991F, -0.0872777924F},
-    {0.977530122F, -0.210795805F},
-    {0.943622172F, -0.331024408F},
-    {0.894989371F, -0.44608748F},
-    {0.832390487F, -0.554189503F},
-    {0.756802499F, -0.653643608F},
-    {0.669404805F, -0.742897809F},
-    {0.571561337F, -0.820559382F},
-    {0.464798778F, -0.885416329F},
-    {0.350783229F, -0.93645668F},
-    {0.231293812F, -0.97288394F},
-    {0.108195134F, -0.994129658F},
-    {-0.0165918916F, -0.999862373F},
-    {-0.141120002F, -0.989992499F},
-    {-0.263446003F, -0.964674175F},
-    {-0.381660998F, -0.924302399F},
-    {-0.493920296F, -0.869507194F},
-    {-0.598472118F, -0.801143587F},
-    {-0.693685055F, -0.720278442F},
-    {-0.778073192F, -0.628173649F},
-    {-0.850319803F, -0.526266336F},
-    {-0.909297407F, -0.416146845F},
-    {-0.954085767F, -0.299533516F},
-    {-0.98398596F, -0.178246051F},
-    {-0.998531342F, -0.0541771352F},
-    {-0.997494996F, 0.070737198F},
-    {-0.980893075F, 0.194547713F},
-    {-0.948984623F, 0.315322369F},
-    {-0.902267575F, 0.431176513F},
-    {-0.841470957F, 0.540302277F},
-    {-0.767543495F, 0.640996873F},
-    {-0.681638777F, 0.731688857F},
-    {-0.585097253F, 0.810963094F},
-    {-0.47942555F, 0.87758255F},
-    {-0.366272539F, 0.9305076F},
-    {-0.247403964F, 0.968912423F},
-    {-0.12467473F, 0.992197692F},
-    {0.0F, 1.0F},
-    {0.12467473F, 0.992197692F},
-    {0.247403964F, 0.968912423F},
-    {0.366272539F, 0.9305076F},
-    {0.47942555F, 0.87758255F},
-    {0.585097253F, 0.810963094F},
-    {0.681638777F, 0.731688857F},
-    {0.767543495F, 0.640996873F},
-    {0.841470957F, 0.540302277F},
-    {0.902267575F, 0.431176513F},
-    {0.948984623F, 0.315322369F},
-    {0.980893075F, 0.194547713F},
-    {0.997494996F, 0.070737198F},
-    {0.998531342F, -0.0541771352F},
-    {0.98398596F, -0.178246051F},
-    {0.954085767F, -0.299533516F},
-    {0.909297407F, -0.416146845F},
-    {0.850319803F, -0.526266336F},
-    {0.778073192F, -0.628173649F},
-    {0.693685055F, -0.720278442F},
-    {0.598472118F, -0.801143587F},
-    {0.493920296F, -0.869507194F},
-    {0.381660998F, -0.924302399F},
-    {0.263446003F, -0.964674175F},
-    {0.141120002F, -0.989992499F},
-    {0.0165918916F, -0.999862373F},
-    {-0.108195134F, -0.994129658F},
-    {-0.231293812F, -0.97288394F},
-    {-0.350783229F, -0.93645668F},
-    {-0.464798778F, -0.885416329F},
-    {-0.571561337F, -0.820559382F},
-    {-0.669404805F, -0.742897809F},
-    {-0.756802499F, -0.653643608F},
-    {-0.832390487F, -0.554189503F},
-    {-0.894989371F, -0.44608748F},
-    {-0.943622172F, -0.331024408F},
-    {-0.977530122F, -0.210795805F},
-    {-0.996183991F, -0.0872777924F},
-    {-0.999292791F, 0.0376021527F},
-    {-0.986807942F, 0.161895335F},
-    {-0.958924294F, 0.2836622F},
-    {-0.916076899F, 0.401002586F},
-    {-0.858934522F, 0.512085497F},
-    {-0.788388669F, 0.615177453F},
-    {-0.705540299F, 0.708669782F},
-    {-0.611682236F, 0.791103542F},
-    {-0.508279085F, 0.861192405F},
-    {-0.396944374F, 0.917842686F},
-    {-0.279415488F, 0.960170269F},
-    {-0.157526433F, 0.987514794F},
-    {-0.0331792161F, 0.999449432F},
-    {0.0916857496F, 0.995787978F},
-    {0.215119988F, 0.976587653F},
-    {0.335197359F, 0.942147911F},
-    {0.450044066F, 0.893006325F},
-    {0.557868004F, 0.829929709F},
-    {0.656986594F, 0.753902256F},
-    {0.745853126F, 0.666110456F},
-    {0.823080897F, 0.567924201F},
-    {0.887464702F, 0.46087566F},
-    {0.937999964F, 0.346635312F},
-    {0.973898053F, 0.226985857F},
-    {0.994598806F, 0.103794359F},
-    {0.999779105F, -0.0210168194F},
-    {0.989358246F, -0.145500034F}
+static const float kr6_sincos_[258] = {
+    -0.989358246F, -0.999779105F, -0.994598806F, -0.973898053F,
+    -0.937999964F, -0.887464702F, -0.823080897F, -0.745853126F,
+    -0.656986594F, -0.557868004F, -0.450044066F, -0.335197359F,
+    -0.215119988F, -0.0916857496F, 0.0331792161F, 0.157526433F,
+    0.279415488F, 0.396944374F, 0.508279085F, 0.611682236F,
+    0.705540299F, 0.788388669F, 0.858934522F, 0.916076899F,
+    0.958924294F, 0.986807942F, 0.999292791F, 0.996183991F,
+    0.977530122F, 0.943622172F, 0.894989371F, 0.832390487F,
+    0.756802499F, 0.669404805F, 0.571561337F, 0.464798778F,
+    0.350783229F, 0.231293812F, 0.108195134F, -0.0165918916F,
+    -0.141120002F, -0.263446003F, -0.381660998F, -0.493920296F,
+    -0.598472118F, -0.693685055F, -0.778073192F, -0.850319803F,
+    -0.909297407F, -0.954085767F, -0.98398596F, -0.998531342F,
+    -0.997494996F, -0.980893075F, -0.948984623F, -0.902267575F,
+    -0.841470957F, -0.767543495F, -0.681638777F, -0.585097253F,
+    -0.47942555F, -0.366272539F, -0.247403964F, -0.12467473F,
+    0.0F, 0.12467473F, 0.247403964F, 0.366272539F,
+    0.47942555F, 0.585097253F, 0.681638777F, 0.767543495F,
+    0.841470957F, 0.902267575F, 0.948984623F, 0.980893075F,
+    0.997494996F, 0.998531342F, 0.98398596F, 0.954085767F,
+    0.909297407F, 0.850319803F, 0.778073192F, 0.693685055F,
+    0.598472118F, 0.493920296F, 0.381660998F, 0.263446003F,
+    0.141120002F, 0.0165918916F, -0.108195134F, -0.231293812F,
+    -0.350783229F, -0.464798778F, -0.571561337F, -0.669404805F,
+    -0.756802499F, -0.832390487F, -0.894989371F, -0.943622172F,
+    -0.977530122F, -0.996183991F, -0.999292791F, -0.986807942F,
+    -0.958924294F, -0.916076899F, -0.858934522F, -0.788388669F,
+    -0.705540299F, -0.611682236F, -0.508279085F, -0.396944374F,
+    -0.279415488F, -0.157526433F, -0.0331792161F, 0.0916857496F,
+    0.215119988F, 0.335197359F, 0.450044066F, 0.557868004F,
+    0.656986594F, 0.745853126F, 0.823080897F, 0.887464702F,
+    0.937999964F, 0.973898053F, 0.994598806F, 0.999779105F,
+    0.989358246F, -0.145500034F, -0.0210168194F, 0.103794359F,
+    0.226985857F, 0.346635312F, 0.46087566F, 0.567924201F,
+    0.666110456F, 0.753902256F, 0.829929709F, 0.893006325F,
+    0.942147911F, 0.976587653F, 0.995787978F, 0.999449432F,
+    0.987514794F, 0.960170269F, 0.917842686F, 0.861192405F,
+    0.791103542F, 0.708669782F, 0.615177453F, 0.512085497F,
+    0.401002586F, 0.2836622F, 0.161895335F, 0.0376021527F,
+    -0.0872777924F, -0.210795805F, -0.331024408F, -0.44608748F,
+    -0.554189503F, -0.653643608F, -0.742897809F, -0.820559382F,
+    -0.885416329F, -0.93645668F, -0.97288394F, -0.994129658F,
+    -0.999862373F, -0.989992499F, -0.964674175F, -0.924302399F,
+    -0.869507194F, -0.801143587F, -0.720278442F, -0.628173649F,
+    -0.526266336F, -0.416146845F, -0.299533516F, -0.178246051F,
+    -0.0541771352F, 0.070737198F, 0.194547713F, 0.315322369F,
+    0.431176513F, 0.540302277F, 0.640996873F, 0.731688857F,
+    0.810963094F, 0.87758255F, 0.9305076F, 0.968912423F,
+    0.992197692F, 1.0F, 0.992197692F, 0.968912423F,
+    0.9305076F, 0.87758255F, 0.810963094F, 0.731688857F,
+    0.640996873F, 0.540302277F, 0.431176513F, 0.315322369F,
+    0.194547713F, 0.070737198F, -0.0541771352F, -0.178246051F,
+    -0.299533516F, -0.416146845F, -0.526266336F, -0.628173649F,
+    -0.720278442F, -0.801143587F, -0.869507194F, -0.924302399F,
+    -0.964674175F, -0.989992499F, -0.999862373F, -0.994129658F,
+    -0.97288394F, -0.93645668F, -0.885416329F, -0.820559382F,
+    -0.742897809F, -0.653643608F, -0.554189503F, -0.44608748F,
+    -0.331024408F, -0.210795805F, -0.0872777924F, 0.0376021527F,
+    0.161895335F, 0.2836622F, 0.401002586F, 0.512085497F,
+    0.615177453F, 0.708669782F, 0.791103542F, 0.861192405F,
+    0.917842686F, 0.960170269F, 0.987514794F, 0.999449432F,
+    0.995787978F, 0.976587653F, 0.942147911F, 0.893006325F,
+    0.829929709F, 0.753902256F, 0.666110456F, 0.567924201F,
+    0.46087566F, 0.346635312F, 0.226985857F, 0.103794359F,
+    -0.0210168194F, -0.145500034F
 };
 
 /* 1 if x is finite (not NaN, not +-Inf): every comparison with NaN is false. */
@@ -366,9 +302,11 @@ void kr6_fk_pose(const float q[3], float T[12])
     const float z1_ = d1_*d1_;
     const float p1_ = d1_ + d1_*z1_*(-0.166666672F + z1_*0.00833333377F);
     const float m1_ = z1_*(-0.5F + z1_*0.0416666679F);
-    const float *const e1_ = kr6_sincos_[(int)k1_ + 64];
-    const float s1 = (fabsf(q[0]) < 8.0F) ? e1_[0] + (e1_[1]*p1_ + e1_[0]*m1_) : sinf(q[0]);
-    const float c1 = (fabsf(q[0]) < 8.0F) ? e1_[1] + (e1_[1]*m1_ - e1_[0]*p1_) : cosf(q[0]);
+    const long i1_ = (long)k1_;
+    const float e1_ = kr6_sincos_[64 + i1_];
+    const float f1_ = kr6_sincos_[193 + i1_];
+    const float s1 = (fabsf(q[0]) < 8.0F) ? e1_ + (f1_*p1_ + e1_*m1_) : sinf(q[0]);
+    const float c1 = (fabsf(q[0]) < 8.0F) ? f1_ + (f1_*m1_ - e1_*p1_) : cosf(q[0]);
     /* s2, c2 = sin and cos of q[1] */
     const float x2_ = (fabsf(q[1]) < 8.0F) ? q[1] : 0.0F;
     const float r2_ = x2_*8.0F + 12582912.0F;
@@ -377,9 +315,11 @@ void kr6_fk_pose(const float q[3], float T[12])
     const float z2_ = d2_*d2_;
     const float p2_ = d2_ + d2_*z2_*(-0.166666672F + z2_*0.00833333377F);
     const float m2_ = z2_*(-0.5F + z2_*0.0416666679F);
-    const float *const e2_ = kr6_sincos_[(int)k2_ + 64];
-    const float s2 = (fabsf(q[1]) < 8.0F) ? e2_[0] + (e2_[1]*p2_ + e2_[0]*m2_) : sinf(q[1]);
-    const float c2 = (fabsf(q[1]) < 8.0F) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cosf(q[1]);
+    const long i2_ = (long)k2_;
+    const float e2_ = kr6_sincos_[64 + i2_];
+    const float f2_ = kr6_sincos_[193 + i2_];
+    const float s2 = (fabsf(q[1]) < 8.0F) ? e2_ + (f2_*p2_ + e2_*m2_) : sinf(q[1]);
+    const float c2 = (fabsf(q[1]) < 8.0F) ? f2_ + (f2_*m2_ - e2_*p2_) : cosf(q[1]);
     /* s23, c23 = sin and cos of q[1] + q[2] */
     const float a23_ = q[1] + q[2];
     const float x23_ = (fabsf(a23_) < 8.0F) ? a23_ : 0.0F;
@@ -389,22 +329,24 @@ void kr6_fk_pose(const float q[3], float T[12])
     const float z23_ = d23_*d23_;
     const float p23_ = d23_ + d23_*z23_*(-0.166666672F + z23_*0.00833333377F);
     const float m23_ = z23_*(-0.5F + z23_*0.0416666679F);
-    const float *const e23_ = kr6_sincos_[(int)k23_ + 64];
-    const float s23 = (fabsf(a23_) < 8.0F) ? e23_[0] + (e23_[1]*p23_ + e23_[0]*m23_) : sinf(a23_);
-    const float c23 = (fabsf(a23_) < 8.0F) ? e23_[1] + (e23_[1]*m23_ - e23_[0]*p23_) : cosf(a23_);
-    const float t0 = 0.670913577F*c23 - 0.680000007F*s2 + 0.25999999F;
+    const long i23_ = (long)k23_;
+    const float e23_ = kr6_sincos_[64 + i23_];
+    const float f23_ = kr6_sincos_[193 + i23_];
+    const float s23 = (fabsf(a23_) < 8.0F) ? e23_ + (f23_*p23_ + e23_*m23_) : sinf(a23_);
+    const float c23 = (fabsf(a23_) < 8.0F) ? f23_ + (f23_*m23_ - e23_*p23_) : cosf(a23_);
+    const float t0 = 0.670913577F*c23 + (0.25999999F - 0.680000007F*s2);
     T[0] = c1*c23;
     T[1] = -c1*s23;
     T[2] = s1;
     T[3] = c1*t0;
-    T[4] = c23*s1;
+    T[4] = s1*c23;
     T[5] = -s1*s23;
     T[6] = -c1;
     T[7] = s1*t0;
     T[8] = s23;
     T[9] = c23;
     T[10] = 0.0F;
-    T[11] = 0.680000007F*c2 + 0.670913577F*s23 + 0.675000012F;
+    T[11] = 0.670913577F*s23 + (0.675000012F + 0.680000007F*c2);
 }
 
 /* forward kinematics: wrist-centre position; 6 mul, 6 add, 0 div, 3 cos, 3 sin (18 ops) */
@@ -418,9 +360,11 @@ void kr6_fk_position(const float q[3], float p[3])
     const float z1_ = d1_*d1_;
     const float p1_ = d1_ + d1_*z1_*(-0.166666672F + z1_*0.00833333377F);
     const float m1_ = z1_*(-0.5F + z1_*0.0416666679F);
-    const float *const e1_ = kr6_sincos_[(int)k1_ + 64];
-    const float s1 = (fabsf(q[0]) < 8.0F) ? e1_[0] + (e1_[1]*p1_ + e1_[0]*m1_) : sinf(q[0]);
-    const float c1 = (fabsf(q[0]) < 8.0F) ? e1_[1] + (e1_[1]*m1_ - e1_[0]*p1_) : cosf(q[0]);
+    const long i1_ = (long)k1_;
+    const float e1_ = kr6_sincos_[64 + i1_];
+    const float f1_ = kr6_sincos_[193 + i1_];
+    const float s1 = (fabsf(q[0]) < 8.0F) ? e1_ + (f1_*p1_ + e1_*m1_) : sinf(q[0]);
+    const float c1 = (fabsf(q[0]) < 8.0F) ? f1_ + (f1_*m1_ - e1_*p1_) : cosf(q[0]);
     /* s2, c2 = sin and cos of q[1] */
     const float x2_ = (fabsf(q[1]) < 8.0F) ? q[1] : 0.0F;
     const float r2_ = x2_*8.0F + 12582912.0F;
@@ -429,9 +373,11 @@ void kr6_fk_position(const float q[3], float p[3])
     const float z2_ = d2_*d2_;
     const float p2_ = d2_ + d2_*z2_*(-0.166666672F + z2_*0.00833333377F);
     const float m2_ = z2_*(-0.5F + z2_*0.0416666679F);
-    const float *const e2_ = kr6_sincos_[(int)k2_ + 64];
-    const float s2 = (fabsf(q[1]) < 8.0F) ? e2_[0] + (e2_[1]*p2_ + e2_[0]*m2_) : sinf(q[1]);
-    const float c2 = (fabsf(q[1]) < 8.0F) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cosf(q[1]);
+    const long i2_ = (long)k2_;
+    const float e2_ = kr6_sincos_[64 + i2_];
+    const float f2_ = kr6_sincos_[193 + i2_];
+    const float s2 = (fabsf(q[1]) < 8.0F) ? e2_ + (f2_*p2_ + e2_*m2_) : sinf(q[1]);
+    const float c2 = (fabsf(q[1]) < 8.0F) ? f2_ + (f2_*m2_ - e2_*p2_) : cosf(q[1]);
     /* s23, c23 = sin and cos of q[1] + q[2] */
     const float a23_ = q[1] + q[2];
     const float x23_ = (fabsf(a23_) < 8.0F) ? a23_ : 0.0F;
@@ -441,13 +387,15 @@ void kr6_fk_position(const float q[3], float p[3])
     const float z23_ = d23_*d23_;
     const float p23_ = d23_ + d23_*z23_*(-0.166666672F + z23_*0.00833333377F);
     const float m23_ = z23_*(-0.5F + z23_*0.0416666679F);
-    const float *const e23_ = kr6_sincos_[(int)k23_ + 64];
-    const float s23 = (fabsf(a23_) < 8.0F) ? e23_[0] + (e23_[1]*p23_ + e23_[0]*m23_) : sinf(a23_);
-    const float c23 = (fabsf(a23_) < 8.0F) ? e23_[1] + (e23_[1]*m23_ - e23_[0]*p23_) : cosf(a23_);
-    const float t0 = 0.670913577F*c23 - 0.680000007F*s2 + 0.25999999F;
+    const long i23_ = (long)k23_;
+    const float e23_ = kr6_sincos_[64 + i23_];
+    const float f23_ = kr6_sincos_[193 + i23_];
+    const float s23 = (fabsf(a23_) < 8.0F) ? e23_ + (f23_*p23_ + e23_*m23_) : sinf(a23_);
+    const float c23 = (fabsf(a23_) < 8.0F) ? f23_ + (f23_*m23_ - e23_*p23_) : cosf(a23_);
+    const float t0 = 0.670913577F*c23 + (0.25999999F - 0.680000007F*s2);
     p[0] = c1*t0;
     p[1] = s1*t0;
-    p[2] = 0.680000007F*c2 + 0.670913577F*s23 + 0.675000012F;
+    p[2] = 0.670913577F*s23 + (0.675000012F + 0.680000007F*c2);
 }
 
 /* position Jacobian dp/dq (eq. 8); 10 mul, 5 add, 0 div, 3 cos, 3 sin (21 ops) */
@@ -461,9 +409,11 @@ void kr6_jacobian(const float q[3], float J[9])
     const float z1_ = d1_*d1_;
     const float p1_ = d1_ + d1_*z1_*(-0.166666672F + z1_*0.00833333377F);
     const float m1_ = z1_*(-0.5F + z1_*0.0416666679F);
-    const float *const e1_ = kr6_sincos_[(int)k1_ + 64];
-    const float s1 = (fabsf(q[0]) < 8.0F) ? e1_[0] + (e1_[1]*p1_ + e1_[0]*m1_) : sinf(q[0]);
-    const float c1 = (fabsf(q[0]) < 8.0F) ? e1_[1] + (e1_[1]*m1_ - e1_[0]*p1_) : cosf(q[0]);
+    const long i1_ = (long)k1_;
+    const float e1_ = kr6_sincos_[64 + i1_];
+    const float f1_ = kr6_sincos_[193 + i1_];
+    const float s1 = (fabsf(q[0]) < 8.0F) ? e1_ + (f1_*p1_ + e1_*m1_) : sinf(q[0]);
+    const float c1 = (fabsf(q[0]) < 8.0F) ? f1_ + (f1_*m1_ - e1_*p1_) : cosf(q[0]);
     /* s2, c2 = sin and cos of q[1] */
     const float x2_ = (fabsf(q[1]) < 8.0F) ? q[1] : 0.0F;
     const float r2_ = x2_*8.0F + 12582912.0F;
@@ -472,9 +422,11 @@ void kr6_jacobian(const float q[3], float J[9])
     const float z2_ = d2_*d2_;
     const float p2_ = d2_ + d2_*z2_*(-0.166666672F + z2_*0.00833333377F);
     const float m2_ = z2_*(-0.5F + z2_*0.0416666679F);
-    const float *const e2_ = kr6_sincos_[(int)k2_ + 64];
-    const float s2 = (fabsf(q[1]) < 8.0F) ? e2_[0] + (e2_[1]*p2_ + e2_[0]*m2_) : sinf(q[1]);
-    const float c2 = (fabsf(q[1]) < 8.0F) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cosf(q[1]);
+    const long i2_ = (long)k2_;
+    const float e2_ = kr6_sincos_[64 + i2_];
+    const float f2_ = kr6_sincos_[193 + i2_];
+    const float s2 = (fabsf(q[1]) < 8.0F) ? e2_ + (f2_*p2_ + e2_*m2_) : sinf(q[1]);
+    const float c2 = (fabsf(q[1]) < 8.0F) ? f2_ + (f2_*m2_ - e2_*p2_) : cosf(q[1]);
     /* s23, c23 = sin and cos of q[1] + q[2] */
     const float a23_ = q[1] + q[2];
     const float x23_ = (fabsf(a23_) < 8.0F) ? a23_ : 0.0F;
@@ -484,12 +436,14 @@ void kr6_jacobian(const float q[3], float J[9])
     const float z23_ = d23_*d23_;
     const float p23_ = d23_ + d23_*z23_*(-0.166666672F + z23_*0.00833333377F);
     const float m23_ = z23_*(-0.5F + z23_*0.0416666679F);
-    const float *const e23_ = kr6_sincos_[(int)k23_ + 64];
-    const float s23 = (fabsf(a23_) < 8.0F) ? e23_[0] + (e23_[1]*p23_ + e23_[0]*m23_) : sinf(a23_);
-    const float c23 = (fabsf(a23_) < 8.0F) ? e23_[1] + (e23_[1]*m23_ - e23_[0]*p23_) : cosf(a23_);
+    const long i23_ = (long)k23_;
+    const float e23_ = kr6_sincos_[64 + i23_];
+    const float f23_ = kr6_sincos_[193 + i23_];
+    const float s23 = (fabsf(a23_) < 8.0F) ? e23_ + (f23_*p23_ + e23_*m23_) : sinf(a23_);
+    const float c23 = (fabsf(a23_) < 8.0F) ? f23_ + (f23_*m23_ - e23_*p23_) : cosf(a23_);
     const float t0 = 0.670913577F*c23;
-    const float t1 = -0.680000007F*s2 + t0;
-    const float t2 = t1 + 0.25999999F;
+    const float t1 = t0 - 0.680000007F*s2;
+    const float t2 = 0.25999999F + t1;
     const float t3 = 0.670913577F*s23;
     const float t4 = 0.680000007F*c2 + t3;
     J[0] = -s1*t2;
@@ -583,7 +537,7 @@ int kr6_ik(const float p[3], const float q_prev[3], int branch, float q[3])
     return status;
 }
 
-/* Newton inverse kinematics (eq. 7), damped near singularities; CSE'd blocks 30 mul, 15 add, 0 div (45 ops); around them in the template: 48 arithmetic operators, 1 dls_, 1 fabs, 5 sincos_, 3 wrap_ (counted as written: loop bodies once, helpers_ by name, not expanded) */
+/* Newton inverse kinematics (eq. 7), damped near singularities; CSE'd blocks 27 mul, 11 add, 0 div (38 ops); around them in the template: 48 arithmetic operators, 1 dls_, 1 fabs, 5 sincos_, 3 wrap_ (counted as written: loop bodies once, helpers_ by name, not expanded) */
 int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int max_iter, float q[3], int *iterations)
 {
     float x[3], sn[3], cs[3], best[3], sol[3], f[3], dq[3], pk[3], Jk[9];
@@ -618,9 +572,11 @@ int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int m
         const float z0_ = d0_*d0_;
         const float p0_ = d0_ + d0_*z0_*(-0.166666672F + z0_*0.00833333377F);
         const float m0_ = z0_*(-0.5F + z0_*0.0416666679F);
-        const float *const e0_ = kr6_sincos_[(int)k0_ + 64];
-        const float s0_ = (fabsf(x[0]) < 8.0F) ? e0_[0] + (e0_[1]*p0_ + e0_[0]*m0_) : sinf(x[0]);
-        const float c0_ = (fabsf(x[0]) < 8.0F) ? e0_[1] + (e0_[1]*m0_ - e0_[0]*p0_) : cosf(x[0]);
+        const long i0_ = (long)k0_;
+        const float e0_ = kr6_sincos_[64 + i0_];
+        const float f0_ = kr6_sincos_[193 + i0_];
+        const float s0_ = (fabsf(x[0]) < 8.0F) ? e0_ + (f0_*p0_ + e0_*m0_) : sinf(x[0]);
+        const float c0_ = (fabsf(x[0]) < 8.0F) ? f0_ + (f0_*m0_ - e0_*p0_) : cosf(x[0]);
         /* s1_, c1_ = sin and cos of x[1] */
         const float x1_ = (fabsf(x[1]) < 8.0F) ? x[1] : 0.0F;
         const float r1_ = x1_*8.0F + 12582912.0F;
@@ -629,9 +585,11 @@ int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int m
         const float z1_ = d1_*d1_;
         const float p1_ = d1_ + d1_*z1_*(-0.166666672F + z1_*0.00833333377F);
         const float m1_ = z1_*(-0.5F + z1_*0.0416666679F);
-        const float *const e1_ = kr6_sincos_[(int)k1_ + 64];
-        const float s1_ = (fabsf(x[1]) < 8.0F) ? e1_[0] + (e1_[1]*p1_ + e1_[0]*m1_) : sinf(x[1]);
-        const float c1_ = (fabsf(x[1]) < 8.0F) ? e1_[1] + (e1_[1]*m1_ - e1_[0]*p1_) : cosf(x[1]);
+        const long i1_ = (long)k1_;
+        const float e1_ = kr6_sincos_[64 + i1_];
+        const float f1_ = kr6_sincos_[193 + i1_];
+        const float s1_ = (fabsf(x[1]) < 8.0F) ? e1_ + (f1_*p1_ + e1_*m1_) : sinf(x[1]);
+        const float c1_ = (fabsf(x[1]) < 8.0F) ? f1_ + (f1_*m1_ - e1_*p1_) : cosf(x[1]);
         /* s2_, c2_ = sin and cos of x[2] */
         const float x2_ = (fabsf(x[2]) < 8.0F) ? x[2] : 0.0F;
         const float r2_ = x2_*8.0F + 12582912.0F;
@@ -640,9 +598,11 @@ int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int m
         const float z2_ = d2_*d2_;
         const float p2_ = d2_ + d2_*z2_*(-0.166666672F + z2_*0.00833333377F);
         const float m2_ = z2_*(-0.5F + z2_*0.0416666679F);
-        const float *const e2_ = kr6_sincos_[(int)k2_ + 64];
-        const float s2_ = (fabsf(x[2]) < 8.0F) ? e2_[0] + (e2_[1]*p2_ + e2_[0]*m2_) : sinf(x[2]);
-        const float c2_ = (fabsf(x[2]) < 8.0F) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cosf(x[2]);
+        const long i2_ = (long)k2_;
+        const float e2_ = kr6_sincos_[64 + i2_];
+        const float f2_ = kr6_sincos_[193 + i2_];
+        const float s2_ = (fabsf(x[2]) < 8.0F) ? e2_ + (f2_*p2_ + e2_*m2_) : sinf(x[2]);
+        const float c2_ = (fabsf(x[2]) < 8.0F) ? f2_ + (f2_*m2_ - e2_*p2_) : cosf(x[2]);
         sn[0] = s0_;
         cs[0] = c0_;
         sn[1] = s1_;
@@ -654,12 +614,12 @@ int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int m
     while (done == 0) {
         {
             /* p(x) */
-            const float t0 = 0.670913577F*cs[1];
-            const float t1 = 0.670913577F*sn[1];
-            const float t2 = cs[2]*t0 - 0.680000007F*sn[1] - sn[2]*t1 + 0.25999999F;
+            const float t0 = 0.670913577F*cs[2];
+            const float t1 = 0.680000007F + 0.670913577F*sn[2];
+            const float t2 = 0.25999999F + cs[1]*t0 - sn[1]*t1;
             pk[0] = cs[0]*t2;
             pk[1] = sn[0]*t2;
-            pk[2] = 0.680000007F*cs[1] + cs[2]*t1 + sn[2]*t0 + 0.675000012F;
+            pk[2] = cs[1]*t1 + (0.675000012F + sn[1]*t0);
         }
         f[0] = pk[0] - target[0];
         f[1] = pk[1] - target[1];
@@ -698,9 +658,11 @@ int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int m
                     const float zw_ = dw_*dw_;
                     const float pw_ = dw_ + dw_*zw_*(-0.166666672F + zw_*0.00833333377F);
                     const float mw_ = zw_*(-0.5F + zw_*0.0416666679F);
-                    const float *const ew_ = kr6_sincos_[(int)kw_ + 64];
-                    const float sw_ = (fabsf(xn) < 8.0F) ? ew_[0] + (ew_[1]*pw_ + ew_[0]*mw_) : sinf(xn);
-                    const float cw_ = (fabsf(xn) < 8.0F) ? ew_[1] + (ew_[1]*mw_ - ew_[0]*pw_) : cosf(xn);
+                    const long iw_ = (long)kw_;
+                    const float ew_ = kr6_sincos_[64 + iw_];
+                    const float fw_ = kr6_sincos_[193 + iw_];
+                    const float sw_ = (fabsf(xn) < 8.0F) ? ew_ + (fw_*pw_ + ew_*mw_) : sinf(xn);
+                    const float cw_ = (fabsf(xn) < 8.0F) ? fw_ + (fw_*mw_ - ew_*pw_) : cosf(xn);
                     sn[i] = sw_;
                     cs[i] = cw_;
                 }
@@ -714,25 +676,22 @@ int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int m
             ++it;
             {
                 /* J(x) */
-                const float t0 = 0.680000007F*sn[1];
-                const float t1 = cs[1]*cs[2];
-                const float t2 = 0.670913577F*t1;
-                const float t3 = sn[1]*sn[2];
-                const float t4 = 0.670913577F*t3;
-                const float t5 = -t0 + t2 - t4 + 0.25999999F;
-                const float t6 = cs[1]*sn[2];
-                const float t7 = cs[2]*sn[1];
-                const float t8 = 0.680000007F*cs[1] + 0.670913577F*t6 + 0.670913577F*t7;
-                const float t9 = 0.670913577F*t6 + 0.670913577F*t7;
-                Jk[0] = -sn[0]*t5;
-                Jk[1] = -cs[0]*t8;
-                Jk[2] = -cs[0]*t9;
-                Jk[3] = cs[0]*t5;
-                Jk[4] = -sn[0]*t8;
-                Jk[5] = -sn[0]*t9;
+                const float t0 = cs[1]*cs[2];
+                const float t1 = 0.680000007F + 0.670913577F*sn[2];
+                const float t2 = 0.670913577F*t0 - sn[1]*t1;
+                const float t3 = 0.25999999F + t2;
+                const float t4 = cs[2]*sn[1];
+                const float t5 = 0.670913577F*t4 + cs[1]*t1;
+                const float t6 = sn[2]*(0.670913577F*cs[1]) + 0.670913577F*t4;
+                Jk[0] = -sn[0]*t3;
+                Jk[1] = -cs[0]*t5;
+                Jk[2] = -cs[0]*t6;
+                Jk[3] = cs[0]*t3;
+                Jk[4] = -sn[0]*t5;
+                Jk[5] = -sn[0]*t6;
                 Jk[6] = 0.0F;
-                Jk[7] = -t0 + t2 - t4;
-                Jk[8] = 0.670913577F*t1 - 0.670913577F*t3;
+                Jk[7] = t2;
+                Jk[8] = 0.670913577F*t0 - sn[2]*(0.670913577F*sn[1]);
             }
             /* Levenberg-Marquardt weighting: the damping fades as |f|^2 below
              * F_DAMP, so reachable near-singular targets still converge fast */
@@ -778,9 +737,11 @@ int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int m
                     const float zn_ = dn_*dn_;
                     const float pn_ = dn_ + dn_*zn_*(-0.166666672F + zn_*0.00833333377F);
                     const float mn_ = zn_*(-0.5F + zn_*0.0416666679F);
-                    const float *const en_ = kr6_sincos_[(int)kn_ + 64];
-                    const float sn_ = (fabsf(xn) < 8.0F) ? en_[0] + (en_[1]*pn_ + en_[0]*mn_) : sinf(xn);
-                    const float cn_ = (fabsf(xn) < 8.0F) ? en_[1] + (en_[1]*mn_ - en_[0]*pn_) : cosf(xn);
+                    const long in_ = (long)kn_;
+                    const float en_ = kr6_sincos_[64 + in_];
+                    const float fn_ = kr6_sincos_[193 + in_];
+                    const float sn_ = (fabsf(xn) < 8.0F) ? en_ + (fn_*pn_ + en_*mn_) : sinf(xn);
+                    const float cn_ = (fabsf(xn) < 8.0F) ? fn_ + (fn_*mn_ - en_*pn_) : cosf(xn);
                     sn[i] = sn_;
                     cs[i] = cn_;
                 }
@@ -807,7 +768,7 @@ int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int m
     return status;
 }
 
-/* inertia matrix D(q) (eq. 17); 15 mul, 12 add, 0 div, 2 cos, 2 sin (31 ops) */
+/* inertia matrix D(q) (eq. 17); 13 mul, 12 add, 0 div, 2 cos, 2 sin (29 ops) */
 void kr6_mass_matrix(const float q[3], float D[9])
 {
     /* s2, c2 = sin and cos of q[1] */
@@ -818,9 +779,11 @@ void kr6_mass_matrix(const float q[3], float D[9])
     const float z2_ = d2_*d2_;
     const float p2_ = d2_ + d2_*z2_*(-0.166666672F + z2_*0.00833333377F);
     const float m2_ = z2_*(-0.5F + z2_*0.0416666679F);
-    const float *const e2_ = kr6_sincos_[(int)k2_ + 64];
-    const float s2 = (fabsf(q[1]) < 8.0F) ? e2_[0] + (e2_[1]*p2_ + e2_[0]*m2_) : sinf(q[1]);
-    const float c2 = (fabsf(q[1]) < 8.0F) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cosf(q[1]);
+    const long i2_ = (long)k2_;
+    const float e2_ = kr6_sincos_[64 + i2_];
+    const float f2_ = kr6_sincos_[193 + i2_];
+    const float s2 = (fabsf(q[1]) < 8.0F) ? e2_ + (f2_*p2_ + e2_*m2_) : sinf(q[1]);
+    const float c2 = (fabsf(q[1]) < 8.0F) ? f2_ + (f2_*m2_ - e2_*p2_) : cosf(q[1]);
     /* s23, c23 = sin and cos of q[1] + q[2] */
     const float a23_ = q[1] + q[2];
     const float x23_ = (fabsf(a23_) < 8.0F) ? a23_ : 0.0F;
@@ -830,25 +793,26 @@ void kr6_mass_matrix(const float q[3], float D[9])
     const float z23_ = d23_*d23_;
     const float p23_ = d23_ + d23_*z23_*(-0.166666672F + z23_*0.00833333377F);
     const float m23_ = z23_*(-0.5F + z23_*0.0416666679F);
-    const float *const e23_ = kr6_sincos_[(int)k23_ + 64];
-    const float s23 = (fabsf(a23_) < 8.0F) ? e23_[0] + (e23_[1]*p23_ + e23_[0]*m23_) : sinf(a23_);
-    const float c23 = (fabsf(a23_) < 8.0F) ? e23_[1] + (e23_[1]*m23_ - e23_[0]*p23_) : cosf(a23_);
-    const float t0 = c23*s2;
-    const float t1 = -3.55509186F*c2 - 0.00293765659F*s2;
-    const float u0 = c2*s23 - t0;
-    const float t2 = 12.3995399F*u0 + 10.427F;
-    D[0] = -28.5451164F*(c2*c2) - 0.292461514F*c2*s2 + 10.3470001F*(c23*c23) + 9.48200035F*c23 - 18.5293674F*s2 - 24.7990799F*t0 + 42.9138107F;
-    D[1] = t1;
+    const long i23_ = (long)k23_;
+    const float e23_ = kr6_sincos_[64 + i23_];
+    const float f23_ = kr6_sincos_[193 + i23_];
+    const float s23 = (fabsf(a23_) < 8.0F) ? e23_ + (f23_*p23_ + e23_*m23_) : sinf(a23_);
+    const float c23 = (fabsf(a23_) < 8.0F) ? f23_ + (f23_*m23_ - e23_*p23_) : cosf(a23_);
+    const float t0 = -3.55509186F*c2 - 0.00293765659F*s2;
+    const float u0 = c2*s23 - s2*c23;
+    const float t1 = 10.427F + 12.3995399F*u0;
+    D[0] = c23*(10.3470001F*c23 + (9.48200035F - 24.7990799F*s2)) + (42.9138107F - 18.5293674F*s2 - c2*(28.5451164F*c2 + 0.292461514F*s2));
+    D[1] = t0;
     D[2] = 0.0F;
-    D[3] = t1;
-    D[4] = 24.7990799F*u0 + 39.924408F;
-    D[5] = t2;
+    D[3] = t0;
+    D[4] = 39.924408F + 24.7990799F*u0;
+    D[5] = t1;
     D[6] = 0.0F;
-    D[7] = t2;
+    D[7] = t1;
     D[8] = 10.427F;
 }
 
-/* Coriolis and centrifugal matrices H_i(q) (eq. 18); 18 mul, 11 add, 0 div, 2 cos, 2 sin (33 ops) */
+/* Coriolis and centrifugal matrices H_i(q) (eq. 18); 16 mul, 11 add, 0 div, 2 cos, 2 sin (31 ops) */
 void kr6_coriolis_matrices(const float q[3], float H[27])
 {
     /* s2, c2 = sin and cos of q[1] */
@@ -859,9 +823,11 @@ void kr6_coriolis_matrices(const float q[3], float H[27])
     const float z2_ = d2_*d2_;
     const float p2_ = d2_ + d2_*z2_*(-0.166666672F + z2_*0.00833333377F);
     const float m2_ = z2_*(-0.5F + z2_*0.0416666679F);
-    const float *const e2_ = kr6_sincos_[(int)k2_ + 64];
-    const float s2 = (fabsf(q[1]) < 8.0F) ? e2_[0] + (e2_[1]*p2_ + e2_[0]*m2_) : sinf(q[1]);
-    const float c2 = (fabsf(q[1]) < 8.0F) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cosf(q[1]);
+    const long i2_ = (long)k2_;
+    const float e2_ = kr6_sincos_[64 + i2_];
+    const float f2_ = kr6_sincos_[193 + i2_];
+    const float s2 = (fabsf(q[1]) < 8.0F) ? e2_ + (f2_*p2_ + e2_*m2_) : sinf(q[1]);
+    const float c2 = (fabsf(q[1]) < 8.0F) ? f2_ + (f2_*m2_ - e2_*p2_) : cosf(q[1]);
     /* s23, c23 = sin and cos of q[1] + q[2] */
     const float a23_ = q[1] + q[2];
     const float x23_ = (fabsf(a23_) < 8.0F) ? a23_ : 0.0F;
@@ -871,50 +837,51 @@ void kr6_coriolis_matrices(const float q[3], float H[27])
     const float z23_ = d23_*d23_;
     const float p23_ = d23_ + d23_*z23_*(-0.166666672F + z23_*0.00833333377F);
     const float m23_ = z23_*(-0.5F + z23_*0.0416666679F);
-    const float *const e23_ = kr6_sincos_[(int)k23_ + 64];
-    const float s23 = (fabsf(a23_) < 8.0F) ? e23_[0] + (e23_[1]*p23_ + e23_[0]*m23_) : sinf(a23_);
-    const float c23 = (fabsf(a23_) < 8.0F) ? e23_[1] + (e23_[1]*m23_ - e23_[0]*p23_) : cosf(a23_);
-    const float t0 = c2*c23;
-    const float t1 = s2*s23 + t0;
-    const float dD11_q3 = s23*(-20.6940002F*c23 + 24.7990799F*s2 - 9.48200035F);
-    const float t3 = 0.5F*dD11_q3;
-    const float dD11_a2 = -0.584923029F*(c2*c2) + 57.0902328F*c2*s2 - 18.5293674F*c2 - 24.7990799F*t0 + 0.292461514F;
-    const float dD11_q2 = dD11_a2 + dD11_q3;
-    const float t2 = 0.5F*dD11_q2;
-    const float dD12_q2 = -0.00293765659F*c2 + 3.55509186F*s2;
-    const float dD22_q3 = 24.7990799F*t1;
-    const float t4 = 0.5F*dD22_q3;
-    const float dD23_q3 = 12.3995399F*t1;
+    const long i23_ = (long)k23_;
+    const float e23_ = kr6_sincos_[64 + i23_];
+    const float f23_ = kr6_sincos_[193 + i23_];
+    const float s23 = (fabsf(a23_) < 8.0F) ? e23_ + (f23_*p23_ + e23_*m23_) : sinf(a23_);
+    const float c23 = (fabsf(a23_) < 8.0F) ? f23_ + (f23_*m23_ - e23_*p23_) : cosf(a23_);
+    const float t0 = c2*c23 + s2*s23;
+    const float dD11_q3 = -s23*(20.6940002F*c23 + (9.48200035F - 24.7990799F*s2));
+    const float t2 = 0.5F*dD11_q3;
+    const float dD11_a2 = 0.292461514F - c2*(18.5293674F + 0.584923029F*c2 + (24.7990799F*c23 - 57.0902328F*s2));
+    const float dD11_q2 = dD11_q3 + dD11_a2;
+    const float t1 = 0.5F*dD11_q2;
+    const float dD12_q2 = 3.55509186F*s2 - 0.00293765659F*c2;
+    const float dD22_q3 = 24.7990799F*t0;
+    const float t3 = 0.5F*dD22_q3;
+    const float dD23_q3 = 12.3995399F*t0;
     H[0] = 0.0F;
-    H[1] = t2;
-    H[2] = t3;
-    H[3] = t2;
+    H[1] = t1;
+    H[2] = t2;
+    H[3] = t1;
     H[4] = dD12_q2;
     H[5] = 0.0F;
-    H[6] = t3;
+    H[6] = t2;
     H[7] = 0.0F;
     H[8] = 0.0F;
-    H[9] = -t2;
+    H[9] = -t1;
     H[10] = 0.0F;
     H[11] = 0.0F;
     H[12] = 0.0F;
     H[13] = 0.0F;
-    H[14] = t4;
+    H[14] = t3;
     H[15] = 0.0F;
-    H[16] = t4;
+    H[16] = t3;
     H[17] = dD23_q3;
-    H[18] = -t3;
+    H[18] = -t2;
     H[19] = 0.0F;
     H[20] = 0.0F;
     H[21] = 0.0F;
-    H[22] = -t4;
+    H[22] = -t3;
     H[23] = 0.0F;
     H[24] = 0.0F;
     H[25] = 0.0F;
     H[26] = 0.0F;
 }
 
-/* Coriolis and centrifugal torques h(q, qd) (eq. 18); 31 mul, 16 add, 0 div, 2 cos, 2 sin (51 ops) */
+/* Coriolis and centrifugal torques h(q, qd) (eq. 18); 27 mul, 16 add, 0 div, 2 cos, 2 sin (47 ops) */
 void kr6_coriolis(const float q[3], const float qd[3], float h[3])
 {
     /* s2, c2 = sin and cos of q[1] */
@@ -925,9 +892,11 @@ void kr6_coriolis(const float q[3], const float qd[3], float h[3])
     const float z2_ = d2_*d2_;
     const float p2_ = d2_ + d2_*z2_*(-0.166666672F + z2_*0.00833333377F);
     const float m2_ = z2_*(-0.5F + z2_*0.0416666679F);
-    const float *const e2_ = kr6_sincos_[(int)k2_ + 64];
-    const float s2 = (fabsf(q[1]) < 8.0F) ? e2_[0] + (e2_[1]*p2_ + e2_[0]*m2_) : sinf(q[1]);
-    const float c2 = (fabsf(q[1]) < 8.0F) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cosf(q[1]);
+    const long i2_ = (long)k2_;
+    const float e2_ = kr6_sincos_[64 + i2_];
+    const float f2_ = kr6_sincos_[193 + i2_];
+    const float s2 = (fabsf(q[1]) < 8.0F) ? e2_ + (f2_*p2_ + e2_*m2_) : sinf(q[1]);
+    const float c2 = (fabsf(q[1]) < 8.0F) ? f2_ + (f2_*m2_ - e2_*p2_) : cosf(q[1]);
     /* s23, c23 = sin and cos of q[1] + q[2] */
     const float a23_ = q[1] + q[2];
     const float x23_ = (fabsf(a23_) < 8.0F) ? a23_ : 0.0F;
@@ -937,22 +906,23 @@ void kr6_coriolis(const float q[3], const float qd[3], float h[3])
     const float z23_ = d23_*d23_;
     const float p23_ = d23_ + d23_*z23_*(-0.166666672F + z23_*0.00833333377F);
     const float m23_ = z23_*(-0.5F + z23_*0.0416666679F);
-    const float *const e23_ = kr6_sincos_[(int)k23_ + 64];
-    const float s23 = (fabsf(a23_) < 8.0F) ? e23_[0] + (e23_[1]*p23_ + e23_[0]*m23_) : sinf(a23_);
-    const float c23 = (fabsf(a23_) < 8.0F) ? e23_[1] + (e23_[1]*m23_ - e23_[0]*p23_) : cosf(a23_);
-    const float t0 = c2*c23;
-    const float t1 = qd[0]*qd[0];
-    const float t2 = qd[1]*qd[1];
-    const float u0 = s2*s23 + t0;
-    const float dD11_q3 = s23*(-20.6940002F*c23 + 24.7990799F*s2 - 9.48200035F);
-    const float dD11_a2 = -0.584923029F*(c2*c2) + 57.0902328F*c2*s2 - 18.5293674F*c2 - 24.7990799F*t0 + 0.292461514F;
-    const float dD11_q2 = dD11_a2 + dD11_q3;
-    const float dD12_q2 = -0.00293765659F*c2 + 3.55509186F*s2;
+    const long i23_ = (long)k23_;
+    const float e23_ = kr6_sincos_[64 + i23_];
+    const float f23_ = kr6_sincos_[193 + i23_];
+    const float s23 = (fabsf(a23_) < 8.0F) ? e23_ + (f23_*p23_ + e23_*m23_) : sinf(a23_);
+    const float c23 = (fabsf(a23_) < 8.0F) ? f23_ + (f23_*m23_ - e23_*p23_) : cosf(a23_);
+    const float t0 = qd[0]*qd[0];
+    const float t1 = qd[1]*qd[1];
+    const float u0 = c2*c23 + s2*s23;
+    const float dD11_q3 = -s23*(20.6940002F*c23 + (9.48200035F - 24.7990799F*s2));
+    const float dD11_a2 = 0.292461514F - c2*(18.5293674F + 0.584923029F*c2 + (24.7990799F*c23 - 57.0902328F*s2));
+    const float dD11_q2 = dD11_q3 + dD11_a2;
+    const float dD12_q2 = 3.55509186F*s2 - 0.00293765659F*c2;
     const float dD22_q3 = 24.7990799F*u0;
-    const float u1 = -dD11_q3*t1 - dD22_q3*t2;
+    const float u1 = -(t0*dD11_q3 + t1*dD22_q3);
     const float dD23_q3 = 12.3995399F*u0;
-    h[0] = dD11_q2*qd[0]*qd[1] + dD11_q3*qd[0]*qd[2] + dD12_q2*t2;
-    h[1] = -0.5F*dD11_q2*t1 + dD22_q3*qd[1]*qd[2] + dD23_q3*(qd[2]*qd[2]);
+    h[0] = t1*dD12_q2 + qd[0]*(qd[2]*dD11_q3 + qd[1]*dD11_q2);
+    h[1] = qd[2]*(qd[1]*dD22_q3 + qd[2]*dD23_q3) - 0.5F*t0*dD11_q2;
     h[2] = 0.5F*u1;
 }
 
@@ -967,8 +937,10 @@ void kr6_gravity(const float q[3], float c[3])
     const float z2_ = d2_*d2_;
     const float p2_ = d2_ + d2_*z2_*(-0.166666672F + z2_*0.00833333377F);
     const float m2_ = z2_*(-0.5F + z2_*0.0416666679F);
-    const float *const e2_ = kr6_sincos_[(int)k2_ + 64];
-    const float s2 = (fabsf(q[1]) < 8.0F) ? e2_[0] + (e2_[1]*p2_ + e2_[0]*m2_) : sinf(q[1]);
+    const long i2_ = (long)k2_;
+    const float e2_ = kr6_sincos_[64 + i2_];
+    const float f2_ = kr6_sincos_[193 + i2_];
+    const float s2 = (fabsf(q[1]) < 8.0F) ? e2_ + (f2_*p2_ + e2_*m2_) : sinf(q[1]);
     /* c23 = cos of q[1] + q[2] */
     const float a23_ = q[1] + q[2];
     const float x23_ = (fabsf(a23_) < 8.0F) ? a23_ : 0.0F;
@@ -978,15 +950,17 @@ void kr6_gravity(const float q[3], float c[3])
     const float z23_ = d23_*d23_;
     const float p23_ = d23_ + d23_*z23_*(-0.166666672F + z23_*0.00833333377F);
     const float m23_ = z23_*(-0.5F + z23_*0.0416666679F);
-    const float *const e23_ = kr6_sincos_[(int)k23_ + 64];
-    const float c23 = (fabsf(a23_) < 8.0F) ? e23_[1] + (e23_[1]*m23_ - e23_[0]*p23_) : cosf(a23_);
+    const long i23_ = (long)k23_;
+    const float e23_ = kr6_sincos_[64 + i23_];
+    const float f23_ = kr6_sincos_[193 + i23_];
+    const float c23 = (fabsf(a23_) < 8.0F) ? f23_ + (f23_*m23_ - e23_*p23_) : cosf(a23_);
     const float t0 = 178.881592F*c23;
     c[0] = 0.0F;
-    c[1] = -349.56366F*s2 + t0;
+    c[1] = t0 - 349.56366F*s2;
     c[2] = t0;
 }
 
-/* inverse dynamics tau = D qdd + h + c (eq. 14); 54 mul, 36 add, 0 div, 2 cos, 2 sin (94 ops) */
+/* inverse dynamics tau = D qdd + h + c (eq. 14); 48 mul, 35 add, 0 div, 2 cos, 2 sin (87 ops) */
 void kr6_inverse_dynamics(const float q[3], const float qd[3], const float qdd[3], float tau[3])
 {
     /* s2, c2 = sin and cos of q[1] */
@@ -997,9 +971,11 @@ void kr6_inverse_dynamics(const float q[3], const float qd[3], const float qdd[3
     const float z2_ = d2_*d2_;
     const float p2_ = d2_ + d2_*z2_*(-0.166666672F + z2_*0.00833333377F);
     const float m2_ = z2_*(-0.5F + z2_*0.0416666679F);
-    const float *const e2_ = kr6_sincos_[(int)k2_ + 64];
-    const float s2 = (fabsf(q[1]) < 8.0F) ? e2_[0] + (e2_[1]*p2_ + e2_[0]*m2_) : sinf(q[1]);
-    const float c2 = (fabsf(q[1]) < 8.0F) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cosf(q[1]);
+    const long i2_ = (long)k2_;
+    const float e2_ = kr6_sincos_[64 + i2_];
+    const float f2_ = kr6_sincos_[193 + i2_];
+    const float s2 = (fabsf(q[1]) < 8.0F) ? e2_ + (f2_*p2_ + e2_*m2_) : sinf(q[1]);
+    const float c2 = (fabsf(q[1]) < 8.0F) ? f2_ + (f2_*m2_ - e2_*p2_) : cosf(q[1]);
     /* s23, c23 = sin and cos of q[1] + q[2] */
     const float a23_ = q[1] + q[2];
     const float x23_ = (fabsf(a23_) < 8.0F) ? a23_ : 0.0F;
@@ -1009,34 +985,34 @@ void kr6_inverse_dynamics(const float q[3], const float qd[3], const float qdd[3
     const float z23_ = d23_*d23_;
     const float p23_ = d23_ + d23_*z23_*(-0.166666672F + z23_*0.00833333377F);
     const float m23_ = z23_*(-0.5F + z23_*0.0416666679F);
-    const float *const e23_ = kr6_sincos_[(int)k23_ + 64];
-    const float s23 = (fabsf(a23_) < 8.0F) ? e23_[0] + (e23_[1]*p23_ + e23_[0]*m23_) : sinf(a23_);
-    const float c23 = (fabsf(a23_) < 8.0F) ? e23_[1] + (e23_[1]*m23_ - e23_[0]*p23_) : cosf(a23_);
-    const float t0 = c23*s2;
-    const float t1 = c2*c23;
-    const float t2 = qd[0]*qd[0];
-    const float t3 = qd[1]*qd[1];
-    const float t4 = c2*c2;
-    const float t5 = 178.881592F*c23;
-    const float u0 = c2*s23 - t0;
-    const float u1 = s2*s23 + t1;
-    const float D11 = -0.292461514F*c2*s2 + 10.3470001F*(c23*c23) + 9.48200035F*c23 - 18.5293674F*s2 - 24.7990799F*t0 - 28.5451164F*t4 + 42.9138107F;
+    const long i23_ = (long)k23_;
+    const float e23_ = kr6_sincos_[64 + i23_];
+    const float f23_ = kr6_sincos_[193 + i23_];
+    const float s23 = (fabsf(a23_) < 8.0F) ? e23_ + (f23_*p23_ + e23_*m23_) : sinf(a23_);
+    const float c23 = (fabsf(a23_) < 8.0F) ? f23_ + (f23_*m23_ - e23_*p23_) : cosf(a23_);
+    const float t0 = qd[0]*qd[0];
+    const float t1 = qd[1]*qd[1];
+    const float t2 = 9.48200035F - 24.7990799F*s2;
+    const float t3 = 178.881592F*c23;
+    const float u0 = c2*s23 - s2*c23;
+    const float u1 = c2*c23 + s2*s23;
+    const float D11 = c23*(10.3470001F*c23 + t2) + (42.9138107F - 18.5293674F*s2 - c2*(28.5451164F*c2 + 0.292461514F*s2));
     const float D12 = -3.55509186F*c2 - 0.00293765659F*s2;
-    const float D22 = 24.7990799F*u0 + 39.924408F;
-    const float D23 = 12.3995399F*u0 + 10.427F;
-    const float dD11_q3 = s23*(-20.6940002F*c23 + 24.7990799F*s2 - 9.48200035F);
-    const float dD11_a2 = 57.0902328F*c2*s2 - 18.5293674F*c2 - 24.7990799F*t1 - 0.584923029F*t4 + 0.292461514F;
-    const float dD11_q2 = dD11_a2 + dD11_q3;
-    const float dD12_q2 = -0.00293765659F*c2 + 3.55509186F*s2;
+    const float D22 = 39.924408F + 24.7990799F*u0;
+    const float D23 = 10.427F + 12.3995399F*u0;
+    const float dD11_q3 = -s23*(20.6940002F*c23 + t2);
+    const float dD11_a2 = 0.292461514F - c2*(18.5293674F + 0.584923029F*c2 + (24.7990799F*c23 - 57.0902328F*s2));
+    const float dD11_q2 = dD11_q3 + dD11_a2;
+    const float dD12_q2 = 3.55509186F*s2 - 0.00293765659F*c2;
     const float dD22_q3 = 24.7990799F*u1;
-    const float u2 = -dD11_q3*t2 - dD22_q3*t3;
+    const float u2 = -(t0*dD11_q3 + t1*dD22_q3);
     const float dD23_q3 = 12.3995399F*u1;
-    tau[0] = D11*qdd[0] + D12*qdd[1] + dD11_q2*qd[0]*qd[1] + dD11_q3*qd[0]*qd[2] + dD12_q2*t3;
-    tau[1] = D12*qdd[0] + D22*qdd[1] + D23*qdd[2] - 0.5F*dD11_q2*t2 + dD22_q3*qd[1]*qd[2] + dD23_q3*(qd[2]*qd[2]) - 349.56366F*s2 + t5;
-    tau[2] = D23*qdd[1] + 10.427F*qdd[2] + t5 + 0.5F*u2;
+    tau[0] = qdd[1]*D12 + t1*dD12_q2 + qdd[0]*D11 + qd[0]*(qd[2]*dD11_q3 + qd[1]*dD11_q2);
+    tau[1] = qdd[2]*D23 + qd[2]*(qd[1]*dD22_q3 + qd[2]*dD23_q3) + (qdd[0]*D12 + (t3 - 349.56366F*s2) + qdd[1]*D22 - 0.5F*t0*dD11_q2);
+    tau[2] = 0.5F*u2 + (10.427F*qdd[2] + t3 + qdd[1]*D23);
 }
 
-/* forward dynamics qdd = D^-1 (tau - h - c); CSE'd blocks 47 mul, 32 add, 0 div, 2 cos, 2 sin (83 ops); around them in the template: 0 arithmetic operators, 1 ldl3_ (counted as written: loop bodies once, helpers_ by name, not expanded) */
+/* forward dynamics qdd = D^-1 (tau - h - c); CSE'd blocks 41 mul, 31 add, 0 div, 2 cos, 2 sin (76 ops); around them in the template: 0 arithmetic operators, 1 ldl3_ (counted as written: loop bodies once, helpers_ by name, not expanded) */
 int kr6_forward_dynamics(const float q[3], const float qd[3], const float tau[3], float qdd[3])
 {
     float A[6], b[3];
@@ -1056,9 +1032,11 @@ int kr6_forward_dynamics(const float q[3], const float qd[3], const float tau[3]
         const float z2_ = d2_*d2_;
         const float p2_ = d2_ + d2_*z2_*(-0.166666672F + z2_*0.00833333377F);
         const float m2_ = z2_*(-0.5F + z2_*0.0416666679F);
-        const float *const e2_ = kr6_sincos_[(int)k2_ + 64];
-        const float s2 = (fabsf(q[1]) < 8.0F) ? e2_[0] + (e2_[1]*p2_ + e2_[0]*m2_) : sinf(q[1]);
-        const float c2 = (fabsf(q[1]) < 8.0F) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cosf(q[1]);
+        const long i2_ = (long)k2_;
+        const float e2_ = kr6_sincos_[64 + i2_];
+        const float f2_ = kr6_sincos_[193 + i2_];
+        const float s2 = (fabsf(q[1]) < 8.0F) ? e2_ + (f2_*p2_ + e2_*m2_) : sinf(q[1]);
+        const float c2 = (fabsf(q[1]) < 8.0F) ? f2_ + (f2_*m2_ - e2_*p2_) : cosf(q[1]);
         /* s23, c23 = sin and cos of q[1] + q[2] */
         const float a23_ = q[1] + q[2];
         const float x23_ = (fabsf(a23_) < 8.0F) ? a23_ : 0.0F;
@@ -1068,27 +1046,27 @@ int kr6_forward_dynamics(const float q[3], const float qd[3], const float tau[3]
         const float z23_ = d23_*d23_;
         const float p23_ = d23_ + d23_*z23_*(-0.166666672F + z23_*0.00833333377F);
         const float m23_ = z23_*(-0.5F + z23_*0.0416666679F);
-        const float *const e23_ = kr6_sincos_[(int)k23_ + 64];
-        const float s23 = (fabsf(a23_) < 8.0F) ? e23_[0] + (e23_[1]*p23_ + e23_[0]*m23_) : sinf(a23_);
-        const float c23 = (fabsf(a23_) < 8.0F) ? e23_[1] + (e23_[1]*m23_ - e23_[0]*p23_) : cosf(a23_);
-        const float t0 = c23*s2;
-        const float t1 = c2*c23;
-        const float t2 = qd[0]*qd[0];
-        const float t3 = qd[1]*qd[1];
-        const float t4 = c2*c2;
-        const float t5 = 178.881592F*c23;
-        const float u0 = c2*s23 - t0;
-        const float u1 = s2*s23 + t1;
-        const float D11 = -0.292461514F*c2*s2 + 10.3470001F*(c23*c23) + 9.48200035F*c23 - 18.5293674F*s2 - 24.7990799F*t0 - 28.5451164F*t4 + 42.9138107F;
+        const long i23_ = (long)k23_;
+        const float e23_ = kr6_sincos_[64 + i23_];
+        const float f23_ = kr6_sincos_[193 + i23_];
+        const float s23 = (fabsf(a23_) < 8.0F) ? e23_ + (f23_*p23_ + e23_*m23_) : sinf(a23_);
+        const float c23 = (fabsf(a23_) < 8.0F) ? f23_ + (f23_*m23_ - e23_*p23_) : cosf(a23_);
+        const float t0 = qd[0]*qd[0];
+        const float t1 = qd[1]*qd[1];
+        const float t2 = 9.48200035F - 24.7990799F*s2;
+        const float t3 = -178.881592F*c23;
+        const float u0 = c2*s23 - s2*c23;
+        const float u1 = c2*c23 + s2*s23;
+        const float D11 = c23*(10.3470001F*c23 + t2) + (42.9138107F - 18.5293674F*s2 - c2*(28.5451164F*c2 + 0.292461514F*s2));
         const float D12 = -3.55509186F*c2 - 0.00293765659F*s2;
-        const float D22 = 24.7990799F*u0 + 39.924408F;
-        const float D23 = 12.3995399F*u0 + 10.427F;
-        const float dD11_q3 = s23*(-20.6940002F*c23 + 24.7990799F*s2 - 9.48200035F);
-        const float dD11_a2 = 57.0902328F*c2*s2 - 18.5293674F*c2 - 24.7990799F*t1 - 0.584923029F*t4 + 0.292461514F;
-        const float dD11_q2 = dD11_a2 + dD11_q3;
-        const float dD12_q2 = -0.00293765659F*c2 + 3.55509186F*s2;
+        const float D22 = 39.924408F + 24.7990799F*u0;
+        const float D23 = 10.427F + 12.3995399F*u0;
+        const float dD11_q3 = -s23*(20.6940002F*c23 + t2);
+        const float dD11_a2 = 0.292461514F - c2*(18.5293674F + 0.584923029F*c2 + (24.7990799F*c23 - 57.0902328F*s2));
+        const float dD11_q2 = dD11_q3 + dD11_a2;
+        const float dD12_q2 = 3.55509186F*s2 - 0.00293765659F*c2;
         const float dD22_q3 = 24.7990799F*u1;
-        const float u2 = dD11_q3*t2 + dD22_q3*t3;
+        const float u2 = t0*dD11_q3 + t1*dD22_q3;
         const float dD23_q3 = 12.3995399F*u1;
         A[0] = D11;
         A[1] = D12;
@@ -1096,9 +1074,9 @@ int kr6_forward_dynamics(const float q[3], const float qd[3], const float tau[3]
         A[3] = 0.0F;
         A[4] = D23;
         A[5] = 10.427F;
-        b[0] = -dD11_q2*qd[0]*qd[1] - dD11_q3*qd[0]*qd[2] - dD12_q2*t3 + tau[0];
-        b[1] = 0.5F*dD11_q2*t2 - dD22_q3*qd[1]*qd[2] - dD23_q3*(qd[2]*qd[2]) + 349.56366F*s2 - t5 + tau[1];
-        b[2] = -t5 + tau[2] + 0.5F*u2;
+        b[0] = tau[0] - t1*dD12_q2 - qd[0]*(qd[2]*dD11_q3 + qd[1]*dD11_q2);
+        b[1] = 0.5F*t0*dD11_q2 + (t3 + (tau[1] + 349.56366F*s2) - qd[2]*(qd[1]*dD22_q3 + qd[2]*dD23_q3));
+        b[2] = tau[2] + t3 + 0.5F*u2;
     }
     if (kr6_ldl3_(A, b, qdd) != 0) {
         if (!kr6_finite3_(A) || !kr6_finite3_(&A[3]) || !kr6_finite3_(b)) {
@@ -1153,7 +1131,7 @@ int kr6_joint_velocity(const float q[3], const float v[3], float qd[3])
     return status;
 }
 
-/* kinetic and potential energy; 28 mul, 18 add, 0 div, 2 cos, 2 sin (50 ops) */
+/* kinetic and potential energy; 25 mul, 18 add, 0 div, 2 cos, 2 sin (47 ops) */
 void kr6_energy(const float q[3], const float qd[3], float E[2])
 {
     /* s2, c2 = sin and cos of q[1] */
@@ -1164,9 +1142,11 @@ void kr6_energy(const float q[3], const float qd[3], float E[2])
     const float z2_ = d2_*d2_;
     const float p2_ = d2_ + d2_*z2_*(-0.166666672F + z2_*0.00833333377F);
     const float m2_ = z2_*(-0.5F + z2_*0.0416666679F);
-    const float *const e2_ = kr6_sincos_[(int)k2_ + 64];
-    const float s2 = (fabsf(q[1]) < 8.0F) ? e2_[0] + (e2_[1]*p2_ + e2_[0]*m2_) : sinf(q[1]);
-    const float c2 = (fabsf(q[1]) < 8.0F) ? e2_[1] + (e2_[1]*m2_ - e2_[0]*p2_) : cosf(q[1]);
+    const long i2_ = (long)k2_;
+    const float e2_ = kr6_sincos_[64 + i2_];
+    const float f2_ = kr6_sincos_[193 + i2_];
+    const float s2 = (fabsf(q[1]) < 8.0F) ? e2_ + (f2_*p2_ + e2_*m2_) : sinf(q[1]);
+    const float c2 = (fabsf(q[1]) < 8.0F) ? f2_ + (f2_*m2_ - e2_*p2_) : cosf(q[1]);
     /* s23, c23 = sin and cos of q[1] + q[2] */
     const float a23_ = q[1] + q[2];
     const float x23_ = (fabsf(a23_) < 8.0F) ? a23_ : 0.0F;
@@ -1176,16 +1156,17 @@ void kr6_energy(const float q[3], const float qd[3], float E[2])
     const float z23_ = d23_*d23_;
     const float p23_ = d23_ + d23_*z23_*(-0.166666672F + z23_*0.00833333377F);
     const float m23_ = z23_*(-0.5F + z23_*0.0416666679F);
-    const float *const e23_ = kr6_sincos_[(int)k23_ + 64];
-    const float s23 = (fabsf(a23_) < 8.0F) ? e23_[0] + (e23_[1]*p23_ + e23_[0]*m23_) : sinf(a23_);
-    const float c23 = (fabsf(a23_) < 8.0F) ? e23_[1] + (e23_[1]*m23_ - e23_[0]*p23_) : cosf(a23_);
-    const float t0 = c23*s2;
-    const float u0 = c2*s23 - t0;
-    const float D11 = -28.5451164F*(c2*c2) - 0.292461514F*c2*s2 + 10.3470001F*(c23*c23) + 9.48200035F*c23 - 18.5293674F*s2 - 24.7990799F*t0 + 42.9138107F;
+    const long i23_ = (long)k23_;
+    const float e23_ = kr6_sincos_[64 + i23_];
+    const float f23_ = kr6_sincos_[193 + i23_];
+    const float s23 = (fabsf(a23_) < 8.0F) ? e23_ + (f23_*p23_ + e23_*m23_) : sinf(a23_);
+    const float c23 = (fabsf(a23_) < 8.0F) ? f23_ + (f23_*m23_ - e23_*p23_) : cosf(a23_);
+    const float u0 = c2*s23 - s2*c23;
+    const float D11 = c23*(10.3470001F*c23 + (9.48200035F - 24.7990799F*s2)) + (42.9138107F - 18.5293674F*s2 - c2*(28.5451164F*c2 + 0.292461514F*s2));
     const float D12 = -3.55509186F*c2 - 0.00293765659F*s2;
-    const float D22 = 24.7990799F*u0 + 39.924408F;
-    const float u1 = D11*(qd[0]*qd[0]) + D22*(qd[1]*qd[1]);
-    const float D23 = 12.3995399F*u0 + 10.427F;
-    E[0] = D12*qd[0]*qd[1] + D23*qd[1]*qd[2] + 5.21350002F*(qd[2]*qd[2]) + 0.5F*u1;
-    E[1] = 349.56366F*c2 + 178.881592F*s23 + 837.212158F;
+    const float D22 = 39.924408F + 24.7990799F*u0;
+    const float u1 = qd[0]*qd[0]*D11 + qd[1]*qd[1]*D22;
+    const float D23 = 10.427F + 12.3995399F*u0;
+    E[0] = 0.5F*u1 + (qd[2]*(5.21350002F*qd[2]) + qd[1]*(qd[0]*D12 + qd[2]*D23));
+    E[1] = 178.881592F*s23 + (837.212158F + 349.56366F*c2);
 }

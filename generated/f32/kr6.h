@@ -61,7 +61,7 @@ extern "C" {
  *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
  *   out T[12]: [R | p], 3x4 row-major (R unitless, p in m)
  *   cost: 10 mul, 6 add, 0 div, 3 cos, 3 sin (22 ops)
- *   accuracy: |T[i] - exact| <= 6.6e-07 (1 for R, m for p) for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)
+ *   accuracy: |T[i] - exact| <= 6.3e-07 (1 for R, m for p) for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)
  */
 void kr6_fk_pose(const float q[3], float T[12]);
 
@@ -70,7 +70,7 @@ void kr6_fk_pose(const float q[3], float T[12]);
  *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
  *   out p[3]: x, y, z in the base frame [m]
  *   cost: 6 mul, 6 add, 0 div, 3 cos, 3 sin (18 ops)
- *   accuracy: |p[i] - exact| <= 6.6e-07 m for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)
+ *   accuracy: |p[i] - exact| <= 6.3e-07 m for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)
  */
 void kr6_fk_position(const float q[3], float p[3]);
 
@@ -128,7 +128,7 @@ int kr6_ik(const float p[3], const float q_prev[3], int branch, float q[3]);
  *   out q[3]: joint angles [rad]
  *   out iterations: steps taken
  *   returns KR6_OK, KR6_LIMITS, KR6_E_NOT_CONVERGED, KR6_E_INPUT
- *   cost: CSE'd blocks 30 mul, 15 add, 0 div (45 ops); around them in the template: 48 arithmetic operators, 1 dls_, 1 fabs, 5 sincos_, 3 wrap_ (counted as written: loop bodies once, helpers_ by name, not expanded) per iteration
+ *   cost: CSE'd blocks 27 mul, 11 add, 0 div (38 ops); around them in the template: 48 arithmetic operators, 1 dls_, 1 fabs, 5 sincos_, 3 wrap_ (counted as written: loop bodies once, helpers_ by name, not expanded) per iteration
  */
 int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int max_iter, float q[3], int *iterations);
 #define KR6_IK_NEWTON_MAX_ITER (30) /* recommended max_iter (model file) */
@@ -139,8 +139,8 @@ int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int m
  *   D[3*i + k], row-major [kg m^2].
  *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
  *   out D[9]: 3x3 row-major [kg m^2]
- *   cost: 15 mul, 12 add, 0 div, 2 cos, 2 sin (31 ops)
- *   accuracy: |D[i] - exact| <= 4.6e-05 kg m^2 for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)
+ *   cost: 13 mul, 12 add, 0 div, 2 cos, 2 sin (29 ops)
+ *   accuracy: |D[i] - exact| <= 4.2e-05 kg m^2 for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)
  */
 void kr6_mass_matrix(const float q[3], float D[9]);
 
@@ -154,8 +154,8 @@ void kr6_mass_matrix(const float q[3], float D[9]);
  *     symbols of D (h_i = sum_km h_ikm qd_k qd_m).
  *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
  *   out H[27]: H_1, H_2, H_3, each 3x3 row-major [kg m^2]
- *   cost: 18 mul, 11 add, 0 div, 2 cos, 2 sin (33 ops)
- *   accuracy: |H[i] - exact| <= 3.9e-05 kg m^2 for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)
+ *   cost: 16 mul, 11 add, 0 div, 2 cos, 2 sin (31 ops)
+ *   accuracy: |H[i] - exact| <= 3.8e-05 kg m^2 for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)
  */
 void kr6_coriolis_matrices(const float q[3], float H[27]);
 
@@ -169,8 +169,8 @@ void kr6_coriolis_matrices(const float q[3], float H[27]);
  *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
  *   in  qd[3]: joint velocities [rad/s]
  *   out h[3]: torques [N m]
- *   cost: 31 mul, 16 add, 0 div, 2 cos, 2 sin (51 ops)
- *   accuracy: |h[i] - exact| <= 0.0011 N m for every q within the joint limits, |qd| within the speed limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)
+ *   cost: 27 mul, 16 add, 0 div, 2 cos, 2 sin (47 ops)
+ *   accuracy: |h[i] - exact| <= 0.00099 N m for every q within the joint limits, |qd| within the speed limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)
  */
 void kr6_coriolis(const float q[3], const float qd[3], float h[3]);
 
@@ -195,8 +195,8 @@ void kr6_gravity(const float q[3], float c[3]);
  *   in  qd[3]: joint velocities [rad/s]
  *   in  qdd[3]: joint accelerations [rad/s^2]
  *   out tau[3]: torques [N m]
- *   cost: 54 mul, 36 add, 0 div, 2 cos, 2 sin (94 ops)
- *   accuracy: |tau[i] - exact| <= 0.0015 N m for every q within the joint limits, |qd| within the speed limits, |qdd| within the acceleration limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)
+ *   cost: 48 mul, 35 add, 0 div, 2 cos, 2 sin (87 ops)
+ *   accuracy: |tau[i] - exact| <= 0.0013 N m for every q within the joint limits, |qd| within the speed limits, |qdd| within the acceleration limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)
  */
 void kr6_inverse_dynamics(const float q[3], const float qd[3], const float qdd[3], float tau[3]);
 
@@ -216,8 +216,8 @@ void kr6_inverse_dynamics(const float q[3], const float qd[3], const float qdd[3
  *   in  tau[3]: joint torques [N m]
  *   out qdd[3]: joint accelerations [rad/s^2]
  *   returns KR6_OK, KR6_E_NOT_PD, KR6_E_INPUT, KR6_E_RANGE
- *   cost: CSE'd blocks 47 mul, 32 add, 0 div, 2 cos, 2 sin (83 ops); around them in the template: 0 arithmetic operators, 1 ldl3_ (counted as written: loop bodies once, helpers_ by name, not expanded)
- *   accuracy: |qdd[i] - exact| <= 0.0074 rad/s^2 for every q within the joint limits, |qd| within the speed limits and tau within the torques of the inverse dynamics over the domain ([-1266.6, 1266.6], [-1184.01, 1283.23], [-440.608, 484.538] N m) (running error analysis over the domain, the L diag(d) L^T solve included; the table's sin and cos within 1.198 * 2^-24 absolute)
+ *   cost: CSE'd blocks 41 mul, 31 add, 0 div, 2 cos, 2 sin (76 ops); around them in the template: 0 arithmetic operators, 1 ldl3_ (counted as written: loop bodies once, helpers_ by name, not expanded)
+ *   accuracy: |qdd[i] - exact| <= 0.0074 rad/s^2 for every q within the joint limits, |qd| within the speed limits and tau within the torques of the inverse dynamics over the domain ([-1266.57, 1266.57], [-1183.28, 1283.23], [-440.608, 484.538] N m) (running error analysis over the domain, the L diag(d) L^T solve included; the table's sin and cos within 1.198 * 2^-24 absolute)
  */
 int kr6_forward_dynamics(const float q[3], const float qd[3], const float tau[3], float qdd[3]);
 
@@ -243,7 +243,7 @@ int kr6_joint_velocity(const float q[3], const float v[3], float qd[3]);
  *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
  *   in  qd[3]: joint velocities [rad/s]
  *   out E[2]: kinetic, potential energy [J]
- *   cost: 28 mul, 18 add, 0 div, 2 cos, 2 sin (50 ops)
+ *   cost: 25 mul, 18 add, 0 div, 2 cos, 2 sin (47 ops)
  *   accuracy: |E[i] - exact| <= 0.00059 J for every q within the joint limits, |qd| within the speed limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)
  */
 void kr6_energy(const float q[3], const float qd[3], float E[2]);

@@ -28,7 +28,7 @@
  *   |qdd[0]| <= 5.23599 rad/s^2 (max acceleration)
  *   |qdd[1]| <= 5.23599 rad/s^2 (max acceleration)
  *   |qdd[2]| <= 5.23599 rad/s^2 (max acceleration)
- *   tau[i] within [-1295.03, 1272.65], [-1191.53, 1288.01], [-413.154, 488.787] N m: the interval
+ *   tau[i] within [-1295.02, 1272.64], [-1190.51, 1288.01], [-413.154, 488.787] N m: the interval
  *     bound of the inverse dynamics D qdd + h + c over the (q, qd, qdd) domain
  *   p[i] within [-1.64245, 1.64245], [-1.64245, 1.64245], [-0.46445, 2.05776] m: the interval bound
  *     of the forward kinematics over the joint limits (the workspace box)
@@ -139,9 +139,9 @@ extern "C" {
 #define KR6X_QDD2_MAX (1405524760) /* qdd[2] <= 5.23599 */
 #define KR6X_INVERSE_DYNAMICS_TAU_FRAC (20) /* inverse_dynamics output tau: Q11.20 */
 #define KR6X_TAU_FRAC (20) /* tau: Q11.20 */
-#define KR6X_TAU0_MIN (-1357934604) /* tau[0] >= -1295.03 */
-#define KR6X_TAU0_MAX (1334473057) /* tau[0] <= 1272.65 */
-#define KR6X_TAU1_MIN (-1249410492) /* tau[1] >= -1191.53 */
+#define KR6X_TAU0_MIN (-1357926290) /* tau[0] >= -1295.02 */
+#define KR6X_TAU0_MAX (1334464744) /* tau[0] <= 1272.64 */
+#define KR6X_TAU1_MIN (-1248343363) /* tau[1] >= -1190.51 */
 #define KR6X_TAU1_MAX (1350578335) /* tau[1] <= 1288.01 */
 #define KR6X_TAU2_MIN (-433223639) /* tau[2] >= -413.154 */
 #define KR6X_TAU2_MAX (512530694) /* tau[2] <= 488.787 */
@@ -153,7 +153,7 @@ extern "C" {
 #define KR6X_V1_MAX (1746365532) /* v[1] <= 6.50572 */
 #define KR6X_V2_MIN (-1541307944) /* v[2] >= -5.74182 */
 #define KR6X_V2_MAX (1541307944) /* v[2] <= 5.74182 */
-#define KR6X_JOINT_VELOCITY_QD_FRAC (20) /* joint_velocity output qd: Q11.20 */
+#define KR6X_JOINT_VELOCITY_QD_FRAC (21) /* joint_velocity output qd: Q10.21 */
 #define KR6X_ENERGY_E_FRAC (20) /* energy output E: Q11.20 */
 #define KR6X_HAS_FK_POSE (1) /* kr6x_fk_pose is in this variant */
 #define KR6X_HAS_FK_POSITION (1) /* kr6x_fk_position is in this variant */
@@ -211,16 +211,16 @@ void kr6x_atan2(int32_t y, int32_t x, int32_t *a);
  *     T[0] Q2.29: |err| <= 7.788e-09   range [-1.1285, 1.1285]
  *     T[1] Q2.29: |err| <= 8.254e-09   range [-1.12856, 1.12856]
  *     T[2] Q2.29: |err| <= 2.365e-09   range [-1, 1]
- *     T[3] Q2.29: |err| <= 1.010e-08   range [-1.64245, 1.64245]
+ *     T[3] Q2.29: |err| <= 9.714e-09   range [-1.64245, 1.64245]
  *     T[4] Q2.29: |err| <= 7.788e-09   range [-1.1285, 1.1285]
  *     T[5] Q2.29: |err| <= 8.254e-09   range [-1.12856, 1.12856]
  *     T[6] Q2.29: |err| <= 2.365e-09   range [-1, 1]
- *     T[7] Q2.29: |err| <= 1.010e-08   range [-1.64245, 1.64245]
+ *     T[7] Q2.29: |err| <= 9.714e-09   range [-1.64245, 1.64245]
  *     T[8] Q2.29: |err| <= 6.171e-09   range [-1.12856, 1.12806]
  *     T[9] Q2.29: |err| <= 6.171e-09   range [-1.12708, 1.1285]
  *     T[10] Q2.29: |err| <= 0.000e+00   range [0, 0]
- *     T[11] Q2.29: |err| <= 7.539e-09   range [-0.46445, 2.05776]
- *   cost: 16 mul (32x32->64), 8 add, 28 rounding shifts, 3 sincos (52 integer ops + 3 sincos)
+ *     T[11] Q2.29: |err| <= 7.350e-09   range [-0.46445, 2.05776]
+ *   cost: 15 mul (32x32->64), 7 add, 26 rounding shifts, 3 sincos (48 integer ops + 3 sincos)
  */
 int kr6x_fk_pose(const int32_t q[3], int32_t T[12]);
 
@@ -232,10 +232,10 @@ int kr6x_fk_pose(const int32_t q[3], int32_t T[12]);
  *         Q2.29 (value = int32 * 2^-29)
  *   returns KR6X_OK, KR6X_CLAMPED
  *   error bounds over the domain, |result - exact|, in the output's units:
- *     p[0] Q2.29: |err| <= 9.824e-09   range [-1.64245, 1.64245]
- *     p[1] Q2.29: |err| <= 9.824e-09   range [-1.64245, 1.64245]
- *     p[2] Q2.29: |err| <= 7.268e-09   range [-0.46445, 2.05776]
- *   cost: 10 mul (32x32->64), 6 add, 16 rounding shifts, 3 sincos (32 integer ops + 3 sincos)
+ *     p[0] Q2.29: |err| <= 9.519e-09   range [-1.64245, 1.64245]
+ *     p[1] Q2.29: |err| <= 9.519e-09   range [-1.64245, 1.64245]
+ *     p[2] Q2.29: |err| <= 7.173e-09   range [-0.46445, 2.05776]
+ *   cost: 8 mul (32x32->64), 5 add, 13 rounding shifts, 3 sincos (26 integer ops + 3 sincos)
  */
 int kr6x_fk_position(const int32_t q[3], int32_t p[3]);
 
@@ -248,16 +248,16 @@ int kr6x_fk_position(const int32_t q[3], int32_t p[3]);
  *         Q1.30 (value = int32 * 2^-30)
  *   returns KR6X_OK, KR6X_CLAMPED
  *   error bounds over the domain, |result - exact|, in the output's units:
- *     J[0] Q1.30: |err| <= 9.630e-09   range [-1.64245, 1.64245]
- *     J[1] Q1.30: |err| <= 8.782e-09   range [-1.38276, 1.38276]
- *     J[2] Q1.30: |err| <= 5.939e-09   range [-0.757164, 0.757164]
- *     J[3] Q1.30: |err| <= 9.630e-09   range [-1.64245, 1.64245]
- *     J[4] Q1.30: |err| <= 8.782e-09   range [-1.38276, 1.38276]
- *     J[5] Q1.30: |err| <= 5.939e-09   range [-0.757164, 0.757164]
+ *     J[0] Q1.30: |err| <= 9.481e-09   range [-1.64245, 1.64245]
+ *     J[1] Q1.30: |err| <= 8.634e-09   range [-1.38276, 1.38276]
+ *     J[2] Q1.30: |err| <= 5.808e-09   range [-0.757164, 0.757164]
+ *     J[3] Q1.30: |err| <= 9.481e-09   range [-1.64245, 1.64245]
+ *     J[4] Q1.30: |err| <= 8.634e-09   range [-1.38276, 1.38276]
+ *     J[5] Q1.30: |err| <= 5.808e-09   range [-0.757164, 0.757164]
  *     J[6] Q1.30: |err| <= 0.000e+00   range [0, 0]
- *     J[7] Q1.30: |err| <= 6.422e-09   range [-1.3597, 1.38245]
- *     J[8] Q1.30: |err| <= 4.621e-09   range [-0.756175, 0.757129]
- *   cost: 20 mul (32x32->64), 9 add, 30 rounding shifts, 3 sincos (59 integer ops + 3 sincos)
+ *     J[7] Q1.30: |err| <= 6.232e-09   range [-1.3597, 1.38245]
+ *     J[8] Q1.30: |err| <= 4.490e-09   range [-0.756175, 0.757129]
+ *   cost: 19 mul (32x32->64), 6 add, 26 rounding shifts, 3 sincos (51 integer ops + 3 sincos)
  */
 int kr6x_jacobian(const int32_t q[3], int32_t J[9]);
 
@@ -316,7 +316,7 @@ int kr6x_ik(const int32_t p[3], const int32_t q_prev[3], int branch, int32_t q[3
  *   p box of kr6x_ik, q_init to the joint limits, tol and max_iter to >= 0: the
  *   CLAMPED flag is OR-ed into a success (E_NOT_CONVERGED is returned alone).
  *   q is always within the joint limits; *iterations = number of steps taken.
- *   Guarantee: on a success |FK(q) - target| <= tol + 1.568e-08 m, the Euclidean norm
+ *   Guarantee: on a success |FK(q) - target| <= tol + 1.525e-08 m, the Euclidean norm
  *   of kr6x_fk_position's bounds (FK(q) the exact real value, target and tol the
  *   saturated ones). tol below ~1e-8 m may not be reachable (the position and
  *   angle resolution is 2^-29).
@@ -331,8 +331,8 @@ int kr6x_ik(const int32_t p[3], const int32_t q_prev[3], int branch, int32_t q[3
  *         Q2.29 (value = int32 * 2^-29)
  *   out iterations: steps taken
  *   returns KR6X_OK, KR6X_CLAMPED, KR6X_E_NOT_CONVERGED
- *   guarantee on success: |FK(q) - target| <= tol + 1.568e-08 m (no per-component bound)
- *   cost: integer control flow in templates/fixed/ik_newton.c.j2 (per iteration one kr6x_fk_position and one kr6x_joint_velocity: 68 mul (32x32->64), 35 add, 97 rounding shifts, 1 div (int64), 6 sincos (201 integer ops + 6 sincos), plus about 40 integer ops of residual, scaling and step cap; one more kr6x_fk_position at the end)
+ *   guarantee on success: |FK(q) - target| <= tol + 1.525e-08 m (no per-component bound)
+ *   cost: integer control flow in templates/fixed/ik_newton.c.j2 (per iteration one kr6x_fk_position and one kr6x_joint_velocity: 65 mul (32x32->64), 31 add, 90 rounding shifts, 1 div (int64), 6 sincos (187 integer ops + 6 sincos), plus about 40 integer ops of residual, scaling and step cap; one more kr6x_fk_position at the end)
  */
 int kr6x_ik_newton(const int32_t target[3], const int32_t q_init[3], int32_t tol, int max_iter, int32_t q[3], int *iterations);
 
@@ -345,7 +345,7 @@ int kr6x_ik_newton(const int32_t target[3], const int32_t q_init[3], int32_t tol
  *         Q7.24 (value = int32 * 2^-24)
  *   returns KR6X_OK, KR6X_CLAMPED
  *   error bounds over the domain, |result - exact|, in the output's units:
- *     D[0] Q7.24: |err| <= 6.615e-07   range [10.3216, 106.19]
+ *     D[0] Q7.24: |err| <= 6.361e-07   range [10.4182, 106.19]
  *     D[1] Q7.24: |err| <= 3.723e-08   range [-3.55514, 2.04155]
  *     D[2] Q7.24: |err| <= 0.000e+00   range [0, 0]
  *     D[3] Q7.24: |err| <= 3.723e-08   range [-3.55514, 2.04155]
@@ -354,7 +354,7 @@ int kr6x_ik_newton(const int32_t target[3], const int32_t q_init[3], int32_t tol
  *     D[6] Q7.24: |err| <= 0.000e+00   range [0, 0]
  *     D[7] Q7.24: |err| <= 6.053e-08   range [-0.98602, 22.8265]
  *     D[8] Q7.24: |err| <= 1.383e-08   range [10.427, 10.427]
- *   cost: 18 mul (32x32->64), 11 add, 32 rounding shifts, 2 sincos (61 integer ops + 2 sincos)
+ *   cost: 16 mul (32x32->64), 11 add, 30 rounding shifts, 2 sincos (57 integer ops + 2 sincos)
  */
 int kr6x_mass_matrix(const int32_t q[3], int32_t D[9]);
 
@@ -368,15 +368,15 @@ int kr6x_mass_matrix(const int32_t q[3], int32_t D[9]);
  *   returns KR6X_OK, KR6X_CLAMPED
  *   error bounds over the domain, |result - exact|, in the output's units:
  *     H[0] Q6.25: |err| <= 0.000e+00   range [0, 0]
- *     H[1] Q6.25: |err| <= 5.182e-07   range [-43.4407, 41.474]
- *     H[2] Q6.25: |err| <= 3.437e-07   range [-20.2942, 20.2941]
- *     H[3] Q6.25: |err| <= 5.182e-07   range [-43.4407, 41.474]
+ *     H[1] Q6.25: |err| <= 5.032e-07   range [-43.4407, 41.474]
+ *     H[2] Q6.25: |err| <= 3.363e-07   range [-20.2942, 20.2941]
+ *     H[3] Q6.25: |err| <= 5.032e-07   range [-43.4407, 41.474]
  *     H[4] Q6.25: |err| <= 2.140e-08   range [-3.55513, 3.22077]
  *     H[5] Q6.25: |err| <= 0.000e+00   range [0, 0]
- *     H[6] Q6.25: |err| <= 3.437e-07   range [-20.2942, 20.2941]
+ *     H[6] Q6.25: |err| <= 3.363e-07   range [-20.2942, 20.2941]
  *     H[7] Q6.25: |err| <= 0.000e+00   range [0, 0]
  *     H[8] Q6.25: |err| <= 0.000e+00   range [0, 0]
- *     H[9] Q6.25: |err| <= 5.182e-07   range [-41.474, 43.4407]
+ *     H[9] Q6.25: |err| <= 5.032e-07   range [-41.474, 43.4407]
  *     H[10] Q6.25: |err| <= 0.000e+00   range [0, 0]
  *     H[11] Q6.25: |err| <= 0.000e+00   range [0, 0]
  *     H[12] Q6.25: |err| <= 0.000e+00   range [0, 0]
@@ -385,7 +385,7 @@ int kr6x_mass_matrix(const int32_t q[3], int32_t D[9]);
  *     H[15] Q6.25: |err| <= 0.000e+00   range [0, 0]
  *     H[16] Q6.25: |err| <= 3.710e-08   range [-12.3995, 12.3995]
  *     H[17] Q6.25: |err| <= 3.710e-08   range [-12.3995, 12.3995]
- *     H[18] Q6.25: |err| <= 3.437e-07   range [-20.2941, 20.2942]
+ *     H[18] Q6.25: |err| <= 3.363e-07   range [-20.2941, 20.2942]
  *     H[19] Q6.25: |err| <= 0.000e+00   range [0, 0]
  *     H[20] Q6.25: |err| <= 0.000e+00   range [0, 0]
  *     H[21] Q6.25: |err| <= 0.000e+00   range [0, 0]
@@ -394,7 +394,7 @@ int kr6x_mass_matrix(const int32_t q[3], int32_t D[9]);
  *     H[24] Q6.25: |err| <= 0.000e+00   range [0, 0]
  *     H[25] Q6.25: |err| <= 0.000e+00   range [0, 0]
  *     H[26] Q6.25: |err| <= 0.000e+00   range [0, 0]
- *   cost: 19 mul (32x32->64), 13 add, 38 rounding shifts, 2 sincos (70 integer ops + 2 sincos)
+ *   cost: 19 mul (32x32->64), 13 add, 37 rounding shifts, 2 sincos (69 integer ops + 2 sincos)
  */
 int kr6x_coriolis_matrices(const int32_t q[3], int32_t H[27]);
 
@@ -412,10 +412,10 @@ int kr6x_coriolis_matrices(const int32_t q[3], int32_t H[27]);
  *         Q10.21 (value = int32 * 2^-21)
  *   returns KR6X_OK, KR6X_CLAMPED
  *   error bounds over the domain, |result - exact|, in the output's units:
- *     h[0] Q10.21: |err| <= 1.370e-05   range [-915.618, 895.52]
- *     h[1] Q10.21: |err| <= 5.169e-06   range [-416.17, 490.327]
- *     h[2] Q10.21: |err| <= 3.035e-06   range [-238.512, 238.517]
- *   cost: 36 mul (32x32->64), 18 add, 53 rounding shifts, 2 sincos (107 integer ops + 2 sincos)
+ *     h[0] Q10.21: |err| <= 1.323e-05   range [-915.618, 895.52]
+ *     h[1] Q10.21: |err| <= 4.989e-06   range [-493.451, 492.339]
+ *     h[2] Q10.21: |err| <= 2.980e-06   range [-238.512, 238.517]
+ *   cost: 35 mul (32x32->64), 18 add, 50 rounding shifts, 2 sincos (103 integer ops + 2 sincos)
  */
 int kr6x_coriolis(const int32_t q[3], const int32_t qd[3], int32_t h[3]);
 
@@ -451,31 +451,31 @@ int kr6x_gravity(const int32_t q[3], int32_t c[3]);
  *         Q11.20 (value = int32 * 2^-20)
  *   returns KR6X_OK, KR6X_CLAMPED
  *   error bounds over the domain, |result - exact|, in the output's units:
- *     tau[0] Q11.20: |err| <= 1.798e-05   range [-1295.03, 1272.65]
- *     tau[1] Q11.20: |err| <= 9.198e-06   range [-1191.53, 1288.01]
- *     tau[2] Q11.20: |err| <= 4.660e-06   range [-413.154, 488.787]
- *   cost: 61 mul (32x32->64), 39 add, 97 rounding shifts, 2 sincos (197 integer ops + 2 sincos)
+ *     tau[0] Q11.20: |err| <= 1.700e-05   range [-1295.02, 1272.64]
+ *     tau[1] Q11.20: |err| <= 8.702e-06   range [-1190.51, 1288.01]
+ *     tau[2] Q11.20: |err| <= 4.605e-06   range [-413.154, 488.787]
+ *   cost: 60 mul (32x32->64), 39 add, 95 rounding shifts, 2 sincos (194 integer ops + 2 sincos)
  */
 int kr6x_inverse_dynamics(const int32_t q[3], const int32_t qd[3], const int32_t qdd[3], int32_t tau[3]);
 
 /* kr6x_forward_dynamics: forward dynamics qdd = D^-1 (tau - h - c).
  *   Closed-form 3x3 L diag(d) L^T solve of D qdd = tau - h - c, with reciprocals
  *   of the pivots by exact int64 division. D is proven positive definite over the
- *   domain (interval pivots d0 >= 10.32, d1 >= 16.37, d2 >= 2.228), so KR6X_E_NOT_PD cannot occur.
+ *   domain (interval pivots d0 >= 10.42, d1 >= 16.37, d2 >= 2.229), so KR6X_E_NOT_PD cannot occur.
  *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
  *         Q2.29 (int32 = value * 2^29); domain [-3.22886, 3.22886], [-2.18166, 1.13446], [-1.1692, 3.78753]; saturated
  *   in  qd[3]: joint velocities [rad/s]
  *         Q2.29 (int32 = value * 2^29); domain [-2.72271, 2.72271], [-2.72271, 2.72271], [-2.72271, 2.72271]; saturated
  *   in  tau[3]: joint torques [N m]
- *         Q11.20 (int32 = value * 2^20); domain [-1295.03, 1272.65], [-1191.53, 1288.01], [-413.154, 488.787]; saturated
+ *         Q11.20 (int32 = value * 2^20); domain [-1295.02, 1272.64], [-1190.51, 1288.01], [-413.154, 488.787]; saturated
  *   out qdd[3]: joint accelerations [rad/s^2]
  *         Q9.22 (value = int32 * 2^-22)
  *   returns KR6X_OK, KR6X_CLAMPED
  *   error bounds over the domain, |result - exact|, in the output's units:
- *     qdd[0] Q9.22: |err| <= 1.674e-05   range [-198.221, 195.664]
- *     qdd[1] Q9.22: |err| <= 2.295e-05   range [-205.452, 202.334]
- *     qdd[2] Q9.22: |err| <= 5.107e-05   range [-481.99, 498.981]
- *   cost: 65 mul (32x32->64), 41 add, 103 rounding shifts, 3 div (int64), 2 sincos (212 integer ops + 2 sincos)
+ *     qdd[0] Q9.22: |err| <= 1.538e-05   range [-196.364, 193.945]
+ *     qdd[1] Q9.22: |err| <= 2.267e-05   range [-206.026, 202.579]
+ *     qdd[2] Q9.22: |err| <= 5.046e-05   range [-483.323, 500.183]
+ *   cost: 64 mul (32x32->64), 41 add, 100 rounding shifts, 3 div (int64), 2 sincos (208 integer ops + 2 sincos)
  */
 int kr6x_forward_dynamics(const int32_t q[3], const int32_t qd[3], const int32_t tau[3], int32_t qdd[3]);
 
@@ -483,7 +483,7 @@ int kr6x_forward_dynamics(const int32_t q[3], const int32_t qd[3], const int32_t
  *   Joint velocities that move the wrist centre at v.
  *   Regular (2 |det J| >= sigma_d |J|_F^2, sigma_d = 0.02 m/rad, computed): qd =
  *   adj(J) v / det J, the reciprocal by exact int64 division; the bounds below hold
- *   there (on it |det J| >= 0.005441 is proven). Otherwise the damped
+ *   there (on it |det J| >= 0.005727 is proven). Otherwise the damped
  *   least-squares solution (lambda^2 = lambda_max^2 (1 - (sigma/sigma_d)^2),
  *   lambda_max = 0.02) with the DAMPED flag: no accuracy claim,
  *   |qd| <= 767.1 rad/s (the components saturate there), never garbage.
@@ -492,13 +492,13 @@ int kr6x_forward_dynamics(const int32_t q[3], const int32_t qd[3], const int32_t
  *   in  v[3]: wrist-centre velocity in the base frame [m/s]
  *         Q3.28 (int32 = value * 2^28); domain [-6.51186, 6.51186], [-6.50572, 6.50572], [-5.74182, 5.74182]; saturated
  *   out qd[3]: joint velocities [rad/s]
- *         Q11.20 (value = int32 * 2^-20)
+ *         Q10.21 (value = int32 * 2^-21)
  *   returns KR6X_OK, KR6X_CLAMPED, KR6X_DAMPED
  *   error bounds on the regular branch (status without DAMPED), |result - exact|:
- *     qd[0] Q11.20: |err| <= 2.022e-03   range [-1089.94, 1089.94]
- *     qd[1] Q11.20: |err| <= 9.304e-04   range [-767.128, 767.128]
- *     qd[2] Q11.20: |err| <= 1.652e-03   range [-947.567, 947.567]
- *   cost: 58 mul (32x32->64), 29 add, 81 rounding shifts, 1 div (int64), 3 sincos (169 integer ops + 3 sincos)
+ *     qd[0] Q10.21: |err| <= 1.460e-03   range [-999.702, 999.702]
+ *     qd[1] Q10.21: |err| <= 9.001e-04   range [-767.128, 767.128]
+ *     qd[2] Q10.21: |err| <= 1.603e-03   range [-947.567, 947.567]
+ *   cost: 57 mul (32x32->64), 26 add, 77 rounding shifts, 1 div (int64), 3 sincos (161 integer ops + 3 sincos)
  */
 int kr6x_joint_velocity(const int32_t q[3], const int32_t v[3], int32_t qd[3]);
 
@@ -514,9 +514,9 @@ int kr6x_joint_velocity(const int32_t q[3], const int32_t v[3], int32_t qd[3]);
  *         Q11.20 (value = int32 * 2^-20)
  *   returns KR6X_OK, KR6X_CLAMPED
  *   error bounds over the domain, |result - exact|, in the output's units:
- *     E[0] Q11.20: |err| <= 4.592e-06   range [-195.572, 842.946]
- *     E[1] Q11.20: |err| <= 2.543e-06   range [454.025, 1365.86]
- *   cost: 33 mul (32x32->64), 18 add, 49 rounding shifts, 2 sincos (100 integer ops + 2 sincos)
+ *     E[0] Q11.20: |err| <= 4.513e-06   range [-234.22, 842.946]
+ *     E[1] Q11.20: |err| <= 2.781e-06   range [454.025, 1365.86]
+ *   cost: 30 mul (32x32->64), 18 add, 46 rounding shifts, 2 sincos (94 integer ops + 2 sincos)
  */
 int kr6x_energy(const int32_t q[3], const int32_t qd[3], int32_t E[2]);
 

@@ -40,6 +40,10 @@ def to_node(e: sp.Expr, names: dict[sp.Symbol, str]) -> Node:
         return ("const", float(e))
     if e.is_Add:
         terms = e.as_ordered_terms()
+        # a positive term leads where there is one: -a + b would negate a
+        # (one more instruction where the compiler keeps the order) for b - a
+        lead = next((i for i, t in enumerate(terms) if not t.could_extract_minus_sign()), 0)
+        terms = [terms[lead]] + terms[:lead] + terms[lead + 1:]
         first = terms[0]
         out = to_node(first, names)
         for t in terms[1:]:
@@ -231,6 +235,149 @@ class _Groups:
         return sp.Add(*out)
 
 
+def _factor_symbols(t: sp.Expr) -> set:
+    """The symbols a product term t of a sum has as factors (x in 3 x^2 y)."""
+    out = set()
+    for f in sp.Mul.make_args(t):
+        b = f.base if f.is_Pow and f.exp.is_Integer and f.exp > 0 else f
+        if b.is_Symbol:
+            out.add(b)
+    return out
+
+
+def horner(e: sp.Expr) -> sp.Expr:
+    """Greedy multivariate Horner form of every sum in e: the symbol that is a
+    factor of the most terms (at least two; ties in SymPy's canonical order)
+    is taken out, x a + x b + c -> x (a + b) + c, and the same again inside
+    and outside.  A product of sums kept factored: each factoring saves a
+    multiplication per term but one; CSE may lose a shared product, so
+    build_block keeps this form only where the whole block gets shorter.
+    Exact: only the distributive law."""
+    if e.is_Atom:
+        return e
+    if not e.is_Add:
+        return e.func(*[horner(a) for a in e.args])
+    terms = [horner(t) for t in sp.Add.make_args(e)]
+    count: dict = {}
+    for t in terms:
+        for x in _factor_symbols(t):
+            count[x] = count.get(x, 0) + 1
+    if not count or max(count.values()) < 2:
+        return sp.Add(*terms)
+    best = max(count.values())
+    x = min((s for s, n in count.items() if n == best), key=sp.default_sort_key)
+    inner = [t for t in terms if x in _factor_symbols(t)]
+    rest = [t for t in terms if x not in _factor_symbols(t)]
+    return sp.Mul(x, horner(sp.Add(*[t / x for t in inner])), evaluate=False) + horner(sp.Add(*rest))
+
+
+# latency of an operation in units of one add or mul (about 4 cycles on a
+# current x86 or ARM core), and of the inline table sin and cos after its
+# argument (argument reduction, polynomials and combination: 13 dependent
+# operations, kr6gen.codegen.trig)
+LATENCY = {"add": 1, "sub": 1, "mul": 1, "neg": 0, "div": 4}
+CALL_LATENCY = {"sin": 13, "cos": 13, "sqrt": 5, "atan2": 20, "acos": 20}
+
+
+def _chain(n: Node, kinds: tuple[str, ...], sign: int, out: list) -> None:
+    """Flatten a tree of + and - (kinds add, sub, neg) or of * into signed terms."""
+    kind = n[0]
+    if kind in kinds:
+        if kind == "neg":
+            _chain(n[1], kinds, -sign, out)
+        else:
+            _chain(n[1], kinds, sign, out)
+            _chain(n[2], kinds, -sign if kind == "sub" else sign, out)
+    else:
+        out.append((n, sign))
+
+
+def schedule(b: Block) -> Block:
+    """The block with every sum and every product re-associated for the
+    shortest dependency chain: the terms' ready times estimated in order of
+    the temporaries (inputs at 0, the table sin and cos CALL_LATENCY after their
+    argument), the two earliest-ready terms are combined first (Huffman's rule,
+    which minimises the latest finish for unit-latency combinations; ties in
+    the order written).  The operation count is unchanged (a - b stays one
+    subtraction; only an all-negative sum keeps a negation); only the
+    rounding order changes, and every analysis (bounds, fixed-point formats,
+    the interpreter) reads this block.  Why: a compiler may not re-associate
+    IEEE sums, and SymPy's canonical order puts a late term (one that waits
+    for sin and cos) first, so the kernel waited on chains of additions
+    after its trigonometry (inverse dynamics: 48 to 33 cycles behind it)."""
+    ready: dict[str, int] = {}
+
+    def go(n: Node) -> tuple[Node, int]:
+        kind = n[0]
+        if kind == "var":
+            return n, ready.get(n[1], 0)
+        if kind == "const":
+            return n, 0
+        if kind == "call":
+            args = [go(a) for a in n[2:]]
+            t = max(r for _, r in args) + CALL_LATENCY.get(n[1], 20)
+            return (n[0], n[1], *[a for a, _ in args]), t
+        if kind == "div":
+            (a, ra), (c, rc) = go(n[1]), go(n[2])
+            return ("div", a, c), max(ra, rc) + LATENCY["div"]
+        if kind in ("add", "sub", "neg"):
+            terms: list = []
+            _chain(n, ("add", "sub", "neg"), 1, terms)
+            if len(terms) == 1:  # a lone negation
+                a, ra = go(terms[0][0])
+                return ("neg", a), ra
+            items = []
+            for i, (t, s) in enumerate(terms):
+                t2, r = go(t)
+                items.append((r, i, t2, s))
+            if all(s < 0 for *_, s in items):
+                # -(k a + b): the sign goes into a constant factor, -k a - b
+                for j, (r, i, t2, s) in enumerate(items):
+                    if t2[0] == "mul" and t2[1][0] == "const":
+                        items[j] = (r, i, ("mul", ("const", -t2[1][1]), t2[2]), 1)
+                        break
+                    if t2[0] == "mul" and t2[2][0] == "const":
+                        items[j] = (r, i, ("mul", t2[1], ("const", -t2[2][1])), 1)
+                        break
+            seq = len(items)
+            while len(items) > 1:
+                items.sort(key=lambda x: (x[0], x[1]))
+                (ra, _, a, sa), (rb, _, c, sb) = items[0], items[1]
+                if sa == sb:
+                    node, s = ("add", a, c), sa
+                elif sa > 0:
+                    node, s = ("sub", a, c), 1
+                else:
+                    node, s = ("sub", c, a), 1
+                items = items[2:] + [(max(ra, rb) + 1, seq, node, s)]
+                seq += 1
+            r, _, node, s = items[0]
+            return (node, r) if s > 0 else (("neg", node), r)
+        if kind == "mul":
+            terms = []
+            _chain(n, ("mul",), 1, terms)
+            items = []
+            for i, (t, _) in enumerate(terms):
+                t2, r = go(t)
+                items.append((r, i, t2))
+            seq = len(items)
+            while len(items) > 1:
+                items.sort(key=lambda x: (x[0], x[1]))
+                (ra, _, a), (rb, _, c) = items[0], items[1]
+                items = items[2:] + [(max(ra, rb) + 1, seq, ("mul", a, c))]
+                seq += 1
+            return items[0][2], items[0][0]
+        raise ValueError(f"schedule: unknown node {kind}")
+
+    temps = []
+    for name, node in b.temps:
+        node2, r = go(node)
+        ready[name] = r
+        temps.append((name, node2))
+    outs = tuple((t, go(node)[0]) for t, node in b.outputs)
+    return Block(temps=tuple(temps), outputs=outs, inputs=b.inputs)
+
+
 def _reachable(temps: list[tuple[str, Node]], outs) -> list[tuple[str, Node]]:
     """The temporaries the outputs read, directly or through others (a def
     that no output needs is dropped)."""
@@ -283,13 +430,19 @@ def build_block(outputs: list[tuple[str, sp.Expr]], names: dict[sp.Symbol, str],
     plain = _build(outputs, names, prologue, prefix, cse, list(defs), exprs)
     if not (group and cse):
         return plain
+    best = plain
+    cands = [(list(defs), exprs)]
     grouping = _Groups("u")
     gexprs = [grouping(e) for e in exprs]
-    if not grouping.defs:
-        return plain
-    grouped = _build(outputs, names, prologue, prefix, cse, grouping.defs + list(defs),
-                     [e for _, e in grouping.defs] + gexprs)
-    return grouped if grouped.ops.total < plain.ops.total else plain
+    if grouping.defs:
+        cands.append((grouping.defs + list(defs), [e for _, e in grouping.defs] + gexprs))
+    for i, (d, es) in enumerate(list(cands)):
+        cands.append((d, [horner(e) for e in es]))
+    for d, es in cands[1:]:
+        b = _build(outputs, names, prologue, prefix, cse, d, es)
+        if b.ops.total < best.ops.total:
+            best = b
+    return schedule(best)
 
 
 def _build(outputs, names, prologue, prefix, cse, defs, exprs) -> Block:

@@ -19,10 +19,11 @@ Integer sizes, checked below at generation (FixedPointError otherwise):
   v = f 2^k (block scaling, k in [0, 31] the largest with max|f| 2^k <= 2 m, Q3.28):
       |v_i| <= 4 m/s inside joint_velocity's v box, so it never saturates v and
       the step keeps the full relative precision of joint_velocity whatever |f|.
-  dq = qd 2^-k (Q11.20 -> Q2.29): if max|qd| 2^(9-k) > MAX_STEP (compared in int64:
-      max|qd| 2^9 < 2^40, MAX_STEP 2^k < 2^60) every component is scaled by
-      MAX_STEP / max|qd| (exact rounded int64 division, |qd_i| MAX_STEP < 2^59),
-      else dq = qd 2^(9-k) (exact product or rounded shift); so |dq_i| <= MAX_STEP.
+  dq = qd 2^-k (Qm.f -> Q2.29, s = 29 - f: the KR 6's qd is Q10.21, s = 8): if
+      max|qd| 2^(s-k) > MAX_STEP (compared in int64: max|qd| 2^s < 2^(31+s) <= 2^60,
+      MAX_STEP 2^k < 2^60) every component is scaled by MAX_STEP / max|qd| (exact
+      rounded int64 division, |qd_i| MAX_STEP < 2^62), else dq = qd 2^(s-k) (exact
+      product or rounded shift); so |dq_i| <= MAX_STEP.
   x - dq: int64, then clamped to the joint limits (int32).
 
 Guarantee (a posteriori, no claim on the path): the kernel returns OK only when
@@ -51,20 +52,25 @@ def newton_unsupported(fkp: FxKernel, jv: FxKernel) -> str | None:
     """Why the loop cannot be generated for this domain (None: it can).
 
     The loop's integer sizes are written for the formats of the model's own domain
-    (q, p Q2.29, v Q3.28, qd Q11.20); a narrowed domain that changes them skips the
-    kernel (with this reason in the header) rather than guess."""
+    (q, p Q2.29, v Q3.28; qd in its own format Qm.f, f <= 29, the shift QSHIFT =
+    29 - f); a narrowed domain that changes them skips the kernel (with this
+    reason in the header) rather than guess."""
     got = (next(a for a in fkp.args if a.name == "q").f, next(a for a in fkp.args if a.out).f,
-           next(a for a in jv.args if a.name == "v").f, next(a for a in jv.args if a.out).f)
-    need = (QF, QF, 28, 20)
+           next(a for a in jv.args if a.name == "v").f)
+    need = (QF, QF, 28)
+    diffs = []
     if got != need:
         what = ("q (joint angles)", "p (wrist-centre positions)",
-                "v (wrist-centre velocities, from the speed limits)",
-                "qd (joint velocities of the solve)")
-        diff = "; ".join(f"{w} Q{31 - g}.{g} instead of Q{31 - n}.{n}"
-                         for w, g, n in zip(what, got, need) if g != n)
+                "v (wrist-centre velocities, from the speed limits)")
+        diffs = [f"{w} Q{31 - g}.{g} instead of Q{31 - n}.{n}"
+                 for w, g, n in zip(what, got, need) if g != n]
+    fq = next(a for a in jv.args if a.out).f
+    if not 0 <= fq <= QF:
+        diffs.append(f"qd (joint velocities of the solve) Q{31 - fq}.{fq}, finer than Q2.29")
+    if diffs:
         return (f"not generated for this domain: the loop's integer sizes are written for "
-                f"q, p in Q2.29, v in Q3.28 and qd in Q11.20, and this model's domain gives "
-                f"{diff}")
+                f"q, p in Q2.29, v in Q3.28 and qd in Qm.f with f <= 29, and this model's "
+                f"domain gives {'; '.join(diffs)}")
     return None
 
 
@@ -91,8 +97,8 @@ def lower_ik_newton(k: Kernel, fkp: FxKernel, jv: FxKernel, pbox,
         "r2 < 2^64": sum(f * f for f in fmax) < 2 ** 64,
         "v format Q3.28": jva.f == 28,
         "v inside the v box": vcap <= vbox,
-        "qd format Q11.20": jqd.f == 20,
-        "cap compare": (2 ** 31) * 2 ** 9 < 2 ** 62 and ms * 2 ** 31 < 2 ** 62,
+        "qd format Qm.f, f <= 29": 0 <= jqd.f <= QF,
+        "cap compare": (2 ** 31) * 2 ** (QF - jqd.f) < 2 ** 62 and ms * 2 ** 31 < 2 ** 62,
         "cap product": (2 ** 31) * ms < 2 ** 62,
         "max step fits": 0 < ms < 2 ** 31,
     }
