@@ -6,9 +6,12 @@ in IEEE arithmetic rounding to nearest, each operation rounded to the type
 (FLT_EVAL_METHOD 0; the generated source refuses to compile otherwise, and under
 -ffast-math, whose reassociation would fold the rounding step below away):
 
-    k = round(x / h)          (x/h + 1.5 2^p) - 1.5 2^p, p the significand bits - 1:
-                              round to nearest, no libm call, no int conversion
-    d = x - k h               exact: k h is exact, and Sterbenz's lemma for k != 0
+    k h = round(x / h) h      (x + 1.5 2^p h) - 1.5 2^p h, p the significand bits - 1:
+                              the sum's unit in the last place is h (a power of 2),
+                              so it rounds x to the nearest multiple of h (ties to
+                              even k); no libm call, no multiplication
+    d = x - k h               exact: Sterbenz's lemma for k != 0
+    index k = (long)(k h / h) exact (k h / h is an integer below 2^p)
     sin x = S_k + (C_k sin d + S_k (cos d - 1))
     cos x = C_k + (C_k (cos d - 1) - S_k sin d)
 
@@ -87,9 +90,9 @@ class TrigTable:
 
     @property
     def shift(self) -> float:
-        """1.5 2^p: adding and subtracting it rounds to an integer."""
+        """1.5 2^p h: adding and subtracting it rounds to a multiple of h."""
         p = 52 if self.v.ctype == "double" else 23
-        return 1.5 * 2.0 ** p
+        return 1.5 * 2.0 ** p * self.h
 
     @property
     def sin_coeffs(self) -> list[Fraction]:
@@ -200,7 +203,7 @@ class TrigTable:
         v = self.v
         T, L = v.ctype, v.literal
         fabs = v.fn("fabs")
-        x, r, k, d, z, p, m, i, e, f = (f"{c}{base}_" for c in "xrkdzpmief")
+        x, r, k, d, z, p, m, j, i, e, f = (f"{c}{base}_" for c in "xrkdzpmjief")
 
         pn, mn = _poly_nodes(self, d_name=d, z_name=z)
         lines = [f"/* {comment} */"]
@@ -212,13 +215,14 @@ class TrigTable:
         lines += [f"const {T} {x} = {cond} ? {arg} : {L(0.0)};",
                  # two declarations: the sum is rounded to the type where the
                  # compiler keeps wider intermediates (C99: assignments round)
-                 f"const {T} {r} = {x}*{L(1 / self.h)} + {L(self.shift)};",
+                 f"const {T} {r} = {x} + {L(self.shift)};",
                  f"const {T} {k} = {r} - {L(self.shift)};",
-                 f"const {T} {d} = {x} - {L(self.h)}*{k};",
+                 f"const {T} {d} = {x} - {k};",
                  f"const {T} {z} = {d}*{d};",
                  f"const {T} {p} = {v.expr(pn)};",
                  f"const {T} {m} = {v.expr(mn)};",
-                 f"const long {i} = (long){k};",
+                 f"const {T} {j} = {k}*{L(1 / self.h)};",  # an integer, exactly
+                 f"const long {i} = (long){j};",
                  f"const {T} {e} = {table}[{self.n} + {i}];",
                  f"const {T} {f} = {table}[{3 * self.n + 1} + {i}];"]
         if sin_name:
@@ -281,7 +285,7 @@ def guard_lines(v: FloatVariant, who: str) -> list[str]:
     p = 52 if v.ctype == "double" else 23
     return [
         "/* The blocks' sin and cos are computed inline from a table (see the header):",
-        f" * (x/h + 1.5*2^{p}) - 1.5*2^{p} rounds x/h to an integer only in IEEE arithmetic",
+        f" * (x + 1.5*2^{p}*h) - 1.5*2^{p}*h rounds x to a multiple of h only in IEEE arithmetic",
         " * as written, rounding to nearest. Reassociation (-ffast-math,",
         " * -fassociative-math, -funsafe-math-optimizations) or evaluation in wider",
         " * registers (x87) would break that and the accuracy statements, and",
