@@ -93,9 +93,10 @@ def base_names(ch: Chain, qname: str = "q") -> dict:
 
 # time of a lone sin (or cos) against a sin and cos of one angle, both by the
 # inline table (kr6gen.codegen.trig; they share its lookup and polynomials): the
-# bench's floors, 8.0 ns for sin(q2) + cos(q2 + q3) against 9.9 ns for the two pairs
-# of q2 and q3, 2.3 ns of loop overhead in both (x86-64, -O2). With libm it was 0.72.
-LONE_TRIG_COST = 0.75
+# bench's floors, 6.2 ns for sin(q2) + cos(q2 + q3) against 8.5 ns for the two pairs
+# of q2 and q2 + q3, 2.4 ns of loop overhead in both (x86-64, -O2; 0.75 with the
+# 1/16 rad table, 0.72 with libm).
+LONE_TRIG_COST = 0.62
 
 
 def trig_cost(b: Block) -> float:
