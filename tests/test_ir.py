@@ -161,3 +161,22 @@ def test_schedule_shortens_the_chain_keeps_the_ops_and_the_exact_value():
     for _ in range(20):
         env = {x: rng.uniform(-2, 2) for x in "abcd"}
         assert _exact(s, env) == _exact(blk, env)
+
+
+def test_nested_negations_and_their_printing():
+    """--a is a; x * -(a b) prints with the parentheses C needs for that
+    association; -(-3) is not the decrement --3."""
+    from kr6gen.codegen.variants import F64
+
+    v = lambda x: ("var", x)  # noqa: E731
+    blk = Block(temps=(), outputs=(("o[0]", ("neg", ("neg", v("a")))),
+                                   ("o[1]", ("mul", v("b"), ("neg", ("neg", v("a"))))),
+                                   ("o[2]", ("neg", ("add", ("neg", v("a")), v("b"))))))
+    s = schedule(blk)
+    for _ in range(5):
+        env = {x: random.uniform(-2, 2) for x in "ab"}
+        assert _exact(s, env) == _exact(blk, env)
+    assert F64.expr(("mul", v("x"), ("neg", ("mul", v("a"), v("b"))))) == "x*(-a*b)"
+    assert F64.expr(("mul", ("neg", ("mul", v("a"), v("b"))), v("x"))) == "-a*b*x"
+    assert F64.expr(("neg", ("const", -3.0))) == "-(-3.0)"
+    assert F64.expr(("sub", v("a"), ("neg", ("add", v("b"), v("x"))))) == "a - -(b + x)"

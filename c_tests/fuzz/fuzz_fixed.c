@@ -199,7 +199,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         st = kr6x_joint_velocity(q, v, o3);
         expect(st & ~KR6X_DAMPED, oq || outside(v, wlo, whi));
         for (i = 0; i < 3; ++i) {
-            /* |qd| within its documented range (the format's, Q11.20 at most) */
+            /* |qd| within its documented range (the format's, the header's Qm.f) */
             if (o3[i] == INT32_MIN) {
                 abort();
             }

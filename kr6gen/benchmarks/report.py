@@ -392,8 +392,10 @@ def write_markdown(doc, path: Path) -> None:
                 "through its `f(arg, res, iw, w, mem)` API with stack work arrays. What "
                 "kr6gen prints from the same expressions is its own choice of form "
                 "(kr6gen.kernels.best_block: angle sums, the dynamics in D and its "
-                "derivatives, shared coefficients factored), so the ratio compares the "
-                "two generators on the same input."
+                "derivatives, shared coefficients factored, Horner forms where shorter; "
+                "kr6gen.codegen.ir.schedule: every sum and product associated by the "
+                "ready time of its terms; kr6gen.codegen.trig: the table sin and cos), "
+                "so the ratio compares the two generators on the same input."
                 if cas.get("available") else f"not built: {cas.get('reason')}"))
     L.append("- CasADi from the model: the robot written natively in CasADi SX from the "
              "URDF-level model (joint placements, masses, centres of mass, central inertias: "

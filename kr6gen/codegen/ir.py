@@ -323,15 +323,16 @@ def schedule(b: Block) -> Block:
         if kind in ("add", "sub", "neg"):
             terms: list = []
             _chain(n, ("add", "sub", "neg"), 1, terms)
-            if len(terms) == 1:  # a lone negation
+            if len(terms) == 1:  # a negation (or an even number of them)
                 a, ra = go(terms[0][0])
-                return ("neg", a), ra
+                return (("neg", a) if terms[0][1] < 0 else a), ra
             items = []
             for i, (t, s) in enumerate(terms):
                 t2, r = go(t)
                 items.append((r, i, t2, s))
             if all(s < 0 for *_, s in items):
-                # -(k a + b): the sign goes into a constant factor, -k a - b
+                # -(k a + b): the sign goes into a constant operand of one of the
+                # products, -k a - b (else the sum keeps one negation)
                 for j, (r, i, t2, s) in enumerate(items):
                     if t2[0] == "mul" and t2[1][0] == "const":
                         items[j] = (r, i, ("mul", ("const", -t2[1][1]), t2[2]), 1)
@@ -414,8 +415,11 @@ def build_block(outputs: list[tuple[str, sp.Expr]], names: dict[sp.Symbol, str],
                 cse: bool = True, defs: list[tuple[sp.Symbol, sp.Expr]] = (),
                 group: bool = True) -> Block:
     """CSE a list of (target, expr) into a Block; with `group`, also with the
-    shared coefficients factored (_Groups), keeping whichever has fewer
-    operations (ties: the plain one).
+    shared coefficients factored (_Groups) and each of the two in Horner form
+    (horner), keeping whichever has fewest operations (ties: the earlier, the
+    plain one first), then re-associated for short dependency chains
+    (schedule). Without `group` or `cse` (the spec's blocks, the counts before
+    CSE): the plain block, as SymPy orders it.
 
     `names` maps the input symbols to their C spelling.  `prologue` holds
     named temporaries computed before everything else (s1 = sin(q1), ...);
@@ -436,7 +440,7 @@ def build_block(outputs: list[tuple[str, sp.Expr]], names: dict[sp.Symbol, str],
     gexprs = [grouping(e) for e in exprs]
     if grouping.defs:
         cands.append((grouping.defs + list(defs), [e for _, e in grouping.defs] + gexprs))
-    for i, (d, es) in enumerate(list(cands)):
+    for d, es in list(cands):
         cands.append((d, [horner(e) for e in es]))
     for d, es in cands[1:]:
         b = _build(outputs, names, prologue, prefix, cse, d, es)

@@ -48,8 +48,8 @@ from .variants import FloatVariant
 RANGE = 8.0  # |x| < RANGE takes the table; a power of 2
 
 # table step h = 2^-bits: f64 1/64 (1025 entries, 16400 bytes), f32 1/8 (129, 1032).
-# f64 at 1/64 instead of 1/16: the polynomials drop two terms each (sin to d^5,
-# cos - 1 to d^6), 8 operations fewer per sin and cos pair, for 12 KB more
+# f64 at 1/64 instead of 1/16: the polynomials drop a term each (sin d^7 to d^5,
+# cos - 1 d^8 to d^6), 4 operations fewer per sin and cos pair, for 12 KB more
 # table (the KR 6's inverse dynamics 24.5 -> 23.0 ns, D 15.6 -> 14.1 ns, x86-64 -O2)
 TABLE_BITS = {"f64": 6, "f32": 3}
 

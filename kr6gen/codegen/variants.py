@@ -64,7 +64,11 @@ class FloatVariant:
             return f"{self.fn(n[1])}({args})", 9
         if kind == "neg":
             a, pa = self._p(n[1])
-            return ("-" + a if pa >= 2 else f"-({a})"), 3
+            if pa < 2 or a.startswith("-"):  # -(a + b); -(-3.0), not --3.0
+                return f"-({a})", 3
+            # -a*b is C's (-a)*b, the same value; as a product it keeps the
+            # parentheses a product needs on the right of * or /
+            return "-" + a, min(pa, 3)
         p = _PREC[kind]
         a, pa = self._p(n[1])
         b, pb = self._p(n[2])

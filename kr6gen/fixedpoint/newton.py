@@ -21,7 +21,7 @@ Integer sizes, checked below at generation (FixedPointError otherwise):
       the step keeps the full relative precision of joint_velocity whatever |f|.
   dq = qd 2^-k (Qm.f -> Q2.29, s = 29 - f: the KR 6's qd is Q10.21, s = 8): if
       max|qd| 2^(s-k) > MAX_STEP (compared in int64: max|qd| 2^s < 2^(31+s) <= 2^60,
-      MAX_STEP 2^k < 2^60) every component is scaled by MAX_STEP / max|qd| (exact
+      MAX_STEP 2^k < 2^62) every component is scaled by MAX_STEP / max|qd| (exact
       rounded int64 division, |qd_i| MAX_STEP < 2^62), else dq = qd 2^(s-k) (exact
       product or rounded shift); so |dq_i| <= MAX_STEP.
   x - dq: int64, then clamped to the joint limits (int32).
@@ -66,7 +66,7 @@ def newton_unsupported(fkp: FxKernel, jv: FxKernel) -> str | None:
                  for w, g, n in zip(what, got, need) if g != n]
     fq = next(a for a in jv.args if a.out).f
     if not 0 <= fq <= QF:
-        diffs.append(f"qd (joint velocities of the solve) Q{31 - fq}.{fq}, finer than Q2.29")
+        diffs.append(f"qd (joint velocities of the solve) Q{31 - fq}.{fq}, outside Q31.0 .. Q2.29")
     if diffs:
         return (f"not generated for this domain: the loop's integer sizes are written for "
                 f"q, p in Q2.29, v in Q3.28 and qd in Qm.f with f <= 29, and this model's "
