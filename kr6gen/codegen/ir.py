@@ -441,7 +441,9 @@ def build_block(outputs: list[tuple[str, sp.Expr]], names: dict[sp.Symbol, str],
     if grouping.defs:
         cands.append((grouping.defs + list(defs), [e for _, e in grouping.defs] + gexprs))
     for d, es in list(cands):
-        cands.append((d, [horner(e) for e in es]))
+        hs = [horner(e) for e in es]
+        if any(h != e for h, e in zip(hs, es)):  # else the same CSE again
+            cands.append((d, hs))
     for d, es in cands[1:]:
         b = _build(outputs, names, prologue, prefix, cse, d, es)
         if b.ops.total < best.ops.total:
