@@ -13,20 +13,21 @@ from fractions import Fraction
 from kr6gen.codegen.ir import Block, _Groups, build_block, count, horner, schedule
 
 
-def _eval(block, env):
-    """Evaluate a Block's op trees in Python floats."""
-    env = dict(env)
+def _eval(block, env, num=float):
+    """Evaluate a Block's op trees, inputs and constants converted by num:
+    float (Python floats, the C's double arithmetic) or Fraction (exact)."""
+    env = {k: num(x) for k, x in env.items()}
 
     def ev(n):
         kind = n[0]
         if kind == "var":
             return env[n[1]]
         if kind == "const":
-            return n[1]
+            return num(n[1])
         if kind == "neg":
             return -ev(n[1])
-        a, b = ev(n[1]), ev(n[2])
-        return {"add": a + b, "sub": a - b, "mul": a * b, "div": a / b}[kind]
+        x, y = ev(n[1]), ev(n[2])
+        return {"add": x + y, "sub": x - y, "mul": x * y, "div": x / y}[kind]
 
     for name, node in block.temps:
         env[name] = ev(node)
@@ -86,23 +87,7 @@ def test_defs_come_after_what_they_read_and_unused_ones_are_dropped():
 
 
 def _exact(block, env):
-    """Evaluate a Block's op trees in exact rational arithmetic."""
-    env = {k: Fraction(v) for k, v in env.items()}
-
-    def ev(n):
-        kind = n[0]
-        if kind == "var":
-            return env[n[1]]
-        if kind == "const":
-            return Fraction(n[1])
-        if kind == "neg":
-            return -ev(n[1])
-        x, y = ev(n[1]), ev(n[2])
-        return {"add": x + y, "sub": x - y, "mul": x * y, "div": x / y}[kind]
-
-    for name, node in block.temps:
-        env[name] = ev(node)
-    return {t: ev(n) for t, n in block.outputs}
+    return _eval(block, env, Fraction)
 
 
 def _depth(n, ready):

@@ -271,11 +271,11 @@ def horner(e: sp.Expr) -> sp.Expr:
     return sp.Mul(x, horner(sp.Add(*[t / x for t in inner])), evaluate=False) + horner(sp.Add(*rest))
 
 
-# latency of an operation in units of one add or mul (about 4 cycles on a
-# current x86 or ARM core), and of the inline table sin and cos after its
-# argument (argument reduction, polynomials and combination: 13 dependent
-# operations, kr6gen.codegen.trig)
-LATENCY = {"add": 1, "sub": 1, "mul": 1, "neg": 0, "div": 4}
+# latencies in units of one add or mul (about 4 cycles on a current x86 or ARM
+# core; a negation folds into its use): a division, and the inline table sin
+# and cos after its argument (argument reduction, polynomials and combination:
+# 13 dependent operations, kr6gen.codegen.trig)
+DIV_LATENCY = 4
 CALL_LATENCY = {"sin": 13, "cos": 13, "sqrt": 5, "atan2": 20, "acos": 20}
 
 
@@ -302,9 +302,10 @@ def schedule(b: Block) -> Block:
     subtraction; only an all-negative sum keeps a negation); only the
     rounding order changes, and every analysis (bounds, fixed-point formats,
     the interpreter) reads this block.  Why: a compiler may not re-associate
-    IEEE sums, and SymPy's canonical order puts a late term (one that waits
-    for sin and cos) first, so the kernel waited on chains of additions
-    after its trigonometry (inverse dynamics: 48 to 33 cycles behind it)."""
+    IEEE sums, and SymPy's canonical order often puts a late term (one that
+    waits for sin and cos) first, so the kernel waited on a chain of
+    additions after its trigonometry (the KR 6's inverse dynamics: 22.0 to
+    21.6 ns in one bench run, the same operations)."""
     ready: dict[str, int] = {}
 
     def go(n: Node) -> tuple[Node, int]:
@@ -319,7 +320,7 @@ def schedule(b: Block) -> Block:
             return (n[0], n[1], *[a for a, _ in args]), t
         if kind == "div":
             (a, ra), (c, rc) = go(n[1]), go(n[2])
-            return ("div", a, c), max(ra, rc) + LATENCY["div"]
+            return ("div", a, c), max(ra, rc) + DIV_LATENCY
         if kind in ("add", "sub", "neg"):
             terms: list = []
             _chain(n, ("add", "sub", "neg"), 1, terms)
