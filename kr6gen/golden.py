@@ -70,6 +70,21 @@ U53 = 2.0 ** -53
 NAN, PINF, MINF = 1, 2, 3
 
 
+def sigma_min(J) -> float:
+    """The smallest singular value of a small double matrix, from mpmath at 30
+    digits: the same bits on every machine (LAPACK's last bits vary between
+    numpy builds, and golden values are printed to 17 digits)."""
+    J = np.asarray(J, dtype=float)
+    with mpmath.workdps(30):
+        sv = mpmath.svd_r(mpmath.matrix(J.tolist()), compute_uv=False)
+        return float(min(sv))
+
+
+def norm(x) -> float:
+    """Euclidean norm, correctly summed (no BLAS: the same bits everywhere)."""
+    return math.sqrt(math.fsum(float(a) * float(a) for a in np.ravel(x)))
+
+
 def f32(x):
     """float32 rounding, returned as float64 (exactly representable in both)."""
     return np.asarray(x, dtype=np.float32).astype(np.float64)
@@ -321,9 +336,8 @@ class Golden:
         X = abs(r) - g.L2 if r >= 0 else -abs(r) - g.L2
         Z = g.L3 * math.sin(t[1]) + g.L4 * math.sin(t[1] + t[2])
         inside = np.all(q > m.lower + 1e-3) and np.all(q < m.upper - 1e-3)
-        sv = np.linalg.svd(self.jac_np(q), compute_uv=False)
         return bool(inside and abs(math.sin(t[2])) > 0.02 and abs(r) > 0.02
-                    and X * X + Z * Z > 0.01 and sv[-1] > 0.05)
+                    and X * X + Z * Z > 0.01 and sigma_min(self.jac_np(q)) > 0.05)
 
     # -- IK ---------------------------------------------------------------------
     def ik_cases(self) -> list[Case]:
@@ -349,10 +363,9 @@ class Golden:
             # the float32 rounding of the target moves the solution by at most
             # |dp| / sigma_min(J) to first order (regular_for_ik: sigma_min > 0.05),
             # doubled for the second order; 1e-15 rad for qe's own rounding
-            sv = np.linalg.svd(self.jac_np(q), compute_uv=False)
-            moved = float(np.linalg.norm(p - p_exact)) + U53 * float(np.linalg.norm(p))
-            assert flags == 0 and float(np.linalg.norm(np.array(qe) - q)) <= \
-                2.0 * moved / sv[-1] + 1e-15, (q, qe, flags)
+            moved = norm(p - p_exact) + U53 * norm(p)
+            assert flags == 0 and norm(np.array(qe) - q) <= \
+                2.0 * moved / sigma_min(self.jac_np(q)) + 1e-15, (q, qe, flags)
             # p is exact in both variants and qe its exact solution: the kernel's
             # first-order bounds (kr6gen.verify.ik_error), the residual's plus that
             # of the runner's fk_ref in double
@@ -379,13 +392,13 @@ class Golden:
             dist = math.dist(p, sh)
             # p rounded from 50 digits (u |p|), A2's centre in double (a few u |A2|),
             # the distance's own rounding (a few u of it)
-            scale = float(np.linalg.norm(p)) + float(np.linalg.norm(sh)) + g.reach
+            scale = norm(p) + norm(sh) + g.reach
             assert abs(dist - g.reach) <= 8 * U53 * scale, (dist, g.reach)
             qp = f32([q1, t1 - math.pi / 2 + 0.01, math.pi / 2 - 0.01])
             # rounded to the variant, p may lie up to u |p| beyond the reach; the
             # kernel's residual bound holds at t2 = 0 (kr6gen.verify.ik_error)
             tb = np.array([q1, t1, 0.0])
-            res = [residual_tolerance(g, tb, VARIANTS[v]) + VARIANTS[v].u * float(np.linalg.norm(p))
+            res = [residual_tolerance(g, tb, VARIANTS[v]) + VARIANTS[v].u * norm(p)
                    for v in VARIANT_ORDER]
             out.append(Case(f"boundary: stretched arm at full reach (q1 = {q1})", dict(
                 p=[p, list(f32(p))], q_prev=qp, branch=0, status=[BND, BND], mode=1,
@@ -473,7 +486,7 @@ class Golden:
             qe, flags = self.ik_mp(p, q, branch_of(g, q))
             qe = np.array([float(x) for x in qe])
             q0 = f32(q + np.radians(2.0) * rng.choice([-1.0, 1.0], size=3))
-            sig = np.linalg.svd(self.jac_np(qe), compute_uv=False)[-1]
+            sig = sigma_min(self.jac_np(qe))
             res_tol, ang_tol = [], []
             for vi, vn in enumerate(VARIANT_ORDER):
                 v = VARIANTS[vn]
@@ -570,8 +583,17 @@ class Golden:
 
     # -- joint velocity ---------------------------------------------------------
     def sigma_kernel(self, J: np.ndarray) -> float:
-        """The kernel's lower bound on sigma_min(J): 2 |det J| / |J|_F^2."""
-        return 2 * abs(np.linalg.det(J)) / float(np.sum(J * J))
+        """The kernels' lower bound on sigma_min(J), |det J| / |adj J|_F (the
+        test of templates/helpers.c.j2's dls_), exactly: J's doubles as rationals."""
+        from fractions import Fraction
+
+        a = [[Fraction(float(x)) for x in row] for row in np.asarray(J, dtype=float)]
+        adj = [[a[(j + 1) % 3][(i + 1) % 3] * a[(j + 2) % 3][(i + 2) % 3]
+                - a[(j + 1) % 3][(i + 2) % 3] * a[(j + 2) % 3][(i + 1) % 3]
+                for j in range(3)] for i in range(3)]
+        det = sum(a[0][k] * adj[k][0] for k in range(3))
+        adj2 = sum(x * x for row in adj for x in row)
+        return math.sqrt(float(det * det / adj2)) if adj2 else 0.0
 
     def jv_cases(self) -> list[Case]:
         m, ns = self.m, self.m.newton
@@ -619,7 +641,7 @@ class Golden:
             assert self.sigma_kernel(self.jac_np(q)) < 1e-3 * ns.sigma_damping
             out.append(Case(f"singular J ({what}): damped, bounded", dict(
                 q=q, v=v, status=[DMP, DMP], mode=1, qd=[0.0] * 3, tol=[[0.0] * 3] * 2,
-                norm_max=float(np.linalg.norm(v)) / ns.lambda_max, poison=[0, 0, 0])))
+                norm_max=norm(v) / ns.lambda_max, poison=[0, 0, 0])))
         for poison, what in (([2, 0, NAN], "v[0] = NaN"), ([1, 1, PINF], "q[1] = +Inf")):
             out.append(Case(f"non-finite input: {what}", dict(
                 q=f32([0.1, -0.6, 1.3]), v=f32([0.3, -0.2, 0.1]),
@@ -644,6 +666,32 @@ def lit(x) -> str:
 
 def arr(xs) -> str:
     return "{" + ", ".join(lit(x) for x in xs) + "}"
+
+
+def tol_lit(x) -> str:
+    """A tolerance (an upper bound) printed rounded up to 4 significant digits:
+    still a bound, and the same bytes on every machine (its last bits come from
+    numpy's vectorised sin and cos, which differ between CPUs)."""
+    from decimal import ROUND_CEILING, Context, Decimal
+
+    x = float(x)
+    if x == 0.0:
+        return lit(0.0)
+    return lit(float(Context(prec=4, rounding=ROUND_CEILING).create_decimal(Decimal(repr(x)))))
+
+
+def low_lit(x) -> str:
+    """A lower bound printed rounded down to 4 significant digits (see tol_lit)."""
+    from decimal import ROUND_FLOOR, Context, Decimal
+
+    x = float(x)
+    if x == 0.0:
+        return lit(0.0)
+    return lit(float(Context(prec=4, rounding=ROUND_FLOOR).create_decimal(Decimal(repr(x)))))
+
+
+def tarr(xs) -> str:
+    return "{" + ", ".join(tol_lit(x) for x in xs) + "}"
 
 
 def iarr(xs) -> str:
@@ -731,7 +779,7 @@ def render(ks: KernelSet) -> str:
         w(f"static const double {low}_{e.name}_tol[2][{G}_N][{e.nout}] = {{")
         blocks = []
         for vn in VARIANT_ORDER:
-            blocks.append("{\n" + ",\n".join("        " + arr(r) for r in e.tol[vn]) + "\n    }")
+            blocks.append("{\n" + ",\n".join("        " + tarr(r) for r in e.tol[vn]) + "\n    }")
         L.extend(_rows(blocks))
         w("};")
         w("")
@@ -760,7 +808,7 @@ def render(ks: KernelSet) -> str:
             rows.append("{" + ", ".join([
                 "{" + arr(f["p"][0]) + ", " + arr(f["p"][1]) + "}", arr(f["q_prev"]),
                 str(f["branch"]), iarr(f["status"]), str(f["mode"]), arr(f["q"]),
-                arr(f["ang_tol"]), arr(f["res_tol"]), iarr(f["poison"]), cstr(c.what)]) + "}")
+                tarr(f["ang_tol"]), tarr(f["res_tol"]), iarr(f["poison"]), cstr(c.what)]) + "}")
         table("ik", ["double p[2][3]", "double q_prev[3]", "int branch", "int status[2]",
                            "int mode", "double q[3]", "double ang_tol[2]", "double res_tol[2]",
                            "int poison[3]", "const char *what"], rows,
@@ -776,8 +824,8 @@ def render(ks: KernelSet) -> str:
             f = c.fields
             rows.append("{" + ", ".join([
                 arr(f["target"]), arr(f["q_init"]), arr(f["tol"]), str(f["max_iter"]),
-                iarr(f["status"]), str(f["mode"]), arr(f["q"]), arr(f["ang_tol"]),
-                arr(f["res_tol"]), lit(f["res_min"]), iarr(f["poison"]), cstr(c.what)]) + "}")
+                iarr(f["status"]), str(f["mode"]), arr(f["q"]), tarr(f["ang_tol"]),
+                tarr(f["res_tol"]), low_lit(f["res_min"]), iarr(f["poison"]), cstr(c.what)]) + "}")
         table("newton", ["double target[3]", "double q_init[3]", "double tol[2]",
                                "int max_iter", "int status[2]", "int mode", "double q[3]",
                                "double ang_tol[2]", "double res_tol[2]", "double res_min",
@@ -792,7 +840,7 @@ def render(ks: KernelSet) -> str:
         f = c.fields
         rows.append("{" + ", ".join([
             arr(f["q"]), arr(f["qd"]), arr(f["tau"]), iarr(f["status"]), str(f["mode"]),
-            arr(f["qdd"]), "{" + arr(f["tol"][0]) + ", " + arr(f["tol"][1]) + "}",
+            arr(f["qdd"]), "{" + tarr(f["tol"][0]) + ", " + tarr(f["tol"][1]) + "}",
             iarr(f["poison"]), cstr(c.what)]) + "}")
     table("fd", ["double q[3]", "double qd[3]", "double tau[3]", "int status[2]",
                        "int mode", "double qdd[3]", "double tol[2][3]", "int poison[3]",
@@ -804,7 +852,7 @@ def render(ks: KernelSet) -> str:
         f = c.fields
         rows.append("{" + ", ".join([
             arr(f["q"]), arr(f["v"]), iarr(f["status"]), str(f["mode"]), arr(f["qd"]),
-            "{" + arr(f["tol"][0]) + ", " + arr(f["tol"][1]) + "}", lit(f["norm_max"]),
+            "{" + tarr(f["tol"][0]) + ", " + tarr(f["tol"][1]) + "}", tol_lit(f["norm_max"]),
             iarr(f["poison"]), cstr(c.what)]) + "}")
     table("jv", ["double q[3]", "double v[3]", "int status[2]", "int mode",
                        "double qd[3]", "double tol[2][3]", "double norm_max", "int poison[3]",
