@@ -466,18 +466,23 @@ def test_sizes_table(gen, kernel_set, make_tool, arm_tools):
         # the deepest chain of a trigonometric kernel runs through libm
         trig = ("sinf", "cosf") if v == "f32" else ("sin", "cos")
         assert any(f" {t} " in f" {rows['kr6_fk_pose'][5].replace('>', ' ')} " for t in trig)
+    # the committed table must describe the committed kernels: a table of other
+    # kernels fails, naming the command that rewrites it
     committed_text = (CT / "arm" / "SIZES.md").read_text()
-    for v, digest in re.findall(r"Kernels: `generated/(f32|f64)/kr6\.c`, sha256 `(\w+)`",
-                                committed_text):
+    update = ("run `make -C c_tests update-sizes` and commit c_tests/arm/SIZES.md")
+    described = dict(re.findall(r"Kernels: `generated/(f32|f64)/kr6\.c`, sha256 `(\w+)`",
+                                committed_text))
+    assert set(described) == {"f32", "f64"}, f"c_tests/arm/SIZES.md names no kernels: {update}"
+    for v, digest in sorted(described.items()):
         now = hashlib.sha256((REPO / "generated" / v / "kr6.c").read_bytes()).hexdigest()[:16]
-        if now != digest:
-            import warnings
-
-            warnings.warn(f"c_tests/arm/SIZES.md describes another generated/{v}/kr6.c "
-                          "(run `make -C c_tests update-sizes`)")
+        assert now == digest, (f"c_tests/arm/SIZES.md is stale: it describes a generated/{v}/"
+                               f"kr6.c with sha256 {digest}, the file's is {now}: {update}")
+    # built with the same compiler, the table is a pure function of the kernels: the
+    # committed one must be what the build just wrote, byte for byte (not edited by hand)
+    compiler = re.compile(r"^- compiler: `([^`]*)`", flags=re.M)
+    if compiler.search(committed_text)[1] == compiler.search(text)[1]:
+        assert committed_text == text, f"c_tests/arm/SIZES.md differs from the build's: {update}"
     committed = parse_sizes(committed_text)
     for v in ("f32", "f64"):
         assert set(n for n in committed[v] if not n.endswith("(static helper)")
-                   and "_" in n) >= set(names), \
-            "c_tests/arm/SIZES.md lacks a kernel: run `make -C c_tests sizes` and copy " \
-            "build/arm/SIZES.md"
+                   and "_" in n) >= set(names), f"c_tests/arm/SIZES.md lacks a kernel: {update}"

@@ -43,6 +43,13 @@ def section_sizes(obj: Path) -> dict[str, int]:
     return out
 
 
+def rodata_size(obj: Path) -> int:
+    """Bytes of read-only data (the sin/cos table and the constants gcc did not fold
+    into instructions): flash beside the code."""
+    return sum(int(m[1]) for line in run(SIZE, "-A", str(obj)).splitlines()
+               if (m := re.match(r"\.rodata\S*\s+(\d+)", line)))
+
+
 def stack_usage(su: Path) -> dict[str, tuple[int, str]]:
     out = {}
     for line in su.read_text().splitlines():
@@ -202,6 +209,8 @@ def variant_table(vdir: Path, variant: str) -> list[str]:
         lines.append(f"| {name} | {o2[sec]} | {os_.get(sec.split('.')[0], os_.get(sec, '-'))} | "
                      f"{own} | {w}{flag} | {ws} | {' > '.join(path)} |")
     lines.append(f"| **total .text** | {sum(o2.values())} | {sum(os_.values())} | | | | |")
+    lines.append(f"| **.rodata** (sin/cos table, constants) | {rodata_size(vdir / 'kernels.o')} | "
+                 f"{rodata_size(vdir / 'kernels-Os.o')} | | | | |")
     lines.append("")
     if mismatches:
         lines += ["Frame mismatches (.su vs disassembly):", ""] + [f"- {m}" for m in mismatches]
@@ -227,7 +236,8 @@ def main() -> int:
          "  `kernels_only.elf` (every kernel called once) for the library frames",
          "- code: size of each function's own `.text.<name>` section (static helpers",
          "  that gcc did not inline are listed on their own; inlined ones are counted in",
-         "  their callers)",
+         "  their callers); `.rodata`: the read-only data beside it (the inline sin/cos",
+         "  table and constants kept in memory), also flash",
          "- own frame: `-fstack-usage` (all static); worst-case stack: own frame plus",
          "  the deepest chain of callees (call graph from `-fcallgraph-info=su` and the",
          "  linked image's disassembly; library frames are the sum of all pushes and",
