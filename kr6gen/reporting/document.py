@@ -2,7 +2,7 @@
 
 summarize() turns the run into a JSON-able dict (report.json); markdown()
 prints REPORT.md from that dict only, with fmt(); the only hand-typed
-numbers are the paper's (PAPER, TABLE4), quoted from ERRATA.md section 6.
+numbers are the paper's (PAPER, TABLE4), quoted in docs/PAPER.md section 6.
 A headline number carries the kernel inputs that produced it ("at"), so that
 anyone can call the kernel again and get it back.
 """
@@ -16,7 +16,7 @@ import numpy as np
 from .figures import FIGURES, pixel_size
 from .trajectory import BEHIND, CROSS_HEIGHT, DAMPED, END_ELEVATION_DEG, status_text
 
-# Archila & Dutra 2008 as quoted in ERRATA.md section 6
+# Archila & Dutra 2008 as quoted in docs/PAPER.md section 6
 PAPER = {"max_torque_Nm": 1250.0, "joint2_speed_rpm": 12.7, "dsp_ms": 0.55,
          "max_error_mm": 0.08}
 TABLE4 = {"max_torque_Nm": 3400.0, "mass": "206 kg + 16 kg", "max_speed_deg_s": 600.0,
@@ -87,6 +87,11 @@ def _maxima(run, line, mask) -> dict:
     }
 
 
+def _max_on(err: np.ndarray, mask: np.ndarray) -> float:
+    """max of err over the samples in mask (0 for an empty mask)."""
+    return float(err[mask].max()) if mask.any() else 0.0
+
+
 def summarize(ctx) -> dict:
     line, model, geo = ctx.line, ctx.model, ctx.geo
     runs = ctx.runs
@@ -152,17 +157,28 @@ def summarize(ctx) -> dict:
             r["limit_margin_deg"] = _f(np.degrees(margin))
             e_i = int(np.argmax(run.err_ik))
             r["err_ik"] = {"max_mm": float(run.err_ik[e_i] * 1e3), "i": e_i,
+                           "followable_max_mm": _max_on(run.err_ik, fol) * 1e3,
                            "median_mm": float(np.median(run.err_ik) * 1e3),
                            "p": _f(line.p[e_i]), "q_prev": _f(run.q_prev[e_i]),
                            "branch": int(run.branch[e_i]), "q": _f(run.q[e_i])}
         if run.err_fk is not None:
             e_f = int(np.argmax(run.err_fk))
             r["err_fk"] = {"max_mm": float(run.err_fk[e_f] * 1e3), "i": e_f,
+                           "followable_max_mm": _max_on(run.err_fk, fol) * 1e3,
                            "q": _f(run.q[e_f]), "p": _f(line.p[e_f])}
         if run.err_nt is not None:
             e_n = int(np.argmax(run.err_nt))
             r["statuses"]["ik_newton"] = _counts(run.st_nt, names)
+            ok = run.st_nt >= 0
             r["err_nt"] = {"max_mm": float(run.err_nt[e_n] * 1e3), "i": e_n,
+                           "s_m": float(line.s[e_n]), "i_end": int(line.i_end),
+                           "status": status_text(int(run.st_nt[e_n]), names),
+                           "followable_max_mm": _max_on(run.err_nt, fol) * 1e3,
+                           "converged_max_mm": _max_on(run.err_nt, ok) * 1e3,
+                           "not_converged": [[int(i), float(line.s[i]),
+                                              status_text(int(run.st_nt[i]), names),
+                                              float(run.err_nt[i] * 1e3)]
+                                             for i in np.flatnonzero(~ok)],
                            "median_mm": float(np.median(run.err_nt) * 1e3),
                            "tol_mm": run.tol_nt * 1e3, "tol_m": run.tol_nt,
                            "p": _f(line.p[e_n]), "q_init": _f(run.q_init[e_n]),
@@ -251,6 +267,37 @@ def _vec(v, sig=4) -> str:
     return "(" + ", ".join(fmt(x, sig) for x in v) + ")"
 
 
+def _newton_note(E: dict) -> str:
+    """The headline table's note when Newton's largest error is that of a failed solve."""
+    if E["i"] not in [i for i, *_ in E["not_converged"]]:
+        return ""
+    return (f" ({E['status']} at sample {E['i']}, s = {fmt(E['s_m'])} m: the best iterate of "
+            f"a solve that did not converge; where it converged, max "
+            f"{fmt(E['converged_max_mm'])})")
+
+
+def _newton_why(n: str, E: dict, max_iter: int) -> str:
+    """Fig. 19's sentence on where Newton's maximum comes from."""
+    bad = E["not_converged"]
+    if not bad:
+        over = E["max_mm"] / E["tol_mm"] if E["tol_mm"] else 0.0
+        return f" ({fmt(over, 3)} times tol, see below)" if over > 1 else ""
+    at = [i for i, *_ in bad]
+    if E["i"] in at:
+        one = len(bad) == 1
+        return ("; that maximum is " + ("the one solve" if one else
+                                        f"one of the {len(bad)} solves")
+                + f" that did not converge, {E['status']}: its best iterate after {max_iter} "
+                f"iterations, at s = {fmt(E['s_m'])} m"
+                + (" (B, the stretched arm)" if E["i"] == E.get("i_end") else "")
+                + ("" if one else " (samples " + ", ".join(map(str, at[:8]))
+                   + (", ..." if len(at) > 8 else "") + ")")
+                + f"; over the samples where it converged the maximum is "
+                f"{fmt(E['converged_max_mm'])} mm")
+    return (f"; {len(bad)} solves did not converge (samples " + ", ".join(map(str, at[:8]))
+            + (", ..." if len(at) > 8 else "") + "), none of them the maximum")
+
+
 def markdown(S: dict) -> str:
     m, L, fol = S["model"], S["line"], S["followable"]
     prim = S["primary"]
@@ -270,7 +317,7 @@ def markdown(S: dict) -> str:
       "kinematics on a DSP (Figs. 17-19). This report redoes that validation with the C "
       "kernels kr6gen generates, compiled and called through cffi. Every number below "
       "comes from the run that wrote this file, except the paper's own figures "
-      "(quoted from ERRATA.md section 6).")
+      "(quoted in docs/PAPER.md section 6).")
     w("")
     w(f"- Model: `{m['file']}` (sha256 `{m['sha256'][:16]}...`), prefix `{m['prefix']}`, "
       "lengths " + ", ".join(f"{k} = {fmt(v)} m" for k, v in sorted(m["lengths_m"].items()))
@@ -326,24 +373,27 @@ def markdown(S: dict) -> str:
         R = S["results"][n]
         if R["own"].get("ik"):
             w(f"| Max position error [mm], `{n}` closed form | {fmt(PAPER['max_error_mm'])} "
-              f"(DSP) | {fmt(R['err_ik']['max_mm'])} | same |")
+              f"(DSP) | {fmt(R['err_ik']['followable_max_mm'])} | "
+              f"{fmt(R['err_ik']['max_mm'])} |")
         elif "err_fk" in R:
             w(f"| Max position error [mm], `{n}` its fk_position kernel at the `{prim}` solution "
               f"(no IK in this variant) | {fmt(PAPER['max_error_mm'])} (DSP) | "
-              f"{fmt(R['err_fk']['max_mm'])} | same |")
+              f"{fmt(R['err_fk']['followable_max_mm'])} | {fmt(R['err_fk']['max_mm'])} |")
         if "err_nt" in R:
-            w(f"| Max position error [mm], `{n}` Newton (tol {fmt(R['err_nt']['tol_mm'])} mm) "
-              f"| {fmt(PAPER['max_error_mm'])} (DSP) | {fmt(R['err_nt']['max_mm'])} | same |")
+            E = R["err_nt"]
+            w(f"| Max position error [mm], `{n}` Newton (tol {fmt(E['tol_mm'])} mm) "
+              f"| {fmt(PAPER['max_error_mm'])} (DSP) | {fmt(E['followable_max_mm'])} | "
+              f"{fmt(E['max_mm'])}{_newton_note(E)} |")
     w("")
     w("Why they differ. The paper gives neither its line nor its speed, so ours is a "
       "choice (below). Its dynamics cannot be reproduced as printed: Table 3's "
       "pseudo-inertia of link 2 is not physical (negative eigenvalues, negative kinetic "
       "energy), the KR 6 section's h_ikm drops the sum over j (up to 267% error), and "
-      "eq. (16)'s indices are wrong (ERRATA.md sections 4-5). Our inertial data are the "
+      "eq. (16)'s indices are wrong (docs/PAPER.md sections 4-5). Our inertial data are the "
       "model file's: " + "; ".join(f"{a}: {b}" for a, b in m["inertia_sources"])
       + ". Its timing is a Newton "
       "iteration on a 2008 SHARC DSP; ours are compiled closed-form and Newton kernels "
-      "on the machine above. Its 0.08 mm error is its Newton stopping rule (ERRATA.md "
+      "on the machine above. Its 0.08 mm error is its Newton stopping rule (docs/PAPER.md "
       "section 3); our errors are the kernels' arithmetic alone. And no constant-speed "
       "line can reach the stretched arm with bounded joint speeds (see Fig. 14), so the "
       "paper's finite maxima can only come from a line or a sampling that stops short of "
@@ -354,7 +404,7 @@ def markdown(S: dict) -> str:
     if kr6:
         w("## Limits: the manufacturer's (Table 4) and the model's")
         w("")
-        w(f"Variant `{prim}`. Table 4's 600 deg/s is a wrist-axis speed (ERRATA.md section 6); "
+        w(f"Variant `{prim}`. Table 4's 600 deg/s is a wrist-axis speed (docs/PAPER.md section 6); "
           "the model's limits for A1-A3 are the binding ones.")
     else:
         w("## Limits: the model's")
@@ -387,17 +437,21 @@ def markdown(S: dict) -> str:
             F["per_joint"]["accel_deg_s2"][j], W["per_joint"]["accel_deg_s2"][j])
     for n in present if kr6 else []:
         R = S["results"][n]
-        errs = [("closed form", R["err_ik"]["max_mm"])] if R["own"].get("ik") else []
+        errs = [("closed form", R["err_ik"])] if R["own"].get("ik") else []
         if "err_nt" in R:
-            errs.append(("Newton", R["err_nt"]["max_mm"]))
+            errs.append(("Newton", R["err_nt"]))
         if not errs and "err_fk" in R:
-            errs.append(("FK", R["err_fk"]["max_mm"]))
+            errs.append(("FK", R["err_fk"]))
         if not errs:
             continue
-        cells = ", ".join(f"{lab} {_cell(e, TABLE4['repeatability_mm'], 'mm')}"
-                          for lab, e in errs)
+
+        def cells(key):
+            return ", ".join(f"{lab} {_cell(e[key], TABLE4['repeatability_mm'], 'mm')}"
+                             for lab, e in errs)
+
         w(f"| Repeatability (Table 4) vs `{n}` position error | "
-          f"{fmt(TABLE4['repeatability_mm'])} mm | {cells} | {cells} |")
+          f"{fmt(TABLE4['repeatability_mm'])} mm | {cells('followable_max_mm')} | "
+          f"{cells('max_mm')} |")
     mg = P["limit_margin_deg"]
     lim_flags = P["statuses"]["ik"].get("LIMITS", 0)
     verdict = " **EXCEEDED**" if min(mg) < 0 or lim_flags else ""
@@ -489,6 +543,11 @@ def markdown(S: dict) -> str:
         f"Joint angles in eq. (2)'s convention (KUKA's A-axes: q = sign A + offset, in the "
         f"model file); the smallest margin to the joint limits along the line is "
         f"{_vec(mg)} deg.")
+    zoom = (f"Lower panel: the followable part alone (samples {fol['i'][0]}-{fol['i'][1]}, "
+            f"t = {fmt(fol['s_m'][0] / L['speed_m_s'])} to {fmt(fol['s_m'][1] / L['speed_m_s'])} "
+            "s) on a linear scale, clipped to it: the spike at the stretched arm, which sets "
+            "the upper panel's scale (whole line, linear near 0 and logarithmic beyond), is "
+            "left out so that the rest of the curves can be read. ")
     fo_txt = " ".join(
         f"Over a joint's limit (red): samples {r['i'][0]}-{r['i'][1]}, the last "
         f"{fmt(r['to_B_m'][0] * 1e3)} mm before B." for r in fol["over_speed_runs"])
@@ -502,15 +561,16 @@ def markdown(S: dict) -> str:
                     f"pinv(J) v by at most {fmt(100 * dv, 3)}%, |J qd - v| / |v| <= "
                     f"{fmt(rs, 3)})" for a, b, sa, sb, dv, rs in dm["runs"])
         + f"; elsewhere |J qd - v| / |v| <= {fmt(dm['max_residual_ok'], 3)}. See the table "
-        "of singular points below.")
+        "of singular points below. " + zoom)
     fig("fig15_accelerations.png", "Fig. 15: joint accelerations",
         f"Central differences of Fig. 14. Max |qdd| on the followable part "
         f"{fmt(F['accel_deg_s2']['value'])} deg/s^2 (joint {F['accel_deg_s2']['joint']}), on "
         f"the whole line {fmt(W['accel_deg_s2']['value'])} deg/s^2. The edges of the DAMPED "
         "stretch show as small kinks (the damping fades to zero at sigma_d, its slope does "
-        "not), the approach to B and the damped last samples as spikes.")
+        "not), the approach to B and the damped last samples as spikes. " + zoom)
     fig("fig16_torques.png", "Fig. 16: joint torques",
-        f"`{pre}_inverse_dynamics` on (q, qd, qdd) with the {fmt(m['payload_kg'])} kg payload. "
+        f"`{pre}_inverse_dynamics` on (q, qd, qdd) with the {fmt(m['payload_kg'])} kg "
+        "payload. "
         f"Max |tau| on the followable part {fmt(F['torque_Nm']['value'])} N m (joint "
         f"{F['torque_Nm']['joint']}), whole line {fmt(W['torque_Nm']['value'])} N m (joint "
         f"{W['torque_Nm']['joint']})"
@@ -521,7 +581,7 @@ def markdown(S: dict) -> str:
             + (f" (header bound {_vec(R['tau_vs_primary']['bound_Nm'])} N m)"
                if R['tau_vs_primary']['bound_Nm'] else "") + "."
             for n, R in S["results"].items()
-            if R.get("tau_vs_primary") and R["tau_vs_primary"]["max_abs_Nm"]))
+            if R.get("tau_vs_primary") and R["tau_vs_primary"]["max_abs_Nm"]) + " " + zoom)
     tm_txt = []
     for n in present:
         T = S["timing"].get(n, {})
@@ -545,20 +605,31 @@ def markdown(S: dict) -> str:
         if R["own"].get("ik"):
             t.append(f"closed form max {fmt(R['err_ik']['max_mm'])} mm")
         if "err_nt" in R:
-            t.append(f"Newton max {fmt(R['err_nt']['max_mm'])} mm (its tolerance "
-                     f"{fmt(R['err_nt']['tol_mm'])} mm)")
+            E = R["err_nt"]
+            t.append(f"Newton max {fmt(E['max_mm'])} mm at sample {E['i']} ({E['status']}), "
+                     f"its tol {fmt(E['tol_mm'])} mm"
+                     + _newton_why(n, E, m["newton_max_iter"]))
         if not t and "err_fk" in R:
             t.append(f"its fk_position kernel at the `{prim}` solution, max "
                      f"{fmt(R['err_fk']['max_mm'])} mm (no IK in this variant)")
-        err_txt.append(f"`{n}` " + ", ".join(t))
+        err_txt.append(f"`{n}`: " + "; ".join(t))
     fig("fig19_error.png", "Fig. 19: position error",
-        "; ".join(err_txt) + (f". Paper: {fmt(PAPER['max_error_mm'])} mm; repeatability "
-                              f"{fmt(TABLE4['repeatability_mm'])} mm" if kr6 else "")
-        + ". Errors that are exactly zero are drawn at "
-        "the floor of the plot. Newton's method stops when the residual it computes in its "
-        "own arithmetic is below its tolerance; measured in double, the error can exceed "
-        "the tolerance by that arithmetic's rounding of the residual (a few units in the "
-        "last place of the coordinates: about 1e-4 mm in float32).")
+        "One panel per variant; in each, the error of every sample is drawn faintly and, "
+        "solid, its maximum over windows of 32 samples, so that traces of the same size stay "
+        "apart; the dashed line in Newton's colour is the tol the run passed to "
+        f"`{pre}_ik_newton`: the header's recommended `{pre.upper()}_IK_NEWTON_TOL` in f64 "
+        "and f32 (the model's tolerance, at least the variant's position resolution and "
+        "its residual's rounding floor), and in the fixed-point variant, whose header "
+        "recommends none, the model's at least 16 units of its Q2.29 target. A red "
+        "triangle marks a Newton solve that did not converge. "
+        + ". ".join(err_txt) + (f". Paper: {fmt(PAPER['max_error_mm'])} mm; repeatability "
+                                f"{fmt(TABLE4['repeatability_mm'])} mm" if kr6 else "")
+        + ". Errors that are exactly zero are drawn at the floor of the plot. Newton's "
+        "method stops when the residual it computes in its own arithmetic, with its own "
+        "fk_position kernel, is within tol: on success the header guarantees |FK(q) - "
+        "target| <= tol + the 2-norm of that kernel's stated bound, and measured in double "
+        "against the double target (which a float32 kernel receives rounded to float) the "
+        "error may exceed tol by that much.")
     fig("statuses.png", "The kernels' statuses along the line",
         f"IK flags, Newton's iterations, and the velocity error of `{pre}_joint_velocity` "
         "(|J qd - v| / |v|, with the variant's own Jacobian kernel).")
@@ -610,13 +681,11 @@ def markdown(S: dict) -> str:
     near_c = [r for r in S["singular_table"] if r["label"] == "first DAMPED before C"]
     w("On the base axis q1's column of J vanishes, but the line's velocity lies in the arm "
       "plane, so an exact solution exists (q1 rate 0) and the damped one is close to it. "
-      f"The kernel damps when its lower bound on sigma_min, 2 |det J| / |J|_F^2, falls "
-      f"below sigma_d = {fmt(sd)} m/rad; the bound is about 2 (sigma_2 / sigma_1) "
-      "sigma_min, loose when sigma_2 is well below sigma_1, so the DAMPED stretch around C "
-      "is longer than the true near-singular one"
+      f"The kernel damps when its lower bound on sigma_min, |det J| / |adj J|_F (adj J the "
+      "adjugate; the bound equals (sigma_1^-2 + sigma_2^-2 + sigma_3^-2)^-1/2, between "
+      f"sigma_min / sqrt(3) and sigma_min), falls below sigma_d = {fmt(sd)} m/rad"
       + (f": at sample {near_c[0]['i']} ({near_c[0]['label']}), sigma = "
-         f"{_vec(near_c[0]['sv'], 3)}, the bound is {fmt(near_c[0]['sv_bound'], 3)} while "
-         f"sigma_min is {fmt(near_c[0]['sv'][2] / sd, 3)} sigma_d"
+         f"{_vec(near_c[0]['sv'], 3)}, sigma_min is {fmt(near_c[0]['sv'][2] / sd, 3)} sigma_d"
          if near_c else "") + ". "
       "At B the line's velocity is radial, the one direction the stretched arm cannot "
       "produce: at the rim no joint rates give it, and a hair inside the rim (where B and "

@@ -19,12 +19,12 @@ FIGURES = {
     "fig11_fk.png": (9.0, 6.0),
     "fig12_ik.png": (12.0, 5.5),
     "fig13_positions.png": (9.0, 5.0),
-    "fig14_velocities.png": (9.0, 5.0),
-    "fig15_accelerations.png": (9.0, 5.0),
-    "fig16_torques.png": (9.0, 5.0),
+    "fig14_velocities.png": (10.0, 8.0),
+    "fig15_accelerations.png": (10.0, 8.0),
+    "fig16_torques.png": (10.0, 8.0),
     "fig17_timing.png": (9.0, 5.0),
     "fig18_timing_along.png": (9.0, 5.0),
-    "fig19_error.png": (9.0, 5.0),
+    "fig19_error.png": (10.0, 9.0),
     "statuses.png": (9.0, 7.0),
 }
 ERR_FLOOR_MM = 1e-15  # log-scale floor for exact (zero) errors, below any double rounding
@@ -193,10 +193,50 @@ def fig13(out, ctx):
     return _save(fig, out, "fig13_positions.png")
 
 
+def followable_span(ctx) -> tuple[int, int]:
+    """First and last sample of the followable part (every joint speed within its limit)."""
+    idx = np.flatnonzero(ctx.followable)
+    return (int(idx[0]), int(idx[-1])) if len(idx) else (0, len(ctx.line.t) - 1)
+
+
+def _outside(ax, handles=None):
+    """The legend beside the plot, where it covers no data."""
+    kw = {"handles": handles} if handles is not None else {}
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, fontsize=7,
+              **kw)
+
+
+def _zoom(ax, ctx, series, limits, unit, label):
+    """The followable part alone, on a linear axis: the spike at the stretched arm (the
+    last samples of the line) is outside it, so the shape of the rest shows."""
+    line, run = ctx.line, ctx.runs[ctx.primary]
+    a, b = followable_span(ctx)
+    t = line.t
+    for a0, b0 in _intervals((run.st_jv & 8) != 0, t):
+        if b0 >= t[a] and a0 <= t[b]:
+            ax.axvspan(max(a0, t[a]), min(b0, t[b]), color="0.6", alpha=0.25, lw=0)
+    for j in range(3):
+        ax.plot(t[a:b + 1], series[a:b + 1, j], color=JOINT_COLORS[j])
+    top = float(np.abs(series[a:b + 1]).max()) if b >= a else 1.0
+    for value, color, ls in limits:
+        top = max(top, abs(value))
+        for sg in (1, -1):
+            ax.axhline(sg * value, color=color, lw=0.8, ls=ls)
+    ax.set_ylim(-1.08 * top, 1.08 * top)
+    ax.set_xlim(t[a], t[b])
+    if line.i_axis <= b:
+        ax.axvline(t[line.i_axis], color="k", lw=0.8, ls=":")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel(f"{label} [{unit}] (linear)")
+    ax.set_title(f"zoom: the followable part, samples {a}-{b} (t = {t[a]:.3f} to {t[b]:.3f} s, "
+                 f"every joint speed within its limit), linear scale; the spike at B is "
+                 f"left out", loc="left", fontsize=8)
+
+
 def fig14(out, ctx):
     line, run, model = ctx.line, ctx.runs[ctx.primary], ctx.model
     fig = _figure("fig14_velocities.png")
-    ax = fig.subplots()
+    ax, zo = fig.subplots(2, 1, height_ratios=(1.15, 1.0))
     handles = _shade(ax, line, run, ctx.over_speed)
     for j in range(3):
         h, = ax.plot(line.t, np.degrees(run.qd[:, j]), color=JOINT_COLORS[j],
@@ -216,15 +256,17 @@ def fig14(out, ctx):
     _mark_events(ax, line)
     ax.set_xlabel("t [s]")
     ax.set_ylabel(f"joint velocity [deg/s] (linear up to {vmax:.0f}, then log)")
-    ax.set_title(f"Fig. 14: joint velocities from {ctx.model.prefix}_joint_velocity ({ctx.primary})", loc="left")
-    ax.legend(handles=handles, loc="upper left", fontsize=7)
+    ax.set_title(f"Fig. 14: joint velocities from {ctx.model.prefix}_joint_velocity "
+                 f"({ctx.primary}), the whole line", loc="left")
+    _outside(ax, handles)
+    _zoom(zo, ctx, np.degrees(run.qd), [(vmax, "k", "--")], "deg/s", "joint velocity")
     return _save(fig, out, "fig14_velocities.png")
 
 
 def fig15(out, ctx):
     line, run, model = ctx.line, ctx.runs[ctx.primary], ctx.model
     fig = _figure("fig15_accelerations.png")
-    ax = fig.subplots()
+    ax, zo = fig.subplots(2, 1, height_ratios=(1.15, 1.0))
     handles = _shade(ax, line, run, ctx.over_speed)
     for j in range(3):
         h, = ax.plot(line.t, np.degrees(run.qdd[:, j]), color=JOINT_COLORS[j],
@@ -239,15 +281,17 @@ def fig15(out, ctx):
     _mark_events(ax, line)
     ax.set_xlabel("t [s]")
     ax.set_ylabel(f"joint acceleration [deg/s^2] (linear up to {amax:.0f}, then log)")
-    ax.set_title("Fig. 15: joint accelerations, central differences of Fig. 14", loc="left")
-    ax.legend(handles=handles, loc="upper left", fontsize=7)
+    ax.set_title("Fig. 15: joint accelerations, central differences of Fig. 14, the whole "
+                 "line", loc="left")
+    _outside(ax, handles)
+    _zoom(zo, ctx, np.degrees(run.qdd), [(amax, "k", "--")], "deg/s^2", "joint acceleration")
     return _save(fig, out, "fig15_accelerations.png")
 
 
 def fig16(out, ctx):
     line, run = ctx.line, ctx.runs[ctx.primary]
     fig = _figure("fig16_torques.png")
-    ax = fig.subplots()
+    ax, zo = fig.subplots(2, 1, height_ratios=(1.15, 1.0))
     handles = _shade(ax, line, run, ctx.over_speed)
     for j in range(3):
         h, = ax.plot(line.t, run.tau[:, j], color=JOINT_COLORS[j], label=f"tau{j + 1}")
@@ -264,8 +308,10 @@ def fig16(out, ctx):
     ax.set_xlabel("t [s]")
     ax.set_ylabel("joint torque [N m] (linear up to 1000, then log)")
     ax.set_title(f"Fig. 16: torques from {ctx.model.prefix}_inverse_dynamics ({ctx.primary}), "
-                 f"{ctx.payload_kg:g} kg payload", loc="left")
-    ax.legend(handles=handles, loc="upper left", fontsize=7)
+                 f"{ctx.payload_kg:g} kg payload, the whole line", loc="left")
+    _outside(ax, handles)
+    _zoom(zo, ctx, run.tau, [(1250.0, "k", ":")] if ctx.kr6_arm else [], "N m",
+          "joint torque")
     return _save(fig, out, "fig16_torques.png")
 
 
@@ -317,31 +363,68 @@ def fig18(out, ctx):
     return _save(fig, out, "fig18_timing_along.png")
 
 
+ENVELOPE = 32  # Fig. 19: samples per window of the drawn maximum
+
+
+def envelope(err: np.ndarray, k: int = ENVELOPE) -> tuple[np.ndarray, np.ndarray]:
+    """(index of each window's centre, the window's maximum): windows of k samples."""
+    n = len(err) // k * k
+    if n == 0:
+        return np.array([0]), np.array([err.max()])
+    peaks = err[:n].reshape(-1, k).max(axis=1)
+    if n < len(err):
+        peaks = np.r_[peaks, err[n:].max()]
+    centre = np.minimum(np.arange(len(peaks)) * k + k // 2, len(err) - 1)
+    return centre, peaks
+
+
 def fig19(out, ctx):
+    """One panel per variant, so that traces of similar size do not hide each other: each
+    error drawn faintly at every sample and, solid, as its maximum over windows of
+    ENVELOPE samples; a Newton solve that did not converge is marked."""
     line = ctx.line
     fig = _figure("fig19_error.png")
-    ax = fig.subplots()
-    for n, (name, run) in enumerate(ctx.runs.items()):
+    names = [n for n, r in ctx.runs.items()
+             if r.own.get("ik") or r.err_nt is not None or r.err_fk is not None]
+    axes = fig.subplots(len(names), 1, sharex=True, squeeze=False)[:, 0]
+    t = line.t
+    for ax, name in zip(axes, names):
+        run = ctx.runs[name]
+        sym = run.status_names
+        traces = []
         if run.own.get("ik"):
-            ax.semilogy(line.t, np.maximum(run.err_ik * 1e3, ERR_FLOOR_MM), _style(name),
-                        color=f"C{2 * n}", lw=0.8, label=f"{name} {ctx.model.prefix}_ik")
+            traces.append((run.err_ik, "C0", "closed-form IK (ik)"))
+        elif run.err_fk is not None:
+            traces.append((run.err_fk, "C0", f"fk_position at the {ctx.primary} solution "
+                                             "(no IK in this variant)"))
         if run.err_nt is not None:
-            ax.semilogy(line.t, np.maximum(run.err_nt * 1e3, ERR_FLOOR_MM), _style(name),
-                        color=f"C{2 * n + 1}", lw=0.8,
-                        label=f"{name} {ctx.model.prefix}_ik_newton (tol {run.tol_nt * 1e3:.0e} mm)")
-        if not run.own.get("ik") and run.err_fk is not None:
-            ax.semilogy(line.t, np.maximum(run.err_fk * 1e3, ERR_FLOOR_MM), _style(name),
-                        color=f"C{2 * n}", lw=0.8,
-                        label=f"{name} {ctx.model.prefix}_fk_position at the {ctx.primary} solution")
-    ax.axhline(0.1, color="red", lw=1, ls="--", label="repeatability 0.1 mm (Table 4)")
-    ax.axhline(0.08, color="k", lw=1, ls="--", label="paper: DSP max 0.08 mm")
-    _mark_events(ax, line)
-    ax.set_ylim(ERR_FLOOR_MM / 2, 1.0)
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel(f"|FK(q) - target| [mm] (floor {ERR_FLOOR_MM:g})")
-    ax.set_title("Fig. 19: position error of the IK solution (FK in double, eq. 10)",
-                 loc="left")
-    ax.legend(loc="center left", fontsize=7)
+            traces.append((run.err_nt, "C1", "Newton IK (ik_newton)"))
+        for err, color, label in traces:
+            mm = np.maximum(err * 1e3, ERR_FLOOR_MM)
+            ax.semilogy(t, mm, color=color, lw=0.4, alpha=0.3)
+            c, peaks = envelope(mm)
+            ax.semilogy(t[c], peaks, color=color, lw=1.3, label=label)
+        if run.err_nt is not None:
+            ax.axhline(run.tol_nt * 1e3, color="C1", lw=0.9, ls="--",
+                       label=f"ik_newton's tol {run.tol_nt * 1e3:.3g} mm")
+            bad = np.flatnonzero(run.st_nt < 0)
+            if len(bad):
+                names_bad = sorted({sym.get(int(run.st_nt[i]), str(run.st_nt[i])) for i in bad})
+                ax.plot(t[bad], np.maximum(run.err_nt[bad] * 1e3, ERR_FLOOR_MM), "v",
+                        color="red", ms=7, label=f"Newton {', '.join(names_bad)} "
+                                                 f"({len(bad)} sample{'s' * (len(bad) > 1)})")
+        if ctx.kr6_arm:
+            ax.axhline(0.1, color="red", lw=1, ls="--", label="repeatability 0.1 mm (Table 4)")
+            ax.axhline(0.08, color="k", lw=1, ls="-.", label="paper: DSP max 0.08 mm")
+        _mark_events(ax, line, label=ax is axes[-1])
+        ax.set_ylim(ERR_FLOOR_MM / 2, 1.0)
+        ax.set_ylabel(f"[mm] (floor {ERR_FLOOR_MM:g})")
+        ax.set_title(f"{name}: |FK(q) - target|", loc="left", fontsize=9)
+        _outside(ax)
+    axes[-1].set_xlabel("t [s]")
+    fig.suptitle(f"Fig. 19: position error of the IK solution, FK in double (eq. 10). Solid: "
+                 f"maximum over windows of {ENVELOPE} samples; faint: every sample",
+                 x=0.01, ha="left", fontsize=10)
     return _save(fig, out, "fig19_error.png")
 
 

@@ -151,8 +151,16 @@ def start_guess(model: Model, line: Line) -> np.ndarray:
 
 
 def newton_tolerance(model: Model, cv: CVariant, geo: IKGeometry) -> float:
-    """The model's tolerance, or 16 units of the variant's resolution at full reach if coarser
-    (float32 cannot meet 1 nm: one ulp of a 1.6 m coordinate is 1.2e-7 m)."""
+    """The tol the header recommends (<PREFIX>_IK_NEWTON_TOL, kr6gen.kernels.newton_tol:
+    the model's, at least the variant's position resolution and its residual's rounding
+    floor; 1 um in float32 for the KR 6). The fixed-point header recommends none (it says
+    tol below ~1e-8 m may not be reachable): the model's, at least 16 units of the
+    target's resolution."""
+    from ..codegen.variants import VARIANTS
+    from ..kernels import newton_tol
+
+    if cv.name in VARIANTS:
+        return newton_tol(model, VARIANTS[cv.name])
     a = cv.param("ik_newton", "target")
     res = resolution(a) * (geo.reach if a.ctype in ("double", "float") else 1.0)
     return max(model.newton.tolerance, 16.0 * res)
