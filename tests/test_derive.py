@@ -1,0 +1,180 @@
+"""The recursive derivations (kr6gen/derive) against Pinocchio, on the UR5 and
+the Panda of example-robot-data and on random chains of 1 to 7 joints of
+every joint type.
+
+The chains are built from Pinocchio's own models (its URDF parser, or joints
+added in code), so what is tested here is the algorithms: frames, the
+geometric Jacobian, Newton-Euler, composite rigid bodies, energies and the
+Christoffel symbols of D, each against Pinocchio's implementation.  Every
+comparison is relative to the largest entry of the reference, within
+1e-12: the derivations are exact (rational arithmetic) and the numeric
+evaluation here rounds each named intermediate to double, about 30 levels
+deep for 7 joints, so the rounding error stays below 1e-13 of the entries'
+scale."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import sympy as sp
+
+from kr6gen.derive import recursive as rc
+from kr6gen.derive.binder import Binder
+from kr6gen.derive.serial import SBody, Serial, SJoint, hom
+
+pin = pytest.importorskip("pinocchio")
+
+REL = 1e-12
+
+_TYPES = {"RX": ("R", 0), "RY": ("R", 1), "RZ": ("R", 2),
+          "PX": ("P", 0), "PY": ("P", 1), "PZ": ("P", 2)}
+
+
+def _exact(x: float):
+    for v in (0, 1, -1):
+        if abs(x - v) < 1e-15:
+            return sp.Integer(v)
+    return sp.Rational(float(x))
+
+
+def serial_from_pinocchio(model) -> Serial:
+    """The chain and bodies of a Pinocchio model with 1-DOF axis-aligned joints."""
+    joints, bodies = [], []
+    for j in range(1, model.njoints):
+        kind, axis = _TYPES[model.joints[j].shortname()[-2:]]
+        M = model.jointPlacements[j]
+        C = sp.ImmutableMatrix(hom(sp.Matrix(3, 3, lambda a, b: _exact(M.rotation[a, b])),
+                                   [_exact(x) for x in M.translation]))
+        joints.append(SJoint(kind, axis, 1, C))
+        I = model.inertias[j]
+        m = sp.Rational(float(I.mass))
+        c = [sp.Rational(float(x)) for x in I.lever]
+        Ic = sp.Matrix(3, 3, lambda a, b: sp.Rational(float(I.inertia[a, b])))
+        cc = sp.Matrix(c)
+        Io = Ic + m * ((cc.T * cc)[0] * sp.eye(3) - cc * cc.T)
+        bodies.append(SBody(m, tuple(m * x for x in c), sp.ImmutableMatrix(Io)))
+    g = [sp.Rational(float(x)) for x in model.gravity.linear]
+    return Serial(joints, bodies, sp.ImmutableMatrix(sp.eye(4)), tuple(g))
+
+
+def evaluate(ch: Serial, B: Binder, exprs, q, qd, qdd) -> np.ndarray:
+    env = {}
+    for j in range(ch.n):
+        env[ch.q[j]], env[ch.qd[j]], env[ch.qdd[j]] = q[j], qd[j], qdd[j]
+        env[ch.s[j]], env[ch.c[j]] = math.sin(q[j]), math.cos(q[j])
+    for s, e in B.defs:
+        env[s] = float(e.xreplace(env)) if e.free_symbols else float(e)
+    return np.array([float(sp.sympify(e).xreplace(env)) for e in exprs])
+
+
+def derive_all(ch: Serial):
+    n = ch.n
+    out = {}
+    B = Binder(); out["tau"] = (B, rc.rnea(ch, B))
+    B = Binder(); out["c"] = (B, rc.rnea(ch, B, qd=False, qdd=False))
+    B = Binder(); out["h"] = (B, rc.rnea(ch, B, qdd=False, gravity=False))
+    B = Binder(); D = rc.crba(ch, B); out["D"] = (B, list(D))
+    B = Binder(); fr = rc.frames(ch, B); out["E"] = (B, list(rc.energies(ch, B, fr)))
+    R, p = rc.end_pose(ch, B, fr)
+    out["fk"] = (B, list(R) + p)
+    Jv, Jw = rc.jacobian(ch, B, fr, p)
+    out["J"] = (B, [Jv[j][i] for i in range(3) for j in range(n)]
+                + [Jw[j][i] for i in range(3) for j in range(n)])
+    B = Binder(); D = rc.crba(ch, B)
+    dD = [rc.derivative_defs(ch, B, list(D), m, f"d{m + 1}_") for m in range(n)]
+    out["H"] = (B, [(dD[m][i * n + k] + dD[k][i * n + m] - dD[i][k * n + m]) / 2
+                    for i in range(n) for k in range(n) for m in range(n)])
+    return out
+
+
+def references(model, data, q, qd, qdd) -> dict:
+    n = model.nq
+    ref = {"tau": pin.rnea(model, data, q, qd, qdd).copy(),
+           "c": pin.computeGeneralizedGravity(model, data, q).copy()}
+    ref["h"] = pin.rnea(model, data, q, qd, np.zeros(n)) - ref["c"]
+    M = pin.crba(model, data, q)
+    ref["D"] = (np.triu(M) + np.triu(M, 1).T).ravel()
+    ref["E"] = np.array([pin.computeKineticEnergy(model, data, q, qd),
+                         pin.computePotentialEnergy(model, data, q)])
+    pin.forwardKinematics(model, data, q)
+    oM = data.oMi[n]
+    ref["fk"] = np.concatenate([oM.rotation.ravel(), oM.translation])
+    pin.computeJointJacobians(model, data, q)
+    ref["J"] = pin.getJointJacobian(model, data, n, pin.LOCAL_WORLD_ALIGNED).ravel()
+    ref["C"] = pin.computeCoriolisMatrix(model, data, q, qd).copy()
+    return ref
+
+
+def compare(model, ch: Serial, samples: int, seed: int):
+    data = model.createData()
+    out = derive_all(ch)
+    rng = np.random.default_rng(seed)
+    n = ch.n
+    for _ in range(samples):
+        q = rng.uniform(-3, 3, n)
+        qd, qdd = rng.uniform(-2, 2, n), rng.uniform(-2, 2, n)
+        ref = references(model, data, q, qd, qdd)
+        got = {k: evaluate(ch, B, e, q, qd, qdd) for k, (B, e) in out.items()}
+        H = got.pop("H").reshape(n, n, n)
+        got["C"] = np.einsum("ikm,m->ik", H, qd).ravel()  # C = sum_m G_ikm qd_m
+        # C and h can vanish (one joint: D is constant): relative to their
+        # natural size, |D| |qd| and |D| |qd|^2
+        dq = np.max(np.abs(qd))
+        natural = {"C": np.max(np.abs(ref["D"])) * dq, "h": np.max(np.abs(ref["D"])) * dq * dq}
+        for k, r in ref.items():
+            r = np.asarray(r).ravel()
+            scale = max(np.max(np.abs(r)), natural.get(k, 0.0), 1e-300)
+            err = np.max(np.abs(got[k] - r)) / scale
+            assert err <= REL, f"{k}: relative error {err:.2e} at q = {q.tolist()}"
+
+
+def _erd(rel: str) -> Path:
+    """A URDF of the example-robot-data package (PyPI), which installs its robots
+    under site-packages/cmeel.prefix/share/example-robot-data/robots."""
+    import sysconfig
+
+    root = Path(sysconfig.get_paths()["purelib"]) / "cmeel.prefix/share/example-robot-data/robots"
+    p = root / rel
+    if not p.is_file():
+        pytest.skip(f"{rel} not found: pip install example-robot-data")
+    return p
+
+
+@pytest.mark.parametrize("rel, lock", [("ur_description/urdf/ur5_robot.urdf", ()),
+                                        ("panda_description/urdf/panda.urdf",
+                                         ("panda_finger_joint1", "panda_finger_joint2"))])
+def test_urdf_arms(rel, lock):
+    model = pin.buildModelFromUrdf(str(_erd(rel)))
+    ids = [model.getJointId(name) for name in lock]
+    if ids:  # the fingers left out: no mass, locked at 0
+        for i in ids:
+            model.inertias[i] = pin.Inertia.Zero()
+        model = pin.buildReducedModel(model, ids, pin.neutral(model))
+    compare(model, serial_from_pinocchio(model), samples=3, seed=1)
+
+
+def random_model(n: int, rng) -> "pin.Model":
+    model = pin.Model()
+    parent = 0
+    kinds = [pin.JointModelRX, pin.JointModelRY, pin.JointModelRZ,
+             pin.JointModelPX, pin.JointModelPY, pin.JointModelPZ]
+    for j in range(n):
+        R = pin.utils.rpyToMatrix(*(rng.choice([0, math.pi / 2, -math.pi / 2, 0.3], 3)))
+        p = rng.uniform(-0.4, 0.4, 3) * (rng.random(3) < 0.7)
+        jm = kinds[int(rng.integers(0, 6))]()
+        parent = model.addJoint(parent, jm, pin.SE3(R, p), f"j{j + 1}")
+        A = rng.normal(size=(3, 3))
+        Ic = A @ A.T * 0.05 + 0.01 * np.eye(3)  # positive definite; triangle inequality holds
+        model.appendBodyToJoint(parent, pin.Inertia(float(rng.uniform(0.5, 5)),
+                                                    rng.uniform(-0.2, 0.2, 3), Ic), pin.SE3.Identity())
+    return model
+
+
+@pytest.mark.parametrize("n", range(1, 8))
+def test_random_chains(n):
+    rng = np.random.default_rng(100 + n)
+    model = random_model(n, rng)
+    compare(model, serial_from_pinocchio(model), samples=2, seed=n)
