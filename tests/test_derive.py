@@ -149,3 +149,39 @@ def test_random_chains(n):
     rng = np.random.default_rng(100 + n)
     model = random_model(n, rng)
     compare(model, serial_from_pinocchio(model), samples=2, seed=n)
+
+
+def test_kr6_recursive_equals_lagrange():
+    """The built-in KR 6 (its factor chain, CAD-form link 2, payload at the end
+    frame) through serial_from_model: Newton-Euler and composite rigid bodies
+    against Fu's Lagrange-Euler terms of kr6gen/symbolic/dynamics.py, the
+    paper's formulation, on random states (relative 1e-13: both exact,
+    evaluated here with double roundings of some 40 intermediates)."""
+    from kr6gen.derive.serial import serial_from_model
+    from kr6gen.model import load_model
+    from kr6gen.symbolic.chain import Chain
+    from kr6gen.symbolic.dynamics import Dynamics
+
+    m = load_model()
+    ser = serial_from_model(m)
+    ch = Chain(m)
+    dyn = Dynamics(ch)
+    B = Binder()
+    tau = rc.rnea(ser, B)
+    Bd = Binder()
+    D = rc.crba(ser, Bd)
+    qd_l, qdd_l = sp.symbols("qd1:4", real=True), sp.symbols("qdd1:4", real=True)
+    tau_l = dyn.D * sp.Matrix(qdd_l) + dyn.h(qd_l) + dyn.c
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        q = rng.uniform(m.lower, m.upper)
+        qd, qdd = rng.uniform(-2, 2, 3), rng.uniform(-2, 2, 3)
+        sub = {**{ch.s[i]: math.sin(q[i]) for i in range(3)},
+               **{ch.c[i]: math.cos(q[i]) for i in range(3)},
+               **{qd_l[i]: qd[i] for i in range(3)}, **{qdd_l[i]: qdd[i] for i in range(3)}}
+        ref_tau = np.array([float(x.xreplace(sub)) for x in tau_l])
+        ref_D = np.array([float(x.xreplace(sub)) for x in dyn.D])
+        got_tau = evaluate(ser, B, tau, q, qd, qdd)
+        got_D = evaluate(ser, Bd, list(D), q, qd, qdd)
+        assert np.max(np.abs(got_tau - ref_tau)) <= 1e-13 * np.max(np.abs(ref_tau))
+        assert np.max(np.abs(got_D - ref_D)) <= 1e-13 * np.max(np.abs(ref_D))

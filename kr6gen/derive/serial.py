@@ -138,3 +138,49 @@ def body_from_pseudo(J: sp.Matrix) -> SBody:
     tr = E[0, 0] + E[1, 1] + E[2, 2]
     return SBody(J[3, 3], tuple(J[i, 3] for i in range(3)),
                  sp.ImmutableMatrix(tr * sp.eye(3) - E))
+
+
+def serial_from_model(model) -> Serial:
+    """The Serial of a kr6gen model: its factor list split at the joints, its
+    link inertias (Fu's pseudo-inertias, kr6gen.inertia) moved into the joint
+    frames and the payload merged into the last body, all exactly."""
+    from .. import inertia as _  # noqa: F401  (the LinkInertia type)
+
+    def factor(f) -> sp.Matrix:
+        if f.kind[0] == "R":
+            c, s = exact_angle(f.value)
+            return hom(rot3("xyz".index(f.kind[1]), c, s), [0, 0, 0])
+        p = [sp.Integer(0)] * 3
+        p["xyz".index(f.kind[1])] = sp.Rational(f.value)
+        return hom(sp.eye(3), p)
+
+    joints: list[SJoint] = []
+    pending = sp.eye(4)
+    after: list[sp.Matrix] = []  # F_j: the constant factors after joint j (Fu's link frame)
+    for f in model.chain:
+        if f.joint is not None:
+            kind = "R" if f.kind[0] == "R" else "P"
+            sign = getattr(f, "sign", 1)
+            joints.append(SJoint(kind, "xyz".index(f.kind[1]), sign, sp.ImmutableMatrix(pending)))
+            pending = sp.eye(4)
+            after.append(sp.eye(4))
+        else:
+            M = factor(f)
+            pending = pending * M
+            if after:
+                after[-1] = after[-1] * M
+    end = pending if joints else sp.eye(4)
+    # bodies: J (pseudo-inertia) in the joint frame; frame "link" is F_j away
+    bodies = []
+    for j, link in enumerate(model.links):
+        J = sp.Matrix(4, 4, lambda a, b: sp.Rational(float(link.pseudo[a][b])))
+        if link.frame == "link":
+            F = after[j]
+            J = F * J * F.T
+        if j == len(model.links) - 1 and model.payload is not None:
+            P = sp.Matrix(4, 4, lambda a, b: sp.Rational(float(model.payload.pseudo[a][b])))
+            F = after[j]  # "end": the chain's end frame, F_n after joint n
+            J = J + F * P * F.T
+        bodies.append(body_from_pseudo(J))
+    g = tuple(sp.Rational(float(x)) for x in model.gravity)
+    return Serial(joints, bodies, sp.ImmutableMatrix(end), g)
