@@ -15,103 +15,15 @@ scale."""
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
-import sympy as sp
-
-from kr6gen.derive import recursive as rc
-from kr6gen.derive.binder import Binder
-from kr6gen.derive.serial import Serial
 
 pin = pytest.importorskip("pinocchio")
 
+from reference.chain_compare import compare  # noqa: E402
 from reference.pinocchio_chain import serial_from_pinocchio  # noqa: E402
-
-REL = 1e-12
-
-def evaluate(ch: Serial, B: Binder, exprs, q, qd, qdd) -> np.ndarray:
-    env = {}
-    for j in range(ch.n):
-        env[ch.q[j]], env[ch.qd[j]], env[ch.qdd[j]] = q[j], qd[j], qdd[j]
-        env[ch.s[j]], env[ch.c[j]] = math.sin(q[j]), math.cos(q[j])
-    for s, e in B.defs:
-        env[s] = float(e.xreplace(env)) if e.free_symbols else float(e)
-    return np.array([float(sp.sympify(e).xreplace(env)) for e in exprs])
-
-
-def derive_all(ch: Serial):
-    n = ch.n
-    out = {}
-    B = Binder(); out["tau"] = (B, rc.rnea(ch, B))
-    B = Binder(); out["c"] = (B, rc.rnea(ch, B, qd=False, qdd=False))
-    B = Binder(); out["h"] = (B, rc.rnea(ch, B, qdd=False, gravity=False))
-    B = Binder(); D = rc.crba(ch, B); out["D"] = (B, list(D))
-    B = Binder(); fr = rc.frames(ch, B); out["E"] = (B, list(rc.energies(ch, B, fr)))
-    R, p = rc.end_pose(ch, B, fr)
-    out["fk"] = (B, list(R) + p)
-    Jv, Jw = rc.jacobian(ch, B, fr, p)
-    out["J"] = (B, [Jv[j][i] for i in range(3) for j in range(n)]
-                + [Jw[j][i] for i in range(3) for j in range(n)])
-    B = Binder(); D = rc.crba(ch, B)
-    dD = [rc.derivative_defs(ch, B, list(D), m, f"d{m + 1}_") for m in range(n)]
-    out["H"] = (B, [(dD[m][i * n + k] + dD[k][i * n + m] - dD[i][k * n + m]) / 2
-                    for i in range(n) for k in range(n) for m in range(n)])
-    return out
-
-
-def references(model, data, q, qd, qdd) -> dict:
-    n = model.nq
-    ref = {"tau": pin.rnea(model, data, q, qd, qdd).copy(),
-           "c": pin.computeGeneralizedGravity(model, data, q).copy()}
-    ref["h"] = pin.rnea(model, data, q, qd, np.zeros(n)) - ref["c"]
-    M = pin.crba(model, data, q)
-    ref["D"] = (np.triu(M) + np.triu(M, 1).T).ravel()
-    ref["E"] = np.array([pin.computeKineticEnergy(model, data, q, qd),
-                         pin.computePotentialEnergy(model, data, q)])
-    pin.forwardKinematics(model, data, q)
-    oM = data.oMi[n]
-    ref["fk"] = np.concatenate([oM.rotation.ravel(), oM.translation])
-    pin.computeJointJacobians(model, data, q)
-    ref["J"] = pin.getJointJacobian(model, data, n, pin.LOCAL_WORLD_ALIGNED).ravel()
-    ref["C"] = pin.computeCoriolisMatrix(model, data, q, qd).copy()
-    return ref
-
-
-def compare(model, ch: Serial, samples: int, seed: int):
-    data = model.createData()
-    out = derive_all(ch)
-    rng = np.random.default_rng(seed)
-    n = ch.n
-    for _ in range(samples):
-        q = rng.uniform(-3, 3, n)
-        qd, qdd = rng.uniform(-2, 2, n), rng.uniform(-2, 2, n)
-        ref = references(model, data, q, qd, qdd)
-        got = {k: evaluate(ch, B, e, q, qd, qdd) for k, (B, e) in out.items()}
-        H = got.pop("H").reshape(n, n, n)
-        got["C"] = np.einsum("ikm,m->ik", H, qd).ravel()  # C = sum_m G_ikm qd_m
-        # C and h can vanish (one joint: D is constant): relative to their
-        # natural size, |D| |qd| and |D| |qd|^2
-        dq = np.max(np.abs(qd))
-        natural = {"C": np.max(np.abs(ref["D"])) * dq, "h": np.max(np.abs(ref["D"])) * dq * dq}
-        for k, r in ref.items():
-            r = np.asarray(r).ravel()
-            scale = max(np.max(np.abs(r)), natural.get(k, 0.0), 1e-300)
-            err = np.max(np.abs(got[k] - r)) / scale
-            assert err <= REL, f"{k}: relative error {err:.2e} at q = {q.tolist()}"
-
-
-def _erd(rel: str) -> Path:
-    """A URDF of the example-robot-data package (PyPI), which installs its robots
-    under site-packages/cmeel.prefix/share/example-robot-data/robots."""
-    import sysconfig
-
-    root = Path(sysconfig.get_paths()["purelib"]) / "cmeel.prefix/share/example-robot-data/robots"
-    p = root / rel
-    if not p.is_file():
-        pytest.skip(f"{rel} not found: pip install example-robot-data")
-    return p
+from reference.pinocchio_urdf import erd as _erd  # noqa: E402
 
 
 @pytest.mark.parametrize("rel, lock", [("ur_description/urdf/ur5_robot.urdf", ()),
