@@ -18,7 +18,7 @@ the tip link's frame.
 Angles.  An angle within 1e-9 rad of a multiple of pi/2 is written as that
 multiple (pi/2, -pi, ...) and taken as exact.  URDFs print pi/2 to the digits
 their generator kept (xacro's 1.57079632679 is 4.9e-12 rad from pi/2,
-1.570796327 3.2e-10 rad): within 1e-9 rad the difference moves a point 1 m
+1.570796327 2.1e-10 rad): within 1e-9 rad the difference moves a point 1 m
 away by at most 1 nm, three orders below any arm's repeatability, while
 keeping the printed number would leave a cosine of 5e-12 in place of 0 in
 every kernel.  Each such angle's source states the URDF's number and the
@@ -180,6 +180,7 @@ class _Reader:
                     self.fail(f"joint {nm} <{tag}>", f"link {t.get('link')!r} is not defined")
             self.xml_joints[nm] = el
 
+        self._check_numbers()
         import yourdfpy
 
         try:
@@ -204,6 +205,42 @@ class _Reader:
 
     def fail(self, element: str, reason: str):
         raise URDFImportError(self.path, element, reason)
+
+    def _check_numbers(self):
+        """Every number yourdfpy will read is one (it would stop with a Python
+        error naming no element): origins, axes, limits, masses, inertias."""
+        def number(el, attr, what):
+            t = el.get(attr)
+            if t is not None:
+                try:
+                    v = float(t)
+                except ValueError:
+                    v = math.nan
+                if not math.isfinite(v):
+                    self.fail(f"{what} <{el.tag} {attr}>", f"{t!r} is not a finite number")
+
+        for nm, el in self.xml_joints.items():
+            self.origin(el, f"joint {nm}")
+            ax = el.find("axis")
+            if ax is not None and _floats(ax.get("xyz"), 3, [1.0, 0.0, 0.0]) is None:
+                self.fail(f"joint {nm} <axis>", f"{ax.get('xyz')!r} is not three finite numbers")
+            for tag, attrs in (("limit", ("lower", "upper", "effort", "velocity")),
+                               ("mimic", ("multiplier", "offset"))):
+                t = el.find(tag)
+                if t is not None:
+                    for a in attrs:
+                        number(t, a, f"joint {nm}")
+        for nm, el in self.xml_links.items():
+            inert = el.find("inertial")
+            if inert is None:
+                continue
+            self.origin(inert, f"link {nm} <inertial>")
+            for tag, attrs in (("mass", ("value",)),
+                               ("inertia", ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"))):
+                t = inert.find(tag)
+                if t is not None:
+                    for a in attrs:
+                        number(t, a, f"link {nm} <inertial>")
 
     def origin(self, el, what: str) -> _Origin:
         o = el.find("origin") if el is not None else None
@@ -521,7 +558,7 @@ def import_urdf(path, base: str | None = None, tip: str | None = None,
     ground = _rigid_group(r, base)
     covered = {ln for ln, _, _ in ground}
     bodies, specs = [], []
-    body_elements, verbatim = [], []
+    body_elements, verbatim, raw_limits = [], [], {}
     for idx, (jn, fi, post) in enumerate(movable):
         j = r.joints[jn]
         group = _rigid_group(r, j.child)
@@ -569,7 +606,7 @@ def import_urdf(path, base: str | None = None, tip: str | None = None,
         bodies.append(Body(bname, float(total.m), com, Ic, "; ".join(srcs)))
         verbatim.append(not computed)
         body_elements.append(f"URDF link {j.child} (body of joint {jn}, q{idx + 1})")
-        specs.append(_joint_spec(r, jn, idx))
+        specs.append(_joint_spec(r, jn, idx, raw_limits))
 
     # left out
     above = [ln for ln in r.link_order if ln not in set(_subtree(r, base))]
@@ -621,7 +658,7 @@ def import_urdf(path, base: str | None = None, tip: str | None = None,
     info = dict(file=path.name, digest=hashlib.sha256(data).hexdigest()[:16], robot=r.name,
                 base=base, base_how=base_how, tip=tip, tip_how=tip_how, left=left,
                 ground=[ln for ln, _, _ in ground], ground_mass=ground_mass, g_src=g_src)
-    text = _render(chain, robot_name, prefix, info, verbatim)
+    text = _render(chain, robot_name, prefix, info, verbatim, raw_limits)
     return Imported(text, warnings, chain, robot_name, prefix, base, tip, labels, tuple(left))
 
 
@@ -640,7 +677,8 @@ def _default_tip(r: _Reader, base: str) -> str:
     return best
 
 
-def _joint_spec(r: _Reader, jn: str, idx: int) -> JointSpec:
+def _joint_spec(r: _Reader, jn: str, idx: int, raw: dict) -> JointSpec:
+    """The joint's domain; `raw` gets the URDF's own lower and upper values."""
     j = r.joints[jn]
     lim = j.limit
     what = f"URDF joint {jn}"
@@ -667,6 +705,12 @@ def _joint_spec(r: _Reader, jn: str, idx: int) -> JointSpec:
         lo, hi = float(lim.lower), float(lim.upper)
         if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
             r.fail(f"joint {jn} <limit>", f"lower {lim.lower} must be below upper {lim.upper}")
+        raw[jn] = (lo, hi)
+        if not prismatic:  # the range the model file states (a multiple of 90 deg exactly)
+            lo, hi = (math.radians(_degrees(v)[0]) for v in (lo, hi))
+            if hi - lo > 4 * math.pi * (1 + 1e-15):
+                r.fail(f"joint {jn} <limit>", f"the range {math.degrees(lo):g}..{math.degrees(hi):g} "
+                                              "deg is wider than 720 deg, the most a model has")
     return JointSpec(name=f"q{idx + 1}", type="prismatic" if prismatic else "revolute",
                      lower=lo, upper=hi, max_speed=vel, max_accel=ACCEL_PER_SPEED * vel,
                      max_effort=effort, label=jn,
@@ -681,7 +725,8 @@ def _comment(s: str) -> str:
     return " ".join(s.split())
 
 
-def _render(chain: Chain, name: str, prefix: str, info: dict, verbatim: list[bool]) -> str:
+def _render(chain: Chain, name: str, prefix: str, info: dict, verbatim: list[bool],
+            raw_limits: dict) -> str:
     L = []
     add = L.append
     add(f"# kr6gen model file, imported by `kr6gen import` from the URDF {info['file']}")
@@ -737,7 +782,7 @@ def _render(chain: Chain, name: str, prefix: str, info: dict, verbatim: list[boo
                     "range for a joint without limits")
                 add(f"upper_deg = {toml_float(CONTINUOUS_DEG)}")
             else:
-                for key, v in (("lower", s.lower), ("upper", s.upper)):
+                for key, v in zip(("lower", "upper"), raw_limits[s.label]):
                     deg, note = _degrees(v)
                     add(f"{key}_deg = {toml_float(deg)}  # {what} <limit {key}> {v!r} rad{note}")
             add(f"max_speed_deg_s = {toml_float(math.degrees(s.max_speed))}  # {what} <limit "
