@@ -43,7 +43,7 @@ import sympy as sp
 
 from kr6gen.importers.chain import Body, Chain, ChainFactor, JointSpec
 from kr6gen.importers.cli import main
-from kr6gen.importers.plausibility import body_findings, model_findings
+from kr6gen.importers.plausibility import body_findings, chain_findings, model_findings
 from kr6gen.importers.urdf import C_HEADERS, URDFImportError, default_prefix, import_urdf
 
 pytest.importorskip("yourdfpy")
@@ -338,6 +338,12 @@ def test_plausibility_rules():
     assert any(t.startswith("broken:") and "violate the triangle inequality" in t and "-0.4" in t
                for t in text)
     assert text[-1].startswith("copy1, copy2: identical principal moments [0.2, 0.3, 0.4]")
+    # on a structured chain and on an imported model file alike
+    im = import_urdf(erd(UR5))
+    copied = "identical principal moments [0.111173, 0.111173, 0.21942] kg m^2 on 2 links"
+    assert any(copied in str(f) for f in chain_findings(im.chain))
+    assert any(str(f).startswith("links[3] (wrist_1_link), links[4] (wrist_2_link): " + copied)
+               for f in model_findings(tomllib.loads(im.text)))
     # the built-in KR 6 model: nothing implausible
     from kr6gen.model import builtin_model_path
 

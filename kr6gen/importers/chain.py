@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from fractions import Fraction
 
 import sympy as sp
@@ -170,7 +170,6 @@ class Chain:
     joints: tuple[JointSpec, ...]
     bodies: tuple[Body, ...]
     gravity: tuple[float, float, float] = (0.0, 0.0, -9.81)
-    notes: list[str] = field(default_factory=list)
 
     @property
     def n(self) -> int:
