@@ -18,10 +18,14 @@ import math
 
 import numpy as np
 import pytest
+import sympy as sp
+
+from kr6gen.derive import recursive as rc
+from kr6gen.derive.binder import Binder
 
 pin = pytest.importorskip("pinocchio")
 
-from reference.chain_compare import compare  # noqa: E402
+from reference.chain_compare import compare, evaluate  # noqa: E402
 from reference.pinocchio_chain import serial_from_pinocchio  # noqa: E402
 from reference.pinocchio_urdf import erd as _erd  # noqa: E402
 
