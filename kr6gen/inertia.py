@@ -1,7 +1,7 @@
 """Inertial data of links and payload: CAD data, central data or a pseudo-inertia,
 turned into Fu's pseudo-inertia (eq. 15) and checked for physical validity.
 
-Conventions (ERRATA.md section 4):
+Conventions (docs/PAPER.md section 4):
 
 * The inertia tensor I has diagonal moments and off-diagonals
   I_xy = -integral(x y dm).  CAD programs often report the products of
@@ -23,12 +23,13 @@ from fractions import Fraction
 
 import numpy as np
 
-from .fields import Reader
+from .fields import LENGTH_WHY, MAX_LENGTH, Reader
 
 # Relative tolerance for symmetry and orthonormality checks of user data.
 # Model files carry 4 to 17 significant digits; 1e-9 accepts rounding in the
 # 9th digit and rejects anything that is not meant to be exact.
 _REL = 1e-9
+MAX_INERTIA = 1e6 * MAX_LENGTH ** 2  # kg m^2: the heaviest link at the farthest
 
 
 @dataclass(frozen=True)
@@ -135,8 +136,8 @@ def check_pseudo(rd: Reader, fld: str, J: np.ndarray, point_mass_ok: bool):
         rd.fail(fld, f"the pseudo-inertia is not positive definite: eigenvalues {_fmt(w)}. "
                      "Fu's pseudo-inertia integral([r;1][r;1]^T dm) of a real body is positive "
                      "definite; with this one the kinetic energy 1/2 Tr(V J V^T) can be "
-                     "negative. (The paper's Table 3 is such a matrix: see ERRATA.md section 4; "
-                     "give the CAD data of Tables 1-2 instead.)")
+                     "negative. (The paper's Table 3 is such a matrix: see docs/PAPER.md "
+                     "section 4; give the CAD data of Tables 1-2 instead.)")
 
 
 def _fmt(w) -> str:
@@ -155,6 +156,10 @@ def _components(rd: Reader, data: dict, key: str, fld: str, products: str) -> np
     t = rd.table(data.get(key), f"{fld}.{key}", {"xx", "yy", "zz", "xy", "xz", "yz"},
                  {"xx", "yy", "zz", "xy", "xz", "yz"})
     v = {k: rd.number(t, k, f"{fld}.{key}") for k in ("xx", "yy", "zz", "xy", "xz", "yz")}
+    for k, x in v.items():
+        if abs(x) > MAX_INERTIA:
+            rd.fail(f"{fld}.{key}.{k}", f"{x:g} kg m^2 is beyond any robot's (at most "
+                                        f"{MAX_INERTIA:g} kg m^2, 1e6 kg at {MAX_LENGTH:g} m)")
     return tensor_from_components(v["xx"], v["yy"], v["zz"], v["xy"], v["xz"], v["yz"],
                                   products)
 
@@ -192,8 +197,10 @@ def parse_inertia(rd: Reader, data, fld: str, frames: tuple[str, ...]) -> LinkIn
 
         def point(key):
             v = np.array(rd.vector(data, key, fld, 3))
-            if np.abs(v).max() > 1e3:
-                rd.fail(f"{fld}.{key}", f"{v.tolist()} m is beyond any robot (at most 1000 m)")
+            if np.abs(v).max() > MAX_LENGTH:
+                rd.fail(f"{fld}.{key}", f"{v.tolist()} m is beyond any robot, and what "
+                                        f"kr6gen serves (at most {MAX_LENGTH:g} m: "
+                                        f"{LENGTH_WHY})")
             return v
 
         if form == "central":

@@ -4,14 +4,27 @@ A model file (TOML) says what the robot is: the transform chain written as
 eq. (2) of Archila & Dutra (2008) writes it, named lengths, joint limits,
 gravity, and the inertial data of every link and the payload.  Every error
 names the file, the field and the reason, and raises ModelError; the CLI turns
-that into a non-zero exit before anything is written.
+that into exit status 2 before anything is written.
+
+Three stages, each refusing with file, field and reason:
+
+1. reading (`read_model_file`): a regular file of at most MAX_FILE_BYTES, UTF-8
+   (a FIFO, a device such as /dev/zero or a folder is refused without reading);
+2. parsing and validation (`parse_model`): TOML syntax, keys, types, physical
+   validity, and every string that reaches generated text through
+   kr6gen.fields.text_problem;
+3. servability (`check_servable`): what the kernels cannot serve even though it
+   is a physical arm, decided from the kernels' own limits (the sin and cos
+   table's range, the closed-form IK's choice of angles, float32's range).
 """
 
 from __future__ import annotations
 
 import hashlib
 import math
+import os
 import re
+import stat
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
@@ -19,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .fields import ModelError, Reader
+from .fields import LENGTH_WHY, MAX_LENGTH, ModelError, Reader, check_text, shown
 from .inertia import LinkInertia, parse_inertia
 
 
@@ -131,7 +144,8 @@ def parse_chain(rd: Reader, factors, lengths: dict[str, float], joint_names: lis
     for i, text in enumerate(factors):
         fld = f"chain.factors[{i}]"
         if not isinstance(text, str):
-            rd.fail(fld, f"expected a string such as \"Tz(L1)\", got {text!r}")
+            rd.fail(fld, f"expected a string such as \"Tz(L1)\", got {shown(text)}")
+        check_text(rd.path, fld, text)  # printed in the headers and the manifest
         m = _FACTOR.match(text)
         if not m:
             rd.fail(fld, f"{text!r} is not a factor the chain grammar knows "
@@ -159,9 +173,9 @@ def parse_chain(rd: Reader, factors, lengths: dict[str, float], joint_names: lis
                 out.append(Factor(kind, None, sign * lengths[name], text, name))
             elif _NUMBER.match(arg.replace(" ", "")):
                 v = float(arg)
-                if not (math.isfinite(v) and abs(v) <= 1e3):
+                if not (math.isfinite(v) and abs(v) <= MAX_LENGTH):
                     rd.fail(fld, f"{text!r}: a fixed length must be finite and within "
-                                 "+-1000 m")
+                                 f"+-{MAX_LENGTH:g} m ({LENGTH_WHY})")
                 out.append(Factor(kind, None, v, text))
             else:
                 rd.fail(fld, f"{text!r}: {name!r} is neither a number nor a length "
@@ -179,6 +193,138 @@ def parse_chain(rd: Reader, factors, lengths: dict[str, float], joint_names: lis
 # --------------------------------------------------------------------------
 
 
+# Limits of what kr6gen serves, each with the reason the error states.
+
+MAX_FILE_BYTES = 1 << 20  # a model file is a few kB (the built-in KR 6's: 5 kB)
+MAX_GRAVITY = 1e3  # m/s^2
+MAX_MASS = 1e6  # kg
+TRIG_RANGE = 8.0  # rad: kr6gen.codegen.trig.RANGE, the inline sin and cos table's
+MIN_RANGE_DEG = 0.1
+DYNAMICS_MAX = 1e30  # N m, kg m^2, J: float32 holds 3.4e38; see check_servable
+
+# C89/C99/C11 (and C23) standard headers, and common system, compiler and vendor
+# headers a firmware build has on its include path: a prefix naming one would
+# write <prefix>.h over it (generated/f64/math.h shadows <math.h>)
+STANDARD_HEADERS = frozenset("""
+    assert complex ctype errno fenv float inttypes iso646 limits locale math setjmp
+    signal stdalign stdarg stdatomic stdbit stdbool stdckdint stddef stdint stdio
+    stdlib stdnoreturn string tgmath threads time uchar wchar wctype
+    """.split())
+SYSTEM_HEADERS = frozenset("""
+    aio alloca arpa cpio dirent dlfcn endian err fcntl features fmtmsg fnmatch ftw
+    getopt glob grp iconv langinfo libgen libintl link malloc memory monetary mqueue
+    ndbm netdb nss paths poll pthread pty pwd regex sched search semaphore sgtty
+    shadow spawn strings stropts syscall sysexits syslog tar termio termios unistd
+    utime utmp utmpx wait wordexp
+    conio crtdbg direct dos excpt intrin io process share tchar windows winbase
+    windef winsock winsock2 winnt
+    altivec arm armintr cmsis cpuid emmintrin immintrin mmintrin nmmintrin omp
+    pmmintrin smmintrin tmmintrin x86intrin xmmintrin
+    """.split())
+# microcontroller vendors' device headers (CMSIS device packs): stm32f4xx.h,
+# nrf52840.h, lpc17xx.h, samd21.h, msp430.h, cmsis*.h
+VENDOR_HEADERS = re.compile(r"cmsis[a-z0-9]*|stm32[a-z0-9]*xx|nrf\d*|lpc\d+xx|sam[a-z]\d+[a-z]?"
+                            r"|msp430[a-z0-9]*|efm32[a-z0-9]*|gd32[a-z0-9]*xx")
+
+
+def prefix_problem(prefix: str) -> str | None:
+    """Why `prefix` may not be the generated files' and symbols' prefix, or None.
+
+    kr6gen writes <prefix>.h (each variant) and <prefix>_golden.h, and declares
+    <prefix>_<kernel>, <prefix>x_<kernel>, <PREFIX>_<NAME> and <PREFIX>X_<NAME>,
+    with <PREFIX>X_<arg>_MIN/_MAX among them: the prefix may neither name a
+    header a firmware build includes nor make these identifiers ones the C
+    standard reserves for its library's future (C11 7.31)."""
+    if prefix in STANDARD_HEADERS:
+        return (f"{prefix}.h would be written into each variant's folder and shadow the "
+                f"standard header <{prefix}.h> once that folder is on the include path")
+    if prefix in SYSTEM_HEADERS or VENDOR_HEADERS.fullmatch(prefix):
+        return (f"{prefix}.h would be written into each variant's folder and shadow the "
+                f"system, compiler or vendor header <{prefix}.h> once that folder is on "
+                f"the include path")
+    # a function and a macro of each variant (every kernel name is lower case, every
+    # macro name after the prefix begins with an upper-case letter)
+    fns = (prefix + "_fk_pose", prefix + "x_fk_pose")
+    macros = (prefix.upper() + "_OK", prefix.upper() + "X_OK")
+    for name in fns:
+        for start, header in (("is", "ctype.h"), ("to", "ctype.h"), ("str", "stdlib.h"),
+                              ("mem", "string.h"), ("wcs", "wchar.h")):
+            rest = name[len(start):]
+            if name.startswith(start) and rest[:1].islower():
+                return (f"the functions {name}... begin with {start!r} and a lower-case "
+                        f"letter, names C reserves for <{header}> (C11 7.31)")
+        for start in ("cnd_", "mtx_", "thrd_", "tss_", "atomic_"):
+            if name.startswith(start) and name[len(start):len(start) + 1].islower():
+                return (f"the functions {name}... begin with {start!r} and a lower-case "
+                        f"letter, names C reserves for its library (C11 7.31)")
+    for m in macros:
+        if m[0] == "E" and (m[1].isdigit() or m[1].isupper()):
+            return (f"the macros {m}... begin with E and a digit or upper-case letter, "
+                    f"names C reserves for <errno.h> (C11 7.31.3)")
+        for start, header in (("FE_", "fenv.h"), ("LC_", "locale.h"), ("SIG_", "signal.h"),
+                              ("ATOMIC_", "stdatomic.h"), ("TIME_", "time.h")):
+            if m.startswith(start) and m[len(start)].isupper():
+                return (f"the macros {m}... begin with {start!r} and an upper-case letter, "
+                        f"names C reserves for <{header}> (C11 7.31)")
+        if m.startswith("SIG") and m[3].isupper():
+            return (f"the macros {m}... begin with SIG and an upper-case letter, names C "
+                    f"reserves for <signal.h> (C11 7.31.11)")
+        if m.startswith(("PRI", "SCN")) and m[3] == "X":
+            return (f"the macros {m}... begin with {m[:3]}X, names C reserves for "
+                    f"<inttypes.h> (C11 7.31.8)")
+        if m.startswith(("INT", "UINT")):
+            return (f"the fixed-point header defines {prefix.upper()}X_Q0_MIN, _MAX and the "
+                    f"like: names "
+                    f"beginning with INT or UINT and ending in _MIN or _MAX are reserved "
+                    f"for <stdint.h> (C11 7.31.10)")
+    return None
+
+
+def read_model_file(path: Path) -> str:
+    """The text of a model file, or ModelError: only a regular file of at most
+    MAX_FILE_BYTES is read (a FIFO would block, /dev/zero never ends), and it
+    must be UTF-8."""
+    try:
+        st = os.stat(path)
+        if not stat.S_ISREG(st.st_mode):
+            raise ModelError(path, "(file)", f"is {_kind(st.st_mode)}, not a regular file: a "
+                                             f"model file is a TOML text file")
+        # O_NONBLOCK: should the path become a FIFO between stat and open, open returns
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_NOCTTY", 0))
+        try:
+            st = os.fstat(fd)
+            if not stat.S_ISREG(st.st_mode):
+                raise ModelError(path, "(file)", f"is {_kind(st.st_mode)}, not a regular file")
+            data = b""
+            while len(data) <= MAX_FILE_BYTES:
+                chunk = os.read(fd, MAX_FILE_BYTES + 1 - len(data))
+                if not chunk:
+                    break
+                data += chunk
+        finally:
+            os.close(fd)
+    except OSError as e:
+        raise ModelError(path, "(file)", f"cannot read: {e.strerror}") from None
+    if len(data) > MAX_FILE_BYTES:
+        raise ModelError(path, "(file)", f"larger than {MAX_FILE_BYTES} bytes: a model file "
+                                         f"is a few kB of TOML (the built-in one 5 kB)")
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise ModelError(path, "(file)", f"not UTF-8 text (byte {e.start}: "
+                                         f"{e.object[e.start:e.start + 1]!r}); TOML "
+                                         f"files are UTF-8") from None
+
+
+def _kind(mode: int) -> str:
+    for test, what in ((stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a FIFO (named pipe)"),
+                       (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+                       (stat.S_ISSOCK, "a socket")):
+        if test(mode):
+            return what
+    return "not a regular file"
+
+
 _TOP = {"robot", "lengths", "chain", "joints", "gravity", "links", "payload", "ik_newton"}
 
 
@@ -190,14 +336,7 @@ def load_model(path: str | Path | None = None) -> Model:
         path = Path(str(ref))
     else:
         path = Path(path)
-        try:
-            text = path.read_text(encoding="utf-8")
-        except OSError as e:
-            raise ModelError(path, "(file)", f"cannot read: {e.strerror}") from None
-        except UnicodeDecodeError as e:
-            raise ModelError(path, "(file)", f"not UTF-8 text (byte {e.start}: "
-                                             f"{e.object[e.start:e.start + 1]!r}); TOML "
-                                             f"files are UTF-8") from None
+        text = read_model_file(path)
     return parse_model(text, path)
 
 
@@ -205,50 +344,68 @@ def builtin_model_path() -> Path:
     return Path(str(resources.files("kr6gen") / "robots" / "kr6.toml"))
 
 
+def _source(rd: Reader, table: dict, fld: str) -> None:
+    """An optional `source` the pipeline does not use still passes the text check."""
+    if "source" in table:
+        rd.string(table, "source", fld)
+
+
 def parse_model(text: str, path: str | Path = "<string>") -> Model:
     rd = Reader(path)
+    # the file's name is printed in every generated header
+    check_text(path, "(file name)", Path(str(path)).name)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise ModelError(path, "(syntax)", f"TOML syntax error: {e}") from None
+    except RecursionError:
+        raise ModelError(path, "(syntax)", "arrays or tables nested too deeply (a model "
+                                           "file nests at most 3 levels)") from None
+    except ValueError as e:  # e.g. an integer beyond Python's 4300-digit conversion limit
+        raise ModelError(path, "(syntax)", f"TOML value not readable: {e}") from None
 
     rd.table(data, "", _TOP, {"robot", "lengths", "chain", "joints", "gravity", "links"})
 
     robot = rd.table(data["robot"], "robot", {"name", "prefix", "source"}, {"name", "prefix"})
     name = rd.string(robot, "name", "robot")
-    if "*/" in name or "/*" in name or not name.isprintable():
-        rd.fail("robot.name", f"{name!r}: it is printed in C comments, so it may not contain "
-                              "'/*', '*/' or control characters")
+    _source(rd, robot, "robot")
     prefix = rd.string(robot, "prefix", "robot")
     if not re.fullmatch(r"[a-z][a-z0-9]{0,15}", prefix):
-        rd.fail("robot.prefix", f"{prefix!r} must be a C identifier prefix: a lower-case "
-                                "letter then up to 15 lower-case letters or digits")
+        rd.fail("robot.prefix", f"{shown(prefix)} must be a C identifier prefix: a "
+                                "lower-case letter then up to 15 lower-case letters or digits")
+    why = prefix_problem(prefix)
+    if why:
+        rd.fail("robot.prefix", f"{prefix!r}: {why}; choose another prefix")
 
     # lengths: name = { value = ..., source = "..." }
     lens_raw = rd.table(data["lengths"], "lengths", set(data["lengths"]) if isinstance(
         data["lengths"], dict) else set(), set())
     lengths, length_sources = {}, {}
     for key in sorted(lens_raw):
-        fld = f"lengths.{key}"
-        if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", key) or re.fullmatch(r"q\d+", key) \
-                or key == "pi":
-            rd.fail(fld, "a length name must be an identifier other than pi or qN")
+        fld = f"lengths.{key}" if re.fullmatch(r"[A-Za-z0-9_-]+", key) else \
+            f"lengths.{shown(key, 40)}"
+        if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]{0,31}", key) or \
+                re.fullmatch(r"q\d+", key) or key == "pi":
+            rd.fail(fld, "a length name must be an identifier of at most 32 characters "
+                         "other than pi or qN")
         entry = rd.table(lens_raw[key], fld, {"value", "source"}, {"value", "source"})
         lengths[key] = rd.number(entry, "value", fld)
         if lengths[key] < 0:
             # a length may be 0 (no shoulder offset); a translation the other way is a
             # negative literal or a rotation in the chain, not a negative length
             rd.fail(f"{fld}.value", f"must be >= 0, got {lengths[key]} m")
-        if lengths[key] > 1e3:
-            rd.fail(f"{fld}.value", f"{lengths[key]} m is beyond any robot arm (at most 1e3 m)")
-        if lengths[key] > 1e3:
-            rd.fail(f"{fld}.value", f"{lengths[key]} m is not a robot link length (at most 1000 m)")
+        if lengths[key] > MAX_LENGTH:
+            rd.fail(f"{fld}.value", f"{lengths[key]:g} m is beyond what kr6gen serves, any "
+                                    f"robot arm's (at most {MAX_LENGTH:g} m: {LENGTH_WHY})")
         length_sources[key] = rd.string(entry, "source", fld)
 
     # joints
     jl = data["joints"]
     if not isinstance(jl, list) or not jl:
         rd.fail("joints", "expected an array of tables [[joints]]")
+    if len(jl) > 16:
+        rd.fail("joints", f"{len(jl)} joints: kr6gen generates kernels for 3-joint "
+                          f"positioning arms")
     joints = []
     for i, j in enumerate(jl):
         fld = f"joints[{i}]"
@@ -260,34 +417,52 @@ def parse_model(text: str, path: str | Path = "<string>") -> Model:
         jname = rd.string(j, "name", fld)
         lo = rd.number(j, "lower_deg", fld)
         hi = rd.number(j, "upper_deg", fld)
+        for key, v in (("lower_deg", lo), ("upper_deg", hi)):
+            if not abs(math.radians(v)) < TRIG_RANGE:  # servability, checked per field
+                rd.fail(f"{fld}.{key}", f"{v:.6g} deg is beyond +-{math.degrees(TRIG_RANGE):.6g} "
+                                        f"deg ({TRIG_RANGE:g} rad): the kernels' sin and cos "
+                                        f"table, and its proof, cover |angle| < "
+                                        f"{TRIG_RANGE:g} rad; write the chain so that the "
+                                        f"joint's range lies around its zero")
         if lo >= hi:
             rd.fail(f"{fld}.lower_deg", f"lower limit {lo} deg must be below upper limit {hi} deg")
         if hi - lo > 720:
-            rd.fail(f"{fld}.upper_deg", "a joint range wider than 720 deg is not supported")
+            rd.fail(f"{fld}.upper_deg", f"the range {hi - lo:.6g} deg is wider than 720 deg, "
+                                        f"two turns: the IK keeps q1 within a turn of q_prev, "
+                                        f"and no joint needs more")
         sign = rd.number(j, "kuka_sign", fld, default=1.0)
         if sign not in (1.0, -1.0):
             rd.fail(f"{fld}.kuka_sign", f"must be +1 or -1, got {sign}")
+        offset = rd.number(j, "kuka_offset_deg", fld, default=0.0) or 0.0
+        if abs(offset) > 360.0:
+            rd.fail(f"{fld}.kuka_offset_deg", f"{offset:g} deg: an axis offset is within "
+                                              f"+-360 deg")
         joints.append(Joint(
             name=jname, lower=math.radians(lo), upper=math.radians(hi),
             max_speed=math.radians(rd.number(j, "max_speed_deg_s", fld, positive=True)),
             max_accel=math.radians(rd.number(j, "max_accel_deg_s2", fld, positive=True)),
             kuka_axis=rd.string(j, "kuka_axis", fld, default=f"A{i + 1}"),
             kuka_sign=sign,
-            kuka_offset=math.radians(rd.number(j, "kuka_offset_deg", fld, default=0.0) or 0.0),
+            kuka_offset=math.radians(offset),
             source=rd.string(j, "source", fld)))
     names = [j.name for j in joints]
     if names != [f"q{k + 1}" for k in range(len(names))]:
-        rd.fail("joints", f"joints must be named q1..qn in order; found {names}")
+        rd.fail("joints", f"joints must be named q1..qn in order; found {shown(names)}")
     if len(joints) != 3:
         rd.fail("joints", f"kr6gen generates kernels for 3-joint positioning arms; "
                           f"this model has {len(joints)} joints")
 
     chain_t = rd.table(data["chain"], "chain", {"factors", "source"}, {"factors"})
+    _source(rd, chain_t, "chain")
+    if isinstance(chain_t["factors"], list) and len(chain_t["factors"]) > 64:
+        rd.fail("chain.factors", f"{len(chain_t['factors'])} factors: a 3-joint arm's chain "
+                                 f"has about 10")
     chain = parse_chain(rd, chain_t["factors"], lengths, names)
 
     grav = rd.table(data["gravity"], "gravity", {"vector", "source"}, {"vector"})
+    _source(rd, grav, "gravity")
     gravity = rd.vector(grav, "vector", "gravity", 3)
-    if math.hypot(*gravity) > 1e3:
+    if math.hypot(*gravity) > MAX_GRAVITY:
         # the bounds and the float32 variant would overflow long before this matters
         rd.fail("gravity.vector", f"|g| = {math.hypot(*gravity):.3g} m/s^2 is beyond any "
                                   f"robot's surroundings (at most 1e3 m/s^2, 100 g)")
@@ -307,6 +482,8 @@ def parse_model(text: str, path: str | Path = "<string>") -> Model:
     rd.table(nt, "ik_newton", {"tolerance_m", "max_iterations", "max_step_deg",
                                "sigma_damping", "lambda_max", "damping_residual_m", "source"},
              set())
+    _source(rd, nt, "ik_newton")
+
     def ranged(key, lo, hi, default):
         v = rd.number(nt, key, "ik_newton", positive=True, default=default)
         if not lo <= v <= hi:
@@ -325,7 +502,107 @@ def parse_model(text: str, path: str | Path = "<string>") -> Model:
         rd.fail("ik_newton.max_iterations", f"{newton.max_iterations} is above 10000 "
                                             "(it must fit a 16-bit int on old DSPs)")
 
-    return Model(path=str(path), name=name, prefix=prefix, lengths=lengths,
-                 length_sources=length_sources, chain=chain, joints=tuple(joints),
-                 gravity=gravity, links=tuple(links), payload=payload, newton=newton,
-                 source_text=text)
+    model = Model(path=str(path), name=name, prefix=prefix, lengths=lengths,
+                  length_sources=length_sources, chain=chain, joints=tuple(joints),
+                  gravity=gravity, links=tuple(links), payload=payload, newton=newton,
+                  source_text=text)
+    check_servable(rd, model)
+    return model
+
+
+# --------------------------------------------------------------------------
+# Servability: a valid arm the kernels could not serve is refused here, before
+# any derivation, with the limit and the reason.
+
+
+def check_servable(rd: Reader, m: Model) -> None:
+    """Refuse (ModelError) a model whose declared domain the kernels cannot serve:
+
+    * joint limits within +-TRIG_RANGE rad (exclusive): every joint angle takes
+      the inline sin and cos table, whose error is proven for |angle| < 8 rad;
+    * a range of at least MIN_RANGE_DEG: narrower, the joint is locked (a fixed
+      rotation), and the float32 kernels resolve angles to about 1e-6 rad, which
+      the IK's limit tests need to be far below the range;
+    * q2, q3 (the joints after the first) within 360 deg: the closed-form IK has
+      no previous angle for them and returns the representative nearest the
+      middle of the range; over a wider range one pose has two in-range angles
+      and a path crossing their midpoint would jump by a full turn (q1 follows
+      q_prev and may span 720 deg);
+    * the dynamics over the domain below DYNAMICS_MAX (module function
+      dynamics_magnitude): float32 holds 3.4e38, and the interval error
+      analysis of the sums and products behind each output needs the headroom;
+    * a chain of the closed-form IK's shape (kr6gen.symbolic.ik.match_chain),
+      which the kernels, the golden vectors and the fixed-point variant need.
+    """
+    from .symbolic.ik import ChainShapeError, match_chain
+
+    try:
+        match_chain(m)
+    except ChainShapeError as e:
+        rd.fail("chain.factors", str(e))
+    for i, j in enumerate(m.joints):
+        fld = f"joints[{i}]"
+        # (|limit| < TRIG_RANGE is checked as each limit is read, naming its field)
+        width = math.degrees(j.upper - j.lower)
+        if not width >= MIN_RANGE_DEG:
+            rd.fail(f"{fld}.upper_deg", f"the range {width:.3g} deg is below "
+                                        f"{MIN_RANGE_DEG:g} deg: the joint is locked (write "
+                                        f"its angle as a fixed rotation in [chain]); float32 "
+                                        f"resolves angles to about 1e-6 rad and the IK's "
+                                        f"limit tests need a range far above that")
+        if i > 0 and width > 360.0:
+            rd.fail(f"{fld}.upper_deg", f"the range {width:.6g} deg is wider than 360 deg: "
+                                        f"the closed-form IK returns for q{i + 1} the angle "
+                                        f"nearest the middle of its range (it has no previous "
+                                        f"angle for it, as it has for q1), so over a wider "
+                                        f"range one pose has two angles within the limits and "
+                                        f"a path through their midpoint would turn the joint "
+                                        f"by a full turn")
+    mag = dynamics_magnitude(m)
+    if not mag["tau"] <= DYNAMICS_MAX:
+        speed = mag["speed"] >= mag["accel"]
+        key = "max_speed_deg_s" if speed else "max_accel_deg_s2"
+        k = max(range(m.n), key=lambda i: m.joints[i].max_speed if speed
+                else m.joints[i].max_accel)
+        room = max(DYNAMICS_MAX - mag["gravity"], 0.0)
+        if speed:
+            cap = math.sqrt(max(room - mag["accel"], 0.0) / (9 * mag["K"]))
+            hint = f"the speed limits may add up to at most {math.degrees(cap):.3g} deg/s"
+        else:
+            cap = max(room - mag["speed"], 0.0) / (3 * mag["K"])
+            hint = f"the acceleration limits may add up to at most {math.degrees(cap):.3g} deg/s^2"
+        reach = f"{mag['tau']:.3g}" if math.isfinite(mag["tau"]) else "beyond 1e308"
+        rd.fail(f"joints[{k}].{key}", (
+            f"with this arm's masses and lengths the torques over the declared domain may "
+            f"reach {reach} N m (the a priori bound 3K|qdd|_1 + 9K|qd|_1^2 + G from the "
+            f"kinetic and potential energy, K = {mag['K']:.3g} kg m^2, "
+            f"kr6gen.model.dynamics_magnitude): kr6gen serves dynamics up to "
+            f"{DYNAMICS_MAX:.0e} (float32 holds 3.4e38, and the error analysis of its sums "
+            f"and products needs the headroom); {hint}"))
+
+
+def dynamics_magnitude(m: Model) -> dict[str, float]:
+    """A priori bounds of the dynamics over the declared domain, from the model's
+    numbers alone (no derivation):
+
+    P = sum of |every translation of the chain| bounds the distance of every
+    joint and frame origin from the base, so a point r (body coordinates) of a
+    body moves at |v| <= |qd|_1 (2P + |r|), and the kinetic energy
+    1/2 qd^T D qd <= 1/2 |qd|_1^2 K with K = sum_b (8 P^2 m_b + 2 tr Sigma_b)
+    (Sigma_b = integral r r^T dm, the pseudo-inertia's block): |D_ij| <= 3K.
+    D's entries are trigonometric polynomials of degree <= 2 in each angle, so
+    (Bernstein) |dD_ij/dq_m| <= 6K, the Christoffel symbols |G_ikm| <= 9K and
+    |h_i| <= 9K |qd|_1^2; the potential energy is of degree 1, |c_i| <= G =
+    |g| sum_b m_b (P + |c_b|).  Hence |tau_i| <= 3K|qdd|_1 + 9K|qd|_1^2 + G."""
+    P = sum(abs(f.value) for f in m.chain if f.kind[0] == "T")
+    K = G = 0.0
+    g = math.hypot(*m.gravity)
+    for b in list(m.links) + ([m.payload] if m.payload else []):
+        J = b.pseudo
+        mass = J[3][3]
+        K += 8.0 * P * P * mass + 2.0 * (J[0][0] + J[1][1] + J[2][2])
+        G += g * (P * mass + math.sqrt(J[0][3] ** 2 + J[1][3] ** 2 + J[2][3] ** 2))
+    qd1 = sum(j.max_speed for j in m.joints)
+    qdd1 = sum(j.max_accel for j in m.joints)
+    accel, speed = 3.0 * K * qdd1, 9.0 * K * qd1 * qd1
+    return {"K": K, "accel": accel, "speed": speed, "gravity": G, "tau": accel + speed + G}

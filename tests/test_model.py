@@ -109,7 +109,7 @@ BAD = [
     ("huge literal", _mutate('"Tx(L3)"', '"Tx(1e400)"'), "chain.factors[6]", "finite"),
     ("double sign", _mutate('"Tx(L2)"', '"Tx(+-L2)"'), "chain.factors[2]", "neither"),
     ("name in C comments", _mutate('name = "KUKA KR 6"', 'name = "KUKA */ KR 6"'), "robot.name",
-     "C comments"),
+     "closes the C comment"),
     ("damping residual", _mutate('damping_residual_m = 1e-3', 'damping_residual_m = 1e-300'),
      "ik_newton.damping_residual_m", "outside"),
     ("iterations", _mutate('max_iterations = 30', 'max_iterations = 99999999999'),
@@ -119,7 +119,54 @@ BAD = [
     ("gravity", _mutate('vector = [0.0, 0.0, -9.81]', 'vector = [0.0, 0.0, -1e300]'),
      "gravity.vector", "beyond any robot"),
     ("length", _mutate('L3 = { value = 0.680,', 'L3 = { value = 1e200,'), "lengths.L3.value",
-     "beyond any robot"),
+     "at most 100 m"),
+    # the documented maximum changed from 1000 m to 100 m: 1000 m arms failed
+    # inside the generation (issue 16, bug 5), 100 m arms generate and pass check
+    ("length 1000 m", _mutate('L3 = { value = 0.680,', 'L3 = { value = 1000.0,'),
+     "lengths.L3.value", "at most 100 m"),
+    ("length 100.1 m", _mutate('L4 = { value = 0.6709135562797938,',
+                               'L4 = { value = 100.1,'), "lengths.L4.value", "at most 100 m"),
+    ("fixed translation 101 m", _mutate('"Tx(L3)"', '"Tx(101)"'), "chain.factors[6]",
+     "+-100 m"),
+    ("400-digit integer", _mutate('L3 = { value = 0.680,', 'L3 = { value = ' + "9" * 400 + ','),
+     "lengths.L3.value", "400 digits"),
+    ("5000-digit integer", _mutate('L3 = { value = 0.680,', 'L3 = { value = ' + "9" * 5000 + ','),
+     "(syntax)", "not readable"),
+    ("nested 200000 deep", BUILTIN + "x = " + "[" * 200_000 + "]" * 200_000 + "\n",
+     "(syntax)", "nested too deeply"),
+    ("acceleration 1e308 deg/s^2", _mutate('max_accel_deg_s2 = 300.0', 'max_accel_deg_s2 = 1e308'),
+     "joints[0].max_accel_deg_s2", "kr6gen serves dynamics up to 1e+30"),
+    ("speed 1e20 deg/s", _mutate('max_speed_deg_s = 156.0', 'max_speed_deg_s = 1e20'),
+     "joints[0].max_speed_deg_s", "the speed limits may add up to at most"),
+    ("limits near 1e17 deg", _mutate('lower_deg = -185.0\nupper_deg = 185.0',
+                                     'lower_deg = 1e17\nupper_deg = 1.0000000000000036e17'),
+     "joints[0].lower_deg", "|angle| < 8 rad"),
+    ("limits offset by 1e6 deg", _mutate('lower_deg = -185.0\nupper_deg = 185.0',
+                                         'lower_deg = 1000000.0\nupper_deg = 1000090.0'),
+     "joints[0].lower_deg", "|angle| < 8 rad"),
+    ("upper limit 459 deg", _mutate('lower_deg = -185.0\nupper_deg = 185.0',
+                                    'lower_deg = 100.0\nupper_deg = 459.0'),
+     "joints[0].upper_deg", "|angle| < 8 rad"),
+    ("600 deg range on q2", _mutate('lower_deg = -125.0\nupper_deg = 65.0',
+                                    'lower_deg = -300.0\nupper_deg = 300.0'),
+     "joints[1].upper_deg", "wider than 360 deg"),
+    ("361 deg range on q3", _mutate('lower_deg = -66.99034497516537',
+                                    'lower_deg = -143.99034497516537'),
+     "joints[2].upper_deg", "wider than 360 deg"),
+    ("range of 1e-300 deg", _mutate('lower_deg = -185.0\nupper_deg = 185.0',
+                                    'lower_deg = 0.0\nupper_deg = 1e-300'),
+     "joints[0].upper_deg", "below 0.1 deg"),
+    ("range of 0.099 deg", _mutate('lower_deg = -125.0\nupper_deg = 65.0',
+                                   'lower_deg = 10.0\nupper_deg = 10.099'),
+     "joints[1].upper_deg", "below 0.1 deg"),
+    ("axis offset", _mutate('kuka_offset_deg = -90.0', 'kuka_offset_deg = -1e9'),
+     "joints[1].kuka_offset_deg", "within +-360 deg"),
+    ("prefix math", _mutate('prefix = "kr6"', 'prefix = "math"'), "robot.prefix",
+     "shadow the standard header <math.h>"),
+    ("prefix cmsis", _mutate('prefix = "kr6"', 'prefix = "cmsis"'), "robot.prefix",
+     "vendor header <cmsis.h>"),
+    ("prefix reserved by string.h", _mutate('prefix = "kr6"', 'prefix = "memo"'),
+     "robot.prefix", "reserves for <string.h>"),
     ("point payload with products", _mutate('mass = 16.0\ncom = [0.0, 0.0, 0.0]\n',
                                             'mass = 16.0\ncom = [0.0, 0.0, 0.0]\n'
                                             'products = "tensor"\n'),
@@ -178,8 +225,9 @@ def test_a_file_that_is_not_utf8_is_a_model_error(tmp_path):
 
 def test_an_arm_without_shoulder_offset_is_a_model_and_l3_zero_is_not(tmp_path):
     """L2 = 0 (no offset between A1 and A2, as on many arms) is a valid model with its
-    closed-form IK; L3 = 0 is refused by the IK's shape check, naming the reason."""
-    from kr6gen.symbolic.ik import ChainShapeError, match_chain
+    closed-form IK; L3 = 0 is refused when the model is loaded (the servability
+    stage runs the IK's shape check), naming the field and the reason."""
+    from kr6gen.symbolic.ik import match_chain
 
     flat = tmp_path / "no_offset.toml"
     flat.write_text(_mutate('L2 = { value = 0.260,', 'L2 = { value = 0.0,'))
@@ -187,8 +235,9 @@ def test_an_arm_without_shoulder_offset_is_a_model_and_l3_zero_is_not(tmp_path):
     assert geo.L2 == 0.0 and geo.L3 > 0 and geo.L4 > 0
     bad = tmp_path / "no_upper_arm.toml"
     bad.write_text(_mutate('L3 = { value = 0.680,', 'L3 = { value = 0.0,'))
-    with pytest.raises(ChainShapeError, match="L3 > 0 and L4 > 0"):
-        match_chain(load_model(bad))
+    with pytest.raises(ModelError, match="L3 > 0 and L4 > 0") as e:
+        load_model(bad)
+    assert e.value.field == "chain.factors"
 
 
 def test_chain_of_another_shape_is_rejected_before_writing(tmp_path):
