@@ -11,10 +11,24 @@
  * The model's numbers, and the domain over which every accuracy statement
  * below holds ("within the joint limits"; the speeds and accelerations bound
  * qd and qdd where a kernel reads them):
+ *   lengths L1 = 0.675 m, L2 = 0.26 m, L3 = 0.68 m, L4 = 0.6709135563 m
+ *   chain Rz(q1) Tz(L1) Tx(L2) Rx(pi/2) Rz(pi/2) Rz(q2) Tx(L3) Rz(-pi/2) Rz(q3) Tx(L4)
  *   q[0] in [-3.22886, 3.22886] rad (joint limits), |qd[0]| <= 2.72271 rad/s, |qdd[0]| <= 5.23599 rad/s^2
  *   q[1] in [-2.18166, 1.13446] rad (joint limits), |qd[1]| <= 2.72271 rad/s, |qdd[1]| <= 5.23599 rad/s^2
  *   q[2] in [-1.1692, 3.78753] rad (joint limits), |qd[2]| <= 2.72271 rad/s, |qdd[2]| <= 5.23599 rad/s^2
- *   gravity (0, 0, -9.81) m/s^2 in the base frame; masses link 1 (carousel) 70 kg, link 2 (upper arm) 38.767 kg, link 3 (forearm with locked wrist) 25 kg, payload 16 kg
+ *   gravity (0, 0, -9.81) m/s^2 in the base frame
+ *   links (frame: joint = just after the joint's rotation, link = Fu's link frame, end = the end frame;
+ *     inertia: the tensor about the centre of mass, off-diagonals -integral x y dm):
+ *     link 1 (carousel): 70 kg at (0.13, 0, 0.45) m, joint frame
+ *       inertia xx 2, yy 2.2, zz 1.6, xy 0, xz 0, yz 0 kg m^2
+ *     link 2 (upper arm): 38.767 kg at (0.2, 0, 0.3661) m, joint frame
+ *       inertia xx 0.9175354409, yy 8.953572116, zz 8.988328325, xy 0.14623075, xz -0.716572015, yz 0.0029376565 kg m^2
+ *     link 3 (forearm with locked wrist): 25 kg at (0.3, 0, 0) m, joint frame
+ *       inertia xx 0.08, yy 0.975, zz 0.975, xy 0, xz 0, yz 0 kg m^2
+ *     payload: 16 kg at (0, 0, 0) m, end frame
+ *       point mass
+ *   Newton IK: tolerance 1e-09 m, at most 30 iterations, steps of at most 20 deg;
+ *     damped below sigma_min(J) = 0.02 m/rad (lambda up to 0.02 m/rad), fading below a residual of 0.001 m
  *
  * The accuracy statements assume every operation rounded on its own, as the
  * source is written: build with -ffp-contract=off (gcc's default in ISO C

@@ -11,6 +11,7 @@ import re
 from pathlib import Path
 
 import jinja2
+import numpy as np
 
 from ..kernels import STATUS, Kernel, KernelSet, LagrangeForm
 from ..paths import TEMPLATE_DIR
@@ -166,30 +167,93 @@ def domain_box(model) -> dict[str, tuple[float, float]]:
     return box
 
 
+def _n(x: float) -> str:
+    """A model number as the headers print it: 10 significant digits (every digit a
+    model file gives; the rounding noise of a derived value, 2.0000000000000004 from
+    a pseudo-inertia, is not printed)."""
+    return format(float(x), ".10g")
+
+
 def model_lines(model) -> list[str]:
-    """What the header states of the model its numbers come from: the declared
-    domain of the accuracy statements, gravity, the link and payload masses."""
-    out = []
+    """Every number of the model the header's kernels come from: the lengths and the
+    chain, the declared domain of the accuracy statements (joint, speed and
+    acceleration limits), gravity, each link's and the payload's mass, centre of
+    mass and inertia, and the Newton IK's settings.  The strings printed here
+    (names, chain factors) passed kr6gen.fields.text_problem."""
+    from ..inertia import central_from_pseudo
+
+    out = ["lengths " + ", ".join(f"{k} = {_n(v)} m" for k, v in sorted(model.lengths.items())),
+           "chain " + " ".join(f.text for f in model.chain)]
     for i, j in enumerate(model.joints):
         out.append(f"q[{i}] in [{j.lower:.6g}, {j.upper:.6g}] rad (joint limits), "
                    f"|qd[{i}]| <= {j.max_speed:.6g} rad/s, |qdd[{i}]| <= {j.max_accel:.6g} rad/s^2")
-    out.append("gravity (" + ", ".join(f"{g:.6g}" for g in model.gravity) + ") m/s^2 in the "
-               "base frame; masses " + ", ".join(f"{li.name} {li.mass:.6g} kg" for li in
-                                                 model.links)
-               + (f", payload {model.payload.mass:.6g} kg" if model.payload else ", no payload"))
+    out.append("gravity (" + ", ".join(_n(g) for g in model.gravity) + ") m/s^2 in the "
+               "base frame")
+    out.append("links (frame: joint = just after the joint's rotation, link = Fu's link "
+               "frame, end = the end frame;")
+    out.append("  inertia: the tensor about the centre of mass, off-diagonals -integral "
+               "x y dm):")
+    for li in list(model.links) + ([model.payload] if model.payload else []):
+        m, c, Ic = central_from_pseudo(li.J)
+        out.append(f"  {li.name}: {_n(m)} kg at ({', '.join(_n(x) for x in c)}) m, "
+                   f"{li.frame} frame")
+        out.append("    " + ("point mass" if not np.any(Ic) else "inertia " + ", ".join(
+            f"{a} {_n(Ic[r, k])}" for a, r, k in (
+                ("xx", 0, 0), ("yy", 1, 1), ("zz", 2, 2), ("xy", 0, 1), ("xz", 0, 2),
+                ("yz", 1, 2))) + " kg m^2"))
+    if model.payload is None:
+        out.append("  no payload")
+    nt = model.newton
+    out.append(f"Newton IK: tolerance {_n(nt.tolerance)} m, at most {nt.max_iterations} "
+               f"iterations, steps of at most {_n(math.degrees(nt.max_step))} deg;")
+    out.append(f"  damped below sigma_min(J) = {_n(nt.sigma_damping)} m/rad (lambda up to "
+               f"{_n(nt.lambda_max)} m/rad), fading below a residual of "
+               f"{_n(nt.damping_residual)} m")
     return out
+
+
+_BOUNDS: dict[tuple, tuple[list, dict]] = {}
+
+
+def _memo(ks: KernelSet, key: tuple, fn):
+    """fn(), once per derived kernels and declared domain (the bounds depend on
+    nothing else): the header and the manifest (kr6gen.manifest) state the same
+    bounds, computed once; the 4 latest kernel sets are kept."""
+    at = (id(ks.kernels), tuple(sorted(domain_box(ks.model).items())))
+    entry = _BOUNDS.get(at)
+    if entry is None or entry[0] is not ks.kernels:
+        if len(_BOUNDS) >= 4:
+            _BOUNDS.pop(next(iter(_BOUNDS)))
+        entry = _BOUNDS[at] = (ks.kernels, {})
+    if key not in entry[1]:
+        entry[1][key] = fn()
+    return entry[1][key]
+
+
+def block_bounds(k: Kernel, ks: KernelSet, v: FloatVariant) -> dict[str, float]:
+    """{output element: sound bound on |computed - exact|} of an expression kernel
+    over the declared domain."""
+    from ..verify.bounds import domain_bounds
+
+    split = {f"q[{i}]": 8 for i in range(ks.model.n)}
+    return _memo(ks, ("block", k.name, v.name),
+                 lambda: domain_bounds(k.block, v, domain_box(ks.model), split))
+
+
+def fd_bound(ks: KernelSet, v: FloatVariant):
+    """The forward dynamics' FdBound (kr6gen.verify.solve_bounds), once per variant."""
+    from ..verify.solve_bounds import forward_dynamics_bound
+
+    return _memo(ks, ("forward_dynamics", v.name), lambda: forward_dynamics_bound(ks, v))
 
 
 def accuracy_text(k: Kernel, ks: KernelSet, v: FloatVariant) -> str | None:
     """A sound bound on |output - exact| over the declared domain (expression kernels)."""
-    from ..verify.bounds import domain_bounds
-
     if k.name == "forward_dynamics":
         return forward_dynamics_accuracy(ks, v)
     if k.block is None:
         return None
-    split = {f"q[{i}]": 8 for i in range(ks.model.n)}
-    b = domain_bounds(k.block, v, domain_box(ks.model), split)
+    b = block_bounds(k, ks, v)
     out = next(a for a in k.args if a.out)
     return (f"|{out.name}[i] - exact| <= {stated(max(b.values()))} {out.unit} for every q within the joint "
             f"limits{', |qd| within the speed limits' if any(a.name == 'qd' for a in k.args) else ''}"
@@ -205,9 +269,7 @@ def trig_note(v: FloatVariant) -> str:
 def forward_dynamics_accuracy(ks: KernelSet, v: FloatVariant) -> str:
     """The forward dynamics' statement: block and L diag(d) L^T solve, over the
     joint and speed limits and the torques of the inverse dynamics over the domain."""
-    from ..verify.solve_bounds import forward_dynamics_bound
-
-    fb = forward_dynamics_bound(ks, v)
+    fb = fd_bound(ks, v)
     taus = ", ".join(round_out(lo, hi) for lo, hi in fb.tau_box)
     if fb.bound is None:
         return f"not stated: {fb.reason}"

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import jinja2
 
+from ..codegen.render import model_lines
 from ..kernels import STATUS, KernelSet, LagrangeForm
 from ..paths import TEMPLATE_DIR as _TEMPLATES
 from .analysis import Counts, FixedPointError
@@ -312,6 +313,7 @@ def fixed_files(ks: KernelSet, domain: FixedDomain | None = None) -> dict[str, s
         "robot": m.name,
         "model_file": Path(m.path).name,
         "model_sha256": m.digest,
+        "model_lines": model_lines(m),
         "header": f"{m.prefix}.h",
         "domain_source": dom.source,
         "domain": dlines,
