@@ -37,7 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .fields import ModelError
+from .fields import InputError, one_line
 from .paths import REPO, default_dir
 
 DEFAULT_OUT = default_dir("docs/report")
@@ -75,15 +75,61 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.set_defaults(fn=run)
 
 
+# what `kr6gen report` imports beyond kr6gen's own dependencies: (module, what it
+# does here); all of it comes with the package's [report] extra
+NEEDS = (("matplotlib", "draws the figures"),)
+INSTALL = ("pip install 'kr6gen[report]' (in a checkout of the repository: "
+           "pip install -e '.[report]')")
+
+
+def check_dependencies() -> None:
+    """InputError (exit 2) naming the first optional dependency that cannot be
+    imported and what to install: before any work (it used to fail after a minute,
+    at the figures)."""
+    import importlib
+
+    for module, why in NEEDS:
+        try:
+            importlib.import_module(module)
+        except ImportError as e:
+            raise InputError("(environment)", module, (
+                f"not installed ({e}); kr6gen report needs it ({why}): {INSTALL}")) from None
+
+
+def check_out_dir(out: Path) -> None:
+    """InputError unless the report can be written to `out`: a folder (or nothing
+    yet) in a place where files can be created; before any work."""
+    real = Path(os.path.realpath(out))
+    if real.exists() and not real.is_dir():
+        raise InputError(out, "--out", "exists and is not a folder: the report writes "
+                                       "REPORT.md, report.json and its figures into a folder")
+    where = real
+    while not where.exists() and where != where.parent:
+        where = where.parent
+    if not where.is_dir():
+        raise InputError(out, "--out", f"{where} is not a folder")
+    try:
+        fd, name = tempfile.mkstemp(prefix=".kr6gen-report-probe-", dir=where)
+        os.close(fd)
+        os.unlink(name)
+    except OSError as e:
+        raise InputError(out, "--out", f"cannot write in {where}: {e.strerror}") from None
+
+
 def run(args) -> int:
+    """The exit status of kr6gen's contract (kr6gen.cli): 2 for invalid input or
+    environment (InputError: a model file, --out, a missing dependency, a bad
+    option; ReportError: a generated folder the report cannot use), with one line
+    naming the file, the field and the reason; other exceptions reach kr6gen.cli's
+    handler (exit 3)."""
     try:
         return _run(args)
-    except ModelError as e:
-        print(f"kr6gen: error: {e}", file=sys.stderr)
+    except InputError as e:
+        print(f"kr6gen: error: {one_line(e)}", file=sys.stderr)
         return 2
     except ReportError as e:
-        print(f"kr6gen report: error: {e}", file=sys.stderr)
-        return 1
+        print(f"kr6gen: error: {one_line(e)}", file=sys.stderr)
+        return 2
 
 
 # --------------------------------------------------------------------------
@@ -225,14 +271,25 @@ def _run(args) -> int:
     from .model import load_model
     from .symbolic.ik import ChainShapeError, match_chain
 
-    for k, lo in (("speed", 0.0), ("period", 0.0)):
-        if not getattr(args, k) > lo:
-            raise ReportError(f"--{k} must be > 0, got {getattr(args, k)}")
-    if args.repeats < 1 or args.inner < 1:
-        raise ReportError("--repeats and --inner must be >= 1")
-
-    prog = Progress(total=8)
+    for k in ("speed", "period"):
+        v = getattr(args, k)
+        if not (math.isfinite(v) and v > 0):
+            raise InputError("(command line)", f"--{k}", f"must be a finite number > 0, "
+                                                        f"got {v}")
+    if not math.isfinite(args.azimuth):
+        raise InputError("(command line)", "--azimuth", f"must be finite, got {args.azimuth}")
+    for k in ("repeats", "inner"):
+        if getattr(args, k) < 1:
+            raise InputError("(command line)", f"--{k}", f"must be >= 1, got "
+                                                        f"{getattr(args, k)}")
+    t_start = time.perf_counter()
     model = load_model(args.model)  # ModelError: nothing written yet
+    check_out_dir(Path(args.out))
+    if args.generated and not Path(args.generated).is_dir():
+        raise InputError(args.generated, "--generated", "not a folder")
+    check_dependencies()  # about a second: before a minute of work
+    prog = Progress(total=8)
+    prog.t0 = t_start
     try:
         geo = match_chain(model)
     except ChainShapeError as e:
@@ -400,9 +457,10 @@ def _time_variant(bench, cv, run, line, model, kern, args) -> dict:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="kr6gen report", description=__doc__.splitlines()[0])
-    add_arguments(ap)
-    return run(ap.parse_args(argv))
+    """python -m kr6gen.report: the same as `kr6gen report`, with its exit statuses."""
+    from .cli import main as cli_main
+
+    return cli_main(["report", *(sys.argv[1:] if argv is None else argv)])
 
 
 if __name__ == "__main__":

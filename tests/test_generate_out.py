@@ -14,6 +14,7 @@ process with generate_files() returning it, except the user's report
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import re
 import subprocess
@@ -258,23 +259,157 @@ def test_the_committed_generated_folder_may_be_regenerated():
 
 
 
-def test_a_changed_fixed_point_format_is_noted(fresh, cached, tmp_path):
-    """Regenerating over an output whose fixed-point formats differ (a narrowed range
-    changes them) names each *_FRAC macro that changed or went: firmware scaling by
-    hand must follow. The same output again: no note."""
-    out = _previous(fresh, tmp_path / "fw")
-    h = out / "fixed" / "kr6.h"
-    text = h.read_text()
-    m = re.search(r"^#define (KR6X_\w+_FRAC) \((\d+)\)", text, flags=re.M)
-    assert m, "no _FRAC macro in the fixed header"
-    old = int(m[2]) + 1
-    h.write_text(text.replace(m[0], f"#define {m[1]} ({old})", 1)
-                 + "#define KR6X_GONE_FRAC (3) /* a kernel of an older model */\n")
+def _manifest(root: Path) -> dict:
+    return json.loads((root / "manifest.json").read_text())
+
+
+def _older(fresh, root: Path) -> Path:
+    """A previous output of an older model: its manifest says L3 was 0.7 m, q's format
+    had one fraction bit more and its saturation limits were narrower, a fixed
+    kernel's input `q_old` existed, f64's inverse dynamics bound was 1e-12 and the
+    fixed variant had left out ik."""
+    from kr6gen.manifest import dumps
+
+    out = _previous(fresh, root)
+    m = _manifest(out)
+    m["model"]["numbers"]["lengths"]["L3"] = 0.7
+    m["model"]["digest"] = "0123456789abcdef"
+    mac = m["variants"]["fixed"]["macros"]
+    mac["KR6X_Q_FRAC"]["value"] += 1
+    mac["KR6X_Q0_MIN"]["real"] = -3.0
+    mac["KR6X_Q_OLD_FRAC"] = {"value": 20, "what": "q_old: Q11.20", "arg": "q_old",
+                              "kind": "frac", "format": "Q11.20"}
+    kid = next(k for k in m["variants"]["f64"]["kernels"] if k["name"] == "inverse_dynamics")
+    kid["accuracy"]["bound"] = 1e-12
+    fx = m["variants"]["fixed"]
+    fx["kernels"] = [k for k in fx["kernels"] if k["name"] != "ik"]
+    fx["left_out"] = [{"name": "ik", "reason": "the workspace box needs more than 64 bits"}]
+    (out / "manifest.json").write_text(dumps(m))
+    return out
+
+
+def _summary(stdout: str) -> list[str]:
+    lines = stdout.splitlines()
+    i = next(n for n, ln in enumerate(lines) if ln.startswith("kr6gen: changes against"))
+    return [ln.strip() for ln in lines[i + 1:] if ln.startswith("  ")]
+
+
+def test_the_change_summary_reads_the_previous_manifest(fresh, cached, tmp_path):
+    """Regenerating over an output says what changed against it, from the two
+    manifests (not by parsing C): model numbers, fixed-point formats and saturation
+    limits, stated bounds, kernels left out or back. The same output again: no
+    change."""
+    out = _older(fresh, tmp_path / "fw")
+    new = json.loads(fresh[1]["manifest.json"])
+    q = new["variants"]["fixed"]["macros"]["KR6X_Q_FRAC"]
     rc, stdout, err = run(["generate", "--out", str(out)])
     assert rc == 0, stdout + err
-    notes = [ln.strip() for ln in err.splitlines() if "note: fixed point: KR6X_" in ln]
-    assert notes == [f"note: fixed point: {m[1]}: {old} -> {m[2]} fraction bits",
-                     "note: fixed point: KR6X_GONE_FRAC: gone (no kernel of this variant "
-                     "has it any more)"], err
+    got = _summary(stdout)
+    assert got == [
+        "model: lengths.L3: 0.7 -> 0.68",
+        f"fixed point: KR6X_Q_FRAC: {q['value'] + 1} -> {q['value']} fraction bits (q: "
+        f"{q['format']} -> {q['format']})",
+        f"fixed point: saturation limits of q (KR6X_Q<i>_MIN, _MAX): [0] [-3.0, "
+        f"{new['variants']['fixed']['macros']['KR6X_Q0_MAX']['real']}] -> "
+        f"[{new['variants']['fixed']['macros']['KR6X_Q0_MIN']['real']}, "
+        f"{new['variants']['fixed']['macros']['KR6X_Q0_MAX']['real']}]",
+        "fixed point: input q_old: gone with its KR6X_Q_OLD_FRAC and saturation macros (no "
+        "kernel of this variant reads it any more)",
+        f"bound: f64 inverse_dynamics: 1e-12 -> "
+        f"{next(k for k in new['variants']['f64']['kernels'] if k['name'] == 'inverse_dynamics')['accuracy']['bound']:.3g} N m",
+        "kernels: fixed ik: new in this variant",
+    ], stdout
     rc, stdout, err = run(["generate", "--out", str(out)])
-    assert rc == 0 and "fraction bits" not in err and "gone" not in err, err
+    assert rc == 0 and f"kr6gen: no change against the previous output in {out}" in stdout
+
+
+def test_against_names_the_folder_to_compare_with(fresh, cached, tmp_path):
+    """--against OLD: the summary is against OLD (left as it was), written into a new
+    folder."""
+    old = _older(fresh, tmp_path / "old")
+    before = snapshot(old)
+    rc, stdout, err = run(["generate", "--out", str(tmp_path / "new"), "--against", str(old)])
+    assert rc == 0, stdout + err
+    assert f"kr6gen: changes against the previous output in {old}" in stdout
+    assert "model: lengths.L3: 0.7 -> 0.68" in _summary(stdout)
+    assert snapshot(old) == before
+    assert files_in(tmp_path / "new") == expected(fresh)
+
+
+def test_an_older_output_without_a_manifest_says_there_is_no_summary(fresh, cached, tmp_path):
+    out = _previous(fresh, tmp_path / "fw")
+    (out / "manifest.json").unlink()
+    rc, stdout, err = run(["generate", "--out", str(out)])
+    assert rc == 0, stdout + err
+    assert f"kr6gen: no change summary: {out} had no manifest.json written by kr6gen" in stdout
+
+
+def test_the_closing_line_counts_each_variants_kernels(fresh, monkeypatch, tmp_path):
+    """A fixed variant that left a kernel out: the closing line says so per variant
+    (it said 13 whatever the variants held)."""
+    from kr6gen.manifest import dumps
+
+    m = json.loads(fresh[1]["manifest.json"])
+    n = len(m["variants"]["f64"]["kernels"])
+    m["variants"]["fixed"]["kernels"] = m["variants"]["fixed"]["kernels"][:-1]
+    files = {**fresh[1], "manifest.json": dumps(m)}
+    monkeypatch.setattr(gen, "generate_files", lambda *a, **k: (fresh[0], files))
+    rc, stdout, err = run(["generate", "--out", str(tmp_path / "fw")])
+    assert rc == 0, stdout + err
+    assert re.search(rf"^kr6gen: kernels f64 {n}, f32 {n}, fixed {n - 1}; {len(files)} files "
+                     rf"in \d+\.\d s$", stdout, flags=re.M), stdout
+
+
+@pytest.mark.parametrize("has_manifest", [True, False])
+def test_check_on_another_models_folder_names_that_model(fresh, no_derivation, tmp_path,
+                                                        has_manifest):
+    """`generate --check` on a folder generated from another arm: exit 1 and one line
+    naming the robot and the model digest the folder holds (from its manifest, or
+    the headers' stamp line when an older kr6gen wrote it), no diff, and no advice to
+    regenerate over it; nothing is derived."""
+    from kr6gen.manifest import dumps
+
+    out = _previous(fresh, tmp_path / "fw")
+    digest = json.loads(fresh[1]["manifest.json"])["model"]["digest"]
+    if has_manifest:
+        m = _manifest(out)
+        m["model"].update(name="ACME 3-axis", file="acme.toml", digest="fedcba9876543210")
+        (out / "manifest.json").write_text(dumps(m))
+    else:
+        (out / "manifest.json").unlink()
+        for h in out.glob("*/kr6.h"):
+            h.write_text(h.read_text().replace(
+                f"Robot: KUKA KR 6 (model kr6.toml, sha256 {digest}...)",
+                "Robot: ACME 3-axis (model acme.toml, sha256 fedcba9876543210...)"))
+    before = snapshot(out)
+    rc, stdout, err = run(["generate", "--check", "--out", str(out)])
+    assert rc == 1, stdout + err
+    assert stdout == ""  # no diff of every line
+    (line,) = err.splitlines()
+    assert line.startswith(f"kr6gen: {out} holds the kernels of ACME 3-axis (model acme.toml, "
+                           f"sha256 fedcba9876543210...), not of KUKA KR 6"), line
+    assert "--model <its model file>" in line and "would replace that arm's kernels" in line
+    assert snapshot(out) == before
+
+
+def test_an_unwritable_out_is_refused_before_the_derivation(tmp_path, no_derivation):
+    """The place of --out cannot take a file: exit 2 at once (it took a whole
+    generation, 17 s, to find out)."""
+    import tempfile
+
+    try:
+        fd, name = tempfile.mkstemp(dir="/sys")
+    except OSError:
+        place = Path("/sys")
+    else:
+        os.close(fd)
+        os.unlink(name)
+        if os.geteuid() == 0:
+            pytest.skip("no unwritable folder: /sys is writable here and root writes anywhere")
+        place = tmp_path / "ro"
+        place.mkdir()
+        place.chmod(0o555)
+    rc, stdout, err = run(["generate", "--out", str(place / "gen")])
+    assert rc == 2, stdout + err
+    assert err.startswith(f"kr6gen: error: {place / 'gen'}: --out: cannot write in {place}:"), err
+    assert stdout == ""

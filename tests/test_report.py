@@ -215,8 +215,9 @@ def test_progress_lines(kr6_report):
 def test_bad_arguments_stop_before_writing(kr6_gen, tmp_path, capsys):
     rc = run_report(["--generated", str(kr6_gen), "--out", str(tmp_path / "x"),
                      "--speed", "0"])
-    assert rc == 1
-    assert "--speed must be > 0" in capsys.readouterr().err
+    assert rc == 2  # bad usage: kr6gen's exit-status contract
+    assert "kr6gen: error: (command line): --speed: must be a finite number > 0" in \
+        capsys.readouterr().err
     assert not (tmp_path / "x").exists()
 
 
@@ -400,7 +401,7 @@ def test_generated_folder_of_another_model_is_refused(tmp_path, kr6_gen, capsys)
     out = tmp_path / "report"
     rc = run_report(["--model", str(changed), "--generated", str(kr6_gen), "--out", str(out)])
     err = capsys.readouterr().err
-    assert rc == 1 and "generated from a model file with sha256" in err
+    assert rc == 2 and "generated from a model file with sha256" in err  # invalid input
     assert not out.exists()
 
 
