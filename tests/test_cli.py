@@ -34,7 +34,9 @@ CHECKED = (*VARIANTS, "fixed")
 FIXED_HELPERS = {"sincos", "atan2", "sqrt"}
 CHECK_ROW = re.compile(r"^(\S+)\s+(\w+)\s+(\d+)\s+(\S+)\s+(yes|NO)\s+(\S+)\s+(.*)$")
 CHECK_MISSING = re.compile(r"^(\S+)\s+\(not generated: (.*) missing\)$")
-PASS_SUMMARY = "kr6gen check: all kernels agree with the interpreter"
+PASS_SUMMARY = "kr6gen check: every file matches and all kernels agree with the interpreter"
+FILES_OK = re.compile(r"^files   all (\d+) files match a fresh generation byte for byte$", re.M)
+FILE_LINE = re.compile(r"^files   (\S+): (.*)$", re.M)
 
 
 def run_main(argv) -> tuple[int, str, str]:
@@ -91,6 +93,9 @@ def test_check_passes_every_kernel_of_every_variant(check_run, ks):
     rc, out, err = check_run
     assert rc == 0, out + err
     assert PASS_SUMMARY in out.splitlines(), out
+    # every file generated/ holds was compared byte for byte with a fresh generation
+    m = FILES_OK.search(out)
+    assert m and int(m[1]) == sum(1 for p in GENERATED.rglob("*") if p.is_file()), out
     rows, missing = parse_check(out)
     assert not missing, missing
     assert set(rows) == set(CHECKED), out
@@ -145,7 +150,12 @@ def test_check_names_the_kernel_whose_constant_was_changed(tmp_path, ks):
     failed = [(v, kern) for v, kerns in rows.items() for kern, found in kerns.items()
               if any(m[5] == "NO" for m in found)]
     assert failed == [("f64", victim)], out
-    assert f"kr6gen check: {len(failed)} failure(s)" in out.splitlines(), out
+    # and the file comparison names the file and the line
+    line = text[:at].count("\n") + 1
+    assert FILE_LINE.findall(out) == [(f"f64/{prefix}.c", FILE_LINE.findall(out)[0][1])], out
+    assert f"differs from a fresh generation at line {line}:" in out, out
+    assert new in out, out
+    assert "kr6gen check: 2 failure(s)" in out.splitlines(), out
     # the file in the repository is untouched
     assert old in (GENERATED / "f64" / f"{prefix}.c").read_text()
 
@@ -166,7 +176,11 @@ def test_check_fails_when_a_variant_folder_is_missing(tmp_path, ks, gone):
     for name in others:
         assert sorted(rows[name]) == sorted(header_kernels(name, ks.model.prefix)), out
         assert all(m[5] == "yes" for found in rows[name].values() for m in found), out
-    assert "kr6gen check: 1 failure(s)" in out.splitlines(), out
+    # the file comparison says the same, one line per file of that folder
+    gone_files = sorted(p.relative_to(GENERATED).as_posix() for p in (GENERATED / gone).iterdir())
+    assert FILE_LINE.findall(out) == [(rel, "missing (a fresh generation writes it)")
+                                      for rel in gone_files], out
+    assert f"kr6gen check: {1 + len(gone_files)} failure(s)" in out.splitlines(), out
 
 
 def test_check_reports_another_models_output_and_a_variant_that_does_not_compile(tmp_path, ks):
@@ -196,7 +210,74 @@ def test_check_reports_another_models_output_and_a_variant_that_does_not_compile
     assert len(fixed) == 1 and f"no {ks.model.prefix}.h" in fixed[0], out
     rows, _ = parse_check(out)
     assert not rows, out
-    assert "kr6gen check: 3 failure(s)" in out.splitlines(), out
+    prefix = ks.model.prefix
+    files = dict(FILE_LINE.findall(out))
+    assert sorted(files) == sorted([f"f64/{prefix}.h", f"f32/{prefix}.c", f"fixed/{prefix}.h",
+                                    "fixed/other.h"]), out
+    assert files[f"fixed/{prefix}.h"].startswith("missing"), out
+    assert files["fixed/other.h"].startswith("not a file kr6gen generates"), out
+    assert files[f"f64/{prefix}.h"].startswith("differs from a fresh generation at line 2:"), out
+    assert "kr6gen check: 7 failure(s)" in out.splitlines(), out
+
+
+# (file, what is changed, into what): the tamperings of issue 16's bug 11, which
+# only `generate --check` noticed; each changes what firmware compiles against
+TAMPER = [
+    ("fixed/kr6.h", re.compile(r"^#define KR6X_MASS_MATRIX_D_FRAC \((\d+)\)", re.M), "a Q format"),
+    ("f32/kr6.h", re.compile(r"^#define KR6_E_INPUT \((-\d+)\)", re.M), "a status code"),
+    ("f64/kr6.h", re.compile(r"^#define KR6_IK_NEWTON_TOL \(([-+.\deE]+)\)", re.M),
+     "the Newton tolerance"),
+]
+
+
+def test_check_fails_on_every_tampering_naming_file_and_line(tmp_path, ks):
+    """A Q-format macro, a status macro and the Newton tolerance macro changed, and the
+    golden vectors deleted, in one copy of generated/: `kr6gen check` names each file
+    and the first line that differs (the numerical checks alone passed them)."""
+    need_tool("cc", "gcc")
+    assert ks.model.prefix == "kr6"
+    copy = tmp_path / "generated"
+    shutil.copytree(GENERATED, copy)
+    expect = {}
+    for rel, pattern, _ in TAMPER:
+        f = copy / rel
+        text = f.read_text()
+        m = pattern.search(text)
+        assert m, (rel, pattern.pattern)
+        old = m[1]
+        new = str(int(old) + 1) if re.fullmatch(r"-?\d+", old) else repr(float(old) * 10)
+        f.write_text(text[:m.start(1)] + new + text[m.end(1):])
+        expect[rel] = text[:m.start()].count("\n") + 1
+    (copy / "golden" / "kr6_golden.h").unlink()
+    rc, out, err = run_main(["check", "--out", str(copy)])
+    assert rc == 1, out + err
+    files = dict(FILE_LINE.findall(out))
+    assert sorted(files) == sorted([*expect, "golden/kr6_golden.h"]), out
+    for rel, line in expect.items():
+        assert files[rel].startswith(f"differs from a fresh generation at line {line}:"), out
+    assert files["golden/kr6_golden.h"] == "missing (a fresh generation writes it)", out
+
+
+def test_check_names_a_changed_golden_file_and_its_line(tmp_path):
+    """The golden vectors are compared too: one changed digit is found at its line
+    (compare_files, the comparison `kr6gen check` prints, on a copy)."""
+    from kr6gen.generate import fresh_files
+    from kr6gen.model import load_model
+    from kr6gen.verify.check import compare_files
+
+    _, files = fresh_files(load_model())
+    copy = tmp_path / "generated"
+    shutil.copytree(GENERATED, copy)
+    assert compare_files(copy, files) == []
+    g = copy / "golden" / "kr6_golden.h"
+    lines = g.read_text().splitlines(keepends=True)
+    i = next(n for n, ln in enumerate(lines) if re.search(r"\d\.\d{10}", ln))
+    lines[i] = re.sub(r"(\d\.\d{9})(\d)", lambda m: m[1] + str((int(m[2]) + 1) % 10),
+                      lines[i], count=1)
+    g.write_text("".join(lines))
+    bad = compare_files(copy, files)
+    assert len(bad) == 1 and bad[0].startswith(
+        f"golden/kr6_golden.h: differs from a fresh generation at line {i + 1}:"), bad
 
 
 def test_check_fails_on_an_empty_folder_without_compiling(tmp_path):
@@ -204,7 +285,9 @@ def test_check_fails_on_an_empty_folder_without_compiling(tmp_path):
     assert rc != 0, out + err
     rows, missing = parse_check(out)
     assert not rows and set(missing) == set(CHECKED), out
-    assert f"kr6gen check: {len(CHECKED)} failure(s)" in out.splitlines(), out
+    n_files = sum(1 for p in GENERATED.rglob("*") if p.is_file())
+    assert len(FILE_LINE.findall(out)) == n_files, out
+    assert f"kr6gen check: {len(CHECKED) + n_files} failure(s)" in out.splitlines(), out
 
 
 # -- kr6gen bounds -------------------------------------------------------------
@@ -246,8 +329,27 @@ def fixed_bounds(header: str, prefix: str) -> tuple[dict, dict]:
 
 
 @pytest.fixture(scope="module")
-def bounds_rows():
-    rc, out, err = run_main(["bounds"])
+def bounds_run():
+    return run_main(["bounds"])
+
+
+def test_bounds_shows_its_progress_on_stderr(bounds_run, ks):
+    """`kr6gen bounds` used to be 30 s of silence: each derivation step and each
+    kernel's bounds are announced on stderr (stdout holds only the table)."""
+    rc, out, err = bounds_run
+    assert rc == 0, err
+    steps = re.findall(r"^  \[(\d+)/(\d+)\] bounds of (\w+), ", err, flags=re.M)
+    bounded = [k.name for k in ks.kernels if k.block is not None or k.name == "forward_dynamics"]
+    assert [s[2] for s in steps] == bounded, err
+    assert all(int(s[1]) == len(bounded) for s in steps), err
+    assert re.search(r"^  kinematics: .*\(\d+\.\d+ s\)$", err, flags=re.M), err
+    assert "fixed point: ranges, formats and bounds" in err
+    assert "bounds of" not in out
+
+
+@pytest.fixture(scope="module")
+def bounds_rows(bounds_run):
+    rc, out, err = bounds_run
     assert rc == 0, out + err
     lines = out.splitlines()
     assert lines and lines[0].startswith("kernel"), out
@@ -377,3 +479,76 @@ def test_main_dispatches_each_subcommand_to_its_handler(monkeypatch):
         rc, out, err = run_main([cmd])
         assert rc == expected[cmd][1], (cmd, rc, out + err)
         assert calls == [(cmd, cmd)], (cmd, calls)
+
+
+# -- the exit-status contract, --version, report's dependencies -----------------
+
+
+def test_version_is_the_package_version():
+    import tomllib
+
+    import kr6gen
+    from conftest import REPO
+
+    rc, out, err = run_main(["--version"])
+    assert rc == 0 and out == f"kr6gen {kr6gen.__version__}\n", out + err
+    project = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]
+    assert kr6gen.__version__ == project["version"]
+
+
+def test_an_internal_error_is_one_line_with_exit_3(monkeypatch, tmp_path):
+    """A bug in kr6gen: exit 3, one line naming the exception and where it was raised,
+    and how to see the traceback; KR6GEN_TRACEBACK=1 prints it too."""
+    from kr6gen import generate
+
+    def broken(*a, **k):
+        return {}["no such key"]
+
+    monkeypatch.setattr(generate, "generate_files", broken)
+    monkeypatch.delenv("KR6GEN_TRACEBACK", raising=False)
+    rc, out, err = run_main(["generate", "--out", str(tmp_path / "g")])
+    assert rc == 3, err
+    (line,) = err.splitlines()
+    assert line.startswith("kr6gen: internal error: KeyError at tests/test_cli.py:"), line
+    assert "in broken" in line and "KR6GEN_TRACEBACK=1" in line, line
+    assert not (tmp_path / "g").exists()
+    monkeypatch.setenv("KR6GEN_TRACEBACK", "1")
+    rc, out, err = run_main(["generate", "--out", str(tmp_path / "g")])
+    assert rc == 3 and "Traceback (most recent call last)" in err, err
+    assert err.splitlines()[-1].startswith("kr6gen: internal error: KeyError"), err
+
+
+def test_usage_errors_are_one_line_with_exit_2():
+    for argv, fld in ((["generate", "--nope"], "kr6gen"), (["check", "--out"], "--out"),
+                      (["report", "--repeats", "many"], "--repeats")):
+        rc, out, err = run_main(argv)
+        assert rc == 2 and out == "", (argv, out, err)
+        (line,) = err.splitlines()
+        assert line.startswith(f"kr6gen: error: (command line): {fld}: "), line
+
+
+def test_report_without_matplotlib_says_what_to_install_at_once(monkeypatch, tmp_path):
+    """Before any work (it used to die at the figures after a minute): exit 2, the
+    missing module and the [report] extra to install; nothing written."""
+    import time
+
+    monkeypatch.setitem(sys.modules, "matplotlib", None)  # import matplotlib fails
+    out = tmp_path / "report"
+    t0 = time.perf_counter()
+    rc, stdout, err = run_main(["report", "--out", str(out)])
+    took = time.perf_counter() - t0
+    assert rc == 2, stdout + err
+    (line,) = err.splitlines()
+    assert line.startswith("kr6gen: error: (environment): matplotlib: not installed"), line
+    assert "pip install 'kr6gen[report]'" in line, line
+    assert stdout == "" and not out.exists()
+    assert took < 2.0, took  # checked first: load the model, probe --out, import
+
+
+def test_report_out_naming_a_file_is_refused_at_once(tmp_path):
+    afile = tmp_path / "notes.txt"
+    afile.write_text("mine\n")
+    rc, out, err = run_main(["report", "--out", str(afile)])
+    assert rc == 2 and out == "", out + err
+    assert err.startswith(f"kr6gen: error: {afile}: --out: exists and is not a folder"), err
+    assert afile.read_text() == "mine\n"

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import cffi
 import numpy as np
@@ -306,15 +307,75 @@ def check_all(ks: KernelSet, variant: FloatVariant, lib, ffi, n: int = 300) -> l
     return rows
 
 
+def compare_files(out: Path, files: dict[str, str]) -> list[str]:
+    """One line per file of `out` that is not what a fresh generation writes (missing,
+    different: the first differing line, or not written for this model); empty when
+    the folder is the fresh generation byte for byte."""
+    from ..generate import first_difference
+
+    def show(line: str) -> str:
+        line = "".join(c if c.isprintable() else c.encode("unicode_escape").decode()
+                       for c in line)
+        return repr(line if len(line) <= 90 else line[:86] + " ...")
+
+    existing = set()
+    if out.is_dir():
+        for p in sorted(out.rglob("*")):
+            if p.is_file() or p.is_symlink():
+                existing.add(p.relative_to(out).as_posix())
+    bad = []
+    for rel in sorted(set(files) | existing):
+        if rel not in existing:
+            bad.append(f"{rel}: missing (a fresh generation writes it)")
+            continue
+        if rel not in files:
+            bad.append(f"{rel}: not a file kr6gen generates for this model")
+            continue
+        try:
+            have = (out / rel).read_bytes()
+        except OSError as e:
+            bad.append(f"{rel}: cannot read: {e.strerror}")
+            continue
+        want = files[rel].encode("utf-8")
+        if have != want:
+            n, a, b = first_difference(have, want)
+            bad.append(f"{rel}: differs from a fresh generation at line {n}: {show(a)} "
+                       f"(fresh: {show(b)})")
+    return bad
+
+
 def run_check(model_path, out, progress=print) -> int:
+    """`kr6gen check`: every file of `out` byte for byte against a fresh generation
+    in memory (what users compile is all of it: headers, sources, golden vectors,
+    manifest), then each kernel of each variant compiled, loaded and compared with
+    its references.  Exit status 1 on any failure."""
     from ..fixedpoint.check import run_fixed_check
-    from ..kernels import build_kernels
+    from ..generate import fresh_files
+    from ..manifest import folder_model
     from ..model import load_model
     from .build import build
 
     model = load_model(model_path)
-    ks = build_kernels(model)
+    out = Path(out)
     failed = 0
+    held = folder_model(out, model.prefix) if out.is_dir() else None
+    other = held is not None and held["digest"] != model.digest
+    ks, files = fresh_files(model)
+    print(f"kr6gen check: {out} against {model.name} ({Path(model.path).name}, sha256 "
+          f"{model.digest}...): every file byte for byte with a fresh generation, then "
+          f"every kernel of every variant compiled and compared with its references")
+    if other:
+        print(f"files   (not compared: {out} holds the kernels of {held['name']}, model "
+              f"{held['file']}, sha256 {held['digest']}...; run kr6gen check --model FILE "
+              f"with the model it was generated from)")
+        failed += 1
+    else:
+        bad = compare_files(out, files)
+        for line in bad:
+            print(f"files   {line}")
+        if not bad:
+            print(f"files   all {len(files)} files match a fresh generation byte for byte")
+        failed += len(bad)
     print(f"{'variant':7} {'kernel':18} {'samples':>7} {'max error':>11}  {'ok':3} "
           f"{'err/tol':>8}  tolerance")
 
@@ -356,8 +417,8 @@ def run_check(model_path, out, progress=print) -> int:
         for r in rows:
             failed += not r.ok
             row(r)
-    print("kr6gen check: " + ("all kernels agree with the interpreter" if not failed
-                              else f"{failed} failure(s)"))
+    print("kr6gen check: " + ("every file matches and all kernels agree with the "
+                              "interpreter" if not failed else f"{failed} failure(s)"))
     return 1 if failed else 0
 
 
