@@ -92,10 +92,10 @@ def text_problem(s: str) -> str | None:
         if ch in _FORBIDDEN:
             return (f"character {i + 1} is {ch!r}, {_FORBIDDEN[ch]}: printed texts may not "
                     f"hold any of {' '.join(_FORBIDDEN)}")
-    for seq, why in _SEQUENCES:
-        at = s.find(seq)
-        if at >= 0:
-            return f"holds {seq!r} at character {at + 1}, which {why}"
+    found = sorted((s.find(seq), seq, why) for seq, why in _SEQUENCES if seq in s)
+    if found:  # the first one in the text
+        at, seq, why = found[0]
+        return f"holds {seq!r} at character {at + 1}, which {why}"
     if s[0] in "/*" or s[-1] in "/*":
         return ("begins or ends with '/' or '*': next to the '*' or '/' of the comment it "
                 "is printed in, that would open or close a C comment")

@@ -198,7 +198,8 @@ def test_a_read_only_previous_output_is_replaced_whole(tmp_path):
         gen.write_tree(out, stale(FILES))
         _read_only(out)
         notes = gen.write_out(out, FILES)
-        assert files_in(out) == FILES and leftovers(tmp_path, "gen") == [] and notes == []
+        assert files_in(out) == FILES and leftovers(tmp_path, "gen") == []
+        assert notes == []
         return
     uid, gid = _nobody_ids()
     work = Path(tempfile.mkdtemp(prefix="kr6gen-ro-"))
@@ -215,9 +216,9 @@ def test_a_read_only_previous_output_is_replaced_whole(tmp_path):
         r = as_nobody(uid, gid, work, "print(json.dumps(g.write_out(Path(sys.argv[1]), files)))",
                       out, json.dumps(FILES))
         assert r.returncode == 0, r.stderr
-        assert json.loads(r.stdout) == []
         assert files_in(out) == FILES
-        assert leftovers(work, "gen") == []
+        assert leftovers(work, "gen") == []  # no copy of the old output left behind
+        assert json.loads(r.stdout) == []  # and nothing to say
     finally:
         shutil.rmtree(work, ignore_errors=True)
 
