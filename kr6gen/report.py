@@ -48,10 +48,6 @@ USED = TIMED + ("jacobian", "fk_position")
 OPT = "-O2"
 
 
-class ReportError(Exception):
-    pass
-
-
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--model", help="robot model file (TOML); default: the built-in KR 6")
     parser.add_argument("--out", default=str(DEFAULT_OUT),
@@ -118,16 +114,12 @@ def check_out_dir(out: Path) -> None:
 
 def run(args) -> int:
     """The exit status of kr6gen's contract (kr6gen.cli): 2 for invalid input or
-    environment (InputError: a model file, --out, a missing dependency, a bad
-    option; ReportError: a generated folder the report cannot use), with one line
-    naming the file, the field and the reason; other exceptions reach kr6gen.cli's
-    handler (exit 3)."""
+    environment (InputError: a model file, --out, --generated, a missing
+    dependency, a bad option), with one line naming the file, the field and the
+    reason; other exceptions reach kr6gen.cli's handler (exit 3)."""
     try:
         return _run(args)
     except InputError as e:
-        print(f"kr6gen: error: {one_line(e)}", file=sys.stderr)
-        return 2
-    except ReportError as e:
         print(f"kr6gen: error: {one_line(e)}", file=sys.stderr)
         return 2
 
@@ -293,8 +285,8 @@ def _run(args) -> int:
     try:
         geo = match_chain(model)
     except ChainShapeError as e:
-        raise ReportError(f"{model.path}: chain: the report follows a line with the "
-                          f"closed-form IK: {e}") from None
+        raise InputError(model.path, "chain.factors", f"the report follows a line with the "
+                                                      f"closed-form IK: {e}") from None
     sha = hashlib.sha256(model.source_text.encode()).hexdigest()
     model_file = args.model or "kr6gen/robots/kr6.toml (built-in)"
     prog.stage(f"model {model.name} from {model_file}")
@@ -304,7 +296,7 @@ def _run(args) -> int:
         if args.generated:
             gen = Path(args.generated)
             if not gen.is_dir():
-                raise ReportError(f"--generated {gen}: not a folder")
+                raise InputError(gen, "--generated", "not a folder")
             generated_from = f"from the folder `{args.generated}`"
             prog.stage(f"kernels from {gen}")
         else:
@@ -340,10 +332,12 @@ def _run(args) -> int:
             prog.note(f"{n}: {cv.title}, {len(cv.protos)} kernels"
                       + (f"; not callable: {cv.not_callable}" if cv.not_callable else ""))
         if not cvs:
-            raise ReportError(f"no variant found in {gen}")
+            raise InputError(gen, "--generated", "holds no variant (f64/, f32/, fixed/ with "
+                                                 f"{model.prefix}.h and {model.prefix}.c)")
         primary = next((n for n, cv in cvs.items() if cv.has("ik")), None)
         if primary is None:
-            raise ReportError("no variant has a callable closed-form IK kernel")
+            raise InputError(gen, "--generated", "no variant has a callable closed-form IK "
+                                                 "kernel")
 
         from .reporting.trajectory import design_line, fk_errors, fk_sweep, follow, followable
 
@@ -417,9 +411,10 @@ def _check_hash(found: dict, prefix: str, digest: str, model_file: str) -> None:
         h = (d["dir"] / f"{prefix}.h").read_text(encoding="utf-8")
         m = re.search(r"sha256 ([0-9a-f]{16})", h)
         if m and m.group(1) != digest:
-            raise ReportError(f"{d['dir'] / (prefix + '.h')} was generated from a model file "
-                              f"with sha256 {m.group(1)}..., not {model_file} "
-                              f"({digest}...): regenerate it or drop --generated")
+            raise InputError(d["dir"] / (prefix + ".h"), "--generated",
+                             f"was generated from a model file with sha256 {m.group(1)}..., "
+                             f"not {model_file} ({digest}...): regenerate it or drop "
+                             f"--generated")
 
 
 def _tau_bound(cv) -> list | None:
