@@ -129,6 +129,10 @@ class Reader:
 
     def __init__(self, path: str | Path):
         self.path = str(path)
+        self.warnings: list[str] = []  # "field: reason" of data kept with a warning
+
+    def warn(self, fld: str, reason: str) -> None:
+        self.warnings.append(f"{fld}: {reason}")
 
     def fail(self, fld: str, reason: str):
         raise ModelError(self.path, fld, reason)

@@ -103,9 +103,12 @@ def tensor_from_components(xx, yy, zz, xy, xz, yz, products: str) -> np.ndarray:
     return np.array([[xx, s * xy, s * xz], [s * xy, yy, s * yz], [s * xz, s * yz, zz]])
 
 
-def check_central(rd: Reader, fld: str, m: float, Ic: np.ndarray, point_mass_ok: bool):
+def check_central(rd: Reader, fld: str, m: float, Ic: np.ndarray, point_mass_ok: bool,
+                  triangle: str = "enforce"):
     """Mass > 0, inertia symmetric positive definite, triangle inequality.
-    `fld` names the field the inertia came from."""
+    `fld` names the field the inertia came from.  triangle = "warn" keeps a
+    body that violates the triangle inequality with a warning (published data
+    sets do: the Puma 560's link 3)."""
     if not m > 0:
         rd.fail(fld, f"mass must be > 0, got {m}")
     scale = max(np.abs(Ic).max(), 1e-300)
@@ -118,12 +121,16 @@ def check_central(rd: Reader, fld: str, m: float, Ic: np.ndarray, point_mass_ok:
         rd.fail(fld, "the inertia about the centre of mass is not positive "
                                   f"definite: principal moments {_fmt(w)} kg m^2")
     if w[0] + w[1] < w[2] * (1 - _REL):
-        rd.fail(fld, "the principal moments about the centre of mass "
-                                  f"{_fmt(w)} kg m^2 violate the triangle inequality "
-                                  "(I1 + I2 >= I3 holds for every real body)")
+        why = (f"the principal moments about the centre of mass {_fmt(w)} kg m^2 violate "
+               "the triangle inequality (I1 + I2 >= I3 holds for every real body)")
+        if triangle != "warn":
+            rd.fail(fld, why + "; published data that does so can be kept with "
+                               "triangle_inequality = \"warn\" in its [[links]] table")
+        rd.warn(fld, why + " (kept: triangle_inequality = \"warn\")")
 
 
-def check_pseudo(rd: Reader, fld: str, J: np.ndarray, point_mass_ok: bool):
+def check_pseudo(rd: Reader, fld: str, J: np.ndarray, point_mass_ok: bool,
+                 triangle: str = "enforce"):
     if not np.all(np.isfinite(J)) or np.abs(J).max() > 1e12:
         rd.fail(fld, "the pseudo-inertia is not finite or beyond any robot's (entries up to "
                      f"{np.abs(J).max():.3g}): check the mass, centre of mass and inertia")
@@ -131,6 +138,10 @@ def check_pseudo(rd: Reader, fld: str, J: np.ndarray, point_mass_ok: bool):
         rd.fail(fld, "the pseudo-inertia is not symmetric")
     w = np.linalg.eigvalsh(J)
     if point_mass_ok and w[0] >= -_REL * w[-1]:
+        return
+    if w[0] <= 0 and triangle == "warn":
+        # a body that violates the triangle inequality has Sigma = tr(I)/2 1 - I with
+        # a negative eigenvalue: its warning is check_central's
         return
     if w[0] <= 0:
         rd.fail(fld, f"the pseudo-inertia is not positive definite: eigenvalues {_fmt(w)}. "
@@ -179,17 +190,19 @@ def parse_inertia(rd: Reader, data, fld: str, frames: tuple[str, ...]) -> LinkIn
         rd.fail(fld, f"expected a table, got {type(data).__name__}")
     form = rd.string(data, "form", fld, choices=tuple(_FORMS))
     extra, required = _FORMS[form]
-    rd.table(data, fld, {"name", "form", "frame", "source"} | extra,
+    rd.table(data, fld, {"name", "form", "frame", "source", "triangle_inequality"} | extra,
              {"form", "frame", "source"} | required)
+    triangle = rd.string(data, "triangle_inequality", fld, default="enforce",
+                         choices=("enforce", "warn"))
     name = rd.string(data, "name", fld, default=fld)
     frame = rd.string(data, "frame", fld, choices=frames)
     source = rd.string(data, "source", fld)
 
     if form == "pseudo":
         J = np.array(rd.matrix(data, "J", fld, 4))
-        check_pseudo(rd, f"{fld}.J", J, point_mass_ok=payload)
+        check_pseudo(rd, f"{fld}.J", J, point_mass_ok=payload, triangle=triangle)
         m, _, Ic = central_from_pseudo(J)
-        check_central(rd, f"{fld}.J", m, Ic, point_mass_ok=payload)
+        check_central(rd, f"{fld}.J", m, Ic, point_mass_ok=payload, triangle=triangle)
     else:
         m = rd.number(data, "mass", fld, positive=True)
         if m > 1e6:
@@ -230,16 +243,17 @@ def parse_inertia(rd: Reader, data, fld: str, frames: tuple[str, ...]) -> LinkIn
             Icq = [[_q(I_O[i][j]) - mq * ((c2 if i == j else 0) - ccq[i] * ccq[j])
                     for j in range(3)] for i in range(3)]
             check_central(rd, f"{fld}.inertia_about_origin", m, _float4(Icq)[:3, :3],
-                          point_mass_ok=False)
+                          point_mass_ok=False, triangle=triangle)
             Icq = _mm(_mm(Rq, Icq), _t(Rq))
             cq = [sum((Rq[i][k] * (ccq[k] - pq[k]) for k in range(3)), Fraction(0))
                   for i in range(3)]
             Ic = _float4(Icq)
-            check_central(rd, f"{fld}.inertia_about_origin", m, Ic, point_mass_ok=False)
+            check_central(rd, f"{fld}.inertia_about_origin", m, Ic, point_mass_ok=False,
+                          triangle=triangle)
             J = _float4(_pseudo_exact(mq, cq, Icq))
         if form == "central":
-            check_central(rd, f"{fld}.inertia", m, Ic, point_mass_ok=payload)
+            check_central(rd, f"{fld}.inertia", m, Ic, point_mass_ok=payload, triangle=triangle)
             J = pseudo_from_central(m, c, Ic)
-        check_pseudo(rd, fld, J, point_mass_ok=payload)
+        check_pseudo(rd, fld, J, point_mass_ok=payload, triangle=triangle)
     return LinkInertia(name=name, frame=frame, pseudo=tuple(map(tuple, J.tolist())),
                        source=source)

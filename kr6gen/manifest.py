@@ -102,8 +102,8 @@ def model_numbers(m) -> dict:
         "chain": [f.text for f in m.chain],
         "joints": [{"name": j.name, "lower": _num(j.lower), "upper": _num(j.upper),
                     "max_speed": _num(j.max_speed), "max_accel": _num(j.max_accel),
-                    "kuka_axis": j.kuka_axis, "kuka_sign": _num(j.kuka_sign),
-                    "kuka_offset": _num(j.kuka_offset)} for j in m.joints],
+                    "axis_name": j.axis_name, "axis_sign": _num(j.axis_sign),
+                    "axis_offset": _num(j.axis_offset)} for j in m.joints],
         "gravity": _nums(m.gravity),
         "links": [body(li) for li in m.links],
         "payload": body(m.payload) if m.payload else None,
@@ -349,7 +349,7 @@ def _flat(x, path: str, out: dict) -> None:
         out[path] = x
 
 
-_ANGLE = re.compile(r"^joints\[\d+\]\.(lower|upper|max_speed|max_accel|kuka_offset)$")
+_ANGLE = re.compile(r"^joints\[\d+\]\.(lower|upper|max_speed|max_accel|axis_offset)$")
 
 
 def _show(path: str, v) -> str:
@@ -358,7 +358,7 @@ def _show(path: str, v) -> str:
     if isinstance(v, float):
         text = f"{v:.10g}"
         if _ANGLE.match(path):
-            unit = {"lower": "rad", "upper": "rad", "kuka_offset": "rad",
+            unit = {"lower": "rad", "upper": "rad", "axis_offset": "rad",
                     "max_speed": "rad/s", "max_accel": "rad/s^2"}[path.rsplit(".", 1)[1]]
             return f"{text} {unit} ({math.degrees(v):.6g} deg{unit[3:]})"
         return text

@@ -20,6 +20,7 @@ Three stages, each refusing with file, field and reason:
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import math
 import os
@@ -44,9 +45,10 @@ from .inertia import LinkInertia, parse_inertia
 class Factor:
     """One elementary factor of the chain: Rx/Ry/Rz (angle) or Tx/Ty/Tz (length).
 
-    `joint` is the joint index (0-based) when the factor is a joint rotation
-    Rz(q_j); otherwise `value` holds the constant (radians or metres) and
-    `text` the argument as written (for comments in generated code).
+    `joint` is the joint index (0-based) when the factor is a joint's motion,
+    Rz(q_j) or Tx(-q_j) ..., with `sign` -1 for -q_j; otherwise `value` holds the
+    constant (radians or metres) and `text` the argument as written (for
+    comments in generated code).
     """
 
     kind: str
@@ -54,18 +56,41 @@ class Factor:
     value: float | None
     text: str
     length_name: str | None = None
+    sign: int = 1
 
 
 @dataclass(frozen=True)
 class Joint:
     name: str
-    lower: float  # rad
-    upper: float  # rad
-    max_speed: float  # rad/s
-    max_accel: float  # rad/s^2
-    kuka_axis: str
-    kuka_sign: float  # q = kuka_sign * A + kuka_offset
-    kuka_offset: float  # rad
+    lower: float  # rad (revolute) or m (prismatic)
+    upper: float
+    max_speed: float  # rad/s or m/s
+    max_accel: float  # rad/s^2 or m/s^2
+    axis_name: str  # the controller's name for the axis (KUKA's A1, a URDF joint name, ...)
+    axis_sign: float  # q = axis_sign * A + axis_offset
+    axis_offset: float  # rad or m
+    source: str
+    kind: str = "revolute"  # or "prismatic"
+    label: str = ""
+    max_effort: float | None = None  # N m or N
+
+    @property
+    def revolute(self) -> bool:
+        return self.kind == "revolute"
+
+    @property
+    def unit(self) -> str:
+        return "rad" if self.revolute else "m"
+
+
+@dataclass(frozen=True)
+class Frame:
+    """A named frame: `factors` (constant) after joint `joint`'s factor (0-based;
+    -1: the base frame)."""
+
+    name: str
+    joint: int
+    factors: tuple[Factor, ...]
     source: str
 
 
@@ -93,6 +118,8 @@ class Model:
     payload: LinkInertia | None
     newton: NewtonSettings
     source_text: str = field(repr=False, default="")
+    frames: tuple[Frame, ...] = ()
+    warnings: tuple[str, ...] = ()  # data kept with a warning ("field: reason")
 
     @property
     def n(self) -> int:
@@ -136,35 +163,43 @@ def _parse_angle(text: str) -> float | None:
     return sign * num * math.pi / den
 
 
-def parse_chain(rd: Reader, factors, lengths: dict[str, float], joint_names: list[str]):
-    if not isinstance(factors, list) or not factors:
-        rd.fail("chain.factors", "expected a non-empty list of factors such as \"Rz(q1)\"")
+def parse_factors(rd: Reader, factors, lengths: dict[str, float], fld: str,
+                  joints: bool = True, max_factors: int = 96) -> tuple[Factor, ...]:
+    """The factors of `fld` (a list of strings in the chain grammar); joint
+    factors (Rx|Ry|Rz(qN), Tx|Ty|Tz(qN), or -qN) only where `joints`."""
+    if not isinstance(factors, list) or (joints and not factors):
+        rd.fail(fld, "expected a non-empty list of factors such as \"Rz(q1)\"" if joints else
+                "expected a list of constant factors such as \"Tz(0.1)\"")
+    if len(factors) > max_factors:
+        rd.fail(fld, f"{len(factors)} factors: a chain of 7 joints has a few dozen (at most "
+                     f"{max_factors})")
     out = []
-    seen_joints = []
     for i, text in enumerate(factors):
-        fld = f"chain.factors[{i}]"
+        f_fld = f"{fld}[{i}]"
         if not isinstance(text, str):
-            rd.fail(fld, f"expected a string such as \"Tz(L1)\", got {shown(text)}")
-        check_text(rd.path, fld, text)  # printed in the headers and the manifest
+            rd.fail(f_fld, f"expected a string such as \"Tz(L1)\", got {shown(text)}")
+        check_text(rd.path, f_fld, text)  # printed in the headers and the manifest
         m = _FACTOR.match(text)
         if not m:
-            rd.fail(fld, f"{text!r} is not a factor the chain grammar knows "
-                         "(Rx|Ry|Rz(angle) or Tx|Ty|Tz(length))")
+            rd.fail(f_fld, f"{text!r} is not a factor the chain grammar knows "
+                           "(Rx|Ry|Rz(angle or qN) or Tx|Ty|Tz(length or qN))")
         kind, arg = m.group(1) + m.group(2), m.group(3)
-        if kind[0] == "R" and re.fullmatch(r"q\d+", arg):
-            if kind != "Rz":
-                rd.fail(fld, f"{text!r}: joints rotate about their frame's z axis; write Rz({arg})")
-            seen_joints.append(arg)
-            out.append(Factor(kind, len(seen_joints) - 1, None, text))
+        jm = re.fullmatch(r"([+-]?)\s*q(\d+)", arg)
+        if jm:
+            if not joints:
+                rd.fail(f_fld, f"{text!r}: only constant factors here (a joint moves in "
+                               f"[chain] or [dh])")
+            out.append(Factor(kind, int(jm.group(2)) - 1, None, text,
+                              sign=-1 if jm.group(1) == "-" else 1))
             continue
         if kind[0] == "R":
             v = _parse_angle(arg)
             if v is None:
-                rd.fail(fld, f"{text!r}: angle {arg!r} is not a number, a joint qN, "
-                             "or a multiple of pi such as pi/2 or -pi/2")
+                rd.fail(f_fld, f"{text!r}: angle {arg!r} is not a number, a joint qN, "
+                               "or a multiple of pi such as pi/2 or -pi/2")
             if not (math.isfinite(v) and abs(v) <= 4 * math.pi):
-                rd.fail(fld, f"{text!r}: a fixed angle must be finite and within +-4 pi rad "
-                             "(angles are in radians: write pi/2, not 90)")
+                rd.fail(f_fld, f"{text!r}: a fixed angle must be finite and within +-4 pi rad "
+                               "(angles are in radians: write pi/2, not 90)")
             out.append(Factor(kind, None, v, text))
         else:
             sign = -1.0 if arg.startswith("-") else 1.0
@@ -174,20 +209,37 @@ def parse_chain(rd: Reader, factors, lengths: dict[str, float], joint_names: lis
             elif _NUMBER.match(arg.replace(" ", "")):
                 v = float(arg)
                 if not (math.isfinite(v) and abs(v) <= MAX_LENGTH):
-                    rd.fail(fld, f"{text!r}: a fixed length must be finite and within "
-                                 f"+-{MAX_LENGTH:g} m ({LENGTH_WHY})")
+                    rd.fail(f_fld, f"{text!r}: a fixed length must be finite and within "
+                                   f"+-{MAX_LENGTH:g} m ({LENGTH_WHY})")
                 out.append(Factor(kind, None, v, text))
             else:
-                rd.fail(fld, f"{text!r}: {name!r} is neither a number nor a length "
-                             f"defined in [lengths] ({', '.join(sorted(lengths))})")
-    expected = [f"q{k + 1}" for k in range(len(seen_joints))]
-    if seen_joints != expected:
-        rd.fail("chain.factors", f"the chain's joints must be q1..qn in order; found "
-                                 f"{', '.join(seen_joints) or 'none'}")
-    if seen_joints != joint_names:
-        rd.fail("chain.factors", f"the chain moves joints {seen_joints} but [[joints]] "
-                                 f"declares {joint_names}")
+                rd.fail(f_fld, f"{text!r}: {name!r} is neither a number nor a length "
+                               f"defined in [lengths] ({', '.join(sorted(lengths)) or 'none'})")
     return tuple(out)
+
+
+def parse_chain(rd: Reader, factors, lengths: dict[str, float], joints: list,
+                fld: str = "chain.factors") -> tuple[Factor, ...]:
+    """The chain: factors with each joint q1..qn exactly once, in order, each of
+    its [[joints]] type (a rotation for a revolute joint, a translation for a
+    prismatic one)."""
+    out = parse_factors(rd, factors, lengths, fld)
+    seen = [f.joint for f in out if f.joint is not None]
+    if seen != list(range(len(seen))):
+        rd.fail(fld, f"the chain's joints must be q1..qn in order, each once; found "
+                     f"{', '.join(f'q{j + 1}' for j in seen) or 'none'}")
+    if len(seen) != len(joints):
+        rd.fail(fld, f"the chain moves {len(seen)} joints but [[joints]] declares "
+                     f"{len(joints)}")
+    for i, f in enumerate(out):
+        if f.joint is None:
+            continue
+        j = joints[f.joint]
+        if (f.kind[0] == "R") != j.revolute:
+            rd.fail(f"{fld}[{i}]", f"{f.text!r}: q{f.joint + 1} is {j.kind} ([[joints]] "
+                                   f"type), so its factor is "
+                                   f"{'Rx, Ry or Rz' if j.revolute else 'Tx, Ty or Tz'}")
+    return out
 
 
 # --------------------------------------------------------------------------
@@ -195,11 +247,15 @@ def parse_chain(rd: Reader, factors, lengths: dict[str, float], joint_names: lis
 
 # Limits of what kr6gen serves, each with the reason the error states.
 
+MAX_JOINTS = 7
+JOINTS_WHY = ("tested up to 7, the Panda's; the derivations grow with n and a 7-joint arm "
+              "generates in about two minutes")
 MAX_FILE_BYTES = 1 << 20  # a model file is a few kB (the built-in KR 6's: 5 kB)
 MAX_GRAVITY = 1e3  # m/s^2
 MAX_MASS = 1e6  # kg
 TRIG_RANGE = 8.0  # rad: kr6gen.codegen.trig.RANGE, the inline sin and cos table's
 MIN_RANGE_DEG = 0.1
+MIN_RANGE_M = 1e-4
 DYNAMICS_MAX = 1e30  # N m, kg m^2, J: float32 holds 3.4e38; see check_servable
 
 # C89/C99/C11 (and C23) standard headers, and common system, compiler and vendor
@@ -325,7 +381,8 @@ def _kind(mode: int) -> str:
     return "not a regular file"
 
 
-_TOP = {"robot", "lengths", "chain", "joints", "gravity", "links", "payload", "ik_newton"}
+_TOP = {"robot", "lengths", "chain", "dh", "tool", "frames", "joints", "gravity", "links",
+        "payload", "ik_newton"}
 
 
 def load_model(path: str | Path | None = None) -> Model:
@@ -336,8 +393,27 @@ def load_model(path: str | Path | None = None) -> Model:
         path = Path(str(ref))
     else:
         path = Path(path)
+        if path.suffix.lower() == ".urdf":
+            return load_urdf(path)
         text = read_model_file(path)
     return parse_model(text, path)
+
+
+def load_urdf(path: Path, base: str | None = None, tip: str | None = None) -> Model:
+    """A URDF as a model: kr6gen.importers.urdf writes the model file `kr6gen import`
+    would write, which is then parsed as any model file (its warnings kept)."""
+    from .importers.urdf import URDFImportError, import_urdf
+
+    read_model_file(path)  # the same refusals: a regular file, 1 MiB, UTF-8
+    try:
+        imp = import_urdf(path, base=base, tip=tip)
+    except URDFImportError as e:
+        raise ModelError(path, e.element, e.reason) from None
+    m = parse_model(imp.text, path)
+    # the importer's findings are those of the text it wrote: keep them once
+    ours = tuple(str(w) for w in imp.warnings)
+    return dataclasses.replace(m, warnings=ours + tuple(
+        w for w in m.warnings if w.split(": ", 1)[-1] not in {x.split(": ", 1)[-1] for x in ours}))
 
 
 def builtin_model_path() -> Path:
@@ -364,7 +440,7 @@ def parse_model(text: str, path: str | Path = "<string>") -> Model:
     except ValueError as e:  # e.g. an integer beyond Python's 4300-digit conversion limit
         raise ModelError(path, "(syntax)", f"TOML value not readable: {e}") from None
 
-    rd.table(data, "", _TOP, {"robot", "lengths", "chain", "joints", "gravity", "links"})
+    rd.table(data, "", _TOP, {"robot", "joints", "gravity", "links"})
 
     robot = rd.table(data["robot"], "robot", {"name", "prefix", "source"}, {"name", "prefix"})
     name = rd.string(robot, "name", "robot")
@@ -378,8 +454,9 @@ def parse_model(text: str, path: str | Path = "<string>") -> Model:
         rd.fail("robot.prefix", f"{prefix!r}: {why}; choose another prefix")
 
     # lengths: name = { value = ..., source = "..." }
-    lens_raw = rd.table(data["lengths"], "lengths", set(data["lengths"]) if isinstance(
-        data["lengths"], dict) else set(), set())
+    lens_in = data.get("lengths", {})
+    lens_raw = rd.table(lens_in, "lengths", set(lens_in) if isinstance(lens_in, dict) else set(),
+                        set())
     lengths, length_sources = {}, {}
     for key in sorted(lens_raw):
         fld = f"lengths.{key}" if re.fullmatch(r"[A-Za-z0-9_-]+", key) else \
@@ -403,61 +480,39 @@ def parse_model(text: str, path: str | Path = "<string>") -> Model:
     jl = data["joints"]
     if not isinstance(jl, list) or not jl:
         rd.fail("joints", "expected an array of tables [[joints]]")
-    if len(jl) > 16:
-        rd.fail("joints", f"{len(jl)} joints: kr6gen generates kernels for 3-joint "
-                          f"positioning arms")
-    joints = []
-    for i, j in enumerate(jl):
-        fld = f"joints[{i}]"
-        rd.table(j, fld, {"name", "lower_deg", "upper_deg", "max_speed_deg_s",
-                          "max_accel_deg_s2", "kuka_axis", "kuka_sign", "kuka_offset_deg",
-                          "source"},
-                 {"name", "lower_deg", "upper_deg", "max_speed_deg_s", "max_accel_deg_s2",
-                  "source"})
-        jname = rd.string(j, "name", fld)
-        lo = rd.number(j, "lower_deg", fld)
-        hi = rd.number(j, "upper_deg", fld)
-        for key, v in (("lower_deg", lo), ("upper_deg", hi)):
-            if not abs(math.radians(v)) < TRIG_RANGE:  # servability, checked per field
-                rd.fail(f"{fld}.{key}", f"{v:.6g} deg is beyond +-{math.degrees(TRIG_RANGE):.6g} "
-                                        f"deg ({TRIG_RANGE:g} rad): the kernels' sin and cos "
-                                        f"table, and its proof, cover |angle| < "
-                                        f"{TRIG_RANGE:g} rad; write the chain so that the "
-                                        f"joint's range lies around its zero")
-        if lo >= hi:
-            rd.fail(f"{fld}.lower_deg", f"lower limit {lo} deg must be below upper limit {hi} deg")
-        if hi - lo > 720:
-            rd.fail(f"{fld}.upper_deg", f"the range {hi - lo:.6g} deg is wider than 720 deg, "
-                                        f"two turns: the IK keeps q1 within a turn of q_prev, "
-                                        f"and no joint needs more")
-        sign = rd.number(j, "kuka_sign", fld, default=1.0)
-        if sign not in (1.0, -1.0):
-            rd.fail(f"{fld}.kuka_sign", f"must be +1 or -1, got {sign}")
-        offset = rd.number(j, "kuka_offset_deg", fld, default=0.0) or 0.0
-        if abs(offset) > 360.0:
-            rd.fail(f"{fld}.kuka_offset_deg", f"{offset:g} deg: an axis offset is within "
-                                              f"+-360 deg")
-        joints.append(Joint(
-            name=jname, lower=math.radians(lo), upper=math.radians(hi),
-            max_speed=math.radians(rd.number(j, "max_speed_deg_s", fld, positive=True)),
-            max_accel=math.radians(rd.number(j, "max_accel_deg_s2", fld, positive=True)),
-            kuka_axis=rd.string(j, "kuka_axis", fld, default=f"A{i + 1}"),
-            kuka_sign=sign,
-            kuka_offset=math.radians(offset),
-            source=rd.string(j, "source", fld)))
+    if len(jl) > MAX_JOINTS:
+        rd.fail("joints", f"{len(jl)} joints: kr6gen generates kernels for serial arms of 1 "
+                          f"to {MAX_JOINTS} joints ({JOINTS_WHY})")
+    joints = [parse_joint(rd, j, i) for i, j in enumerate(jl)]
     names = [j.name for j in joints]
     if names != [f"q{k + 1}" for k in range(len(names))]:
         rd.fail("joints", f"joints must be named q1..qn in order; found {shown(names)}")
-    if len(joints) != 3:
-        rd.fail("joints", f"kr6gen generates kernels for 3-joint positioning arms; "
-                          f"this model has {len(joints)} joints")
 
-    chain_t = rd.table(data["chain"], "chain", {"factors", "source"}, {"factors"})
-    _source(rd, chain_t, "chain")
-    if isinstance(chain_t["factors"], list) and len(chain_t["factors"]) > 64:
-        rd.fail("chain.factors", f"{len(chain_t['factors'])} factors: a 3-joint arm's chain "
-                                 f"has about 10")
-    chain = parse_chain(rd, chain_t["factors"], lengths, names)
+    # the chain: [chain] factors or a DH table, then [tool]
+    if ("chain" in data) == ("dh" in data):
+        rd.fail("chain", "give the chain either as [chain] factors or as a [dh] table "
+                         "(exactly one of the two)")
+    dh_row_end = None
+    if "chain" in data:
+        chain_t = rd.table(data["chain"], "chain", {"factors", "source"}, {"factors"})
+        _source(rd, chain_t, "chain")
+        chain = parse_chain(rd, chain_t["factors"], lengths, joints)
+    else:
+        from .importers.dh import compile_dh
+
+        dh_t = rd.table(data["dh"], "dh", {"convention", "rows", "source"},
+                        {"convention", "rows"})
+        _source(rd, dh_t, "dh")
+        table = compile_dh(dh_t, [j.kind for j in joints], lengths, rd.path)
+        chain = parse_chain(rd, table.strings, lengths, joints, fld="dh.rows")
+        dh_row_end = table.row_end
+    if "tool" in data:
+        tool_t = rd.table(data["tool"], "tool", {"factors", "source"}, {"factors"})
+        _source(rd, tool_t, "tool")
+        chain = chain + parse_factors(rd, tool_t["factors"], lengths, "tool.factors",
+                                      joints=False)
+    frames = parse_frames(rd, data.get("frames", []), lengths, len(joints)) \
+        if "frames" in data else ()
 
     grav = rd.table(data["gravity"], "gravity", {"vector", "source"}, {"vector"})
     _source(rd, grav, "gravity")
@@ -473,7 +528,11 @@ def parse_model(text: str, path: str | Path = "<string>") -> Model:
         rd.fail("links", f"expected {len(joints)} [[links]] tables, one per joint")
     links = []
     for i, link in enumerate(ll):
-        links.append(parse_inertia(rd, link, f"links[{i}]", frames=("joint", "link")))
+        li = parse_inertia(rd, link, f"links[{i}]",
+                           frames=("joint", "link") + (("dh",) if dh_row_end else ()))
+        if li.frame == "dh":  # DH frame i: the factors after joint i's up to the row's end
+            li = _dh_to_joint(li, chain, i, dh_row_end[i])
+        links.append(li)
     payload = None
     if "payload" in data:
         payload = parse_inertia(rd, data["payload"], "payload", frames=("end",))
@@ -502,12 +561,152 @@ def parse_model(text: str, path: str | Path = "<string>") -> Model:
         rd.fail("ik_newton.max_iterations", f"{newton.max_iterations} is above 10000 "
                                             "(it must fit a 16-bit int on old DSPs)")
 
+    from .importers.plausibility import model_findings
+
+    # a violated triangle inequality the parser kept (triangle_inequality = "warn")
+    # is its own warning already
+    warnings = list(rd.warnings) + [str(f) for f in model_findings(data)
+                                    if "violate the triangle" not in f.message]
     model = Model(path=str(path), name=name, prefix=prefix, lengths=lengths,
                   length_sources=length_sources, chain=chain, joints=tuple(joints),
                   gravity=gravity, links=tuple(links), payload=payload, newton=newton,
-                  source_text=text)
+                  source_text=text, frames=frames, warnings=tuple(warnings))
     check_servable(rd, model)
     return model
+
+
+def parse_joint(rd: Reader, j, i: int) -> Joint:
+    """One [[joints]] table: revolute (limits in deg) or prismatic (in m)."""
+    fld = f"joints[{i}]"
+    if isinstance(j, dict):
+        for old, new in (("kuka_axis", "axis_name"), ("kuka_sign", "axis_sign"),
+                         ("kuka_offset_deg", "axis_offset_deg")):
+            if old in j:
+                rd.fail(f"{fld}.{old}", f"renamed to {new} (the controller's axis mapping "
+                                        f"q = axis_sign * A + axis_offset)")
+    kind = rd.string(j if isinstance(j, dict) else {}, "type", fld, default="revolute",
+                     choices=("revolute", "prismatic")) if isinstance(j, dict) else "revolute"
+    rev = kind == "revolute"
+    u = "deg" if rev else "m"
+    keys = {"lower": f"lower_{u}", "upper": f"upper_{u}", "speed": "max_speed_deg_s" if rev
+            else "max_speed_m_s", "accel": "max_accel_deg_s2" if rev else "max_accel_m_s2",
+            "offset": f"axis_offset_{u}"}
+    rd.table(j, fld, {"name", "label", "type", "max_effort", "axis_name", "axis_sign",
+                      "source", *keys.values()},
+             {"name", keys["lower"], keys["upper"], keys["speed"], keys["accel"], "source"})
+    jname = rd.string(j, "name", fld)
+    lo = rd.number(j, keys["lower"], fld)
+    hi = rd.number(j, keys["upper"], fld)
+    if rev:
+        for key, v in ((keys["lower"], lo), (keys["upper"], hi)):
+            if not abs(math.radians(v)) < TRIG_RANGE:  # servability, checked per field
+                rd.fail(f"{fld}.{key}", f"{v:.6g} deg is beyond +-{math.degrees(TRIG_RANGE):.6g} "
+                                        f"deg ({TRIG_RANGE:g} rad): the kernels' sin and cos "
+                                        f"table, and its proof, cover |angle| < "
+                                        f"{TRIG_RANGE:g} rad; write the chain so that the "
+                                        f"joint's range lies around its zero")
+    else:
+        for key, v in ((keys["lower"], lo), (keys["upper"], hi)):
+            if not abs(v) <= MAX_LENGTH:
+                rd.fail(f"{fld}.{key}", f"{v:.6g} m is beyond what kr6gen serves (at most "
+                                        f"{MAX_LENGTH:g} m: {LENGTH_WHY})")
+    if lo >= hi:
+        rd.fail(f"{fld}.{keys['lower']}", f"lower limit {lo} {u} must be below upper limit "
+                                          f"{hi} {u}")
+    if rev and hi - lo > 720:
+        rd.fail(f"{fld}.{keys['upper']}", f"the range {hi - lo:.6g} deg is wider than 720 deg, "
+                                          f"two turns: the IK keeps an angle within a turn "
+                                          f"of q_prev, and no joint needs more")
+    sign = rd.number(j, "axis_sign", fld, default=1.0)
+    if sign not in (1.0, -1.0):
+        rd.fail(f"{fld}.axis_sign", f"must be +1 or -1, got {sign}")
+    offset = rd.number(j, keys["offset"], fld, default=0.0) or 0.0
+    if rev and abs(offset) > 360.0:
+        rd.fail(f"{fld}.{keys['offset']}", f"{offset:g} deg: an axis offset is within "
+                                           f"+-360 deg")
+    if not rev and abs(offset) > MAX_LENGTH:
+        rd.fail(f"{fld}.{keys['offset']}", f"{offset:g} m: beyond {MAX_LENGTH:g} m")
+    conv = math.radians if rev else float
+    effort = None
+    if "max_effort" in j:
+        effort = rd.number(j, "max_effort", fld, positive=True)
+    return Joint(
+        name=jname, lower=conv(lo), upper=conv(hi),
+        max_speed=conv(rd.number(j, keys["speed"], fld, positive=True)),
+        max_accel=conv(rd.number(j, keys["accel"], fld, positive=True)),
+        axis_name=rd.string(j, "axis_name", fld, default=f"A{i + 1}"),
+        axis_sign=sign, axis_offset=conv(offset), source=rd.string(j, "source", fld),
+        kind=kind, label=rd.string(j, "label", fld, default=""), max_effort=effort)
+
+
+def parse_frames(rd: Reader, fl, lengths: dict[str, float], n: int) -> tuple[Frame, ...]:
+    """[[frames]]: named frames, each constant factors after a joint's factor."""
+    if not isinstance(fl, list):
+        rd.fail("frames", "expected an array of tables [[frames]]")
+    out, seen = [], set()
+    for i, f in enumerate(fl):
+        fld = f"frames[{i}]"
+        rd.table(f, fld, {"name", "joint", "factors", "source"}, {"name", "joint", "factors"})
+        name = rd.string(f, "name", fld)
+        if not re.fullmatch(r"[a-z][a-z0-9_]{0,23}", name) or name in seen:
+            rd.fail(f"{fld}.name", f"{shown(name)}: a frame's name is part of its kernel's C "
+                                   f"name (fk_<name>): a lower-case identifier of at most 24 "
+                                   f"characters, each name once")
+        seen.add(name)
+        jn = rd.string(f, "joint", fld)
+        m = re.fullmatch(r"q(\d+)", jn)
+        if jn != "base" and not (m and 1 <= int(m.group(1)) <= n):
+            rd.fail(f"{fld}.joint", f"{shown(jn)}: a joint q1..q{n}, or \"base\"")
+        _source(rd, f, fld)
+        out.append(Frame(name, -1 if jn == "base" else int(m.group(1)) - 1,
+                         parse_factors(rd, f["factors"], lengths, f"{fld}.factors",
+                                       joints=False), f.get("source", "")))
+    return tuple(out)
+
+
+def _dh_to_joint(li: LinkInertia, chain, i: int, row_end: int) -> LinkInertia:
+    """A link's pseudo-inertia given in DH frame i, moved into joint i's frame
+    (the frame right after its factor): J_joint = T J_dh T^T with T the
+    constant factors from the joint's factor to the end of row i, exactly."""
+    from fractions import Fraction
+
+    jf = next(k for k, f in enumerate(chain) if f.joint == i)
+    T = [[Fraction(int(a == b)) for b in range(4)] for a in range(4)]
+    for f in chain[jf + 1: row_end + 1]:
+        T = _fmm(T, _factor_fraction(f))
+    J = [[Fraction(float(x)) for x in row] for row in li.pseudo]
+    J = _fmm(_fmm(T, J), [list(r) for r in zip(*T)])
+    return LinkInertia(name=li.name, frame="joint",
+                       pseudo=tuple(tuple(float(x) for x in row) for row in J),
+                       source=li.source)
+
+
+def _fmm(A, B):
+    return [[sum((A[i][k] * B[k][j] for k in range(4)), 0) for j in range(4)]
+            for i in range(4)]
+
+
+def _factor_fraction(f: Factor):
+    """A constant factor as an exact 4x4 matrix of Fractions (quarter turns
+    exact, other angles the doubles' cos and sin)."""
+    from fractions import Fraction
+
+    M = [[Fraction(int(a == b)) for b in range(4)] for a in range(4)]
+    ax = "xyz".index(f.kind[1])
+    if f.kind[0] == "T":
+        M[ax][3] = Fraction(f.value)
+        return M
+    k = f.value / (math.pi / 2)
+    if abs(k - round(k)) < 1e-12:
+        c, s_ = [(1, 0), (0, 1), (-1, 0), (0, -1)][int(round(k)) % 4]
+        c, s_ = Fraction(c), Fraction(s_)
+    else:
+        c, s_ = Fraction(math.cos(f.value)), Fraction(math.sin(f.value))
+    a, b = [x for x in range(3) if x != ax]
+    if ax == 1:  # Ry: [[c, 0, s], [0, 1, 0], [-s, 0, c]]
+        a, b = 2, 0
+    M[a][a], M[a][b], M[b][a], M[b][b] = c, -s_, s_, c
+    return M
 
 
 # --------------------------------------------------------------------------
@@ -518,46 +717,36 @@ def parse_model(text: str, path: str | Path = "<string>") -> Model:
 def check_servable(rd: Reader, m: Model) -> None:
     """Refuse (ModelError) a model whose declared domain the kernels cannot serve:
 
-    * joint limits within +-TRIG_RANGE rad (exclusive): every joint angle takes
-      the inline sin and cos table, whose error is proven for |angle| < 8 rad;
-    * a range of at least MIN_RANGE_DEG: narrower, the joint is locked (a fixed
-      rotation), and the float32 kernels resolve angles to about 1e-6 rad, which
-      the IK's limit tests need to be far below the range;
-    * q2, q3 (the joints after the first) within 360 deg: the closed-form IK has
-      no previous angle for them and returns the representative nearest the
-      middle of the range; over a wider range one pose has two in-range angles
-      and a path crossing their midpoint would jump by a full turn (q1 follows
-      q_prev and may span 720 deg);
+    * joint limits within +-TRIG_RANGE rad (exclusive, revolute joints; checked
+      as each limit is read): every joint angle takes the inline sin and cos
+      table, whose error is proven for |angle| < 8 rad;
+    * a range of at least MIN_RANGE_DEG (revolute) or MIN_RANGE_M (prismatic):
+      narrower, the joint is locked (a fixed factor in [chain]), and the
+      float32 kernels resolve angles to about 1e-6 rad and positions to about
+      1e-7 of the arm's size, which the IK's limit tests need to be far below
+      the range;
     * the dynamics over the domain below DYNAMICS_MAX (module function
       dynamics_magnitude): float32 holds 3.4e38, and the interval error
-      analysis of the sums and products behind each output needs the headroom;
-    * a chain of the closed-form IK's shape (kr6gen.symbolic.ik.match_chain),
-      which the kernels, the golden vectors and the fixed-point variant need.
-    """
-    from .symbolic.ik import ChainShapeError, match_chain
+      analysis of the sums and products behind each output needs the headroom.
 
-    try:
-        match_chain(m)
-    except ChainShapeError as e:
-        rd.fail("chain.factors", str(e))
+    What a particular kernel needs of the chain (the closed-form IK's shape)
+    is that kernel's to decide: a chain it does not fit still gets every
+    other kernel, and the generation says which one it left out and why.
+    """
     for i, j in enumerate(m.joints):
         fld = f"joints[{i}]"
-        # (|limit| < TRIG_RANGE is checked as each limit is read, naming its field)
-        width = math.degrees(j.upper - j.lower)
-        if not width >= MIN_RANGE_DEG:
-            rd.fail(f"{fld}.upper_deg", f"the range {width:.3g} deg is below "
-                                        f"{MIN_RANGE_DEG:g} deg: the joint is locked (write "
-                                        f"its angle as a fixed rotation in [chain]); float32 "
-                                        f"resolves angles to about 1e-6 rad and the IK's "
-                                        f"limit tests need a range far above that")
-        if i > 0 and width > 360.0:
-            rd.fail(f"{fld}.upper_deg", f"the range {width:.6g} deg is wider than 360 deg: "
-                                        f"the closed-form IK returns for q{i + 1} the angle "
-                                        f"nearest the middle of its range (it has no previous "
-                                        f"angle for it, as it has for q1), so over a wider "
-                                        f"range one pose has two angles within the limits and "
-                                        f"a path through their midpoint would turn the joint "
-                                        f"by a full turn")
+        if j.revolute:
+            width = math.degrees(j.upper - j.lower)
+            if not width >= MIN_RANGE_DEG:
+                rd.fail(f"{fld}.upper_deg", f"the range {width:.3g} deg is below "
+                                            f"{MIN_RANGE_DEG:g} deg: the joint is locked (write "
+                                            f"its angle as a fixed rotation in [chain]); float32 "
+                                            f"resolves angles to about 1e-6 rad and the IK's "
+                                            f"limit tests need a range far above that")
+        elif not j.upper - j.lower >= MIN_RANGE_M:
+            rd.fail(f"{fld}.upper_m", f"the range {j.upper - j.lower:.3g} m is below "
+                                      f"{MIN_RANGE_M:g} m: the joint is locked (write its "
+                                      f"offset as a fixed translation in [chain])")
     mag = dynamics_magnitude(m)
     if not mag["tau"] <= DYNAMICS_MAX:
         speed = mag["speed"] >= mag["accel"]
@@ -585,8 +774,8 @@ def dynamics_magnitude(m: Model) -> dict[str, float]:
     """A priori bounds of the dynamics over the declared domain, from the model's
     numbers alone (no derivation):
 
-    P = sum of |every translation of the chain| bounds the distance of every
-    joint and frame origin from the base, so a point r (body coordinates) of a
+    P = sum of |every translation of the chain| (a prismatic joint's at its
+    limits) bounds the distance of every joint and frame origin from the base, so a point r (body coordinates) of a
     body moves at |v| <= |qd|_1 (2P + |r|), and the kinetic energy
     1/2 qd^T D qd <= 1/2 |qd|_1^2 K with K = sum_b (8 P^2 m_b + 2 tr Sigma_b)
     (Sigma_b = integral r r^T dm, the pseudo-inertia's block): |D_ij| <= 3K.
@@ -594,7 +783,8 @@ def dynamics_magnitude(m: Model) -> dict[str, float]:
     (Bernstein) |dD_ij/dq_m| <= 6K, the Christoffel symbols |G_ikm| <= 9K and
     |h_i| <= 9K |qd|_1^2; the potential energy is of degree 1, |c_i| <= G =
     |g| sum_b m_b (P + |c_b|).  Hence |tau_i| <= 3K|qdd|_1 + 9K|qd|_1^2 + G."""
-    P = sum(abs(f.value) for f in m.chain if f.kind[0] == "T")
+    P = sum(abs(f.value) for f in m.chain if f.kind[0] == "T" and f.joint is None)
+    P += sum(max(abs(j.lower), abs(j.upper)) for j in m.joints if not j.revolute)
     K = G = 0.0
     g = math.hypot(*m.gravity)
     for b in list(m.links) + ([m.payload] if m.payload else []):

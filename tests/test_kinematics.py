@@ -23,7 +23,7 @@ def test_eq2_equals_eq10_under_the_angle_mapping(model):
     q1, q2, q3 = ch.q
     p10 = kin.eq10_position(*L, q1, q2 + sp.pi / 2, q3 - sp.pi / 2)
     assert all(sp.simplify(sp.expand_trig(a - b)) == 0 for a, b in zip(p, p10))
-    # and eq. (2) literally, as ERRATA section 1 writes it
+    # and eq. (2) literally, as docs/PAPER.md section 1 writes it
     br = L[1] - L[2] * sp.sin(q2) + L[3] * sp.cos(q2 + q3)
     lit = [sp.cos(q1) * br, sp.sin(q1) * br, L[0] + L[2] * sp.cos(q2) + L[3] * sp.sin(q2 + q3)]
     assert all(sp.simplify(sp.expand_trig(a - b)) == 0 for a, b in zip(p, lit))
@@ -38,7 +38,7 @@ def test_jacobian_is_the_derivative_of_fk(model):
 
 
 def test_jacobian_against_errata_and_det(model, geo):
-    """ERRATA section 1: J in eq. (10) angles and det J = -L3 L4 r sin t2."""
+    """docs/PAPER.md section 1: J in eq. (10) angles and det J = -L3 L4 r sin t2."""
     ch = Chain(model, numeric=False)
     L1, L2, L3, L4 = (ch.length_symbols[k] for k in ("L1", "L2", "L3", "L4"))
     J = kin.jacobian(ch).subs(ch.trig_subs())

@@ -27,7 +27,7 @@ def test_builtin_holds_eq2_and_errata_defaults(model):
     assert model.gravity == (0.0, 0.0, -9.81)
     # KUKA ranges A1 +-185, A2 -155..35, A3 -130..154 deg mapped to eq. (2) angles
     for j, (lo, hi) in zip(model.joints, [(-185, 185), (-155, 35), (-130, 154)]):
-        a = sorted([(j.lower - j.kuka_offset) / j.kuka_sign, (j.upper - j.kuka_offset) / j.kuka_sign])
+        a = sorted([(j.lower - j.axis_offset) / j.axis_sign, (j.upper - j.axis_offset) / j.axis_sign])
         assert np.allclose(np.degrees(a), [lo, hi], atol=1e-12)
     assert model.payload.mass == 16.0
     # every number carries its source
@@ -36,11 +36,11 @@ def test_builtin_holds_eq2_and_errata_defaults(model):
 
 
 def test_link2_from_tables_1_2(model):
-    """ERRATA section 4: Table 1 read with products +integral(xy dm) gives central
+    """docs/PAPER.md section 4: Table 1 read with products +integral(xy dm) gives central
     principal moments 0.852, 8.955, 9.053 kg m^2."""
     m, c, Ic = central_from_pseudo(model.links[1].J)
     assert m == pytest.approx(38.767, rel=1e-15)
-    # ERRATA prints them to 3 decimals, each within one unit of the last digit: ours
+    # docs/PAPER.md prints them to 3 decimals, each within one unit of the last digit: ours
     # are 0.85178, 8.95518, 9.05248, and the last sits next to a rounding tie (9.0525),
     # which the errata's arithmetic rounded up
     ev = np.linalg.eigvalsh(Ic)
@@ -159,8 +159,8 @@ BAD = [
     ("range of 0.099 deg", _mutate('lower_deg = -125.0\nupper_deg = 65.0',
                                    'lower_deg = 10.0\nupper_deg = 10.099'),
      "joints[1].upper_deg", "below 0.1 deg"),
-    ("axis offset", _mutate('kuka_offset_deg = -90.0', 'kuka_offset_deg = -1e9'),
-     "joints[1].kuka_offset_deg", "within +-360 deg"),
+    ("axis offset", _mutate('axis_offset_deg = -90.0', 'axis_offset_deg = -1e9'),
+     "joints[1].axis_offset_deg", "within +-360 deg"),
     ("prefix math", _mutate('prefix = "kr6"', 'prefix = "math"'), "robot.prefix",
      "shadow the standard header <math.h>"),
     ("prefix cmsis", _mutate('prefix = "kr6"', 'prefix = "cmsis"'), "robot.prefix",
@@ -188,7 +188,7 @@ def test_table3_message_says_why():
     with pytest.raises(ModelError) as e:
         parse_model(_replace_link2(TABLE3), "t3.toml")
     msg = e.value.reason
-    # eigenvalues -11.9, 3.8, 35.8, 68.3 (ERRATA section 4)
+    # eigenvalues -11.9, 3.8, 35.8, 68.3 (docs/PAPER.md section 4)
     assert "-11.9" in msg and "kinetic energy" in msg and "Table 3" in msg
 
 

@@ -66,12 +66,12 @@ def test_1_eq2_without_its_fixed_quarter_turns_is_eq10(model, geo):
 
 def test_1_kuka_axes_in_eq10_angles(model, geo):
     """t0 = -A1, t1 = -A2, t2 = -A3 - delta, delta = atan2(0.035, 0.670), from the model's
-    kuka_sign and kuka_offset: and the A-axis ranges map to t1 in [-35, 155] deg,
+    axis_sign and axis_offset: and the A-axis ranges map to t1 in [-35, 155] deg,
     t2 in [-157, 127] deg."""
     delta = math.atan2(0.035, 0.670)
     assert math.degrees(delta) == pytest.approx(2.99, abs=5e-3)
     A = np.radians([30.0, -70.0, 45.0])
-    q = np.array([j.kuka_sign * a + j.kuka_offset for j, a in zip(model.joints, A)])
+    q = np.array([j.axis_sign * a + j.axis_offset for j, a in zip(model.joints, A)])
     t = geo.q_to_t(q)
     assert np.allclose(t, [-A[0], -A[1], -A[2] - delta], atol=1e-15)
     lo, hi = np.degrees(geo.q_to_t(model.lower)), np.degrees(geo.q_to_t(model.upper))
@@ -189,7 +189,7 @@ def test_3_plain_newton_from_home_fails_where_the_kernel_converges(model, geo, c
     reaches 1 nm within the model's 30 iterations on about 85% of targets (FK of
     configurations uniform within the joint limits); kr6_ik_newton from the same
     start, with its step cap and damping, on about 95%."""
-    home = np.array([j.kuka_sign * a + j.kuka_offset
+    home = np.array([j.axis_sign * a + j.axis_offset
                      for j, a in zip(model.joints, np.radians([0.0, -90.0, 90.0]))])
     n_iter = model.newton.max_iterations
     plain = kernel = 0

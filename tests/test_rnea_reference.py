@@ -4,8 +4,8 @@ from first principles, so that the Lagrange-Euler path can be tested against it.
 What each test pins down:
   planar closed form   torques, D, K, P of a 3R planar arm vs hand-derived formulas
                        (frames "joint"/"link", payload, out-of-plane COMs and products)
-  fk / axes            the chain product vs ERRATA section 1; joint frames on the axes
-  frames, payload      J_F = T J_B T^T (ERRATA section 4) and J_link3 + J_payload
+  fk / axes            the chain product vs docs/PAPER.md section 1; joint frames on the axes
+  frames, payload      J_F = T J_B T^T (docs/PAPER.md section 4) and J_link3 + J_payload
                        leave the dynamics unchanged
   energy               qd.(tau - c) = dK/dt; c = grad P; K = 1/2 qd^T D qd; D SPD;
                        h from Lagrange's equations with D's exact q-derivatives
@@ -228,7 +228,7 @@ def test_fk_kr6_closed_form(obs):
     L1, L2, L3, L4 = (KR6.lengths[k] for k in ("L1", "L2", "L3", "L4"))
     for q, _, _ in _states(KR6, 1, 200):
         T = rnea.fk(KR6, q)
-        arm = L2 - L3 * np.sin(q[1]) + L4 * np.cos(q[1] + q[2])  # ERRATA section 1
+        arm = L2 - L3 * np.sin(q[1]) + L4 * np.cos(q[1] + q[2])  # docs/PAPER.md section 1
         p = [np.cos(q[0]) * arm, np.sin(q[0]) * arm,
              L1 + L3 * np.cos(q[1]) + L4 * np.sin(q[1] + q[2])]
         # ~10 rounded products of unit-size rotations with lengths summing to the reach
@@ -273,7 +273,7 @@ def test_joint_frames_lie_on_the_joint_axes(model, obs):
 
 
 def _move(inertia: LinkInertia, T: np.ndarray, frame: str) -> LinkInertia:
-    J = T @ inertia.J @ T.T  # ERRATA section 4: J_F = T J_B T^T, T = F <- B
+    J = T @ inertia.J @ T.T  # docs/PAPER.md section 4: J_F = T J_B T^T, T = F <- B
     return dataclasses.replace(inertia, frame=frame, pseudo=tuple(map(tuple, J.tolist())))
 
 

@@ -460,6 +460,27 @@ def _link_mass(r: _Reader, ln: str) -> float:
 # The import
 
 
+def _fit(text: str) -> str:
+    """A printed string within the model file's limit (kr6gen.fields.TEXT_MAX)."""
+    from ..fields import TEXT_MAX
+
+    return text if len(text) <= TEXT_MAX else text[:TEXT_MAX - 4].rstrip() + " ..."
+
+
+def _fit_sources(srcs: list[str], room: int = 0) -> str:
+    """The sources joined with "; ", as many as fit with `room` characters to
+    spare; the rest counted (the comment above the link names them all)."""
+    from ..fields import TEXT_MAX
+
+    cap = TEXT_MAX - room
+    for k in range(len(srcs), 0, -1):
+        more = f"; and {len(srcs) - k} more (see the comment above)" if k < len(srcs) else ""
+        text = "; ".join(srcs[:k]) + more
+        if len(text) <= cap:
+            return text
+    return srcs[0][:cap - 4].rstrip() + " ..."
+
+
 def default_prefix(name: str) -> str:
     p = re.sub(r"[^a-z0-9]", "", name.lower())
     p = re.sub(r"^[0-9]+", "", p)[:16] or "arm"
@@ -603,7 +624,9 @@ def import_urdf(path, base: str | None = None, tip: str | None = None,
                    f"definite: principal moments [{', '.join(f'{x:.6g}' for x in w)}] kg m^2")
         merged = [ln for ln, _, _ in group[1:]]
         bname = j.child + (f" (with {', '.join(merged)})" if merged else "")
-        bodies.append(Body(bname, float(total.m), com, Ic, "; ".join(srcs)))
+        suffix = f" (the body of joint {jn}, q{idx + 1})"
+        bodies.append(Body(_fit(bname), float(total.m), com, Ic,
+                           _fit_sources(srcs, len(suffix))))
         verbatim.append(not computed)
         body_elements.append(f"URDF link {j.child} (body of joint {jn}, q{idx + 1})")
         specs.append(_joint_spec(r, jn, idx, raw_limits))

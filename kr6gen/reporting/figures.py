@@ -181,7 +181,7 @@ def fig13(out, ctx):
     ax = fig.subplots()
     for j in range(3):
         ax.plot(line.t, np.degrees(run.q[:, j]), color=JOINT_COLORS[j],
-                label=f"q{j + 1} ({model.joints[j].kuka_axis})")
+                label=f"q{j + 1} ({model.joints[j].axis_name})")
         for lim in (model.lower[j], model.upper[j]):
             ax.axhline(math.degrees(lim), color=JOINT_COLORS[j], lw=0.6, ls="--")
     _mark_events(ax, line)

@@ -1,4 +1,4 @@
-"""Lagrange-Euler dynamics after Fu (ERRATA.md section 5, eqs. 13-20 corrected).
+"""Lagrange-Euler dynamics after Fu (docs/PAPER.md section 5, eqs. 13-20 corrected).
 
     U_jk  = 0A_(k-1) Q (k-1)A_j                                  k <= j, else 0
     U_jkm = 0A_(a-1) Q (a-1)A_(b-1) Q (b-1)A_j,  a = min(k,m), b = max(k,m) <= j

@@ -1,4 +1,4 @@
-"""Closed-form inverse kinematics of the 3R arm of eq. (2) (ERRATA.md section 2).
+"""Closed-form inverse kinematics of the 3R arm of eq. (2) (docs/PAPER.md section 2).
 
 The closed form needs the chain's shape, so it is matched first:
 
