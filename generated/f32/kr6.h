@@ -17,8 +17,15 @@
  *   gravity (0, 0, -9.81) m/s^2 in the base frame; masses link 1 (carousel) 70 kg, link 2 (upper arm) 38.767 kg, link 3 (forearm with locked wrist) 25 kg, payload 16 kg
  *
  * The accuracy statements assume every operation rounded on its own, as the
- * source is written: build with -ffp-contract=off (gcc's default in ISO C
- * modes) or the equivalent; fused multiply-adds change the last bits.
+ * source is written: no fused multiply-adds, no reassociation. The source
+ * turns contraction off itself (gcc: #pragma GCC optimize, clang: #pragma
+ * clang fp, other C99 compilers: #pragma STDC FP_CONTRACT OFF) and stops
+ * compiling where the compiler announces a mode that breaks them (-ffast-math,
+ * -fassociative-math, -freciprocal-math, -ffinite-math-only, wider evaluation,
+ * a C standard before C99).
+ * Not detectable: clang's -ffp-contract=fast, which overrides the pragmas (do
+ * not use it), and other compilers' fast modes: build with their equivalent
+ * of -ffp-contract=off and run c_tests with the firmware's flags.
  *
  * sin and cos of the joint angles: the kernels evaluate them inline, from a
  * table of sin(k h), cos(k h) (1032 bytes, h = 1/8 rad) and short Taylor

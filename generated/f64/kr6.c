@@ -7,9 +7,11 @@
 
 #include "kr6.h"
 
-/* This variant's accuracy statements assume IEEE double (53-bit
- * significand). A compiler whose double is narrower stops here. */
-typedef char kr6_requires_ieee_double_[(DBL_MANT_DIG == 53) ? 1 : -1];
+/* This variant's accuracy statements assume IEEE double (53-bit significand)
+ * and constants of that type. A compiler whose double is narrower, or that
+ * reads unsuffixed constants as float (gcc's -fsingle-precision-constant),
+ * stops here. */
+typedef char kr6_requires_ieee_double_[((DBL_MANT_DIG == 53) && (sizeof(0.1) == sizeof(double))) ? 1 : -1];
 
 /* Names in the function bodies: s2, c2 = sin and cos of q2 (s23, c23 of
  * q2 + q3); t<i>: common subexpressions; u<i>: a sum whose terms shared a
@@ -17,24 +19,23 @@ typedef char kr6_requires_ieee_double_[(DBL_MANT_DIG == 53) ? 1 : -1];
  * dynamics' named intermediates, see the header. Names ending in _ belong to
  * the inline sin and cos. */
 
-/* The blocks' sin and cos are computed inline from a table (see the header):
- * (x + 1.5*2^52*h) - 1.5*2^52*h rounds x to a multiple of h only in IEEE arithmetic
- * as written, rounding to nearest. Reassociation (-ffast-math,
- * -fassociative-math, -funsafe-math-optimizations) or evaluation in wider
- * registers (x87) would break that and the accuracy statements, and
- * -ffinite-math-only would delete the NaN and Inf checks behind the statuses:
- * such builds stop here where the compiler says so, and clang is told to keep
- * the order and the roundings as written. */
-#if defined(__FAST_MATH__) || defined(__ASSOCIATIVE_MATH__)
-#error "kr6_: compile without -ffast-math, -fassociative-math or -funsafe-math-optimizations (the kernels need IEEE arithmetic as written)"
+/* The accuracy statements assume every operation rounded on its own, as written,
+ * in IEEE arithmetic rounding to nearest; the blocks' sin and cos are computed
+ * inline from a table (see the header), where (x + 1.5*2^52*h) - 1.5*2^52*h rounds
+ * x to a multiple of h only so. Reassociation (-ffast-math, -fassociative-math,
+ * -funsafe-math-optimizations), reciprocals (-freciprocal-math) or evaluation in
+ * wider registers (x87) would break that, and -ffinite-math-only would delete
+ * the NaN and Inf checks behind the statuses: such builds stop here where the
+ * compiler says so. Fused multiply-adds (the default of gcc's GNU modes and of
+ * clang, announced by neither) are turned off below; clang's -ffp-contract=fast
+ * overrides that and cannot be detected: do not use it. */
+#if defined(__FAST_MATH__) || defined(__ASSOCIATIVE_MATH__) || defined(__RECIPROCAL_MATH__)
+#error "kr6_: compile without -ffast-math, -fassociative-math, -funsafe-math-optimizations or -freciprocal-math (the kernels need IEEE arithmetic as written)"
 #endif
 #if defined(__FINITE_MATH_ONLY__)
 #if __FINITE_MATH_ONLY__
 #error "kr6_: compile without -ffinite-math-only (the kernels test their inputs and results for NaN and Inf)"
 #endif
-#endif
-#if defined(__clang__)
-#pragma clang fp reassociate(off) contract(off)
 #endif
 #if defined(FLT_EVAL_METHOD)
 #if FLT_EVAL_METHOD != 0
@@ -44,6 +45,14 @@ typedef char kr6_requires_ieee_double_[(DBL_MANT_DIG == 53) ? 1 : -1];
 #if __FLT_EVAL_METHOD__ != 0
 #error "kr6_: floating-point evaluation wider than the type (__FLT_EVAL_METHOD__ != 0)"
 #endif
+#endif
+#if defined(__clang__)
+#pragma float_control(precise, on)
+#pragma clang fp reassociate(off) contract(off)
+#elif defined(__GNUC__) && !defined(__INTEL_COMPILER)
+#pragma GCC optimize ("fp-contract=off")
+#elif defined(__STDC_VERSION__) && (__STDC_VERSION__ >= 199901L)
+#pragma STDC FP_CONTRACT OFF
 #endif
 
 /* sin(k h), cos(k h) for k = -512 .. 512, h = 1/64 rad, correctly rounded:

@@ -273,37 +273,71 @@ def _combine_block():
 
 
 def guard_lines(v: FloatVariant, who: str) -> list[str]:
-    """Preprocessor lines that stop a build in which the table's rounding step,
-    or the per-operation rounding the bounds assume, would not hold: gcc and
-    clang announce -ffast-math (__FAST_MATH__) and gcc reassociation
-    (__ASSOCIATIVE_MATH__, also set by -funsafe-math-optimizations) and
-    -ffinite-math-only (__FINITE_MATH_ONLY__ 1, which would fold away the NaN and
-    Inf checks); clang,
-    which announces neither for -fassociative-math and contracts a*b + c by
-    default, is told to keep the source's order and roundings; wider evaluation
-    (x87) shows in FLT_EVAL_METHOD (C99 <float.h>) or gcc's __FLT_EVAL_METHOD__."""
+    """Preprocessor lines that stop a build in which the kernels' arithmetic would
+    not be what their accuracy statements (and the table's rounding step) assume,
+    wherever the compiler lets the source see it, and pragmas that force the
+    source's order and roundings where it does not.
+
+    Refused (#error), because the compiler announces it:
+      * f32 below C99 (no __STDC_VERSION__ >= 199901L): C89's <math.h> declares no
+        sinf, cosf, ...; called undeclared they return int and the binary crashes;
+      * -ffast-math (__FAST_MATH__, gcc and clang), gcc's -fassociative-math and
+        -funsafe-math-optimizations (__ASSOCIATIVE_MATH__) and -freciprocal-math
+        (__RECIPROCAL_MATH__): reassociation folds the table's rounding step away,
+        x / y as x * (1 / y) rounds twice;
+      * -ffinite-math-only (__FINITE_MATH_ONLY__ 1): it deletes the NaN and Inf
+        tests behind the statuses;
+      * evaluation wider than the type (FLT_EVAL_METHOD, or gcc's
+        __FLT_EVAL_METHOD__, != 0: x87);
+      * f64: unsuffixed constants that are not double (gcc's
+        -fsingle-precision-constant), in the C89 compile-time assertion the
+        source opens with (see kernels.c.j2).
+    Forced, because nothing announces it: contraction of a*b + c into a fused
+    multiply-add, the default of gcc's GNU modes (-std=gnu11, a plain
+    arm-none-eabi-gcc -O2: no macro says so) and of clang: gcc is told
+    `#pragma GCC optimize ("fp-contract=off")` (it then holds against
+    -ffp-contract=fast too), clang `#pragma float_control(precise, on)` (which
+    also undoes the unannounced -fno-honor-nans, -fno-honor-infinities,
+    -freciprocal-math and -fno-signed-zeros) and `#pragma clang fp
+    reassociate(off) contract(off)`, any other C99 compiler the standard
+    `#pragma STDC FP_CONTRACT OFF`.  One build no source can stop: clang's
+    -ffp-contract=fast overrides every pragma and defines no macro (measured
+    with clang 14; its default is -ffp-contract=on, which the pragma turns off).
+    __FP_FAST_FMA / __FP_FAST_FMAF say that the target has a fused multiply-add
+    (the Cortex-M4F always does), not that the compiler uses it: not a test."""
     p = 52 if v.ctype == "double" else 23
-    return [
-        "/* The blocks' sin and cos are computed inline from a table (see the header):",
-        f" * (x + 1.5*2^{p}*h) - 1.5*2^{p}*h rounds x to a multiple of h only in IEEE arithmetic",
-        " * as written, rounding to nearest. Reassociation (-ffast-math,",
-        " * -fassociative-math, -funsafe-math-optimizations) or evaluation in wider",
-        " * registers (x87) would break that and the accuracy statements, and",
-        " * -ffinite-math-only would delete the NaN and Inf checks behind the statuses:",
-        " * such builds stop here where the compiler says so, and clang is told to keep",
-        " * the order and the roundings as written. */",
-        "#if defined(__FAST_MATH__) || defined(__ASSOCIATIVE_MATH__)",
-        f'#error "{who}: compile without -ffast-math, -fassociative-math or '
-        '-funsafe-math-optimizations (the kernels need IEEE arithmetic as written)"',
+    out = []
+    if v.std != "c89":
+        out += [
+            "/* C99 at least: this variant calls sinf, cosf, sqrtf, atanf, floorf and fabsf,",
+            " * which a C89 <math.h> does not declare (called undeclared, they return int). */",
+            "#if !defined(__STDC_VERSION__) || (__STDC_VERSION__ < 199901L)",
+            f'#error "{who}: the {v.name} variant is C99: compile it with -std=c99 or later '
+            '(C89 declares no sinf, cosf, ...)"',
+            "#endif",
+            "",
+        ]
+    out += [
+        "/* The accuracy statements assume every operation rounded on its own, as written,",
+        " * in IEEE arithmetic rounding to nearest; the blocks' sin and cos are computed",
+        f" * inline from a table (see the header), where (x + 1.5*2^{p}*h) - 1.5*2^{p}*h rounds",
+        " * x to a multiple of h only so. Reassociation (-ffast-math, -fassociative-math,",
+        " * -funsafe-math-optimizations), reciprocals (-freciprocal-math) or evaluation in",
+        " * wider registers (x87) would break that, and -ffinite-math-only would delete",
+        " * the NaN and Inf checks behind the statuses: such builds stop here where the",
+        " * compiler says so. Fused multiply-adds (the default of gcc's GNU modes and of",
+        " * clang, announced by neither) are turned off below; clang's -ffp-contract=fast",
+        " * overrides that and cannot be detected: do not use it. */",
+        "#if defined(__FAST_MATH__) || defined(__ASSOCIATIVE_MATH__) || defined(__RECIPROCAL_MATH__)",
+        f'#error "{who}: compile without -ffast-math, -fassociative-math, '
+        '-funsafe-math-optimizations or -freciprocal-math (the kernels need IEEE arithmetic '
+        'as written)"',
         "#endif",
         "#if defined(__FINITE_MATH_ONLY__)",
         "#if __FINITE_MATH_ONLY__",
         f'#error "{who}: compile without -ffinite-math-only (the kernels test their inputs '
         'and results for NaN and Inf)"',
         "#endif",
-        "#endif",
-        "#if defined(__clang__)",
-        "#pragma clang fp reassociate(off) contract(off)",
         "#endif",
         "#if defined(FLT_EVAL_METHOD)",
         "#if FLT_EVAL_METHOD != 0",
@@ -315,7 +349,16 @@ def guard_lines(v: FloatVariant, who: str) -> list[str]:
         '(__FLT_EVAL_METHOD__ != 0)"',
         "#endif",
         "#endif",
+        "#if defined(__clang__)",
+        "#pragma float_control(precise, on)",
+        "#pragma clang fp reassociate(off) contract(off)",
+        "#elif defined(__GNUC__) && !defined(__INTEL_COMPILER)",
+        '#pragma GCC optimize ("fp-contract=off")',
+        "#elif defined(__STDC_VERSION__) && (__STDC_VERSION__ >= 199901L)",
+        "#pragma STDC FP_CONTRACT OFF",
+        "#endif",
     ]
+    return out
 
 
 @lru_cache(maxsize=None)

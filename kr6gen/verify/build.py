@@ -45,8 +45,10 @@ def compile_strict(src: Path, obj: Path, std: str, opt: str = "-O2", cc: str = N
         raise RuntimeError(f"{' '.join(cmd)} failed:\n{r.stderr}")
 
 
-def build(src_dir: Path, prefix: str = "kr6", std: str = "c89", opt: str = "-O2"):
-    """Compile src_dir/<prefix>.c and return the loaded cffi module (lib, ffi)."""
+def build(src_dir: Path, prefix: str = "kr6", std: str = "c89", opt: str = "-O2",
+          cc: str | None = None, extra=()):
+    """Compile src_dir/<prefix>.c (with `cc`, default $CC or cc, and `extra` flags
+    after the strict ones) and return the loaded cffi module (lib, ffi)."""
     src_dir = Path(src_dir).resolve()
     header = (src_dir / f"{prefix}.h").read_text()
     ffi = cffi.FFI()
@@ -57,7 +59,8 @@ def build(src_dir: Path, prefix: str = "kr6", std: str = "c89", opt: str = "-O2"
     # variant; the cffi wrapper (not C89) with the default ones
     obj = tmp / f"{prefix}.o"
     try:
-        compile_strict(src_dir / f"{prefix}.c", obj, std=std, opt=opt, extra=["-fPIC"])
+        compile_strict(src_dir / f"{prefix}.c", obj, std=std, opt=opt, cc=cc,
+                       extra=["-fPIC", *extra])
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
