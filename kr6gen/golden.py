@@ -32,7 +32,8 @@ Tolerances (expression kernels, forward dynamics, joint velocity regular):
 B_v is the running error bound of the variant's arithmetic (evaluate_block of
 the kernel's CSE'd block; for the two solves, the bound carried on through an
 IR mirror of templates/helpers.c.j2's kr6_ldl3_ and kr6_dls_, see below);
-2^-53 |expected| covers the rounding of the printed reference to a double;
+2^-53 |expected| covers the rounding of the printed reference to a double
+(2^-1074 more where that double is subnormal: printed_rounding);
 1.01 covers the bound's own rounding (relative 1e-16) and the comparison in
 the C runner.  IK and Newton are held to FK residuals (1e-9 m f64, 1e-6 m
 f32, see the cases) and angles within 2 r_tol / sigma_min(J).
@@ -65,6 +66,17 @@ GUARD_DPS = 60
 N_RANDOM = 20  # random joint samples per expression kernel (+ the singular configurations)
 STATUS_VALUE = {name: value for name, value, _ in STATUS}
 U53 = 2.0 ** -53
+TINY = 2.0 ** -1074  # the smallest subnormal double
+
+
+def printed_rounding(exp, exact) -> np.ndarray:
+    """A bound on |exp - exact|, exp the double nearest the reference `exact`
+    (mpf values): U53 |exp|, and where exp is below the smallest normal the
+    rounding is absolute, half of TINY (a gravity of 5e-324 m/s^2 gives such
+    torques); 0 where the reference is exactly 0."""
+    exp = np.abs(np.asarray(exp, dtype=float))
+    nonzero = np.array([x != 0 for x in np.ravel(exact)], dtype=bool).reshape(exp.shape)
+    return U53 * exp + np.where(nonzero & (exp < 2.0 ** -1022), TINY, 0.0)
 
 # poison kinds: replace one input scalar by a non-finite value in the C runner
 NAN, PINF, MINF = 1, 2, 3
@@ -258,13 +270,15 @@ class Golden:
                 bounds[vn] = np.stack([np.broadcast_to(np.asarray(res[t][1], float), (n,))
                                        for t in targets], axis=1)
             exp = np.empty((n, oarg.size))
-            diffs = []
+            diffs, refs = [], []
             for s in range(n):
                 ref, d = self.ref2(k.name, {a: pool[a][s] for a in ins})
                 exp[s] = [float(x) for x in ref]
                 diffs.append(d)
+                refs.append(ref)
+            rounding = printed_rounding(exp, refs)
             for vn in VARIANT_ORDER:
-                tol[vn] = 1.01 * (bounds[vn] + U53 * np.abs(exp))
+                tol[vn] = 1.01 * (bounds[vn] + rounding)
             for s in range(n):
                 self.guard(k.name, diffs[s], [tol[vn][s] for vn in VARIANT_ORDER])
             exp_order = [t for t, _ in k.spec[0]]
@@ -548,12 +562,13 @@ class Golden:
                 b = mpmath.matrix([mpmath.mpf(float(tau[i])) - h[i] - c[i] for i in range(3)])
                 x = mpmath.lu_solve(D, b)
                 exp = [float(x[i]) for i in range(3)]
+                rounding = printed_rounding(exp, [x[i] for i in range(3)])
                 Dinv = np.array((D ** -1).tolist(), dtype=float)
             # the round trip: FD(ID(qdd)) = qdd + D^-1 dtau exactly, dtau the float32
             # rounding of tau (|dtau_i| <= 2^-24 |tau_i| (1 + 2^-23), from 50 digits
             # through double); exp's own rounding u |exp|; 1.01 for evaluating it
             dtau = (2.0 ** -24 + 2.0 ** -46) * np.abs(np.array(tau, dtype=float))
-            lim = 1.01 * (np.abs(Dinv) @ dtau + U53 * np.abs(np.array(exp)))
+            lim = 1.01 * (np.abs(Dinv) @ dtau + rounding)
             assert np.all(np.abs(np.array(exp) - qdd[s]) <= lim), (exp, qdd[s], lim)
             tol = []
             for vn in VARIANT_ORDER:
@@ -570,7 +585,7 @@ class Golden:
                                  [f"qdd[{i}]" for i in range(3)], "fd")
                 r2 = ev.block(ldl)
                 bnd = np.array([float(np.max(r2[f"qdd[{i}]"][1])) for i in range(3)])
-                tol.append(list(1.01 * (bnd + U53 * np.abs(exp))))
+                tol.append(list(1.01 * (bnd + rounding)))
             out.append(Case("round trip tau = ID(q, qd, qdd)", dict(
                 q=q[s], qd=qd[s], tau=tau, status=[0, 0], mode=0, qdd=exp, tol=tol,
                 poison=[0, 0, 0])))
@@ -611,6 +626,7 @@ class Golden:
                     Jm[i // 3, i % 3] = x
                 x = mpmath.lu_solve(Jm, mpmath.matrix(_mp_list(v)))
                 exp = [float(x[i]) for i in range(3)]
+                rounding = printed_rounding(exp, [x[i] for i in range(3)])
             tol = []
             for vn in VARIANT_ORDER:
                 var = VARIANTS[vn]
@@ -624,7 +640,7 @@ class Golden:
                                         [f"qd[{i}]" for i in range(3)])
                 r = ev.block(blk)
                 bnd = np.array([float(np.max(r[f"qd[{i}]"][1])) for i in range(3)])
-                tol.append(list(1.01 * (bnd + U53 * np.abs(exp))))
+                tol.append(list(1.01 * (bnd + rounding)))
             out.append(Case("regular J: J qd = v", dict(
                 q=q, v=v, status=[0, 0], mode=0, qd=exp, tol=tol, norm_max=0.0,
                 poison=[0, 0, 0])))
@@ -735,7 +751,8 @@ def render(ks: KernelSet) -> str:
     w(" * model's exact rational coefficients. Tolerances, per output and per variant")
     w(" * ([0] f64, [1] f32): tol = 1.01 (B + 2^-53 |expected|), B the running error")
     w(" * bound of that variant's arithmetic (kr6gen.verify.bounds), 2^-53 |expected|")
-    w(" * the rounding of the printed reference, 1.01 the bound's own rounding.")
+    w(" * the rounding of the printed reference (2^-1074 more where it is subnormal),")
+    w(" * 1.01 the bound's own rounding.")
     w(f" * Seeds: joint samples {N_RANDOM} (seed 20080630) + {n - N_RANDOM} singular configurations;")
     w(" * velocities seed 7; IK 11, Newton 13 (+5), FD 17/19, joint velocity 23/29.")
     w(" */")

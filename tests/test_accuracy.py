@@ -165,3 +165,29 @@ def test_forward_dynamics_statement_holds(ks, compiled, variant):
     if variant == "f32":
         # not vacuous: the measured error reaches a visible part of the bound
         assert worst >= stated / 100, (worst, stated)
+
+
+@pytest.mark.parametrize("variant,c", [("f64", 7 * 2.0 ** -1074), ("f32", 1.3e-44)])
+def test_bounds_charge_underflow(variant, c):
+    """A product below the type's smallest normal is rounded to a multiple of its
+    smallest subnormal: an absolute error no relative bound covers (a gravity of
+    5e-324 m/s^2 gave gravity torques of that size, a stated bound of 0 and a
+    failing `kr6gen check`). The point and interval bounds charge it: the
+    error of c x y, computed exactly, stays within both, which are not 0."""
+    from fractions import Fraction
+
+    from kr6gen.codegen.ir import Block
+    from kr6gen.verify.bounds import IntervalBound
+
+    v = VARIANTS[variant]
+    blk = Block(temps=(("t", ("mul", ("const", c), ("var", "x"))),),
+                outputs=(("out", ("mul", ("var", "t"), ("var", "y"))),))
+    x = np.linspace(0.1, 0.9, 33).astype(v.np_dtype)
+    y = np.full(33, 0.77, dtype=v.np_dtype)
+    val, bound = evaluate_block(blk, v, {"x": x, "y": y}, dtype=v.np_dtype)["out"]
+    exact = [Fraction(c) * Fraction(float(a)) * Fraction(float(b)) for a, b in zip(x, y)]
+    err = np.array([float(abs(Fraction(float(g)) - e)) for g, e in zip(val, exact)])
+    assert err.max() > 0  # the products do round
+    assert np.all(err <= bound)
+    box = IntervalBound(v, {"x": (0.1, 0.9), "y": (0.77, 0.77)}).block(blk)["out"][2]
+    assert err.max() <= box

@@ -8,7 +8,8 @@
  * model's exact rational coefficients. Tolerances, per output and per variant
  * ([0] f64, [1] f32): tol = 1.01 (B + 2^-53 |expected|), B the running error
  * bound of that variant's arithmetic (kr6gen.verify.bounds), 2^-53 |expected|
- * the rounding of the printed reference, 1.01 the bound's own rounding.
+ * the rounding of the printed reference (2^-1074 more where it is subnormal),
+ * 1.01 the bound's own rounding.
  * Seeds: joint samples 20 (seed 20080630) + 27 singular configurations;
  * velocities seed 7; IK 11, Newton 13 (+5), FD 17/19, joint velocity 23/29.
  */

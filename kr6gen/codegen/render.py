@@ -217,6 +217,17 @@ def forward_dynamics_accuracy(ks: KernelSet, v: FloatVariant) -> str:
             f"domain, the L diag(d) L^T solve included; {trig_note(v)})")
 
 
+def unread_inputs(k: Kernel, body: list[str]) -> list[str]:
+    """An expression kernel's body, opened by `(void)x;` for each input it does not
+    read: a model can make an output constant (zero gravity: c = 0 whatever q),
+    and an unused parameter would fail -Wextra -Werror."""
+    unread = [a.name for a in k.args if not a.out
+              and not any(re.search(rf"\b{a.name}\[", line) for line in body)]
+    # after the block: C89 wants the block's declarations first
+    return body + [f"(void){name}; /* this model's {k.name} does not depend on {name} */"
+                   for name in unread]
+
+
 def _rot_small(v: FloatVariant) -> float:
     """The largest power of 2 d with d^5/5! < u/10 (f64: 2^-10, f32: 2^-5)."""
     d = 1.0
@@ -246,7 +257,7 @@ def kernel_context(k: Kernel, ks: KernelSet, v: FloatVariant) -> dict:
         "statuses": [f"{ks.model.prefix.upper()}_{s}" for s in k.statuses],
         "ops": k.ops.text(),  # replaced for procedural kernels in render()
         "accuracy": accuracy_text(k, ks, v),
-        "body": block_lines(k.block, v, table) if k.block else [],
+        "body": unread_inputs(k, block_lines(k.block, v, table)) if k.block else [],
         "blocks": {n: block_lines(b, v, table) for n, b in sorted(k.blocks.items())},
         "c": consts,
         "defines": [{"name": f"{ks.model.prefix.upper()}_{n}",

@@ -31,6 +31,14 @@ class FloatVariant:
     np_dtype: type
     title: str
     pos_res: float  # position resolution [m]: IK boundary band, base-axis test, Newton tol floor
+    # absolute error charged per rounded operation on top of u |result| (kr6gen.verify.bounds):
+    # a product or quotient below the type's smallest normal (gravity of 5e-324 m/s^2) is
+    # rounded to a multiple of the smallest subnormal, 2^-1074 (f64) or 2^-149 (f32), so
+    # with an absolute error up to half of it, which no relative bound covers. f32:
+    # 2^-150. f64: 2^-1071, 16 times the half: the bounds are computed in double, and in
+    # the subnormal range each of their own (at most 15) operations per node rounds by
+    # up to 2^-1075 too, absolutely; this covers those as well.
+    eta: float = 0.0
 
     # -- constants -------------------------------------------------------------
     def round(self, v: float) -> float:
@@ -82,10 +90,12 @@ class FloatVariant:
 
 F64 = FloatVariant(name="f64", ctype="double", suffix="", digits=17, lit_suffix="",
                    std="c89", u=2.0 ** -53, libm_ulps=1.0, np_dtype=np.float64,
-                   title="DSP target, IEEE double, C89", pos_res=1e-9)
+                   title="DSP target, IEEE double, C89", pos_res=1e-9,
+                   eta=2.0 ** -1071)
 F32 = FloatVariant(name="f32", ctype="float", suffix="f", digits=9, lit_suffix="F",
                    std="c99", u=2.0 ** -24, libm_ulps=1.0, np_dtype=np.float32,
-                   title="single precision, C99", pos_res=1e-6)
+                   title="single precision, C99", pos_res=1e-6,
+                   eta=2.0 ** -150)
 
 VARIANTS = {"f64": F64, "f32": F32}
 

@@ -12,16 +12,23 @@ With unit roundoff u, for an operation o on operands (a, ea), (b, eb):
     sin/cos : e = ea                             + k_t u         (the inline table, proven
                                                                   k_t ulp; libm's k beyond it)
     atan2   : e = (|x| ey + |y| ex) / (x^2 + y^2 - 2 (|x| ex + |y| ey)) + k u |v|
-    const c : e = |c - fl(c)| + u_f64 |c|       (fl: to the variant; u_f64 |c|: the
-                                                 coefficient's own rounding from its exact
-                                                 rational, not charged for integers)
+    const c : e = |c - fl(c)| + u_f64 |c| + eta (fl: to the variant; u_f64 |c| + eta:
+                                                 the coefficient's own rounding from its
+                                                 exact rational, not charged for integers)
+
+and every rounded operation adds eta (below).
 
 Each rounding is bounded by u times the magnitude of the operation's exact
-result, which is at most |v| + (the propagated bound), so the bound is sound
-and no first-order term is dropped.  The bound itself is computed in double
-precision, a relative perturbation of order 1e-16 of a bound: the golden
-tolerances multiply it by 1.01, the headers' statements by 1 + 2^-40 before
-rounding up to two digits (kr6gen.codegen.render.stated).
+result, which is at most |v| + (the propagated bound), plus eta, the absolute
+error of a result below the type's smallest normal (FloatVariant.eta: half its
+smallest subnormal, f64 more, since these bounds are computed in double and
+round absolutely there too); constants that are not integers carry eta as
+well (the exact rational's rounding to a double, subnormal for a gravity of
+5e-324 m/s^2).  So the bound is sound and no first-order term is dropped.
+The bound itself is computed in double precision, a relative perturbation of
+order 1e-16 of a bound (in the normal range; eta covers the subnormal one):
+the golden tolerances multiply it by 1.01, the headers' statements by
+1 + 2^-40 before rounding up to two digits (kr6gen.codegen.render.stated).
 """
 
 from __future__ import annotations
@@ -59,7 +66,8 @@ class Evaluator(_TrigK):
             # exact rational coefficient (of this block's form, which need not be
             # the spec's), so u_f64 |c| is charged unless it is an integer
             c = self.v.round(n[1])
-            e = abs(c - n[1]) + (0.0 if float(n[1]).is_integer() else 2.0**-53 * abs(n[1]))
+            e = abs(c - n[1]) + (0.0 if float(n[1]).is_integer()
+                                 else 2.0**-53 * abs(n[1]) + self.v.eta)
             return np.asarray(c, self.dtype), np.asarray(e, float)
         if kind == "neg":
             a, ea = self.node(n[1])
@@ -71,21 +79,21 @@ class Evaluator(_TrigK):
             if f in ("sin", "cos"):
                 v = np.sin(a) if f == "sin" else np.cos(a)
                 far = np.abs(a.astype(float)) + ea >= RANGE
-                return v, ea + np.where(far, max(self.kt, self.k), self.kt) * u
+                return v, ea + np.where(far, max(self.kt, self.k), self.kt) * u + self.v.eta
             if f == "sqrt":
                 v = np.sqrt(a)
                 af = np.abs(a.astype(float))
                 den = np.sqrt(np.maximum(af - ea, 0.0)) + np.sqrt(af)
                 prop = np.minimum(np.sqrt(ea),
                                   np.where(den > 0, ea / np.where(den > 0, den, 1.0), np.inf))
-                return v, prop + u * np.abs(v.astype(float))
+                return v, prop + u * np.abs(v.astype(float)) + self.v.eta
             if f == "atan2":
                 (x, ex) = args[1]
                 v = np.arctan2(a, x)
                 ax, ay = np.abs(x.astype(float)), np.abs(a.astype(float))
                 den = ax * ax + ay * ay - 2 * (ax * ex + ay * ea)
                 prop = np.where(den > 0, (ax * ea + ay * ex) / np.maximum(den, 1e-300), np.pi)
-                return v, prop + self.k * u * np.abs(v.astype(float))
+                return v, prop + self.k * u * np.abs(v.astype(float)) + self.v.eta
             raise ValueError(f"no error model for {f}")
         (a, ea), (b, eb) = self.node(n[1]), self.node(n[2])
         af, bf = np.abs(a.astype(float)), np.abs(b.astype(float))
@@ -104,7 +112,7 @@ class Evaluator(_TrigK):
             prop = np.where(room > 0, (af * eb + bf * ea) / np.maximum(bf * room, 1e-300), np.inf)
         else:
             raise ValueError(kind)
-        return v, prop + u * (np.abs(v.astype(float)) + prop)
+        return v, prop + u * (np.abs(v.astype(float)) + prop) + self.v.eta
 
     def block(self, b: Block) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """Evaluate the block; returns {target: (value, bound)} for its outputs."""
@@ -155,7 +163,8 @@ class IntervalBound(_TrigK):
             # the printed double is itself the rounding of an exact rational
             # coefficient: charge u_f64 |c| unless it is an integer
             c = self.v.round(n[1])
-            e = abs(c - n[1]) + (0.0 if float(n[1]).is_integer() else 2.0**-53 * abs(n[1]))
+            e = abs(c - n[1]) + (0.0 if float(n[1]).is_integer()
+                                 else 2.0**-53 * abs(n[1]) + self.v.eta)
             return c, c, e
         if kind == "neg":
             lo, hi, e = self.node(n[1])
@@ -167,13 +176,13 @@ class IntervalBound(_TrigK):
                 shift = 0.0 if f == "sin" else math.pi / 2
                 a, b = _sin_range(lo - e + shift, hi + e + shift)
                 k = self.kt if max(abs(lo), abs(hi)) + e < RANGE else max(self.kt, self.k)
-                return a, b, e + k * u
+                return a, b, e + k * u + self.v.eta
             if f == "sqrt":
                 if lo - e < 0:
                     raise ValueError("sqrt of a possibly negative interval")
                 a, b = math.sqrt(lo), math.sqrt(hi)
                 prop = e / (math.sqrt(lo - e) + math.sqrt(lo)) if lo > e else math.sqrt(e)
-                return a, b, prop + u * b
+                return a, b, prop + u * b + self.v.eta
             raise ValueError(f"no interval model for {f}")
         (al, ah, ea), (bl, bh, eb) = self.node(n[1]), self.node(n[2])
         A, B = max(abs(al), abs(ah)), max(abs(bl), abs(bh))
@@ -192,7 +201,7 @@ class IntervalBound(_TrigK):
             bmin = min(abs(bl), abs(bh))
             prop = (A * eb + B * ea) / (bmin * (bmin - eb))
         M = max(abs(lo), abs(hi))
-        return lo, hi, prop + u * (M + prop)
+        return lo, hi, prop + u * (M + prop) + self.v.eta
 
     def block(self, b: Block) -> dict[str, tuple[float, float, float]]:
         for name, n in b.temps:
@@ -233,7 +242,8 @@ class BoxBound(_TrigK):
             return self.env[n[1]]
         if kind == "const":
             c = self.v.round(n[1])
-            e = abs(c - n[1]) + (0.0 if float(n[1]).is_integer() else 2.0**-53 * abs(n[1]))
+            e = abs(c - n[1]) + (0.0 if float(n[1]).is_integer()
+                                 else 2.0**-53 * abs(n[1]) + self.v.eta)
             return np.full(nb, c), np.full(nb, c), np.full(nb, e)
         if kind == "neg":
             lo, hi, e = self.node(n[1])
@@ -246,14 +256,14 @@ class BoxBound(_TrigK):
                 a, b = self._sin_range(lo - e + shift, hi + e + shift)
                 far = np.maximum(np.abs(lo), np.abs(hi)) + e >= RANGE
                 k = np.where(far, max(self.kt, self.k), self.kt)
-                return a, b, e + k * u
+                return a, b, e + k * u + self.v.eta
             if f == "sqrt":
                 if np.any(lo - e < 0):
                     raise ValueError("sqrt of a possibly negative interval")
                 a, b = np.sqrt(lo), np.sqrt(hi)
                 prop = np.where(lo > e, e / (np.sqrt(np.maximum(lo - e, 0.0)) + np.sqrt(lo)),
                                 np.sqrt(e))
-                return a, b, prop + u * b
+                return a, b, prop + u * b + self.v.eta
             raise ValueError(f"no interval model for {f}")
         (al, ah, ea), (bl, bh, eb) = self.node(n[1]), self.node(n[2])
         A, B = np.maximum(np.abs(al), np.abs(ah)), np.maximum(np.abs(bl), np.abs(bh))
@@ -275,7 +285,7 @@ class BoxBound(_TrigK):
             bmin = np.minimum(np.abs(bl), np.abs(bh))
             prop = (A * eb + B * ea) / (bmin * (bmin - eb))
         M = np.maximum(np.abs(lo), np.abs(hi))
-        return lo, hi, prop + u * (M + prop)
+        return lo, hi, prop + u * (M + prop) + self.v.eta
 
     def _set(self, name: str, val):
         if name in self.refine:
