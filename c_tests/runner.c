@@ -299,6 +299,18 @@ static void check_newton(void)
         q[0] = q[1] = q[2] = nonfinite(1);
         st = KR6G_FN(ik_newton)(t, q0, tol, c->max_iter, q, &it);
         to_double(qd, q, 3);
+        {
+            /* iterations may be NULL: the same status and q, the count not written */
+            real qn[3];
+            int stn;
+            qn[0] = qn[1] = qn[2] = nonfinite(1);
+            stn = KR6G_FN(ik_newton)(t, q0, tol, c->max_iter, qn, NULL);
+            if (stn != st || !(qn[0] == q[0] && qn[1] == q[1] && qn[2] == q[2])) {
+                ok = 0;
+                sprintf(why, "with iterations = NULL: status %d, q (%.17g, %.17g, %.17g)", stn,
+                        (double)qn[0], (double)qn[1], (double)qn[2]);
+            }
+        }
         if (!exact) {
             ok = 0;
             sprintf(why, "golden input not exactly representable");

@@ -198,3 +198,24 @@ def test_recommended_tol_follows_the_arm_however_its_lengths_are_written():
     kr6 = load_model()
     assert newton_tol(kr6, f32) == max(kr6.newton.tolerance, f32.pos_res) == 1e-6
     assert newton_tol(kr6, VARIANTS["f64"]) == kr6.newton.tolerance
+
+
+def test_iterations_may_be_null(geo, c64, c32):
+    """kr6_ik_newton with iterations = NULL (a caller that does not want the count)
+    crashed; the header allows it now: the same status and q as with a counter, in
+    both variants, on a converging, a non-converging and a refused call."""
+    target = fk_eq10(geo, geo.q_to_t(np.array([0.4, -0.3, 1.1])))
+    calls = [(target, [0.43, -0.33, 1.13], 1e-6, 30),  # converges
+             (target * 3.0, [0.4, -0.3, 1.1], 1e-6, 30),  # beyond the reach
+             (target, [0.4, -0.3, 1.1], -1.0, 30),  # tol < 0: E_INPUT
+             ([math.nan, 0.0, 1.0], [0.4, -0.3, 1.1], 1e-6, 30)]  # E_INPUT
+    for ck in (c64, c32):
+        assert "iterations may be NULL" in header(ck.v.name)
+        seen = set()
+        for p, q0, tol, n in calls:
+            st, q, it = ck.ik_newton(p, q0, tol, n)
+            out = ck.ffi.new(f"{ck.v.ctype}[3]", [math.nan] * 3)
+            st_null = ck.fn("ik_newton")(ck.arr(p), ck.arr(q0), tol, n, out, ck.ffi.NULL)
+            assert st_null == st and np.array_equal(np.array(list(out)), q), (p, q0, tol)
+            seen.add(st)
+        assert seen == {status(ck.v.name, s) for s in ("OK", "E_NOT_CONVERGED", "E_INPUT")}

@@ -4,6 +4,7 @@
  */
 #include <float.h>
 #include <math.h>
+#include <stddef.h> /* NULL */
 
 #include "kr6.h"
 
@@ -569,7 +570,9 @@ int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int m
         q[0] = 0.0F;
         q[1] = 0.0F;
         q[2] = 0.0F;
-        *iterations = 0;
+        if (iterations != NULL) {
+            *iterations = 0;
+        }
         return KR6_E_INPUT;
     }
     if (!kr6_finite3_(target) || !kr6_finite_(tol) || (tol < 0.0F)
@@ -577,7 +580,9 @@ int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int m
         q[0] = q_init[0];
         q[1] = q_init[1];
         q[2] = q_init[2];
-        *iterations = 0;
+        if (iterations != NULL) {
+            *iterations = 0;
+        }
         return KR6_E_INPUT;
     }
     for (i = 0; i < 3; ++i) {
@@ -791,7 +796,9 @@ int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int m
         (q[2] < -1.16920209F) || (q[2] > 3.78753304F))) {
         status = KR6_LIMITS;
     }
-    *iterations = it;
+    if (iterations != NULL) {
+        *iterations = it;
+    }
     return status;
 }
 

@@ -126,8 +126,9 @@ int kr6_ik(const float p[3], const float q_prev[3], int branch, float q[3]);
  *   on if needed; should that not converge within max_iter, the solution found first
  *   stands. An angle left outside its limits sets the LIMITS flag (status > 0, still
  *   success).
- *   *iterations = number of steps taken. E_INPUT (q = q_init, or 0 when q_init is not
- *   finite; *iterations = 0) for a non-finite target or tol, tol < 0 or max_iter < 0.
+ *   *iterations = number of steps taken; iterations may be NULL (the count is then
+ *   not written). E_INPUT (q = q_init, or 0 when q_init is not finite; *iterations = 0)
+ *   for a non-finite target or tol, tol < 0 or max_iter < 0.
  *   in  target[3]: target wrist-centre position [m]
  *   in  q_init[3]: initial joint angles [rad]
  *   in  tol: stopping rule: |p(q) - target| <= tol [m]

@@ -4,6 +4,7 @@
  */
 #include <float.h>
 #include <math.h>
+#include <stddef.h> /* NULL */
 
 #include "kr6.h"
 
@@ -1013,7 +1014,9 @@ int kr6_ik_newton(const double target[3], const double q_init[3], double tol, in
         q[0] = 0.0;
         q[1] = 0.0;
         q[2] = 0.0;
-        *iterations = 0;
+        if (iterations != NULL) {
+            *iterations = 0;
+        }
         return KR6_E_INPUT;
     }
     if (!kr6_finite3_(target) || !kr6_finite_(tol) || (tol < 0.0)
@@ -1021,7 +1024,9 @@ int kr6_ik_newton(const double target[3], const double q_init[3], double tol, in
         q[0] = q_init[0];
         q[1] = q_init[1];
         q[2] = q_init[2];
-        *iterations = 0;
+        if (iterations != NULL) {
+            *iterations = 0;
+        }
         return KR6_E_INPUT;
     }
     for (i = 0; i < 3; ++i) {
@@ -1235,7 +1240,9 @@ int kr6_ik_newton(const double target[3], const double q_init[3], double tol, in
         (q[2] < -1.1692020868634747) || (q[2] > 3.7875329888004217))) {
         status = KR6_LIMITS;
     }
-    *iterations = it;
+    if (iterations != NULL) {
+        *iterations = it;
+    }
     return status;
 }
 
