@@ -55,7 +55,7 @@ import sympy as sp
 from .codegen.variants import VARIANTS
 from .kernels import STATUS, KernelSet, newton_tol
 from .symbolic.ik import branch_of
-from .verify import cases
+from .verify import cases, damping
 from .verify.bounds import Evaluator
 from .verify.mirrors import check_mirrors
 from .verify.mirrors import VARIANT_ORDER, _var, dls_regular_block, ldl3_block
@@ -598,17 +598,10 @@ class Golden:
 
     # -- joint velocity ---------------------------------------------------------
     def sigma_kernel(self, J: np.ndarray) -> float:
-        """The kernels' lower bound on sigma_min(J), |det J| / |adj J|_F (the
-        test of templates/helpers.c.j2's dls_), exactly: J's doubles as rationals."""
-        from fractions import Fraction
-
-        a = [[Fraction(float(x)) for x in row] for row in np.asarray(J, dtype=float)]
-        adj = [[a[(j + 1) % 3][(i + 1) % 3] * a[(j + 2) % 3][(i + 2) % 3]
-                - a[(j + 1) % 3][(i + 2) % 3] * a[(j + 2) % 3][(i + 1) % 3]
-                for j in range(3)] for i in range(3)]
-        det = sum(a[0][k] * adj[k][0] for k in range(3))
-        adj2 = sum(x * x for row in adj for x in row)
-        return math.sqrt(float(det * det / adj2)) if adj2 else 0.0
+        """The float kernels' lower bound on sigma_min(J), |det J| / |adj J|_F, whose
+        falling below sigma_d makes them damp (kr6gen.verify.damping; from an SVD
+        at 30 digits: the same bits on every machine)."""
+        return damping.sigma_bound(J, "f64", exact=True)
 
     def jv_cases(self) -> list[Case]:
         m, ns = self.m, self.m.newton

@@ -56,6 +56,7 @@ import numpy as np
 from ..kernels import STATUS
 from ..model import Model
 from ..symbolic.ik import IKGeometry, fk_eq10
+from ..verify import damping
 from .cvariant import CVariant, resolution
 
 CROSS_HEIGHT = 0.86  # C: height above A2 on the base axis, in units of R
@@ -138,6 +139,19 @@ def design_line(geo: IKGeometry, speed: float, period: float, azimuth: float) ->
                 azimuth=azimuth, ds=ds, p=p, s=s, i_axis=n_ac, i_end=len(k) - 1)
 
 
+def damping_test(cv: CVariant) -> str:
+    """The variant whose DAMPED test (kr6gen.verify.damping.TEXT) cv's kernels use: the
+    fixed-point one for a fixed-point build (real arguments in Q formats), else the
+    float variants'."""
+    a = cv.param("joint_velocity", "q")
+    return "f64" if a.ctype in ("double", "float") else "fixed"
+
+
+def damping_text(cv: CVariant) -> str:
+    """The DAMPED test cv's kernels use, as the report states it."""
+    return damping.TEXT[damping_test(cv)]
+
+
 def branch_for(p, q_prev) -> int:
     """Elbow up; over the shoulder when p lies behind the base axis in the current arm plane."""
     back = p[0] * math.cos(q_prev[0]) + p[1] * math.sin(q_prev[0]) < 0.0
@@ -179,7 +193,8 @@ class Run:
     jv_res: np.ndarray  # |J qd - v| / |v| with the variant's own J
     qd_exact: np.ndarray  # pinv(J) v in double with that J: the exact (minimum-norm) rates
     sv: np.ndarray  # (N, 3) singular values of that J [m/rad], descending
-    sv_bound: np.ndarray  # the kernel's lower bound on sigma_min: 2 |det J| / |J|_F^2
+    sv_bound: np.ndarray  # the kernel's lower bound on sigma_min (kr6gen.verify.damping), whose
+    # falling below sigma_d makes it return DAMPED: |det J| / |adj J|_F (f64, f32)
     qdd: np.ndarray
     tau: np.ndarray
     st_id: np.ndarray | None  # inverse dynamics' statuses (fixed point: CLAMPED), or None
@@ -243,7 +258,7 @@ def follow(cv: CVariant, line: Line, model: Model, geo: IKGeometry, ref: Run | N
                 jv_res[i] = np.linalg.norm(J @ qdi - v) / line.speed
                 qd_exact[i] = np.linalg.pinv(J) @ v
                 sv[i] = np.linalg.svd(J, compute_uv=False)
-                sv_bound[i] = 2.0 * abs(np.linalg.det(J)) / float(np.sum(J * J))
+                sv_bound[i] = damping.bound_from_singular_values(sv[i], damping_test(cv))
             tick("joint velocities", i, N)
         own["joint_velocity"] = True
     else:

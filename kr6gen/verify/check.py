@@ -23,7 +23,7 @@ import numpy as np
 from ..codegen.ir import build_block
 from ..codegen.variants import VARIANTS, FloatVariant
 from ..kernels import STATUS, Kernel, KernelSet
-from . import cases
+from . import cases, damping
 from .bounds import evaluate_block
 from .interp import block_function, call
 
@@ -264,8 +264,7 @@ def check_joint_velocity(ck: CKernels, ks: KernelSet, n: int) -> Row:
         st = f(ck.arr(q[i]), ck.arr(vel[i]), out)
         got = np.array(list(out))
         s = np.linalg.svd(J[i], compute_uv=False)
-        adj_f = np.sqrt((s[0] * s[1]) ** 2 + (s[0] * s[2]) ** 2 + (s[1] * s[2]) ** 2)
-        if abs(np.linalg.det(J[i])) / adj_f < sd * 1.01:  # the kernel's sigma bound
+        if damping.bound_from_singular_values(s, v.name) < sd * 1.01:  # the kernel's test
             ok = st in (0, 8) and np.all(np.isfinite(got))  # damped region
         else:
             ref = np.linalg.solve(J[i], vel[i])

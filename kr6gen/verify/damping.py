@@ -1,0 +1,73 @@
+"""The DAMPED test of kr6_joint_velocity and kr6_ik_newton: one definition.
+
+Each variant damps the solve J x = v where a lower bound sigma of the
+smallest singular value sigma_3 of J falls below sigma_d (the model file's
+ik_newton.sigma_damping):
+
+    f64, f32  sigma = |det J| / |adj J|_F
+              (templates/helpers.c.j2's kr6_dls_: det^2 >= sigma_d^2 |adj J|_F^2)
+    fixed     sigma = 2 |det J| / |J|_F^2
+              (kr6gen/fixedpoint/dls.py: 2 |det J| >= sigma_d |J|_F^2)
+
+In J's singular values sigma_1 >= sigma_2 >= sigma_3, |det J| = sigma_1 sigma_2
+sigma_3, |adj J|_F^2 = (sigma_1 sigma_2)^2 + (sigma_1 sigma_3)^2 + (sigma_2
+sigma_3)^2 and |J|_F^2 = sigma_1^2 + sigma_2^2 + sigma_3^2, so
+
+    |det J| / |adj J|_F = sigma_3 / sqrt(1 + (sigma_3 / sigma_2)^2 + (sigma_3 / sigma_1)^2),
+
+within a factor 1 - (sigma_3 / sigma_2)^2 / 2 of sigma_3 when J is near
+singular: the damped set is the near-singular one. 2 |det J| / |J|_F^2 is
+about 2 (sigma_2 / sigma_1) sigma_3 there, loose when sigma_2 is well below
+sigma_1 (the wrist centre near the base axis).
+
+`sigma_bound` computes these from the singular values (an SVD), not from the
+C's adjugate and determinant: an oracle independent of the code it checks.
+tests/test_damping.py holds the kernels' DAMPED flags to it; the golden
+vectors, `kr6gen check` and the report's trajectory (its "kernel's bound on
+sigma_min" column) take it from here.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mpmath
+import numpy as np
+
+# the test as the headers and the report state it, per variant
+TEXT = {"f64": "|det J| / |adj J|_F", "f32": "|det J| / |adj J|_F",
+        "fixed": "2 |det J| / |J|_F^2"}
+
+
+def singular_values(J, exact: bool = False) -> np.ndarray:
+    """J's singular values, descending. exact: from mpmath at 30 digits, the same
+    bits on every machine (the golden vectors' choices); else numpy's SVD."""
+    J = np.asarray(J, dtype=float).reshape(3, 3)
+    if not exact:
+        return np.linalg.svd(J, compute_uv=False)
+    with mpmath.workdps(30):
+        sv = mpmath.svd_r(mpmath.matrix(J.tolist()), compute_uv=False)
+        return np.array(sorted((float(x) for x in sv), reverse=True))
+
+
+def bound_from_singular_values(s, variant: str) -> float:
+    """The variant's lower bound on sigma_3 (module docstring), from s = (s1, s2, s3)."""
+    s1, s2, s3 = (float(x) for x in s)
+    if variant == "fixed":
+        fro2 = s1 * s1 + s2 * s2 + s3 * s3
+        return 2.0 * s1 * s2 * s3 / fro2 if fro2 > 0 else 0.0
+    if variant not in TEXT:
+        raise ValueError(f"no DAMPED test for variant {variant!r}")
+    adj = math.sqrt((s1 * s2) ** 2 + (s1 * s3) ** 2 + (s2 * s3) ** 2)
+    return s1 * s2 * s3 / adj if adj > 0 else 0.0
+
+
+def sigma_bound(J, variant: str, exact: bool = False) -> float:
+    """The lower bound on sigma_min(J) whose falling below sigma_d makes the
+    variant damp (module docstring)."""
+    return bound_from_singular_values(singular_values(J, exact), variant)
+
+
+def damped(J, variant: str, sigma_d: float, exact: bool = False) -> bool:
+    """Whether the variant's test, in exact arithmetic, damps at J."""
+    return sigma_bound(J, variant, exact) < sigma_d
