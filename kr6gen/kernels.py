@@ -15,10 +15,12 @@ import itertools
 import math
 import re
 from dataclasses import dataclass, field
+from fractions import Fraction
 
 import sympy as sp
 
 from .codegen.ir import Block, OpCount, build_block
+from .codegen.variants import position_resolution
 from .fields import ModelError
 from .model import Model
 from .symbolic import kinematics as kin
@@ -447,6 +449,11 @@ def ik_kernels(model: Model, ch: Chain, geo: IKGeometry) -> list[Kernel]:
         "SUMSQ": geo.L3**2 + geo.L4**2, "INV2L3L4": 1.0 / (2 * geo.L3 * geo.L4),
         "ALPHA": geo.alpha, "BETA": geo.beta, "PI": math.pi,
         "REACH_BAND": (geo.L3 + geo.L4) / (geo.L3 * geo.L4),  # d cos t2 / d R at full reach
+        # 1 - |cos t2| from the nearer rim (templates/ik.c.j2): (L3 + L4)^2, (L3 - L4)^2 and
+        # L3 - L4, each the exact value of the doubles L3, L4 rounded once
+        "RS2": float((Fraction(geo.L3) + Fraction(geo.L4)) ** 2),
+        "RF2": float((Fraction(geo.L3) - Fraction(geo.L4)) ** 2),
+        "D34": float(Fraction(geo.L3) - Fraction(geo.L4)),
     }
     for i, (lo, hi) in enumerate(lim):
         consts[f"LO{i}"], consts[f"HI{i}"] = lo, hi
@@ -462,12 +469,25 @@ def ik_kernels(model: Model, ch: Chain, geo: IKGeometry) -> list[Kernel]:
          "nearest q_prev[0] (clamped into its limits). q_prev also gives q1 on the base axis",
          "(clamped into its limits) and the outputs on error: q = q_prev, or 0 when q_prev",
          "is not finite. branch outside 0..3 or a non-finite p: E_INPUT.",
+         "Reach: r = |(X, Z)|, the target's distance from the A2 axis in the arm plane, lies",
+         f"in the annulus |L3 - L4| <= r <= L3 + L4. Within {model.prefix.upper()}_IK_POSITION_RESOLUTION of",
+         "either rim (the stretched or the folded arm) the target is on the boundary:",
+         "BOUNDARY, cos t2 clamped to +-1 (the nearest such arm when it lies outside);",
+         "farther outside, E_UNREACHABLE (that edge is exact up to the rounding of r^2,",
+         "a few units in the last place of the arm's size). On the base axis (x, y within",
+         "the resolution of 0) q1 is q_prev's: BASE_AXIS. 1 - |cos t2| is computed from",
+         "the nearer rim, so t2 keeps its precision where the arm is nearly stretched or",
+         "folded.",
          "Returns 0, a sum of flags (>0), or an error (<0); never writes NaN or Inf."],
         [Arg("p", 3, "target wrist-centre position in the base frame [m]"),
          Arg("q_prev", 3, "previous joint angles [rad] (continuity and fallback)"),
          Arg("branch", 1, "0..3, see above", ctype="int", pointer=False),
          Arg("q", 3, "joint angles [rad]", out=True)],
-        returns_status=True, statuses=st, template="ik.c.j2", consts=consts)
+        returns_status=True, statuses=st, template="ik.c.j2", consts=consts,
+        defines={"IK_POSITION_RESOLUTION": (
+            lambda v: position_resolution(v, geo), False,
+            "position resolution [m] of kr6_ik: its boundary band at both rims, its base "
+            "and shoulder axis tests")})
 
     return [closed]
 

@@ -480,10 +480,10 @@ void kr6_jacobian(const float q[3], float J[9])
     J[8] = t0;
 }
 
-/* closed-form inverse kinematics (eqs. 3-6 corrected, law-of-cosines form); template: 38 arithmetic operators, 4 atan2_, 1 cos, 1 sin, 2 sqrt, 3 wrap_ (counted as written: loop bodies once, helpers_ by name, not expanded) */
+/* closed-form inverse kinematics (eqs. 3-6 corrected, law-of-cosines form); template: 39 arithmetic operators, 4 atan2_, 1 cos, 1 sin, 2 sqrt, 3 wrap_ (counted as written: loop bodies once, helpers_ by name, not expanded) */
 int kr6_ik(const float p[3], const float q_prev[3], int branch, float q[3])
 {
-    float x, y, z, rho, t0, X, Z, r2, c2, s2, k1, k2, t1, t2;
+    float x, y, z, rho, t0, X, Z, r2, g, c2, s2, k1, k2, t1, t2;
     int status = KR6_OK;
     if (!kr6_finite3_(q_prev)) {
         q[0] = 0.0F;
@@ -521,33 +521,44 @@ int kr6_ik(const float p[3], const float q_prev[3], int branch, float q[3])
         q[2] = q_prev[2];
         return KR6_E_SHOULDER_AXIS;
     }
-    /* law of cosines; the band is the position resolution seen in cos t2 */
-    c2 = (r2 - 0.912524998F) * 1.09595954F;
-    if (c2 > 1.0F + 2.96109329e-06F || c2 < -1.0F - 2.96109329e-06F) {
+    /* the reach annulus |L3 - L4| <= r <= L3 + L4, r = |(X, Z)| the distance from
+     * the A2 axis: within the position resolution of either rim (stretched or folded
+     * arm) the target is on the boundary, farther outside it is unreachable; the tests
+     * compare r^2 with (rim +- resolution)^2 */
+    if ((r2 > 1.82497013F) || (r2 < 8.2545288e-05F)) {
         q[0] = q_prev[0];
         q[1] = q_prev[1];
         q[2] = q_prev[2];
         return KR6_E_UNREACHABLE;
     }
-    if (c2 >= 1.0F - 2.96109329e-06F) {
+    if ((r2 >= 1.82496476F) || (r2 <= 8.25816314e-05F)) {
         status |= KR6_BOUNDARY;
-        if (c2 > 1.0F) {
-            c2 = 1.0F;
-        }
-    } else if (c2 <= -1.0F + 2.96109329e-06F) {
-        status |= KR6_BOUNDARY;
-        if (c2 < -1.0F) {
-            c2 = -1.0F;
-        }
-    } else {
-        /* inside the reach annulus */
     }
-    s2 = sqrtf(1.0F - c2 * c2);
+    /* g = 1 - |cos t2| by the law of cosines, from the nearer rim: ((L3 + L4)^2 - r^2)
+     * or (r^2 - (L3 - L4)^2) over 2 L3 L4. It keeps its precision where cos t2 nears
+     * +-1 (1 - c2 c2 would cancel there), and so do s2 = sqrt(g (2 - g)) and k1 =
+     * L3 + L4 c2 (folded: (L3 - L4) + L4 g). g < 0 (a boundary target past a rim) is
+     * clamped to 0: the stretched or folded arm nearest it. */
+    if (r2 >= 0.912524998F) {
+        g = (1.82496738F - r2) * 1.09595954F;
+        if (g < 0.0F) {
+            g = 0.0F;
+        }
+        c2 = 1.0F - g;
+        k1 = 0.680000007F + 0.670913577F * c2;
+    } else {
+        g = (r2 - 8.25634561e-05F) * 1.09595954F;
+        if (g < 0.0F) {
+            g = 0.0F;
+        }
+        c2 = g - 1.0F;
+        k1 = 0.00908644404F + 0.670913577F * g;
+    }
+    s2 = sqrtf(g * (2.0F - g));
     if ((branch & 1) == 0) {
         s2 = -s2; /* elbow up: t2 < 0 */
     }
     /* t1 = atan2(Z, X) - atan2(L4 s2, L3 + L4 c2), folded into one atan2 */
-    k1 = 0.680000007F + 0.670913577F * c2;
     k2 = 0.670913577F * s2;
     t1 = kr6_atan2_(Z * k1 - X * k2, X * k1 + Z * k2);
     t2 = kr6_atan2_(s2, c2);

@@ -99,15 +99,25 @@ void kr6_jacobian(const float q[3], float J[9]);
  *   nearest q_prev[0] (clamped into its limits). q_prev also gives q1 on the base axis
  *   (clamped into its limits) and the outputs on error: q = q_prev, or 0 when q_prev
  *   is not finite. branch outside 0..3 or a non-finite p: E_INPUT.
+ *   Reach: r = |(X, Z)|, the target's distance from the A2 axis in the arm plane, lies
+ *   in the annulus |L3 - L4| <= r <= L3 + L4. Within KR6_IK_POSITION_RESOLUTION of
+ *   either rim (the stretched or the folded arm) the target is on the boundary:
+ *   BOUNDARY, cos t2 clamped to +-1 (the nearest such arm when it lies outside);
+ *   farther outside, E_UNREACHABLE (that edge is exact up to the rounding of r^2,
+ *   a few units in the last place of the arm's size). On the base axis (x, y within
+ *   the resolution of 0) q1 is q_prev's: BASE_AXIS. 1 - |cos t2| is computed from
+ *   the nearer rim, so t2 keeps its precision where the arm is nearly stretched or
+ *   folded.
  *   Returns 0, a sum of flags (>0), or an error (<0); never writes NaN or Inf.
  *   in  p[3]: target wrist-centre position in the base frame [m]
  *   in  q_prev[3]: previous joint angles [rad] (continuity and fallback)
  *   in  branch: 0..3, see above
  *   out q[3]: joint angles [rad]
  *   returns KR6_OK, KR6_BOUNDARY, KR6_BASE_AXIS, KR6_LIMITS, KR6_E_UNREACHABLE, KR6_E_SHOULDER_AXIS, KR6_E_INPUT
- *   cost: template: 38 arithmetic operators, 4 atan2_, 1 cos, 1 sin, 2 sqrt, 3 wrap_ (counted as written: loop bodies once, helpers_ by name, not expanded)
+ *   cost: template: 39 arithmetic operators, 4 atan2_, 1 cos, 1 sin, 2 sqrt, 3 wrap_ (counted as written: loop bodies once, helpers_ by name, not expanded)
  */
 int kr6_ik(const float p[3], const float q_prev[3], int branch, float q[3]);
+#define KR6_IK_POSITION_RESOLUTION (9.99999997e-07F) /* position resolution [m] of kr6_ik: its boundary band at both rims, its base and shoulder axis tests */
 
 /* kr6_ik_newton: Newton inverse kinematics (eq. 7), damped near singularities.
  *   Iterates q <- q - J^-1 f, f = p(q) - target (eq. 7), from q_init.

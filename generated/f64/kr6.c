@@ -924,10 +924,10 @@ void kr6_jacobian(const double q[3], double J[9])
     J[8] = t0;
 }
 
-/* closed-form inverse kinematics (eqs. 3-6 corrected, law-of-cosines form); template: 38 arithmetic operators, 4 atan2_, 1 cos, 1 sin, 2 sqrt, 3 wrap_ (counted as written: loop bodies once, helpers_ by name, not expanded) */
+/* closed-form inverse kinematics (eqs. 3-6 corrected, law-of-cosines form); template: 39 arithmetic operators, 4 atan2_, 1 cos, 1 sin, 2 sqrt, 3 wrap_ (counted as written: loop bodies once, helpers_ by name, not expanded) */
 int kr6_ik(const double p[3], const double q_prev[3], int branch, double q[3])
 {
-    double x, y, z, rho, t0, X, Z, r2, c2, s2, k1, k2, t1, t2;
+    double x, y, z, rho, t0, X, Z, r2, g, c2, s2, k1, k2, t1, t2;
     int status = KR6_OK;
     if (!kr6_finite3_(q_prev)) {
         q[0] = 0.0;
@@ -965,33 +965,44 @@ int kr6_ik(const double p[3], const double q_prev[3], int branch, double q[3])
         q[2] = q_prev[2];
         return KR6_E_SHOULDER_AXIS;
     }
-    /* law of cosines; the band is the position resolution seen in cos t2 */
-    c2 = (r2 - 0.91252500000000003) * 1.0959595476416579;
-    if (c2 > 1.0 + 2.9610932200867725e-09 || c2 < -1.0 - 2.9610932200867725e-09) {
+    /* the reach annulus |L3 - L4| <= r <= L3 + L4, r = |(X, Z)| the distance from
+     * the A2 axis: within the position resolution of either rim (stretched or folded
+     * arm) the target is on the boundary, farther outside it is unreachable; the tests
+     * compare r^2 with (rim +- resolution)^2 */
+    if ((r2 > 1.8249674392423467) || (r2 < 8.2563441307589757e-05)) {
         q[0] = q_prev[0];
         q[1] = q_prev[1];
         q[2] = q_prev[2];
         return KR6_E_UNREACHABLE;
     }
-    if (c2 >= 1.0 - 2.9610932200867725e-09) {
+    if ((r2 >= 1.8249674338386925) || (r2 <= 8.2563477653364644e-05)) {
         status |= KR6_BOUNDARY;
-        if (c2 > 1.0) {
-            c2 = 1.0;
-        }
-    } else if (c2 <= -1.0 + 2.9610932200867725e-09) {
-        status |= KR6_BOUNDARY;
-        if (c2 < -1.0) {
-            c2 = -1.0;
-        }
-    } else {
-        /* inside the reach annulus */
     }
-    s2 = sqrt(1.0 - c2 * c2);
+    /* g = 1 - |cos t2| by the law of cosines, from the nearer rim: ((L3 + L4)^2 - r^2)
+     * or (r^2 - (L3 - L4)^2) over 2 L3 L4. It keeps its precision where cos t2 nears
+     * +-1 (1 - c2 c2 would cancel there), and so do s2 = sqrt(g (2 - g)) and k1 =
+     * L3 + L4 c2 (folded: (L3 - L4) + L4 g). g < 0 (a boundary target past a rim) is
+     * clamped to 0: the stretched or folded arm nearest it. */
+    if (r2 >= 0.91252500000000003) {
+        g = (1.8249674365405197 - r2) * 1.0959595476416579;
+        if (g < 0.0) {
+            g = 0.0;
+        }
+        c2 = 1.0 - g;
+        k1 = 0.68000000000000005 + 0.67091355627979377 * c2;
+    } else {
+        g = (r2 - 8.2563459480476198e-05) * 1.0959595476416579;
+        if (g < 0.0) {
+            g = 0.0;
+        }
+        c2 = g - 1.0;
+        k1 = 0.0090864437202062831 + 0.67091355627979377 * g;
+    }
+    s2 = sqrt(g * (2.0 - g));
     if ((branch & 1) == 0) {
         s2 = -s2; /* elbow up: t2 < 0 */
     }
     /* t1 = atan2(Z, X) - atan2(L4 s2, L3 + L4 c2), folded into one atan2 */
-    k1 = 0.68000000000000005 + 0.67091355627979377 * c2;
     k2 = 0.67091355627979377 * s2;
     t1 = kr6_atan2_(Z * k1 - X * k2, X * k1 + Z * k2);
     t2 = kr6_atan2_(s2, c2);

@@ -16,7 +16,7 @@ from ..kernels import STATUS, Kernel, KernelSet, LagrangeForm
 from ..paths import TEMPLATE_DIR
 from .ir import Block, Node
 from .trig import RANGE, guard_lines, table_for, trig_ulps
-from .variants import FloatVariant, position_resolution
+from .variants import FloatVariant, position_resolution, reach_band
 
 
 # The static helpers of templates/helpers.c.j2 each procedural template calls.
@@ -245,8 +245,10 @@ def kernel_context(k: Kernel, ks: KernelSet, v: FloatVariant) -> dict:
     res = position_resolution(v, ks.geometry)
     consts["POS_RES"] = v.literal(res)
     consts["POS_RES2"] = v.literal(res * res)
-    if "REACH_BAND" in k.consts:
-        consts["BAND"] = v.literal(k.consts["REACH_BAND"] * res)
+    if k.name == "ik":
+        for name, r2 in reach_band(v, ks.geometry).items():
+            if r2 is not None:
+                consts[f"R2_{name}"] = v.literal(r2)
     return {
         "name": prefix + k.name,
         "brief": k.brief,

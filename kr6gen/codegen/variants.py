@@ -112,3 +112,29 @@ def position_resolution(v: FloatVariant, geo) -> float:
     size = abs(geo.L1) + abs(geo.L2) + abs(geo.L3) + abs(geo.L4)
     ulp = 2.0 * v.u * 2.0 ** math.floor(math.log2(size)) if size > 0 else 0.0
     return max(v.pos_res, 4.0 * ulp)
+
+
+def reach_band(v: FloatVariant, geo) -> dict[str, float | None]:
+    """The closed-form IK's reach tests (templates/ik.c.j2), as squared distances r^2
+    from the A2 axis [m^2]: with res = position_resolution, the annulus
+    |L3 - L4| <= r <= L3 + L4 is widened and narrowed by res at both rims,
+
+        MAX      = (L3 + L4 + res)^2    r^2 above: E_UNREACHABLE (beyond full reach)
+        OUTER    = (L3 + L4 - res)^2    r^2 at or above: BOUNDARY (the stretched arm)
+        INNER    = (|L3 - L4| + res)^2  r^2 at or below: BOUNDARY (the folded arm)
+        MIN      = (|L3 - L4| - res)^2  r^2 below: E_UNREACHABLE (inside the hole), None
+                                        when the hole is no wider than res (L3 = L4:
+                                        no hole; r <= res is E_SHOULDER_AXIS)
+
+    so that a target within res of a rim, and only such a target, is on the
+    boundary, at both rims alike (a fixed band in cos t2 is res at the stretched
+    rim and (L3 + L4) / |L3 - L4| times res at the folded one). Exact values of
+    the doubles L3, L4 and res, each rounded once to a double."""
+    from fractions import Fraction
+
+    res = Fraction(position_resolution(v, geo))
+    L3, L4 = Fraction(geo.L3), Fraction(geo.L4)
+    out_r, in_r = L3 + L4, abs(L3 - L4)
+    return {"MAX": float((out_r + res) ** 2), "OUTER": float((out_r - res) ** 2),
+            "INNER": float((in_r + res) ** 2),
+            "MIN": float((in_r - res) ** 2) if in_r > res else None}
