@@ -189,12 +189,23 @@ def accuracy_text(k: Kernel, ks: KernelSet, v: FloatVariant) -> str | None:
     if k.block is None:
         return None
     split = {f"q[{i}]": 8 for i in range(ks.model.n)}
-    b = domain_bounds(k.block, v, domain_box(ks.model), split)
+    b, peak = domain_bounds(k.block, v, domain_box(ks.model), split, with_peak=True)
     out = next(a for a in k.args if a.out)
+    if peak >= v.max_value:
+        return overflow_text(v, peak)
     return (f"|{out.name}[i] - exact| <= {stated(max(b.values()))} {out.unit} for every q within the joint "
             f"limits{', |qd| within the speed limits' if any(a.name == 'qd' for a in k.args) else ''}"
             f"{', |qdd| within the acceleration limits' if any(a.name == 'qdd' for a in k.args) else ''}"
             f" (running error analysis over the domain; {trig_note(v)})")
+
+
+def overflow_text(v: FloatVariant, peak: float) -> str:
+    """The statement of a kernel whose values, over the declared domain, reach the
+    type's largest value: none (the computed code may overflow to Inf there)."""
+    return (f"not stated: over the declared domain its values (intermediates included) "
+            f"reach {round_up(peak)}, beyond the largest {v.ctype} ({v.max_value:.3g}); "
+            f"near there it overflows to Inf (narrower speed, acceleration or mass "
+            f"limits, or the f64 variant, avoid that)")
 
 
 def trig_note(v: FloatVariant) -> str:

@@ -40,6 +40,11 @@ class FloatVariant:
     # up to 2^-1075 too, absolutely; this covers those as well.
     eta: float = 0.0
 
+    @property
+    def max_value(self) -> float:
+        """The largest finite value of the type (DBL_MAX, FLT_MAX)."""
+        return float(np.finfo(self.np_dtype).max)
+
     # -- constants -------------------------------------------------------------
     def round(self, v: float) -> float:
         return float(self.np_dtype(v))

@@ -48,6 +48,9 @@ class _TrigK:
 
 
 class Evaluator(_TrigK):
+    """Point by point. `peak`: the largest |value| + bound of any node, per point
+    (where it reaches the type's largest value the computed code may overflow)."""
+
     def __init__(self, variant: FloatVariant, env: dict[str, np.ndarray], dtype=np.float64):
         self.v = variant
         self.u = variant.u
@@ -55,8 +58,18 @@ class Evaluator(_TrigK):
         self.dtype = dtype
         self.env = {name: (np.asarray(val, dtype), np.zeros(np.shape(val))) for name, val in
                     env.items()}
+        self.peak = np.zeros(np.shape(next(iter(env.values())))) if env else np.zeros(())
+        for val, _ in self.env.values():
+            self.peak = np.maximum(self.peak, np.abs(val.astype(float)))
 
     def node(self, n: Node):
+        v, e = self._node(n)
+        with np.errstate(over="ignore", invalid="ignore"):
+            mag = np.abs(np.asarray(v).astype(float)) + e
+        self.peak = np.maximum(self.peak, np.where(np.isfinite(mag), mag, np.inf))
+        return v, e
+
+    def _node(self, n: Node):
         kind = n[0]
         u = self.u
         if kind == "var":
@@ -115,10 +128,12 @@ class Evaluator(_TrigK):
         return v, prop + u * (np.abs(v.astype(float)) + prop) + self.v.eta
 
     def block(self, b: Block) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-        """Evaluate the block; returns {target: (value, bound)} for its outputs."""
-        for name, n in b.temps:
-            self.env[name] = self.node(n)
-        return {t: self.node(n) for t, n in b.outputs}
+        """Evaluate the block; returns {target: (value, bound)} for its outputs. A
+        value may overflow the type (see peak): numpy's warning is not needed."""
+        with np.errstate(over="ignore", invalid="ignore"):
+            for name, n in b.temps:
+                self.env[name] = self.node(n)
+            return {t: self.node(n) for t, n in b.outputs}
 
 
 def evaluate_block(b: Block, variant: FloatVariant, inputs: dict[str, np.ndarray], dtype=None):
@@ -226,6 +241,10 @@ class BoxBound(_TrigK):
         self.env = {name: (np.asarray(lo, float), np.asarray(hi, float), np.zeros(self.nb))
                     for name, (lo, hi) in boxes.items()}
         self.refine = refine or {}
+        # the largest |value| + bound of any node over the boxes, inputs included: where
+        # it reaches the type's largest value the computed code may overflow
+        self.peak = max((float(np.max(np.maximum(np.abs(lo), np.abs(hi))))
+                         for lo, hi, _ in self.env.values()), default=0.0)
 
     def _sin_range(self, lo: np.ndarray, hi: np.ndarray):
         # math.sin, point by point: the same roundings as IntervalBound's
@@ -235,6 +254,11 @@ class BoxBound(_TrigK):
         return out_lo, out_hi
 
     def node(self, n: Node):
+        lo, hi, e = self._node(n)
+        self.peak = max(self.peak, float(np.max(np.maximum(np.abs(lo), np.abs(hi)) + e)))
+        return lo, hi, e
+
+    def _node(self, n: Node):
         import math
 
         kind, u, nb = n[0], self.u, self.nb
@@ -322,11 +346,15 @@ def split_boxes(box: dict[str, tuple[float, float]], split: dict[str, int]):
 
 
 def domain_bounds(b: Block, variant: FloatVariant, box: dict[str, tuple[float, float]],
-                  split: dict[str, int], refine=None) -> dict[str, float]:
+                  split: dict[str, int], refine=None, with_peak: bool = False):
     """Sound error bound of every output over the box, the box's `split` inputs cut
-    into equal pieces (a finer cut tightens the interval magnitudes)."""
-    res = BoxBound(variant, split_boxes(box, split), refine).block(b)
-    return {t: float(np.max(e)) for t, (_, _, e) in res.items()}
+    into equal pieces (a finer cut tightens the interval magnitudes). with_peak:
+    (bounds, peak), peak the largest |value| + bound any node reaches (BoxBound):
+    the bounds hold only where it stays below the type's largest value."""
+    bb = BoxBound(variant, split_boxes(box, split), refine)
+    res = bb.block(b)
+    bounds = {t: float(np.max(e)) for t, (_, _, e) in res.items()}
+    return (bounds, bb.peak) if with_peak else bounds
 
 
 def domain_ranges(b: Block, variant: FloatVariant, box: dict[str, tuple[float, float]],

@@ -24,7 +24,7 @@ from ..codegen.ir import build_block
 from ..codegen.variants import VARIANTS, FloatVariant
 from ..kernels import STATUS, Kernel, KernelSet
 from . import cases, damping
-from .bounds import evaluate_block
+from .bounds import Evaluator, evaluate_block
 from .interp import block_function, call
 
 
@@ -89,6 +89,11 @@ def domain_inputs(ks: KernelSet, k: Kernel, n: int) -> list[np.ndarray]:
 
 
 def check_expr(ck: CKernels, ks: KernelSet, k: Kernel, n: int) -> Row:
+    """See the module docstring. Samples where the variant's values may reach its
+    largest finite value (the running bound's peak, Evaluator.peak) are left out:
+    the header states no bound where the domain overflows the type (a speed
+    limit of 1e20 deg/s with a 1e6 kg link in float32); every other sample must be
+    finite and within its tolerance."""
     v = ck.v
     ins = [v.np_dtype(a).astype(float) for a in domain_inputs(ks, k, n)]  # what the C sees
     got = ck.expr(k, ins)
@@ -100,16 +105,27 @@ def check_expr(ck: CKernels, ks: KernelSet, k: Kernel, n: int) -> Row:
     ref = call(f, *ins)
     env = {f"{name}[{i}]": a[:, i] for (name, size), a in zip(expr_inputs(k), ins)
            for i in range(size)}
-    bc = evaluate_block(k.block, v, env, dtype=np.float64 if v.name == "f64" else v.np_dtype)
-    bi = evaluate_block(plain, VARIANTS["f64"], env, dtype=np.float64)
+    ec = Evaluator(v, env, np.float64 if v.name == "f64" else v.np_dtype)
+    bc = ec.block(k.block)
+    ei = Evaluator(VARIANTS["f64"], env, np.float64)
+    bi = ei.block(plain)
     n_s = len(ins[0])
-    tol = np.stack([np.broadcast_to(1.01 * (bc[t][1] + bi[t][1]), (n_s,))
-                    for t, _ in k.block.outputs], axis=1)
-    err = np.abs(got - ref)
-    ratio = np.where(tol > 0, err / np.where(tol > 0, tol, 1), np.where(err > 0, np.inf, 0))
-    return Row(v.name, k.name, len(ins[0]), float(err.max()),
-               f"running error bound (max {tol.max():.2e})", bool((err <= tol).all()),
-               float(ratio.max()))
+    over = np.broadcast_to((ec.peak >= v.max_value) | (ei.peak >= VARIANTS["f64"].max_value),
+                           (n_s,))
+    keep = ~over
+    with np.errstate(over="ignore", invalid="ignore"):
+        tol = np.stack([np.broadcast_to(1.01 * (bc[t][1] + bi[t][1]), (n_s,))
+                        for t, _ in k.block.outputs], axis=1)[keep]
+        err = np.abs(got - ref)[keep]
+        ratio = np.where(tol > 0, err / np.where(tol > 0, tol, 1),
+                         np.where(err > 0, np.inf, 0))
+    ok = bool(np.isfinite(got[keep]).all() and np.isfinite(tol).all() and (err <= tol).all())
+    text = f"running error bound (max {tol.max() if tol.size else 0.0:.2e})"
+    if over.any():
+        text += (f"; {int(over.sum())} of {n_s} samples may overflow {v.ctype} "
+                 f"(no statement there), left out")
+    return Row(v.name, k.name, int(keep.sum()), float(err.max()) if err.size else 0.0, text,
+               ok, float(ratio.max()) if ratio.size else 0.0)
 
 
 def check_ik(ck: CKernels, ks: KernelSet, n: int) -> Row:
@@ -216,8 +232,15 @@ def check_forward_dynamics(ck: CKernels, ks: KernelSet, n: int) -> Row:
     c = call(_interp(ks, "gravity"), ins[0])
     ref = np.linalg.solve(D, (ins[2] - h - c)[..., None])[..., 0]
     env = {f"{name}[{i}]": a[:, i] for name, a in zip(("q", "qd", "tau"), ins) for i in range(3)}
-    bd = evaluate_block(k.blocks["db"], v, env, dtype=np.float64 if v.name == "f64" else v.np_dtype)
+    ev = Evaluator(v, env, np.float64 if v.name == "f64" else v.np_dtype)
+    bd = ev.block(k.blocks["db"])
     nq = len(q)
+    # where D, b or tau may reach the type's largest value the header states no bound
+    # (solve_bounds): those samples are left out, as in check_expr
+    with np.errstate(over="ignore", invalid="ignore"):
+        over = np.broadcast_to(ev.peak >= v.max_value, (nq,)) \
+            | ~np.all(np.isfinite(ins[2]) & (np.abs(ins[2]) < v.max_value), axis=1) \
+            | ~np.all(np.isfinite(ref), axis=1)
     BA = np.stack([np.broadcast_to(bd[f"A[{r}]"][1], (nq,)) for r in range(6)], axis=1)
     Bb = np.stack([np.broadcast_to(bd[f"b[{r}]"][1], (nq,)) for r in range(3)], axis=1)
     lower = [(0, 0), (1, 0), (1, 1), (2, 0), (2, 1), (2, 2)]
@@ -226,6 +249,8 @@ def check_forward_dynamics(ck: CKernels, ks: KernelSet, n: int) -> Row:
     worst, bad, err_max = 0.0, 0, 0.0
     u = v.u
     for i in range(nq):
+        if over[i]:
+            continue
         st = f(ck.arr(ins[0][i]), ck.arr(ins[1][i]), ck.arr(ins[2][i]), out)
         got = np.array(list(out))
         s = np.linalg.svd(D[i], compute_uv=False)
@@ -238,9 +263,10 @@ def check_forward_dynamics(ck: CKernels, ks: KernelSet, n: int) -> Row:
         worst = max(worst, err / tol)
         if st != 0 or not err <= tol:
             bad += 1
-    return Row(v.name, "forward_dynamics", nq, err_max,
-               "perturbation bound of D x = b from the block's running bounds + LDL^T",
-               bad == 0, worst)
+    text = "perturbation bound of D x = b from the block's running bounds + LDL^T"
+    if over.any():
+        text += f"; {int(over.sum())} samples may overflow {v.ctype} (no statement there), left out"
+    return Row(v.name, "forward_dynamics", int(nq - over.sum()), err_max, text, bad == 0, worst)
 
 
 def check_joint_velocity(ck: CKernels, ks: KernelSet, n: int) -> Row:

@@ -75,8 +75,12 @@ def forward_dynamics_bound(ks, v: FloatVariant) -> FdBound:
     tau_box = [tr[f"tau[{i}]"] for i in range(n)]
     fbox = {**box, **{f"tau[{i}]": tau_box[i] for i in range(n)}}
     try:
-        b = domain_bounds(comp, v, fbox, split)
+        b, peak = domain_bounds(comp, v, fbox, split, with_peak=True)
     except ValueError as e:
         return FdBound(tau_box, None, f"a pivot of D = L diag(d) L^T is not proven positive "
                                       f"over the domain by intervals ({e})")
+    if peak >= v.max_value:
+        return FdBound(tau_box, None, f"over the domain its values (intermediates included) "
+                                      f"reach {peak:.2g}, beyond the largest {v.ctype} "
+                                      f"({v.max_value:.3g}): it may overflow to Inf")
     return FdBound(tau_box, [b[f"qdd[{i}]"] for i in range(n)])
