@@ -52,7 +52,7 @@ import mpmath
 import numpy as np
 import sympy as sp
 
-from .codegen.variants import VARIANTS
+from .codegen.variants import VARIANTS, position_resolution
 from .kernels import STATUS, KernelSet, newton_tol
 from .symbolic.ik import branch_of
 from .verify import cases, damping
@@ -246,7 +246,33 @@ class Golden:
         q = f32(np.vstack([cases.joint_samples(m, N_RANDOM),
                            cases.singular_configs(m, self.geo)]))
         qd, qdd = cases.velocity_samples(m, q.shape[0])
-        return {"q": q, "qd": f32(qd), "qdd": f32(qdd)}
+        qd, qdd = self.tame(q, f32(qd), f32(qdd),
+                            [k.block for k in self.ks.kernels if k.block is not None])
+        return {"q": q, "qd": qd, "qdd": qdd}
+
+    def tame(self, q, qd, qdd, blocks):
+        """(qd, qdd), each sample scaled by a power of 2 (exact in float32, and still
+        inside the domain) until no block's float32 values may overflow there
+        (Evaluator.peak below FLT_MAX): the header states no bound where the domain
+        overflows a type (a speed limit of 1e20 deg/s with a 1e6 kg link), and a
+        golden vector has to be one both variants can compute."""
+        v = VARIANTS["f32"]
+        qd, qdd = qd.copy(), qdd.copy()
+        for _ in range(64):
+            env = {f"{a}[{i}]": x[:, i] for a, x in (("q", q), ("qd", qd), ("qdd", qdd))
+                   for i in range(3)}
+            over = np.zeros(len(q), dtype=bool)
+            for b in blocks:
+                ev = _evaluator(v, {kk: vv.astype(np.float32) for kk, vv in env.items()})
+                with np.errstate(over="ignore", invalid="ignore"):
+                    ev.block(b)
+                over |= np.broadcast_to(ev.peak >= v.max_value, over.shape)
+            if not over.any():
+                return qd, qdd
+            qd[over] *= 2.0 ** -8
+            qdd[over] *= 2.0 ** -8
+        raise AssertionError("golden: no sample of speeds and accelerations the float32 "
+                             "kernels can compute")
 
     def expr_kernels(self, pool) -> list[ExprKernel]:
         out = []
@@ -318,7 +344,8 @@ class Golden:
             rho = mpmath.sqrt(x * x + y * y)
             flags = 0
             if rho == 0:
-                t0 = mpmath.mpf(float(q_prev[0]))
+                # the kernel keeps q_prev's q1, clamped into its limits
+                t0 = mpmath.mpf(min(max(float(q_prev[0]), self.m.lower[0]), self.m.upper[0]))
                 X = x * mpmath.cos(t0) + y * mpmath.sin(t0) - L2
                 flags |= STATUS_VALUE["BASE_AXIS"]
             elif branch & 2:
@@ -344,42 +371,91 @@ class Golden:
             return [q0, q1, q2], flags
 
     def regular_for_ik(self, q) -> bool:
+        """q is well inside the joint limits and well away from every singularity,
+        in the arm's own scale (R = L3 + L4): |sin t2| > 0.02, |r| > 0.015 R (the base
+        axis), |(X, Z)| > 0.075 R (the A2 axis), sigma_min(J) > 0.037 R (which is
+        0.05 m/rad for the KR 6; the round trips' angle tolerances divide by it).
+        The cheap tests first: sigma_min needs the 50-digit Jacobian."""
         g, m = self.geo, self.m
+        R = g.reach
         t = g.q_to_t(q)
         r = g.L2 + g.L3 * math.cos(t[1]) + g.L4 * math.cos(t[1] + t[2])
         X = abs(r) - g.L2 if r >= 0 else -abs(r) - g.L2
         Z = g.L3 * math.sin(t[1]) + g.L4 * math.sin(t[1] + t[2])
         inside = np.all(q > m.lower + 1e-3) and np.all(q < m.upper - 1e-3)
-        return bool(inside and abs(math.sin(t[2])) > 0.02 and abs(r) > 0.02
-                    and X * X + Z * Z > 0.01 and sigma_min(self.jac_np(q)) > 0.05)
+        return bool(inside and abs(math.sin(t[2])) > 0.02 and abs(r) > 0.015 * R
+                    and X * X + Z * Z > (0.075 * R) ** 2
+                    and sigma_min(self.jac_np(q)) > 0.037 * R)
+
+    def one_of_each_singularity(self) -> list[np.ndarray]:
+        """The first stretched, folded and base-axis posture of cases.singular_postures
+        (the base axis only where the arm reaches it)."""
+        post = cases.singular_postures(self.m, self.geo)
+        return [post[k][0] for k in ("stretched", "folded", "base_axis") if len(post[k])]
+
+    def inside(self, q) -> np.ndarray:
+        """q clamped into the joint limits (float32 values)."""
+        return f32(np.clip(np.asarray(q, dtype=float), self.m.lower, self.m.upper))
+
+    def q_at(self, *fractions) -> np.ndarray:
+        """Joint angles at fractions of each joint's range (float32 values)."""
+        lo, hi = self.m.lower, self.m.upper
+        return f32([lo[i] + f * (hi[i] - lo[i]) for i, f in enumerate(fractions)])
+
+    def mp_angle(self, a: float):
+        """An angle offset of the chain (alpha, beta) in mpmath: k pi / 2 exactly where
+        the double is that multiple's rounding, else the double."""
+        k = round(a / (math.pi / 2))
+        if abs(a - k * math.pi / 2) <= 4 * U53 * max(1.0, abs(a)):
+            return k * mpmath.pi / 2
+        return mpmath.mpf(a)
+
+    def limits_flag(self, q3: float, slack: float = 0.01):
+        """LIMITS for a rim posture whose q3 the kernel computes within `slack` of q3
+        (t2 = 0 or pi up to the band's sqrt: far below 0.01 rad): 0 or the flag where
+        the answer cannot depend on that, None where it can (a q3 limit at the rim)."""
+        lo, hi = self.m.lower[2], self.m.upper[2]
+        reps = [q3 + k * 2 * math.pi for k in range(-2, 3)]
+        if any(lo + slack <= x <= hi - slack for x in reps):
+            return 0
+        if all(x < lo - slack or x > hi + slack for x in reps):
+            return STATUS_VALUE["LIMITS"]
+        return None
 
     # -- IK ---------------------------------------------------------------------
     def ik_cases(self) -> list[Case]:
+        """Round trips on every branch the joint limits allow, the stretched and the
+        folded arm at the rims, beyond the reach, in the hole, on the shoulder and
+        the base axis, non-finite inputs: every posture from the model's geometry
+        and limits (no case assumes the KR 6's)."""
         g, m = self.geo, self.m
         out = []
-        # the branches the joint limits allow (a narrow shoulder range can rule
-        # out the over-the-shoulder family): the round trips cover each of them
+        # round trips: fixed-seed samples in order, the first 12 regular ones and then
+        # one of each branch not yet covered (a narrow shoulder range can rule out the
+        # over-the-shoulder family): regular_for_ik's 50-digit test only where needed
         qs = f32(cases.joint_samples(m, 4000, seed=11))
-        regular = [q for q in qs if self.regular_for_ik(q)]
-        allowed = {branch_of(g, q) for q in regular}
-        if not allowed:
-            raise AssertionError("golden: no regular IK target within the joint limits")
         branches = set()
         picked = 0
-        for q in regular:
+        for q in qs:
             b = branch_of(g, q)
             if picked >= 12 and b in branches:
+                continue
+            if not self.regular_for_ik(q):
                 continue
             p_exact = np.array([float(x) for x in self.fk_mp(q)])
             p = f32(p_exact)
             qe, flags = self.ik_mp(p, q, b)
             qe = [float(x) for x in qe]
             # the float32 rounding of the target moves the solution by at most
-            # |dp| / sigma_min(J) to first order (regular_for_ik: sigma_min > 0.05),
-            # doubled for the second order; 1e-15 rad for qe's own rounding
+            # |dp| / sigma_min(J) to first order (regular_for_ik bounds sigma_min),
+            # doubled for the second order; 2^-53 |q| for qe's own rounding
+            # (modulo 2 pi: with a joint range wider than 2 pi the kernel returns the
+            # representative nearest the middle of the range, which need not be q's)
             moved = norm(p - p_exact) + U53 * norm(p)
-            assert flags == 0 and norm(np.array(qe) - q) <= \
-                2.0 * moved / sigma_min(self.jac_np(q)) + 1e-15, (q, qe, flags)
+            turns = np.array(qe) - q
+            turns -= 2 * math.pi * np.round(turns / (2 * math.pi))
+            assert flags == 0 and norm(turns) <= \
+                2.0 * moved / sigma_min(self.jac_np(q)) + 4 * U53 * (1 + norm(q)), (q, qe, flags)
             # p is exact in both variants and qe its exact solution: the kernel's
             # first-order bounds (kr6gen.verify.ik_error), the residual's plus that
             # of the runner's fk_ref in double
@@ -392,65 +468,47 @@ class Golden:
                 poison=[0, 0, 0])))
             branches.add(b)
             picked += 1
-            if picked >= 16 and branches == allowed:
+            if picked >= 16 and len(branches) == 4:
                 break
+        if not picked:
+            raise AssertionError("golden: no regular IK target within the joint limits")
 
         zero = [0.0, 0.0, 0.0]
-        OK, BND, BASE = (STATUS_VALUE[s] for s in ("OK", "BOUNDARY", "BASE_AXIS"))
-        # boundary: stretched arm exactly at reach (t2 = 0), p exact in each variant
-        for q1, t1 in ((1.0, 0.7), (-2.5, 1.4)):
-            with mpmath.workdps(DPS):
-                qx = [mpmath.mpf(q1), mpmath.mpf(t1) - mpmath.pi / 2, mpmath.pi / 2]
-            p = [float(x) for x in self.refs["fk_position"].eval({"q": qx})]
-            sh = self.shoulder(q1)
-            dist = math.dist(p, sh)
-            # p rounded from 50 digits (u |p|), A2's centre in double (a few u |A2|),
-            # the distance's own rounding (a few u of it)
-            scale = norm(p) + norm(sh) + g.reach
-            assert abs(dist - g.reach) <= 8 * U53 * scale, (dist, g.reach)
-            qp = f32([q1, t1 - math.pi / 2 + 0.01, math.pi / 2 - 0.01])
-            # rounded to the variant, p may lie up to u |p| beyond the reach; the
-            # kernel's residual bound holds at t2 = 0 (kr6gen.verify.ik_error)
-            tb = np.array([q1, t1, 0.0])
-            res = [residual_tolerance(g, tb, VARIANTS[v]) + VARIANTS[v].u * norm(p)
-                   for v in VARIANT_ORDER]
-            out.append(Case(f"boundary: stretched arm at full reach (q1 = {q1})", dict(
-                p=[p, list(f32(p))], q_prev=qp, branch=0, status=[BND, BND], mode=1,
-                q=zero, ang_tol=[0, 0], res_tol=res, poison=[0, 0, 0])))
-        # unreachable: beyond full reach, and inside the folded-arm sphere (radius
-        # |L3 - L4|; none when L3 = L4, where the folded arm reaches A2 itself)
-        unreachable = [(0.4, 1.5, "1.5 x reach")]
-        inner = min(0.004, abs(g.L3 - g.L4) / 2)
-        if inner > 1e-3:
-            unreachable.append((-1.2, inner / g.reach, "closer than L3 - L4 to A2"))
+        out += self.rim_cases()
+        mid = self.q_at(0.5, 0.5, 0.5)
+        # unreachable: beyond full reach, and inside the folded-arm hole (radius
+        # |L3 - L4|, half way in; none when the hole is not wider than 4 resolutions)
+        res32 = position_resolution(VARIANTS["f32"], g)
+        q1 = float(self.q_at(0.6, 0.5, 0.5)[0])
+        unreachable = [(q1, 1.5, "1.5 x reach")]
+        if abs(g.L3 - g.L4) > 4 * res32:
+            unreachable.append((float(self.q_at(0.3, 0.5, 0.5)[0]), abs(g.L3 - g.L4) / 2 / g.reach,
+                                "closer than L3 - L4 to A2"))
         for q1, scale, what in unreachable:
             d = np.array([math.cos(q1), math.sin(q1)])
             s = scale * g.reach
             p = f32([(g.L2 + s * 0.6) * d[0], (g.L2 + s * 0.6) * d[1], g.L1 + s * 0.8])
-            qp = f32([0.3, -0.5, 1.2])
             out.append(Case(f"unreachable: {what}", dict(
-                p=[p, p], q_prev=qp, branch=0, status=[STATUS_VALUE["E_UNREACHABLE"]] * 2,
+                p=[p, p], q_prev=mid, branch=0, status=[STATUS_VALUE["E_UNREACHABLE"]] * 2,
                 mode=2, q=zero, ang_tol=[0, 0], res_tol=[0, 0], poison=[0, 0, 0])))
         # shoulder axis X = Z = 0: p = A2's centre, exact in each variant
-        for q1 in (0.0, 0.9):
+        for f in (0.35, 0.65):
+            q1 = float(self.q_at(f, 0.5, 0.5)[0])
             p = self.shoulder(q1)
-            qp = f32([q1 + 0.25, -0.7, 1.0])
-            out.append(Case(f"shoulder axis X = Z = 0 (q1 = {q1})", dict(
+            qp = self.q_at(f + 0.1, 0.3, 0.7)
+            out.append(Case(f"shoulder axis X = Z = 0 (q1 = {q1:.6g})", dict(
                 p=[list(p), list(f32(p))], q_prev=qp, branch=0,
                 status=[STATUS_VALUE["E_SHOULDER_AXIS"]] * 2, mode=2, q=zero,
                 ang_tol=[0, 0], res_tol=[0, 0], poison=[0, 0, 0])))
-        # base axis x = y = 0: q1 kept from q_prev
-        sing = cases.singular_configs(m, g)
-        base = [q for q in sing if abs(g.L2 + g.L3 * math.cos(q[1] + g.alpha)
-                                       + g.L4 * math.cos(q[1] + q[2] + g.alpha + g.beta)) < 1e-12]
+        # base axis x = y = 0: q1 kept from q_prev (inside its limits)
         j = 0
-        for qb in base:
+        for qb in cases.singular_postures(m, g)["base_axis"]:
             if j == 2:
                 break
             z = float(self.fk_mp(qb)[2])
             p = f32([0.0, 0.0, z])
-            q0 = 0.7 if j == 0 else -2.0
-            qp = f32([q0, qb[1] + 0.05, qb[2] - 0.05])
+            qp = self.q_at(0.3 if j == 0 else 0.7, 0.5, 0.5)
+            qp = self.inside([qp[0], qb[1] + 0.05, qb[2] - 0.05])
             b = branch_of(g, qb) & 1
             qe, flags = self.ik_mp(p, qp, b)
             qe = [float(x) for x in qe]
@@ -464,22 +522,83 @@ class Golden:
                 # too near the stretched or folded arm for a first-order claim in
                 # some variant (ik_error): another base-axis configuration
                 continue
+            if flags & STATUS_VALUE["LIMITS"] and any(
+                    min(abs(a - lim) for lim in (m.lower[i], m.upper[i])) < 1e-3
+                    for i, a in ((1, qe[1]), (2, qe[2]))):
+                continue  # a limit within rounding of the solution: LIMITS undecided
             j += 1
-            out.append(Case(f"base axis x = y = 0, q1 kept ({q0})", dict(
+            out.append(Case(f"base axis x = y = 0, q1 kept ({float(qp[0]):.6g})", dict(
                 p=[p, p], q_prev=qp, branch=b, status=[flags, flags], mode=3, q=qe,
                 ang_tol=[1.01 * math.hypot(bd.angles[1], bd.angles[2]) for bd in bounds],
                 res_tol=[residual_tolerance(g, te, VARIANTS[v]) for v in VARIANT_ORDER],
                 poison=[0, 0, 0])))
         # non-finite inputs
-        qp = f32([0.3, -0.5, 1.2])
-        p = f32([0.9, 0.2, 1.1])
+        p = f32([float(x) for x in self.fk_mp(mid)])
         EIN = [STATUS_VALUE["E_INPUT"]] * 2
         for poison, what, mode in (([1, 0, NAN], "p[0] = NaN", 2), ([1, 2, PINF], "p[2] = +Inf", 2),
                                    ([1, 1, MINF], "p[1] = -Inf", 2),
                                    ([2, 1, NAN], "q_prev[1] = NaN: q = 0", 4)):
             out.append(Case(f"non-finite input: {what}", dict(
-                p=[p, p], q_prev=qp, branch=0, status=EIN, mode=mode, q=zero,
+                p=[p, p], q_prev=mid, branch=0, status=EIN, mode=mode, q=zero,
                 ang_tol=[0, 0], res_tol=[0, 0], poison=poison)))
+        return out
+
+    def rim_cases(self) -> list[Case]:
+        """The stretched arm (t2 = 0) and, where the arm has a hole wider than 4
+        resolutions, the folded arm (t2 = pi), exactly at the rim in 50 digits, p
+        then rounded to each variant: BOUNDARY, and LIMITS where the posture's q3 lies
+        outside q3's limits (decided with 0.01 rad to spare, else the posture is
+        skipped). q1 and q2 are singular_postures' (inside their limits); two of each,
+        away from the base axis."""
+        g = self.geo
+        res32 = position_resolution(VARIANTS["f32"], g)
+        BND = STATUS_VALUE["BOUNDARY"]
+        post = cases.singular_postures(self.m, g)
+        out = []
+        rims = [("stretched", "full reach", 0)]
+        if abs(g.L3 - g.L4) > 4 * res32:
+            rims.append(("folded", "the folded arm's rim", 1))
+        for name, where, folded in rims:
+            taken = 0
+            q1_seen = set()
+            for q in post[name]:
+                if taken == 2:
+                    break
+                if float(q[0]) in q1_seen:
+                    continue  # one per q1
+                t1 = q[1] + g.alpha
+                r = g.L2 + g.L3 * math.cos(t1) + (-1 if folded else 1) * g.L4 * math.cos(t1)
+                if abs(r) < max(0.015 * g.reach, 100 * res32):
+                    continue  # near the base axis
+                lim = self.limits_flag(float(q[2]))
+                if lim is None:
+                    continue
+                with mpmath.workdps(DPS):
+                    t2 = mpmath.pi if folded else mpmath.mpf(0)
+                    qx = [mpmath.mpf(float(q[0])), mpmath.mpf(float(q[1])),
+                          t2 - self.mp_angle(g.beta)]
+                p = [float(x) for x in self.refs["fk_position"].eval({"q": qx})]
+                rim = abs(g.L3 - g.L4) if folded else g.reach
+                sh = self.shoulder(float(q[0]))
+                dist = math.dist(p, sh)
+                # p rounded from 50 digits (u |p|), A2's centre in double (a few u |A2|),
+                # the distance's own rounding (a few u of it)
+                scale = norm(p) + norm(sh) + g.reach
+                assert abs(dist - rim) <= 8 * U53 * scale, (name, dist, rim)
+                b = branch_of(g, q) & 2
+                qp = self.inside([q[0], q[1] + 0.01, q[2] - 0.01])
+                # rounded to the variant, p may lie up to u |p| outside the rim; the
+                # kernel's residual bound holds at t2 = 0 and pi (kr6gen.verify.ik_error)
+                tb = np.array([q[0], t1, math.pi if folded else 0.0])
+                tol = [residual_tolerance(g, tb, VARIANTS[v]) + VARIANTS[v].u * norm(p)
+                       for v in VARIANT_ORDER]
+                st = BND | lim
+                out.append(Case(f"boundary: {name} arm at {where} (q1 = {float(q[0]):.6g}"
+                                f"{', outside the q3 limits' if lim else ''})", dict(
+                    p=[p, list(f32(p))], q_prev=qp, branch=b, status=[st, st], mode=1,
+                    q=[0.0] * 3, ang_tol=[0, 0], res_tol=tol, poison=[0, 0, 0])))
+                taken += 1
+                q1_seen.add(float(q[0]))
         return out
 
     # -- Newton -------------------------------------------------------------------
@@ -499,6 +618,9 @@ class Golden:
             p = f32([float(x) for x in self.fk_mp(q)])
             qe, flags = self.ik_mp(p, q, branch_of(g, q))
             qe = np.array([float(x) for x in qe])
+            # the representative nearest q (Newton starts 2 deg from q; with a joint range
+            # wider than 2 pi the closed form's may lie a turn away)
+            qe -= 2 * math.pi * np.round((qe - q) / (2 * math.pi))
             q0 = f32(q + np.radians(2.0) * rng.choice([-1.0, 1.0], size=3))
             sig = sigma_min(self.jac_np(qe))
             res_tol, ang_tol = [], []
@@ -521,7 +643,8 @@ class Golden:
                 break
         # 1% outside the reach, in the arm plane of q1: the distance to the
         # workspace is 0.01 reach, so no iterate can get closer than that
-        for q1, el in ((0.5, 0.3), (-2.0, 1.1)):
+        for f, el in ((0.6, 0.3), (0.2, 1.1)):
+            q1 = float(self.q_at(f, 0.5, 0.5)[0])
             d = np.array([math.cos(q1) * math.cos(el), math.sin(q1) * math.cos(el), math.sin(el)])
             target = f32(self.shoulder(q1) + 1.01 * g.reach * d)
             q0 = f32([q1, el - g.alpha + 0.1, -g.beta - 0.3])
@@ -530,8 +653,8 @@ class Golden:
                 status=[STATUS_VALUE["E_NOT_CONVERGED"]] * 2, mode=1, q=[0.0] * 3,
                 ang_tol=[0, 0], res_tol=[0, 0], res_min=0.99 * 0.01 * g.reach,
                 poison=[0, 0, 0])))
-        target = f32([0.9, 0.2, 1.1])
-        q0 = f32([0.3, -0.5, 1.2])
+        q0 = self.q_at(0.5, 0.5, 0.5)
+        target = f32([float(x) for x in self.fk_mp(self.q_at(0.4, 0.6, 0.3))])
         # a non-finite q_init cannot be the fallback: q = 0
         for poison, what, mode in (([1, 1, NAN], "target[1] = NaN", 2),
                                    ([2, 0, PINF], "q_init[0] = +Inf: q = 0", 3)):
@@ -546,9 +669,10 @@ class Golden:
         m = self.m
         db = self.k["forward_dynamics"].blocks["db"]
         q = f32(np.vstack([cases.joint_samples(m, 12, seed=17),
-                           cases.singular_configs(m, self.geo)[[0, 1, 6]]]))
+                           *self.one_of_each_singularity()]))
         qd, qdd = cases.velocity_samples(m, q.shape[0], seed=19)
-        qd, qdd = f32(qd), f32(qdd)
+        qd, qdd = self.tame(q, f32(qd), f32(qdd), [
+            k.block for k in self.ks.kernels if k.name in ("inverse_dynamics", "coriolis")])
         out = []
         for s in range(q.shape[0]):
             tau = f32([float(x) for x in self.ref("inverse_dynamics",
@@ -641,19 +765,22 @@ class Golden:
                 break
         # singular J: the damped least-squares solution minimises |J qd - v|^2 +
         # lambda^2 |qd|^2, so |qd| <= |v| / (2 lambda) <= |v| / lambda_max while
-        # lambda >= lambda_max / 2 (sigma / sigma_d <= 0.86; here sigma ~ 1e-7)
-        sing = cases.singular_configs(m, self.geo)
+        # lambda >= lambda_max / 2 (sigma / sigma_d <= 0.86; here sigma < 0.5 sigma_d)
         DMP = STATUS_VALUE["DAMPED"]
-        for idx, what in ((0, "stretched"), (1, "folded"), (6, "wrist centre on the base axis")):
-            q = f32(sing[idx])
+        for q, what in zip(self.one_of_each_singularity(),
+                           ("stretched", "folded", "wrist centre on the base axis")):
+            q = f32(q)
             v = f32([0.3, -0.2, 0.1])
-            assert self.sigma_kernel(self.jac_np(q)) < 1e-3 * ns.sigma_damping
+            if not self.sigma_kernel(self.jac_np(q)) < 0.5 * ns.sigma_damping:
+                # q's float32 rounding left J too far from singular for the bound below
+                # (a very large arm): not a damped case
+                continue
             out.append(Case(f"singular J ({what}): damped, bounded", dict(
                 q=q, v=v, status=[DMP, DMP], mode=1, qd=[0.0] * 3, tol=[[0.0] * 3] * 2,
                 norm_max=norm(v) / ns.lambda_max, poison=[0, 0, 0])))
         for poison, what in (([2, 0, NAN], "v[0] = NaN"), ([1, 1, PINF], "q[1] = +Inf")):
             out.append(Case(f"non-finite input: {what}", dict(
-                q=f32([0.1, -0.6, 1.3]), v=f32([0.3, -0.2, 0.1]),
+                q=self.q_at(0.5, 0.4, 0.6), v=f32([0.3, -0.2, 0.1]),
                 status=[STATUS_VALUE["E_INPUT"]] * 2, mode=2, qd=[0.0] * 3,
                 tol=[[0.0] * 3] * 2, norm_max=0.0, poison=poison)))
         return out
