@@ -103,7 +103,9 @@ MODELS = {"bench": bench, "restricted": restricted}
 FIXED_XFAIL = {
     ("bench", "compile"): "a speed limit of 1e20 deg/s leaves kr6x_sat_ and kr6x_recip_ "
                           "unused in the fixed-point source (-Werror=unused-function)",
-    ("bench", "check"): "the fixed-point source does not compile (see the compile test)",
+    ("bench", "check"): "the fixed-point source does not compile (see the compile test); "
+                        "with a range of -360..360 deg its check also stopped with an "
+                        "OverflowError (q_prev beyond the Q2.29 angle format: bug 1)",
 }
 
 
