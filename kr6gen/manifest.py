@@ -119,7 +119,7 @@ def model_numbers(m) -> dict:
 
 
 def _float_variant(ks, v, files: dict[str, str]) -> dict:
-    from .codegen.render import block_bounds, fd_bound, stated
+    from .codegen.render import block_bounds, block_peak, fd_bound, overflow_text, stated
 
     P = ks.model.prefix.upper()
     kernels = []
@@ -132,6 +132,9 @@ def _float_variant(ks, v, files: dict[str, str]) -> dict:
                    "reason": fb.reason} if fb.bound is None else {
                 "output": out.name, "unit": _unit(out), "bound": float(stated(max(fb.bound))),
                 "tau_box": [_box6(lo, hi) for lo, hi in fb.tau_box]}
+        elif k.block is not None and block_peak(k, ks, v) >= v.max_value:
+            acc = {"output": out.name, "unit": _unit(out), "bound": None,
+                   "reason": overflow_text(v, block_peak(k, ks, v))}
         elif k.block is not None:
             b = block_bounds(k, ks, v)
             acc = {"output": out.name, "unit": _unit(out),

@@ -4,12 +4,15 @@
  */
 #include <float.h>
 #include <math.h>
+#include <stddef.h> /* NULL */
 
 #include "kr6.h"
 
-/* This variant's accuracy statements assume IEEE double (53-bit
- * significand). A compiler whose double is narrower stops here. */
-typedef char kr6_requires_ieee_double_[(DBL_MANT_DIG == 53) ? 1 : -1];
+/* This variant's accuracy statements assume IEEE double (53-bit significand)
+ * and constants of that type. A compiler whose double is narrower, or that
+ * reads unsuffixed constants as float (gcc's -fsingle-precision-constant),
+ * stops here. */
+typedef char kr6_requires_ieee_double_[((DBL_MANT_DIG == 53) && (sizeof(0.1) == sizeof(double))) ? 1 : -1];
 
 /* Names in the function bodies: s2, c2 = sin and cos of q2 (s23, c23 of
  * q2 + q3); t<i>: common subexpressions; u<i>: a sum whose terms shared a
@@ -17,24 +20,23 @@ typedef char kr6_requires_ieee_double_[(DBL_MANT_DIG == 53) ? 1 : -1];
  * dynamics' named intermediates, see the header. Names ending in _ belong to
  * the inline sin and cos. */
 
-/* The blocks' sin and cos are computed inline from a table (see the header):
- * (x + 1.5*2^52*h) - 1.5*2^52*h rounds x to a multiple of h only in IEEE arithmetic
- * as written, rounding to nearest. Reassociation (-ffast-math,
- * -fassociative-math, -funsafe-math-optimizations) or evaluation in wider
- * registers (x87) would break that and the accuracy statements, and
- * -ffinite-math-only would delete the NaN and Inf checks behind the statuses:
- * such builds stop here where the compiler says so, and clang is told to keep
- * the order and the roundings as written. */
-#if defined(__FAST_MATH__) || defined(__ASSOCIATIVE_MATH__)
-#error "kr6_: compile without -ffast-math, -fassociative-math or -funsafe-math-optimizations (the kernels need IEEE arithmetic as written)"
+/* The accuracy statements assume every operation rounded on its own, as written,
+ * in IEEE arithmetic rounding to nearest; the blocks' sin and cos are computed
+ * inline from a table (see the header), where (x + 1.5*2^52*h) - 1.5*2^52*h rounds
+ * x to a multiple of h only so. Reassociation (-ffast-math, -fassociative-math,
+ * -funsafe-math-optimizations), reciprocals (-freciprocal-math) or evaluation in
+ * wider registers (x87) would break that, and -ffinite-math-only would delete
+ * the NaN and Inf checks behind the statuses: such builds stop here where the
+ * compiler says so. Fused multiply-adds (the default of gcc's GNU modes and of
+ * clang, announced by neither) are turned off below; clang's -ffp-contract=fast
+ * overrides that and cannot be detected: do not use it. */
+#if defined(__FAST_MATH__) || defined(__ASSOCIATIVE_MATH__) || defined(__RECIPROCAL_MATH__)
+#error "kr6_: compile without -ffast-math, -fassociative-math, -funsafe-math-optimizations or -freciprocal-math (the kernels need IEEE arithmetic as written)"
 #endif
 #if defined(__FINITE_MATH_ONLY__)
 #if __FINITE_MATH_ONLY__
 #error "kr6_: compile without -ffinite-math-only (the kernels test their inputs and results for NaN and Inf)"
 #endif
-#endif
-#if defined(__clang__)
-#pragma clang fp reassociate(off) contract(off)
 #endif
 #if defined(FLT_EVAL_METHOD)
 #if FLT_EVAL_METHOD != 0
@@ -44,6 +46,14 @@ typedef char kr6_requires_ieee_double_[(DBL_MANT_DIG == 53) ? 1 : -1];
 #if __FLT_EVAL_METHOD__ != 0
 #error "kr6_: floating-point evaluation wider than the type (__FLT_EVAL_METHOD__ != 0)"
 #endif
+#endif
+#if defined(__clang__)
+#pragma float_control(precise, on)
+#pragma clang fp reassociate(off) contract(off)
+#elif defined(__GNUC__) && !defined(__INTEL_COMPILER)
+#pragma GCC optimize ("fp-contract=off")
+#elif defined(__STDC_VERSION__) && (__STDC_VERSION__ >= 199901L)
+#pragma STDC FP_CONTRACT OFF
 #endif
 
 /* sin(k h), cos(k h) for k = -512 .. 512, h = 1/64 rad, correctly rounded:
@@ -914,10 +924,10 @@ void kr6_jacobian(const double q[3], double J[9])
     J[8] = t0;
 }
 
-/* closed-form inverse kinematics (eqs. 3-6 corrected, law-of-cosines form); template: 38 arithmetic operators, 4 atan2_, 1 cos, 1 sin, 2 sqrt, 3 wrap_ (counted as written: loop bodies once, helpers_ by name, not expanded) */
+/* closed-form inverse kinematics (eqs. 3-6 corrected, law-of-cosines form); template: 39 arithmetic operators, 4 atan2_, 1 cos, 1 sin, 2 sqrt, 3 wrap_ (counted as written: loop bodies once, helpers_ by name, not expanded) */
 int kr6_ik(const double p[3], const double q_prev[3], int branch, double q[3])
 {
-    double x, y, z, rho, t0, X, Z, r2, c2, s2, k1, k2, t1, t2;
+    double x, y, z, rho, t0, X, Z, r2, g, c2, s2, k1, k2, t1, t2;
     int status = KR6_OK;
     if (!kr6_finite3_(q_prev)) {
         q[0] = 0.0;
@@ -955,33 +965,44 @@ int kr6_ik(const double p[3], const double q_prev[3], int branch, double q[3])
         q[2] = q_prev[2];
         return KR6_E_SHOULDER_AXIS;
     }
-    /* law of cosines; the band is the position resolution seen in cos t2 */
-    c2 = (r2 - 0.91252500000000003) * 1.0959595476416579;
-    if (c2 > 1.0 + 2.9610932200867725e-09 || c2 < -1.0 - 2.9610932200867725e-09) {
+    /* the reach annulus |L3 - L4| <= r <= L3 + L4, r = |(X, Z)| the distance from
+     * the A2 axis: within the position resolution of either rim (stretched or folded
+     * arm) the target is on the boundary, farther outside it is unreachable; the tests
+     * compare r^2 with (rim +- resolution)^2 */
+    if ((r2 > 1.8249674392423467) || (r2 < 8.2563441307589757e-05)) {
         q[0] = q_prev[0];
         q[1] = q_prev[1];
         q[2] = q_prev[2];
         return KR6_E_UNREACHABLE;
     }
-    if (c2 >= 1.0 - 2.9610932200867725e-09) {
+    if ((r2 >= 1.8249674338386925) || (r2 <= 8.2563477653364644e-05)) {
         status |= KR6_BOUNDARY;
-        if (c2 > 1.0) {
-            c2 = 1.0;
-        }
-    } else if (c2 <= -1.0 + 2.9610932200867725e-09) {
-        status |= KR6_BOUNDARY;
-        if (c2 < -1.0) {
-            c2 = -1.0;
-        }
-    } else {
-        /* inside the reach annulus */
     }
-    s2 = sqrt(1.0 - c2 * c2);
+    /* g = 1 - |cos t2| by the law of cosines, from the nearer rim: ((L3 + L4)^2 - r^2)
+     * or (r^2 - (L3 - L4)^2) over 2 L3 L4. It keeps its precision where cos t2 nears
+     * +-1 (1 - c2 c2 would cancel there), and so do s2 = sqrt(g (2 - g)) and k1 =
+     * L3 + L4 c2 (folded: (L3 - L4) + L4 g). g < 0 (a boundary target past a rim) is
+     * clamped to 0: the stretched or folded arm nearest it. */
+    if (r2 >= 0.91252500000000003) {
+        g = (1.8249674365405197 - r2) * 1.0959595476416579;
+        if (g < 0.0) {
+            g = 0.0;
+        }
+        c2 = 1.0 - g;
+        k1 = 0.68000000000000005 + 0.67091355627979377 * c2;
+    } else {
+        g = (r2 - 8.2563459480476198e-05) * 1.0959595476416579;
+        if (g < 0.0) {
+            g = 0.0;
+        }
+        c2 = g - 1.0;
+        k1 = 0.0090864437202062831 + 0.67091355627979377 * g;
+    }
+    s2 = sqrt(g * (2.0 - g));
     if ((branch & 1) == 0) {
         s2 = -s2; /* elbow up: t2 < 0 */
     }
     /* t1 = atan2(Z, X) - atan2(L4 s2, L3 + L4 c2), folded into one atan2 */
-    k1 = 0.68000000000000005 + 0.67091355627979377 * c2;
     k2 = 0.67091355627979377 * s2;
     t1 = kr6_atan2_(Z * k1 - X * k2, X * k1 + Z * k2);
     t2 = kr6_atan2_(s2, c2);
@@ -1004,7 +1025,9 @@ int kr6_ik_newton(const double target[3], const double q_init[3], double tol, in
         q[0] = 0.0;
         q[1] = 0.0;
         q[2] = 0.0;
-        *iterations = 0;
+        if (iterations != NULL) {
+            *iterations = 0;
+        }
         return KR6_E_INPUT;
     }
     if (!kr6_finite3_(target) || !kr6_finite_(tol) || (tol < 0.0)
@@ -1012,7 +1035,9 @@ int kr6_ik_newton(const double target[3], const double q_init[3], double tol, in
         q[0] = q_init[0];
         q[1] = q_init[1];
         q[2] = q_init[2];
-        *iterations = 0;
+        if (iterations != NULL) {
+            *iterations = 0;
+        }
         return KR6_E_INPUT;
     }
     for (i = 0; i < 3; ++i) {
@@ -1226,7 +1251,9 @@ int kr6_ik_newton(const double target[3], const double q_init[3], double tol, in
         (q[2] < -1.1692020868634747) || (q[2] > 3.7875329888004217))) {
         status = KR6_LIMITS;
     }
-    *iterations = it;
+    if (iterations != NULL) {
+        *iterations = it;
+    }
     return status;
 }
 

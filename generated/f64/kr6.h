@@ -31,8 +31,15 @@
  *     damped below sigma_min(J) = 0.02 m/rad (lambda up to 0.02 m/rad), fading below a residual of 0.001 m
  *
  * The accuracy statements assume every operation rounded on its own, as the
- * source is written: build with -ffp-contract=off (gcc's default in ISO C
- * modes) or the equivalent; fused multiply-adds change the last bits.
+ * source is written: no fused multiply-adds, no reassociation. The source
+ * turns contraction off itself (gcc: #pragma GCC optimize, clang: #pragma
+ * clang fp, other C99 compilers: #pragma STDC FP_CONTRACT OFF) and stops
+ * compiling where the compiler announces a mode that breaks them (-ffast-math,
+ * -fassociative-math, -freciprocal-math, -ffinite-math-only, wider evaluation,
+ * unsuffixed constants read as float).
+ * Not detectable: clang's -ffp-contract=fast, which overrides the pragmas (do
+ * not use it), and other compilers' fast modes: build with their equivalent
+ * of -ffp-contract=off and run c_tests with the firmware's flags.
  *
  * sin and cos of the joint angles: the kernels evaluate them inline, from a
  * table of sin(k h), cos(k h) (16400 bytes, h = 1/64 rad) and short Taylor
@@ -106,15 +113,25 @@ void kr6_jacobian(const double q[3], double J[9]);
  *   nearest q_prev[0] (clamped into its limits). q_prev also gives q1 on the base axis
  *   (clamped into its limits) and the outputs on error: q = q_prev, or 0 when q_prev
  *   is not finite. branch outside 0..3 or a non-finite p: E_INPUT.
+ *   Reach: r = |(X, Z)|, the target's distance from the A2 axis in the arm plane, lies
+ *   in the annulus |L3 - L4| <= r <= L3 + L4. Within KR6_IK_POSITION_RESOLUTION of
+ *   either rim (the stretched or the folded arm) the target is on the boundary:
+ *   BOUNDARY, cos t2 clamped to +-1 (the nearest such arm when it lies outside);
+ *   farther outside, E_UNREACHABLE (that edge is exact up to the rounding of r^2,
+ *   a few units in the last place of the arm's size). On the base axis (x, y within
+ *   the resolution of 0) q1 is q_prev's: BASE_AXIS. 1 - |cos t2| is computed from
+ *   the nearer rim, so t2 keeps its precision where the arm is nearly stretched or
+ *   folded.
  *   Returns 0, a sum of flags (>0), or an error (<0); never writes NaN or Inf.
  *   in  p[3]: target wrist-centre position in the base frame [m]
  *   in  q_prev[3]: previous joint angles [rad] (continuity and fallback)
  *   in  branch: 0..3, see above
  *   out q[3]: joint angles [rad]
  *   returns KR6_OK, KR6_BOUNDARY, KR6_BASE_AXIS, KR6_LIMITS, KR6_E_UNREACHABLE, KR6_E_SHOULDER_AXIS, KR6_E_INPUT
- *   cost: template: 38 arithmetic operators, 4 atan2_, 1 cos, 1 sin, 2 sqrt, 3 wrap_ (counted as written: loop bodies once, helpers_ by name, not expanded)
+ *   cost: template: 39 arithmetic operators, 4 atan2_, 1 cos, 1 sin, 2 sqrt, 3 wrap_ (counted as written: loop bodies once, helpers_ by name, not expanded)
  */
 int kr6_ik(const double p[3], const double q_prev[3], int branch, double q[3]);
+#define KR6_IK_POSITION_RESOLUTION (1.0000000000000001e-09) /* position resolution [m] of kr6_ik: its boundary band at both rims, its base and shoulder axis tests */
 
 /* kr6_ik_newton: Newton inverse kinematics (eq. 7), damped near singularities.
  *   Iterates q <- q - J^-1 f, f = p(q) - target (eq. 7), from q_init.
@@ -133,8 +150,9 @@ int kr6_ik(const double p[3], const double q_prev[3], int branch, double q[3]);
  *   on if needed; should that not converge within max_iter, the solution found first
  *   stands. An angle left outside its limits sets the LIMITS flag (status > 0, still
  *   success).
- *   *iterations = number of steps taken. E_INPUT (q = q_init, or 0 when q_init is not
- *   finite; *iterations = 0) for a non-finite target or tol, tol < 0 or max_iter < 0.
+ *   *iterations = number of steps taken; iterations may be NULL (the count is then
+ *   not written). E_INPUT (q = q_init, or 0 when q_init is not finite; *iterations = 0)
+ *   for a non-finite target or tol, tol < 0 or max_iter < 0.
  *   in  target[3]: target wrist-centre position [m]
  *   in  q_init[3]: initial joint angles [rad]
  *   in  tol: stopping rule: |p(q) - target| <= tol [m]

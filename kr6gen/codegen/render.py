@@ -17,7 +17,7 @@ from ..kernels import STATUS, Kernel, KernelSet, LagrangeForm
 from ..paths import TEMPLATE_DIR
 from .ir import Block, Node
 from .trig import RANGE, guard_lines, table_for, trig_ulps
-from .variants import FloatVariant, position_resolution
+from .variants import FloatVariant, position_resolution, reach_band
 
 
 # The static helpers of templates/helpers.c.j2 each procedural template calls.
@@ -233,11 +233,21 @@ def _memo(ks: KernelSet, key: tuple, fn):
 def block_bounds(k: Kernel, ks: KernelSet, v: FloatVariant) -> dict[str, float]:
     """{output element: sound bound on |computed - exact|} of an expression kernel
     over the declared domain."""
+    return _block_analysis(k, ks, v)[0]
+
+
+def block_peak(k: Kernel, ks: KernelSet, v: FloatVariant) -> float:
+    """The largest magnitude any value of the block reaches over the domain
+    (against the type's largest: no bound is stated where it overflows)."""
+    return _block_analysis(k, ks, v)[1]
+
+
+def _block_analysis(k: Kernel, ks: KernelSet, v: FloatVariant):
     from ..verify.bounds import domain_bounds
 
     split = {f"q[{i}]": 8 for i in range(ks.model.n)}
     return _memo(ks, ("block", k.name, v.name),
-                 lambda: domain_bounds(k.block, v, domain_box(ks.model), split))
+                 lambda: domain_bounds(k.block, v, domain_box(ks.model), split, with_peak=True))
 
 
 def fd_bound(ks: KernelSet, v: FloatVariant):
@@ -253,12 +263,23 @@ def accuracy_text(k: Kernel, ks: KernelSet, v: FloatVariant) -> str | None:
         return forward_dynamics_accuracy(ks, v)
     if k.block is None:
         return None
-    b = block_bounds(k, ks, v)
+    b, peak = block_bounds(k, ks, v), block_peak(k, ks, v)
     out = next(a for a in k.args if a.out)
+    if peak >= v.max_value:
+        return overflow_text(v, peak)
     return (f"|{out.name}[i] - exact| <= {stated(max(b.values()))} {out.unit} for every q within the joint "
             f"limits{', |qd| within the speed limits' if any(a.name == 'qd' for a in k.args) else ''}"
             f"{', |qdd| within the acceleration limits' if any(a.name == 'qdd' for a in k.args) else ''}"
             f" (running error analysis over the domain; {trig_note(v)})")
+
+
+def overflow_text(v: FloatVariant, peak: float) -> str:
+    """The statement of a kernel whose values, over the declared domain, reach the
+    type's largest value: none (the computed code may overflow to Inf there)."""
+    return (f"not stated: over the declared domain its values (intermediates included) "
+            f"reach {round_up(peak)}, beyond the largest {v.ctype} ({v.max_value:.3g}); "
+            f"near there it overflows to Inf (narrower speed, acceleration or mass "
+            f"limits, or the f64 variant, avoid that)")
 
 
 def trig_note(v: FloatVariant) -> str:
@@ -279,6 +300,17 @@ def forward_dynamics_accuracy(ks: KernelSet, v: FloatVariant) -> str:
             f"domain, the L diag(d) L^T solve included; {trig_note(v)})")
 
 
+def unread_inputs(k: Kernel, body: list[str]) -> list[str]:
+    """An expression kernel's body, opened by `(void)x;` for each input it does not
+    read: a model can make an output constant (zero gravity: c = 0 whatever q),
+    and an unused parameter would fail -Wextra -Werror."""
+    unread = [a.name for a in k.args if not a.out
+              and not any(re.search(rf"\b{a.name}\[", line) for line in body)]
+    # after the block: C89 wants the block's declarations first
+    return body + [f"(void){name}; /* this model's {k.name} does not depend on {name} */"
+                   for name in unread]
+
+
 def _rot_small(v: FloatVariant) -> float:
     """The largest power of 2 d with d^5/5! < u/10 (f64: 2^-10, f32: 2^-5)."""
     d = 1.0
@@ -296,8 +328,10 @@ def kernel_context(k: Kernel, ks: KernelSet, v: FloatVariant) -> dict:
     res = position_resolution(v, ks.geometry)
     consts["POS_RES"] = v.literal(res)
     consts["POS_RES2"] = v.literal(res * res)
-    if "REACH_BAND" in k.consts:
-        consts["BAND"] = v.literal(k.consts["REACH_BAND"] * res)
+    if k.name == "ik":
+        for name, r2 in reach_band(v, ks.geometry).items():
+            if r2 is not None:
+                consts[f"R2_{name}"] = v.literal(r2)
     return {
         "name": prefix + k.name,
         "brief": k.brief,
@@ -308,7 +342,7 @@ def kernel_context(k: Kernel, ks: KernelSet, v: FloatVariant) -> dict:
         "statuses": [f"{ks.model.prefix.upper()}_{s}" for s in k.statuses],
         "ops": k.ops.text(),  # replaced for procedural kernels in render()
         "accuracy": accuracy_text(k, ks, v),
-        "body": block_lines(k.block, v, table) if k.block else [],
+        "body": unread_inputs(k, block_lines(k.block, v, table)) if k.block else [],
         "blocks": {n: block_lines(b, v, table) for n, b in sorted(k.blocks.items())},
         "c": consts,
         "defines": [{"name": f"{ks.model.prefix.upper()}_{n}",

@@ -31,6 +31,19 @@ class FloatVariant:
     np_dtype: type
     title: str
     pos_res: float  # position resolution [m]: IK boundary band, base-axis test, Newton tol floor
+    # absolute error charged per rounded operation on top of u |result| (kr6gen.verify.bounds):
+    # a product or quotient below the type's smallest normal (gravity of 5e-324 m/s^2) is
+    # rounded to a multiple of the smallest subnormal, 2^-1074 (f64) or 2^-149 (f32), so
+    # with an absolute error up to half of it, which no relative bound covers. f32:
+    # 2^-150. f64: 2^-1071, 16 times the half: the bounds are computed in double, and in
+    # the subnormal range each of their own (at most 15) operations per node rounds by
+    # up to 2^-1075 too, absolutely; this covers those as well.
+    eta: float = 0.0
+
+    @property
+    def max_value(self) -> float:
+        """The largest finite value of the type (DBL_MAX, FLT_MAX)."""
+        return float(np.finfo(self.np_dtype).max)
 
     # -- constants -------------------------------------------------------------
     def round(self, v: float) -> float:
@@ -82,10 +95,12 @@ class FloatVariant:
 
 F64 = FloatVariant(name="f64", ctype="double", suffix="", digits=17, lit_suffix="",
                    std="c89", u=2.0 ** -53, libm_ulps=1.0, np_dtype=np.float64,
-                   title="DSP target, IEEE double, C89", pos_res=1e-9)
+                   title="DSP target, IEEE double, C89", pos_res=1e-9,
+                   eta=2.0 ** -1071)
 F32 = FloatVariant(name="f32", ctype="float", suffix="f", digits=9, lit_suffix="F",
                    std="c99", u=2.0 ** -24, libm_ulps=1.0, np_dtype=np.float32,
-                   title="single precision, C99", pos_res=1e-6)
+                   title="single precision, C99", pos_res=1e-6,
+                   eta=2.0 ** -150)
 
 VARIANTS = {"f64": F64, "f32": F32}
 
@@ -102,3 +117,29 @@ def position_resolution(v: FloatVariant, geo) -> float:
     size = abs(geo.L1) + abs(geo.L2) + abs(geo.L3) + abs(geo.L4)
     ulp = 2.0 * v.u * 2.0 ** math.floor(math.log2(size)) if size > 0 else 0.0
     return max(v.pos_res, 4.0 * ulp)
+
+
+def reach_band(v: FloatVariant, geo) -> dict[str, float | None]:
+    """The closed-form IK's reach tests (templates/ik.c.j2), as squared distances r^2
+    from the A2 axis [m^2]: with res = position_resolution, the annulus
+    |L3 - L4| <= r <= L3 + L4 is widened and narrowed by res at both rims,
+
+        MAX      = (L3 + L4 + res)^2    r^2 above: E_UNREACHABLE (beyond full reach)
+        OUTER    = (L3 + L4 - res)^2    r^2 at or above: BOUNDARY (the stretched arm)
+        INNER    = (|L3 - L4| + res)^2  r^2 at or below: BOUNDARY (the folded arm)
+        MIN      = (|L3 - L4| - res)^2  r^2 below: E_UNREACHABLE (inside the hole), None
+                                        when the hole is no wider than res (L3 = L4:
+                                        no hole; r <= res is E_SHOULDER_AXIS)
+
+    so that a target within res of a rim, and only such a target, is on the
+    boundary, at both rims alike (a fixed band in cos t2 is res at the stretched
+    rim and (L3 + L4) / |L3 - L4| times res at the folded one). Exact values of
+    the doubles L3, L4 and res, each rounded once to a double."""
+    from fractions import Fraction
+
+    res = Fraction(position_resolution(v, geo))
+    L3, L4 = Fraction(geo.L3), Fraction(geo.L4)
+    out_r, in_r = L3 + L4, abs(L3 - L4)
+    return {"MAX": float((out_r + res) ** 2), "OUTER": float((out_r - res) ** 2),
+            "INNER": float((in_r + res) ** 2),
+            "MIN": float((in_r - res) ** 2) if in_r > res else None}
