@@ -283,8 +283,7 @@ def op_counts(ks, variants) -> dict:
     for k in ks.kernels:
         before = None
         if k.spec is not None:
-            outs, names, pro = k.spec
-            before = build_block(outs, names, pro, cse=False).ops.as_dict()
+            before = k.spec.block().ops.as_dict()
         tj = trig_joints(k)
         out[k.name] = {"group": k.group, "ops_before_cse": before,
                        "ops_after_cse": k.ops.as_dict(),

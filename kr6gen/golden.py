@@ -57,8 +57,9 @@ from .kernels import STATUS, KernelSet, newton_tol
 from .symbolic.ik import branch_of
 from .verify import cases, damping
 from .verify.bounds import Evaluator
-from .verify.mirrors import check_mirrors
-from .verify.mirrors import VARIANT_ORDER, _var, dls_regular_block, ldl3_block
+from .kernels import dls_regular_block
+
+VARIANT_ORDER = ("f64", "f32")  # index 0, 1 of every per-variant golden array
 from .verify.ik_error import ik_error, residual_tolerance
 
 DPS = 50
@@ -153,6 +154,7 @@ class SpecRef:
 
     def __init__(self, spec):
         outs, names, pro = spec
+        self.defs = [(sym, sp.sympify(e)) for sym, e in getattr(spec, "defs", ())]
         self.targets = [t for t, _ in outs]
         self.exprs = [sp.sympify(e) for _, e in outs]  # exact rational coefficients
         self.inputs = {}  # symbol -> (array name, index)
@@ -174,6 +176,8 @@ class SpecRef:
             for sym, e in self.prologue:
                 env[sym] = _mp_eval(e, env, cache)
             cache = {}
+            for sym, e in self.defs:  # the recursive derivations' named intermediates
+                env[sym] = _mp_eval(e, env, cache)
             return [+_mp_eval(e, env, cache) for e in self.exprs]
 
 
@@ -307,7 +311,7 @@ class Golden:
                 tol[vn] = 1.01 * (bounds[vn] + rounding)
             for s in range(n):
                 self.guard(k.name, diffs[s], [tol[vn][s] for vn in VARIANT_ORDER])
-            exp_order = [t for t, _ in k.spec[0]]
+            exp_order = [t for t, _ in k.spec.outs]
             assert exp_order == targets, (k.name, exp_order, targets)
             out.append(ExprKernel(k.name, ins, oarg.size, targets, exp, tol, k.brief))
         return out
@@ -704,10 +708,7 @@ class Golden:
                 res = ev.block(db)
                 for t, val in res.items():
                     ev.env[t] = val
-                ldl = ldl3_block([_var(f"A[{i}]") for i in range(6)],
-                                 [_var(f"b[{i}]") for i in range(3)],
-                                 [f"qdd[{i}]" for i in range(3)], "fd")
-                r2 = ev.block(ldl)
+                r2 = ev.block(self.k["forward_dynamics"].blocks["ldl"])
                 bnd = np.array([float(np.max(r2[f"qdd[{i}]"][1])) for i in range(3)])
                 tol.append(list(1.01 * (bnd + rounding)))
             out.append(Case("round trip tau = ID(q, qd, qdd)", dict(
@@ -752,10 +753,7 @@ class Golden:
                 ev = _evaluator(var, {kk: vv.astype(var.np_dtype) for kk, vv in env.items()})
                 for t, val in ev.block(jac).items():
                     ev.env[t] = val
-                Jv = [_var(f"J[{i}]") for i in range(9)]
-                blk = dls_regular_block(Jv, [_var(f"v[{i}]") for i in range(3)],
-                                        [f"qd[{i}]" for i in range(3)])
-                r = ev.block(blk)
+                r = ev.block(dls_regular_block(3, [f"qd[{i}]" for i in range(3)]))
                 bnd = np.array([float(np.max(r[f"qd[{i}]"][1])) for i in range(3)])
                 tol.append(list(1.01 * (bnd + rounding)))
             out.append(Case("regular J: J qd = v", dict(
@@ -1003,7 +1001,6 @@ def render(ks: KernelSet) -> str:
 
 def golden_files(ks: KernelSet) -> dict[str, str]:
     """The golden files, relative to generated/."""
-    check_mirrors(ks)
     return {f"golden/{ks.model.prefix}_golden.h": render(ks)}
 
 

@@ -15,18 +15,50 @@ import itertools
 import math
 import re
 from dataclasses import dataclass, field
+from functools import cached_property
 from fractions import Fraction
 
 import sympy as sp
 
 from .codegen.ir import Block, OpCount, build_block
 from .codegen.variants import position_resolution
-from .fields import ModelError
+from .derive import recursive as rec
+from .derive.binder import Binder
+from .derive.serial import Serial, serial_from_model
 from .model import Model
 from .symbolic import kinematics as kin
 from .symbolic.chain import Chain
 from .symbolic.ik import ChainShapeError, IKGeometry, match_chain
 from .verify import damping
+
+# Fu's Lagrange-Euler expansion is a candidate derivation up to this many joints:
+# its terms grow exponentially with n (the 3 x 3 of U_jkm products; measured on a
+# chain of alternating axes: D, c and H take 1.2 s at n = 3, 6.5 s at 4, 39 s at 5),
+# where the recursive derivations (kr6gen.derive.recursive) grow linearly.
+LAGRANGE_MAX = 4
+
+
+@dataclass(frozen=True)
+class Spec:
+    """What an expression kernel computes, as derived: outputs (target, SymPy
+    expression) in the names of `names`, the trig prologue, and the named
+    intermediates (symbol, expression) the outputs read (the recursive
+    derivations' Binder definitions; none for the expanded forms).  The
+    references (golden vectors, the interpreter of kr6gen check) evaluate it."""
+
+    outs: tuple
+    names: dict
+    prologue: tuple
+    defs: tuple = ()
+
+    def __iter__(self):  # (outs, names, prologue), as the expanded forms read it
+        return iter((self.outs, self.names, self.prologue))
+
+    def block(self, cse: bool = False) -> Block:
+        """The spec as a block: un-CSE'd by default (the interpreter's, the op count
+        before CSE), its named intermediates as temporaries."""
+        return build_block(list(self.outs), self.names, prologue=list(self.prologue),
+                           cse=cse, defs=list(self.defs))
 
 
 @dataclass(frozen=True)
@@ -73,10 +105,11 @@ class Kernel:
         return total
 
 
-def trig_prologue(ch: Chain):
-    """s_j = sin(q_j), c_j = cos(q_j): each computed once, in joint order."""
+def trig_prologue(ch):
+    """s_j = sin(q_j), c_j = cos(q_j) of every revolute joint: each computed once,
+    in joint order.  `ch`: a Chain or a Serial (the same symbols)."""
     pro = []
-    for j in range(ch.model.n):
+    for j in ch.revolute_joints:
         pro.append((str(ch.s[j]), sp.sin(ch.q[j])))
         pro.append((str(ch.c[j]), sp.cos(ch.q[j])))
     return pro
@@ -86,9 +119,9 @@ def array_names(syms, cname: str) -> dict:
     return {s: f"{cname}[{i}]" for i, s in enumerate(syms)}
 
 
-def base_names(ch: Chain, qname: str = "q") -> dict:
+def base_names(ch, qname: str = "q") -> dict:
     names = array_names(ch.q, qname)
-    for j in range(ch.model.n):
+    for j in ch.revolute_joints:
         names[ch.s[j]] = str(ch.s[j])
         names[ch.c[j]] = str(ch.c[j])
     return names
@@ -144,6 +177,8 @@ def angle_sum_block(ch: Chain, outs, names, plain: Block, defs=()):
     used = set().union(*(sp.sympify(e).free_symbols for _, e in outs))
     for j in range(ch.model.n - 1):
         k = j + 1
+        if not (ch.revolute(j) and ch.revolute(k)):
+            continue  # an angle sum of two rotations only
         sj, cj, sk, ck = ch.s[j], ch.c[j], ch.s[k], ch.c[k]
         if not ({sk, ck} & used and {sj, cj} & used):
             continue  # it would only add the sin and cos of a joint the block does not read
@@ -176,7 +211,8 @@ def angle_sum_block(ch: Chain, outs, names, plain: Block, defs=()):
     return best
 
 
-def best_block(ch: Chain, outs, names, candidates, blocks=(), spec_sums: bool = True) -> dict:
+def best_block(ch: Chain, outs, names, candidates, blocks=(), spec_sums: bool = True,
+               recursive=None) -> dict:
     """Keyword arguments of Kernel for an expression kernel whose outputs `outs`
     (the spec: what the kernel computes, as derived) may also be written other
     ways: `candidates` is a list of (outputs, defs), each the same functions in
@@ -191,7 +227,10 @@ def best_block(ch: Chain, outs, names, candidates, blocks=(), spec_sums: bool = 
     joint only (LagrangeForm.in_angle_sum builds its angle-sum forms itself);
     spec_sums=False does the same for the spec's own form, when the
     candidates already cover its angle sums (the dynamics: the search on the
-    expanded h, tau costs seconds and loses to LagrangeForm.in_angle_sum)."""
+    expanded h, tau costs seconds and loses to LagrangeForm.in_angle_sum).
+    `recursive`: (outputs, defs) of the recursive derivation
+    (kr6gen.derive.recursive), one sin and cos per joint, a candidate for both
+    the block and block_per_joint."""
     pro = trig_prologue(ch)
     plain = build_block(outs, names, prologue=pro)
     best, key = plain, (trig_cost(plain), plain.ops.total)
@@ -203,13 +242,18 @@ def best_block(ch: Chain, outs, names, candidates, blocks=(), spec_sums: bool = 
             per_joint = pj
         if not summed or summed[0]:
             tries.append(angle_sum_block(ch, c_outs, names, pj, c_defs))
+    if recursive is not None:
+        rb = build_block(recursive[0], names, prologue=pro, defs=recursive[1])
+        tries.append(rb)
+        if rb.ops.total < per_joint.ops.total:
+            per_joint = rb
     for b in tries + list(blocks):
         if b is None:
             continue
         kb = (trig_cost(b), b.ops.total)
         if kb[0] < key[0] - 1e-9 or (abs(kb[0] - key[0]) < 1e-9 and kb[1] < key[1]):
             best, key = b, kb
-    kw = {"block": best, "spec": (outs, names, pro)}
+    kw = {"block": best, "spec": Spec(tuple(outs), names, tuple(pro))}
     if best is not per_joint:
         kw["block_per_joint"] = per_joint
     return kw
@@ -288,6 +332,8 @@ class LagrangeForm:
         much shorter than d/dq_j (the KR 6's d D_11 / d a_2 is 4 terms, d D_11 / d q_2
         is 9).  None unless D depends on both q_j and q_k."""
         n, k = ch.model.n, j + 1
+        if not (ch.revolute(j) and ch.revolute(k)):
+            return None  # an angle sum of two rotations only
         sj, cj, sk, ck = ch.s[j], ch.c[j], ch.s[k], ch.c[k]
         if not (any(e.has(sk) or e.has(ck) for e in D) and any(e.has(sj) or e.has(cj) for e in D)):
             return None  # it would only add the sin and cos of a joint D does not read
@@ -392,37 +438,142 @@ class LagrangeForm:
         return out
 
 
-Q_ARG = Arg("q", 3, "joint angles q1..q3 of eq. (2) [rad]")
+def q_arg(model: Model) -> Arg:
+    n = model.n
+    kinds = {j.kind for j in model.joints}
+    unit = "rad" if kinds == {"revolute"} else ("m" if kinds == {"prismatic"} else "rad or m")
+    return Arg("q", n, f"joint positions q1..q{n} [{unit}]" if n > 1 else f"joint position q1 [{unit}]")
 
 
-def jacobian_spec(ch: Chain) -> dict:
+@dataclass
+class Derivation:
+    """The derivations a model's kernels are chosen from: the recursive ones for
+    every chain (kr6gen.derive), Fu's Lagrange-Euler expansion (Chain and
+    Dynamics, the paper's formulation) up to LAGRANGE_MAX joints.  Each kernel
+    takes whichever form has the fewest sin/cos evaluations, then operations
+    (best_block); the spec (what the references evaluate) is the expanded
+    form where there is one, else the recursive form with its intermediates."""
+
+    model: Model
+    ser: Serial
+    lag: Chain | None
+
+    @classmethod
+    def of(cls, model: Model) -> "Derivation":
+        return cls(model, serial_from_model(model),
+                   Chain(model) if model.n <= LAGRANGE_MAX else None)
+
+    @property
+    def syms(self):
+        return self.lag if self.lag is not None else self.ser
+
+    @cached_property
+    def dynamics(self):
+        """Fu's Lagrange-Euler terms (kr6gen.symbolic.dynamics), where there is a Chain."""
+        from .symbolic.dynamics import Dynamics
+
+        return Dynamics(self.lag) if self.lag is not None else None
+
+    def names(self, qname: str = "q", **arrays) -> dict:
+        names = base_names(self.syms, qname)
+        for cname, syms in arrays.items():
+            names.update(array_names(syms, cname))
+        return names
+
+    def kernel_kw(self, target: str, lag_exprs, rec_make, names=None, candidates=(),
+                  blocks=(), spec_sums: bool = True) -> dict:
+        """Kernel keyword arguments for outputs target[i]: the expanded expressions
+        lag_exprs (None: no expanded form), the recursive form rec_make() ->
+        (expressions, Binder)."""
+        names = names or self.names()
+        rexprs, B = rec_make()
+        routs = [(f"{target}[{i}]", e) for i, e in enumerate(rexprs)]
+        if self.lag is not None and lag_exprs is not None:
+            outs = [(f"{target}[{i}]", e) for i, e in enumerate(lag_exprs)]
+            return best_block(self.lag, outs, names, list(candidates), blocks,
+                              spec_sums=spec_sums, recursive=(routs, B.defs))
+        pro = trig_prologue(self.syms)
+        return {"block": build_block(routs, names, prologue=pro, defs=B.defs),
+                "spec": Spec(tuple(routs), names, tuple(pro), tuple(B.defs))}
+
+    # -- the recursive forms ---------------------------------------------------
+    def rec_pose(self):
+        B = Binder()
+        fr = rec.frames(self.ser, B)
+        R, p = rec.end_pose(self.ser, B, fr)
+        return [R[i, j] if j < 3 else p[i] for i in range(3) for j in range(4)], B
+
+    def rec_position(self):
+        B = Binder()
+        fr = rec.frames(self.ser, B)
+        return rec.end_pose(self.ser, B, fr)[1], B
+
+    def rec_jacobians(self):
+        B = Binder()
+        fr = rec.frames(self.ser, B)
+        pe = B.vec(rec.end_pose(self.ser, B, fr)[1], "pe")
+        Jv, Jw = rec.jacobian(self.ser, B, fr, pe)
+        return Jv, Jw, B
+
+    def rec_position_jacobian(self):
+        Jv, _, B = self.rec_jacobians()
+        n = self.ser.n
+        return [Jv[k][i] for i in range(3) for k in range(n)], B
+
+    def rec_geometric_jacobian(self):
+        Jv, Jw, B = self.rec_jacobians()
+        n = self.ser.n
+        return [Jv[k][i] for i in range(3) for k in range(n)] + \
+               [Jw[k][i] for i in range(3) for k in range(n)], B
+
+
+def jacobian_spec(d: Derivation) -> dict:
     """The Jacobian kernel's block; kr6_joint_velocity calls that kernel, and its
     analyses (bounds, fixed point, golden vectors) read this same block."""
-    J = kin.jacobian(ch)
-    return expr_spec(ch, "J", [J[i, j] for i in range(3) for j in range(3)])
+    n = d.model.n
+    lag = None
+    if d.lag is not None:
+        J = kin.jacobian(d.lag)
+        lag = [J[i, j] for i in range(3) for j in range(n)]
+    return d.kernel_kw("J", lag, d.rec_position_jacobian)
 
 
-def kinematics_kernels(model: Model, ch: Chain) -> list[Kernel]:
-    T = kin.fk_pose(ch)
-    p = kin.fk_position(ch)
-    tflat = [T[i, j] for i in range(3) for j in range(4)]
+def kinematics_kernels(model: Model, d: Derivation, geo) -> list[Kernel]:
+    n = model.n
+    lag_T = lag_p = None
+    if d.lag is not None:
+        T = kin.fk_pose(d.lag)
+        lag_T = [T[i, j] for i in range(3) for j in range(4)]
+        lag_p = list(kin.fk_position(d.lag))
+    jdoc = [f"J[{n}*i + k] = d p_i / d q_k, 3x{n} row-major [m/rad; m/m for a prismatic joint]."]
+    if geo is not None:
+        jdoc.append("det J = -L3 L4 r sin t2: singular when stretched or folded and on the "
+                    "base axis.")
     return [
         Kernel("fk_pose", "kinematics", "forward kinematics: pose of the end frame",
-               ["T = 0A_3, the end (wrist-centre) frame in the base frame, eq. (2).",
+               [f"T = 0A_{n}, the end frame in the base frame (after the chain's last factor).",
                 "Only the top 3 rows are written: T[0..11] = [R | p] row-major;",
                 "the last row of a homogeneous matrix is always [0 0 0 1]."],
-               [Q_ARG, Arg("T", 12, "[R | p], 3x4 row-major (R unitless, p in m)", out=True,
-                    unit="(1 for R, m for p)")],
-               **expr_spec(ch, "T", tflat)),
-        Kernel("fk_position", "kinematics", "forward kinematics: wrist-centre position",
-               ["p = position of the end frame in the base frame [m] (eq. 2 = eq. 10)."],
-               [Q_ARG, Arg("p", 3, "x, y, z in the base frame [m]", out=True, unit="m")],
-               **expr_spec(ch, "p", list(p))),
-        Kernel("jacobian", "kinematics", "position Jacobian dp/dq (eq. 8)",
-               ["J[3*i + k] = d p_i / d q_k, 3x3 row-major [m/rad].",
-                "det J = -L3 L4 r sin t2: singular when stretched or folded and on the base axis."],
-               [Q_ARG, Arg("J", 9, "3x3 row-major [m/rad]", out=True, unit="m/rad")],
-               **jacobian_spec(ch)),
+               [q_arg(model), Arg("T", 12, "[R | p], 3x4 row-major (R unitless, p in m)", out=True,
+                                  unit="(1 for R, m for p)")],
+               **d.kernel_kw("T", lag_T, d.rec_pose)),
+        Kernel("fk_position", "kinematics", "forward kinematics: end-frame position",
+               ["p = position of the end frame's origin in the base frame [m]."],
+               [q_arg(model), Arg("p", 3, "x, y, z in the base frame [m]", out=True, unit="m")],
+               **d.kernel_kw("p", lag_p, d.rec_position)),
+        Kernel("jacobian", "kinematics", "position Jacobian dp/dq",
+               jdoc,
+               [q_arg(model), Arg("J", 3 * n, f"3x{n} row-major [m/rad]", out=True,
+                                  unit="m/rad")],
+               **jacobian_spec(d)),
+        Kernel("geometric_jacobian", "kinematics", "geometric Jacobian [v; w] = J qd",
+               [f"J[{n}*i + k], 6x{n} row-major: rows 0-2 the end frame origin's linear velocity",
+                "dp/dq, rows 3-5 the end frame's angular velocity w = J_w qd, both in the base",
+                "frame (column k: z_k x (p - p_k) over z_k for a revolute joint, z_k over 0 for",
+                "a prismatic one, z_k its axis, p_k its frame's origin) [m/rad, 1]."],
+               [q_arg(model), Arg("J", 6 * n, f"6x{n} row-major (rows 0-2 [m/rad], 3-5 [1])",
+                                  out=True, unit="(m/rad for rows 0-2, 1 for rows 3-5)")],
+               **d.kernel_kw("J", None, d.rec_geometric_jacobian)),
     ]
 
 
@@ -493,9 +644,11 @@ def ik_kernels(model: Model, ch: Chain, geo: IKGeometry) -> list[Kernel]:
 
 
 def arm_size(model: Model) -> float:
-    """The sum of |d| over the chain's translations, named (L1, ...) or literal: no
-    point the arm reaches lies farther from the base frame's origin."""
-    return sum(abs(f.value) for f in model.chain if f.joint is None and f.kind[0] == "T")
+    """The sum of |d| over the chain's translations, named (L1, ...) or literal, and
+    of each prismatic joint's largest |q|: no point the arm reaches lies farther
+    from the base frame's origin."""
+    return sum(abs(f.value) for f in model.chain if f.joint is None and f.kind[0] == "T") + \
+        sum(max(abs(j.lower), abs(j.upper)) for j in model.joints if not j.revolute)
 
 
 def newton_tol(model: Model, v) -> float:
@@ -509,19 +662,36 @@ def newton_tol(model: Model, v) -> float:
     return max(model.newton.tolerance, v.pos_res, 4.0 * ulp)
 
 
-def newton_kernels(model: Model, ch: Chain) -> list[Kernel]:
+def newton_kernels(model: Model, d: Derivation) -> list[Kernel]:
     # Newton: p(q) every iteration, J(q) only when a step follows; the sines and
     # cosines live in arrays sn[], cs[] that the template keeps up to date.
-    p = kin.fk_position(ch)
-    J = kin.jacobian(ch)
-    names = array_names(ch.q, "x")
-    names.update(array_names(ch.s, "sn"))
-    names.update(array_names(ch.c, "cs"))
-    pblock = build_block([(f"pk[{i}]", p[i]) for i in range(3)], names)
-    jblock = build_block([(f"Jk[{i}]", J[i // 3, i % 3]) for i in range(9)], names)
+    n = model.n
+    sy = d.syms
+    names = array_names(sy.q, "x")
+    names.update({sy.s[j]: f"sn[{j}]" for j in sy.revolute_joints})
+    names.update({sy.c[j]: f"cs[{j}]" for j in sy.revolute_joints})
+
+    def fewest(target, lag_exprs, rec_make):
+        rexprs, B = rec_make()
+        cands = [build_block([(f"{target}[{i}]", e) for i, e in enumerate(rexprs)], names,
+                             defs=B.defs)]
+        if lag_exprs is not None:
+            cands.insert(0, build_block([(f"{target}[{i}]", e) for i, e in enumerate(lag_exprs)],
+                                        names))
+        return min(cands, key=lambda b: b.ops.total)  # the first of equals: the expanded
+
+    lag_p = lag_J = None
+    if d.lag is not None:
+        lag_p = list(kin.fk_position(d.lag))
+        J = kin.jacobian(d.lag)
+        lag_J = [J[i, k] for i in range(3) for k in range(n)]
+    pblock = fewest("pk", lag_p, d.rec_position)
+    jblock = fewest("Jk", lag_J, d.rec_position_jacobian)
     ns = model.newton
     nconsts = {"MAX_STEP": ns.max_step, "SIGMA_D": ns.sigma_damping,
                "LAMBDA_MAX": ns.lambda_max, "INV_F_DAMP2": 1.0 / ns.damping_residual**2}
+    if not all(j.revolute for j in model.joints):
+        nconsts.update({"INV_MAX_STEP": 1.0 / ns.max_step, "INV_MAX_STEP_M": 1.0 / ns.max_step_m})
     for i, j in enumerate(model.joints):
         nconsts[f"LO{i}"], nconsts[f"HI{i}"] = j.lower, j.upper
     newton = Kernel(
@@ -545,11 +715,11 @@ def newton_kernels(model: Model, ch: Chain) -> list[Kernel]:
          "*iterations = number of steps taken; iterations may be NULL (the count is then",
          "not written). E_INPUT (q = q_init, or 0 when q_init is not finite; *iterations = 0)",
          "for a non-finite target or tol, tol < 0 or max_iter < 0."],
-        [Arg("target", 3, "target wrist-centre position [m]"),
-         Arg("q_init", 3, "initial joint angles [rad]"),
+        [Arg("target", 3, "target end-frame position [m]"),
+         Arg("q_init", n, "initial joint positions [rad or m]"),
          Arg("tol", 1, "stopping rule: |p(q) - target| <= tol [m]", pointer=False),
          Arg("max_iter", 1, "iteration cap", ctype="int", pointer=False),
-         Arg("q", 3, "joint angles [rad]", out=True),
+         Arg("q", n, "joint positions [rad or m]", out=True),
          Arg("iterations", 1, "steps taken", out=True, ctype="int")],
         returns_status=True, statuses=["OK", "LIMITS", "E_NOT_CONVERGED", "E_INPUT"],
         template="ik_newton.c.j2", blocks={"p": pblock, "J": jblock},
@@ -562,145 +732,276 @@ def newton_kernels(model: Model, ch: Chain) -> list[Kernel]:
     return [newton]
 
 
-def dynamics_kernels(model: Model, ch: Chain, dyn) -> list[Kernel]:
+def dynamics_kernels(model: Model, d: Derivation) -> list[Kernel]:
     n = model.n
-    qd = sp.symbols(f"qd1:{n + 1}", real=True)
-    qdd = sp.symbols(f"qdd1:{n + 1}", real=True)
+    ser = d.ser
+    qd, qdd = ser.qd, ser.qdd
     tau = sp.symbols(f"tau1:{n + 1}", real=True)
     extra = {**array_names(qd, "qd"), **array_names(qdd, "qdd"), **array_names(tau, "tau")}
-    D, H, c = dyn.D, dyn.H, dyn.c
-    h = dyn.h(qd)
-    tau_expr = D * sp.Matrix(qdd) + h + c
-    K = sp.Rational(1, 2) * (sp.Matrix(qd).T * D * sp.Matrix(qd))[0, 0]
-    QD = Arg("qd", 3, "joint velocities [rad/s]")
-    QDD = Arg("qdd", 3, "joint accelerations [rad/s^2]")
+    names = {**base_names(d.syms), **extra}
     packed = [(i, k) for i in range(n) for k in range(i + 1)]  # lower triangle, row by row
-    # the same terms in named intermediates D_ik, dD_ik/dq_j (LagrangeForm): with one
-    # sin and cos per joint (angle_sum_block tries its angle sums), and written
-    # in each angle sum of two joints (as blocks of their own)
-    forms = [LagrangeForm.of(ch, D)]
-    forms += [f for f in (LagrangeForm.in_angle_sum(ch, D, j) for j in range(n - 1)) if f]
-    names = {**base_names(ch), **extra}
+    QA = q_arg(model)
+    QD = Arg("qd", n, "joint velocities [rad/s or m/s]")
+    QDD = Arg("qdd", n, "joint accelerations [rad/s^2 or m/s^2]")
+    effort = "torques [N m; N for a prismatic joint]"
 
     def outs(target, exprs):
         return [(f"{target}[{i}]", e) for i, e in enumerate(exprs)]
 
-    def hc_of(f):
-        return [hi + f.rewrite(ci) for hi, ci in zip(f.h(qd), c)]
+    # -- the recursive forms -------------------------------------------------------
+    def r_D():
+        B = Binder()
+        D = rec.crba(ser, B)
+        return [D[i, k] for i in range(n) for k in range(n)], B
 
-    def tau_of(f):
-        return [sum((f.D[i, k] * qdd[k] for k in range(n)), hc) for i, hc in enumerate(hc_of(f))]
+    def r_H():
+        B = Binder()
+        D = rec.crba(ser, B)
+        flat = [D[i, k] for i in range(n) for k in range(n)]
+        dD = [rec.derivative_defs(ser, B, flat, m, f"d{m + 1}_") for m in range(n)]
+        return [(dD[m][i * n + k] + dD[k][i * n + m] - dD[i][k * n + m]) / 2
+                for i in range(n) for k in range(n) for m in range(n)], B
 
-    def forms_of(make):
-        """best_block's candidates and blocks: make(form) -> (outputs, defs)."""
-        cands, blocks = [], []
-        for f in forms:
-            o, d = make(f)
-            if f.prologue:
-                nm = {**names, **{sp.Symbol(t, real=True): t for t, _ in f.prologue}}
-                blocks.append(build_block(o, nm, prologue=trig_prologue(ch) + f.prologue,
-                                          defs=d))
-            else:  # its angle sums are the in_angle_sum forms
-                cands.append((o, d, len(forms) == 1))
-        return cands, blocks
+    def r_h():
+        B = Binder()
+        return rec.rnea(ser, B, qdd=False, gravity=False), B
 
-    def spec(target, exprs, make):
-        def made(f):
-            o, d = make(f)
-            return outs(target, o), d
+    def r_c():
+        B = Binder()
+        return rec.rnea(ser, B, qd=False, qdd=False), B
 
-        cands, blocks = forms_of(made)
-        return best_block(ch, outs(target, exprs), names, cands, blocks,
-                          spec_sums=len(forms) == 1)
+    def r_tau():
+        B = Binder()
+        return rec.rnea(ser, B), B
 
-    b = sp.Matrix(tau) - h - c
-    fd_outs = [(f"A[{r}]", D[i, k]) for r, (i, k) in enumerate(packed)] + \
-              [(f"b[{i}]", b[i]) for i in range(n)]
+    def r_fd():
+        B = Binder()
+        D = rec.crba(ser, B)
+        bias = rec.rnea(ser, B, qdd=False)
+        return [D[i, k] for i, k in packed] + [tau[i] - bias[i] for i in range(n)], B
 
-    def fd_of(f):
-        return ([(f"A[{r}]", f.D[i, k]) for r, (i, k) in enumerate(packed)]
-                + [(f"b[{i}]", tau[i] - hc) for i, hc in enumerate(hc_of(f))],
-                f.D_defs + f.dD_defs)
+    def r_E():
+        B = Binder()
+        fr = rec.frames(ser, B)
+        return list(rec.energies(ser, B, fr)), B
 
-    fdk = best_block(ch, fd_outs, names, *forms_of(fd_of), spec_sums=len(forms) == 1)
-    fd = fdk["block"]
+    if d.lag is not None:
+        ch = d.lag
+        dyn = d.dynamics
+        D, H, c = dyn.D, dyn.H, dyn.c
+        h = dyn.h(qd)
+        tau_expr = D * sp.Matrix(qdd) + h + c
+        K = sp.Rational(1, 2) * (sp.Matrix(qd).T * D * sp.Matrix(qd))[0, 0]
+        # the same terms in named intermediates D_ik, dD_ik/dq_j (LagrangeForm): with one
+        # sin and cos per joint (angle_sum_block tries its angle sums), and written
+        # in each angle sum of two joints (as blocks of their own)
+        forms = [LagrangeForm.of(ch, D)]
+        forms += [f for f in (LagrangeForm.in_angle_sum(ch, D, j) for j in range(n - 1)) if f]
 
-    def H_of(f):
-        return ([sp.Rational(1, 2) * (f.dD[(i, k, m)] + f.dD[(i, m, k)] - f.dD[(k, m, i)])
-                 for i in range(n) for k in range(n) for m in range(n)], f.dD_defs)
+        def hc_of(f):
+            return [hi + f.rewrite(ci) for hi, ci in zip(f.h(qd), c)]
 
-    def K_of(f):
-        K_f = sp.Rational(1, 2) * sum(f.D[i, k] * qd[i] * qd[k]
-                                      for i in range(n) for k in range(n))
-        return [K_f, f.rewrite(dyn.potential)], f.D_defs
+        def tau_of(f):
+            return [sum((f.D[i, k] * qdd[k] for k in range(n)), hc)
+                    for i, hc in enumerate(hc_of(f))]
 
-    jspec = jacobian_spec(ch)
+        def forms_of(make):
+            """best_block's candidates and blocks: make(form) -> (outputs, defs)."""
+            cands, blocks = [], []
+            for f in forms:
+                o, df = make(f)
+                if f.prologue:
+                    nm = {**names, **{sp.Symbol(t, real=True): t for t, _ in f.prologue}}
+                    blocks.append(build_block(o, nm, prologue=trig_prologue(ch) + f.prologue,
+                                              defs=df))
+                else:  # its angle sums are the in_angle_sum forms
+                    cands.append((o, df, len(forms) == 1))
+            return cands, blocks
+
+        def kw(target, exprs, make, r_make):
+            rexprs, B = r_make()
+            if make is None:
+                return best_block(ch, outs(target, exprs), names, [],
+                                  recursive=(outs(target, rexprs), B.defs))
+
+            def made(f):
+                o, df = make(f)
+                return outs(target, o), df
+
+            cands, blocks = forms_of(made)
+            return best_block(ch, outs(target, exprs), names, cands, blocks,
+                              spec_sums=len(forms) == 1, recursive=(outs(target, rexprs), B.defs))
+
+        b = sp.Matrix(tau) - h - c
+        fd_lag = [D[i, k] for i, k in packed] + [b[i] for i in range(n)]
+
+        def fd_of(f):
+            return ([f.D[i, k] for i, k in packed] + [tau[i] - hc for i, hc in enumerate(hc_of(f))],
+                    f.D_defs + f.dD_defs)
+
+        def H_of(f):
+            return ([sp.Rational(1, 2) * (f.dD[(i, k, m)] + f.dD[(i, m, k)] - f.dD[(k, m, i)])
+                     for i in range(n) for k in range(n) for m in range(n)], f.dD_defs)
+
+        def K_of(f):
+            K_f = sp.Rational(1, 2) * sum(f.D[i, k] * qd[i] * qd[k]
+                                          for i in range(n) for k in range(n))
+            return [K_f, f.rewrite(dyn.potential)], f.D_defs
+
+        kws = {
+            "D": kw("D", [D[i, k] for i in range(n) for k in range(n)], None, r_D),
+            "H": kw("H", [H[i][k, m] for i in range(n) for k in range(n) for m in range(n)],
+                    H_of, r_H),
+            "h": kw("h", list(h), lambda f: (f.h(qd), f.dD_defs), r_h),
+            "c": kw("c", list(c), None, r_c),
+            "tau": kw("tau", list(tau_expr), lambda f: (tau_of(f), f.D_defs + f.dD_defs), r_tau),
+            "fd": kw("fd", fd_lag, fd_of, r_fd),
+            "E": kw("E", [K, dyn.potential], K_of, r_E),
+        }
+    else:
+        kws = {key: d.kernel_kw(key, None, fn, names=names) for key, fn in
+               (("D", r_D), ("H", r_H), ("h", r_h), ("c", r_c), ("tau", r_tau), ("fd", r_fd),
+                ("E", r_E))}
+    # the forward dynamics' block writes A (D's lower triangle) and b = tau - h - c
+    fdk = kws["fd"]
+    nA = len(packed)
+
+    def retarget(t):
+        i = int(t[3:-1])
+        return f"A[{i}]" if i < nA else f"b[{i - nA}]"
+
+    fdk = {k: (_retarget(v, retarget) if k in ("block", "block_per_joint") else v)
+           for k, v in fdk.items()}
+    fdk["spec"] = _retarget_spec(fdk["spec"], retarget)
+    jspec = jacobian_spec(d)
     jv = jspec["block"]
     ns = model.newton
+    geo_text = " (eq. 17)" if d.lag is not None else ""
     return [
-        Kernel("mass_matrix", "dynamics", "inertia matrix D(q) (eq. 17)",
-               ["D_ik = sum_{j >= max(i,k)} Tr(U_jk J_j U_ji^T); symmetric positive definite.",
-                "D[3*i + k], row-major [kg m^2]."],
-               [Q_ARG, Arg("D", 9, "3x3 row-major [kg m^2]", out=True, unit="kg m^2")],
-               **expr_spec(ch, "D", [D[i, k] for i in range(n) for k in range(n)])),
-        Kernel("coriolis_matrices", "dynamics", "Coriolis and centrifugal matrices H_i(q) (eq. 18)",
-               ["h_ikm = sum_{j >= max(i,k,m)} Tr(U_jkm J_j U_ji^T); H[9*i + 3*k + m] = h_ikm.",
-                "Each H_i is symmetric; h_i = qd^T H_i qd [kg m^2]."],
-               [Q_ARG, Arg("H", 27, "H_1, H_2, H_3, each 3x3 row-major [kg m^2]", out=True,
-                   unit="kg m^2")],
-               **spec("H", [H[i][k, m] for i in range(n) for k in range(n) for m in range(n)],
-                      H_of)),
-        Kernel("coriolis", "dynamics", "Coriolis and centrifugal torques h(q, qd) (eq. 18)",
+        Kernel("mass_matrix", "dynamics", f"inertia matrix D(q){geo_text}",
+               ["The joint-space inertia matrix: symmetric positive definite.",
+                f"D[{n}*i + k], {n}x{n} row-major [kg m^2; kg m and kg for prismatic joints]."],
+               [QA, Arg("D", n * n, f"{n}x{n} row-major [kg m^2]", out=True, unit="kg m^2")],
+               **kws["D"]),
+        Kernel("coriolis_matrices", "dynamics", "Coriolis and centrifugal matrices H_i(q)",
+               ["h_ikm = (dD_ik/dq_m + dD_im/dq_k - dD_km/dq_i) / 2, the Christoffel symbols of D",
+                f"(Fu's eq. 18); H[{n * n}*i + {n}*k + m] = h_ikm. Each H_i is symmetric;",
+                "h_i = qd^T H_i qd [kg m^2]."],
+               [QA, Arg("H", n ** 3, f"H_1..H_{n}, each {n}x{n} row-major [kg m^2]", out=True,
+                        unit="kg m^2")],
+               **kws["H"]),
+        Kernel("coriolis", "dynamics", "Coriolis and centrifugal torques h(q, qd)",
                ["h_i = qd^T H_i qd [N m]."],
-               [Q_ARG, QD, Arg("h", 3, "torques [N m]", out=True, unit="N m")],
-               **spec("h", list(h), lambda f: (f.h(qd), f.dD_defs))),
-        Kernel("gravity", "dynamics", "gravity torques c(q) (eq. 19)",
-               ["c_i = sum_{j >= i} -m_j g U_ji rbar_j [N m], g from the model file."],
-               [Q_ARG, Arg("c", 3, "torques [N m]", out=True, unit="N m")],
-               **expr_spec(ch, "c", list(c))),
-        Kernel("inverse_dynamics", "dynamics", "inverse dynamics tau = D qdd + h + c (eq. 14)",
-               ["Joint torques that produce qdd at (q, qd) [N m]."],
-               [Q_ARG, QD, QDD, Arg("tau", 3, "torques [N m]", out=True, unit="N m")],
-               **spec("tau", list(tau_expr), lambda f: (tau_of(f), f.D_defs + f.dD_defs))),
+               [QA, QD, Arg("h", n, effort, out=True, unit="N m")],
+               **kws["h"]),
+        Kernel("gravity", "dynamics", "gravity torques c(q)",
+               ["c = dP/dq, P the potential energy in the model file's gravity [N m]."],
+               [QA, Arg("c", n, effort, out=True, unit="N m")],
+               **kws["c"]),
+        Kernel("inverse_dynamics", "dynamics", "inverse dynamics tau = D qdd + h + c",
+               ["Joint torques (forces) that produce qdd at (q, qd) [N m]."],
+               [QA, QD, QDD, Arg("tau", n, effort, out=True, unit="N m")],
+               **kws["tau"]),
         Kernel("forward_dynamics", "dynamics", "forward dynamics qdd = D^-1 (tau - h - c)",
-               ["Closed-form 3x3 L diag(d) L^T solve of D qdd = tau - h - c.",
+               [f"L diag(d) L^T solve of D qdd = tau - h - c ({n}x{n}, unrolled).",
                 "Errors (qdd = 0): E_NOT_PD if D is not positive definite to working",
                 "precision, E_INPUT for non-finite inputs, E_RANGE if D, b or qdd overflowed",
                 "(finite inputs far outside any physical range)."],
-               [Q_ARG, QD, Arg("tau", 3, "joint torques [N m]"),
-                Arg("qdd", 3, "joint accelerations [rad/s^2]", out=True, unit="rad/s^2")],
+               [QA, QD, Arg("tau", n, "joint torques [N m; N]"),
+                Arg("qdd", n, "joint accelerations [rad/s^2 or m/s^2]", out=True,
+                    unit="rad/s^2")],
                returns_status=True, statuses=["OK", "E_NOT_PD", "E_INPUT", "E_RANGE"],
-               template="forward_dynamics.c.j2", blocks={"db": fd},
-               blocks_per_joint={"db": fdk["block_per_joint"]} if "block_per_joint" in fdk else {}),
+               template="forward_dynamics.c.j2", blocks={"db": fdk["block"], "ldl": ldl_block(n)},
+               blocks_per_joint={"db": fdk["block_per_joint"]} if "block_per_joint" in fdk
+               else {}, spec=fdk["spec"]),
         Kernel("joint_velocity", "dynamics", "joint velocities qd = J^-1 v (the paper's Fig. 14)",
-               ["Joint velocities that move the wrist centre at v (J from kr6_jacobian).",
+               ["Joint velocities that move the end frame's origin at v (J from the jacobian "
+                "kernel).",
                 f"Where the lower bound {damping.TEXT['f64']} of sigma_min(J) falls below",
                 "%g m/rad, the damped least-squares solution (damping up to lambda_max =" % ns.sigma_damping,
                 "%g m/rad) is returned with the DAMPED flag: bounded, but not exact." % ns.lambda_max,
                 "Errors (qd = 0): E_INPUT for non-finite inputs, E_RANGE if J or qd overflowed",
                 "(finite inputs far outside any physical range)."],
-               [Q_ARG, Arg("v", 3, "wrist-centre velocity in the base frame [m/s]"),
-                Arg("qd", 3, "joint velocities [rad/s]", out=True)],
+               [QA, Arg("v", 3, "end-frame velocity in the base frame [m/s]"),
+                Arg("qd", n, "joint velocities [rad/s or m/s]", out=True)],
                returns_status=True, statuses=["OK", "DAMPED", "E_INPUT", "E_RANGE"],
                template="joint_velocity.c.j2", blocks={"jac": jv},
                blocks_per_joint={"jac": jspec["block_per_joint"]}
                if "block_per_joint" in jspec else {},
                consts={"SIGMA_D": ns.sigma_damping, "LAMBDA_MAX": ns.lambda_max}),
         Kernel("energy", "dynamics", "kinetic and potential energy",
-               ["E[0] = K = 1/2 qd^T D qd, E[1] = P = -sum_j m_j g 0A_j rbar_j [J]."],
-               [Q_ARG, QD, Arg("E", 2, "kinetic, potential energy [J]", out=True, unit="J")],
-               **spec("E", [K, dyn.potential], K_of)),
+               ["E[0] = K = 1/2 qd^T D qd, E[1] = P = -sum_j m_j g.c_j (c_j body j's centre of "
+                "mass) [J]."],
+               [QA, QD, Arg("E", 2, "kinetic, potential energy [J]", out=True, unit="J")],
+               **kws["E"]),
     ]
+
+
+def ldl_block(n: int) -> Block:
+    """The forward dynamics' D qdd = b solve (kr6gen.derive.linalg.ldl_solve): reads
+    A (D's packed lower triangle) and b, writes qdd and the pivots piv."""
+    from .derive import linalg
+
+    return linalg.ldl_solve([linalg.var(f"A[{r}]") for r in range(n * (n + 1) // 2)],
+                            [linalg.var(f"b[{i}]") for i in range(n)],
+                            [f"qdd[{i}]" for i in range(n)], [f"piv[{i}]" for i in range(n)],
+                            "ld_")
+
+
+def dls_blocks(n: int) -> dict:
+    """The blocks of the damped least-squares helper dls_ (templates/helpers.c.j2)
+    for a 3 x n position Jacobian J (kr6gen.derive.linalg): the regular test's
+    quantities, the regular solution, |J|_F^2, the damped solve."""
+    from .derive import linalg
+
+    J = [linalg.var(f"J[{i}]") for i in range(3 * n)]
+    v = [linalg.var(f"v[{i}]") for i in range(3)]
+    x = [f"x[{i}]" for i in range(n)]
+    m = min(n, 3)
+    frob = linalg.ZERO
+    for e in J:
+        frob = linalg.add(frob, linalg.mul(e, e))
+    return {"n": n, "m": m, "nc": 9 if n == 3 else m * (m + 1) // 2,
+            "ng": 0 if n == 3 else m * (m + 1) // 2,
+            "measure": linalg.dls_measure(n, J, "dm_"),
+            "regular": linalg.dls_regular(n, J, v, x, "dr_"),
+            "frob": Block(temps=(), outputs=(("frob", frob),)),
+            "damped": linalg.dls_damped(n, J, v, x, [f"piv[{i}]" for i in range(m)], "dd_")}
+
+
+def dls_regular_block(n: int, out: list[str]) -> Block:
+    """dls_'s regular path as one block (its measure, then the solution), the
+    results written to `out`: what the bounds and golden tolerances of the
+    joint velocities evaluate, operation for operation."""
+    d = dls_blocks(n)
+    rename = {f"x[{i}]": t for i, t in enumerate(out)}
+    return Block(temps=tuple(d["measure"].temps) + tuple(d["measure"].outputs)
+                 + tuple(d["regular"].temps),
+                 outputs=tuple((rename[t], e) for t, e in d["regular"].outputs))
+
+
+def _retarget(b: Block | None, fn) -> Block | None:
+    """The block with its output targets renamed by fn (the forward dynamics'
+    fd[i] -> A[r], b[i])."""
+    if b is None:
+        return None
+    return Block(temps=b.temps, outputs=tuple((fn(t), n) for t, n in b.outputs),
+                 inputs=b.inputs)
+
+
+def _retarget_spec(sp_: Spec, fn) -> Spec:
+    return Spec(tuple((fn(t), e) for t, e in sp_.outs), sp_.names, sp_.prologue, sp_.defs)
 
 
 @dataclass
 class KernelSet:
     model: Model
-    chain: Chain
+    chain: Chain | None  # Fu's chain (LAGRANGE_MAX joints at most), else None
     dynamics: object
     geometry: IKGeometry | None
     kernels: list[Kernel]
     notes: list[str]
+    serial: Serial | None = None
 
 
 def build_kernels(model: Model, progress=None) -> KernelSet:
@@ -713,20 +1014,19 @@ def build_kernels(model: Model, progress=None) -> KernelSet:
             progress(f"{label} ({time.perf_counter() - t0:.2f} s)")
         return out
 
-    ch = Chain(model)
-    kernels = step("kinematics: FK pose, FK position, Jacobian",
-                   lambda: kinematics_kernels(model, ch))
+    d = Derivation.of(model)
     notes = []
     try:
         geo = match_chain(model)
     except ChainShapeError as e:
-        # the closed-form IK, its golden vectors and the fixed-point variant need it
-        raise ModelError(model.path, "chain.factors", str(e)) from None
-    kernels += step("inverse kinematics: closed form", lambda: ik_kernels(model, ch, geo))
-    kernels += step("inverse kinematics: Newton (eq. 7)", lambda: newton_kernels(model, ch))
-    from .symbolic.dynamics import Dynamics
-
-    dyn = Dynamics(ch)
-    kernels += step("dynamics: U_jk, U_jkm, D, H_i, h, c, tau, energies",
-                    lambda: dynamics_kernels(model, ch, dyn))
-    return KernelSet(model, ch, dyn, geo, kernels, notes)
+        geo = None
+        notes.append(f"ik (closed form) left out: {e}; ik_newton serves this chain")
+    kernels = step("kinematics: FK pose, FK position, Jacobians",
+                   lambda: kinematics_kernels(model, d, geo))
+    if geo is not None:
+        kernels += step("inverse kinematics: closed form",
+                        lambda: ik_kernels(model, d.lag, geo))
+    kernels += step("inverse kinematics: Newton", lambda: newton_kernels(model, d))
+    kernels += step("dynamics: D, H_i, h, c, tau, forward dynamics, energies",
+                    lambda: dynamics_kernels(model, d))
+    return KernelSet(model, d.lag, d.dynamics, geo, kernels, notes, d.ser)

@@ -98,10 +98,11 @@ class Frame:
 class NewtonSettings:
     tolerance: float  # m
     max_iterations: int
-    max_step: float  # rad, per joint per iteration
+    max_step: float  # rad, per revolute joint per iteration
     sigma_damping: float  # m/rad: below this bound on sigma_min(J), damping starts
     lambda_max: float  # m/rad: damping at sigma_min = 0
     damping_residual: float  # m: below this residual the damping fades (Levenberg-Marquardt)
+    max_step_m: float = 0.1  # m, per prismatic joint per iteration
 
 
 @dataclass(frozen=True)
@@ -538,7 +539,7 @@ def parse_model(text: str, path: str | Path = "<string>") -> Model:
         payload = parse_inertia(rd, data["payload"], "payload", frames=("end",))
 
     nt = data.get("ik_newton", {})
-    rd.table(nt, "ik_newton", {"tolerance_m", "max_iterations", "max_step_deg",
+    rd.table(nt, "ik_newton", {"tolerance_m", "max_iterations", "max_step_deg", "max_step_m",
                                "sigma_damping", "lambda_max", "damping_residual_m", "source"},
              set())
     _source(rd, nt, "ik_newton")
@@ -556,6 +557,7 @@ def parse_model(text: str, path: str | Path = "<string>") -> Model:
         sigma_damping=ranged("sigma_damping", 1e-9, 10.0, 0.02),
         lambda_max=ranged("lambda_max", 1e-9, 10.0, 0.02),
         damping_residual=ranged("damping_residual_m", 1e-12, 1.0, 1e-3),
+        max_step_m=ranged("max_step_m", 1e-6, 10.0, 0.1),
     )
     if newton.max_iterations > 10000:
         rd.fail("ik_newton.max_iterations", f"{newton.max_iterations} is above 10000 "

@@ -1,6 +1,6 @@
 """The pure-C tests of c_tests/, driven from pytest.
 
-* the golden vectors (kr6gen/golden.py): reproducible, current, sound mirrors;
+* the golden vectors (kr6gen/golden.py): reproducible and current;
 * the host runner, {gcc, clang} x {f64 (C89), f32 (C99)} at the strict
   warning set, then under ASan + UBSan, and the gcc builds under valgrind;
 * the runner catches a wrong coefficient and a wrong status (mutants);
@@ -168,23 +168,6 @@ def test_golden_checked_in_is_current(fresh_golden):
                     "kr6gen.golden.golden_files(ks) (the tests use a fresh generation)")
     assert path.read_text() == fresh_golden["golden/kr6_golden.h"], \
         "generated/golden is stale: run `kr6gen generate`"
-
-
-def test_golden_mirror_detects_a_changed_helper(kernel_set):
-    """The solves' bounds are mirrored in IR: a changed helper must stop golden_files."""
-    from kr6gen.codegen.render import render
-    from kr6gen.codegen.variants import VARIANTS
-    from kr6gen.verify.mirrors import MirrorOutOfDate, check_mirrors
-
-    src = {v: render(kernel_set, VARIANTS[v])["kr6.c"] for v in ("f64", "f32")}
-    check_mirrors(kernel_set, src)
-    for old, new in (("l21 = (A[4] - l20 * A[1]) / d1;", "l21 = (A[4] - A[1] * l20) / d1;"),
-                     ("det = J[0] * C[0] + J[1] * C[3] + J[2] * C[6];",
-                      "det = J[0] * C[0] + (J[1] * C[3] + J[2] * C[6]);")):
-        assert old in src["f64"], old
-        bad = dict(src, f64=src["f64"].replace(old, new))
-        with pytest.raises(MirrorOutOfDate):
-            check_mirrors(kernel_set, bad)
 
 
 # --------------------------------------------------------------------------

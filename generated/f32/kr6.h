@@ -76,34 +76,46 @@ extern "C" {
 #define KR6_E_RANGE (-6) /* error: a result overflowed (inputs far outside any physical range); outputs set to 0 */
 
 /* kr6_fk_pose: forward kinematics: pose of the end frame.
- *   T = 0A_3, the end (wrist-centre) frame in the base frame, eq. (2).
+ *   T = 0A_3, the end frame in the base frame (after the chain's last factor).
  *   Only the top 3 rows are written: T[0..11] = [R | p] row-major;
  *   the last row of a homogeneous matrix is always [0 0 0 1].
- *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
+ *   in  q[3]: joint positions q1..q3 [rad]
  *   out T[12]: [R | p], 3x4 row-major (R unitless, p in m)
  *   cost: 10 mul, 6 add, 0 div, 3 cos, 3 sin (22 ops)
  *   accuracy: |T[i] - exact| <= 6.3e-07 (1 for R, m for p) for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)
  */
 void kr6_fk_pose(const float q[3], float T[12]);
 
-/* kr6_fk_position: forward kinematics: wrist-centre position.
- *   p = position of the end frame in the base frame [m] (eq. 2 = eq. 10).
- *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
+/* kr6_fk_position: forward kinematics: end-frame position.
+ *   p = position of the end frame's origin in the base frame [m].
+ *   in  q[3]: joint positions q1..q3 [rad]
  *   out p[3]: x, y, z in the base frame [m]
  *   cost: 6 mul, 6 add, 0 div, 3 cos, 3 sin (18 ops)
  *   accuracy: |p[i] - exact| <= 6.3e-07 m for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)
  */
 void kr6_fk_position(const float q[3], float p[3]);
 
-/* kr6_jacobian: position Jacobian dp/dq (eq. 8).
- *   J[3*i + k] = d p_i / d q_k, 3x3 row-major [m/rad].
+/* kr6_jacobian: position Jacobian dp/dq.
+ *   J[3*i + k] = d p_i / d q_k, 3x3 row-major [m/rad; m/m for a prismatic joint].
  *   det J = -L3 L4 r sin t2: singular when stretched or folded and on the base axis.
- *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
+ *   in  q[3]: joint positions q1..q3 [rad]
  *   out J[9]: 3x3 row-major [m/rad]
  *   cost: 10 mul, 5 add, 0 div, 3 cos, 3 sin (21 ops)
  *   accuracy: |J[i] - exact| <= 6.6e-07 m/rad for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)
  */
 void kr6_jacobian(const float q[3], float J[9]);
+
+/* kr6_geometric_jacobian: geometric Jacobian [v; w] = J qd.
+ *   J[3*i + k], 6x3 row-major: rows 0-2 the end frame origin's linear velocity
+ *   dp/dq, rows 3-5 the end frame's angular velocity w = J_w qd, both in the base
+ *   frame (column k: z_k x (p - p_k) over z_k for a revolute joint, z_k over 0 for
+ *   a prismatic one, z_k its axis, p_k its frame's origin) [m/rad, 1].
+ *   in  q[3]: joint positions q1..q3 [rad]
+ *   out J[18]: 6x3 row-major (rows 0-2 [m/rad], 3-5 [1])
+ *   cost: 26 mul, 17 add, 0 div, 3 cos, 3 sin (49 ops)
+ *   accuracy: |J[i] - exact| <= 2.5e-06 (m/rad for rows 0-2, 1 for rows 3-5) for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)
+ */
+void kr6_geometric_jacobian(const float q[3], float J[18]);
 
 /* kr6_ik: closed-form inverse kinematics (eqs. 3-6 corrected, law-of-cosines form).
  *   Joint angles q (eq. 2) that put the wrist centre at p.
@@ -153,11 +165,11 @@ int kr6_ik(const float p[3], const float q_prev[3], int branch, float q[3]);
  *   *iterations = number of steps taken; iterations may be NULL (the count is then
  *   not written). E_INPUT (q = q_init, or 0 when q_init is not finite; *iterations = 0)
  *   for a non-finite target or tol, tol < 0 or max_iter < 0.
- *   in  target[3]: target wrist-centre position [m]
- *   in  q_init[3]: initial joint angles [rad]
+ *   in  target[3]: target end-frame position [m]
+ *   in  q_init[3]: initial joint positions [rad or m]
  *   in  tol: stopping rule: |p(q) - target| <= tol [m]
  *   in  max_iter: iteration cap
- *   out q[3]: joint angles [rad]
+ *   out q[3]: joint positions [rad or m]
  *   out iterations: steps taken
  *   returns KR6_OK, KR6_LIMITS, KR6_E_NOT_CONVERGED, KR6_E_INPUT
  *   cost: CSE'd blocks 27 mul, 11 add, 0 div (38 ops); around them in the template: 48 arithmetic operators, 1 dls_, 1 fabs, 5 sincos_, 3 wrap_ (counted as written: loop bodies once, helpers_ by name, not expanded) per iteration
@@ -167,73 +179,74 @@ int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int m
 #define KR6_IK_NEWTON_TOL (9.99999997e-07F) /* recommended tol [m]: the model's, at least the variant's position resolution and its residual's rounding floor */
 
 /* kr6_mass_matrix: inertia matrix D(q) (eq. 17).
- *   D_ik = sum_{j >= max(i,k)} Tr(U_jk J_j U_ji^T); symmetric positive definite.
- *   D[3*i + k], row-major [kg m^2].
- *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
+ *   The joint-space inertia matrix: symmetric positive definite.
+ *   D[3*i + k], 3x3 row-major [kg m^2; kg m and kg for prismatic joints].
+ *   in  q[3]: joint positions q1..q3 [rad]
  *   out D[9]: 3x3 row-major [kg m^2]
  *   cost: 13 mul, 12 add, 0 div, 2 cos, 2 sin (29 ops)
  *   accuracy: |D[i] - exact| <= 4.2e-05 kg m^2 for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)
  */
 void kr6_mass_matrix(const float q[3], float D[9]);
 
-/* kr6_coriolis_matrices: Coriolis and centrifugal matrices H_i(q) (eq. 18).
- *   h_ikm = sum_{j >= max(i,k,m)} Tr(U_jkm J_j U_ji^T); H[9*i + 3*k + m] = h_ikm.
- *   Each H_i is symmetric; h_i = qd^T H_i qd [kg m^2].
+/* kr6_coriolis_matrices: Coriolis and centrifugal matrices H_i(q).
+ *   h_ikm = (dD_ik/dq_m + dD_im/dq_k - dD_km/dq_i) / 2, the Christoffel symbols of D
+ *   (Fu's eq. 18); H[9*i + 3*k + m] = h_ikm. Each H_i is symmetric;
+ *   h_i = qd^T H_i qd [kg m^2].
  *   Computed with named intermediates (indices 1-based, as in the paper):
  *     dD11_q2, ...: d D_ik / d q_j;
  *     dD11_a2, ...: d D_ik / d q2 with q2 + q3 held fixed (dDik_q2 = dDik_a2 + dDik_q3);
  *     eq. 18's h_ikm = (dD_ik/dq_m + dD_im/dq_k - dD_km/dq_i) / 2, the Christoffel
  *     symbols of D (h_i = sum_km h_ikm qd_k qd_m).
- *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
- *   out H[27]: H_1, H_2, H_3, each 3x3 row-major [kg m^2]
+ *   in  q[3]: joint positions q1..q3 [rad]
+ *   out H[27]: H_1..H_3, each 3x3 row-major [kg m^2]
  *   cost: 16 mul, 11 add, 0 div, 2 cos, 2 sin (31 ops)
  *   accuracy: |H[i] - exact| <= 3.8e-05 kg m^2 for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)
  */
 void kr6_coriolis_matrices(const float q[3], float H[27]);
 
-/* kr6_coriolis: Coriolis and centrifugal torques h(q, qd) (eq. 18).
+/* kr6_coriolis: Coriolis and centrifugal torques h(q, qd).
  *   h_i = qd^T H_i qd [N m].
  *   Computed with named intermediates (indices 1-based, as in the paper):
  *     dD11_q2, ...: d D_ik / d q_j;
  *     dD11_a2, ...: d D_ik / d q2 with q2 + q3 held fixed (dDik_q2 = dDik_a2 + dDik_q3);
  *     eq. 18's h_ikm = (dD_ik/dq_m + dD_im/dq_k - dD_km/dq_i) / 2, the Christoffel
  *     symbols of D (h_i = sum_km h_ikm qd_k qd_m).
- *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
- *   in  qd[3]: joint velocities [rad/s]
- *   out h[3]: torques [N m]
+ *   in  q[3]: joint positions q1..q3 [rad]
+ *   in  qd[3]: joint velocities [rad/s or m/s]
+ *   out h[3]: torques [N m; N for a prismatic joint]
  *   cost: 27 mul, 16 add, 0 div, 2 cos, 2 sin (47 ops)
  *   accuracy: |h[i] - exact| <= 0.00099 N m for every q within the joint limits, |qd| within the speed limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)
  */
 void kr6_coriolis(const float q[3], const float qd[3], float h[3]);
 
-/* kr6_gravity: gravity torques c(q) (eq. 19).
- *   c_i = sum_{j >= i} -m_j g U_ji rbar_j [N m], g from the model file.
- *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
- *   out c[3]: torques [N m]
+/* kr6_gravity: gravity torques c(q).
+ *   c = dP/dq, P the potential energy in the model file's gravity [N m].
+ *   in  q[3]: joint positions q1..q3 [rad]
+ *   out c[3]: torques [N m; N for a prismatic joint]
  *   cost: 2 mul, 2 add, 0 div, 1 cos, 1 sin (6 ops)
  *   accuracy: |c[i] - exact| <= 0.00015 N m for every q within the joint limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)
  */
 void kr6_gravity(const float q[3], float c[3]);
 
-/* kr6_inverse_dynamics: inverse dynamics tau = D qdd + h + c (eq. 14).
- *   Joint torques that produce qdd at (q, qd) [N m].
+/* kr6_inverse_dynamics: inverse dynamics tau = D qdd + h + c.
+ *   Joint torques (forces) that produce qdd at (q, qd) [N m].
  *   Computed with named intermediates (indices 1-based, as in the paper):
  *     D11, D12, ...: the entries D_ik of D(q);
  *     dD11_q2, ...: d D_ik / d q_j;
  *     dD11_a2, ...: d D_ik / d q2 with q2 + q3 held fixed (dDik_q2 = dDik_a2 + dDik_q3);
  *     eq. 18's h_ikm = (dD_ik/dq_m + dD_im/dq_k - dD_km/dq_i) / 2, the Christoffel
  *     symbols of D (h_i = sum_km h_ikm qd_k qd_m).
- *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
- *   in  qd[3]: joint velocities [rad/s]
- *   in  qdd[3]: joint accelerations [rad/s^2]
- *   out tau[3]: torques [N m]
+ *   in  q[3]: joint positions q1..q3 [rad]
+ *   in  qd[3]: joint velocities [rad/s or m/s]
+ *   in  qdd[3]: joint accelerations [rad/s^2 or m/s^2]
+ *   out tau[3]: torques [N m; N for a prismatic joint]
  *   cost: 48 mul, 35 add, 0 div, 2 cos, 2 sin (87 ops)
  *   accuracy: |tau[i] - exact| <= 0.0013 N m for every q within the joint limits, |qd| within the speed limits, |qdd| within the acceleration limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)
  */
 void kr6_inverse_dynamics(const float q[3], const float qd[3], const float qdd[3], float tau[3]);
 
 /* kr6_forward_dynamics: forward dynamics qdd = D^-1 (tau - h - c).
- *   Closed-form 3x3 L diag(d) L^T solve of D qdd = tau - h - c.
+ *   L diag(d) L^T solve of D qdd = tau - h - c (3x3, unrolled).
  *   Errors (qdd = 0): E_NOT_PD if D is not positive definite to working
  *   precision, E_INPUT for non-finite inputs, E_RANGE if D, b or qdd overflowed
  *   (finite inputs far outside any physical range).
@@ -243,37 +256,37 @@ void kr6_inverse_dynamics(const float q[3], const float qd[3], const float qdd[3
  *     dD11_a2, ...: d D_ik / d q2 with q2 + q3 held fixed (dDik_q2 = dDik_a2 + dDik_q3);
  *     eq. 18's h_ikm = (dD_ik/dq_m + dD_im/dq_k - dD_km/dq_i) / 2, the Christoffel
  *     symbols of D (h_i = sum_km h_ikm qd_k qd_m).
- *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
- *   in  qd[3]: joint velocities [rad/s]
- *   in  tau[3]: joint torques [N m]
- *   out qdd[3]: joint accelerations [rad/s^2]
+ *   in  q[3]: joint positions q1..q3 [rad]
+ *   in  qd[3]: joint velocities [rad/s or m/s]
+ *   in  tau[3]: joint torques [N m; N]
+ *   out qdd[3]: joint accelerations [rad/s^2 or m/s^2]
  *   returns KR6_OK, KR6_E_NOT_PD, KR6_E_INPUT, KR6_E_RANGE
- *   cost: CSE'd blocks 41 mul, 31 add, 0 div, 2 cos, 2 sin (76 ops); around them in the template: 0 arithmetic operators, 1 ldl3_ (counted as written: loop bodies once, helpers_ by name, not expanded)
- *   accuracy: |qdd[i] - exact| <= 0.0074 rad/s^2 for every q within the joint limits, |qd| within the speed limits and tau within the torques of the inverse dynamics over the domain ([-1266.57, 1266.57], [-1183.28, 1283.23], [-440.608, 484.538] N m) (running error analysis over the domain, the L diag(d) L^T solve included; the table's sin and cos within 1.198 * 2^-24 absolute)
+ *   cost: CSE'd blocks 51 mul, 41 add, 6 div, 2 cos, 2 sin (102 ops); around them in the template: 4 arithmetic operators (counted as written: loop bodies once, helpers_ by name, not expanded)
+ *   accuracy: |qdd[i] - exact| <= 0.0043 rad/s^2 for every q within the joint limits, |qd| within the speed limits and tau within the torques of the inverse dynamics over the domain ([-1266.57, 1266.57], [-1183.28, 1283.23], [-440.608, 484.538] N m) (running error analysis over the domain, the L diag(d) L^T solve included; the table's sin and cos within 1.198 * 2^-24 absolute)
  */
 int kr6_forward_dynamics(const float q[3], const float qd[3], const float tau[3], float qdd[3]);
 
 /* kr6_joint_velocity: joint velocities qd = J^-1 v (the paper's Fig. 14).
- *   Joint velocities that move the wrist centre at v (J from kr6_jacobian).
+ *   Joint velocities that move the end frame's origin at v (J from the jacobian kernel).
  *   Where the lower bound |det J| / |adj J|_F of sigma_min(J) falls below
  *   0.02 m/rad, the damped least-squares solution (damping up to lambda_max =
  *   0.02 m/rad) is returned with the DAMPED flag: bounded, but not exact.
  *   Errors (qd = 0): E_INPUT for non-finite inputs, E_RANGE if J or qd overflowed
  *   (finite inputs far outside any physical range).
- *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
- *   in  v[3]: wrist-centre velocity in the base frame [m/s]
- *   out qd[3]: joint velocities [rad/s]
+ *   in  q[3]: joint positions q1..q3 [rad]
+ *   in  v[3]: end-frame velocity in the base frame [m/s]
+ *   out qd[3]: joint velocities [rad/s or m/s]
  *   returns KR6_OK, KR6_DAMPED, KR6_E_INPUT, KR6_E_RANGE
  *   cost: CSE'd blocks 10 mul, 5 add, 0 div, 3 cos, 3 sin (21 ops); around them in the template: 0 arithmetic operators, 1 dls_ (counted as written: loop bodies once, helpers_ by name, not expanded)
  */
 int kr6_joint_velocity(const float q[3], const float v[3], float qd[3]);
 
 /* kr6_energy: kinetic and potential energy.
- *   E[0] = K = 1/2 qd^T D qd, E[1] = P = -sum_j m_j g 0A_j rbar_j [J].
+ *   E[0] = K = 1/2 qd^T D qd, E[1] = P = -sum_j m_j g.c_j (c_j body j's centre of mass) [J].
  *   Computed with named intermediates (indices 1-based, as in the paper):
  *     D11, D12, ...: the entries D_ik of D(q).
- *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
- *   in  qd[3]: joint velocities [rad/s]
+ *   in  q[3]: joint positions q1..q3 [rad]
+ *   in  qd[3]: joint velocities [rad/s or m/s]
  *   out E[2]: kinetic, potential energy [J]
  *   cost: 25 mul, 18 add, 0 div, 2 cos, 2 sin (47 ops)
  *   accuracy: |E[i] - exact| <= 0.00059 J for every q within the joint limits, |qd| within the speed limits (running error analysis over the domain; the table's sin and cos within 1.198 * 2^-24 absolute)

@@ -582,9 +582,16 @@ static int kr6_finite_(double x)
     return (x >= -DBL_MAX) && (x <= DBL_MAX);
 }
 
-static int kr6_finite3_(const double a[3])
+/* 1 if a[0..n-1] are all finite. */
+static int kr6_finite_n_(const double *a, int n)
 {
-    return kr6_finite_(a[0]) && kr6_finite_(a[1]) && kr6_finite_(a[2]);
+    int i;
+    for (i = 0; i < n; ++i) {
+        if (!kr6_finite_(a[i])) {
+            return 0;
+        }
+    }
+    return 1;
 }
 
 /* atan2(y, x) through atan of a ratio in [-1, 1], with the quadrant restored
@@ -645,107 +652,94 @@ static double kr6_wrap_(double angle, double ref, double lo, double hi, int *sta
     return a;
 }
 
-/* Solves A x = b for symmetric A = [a00; a10 a11; a20 a21 a22] (packed
- * lower triangle, row by row) by A = L diag(d) L^T. Returns 0, or -1 (x = 0)
- * when a pivot d0 <= 0 or d_i <= 7.1054273576010019e-15 * a_ii (i > 0): A is not
- * positive definite to working precision. */
-static int kr6_ldl3_(const double A[6], const double b[3], double x[3])
-{
-    double d0, d1, d2, l10, l20, l21, y0, y1, y2;
-    x[0] = 0.0;
-    x[1] = 0.0;
-    x[2] = 0.0;
-    d0 = A[0];
-    if (!(d0 > 0.0)) {
-        return -1;
-    }
-    l10 = A[1] / d0;
-    l20 = A[3] / d0;
-    d1 = A[2] - l10 * A[1];
-    if (!(d1 > 7.1054273576010019e-15 * A[2])) {
-        return -1;
-    }
-    l21 = (A[4] - l20 * A[1]) / d1;
-    d2 = A[5] - l20 * A[3] - l21 * l21 * d1;
-    if (!(d2 > 7.1054273576010019e-15 * A[5])) {
-        return -1;
-    }
-    y0 = b[0];
-    y1 = b[1] - l10 * y0;
-    y2 = b[2] - l20 * y0 - l21 * y1;
-    x[2] = y2 / d2;
-    x[1] = y1 / d1 - l21 * x[2];
-    x[0] = y0 / d0 - l10 * x[1] - l20 * x[2];
-    return 0;
-}
-
-/* x = J^-1 v when J is regular (adjugate over determinant), damped least
- * squares x = J^T (J J^T + lambda^2 I)^-1 v near a singularity.
- * sigma = |det J| / |adj J|_F is a lower bound on the smallest singular value
- * of J (sigma_3 = |det J| / (sigma_1 sigma_2) and sigma_1 sigma_2 = |adj J|_2),
- * tight when J is near singular; below sigma_d, lambda^2 grows to
- * weight * lambda_max^2 as sigma falls to 0 (weight in [0, 1]); a floor of
- * 16 u |J|_F^2 on lambda^2 absorbs the rounding of J J^T. Should a pivot
- * still fail kr6_ldl3_'s test (a rank-1 J and a tiny weight), the system is
- * solved again with weight 1; x = 0 only if that fails too (lambda_max = 0).
- * Returns 1 if damped, else 0. */
+/* Solves J x = v for the 3x3 Jacobian J (row-major) of kr6gen.derive.linalg:
+ * x = adj(J) v / det J when J is regular; sigma = |det J| / |adj J|_F is a lower
+ * bound on the smallest singular value of J (sigma_3 = |det J| / (sigma_1 sigma_2)
+ * and sigma_1 sigma_2 = |adj J|_2), tight when J is near singular.
+ * Below sigma_d the damped least-squares solution (G + lambda^2 I) solved by
+ * L diag(d) L^T: lambda^2 grows to weight * lambda_max^2 as sigma falls to 0
+ * (weight in [0, 1]); a floor of 16 u |J|_F^2 on lambda^2 absorbs the rounding of
+ * G. Should a pivot fail (d_0 <= 0 or d_i <= 7.1054273576010019e-15 * M_ii: a rank-1 J and a tiny
+ * weight), the system is solved again with weight 1; x = 0 only if that fails
+ * too (lambda_max = 0). Returns 1 if damped, else 0. */
 static int kr6_dls_(const double J[9], const double v[3], double sigma_d,
                   double lambda_max, double weight, double x[3])
 {
-    double A[6], G[6], y[3], C[9], adj2, det, r2, floor2;
-    int attempt;
-    /* adjugate: C = adj(J), so J C = det(J) I */
-    C[0] = J[4] * J[8] - J[5] * J[7];
-    C[1] = J[2] * J[7] - J[1] * J[8];
-    C[2] = J[1] * J[5] - J[2] * J[4];
-    C[3] = J[5] * J[6] - J[3] * J[8];
-    C[4] = J[0] * J[8] - J[2] * J[6];
-    C[5] = J[2] * J[3] - J[0] * J[5];
-    C[6] = J[3] * J[7] - J[4] * J[6];
-    C[7] = J[1] * J[6] - J[0] * J[7];
-    C[8] = J[0] * J[4] - J[1] * J[3];
-    det = J[0] * C[0] + J[1] * C[3] + J[2] * C[6];
-    adj2 = C[0] * C[0] + C[1] * C[1] + C[2] * C[2] + C[3] * C[3] + C[4] * C[4]
-         + C[5] * C[5] + C[6] * C[6] + C[7] * C[7] + C[8] * C[8];
+    double C[9], piv[3], piv_ref[3], det, adj2, frob, r2, floor2;
+    int attempt, i;
+    {
+        C[0] = J[4]*J[8] - J[5]*J[7];
+        C[1] = J[2]*J[7] - J[1]*J[8];
+        C[2] = J[1]*J[5] - J[2]*J[4];
+        C[3] = J[5]*J[6] - J[3]*J[8];
+        C[4] = J[0]*J[8] - J[2]*J[6];
+        C[5] = J[2]*J[3] - J[0]*J[5];
+        C[6] = J[3]*J[7] - J[4]*J[6];
+        C[7] = J[1]*J[6] - J[0]*J[7];
+        C[8] = J[0]*J[4] - J[1]*J[3];
+        det = J[0]*C[0] + J[1]*C[3] + J[2]*C[6];
+        adj2 = C[0]*C[0] + C[1]*C[1] + C[2]*C[2] + C[3]*C[3] + C[4]*C[4] + C[5]*C[5] + C[6]*C[6] + C[7]*C[7] + C[8]*C[8];
+    }
     if (det * det >= sigma_d * sigma_d * adj2 && adj2 > 0.0) {
         /* sigma >= sigma_d, tested without a division or a square root */
-        double r;
-        r = 1.0 / det;
-        x[0] = (C[0] * v[0] + C[1] * v[1] + C[2] * v[2]) * r;
-        x[1] = (C[3] * v[0] + C[4] * v[1] + C[5] * v[2]) * r;
-        x[2] = (C[6] * v[0] + C[7] * v[1] + C[8] * v[2]) * r;
+        const double dr_r = 1.0/det;
+        x[0] = (C[0]*v[0] + C[1]*v[1] + C[2]*v[2])*dr_r;
+        x[1] = (C[3]*v[0] + C[4]*v[1] + C[5]*v[2])*dr_r;
+        x[2] = (C[6]*v[0] + C[7]*v[1] + C[8]*v[2])*dr_r;
         return 0;
     }
     /* (sigma / sigma_d)^2 < 1 here */
     r2 = adj2 > 0.0 ? det * det / (sigma_d * sigma_d * adj2) : 0.0;
-    G[0] = J[0] * J[0] + J[1] * J[1] + J[2] * J[2];
-    G[1] = J[3] * J[0] + J[4] * J[1] + J[5] * J[2];
-    G[2] = J[3] * J[3] + J[4] * J[4] + J[5] * J[5];
-    G[3] = J[6] * J[0] + J[7] * J[1] + J[8] * J[2];
-    G[4] = J[6] * J[3] + J[7] * J[4] + J[8] * J[5];
-    G[5] = J[6] * J[6] + J[7] * J[7] + J[8] * J[8];
-    floor2 = 1.7763568394002505e-15 * (G[0] + G[2] + G[5]); /* 16 u |J|_F^2 */
-    /* with a small weight and a rank-1 J the pivots can fall under kr6_ldl3_'s
-     * threshold: the second attempt damps with the full weight 1 */
+    {
+        frob = J[0]*J[0] + J[1]*J[1] + J[2]*J[2] + J[3]*J[3] + J[4]*J[4] + J[5]*J[5] + J[6]*J[6] + J[7]*J[7] + J[8]*J[8];
+    }
+    floor2 = 1.7763568394002505e-15 * frob; /* 16 u |J|_F^2 */
     for (attempt = 0; attempt < 2; ++attempt) {
         double lam2 = (attempt == 0 ? weight : 1.0) * lambda_max * lambda_max
                      * (1.0 - r2) + floor2;
-        A[0] = G[0] + lam2;
-        A[1] = G[1];
-        A[2] = G[2] + lam2;
-        A[3] = G[3];
-        A[4] = G[4];
-        A[5] = G[5] + lam2;
-        if (kr6_ldl3_(A, v, y) == 0) {
-            x[0] = J[0] * y[0] + J[3] * y[1] + J[6] * y[2];
-            x[1] = J[1] * y[0] + J[4] * y[1] + J[7] * y[2];
-            x[2] = J[2] * y[0] + J[5] * y[1] + J[8] * y[2];
+        {
+            const double dd_g00 = J[0]*J[0] + J[1]*J[1] + J[2]*J[2];
+            const double dd_g10 = J[3]*J[0] + J[4]*J[1] + J[5]*J[2];
+            const double dd_g11 = J[3]*J[3] + J[4]*J[4] + J[5]*J[5];
+            const double dd_g20 = J[6]*J[0] + J[7]*J[1] + J[8]*J[2];
+            const double dd_g21 = J[6]*J[3] + J[7]*J[4] + J[8]*J[5];
+            const double dd_g22 = J[6]*J[6] + J[7]*J[7] + J[8]*J[8];
+            const double dd_m0 = dd_g00 + lam2;
+            const double dd_m2 = dd_g11 + lam2;
+            const double dd_m5 = dd_g22 + lam2;
+            const double dd_ll10 = dd_g10/dd_m0;
+            const double dd_ld1 = dd_m2 - dd_g10*dd_ll10;
+            const double dd_ll20 = dd_g20/dd_m0;
+            const double dd_lw21 = dd_g21 - dd_ll20*dd_g10;
+            const double dd_ll21 = dd_lw21/dd_ld1;
+            const double dd_ld2 = dd_m5 - dd_g20*dd_ll20 - dd_lw21*dd_ll21;
+            const double dd_ly1 = v[1] - dd_ll10*v[0];
+            const double dd_ly2 = v[2] - dd_ll20*v[0] - dd_ll21*dd_ly1;
+            const double dd_lx2 = dd_ly2/dd_ld2;
+            const double dd_lx1 = dd_ly1/dd_ld1 - dd_ll21*dd_lx2;
+            const double dd_y0 = v[0]/dd_m0 - dd_ll10*dd_lx1 - dd_ll20*dd_lx2;
+            const double dd_y1 = dd_lx1;
+            const double dd_y2 = dd_lx2;
+            const double dd_p0 = dd_m0;
+            const double dd_p1 = dd_ld1;
+            const double dd_p2 = dd_ld2;
+            x[0] = J[0]*dd_y0 + J[3]*dd_y1 + J[6]*dd_y2;
+            x[1] = J[1]*dd_y0 + J[4]*dd_y1 + J[7]*dd_y2;
+            x[2] = J[2]*dd_y0 + J[5]*dd_y1 + J[8]*dd_y2;
+            piv[0] = dd_p0;
+            piv[1] = dd_p1;
+            piv[2] = dd_p2;
+            piv_ref[0] = dd_m0;
+            piv_ref[1] = dd_m2;
+            piv_ref[2] = dd_m5;
+        }
+        if ((piv[0] > 0.0) && (piv[1] > 7.1054273576010019e-15 * piv_ref[1]) && (piv[2] > 7.1054273576010019e-15 * piv_ref[2])) {
             return 1;
         }
     }
-    x[0] = 0.0;
-    x[1] = 0.0;
-    x[2] = 0.0;
+    for (i = 0; i < 3; ++i) {
+        x[i] = 0.0;
+    }
     return 1;
 }
 
@@ -810,7 +804,7 @@ void kr6_fk_pose(const double q[3], double T[12])
     T[11] = 0.67091355627979377*s23 + (0.67500000000000004 + 0.68000000000000005*c2);
 }
 
-/* forward kinematics: wrist-centre position; 6 mul, 6 add, 0 div, 3 cos, 3 sin (18 ops) */
+/* forward kinematics: end-frame position; 6 mul, 6 add, 0 div, 3 cos, 3 sin (18 ops) */
 void kr6_fk_position(const double q[3], double p[3])
 {
     /* s1, c1 = sin and cos of q[0] */
@@ -862,7 +856,7 @@ void kr6_fk_position(const double q[3], double p[3])
     p[2] = 0.67091355627979377*s23 + (0.67500000000000004 + 0.68000000000000005*c2);
 }
 
-/* position Jacobian dp/dq (eq. 8); 10 mul, 5 add, 0 div, 3 cos, 3 sin (21 ops) */
+/* position Jacobian dp/dq; 10 mul, 5 add, 0 div, 3 cos, 3 sin (21 ops) */
 void kr6_jacobian(const double q[3], double J[9])
 {
     /* s1, c1 = sin and cos of q[0] */
@@ -924,18 +918,103 @@ void kr6_jacobian(const double q[3], double J[9])
     J[8] = t0;
 }
 
+/* geometric Jacobian [v; w] = J qd; 26 mul, 17 add, 0 div, 3 cos, 3 sin (49 ops) */
+void kr6_geometric_jacobian(const double q[3], double J[18])
+{
+    /* s1, c1 = sin and cos of q[0] */
+    const double x1_ = (fabs(q[0]) < 8.0) ? q[0] : 0.0;
+    const double r1_ = x1_ + 105553116266496.0;
+    const double k1_ = r1_ - 105553116266496.0;
+    const double d1_ = x1_ - k1_;
+    const double z1_ = d1_*d1_;
+    const double p1_ = d1_ + d1_*z1_*(-0.16666666666666666 + z1_*0.0083333333333333332);
+    const double m1_ = z1_*(-0.5 + z1_*(0.041666666666666664 + z1_*-0.0013888888888888889));
+    const double j1_ = k1_*64.0;
+    const long i1_ = (long)j1_;
+    const double e1_ = kr6_sincos_[512 + i1_];
+    const double f1_ = kr6_sincos_[1537 + i1_];
+    const double s1 = (fabs(q[0]) < 8.0) ? e1_ + (f1_*p1_ + e1_*m1_) : sin(q[0]);
+    const double c1 = (fabs(q[0]) < 8.0) ? f1_ + (f1_*m1_ - e1_*p1_) : cos(q[0]);
+    /* s2, c2 = sin and cos of q[1] */
+    const double x2_ = (fabs(q[1]) < 8.0) ? q[1] : 0.0;
+    const double r2_ = x2_ + 105553116266496.0;
+    const double k2_ = r2_ - 105553116266496.0;
+    const double d2_ = x2_ - k2_;
+    const double z2_ = d2_*d2_;
+    const double p2_ = d2_ + d2_*z2_*(-0.16666666666666666 + z2_*0.0083333333333333332);
+    const double m2_ = z2_*(-0.5 + z2_*(0.041666666666666664 + z2_*-0.0013888888888888889));
+    const double j2_ = k2_*64.0;
+    const long i2_ = (long)j2_;
+    const double e2_ = kr6_sincos_[512 + i2_];
+    const double f2_ = kr6_sincos_[1537 + i2_];
+    const double s2 = (fabs(q[1]) < 8.0) ? e2_ + (f2_*p2_ + e2_*m2_) : sin(q[1]);
+    const double c2 = (fabs(q[1]) < 8.0) ? f2_ + (f2_*m2_ - e2_*p2_) : cos(q[1]);
+    /* s3, c3 = sin and cos of q[2] */
+    const double x3_ = (fabs(q[2]) < 8.0) ? q[2] : 0.0;
+    const double r3_ = x3_ + 105553116266496.0;
+    const double k3_ = r3_ - 105553116266496.0;
+    const double d3_ = x3_ - k3_;
+    const double z3_ = d3_*d3_;
+    const double p3_ = d3_ + d3_*z3_*(-0.16666666666666666 + z3_*0.0083333333333333332);
+    const double m3_ = z3_*(-0.5 + z3_*(0.041666666666666664 + z3_*-0.0013888888888888889));
+    const double j3_ = k3_*64.0;
+    const long i3_ = (long)j3_;
+    const double e3_ = kr6_sincos_[512 + i3_];
+    const double f3_ = kr6_sincos_[1537 + i3_];
+    const double s3 = (fabs(q[2]) < 8.0) ? e3_ + (f3_*p3_ + e3_*m3_) : sin(q[2]);
+    const double c3 = (fabs(q[2]) < 8.0) ? f3_ + (f3_*m3_ - e3_*p3_) : cos(q[2]);
+    const double t4 = -c1;
+    const double p2x = 0.26000000000000001*c1;
+    const double p2y = 0.26000000000000001*s1;
+    const double R2_00 = -c1*s2;
+    const double R2_01 = -c1*c2;
+    const double R2_10 = -s1*s2;
+    const double R2_11 = -c2*s1;
+    const double p3x = p2x + 0.68000000000000005*R2_00;
+    const double p3y = p2y + 0.68000000000000005*R2_10;
+    const double p3z = 0.67500000000000004 + 0.68000000000000005*c2;
+    const double R3_00 = s3*R2_00 - c3*R2_01;
+    const double R3_10 = s3*R2_10 - c3*R2_11;
+    const double R3_20 = c2*s3 + c3*s2;
+    const double pex = p3x + 0.67091355627979377*R3_00;
+    const double t3 = -pex;
+    const double pey = p3y + 0.67091355627979377*R3_10;
+    const double t0 = -pey;
+    const double pez = p3z + 0.67091355627979377*R3_20;
+    const double t1 = pez - 0.67500000000000004;
+    const double t2 = p3z - pez;
+    J[0] = t0;
+    J[1] = -c1*t1;
+    J[2] = c1*t2;
+    J[3] = pex;
+    J[4] = -s1*t1;
+    J[5] = s1*t2;
+    J[6] = 0.0;
+    J[7] = -(c1*(p2x + t3) + s1*(p2y + t0));
+    J[8] = -(c1*(p3x + t3) + s1*(p3y + t0));
+    J[9] = 0.0;
+    J[10] = s1;
+    J[11] = s1;
+    J[12] = 0.0;
+    J[13] = t4;
+    J[14] = t4;
+    J[15] = 1.0;
+    J[16] = 0.0;
+    J[17] = 0.0;
+}
+
 /* closed-form inverse kinematics (eqs. 3-6 corrected, law-of-cosines form); template: 39 arithmetic operators, 4 atan2_, 1 cos, 1 sin, 2 sqrt, 3 wrap_ (counted as written: loop bodies once, helpers_ by name, not expanded) */
 int kr6_ik(const double p[3], const double q_prev[3], int branch, double q[3])
 {
     double x, y, z, rho, t0, X, Z, r2, g, c2, s2, k1, k2, t1, t2;
     int status = KR6_OK;
-    if (!kr6_finite3_(q_prev)) {
+    if (!kr6_finite_n_(q_prev, 3)) {
         q[0] = 0.0;
         q[1] = 0.0;
         q[2] = 0.0;
         return KR6_E_INPUT;
     }
-    if (!kr6_finite3_(p) || (branch < 0) || (branch > 3)) {
+    if (!kr6_finite_n_(p, 3) || (branch < 0) || (branch > 3)) {
         q[0] = q_prev[0];
         q[1] = q_prev[1];
         q[2] = q_prev[2];
@@ -1021,20 +1100,20 @@ int kr6_ik_newton(const double target[3], const double q_init[3], double tol, in
     double x[3], sn[3], cs[3], best[3], sol[3], f[3], dq[3], pk[3], Jk[9];
     double r2, best_r2, m, a, xn, d, d2, sd, cd, s0;
     int it = 0, i, done = 0, moved = 0, status = KR6_E_NOT_CONVERGED;
-    if (!kr6_finite3_(q_init)) {
-        q[0] = 0.0;
-        q[1] = 0.0;
-        q[2] = 0.0;
+    if (!kr6_finite_n_(q_init, 3)) {
+        for (i = 0; i < 3; ++i) {
+            q[i] = 0.0;
+        }
         if (iterations != NULL) {
             *iterations = 0;
         }
         return KR6_E_INPUT;
     }
-    if (!kr6_finite3_(target) || !kr6_finite_(tol) || (tol < 0.0)
+    if (!kr6_finite_n_(target, 3) || !kr6_finite_(tol) || (tol < 0.0)
         || (max_iter < 0)) {
-        q[0] = q_init[0];
-        q[1] = q_init[1];
-        q[2] = q_init[2];
+        for (i = 0; i < 3; ++i) {
+            q[i] = q_init[i];
+        }
         if (iterations != NULL) {
             *iterations = 0;
         }
@@ -1043,6 +1122,8 @@ int kr6_ik_newton(const double target[3], const double q_init[3], double tol, in
     for (i = 0; i < 3; ++i) {
         x[i] = q_init[i];
         best[i] = q_init[i];
+        sn[i] = 0.0;
+        cs[i] = 1.0;
     }
     {
         /* sin and cos of the start by the table, as in the expression kernels */
@@ -1112,9 +1193,9 @@ int kr6_ik_newton(const double target[3], const double q_init[3], double tol, in
         r2 = f[0] * f[0] + f[1] * f[1] + f[2] * f[2];
         if (r2 < best_r2) {
             best_r2 = r2;
-            best[0] = x[0];
-            best[1] = x[1];
-            best[2] = x[2];
+            for (i = 0; i < 3; ++i) {
+                best[i] = x[i];
+            }
         }
         if ((r2 <= tol * tol) && (moved == 0) && ((x[0] < -3.2288591161895095) || (x[0] > 3.2288591161895095) ||
             (x[1] < -2.1816615649929121) || (x[1] > 1.1344640137963142) ||
@@ -1238,14 +1319,14 @@ int kr6_ik_newton(const double target[3], const double q_init[3], double tol, in
     if ((status != KR6_OK) && (moved != 0)) {
         /* the moved angles did not converge again within max_iter: the solution
          * found outside the limits stands */
-        best[0] = sol[0];
-        best[1] = sol[1];
-        best[2] = sol[2];
+        for (i = 0; i < 3; ++i) {
+            best[i] = sol[i];
+        }
         status = KR6_OK;
     }
-    q[0] = best[0];
-    q[1] = best[1];
-    q[2] = best[2];
+    for (i = 0; i < 3; ++i) {
+        q[i] = best[i];
+    }
     if ((status == KR6_OK) && ((q[0] < -3.2288591161895095) || (q[0] > 3.2288591161895095) ||
         (q[1] < -2.1816615649929121) || (q[1] > 1.1344640137963142) ||
         (q[2] < -1.1692020868634747) || (q[2] > 3.7875329888004217))) {
@@ -1303,7 +1384,7 @@ void kr6_mass_matrix(const double q[3], double D[9])
     D[8] = 10.427;
 }
 
-/* Coriolis and centrifugal matrices H_i(q) (eq. 18); 16 mul, 11 add, 0 div, 2 cos, 2 sin (31 ops) */
+/* Coriolis and centrifugal matrices H_i(q); 16 mul, 11 add, 0 div, 2 cos, 2 sin (31 ops) */
 void kr6_coriolis_matrices(const double q[3], double H[27])
 {
     /* s2, c2 = sin and cos of q[1] */
@@ -1374,7 +1455,7 @@ void kr6_coriolis_matrices(const double q[3], double H[27])
     H[26] = 0.0;
 }
 
-/* Coriolis and centrifugal torques h(q, qd) (eq. 18); 27 mul, 16 add, 0 div, 2 cos, 2 sin (47 ops) */
+/* Coriolis and centrifugal torques h(q, qd); 27 mul, 16 add, 0 div, 2 cos, 2 sin (47 ops) */
 void kr6_coriolis(const double q[3], const double qd[3], double h[3])
 {
     /* s2, c2 = sin and cos of q[1] */
@@ -1421,7 +1502,7 @@ void kr6_coriolis(const double q[3], const double qd[3], double h[3])
     h[2] = 0.5*u1;
 }
 
-/* gravity torques c(q) (eq. 19); 2 mul, 2 add, 0 div, 1 cos, 1 sin (6 ops) */
+/* gravity torques c(q); 2 mul, 2 add, 0 div, 1 cos, 1 sin (6 ops) */
 void kr6_gravity(const double q[3], double c[3])
 {
     /* s2 = sin of q[1] */
@@ -1457,7 +1538,7 @@ void kr6_gravity(const double q[3], double c[3])
     c[2] = t0;
 }
 
-/* inverse dynamics tau = D qdd + h + c (eq. 14); 48 mul, 35 add, 0 div, 2 cos, 2 sin (87 ops) */
+/* inverse dynamics tau = D qdd + h + c; 48 mul, 35 add, 0 div, 2 cos, 2 sin (87 ops) */
 void kr6_inverse_dynamics(const double q[3], const double qd[3], const double qdd[3], double tau[3])
 {
     /* s2, c2 = sin and cos of q[1] */
@@ -1511,14 +1592,15 @@ void kr6_inverse_dynamics(const double q[3], const double qd[3], const double qd
     tau[2] = 0.5*u2 + (10.427*qdd[2] + t3 + qdd[1]*D23);
 }
 
-/* forward dynamics qdd = D^-1 (tau - h - c); CSE'd blocks 41 mul, 31 add, 0 div, 2 cos, 2 sin (76 ops); around them in the template: 0 arithmetic operators, 1 ldl3_ (counted as written: loop bodies once, helpers_ by name, not expanded) */
+/* forward dynamics qdd = D^-1 (tau - h - c); CSE'd blocks 51 mul, 41 add, 6 div, 2 cos, 2 sin (102 ops); around them in the template: 4 arithmetic operators (counted as written: loop bodies once, helpers_ by name, not expanded) */
 int kr6_forward_dynamics(const double q[3], const double qd[3], const double tau[3], double qdd[3])
 {
-    double A[6], b[3];
-    if (!kr6_finite3_(q) || !kr6_finite3_(qd) || !kr6_finite3_(tau)) {
-        qdd[0] = 0.0;
-        qdd[1] = 0.0;
-        qdd[2] = 0.0;
+    double A[6], b[3], piv[3];
+    int i;
+    if (!kr6_finite_n_(q, 3) || !kr6_finite_n_(qd, 3) || !kr6_finite_n_(tau, 3)) {
+        for (i = 0; i < 3; ++i) {
+            qdd[i] = 0.0;
+        }
         return KR6_E_INPUT;
     }
     {
@@ -1579,19 +1661,42 @@ int kr6_forward_dynamics(const double q[3], const double qd[3], const double tau
         b[1] = 0.5*t0*dD11_q2 + (t3 + (tau[1] + 349.56365400000004*s2) - qd[2]*(qd[1]*dD22_q3 + qd[2]*dD23_q3));
         b[2] = tau[2] + t3 + 0.5*u2;
     }
-    if (kr6_ldl3_(A, b, qdd) != 0) {
-        if (!kr6_finite3_(A) || !kr6_finite3_(&A[3]) || !kr6_finite3_(b)) {
+    {
+        /* D qdd = b by L diag(d) L^T (kr6gen.derive.linalg), the pivots d_i in piv */
+        const double ld_l10 = A[1]/A[0];
+        const double ld_d1 = A[2] - A[1]*ld_l10;
+        const double ld_l20 = A[3]/A[0];
+        const double ld_w21 = A[4] - ld_l20*A[1];
+        const double ld_l21 = ld_w21/ld_d1;
+        const double ld_d2 = A[5] - A[3]*ld_l20 - ld_w21*ld_l21;
+        const double ld_y1 = b[1] - ld_l10*b[0];
+        const double ld_y2 = b[2] - ld_l20*b[0] - ld_l21*ld_y1;
+        const double ld_x2 = ld_y2/ld_d2;
+        const double ld_x1 = ld_y1/ld_d1 - ld_l21*ld_x2;
+        qdd[0] = b[0]/A[0] - ld_l10*ld_x1 - ld_l20*ld_x2;
+        qdd[1] = ld_x1;
+        qdd[2] = ld_x2;
+        piv[0] = A[0];
+        piv[1] = ld_d1;
+        piv[2] = ld_d2;
+    }
+    /* D positive definite to working precision: d_0 > 0, d_i > 7.1054273576010019e-15 D_ii */
+    if (!((piv[0] > 0.0) && (piv[1] > 7.1054273576010019e-15 * A[2]) && (piv[2] > 7.1054273576010019e-15 * A[5]))) {
+        for (i = 0; i < 3; ++i) {
+            qdd[i] = 0.0;
+        }
+        if (!kr6_finite_n_(A, 6) || !kr6_finite_n_(b, 3)) {
             /* finite inputs far outside any physical range overflowed D or b
              * (an angle sum beyond the type's range) */
             return KR6_E_RANGE;
         }
         return KR6_E_NOT_PD;
     }
-    if (!kr6_finite3_(qdd)) {
+    if (!kr6_finite_n_(qdd, 3)) {
         /* inputs far outside any physical range overflowed */
-        qdd[0] = 0.0;
-        qdd[1] = 0.0;
-        qdd[2] = 0.0;
+        for (i = 0; i < 3; ++i) {
+            qdd[i] = 0.0;
+        }
         return KR6_E_RANGE;
     }
     return KR6_OK;
@@ -1601,32 +1706,32 @@ int kr6_forward_dynamics(const double q[3], const double qd[3], const double tau
 int kr6_joint_velocity(const double q[3], const double v[3], double qd[3])
 {
     double J[9];
-    int status;
-    if (!kr6_finite3_(q) || !kr6_finite3_(v)) {
-        qd[0] = 0.0;
-        qd[1] = 0.0;
-        qd[2] = 0.0;
+    int status, i;
+    if (!kr6_finite_n_(q, 3) || !kr6_finite_n_(v, 3)) {
+        for (i = 0; i < 3; ++i) {
+            qd[i] = 0.0;
+        }
         return KR6_E_INPUT;
     }
     kr6_jacobian(q, J);
     if (kr6_dls_(J, v, 0.02, 0.02, 1.0, qd) != 0) {
         status = KR6_DAMPED;
-        if (!kr6_finite3_(J) || !kr6_finite3_(&J[3]) || !kr6_finite3_(&J[6])) {
+        if (!kr6_finite_n_(J, 9)) {
             /* finite inputs far outside any physical range overflowed J (an
              * angle sum beyond the type's range): no damped solution either */
-            qd[0] = 0.0;
-            qd[1] = 0.0;
-            qd[2] = 0.0;
+            for (i = 0; i < 3; ++i) {
+                qd[i] = 0.0;
+            }
             status = KR6_E_RANGE;
         }
     } else {
         status = KR6_OK;
     }
-    if (!kr6_finite3_(qd)) {
+    if (!kr6_finite_n_(qd, 3)) {
         /* inputs far outside any physical range overflowed */
-        qd[0] = 0.0;
-        qd[1] = 0.0;
-        qd[2] = 0.0;
+        for (i = 0; i < 3; ++i) {
+            qd[i] = 0.0;
+        }
         status = KR6_E_RANGE;
     }
     return status;

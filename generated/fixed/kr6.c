@@ -297,7 +297,7 @@ int kr6x_fk_pose(const int32_t q[3], int32_t T[12])
     return st;
 }
 
-/* forward kinematics: wrist-centre position; 8 mul (32x32->64), 5 add, 13 rounding shifts, 3 sincos (26 integer ops + 3 sincos) */
+/* forward kinematics: end-frame position; 8 mul (32x32->64), 5 add, 13 rounding shifts, 3 sincos (26 integer ops + 3 sincos) */
 int kr6x_fk_position(const int32_t q[3], int32_t p[3])
 {
     int st = KR6X_OK;
@@ -326,7 +326,7 @@ int kr6x_fk_position(const int32_t q[3], int32_t p[3])
     return st;
 }
 
-/* position Jacobian dp/dq (eq. 8); 19 mul (32x32->64), 6 add, 26 rounding shifts, 3 sincos (51 integer ops + 3 sincos) */
+/* position Jacobian dp/dq; 19 mul (32x32->64), 6 add, 26 rounding shifts, 3 sincos (51 integer ops + 3 sincos) */
 int kr6x_jacobian(const int32_t q[3], int32_t J[9])
 {
     int st = KR6X_OK;
@@ -371,6 +371,88 @@ int kr6x_jacobian(const int32_t q[3], int32_t J[9])
     const int32_t J_8_3 = kr6x_n_(kr6x_rsh_((int64_t)sin_q_1 * 1440775891, 30));
     const int32_t J_8_2 = kr6x_n_(kr6x_rsh_((int64_t)sin_q_2 * J_8_3, 30));
     J[8] = kr6x_n_(kr6x_rsh_((int64_t)J_8_1 - (int64_t)J_8_2, 1));
+    return st;
+}
+
+/* geometric Jacobian [v; w] = J qd; 26 mul (32x32->64), 17 add, 36 rounding shifts, 3 sincos (79 integer ops + 3 sincos) */
+int kr6x_geometric_jacobian(const int32_t q[3], int32_t J[18])
+{
+    int st = KR6X_OK;
+    const int32_t q_0 = kr6x_clamp_(q[0], (-1733480538), 1733480538, &st);
+    const int32_t q_1 = kr6x_clamp_(q[1], (-1171270634), 609060729, &st);
+    const int32_t q_2 = kr6x_clamp_(q[2], (-627710590), 2033416289, &st);
+    int32_t sin_q_0, cos_q_0;
+    kr6x_sincos(q_0, &sin_q_0, &cos_q_0);
+    int32_t sin_q_1, cos_q_1;
+    kr6x_sincos(q_1, &sin_q_1, &cos_q_1);
+    int32_t sin_q_2, cos_q_2;
+    kr6x_sincos(q_2, &sin_q_2, &cos_q_2);
+    const int32_t t4 = kr6x_n_(-(int64_t)cos_q_0);
+    const int32_t p2x = kr6x_n_(kr6x_rsh_((int64_t)cos_q_0 * 1116691497, 30));
+    const int32_t p2y = kr6x_n_(kr6x_rsh_((int64_t)sin_q_0 * 1116691497, 30));
+    const int32_t R2_00_1 = kr6x_n_(kr6x_rsh_((int64_t)cos_q_0 * sin_q_1, 30));
+    const int32_t R2_00 = kr6x_n_(-(int64_t)R2_00_1);
+    const int32_t R2_01_1 = kr6x_n_(kr6x_rsh_((int64_t)cos_q_0 * cos_q_1, 30));
+    const int32_t R2_01 = kr6x_n_(-(int64_t)R2_01_1);
+    const int32_t R2_10_1 = kr6x_n_(kr6x_rsh_((int64_t)sin_q_0 * sin_q_1, 30));
+    const int32_t R2_10 = kr6x_n_(-(int64_t)R2_10_1);
+    const int32_t R2_11_1 = kr6x_n_(kr6x_rsh_((int64_t)cos_q_1 * sin_q_0, 30));
+    const int32_t R2_11 = kr6x_n_(-(int64_t)R2_11_1);
+    const int32_t p3x_1 = kr6x_n_(kr6x_rsh_((int64_t)R2_00 * 1460288881, 30));
+    const int32_t p3x = kr6x_n_(kr6x_rsh_((int64_t)p2x + (int64_t)p3x_1 * 2, 1));
+    const int32_t p3y_1 = kr6x_n_(kr6x_rsh_((int64_t)R2_10 * 1460288881, 30));
+    const int32_t p3y = kr6x_n_(kr6x_rsh_((int64_t)p2y + (int64_t)p3y_1 * 2, 1));
+    const int32_t p3z_1 = kr6x_n_(kr6x_rsh_((int64_t)cos_q_1 * 1460288881, 30));
+    const int32_t p3z = kr6x_n_(kr6x_rsh_(1449551462 + (int64_t)p3z_1, 1));
+    const int32_t R3_00_1 = kr6x_n_(kr6x_rsh_((int64_t)sin_q_2 * R2_00, 30));
+    const int32_t R3_00_2 = kr6x_n_(kr6x_rsh_((int64_t)cos_q_2 * R2_01, 30));
+    const int32_t R3_00 = kr6x_n_((int64_t)R3_00_1 - (int64_t)R3_00_2);
+    const int32_t R3_10_1 = kr6x_n_(kr6x_rsh_((int64_t)sin_q_2 * R2_10, 30));
+    const int32_t R3_10_2 = kr6x_n_(kr6x_rsh_((int64_t)cos_q_2 * R2_11, 30));
+    const int32_t R3_10 = kr6x_n_((int64_t)R3_10_1 - (int64_t)R3_10_2);
+    const int32_t R3_20_1 = kr6x_n_(kr6x_rsh_((int64_t)cos_q_1 * sin_q_2, 30));
+    const int32_t R3_20_2 = kr6x_n_(kr6x_rsh_((int64_t)cos_q_2 * sin_q_1, 30));
+    const int32_t R3_20 = kr6x_n_((int64_t)R3_20_1 + (int64_t)R3_20_2);
+    const int32_t pex_1 = kr6x_n_(kr6x_rsh_((int64_t)R3_00 * 1440775891, 30));
+    const int32_t pex = kr6x_n_(kr6x_rsh_((int64_t)p3x + (int64_t)pex_1, 1));
+    const int32_t t3 = kr6x_n_(-(int64_t)pex);
+    const int32_t pey_1 = kr6x_n_(kr6x_rsh_((int64_t)R3_10 * 1440775891, 30));
+    const int32_t pey = kr6x_n_(kr6x_rsh_((int64_t)p3y + (int64_t)pey_1, 1));
+    const int32_t t0 = kr6x_n_(-(int64_t)pey);
+    const int32_t pez_1 = kr6x_n_(kr6x_rsh_((int64_t)R3_20 * 1440775891, 30));
+    const int32_t pez = kr6x_n_(kr6x_rsh_((int64_t)p3z * 2 + (int64_t)pez_1, 2));
+    const int32_t t1 = kr6x_n_(kr6x_rsh_((int64_t)pez * 4 - 1449551462, 1));
+    const int32_t t2 = kr6x_n_((int64_t)p3z - (int64_t)pez * 2);
+    J[0] = t0;
+    const int32_t J_1_1 = kr6x_n_(kr6x_rsh_((int64_t)cos_q_0 * t1, 30));
+    J[1] = kr6x_n_(-(int64_t)J_1_1);
+    J[2] = kr6x_n_(kr6x_rsh_((int64_t)cos_q_0 * t2, 30));
+    J[3] = pex;
+    const int32_t J_4_1 = kr6x_n_(kr6x_rsh_((int64_t)sin_q_0 * t1, 30));
+    J[4] = kr6x_n_(-(int64_t)J_4_1);
+    J[5] = kr6x_n_(kr6x_rsh_((int64_t)sin_q_0 * t2, 30));
+    J[6] = 0;
+    const int32_t J_7_3 = kr6x_n_(kr6x_rsh_((int64_t)p2x + (int64_t)t3 * 4, 2));
+    const int32_t J_7_2 = kr6x_n_(kr6x_rsh_((int64_t)cos_q_0 * J_7_3, 30));
+    const int32_t J_7_5 = kr6x_n_(kr6x_rsh_((int64_t)p2y + (int64_t)t0 * 4, 2));
+    const int32_t J_7_4 = kr6x_n_(kr6x_rsh_((int64_t)sin_q_0 * J_7_5, 30));
+    const int32_t J_7_1 = kr6x_n_((int64_t)J_7_2 + (int64_t)J_7_4);
+    J[7] = kr6x_n_(-(int64_t)J_7_1);
+    const int32_t J_8_3 = kr6x_n_((int64_t)p3x + (int64_t)t3 * 2);
+    const int32_t J_8_2 = kr6x_n_(kr6x_rsh_((int64_t)cos_q_0 * J_8_3, 30));
+    const int32_t J_8_5 = kr6x_n_((int64_t)p3y + (int64_t)t0 * 2);
+    const int32_t J_8_4 = kr6x_n_(kr6x_rsh_((int64_t)sin_q_0 * J_8_5, 30));
+    const int32_t J_8_1 = kr6x_n_(kr6x_rsh_((int64_t)J_8_2 + (int64_t)J_8_4, 1));
+    J[8] = kr6x_n_(-(int64_t)J_8_1);
+    J[9] = 0;
+    J[10] = sin_q_0;
+    J[11] = sin_q_0;
+    J[12] = 0;
+    J[13] = t4;
+    J[14] = t4;
+    J[15] = 1073741824;
+    J[16] = 0;
+    J[17] = 0;
     return st;
 }
 
@@ -656,7 +738,7 @@ int kr6x_mass_matrix(const int32_t q[3], int32_t D[9])
     return st;
 }
 
-/* Coriolis and centrifugal matrices H_i(q) (eq. 18); 19 mul (32x32->64), 13 add, 37 rounding shifts, 2 sincos (69 integer ops + 2 sincos) */
+/* Coriolis and centrifugal matrices H_i(q); 19 mul (32x32->64), 13 add, 37 rounding shifts, 2 sincos (69 integer ops + 2 sincos) */
 int kr6x_coriolis_matrices(const int32_t q[3], int32_t H[27])
 {
     int st = KR6X_OK;
@@ -731,7 +813,7 @@ int kr6x_coriolis_matrices(const int32_t q[3], int32_t H[27])
     return st;
 }
 
-/* Coriolis and centrifugal torques h(q, qd) (eq. 18); 35 mul (32x32->64), 18 add, 50 rounding shifts, 2 sincos (103 integer ops + 2 sincos) */
+/* Coriolis and centrifugal torques h(q, qd); 35 mul (32x32->64), 18 add, 50 rounding shifts, 2 sincos (103 integer ops + 2 sincos) */
 int kr6x_coriolis(const int32_t q[3], const int32_t qd[3], int32_t h[3])
 {
     int st = KR6X_OK;
@@ -804,7 +886,7 @@ int kr6x_coriolis(const int32_t q[3], const int32_t qd[3], int32_t h[3])
     return st;
 }
 
-/* gravity torques c(q) (eq. 19); 5 mul (32x32->64), 2 add, 6 rounding shifts, 2 sincos (13 integer ops + 2 sincos) */
+/* gravity torques c(q); 5 mul (32x32->64), 2 add, 6 rounding shifts, 2 sincos (13 integer ops + 2 sincos) */
 int kr6x_gravity(const int32_t q[3], int32_t c[3])
 {
     int st = KR6X_OK;
@@ -826,7 +908,7 @@ int kr6x_gravity(const int32_t q[3], int32_t c[3])
     return st;
 }
 
-/* inverse dynamics tau = D qdd + h + c (eq. 14); 60 mul (32x32->64), 39 add, 95 rounding shifts, 2 sincos (194 integer ops + 2 sincos) */
+/* inverse dynamics tau = D qdd + h + c; 60 mul (32x32->64), 39 add, 95 rounding shifts, 2 sincos (194 integer ops + 2 sincos) */
 int kr6x_inverse_dynamics(const int32_t q[3], const int32_t qd[3], const int32_t qdd[3], int32_t tau[3])
 {
     int st = KR6X_OK;

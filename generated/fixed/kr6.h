@@ -106,6 +106,7 @@ extern "C" {
 #define KR6X_FK_POSE_T_FRAC (29) /* fk_pose output T: Q2.29 */
 #define KR6X_FK_POSITION_P_FRAC (29) /* fk_position output p: Q2.29 */
 #define KR6X_JACOBIAN_J_FRAC (30) /* jacobian output J: Q1.30 */
+#define KR6X_GEOMETRIC_JACOBIAN_J_FRAC (30) /* geometric_jacobian output J: Q1.30 */
 #define KR6X_P_FRAC (29) /* p: Q2.29 */
 #define KR6X_P0_MIN (-881784016) /* p[0] >= -1.64245 */
 #define KR6X_P0_MAX (881784016) /* p[0] <= 1.64245 */
@@ -178,6 +179,7 @@ extern "C" {
 #define KR6X_HAS_FK_POSE (1) /* kr6x_fk_pose is in this variant */
 #define KR6X_HAS_FK_POSITION (1) /* kr6x_fk_position is in this variant */
 #define KR6X_HAS_JACOBIAN (1) /* kr6x_jacobian is in this variant */
+#define KR6X_HAS_GEOMETRIC_JACOBIAN (1) /* kr6x_geometric_jacobian is in this variant */
 #define KR6X_HAS_IK (1) /* kr6x_ik is in this variant */
 #define KR6X_HAS_IK_NEWTON (1) /* kr6x_ik_newton is in this variant */
 #define KR6X_HAS_MASS_MATRIX (1) /* kr6x_mass_matrix is in this variant */
@@ -219,10 +221,10 @@ void kr6x_sqrt(int32_t a, int s, int32_t *r);
 void kr6x_atan2(int32_t y, int32_t x, int32_t *a);
 
 /* kr6x_fk_pose: forward kinematics: pose of the end frame.
- *   T = 0A_3, the end (wrist-centre) frame in the base frame, eq. (2).
+ *   T = 0A_3, the end frame in the base frame (after the chain's last factor).
  *   Only the top 3 rows are written: T[0..11] = [R | p] row-major;
  *   the last row of a homogeneous matrix is always [0 0 0 1].
- *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
+ *   in  q[3]: joint positions q1..q3 [rad]
  *         Q2.29 (int32 = value * 2^29); domain [-3.22886, 3.22886], [-2.18166, 1.13446], [-1.1692, 3.78753]; saturated
  *   out T[12]: [R | p], 3x4 row-major (R unitless, p in m)
  *         Q2.29 (value = int32 * 2^-29)
@@ -244,9 +246,9 @@ void kr6x_atan2(int32_t y, int32_t x, int32_t *a);
  */
 int kr6x_fk_pose(const int32_t q[3], int32_t T[12]);
 
-/* kr6x_fk_position: forward kinematics: wrist-centre position.
- *   p = position of the end frame in the base frame [m] (eq. 2 = eq. 10).
- *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
+/* kr6x_fk_position: forward kinematics: end-frame position.
+ *   p = position of the end frame's origin in the base frame [m].
+ *   in  q[3]: joint positions q1..q3 [rad]
  *         Q2.29 (int32 = value * 2^29); domain [-3.22886, 3.22886], [-2.18166, 1.13446], [-1.1692, 3.78753]; saturated
  *   out p[3]: x, y, z in the base frame [m]
  *         Q2.29 (value = int32 * 2^-29)
@@ -259,10 +261,10 @@ int kr6x_fk_pose(const int32_t q[3], int32_t T[12]);
  */
 int kr6x_fk_position(const int32_t q[3], int32_t p[3]);
 
-/* kr6x_jacobian: position Jacobian dp/dq (eq. 8).
- *   J[3*i + k] = d p_i / d q_k, 3x3 row-major [m/rad].
+/* kr6x_jacobian: position Jacobian dp/dq.
+ *   J[3*i + k] = d p_i / d q_k, 3x3 row-major [m/rad; m/m for a prismatic joint].
  *   det J = -L3 L4 r sin t2: singular when stretched or folded and on the base axis.
- *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
+ *   in  q[3]: joint positions q1..q3 [rad]
  *         Q2.29 (int32 = value * 2^29); domain [-3.22886, 3.22886], [-2.18166, 1.13446], [-1.1692, 3.78753]; saturated
  *   out J[9]: 3x3 row-major [m/rad]
  *         Q1.30 (value = int32 * 2^-30)
@@ -280,6 +282,39 @@ int kr6x_fk_position(const int32_t q[3], int32_t p[3]);
  *   cost: 19 mul (32x32->64), 6 add, 26 rounding shifts, 3 sincos (51 integer ops + 3 sincos)
  */
 int kr6x_jacobian(const int32_t q[3], int32_t J[9]);
+
+/* kr6x_geometric_jacobian: geometric Jacobian [v; w] = J qd.
+ *   J[3*i + k], 6x3 row-major: rows 0-2 the end frame origin's linear velocity
+ *   dp/dq, rows 3-5 the end frame's angular velocity w = J_w qd, both in the base
+ *   frame (column k: z_k x (p - p_k) over z_k for a revolute joint, z_k over 0 for
+ *   a prismatic one, z_k its axis, p_k its frame's origin) [m/rad, 1].
+ *   in  q[3]: joint positions q1..q3 [rad]
+ *         Q2.29 (int32 = value * 2^29); domain [-3.22886, 3.22886], [-2.18166, 1.13446], [-1.1692, 3.78753]; saturated
+ *   out J[18]: 6x3 row-major (rows 0-2 [m/rad], 3-5 [1])
+ *         Q1.30 (value = int32 * 2^-30)
+ *   returns KR6X_OK, KR6X_CLAMPED
+ *   error bounds over the domain, |result - exact|, in the output's units:
+ *     J[0] Q1.30: |err| <= 9.140e-09   range [-1.64245, 1.64245]
+ *     J[1] Q1.30: |err| <= 9.853e-09   range [-1.38276, 1.38276]
+ *     J[2] Q1.30: |err| <= 1.045e-08   range [-0.80974, 0.80974]
+ *     J[3] Q1.30: |err| <= 9.140e-09   range [-1.64245, 1.64245]
+ *     J[4] Q1.30: |err| <= 9.853e-09   range [-1.38276, 1.38276]
+ *     J[5] Q1.30: |err| <= 1.045e-08   range [-0.80974, 0.80974]
+ *     J[6] Q1.30: |err| <= 0.000e+00   range [0, 0]
+ *     J[7] Q1.30: |err| <= 1.824e-08   range [-1.6888, 1.71611]
+ *     J[8] Q1.30: |err| <= 2.040e-08   range [-1.12795, 1.1268]
+ *     J[9] Q1.30: |err| <= 0.000e+00   range [0, 0]
+ *     J[10] Q1.30: |err| <= 1.434e-09   range [-1, 1]
+ *     J[11] Q1.30: |err| <= 1.434e-09   range [-1, 1]
+ *     J[12] Q1.30: |err| <= 0.000e+00   range [0, 0]
+ *     J[13] Q1.30: |err| <= 1.434e-09   range [-1, 1]
+ *     J[14] Q1.30: |err| <= 1.434e-09   range [-1, 1]
+ *     J[15] Q1.30: |err| <= 0.000e+00   range [1, 1]
+ *     J[16] Q1.30: |err| <= 0.000e+00   range [0, 0]
+ *     J[17] Q1.30: |err| <= 0.000e+00   range [0, 0]
+ *   cost: 26 mul (32x32->64), 17 add, 36 rounding shifts, 3 sincos (79 integer ops + 3 sincos)
+ */
+int kr6x_geometric_jacobian(const int32_t q[3], int32_t J[18]);
 
 /* kr6x_ik: closed-form inverse kinematics (eqs. 3-6 corrected, law-of-cosines form).
  *   Joint angles q (eq. 2) that put the wrist centre at p.
@@ -340,14 +375,14 @@ int kr6x_ik(const int32_t p[3], const int32_t q_prev[3], int branch, int32_t q[3
  *   of kr6x_fk_position's bounds (FK(q) the exact real value, target and tol the
  *   saturated ones). tol below ~1e-8 m may not be reachable (the position and
  *   angle resolution is 2^-29).
- *   in  target[3]: target wrist-centre position [m]
+ *   in  target[3]: target end-frame position [m]
  *         Q2.29 (int32 = value * 2^29); domain [-1.64245, 1.64245], [-1.64245, 1.64245], [-0.46445, 2.05776]; saturated
- *   in  q_init[3]: initial joint angles [rad]
+ *   in  q_init[3]: initial joint positions [rad or m]
  *         Q2.29 (int32 = value * 2^29); domain [-3.22886, 3.22886], [-2.18166, 1.13446], [-1.1692, 3.78753]; saturated
  *   in  tol: stopping rule: |p(q) - target| <= tol [m]
  *         Q2.29 (int32 = value * 2^29); domain [0, 4]; saturated
  *   in  max_iter: iteration cap (>= 0; model: 30)
- *   out q[3]: joint angles [rad], within the joint limits
+ *   out q[3]: joint positions [rad or m], within the joint limits
  *         Q2.29 (value = int32 * 2^-29)
  *   out iterations: steps taken
  *   returns KR6X_OK, KR6X_CLAMPED, KR6X_E_NOT_CONVERGED
@@ -357,9 +392,9 @@ int kr6x_ik(const int32_t p[3], const int32_t q_prev[3], int branch, int32_t q[3
 int kr6x_ik_newton(const int32_t target[3], const int32_t q_init[3], int32_t tol, int max_iter, int32_t q[3], int *iterations);
 
 /* kr6x_mass_matrix: inertia matrix D(q) (eq. 17).
- *   D_ik = sum_{j >= max(i,k)} Tr(U_jk J_j U_ji^T); symmetric positive definite.
- *   D[3*i + k], row-major [kg m^2].
- *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
+ *   The joint-space inertia matrix: symmetric positive definite.
+ *   D[3*i + k], 3x3 row-major [kg m^2; kg m and kg for prismatic joints].
+ *   in  q[3]: joint positions q1..q3 [rad]
  *         Q2.29 (int32 = value * 2^29); domain [-3.22886, 3.22886], [-2.18166, 1.13446], [-1.1692, 3.78753]; saturated
  *   out D[9]: 3x3 row-major [kg m^2]
  *         Q7.24 (value = int32 * 2^-24)
@@ -378,12 +413,13 @@ int kr6x_ik_newton(const int32_t target[3], const int32_t q_init[3], int32_t tol
  */
 int kr6x_mass_matrix(const int32_t q[3], int32_t D[9]);
 
-/* kr6x_coriolis_matrices: Coriolis and centrifugal matrices H_i(q) (eq. 18).
- *   h_ikm = sum_{j >= max(i,k,m)} Tr(U_jkm J_j U_ji^T); H[9*i + 3*k + m] = h_ikm.
- *   Each H_i is symmetric; h_i = qd^T H_i qd [kg m^2].
- *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
+/* kr6x_coriolis_matrices: Coriolis and centrifugal matrices H_i(q).
+ *   h_ikm = (dD_ik/dq_m + dD_im/dq_k - dD_km/dq_i) / 2, the Christoffel symbols of D
+ *   (Fu's eq. 18); H[9*i + 3*k + m] = h_ikm. Each H_i is symmetric;
+ *   h_i = qd^T H_i qd [kg m^2].
+ *   in  q[3]: joint positions q1..q3 [rad]
  *         Q2.29 (int32 = value * 2^29); domain [-3.22886, 3.22886], [-2.18166, 1.13446], [-1.1692, 3.78753]; saturated
- *   out H[27]: H_1, H_2, H_3, each 3x3 row-major [kg m^2]
+ *   out H[27]: H_1..H_3, each 3x3 row-major [kg m^2]
  *         Q6.25 (value = int32 * 2^-25)
  *   returns KR6X_OK, KR6X_CLAMPED
  *   error bounds over the domain, |result - exact|, in the output's units:
@@ -418,17 +454,17 @@ int kr6x_mass_matrix(const int32_t q[3], int32_t D[9]);
  */
 int kr6x_coriolis_matrices(const int32_t q[3], int32_t H[27]);
 
-/* kr6x_coriolis: Coriolis and centrifugal torques h(q, qd) (eq. 18).
+/* kr6x_coriolis: Coriolis and centrifugal torques h(q, qd).
  *   h_i = qd^T H_i qd [N m].
  *   Computed with named intermediates (indices 1-based, as in the paper):
  *     dD11_q2, ...: d D_ik / d q_j;
  *     eq. 18's h_ikm = (dD_ik/dq_m + dD_im/dq_k - dD_km/dq_i) / 2, the Christoffel
  *     symbols of D (h_i = sum_km h_ikm qd_k qd_m).
- *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
+ *   in  q[3]: joint positions q1..q3 [rad]
  *         Q2.29 (int32 = value * 2^29); domain [-3.22886, 3.22886], [-2.18166, 1.13446], [-1.1692, 3.78753]; saturated
- *   in  qd[3]: joint velocities [rad/s]
+ *   in  qd[3]: joint velocities [rad/s or m/s]
  *         Q2.29 (int32 = value * 2^29); domain [-2.72271, 2.72271], [-2.72271, 2.72271], [-2.72271, 2.72271]; saturated
- *   out h[3]: torques [N m]
+ *   out h[3]: torques [N m; N for a prismatic joint]
  *         Q10.21 (value = int32 * 2^-21)
  *   returns KR6X_OK, KR6X_CLAMPED
  *   error bounds over the domain, |result - exact|, in the output's units:
@@ -439,11 +475,11 @@ int kr6x_coriolis_matrices(const int32_t q[3], int32_t H[27]);
  */
 int kr6x_coriolis(const int32_t q[3], const int32_t qd[3], int32_t h[3]);
 
-/* kr6x_gravity: gravity torques c(q) (eq. 19).
- *   c_i = sum_{j >= i} -m_j g U_ji rbar_j [N m], g from the model file.
- *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
+/* kr6x_gravity: gravity torques c(q).
+ *   c = dP/dq, P the potential energy in the model file's gravity [N m].
+ *   in  q[3]: joint positions q1..q3 [rad]
  *         Q2.29 (int32 = value * 2^29); domain [-3.22886, 3.22886], [-2.18166, 1.13446], [-1.1692, 3.78753]; saturated
- *   out c[3]: torques [N m]
+ *   out c[3]: torques [N m; N for a prismatic joint]
  *         Q10.21 (value = int32 * 2^-21)
  *   returns KR6X_OK, KR6X_CLAMPED
  *   error bounds over the domain, |result - exact|, in the output's units:
@@ -454,20 +490,20 @@ int kr6x_coriolis(const int32_t q[3], const int32_t qd[3], int32_t h[3]);
  */
 int kr6x_gravity(const int32_t q[3], int32_t c[3]);
 
-/* kr6x_inverse_dynamics: inverse dynamics tau = D qdd + h + c (eq. 14).
- *   Joint torques that produce qdd at (q, qd) [N m].
+/* kr6x_inverse_dynamics: inverse dynamics tau = D qdd + h + c.
+ *   Joint torques (forces) that produce qdd at (q, qd) [N m].
  *   Computed with named intermediates (indices 1-based, as in the paper):
  *     D11, D12, ...: the entries D_ik of D(q);
  *     dD11_q2, ...: d D_ik / d q_j;
  *     eq. 18's h_ikm = (dD_ik/dq_m + dD_im/dq_k - dD_km/dq_i) / 2, the Christoffel
  *     symbols of D (h_i = sum_km h_ikm qd_k qd_m).
- *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
+ *   in  q[3]: joint positions q1..q3 [rad]
  *         Q2.29 (int32 = value * 2^29); domain [-3.22886, 3.22886], [-2.18166, 1.13446], [-1.1692, 3.78753]; saturated
- *   in  qd[3]: joint velocities [rad/s]
+ *   in  qd[3]: joint velocities [rad/s or m/s]
  *         Q2.29 (int32 = value * 2^29); domain [-2.72271, 2.72271], [-2.72271, 2.72271], [-2.72271, 2.72271]; saturated
- *   in  qdd[3]: joint accelerations [rad/s^2]
+ *   in  qdd[3]: joint accelerations [rad/s^2 or m/s^2]
  *         Q3.28 (int32 = value * 2^28); domain [-5.23599, 5.23599], [-5.23599, 5.23599], [-5.23599, 5.23599]; saturated
- *   out tau[3]: torques [N m]
+ *   out tau[3]: torques [N m; N for a prismatic joint]
  *         Q11.20 (value = int32 * 2^-20)
  *   returns KR6X_OK, KR6X_CLAMPED
  *   error bounds over the domain, |result - exact|, in the output's units:
@@ -482,13 +518,13 @@ int kr6x_inverse_dynamics(const int32_t q[3], const int32_t qd[3], const int32_t
  *   Closed-form 3x3 L diag(d) L^T solve of D qdd = tau - h - c, with reciprocals
  *   of the pivots by exact int64 division. D is proven positive definite over the
  *   domain (interval pivots d0 >= 10.42, d1 >= 16.37, d2 >= 2.229), so KR6X_E_NOT_PD cannot occur.
- *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
+ *   in  q[3]: joint positions q1..q3 [rad]
  *         Q2.29 (int32 = value * 2^29); domain [-3.22886, 3.22886], [-2.18166, 1.13446], [-1.1692, 3.78753]; saturated
- *   in  qd[3]: joint velocities [rad/s]
+ *   in  qd[3]: joint velocities [rad/s or m/s]
  *         Q2.29 (int32 = value * 2^29); domain [-2.72271, 2.72271], [-2.72271, 2.72271], [-2.72271, 2.72271]; saturated
- *   in  tau[3]: joint torques [N m]
+ *   in  tau[3]: joint torques [N m; N]
  *         Q11.20 (int32 = value * 2^20); domain [-1295.02, 1272.64], [-1190.51, 1288.01], [-413.154, 488.787]; saturated
- *   out qdd[3]: joint accelerations [rad/s^2]
+ *   out qdd[3]: joint accelerations [rad/s^2 or m/s^2]
  *         Q9.22 (value = int32 * 2^-22)
  *   returns KR6X_OK, KR6X_CLAMPED
  *   error bounds over the domain, |result - exact|, in the output's units:
@@ -507,11 +543,11 @@ int kr6x_forward_dynamics(const int32_t q[3], const int32_t qd[3], const int32_t
  *   least-squares solution (lambda^2 = lambda_max^2 (1 - (sigma/sigma_d)^2),
  *   lambda_max = 0.02) with the DAMPED flag: no accuracy claim,
  *   |qd| <= 767.1 rad/s (the components saturate there), never garbage.
- *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
+ *   in  q[3]: joint positions q1..q3 [rad]
  *         Q2.29 (int32 = value * 2^29); domain [-3.22886, 3.22886], [-2.18166, 1.13446], [-1.1692, 3.78753]; saturated
- *   in  v[3]: wrist-centre velocity in the base frame [m/s]
+ *   in  v[3]: end-frame velocity in the base frame [m/s]
  *         Q3.28 (int32 = value * 2^28); domain [-6.51186, 6.51186], [-6.50572, 6.50572], [-5.74182, 5.74182]; saturated
- *   out qd[3]: joint velocities [rad/s]
+ *   out qd[3]: joint velocities [rad/s or m/s]
  *         Q10.21 (value = int32 * 2^-21)
  *   returns KR6X_OK, KR6X_CLAMPED, KR6X_DAMPED
  *   error bounds on the regular branch (status without DAMPED), |result - exact|:
@@ -523,12 +559,12 @@ int kr6x_forward_dynamics(const int32_t q[3], const int32_t qd[3], const int32_t
 int kr6x_joint_velocity(const int32_t q[3], const int32_t v[3], int32_t qd[3]);
 
 /* kr6x_energy: kinetic and potential energy.
- *   E[0] = K = 1/2 qd^T D qd, E[1] = P = -sum_j m_j g 0A_j rbar_j [J].
+ *   E[0] = K = 1/2 qd^T D qd, E[1] = P = -sum_j m_j g.c_j (c_j body j's centre of mass) [J].
  *   Computed with named intermediates (indices 1-based, as in the paper):
  *     D11, D12, ...: the entries D_ik of D(q).
- *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
+ *   in  q[3]: joint positions q1..q3 [rad]
  *         Q2.29 (int32 = value * 2^29); domain [-3.22886, 3.22886], [-2.18166, 1.13446], [-1.1692, 3.78753]; saturated
- *   in  qd[3]: joint velocities [rad/s]
+ *   in  qd[3]: joint velocities [rad/s or m/s]
  *         Q2.29 (int32 = value * 2^29); domain [-2.72271, 2.72271], [-2.72271, 2.72271], [-2.72271, 2.72271]; saturated
  *   out E[2]: kinetic, potential energy [J]
  *         Q11.20 (value = int32 * 2^-20)

@@ -44,15 +44,14 @@ def expression_kernel_ok(k: Kernel, proto: Proto | None) -> str | None:
         return "not a single real output array"
     if any(a.size is None or a.ctype != "double" for a in proto.inputs):
         return "scalar or non-real inputs"
-    targets = {t.split("[")[0] for t, _ in k.spec[0]}
+    targets = {t.split("[")[0] for t, _ in k.spec.outs}
     if targets != {outs[0].name}:
         return "spec targets do not match the prototype"
     return None
 
 
 def unfused_block(k: Kernel):
-    outs, names, pro = k.spec
-    return build_block(outs, names, pro, cse=False)
+    return k.spec.block()
 
 
 # ---------------------------------------------------------------------------
@@ -234,6 +233,11 @@ def sympy_source(kernels: list[tuple[Kernel, Proto]], outdir: Path) -> dict:
             else:
                 ren[sym] = sp.Symbol(cname)
         body = []
+        for sym, e in k.spec.defs:  # the recursive derivations' named intermediates
+            e2 = floatify(sp.sympify(e)).xreplace(subs).xreplace(ren)
+            body.append("    const double " + sp.ccode(e2, assign_to=str(sym), standard="C99")
+                        .strip())
+            ren[sym] = sp.Symbol(str(sym))
         for target, e in outs:
             e2 = floatify(sp.sympify(e)).xreplace(subs).xreplace(ren)
             body.append("    " + sp.ccode(e2, assign_to=target, standard="C99"))

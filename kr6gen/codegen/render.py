@@ -23,9 +23,9 @@ from .variants import FloatVariant, position_resolution, reach_band
 # The static helpers of templates/helpers.c.j2 each procedural template calls.
 USES = {
     "ik.c.j2": {"finite", "wrap", "atan2"},
-    "ik_newton.c.j2": {"finite", "dls", "ldl3", "wrap"},
-    "joint_velocity.c.j2": {"finite", "dls", "ldl3"},
-    "forward_dynamics.c.j2": {"finite", "ldl3"},
+    "ik_newton.c.j2": {"finite", "dls", "wrap"},
+    "joint_velocity.c.j2": {"finite", "dls"},
+    "forward_dynamics.c.j2": {"finite"},
 }
 
 
@@ -349,7 +349,21 @@ def kernel_context(k: Kernel, ks: KernelSet, v: FloatVariant) -> dict:
                      "value": str(val(v)) if is_int else v.literal(val(v)), "doc": doc}
                     for n, (val, is_int, doc) in sorted(k.defines.items())],
         "template": k.template,
+        "n": ks.model.n,
+        "rev": [j for j in range(ks.model.n) if ks.model.joints[j].revolute],
+        "pri": [j for j in range(ks.model.n) if not ks.model.joints[j].revolute],
+        "all_rev": all(j.revolute for j in ks.model.joints),
     }
+
+
+def dls_context(ks: KernelSet, v: FloatVariant, table: str) -> dict:
+    """The damped least-squares helper's blocks (kernels.dls_blocks), printed."""
+    from ..kernels import dls_blocks
+
+    d = dls_blocks(ks.model.n)
+    return {"n": d["n"], "m": d["m"], "nc": d["nc"], "ng": d["ng"],
+            **{part: block_lines(d[part], v, table) for part in ("measure", "regular", "frob",
+                                                                  "damped")}}
 
 
 def render(ks: KernelSet, v: FloatVariant) -> dict[str, str]:
@@ -389,6 +403,7 @@ def render(ks: KernelSet, v: FloatVariant) -> dict[str, str]:
                 "rot_small": v.literal(_rot_small(v)),
                 "rot_small_err": "below " + round_up(_rot_small(v) ** 5 / 120)},
         "uses": sorted(set().union(*(USES.get(k.template, set()) for k in ks.kernels))),
+        "dls": dls_context(ks, v, m.prefix + "_sincos_"),
     }
     # sin and cos in a template: the same inline table evaluation as the blocks'
     # (declarations: the template opens a block for them)

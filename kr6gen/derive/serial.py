@@ -85,6 +85,13 @@ class Serial:
     def n(self) -> int:
         return len(self.joints)
 
+    @property
+    def revolute_joints(self) -> list[int]:
+        return [j for j, J in enumerate(self.joints) if J.kind == "R"]
+
+    def revolute(self, j: int) -> bool:
+        return self.joints[j].kind == "R"
+
     @cached_property
     def q(self):
         return sp.symbols(f"q1:{self.n + 1}", real=True)

@@ -54,6 +54,19 @@ def trans(axis: str, d) -> sp.Matrix:
 Q = sp.Matrix([[0, -1, 0, 0], [1, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0]])
 
 
+def generator(kind: str, sign: int = 1) -> sp.Matrix:
+    """Fu's Q for a joint's motion M(q) (dM/dq = Q M): a rotation about x, y, z or a
+    translation along one, with the factor's sign (Rz(-q3): -Q)."""
+    G = sp.zeros(4, 4)
+    ax = "xyz".index(kind[1])
+    if kind[0] == "T":
+        G[ax, 3] = 1
+    else:
+        a, b = [(1, 2), (2, 0), (0, 1)][ax]  # d R_x/dq at 0 has (2,1) = 1, (1,2) = -1, ...
+        G[b, a], G[a, b] = 1, -1
+    return sign * G
+
+
 @dataclass
 class Chain:
     model: Model
@@ -65,6 +78,21 @@ class Chain:
         self.s = sp.symbols(f"s1:{n + 1}", real=True)
         self.c = sp.symbols(f"c1:{n + 1}", real=True)
         self.length_symbols = {k: sp.Symbol(k, positive=True) for k in self.model.lengths}
+        self.joint_factor = {f.joint: f for f in self.model.chain if f.joint is not None}
+
+    def revolute(self, j: int) -> bool:
+        """Joint j (0-based) rotates: it enters through s_j, c_j; a prismatic
+        joint through q_j itself."""
+        return self.joint_factor[j].kind[0] == "R"
+
+    @property
+    def revolute_joints(self) -> list[int]:
+        return [j for j in range(self.model.n) if self.revolute(j)]
+
+    def Q(self, j: int) -> sp.Matrix:
+        """Fu's derivative generator of joint j (1-based, as in the formulas)."""
+        f = self.joint_factor[j - 1]
+        return generator(f.kind, f.sign)
 
     # -- elementary factors -------------------------------------------------
     def length(self, f) -> sp.Expr:
@@ -75,7 +103,9 @@ class Chain:
 
     def factor_matrix(self, f) -> sp.Matrix:
         if f.joint is not None:
-            return rot("z", self.c[f.joint], self.s[f.joint])
+            if f.kind[0] == "T":
+                return trans(f.kind[1], f.sign * self.q[f.joint])
+            return rot(f.kind[1], self.c[f.joint], f.sign * self.s[f.joint])
         if f.kind[0] == "R":
             c, s = _exact_angle(f.value)
             return rot(f.kind[1], c, s)
@@ -96,8 +126,9 @@ class Chain:
         return base, after
 
     def A(self, j: int) -> sp.Matrix:
-        """(j-1)A_j, j = 1..n."""
-        return rot("z", self.c[j - 1], self.s[j - 1]) * self.groups[1][j - 1]
+        """(j-1)A_j = M_j F_j, j = 1..n: joint j's motion, then the constant factors
+        up to the next joint."""
+        return self.factor_matrix(self.joint_factor[j - 1]) * self.groups[1][j - 1]
 
     def A_range(self, i: int, j: int) -> sp.Matrix:
         """iA_j for 0 <= i <= j <= n (0A_j includes the base factors)."""
@@ -126,14 +157,17 @@ class Chain:
 
     # -- derivatives --------------------------------------------------------
     def d(self, expr, k: int):
-        """d expr / d q_k (k = 1..n) for an expression in the s, c symbols."""
+        """d expr / d q_k (k = 1..n) for an expression in the s, c symbols (and the q
+        of prismatic joints)."""
+        if not self.revolute(k - 1):
+            return sp.expand(sp.diff(expr, self.q[k - 1]))
         s, c = self.s[k - 1], self.c[k - 1]
         return sp.expand(sp.diff(expr, s) * c - sp.diff(expr, c) * s)
 
     def trig_subs(self) -> dict:
         """s_j -> sin(q_j), c_j -> cos(q_j): back to functions of q."""
         out = {}
-        for j in range(self.model.n):
+        for j in self.revolute_joints:
             out[self.s[j]] = sp.sin(self.q[j])
             out[self.c[j]] = sp.cos(self.q[j])
         return out
@@ -141,7 +175,8 @@ class Chain:
     def pythagoras(self, expr):
         """Reduce a polynomial in s, c modulo s_j^2 + c_j^2 = 1 (c_j^2 -> 1 - s_j^2)."""
         expr = sp.expand(expr)
-        for s, c in zip(self.s, self.c):
+        for j in self.revolute_joints:
+            s, c = self.s[j], self.c[j]
             expr = sp.expand(expr.subs(c**2, 1 - s**2))
             # odd powers above 2: c^3 = c (1 - s^2), handled by repeated subs
             for p in (4, 3):

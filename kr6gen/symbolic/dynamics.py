@@ -20,7 +20,7 @@ from functools import cached_property
 import numpy as np
 import sympy as sp
 
-from .chain import Q, Chain
+from .chain import Chain
 
 
 def _num(x: float):
@@ -73,13 +73,13 @@ class Dynamics:
     def U(self, j: int, k: int) -> sp.Matrix:
         if k > j:
             return sp.zeros(4, 4)
-        return (self._A[(0, k - 1)] * Q * self._A[(k - 1, j)]).applyfunc(sp.expand)
+        return (self._A[(0, k - 1)] * self.ch.Q(k) * self._A[(k - 1, j)]).applyfunc(sp.expand)
 
     def U2(self, j: int, k: int, m: int) -> sp.Matrix:
         a, b = min(k, m), max(k, m)
         if b > j:
             return sp.zeros(4, 4)
-        return (self._A[(0, a - 1)] * Q * self._A[(a - 1, b - 1)] * Q *
+        return (self._A[(0, a - 1)] * self.ch.Q(a) * self._A[(a - 1, b - 1)] * self.ch.Q(b) *
                 self._A[(b - 1, j)]).applyfunc(sp.expand)
 
     @cached_property

@@ -98,8 +98,7 @@ def check_expr(ck: CKernels, ks: KernelSet, k: Kernel, n: int) -> Row:
     v = ck.v
     ins = [v.np_dtype(a).astype(float) for a in domain_inputs(ks, k, n)]  # what the C sees
     got = ck.expr(k, ins)
-    outs, names, pro = k.spec
-    plain = build_block(outs, names, prologue=pro, cse=False)
+    plain = k.spec.block()
     sizes = dict(expr_inputs(k))
     out_arg = next(a for a in k.args if a.out)
     f = block_function(k.name, plain, sizes, out_arg.name, out_arg.size)
@@ -202,10 +201,8 @@ def check_newton(ck: CKernels, ks: KernelSet, n: int) -> Row:
 def _interp(ks: KernelSet, name: str):
     """CasADi Function of an expression kernel's un-CSE'd block."""
     k = next(k for k in ks.kernels if k.name == name)
-    outs, names, pro = k.spec
     out = next(a for a in k.args if a.out)
-    return block_function(name, build_block(outs, names, prologue=pro, cse=False),
-                          dict(expr_inputs(k)), out.name, out.size)
+    return block_function(name, k.spec.block(), dict(expr_inputs(k)), out.name, out.size)
 
 
 def check_forward_dynamics(ck: CKernels, ks: KernelSet, n: int) -> Row:

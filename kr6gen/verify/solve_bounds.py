@@ -1,11 +1,11 @@
 """Accuracy statements over the declared domain for the forward dynamics.
 
 kr6_forward_dynamics computes D and b = tau - h - c in its CSE'd block "db",
-then solves D qdd = b with the helper kr6_ldl3_. Its IR mirror
-(kr6gen/verify/mirrors.py, checked statement by statement against the
-generated helper) is appended to the block, and the interval running error
-analysis of kr6gen.verify.bounds runs over the whole composite: every
-rounding of the block and of the solve, divisions by the pivots included.
+then solves D qdd = b by its block "ldl" (an L diag(d) L^T of the model's n,
+kr6gen.derive.linalg, printed by the same printer); the interval running
+error analysis of kr6gen.verify.bounds runs over the two as one composite:
+every rounding of the block and of the solve, divisions by the pivots
+included.
 
 The domain: the joint limits and speed limits of the model file, and for tau
 the torques the inverse dynamics produces over the domain (joint limits,
@@ -23,7 +23,6 @@ from dataclasses import dataclass
 from ..codegen.ir import Block
 from ..codegen.variants import FloatVariant
 from .bounds import domain_bounds, domain_ranges
-from .mirrors import _var, ldl3_block
 
 BOXES = 65536  # pieces of the angle box (2 angles: 256 x 256)
 
@@ -55,10 +54,10 @@ class FdBound:
     reason: str = ""  # why not, when bound is None
 
 
-def fd_block(db: Block, n: int = 3) -> Block:
-    """The forward dynamics as one straight-line block: db, then kr6_ldl3_."""
-    ldl = ldl3_block([_var(f"A[{i}]") for i in range(6)], [_var(f"b[{i}]") for i in range(n)],
-                     [f"qdd[{i}]" for i in range(n)], "fd")
+def fd_block(db: Block, ldl: Block) -> Block:
+    """The forward dynamics as one straight-line block: db, then the kernel's own
+    L diag(d) L^T block (kernels.ldl_block), as the C runs them; the pivots are
+    outputs too."""
     return Block(temps=tuple(db.temps) + tuple(db.outputs) + ldl.temps, outputs=ldl.outputs)
 
 
@@ -69,7 +68,7 @@ def forward_dynamics_bound(ks, v: FloatVariant) -> FdBound:
     kid = next(k for k in ks.kernels if k.name == "inverse_dynamics")
     n = ks.model.n
     box = domain_box(ks.model)
-    comp = fd_block(kfd.blocks["db"], n)
+    comp = fd_block(kfd.blocks["db"], kfd.blocks["ldl"])
     split = angle_split(angles_read(comp, kid.block))
     tr = domain_ranges(kid.block, v, box, split)
     tau_box = [tr[f"tau[{i}]"] for i in range(n)]
