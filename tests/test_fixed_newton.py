@@ -268,10 +268,19 @@ int main(void)
     run_m4_golden(tmp_path, src, body + "\n", "kr6x newton golden", cc, qemu)
 
 
-def test_narrowed_domain_with_other_formats_skips_newton_with_a_reason(ks):
-    from kr6gen.fixedpoint import FixedDomain
+def test_narrowed_domain_keeps_one_angle_format_and_the_newton_ik(ks):
+    """A domain narrowed to |q| < 1 rad would fit Q0.31, but the joint angles keep one
+    format that holds a full turn (the closed-form IK returns any angle on LIMITS):
+    Q2.29, the same in every kernel that takes or returns angles, and the Newton IK,
+    whose loop follows the domain's formats, is generated."""
+    from kr6gen.fixedpoint import FixedDomain, build_fixed
 
     small = FixedDomain.from_model(ks.model).narrow(q=[(-0.5, 0.5), (-1.0, 0.0), (0.0, 1.0)])
+    fsn = build_fixed(ks, small)
+    assert "ik_newton" not in dict(fsn.skipped)
+    angles = {(k.name, a.name): a.f for k in fsn.kernels for a in k.args
+              if a.name in ("q", "q_prev", "q_init") and (a.name != "q" or not a.out
+                                                           or k.name in ("ik", "ik_newton"))}
+    assert set(angles.values()) == {29} and fsn.sincos.fa == 29, angles
     h = fixed_files(ks, small)["fixed/kr6.h"]
-    assert "not in this variant: ik_newton (not generated for this domain" in h
-    assert "kr6x_ik_newton(" not in h
+    assert "int kr6x_ik_newton(" in h and "#define KR6X_Q_FRAC (29)" in h

@@ -107,6 +107,22 @@ void kr6x_sincos(int32_t a, int32_t *s, int32_t *c)
     }
 }
 
+/* n 2^-from_frac at 2^-to_frac: an exact product saturated to [-INT32_MAX, INT32_MAX],
+ * or a rounded shift (|n| < 2^31, so no int64 can overflow); see kr6.h. */
+int32_t kr6x_rescale(int32_t n, int from_frac, int to_frac)
+{
+    int64_t x;
+    if (from_frac < 0 || from_frac > 31 || to_frac < 0 || to_frac > 31) {
+        return 0;
+    }
+    if (to_frac >= from_frac) {
+        x = (int64_t)n * ((int64_t)1 << (to_frac - from_frac));
+        return x > INT32_MAX ? INT32_MAX : (x < -INT32_MAX ? -INT32_MAX : (int32_t)x);
+    }
+    x = kr6x_rsh_((int64_t)n, from_frac - to_frac);
+    return (int32_t)x;
+}
+
 /* Correctly rounded square root: *r = round(sqrt(a 2^s)) for a > 0, 0 <= s <= 30
  * (s saturated into that range), *r = 0 for a <= 0. Bit-by-bit integer square
  * root on uint64 (x = floor(sqrt(N)), n = N - x^2), then x + 1 iff
@@ -137,12 +153,6 @@ void kr6x_sqrt(int32_t a, int s, int32_t *r)
         x += 1u;
     }
     *r = (int32_t)x; /* <= sqrt(2^61) + 1 < 2^31 */
-}
-
-/* int64 -> int32 saturated to [-INT32_MAX, INT32_MAX] (the damped solves). */
-static int32_t kr6x_sat_(int64_t x)
-{
-    return x > INT32_MAX ? INT32_MAX : (x < -INT32_MAX ? -INT32_MAX : (int32_t)x);
 }
 
 /* round(n / d) for d > 0, |n| < 2^62, d < 2^62, to nearest with ties toward
@@ -250,6 +260,235 @@ void kr6x_atan2(int32_t y, int32_t x, int32_t *a)
         th = -th;
     }
     *a = kr6x_n_(kr6x_rsh_(th, 32));
+}
+
+/* A Givens rotation that zeroes *b against *a (both of one format, |.| < 2^30):
+ * (c, s) = (a, b) / sqrt(a^2 + b^2) in Q1.30, within 1.5 2^-30 of the exact ones (the
+ * pair is scaled by 2^sh to >= 2^29 first, exactly; the root is correctly rounded
+ * and each quotient rounded once); *a becomes sqrt(a^2 + b^2), rounded, *b zero. */
+static void kr6x_givens_(int32_t *a, int32_t *b, int32_t *c, int32_t *s)
+{
+    const int64_t aa = *a < 0 ? -(int64_t)*a : (int64_t)*a;
+    const int64_t bb = *b < 0 ? -(int64_t)*b : (int64_t)*b;
+    int64_t h = aa > bb ? aa : bb, x, y, x2, y2, rho;
+    int sh = 0;
+    if (h == 0) {
+        *c = 1073741824;
+        *s = 0;
+        return;
+    }
+    while (h < INT64_C(536870912)) {
+        h *= 2;
+        ++sh;
+    }
+    x = (int64_t)*a * ((int64_t)1 << sh);
+    y = (int64_t)*b * ((int64_t)1 << sh);
+    x2 = x * x;
+    y2 = y * y;
+    rho = kr6x_isqrt_((uint64_t)x2 + (uint64_t)y2); /* in [2^29, 2^30.5] */
+    *c = kr6x_n_(kr6x_div_(x * INT64_C(1073741824), rho));
+    *s = kr6x_n_(kr6x_div_(y * INT64_C(1073741824), rho));
+    *a = sh == 0 ? kr6x_n_(rho) : kr6x_n_(kr6x_rsh_(rho, sh));
+    *b = 0;
+}
+
+/* (a, b) <- (c a + s b, c b - s a), each rounded once: |c|, |s| <= 2^30 (Q1.30), so
+ * each exact sum is below 2^30 (|a| + |b|) < 2^62. */
+static void kr6x_rot_(int32_t *a, int32_t *b, int32_t c, int32_t s)
+{
+    const int64_t u = (int64_t)c * *a + (int64_t)s * *b;
+    const int64_t v = (int64_t)c * *b - (int64_t)s * *a;
+    *a = kr6x_n_(kr6x_rsh_(u, 30));
+    *b = kr6x_n_(kr6x_rsh_(v, 30));
+}
+
+/* x saturated to [-m, m] (the damped solves' components, m < 2^31). */
+static int64_t kr6x_satx_(int64_t x, int64_t m)
+{
+    return x > m ? m : (x < -m ? -m : x);
+}
+
+/* damped least squares for joint_velocity (kr6gen.fixedpoint.dls): Givens QR of [J; lambda I]
+ * (W in Q3.28) and of [v; 0] (y in Q4.27), back substitution to x in Q10.21,
+ * each x_j saturated to +-1608784934 (XMAX = 767.1); pivots checked >= 3796250 (sqrt(P/2) = 0.01414). */
+static void kr6x_dls_joint_velocity_(const int32_t J[9], const int32_t v[3], int32_t det, int32_t den, int32_t w, int32_t x[3])
+{
+    const int64_t ad = det < 0 ? -(int64_t)det : (int64_t)det;
+    int64_t r = den > 0 ? kr6x_div_(ad * INT64_C(34359738368), (int64_t)den) : 0;
+    int64_t n;
+    int32_t W[18], y[6], c, s, wt = w;
+    int i, j, k;
+    x[0] = 0;
+    x[1] = 0;
+    x[2] = 0;
+    if (r > 1073741824 || den <= 0) {
+        r = 1073741824;
+    }
+    /* with w < 1 (ik_newton near convergence) the pivots may fall below the floor,
+     * which only w = 1 guarantees: then the system is solved again with w = 1 */
+    for (;;) {
+        const int64_t lam0 = kr6x_rsh_((1073741824 - kr6x_rsh_(r * r, 30)) * 858993, 30);
+        const int64_t lam = kr6x_rsh_(lam0 * wt, 30);
+        int32_t pf;
+        /* [J; lambda I] and [v; 0]; lambda = sqrt(lambda^2) at 2^-28, correctly rounded */
+        for (i = 0; i < 18; ++i) {
+            W[i] = i < 9 ? kr6x_n_(kr6x_rsh_((int64_t)J[i], 2)) : 0;
+        }
+        for (i = 0; i < 3; ++i) {
+            W[9 + 4 * i] = kr6x_n_(kr6x_isqrt_((uint64_t)lam * UINT64_C(33554432)));
+            y[i] = kr6x_n_(kr6x_rsh_((int64_t)v[i], 1));
+            y[i + 3] = 0;
+        }
+        /* the pivots' floor: with w = 1 the proven sqrt(P / 2); with w < 1 half of
+         * lambda (sigma_min(A) >= lambda), but not below the rotations' noise */
+        pf = wt >= 1073741824 ? 3796250 : (W[9] / 2 > 25770 ? W[9] / 2 : 25770);
+        /* Q^T [A | b]: zero column j below the diagonal, rows j+1..5, into row j */
+        for (j = 0; j < 3; ++j) {
+            for (i = j + 1; i < 6; ++i) {
+                if (W[3 * i + j] != 0) {
+                    kr6x_givens_(&W[3 * j + j], &W[3 * i + j], &c, &s);
+                    for (k = j + 1; k < 3; ++k) {
+                        kr6x_rot_(&W[3 * j + k], &W[3 * i + k], c, s);
+                    }
+                    kr6x_rot_(&y[j], &y[i], c, s);
+                }
+            }
+        }
+        if (W[0] >= pf && W[4] >= pf && W[8] >= pf) {
+            break;
+        }
+        if (wt >= 1073741824) {
+            return; /* x = 0 */
+        }
+        wt = 1073741824;
+    }
+    /* R x = y: numerators at 2^-49 (terms < 2^61), quotients rounded once to 2^-21 */
+    n = (int64_t)y[2] * INT64_C(4194304);
+    x[2] = kr6x_n_(kr6x_satx_(kr6x_div_(n, W[8]), 1608784934));
+    n = (int64_t)y[1] * INT64_C(4194304) - (int64_t)W[5] * x[2];
+    x[1] = kr6x_n_(kr6x_satx_(kr6x_div_(n, W[4]), 1608784934));
+    n = (int64_t)y[0] * INT64_C(4194304) - (int64_t)W[1] * x[1] - (int64_t)W[2] * x[2];
+    x[0] = kr6x_n_(kr6x_satx_(kr6x_div_(n, W[0]), 1608784934));
+}
+
+/* kr6x_joint_velocity with the damped branch's weight w in Q1.30 (the kernel: w = 1) */
+static int kr6x_joint_velocity_w_(const int32_t q[3], const int32_t v[3], int32_t w, int32_t qd[3])
+{
+    int st = KR6X_OK;
+    int32_t J[9];
+    const int32_t q_0 = kr6x_clamp_(q[0], (-1733480538), 1733480538, &st);
+    const int32_t q_1 = kr6x_clamp_(q[1], (-1171270634), 609060729, &st);
+    const int32_t q_2 = kr6x_clamp_(q[2], (-627710590), 2033416289, &st);
+    const int32_t v_0 = kr6x_clamp_(v[0], (-1748014541), 1748014541, &st);
+    const int32_t v_1 = kr6x_clamp_(v[1], (-1746365532), 1746365532, &st);
+    const int32_t v_2 = kr6x_clamp_(v[2], (-1541307944), 1541307944, &st);
+    int32_t sin_q_0, cos_q_0;
+    kr6x_sincos(q_0, &sin_q_0, &cos_q_0);
+    int32_t sin_q_1, cos_q_1;
+    kr6x_sincos(q_1, &sin_q_1, &cos_q_1);
+    int32_t sin_q_2, cos_q_2;
+    kr6x_sincos(q_2, &sin_q_2, &cos_q_2);
+    const int32_t t0 = kr6x_n_(kr6x_rsh_((int64_t)cos_q_1 * cos_q_2, 30));
+    const int32_t t1_1 = kr6x_n_(kr6x_rsh_((int64_t)sin_q_2 * 1440775891, 30));
+    const int32_t t1 = kr6x_n_(kr6x_rsh_(1460288881 + (int64_t)t1_1, 1));
+    const int32_t t2_1 = kr6x_n_(kr6x_rsh_((int64_t)t0 * 1440775891, 30));
+    const int32_t t2_2 = kr6x_n_(kr6x_rsh_((int64_t)sin_q_1 * t1, 30));
+    const int32_t t2 = kr6x_n_(kr6x_rsh_((int64_t)t2_1 - (int64_t)t2_2 * 2, 1));
+    const int32_t t3 = kr6x_n_(kr6x_rsh_(1116691497 + (int64_t)t2 * 4, 2));
+    const int32_t t4 = kr6x_n_(kr6x_rsh_((int64_t)cos_q_2 * sin_q_1, 30));
+    const int32_t t5_1 = kr6x_n_(kr6x_rsh_((int64_t)t4 * 1440775891, 30));
+    const int32_t t5_2 = kr6x_n_(kr6x_rsh_((int64_t)cos_q_1 * t1, 30));
+    const int32_t t5 = kr6x_n_(kr6x_rsh_((int64_t)t5_1 + (int64_t)t5_2 * 2, 1));
+    const int32_t t6_2 = kr6x_n_(kr6x_rsh_((int64_t)cos_q_1 * 1440775891, 30));
+    const int32_t t6_1 = kr6x_n_(kr6x_rsh_((int64_t)sin_q_2 * t6_2, 30));
+    const int32_t t6_3 = kr6x_n_(kr6x_rsh_((int64_t)t4 * 1440775891, 30));
+    const int32_t t6 = kr6x_n_((int64_t)t6_1 + (int64_t)t6_3);
+    const int32_t J_0_1 = kr6x_n_(kr6x_rsh_((int64_t)sin_q_0 * t3, 30));
+    J[0] = kr6x_n_(-(int64_t)J_0_1);
+    const int32_t J_1_1 = kr6x_n_(kr6x_rsh_((int64_t)cos_q_0 * t5, 30));
+    J[1] = kr6x_n_(-(int64_t)J_1_1);
+    const int32_t J_2_1 = kr6x_n_(kr6x_rsh_((int64_t)cos_q_0 * t6, 30));
+    J[2] = kr6x_n_(kr6x_rsh_(-(int64_t)J_2_1, 1));
+    J[3] = kr6x_n_(kr6x_rsh_((int64_t)cos_q_0 * t3, 30));
+    const int32_t J_4_1 = kr6x_n_(kr6x_rsh_((int64_t)sin_q_0 * t5, 30));
+    J[4] = kr6x_n_(-(int64_t)J_4_1);
+    const int32_t J_5_1 = kr6x_n_(kr6x_rsh_((int64_t)sin_q_0 * t6, 30));
+    J[5] = kr6x_n_(kr6x_rsh_(-(int64_t)J_5_1, 1));
+    J[6] = 0;
+    J[7] = t2;
+    const int32_t J_8_1 = kr6x_n_(kr6x_rsh_((int64_t)t0 * 1440775891, 30));
+    const int32_t J_8_3 = kr6x_n_(kr6x_rsh_((int64_t)sin_q_1 * 1440775891, 30));
+    const int32_t J_8_2 = kr6x_n_(kr6x_rsh_((int64_t)sin_q_2 * J_8_3, 30));
+    J[8] = kr6x_n_(kr6x_rsh_((int64_t)J_8_1 - (int64_t)J_8_2, 1));
+    const int32_t C0_1 = kr6x_n_(kr6x_rsh_((int64_t)J[4] * J[8], 29));
+    const int32_t C0_2 = kr6x_n_(kr6x_rsh_((int64_t)J[5] * J[7], 29));
+    const int32_t C0 = kr6x_n_((int64_t)C0_1 - (int64_t)C0_2);
+    const int32_t C1_1 = kr6x_n_(kr6x_rsh_((int64_t)J[2] * J[7], 29));
+    const int32_t C1_2 = kr6x_n_(kr6x_rsh_((int64_t)J[1] * J[8], 29));
+    const int32_t C1 = kr6x_n_((int64_t)C1_1 - (int64_t)C1_2);
+    const int32_t C2_1 = kr6x_n_(kr6x_rsh_((int64_t)J[1] * J[5], 29));
+    const int32_t C2_2 = kr6x_n_(kr6x_rsh_((int64_t)J[2] * J[4], 29));
+    const int32_t C2 = kr6x_n_((int64_t)C2_1 - (int64_t)C2_2);
+    const int32_t C3_1 = kr6x_n_(kr6x_rsh_((int64_t)J[3] * J[8], 30));
+    const int32_t C3 = kr6x_n_(-(int64_t)C3_1);
+    const int32_t C4 = kr6x_n_(kr6x_rsh_((int64_t)J[0] * J[8], 30));
+    const int32_t C5_1 = kr6x_n_(kr6x_rsh_((int64_t)J[2] * J[3], 29));
+    const int32_t C5_2 = kr6x_n_(kr6x_rsh_((int64_t)J[0] * J[5], 29));
+    const int32_t C5 = kr6x_n_(kr6x_rsh_((int64_t)C5_1 - (int64_t)C5_2, 1));
+    const int32_t C6 = kr6x_n_(kr6x_rsh_((int64_t)J[3] * J[7], 31));
+    const int32_t C7_1 = kr6x_n_(kr6x_rsh_((int64_t)J[0] * J[7], 31));
+    const int32_t C7 = kr6x_n_(-(int64_t)C7_1);
+    const int32_t C8_1 = kr6x_n_(kr6x_rsh_((int64_t)J[0] * J[4], 30));
+    const int32_t C8_2 = kr6x_n_(kr6x_rsh_((int64_t)J[1] * J[3], 30));
+    const int32_t C8 = kr6x_n_((int64_t)C8_1 - (int64_t)C8_2);
+    const int32_t det_2 = kr6x_n_(kr6x_rsh_((int64_t)J[0] * C0, 30));
+    const int32_t det_3 = kr6x_n_(kr6x_rsh_((int64_t)J[1] * C3, 29));
+    const int32_t det_1 = kr6x_n_((int64_t)det_2 + (int64_t)det_3);
+    const int32_t det_4 = kr6x_n_(kr6x_rsh_((int64_t)J[2] * C6, 28));
+    const int32_t det = kr6x_n_(kr6x_rsh_((int64_t)det_1 + (int64_t)det_4, 1));
+    const int32_t fro2_7 = kr6x_n_(kr6x_rsh_((int64_t)J[0] * J[0], 31));
+    const int32_t fro2_8 = kr6x_n_(kr6x_rsh_((int64_t)J[1] * J[1], 30));
+    const int32_t fro2_6 = kr6x_n_(kr6x_rsh_((int64_t)fro2_7 * 2 + (int64_t)fro2_8, 1));
+    const int32_t fro2_9 = kr6x_n_(kr6x_rsh_((int64_t)J[2] * J[2], 29));
+    const int32_t fro2_5 = kr6x_n_(kr6x_rsh_((int64_t)fro2_6 * 4 + (int64_t)fro2_9, 2));
+    const int32_t fro2_10 = kr6x_n_(kr6x_rsh_((int64_t)J[3] * J[3], 31));
+    const int32_t fro2_4 = kr6x_n_((int64_t)fro2_5 + (int64_t)fro2_10);
+    const int32_t fro2_11 = kr6x_n_(kr6x_rsh_((int64_t)J[4] * J[4], 30));
+    const int32_t fro2_3 = kr6x_n_(kr6x_rsh_((int64_t)fro2_4 * 2 + (int64_t)fro2_11, 1));
+    const int32_t fro2_12 = kr6x_n_(kr6x_rsh_((int64_t)J[5] * J[5], 29));
+    const int32_t fro2_2 = kr6x_n_(kr6x_rsh_((int64_t)fro2_3 * 4 + (int64_t)fro2_12, 2));
+    const int32_t fro2_13 = kr6x_n_(kr6x_rsh_((int64_t)J[7] * J[7], 30));
+    const int32_t fro2_1 = kr6x_n_(kr6x_rsh_((int64_t)fro2_2 * 2 + (int64_t)fro2_13, 2));
+    const int32_t fro2_14 = kr6x_n_(kr6x_rsh_((int64_t)J[8] * J[8], 29));
+    const int32_t fro2 = kr6x_n_(kr6x_rsh_((int64_t)fro2_1 * 8 + (int64_t)fro2_14, 3));
+    const int32_t den = kr6x_n_(kr6x_rsh_((int64_t)fro2 * 1374389535, 30));
+    if (((int64_t)det < 0 ? -(int64_t)det : (int64_t)det) * 32 >= (int64_t)den && det != 0) {
+        const int32_t rdet = kr6x_n_(kr6x_recip_(det, 53));
+        const int32_t w0_2 = kr6x_n_(kr6x_rsh_((int64_t)C0 * v_0, 31));
+        const int32_t w0_3 = kr6x_n_(kr6x_rsh_((int64_t)C1 * v_1, 31));
+        const int32_t w0_1 = kr6x_n_((int64_t)w0_2 + (int64_t)w0_3);
+        const int32_t w0_4 = kr6x_n_(kr6x_rsh_((int64_t)C2 * v_2, 29));
+        const int32_t w0 = kr6x_n_(kr6x_rsh_((int64_t)w0_1 * 4 + (int64_t)w0_4, 3));
+        qd[0] = kr6x_n_(kr6x_rsh_((int64_t)w0 * rdet, 29));
+        const int32_t w1_2 = kr6x_n_(kr6x_rsh_((int64_t)C3 * v_0, 30));
+        const int32_t w1_3 = kr6x_n_(kr6x_rsh_((int64_t)C4 * v_1, 30));
+        const int32_t w1_1 = kr6x_n_(kr6x_rsh_((int64_t)w1_2 + (int64_t)w1_3, 1));
+        const int32_t w1_4 = kr6x_n_(kr6x_rsh_((int64_t)C5 * v_2, 30));
+        const int32_t w1 = kr6x_n_(kr6x_rsh_((int64_t)w1_1 * 2 + (int64_t)w1_4, 1));
+        qd[1] = kr6x_n_(kr6x_rsh_((int64_t)w1 * rdet, 29));
+        const int32_t w2_2 = kr6x_n_(kr6x_rsh_((int64_t)C6 * v_0, 30));
+        const int32_t w2_3 = kr6x_n_(kr6x_rsh_((int64_t)C7 * v_1, 30));
+        const int32_t w2_1 = kr6x_n_(kr6x_rsh_((int64_t)w2_2 + (int64_t)w2_3, 1));
+        const int32_t w2_4 = kr6x_n_(kr6x_rsh_((int64_t)C8 * v_2, 31));
+        const int32_t w2 = kr6x_n_(kr6x_rsh_((int64_t)w2_1 * 2 + (int64_t)w2_4, 1));
+        qd[2] = kr6x_n_(kr6x_rsh_((int64_t)w2 * rdet, 28));
+        return st;
+    }
+    {
+        const int32_t vv[3] = {v_0, v_1, v_2};
+        kr6x_dls_joint_velocity_(J, vv, det, den, w, qd);
+    }
+    return st | KR6X_DAMPED;
 }
 
 /* forward kinematics: pose of the end frame; 15 mul (32x32->64), 7 add, 26 rounding shifts, 3 sincos (48 integer ops + 3 sincos) */
@@ -374,26 +613,29 @@ int kr6x_jacobian(const int32_t q[3], int32_t J[9])
     return st;
 }
 
-/* The angle a (Q2.29, in int64) moved to its representative a + 2 pi k nearest ref
+/* The angle a (int64 at 2^-29) moved to its representative a + 2 pi k nearest ref
  * (k = round((ref - a) / 2 pi), exact division), then into [lo, hi] by one turn
- * when a representative lies there, else LIMITS in *st and the representative
- * in [-4, 4) rad (so it fits Q2.29). 2 pi is TWO_PI 2^-29 (error <= 2^-30). */
-static int32_t kr6x_wrap_(int64_t angle, int64_t ref, int32_t lo, int32_t hi, int *st)
+ * when that representative lies there, as in the f64 and f32 variants; when none
+ * does, LIMITS in *st, and the representative nearest ref stays (moved by whole
+ * turns into [-A_MAX, A_MAX] if it lies beyond the angle format). ref, lo, hi are
+ * at 2^-29 too, ref within [lo, hi]. 2 pi is TWO_PI 2^-29 (error <= 2^-30 per
+ * turn). Returns the angle in the joint-angle format Q2.29. */
+static int32_t kr6x_wrap_(int64_t angle, int64_t ref, int64_t lo, int64_t hi, int *st)
 {
     int64_t a = angle;
     if (a - ref > INT64_C(1686629713) || ref - a > INT64_C(1686629713)) {
         a += INT64_C(3373259426) * kr6x_div_(ref - a, INT64_C(3373259426));
     }
-    if (a > hi) {
+    if (a > hi && a - INT64_C(3373259426) >= lo) {
         a -= INT64_C(3373259426);
-    } else if (a < lo) {
+    } else if (a < lo && a + INT64_C(3373259426) <= hi) {
         a += INT64_C(3373259426);
     } else {
-        /* within [lo, hi] */
+        /* already the representative nearest the range */
     }
     if (a < lo || a > hi) {
         *st |= KR6X_LIMITS;
-        while (a >= INT64_C(2147483647)) {
+        while (a > INT64_C(2147483647)) {
             a -= INT64_C(3373259426);
         }
         while (a < -INT64_C(2147483647)) {
@@ -420,9 +662,9 @@ int kr6x_ik(const int32_t p[3], const int32_t q_prev[3], int branch, int32_t q[3
     const int64_t rho = kr6x_isqrt_(((uint64_t)x2 + (uint64_t)y2) * 4u);
     /* X, Z in the arm plane at 2^-30 (L1, L2 at 2^-30) */
     const int64_t Z = (int64_t)z * 2 - INT64_C(724775731);
-    int64_t X, X1, Y1, m;
+    int64_t X, X1, Y1, m, t0;
     uint64_t r2u;
-    int32_t t0, c2, s2, k1, k2, t1, t2;
+    int32_t a0, c2, s2, k1, k2, t1, t2;
     int64_t c2n;
     if (branch < 0 || branch > 3) {
         /* as the f64 and f32 variants: q = q_prev as given (not saturated), no flag */
@@ -443,14 +685,16 @@ int kr6x_ik(const int32_t p[3], const int32_t q_prev[3], int branch, int32_t q[3
         /* on the base axis q1 is free: keep the caller's */
         int32_t s0, c0;
         kr6x_sincos(qp0, &s0, &c0);
-        t0 = qp0;
+        t0 = (int64_t)qp0;
         X = kr6x_rsh_((int64_t)x * c0 + (int64_t)y * s0, 29) - INT64_C(279172874);
         st |= KR6X_BASE_AXIS;
     } else if ((branch & 2) != 0) {
-        kr6x_atan2(-y, -x, &t0);
+        kr6x_atan2(-y, -x, &a0);
+        t0 = a0;
         X = -rho - INT64_C(279172874);
     } else {
-        kr6x_atan2(y, x, &t0);
+        kr6x_atan2(y, x, &a0);
+        t0 = a0;
         X = rho - INT64_C(279172874);
     }
     /* r2 = X^2 + Z^2 at 2^-60, exact in uint64 (< 2^64: |X| within the reach + L2, Z over the p box) */
@@ -501,9 +745,10 @@ int kr6x_ik(const int32_t p[3], const int32_t q_prev[3], int branch, int32_t q[3
     }
     kr6x_atan2(kr6x_n_(Y1), kr6x_n_(X1), &t1);
     kr6x_atan2(s2, c2, &t2);
-    q[0] = kr6x_wrap_(t0, qp0, (-1733480538), 1733480538, &st);
-    q[1] = kr6x_wrap_((int64_t)t1 - INT64_C(843314857), INT64_C(-281104952), (-1171270634), 609060729, &st);
-    q[2] = kr6x_wrap_((int64_t)t2 - INT64_C(-843314857), INT64_C(702852850), (-627710590), 2033416289, &st);
+    /* the angles at 2^-29 into the joint limits (also at 2^-29), then Q2.29 */
+    q[0] = kr6x_wrap_(t0, (int64_t)qp0, (INT64_C(-1733480538)), INT64_C(1733480538), &st);
+    q[1] = kr6x_wrap_((int64_t)t1 - INT64_C(843314857), INT64_C(-281104952), (INT64_C(-1171270634)), INT64_C(609060729), &st);
+    q[2] = kr6x_wrap_((int64_t)t2 - INT64_C(-843314857), INT64_C(702852850), (INT64_C(-627710590)), INT64_C(2033416289), &st);
     return st;
 }
 
@@ -544,7 +789,7 @@ int kr6x_ik_newton(const int32_t target[3], const int32_t q_init[3], int32_t tol
         /* x lies within the joint limits: fk_position does not saturate it */
         (void)kr6x_fk_position(x, pk);
         for (i = 0; i < 3; ++i) {
-            f[i] = kr6x_n_((int64_t)pk[i] - t[i]); /* |f_i| < 2^31: the p box and the fk range */
+            f[i] = kr6x_n_((int64_t)pk[i] - t[i]); /* |f_i| < 2^31: the workspace box and the fk range */
             if ((f[i] < 0 ? -(int64_t)f[i] : (int64_t)f[i]) > m) {
                 m = f[i] < 0 ? -(int64_t)f[i] : (int64_t)f[i];
             }
@@ -566,33 +811,43 @@ int kr6x_ik_newton(const int32_t target[3], const int32_t q_init[3], int32_t tol
         } else if (it >= cap) {
             done = 1;
         } else {
-            int k = 0;
+            int e = 30, s;
+            int32_t w;
             ++it;
-            /* v = f 2^k in Q3.28 with |v_i| <= 4 m/s (m > 0 here since r2 > tol2 >= 0) */
-            while (k < 31 && m * ((int64_t)1 << k) <= 1073741824) {
-                ++k;
+            /* v = f 2^e in Q3.28: e the largest in [-1, 30] with |v_i| <= V_CAP, rounded
+             * for e < 0 (m = max |f_i| > 0 here since r2 > tol2 >= 0; e = -1 fits every f) */
+            while (e > -1 && m * ((int64_t)1 << e) > 1541307944) { /* e >= 0 here */
+                --e;
             }
             for (i = 0; i < 3; ++i) {
-                v[i] = k == 0 ? kr6x_n_(kr6x_rsh_((int64_t)f[i], 1))
-                              : kr6x_n_((int64_t)f[i] * ((int64_t)1 << (k - 1)));
+                v[i] = e >= 0 ? kr6x_n_((int64_t)f[i] * ((int64_t)1 << e))
+                              : kr6x_n_(kr6x_rsh_((int64_t)f[i], -e));
+            }
+            /* the damping's weight w = min(1, |f|^2 / f_damp^2) in Q1.30 (f_damp^2 = FD2_M 2^FD2_S) */
+            {
+                const uint64_t a = r2 >> 7, b = UINT64_C(2251799813);
+                /* a < b < 2^32: a 2^30 < 2^62, one rounded division */
+                w = a >= b ? 1073741824 : kr6x_n_(kr6x_div_((int64_t)a * INT64_C(1073741824), (int64_t)b));
             }
             /* qd = J^-1 v (or the damped step), Q10.21; x and v lie inside its domain */
-            (void)kr6x_joint_velocity(x, v, qd);
+            (void)kr6x_joint_velocity_w_(x, v, w, qd);
             m = 0;
             for (i = 0; i < 3; ++i) {
                 if ((qd[i] < 0 ? -(int64_t)qd[i] : (int64_t)qd[i]) > m) {
                     m = qd[i] < 0 ? -(int64_t)qd[i] : (int64_t)qd[i];
                 }
             }
-            /* dq = qd 2^-k in Q2.29, capped at MAX_STEP; x <- clamp(x - dq) */
+            /* dq = qd 2^s in Q2.29, s = 7 - e, capped at MAX_STEP; x <- clamp(x - dq) */
+            s = 7 - e;
             for (i = 0; i < 3; ++i) {
                 int64_t dq, xn;
-                if (m * INT64_C(256) > (int64_t)187403301 * ((int64_t)1 << k)) {
+                if (s >= 0 ? m > ((int64_t)187403301 >> s)
+                           : m > (int64_t)187403301 * ((int64_t)1 << (-s))) {
                     dq = kr6x_div_((int64_t)qd[i] * 187403301, m);
-                } else if (k <= 8) {
-                    dq = (int64_t)qd[i] * ((int64_t)1 << (8 - k));
+                } else if (s >= 0) {
+                    dq = (int64_t)qd[i] * ((int64_t)1 << s);
                 } else {
-                    dq = kr6x_rsh_((int64_t)qd[i], k - 8);
+                    dq = kr6x_rsh_((int64_t)qd[i], -s);
                 }
                 xn = (int64_t)x[i] - dq;
                 x[i] = xn < lo[i] ? lo[i] : (xn > hi[i] ? hi[i] : (int32_t)xn);
@@ -1083,185 +1338,10 @@ int kr6x_forward_dynamics(const int32_t q[3], const int32_t qd[3], const int32_t
     return st;
 }
 
-/* damped least squares for joint_velocity (kr6gen.fixedpoint.dls): M = J J^T + lambda^2 I
- * in Q3.28, L in Q8.23, y = L^-1 v in Q11.20, u = M^-1 v in Q16.15,
- * x = J^T u in Q10.21; pivots checked >= 53687 (P/2 = 0.0002); every narrowing saturates. */
-static void kr6x_dls_joint_velocity_(const int32_t J[9], const int32_t v[3], int32_t det, int32_t den, int32_t w, int32_t x[3])
-{
-    const int64_t ad = det < 0 ? -(int64_t)det : (int64_t)det;
-    int64_t r = den > 0 ? kr6x_div_(ad * INT64_C(34359738368), (int64_t)den) : 0;
-    int64_t lam, s;
-    int32_t M[6], d0, d1, d2, l10, l20, l21, m21, y0, y1, y2, u0, u1, u2;
-    int i, k, j, n = 0;
-    x[0] = 0;
-    x[1] = 0;
-    x[2] = 0;
-    if (r > 1073741824 || den <= 0) {
-        r = 1073741824;
-    }
-    lam = kr6x_rsh_((1073741824 - kr6x_rsh_(r * r, 30)) * 858993, 30);
-    lam = kr6x_rsh_(lam * w, 30);
-    for (i = 0; i < 3; ++i) {
-        for (k = 0; k <= i; ++k) {
-            s = 0;
-            for (j = 0; j < 3; ++j) {
-                s += kr6x_rsh_((int64_t)J[3 * i + j] * J[3 * k + j], 2);
-            }
-            if (i == k) {
-                s += lam * INT64_C(134217728);
-            }
-            M[n] = kr6x_sat_(kr6x_rsh_(s, 30));
-            ++n;
-        }
-    }
-    d0 = M[0];
-    if (d0 < 53687) {
-        return;
-    }
-    l10 = kr6x_sat_(kr6x_div_((int64_t)M[1] * INT64_C(8388608), d0));
-    l20 = kr6x_sat_(kr6x_div_((int64_t)M[3] * INT64_C(8388608), d0));
-    d1 = kr6x_sat_(kr6x_rsh_((int64_t)M[2] * INT64_C(8388608) - (int64_t)l10 * M[1], 23));
-    if (d1 < 53687) {
-        return;
-    }
-    m21 = kr6x_sat_(kr6x_rsh_((int64_t)M[4] * INT64_C(8388608) - (int64_t)l20 * M[1], 23));
-    l21 = kr6x_sat_(kr6x_div_((int64_t)m21 * INT64_C(8388608), d1));
-    d2 = kr6x_sat_(kr6x_rsh_((int64_t)M[5] * INT64_C(8388608) - (int64_t)l20 * M[3], 23));
-    d2 = kr6x_sat_(kr6x_rsh_((int64_t)d2 * INT64_C(8388608) - (int64_t)l21 * m21, 23));
-    if (d2 < 53687) {
-        return;
-    }
-    y0 = kr6x_sat_(kr6x_rsh_((int64_t)v[0], 8));
-    y1 = kr6x_sat_(kr6x_rsh_((int64_t)v[1] * INT64_C(32768) - (int64_t)l10 * y0, 23));
-    y2 = kr6x_sat_(kr6x_rsh_((int64_t)v[2] * INT64_C(32768) - (int64_t)l20 * y0, 23));
-    y2 = kr6x_sat_(kr6x_rsh_((int64_t)y2 * INT64_C(8388608) - (int64_t)l21 * y1, 23));
-    u2 = kr6x_sat_(kr6x_div_((int64_t)y2 * INT64_C(8388608), d2));
-    u1 = kr6x_sat_(kr6x_div_((int64_t)y1 * INT64_C(8388608), d1) - kr6x_rsh_((int64_t)l21 * u2, 23));
-    u0 = kr6x_sat_(kr6x_div_((int64_t)y0 * INT64_C(8388608), d0) - kr6x_rsh_((int64_t)l10 * u1, 23) - kr6x_rsh_((int64_t)l20 * u2, 23));
-    for (i = 0; i < 3; ++i) {
-        s = kr6x_rsh_((int64_t)J[i] * u0, 24) + kr6x_rsh_((int64_t)J[3 + i] * u1, 24) + kr6x_rsh_((int64_t)J[6 + i] * u2, 24);
-        x[i] = kr6x_sat_(s);
-    }
-}
-
 /* joint velocities qd = J^-1 v (the paper's Fig. 14); 57 mul (32x32->64), 26 add, 77 rounding shifts, 1 div (int64), 3 sincos (161 integer ops + 3 sincos) */
 int kr6x_joint_velocity(const int32_t q[3], const int32_t v[3], int32_t qd[3])
 {
-    int st = KR6X_OK;
-    int32_t J[9];
-    const int32_t q_0 = kr6x_clamp_(q[0], (-1733480538), 1733480538, &st);
-    const int32_t q_1 = kr6x_clamp_(q[1], (-1171270634), 609060729, &st);
-    const int32_t q_2 = kr6x_clamp_(q[2], (-627710590), 2033416289, &st);
-    const int32_t v_0 = kr6x_clamp_(v[0], (-1748014541), 1748014541, &st);
-    const int32_t v_1 = kr6x_clamp_(v[1], (-1746365532), 1746365532, &st);
-    const int32_t v_2 = kr6x_clamp_(v[2], (-1541307944), 1541307944, &st);
-    int32_t sin_q_0, cos_q_0;
-    kr6x_sincos(q_0, &sin_q_0, &cos_q_0);
-    int32_t sin_q_1, cos_q_1;
-    kr6x_sincos(q_1, &sin_q_1, &cos_q_1);
-    int32_t sin_q_2, cos_q_2;
-    kr6x_sincos(q_2, &sin_q_2, &cos_q_2);
-    const int32_t t0 = kr6x_n_(kr6x_rsh_((int64_t)cos_q_1 * cos_q_2, 30));
-    const int32_t t1_1 = kr6x_n_(kr6x_rsh_((int64_t)sin_q_2 * 1440775891, 30));
-    const int32_t t1 = kr6x_n_(kr6x_rsh_(1460288881 + (int64_t)t1_1, 1));
-    const int32_t t2_1 = kr6x_n_(kr6x_rsh_((int64_t)t0 * 1440775891, 30));
-    const int32_t t2_2 = kr6x_n_(kr6x_rsh_((int64_t)sin_q_1 * t1, 30));
-    const int32_t t2 = kr6x_n_(kr6x_rsh_((int64_t)t2_1 - (int64_t)t2_2 * 2, 1));
-    const int32_t t3 = kr6x_n_(kr6x_rsh_(1116691497 + (int64_t)t2 * 4, 2));
-    const int32_t t4 = kr6x_n_(kr6x_rsh_((int64_t)cos_q_2 * sin_q_1, 30));
-    const int32_t t5_1 = kr6x_n_(kr6x_rsh_((int64_t)t4 * 1440775891, 30));
-    const int32_t t5_2 = kr6x_n_(kr6x_rsh_((int64_t)cos_q_1 * t1, 30));
-    const int32_t t5 = kr6x_n_(kr6x_rsh_((int64_t)t5_1 + (int64_t)t5_2 * 2, 1));
-    const int32_t t6_2 = kr6x_n_(kr6x_rsh_((int64_t)cos_q_1 * 1440775891, 30));
-    const int32_t t6_1 = kr6x_n_(kr6x_rsh_((int64_t)sin_q_2 * t6_2, 30));
-    const int32_t t6_3 = kr6x_n_(kr6x_rsh_((int64_t)t4 * 1440775891, 30));
-    const int32_t t6 = kr6x_n_((int64_t)t6_1 + (int64_t)t6_3);
-    const int32_t J_0_1 = kr6x_n_(kr6x_rsh_((int64_t)sin_q_0 * t3, 30));
-    J[0] = kr6x_n_(-(int64_t)J_0_1);
-    const int32_t J_1_1 = kr6x_n_(kr6x_rsh_((int64_t)cos_q_0 * t5, 30));
-    J[1] = kr6x_n_(-(int64_t)J_1_1);
-    const int32_t J_2_1 = kr6x_n_(kr6x_rsh_((int64_t)cos_q_0 * t6, 30));
-    J[2] = kr6x_n_(kr6x_rsh_(-(int64_t)J_2_1, 1));
-    J[3] = kr6x_n_(kr6x_rsh_((int64_t)cos_q_0 * t3, 30));
-    const int32_t J_4_1 = kr6x_n_(kr6x_rsh_((int64_t)sin_q_0 * t5, 30));
-    J[4] = kr6x_n_(-(int64_t)J_4_1);
-    const int32_t J_5_1 = kr6x_n_(kr6x_rsh_((int64_t)sin_q_0 * t6, 30));
-    J[5] = kr6x_n_(kr6x_rsh_(-(int64_t)J_5_1, 1));
-    J[6] = 0;
-    J[7] = t2;
-    const int32_t J_8_1 = kr6x_n_(kr6x_rsh_((int64_t)t0 * 1440775891, 30));
-    const int32_t J_8_3 = kr6x_n_(kr6x_rsh_((int64_t)sin_q_1 * 1440775891, 30));
-    const int32_t J_8_2 = kr6x_n_(kr6x_rsh_((int64_t)sin_q_2 * J_8_3, 30));
-    J[8] = kr6x_n_(kr6x_rsh_((int64_t)J_8_1 - (int64_t)J_8_2, 1));
-    const int32_t C0_1 = kr6x_n_(kr6x_rsh_((int64_t)J[4] * J[8], 29));
-    const int32_t C0_2 = kr6x_n_(kr6x_rsh_((int64_t)J[5] * J[7], 29));
-    const int32_t C0 = kr6x_n_((int64_t)C0_1 - (int64_t)C0_2);
-    const int32_t C1_1 = kr6x_n_(kr6x_rsh_((int64_t)J[2] * J[7], 29));
-    const int32_t C1_2 = kr6x_n_(kr6x_rsh_((int64_t)J[1] * J[8], 29));
-    const int32_t C1 = kr6x_n_((int64_t)C1_1 - (int64_t)C1_2);
-    const int32_t C2_1 = kr6x_n_(kr6x_rsh_((int64_t)J[1] * J[5], 29));
-    const int32_t C2_2 = kr6x_n_(kr6x_rsh_((int64_t)J[2] * J[4], 29));
-    const int32_t C2 = kr6x_n_((int64_t)C2_1 - (int64_t)C2_2);
-    const int32_t C3_1 = kr6x_n_(kr6x_rsh_((int64_t)J[3] * J[8], 30));
-    const int32_t C3 = kr6x_n_(-(int64_t)C3_1);
-    const int32_t C4 = kr6x_n_(kr6x_rsh_((int64_t)J[0] * J[8], 30));
-    const int32_t C5_1 = kr6x_n_(kr6x_rsh_((int64_t)J[2] * J[3], 29));
-    const int32_t C5_2 = kr6x_n_(kr6x_rsh_((int64_t)J[0] * J[5], 29));
-    const int32_t C5 = kr6x_n_(kr6x_rsh_((int64_t)C5_1 - (int64_t)C5_2, 1));
-    const int32_t C6 = kr6x_n_(kr6x_rsh_((int64_t)J[3] * J[7], 31));
-    const int32_t C7_1 = kr6x_n_(kr6x_rsh_((int64_t)J[0] * J[7], 31));
-    const int32_t C7 = kr6x_n_(-(int64_t)C7_1);
-    const int32_t C8_1 = kr6x_n_(kr6x_rsh_((int64_t)J[0] * J[4], 30));
-    const int32_t C8_2 = kr6x_n_(kr6x_rsh_((int64_t)J[1] * J[3], 30));
-    const int32_t C8 = kr6x_n_((int64_t)C8_1 - (int64_t)C8_2);
-    const int32_t det_2 = kr6x_n_(kr6x_rsh_((int64_t)J[0] * C0, 30));
-    const int32_t det_3 = kr6x_n_(kr6x_rsh_((int64_t)J[1] * C3, 29));
-    const int32_t det_1 = kr6x_n_((int64_t)det_2 + (int64_t)det_3);
-    const int32_t det_4 = kr6x_n_(kr6x_rsh_((int64_t)J[2] * C6, 28));
-    const int32_t det = kr6x_n_(kr6x_rsh_((int64_t)det_1 + (int64_t)det_4, 1));
-    const int32_t fro2_7 = kr6x_n_(kr6x_rsh_((int64_t)J[0] * J[0], 31));
-    const int32_t fro2_8 = kr6x_n_(kr6x_rsh_((int64_t)J[1] * J[1], 30));
-    const int32_t fro2_6 = kr6x_n_(kr6x_rsh_((int64_t)fro2_7 * 2 + (int64_t)fro2_8, 1));
-    const int32_t fro2_9 = kr6x_n_(kr6x_rsh_((int64_t)J[2] * J[2], 29));
-    const int32_t fro2_5 = kr6x_n_(kr6x_rsh_((int64_t)fro2_6 * 4 + (int64_t)fro2_9, 2));
-    const int32_t fro2_10 = kr6x_n_(kr6x_rsh_((int64_t)J[3] * J[3], 31));
-    const int32_t fro2_4 = kr6x_n_((int64_t)fro2_5 + (int64_t)fro2_10);
-    const int32_t fro2_11 = kr6x_n_(kr6x_rsh_((int64_t)J[4] * J[4], 30));
-    const int32_t fro2_3 = kr6x_n_(kr6x_rsh_((int64_t)fro2_4 * 2 + (int64_t)fro2_11, 1));
-    const int32_t fro2_12 = kr6x_n_(kr6x_rsh_((int64_t)J[5] * J[5], 29));
-    const int32_t fro2_2 = kr6x_n_(kr6x_rsh_((int64_t)fro2_3 * 4 + (int64_t)fro2_12, 2));
-    const int32_t fro2_13 = kr6x_n_(kr6x_rsh_((int64_t)J[7] * J[7], 30));
-    const int32_t fro2_1 = kr6x_n_(kr6x_rsh_((int64_t)fro2_2 * 2 + (int64_t)fro2_13, 2));
-    const int32_t fro2_14 = kr6x_n_(kr6x_rsh_((int64_t)J[8] * J[8], 29));
-    const int32_t fro2 = kr6x_n_(kr6x_rsh_((int64_t)fro2_1 * 8 + (int64_t)fro2_14, 3));
-    const int32_t den = kr6x_n_(kr6x_rsh_((int64_t)fro2 * 1374389535, 30));
-    if (((int64_t)det < 0 ? -(int64_t)det : (int64_t)det) * 32 >= (int64_t)den && det != 0) {
-        const int32_t rdet = kr6x_n_(kr6x_recip_(det, 53));
-        const int32_t w0_2 = kr6x_n_(kr6x_rsh_((int64_t)C0 * v_0, 31));
-        const int32_t w0_3 = kr6x_n_(kr6x_rsh_((int64_t)C1 * v_1, 31));
-        const int32_t w0_1 = kr6x_n_((int64_t)w0_2 + (int64_t)w0_3);
-        const int32_t w0_4 = kr6x_n_(kr6x_rsh_((int64_t)C2 * v_2, 29));
-        const int32_t w0 = kr6x_n_(kr6x_rsh_((int64_t)w0_1 * 4 + (int64_t)w0_4, 3));
-        qd[0] = kr6x_n_(kr6x_rsh_((int64_t)w0 * rdet, 29));
-        const int32_t w1_2 = kr6x_n_(kr6x_rsh_((int64_t)C3 * v_0, 30));
-        const int32_t w1_3 = kr6x_n_(kr6x_rsh_((int64_t)C4 * v_1, 30));
-        const int32_t w1_1 = kr6x_n_(kr6x_rsh_((int64_t)w1_2 + (int64_t)w1_3, 1));
-        const int32_t w1_4 = kr6x_n_(kr6x_rsh_((int64_t)C5 * v_2, 30));
-        const int32_t w1 = kr6x_n_(kr6x_rsh_((int64_t)w1_1 * 2 + (int64_t)w1_4, 1));
-        qd[1] = kr6x_n_(kr6x_rsh_((int64_t)w1 * rdet, 29));
-        const int32_t w2_2 = kr6x_n_(kr6x_rsh_((int64_t)C6 * v_0, 30));
-        const int32_t w2_3 = kr6x_n_(kr6x_rsh_((int64_t)C7 * v_1, 30));
-        const int32_t w2_1 = kr6x_n_(kr6x_rsh_((int64_t)w2_2 + (int64_t)w2_3, 1));
-        const int32_t w2_4 = kr6x_n_(kr6x_rsh_((int64_t)C8 * v_2, 31));
-        const int32_t w2 = kr6x_n_(kr6x_rsh_((int64_t)w2_1 * 2 + (int64_t)w2_4, 1));
-        qd[2] = kr6x_n_(kr6x_rsh_((int64_t)w2 * rdet, 28));
-        return st;
-    }
-    {
-        const int32_t vv[3] = {v_0, v_1, v_2};
-        kr6x_dls_joint_velocity_(J, vv, det, den, 1073741824, qd);
-    }
-    return st | KR6X_DAMPED;
+    return kr6x_joint_velocity_w_(q, v, 1073741824, qd);
 }
 
 /* kinetic and potential energy; 30 mul (32x32->64), 18 add, 46 rounding shifts, 2 sincos (94 integer ops + 2 sincos) */

@@ -84,8 +84,32 @@ extern "C" {
 #define KR6X_Q2_MIN (-627710590) /* q[2] >= -1.1692 */
 #define KR6X_Q2_MAX (2033416289) /* q[2] <= 3.78753 */
 #define KR6X_FK_POSE_T_FRAC (29) /* fk_pose output T: Q2.29 */
+#define KR6X_FK_POSE_T0_ERR (5) /* |T[0] - exact| <= this 2^-29 */
+#define KR6X_FK_POSE_T1_ERR (5) /* |T[1] - exact| <= this 2^-29 */
+#define KR6X_FK_POSE_T2_ERR (2) /* |T[2] - exact| <= this 2^-29 */
+#define KR6X_FK_POSE_T3_ERR (6) /* |T[3] - exact| <= this 2^-29 */
+#define KR6X_FK_POSE_T4_ERR (5) /* |T[4] - exact| <= this 2^-29 */
+#define KR6X_FK_POSE_T5_ERR (5) /* |T[5] - exact| <= this 2^-29 */
+#define KR6X_FK_POSE_T6_ERR (2) /* |T[6] - exact| <= this 2^-29 */
+#define KR6X_FK_POSE_T7_ERR (6) /* |T[7] - exact| <= this 2^-29 */
+#define KR6X_FK_POSE_T8_ERR (4) /* |T[8] - exact| <= this 2^-29 */
+#define KR6X_FK_POSE_T9_ERR (4) /* |T[9] - exact| <= this 2^-29 */
+#define KR6X_FK_POSE_T10_ERR (0) /* |T[10] - exact| <= this 2^-29 */
+#define KR6X_FK_POSE_T11_ERR (4) /* |T[11] - exact| <= this 2^-29 */
 #define KR6X_FK_POSITION_P_FRAC (29) /* fk_position output p: Q2.29 */
+#define KR6X_FK_POSITION_P0_ERR (6) /* |p[0] - exact| <= this 2^-29 */
+#define KR6X_FK_POSITION_P1_ERR (6) /* |p[1] - exact| <= this 2^-29 */
+#define KR6X_FK_POSITION_P2_ERR (4) /* |p[2] - exact| <= this 2^-29 */
 #define KR6X_JACOBIAN_J_FRAC (30) /* jacobian output J: Q1.30 */
+#define KR6X_JACOBIAN_J0_ERR (11) /* |J[0] - exact| <= this 2^-30 */
+#define KR6X_JACOBIAN_J1_ERR (10) /* |J[1] - exact| <= this 2^-30 */
+#define KR6X_JACOBIAN_J2_ERR (7) /* |J[2] - exact| <= this 2^-30 */
+#define KR6X_JACOBIAN_J3_ERR (11) /* |J[3] - exact| <= this 2^-30 */
+#define KR6X_JACOBIAN_J4_ERR (10) /* |J[4] - exact| <= this 2^-30 */
+#define KR6X_JACOBIAN_J5_ERR (7) /* |J[5] - exact| <= this 2^-30 */
+#define KR6X_JACOBIAN_J6_ERR (0) /* |J[6] - exact| <= this 2^-30 */
+#define KR6X_JACOBIAN_J7_ERR (7) /* |J[7] - exact| <= this 2^-30 */
+#define KR6X_JACOBIAN_J8_ERR (5) /* |J[8] - exact| <= this 2^-30 */
 #define KR6X_P_FRAC (29) /* p: Q2.29 */
 #define KR6X_P0_MIN (-881784016) /* p[0] >= -1.64245 */
 #define KR6X_P0_MAX (881784016) /* p[0] <= 1.64245 */
@@ -101,6 +125,9 @@ extern "C" {
 #define KR6X_Q_PREV2_MIN (-627710590) /* q_prev[2] >= -1.1692 */
 #define KR6X_Q_PREV2_MAX (2033416289) /* q_prev[2] <= 3.78753 */
 #define KR6X_IK_Q_FRAC (29) /* ik output q: Q2.29 */
+#define KR6X_IK_Q0_ERR (1) /* |q[0] - exact| <= this 2^-29 on S (q[0]: at every success off the base axis) */
+#define KR6X_IK_Q1_ERR (764) /* |q[1] - exact| <= this 2^-29 on S (q[0]: at every success off the base axis) */
+#define KR6X_IK_Q2_ERR (40) /* |q[2] - exact| <= this 2^-29 on S (q[0]: at every success off the base axis) */
 #define KR6X_TARGET_FRAC (29) /* target: Q2.29 */
 #define KR6X_TARGET0_MIN (-881784016) /* target[0] >= -1.64245 */
 #define KR6X_TARGET0_MAX (881784016) /* target[0] <= 1.64245 */
@@ -119,8 +146,45 @@ extern "C" {
 #define KR6X_TOL0_MIN (0) /* tol[0] >= 0 */
 #define KR6X_TOL0_MAX (2147483647) /* tol[0] <= 4 */
 #define KR6X_IK_NEWTON_Q_FRAC (29) /* ik_newton output q: Q2.29 */
+#define KR6X_IK_NEWTON_GUARANTEE (9) /* on success |FK(q) - target| <= tol + this 2^-29 */
 #define KR6X_MASS_MATRIX_D_FRAC (24) /* mass_matrix output D: Q7.24 */
+#define KR6X_MASS_MATRIX_D0_ERR (11) /* |D[0] - exact| <= this 2^-24 */
+#define KR6X_MASS_MATRIX_D1_ERR (1) /* |D[1] - exact| <= this 2^-24 */
+#define KR6X_MASS_MATRIX_D2_ERR (0) /* |D[2] - exact| <= this 2^-24 */
+#define KR6X_MASS_MATRIX_D3_ERR (1) /* |D[3] - exact| <= this 2^-24 */
+#define KR6X_MASS_MATRIX_D4_ERR (2) /* |D[4] - exact| <= this 2^-24 */
+#define KR6X_MASS_MATRIX_D5_ERR (2) /* |D[5] - exact| <= this 2^-24 */
+#define KR6X_MASS_MATRIX_D6_ERR (0) /* |D[6] - exact| <= this 2^-24 */
+#define KR6X_MASS_MATRIX_D7_ERR (2) /* |D[7] - exact| <= this 2^-24 */
+#define KR6X_MASS_MATRIX_D8_ERR (1) /* |D[8] - exact| <= this 2^-24 */
 #define KR6X_CORIOLIS_MATRICES_H_FRAC (25) /* coriolis_matrices output H: Q6.25 */
+#define KR6X_CORIOLIS_MATRICES_H0_ERR (0) /* |H[0] - exact| <= this 2^-25 */
+#define KR6X_CORIOLIS_MATRICES_H1_ERR (17) /* |H[1] - exact| <= this 2^-25 */
+#define KR6X_CORIOLIS_MATRICES_H2_ERR (12) /* |H[2] - exact| <= this 2^-25 */
+#define KR6X_CORIOLIS_MATRICES_H3_ERR (17) /* |H[3] - exact| <= this 2^-25 */
+#define KR6X_CORIOLIS_MATRICES_H4_ERR (1) /* |H[4] - exact| <= this 2^-25 */
+#define KR6X_CORIOLIS_MATRICES_H5_ERR (0) /* |H[5] - exact| <= this 2^-25 */
+#define KR6X_CORIOLIS_MATRICES_H6_ERR (12) /* |H[6] - exact| <= this 2^-25 */
+#define KR6X_CORIOLIS_MATRICES_H7_ERR (0) /* |H[7] - exact| <= this 2^-25 */
+#define KR6X_CORIOLIS_MATRICES_H8_ERR (0) /* |H[8] - exact| <= this 2^-25 */
+#define KR6X_CORIOLIS_MATRICES_H9_ERR (17) /* |H[9] - exact| <= this 2^-25 */
+#define KR6X_CORIOLIS_MATRICES_H10_ERR (0) /* |H[10] - exact| <= this 2^-25 */
+#define KR6X_CORIOLIS_MATRICES_H11_ERR (0) /* |H[11] - exact| <= this 2^-25 */
+#define KR6X_CORIOLIS_MATRICES_H12_ERR (0) /* |H[12] - exact| <= this 2^-25 */
+#define KR6X_CORIOLIS_MATRICES_H13_ERR (0) /* |H[13] - exact| <= this 2^-25 */
+#define KR6X_CORIOLIS_MATRICES_H14_ERR (2) /* |H[14] - exact| <= this 2^-25 */
+#define KR6X_CORIOLIS_MATRICES_H15_ERR (0) /* |H[15] - exact| <= this 2^-25 */
+#define KR6X_CORIOLIS_MATRICES_H16_ERR (2) /* |H[16] - exact| <= this 2^-25 */
+#define KR6X_CORIOLIS_MATRICES_H17_ERR (2) /* |H[17] - exact| <= this 2^-25 */
+#define KR6X_CORIOLIS_MATRICES_H18_ERR (12) /* |H[18] - exact| <= this 2^-25 */
+#define KR6X_CORIOLIS_MATRICES_H19_ERR (0) /* |H[19] - exact| <= this 2^-25 */
+#define KR6X_CORIOLIS_MATRICES_H20_ERR (0) /* |H[20] - exact| <= this 2^-25 */
+#define KR6X_CORIOLIS_MATRICES_H21_ERR (0) /* |H[21] - exact| <= this 2^-25 */
+#define KR6X_CORIOLIS_MATRICES_H22_ERR (2) /* |H[22] - exact| <= this 2^-25 */
+#define KR6X_CORIOLIS_MATRICES_H23_ERR (0) /* |H[23] - exact| <= this 2^-25 */
+#define KR6X_CORIOLIS_MATRICES_H24_ERR (0) /* |H[24] - exact| <= this 2^-25 */
+#define KR6X_CORIOLIS_MATRICES_H25_ERR (0) /* |H[25] - exact| <= this 2^-25 */
+#define KR6X_CORIOLIS_MATRICES_H26_ERR (0) /* |H[26] - exact| <= this 2^-25 */
 #define KR6X_QD_FRAC (29) /* qd: Q2.29 */
 #define KR6X_QD0_MIN (-1461745751) /* qd[0] >= -2.72271 */
 #define KR6X_QD0_MAX (1461745751) /* qd[0] <= 2.72271 */
@@ -129,7 +193,13 @@ extern "C" {
 #define KR6X_QD2_MIN (-1461745751) /* qd[2] >= -2.72271 */
 #define KR6X_QD2_MAX (1461745751) /* qd[2] <= 2.72271 */
 #define KR6X_CORIOLIS_H_FRAC (21) /* coriolis output h: Q10.21 */
+#define KR6X_CORIOLIS_H0_ERR (28) /* |h[0] - exact| <= this 2^-21 */
+#define KR6X_CORIOLIS_H1_ERR (11) /* |h[1] - exact| <= this 2^-21 */
+#define KR6X_CORIOLIS_H2_ERR (7) /* |h[2] - exact| <= this 2^-21 */
 #define KR6X_GRAVITY_C_FRAC (21) /* gravity output c: Q10.21 */
+#define KR6X_GRAVITY_C0_ERR (0) /* |c[0] - exact| <= this 2^-21 */
+#define KR6X_GRAVITY_C1_ERR (4) /* |c[1] - exact| <= this 2^-21 */
+#define KR6X_GRAVITY_C2_ERR (3) /* |c[2] - exact| <= this 2^-21 */
 #define KR6X_QDD_FRAC (28) /* qdd: Q3.28 */
 #define KR6X_QDD0_MIN (-1405524760) /* qdd[0] >= -5.23599 */
 #define KR6X_QDD0_MAX (1405524760) /* qdd[0] <= 5.23599 */
@@ -138,6 +208,9 @@ extern "C" {
 #define KR6X_QDD2_MIN (-1405524760) /* qdd[2] >= -5.23599 */
 #define KR6X_QDD2_MAX (1405524760) /* qdd[2] <= 5.23599 */
 #define KR6X_INVERSE_DYNAMICS_TAU_FRAC (20) /* inverse_dynamics output tau: Q11.20 */
+#define KR6X_INVERSE_DYNAMICS_TAU0_ERR (18) /* |tau[0] - exact| <= this 2^-20 */
+#define KR6X_INVERSE_DYNAMICS_TAU1_ERR (10) /* |tau[1] - exact| <= this 2^-20 */
+#define KR6X_INVERSE_DYNAMICS_TAU2_ERR (5) /* |tau[2] - exact| <= this 2^-20 */
 #define KR6X_TAU_FRAC (20) /* tau: Q11.20 */
 #define KR6X_TAU0_MIN (-1357926290) /* tau[0] >= -1295.02 */
 #define KR6X_TAU0_MAX (1334464744) /* tau[0] <= 1272.64 */
@@ -146,6 +219,9 @@ extern "C" {
 #define KR6X_TAU2_MIN (-433223639) /* tau[2] >= -413.154 */
 #define KR6X_TAU2_MAX (512530694) /* tau[2] <= 488.787 */
 #define KR6X_FORWARD_DYNAMICS_QDD_FRAC (22) /* forward_dynamics output qdd: Q9.22 */
+#define KR6X_FORWARD_DYNAMICS_QDD0_ERR (65) /* |qdd[0] - exact| <= this 2^-22 */
+#define KR6X_FORWARD_DYNAMICS_QDD1_ERR (96) /* |qdd[1] - exact| <= this 2^-22 */
+#define KR6X_FORWARD_DYNAMICS_QDD2_ERR (212) /* |qdd[2] - exact| <= this 2^-22 */
 #define KR6X_V_FRAC (28) /* v: Q3.28 */
 #define KR6X_V0_MIN (-1748014541) /* v[0] >= -6.51186 */
 #define KR6X_V0_MAX (1748014541) /* v[0] <= 6.51186 */
@@ -154,7 +230,13 @@ extern "C" {
 #define KR6X_V2_MIN (-1541307944) /* v[2] >= -5.74182 */
 #define KR6X_V2_MAX (1541307944) /* v[2] <= 5.74182 */
 #define KR6X_JOINT_VELOCITY_QD_FRAC (21) /* joint_velocity output qd: Q10.21 */
+#define KR6X_JOINT_VELOCITY_QD0_ERR (3063) /* |qd[0] - exact| <= this 2^-21 (regular branch) */
+#define KR6X_JOINT_VELOCITY_QD1_ERR (1888) /* |qd[1] - exact| <= this 2^-21 (regular branch) */
+#define KR6X_JOINT_VELOCITY_QD2_ERR (3363) /* |qd[2] - exact| <= this 2^-21 (regular branch) */
+#define KR6X_JOINT_VELOCITY_QD_DAMPED_MAX (1608784934) /* |qd[i]| <= this 2^-21 on DAMPED (saturated there) */
 #define KR6X_ENERGY_E_FRAC (20) /* energy output E: Q11.20 */
+#define KR6X_ENERGY_E0_ERR (5) /* |E[0] - exact| <= this 2^-20 */
+#define KR6X_ENERGY_E1_ERR (3) /* |E[1] - exact| <= this 2^-20 */
 #define KR6X_HAS_FK_POSE (1) /* kr6x_fk_pose is in this variant */
 #define KR6X_HAS_FK_POSITION (1) /* kr6x_fk_position is in this variant */
 #define KR6X_HAS_JACOBIAN (1) /* kr6x_jacobian is in this variant */
@@ -168,6 +250,68 @@ extern "C" {
 #define KR6X_HAS_FORWARD_DYNAMICS (1) /* kr6x_forward_dynamics is in this variant */
 #define KR6X_HAS_JOINT_VELOCITY (1) /* kr6x_joint_velocity is in this variant */
 #define KR6X_HAS_ENERGY (1) /* kr6x_energy is in this variant */
+
+/* Conversions between SI values and the formats above, for host code and firmware
+ * with a floating-point unit (the kernels need none). KR6X_<ARG>_FROM_SI(x): x (a
+ * floating-point number in SI units, evaluated more than once: pass a variable)
+ * times 2^f, rounded to nearest, halfway cases away from zero, saturated to
+ * [-INT32_MAX, INT32_MAX] (each kernel then saturates to its own domain, with
+ * KR6X_CLAMPED). KR6X_<NAME>_TO_SI(n): n 2^-f, exact in IEEE binary64. */
+#define KR6X_FROM_SI_(x, s) ((x) * (s) >= 2147483647.0 ? INT32_MAX : ((x) * (s) <= -2147483647.0 ? -INT32_MAX : (int32_t)((x) * (s) + ((x) < 0 ? -0.5 : 0.5))))
+#define KR6X_Q_FROM_SI(x) KR6X_FROM_SI_((x), 536870912.0) /* q: Q2.29 */
+#define KR6X_Q_TO_SI(n) ((n) / 536870912.0) /* q: Q2.29 */
+#define KR6X_P_FROM_SI(x) KR6X_FROM_SI_((x), 536870912.0) /* p: Q2.29 */
+#define KR6X_P_TO_SI(n) ((n) / 536870912.0) /* p: Q2.29 */
+#define KR6X_Q_PREV_FROM_SI(x) KR6X_FROM_SI_((x), 536870912.0) /* q_prev: Q2.29 */
+#define KR6X_Q_PREV_TO_SI(n) ((n) / 536870912.0) /* q_prev: Q2.29 */
+#define KR6X_TARGET_FROM_SI(x) KR6X_FROM_SI_((x), 536870912.0) /* target: Q2.29 */
+#define KR6X_TARGET_TO_SI(n) ((n) / 536870912.0) /* target: Q2.29 */
+#define KR6X_Q_INIT_FROM_SI(x) KR6X_FROM_SI_((x), 536870912.0) /* q_init: Q2.29 */
+#define KR6X_Q_INIT_TO_SI(n) ((n) / 536870912.0) /* q_init: Q2.29 */
+#define KR6X_TOL_FROM_SI(x) KR6X_FROM_SI_((x), 536870912.0) /* tol: Q2.29 */
+#define KR6X_TOL_TO_SI(n) ((n) / 536870912.0) /* tol: Q2.29 */
+#define KR6X_QD_FROM_SI(x) KR6X_FROM_SI_((x), 536870912.0) /* qd: Q2.29 */
+#define KR6X_QD_TO_SI(n) ((n) / 536870912.0) /* qd: Q2.29 */
+#define KR6X_QDD_FROM_SI(x) KR6X_FROM_SI_((x), 268435456.0) /* qdd: Q3.28 */
+#define KR6X_QDD_TO_SI(n) ((n) / 268435456.0) /* qdd: Q3.28 */
+#define KR6X_TAU_FROM_SI(x) KR6X_FROM_SI_((x), 1048576.0) /* tau: Q11.20 */
+#define KR6X_TAU_TO_SI(n) ((n) / 1048576.0) /* tau: Q11.20 */
+#define KR6X_V_FROM_SI(x) KR6X_FROM_SI_((x), 268435456.0) /* v: Q3.28 */
+#define KR6X_V_TO_SI(n) ((n) / 268435456.0) /* v: Q3.28 */
+#define KR6X_FK_POSE_T_TO_SI(n) ((n) / 536870912.0) /* fk_pose output T: Q2.29 */
+#define KR6X_FK_POSITION_P_TO_SI(n) ((n) / 536870912.0) /* fk_position output p: Q2.29 */
+#define KR6X_JACOBIAN_J_TO_SI(n) ((n) / 1073741824.0) /* jacobian output J: Q1.30 */
+#define KR6X_IK_Q_TO_SI(n) ((n) / 536870912.0) /* ik output q: Q2.29 */
+#define KR6X_IK_NEWTON_Q_TO_SI(n) ((n) / 536870912.0) /* ik_newton output q: Q2.29 */
+#define KR6X_MASS_MATRIX_D_TO_SI(n) ((n) / 16777216.0) /* mass_matrix output D: Q7.24 */
+#define KR6X_CORIOLIS_MATRICES_H_TO_SI(n) ((n) / 33554432.0) /* coriolis_matrices output H: Q6.25 */
+#define KR6X_CORIOLIS_H_TO_SI(n) ((n) / 2097152.0) /* coriolis output h: Q10.21 */
+#define KR6X_GRAVITY_C_TO_SI(n) ((n) / 2097152.0) /* gravity output c: Q10.21 */
+#define KR6X_INVERSE_DYNAMICS_TAU_TO_SI(n) ((n) / 1048576.0) /* inverse_dynamics output tau: Q11.20 */
+#define KR6X_FORWARD_DYNAMICS_QDD_TO_SI(n) ((n) / 4194304.0) /* forward_dynamics output qdd: Q9.22 */
+#define KR6X_JOINT_VELOCITY_QD_TO_SI(n) ((n) / 2097152.0) /* joint_velocity output qd: Q10.21 */
+#define KR6X_ENERGY_E_TO_SI(n) ((n) / 1048576.0) /* energy output E: Q11.20 */
+
+/* kr6x_rescale: n 2^-from_frac as an int32 at 2^-to_frac (from_frac, to_frac in
+ *   0..31, else 0 is returned): exact when to_frac >= from_frac, saturated to
+ *   [-INT32_MAX, INT32_MAX] beyond the format; else rounded once to nearest, ties
+ *   toward +infinity, as every kernel rounds (error <= 2^-(to_frac+1)).
+ *   cost: one shift or one multiplication, two compares */
+int32_t kr6x_rescale(int32_t n, int from_frac, int to_frac);
+
+/* One kernel's output as another's input of the same quantity (a fed value outside
+ * the input's domain is then saturated by the kernel, with KR6X_CLAMPED): */
+#define KR6X_P_FROM_FK_POSITION_P(n) kr6x_rescale((n), KR6X_FK_POSITION_P_FRAC, KR6X_P_FRAC) /* output p of fk_position as input p: the same format: exact */
+#define KR6X_TARGET_FROM_FK_POSITION_P(n) kr6x_rescale((n), KR6X_FK_POSITION_P_FRAC, KR6X_TARGET_FRAC) /* output p of fk_position as input target: the same format: exact */
+#define KR6X_Q_FROM_IK_Q(n) kr6x_rescale((n), KR6X_IK_Q_FRAC, KR6X_Q_FRAC) /* output q of ik as input q: the same format: exact */
+#define KR6X_Q_PREV_FROM_IK_Q(n) kr6x_rescale((n), KR6X_IK_Q_FRAC, KR6X_Q_PREV_FRAC) /* output q of ik as input q_prev: the same format: exact */
+#define KR6X_Q_INIT_FROM_IK_Q(n) kr6x_rescale((n), KR6X_IK_Q_FRAC, KR6X_Q_INIT_FRAC) /* output q of ik as input q_init: the same format: exact */
+#define KR6X_Q_FROM_IK_NEWTON_Q(n) kr6x_rescale((n), KR6X_IK_NEWTON_Q_FRAC, KR6X_Q_FRAC) /* output q of ik_newton as input q: the same format: exact */
+#define KR6X_Q_PREV_FROM_IK_NEWTON_Q(n) kr6x_rescale((n), KR6X_IK_NEWTON_Q_FRAC, KR6X_Q_PREV_FRAC) /* output q of ik_newton as input q_prev: the same format: exact */
+#define KR6X_Q_INIT_FROM_IK_NEWTON_Q(n) kr6x_rescale((n), KR6X_IK_NEWTON_Q_FRAC, KR6X_Q_INIT_FRAC) /* output q of ik_newton as input q_init: the same format: exact */
+#define KR6X_TAU_FROM_INVERSE_DYNAMICS_TAU(n) kr6x_rescale((n), KR6X_INVERSE_DYNAMICS_TAU_FRAC, KR6X_TAU_FRAC) /* output tau of inverse_dynamics as input tau: the same format: exact */
+#define KR6X_QDD_FROM_FORWARD_DYNAMICS_QDD(n) kr6x_rescale((n), KR6X_FORWARD_DYNAMICS_QDD_FRAC, KR6X_QDD_FRAC) /* output qdd of forward_dynamics as input qdd: Q9.22 to Q3.28: exact within +-8, saturated beyond */
+#define KR6X_QD_FROM_JOINT_VELOCITY_QD(n) kr6x_rescale((n), KR6X_JOINT_VELOCITY_QD_FRAC, KR6X_QD_FRAC) /* output qd of joint_velocity as input qd: Q10.21 to Q2.29: exact within +-4, saturated beyond */
 
 /* kr6x_sincos: sine and cosine of a joint angle.
  *   in  a: angle [rad], Q2.29, any int32 value (range reduction by pi/2)
@@ -273,14 +417,17 @@ int kr6x_jacobian(const int32_t q[3], int32_t J[9]);
  *   Returns 0, a sum of flags (>0), or an error (<0).
  *   Integer law-of-cosines form (kr6gen.fixedpoint.ik): exact rho, r2, correctly
  *   rounded square roots and divisions, the proven kr6x_atan2.
- *   Bounds below (angles on the circle, modulo 2 pi) hold on the sub-domain S:
+ *   Bounds below (angles on the circle, modulo 2 pi) hold on the sub-domain S (q[0]'s
+ *   at every target that returns no error and no BASE_AXIS, atan2 of the exact p):
  *   target reachable with |sin t2| >= 0.05 (not within 2.87 deg of the
  *   stretched or folded arm) and rho = |(x, y)| > 1e-08 m + 2^-31 m (off the
  *   base axis). Outside S the statuses and angles are those of the f64 and f32 variants'
  *   method without an accuracy claim. Position resolution 1e-08 m: base axis
  *   rho <= it (BASE_AXIS), shoulder axis r <= it (E_SHOULDER_AXIS), boundary band
  *   |cos t2| >= 1 - 2.96e-08 (BOUNDARY). p and q_prev outside their boxes
- *   are saturated (CLAMPED). On LIMITS the angle is the representative in [-4, 4) rad.
+ *   are saturated (CLAMPED). On LIMITS the angle is the representative nearest the
+ *   reference (q_prev[0] for q1, the middle of the range for q2, q3), moved by whole
+ *   turns into [-4, 4) rad if it lies beyond the angle format Q2.29.
  *   A target farther than L2 + L3 + L4 + 2^-10 m from the base axis is out of reach in
  *   both families: E_UNREACHABLE before any arithmetic.
  *   in  p[3]: target wrist-centre position in the base frame [m]
@@ -292,34 +439,37 @@ int kr6x_jacobian(const int32_t q[3], int32_t J[9]);
  *         Q2.29 (value = int32 * 2^-29)
  *   returns KR6X_OK, KR6X_BOUNDARY, KR6X_BASE_AXIS, KR6X_LIMITS, KR6X_CLAMPED, KR6X_E_UNREACHABLE, KR6X_E_SHOULDER_AXIS, KR6X_E_INPUT
  *   error bounds on S, |result - exact| on the circle [rad]:
- *     q[0] Q2.29: |err| <= 2.028e-09   range [-4, 4]
+ *     q[0] Q2.29: |err| <= 1.785e-09   range [-4, 4]
  *     q[1] Q2.29: |err| <= 1.422e-06   range [-4, 4]
- *     q[2] Q2.29: |err| <= 7.456e-08   range [-4, 4]
+ *     q[2] Q2.29: |err| <= 7.432e-08   range [-4, 4]
  *   cost: integer control flow in templates/fixed/ik.c.j2
  */
 int kr6x_ik(const int32_t p[3], const int32_t q_prev[3], int branch, int32_t q[3]);
 
 /* kr6x_ik_newton: Newton inverse kinematics (eq. 7), damped near singularities.
- *   Iterates x <- x - J^-1 f, f = p(x) - target (eq. 7), from q_init, in Q2.29.
- *   Each step is kr6x_joint_velocity(x, v) at v = f 2^k (block scaling: the largest
- *   k in [0, 31] with max|f_i| 2^k <= 2 m, so v stays inside its box and the step
- *   keeps its relative precision), then dq = qd 2^-k: J^-1 f where the regular test
+ *   Iterates x <- x - J^-1 f, f = p(x) - target (eq. 7), from q_init, x in Q2.29.
+ *   Each step is kr6x_joint_velocity(x, v) at v = f 2^e (block scaling: the largest
+ *   e with v inside joint_velocity's v box, so v is never saturated and the step
+ *   keeps its relative precision), then dq = qd 2^-e: J^-1 f where the regular test
  *   2 |det J| >= sigma_d |J|_F^2 holds (sigma_d = 0.02 m/rad), else the
- *   damped least-squares step (lambda_max = 0.02; unlike the f64 and
- *   f32 variants the damping does not fade with the residual). The step is capped
+ *   damped least-squares step (lambda_max = 0.02; as in the f64 and f32
+ *   variants the damping fades with the residual, lambda^2 times w = min(1, |f|^2 /
+ *   f_damp^2), f_damp = 0.001 m, and falls back to w = 1 where a pivot of the
+ *   damped solve falls below its floor). The step is capped
  *   (all components scaled) at 20 deg per joint, and every
  *   iterate is clamped to the joint limits (the domain over which fk_position and
  *   joint_velocity are range-analysed: no overflow is possible for any input).
  *   Stops when the computed |p~(x) - target| <= tol (exact integer test on the
  *   squared norm); after max_iter steps returns the best iterate with
  *   KR6X_E_NOT_CONVERGED and *iterations = max_iter. target is saturated to the
- *   p box of kr6x_ik, q_init to the joint limits, tol and max_iter to >= 0: the
- *   CLAMPED flag is OR-ed into a success (E_NOT_CONVERGED is returned alone).
+ *   workspace box (fk_position's proven output range), q_init to the joint limits,
+ *   tol and max_iter to >= 0: the CLAMPED flag is OR-ed into a success
+ *   (E_NOT_CONVERGED is returned alone).
  *   q is always within the joint limits; *iterations = number of steps taken.
  *   Guarantee: on a success |FK(q) - target| <= tol + 1.525e-08 m, the Euclidean norm
  *   of kr6x_fk_position's bounds (FK(q) the exact real value, target and tol the
- *   saturated ones). tol below ~1e-8 m may not be reachable (the position and
- *   angle resolution is 2^-29).
+ *   saturated ones). tol below ~2e-08 m may not be reachable (the position
+ *   resolution is 2^-29 m, the angle resolution 2^-29 rad).
  *   in  target[3]: target wrist-centre position [m]
  *         Q2.29 (int32 = value * 2^29); domain [-1.64245, 1.64245], [-1.64245, 1.64245], [-0.46445, 2.05776]; saturated
  *   in  q_init[3]: initial joint angles [rad]
@@ -353,7 +503,7 @@ int kr6x_ik_newton(const int32_t target[3], const int32_t q_init[3], int32_t tol
  *     D[5] Q7.24: |err| <= 6.053e-08   range [-0.98602, 22.8265]
  *     D[6] Q7.24: |err| <= 0.000e+00   range [0, 0]
  *     D[7] Q7.24: |err| <= 6.053e-08   range [-0.98602, 22.8265]
- *     D[8] Q7.24: |err| <= 1.383e-08   range [10.427, 10.427]
+ *     D[8] Q7.24: |err| <= 1.383e-08   range [10.427, 10.427]   (a constant: its rounding to the format, the same at every input)
  *   cost: 16 mul (32x32->64), 11 add, 30 rounding shifts, 2 sincos (57 integer ops + 2 sincos)
  */
 int kr6x_mass_matrix(const int32_t q[3], int32_t D[9]);
@@ -485,8 +635,10 @@ int kr6x_forward_dynamics(const int32_t q[3], const int32_t qd[3], const int32_t
  *   adj(J) v / det J, the reciprocal by exact int64 division; the bounds below hold
  *   there (on it |det J| >= 0.005727 is proven). Otherwise the damped
  *   least-squares solution (lambda^2 = lambda_max^2 (1 - (sigma/sigma_d)^2),
- *   lambda_max = 0.02) with the DAMPED flag: no accuracy claim,
- *   |qd| <= 767.1 rad/s (the components saturate there), never garbage.
+ *   lambda_max = 0.02, by Givens QR of [J; lambda I]) with the DAMPED flag:
+ *   no accuracy claim; |qd_i| <= 767.1 rad/s always (each component is saturated there).
+ *   The damped solution itself obeys it: |qd| <= |v| / sigma_min([J; lambda I]),
+ *   and sigma_min^2 >= 0.0004 (m/rad)^2 = min(lambda_max, sigma_d)^2.
  *   in  q[3]: joint angles q1..q3 of eq. (2) [rad]
  *         Q2.29 (int32 = value * 2^29); domain [-3.22886, 3.22886], [-2.18166, 1.13446], [-1.1692, 3.78753]; saturated
  *   in  v[3]: wrist-centre velocity in the base frame [m/s]

@@ -218,8 +218,15 @@ class Lowering:
                     f"fit its format Q{31 - f}.{f}")
         s = FE - f
         if s > 62:
-            raise FixedPointError(f"kernel {self.kernel}: temporary {target} needs a shift "
-                                  f"of {s} bits (> 62)")
+            # |E| < 2^62 (every exact int64 expression is), so E 2^-s lies in (-1/2, 1/2):
+            # rounded to nearest it is exactly 0 (a product with a constant below the
+            # finest format, a gravity of 5e-324 m/s^2). The error is |0 - exact| <=
+            # max |exact|, and also the propagated error plus half a unit.
+            err = np.minimum(iv.mag((lo, hi)), iv.up(eprop + 2.0 ** -(f + 1)))
+            self.stmts.append(Stmt(target, "0", f, decl, "const", comment))
+            v = Val(target, f, lo, hi, err)
+            self.vals[target] = v
+            return v
         if s > 0:
             expr = f"kr6x_n_({self.rsh}({E}, {s}))"
             rnd = 2.0 ** -(f + 1)
@@ -267,7 +274,9 @@ class Lowering:
                     n, e = quantize(float(Fraction(x.ival) / Fraction(2) ** x.f), fx)
                     x2 = Val(lit(n), fx, x.lo, x.hi, iv.up(x.err + e), kind="const", ival=n)
                 else:
-                    x2 = self._finish(f"{target}_r", True, "cvt", f"(int64_t){x.c}", x.f,
+                    # a C identifier even when the target is an output element (h[1])
+                    name = target.replace("[", "_").replace("]", "") + "_r"
+                    x2 = self._finish(name, True, "cvt", f"(int64_t){x.c}", x.f,
                                       x.lo, x.hi, x.err, fx)
                 if which == 0:
                     a = x2

@@ -5,7 +5,9 @@ represented inputs, within the error bounds its header states.
     expression kernels   in-domain samples and the domain's corners (domain_points),
                          |C 2^-f - exact| <= the per-output bound
     forward_dynamics     the same against the exact D^-1 (tau - h - c); status OK
-    joint_velocity       regular samples (status OK) against the exact J^-1 v
+    joint_velocity       regular samples (status OK) against the exact J^-1 v; damped
+                         ones (near the singular configurations, v at its box's corners)
+                         within the stated maximum |qd_i|
     ik                   targets on the sub-domain S the header names (|sin t2| >=
                          S_MIN, off the base axis), angles on the circle
     ik_newton            warm starts 2 deg off: on success |FK(q) - target| <=
@@ -27,52 +29,72 @@ import numpy as np
 from ..kernels import STATUS, KernelSet
 from ..verify.check import Row
 from .render import build_fixed
-from .verify import (FixedLib, call_ik, circ, domain_points, fd_reference,
-                     ik_points, ik_reference, jv_reference, measure, measure_solve, to_int)
-
-F = 2 ** 29  # Q2.29: angles and positions
-
+from .verify import (FixedLib, call_ik, call_kernel, circ, domain_points, fd_reference,
+                     ik_points, ik_reference, jv_damped_points, jv_reference, measure,
+                     measure_solve, to_int)
 
 def _bounds(fk) -> np.ndarray:
     return np.array(next(a for a in fk.args if a.out).bounds)
 
 
 def _row(fk, n, err, b, ok, what) -> Row:
-    """err <= b per output (an output whose bound is 0, a constant, must be exact)."""
+    """err <= b per output (an output whose bound is 0, a zero entry, must be exact).
+
+    An output the header marks as a constant (an entry of D that no joint moves) has
+    one error everywhere, its rounding to the output format, which its bound states
+    exactly: its err/tol is 1 by construction. It must still meet its bound, but the
+    err/tol column shows the worst of the other outputs, and the text says which
+    constants attain theirs (`kr6gen check` would otherwise show 1.000 for D)."""
     err = np.asarray(err, float)
     ratio = np.where(b > 0, err / np.where(b > 0, b, 1.0), np.where(err > 0, math.inf, 0.0))
-    worst = float(np.max(ratio))
-    return Row("fixed", fk.name, n, float(np.max(err)), what, bool(ok and worst <= 1.0), worst)
+    oa = next(a for a in fk.args if a.out)
+    const = np.array(oa.constant or [False] * len(ratio), bool)
+    ok = bool(ok and float(np.max(ratio)) <= 1.0)
+    worst = float(np.max(ratio[~const])) if (~const).any() else 0.0
+    if const.any():
+        names = ", ".join(f"{oa.name}[{i}]" for i in np.flatnonzero(const))
+        what += (f"; err/tol of the others: {names} constant, error = its rounding to "
+                 f"{oa.qname}, = its bound (ratio {float(np.max(ratio[const])):.3f})")
+    return Row("fixed", fk.name, n, float(np.max(err)), what, ok, worst)
 
 
-def check_fixed(ks: KernelSet, src: Path, n: int = 150) -> tuple[list[Row], list[tuple]]:
-    """(rows, skipped kernels with their reasons) for the fixed/ folder `src`."""
+def _in_range(fk, got) -> bool:
+    """Every output within the range its header states (rounded outwards to integers)."""
+    oa = next(a for a in fk.args if a.out)
+    lo = np.floor(np.array(oa.lo) * 2.0 ** oa.f)
+    hi = np.ceil(np.array(oa.hi) * 2.0 ** oa.f)
+    return bool(np.all((got >= lo) & (got <= hi)))
+
+
+def check_fixed(ks: KernelSet, src: Path, n: int = 150, domain=None,
+                corners: int = 64) -> tuple[list[Row], list[tuple]]:
+    """(rows, skipped kernels with their reasons) for the fixed/ folder `src`, generated
+    from ks over `domain` (default: the model's): n random points per kernel, at most
+    `corners` corners of its domain, the singular configurations."""
     from ..verify.build import build
 
-    fs = build_fixed(ks)
+    fs = build_fixed(ks, domain)
     lib, ffi = build(src, prefix=ks.model.prefix, std="c99")
     flib = FixedLib(lib, ffi, fs)
     kmap = {k.name: k for k in ks.kernels}
     rows = []
+    ranged = "; outputs in their stated ranges"
     for fk in fs.kernels:
         k = kmap[fk.name]
         if k.block is not None:
-            pts = domain_points(ks, fk, n)  # in the domain: status OK, nothing saturated
-            err, st, _ = measure(k, fk, flib, pts)
-            rows.append(_row(fk, len(pts[0]), err, _bounds(fk), bool((st == 0).all()),
-                             "header's bound per output; status OK"))
+            pts = domain_points(ks, fk, n, corners=corners)  # in the domain: nothing saturated
+            err, st, got = measure(k, fk, flib, pts)
+            rows.append(_row(fk, len(pts[0]), err, _bounds(fk),
+                             bool((st == 0).all()) and _in_range(fk, got),
+                             "header's bound per output; status OK" + ranged))
         elif fk.name == "forward_dynamics":
-            pts = domain_points(ks, fk, n)
-            mx, st, _, _ = measure_solve(k, fk, flib, pts, fd_reference)
-            rows.append(_row(fk, len(st), mx, _bounds(fk), (st == 0).all(),
-                             "header's bound per output; status OK"))
+            pts = domain_points(ks, fk, n, corners=corners)
+            mx, st, got, _ = measure_solve(k, fk, flib, pts, fd_reference)
+            rows.append(_row(fk, len(st), mx, _bounds(fk),
+                             bool((st == 0).all()) and _in_range(fk, got),
+                             "header's bound per output; status OK" + ranged))
         elif fk.name == "joint_velocity":
-            pts = domain_points(ks, fk, n)
-            mx, st, _, _ = measure_solve(k, fk, flib, pts, jv_reference)
-            damped = next(v for n_, v, _ in STATUS if n_ == "DAMPED")
-            ok = bool(np.isin(st, (0, damped)).all() and (st == 0).sum() > len(st) // 2)
-            rows.append(_row(fk, int((st == 0).sum()), mx, _bounds(fk), ok,
-                             "header's bound per output (regular samples); OK or DAMPED"))
+            rows.append(_check_jv(ks, k, fk, flib, n, corners))
         elif fk.name == "ik":
             rows.append(_check_ik(ks, k, fk, flib, n))
         elif fk.name == "ik_newton":
@@ -80,11 +102,40 @@ def check_fixed(ks: KernelSet, src: Path, n: int = 150) -> tuple[list[Row], list
     return rows, list(fs.skipped)
 
 
+def _check_jv(ks, k, fk, flib, n, corners=64) -> Row:
+    """Regular samples against the exact J^-1 v within the stated bounds; and on damped
+    ones, near the singular configurations with v at the corners of its box (where
+    the damped solution is largest), |qd_i| within the stated maximum."""
+    damped = next(v for n_, v, _ in STATUS if n_ == "DAMPED")
+    oa = next(a for a in fk.args if a.out)
+    dls = fk.extra["dls"]
+    pts = domain_points(ks, fk, n, corners=corners)
+    hard = jv_damped_points(ks, fk, 2 * n)
+    pts = [np.vstack([a, b]) for a, b in zip(pts, hard)]
+    if fk.extra["regular"]:
+        mx, st, got, _ = measure_solve(k, fk, flib, pts, jv_reference)
+    else:
+        got, st = call_kernel(flib, fk.name, pts)
+        mx = np.zeros(3)
+    d = st == damped
+    qmax = float(np.abs(got[d]).max()) * 2.0 ** -oa.f if d.any() else 0.0
+    ok = bool(np.isin(st, (0, damped)).all() and _in_range(fk, got) and d.any()
+              and qmax <= dls.xmax)
+    what = (f"|qd_i| <= {dls.xmax:.4g} rad/s on {int(d.sum())} damped samples (max "
+            f"{qmax:.4g}); OK or DAMPED" + "; outputs in their stated ranges")
+    if not fk.extra["regular"]:
+        return Row("fixed", fk.name, int(d.sum()), 0.0, "no regular branch: " + what, ok,
+                   qmax / dls.xmax)
+    ok = ok and (st == 0).sum() > len(st) // 4
+    return _row(fk, int((st == 0).sum()), mx, _bounds(fk), ok,
+                "header's bound per output (regular samples); " + what)
+
+
 def _check_ik(ks, k, fk, flib, n) -> Row:
     from .ik import S_MIN
 
-    P, Q, B = ik_points(ks, 3 * n, S_MIN)
-    pa = next(a for a in fk.args if a.name == "p")
+    pa, qo = next(a for a in fk.args if a.name == "p"), next(a for a in fk.args if a.out)
+    P, Q, B = ik_points(ks, 3 * n, S_MIN, fq=qo.f)
     err, used, ok = np.zeros(3), 0, True
     for p, qp, br in zip(P, Q, B):
         st, q = call_ik(flib, p, qp, br)
@@ -97,7 +148,7 @@ def _check_ik(ks, k, fk, flib, n) -> Row:
             continue
         used += 1
         for j in range(3):
-            err[j] = max(err[j], circ(mpmath.ldexp(int(q[j]), -29), ref[j]))
+            err[j] = max(err[j], circ(mpmath.ldexp(int(q[j]), -qo.f), ref[j]))
     return _row(fk, used, err, _bounds(fk), ok and used > 0,
                 f"header's bound on |sin t2| >= {S_MIN:g}, angles on the circle")
 
@@ -109,17 +160,20 @@ def _check_newton(ks, fk, flib, n) -> Row:
 
     geo = ks.geometry
     E = fk.extra["guarantee"]
-    tol_m = 1e-6
-    tol = round(tol_m * F)
-    qa = next(a for a in fk.args if a.name == "q_init")
+    ta, qa = (next(a for a in fk.args if a.name == n) for n in ("target", "q_init"))
+    FP, FQ = 2.0 ** ta.f, 2.0 ** qa.f
+    # 1e-6 m, or the guarantee's scale for a large arm (whose positions are coarser)
+    tol = max(round(1e-6 * FP), math.ceil(2 * E * FP))
+    tol_m = tol / FP
     lo, hi = np.array(qa.lo_int), np.array(qa.hi_int)
     rng = np.random.default_rng(13)
     qs = cases.joint_samples(ks.model, n, seed=13)
     worst, dmax, n_ok, ok = 0.0, 0.0, 0, True
     fn = getattr(flib.lib, flib.fs.prefix + "ik_newton")
     for q in qs:
-        p = to_int(fk_eq10(geo, geo.q_to_t(q)), 29)
-        q0 = np.clip(to_int(q + np.radians(2.0) * rng.choice([-1.0, 1.0], size=3), 29), lo, hi)
+        p = to_int(fk_eq10(geo, geo.q_to_t(q)), ta.f)
+        q0 = np.clip(to_int(q + np.radians(2.0) * rng.choice([-1.0, 1.0], size=3), qa.f),
+                     lo, hi)
         qo, it = flib.ffi.new("int32_t[3]"), flib.ffi.new("int *")
         st = fn(flib.ffi.new("int32_t[3]", [int(v) for v in p]),
                 flib.ffi.new("int32_t[3]", [int(v) for v in q0]), tol,
@@ -127,8 +181,8 @@ def _check_newton(ks, fk, flib, n) -> Row:
         if st != 0:
             continue  # only a success carries the guarantee
         n_ok += 1
-        qd = np.array(list(qo), float) / F
-        d = float(np.linalg.norm(fk_eq10(geo, geo.q_to_t(qd)) - p / F))
+        qd = np.array(list(qo), float) / FQ
+        d = float(np.linalg.norm(fk_eq10(geo, geo.q_to_t(qd)) - p / FP))
         slack = tol_m + E + fk_eq10_error(geo, geo.q_to_t(qd))
         worst, dmax = max(worst, d / slack), max(dmax, d)
         ok = ok and d <= slack

@@ -1,25 +1,48 @@
-"""Damped least squares x = J^T (J J^T + lambda^2 I)^-1 v in fixed point (no accuracy claim).
+"""Damped least squares x = (J^T J + lambda^2 I)^-1 J^T v in fixed point, by Givens QR.
 
 Used where the regular test 2 |det J| >= sigma_d |J|_F^2 fails (joint_velocity,
-ik_newton).  Like the float variants:
+and through it ik_newton).  As in the float variants:
 
     r = sigma / sigma_d = 2 |det J| / (sigma_d |J|_F^2)    (< 1 here; clamped to 1)
     lambda^2 = w lambda_max^2 (1 - r^2) + floor
-    M = J J^T + lambda^2 I = L diag(d) L^T,   u = M^-1 v,   x = J^T u.
 
-The formats come from what the exact quantities obey, not from interval analysis
-(which cannot see through the cancellations of a near-singular solve):
-|J_ij| <= their range bound, M_ii <= sum_j J_ij^2 + lambda^2 = M_max; the pivots
-of the LDL^T of an SPD matrix are >= its smallest eigenvalue >= sigma_min(J)^2 +
-lambda^2 >= P = floor + (w = 1 ? min(lambda_max, sigma_d)^2 : 0); with a runtime
-check d_k >= P/2 (else x = 0, as the float variants do when their LDL^T fails):
-|l_ij| <= sqrt(M_max / (P/2)), |y| = |L^-1 v| <= sqrt(M_max / (P/2)) |v|,
-|u| <= |v| / (P/2), |x| <= |v| / sqrt(P/2) (each singular value s of J gives
-s / (s^2 + lambda^2) <= 1 / sqrt(s^2 + lambda^2)).  Every narrowing saturates
-(kr6x_sat_) and every int64 expression is sized below 2^63 from these formats,
-so no input can cause overflow or undefined behaviour; a saturated component is
-still a bounded number.  The damped result carries the DAMPED flag and no error
-bound (the float variants make none either: bounded, but not exact).
+x is the least-squares solution of the 6x3 system [J; lambda I] x = [v; 0], which
+is computed by Givens rotations of that system (the damped problem itself, never
+the normal equations J J^T + lambda^2 I: forming them squares the condition number
+(sigma_max / lambda)^2, and a fixed-point LDL^T of them loses every digit once the
+arm's scale is large against lambda, e.g. J ~ 80 m/rad for 40 m links against
+lambda = 0.02 m/rad), then back substitution in R x = y.
+
+Why every integer stays in range, for every input (checked at generation):
+
+  * rotations are orthogonal, so every entry of the working matrix W stays within
+    the 2-norm of its column of A = [J; lambda I], C_j = sqrt(sum_i Jmax_ij^2 +
+    lambda_max^2 + floor), and every entry of the right-hand side within |v|_2 <=
+    V2.  The computed rotation (c, s) is within 1.5 2^-30 of an exact one per
+    entry (the pair is normalised to >= 2^29 before the correctly rounded square
+    root and the two rounded divisions), so a rotation grows a 2-vector by at most
+    a factor 1 + 2^-28, plus half a unit per rounding; over the 9 rotations the
+    formats keep 2^-20 relative and 16 units of headroom.
+  * the pivots R_jj of an exact QR satisfy R_jj >= sigma_min(A) and
+    sigma_min(A)^2 = sigma_min(J)^2 + lambda^2 >= P = floor + min(lambda_max,
+    sigma_d)^2 (w = 1; since sigma <= sigma_min(J), lambda^2 + sigma^2 >= P for
+    r = sigma / sigma_d <= 1).  The computed pivots are checked against
+    sqrt(P / 2) at run time (with w < 1, the weight of ik_newton near convergence,
+    against lambda / 2, since sigma_min(A) >= lambda, and the rotations' noise);
+    below it the system is solved again with w = 1, and with w = 1 x = 0, as the float variants return 0 when their solve fails (a
+    correct computation stays above it unless its errors reach 30% of
+    sigma_min(A)).
+  * each x_j of the back substitution is saturated to [-XMAX, XMAX] as soon as it
+    is computed (XMAX = V2 / sqrt(P / 2) >= |v| / sigma_min(A) >= the exact |x|),
+    so every numerator of the next one is a sum of three int64 terms below 2^61.
+
+So the stated |x_i| <= XMAX holds by construction: the claim is about the
+computed result, not only about the exact damped solution.  The accuracy is that
+of a backward-stable QR: relative errors about 2^-30 (sigma_max(A) /
+sigma_min(A)); tests/test_fixed_models.py measures it against the exact damped
+solution of the kernel's own J and lambda at the KR 6's size and at 40 m and
+100 m.  The damped result carries the DAMPED flag and no error bound (the float
+variants make none either).
 """
 
 from __future__ import annotations
@@ -29,6 +52,10 @@ from dataclasses import dataclass
 
 from .analysis import FixedPointError, best_frac, quantize
 
+N_ROT = 9  # Givens rotations: 2 + 1 + 1 in column 0, 1 + 1 + 1 in column 1, ... (see below)
+GROW = 1.0 + 2.0 ** -20  # relative headroom of the working formats over the exact bounds
+SLACK = 16  # and units in the last place
+
 
 @dataclass
 class Dls:
@@ -36,12 +63,12 @@ class Dls:
     lines: list[str]
     xf: int  # fraction bits of x
     xmax: float  # |x_i| <= xmax (saturation)
-    P: float  # pivot lower bound of the exact M
+    P: float  # lower bound of sigma_min([J; lambda I])^2
     parts: dict
 
 
 def _fmt(m: float, what: str, cap: int = 31) -> int:
-    f = best_frac(m * 1.0001, cap)
+    f = best_frac(m, cap)
     if f is None:
         raise FixedPointError(f"damped least squares: {what} (|value| <= {m:.4g}) needs more "
                               f"than 32 bits")
@@ -60,116 +87,174 @@ def _scale(expr: str, frm: int, to: int) -> str:
 def make_dls(kname: str, fJ: int, fv: int, vmax: list[float], jmax: list[float], det_f: int,
              den_f: int, sigma_d: float, lambda_max: float, floor2: float, weight_one: bool,
              xf: int | None = None) -> Dls:
+    """The damped solve's static C function and its formats.
+
+    fJ, fv, det_f, den_f: the formats of J, v, det J and den = sigma_d |J|_F^2 the
+    caller passes; vmax, jmax: |v_i| and |J_ij| bounds over the domain; xf: the
+    format of x (the caller's output format), or None for the finest that holds XMAX."""
     name = f"kr6x_dls_{kname}_"
-    row2 = [sum(jmax[3 * i + j] ** 2 for j in range(3)) for i in range(3)]
     lam2max = lambda_max ** 2 + floor2
-    Mmax = max(row2) + lam2max
     P = floor2 + (min(lambda_max, sigma_d) ** 2 if weight_one else 0.0)
     if not P > 0:
         raise FixedPointError(f"kernel {kname}: damped least squares needs a positive floor")
-    P2 = P / 2
-    v2 = math.sqrt(sum(v * v for v in vmax))
-    Lm = math.sqrt(Mmax / P2)
-    Ym = Lm * v2 + max(vmax)
-    Um = v2 / P2
-    Xm = v2 / math.sqrt(P2)
-    fM = _fmt(Mmax, "M = J J^T + lambda^2 I")
-    fL = _fmt(Lm, "the L factor")
-    fy = _fmt(Ym, "L^-1 v")
-    fu = _fmt(Um, "M^-1 v")
+    V2 = math.sqrt(sum(v * v for v in vmax))
+    Xm = V2 / math.sqrt(P / 2)
+    cols = [math.sqrt(sum(jmax[3 * i + j] ** 2 for i in range(3)) + lam2max) for j in range(3)]
+    CW = max(cols)
+    # W: 1 bit of headroom (|W| 2^fW <= 2^30) so that a rotation's pivot sqrt(a^2 + b^2)
+    # of two entries stays in int32 whatever the rounding
+    fW = _fmt(2 * (CW * GROW), "the rotated [J; lambda I]", min(fJ, 30))
+    fY = _fmt(V2 * GROW, "the rotated right-hand side", min(fv, 30))
     fx = _fmt(Xm, "x") if xf is None else xf
     fl = _fmt(lam2max, "lambda^2")
     LM2, _ = quantize(lambda_max ** 2, fl)
     FL2, _ = quantize(floor2, fl)
-    PCHK = max(1, math.floor(P2 * 2 ** fM))
-    sh = 0
-    while Mmax * 2 ** (2 * fJ - sh) >= 2 ** 61:
-        sh += 1
-    checks = {"2fJ<63": 2 * fJ <= 61, "s_u": 0 <= fu + fM - fy <= 31, "fL": fL <= 31,
-              "Mmax": Mmax * 2 ** (2 * fJ - sh) < 2 ** 62, "y1": fL + fy - fv >= 0,
-              "y1mag": 2 ** 31 * 2 ** (fL + fy - fv) < 2 ** 61,
-              "x": fJ + fu - fx >= 2, "lam": 2 * fJ - sh >= fl}
+    RCHK = max(1, math.floor(math.sqrt(P / 2) * 2 ** fW))
+    # the rotations' noise on a pivot, in units: 9 rotations of relative 3 2^-30 of the
+    # column norm and half a unit each; a pivot 1024 times above it is meaningful
+    RMIN = max(1, math.ceil(1024 * (N_ROT * (3 * 2.0 ** -30 * CW * 2 ** fW + 1))))
+    XMAX = min(2 ** 31 - 1, math.ceil(Xm * 2 ** fx))
+    unit_w, unit_y = 2.0 ** -fW, 2.0 ** -fY
+    wmax = (CW * GROW + SLACK * unit_w) * 2 ** fW  # |W| in integers
+    ymax = (V2 * GROW + SLACK * unit_y) * 2 ** fY
+    ky = fW + fx - fY  # y at 2^-fY times 2^ky: the back substitution's numerators at 2^-(fW+fx)
+    checks = {
+        "W in int32 with a pivot's headroom": 2 * wmax < 2 ** 31,
+        "y in int32": ymax < 2 ** 31,
+        "lambda at 2^-fW from lambda^2": 2 * fW - fl >= 0 and lam2max * 4 ** fW < 2 ** 62,
+        "numerator terms < 2^61": wmax * XMAX < 2 ** 61 and ymax * 2.0 ** ky < 2 ** 61,
+        "J to W": fJ >= fW, "v to y": fv >= fY,
+        "r in Q1.30": 31 + den_f - det_f <= 62,
+    }
     bad = [k for k, ok in checks.items() if not ok]
     if bad:
         raise FixedPointError(f"kernel {kname}: damped least-squares formats out of range: {bad}")
-    su = fu + fM - fy
     # r = 2|det| / den in Q1.30: n = |det| 2^(31 + den_f - det_f)
     e = 31 + den_f - det_f
     if e >= 0:
         rnum, rden = f"ad * INT64_C({2 ** e})", "(int64_t)den"
     else:
         rnum, rden = "ad", f"(int64_t)den * INT64_C({2 ** -e})"
+    yk = "(int64_t)y[{i}]" if ky == 0 else (f"(int64_t)y[{{i}}] * INT64_C({2 ** ky})" if ky > 0
+                                            else f"kr6x_rsh_((int64_t)y[{{i}}], {-ky})")
     L = []
     a = L.append
-    a(f"/* damped least squares for {kname} (kr6gen.fixedpoint.dls): M = J J^T + lambda^2 I")
-    a(f" * in Q{31 - fM}.{fM}, L in Q{31 - fL}.{fL}, y = L^-1 v in Q{31 - fy}.{fy}, u = M^-1 v in "
-      f"Q{31 - fu}.{fu},")
-    a(f" * x = J^T u in Q{31 - fx}.{fx}; pivots checked >= {PCHK} (P/2 = {P2:.4g}); every "
-      "narrowing saturates. */")
+    a(f"/* damped least squares for {kname} (kr6gen.fixedpoint.dls): Givens QR of [J; lambda I]")
+    a(f" * (W in Q{31 - fW}.{fW}) and of [v; 0] (y in Q{31 - fY}.{fY}), back substitution to x in "
+      f"Q{31 - fx}.{fx},")
+    a(f" * each x_j saturated to +-{XMAX} (XMAX = {Xm:.4g}); pivots checked >= {RCHK} "
+      f"(sqrt(P/2) = {math.sqrt(P / 2):.4g}). */")
     a(f"static void {name}(const int32_t J[9], const int32_t v[3], int32_t det, int32_t den, "
       "int32_t w, int32_t x[3])")
     a("{")
     a("    const int64_t ad = det < 0 ? -(int64_t)det : (int64_t)det;")
     a(f"    int64_t r = den > 0 ? kr6x_div_({rnum}, {rden}) : 0;")
-    a("    int64_t lam, s;")
-    a("    int32_t M[6], d0, d1, d2, l10, l20, l21, m21, y0, y1, y2, u0, u1, u2;")
-    a("    int i, k, j, n = 0;")
+    a("    int64_t n;")
+    a("    int32_t W[18], y[6], c, s, wt = w;")
+    a("    int i, j, k;")
     a("    x[0] = 0;")
     a("    x[1] = 0;")
     a("    x[2] = 0;")
     a("    if (r > 1073741824 || den <= 0) {")
     a("        r = 1073741824;")
     a("    }")
-    a(f"    lam = kr6x_rsh_((1073741824 - kr6x_rsh_(r * r, 30)) * {LM2}, 30);")
-    a(f"    lam = kr6x_rsh_(lam * w, 30){f' + {FL2}' if FL2 != 0 else ''};")
-    a("    for (i = 0; i < 3; ++i) {")
-    a("        for (k = 0; k <= i; ++k) {")
-    a("            s = 0;")
-    a("            for (j = 0; j < 3; ++j) {")
-    a("                s += " + ("(int64_t)J[3 * i + j] * J[3 * k + j];" if sh == 0 else
-                                f"kr6x_rsh_((int64_t)J[3 * i + j] * J[3 * k + j], {sh});"))
-    a("            }")
-    a("            if (i == k) {")
-    a(f"                s += lam * INT64_C({2 ** (2 * fJ - sh - fl)});")
-    a("            }")
-    a(f"            M[n] = kr6x_sat_({_scale('s', 2 * fJ - sh, fM)});")
-    a("            ++n;")
+    a("    /* with w < 1 (ik_newton near convergence) the pivots may fall below the floor,")
+    a("     * which only w = 1 guarantees: then the system is solved again with w = 1 */")
+    a("    for (;;) {")
+    a(f"        const int64_t lam0 = kr6x_rsh_((1073741824 - kr6x_rsh_(r * r, 30)) * {LM2}, 30);")
+    a(f"        const int64_t lam = kr6x_rsh_(lam0 * wt, 30){f' + {FL2}' if FL2 != 0 else ''};")
+    a("        int32_t pf;")
+    a(f"        /* [J; lambda I] and [v; 0]; lambda = sqrt(lambda^2) at 2^-{fW}, correctly rounded */")
+    a("        for (i = 0; i < 18; ++i) {")
+    a(f"            W[i] = i < 9 ? kr6x_n_({_scale('(int64_t)J[i]', fJ, fW)}) : 0;")
     a("        }")
+    a("        for (i = 0; i < 3; ++i) {")
+    a(f"            W[9 + 4 * i] = kr6x_n_(kr6x_isqrt_((uint64_t)lam * UINT64_C({2 ** (2 * fW - fl)})));")
+    a(f"            y[i] = kr6x_n_({_scale('(int64_t)v[i]', fv, fY)});")
+    a("            y[i + 3] = 0;")
+    a("        }")
+    a("        /* the pivots' floor: with w = 1 the proven sqrt(P / 2); with w < 1 half of")
+    a("         * lambda (sigma_min(A) >= lambda), but not below the rotations' noise */")
+    a(f"        pf = wt >= 1073741824 ? {RCHK} : (W[9] / 2 > {RMIN} ? W[9] / 2 : {RMIN});")
+    a("        /* Q^T [A | b]: zero column j below the diagonal, rows j+1..5, into row j */")
+    a("        for (j = 0; j < 3; ++j) {")
+    a("            for (i = j + 1; i < 6; ++i) {")
+    a("                if (W[3 * i + j] != 0) {")
+    a("                    kr6x_givens_(&W[3 * j + j], &W[3 * i + j], &c, &s);")
+    a("                    for (k = j + 1; k < 3; ++k) {")
+    a("                        kr6x_rot_(&W[3 * j + k], &W[3 * i + k], c, s);")
+    a("                    }")
+    a("                    kr6x_rot_(&y[j], &y[i], c, s);")
+    a("                }")
+    a("            }")
+    a("        }")
+    a("        if (W[0] >= pf && W[4] >= pf && W[8] >= pf) {")
+    a("            break;")
+    a("        }")
+    a("        if (wt >= 1073741824) {")
+    a("            return; /* x = 0 */")
+    a("        }")
+    a("        wt = 1073741824;")
     a("    }")
-    a("    d0 = M[0];")
-    a(f"    if (d0 < {PCHK}) {{")
-    a("        return;")
-    a("    }")
-    a(f"    l10 = kr6x_sat_(kr6x_div_((int64_t)M[1] * INT64_C({2 ** fL}), d0));")
-    a(f"    l20 = kr6x_sat_(kr6x_div_((int64_t)M[3] * INT64_C({2 ** fL}), d0));")
-    a(f"    d1 = kr6x_sat_(kr6x_rsh_((int64_t)M[2] * INT64_C({2 ** fL}) - (int64_t)l10 * M[1], {fL}));")
-    a(f"    if (d1 < {PCHK}) {{")
-    a("        return;")
-    a("    }")
-    a(f"    m21 = kr6x_sat_(kr6x_rsh_((int64_t)M[4] * INT64_C({2 ** fL}) - (int64_t)l20 * M[1], {fL}));")
-    a(f"    l21 = kr6x_sat_(kr6x_div_((int64_t)m21 * INT64_C({2 ** fL}), d1));")
-    a(f"    d2 = kr6x_sat_(kr6x_rsh_((int64_t)M[5] * INT64_C({2 ** fL}) - (int64_t)l20 * M[3], {fL}));")
-    a(f"    d2 = kr6x_sat_(kr6x_rsh_((int64_t)d2 * INT64_C({2 ** fL}) - (int64_t)l21 * m21, {fL}));")
-    a(f"    if (d2 < {PCHK}) {{")
-    a("        return;")
-    a("    }")
-    a(f"    y0 = kr6x_sat_({_scale('(int64_t)v[0]', fv, fy)});")
-    k1 = 2 ** (fL + fy - fv)
-    a(f"    y1 = kr6x_sat_(kr6x_rsh_((int64_t)v[1] * INT64_C({k1}) - (int64_t)l10 * y0, {fL}));")
-    a(f"    y2 = kr6x_sat_(kr6x_rsh_((int64_t)v[2] * INT64_C({k1}) - (int64_t)l20 * y0, {fL}));")
-    a(f"    y2 = kr6x_sat_(kr6x_rsh_((int64_t)y2 * INT64_C({2 ** fL}) - (int64_t)l21 * y1, {fL}));")
-    a(f"    u2 = kr6x_sat_(kr6x_div_((int64_t)y2 * INT64_C({2 ** su}), d2));")
-    a(f"    u1 = kr6x_sat_(kr6x_div_((int64_t)y1 * INT64_C({2 ** su}), d1) - "
-      f"kr6x_rsh_((int64_t)l21 * u2, {fL}));")
-    a(f"    u0 = kr6x_sat_(kr6x_div_((int64_t)y0 * INT64_C({2 ** su}), d0) - "
-      f"kr6x_rsh_((int64_t)l10 * u1, {fL}) - kr6x_rsh_((int64_t)l20 * u2, {fL}));")
-    kx = fJ + fu - fx
-    a("    for (i = 0; i < 3; ++i) {")
-    a(f"        s = kr6x_rsh_((int64_t)J[i] * u0, {kx}) + kr6x_rsh_((int64_t)J[3 + i] * u1, {kx})"
-      f" + kr6x_rsh_((int64_t)J[6 + i] * u2, {kx});")
-    a("        x[i] = kr6x_sat_(s);")
-    a("    }")
+    a(f"    /* R x = y: numerators at 2^-{fW + fx} (terms < 2^61), quotients rounded once to "
+      f"2^-{fx} */")
+    a(f"    n = {yk.format(i=2)};")
+    a(f"    x[2] = kr6x_n_(kr6x_satx_(kr6x_div_(n, W[8]), {XMAX}));")
+    a(f"    n = {yk.format(i=1)} - (int64_t)W[5] * x[2];")
+    a(f"    x[1] = kr6x_n_(kr6x_satx_(kr6x_div_(n, W[4]), {XMAX}));")
+    a(f"    n = {yk.format(i=0)} - (int64_t)W[1] * x[1] - (int64_t)W[2] * x[2];")
+    a(f"    x[0] = kr6x_n_(kr6x_satx_(kr6x_div_(n, W[0]), {XMAX}));")
     a("}")
-    parts = {"P": P, "M_max": Mmax, "L_max": Lm, "y_max": Ym, "u_max": Um, "x_max": Xm,
-             "formats": {"M": fM, "L": fL, "y": fy, "u": fu, "x": fx, "lambda2": fl}}
-    return Dls(name, L, fx, min(Xm, (2 ** 31 - 1) * 2.0 ** -fx), P, parts)
+    parts = {"P": P, "C_max": CW, "V2": V2, "x_max": Xm, "rcheck": RCHK * 2.0 ** -fW,
+             "lambda_max2": lam2max,
+             "formats": {"W": fW, "y": fY, "x": fx, "lambda2": fl}}
+    return Dls(name, L, fx, XMAX * 2.0 ** -fx, P, parts)
+
+
+# The two rotation helpers of the damped solves (fixed.c.j2 emits them with the solves).
+GIVENS_C = """/* A Givens rotation that zeroes *b against *a (both of one format, |.| < 2^30):
+ * (c, s) = (a, b) / sqrt(a^2 + b^2) in Q1.30, within 1.5 2^-30 of the exact ones (the
+ * pair is scaled by 2^sh to >= 2^29 first, exactly; the root is correctly rounded
+ * and each quotient rounded once); *a becomes sqrt(a^2 + b^2), rounded, *b zero. */
+static void kr6x_givens_(int32_t *a, int32_t *b, int32_t *c, int32_t *s)
+{
+    const int64_t aa = *a < 0 ? -(int64_t)*a : (int64_t)*a;
+    const int64_t bb = *b < 0 ? -(int64_t)*b : (int64_t)*b;
+    int64_t h = aa > bb ? aa : bb, x, y, x2, y2, rho;
+    int sh = 0;
+    if (h == 0) {
+        *c = 1073741824;
+        *s = 0;
+        return;
+    }
+    while (h < INT64_C(536870912)) {
+        h *= 2;
+        ++sh;
+    }
+    x = (int64_t)*a * ((int64_t)1 << sh);
+    y = (int64_t)*b * ((int64_t)1 << sh);
+    x2 = x * x;
+    y2 = y * y;
+    rho = kr6x_isqrt_((uint64_t)x2 + (uint64_t)y2); /* in [2^29, 2^30.5] */
+    *c = kr6x_n_(kr6x_div_(x * INT64_C(1073741824), rho));
+    *s = kr6x_n_(kr6x_div_(y * INT64_C(1073741824), rho));
+    *a = sh == 0 ? kr6x_n_(rho) : kr6x_n_(kr6x_rsh_(rho, sh));
+    *b = 0;
+}
+
+/* (a, b) <- (c a + s b, c b - s a), each rounded once: |c|, |s| <= 2^30 (Q1.30), so
+ * each exact sum is below 2^30 (|a| + |b|) < 2^62. */
+static void kr6x_rot_(int32_t *a, int32_t *b, int32_t c, int32_t s)
+{
+    const int64_t u = (int64_t)c * *a + (int64_t)s * *b;
+    const int64_t v = (int64_t)c * *b - (int64_t)s * *a;
+    *a = kr6x_n_(kr6x_rsh_(u, 30));
+    *b = kr6x_n_(kr6x_rsh_(v, 30));
+}
+
+/* x saturated to [-m, m] (the damped solves' components, m < 2^31). */
+static int64_t kr6x_satx_(int64_t x, int64_t m)
+{
+    return x > m ? m : (x < -m ? -m : x);
+}
+"""

@@ -9,6 +9,7 @@ every element), and the final lowering with the outputs at that format.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -20,6 +21,11 @@ from .elementary import TRIG_F, SinCos
 
 MAX_BOXES = 32768
 IN_FMAX = 31  # an input or output format has at most 31 fraction bits (Q0.31)
+# Joint angles have one format in every kernel that takes or returns them (the
+# argument q, the IK's q_prev and q, the Newton IK's q_init and q, sincos): the
+# largest f that holds every joint limit and a full turn [-pi, pi], since the
+# closed-form IK can return any angle (on LIMITS): at most Q2.29 (|x| < 4).
+ANGLE_FMAX = 29
 
 
 @dataclass
@@ -34,6 +40,10 @@ class FxArg:
     lo_int: list[int] = field(default_factory=list)
     hi_int: list[int] = field(default_factory=list)
     bounds: list[float] = field(default_factory=list)  # outputs: |computed - exact|
+    # outputs: the elements whose exact value is one constant over the whole domain (an
+    # entry of D that no angle moves): their error is that constant's rounding to the
+    # output format, the same at every input, so the bound is attained exactly
+    constant: list[bool] = field(default_factory=list)
     ctype: str = "q"  # q (int32 fixed) | int (plain C int) | intp (int *)
     pointer: bool = True
 
@@ -82,11 +92,18 @@ def block_vars(b: Block) -> tuple[set[str], set[str]]:
     return used, angles
 
 
-def input_format(lo: float, hi: float) -> int:
+def input_format(lo: float, hi: float, what: str = "an input") -> int:
     f = best_frac(max(abs(lo), abs(hi)), IN_FMAX)
     if f is None:
-        raise FixedPointError(f"an input range [{lo}, {hi}] does not fit 32 bits")
+        raise FixedPointError(f"{what} range [{lo:.6g}, {hi:.6g}] does not fit 32 bits "
+                              f"(|value| >= 2^31 needs more than 31 integer bits)")
     return f
+
+
+def angle_format(q_intervals) -> int:
+    """The joint-angle format: the joint limits and [-pi, pi] fit (see ANGLE_FMAX)."""
+    return min([ANGLE_FMAX] + [input_format(lo, hi, "the joint limits' (q)")
+                               for lo, hi in q_intervals])
 
 
 def make_inputs(args, intervals: dict[str, list[tuple[float, float]]], angles: set[str],
@@ -95,7 +112,8 @@ def make_inputs(args, intervals: dict[str, list[tuple[float, float]]], angles: s
     fxargs, elems = [], []
     for a in args:
         ivs = intervals[a.name]
-        f = min(input_format(lo, hi) for lo, hi in ivs)
+        f = angle_format(ivs) if a.name == "q" else \
+            min(input_format(lo, hi, f"input {a.name}'s") for lo, hi in ivs)
         lo_i = [math.ceil(lo * 2 ** f) for lo, _ in ivs]
         hi_i = [math.floor(hi * 2 ** f) for _, hi in ivs]
         fxargs.append(FxArg(a.name, a.size, False, f, a.doc, [lo for lo, _ in ivs],
@@ -131,6 +149,43 @@ def make_inputs(args, intervals: dict[str, list[tuple[float, float]]], angles: s
             blo, bhi = np.full(nbox, lo), np.full(nbox, hi)
         vals[name] = Val(cname, f, blo, bhi, np.zeros(nbox), kind="in")
     return fxargs, vals, nbox, elems
+
+
+IDENT = re.compile(r"[A-Za-z_]\w*")
+
+
+def prune(stmts: list[Stmt], keep=()) -> tuple[list[Stmt], set[str]]:
+    """The statements without the declared temporaries nothing reads (backwards
+    liveness; output assignments are always kept), and the identifiers the kept ones
+    read. A product with a constant below the finest format (a gravity of 5e-324
+    m/s^2) is exactly 0 and leaves its operands unread; a joint_velocity without a
+    regular branch leaves the cofactors of J unread: without this they would be
+    unused variables (-Wunused-variable under -Werror)."""
+    live, out = set(keep), []
+    for s in reversed(stmts):
+        targets = [x.strip() for x in s.target.split(",")]
+        if (s.decl or s.kind == "sincos") and not any(x in live for x in targets):
+            continue
+        out.append(s)
+        live |= set(IDENT.findall(s.expr))
+    return out[::-1], live
+
+
+def recount(stmts: list[Stmt]) -> Counts:
+    """The operation counts of the statements that are emitted."""
+    c = Counts()
+    for s in stmts:
+        c.mul += s.kind == "mul"
+        c.add += s.kind in ("add", "sub")
+        c.shift += "_rsh_(" in s.expr
+        c.sincos += s.kind == "sincos"
+        c.div += s.kind == "recip"
+    return c
+
+
+def read_inputs(used: set[str], live: set[str]) -> set[str]:
+    """The inputs ("q[0]", ...) whose clamped locals (q_0, ...) the kept statements read."""
+    return {n for n in used if n.replace("[", "_").replace("]", "") in live}
 
 
 def clamp_lines(fxargs: list[FxArg], used: set[str], st: str = "st") -> list[str]:
@@ -190,8 +245,16 @@ def lower_expr_kernel(k: Kernel, intervals: dict, sc: SinCos) -> FxKernel:
     oa = FxArg(out_arg.name, out_arg.size, True, f, out_arg.doc,
                [float(np.min(outs[t].lo - outs[t].err)) for t in targets],
                [float(np.max(outs[t].hi + outs[t].err)) for t in targets],
-               bounds=[float(np.max(outs[t].err)) for t in targets])
-    lines = ["int st = KR6X_OK;"] + clamp_lines(fxargs, used) + stmt_lines(low.stmts) + \
-            ["return st;"]
-    return FxKernel(k.name, k.brief, list(k.doc), fxargs + [oa], lines, low.counts,
+               bounds=[float(np.max(outs[t].err)) for t in targets],
+               constant=[is_constant(outs[t]) for t in targets])
+    stmts, live = prune(low.stmts)
+    lines = ["int st = KR6X_OK;"] + clamp_lines(fxargs, read_inputs(used, live)) + \
+        stmt_lines(stmts) + ["return st;"]
+    return FxKernel(k.name, k.brief, list(k.doc), fxargs + [oa], lines, recount(stmts),
                     ["OK", "CLAMPED"], vals=low.vals)
+
+
+def is_constant(v: Val) -> bool:
+    """A nonzero output whose exact range is one value on every box (a constant entry)."""
+    c = v.lo.flat[0]
+    return bool(c != 0 and np.all(v.lo == c) and np.all(v.hi == c))

@@ -26,8 +26,15 @@ axis).  With e = 2^-31 (half a unit at 2^-30):
     changes by at most asin(|d|/|v|) <= rho/sqrt(1 - rho^2), rho = |d|/|v|; R >= R_MIN
     (from |sin t2| >= S_MIN) gives the worst case; the common-scale rounding adds
     2^-30.5 relative.
-    t0: E_atan2 (exact inputs) + 2 e_2pi;  t1, t2: E_atan2 + the angle change above
-    + e_alpha (or e_beta) + 2 e_2pi, with e_2pi = 2^-30 per turn added by the wrapping.
+    t0: E_atan2 (exact inputs) + K0 e_2pi;  t1, t2: E_atan2 + the angle change above
+    + e_alpha (or e_beta) + K e_2pi, with e_2pi <= 2^-30 the error of 2 pi at 2^-29 and
+    K the most turns the wrapping can add (from the limits and the format's range);
+    all at 2^-29, then one rounding to the joint-angle format (2^-(fa+1) if fa < 29).
+
+The angles q_prev and q are in the joint-angle format of every kernel
+(kr6gen.fixedpoint.expr.angle_format, Q2.29 for the KR 6, Q3.28 once a limit passes
+4 rad); the IK computes at 2^-29 in int64 and converts exactly (q_prev, the limits)
+or rounds once (q).
 """
 
 from __future__ import annotations
@@ -63,7 +70,12 @@ def _asin_bound(r: float) -> float:
     return r / math.sqrt(1 - r * r)
 
 
-def analyse_ik(k: Kernel, pbox, qlim, at: Atan2) -> IkInfo:
+def analyse_ik(k: Kernel, pbox, qlim, at: Atan2, fa: int = 29) -> IkInfo:
+    """The IK's constants and its bounds on S. pbox: the workspace box [m]; qlim: the
+    joint limits as integers of the joint-angle format Q(31-fa).fa (fa <= 29)."""
+    if not 0 <= fa <= 29:
+        raise FixedPointError(f"kernel ik: joint-angle format Q{31 - fa}.{fa} cannot hold "
+                              f"a full turn")
     c = k.consts
     L1, L2, L3, L4 = c["L1"], c["L2"], c["L3"], c["L4"]
     e = 2.0 ** -31
@@ -112,6 +124,8 @@ def analyse_ik(k: Kernel, pbox, qlim, at: Atan2) -> IkInfo:
     tp29, e2pi = _q(2 * math.pi, 29)
     ALPHAi, eA = _q(c["ALPHA"], 29)
     BETAi, eB = _q(c["BETA"], 29)
+    s = 29 - fa  # the angles are computed at 2^-29, returned at 2^-fa
+    amax = (2 ** 31 - 1) * 2 ** s  # |angle| <= A_MAX 2^-29 fits the format after rounding
     consts.update({
         "L1": f"INT64_C({L1i})", "L2": f"INT64_C({L2i})", "L3": str(L3i), "L4": str(L4i),
         "SUMSQ": f"INT64_C({SUMi})", "INV2L3L4": str(INVi), "ONE": "1073741824",
@@ -126,22 +140,41 @@ def analyse_ik(k: Kernel, pbox, qlim, at: Atan2) -> IkInfo:
         "PX_LO": f"({P[0][0]})", "PX_HI": str(P[0][1]), "PY_LO": f"({P[1][0]})",
         "PY_HI": str(P[1][1]), "PZ_LO": f"({P[2][0]})" if P[2][0] < 0 else str(P[2][0]),
         "PZ_HI": str(P[2][1]),
+        "QNAME": f"Q{31 - fa}.{fa}", "OUT_SHIFT": str(s), "A_MAX": f"INT64_C({amax})",
+        "QP_TO_29": "(int64_t)@" if s == 0 else f"(int64_t)@ * {2 ** s}",
     })
     for i, (lo, hi) in enumerate(qlim):
         consts[f"Q{i}_LO"] = f"({lo})" if lo < 0 else str(lo)
         consts[f"Q{i}_HI"] = str(hi)
+        consts[f"W{i}_LO"] = f"(INT64_C({lo * 2 ** s}))" if lo < 0 else f"INT64_C({lo * 2 ** s})"
+        consts[f"W{i}_HI"] = f"(INT64_C({hi * 2 ** s}))" if hi < 0 else f"INT64_C({hi * 2 ** s})"
+    for i in (1, 2):  # the wrap's references lie within the limits (at 2^-29)
+        mid = _q(c[f"MID{i}"], 29)[0]
+        lo, hi = qlim[i]
+        if not lo * 2 ** s <= mid <= hi * 2 ** s:
+            raise FixedPointError(f"kernel ik: the mid-range reference of q[{i}] lies outside "
+                                  f"its limits")
+    # the net number of turns the wrap adds: from an angle within pi + |offset| of 0 to
+    # one within the limits, or (on LIMITS) within pi of a reference in the limits or
+    # within the format's range
+    lim = max(max(abs(lo), abs(hi)) for lo, hi in qlim) * 2.0 ** -fa
+    a_final = max(lim + math.pi + 2.0 ** -20, amax * 2.0 ** -29)
+    tp = tp29 * 2.0 ** -29
+    turns = [math.floor((a_final + math.pi + abs(off)) / tp) for off in
+             (0.0, ALPHAi * 2.0 ** -29, BETAi * 2.0 ** -29)]
+    rnd = 2.0 ** -(fa + 1) if s > 0 else 0.0  # the angles' final rounding to Q.fa
     # -- the bound on S ------------------------------------------------------------
-    s = S_MIN
+    sm = S_MIN
     R_max = L3 + L4
-    R_min = math.sqrt(L3 ** 2 + L4 ** 2 - two * math.sqrt(1 - s * s))
+    R_min = math.sqrt(L3 ** 2 + L4 ** 2 - two * math.sqrt(1 - sm * sm))
     eX = e + eL2
     eZ = eL1
     er2 = 2 * R_max * (eX + eZ) + eX ** 2 + eZ ** 2
     ec2 = INVq * (er2 + eSUM + 2.0 ** -32) + two * abs(INVq - c["INV2L3L4"]) + 2.0 ** -31
-    disc = s * s - ec2 * (2 + ec2)
+    disc = sm * sm - ec2 * (2 + ec2)
     if disc <= 0:
         raise FixedPointError("kernel ik: S_MIN too small for the cos t2 error")
-    es2 = 2.0 ** -31 + ec2 * (2 + ec2) / (s + math.sqrt(disc))
+    es2 = 2.0 ** -31 + ec2 * (2 + ec2) / (sm + math.sqrt(disc))
     ek1 = eL3 + L4 * ec2 + eL4 + 2.0 ** -31
     ek2 = L4 * es2 + eL4 + 2.0 ** -31
     ek = math.hypot(ek1, ek2)
@@ -149,25 +182,26 @@ def analyse_ik(k: Kernel, pbox, qlim, at: Atan2) -> IkInfo:
     rho1 = (ek * (R_min + eXZ) + R_min * eXZ) / R_min ** 2 + 2.0 ** -30.5
     ang1 = _asin_bound(rho1)
     ang2 = _asin_bound(math.hypot(ec2, es2))
-    wrap = 2 * e2pi
     E = at.bound
     up = 1 + 2.0 ** -40
-    b0 = (E + wrap) * up
-    b1 = (E + ang1 + eA + wrap) * up
-    b2 = (E + ang2 + eB + wrap) * up
+    b0 = (E + turns[0] * e2pi + rnd) * up
+    b1 = (E + ang1 + eA + turns[1] * e2pi + rnd) * up
+    b2 = (E + ang2 + eB + turns[2] * e2pi + rnd) * up
     parts = {"e_c2": ec2, "e_s2": es2, "R_min": R_min, "angle_t1": ang1, "angle_t2": ang2,
-             "atan2": E, "S_MIN": s, "POS_RES": POS_RES, "band": band}
+             "atan2": E, "S_MIN": S_MIN, "POS_RES": POS_RES, "band": band, "turns": turns,
+             "rounding": rnd, "fa": fa}
     return IkInfo(consts, [b0, b1, b2], parts, [(lo * 2.0 ** -29, hi * 2.0 ** -29)
                                                 for lo, hi in P])
 
 
-def ik_args(k: Kernel, info: IkInfo, qlim) -> list[FxArg]:
+def ik_args(k: Kernel, info: IkInfo, qlim, fa: int = 29) -> list[FxArg]:
     p = FxArg("p", 3, False, 29, k.args[0].doc, [lo for lo, _ in info.pbox],
               [hi for _, hi in info.pbox], [math.ceil(lo * 2 ** 29) for lo, _ in info.pbox],
               [math.floor(hi * 2 ** 29) for _, hi in info.pbox])
-    qp = FxArg("q_prev", 3, False, 29, k.args[1].doc, [lo * 2.0 ** -29 for lo, _ in qlim],
-               [hi * 2.0 ** -29 for _, hi in qlim], [lo for lo, _ in qlim],
+    qp = FxArg("q_prev", 3, False, fa, k.args[1].doc, [lo * 2.0 ** -fa for lo, _ in qlim],
+               [hi * 2.0 ** -fa for _, hi in qlim], [lo for lo, _ in qlim],
                [hi for _, hi in qlim])
     br = FxArg("branch", 1, False, 0, k.args[2].doc, [0], [3], ctype="int", pointer=False)
-    q = FxArg("q", 3, True, 29, k.args[3].doc, [-4.0] * 3, [4.0] * 3, bounds=info.bounds)
+    amax = (2 ** 31 - 1) * 2.0 ** -fa
+    q = FxArg("q", 3, True, fa, k.args[3].doc, [-amax] * 3, [amax] * 3, bounds=info.bounds)
     return [p, qp, br, q]

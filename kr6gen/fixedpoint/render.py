@@ -24,9 +24,9 @@ from .analysis import Counts, FixedPointError
 from .domain import FixedDomain
 from .elementary import Atan2, SinCos, make_atan2, make_sincos
 from .ik import S_MIN, analyse_ik, ik_args
-from .newton import lower_ik_newton, newton_unsupported
+from .newton import lower_ik_newton
 from .solve import lower_forward_dynamics, lower_joint_velocity, tau_domain, v_domain
-from .expr import FxArg, FxKernel, input_format, lower_expr_kernel
+from .expr import FxArg, FxKernel, angle_format, lower_expr_kernel
 
 TEMPLATE_DIR = _TEMPLATES / "fixed"
 
@@ -60,7 +60,7 @@ def build_fixed(ks: KernelSet, domain: FixedDomain | None = None) -> FixedSet:
         return _CACHE[key][1]
     dom = domain or FixedDomain.from_model(ks.model)
     intervals = {a: dom.intervals(a) for a in ("q", "qd", "qdd")}
-    fq = min(input_format(lo, hi) for lo, hi in intervals["q"])
+    fq = angle_format(intervals["q"])
     px = ks.model.prefix + "x_"
     sc = make_sincos(fq, px + "sincos")
     at = make_atan2(px + "atan2")
@@ -75,7 +75,9 @@ def build_fixed(ks: KernelSet, domain: FixedDomain | None = None) -> FixedSet:
         try:
             fk = fn(*args)
         except FixedPointError as e:
-            skipped.append((k.name, str(e)))
+            why = str(e)
+            skipped.append((k.name, why if why.startswith(f"kernel {k.name}") else
+                            f"kernel {k.name}: {why}"))
             return None
         kernels.append(fk)
         by[fk.name] = fk
@@ -101,7 +103,7 @@ def build_fixed(ks: KernelSet, domain: FixedDomain | None = None) -> FixedSet:
             try:
                 intervals["tau"] = tau_domain(by["inverse_dynamics"])
             except FixedPointError as e:
-                skipped.append((k.name, str(e)))
+                skipped.append((k.name, f"kernel {k.name}: {e}"))
                 continue
             derived["tau"] = intervals["tau"]
             lower(k, lower_forward_dynamics, k, intervals, sc)
@@ -115,7 +117,8 @@ def build_fixed(ks: KernelSet, domain: FixedDomain | None = None) -> FixedSet:
             try:
                 intervals["v"] = v_domain(k, intervals, sc)
             except FixedPointError as e:
-                skipped.append((k.name, str(e)))
+                why = str(e).replace("kernel joint_velocity (v domain): ", "")
+                skipped.append((k.name, f"kernel {k.name}: the wrist velocities' box: {why}"))
                 continue
             derived["v"] = intervals["v"]
             lower(k, lower_joint_velocity, k, intervals, sc)
@@ -125,16 +128,14 @@ def build_fixed(ks: KernelSet, domain: FixedDomain | None = None) -> FixedSet:
             skipped.append((k.name, "procedural kernel: not yet generated in fixed point"))
     for k in ks.kernels:
         if k.name == "ik_newton" and {"fk_position", "joint_velocity"} <= names:
-            if "joint_velocity" not in by or "fk_position" not in by:
-                skipped.append((k.name, "needs the fixed-point forward kinematics and "
-                                        "joint velocity"))
+            missing = [n for n in ("fk_position", "joint_velocity") if n not in by]
+            if missing:
+                skipped.append((k.name, f"needs the fixed-point {' and '.join(missing)}, "
+                                        f"which this variant leaves out"))
                 continue
-            why = newton_unsupported(by["fk_position"], by["joint_velocity"])
-            if why or "p" not in derived:
-                skipped.append((k.name, why or "needs the closed-form IK's p box"))
-                continue
-            lower(k, lower_ik_newton, k, by["fk_position"], by["joint_velocity"],
-                  derived["p"], ks.model.newton.max_iterations)
+            if lower(k, lower_ik_newton, k, by["fk_position"], by["joint_velocity"],
+                     ks.model.newton.max_iterations) and "p" not in derived:
+                derived["p"] = by["ik_newton"].extra["pbox"]
     order = {k.name: i for i, k in enumerate(ks.kernels)}
     kernels.sort(key=lambda k: order[k.name])
     fs = FixedSet(px, dom, sc, kernels, skipped, at, derived)
@@ -146,7 +147,7 @@ def lower_ik(k, fkp: FxKernel, at: Atan2) -> FxKernel:
     qa = next(a for a in fkp.args if a.name == "q")
     qlim = list(zip(qa.lo_int, qa.hi_int))
     oa = next(a for a in fkp.args if a.out)
-    info = analyse_ik(k, list(zip(oa.lo, oa.hi)), qlim, at)
+    info = analyse_ik(k, list(zip(oa.lo, oa.hi)), qlim, at, qa.f)
     pp = info.parts
     # the fixed variant's own text (the float doc speaks of non-finite inputs): the
     # statuses and outputs of templates/fixed/ik.c.j2
@@ -162,17 +163,20 @@ def lower_ik(k, fkp: FxKernel, at: Atan2) -> FxKernel:
         "Returns 0, a sum of flags (>0), or an error (<0).",
         "Integer law-of-cosines form (kr6gen.fixedpoint.ik): exact rho, r2, correctly",
         "rounded square roots and divisions, the proven kr6x_atan2.",
-        "Bounds below (angles on the circle, modulo 2 pi) hold on the sub-domain S:",
+        "Bounds below (angles on the circle, modulo 2 pi) hold on the sub-domain S (q[0]'s",
+        "at every target that returns no error and no BASE_AXIS, atan2 of the exact p):",
         f"target reachable with |sin t2| >= {S_MIN:g} (not within {math.degrees(math.asin(S_MIN)):.2f} deg of the",
         f"stretched or folded arm) and rho = |(x, y)| > {pp['POS_RES']:g} m + 2^-31 m (off the",
         "base axis). Outside S the statuses and angles are those of the f64 and f32 variants'",
         f"method without an accuracy claim. Position resolution {pp['POS_RES']:g} m: base axis",
         "rho <= it (BASE_AXIS), shoulder axis r <= it (E_SHOULDER_AXIS), boundary band",
         f"|cos t2| >= 1 - {pp['band']:.3g} (BOUNDARY). p and q_prev outside their boxes",
-        "are saturated (CLAMPED). On LIMITS the angle is the representative in [-4, 4) rad.",
+        "are saturated (CLAMPED). On LIMITS the angle is the representative nearest the",
+        "reference (q_prev[0] for q1, the middle of the range for q2, q3), moved by whole",
+        f"turns into [-{2.0 ** (31 - qa.f):g}, {2.0 ** (31 - qa.f):g}) rad if it lies beyond the angle format {qa.qname}.",
         "A target farther than L2 + L3 + L4 + 2^-10 m from the base axis is out of reach in",
         "both families: E_UNREACHABLE before any arithmetic."]
-    fk = FxKernel(k.name, k.brief, doc, ik_args(k, info, qlim), [], Counts(),
+    fk = FxKernel(k.name, k.brief, doc, ik_args(k, info, qlim, qa.f), [], Counts(),
                   ["OK", "BOUNDARY", "BASE_AXIS", "LIMITS", "CLAMPED", "E_UNREACHABLE",
                    "E_SHOULDER_AXIS", "E_INPUT"], template="ik.c.j2")
     fk.extra = {"consts": info.consts, "pbox": info.pbox, "parts": info.parts,
@@ -218,8 +222,11 @@ def arg_doc(a: FxArg) -> list[str]:
 
 def bound_lines(a: FxArg) -> list[str]:
     out = []
-    for i, (b, lo, hi) in enumerate(zip(a.bounds, a.lo, a.hi)):
-        out.append(f"{a.name}[{i}] {a.qname}: |err| <= {_g(b)}   range [{_num(lo)}, {_num(hi)}]")
+    const = a.constant or [False] * len(a.bounds)
+    for i, (b, lo, hi, c) in enumerate(zip(a.bounds, a.lo, a.hi, const)):
+        out.append(f"{a.name}[{i}] {a.qname}: |err| <= {_g(b)}   range [{_num(lo)}, {_num(hi)}]"
+                   + ("   (a constant: its rounding to the format, the same at every input)"
+                      if c else ""))
     return out
 
 
@@ -283,13 +290,17 @@ def fixed_files(ks: KernelSet, domain: FixedDomain | None = None) -> dict[str, s
         dlines.append("  of J(q) qd over the (q, qd) domain")
     for name, why in fs.skipped:
         dlines.append(f"not in this variant: {name} ({why})")
-    macros, seen = [], set()
+    macros, seen = [], {}
     for k in fs.kernels:
         for a in k.args:
             if a.ctype != "q":
                 continue
+            if not a.out and a.name in seen and seen[a.name] != (a.f, a.lo_int, a.hi_int):
+                # one macro set per input name: every kernel that takes it must agree
+                raise AssertionError(f"input {a.name} of {k.name}: another format or box "
+                                     f"than in the kernels before it")
             if not a.out and a.name not in seen:
-                seen.add(a.name)
+                seen[a.name] = (a.f, a.lo_int, a.hi_int)
                 A = a.name.upper()
                 macros.append((f"{P}{A}_FRAC", str(a.f), f"{a.name}: {a.qname}"))
                 for i in range(a.size):
@@ -298,14 +309,31 @@ def fixed_files(ks: KernelSet, domain: FixedDomain | None = None) -> dict[str, s
                     macros.append((f"{P}{A}{i}_MAX", str(a.hi_int[i]), f"{a.name}[{i}] <= "
                                    f"{_num(a.hi_int[i] / 2 ** a.f)}"))
             elif a.out:
-                macros.append((f"{P}{k.name.upper()}_{a.name.upper()}_FRAC", str(a.f),
-                               f"{k.name} output {a.name}: {a.qname}"))
+                KO = f"{P}{k.name.upper()}_{a.name.upper()}"
+                macros.append((f"{KO}_FRAC", str(a.f), f"{k.name} output {a.name}: {a.qname}"))
+                # the stated bounds as integers, for run-time checks and tests
+                for i, b in enumerate(a.bounds):
+                    macros.append((f"{KO}{i}_ERR", str(math.ceil(b * 2 ** a.f)),
+                                   f"|{a.name}[{i}] - exact| <= this 2^-{a.f}"
+                                   + (" on S (q[0]: at every success off the base axis)"
+                                      if k.name == "ik" else
+                                      " (regular branch)" if k.name == "joint_velocity" else "")))
+                if k.name == "joint_velocity":
+                    dls = k.extra["dls"]
+                    macros.append((f"{KO}_DAMPED_MAX", str(round(dls.xmax * 2 ** a.f)),
+                                   f"|{a.name}[i]| <= this 2^-{a.f} on DAMPED (saturated there)"))
+        if "guarantee" in k.extra:
+            ta = next(a for a in k.args if a.name == "target")
+            macros.append((f"{P}{k.name.upper()}_GUARANTEE", str(math.ceil(k.extra["guarantee"]
+                                                                          * 2 ** ta.f)),
+                           f"on success |FK(q) - target| <= tol + this 2^-{ta.f}"))
     # which kernels this model's variant has (a kernel whose ranges the integers
     # cannot hold is left out, see "not in this variant" above): for #if in callers
     for k in fs.kernels:
         macros.append((f"{P}HAS_{k.name.upper()}", "1", f"{px}{k.name} is in this variant"))
     ctx = {
         "macros": [{"name": n, "value": v, "doc": d} for n, v, d in macros],
+        "conversions": conversions(fs),
         "prefix": px,
         "P": P,
         "guard": f"{P}FIXED_H",
@@ -332,10 +360,75 @@ def fixed_files(ks: KernelSet, domain: FixedDomain | None = None) -> dict[str, s
     }
     env = environment()
     out = {}
+    ctx["uses"] = _used_helpers(env, ctx, px)
     for tpl, fname in (("fixed.h.j2", f"{m.prefix}.h"), ("fixed.c.j2", f"{m.prefix}.c")):
         ctx["template"] = f"fixed/{tpl}"
         out[f"fixed/{fname}"] = env.get_template(tpl).render(**ctx)
     return out
+
+
+# which output feeds which input: (kernel, output) -> the inputs of the same quantity
+FEEDS = {("fk_position", "p"): ("p", "target"), ("ik", "q"): ("q", "q_prev", "q_init"),
+         ("ik_newton", "q"): ("q", "q_prev", "q_init"), ("inverse_dynamics", "tau"): ("tau",),
+         ("forward_dynamics", "qdd"): ("qdd",), ("joint_velocity", "qd"): ("qd",)}
+
+
+def conversions(fs: FixedSet) -> dict:
+    """The header's conversion macros: SI to and from every argument's format, and from
+    each output to every input of the same quantity (forward dynamics' qdd, Q9.22 for
+    the KR 6, to the inverse dynamics' qdd, Q3.28) through kr6x_rescale."""
+    P = fs.prefix.upper()
+    ins, outs = {}, []
+    for k in fs.kernels:
+        for a in k.args:
+            if a.ctype != "q":
+                continue
+            if a.out:
+                outs.append((k.name, a))
+            else:
+                ins.setdefault(a.name, a)
+    si = []
+    for name, a in ins.items():
+        A = f"{P}{name.upper()}"
+        si.append({"from": f"{A}_FROM_SI(x)", "to": f"{A}_TO_SI(n)", "scale": float(2 ** a.f),
+                   "doc": f"{name}: {a.qname}"})
+    for kname, a in outs:
+        A = f"{P}{kname.upper()}_{a.name.upper()}"
+        si.append({"from": None, "to": f"{A}_TO_SI(n)", "scale": float(2 ** a.f),
+                   "doc": f"{kname} output {a.name}: {a.qname}"})
+    chain = []
+    for kname, a in outs:
+        for dst in FEEDS.get((kname, a.name), ()):
+            if dst not in ins:
+                continue
+            d = ins[dst]
+            src = f"{P}{kname.upper()}_{a.name.upper()}_FRAC"
+            how = ("the same format: exact" if d.f == a.f else
+                   f"{a.qname} to {d.qname}: " +
+                   (f"exact within +-{2.0 ** (31 - d.f):g}, saturated beyond" if d.f > a.f
+                    else "rounded once"))
+            chain.append({"name": f"{P}{dst.upper()}_FROM_{kname.upper()}_{a.name.upper()}(n)",
+                          "body": f"{fs.prefix}rescale((n), {src}, {P}{dst.upper()}_FRAC)",
+                          "doc": f"output {a.name} of {kname} as input {dst}: {how}"})
+    return {"si": si, "chain": chain}
+
+
+HELPERS = ("sat_", "div_", "recip_", "isqrt_")  # static helpers of fixed.c.j2 emitted only if called
+
+
+def _used_helpers(env, ctx, px: str) -> set[str]:
+    """The static helpers the source calls: a model whose variant leaves out the
+    solves (speeds of 1e20 deg/s, 1000 m links) must not define unused static
+    functions (-Wunused-function under -Werror). Rendered with all of them, then
+    without those nobody calls, until none is dropped (recip_ calls div_)."""
+    uses = set(HELPERS)
+    while True:
+        text = env.get_template("fixed.c.j2").render(**{**ctx, "uses": uses,
+                                                          "template": "fixed/fixed.c.j2"})
+        called = {h for h in uses if text.count(f"{px}{h}(") > 1}  # more than its definition
+        if called == uses:
+            return uses
+        uses = called
 
 
 def fixed_bounds_table(ks: KernelSet, domain: FixedDomain | None = None) -> list:

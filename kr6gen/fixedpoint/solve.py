@@ -30,10 +30,10 @@ from ..codegen.ir import Block
 from ..kernels import Kernel
 from . import interval as iv
 from .analysis import FixedPointError, Lowering, Val
-from .dls import make_dls
+from .dls import GIVENS_C, make_dls
 from .elementary import TRIG_F, SinCos
 from .expr import FxArg, FxKernel, block_vars, clamp_lines, make_inputs, out_format, \
-    stmt_lines
+    prune, read_inputs, recount, stmt_lines
 
 V = lambda n: ("var", n)  # noqa: E731
 
@@ -184,13 +184,14 @@ def lower_forward_dynamics(k: Kernel, intervals: dict, sc: SinCos) -> FxKernel:
                [float(np.min(outs[t].lo - outs[t].err)) for t in targets],
                [float(np.max(outs[t].hi + outs[t].err)) for t in targets],
                bounds=[float(np.max(outs[t].err)) for t in targets])
-    lines = ["int st = KR6X_OK;"] + clamp_lines(fxargs, used) + stmt_lines(low.stmts) + \
-            ["return st;"]
+    stmts, live = prune(low.stmts)
+    lines = ["int st = KR6X_OK;"] + clamp_lines(fxargs, read_inputs(used, live)) + \
+        stmt_lines(stmts) + ["return st;"]
     pv = ", ".join(f"{n} >= {lo:.4g}" for n, (lo, _) in piv.items())
     doc = ["Closed-form 3x3 L diag(d) L^T solve of D qdd = tau - h - c, with reciprocals",
            "of the pivots by exact int64 division. D is proven positive definite over the",
            f"domain (interval pivots {pv}), so KR6X_E_NOT_PD cannot occur."]
-    return FxKernel(k.name, k.brief, doc, fxargs + [oa], lines, low.counts,
+    return FxKernel(k.name, k.brief, doc, fxargs + [oa], lines, recount(stmts),
                     ["OK", "CLAMPED"], vals=low.vals,
                     notes=[f"pivots: {pv}"])
 
@@ -283,6 +284,12 @@ def _jv_pass(k: Kernel, vals, nbox, sc: SinCos, fJ: int | None, out_f: int | Non
     dmag_hi = iv.mag(det.rng) + det.err
     feasible = 2 * dmag_hi >= den.lo - den.err
     amin = (den.lo - den.err - 2 * det.err) / 2 * (1 - 2.0 ** -40)
+    info = {"det": det, "den": den, "fro2": fro2, "feasible": feasible, "reg": None,
+            "amin": None}
+    if not feasible.any():
+        # the test cannot pass anywhere in the domain (sigma_d above every sigma the arm
+        # reaches, a 7 mm arm with sigma_d = 0.02 m/rad): every result is damped
+        return low, {}, info
     reg = low.restrict(feasible)
     dv = reg.env["det"]
     dmin_int = np.where((dv.lo > 0) | (dv.hi < 0), np.minimum(np.abs(dv.lo), np.abs(dv.hi)), 0.0)
@@ -299,8 +306,7 @@ def _jv_pass(k: Kernel, vals, nbox, sc: SinCos, fJ: int | None, out_f: int | Non
         outs[f"qd[{i}]"] = reg.lower(("mul", V(f"w{i}"), V("rdet")), f"qd[{i}]", False, out_f) \
             if out_f is not None else reg.lower(("mul", V(f"w{i}"), V("rdet")), f"qd[{i}]",
                                                 False, None)
-    info = {"det": det, "den": den, "fro2": fro2, "feasible": feasible, "reg": reg,
-            "amin": float(np.min(am))}
+    info.update(reg=reg, amin=float(np.min(am)))
     return low, outs, info
 
 
@@ -324,7 +330,8 @@ def lower_joint_velocity(k: Kernel, intervals: dict, sc: SinCos) -> FxKernel:
         return make_dls(k.name, fJ, va.f, vmax, jmax, info0["det"].f, info0["den"].f,
                         k.consts["SIGMA_D"], k.consts["LAMBDA_MAX"], 0.0, True, xf)
 
-    f = min(out_format(first), dls_for(None).xf)
+    regular = bool(first)  # some box can pass the regular test
+    f = min(out_format(first), dls_for(None).xf) if regular else dls_for(None).xf
     low, outs, info = _jv_pass(k, vals, nbox, sc, fJ, f)
     dls = dls_for(f)
     targets = [f"qd[{i}]" for i in range(3)]
@@ -338,34 +345,70 @@ def lower_joint_velocity(k: Kernel, intervals: dict, sc: SinCos) -> FxKernel:
     lhs = times("((int64_t)det < 0 ? -(int64_t)det : (int64_t)det)", F - det.f + 1)
     rhs = times("(int64_t)den", F - den.f)
     xmax = dls.xmax
-    oa = FxArg(out_arg.name, out_arg.size, True, f, out_arg.doc,
-               [min(float(np.min(outs[t].lo - outs[t].err)), -xmax) for t in targets],
-               [max(float(np.max(outs[t].hi + outs[t].err)), xmax) for t in targets],
-               bounds=[float(np.max(outs[t].err)) for t in targets])
+    if regular:
+        oa = FxArg(out_arg.name, out_arg.size, True, f, out_arg.doc,
+                   [min(float(np.min(outs[t].lo - outs[t].err)), -xmax) for t in targets],
+                   [max(float(np.max(outs[t].hi + outs[t].err)), xmax) for t in targets],
+                   bounds=[float(np.max(outs[t].err)) for t in targets])
+    else:
+        oa = FxArg(out_arg.name, out_arg.size, True, f, out_arg.doc, [-xmax] * 3, [xmax] * 3)
     # det != 0 follows from the test and den > 0 (proven): written out for the
     # static analysers, which cannot see that proof
-    lines = ["int st = KR6X_OK;", "int32_t J[9];"] + clamp_lines(fxargs, used) + \
-        stmt_lines(low.stmts) + \
-        [f"if ({lhs} >= {rhs} && det != 0) {{"] + ["    " + x for x in stmt_lines(reg.stmts)] + \
-        ["    return st;", "}",
-         "{",
-         "    const int32_t vv[3] = {v_0, v_1, v_2};",
-         f"    {dls.name}(J, vv, det, den, 1073741824, qd);",
-         "}",
-         "return st | KR6X_DAMPED;"]
+    rstmts, rlive = prune(reg.stmts) if regular else ([], set())
+    # the regular branch reads its temporaries, the damped call J, det, den and v
+    hstmts, live = prune(low.stmts, rlive | {"det", "den"})
+    head = ["int st = KR6X_OK;", "int32_t J[9];"] + \
+        clamp_lines(fxargs, read_inputs(used, live | {"v_0", "v_1", "v_2"})) + \
+        stmt_lines(hstmts)
+    branch = [f"if ({lhs} >= {rhs} && det != 0) {{"] + \
+        ["    " + x for x in stmt_lines(rstmts)] + ["    return st;", "}"] if regular else []
+    body = head + branch + [
+        "{",
+        "    const int32_t vv[3] = {v_0, v_1, v_2};",
+        f"    {dls.name}(J, vv, det, den, w, qd);",
+        "}",
+        "return st | KR6X_DAMPED;"]
+    # the kernel's body, with the damping's weight w (Q1.30) as a parameter: the public
+    # kernel passes 1, kr6x_ik_newton fades it with the residual as the f64 variant does
+    weighted = ["/* kr6x_joint_velocity with the damped branch's weight w in Q1.30 (the kernel: "
+                "w = 1) */",
+                "static int kr6x_joint_velocity_w_(const int32_t q[3], const int32_t v[3], "
+                "int32_t w, int32_t qd[3])", "{"] + ["    " + x for x in body] + ["}"]
+    lines = ["return kr6x_joint_velocity_w_(q, v, 1073741824, qd);"]
     sd = k.consts["SIGMA_D"]
-    doc = ["Joint velocities that move the wrist centre at v.",
-        f"Regular (2 |det J| >= sigma_d |J|_F^2, sigma_d = {sd:g} m/rad, computed): qd =",
-        "adj(J) v / det J, the reciprocal by exact int64 division; the bounds below hold",
-        f"there (on it |det J| >= {info['amin']:.4g} is proven). Otherwise the damped",
-        "least-squares solution (lambda^2 = lambda_max^2 (1 - (sigma/sigma_d)^2),",
-        f"lambda_max = {k.consts['LAMBDA_MAX']:g}) with the DAMPED flag: no accuracy claim,",
-        f"|qd| <= {xmax:.4g} rad/s (the components saturate there), never garbage."]
-    fk = FxKernel(k.name, k.brief, doc, fxargs + [oa], lines, low.counts,
-                  ["OK", "CLAMPED", "DAMPED"], vals=low.vals,
-                  notes=[f"regular branch: |det J| >= {info['amin']:.4g}"])
-    fk.statics = dls.lines
+    damped = ["least-squares solution (lambda^2 = lambda_max^2 (1 - (sigma/sigma_d)^2),",
+              f"lambda_max = {k.consts['LAMBDA_MAX']:g}, by Givens QR of [J; lambda I]) with the "
+              "DAMPED flag:",
+              f"no accuracy claim; |qd_i| <= {xmax:.4g} rad/s always (each component is "
+              "saturated there).",
+              "The damped solution itself obeys it: |qd| <= |v| / sigma_min([J; lambda I]),",
+              f"and sigma_min^2 >= {dls.P:.4g} (m/rad)^2 = min(lambda_max, sigma_d)^2."]
+    if regular:
+        doc = ["Joint velocities that move the wrist centre at v.",
+               f"Regular (2 |det J| >= sigma_d |J|_F^2, sigma_d = {sd:g} m/rad, computed): qd =",
+               "adj(J) v / det J, the reciprocal by exact int64 division; the bounds below hold",
+               f"there (on it |det J| >= {info['amin']:.4g} is proven). Otherwise the damped",
+               *damped]
+        notes = [f"regular branch: |det J| >= {info['amin']:.4g}"]
+    else:
+        doc = ["Joint velocities that move the wrist centre at v.",
+               f"The regular test 2 |det J| >= sigma_d |J|_F^2 (sigma_d = {sd:g} m/rad) holds",
+               "nowhere in the domain (sigma_d exceeds every lower bound 2 |det J| / |J|_F^2",
+               "of sigma_min(J) the arm reaches): every result is the damped",
+               *damped]
+        notes = ["no regular branch: sigma_d above the arm's reach of sigma"]
+    counts = recount(hstmts + rstmts)
+    fk = FxKernel(k.name, k.brief, doc, fxargs + [oa], lines, counts,
+                  ["OK", "CLAMPED", "DAMPED"] if regular else ["CLAMPED", "DAMPED"],
+                  vals=low.vals, notes=notes)
+    fk.statics = GIVENS_C.rstrip("\n").split("\n") + [""] + dls.lines + [""] + weighted
     fk.extra["bounds_title"] = ("error bounds on the regular branch (status without DAMPED), "
-                                "|result - exact|:")
-    fk.extra = {**fk.extra, "fJ": fJ, "det_f": det.f, "den_f": den.f, "amin": info["amin"], "dls": dls}
+                                "|result - exact|:" if regular else
+                                "no error bounds: every result is damped")
+    fk.extra = {**fk.extra, "fJ": fJ, "det_f": det.f, "den_f": den.f, "amin": info["amin"],
+                "dls": dls, "regular": regular,
+                # the damped branch's inputs: J's, det J's and den's errors over the domain
+                "J_err": [float(np.max(low.env[f"J[{i}]"].err)) for i in range(9)],
+                "det_err": float(np.max(det.err)), "den_err": float(np.max(den.err)),
+                "den_lo": float(np.min(den.lo)), "lam2_f": dls.parts["formats"]["lambda2"]}
     return fk

@@ -8,6 +8,8 @@ exactly represented inputs int * 2^-f, evaluated in mpmath at 40 digits
 
 from __future__ import annotations
 
+import math
+
 
 import mpmath
 import numpy as np
@@ -325,9 +327,10 @@ def call_ik(lib: FixedLib, p, qp, branch):
     return st, np.array(list(q), np.int64)
 
 
-def ik_points(ks: KernelSet, n: int, s_min: float, seed: int = 31):
+def ik_points(ks: KernelSet, n: int, s_min: float, seed: int = 31, fq: int = 29):
     """Targets from joint samples (their branch and q_prev = the sample), a third of them
-    with |sin t2| just above s_min (near the stretched and the folded arm)."""
+    with |sin t2| just above s_min (near the stretched and the folded arm): p in Q2.29,
+    q_prev in the joint-angle format Q(31-fq).fq."""
     from ..symbolic.ik import branch_of, fk_eq10
 
     geo = ks.geometry
@@ -340,4 +343,70 @@ def ik_points(ks: KernelSet, n: int, s_min: float, seed: int = 31):
     q = np.clip(q, ks.model.lower, ks.model.upper)
     p = fk_eq10(geo, geo.q_to_t(q))
     br = np.array([branch_of(geo, qq) for qq in q])
-    return to_int(p, 29), to_int(q, 29), br
+    return to_int(p, 29), to_int(q, fq), br
+
+
+def dls_reference(k: Kernel, fk: FxKernel, inputs, i) -> list:
+    """The exact damped least-squares solution (J^T J + lambda^2 I)^-1 J^T v of the
+    block's J at the exactly represented inputs, lambda^2 = lambda_max^2 (1 - r^2) with
+    the exact r = min(1, 2 |det J| / (sigma_d |J|_F^2)) (mpmath, 40 digits)."""
+    J = jacobian_exact(k, fk, inputs, i)
+    v = mpmath.matrix([mpmath.ldexp(int(inputs[1][i, j]), -in_args(fk)[1].f) for j in range(3)])
+    fro2 = sum(J[r, c] ** 2 for r in range(3) for c in range(3))
+    r = min(mpmath.mpf(1), 2 * abs(mpmath.det(J)) / (mpmath.mpf(k.consts["SIGMA_D"]) * fro2))
+    lam2 = mpmath.mpf(k.consts["LAMBDA_MAX"]) ** 2 * (1 - r * r)
+    A = J.T * J + lam2 * mpmath.eye(3)
+    return list(mpmath.lu_solve(A, J.T * v))
+
+
+def jv_damped_points(ks: KernelSet, fk: FxKernel, n: int, seed: int = 17):
+    """joint_velocity inputs where the damped solution is largest: the singular
+    configurations moved by 10^U(-9, -1) rad (within the joint limits), v at a corner
+    of its box (7 in 10) or anywhere in it."""
+    qa, va = in_args(fk)
+    rng = np.random.default_rng(seed)
+    sing = cases.singular_configs(ks.model, ks.geometry)
+    q = sing[rng.integers(0, len(sing), size=n)]
+    q = q + rng.normal(0, 1, (n, 3)) * 10.0 ** rng.uniform(-9, -1, (n, 1))
+    qi = np.clip(to_int(q, qa.f), qa.lo_int, qa.hi_int)
+    lo, hi = np.array(va.lo_int), np.array(va.hi_int)
+    vi = np.where(rng.random((n, 3)) < 0.5, lo, hi)
+    vi = np.where(rng.random((n, 1)) < 0.3, rng.integers(lo, hi + 1, size=(n, 3)), vi)
+    return [qi, vi]
+
+
+def dls_error_bound(fk: FxKernel, vnorm) -> np.ndarray:
+    """A bound on |qd~ - x| for joint_velocity's damped result qd~ against the exact damped
+    least-squares solution x of the exact J, lambda^2 = lambda_max^2 (1 - r^2) with the
+    exact r (vnorm: |v|_2 per sample).
+
+    x is the least-squares solution of A x = b, A = [J; lambda I], b = [v; 0], with
+    sigma_min(A)^2 >= P. The kernel solves instead [J~; lambda~ I] x = [v~; 0]:
+      * lambda~^2 differs from lambda^2 by d2 <= lambda_max^2 2 dr + 3 2^-(f+1) (r from the
+        computed det J and den: dr <= (2 e_det + e_den) / den_min + 2^-31, since 2|det| <=
+        den on the damped branch; lambda^2's three roundings at 2^-f); x moves by at most
+        |x| d2 / (P - d2) (d x / d lambda^2 = -(A^T A)^-1 x along the way);
+      * J~ - J: the Frobenius norm e_J of the block's error bounds; the Givens QR's
+        backward error: 9 rotations, each within 3 2^-30 of the column norms plus two
+        units of the working formats, on A and on b; the back substitution's rounding
+        (half a unit of x times the pivot, <= C_max). With e_A and e_b their sums, the
+        identity x - x~ = (A^T A)^-1 [A^T (dA x~ - db) - dA^T r~] (r~ the perturbed
+        residual, |r~| <= |b~|) gives |x~ - x| <= (e_A |x~| + e_b) / s + e_A |b| / s^2,
+        s = sqrt(P - d2) a lower bound of sigma_min([J; lambda~ I]).
+    |x~| <= the stated maximum XMAX (each component is saturated there)."""
+    dls = fk.extra["dls"]
+    P, C, xmax = dls.P, dls.parts["C_max"], dls.xmax
+    fm = dls.parts["formats"]
+    lm2 = dls.parts["lambda_max2"]
+    dr = (2 * fk.extra["det_err"] + fk.extra["den_err"]) / fk.extra["den_lo"] + 2.0 ** -31
+    d2 = lm2 * 2 * dr + 3 * 2.0 ** -(fm["lambda2"] + 1)
+    if not d2 < P:
+        return np.full(np.shape(vnorm), np.inf)
+    s2 = P - d2
+    eJ = math.sqrt(sum(e * e for e in fk.extra["J_err"]))
+    AF = math.sqrt(3) * C  # |A|_F <= sqrt(sum of the squared column norms)
+    eA = eJ + 9 * (3 * 2.0 ** -30 * AF + 2 * 2.0 ** -fm["W"])
+    vn = np.asarray(vnorm, float)
+    eb = 9 * (3 * 2.0 ** -30 * vn + 2 * 2.0 ** -fm["y"]) + math.sqrt(3) * C * 2.0 ** -(fm["x"] + 1)
+    xn = math.sqrt(3) * xmax
+    return xn * d2 / s2 + (eA * xn + eb) / math.sqrt(s2) + eA * vn / s2
