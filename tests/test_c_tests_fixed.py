@@ -6,9 +6,11 @@ line means every input passed."""
 
 from __future__ import annotations
 
+import math
 import re
 import signal
 import subprocess
+from pathlib import Path
 
 from conftest import GENERATED, REPO, need_tool
 
@@ -66,3 +68,57 @@ def test_a_broken_kernel_fails(tmp_path):
     assert r.returncode == -signal.SIGABRT, (r.returncode, out[-2000:])
     assert not re.search(r"^\d+ passed", r.stdout, flags=re.M), out[-2000:]
     assert "runtime error" not in out, out[-2000:]
+
+
+def _harness(gen: Path, build: Path, n: int) -> subprocess.CompletedProcess:
+    """Build the harness through the Makefile's own rule (the strict flags of `make
+    fixed`) over gen/fixed and replay n of its fixed-seed inputs."""
+    exe = build / "fixed" / "host" / "fuzz_fixed"  # the Makefile's $(FX)/host/fuzz_fixed
+    r = subprocess.run(["make", "-C", str(REPO / "c_tests"), str(exe), f"GEN={gen}",
+                        f"BUILD={build}"], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0 and exe.is_file(), r.stdout[-2000:] + r.stderr[-2000:]
+    return subprocess.run([str(exe), str(n)], capture_output=True, text=True, timeout=600)
+
+
+def test_the_harness_holds_the_ik_to_the_angles_of_its_target(tmp_path):
+    """The harness checks values, not only statuses: a target made by fk_position from
+    in-domain angles q, with q_prev = q, must give back q1 (the representative nearest
+    q_prev, within the header's bound), and LIMITS only for a solution outside the
+    limits. A kr6x_ik whose q1 wrap uses half the joint range (what reading the limits
+    at 2^-28 as 2^-29 did when a range passed 4 rad: an azimuth of 2.5 rad came back
+    as -3.78 with LIMITS) is caught; its statuses alone looked consistent."""
+    need_tool("gcc", "gcc")
+    gen = tmp_path / "gen"
+    (gen / "fixed").mkdir(parents=True)
+    (gen / "fixed" / "kr6.h").write_text((GENERATED / "fixed" / "kr6.h").read_text())
+    src = (GENERATED / "fixed" / "kr6.c").read_text()
+    line = next(ln for ln in src.splitlines() if "q[0] = kr6x_wrap_(" in ln)
+    lo, hi = re.findall(r"INT64_C\((-?\d+)\)", line)
+    mutant = line.replace(f"INT64_C({lo})", f"INT64_C({int(lo) // 2})").replace(
+        f"INT64_C({hi})", f"INT64_C({int(hi) // 2})")
+    assert mutant != line
+    (gen / "fixed" / "kr6.c").write_text(src.replace(line, mutant))
+    r = _harness(gen, tmp_path / "build", 20000)
+    assert r.returncode == -signal.SIGABRT, (r.returncode, (r.stdout + r.stderr)[-2000:])
+    assert "runtime error" not in r.stdout + r.stderr
+
+
+def test_the_harness_on_angles_in_q3_28(ks, tmp_path):
+    """The same harness over the KR 6's kernels with q3 up to 235 deg (the angles in
+    Q3.28 in every kernel): every check holds, the IK's against its targets' angles."""
+    need_tool("gcc", "gcc")
+    from kr6gen.fixedpoint import FixedDomain, fixed_files
+
+    m = ks.model
+    dom = FixedDomain.from_model(m)
+    # the domain of tests/test_fixed_models.py's "q3 to 235 deg" (built once per session)
+    dom = FixedDomain(q=dom.q[:2] + ((m.lower[2], math.radians(235.0)),), qd=dom.qd,
+                      qdd=dom.qdd, source="the KR 6 with q3 up to 235 deg")
+    gen = tmp_path / "gen"
+    (gen / "fixed").mkdir(parents=True)
+    files = fixed_files(ks, dom)
+    assert "#define KR6X_Q_FRAC (28)" in files["fixed/kr6.h"]
+    for rel, text in files.items():
+        (gen / rel).write_text(text)
+    r = _harness(gen, tmp_path / "build", 20000)
+    assert r.returncode == 0 and "20000 passed, 0 failed" in r.stdout, r.stdout + r.stderr

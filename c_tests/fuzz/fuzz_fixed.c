@@ -7,10 +7,12 @@
  * the latter exactly when an input lies outside the domain. sincos gets a raw
  * word and must return |s|, |c| <= 1 + its bound (Q1.30); sqrt gets a raw word
  * and a scale and must return the correctly rounded root. Then forward_dynamics
- * (OK or CLAMPED as above), joint_velocity (the same, with DAMPED allowed), ik
+ * (OK or CLAMPED as above), joint_velocity (the same, with DAMPED allowed, and
+ * |qd_i| within the header's stated maximum on DAMPED), ik
  * (documented flags only, CLAMPED exactly when p or q_prev lies outside its box,
  * angles within the joint limits unless LIMITS, errors only UNREACHABLE and
- * SHOULDER_AXIS), ik_newton (max_iter 0..23 in-domain, -4..19 raw; statuses,
+ * SHOULDER_AXIS; and in-domain: the target fk_position(q) with q_prev = q gives back
+ * q1 within the header's bound, as the representative nearest q_prev), ik_newton (max_iter 0..23 in-domain, -4..19 raw; statuses,
  * CLAMPED exactly when target, q_init, tol or max_iter is saturated, iterations,
  * q in the joint limits, the stopping rule re-checked by kr6x_fk_position) and
  * atan2 (|result| <= pi + its bound).
@@ -203,6 +205,11 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             if (o3[i] == INT32_MIN) {
                 abort();
             }
+            /* the damped branch: |qd_i| within the maximum the header states */
+            if ((st & KR6X_DAMPED) != 0 && (o3[i] > KR6X_JOINT_VELOCITY_QD_DAMPED_MAX ||
+                                            o3[i] < -KR6X_JOINT_VELOCITY_QD_DAMPED_MAX)) {
+                abort();
+            }
         }
 #endif
 #ifdef KR6X_HAS_IK
@@ -215,6 +222,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
                 abort();
             }
         } else {
+            int lim = 0;
             if (((st & KR6X_CLAMPED) != 0) != (op || oqp)) {
                 abort();
             }
@@ -222,8 +230,53 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
                 abort();
             }
             for (i = 0; i < 3; ++i) {
-                /* in the joint limits, or LIMITS and in [-4, 4) rad */
+                /* in the joint limits, or LIMITS */
                 if ((o3[i] < qlo[i] || o3[i] > qhi[i]) && (st & KR6X_LIMITS) == 0) {
+                    abort();
+                }
+                /* on or beyond a limit (an angle just outside rounds onto it) */
+                lim |= o3[i] <= qlo[i] || o3[i] >= qhi[i];
+            }
+            /* and LIMITS only for a solution that leaves the limits */
+            if ((st & KR6X_LIMITS) != 0 && !lim) {
+                abort();
+            }
+        }
+#endif
+#if defined(KR6X_HAS_IK) && defined(KR6X_HAS_FK_POSITION)
+        /* the IK against the angles that made its target: p = fk_position(q) with q in the
+         * domain, q_prev = q, the branch of q (over the shoulder when the wrist's radial
+         * coordinate x cos q1 + y sin q1 is negative). On a success off the base axis q1
+         * is the representative nearest q_prev[0] = q1 (not one a turn away) and lies
+         * within the header's bound KR6X_IK_Q0_ERR of atan2(y, x) of the exact target,
+         * which is within asin(|d| / rho) <= 1.01 |d| / rho (|d| / rho <= 0.1) of q1,
+         * |d| <= the fk_position bounds of x and y (+ their rescaling to p's format). */
+        if (mode) {
+            int32_t pk[3], pq[3], qk[3];
+            int64_t rho = 0, exy, tol;
+            int sk;
+            (void)kr6x_fk_position(q, pk);
+            for (i = 0; i < 3; ++i) {
+                pq[i] = KR6X_P_FROM_FK_POSITION_P(pk[i]);
+            }
+            kr6x_sincos(q[0], &s, &c);
+            for (i = 0; i < 2; ++i) {
+                rho = (pq[i] < 0 ? -(int64_t)pq[i] : (int64_t)pq[i]) > rho
+                          ? (pq[i] < 0 ? -(int64_t)pq[i] : (int64_t)pq[i]) : rho; /* <= |(x, y)| */
+            }
+#if KR6X_P_FRAC >= KR6X_FK_POSITION_P_FRAC
+            exy = ((int64_t)KR6X_FK_POSITION_P0_ERR + KR6X_FK_POSITION_P1_ERR)
+                      * ((int64_t)1 << (KR6X_P_FRAC - KR6X_FK_POSITION_P_FRAC)) + 2;
+#else
+            exy = ((int64_t)KR6X_FK_POSITION_P0_ERR + KR6X_FK_POSITION_P1_ERR)
+                      / ((int64_t)1 << (KR6X_FK_POSITION_P_FRAC - KR6X_P_FRAC)) + 3;
+#endif
+            sk = kr6x_ik(pq, q, ((int64_t)pq[0] * c + (int64_t)pq[1] * s) < 0 ? 2 : 0, qk);
+            if (sk >= 0 && (sk & KR6X_BASE_AXIS) == 0 && 10 * exy <= rho) {
+                tol = KR6X_IK_Q0_ERR + exy * 101 * ((int64_t)1 << KR6X_Q_FRAC) / (100 * rho) + 2;
+                /* q1 near a limit may legitimately come back a turn away (into the limits) */
+                if ((int64_t)q[0] - qlo[0] > 2 * tol && (int64_t)qhi[0] - q[0] > 2 * tol &&
+                    ((int64_t)qk[0] - q[0] > tol || (int64_t)q[0] - qk[0] > tol)) {
                     abort();
                 }
             }
