@@ -551,3 +551,153 @@ def test_a_long_upper_arm_gets_the_fixed_ik(tmp_path):
     pa = next(a for a in fk.args if a.name == "p")
     corner = math.hypot(pa.hi_int[0], pa.hi_int[1]) * 2.0 ** -29
     assert (corner + 0.4) ** 2 >= 8  # the corner alone would overflow X^2 at 2^-60
+
+
+# -- conversions: SI values and one kernel's output as another's input --------------------
+
+CONVERSIONS_C = r"""
+#include "kr6.h"
+int32_t q_from_si(double x) { return KR6X_Q_FROM_SI(x); }
+double q_to_si(int32_t n) { return KR6X_Q_TO_SI(n); }
+int32_t qdd_from_si(double x) { return KR6X_QDD_FROM_SI(x); }
+double fd_qdd_to_si(int32_t n) { return KR6X_FORWARD_DYNAMICS_QDD_TO_SI(n); }
+int32_t rescale(int32_t n, int from, int to) { return kr6x_rescale(n, from, to); }
+/* qdd -> inverse dynamics -> its tau as the forward dynamics' tau -> forward dynamics ->
+ * its qdd as the inverse dynamics' qdd, through the header's macros */
+int chain(const int32_t q[3], const int32_t qd[3], const int32_t qdd[3], int32_t back[3])
+{
+    int32_t t[3], tau[3], a[3];
+    int st, i;
+    st = kr6x_inverse_dynamics(q, qd, qdd, t);
+    for (i = 0; i < 3; ++i) {
+        tau[i] = KR6X_TAU_FROM_INVERSE_DYNAMICS_TAU(t[i]);
+    }
+    st |= kr6x_forward_dynamics(q, qd, tau, a);
+    for (i = 0; i < 3; ++i) {
+        back[i] = KR6X_QDD_FROM_FORWARD_DYNAMICS_QDD(a[i]);
+    }
+    return st;
+}
+"""
+
+
+@pytest.fixture(scope="module")
+def conversions(src, tmp_path_factory):
+    """The header's conversion macros compiled into a few C functions (cffi)."""
+    import cffi
+
+    from kr6gen.verify.build import compile_strict, load_module
+
+    tmp = tmp_path_factory.mktemp("kr6x-conv")
+    obj = tmp / "kr6.o"
+    compile_strict(src / "kr6.c", obj, std="c99", extra=["-fPIC"])
+    ffi = cffi.FFI()
+    ffi.cdef("int32_t q_from_si(double x); double q_to_si(int32_t n);"
+             "int32_t qdd_from_si(double x); double fd_qdd_to_si(int32_t n);"
+             "int32_t rescale(int32_t n, int from, int to);"
+             "int chain(const int32_t q[3], const int32_t qd[3], const int32_t qdd[3], "
+             "int32_t back[3]);")
+    name = f"_kr6x_conv_{os.getpid()}"
+    ffi.set_source(name, CONVERSIONS_C, include_dirs=[str(src)], extra_objects=[str(obj)])
+    return load_module(ffi, name, tmp / "build")
+
+
+def test_si_conversion_macros(conversions):
+    """KR6X_<ARG>_FROM_SI rounds x 2^f to nearest, halfway away from zero, saturated to
+    +-INT32_MAX; KR6X_<NAME>_TO_SI is n 2^-f exactly."""
+    lib = conversions.lib
+    rng = np.random.default_rng(8)
+    x = np.concatenate([rng.uniform(-4.5, 4.5, 2000), [0.0, -0.0, 3.99999, -4.0, 4.0, 1e9, -1e9]])
+    half = (np.arange(-50, 50) + 0.5) * 2.0 ** -29  # exactly halfway between two units
+    for v in np.concatenate([x, half]):
+        s = v * 2.0 ** 29
+        want = int(np.sign(s) * np.floor(abs(s) + 0.5))
+        want = max(-(2 ** 31 - 1), min(2 ** 31 - 1, want))
+        assert lib.q_from_si(float(v)) == want, v
+    for n in (0, 1, -1, 2 ** 31 - 1, -(2 ** 31 - 1), 123456789):
+        assert lib.q_to_si(n) == n * 2.0 ** -29
+        assert lib.fd_qdd_to_si(n) == n * 2.0 ** -22
+    assert lib.qdd_from_si(1.0) == 2 ** 28
+
+
+def test_rescale(conversions):
+    """kr6x_rescale: exact, saturated, to a finer format; rounded once (ties toward
+    +infinity, as the kernels round) to a coarser one; out-of-range fractions give 0."""
+    lib = conversions.lib
+    rng = np.random.default_rng(9)
+    for _ in range(3000):
+        n = int(rng.integers(-2 ** 31 + 1, 2 ** 31))
+        a, b = (int(v) for v in rng.integers(0, 32, size=2))
+        if b >= a:
+            want = max(-(2 ** 31 - 1), min(2 ** 31 - 1, n * 2 ** (b - a)))
+        else:
+            want = math.floor(n / 2 ** (a - b) + 0.5)
+        assert lib.rescale(n, a, b) == want, (n, a, b)
+    assert lib.rescale(5, -1, 3) == 0 and lib.rescale(5, 3, 32) == 0
+
+
+def test_chaining_the_dynamics_through_the_macros(ks, fs, conversions):
+    """qdd -> kr6x_inverse_dynamics -> KR6X_TAU_FROM_INVERSE_DYNAMICS_TAU ->
+    kr6x_forward_dynamics -> KR6X_QDD_FROM_FORWARD_DYNAMICS_QDD gives back qdd within
+    the stated bounds: the forward dynamics' B_FD on each output, plus the inverse
+    dynamics' error moved by the exact D^-1 at the sample, sum_j |D^-1_ij| B_ID_j (the
+    forward dynamics' input differs from the exact torque by at most B_ID; D^-1 from
+    the forward dynamics' own block, mpmath), plus the conversions' rounding: none
+    (tau keeps its format, Q9.22 to Q3.28 is exact within +-8 rad/s^2)."""
+    import mpmath
+
+    from kr6gen.fixedpoint.verify import _env, mp_eval
+
+    fid = next(k for k in fs.kernels if k.name == "inverse_dynamics")
+    ffd = next(k for k in fs.kernels if k.name == "forward_dynamics")
+    kfd = next(k for k in ks.kernels if k.name == "forward_dynamics")
+    b_id = np.array(out_arg(fid).bounds)
+    b_fd = np.array(out_arg(ffd).bounds)
+    fq = [a for a in fid.args if not a.out]
+    assert out_arg(ffd).f <= fq[2].f  # the conversion to the finer Q3.28 is exact
+    pts = domain_points(ks, fid, 40, corners=8)
+    lib, ffi = conversions.lib, conversions.ffi
+    back = ffi.new("int32_t[3]")
+    worst = 0.0
+    mpmath.mp.dps = 30
+    for i in range(len(pts[0])):
+        st = lib.chain(*[ffi.new("int32_t[3]", [int(v) for v in p[i]]) for p in pts], back)
+        assert st == 0, st  # the inverse dynamics' torques lie in the forward dynamics' box
+        # D at the sample, from the forward dynamics' block (tau does not enter D)
+        env = _env(ffd, [pts[0], pts[1], np.zeros_like(pts[0])], i)
+        A = mp_eval(kfd.blocks["db"], env)
+        D = mpmath.matrix([[A["A[0]"], A["A[1]"], A["A[3]"]], [A["A[1]"], A["A[2]"], A["A[4]"]],
+                           [A["A[3]"], A["A[4]"], A["A[5]"]]])
+        Di = np.array((D ** -1).tolist(), dtype=float)
+        tol = b_fd + np.abs(Di) @ b_id
+        got = np.array(list(back)) * 2.0 ** -fq[2].f
+        err = np.abs(got - pts[2][i] * 2.0 ** -fq[2].f)
+        assert np.all(err <= tol * (1 + 1e-9)), (i, err, tol)  # 1e-9: D^-1 in double
+        worst = max(worst, float(np.max(err / tol)))
+    print(f"chained inverse -> forward dynamics: worst error / stated bound {worst:.3f}")
+
+
+def test_a_constant_output_attains_its_bound_and_says_so(fs, measured, src):
+    """`kr6gen check` showed err/tol = 1.000 for the KR 6's mass matrix: D[8] = D33 is a
+    constant (no joint moves the forearm's inertia about its own axis), so its only
+    error is its rounding to Q7.24, the same at every input, which its bound states
+    exactly. The header marks it, and the check's err/tol column shows the other
+    outputs (the constant must still meet its bound, and its note gives its ratio)."""
+    from kr6gen.fixedpoint.check import _row
+
+    fk = next(k for k in fs.kernels if k.name == "mass_matrix")
+    oa = out_arg(fk)
+    assert [i for i, c in enumerate(oa.constant) if c] == [8]
+    _, err, _, _ = measured["mass_matrix"]
+    b = np.array(oa.bounds)
+    assert b[8] * (1 - 2.0 ** -40) <= err[8] <= b[8]  # attained: the rounding, to 2^-50
+    row = _row(fk, 10, err, b, True, "header's bound per output")
+    assert row.ok and row.worst_ratio == max(err[i] / b[i] for i in range(9) if b[i] > 0 and i != 8)
+    assert "D[8] constant, error = its rounding to Q7.24" in row.tol_text
+    h = (src / "kr6.h").read_text()
+    assert re.search(r"D\[8\] Q7\.24: \|err\| <= [0-9.e+-]+ +range \[10\.427, 10\.427\] +\(a "
+                     r"constant: its rounding to the format, the same at every input\)", h)
+    # a constant above its bound still fails the row
+    bad = err.copy()
+    bad[8] = 1.5 * b[8]
+    assert not _row(fk, 10, bad, b, True, "x").ok
