@@ -5,15 +5,16 @@ Two models made from the built-in file with a few numbers changed, several edge
 conditions in each (a derivation costs 10 to 20 s here), only the fixed-point variant
 generated and compiled:
 
-  small  7 mm links and L2 = 0, 1e6 kg links and payload, q1 from -100 to 500 deg (the
-         angles in Q4.27), q2 and q3 within 2 deg, gravity 5e-324 m/s^2 (subnormal)
-  big    L1 = L2 = 1000 m (the documented maximum), a 100 m upper arm and forearm,
-         1 g links and payload, every joint from -360 to 360 deg (Q3.28)
+  small  7 mm links and L2 = 0, 1e6 kg links and payload, q1 from -100 to 400 deg
+         (the angles in Q3.28), q2 and q3 within 2 deg, gravity 5e-324 m/s^2
+  big    L1 = L2 = 100 m (the largest length a model may have), a 40 m upper arm and
+         a 100 m forearm, 1 g links and payload, q1 from -360 to 360 deg
 
 and domains of the KR 6's own kernels (no new derivation: the fixed variant reads the
 limits, speeds and accelerations only through its domain): q3 up to 235 deg (Q3.28,
-the joint range that made kr6x_ik read q_prev in the wrong format), speeds of 1e-3
-and 1e20 deg/s, accelerations of 1e-6 and 1e20 deg/s^2, joints of -360..360 deg.
+the joint range that made kr6x_ik read q_prev in the wrong format), q1 up to 500 deg
+(Q4.27: beyond what a model file may declare, 8 rad, but a domain may), speeds of
+1e-3 and 1e12 deg/s, accelerations of 1e-6 and 1e20 deg/s^2.
 
 Every stated bound is held by kr6gen.fixedpoint.check (what `kr6gen check` runs, here
 on fewer random points and corners): each output's error bound and range at random
@@ -77,13 +78,14 @@ def _masses(text: str, mass: str, links=("70.0", "25.0", "16.0")) -> str:
 def _small(t):
     t = _lengths(t, L1=0.00675, L2=0.0, L3=0.0068, L4=0.0067)
     t = _joints(t, "lower_deg", [-100.0, -46.0, 44.0])
-    t = _masses(_joints(t, "upper_deg", [500.0, -44.0, 46.0]), "1e6")
+    t = _masses(_joints(t, "upper_deg", [400.0, -44.0, 46.0]), "1e6")
     return t.replace("vector = [0.0, 0.0, -9.81]", "vector = [0.0, 0.0, -5e-324]")
 
 
 def _big(t):
-    t = _lengths(t, L1=1000.0, L2=1000.0, L3=100.0, L4=100.0)
-    t = _joints(_joints(t, "lower_deg", [-360.0] * 3), "upper_deg", [360.0] * 3)
+    t = _lengths(t, L1=100.0, L2=100.0, L3=40.0, L4=100.0)
+    t = _joints(_joints(t, "lower_deg", [-360.0, -125.0, -66.99034497516537]), "upper_deg",
+                [360.0, 65.0, 217.00965502483463])
     return _masses(t, "0.001")
 
 
@@ -138,20 +140,31 @@ def _domain(model, q=None, qd=None, qdd=None, source="") -> FixedDomain:
                        qdd=dom.qdd if qdd is None else qdd, source=source)
 
 
+def _limits(m, **kw):
+    """The model's joint limits [rad], with some replaced: {joint index: (lo, hi)}."""
+    q = [(lo, hi) for lo, hi in zip(m.lower, m.upper)]
+    for i, lim in kw.items():
+        q[int(i[1:])] = lim
+    return q
+
+
 DOMAINS = {
     # q3 up to 235 deg: the angles need Q3.28 (kr6x_ik kept Q2.29 for q_prev and q)
     # (the same domain as tests/test_c_tests_fixed.py's, so one session builds it once)
-    "q3 to 235 deg": lambda m: _domain(m, q=[(m.lower[0], m.upper[0]), (m.lower[1], m.upper[1]),
-                                             (m.lower[2], math.radians(235.0))],
+    "q3 to 235 deg": lambda m: _domain(m, q=_limits(m, q2=(m.lower[2], math.radians(235.0))),
                                        source="the KR 6 with q3 up to 235 deg"),
-    # 1e-3 deg/s: operands 2^40 apart, pre-rounded into `h[1]_r` (not a C name); every
-    # joint +-360 deg; accelerations beyond 32 bits leave the dynamics out
-    "slow, +-360 deg, 1e20 deg/s^2": lambda m: _domain(m, q=[(-2 * math.pi, 2 * math.pi)] * 3,
-                                                      qd=(1e-3 * DEG,) * 3, qdd=(1e20 * DEG,) * 3,
-                                                      source="slow, +-360 deg, 1e20 deg/s^2"),
-    # 1e20 deg/s: every kernel of qd left out, and with them the solves' static helpers
-    "1e20 deg/s, 1e-6 deg/s^2": lambda m: _domain(m, qd=(1e20 * DEG,) * 3, qdd=(1e-6 * DEG,) * 3,
-                                                  source="1e20 deg/s, 1e-6 deg/s^2"),
+    # q1 up to 500 deg: Q4.27 (a model file may not declare it: limits stay within 8 rad)
+    "q1 to 500 deg": lambda m: _domain(m, q=_limits(m, q0=(m.lower[0], math.radians(500.0))),
+                                       source="the KR 6 with q1 up to 500 deg"),
+    # 1e-3 deg/s: operands 2^40 apart, pre-rounded into `h[1]_r` (not a C name); q1
+    # +-360 deg; accelerations beyond 32 bits leave the inverse and forward dynamics out
+    "slow, 1e20 deg/s^2": lambda m: _domain(m, q=_limits(m, q0=(-2 * math.pi, 2 * math.pi)),
+                                           qd=(1e-3 * DEG,) * 3, qdd=(1e20 * DEG,) * 3,
+                                           source="1e-3 deg/s, 1e20 deg/s^2"),
+    # 1e12 deg/s (the fastest a model file may declare is about 1e13): every kernel of qd
+    # left out, and with them the solves' static helpers
+    "1e12 deg/s, 1e-6 deg/s^2": lambda m: _domain(m, qd=(1e12 * DEG,) * 3, qdd=(1e-6 * DEG,) * 3,
+                                                  source="1e12 deg/s, 1e-6 deg/s^2"),
 }
 
 
@@ -219,7 +232,7 @@ def test_domains_compile_and_every_stated_bound_holds(domain_built, tmp_path):
     c = (b.src / "kr6.c").read_text()
     assert not re.search(r"int32_t \w+\[\d+\]_r\b", c)  # every temporary is a C identifier
     made = {k.name for k in b.fs.kernels}
-    if name.startswith("1e20 deg/s"):
+    if name.startswith("1e12 deg/s"):
         assert not made & {"coriolis", "inverse_dynamics", "energy", "joint_velocity",
                            "forward_dynamics", "ik_newton"}
         assert "kr6x_recip_" not in c and "kr6x_dls_" not in c  # no unused static helper
@@ -268,17 +281,21 @@ def test_ik_with_a_joint_range_beyond_4_rad(wide_q3):
         assert _ik_check(wide_q3, q) == 0, q
 
 
-def test_ik_and_newton_with_angles_in_q4_27(tmp_path_factory):
-    """q1 from -100 to 500 deg (8.7 rad): Q4.27 for every angle. The closed-form IK
-    returns q1 as the representative nearest q_prev[0] (the angles the target came
-    from), every angle within its bound; the Newton IK is generated in the same format
-    (its convergence and guarantee are checked with the model's others, above)."""
-    b = _built_model("small", tmp_path_factory)
-    ik, nt = b.kernel("ik"), b.kernel("ik_newton")
-    assert {a.qname for k in (ik, nt) for a in k.args if a.name.startswith("q")} == {"Q4.27"}
-    mid = [(lo + hi) / 2 for lo, hi in b.fs.domain.q]
-    for q1 in (-1.5, 2.5, 5.0, 8.6):  # beyond 4 rad, and a turn apart (-1.5 and 4.78)
-        assert _ik_check(b, [q1, mid[1], mid[2]]) == 0, q1
+def test_ik_and_newton_with_angles_in_q3_28_and_q4_27(ks, tmp_path_factory):
+    """q1 from -100 to 400 deg (a 7 mm arm: Q3.28) and the KR 6 with q1 up to 500 deg
+    (8.7 rad: Q4.27): the closed-form IK returns q1 as the representative nearest
+    q_prev[0] (the angles the target came from), every angle within its bound; the
+    Newton IK takes and returns angles in the same format (its convergence and
+    guarantee are checked with the other kernels, above)."""
+    small = _built_model("small", tmp_path_factory)
+    wide = _built_domain("q1 to 500 deg", ks, tmp_path_factory)
+    for b, fmt, q1s in ((small, "Q3.28", (-1.5, 2.5, 4.0, 6.9)),
+                        (wide, "Q4.27", (-1.5, 2.5, 4.78, 8.6))):  # -1.5 and 4.78: a turn apart
+        ik, nt = b.kernel("ik"), b.kernel("ik_newton")
+        assert {a.qname for k in (ik, nt) for a in k.args if a.name.startswith("q")} == {fmt}
+        mid = [(lo + hi) / 2 for lo, hi in b.fs.domain.q]
+        for q1 in q1s:
+            assert _ik_check(b, [q1, mid[1], mid[2]]) == 0, (fmt, q1)
 
 
 # -- bug 10: the damped joint velocities' stated maximum ----------------------------------------

@@ -418,7 +418,7 @@ int kr6x_jacobian(const int32_t q[3], int32_t J[9]);
  *   Integer law-of-cosines form (kr6gen.fixedpoint.ik): exact rho, r2, correctly
  *   rounded square roots and divisions, the proven kr6x_atan2.
  *   Bounds below (angles on the circle, modulo 2 pi) hold on the sub-domain S (q[0]'s
- *   at every target that returns no error and no BASE_AXIS, atan2 of the exact p):
+ *   at every target with a status >= 0 without BASE_AXIS, atan2 of the exact p):
  *   target reachable with |sin t2| >= 0.05 (not within 2.87 deg of the
  *   stretched or folded arm) and rho = |(x, y)| > 1e-08 m + 2^-31 m (off the
  *   base axis). Outside S the statuses and angles are those of the f64 and f32 variants'

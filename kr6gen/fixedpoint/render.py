@@ -164,7 +164,7 @@ def lower_ik(k, fkp: FxKernel, at: Atan2) -> FxKernel:
         "Integer law-of-cosines form (kr6gen.fixedpoint.ik): exact rho, r2, correctly",
         "rounded square roots and divisions, the proven kr6x_atan2.",
         "Bounds below (angles on the circle, modulo 2 pi) hold on the sub-domain S (q[0]'s",
-        "at every target that returns no error and no BASE_AXIS, atan2 of the exact p):",
+        "at every target with a status >= 0 without BASE_AXIS, atan2 of the exact p):",
         f"target reachable with |sin t2| >= {S_MIN:g} (not within {math.degrees(math.asin(S_MIN)):.2f} deg of the",
         f"stretched or folded arm) and rho = |(x, y)| > {pp['POS_RES']:g} m + 2^-31 m (off the",
         "base axis). Outside S the statuses and angles are those of the f64 and f32 variants'",
