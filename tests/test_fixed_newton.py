@@ -1,4 +1,4 @@
-"""Fixed-point Newton IK, kr6x_ik_newton (issue 5, ERRATA.md section 3).
+"""Fixed-point Newton IK, kr6x_ik_newton (issue 5, docs/PAPER.md section 3).
 
 The claim under test is the header's guarantee: on a success |FK(q) - target| <= tol
 + E, E the Euclidean norm of kr6x_fk_position's proven bounds, FK(q) the exact real

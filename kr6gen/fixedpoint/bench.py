@@ -42,13 +42,14 @@ def _driver(variant: str, fs, ks: KernelSet, rng) -> str:
             from ..symbolic.ik import fk_eq10
             geo = ks.geometry
             qa = next(a for a in fk.args if a.name == "q_init")
+            ta = next(a for a in fk.args if a.name == "target")
             qs = rng.uniform(ks.model.lower, ks.model.upper, size=(NSETS, 3))
             q0 = np.clip(qs + np.radians(2.0) * rng.choice([-1.0, 1.0], size=qs.shape),
-                         np.array(qa.lo_int) * 2.0 ** -29, np.array(qa.hi_int) * 2.0 ** -29)
+                         np.array(qa.lo_int) * 2.0 ** -qa.f, np.array(qa.hi_int) * 2.0 ** -qa.f)
             pv = fk_eq10(geo, geo.q_to_t(qs))
-            for nm, v in (("target", pv), ("q_init", q0)):
-                vi = np.round(v * 2.0 ** 29).astype(np.int64)
-                vals = ", ".join(str(int(x)) if variant == "fixed" else repr(float(x) * 2.0 ** -29)
+            for nm, v, f in (("target", pv, ta.f), ("q_init", q0, qa.f)):
+                vi = np.round(v * 2.0 ** f).astype(np.int64)
+                vals = ", ".join(str(int(x)) if variant == "fixed" else repr(float(x) * 2.0 ** -f)
                                  for x in vi.ravel())
                 lines.append(f"static const {ctype} in_ik_newton_{nm}[{vi.size}] = {{{vals}}};")
             continue
@@ -76,7 +77,8 @@ def _driver(variant: str, fs, ks: KernelSet, rng) -> str:
         ins = [a for a in fk.args if not a.out]
         oa = next(a for a in fk.args if a.out)
         if fk.name == "ik_newton":  # to 1 um, at most 30 iterations
-            tol = "537" if variant == "fixed" else "1e-6"
+            tf = next(a for a in fk.args if a.name == "tol").f
+            tol = str(round(1e-6 * 2 ** tf)) if variant == "fixed" else "1e-6"
             sink = "sink_i" if variant == "fixed" else "sink_d"
             lines.append(f"    if (k == {idx}) {{ {ctype} o[3]; int it; for (i = 0; i < n; ++i) "
                          f"{{ (void){pre}ik_newton(in_ik_newton_target + 3 * (i & {NSETS - 1}), "

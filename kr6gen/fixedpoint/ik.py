@@ -1,6 +1,6 @@
 """Fixed-point closed-form inverse kinematics (templates/fixed/ik.c.j2) and its error bound.
 
-The kernel follows the float variants' law-of-cosines form (ERRATA.md section 2)
+The kernel follows the float variants' law-of-cosines form (docs/PAPER.md section 2)
 with integer arithmetic sized from the workspace box (the interval bound of the
 forward kinematics over the joint limits, which encloses every reachable
 target): rho = sqrt(x^2 + y^2) correctly rounded from the exact int64 sum,

@@ -210,7 +210,7 @@ def measure_solve(k: Kernel, fk: FxKernel, lib: FixedLib, inputs, ref, ok_status
 
 
 def jacobian_f64(geo, q: np.ndarray) -> np.ndarray:
-    """Position Jacobian (ERRATA.md section 1, eq. 10 angles) in double, (N, 3, 3)."""
+    """Position Jacobian (docs/PAPER.md section 1, eq. 10 angles) in double, (N, 3, 3)."""
     t = geo.q_to_t(q)
     t0, t1, t2 = t[:, 0], t[:, 1], t[:, 2]
     s0, c0, s1, c1 = np.sin(t0), np.cos(t0), np.sin(t1), np.cos(t1)
