@@ -170,9 +170,13 @@ def run_bench(ks: KernelSet, iters: int = 200000, progress=None) -> list[dict]:
             ns = float(subprocess.run([str(exe), str(idx), str(iters)], capture_output=True,
                                       text=True).stdout)
             ir = _callgrind(exe, idx, pre + fk.name, 2000)
+            # a kernel's body may sit in a static of its own (kr6x_joint_velocity_w_, with
+            # the damping's weight, which kr6x_ik_newton also calls): counted with it
+            own = sizes.get(pre + fk.name)
             rows.append({"kernel": fk.name, "variant": name, "ns_per_call": ns,
                          "instructions_per_call": ir,
-                         "m4_bytes": sizes.get(pre + fk.name)})
+                         "m4_bytes": None if own is None else
+                         own + sizes.get(pre + fk.name + "_w_", 0)})
             if progress:
                 progress(rows[-1])
         rows.append({"kernel": "(total .text)", "variant": name, "ns_per_call": None,
