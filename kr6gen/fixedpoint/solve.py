@@ -149,8 +149,10 @@ def _pivot(low: Lowering, dname: str, node, rname: str, piv: dict) -> Val:
         i = int(np.argmin(d.lo - d.err))
         raise FixedPointError(
             f"kernel {low.kernel}: pivot {dname} of D = L diag(d) L^T not proven positive "
-            f"over the domain (box {i}: [{d.lo[i]:.4g}, {d.hi[i]:.4g}], error {d.err[i]:.3g}); "
-            f"narrow the domain")
+            f"over the domain: the interval enclosure on sub-box {i} of {d.lo.size} is "
+            f"[{d.lo[i]:.4g}, {d.hi[i]:.4g}] (rounding error {d.err[i]:.3g}), too wide for "
+            f"these masses and lengths (D itself is positive definite); narrower joint "
+            f"ranges give tighter enclosures")
     piv[dname] = (float(np.min(d.lo)), float(np.max(d.err)))
     if d.kind == "const":
         v = low.const(1.0 / d.lo[0])
