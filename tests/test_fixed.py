@@ -693,7 +693,7 @@ def test_a_constant_output_attains_its_bound_and_says_so(fs, measured, src):
     assert b[8] * (1 - 2.0 ** -40) <= err[8] <= b[8]  # attained: the rounding, to 2^-50
     row = _row(fk, 10, err, b, True, "header's bound per output")
     assert row.ok and row.worst_ratio == max(err[i] / b[i] for i in range(9) if b[i] > 0 and i != 8)
-    assert "D[8] constant, error = its rounding to Q7.24" in row.tol_text
+    assert "D[8] is a constant, whose error, its rounding to Q7.24, is its bound" in row.tol_text
     h = (src / "kr6.h").read_text()
     assert re.search(r"D\[8\] Q7\.24: \|err\| <= [0-9.e+-]+ +range \[10\.427, 10\.427\] +\(a "
                      r"constant: its rounding to the format, the same at every input\)", h)

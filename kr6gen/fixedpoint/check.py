@@ -53,8 +53,8 @@ def _row(fk, n, err, b, ok, what) -> Row:
     worst = float(np.max(ratio[~const])) if (~const).any() else 0.0
     if const.any():
         names = ", ".join(f"{oa.name}[{i}]" for i in np.flatnonzero(const))
-        what += (f"; err/tol of the others: {names} constant, error = its rounding to "
-                 f"{oa.qname}, = its bound (ratio {float(np.max(ratio[const])):.3f})")
+        what += (f"; err/tol over the others: {names} is a constant, whose error, its "
+                 f"rounding to {oa.qname}, is its bound (ratio {float(np.max(ratio[const])):.3f})")
     return Row("fixed", fk.name, n, float(np.max(err)), what, ok, worst)
 
 
