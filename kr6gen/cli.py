@@ -159,15 +159,13 @@ def cmd_bounds(args) -> int:
     t0 = time.perf_counter()
     print(f"kr6gen bounds: {model.name} from {one_line(model.path)}", file=sys.stderr,
           flush=True)
-    from .codegen.render import domain_box
+    from .codegen.render import block_bounds
     from .codegen.variants import VARIANTS
     from .fixedpoint import fixed_bounds_table
     from .kernels import build_kernels
-    from .verify.bounds import domain_bounds
     from .verify.solve_bounds import forward_dynamics_bound
 
     ks = build_kernels(model, progress=_err_progress)
-    split = {f"q[{i}]": 8 for i in range(ks.model.n)}
     rows = []
     todo = [k for k in ks.kernels if k.block is not None or k.name == "forward_dynamics"]
     for n, k in enumerate(todo, start=1):
@@ -180,7 +178,7 @@ def cmd_bounds(args) -> int:
                     continue
                 b = max(fb)
             else:
-                b = max(domain_bounds(k.block, v, domain_box(ks.model), split).values())
+                b = max(block_bounds(k, ks, v).values())
             rows.append(f"{k.name:18} {out.name:8} {name:7} {v.ctype:8} {b:.3e} {out.unit}")
         _err_progress(f"[{n}/{len(todo)}] bounds of {k.name}, "
                       f"{' and '.join(VARIANTS)} ({time.perf_counter() - t1:.2f} s)")

@@ -697,7 +697,7 @@ def newton_kernels(model: Model, d: Derivation) -> list[Kernel]:
     newton = Kernel(
         "ik_newton", "ik", "Newton inverse kinematics (eq. 7), damped near singularities",
         ["Iterates q <- q - J^-1 f, f = p(q) - target (eq. 7), from q_init.",
-         f"Near singular J ({damping.TEXT['f64']} < sigma_d, a lower bound on sigma_min)",
+         f"Near singular J ({damping.text('f64', n)} < sigma_d, a lower bound on sigma_min)",
          "the step is damped least squares, dq = -J^T (J J^T + lambda^2 I)^-1 f, with",
          "lambda^2 = w lambda_max^2 (1 - (sigma/sigma_d)^2), w = min(1, (|f| / f_damp)^2)",
          "(the damping fades with the residual); each joint's step is capped.",
@@ -917,7 +917,7 @@ def dynamics_kernels(model: Model, d: Derivation) -> list[Kernel]:
         Kernel("joint_velocity", "dynamics", "joint velocities qd = J^-1 v (the paper's Fig. 14)",
                ["Joint velocities that move the end frame's origin at v (J from the jacobian "
                 "kernel).",
-                f"Where the lower bound {damping.TEXT['f64']} of sigma_min(J) falls below",
+                f"Where the lower bound {damping.text('f64', n)} of sigma_min(J) falls below",
                 "%g m/rad, the damped least-squares solution (damping up to lambda_max =" % ns.sigma_damping,
                 "%g m/rad) is returned with the DAMPED flag: bounded, but not exact." % ns.lambda_max,
                 "Errors (qd = 0): E_INPUT for non-finite inputs, E_RANGE if J or qd overflowed",

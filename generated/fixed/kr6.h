@@ -684,7 +684,7 @@ int kr6x_gravity(const int32_t q[3], int32_t c[3]);
 int kr6x_inverse_dynamics(const int32_t q[3], const int32_t qd[3], const int32_t qdd[3], int32_t tau[3]);
 
 /* kr6x_forward_dynamics: forward dynamics qdd = D^-1 (tau - h - c).
- *   Closed-form 3x3 L diag(d) L^T solve of D qdd = tau - h - c, with reciprocals
+ *   3x3 L diag(d) L^T solve of D qdd = tau - h - c, with reciprocals
  *   of the pivots by exact int64 division. D is proven positive definite over the
  *   domain (interval pivots d0 >= 10.42, d1 >= 16.37, d2 >= 2.229), so KR6X_E_NOT_PD cannot occur.
  *   in  q[3]: joint positions q1..q3 [rad]

@@ -243,9 +243,9 @@ def block_peak(k: Kernel, ks: KernelSet, v: FloatVariant) -> float:
 
 
 def _block_analysis(k: Kernel, ks: KernelSet, v: FloatVariant):
-    from ..verify.bounds import domain_bounds
+    from ..verify.bounds import domain_bounds, expression_split
 
-    split = {f"q[{i}]": 8 for i in range(ks.model.n)}
+    split = expression_split(k.block)
     return _memo(ks, ("block", k.name, v.name),
                  lambda: domain_bounds(k.block, v, domain_box(ks.model), split, with_peak=True))
 

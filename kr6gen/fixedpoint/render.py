@@ -114,6 +114,11 @@ def build_fixed(ks: KernelSet, domain: FixedDomain | None = None) -> FixedSet:
                 continue
             if lower(k, lower_ik, k, by["fk_position"], at):
                 derived["p"] = by["ik"].extra["pbox"]
+        elif k.name == "joint_velocity" and ks.model.n != 3:
+            skipped.append((k.name, f"the fixed-point joint velocities (the adjugate solve, "
+                                    f"damped by Givens QR with proven integer sizes) are "
+                                    f"derived for a square 3 x 3 J; this arm's J is 3 x "
+                                    f"{ks.model.n}"))
         elif k.name == "joint_velocity":
             try:
                 intervals["v"] = v_domain(k, intervals, sc)

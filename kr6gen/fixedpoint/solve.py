@@ -1,4 +1,5 @@
-"""Fixed-point forward dynamics and joint velocities: the two kernels with a 3x3 solve.
+"""Fixed-point forward dynamics and joint velocities: the two kernels with a solve
+(forward dynamics: n x n; joint velocities: a 3 x 3 J).
 
 Both lower the kernel's CSE'd block (D and b = tau - h - c, or J) with the
 expression kernels' machinery (kr6gen.fixedpoint.analysis: sub-boxes of the
@@ -109,34 +110,49 @@ def tau_domain(fid: FxKernel) -> list[tuple[float, float]]:
 # -- forward dynamics ---------------------------------------------------------------
 
 def _fd_pass(k: Kernel, vals, nbox, sc: SinCos, out_f):
+    """D qdd = b by L diag(d) L^T for the model's n, row by row with w_ij = l_ij d_j
+    (the float variants' kernels.ldl_block, with reciprocals of the pivots):
+        w_ij = A_ij - sum_{k<j} l_ik w_jk,  l_ij = w_ij r_j,  d_i = A_ii - sum_k l_ik w_ik
+        y_i = b_i - sum_{k<i} l_ik y_k,     x_i = y_i r_i - sum_{k>i} l_ki x_k."""
     low = Lowering(k.name, vals, sc.bound, TRIG_F, sc.name, nbox)
     blk = k.blocks["db"]
     low.lower_temps(block_as_temps(blk, _arr_name))
     o = Ops(low)
-    A = [V(f"A_{i}") for i in range(6)]
-    b = [V(f"b_{i}") for i in range(3)]
+    n = len([t for t, _ in blk.outputs if t.startswith("b[")])
+    A = {(i, j): V(f"A_{i * (i + 1) // 2 + j}") for i in range(n) for j in range(i + 1)}
+    b = [V(f"b_{i}") for i in range(n)]
     piv = {}
-    r0 = _pivot(low, "d0", A[0], "r0", piv)
-    lower_named(low, "l10", o.mul(A[1], V("r0")))
-    lower_named(low, "l20", o.mul(A[3], V("r0")))
-    lower_named(low, "d1", o.sub(A[2], o.mul(V("l10"), A[1])))
-    _pivot(low, "d1", V("d1"), "r1", piv)
-    lower_named(low, "m21", o.sub(A[4], o.mul(V("l20"), A[1])))
-    lower_named(low, "l21", o.mul(V("m21"), V("r1")))
-    lower_named(low, "d2", o.sub(o.sub(A[5], o.mul(V("l20"), A[3])), o.mul(V("l21"), V("m21"))))
-    _pivot(low, "d2", V("d2"), "r2", piv)
-    lower_named(low, "y1", o.sub(b[1], o.mul(V("l10"), b[0])))
-    lower_named(low, "y2", o.sub(o.sub(b[2], o.mul(V("l20"), b[0])), o.mul(V("l21"), V("y1"))))
+    L, W = {}, {}
+    for i in range(n):
+        for j in range(i):
+            w = A[i, j]
+            for kk in range(j):
+                w = o.sub(w, o.mul(L[i, kk], W[j, kk]))
+            if w[0] == "var":
+                W[i, j] = w
+            else:
+                lower_named(low, f"m{i}{j}", w)
+                W[i, j] = V(f"m{i}{j}")
+            lower_named(low, f"l{i}{j}", o.mul(W[i, j], V(f"r{j}")))
+            L[i, j] = V(f"l{i}{j}")
+        d = A[i, i]
+        for kk in range(i):
+            d = o.sub(d, o.mul(L[i, kk], W[i, kk]))
+        _pivot(low, f"d{i}", d, f"r{i}", piv)
+    y = [b[0]]
+    for i in range(1, n):
+        e = b[i]
+        for kk in range(i):
+            e = o.sub(e, o.mul(L[i, kk], y[kk]))
+        lower_named(low, f"y{i}", e)
+        y.append(V(f"y{i}"))
     outs = {}
-    x2 = o.mul(V("y2"), V("r2"))
-    outs["qdd[2]"] = _out(low, "qdd[2]", x2, out_f)
-    low.env["x2"] = outs["qdd[2]"]
-    x1 = o.sub(o.mul(V("y1"), V("r1")), o.mul(V("l21"), V("x2")))
-    outs["qdd[1]"] = _out(low, "qdd[1]", x1, out_f)
-    low.env["x1"] = outs["qdd[1]"]
-    x0 = o.sub(o.sub(o.mul(b[0], V("r0")), o.mul(V("l10"), V("x1"))), o.mul(V("l20"), V("x2")))
-    outs["qdd[0]"] = _out(low, "qdd[0]", x0, out_f)
-    del r0
+    for i in reversed(range(n)):
+        e = o.mul(y[i], V(f"r{i}"))
+        for kk in range(i + 1, n):
+            e = o.sub(e, o.mul(L[kk, i], V(f"x{kk}")))
+        outs[f"qdd[{i}]"] = _out(low, f"qdd[{i}]", e, out_f)
+        low.env[f"x{i}"] = outs[f"qdd[{i}]"]
     return low, outs, piv
 
 
@@ -181,7 +197,7 @@ def lower_forward_dynamics(k: Kernel, intervals: dict, sc: SinCos) -> FxKernel:
     _, first, _ = _fd_pass(k, vals, nbox, sc, None)
     f = out_format(first)
     low, outs, piv = _fd_pass(k, vals, nbox, sc, f)
-    targets = [f"qdd[{i}]" for i in range(3)]
+    targets = [f"qdd[{i}]" for i in range(len(first))]
     oa = FxArg(out_arg.name, out_arg.size, True, f, out_arg.doc,
                [float(np.min(outs[t].lo - outs[t].err)) for t in targets],
                [float(np.max(outs[t].hi + outs[t].err)) for t in targets],
@@ -190,7 +206,8 @@ def lower_forward_dynamics(k: Kernel, intervals: dict, sc: SinCos) -> FxKernel:
     lines = ["int st = KR6X_OK;"] + clamp_lines(fxargs, read_inputs(used, live)) + \
         stmt_lines(stmts) + ["return st;"]
     pv = ", ".join(f"{n} >= {lo:.4g}" for n, (lo, _) in piv.items())
-    doc = ["Closed-form 3x3 L diag(d) L^T solve of D qdd = tau - h - c, with reciprocals",
+    N = len(targets)
+    doc = [f"{N}x{N} L diag(d) L^T solve of D qdd = tau - h - c, with reciprocals",
            "of the pivots by exact int64 division. D is proven positive definite over the",
            f"domain (interval pivots {pv}), so KR6X_E_NOT_PD cannot occur."]
     return FxKernel(k.name, k.brief, doc, fxargs + [oa], lines, recount(stmts),

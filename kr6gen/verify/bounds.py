@@ -328,6 +328,42 @@ class BoxBound(_TrigK):
         return {t: self.node(n) for t, n in b.outputs}
 
 
+# The domain's joint coordinates an expression block reads are cut into equal
+# pieces, at most 8 each and EXPR_BOXES pieces in all: 8 per joint costs 8^n
+# boxes (2 M at n = 7, minutes per kernel); a 6-joint block reads 5 or 6
+# coordinates (4 to 5 pieces each).  Unread coordinates are not cut (a cut
+# there changes no bound).
+EXPR_BOXES = 4096
+
+
+def angles_read(*blocks: Block) -> list[str]:
+    """The joint coordinates q[i] the blocks read, in index order."""
+    from ..codegen.ir import reads
+
+    names: set = set()
+    for b in blocks:
+        for _, n in b.temps + b.outputs:
+            reads(n, names)
+    return sorted((x for x in names if x.startswith("q[")), key=lambda x: int(x[2:-1]))
+
+
+def budget_split(coords: list[str], budget: int, most: int | None = None) -> dict[str, int]:
+    """Equal pieces per coordinate, (pieces)^k <= budget, at most `most` each."""
+    if not coords:
+        return {}
+    per = max(1, int(round(budget ** (1.0 / len(coords)))))
+    while per > 1 and per ** len(coords) > budget:
+        per -= 1
+    if most is not None:
+        per = min(per, most)
+    return {a: per for a in coords}
+
+
+def expression_split(*blocks: Block) -> dict[str, int]:
+    """The split of the joint coordinates for an expression kernel's bounds."""
+    return budget_split(angles_read(*blocks), EXPR_BOXES, most=8)
+
+
 def split_boxes(box: dict[str, tuple[float, float]], split: dict[str, int]):
     """The box cut into equal pieces along `split`'s inputs, as BoxBound's arrays
     (the last input varies fastest, as itertools.product orders them)."""

@@ -21,7 +21,6 @@ from pathlib import Path
 import cffi
 import numpy as np
 
-from ..codegen.ir import build_block
 from ..codegen.variants import VARIANTS, FloatVariant
 from ..kernels import STATUS, Kernel, KernelSet
 from . import cases, damping
@@ -71,7 +70,7 @@ class CKernels:
         return st, np.array(list(q))
 
     def ik_newton(self, target, q0, tol, max_iter):
-        q = self.ffi.new(f"{self.v.ctype}[3]")
+        q = self.ffi.new(f"{self.v.ctype}[{len(q0)}]")
         it = self.ffi.new("int *")
         st = self.fn("ik_newton")(self.arr(target), self.arr(q0), tol, max_iter, q, it)
         return st, np.array(list(q)), it[0]
@@ -155,42 +154,65 @@ def check_ik(ck: CKernels, ks: KernelSet, n: int) -> Row:
 NOT_CONVERGED = next(value for name, value, _ in STATUS if name == "E_NOT_CONVERGED")
 
 
-def check_newton(ck: CKernels, ks: KernelSet, n: int) -> Row:
-    """Warm starts 2 deg off: converged, and the residual in double within tol plus
-    what separates it from the residual the kernel saw: the kernel's FK rounding
-    at the solution (the running bound of fk_position's block, as the golden
-    vectors charge it), the target's rounding to the variant's type and
-    fk_eq10's own (kr6gen.verify.ik_error)."""
-    from ..kernels import newton_tol
-    from ..symbolic.ik import fk_eq10
-    from .ik_error import fk_eq10_error
+def _perturb(model, q, rng, deg: float = 2.0, mm: float = 2.0):
+    """q moved by +-deg (revolute joints) or +-mm (prismatic), signs at random."""
+    step = np.array([np.radians(deg) if j.revolute else mm * 1e-3 for j in model.joints])
+    return q + step * rng.choice([-1.0, 1.0], size=len(q))
 
-    geo, v = ks.geometry, ck.v
+
+def check_newton(ck: CKernels, ks: KernelSet, n: int) -> Row:
+    """Warm starts 2 deg (2 mm) off: converged, and the residual in double within
+    tol plus what separates it from the residual the kernel saw: the kernel's FK
+    rounding at the solution (the running bound of fk_position's block, as the
+    golden vectors charge it), the target's rounding to the variant's type and
+    the reference's own: fk_eq10 and its bound (kr6gen.verify.ik_error) for the
+    closed-form IK's shape, else the interpreter's un-CSE'd fk_position in
+    double and its running bound.  For n > 3 the solution is not unique: only
+    the residual is held (as for every n)."""
+    from ..kernels import newton_tol
+
+    geo, v, m = ks.geometry, ck.v, ks.model
     fk = next(k for k in ks.kernels if k.name == "fk_position")
     rng = np.random.default_rng(5)
-    qs = cases.joint_samples(ks.model, n, seed=13)
-    tol = newton_tol(ks.model, v)  # the header's recommended KR6_IK_NEWTON_TOL
-    # where sigma_min(J) < 2 sigma_d the steps are damped (damped least squares,
-    # slow near the singularity by design): there E_NOT_CONVERGED is allowed, a
-    # success must still meet the residual bound
-    smin = np.linalg.svd(call(_interp(ks, "jacobian"), qs).reshape(-1, 3, 3),
-                         compute_uv=False)[:, -1]
-    damped = smin < 2.0 * ks.model.newton.sigma_damping
+    qs = cases.joint_samples(m, n, seed=13)
+    tol = newton_tol(m, v)  # the header's recommended KR6_IK_NEWTON_TOL
+    if geo is not None:
+        from ..symbolic.ik import fk_eq10
+        from .ik_error import fk_eq10_error
+
+        def ref(q):
+            t = geo.q_to_t(q)
+            return fk_eq10(geo, t), fk_eq10_error(geo, t)
+    else:
+        fki, plain = _interp(ks, "fk_position"), fk.spec.block()
+
+        def ref(q):
+            p = call(fki, np.asarray([q], float))[0]
+            e = evaluate_block(plain, VARIANTS["f64"], {f"q[{i}]": np.asarray([q[i]])
+                                                       for i in range(m.n)})
+            return p, math.sqrt(sum(float(np.max(e[t][1])) ** 2 for t, _ in plain.outputs))
+    # where the kernel's sigma bound is below 2 sigma_d the steps are damped (damped
+    # least squares, slow near the singularity by design): there E_NOT_CONVERGED is
+    # allowed, a success must still meet the residual bound
+    Js = call(_interp(ks, "jacobian"), qs).reshape(-1, 3, m.n)
+    damped = np.array([damping.sigma_bound(J, v.name) < 2.0 * m.newton.sigma_damping
+                       for J in Js])
     worst, worst_ratio, bad = 0.0, 0.0, 0
     for q, near_singular in zip(qs, damped):
-        p = fk_eq10(geo, geo.q_to_t(q))
-        q0 = q + np.radians(2.0) * rng.choice([-1.0, 1.0], size=3)
-        st, qc, it = ck.ik_newton(p, q0, tol, ks.model.newton.max_iterations)
+        p, _ = ref(q)
+        q0 = _perturb(m, q, rng)
+        st, qc, it = ck.ik_newton(p, q0, tol, m.newton.max_iterations)
         if near_singular and st == NOT_CONVERGED:
             continue
-        r = np.linalg.norm(fk_eq10(geo, geo.q_to_t(qc)) - p)
-        env = {f"q[{i}]": np.asarray([qc[i]], v.np_dtype) for i in range(3)}
+        pc, e_ref = ref(qc)
+        r = np.linalg.norm(pc - p)
+        env = {f"q[{i}]": np.asarray([qc[i]], v.np_dtype) for i in range(m.n)}
         b = evaluate_block(fk.block, v, env, dtype=np.float64 if v.name == "f64" else v.np_dtype)
         b_fk = math.sqrt(sum(float(np.max(b[t][1])) ** 2 for t, _ in fk.block.outputs))
         e_round = 0.0 if v.name == "f64" else v.u * float(np.linalg.norm(p))
-        allowed = 1.01 * (tol + b_fk + e_round + fk_eq10_error(geo, geo.q_to_t(qc)))
+        allowed = 1.01 * (tol + b_fk + e_round + e_ref)
         worst, worst_ratio = max(worst, r), max(worst_ratio, r / allowed)
-        if st != 0 or not r <= allowed:
+        if st not in (0, 4) or not r <= allowed:  # OK, or OK with LIMITS
             bad += 1
     return Row(v.name, "ik_newton", n, worst,
                f"converged, residual <= {tol:g} m + the FK's rounding bounds (E_NOT_CONVERGED "
@@ -213,23 +235,26 @@ def check_forward_dynamics(ck: CKernels, ks: KernelSet, n: int) -> Row:
     where |dD|, |db| are the running error bounds of the kernel's own block that
     computes D and b = tau - h - c (its CSE'd 'db' block, evaluated at the same
     inputs, Frobenius and 2-norms), plus LDL^T's backward error 16 u |D| |x|
-    (Higham Thm 10.3, n = 3) and the final divisions; doubled, since the
-    reference (double, LAPACK, un-CSE'd expressions) obeys a bound of the same
-    form in double, at most the variant's."""
+    (Higham Thm 10.5: gamma_(n+1) |L||D||L^T| <= n (n + 1) u |D| to first order, at
+    least 16 u) and the final divisions; doubled, since the reference (double,
+    LAPACK, un-CSE'd expressions) obeys a bound of the same form in double, at
+    most the variant's."""
     m, v = ks.model, ck.v
+    N = m.n
+    nA = N * (N + 1) // 2
     k = next(k for k in ks.kernels if k.name == "forward_dynamics")
     q = np.vstack([cases.joint_samples(m, n, seed=21), cases.singular_configs(m, ks.geometry)])
     qd, qdd0 = cases.velocity_samples(m, len(q), seed=22)
-    D = call(_interp(ks, "mass_matrix"), q).reshape(-1, 3, 3)
+    D = call(_interp(ks, "mass_matrix"), q).reshape(-1, N, N)
     h = call(_interp(ks, "coriolis"), q, qd)
     c = call(_interp(ks, "gravity"), q)
     tau = np.einsum("nij,nj->ni", D, qdd0) + h + c
     ins = [v.np_dtype(a).astype(float) for a in (q, qd, tau)]
-    D = call(_interp(ks, "mass_matrix"), ins[0]).reshape(-1, 3, 3)
+    D = call(_interp(ks, "mass_matrix"), ins[0]).reshape(-1, N, N)
     h = call(_interp(ks, "coriolis"), ins[0], ins[1])
     c = call(_interp(ks, "gravity"), ins[0])
     ref = np.linalg.solve(D, (ins[2] - h - c)[..., None])[..., 0]
-    env = {f"{name}[{i}]": a[:, i] for name, a in zip(("q", "qd", "tau"), ins) for i in range(3)}
+    env = {f"{name}[{i}]": a[:, i] for name, a in zip(("q", "qd", "tau"), ins) for i in range(N)}
     ev = Evaluator(v, env, np.float64 if v.name == "f64" else v.np_dtype)
     bd = ev.block(k.blocks["db"])
     nq = len(q)
@@ -239,11 +264,12 @@ def check_forward_dynamics(ck: CKernels, ks: KernelSet, n: int) -> Row:
         over = np.broadcast_to(ev.peak >= v.max_value, (nq,)) \
             | ~np.all(np.isfinite(ins[2]) & (np.abs(ins[2]) < v.max_value), axis=1) \
             | ~np.all(np.isfinite(ref), axis=1)
-    BA = np.stack([np.broadcast_to(bd[f"A[{r}]"][1], (nq,)) for r in range(6)], axis=1)
-    Bb = np.stack([np.broadcast_to(bd[f"b[{r}]"][1], (nq,)) for r in range(3)], axis=1)
-    lower = [(0, 0), (1, 0), (1, 1), (2, 0), (2, 1), (2, 2)]
+    BA = np.stack([np.broadcast_to(bd[f"A[{r}]"][1], (nq,)) for r in range(nA)], axis=1)
+    Bb = np.stack([np.broadcast_to(bd[f"b[{r}]"][1], (nq,)) for r in range(N)], axis=1)
+    lower = [(i, j) for i in range(N) for j in range(i + 1)]
     f = ck.fn("forward_dynamics")
-    out = ck.ffi.new(f"{v.ctype}[3]")
+    out = ck.ffi.new(f"{v.ctype}[{N}]")
+    c_ldl = max(16.0, 1.01 * N * (N + 1))
     worst, bad, err_max = 0.0, 0, 0.0
     u = v.u
     for i in range(nq):
@@ -254,7 +280,7 @@ def check_forward_dynamics(ck: CKernels, ks: KernelSet, n: int) -> Row:
         s = np.linalg.svd(D[i], compute_uv=False)
         dD = np.sqrt(sum((2 if r != cc else 1) * BA[i, j] ** 2 for j, (r, cc) in enumerate(lower)))
         x = np.linalg.norm(ref[i])
-        tol = 2 * 1.01 * ((dD + 16 * u * s[0]) * x + np.linalg.norm(Bb[i]) + 4 * u * s[0] * x) \
+        tol = 2 * 1.01 * ((dD + c_ldl * u * s[0]) * x + np.linalg.norm(Bb[i]) + 4 * u * s[0] * x) \
             / s[-1]
         err = np.linalg.norm(got - ref[i])
         err_max = max(err_max, err)
@@ -268,19 +294,21 @@ def check_forward_dynamics(ck: CKernels, ks: KernelSet, n: int) -> Row:
 
 
 def check_joint_velocity(ck: CKernels, ks: KernelSet, n: int) -> Row:
-    """Regular J: qd = J^-1 v against LAPACK on the interpreter's J. Singular
+    """Regular J: qd against LAPACK on the interpreter's J: J^-1 v (n = 3), the
+    minimum-norm J^+ v (n > 3), the least-squares J^+ v (n < 3). Singular
     configurations: the DAMPED flag and a finite, bounded qd."""
     m, v = ks.model, ck.v
+    N = m.n
     q = v.np_dtype(cases.joint_samples(m, n, seed=23)).astype(float)
-    J = call(_interp(ks, "jacobian"), q).reshape(-1, 3, 3)
+    J = call(_interp(ks, "jacobian"), q).reshape(-1, 3, N)
     rng = np.random.default_rng(24)
     vel = v.np_dtype(rng.uniform(-1, 1, size=(len(q), 3))).astype(float)
     kj = next(k for k in ks.kernels if k.name == "joint_velocity")
-    env = {f"q[{i}]": q[:, i] for i in range(3)}
+    env = {f"q[{i}]": q[:, i] for i in range(N)}
     bj = evaluate_block(kj.blocks["jac"], v, env, dtype=np.float64 if v.name == "f64" else v.np_dtype)
-    BJ = np.sqrt(sum(np.broadcast_to(bj[f"J[{r}]"][1], (len(q),)) ** 2 for r in range(9)))
+    BJ = np.sqrt(sum(np.broadcast_to(bj[f"J[{r}]"][1], (len(q),)) ** 2 for r in range(3 * N)))
     f = ck.fn("joint_velocity")
-    out = ck.ffi.new(f"{v.ctype}[3]")
+    out = ck.ffi.new(f"{v.ctype}[{N}]")
     bad, worst, err_max = 0, 0.0, 0.0
     u = v.u
     sd = m.newton.sigma_damping
@@ -288,17 +316,28 @@ def check_joint_velocity(ck: CKernels, ks: KernelSet, n: int) -> Row:
         st = f(ck.arr(q[i]), ck.arr(vel[i]), out)
         got = np.array(list(out))
         s = np.linalg.svd(J[i], compute_uv=False)
-        if damping.bound_from_singular_values(s, v.name) < sd * 1.01:  # the kernel's test
+        if damping.sigma_bound(J[i], v.name) < sd * 1.01:  # the kernel's test
             ok = st in (0, 8) and np.all(np.isfinite(got))  # damped region
         else:
-            ref = np.linalg.solve(J[i], vel[i])
-            # perturbation of J x = v: |dx| <= |dJ|_F |x| / sigma_min, dJ the running
-            # bound of the kernel's own J block; plus the adjugate solve's rounding,
-            # cofactors, determinant and products: <= 16 u kappa(J) |x| (8 roundings
-            # on any path, doubled); doubled for the reference's own error in double
             kappa = s[0] / s[-1]
-            xn = np.linalg.norm(ref)
-            tol = 2 * 1.01 * (BJ[i] * xn / s[-1] + 16 * u * kappa * xn)
+            if N == 3:
+                ref = np.linalg.solve(J[i], vel[i])
+                # perturbation of J x = v: |dx| <= |dJ|_F |x| / sigma_min, dJ the running
+                # bound of the kernel's own J block; plus the adjugate solve's rounding,
+                # cofactors, determinant and products: <= 16 u kappa(J) |x| (8 roundings
+                # on any path, doubled); doubled for the reference's own error in double
+                xn = np.linalg.norm(ref)
+                tol = 2 * 1.01 * (BJ[i] * xn / s[-1] + 16 * u * kappa * xn)
+            else:
+                ref = np.linalg.lstsq(J[i], vel[i], rcond=None)[0]  # minimum norm or LS
+                xn = np.linalg.norm(ref)
+                rn = np.linalg.norm(J[i] @ ref - vel[i])
+                # Wedin's bound for J^+ v under dJ: |dx| <= |dJ| (2 |x| / sigma + |r| /
+                # sigma^2) to first order; the normal equations G = J J^T (or J^T J)
+                # and their adjugate solve add (n + 16) u kappa(J)^2 |x| (G formed with
+                # n-term sums, kappa(G) = kappa(J)^2); doubled for the reference
+                tol = 2 * 1.01 * (BJ[i] * (2 * xn / s[-1] + rn / s[-1] ** 2)
+                                  + (N + 16) * u * kappa ** 2 * xn)
             err = np.linalg.norm(got - ref)
             err_max = max(err_max, err)
             worst = max(worst, err / tol)
@@ -309,7 +348,8 @@ def check_joint_velocity(ck: CKernels, ks: KernelSet, n: int) -> Row:
         got = np.array(list(out))
         bad += not (st == 8 and np.all(np.isfinite(got)))
     return Row(v.name, "joint_velocity", len(q), err_max,
-               "perturbation bound from J's running bound + 16 u kappa |qd| (regular); DAMPED, finite (singular)", bad == 0, worst)
+               "perturbation bound from J's running bound + the solve's rounding (regular); "
+               "DAMPED, finite (singular)", bad == 0, worst)
 
 
 def check_all(ks: KernelSet, variant: FloatVariant, lib, ffi, n: int = 300) -> list[Row]:
@@ -320,7 +360,7 @@ def check_all(ks: KernelSet, variant: FloatVariant, lib, ffi, n: int = 300) -> l
             rows.append(check_expr(ck, ks, k, n))
         elif k.name == "ik":
             rows.append(check_ik(ck, ks, n))
-        elif k.name == "ik_newton" and ks.geometry is not None:
+        elif k.name == "ik_newton":
             rows.append(check_newton(ck, ks, n))
         elif k.name == "forward_dynamics":
             rows.append(check_forward_dynamics(ck, ks, n))

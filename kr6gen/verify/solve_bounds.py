@@ -22,29 +22,17 @@ from dataclasses import dataclass
 
 from ..codegen.ir import Block
 from ..codegen.variants import FloatVariant
-from .bounds import domain_bounds, domain_ranges
+from .bounds import angles_read, budget_split, domain_bounds, domain_ranges
 
 BOXES = 65536  # pieces of the angle box (2 angles: 256 x 256)
-
-
-def angles_read(*blocks: Block) -> list[str]:
-    """The joint angles q[i] the blocks read, in order."""
-    from ..codegen.ir import reads
-
-    names: set = set()
-    for b in blocks:
-        for _, n in b.temps + b.outputs:
-            reads(n, names)
-    return sorted(x for x in names if x.startswith("q["))
+BOXES_MANY = 16384
 
 
 def angle_split(angles: list[str]) -> dict[str, int]:
-    if not angles:
-        return {}
-    per = max(1, int(round(BOXES ** (1.0 / len(angles)))))
-    while per ** len(angles) > BOXES:
-        per -= 1
-    return {a: per for a in angles}
+    """BOXES pieces for up to 3 coordinates (the pivots' intervals need fine pieces:
+    256 x 256 for the KR 6's two angles), BOXES_MANY beyond (6^5 for a 6-joint arm:
+    the cost grows with the box count times the block's size)."""
+    return budget_split(angles, BOXES if len(angles) <= 3 else BOXES_MANY)
 
 
 @dataclass(frozen=True)
