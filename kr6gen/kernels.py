@@ -31,11 +31,17 @@ from .symbolic.chain import Chain
 from .symbolic.ik import ChainShapeError, IKGeometry, match_chain
 from .verify import damping
 
-# Fu's Lagrange-Euler expansion is a candidate derivation up to this many joints:
-# its terms grow exponentially with n (the 3 x 3 of U_jkm products; measured on a
-# chain of alternating axes: D, c and H take 1.2 s at n = 3, 6.5 s at 4, 39 s at 5),
-# where the recursive derivations (kr6gen.derive.recursive) grow linearly.
+# Fu's Lagrange-Euler expansion is a candidate derivation up to this many joints,
+# and while D's expansion has at most LAGRANGE_TERMS terms: its terms grow
+# exponentially with n (measured on a chain of alternating axes: D, c and H take
+# 1.2 s at n = 3, 6.5 s at 4, 39 s at 5) and with every fixed angle that is not a
+# quarter turn, where the recursive derivations (kr6gen.derive.recursive) grow
+# linearly.  D's terms: the KR 6 24, a KR 6 with a wrist pitch 75 (its inverse
+# dynamics 206 operations expanded against 272 recursive), a SCARA 19, a
+# 4-joint chain with fixed angles of 1.67 and 2.39 rad 1031 (its CSE takes
+# minutes and loses to the recursive form).
 LAGRANGE_MAX = 4
+LAGRANGE_TERMS = 200
 
 
 @dataclass(frozen=True)
@@ -460,8 +466,13 @@ class Derivation:
 
     @classmethod
     def of(cls, model: Model) -> "Derivation":
-        return cls(model, serial_from_model(model),
-                   Chain(model) if model.n <= LAGRANGE_MAX else None)
+        d = cls(model, serial_from_model(model),
+                Chain(model) if model.n <= LAGRANGE_MAX else None)
+        if d.lag is not None:
+            terms = sum(len(sp.Add.make_args(e)) for e in d.dynamics.D)
+            if terms > LAGRANGE_TERMS:
+                d = cls(model, d.ser, None)
+        return d
 
     @property
     def syms(self):

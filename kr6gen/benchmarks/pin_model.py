@@ -1,16 +1,17 @@
-"""The KR 6 model as Pinocchio sees it: joint placements and link inertias.
+"""A kr6gen model as Pinocchio sees it: joint placements, joint types and link inertias.
 
-Pinocchio's joint j rotates about the z axis of its own frame, which is the
-frame right after Rz(q_j) in eq. (2), kr6gen's "joint frame".  Its placement in
-the parent joint's frame is the product of the constant chain factors between
-the two rotations (for joint 1: the factors before Rz(q1)).  Link inertias come
-from the pseudo-inertias kr6gen's dynamics uses (kr6gen.symbolic.dynamics,
-payload already added to the last link), moved from Fu's link frame to the
-joint frame, J_joint = F_j J_link F_j^T, and split into mass, centre of mass
-and central inertia (kr6gen.inertia.central_from_pseudo).
+Pinocchio's joint j moves its own frame, which is kr6gen's "joint frame" (right
+after the joint's factor: Rz(q_j), Ty(-q_j), ...).  Its placement in the
+parent joint's frame is the product of the constant chain factors between the
+two joints (for joint 1: the factors before it), and its type the factor's:
+a rotation about, or a translation along, x, y or z, with -q_j as the axis
+turned over.  Link inertias are kr6gen.derive.serial's bodies (the pseudo-
+inertias moved into the joint frames, the payload merged into the last one):
+mass, centre of mass and central inertia.  Everything comes from the exact
+Serial, rounded once to double.
 
-The same numbers go to a C++ header for the benchmark and to a URDF
-(bench/out/kr6.urdf) for anyone who wants to load the model elsewhere.
+The same numbers go to a C++ header for the benchmark and to a URDF (a model
+file's arm loaded by Pinocchio's own parser in the tests, and bench/out/).
 """
 
 from __future__ import annotations
@@ -20,25 +21,25 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..inertia import central_from_pseudo
+from ..derive.serial import serial_from_model
 from ..model import Model
-from ..symbolic.chain import Chain
-from ..symbolic.dynamics import Dynamics
 
 
 @dataclass(frozen=True)
 class Body:
     name: str
-    placement: np.ndarray  # 4x4: joint frame in the parent joint frame
+    placement: np.ndarray  # 4x4: joint frame in the parent joint frame (before the motion)
     mass: float
     com: np.ndarray  # in the joint frame [m]
     inertia: np.ndarray  # 3x3 about the centre of mass, joint-frame axes [kg m^2]
+    kind: str = "R"  # "R" revolute, "P" prismatic
+    axis: np.ndarray = None  # the joint's unit axis in its frame (sign included)
 
 
 @dataclass(frozen=True)
 class PinModel:
     bodies: list[Body]
-    end: np.ndarray  # 4x4: end (wrist-centre) frame in the last joint frame
+    end: np.ndarray  # 4x4: the end frame in the last joint frame
     gravity: np.ndarray
     lower: np.ndarray
     upper: np.ndarray
@@ -50,19 +51,21 @@ def _num(M) -> np.ndarray:
 
 
 def pin_model(model: Model) -> PinModel:
-    ch = Chain(model)
-    dyn = Dynamics(ch)
-    base, after = ch.groups
-    F = [_num(a) for a in after]
-    placements = [_num(base)] + F[:-1]
+    ser = serial_from_model(model)
     bodies = []
-    for j in range(model.n):
-        Jj = F[j] @ dyn.pseudo[j] @ F[j].T
-        m, c, Ic = central_from_pseudo(Jj)
+    for j, (J, b) in enumerate(zip(ser.joints, ser.bodies)):
+        m = float(b.m)
+        mc = np.array([float(x) for x in b.mc])
+        c = mc / m
+        Io = _num(b.Io)
+        # central inertia: Io = Ic + m (|c|^2 1 - c c^T)
+        Ic = Io - m * (float(c @ c) * np.eye(3) - np.outer(c, c))
         Ic = 0.5 * (Ic + Ic.T)
-        bodies.append(Body(model.joints[j].name, placements[j], float(m), c, Ic))
-    return PinModel(bodies, F[-1], np.array(model.gravity, float), model.lower, model.upper,
-                    np.array([j.max_speed for j in model.joints]))
+        axis = np.zeros(3)
+        axis[J.axis] = J.sign
+        bodies.append(Body(model.joints[j].name, _num(J.C), m, c, Ic, J.kind, axis))
+    return PinModel(bodies, _num(ser.end), np.array(model.gravity, float), model.lower,
+                    model.upper, np.array([j.max_speed for j in model.joints]))
 
 
 def _c(x: float) -> str:
@@ -110,7 +113,7 @@ def _origin(T: np.ndarray) -> str:
 def urdf(pm: PinModel, name: str = "kr6") -> str:
     lines = ['<?xml version="1.0"?>',
              "<!-- written by kr6gen/benchmarks/pin_model.py from the kr6gen model file;",
-             "     link frames are kr6gen's joint frames (right after Rz(q_j) of eq. (2)),",
+             "     link frames are kr6gen's joint frames (right after each joint's factor),",
              "     the payload is part of the last link; gravity is the model file's",
              f"     {list(pm.gravity)} in the base frame (URDF has no field for it). -->",
              f'<robot name="{name}">', '  <link name="base"/>']
@@ -126,19 +129,19 @@ def urdf(pm: PinModel, name: str = "kr6") -> str:
             f'iyy="{_c(I[1, 1])}" iyz="{_c(I[1, 2])}" izz="{_c(I[2, 2])}"/>',
             "    </inertial>",
             "  </link>",
-            f'  <joint name="{b.name}" type="revolute">',
+            f'  <joint name="{b.name}" type="{"revolute" if b.kind == "R" else "prismatic"}">',
             f'    <parent link="{parent}"/>',
             f'    <child link="link{j + 1}"/>',
             f"    {_origin(b.placement)}",
-            '    <axis xyz="0 0 1"/>',
+            f'    <axis xyz="{" ".join(_c(v) for v in b.axis)}"/>',
             f'    <limit lower="{_c(pm.lower[j])}" upper="{_c(pm.upper[j])}" effort="1000" '
             f'velocity="{_c(pm.max_speed[j])}"/>',
             "  </joint>"]
         parent = f"link{j + 1}"
-    lines += ['  <link name="wrist_centre"/>',
-              '  <joint name="end" type="fixed">',
+    lines += ['  <link name="end"/>',
+              '  <joint name="end_fixed" type="fixed">',
               f'    <parent link="{parent}"/>',
-              '    <child link="wrist_centre"/>',
+              '    <child link="end"/>',
               f"    {_origin(pm.end)}",
               "  </joint>", "</robot>", ""]
     return "\n".join(lines)
@@ -152,7 +155,13 @@ def python_model(pm: PinModel):
     m.gravity.linear = pm.gravity
     parent = 0
     for b in pm.bodies:
-        parent = m.addJoint(parent, pin.JointModelRZ(),
-                            pin.SE3(b.placement[:3, :3], b.placement[:3, 3]), b.name)
+        k = int(np.argmax(np.abs(b.axis)))
+        if b.axis[k] > 0:
+            jm = getattr(pin, f"JointModel{b.kind}{'XYZ'[k]}")()
+        elif b.kind == "R":
+            jm = pin.JointModelRevoluteUnaligned(b.axis)
+        else:
+            jm = pin.JointModelPrismaticUnaligned(b.axis)
+        parent = m.addJoint(parent, jm, pin.SE3(b.placement[:3, :3], b.placement[:3, 3]), b.name)
         m.appendBodyToJoint(parent, pin.Inertia(b.mass, b.com, b.inertia), pin.SE3.Identity())
     return m

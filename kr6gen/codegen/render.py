@@ -29,6 +29,15 @@ USES = {
 }
 
 
+def uses(k: Kernel, model) -> set[str]:
+    """The helpers a kernel's template calls (the Newton loop wraps angles only if
+    the arm has a revolute joint)."""
+    out = set(USES.get(k.template, set()))
+    if k.template == "ik_newton.c.j2" and not any(j.revolute for j in model.joints):
+        out.discard("wrap")
+    return out
+
+
 def environment() -> jinja2.Environment:
     if not TEMPLATE_DIR.is_dir():
         raise RuntimeError(f"templates not found at {TEMPLATE_DIR} (the package's link to the "
@@ -402,7 +411,7 @@ def render(ks: KernelSet, v: FloatVariant) -> dict[str, str]:
                 # d^6/6!, smaller) below u/10 of the variant (f64: 2^-10, f32: 2^-5)
                 "rot_small": v.literal(_rot_small(v)),
                 "rot_small_err": "below " + round_up(_rot_small(v) ** 5 / 120)},
-        "uses": sorted(set().union(*(USES.get(k.template, set()) for k in ks.kernels))),
+        "uses": sorted(set().union(*(uses(k, m) for k in ks.kernels))),
         "dls": dls_context(ks, v, m.prefix + "_sincos_"),
     }
     # sin and cos in a template: the same inline table evaluation as the blocks'

@@ -1,0 +1,114 @@
+"""The test arms of issue 17, each generated once per test session.
+
+ARMS names every arm: the UR5 and the Panda (URDFs of example-robot-data,
+loaded by kr6gen's importer and, as the oracle, by Pinocchio's own parser),
+the model-file arms of tests/data/arms/ (a 2-link planar arm, a SCARA with a
+prismatic joint, a 4-joint arm, the KR 6 with its forearm offset as a factor
+of its own), random chains of 1 to 7 joints (tests/reference/random_arms.py)
+and the built-in KR 6.  `arm(name)` returns an Arm with the model, its kernel
+set, the f64 and f32 sources compiled through cffi, and Pinocchio's model of
+the same arm (from the URDF itself, or from the URDF kr6gen writes for a
+model file, kr6gen.benchmarks.pin_model.urdf) with the frame of its end.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+
+from kr6gen.codegen.render import render
+from kr6gen.codegen.variants import VARIANTS
+from kr6gen.kernels import KernelSet, build_kernels
+from kr6gen.model import Model, load_model
+from kr6gen.verify.build import build
+from kr6gen.verify.check import CKernels
+
+DATA = Path(__file__).resolve().parent / "data" / "arms"
+
+# name -> (kind, source, the URDF's joints in order, the URDF tip link)
+URDF_ARMS = {
+    "ur5": ("ur_description/urdf/ur5_robot.urdf",
+            ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint",
+             "wrist_2_joint", "wrist_3_joint"], "ee_link"),
+    "panda": ("panda_description/urdf/panda.urdf",
+              [f"panda_joint{i}" for i in range(1, 8)], "panda_hand_tcp"),
+}
+FILE_ARMS = {"planar2": "planar2.toml", "scara": "scara.toml", "arm4": "arm4.toml",
+             "kr6_offset": "kr6_offset.toml"}
+RANDOM_ARMS = {f"random{n}": n for n in range(1, 8)}
+ARMS = ["kr6", *URDF_ARMS, *FILE_ARMS, *RANDOM_ARMS]
+
+
+@dataclass
+class Arm:
+    name: str
+    model: Model
+    ks: KernelSet
+    urdf: Path | None  # the URDF Pinocchio loads
+    tip: str | None
+    joints: list[str] | None
+    work: Path
+    libs: dict = field(default_factory=dict)
+
+    def c(self, variant: str) -> CKernels:
+        if variant not in self.libs:
+            v = VARIANTS[variant]
+            d = self.work / variant
+            d.mkdir(parents=True, exist_ok=True)
+            for fname, text in render(self.ks, v).items():
+                (d / fname).write_text(text)
+            lib, ffi = build(d, prefix=self.model.prefix, std=v.std)
+            self.libs[variant] = CKernels(lib, ffi, v, self.model.prefix)
+        return self.libs[variant]
+
+    @cached_property
+    def pin(self):
+        """(Pinocchio model, frame id of the end frame)."""
+        import pinocchio as pin
+
+        from reference.pinocchio_urdf import arm_model, snap_rotations
+
+        if self.joints is not None:
+            model, fid = arm_model(self.urdf, self.joints, self.tip)
+            # the importer takes every angle within 1e-9 rad of a quarter turn as that
+            # quarter turn (the UR5's 1.57079632679 rad): the same placements here
+            return snap_rotations(model), fid
+        model = pin.buildModelFromUrdf(str(self.urdf))
+        model.gravity.linear = np.array(self.model.gravity, float)
+        return model, model.getFrameId("end")
+
+
+_CACHE: dict[str, Arm] = {}
+
+
+def arm(name: str) -> Arm:
+    if name in _CACHE:
+        return _CACHE[name]
+    from kr6gen.benchmarks.pin_model import pin_model, urdf
+
+    work = Path(tempfile.mkdtemp(prefix=f"kr6gen-arm-{name}-"))
+    joints = tip = None
+    if name in URDF_ARMS:
+        from reference.pinocchio_urdf import erd
+
+        rel, joints, tip = URDF_ARMS[name]
+        path = erd(rel)
+        model = load_model(path)
+    else:
+        if name == "kr6":
+            model = load_model()
+        elif name in FILE_ARMS:
+            model = load_model(DATA / FILE_ARMS[name])
+        else:
+            from reference.random_arms import random_arm
+
+            model = random_arm(RANDOM_ARMS[name], seed=40 + RANDOM_ARMS[name])
+        path = work / f"{model.prefix}.urdf"
+        path.write_text(urdf(pin_model(model), model.prefix))
+    a = Arm(name, model, build_kernels(model), path, tip, joints, work)
+    _CACHE[name] = a
+    return a

@@ -1,0 +1,200 @@
+"""Every kernel of every test arm against Pinocchio (issue 17, section 4).
+
+For each arm of tests/arms.py (the UR5, the Panda, a 2-link planar arm, a
+SCARA with a prismatic joint, a 4-joint arm, the KR 6 with its forearm offset
+as a factor, random chains of 1 to 7 joints, the built-in KR 6): the compiled
+kernels against Pinocchio's model of the same URDF, loaded by Pinocchio's own
+parser (its rnea, crba, aba, computeGeneralizedGravity, computeCoriolisMatrix,
+energies, frame placement and frame Jacobian), at random states within the
+model's domain.
+
+Tolerances:
+* f64: relative 1e-12 of the largest entry of the reference (h and C relative
+  to |D| |qd|^2 and |D| |qd|, which can vanish), the issue's figure; the
+  forward dynamics and the joint velocities solve a system, so their
+  tolerance adds the solve's own rounding, the condition number of D (J)
+  times (n (n + 1) + 16) u times the solution's size (the LDL^T backward
+  error, Higham Thm 10.5), as kr6gen check charges it;
+* f32: the bound the kernel's header states (its running error analysis over
+  the declared domain; the manifest carries it) plus Pinocchio's own rounding,
+  taken as 1e-12 of the scale.
+Then the physics: D symmetric positive definite, forward(inverse(qdd)) = qdd,
+and the energy conserved along free motion (RK4 with the kernels: the drift
+falls by at least 8 when the step is halved, as it must for a 4th-order
+method integrating a system that conserves it; 16 in theory).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+pin = pytest.importorskip("pinocchio")
+
+from arms import ARMS, arm  # noqa: E402
+from reference.chain_compare import pin_q  # noqa: E402
+
+REL = 1e-12
+SAMPLES = 12
+
+
+def states(a, k: int, seed: int):
+    rng = np.random.default_rng(seed)
+    m = a.model
+    lo, hi = m.lower, m.upper
+    q = rng.uniform(lo, hi, size=(k, m.n))
+    vmax = np.array([j.max_speed for j in m.joints])
+    amax = np.array([j.max_accel for j in m.joints])
+    return q, rng.uniform(-vmax, vmax, size=(k, m.n)), rng.uniform(-amax, amax, size=(k, m.n))
+
+
+def pin_refs(a, q, qd, qdd) -> dict:
+    model, fid = a.pin
+    data = model.createData()
+    qp = pin_q(model, q)
+    ref = {"inverse_dynamics": pin.rnea(model, data, qp, qd, qdd).copy(),
+           "gravity": pin.computeGeneralizedGravity(model, data, qp).copy()}
+    ref["coriolis"] = pin.rnea(model, data, qp, qd, np.zeros(model.nv)) - ref["gravity"]
+    M = pin.crba(model, data, qp)
+    M = np.triu(M) + np.triu(M, 1).T
+    ref["mass_matrix"] = M.ravel()
+    ref["forward_dynamics"] = pin.aba(model, data, qp, qd, ref["inverse_dynamics"]).copy()
+    ref["energy"] = np.array([pin.computeKineticEnergy(model, data, qp, qd),
+                              pin.computePotentialEnergy(model, data, qp)])
+    pin.forwardKinematics(model, data, qp)
+    pin.updateFramePlacements(model, data)
+    oM = data.oMf[fid]
+    ref["fk_pose"] = np.hstack([oM.rotation, oM.translation[:, None]]).ravel()
+    ref["fk_position"] = oM.translation.copy()
+    J6 = pin.computeFrameJacobian(model, data, qp, fid, pin.LOCAL_WORLD_ALIGNED)
+    ref["geometric_jacobian"] = J6.ravel()
+    ref["jacobian"] = J6[:3].ravel()
+    ref["C"] = pin.computeCoriolisMatrix(model, data, qp, qd).copy()
+    ref["M"] = M
+    return ref
+
+
+def stated(a, variant: str, name: str) -> float | None:
+    """The bound the variant's header states for the kernel (None: not stated)."""
+    from kr6gen.codegen.render import block_bounds, block_peak, fd_bound
+
+    k = next(k for k in a.ks.kernels if k.name == name)
+    v = a.c(variant).v
+    if name == "forward_dynamics":
+        fb = fd_bound(a.ks, v)
+        return None if fb.bound is None else max(fb.bound)
+    if block_peak(k, a.ks, v) >= v.max_value:
+        return None
+    return max(block_bounds(k, a.ks, v).values())
+
+
+@pytest.mark.parametrize("variant", ["f64", "f32"])
+@pytest.mark.parametrize("name", ARMS)
+def test_kernels_against_pinocchio(name, variant):
+    a = arm(name)
+    ck = a.c(variant)
+    u = ck.v.u
+    n = a.model.n
+    q, qd, qdd = states(a, SAMPLES, seed=1)
+    # the inputs as the variant's type holds them: the references see the same values
+    q, qd, qdd = (ck.v.np_dtype(x).astype(float) for x in (q, qd, qdd))
+    kern = {k.name: k for k in a.ks.kernels}
+    for s in range(SAMPLES):
+        ref = pin_refs(a, q[s], qd[s], qdd[s])
+        inputs = {"q": q[s], "qd": qd[s], "qdd": qdd[s]}
+        dq = max(np.max(np.abs(qd[s])), 1e-300)
+        for kname in ("fk_pose", "fk_position", "jacobian", "geometric_jacobian",
+                      "mass_matrix", "coriolis", "gravity", "inverse_dynamics", "energy"):
+            k = kern[kname]
+            ins = [inputs[x.name][None, :] for x in k.args if not x.out]
+            got = ck.expr(k, ins)[0]
+            r = ref[kname]
+            scale = max(np.max(np.abs(r)), 1e-300)
+            if kname == "coriolis":
+                scale = max(scale, np.max(np.abs(ref["M"])) * dq * dq)
+            if variant == "f64":
+                tol = REL * scale
+            else:
+                b = stated(a, variant, kname)
+                if b is None:
+                    continue
+                tol = b + REL * scale
+            err = np.max(np.abs(got - r))
+            assert err <= tol, f"{name} {variant} {kname}: error {err:.3e} > {tol:.3e} at q = {q[s].tolist()}"
+        # the Christoffel symbols: C = sum_m H_ikm qd_m against Pinocchio's C(q, qd)
+        H = ck.expr(kern["coriolis_matrices"], [q[s][None, :]])[0].reshape(n, n, n)
+        C = np.einsum("ikm,m->ik", H, qd[s])
+        scale = max(np.max(np.abs(ref["C"])), np.max(np.abs(ref["M"])) * dq)
+        bH = REL * scale if variant == "f64" else (stated(a, variant, "coriolis_matrices") or 0) \
+            * np.sum(np.abs(qd[s])) + REL * scale
+        assert np.max(np.abs(C - ref["C"])) <= bH, f"{name} {variant} coriolis_matrices"
+        # the forward dynamics: a solve, so the tolerance adds its rounding
+        tau = ref["inverse_dynamics"].astype(ck.v.np_dtype).astype(float)
+        out = ck.ffi.new(f"{ck.v.ctype}[{n}]")
+        st = ck.fn("forward_dynamics")(ck.arr(q[s]), ck.arr(qd[s]), ck.arr(tau), out)
+        got = np.array(list(out))
+        M = ref["M"]
+        refq = pin.aba(a.pin[0], a.pin[0].createData(), pin_q(a.pin[0], q[s]), qd[s], tau)
+        sv = np.linalg.svd(M, compute_uv=False)
+        kappa = sv[0] / sv[-1]
+        x = np.max(np.abs(refq))
+        b = stated(a, variant, "forward_dynamics")
+        tol = 2 * 1.01 * kappa * (n * (n + 1) + 16) * u * x + REL * kappa * x
+        if variant == "f32":
+            bid = stated(a, variant, "inverse_dynamics") or 0.0
+            tol = (b if b is not None else tol + np.max(np.abs(np.linalg.inv(M))) * n * bid) \
+                + REL * kappa * x
+        assert st == 0 and np.max(np.abs(got - refq)) <= tol, \
+            f"{name} {variant} forward_dynamics: status {st}, error {np.max(np.abs(got - refq)):.3e} > {tol:.3e}"
+
+
+@pytest.mark.parametrize("name", ARMS)
+def test_physics(name):
+    """D symmetric positive definite; forward(inverse(qdd)) = qdd; energy conserved."""
+    a = arm(name)
+    ck = a.c("f64")
+    kern = {k.name: k for k in a.ks.kernels}
+    n = a.model.n
+    u = ck.v.u
+    q, qd, qdd = states(a, SAMPLES, seed=2)
+    D = ck.expr(kern["mass_matrix"], [q]).reshape(-1, n, n)
+    assert np.array_equal(D, np.transpose(D, (0, 2, 1))), "D is not symmetric"
+    assert np.all(np.linalg.eigvalsh(D)[:, 0] > 0), "D is not positive definite"
+    tau = ck.expr(kern["inverse_dynamics"], [q, qd, qdd])
+    out = ck.ffi.new(f"double[{n}]")
+    for s in range(SAMPLES):
+        st = ck.fn("forward_dynamics")(ck.arr(q[s]), ck.arr(qd[s]), ck.arr(tau[s]), out)
+        back = np.array(list(out))
+        sv = np.linalg.svd(D[s], compute_uv=False)
+        # the round trip's error: the inverse dynamics' rounding (its stated bound)
+        # through D^-1, and the solve's (n (n + 1) + 16) u kappa |qdd|
+        bid = stated(a, "f64", "inverse_dynamics")
+        x = np.max(np.abs(qdd[s]))
+        tol = 2 * 1.01 * (n * bid / sv[-1] + (n * (n + 1) + 16) * u * sv[0] / sv[-1] * x)
+        assert st == 0 and np.max(np.abs(back - qdd[s])) <= tol, (name, s, back, qdd[s], tol)
+    # free motion from rest (tau = 0, under gravity) for 0.2 s, RK4 at two step sizes
+    x0 = np.concatenate([0.5 * (a.model.lower + a.model.upper), np.zeros(n)])
+
+    def energy(x):
+        return float(np.sum(ck.expr(kern["energy"], [x[None, :n], x[None, n:]])[0]))
+
+    def f(x):
+        st = ck.fn("forward_dynamics")(ck.arr(x[:n]), ck.arr(x[n:]), ck.arr(np.zeros(n)), out)
+        assert st == 0
+        return np.concatenate([x[n:], np.array(list(out))])
+
+    def drift(steps, T=0.2):
+        x, h = x0.copy(), T / steps
+        for _ in range(steps):
+            k1 = f(x)
+            k2 = f(x + h / 2 * k1)
+            k3 = f(x + h / 2 * k2)
+            k4 = f(x + h * k3)
+            x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        return abs(energy(x) - energy(x0))
+
+    d1, d2 = drift(40), drift(80)
+    scale = abs(energy(x0)) + 1e-3
+    assert d2 <= d1 / 8 or d2 <= 1e-12 * scale, (name, d1, d2)
