@@ -18,12 +18,10 @@ scale: REL = 1e-12 leaves a factor 60."""
 
 from __future__ import annotations
 
-import math
 from fractions import Fraction
 
 import numpy as np
 import pytest
-import sympy as sp
 
 from kr6gen.derive import recursive as rc
 from kr6gen.derive.binder import Binder

@@ -5,6 +5,8 @@ identification.
 
     regressor   Y(q, qd, qdd) with tau = Y pi (ten standard parameters per link,
                 four drive parameters per joint), as named intermediates
+    evaluate    named intermediates evaluated in numpy (vectorised) or exactly
+    chain       a kr6gen model file's arm as a Serial chain
     base        the base parameters: numeric QR, exact verification, the
                 regrouping map, the base regressor Y_b
     estimate    weighted least squares, standard deviations, physical
