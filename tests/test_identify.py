@@ -283,3 +283,29 @@ def test_a_wrong_selection_is_caught(monkeypatch):
     monkeypatch.setattr(basemod, "RANK_TOL", 1e-18)
     with pytest.raises(basemod.BaseError):
         base_parameters(reg)
+
+
+def test_base_regressor_as_an_ir_block():
+    """The base regressor's (defs, entries) go through kr6gen.codegen.ir.build_block
+    as the C kernels will (prologue s_j, c_j; sg_j computed before the block):
+    the block, evaluated operation by operation, equals Y_b, relative 1e-12
+    (both in double; CSE and re-association change the rounding only, a few
+    ulps of the entries' scale), and has fewer operations than the
+    unCSE'd block."""
+    from kr6gen.codegen.ir import build_block
+    from kr6gen.identify.bench import block_function
+
+    model = load_model()
+    reg = regressor(serial_from_model(model))
+    bp = base_parameters(reg)
+    names, pro = reg.names(), reg.prologue()
+    blk = build_block(bp.outputs("Yb"), names, prologue=pro, defs=reg.defs)
+    plain = build_block(bp.outputs("Yb"), names, prologue=pro, defs=reg.defs, cse=False)
+    assert blk.ops.total < plain.ops.total
+    f = block_function(blk, "Yb", 3 * bp.r, [(s, f"qd[{j}]") for j, (s, _) in
+                                             enumerate(reg.sign_inputs())])
+    q, qd, qdd = states(3, 6, seed=8)
+    Yb = bp.numeric(q, qd, qdd)
+    for k in range(6):
+        got = np.array(f(*(list(map(float, x[k])) for x in (q, qd, qdd)))).reshape(3, bp.r)
+        assert np.max(np.abs(got - Yb[k])) <= REL * np.max(np.abs(Yb[k]))

@@ -42,7 +42,17 @@ from kr6gen.identify.excitation import Limits, design, random_excitation
 from kr6gen.identify.regressor import regressor
 from kr6gen.model import load_model, parse_model
 
+from reference import rnea as float_rnea  # noqa: E402
+
 REPO = Path(__file__).resolve().parents[1]
+
+
+def model_torques(model, q, qd, qdd) -> np.ndarray:
+    """The inverse dynamics of a parsed model file by the independent float
+    Newton-Euler of tests/reference/rnea.py (it reads the factors and the
+    link frames itself)."""
+    return np.array([float_rnea.inverse_dynamics(model, q[k], qd[k], qdd[k])
+                     for k in range(q.shape[0])])
 
 
 @pytest.fixture(scope="module")
@@ -223,9 +233,11 @@ def write_csv(path: Path, meas, columns=("q", "qd", "qdd", "tau")) -> None:
 
 def test_identified_model_file(kr6, tmp_path):
     """kr6gen identify on simulated data writes a model file that kr6gen's own
-    validator accepts and whose dynamics (with the drive parameters it lists)
+    validator accepts and whose dynamics (tests/reference/rnea.py on the parsed
+    file, with the drive parameters it lists)
     predict the measured torques to the noise: RMS / sigma within
-    1 +- 5 sqrt(2 / N) (module docstring; 0.16 for these 2000 samples); identification rerun, also in a fresh process with
+    1 +- 5 sqrt(2 / N) (module docstring; 0.32 for the 500 samples compared);
+    identification rerun, also in a fresh process with
     another hash seed, writes the same bytes."""
     model, ch, bp, ex = kr6
     meas = S.simulate(ch, ex, S.TRUE_DRIVE, rate_hz=100.0, seed=21)
@@ -249,19 +261,20 @@ def test_identified_model_file(kr6, tmp_path):
         if line.startswith("#   q") and "I_a =" in line:
             drive.append([float(part.split("=")[1].split()[0]) for part in line.split(",")])
     assert len(drive) == 3
-    pred = S.InverseDynamics(serial_from_model(m2))(meas.q, meas.qd, meas.qdd) \
-        + S.drive_torque(drive, meas.qd, meas.qdd)
-    rms = np.sqrt(np.mean((meas.tau - pred) ** 2, axis=0))
-    assert np.all(np.abs(rms / meas.sigma_tau - 1) <= 5 * np.sqrt(2 / meas.t.shape[0]))
+    sub = slice(None, None, 4)  # 500 samples: the reference is a per-sample loop
+    q, qd, qdd = meas.q[sub], meas.qd[sub], meas.qdd[sub]
+    pred = model_torques(m2, q, qd, qdd) + S.drive_torque(drive, qd, qdd)
+    rms = np.sqrt(np.mean((meas.tau[sub] - pred) ** 2, axis=0))
+    assert np.all(np.abs(rms / meas.sigma_tau - 1) <= 5 * np.sqrt(2 / q.shape[0]))
     assert (tmp_path / "r.md").read_text().startswith("## Identification from run1.csv")
 
 
 def test_no_drive_model_predicts_alone(kr6, tmp_path):
     """An arm without a drive train, identified with --no-drive from q and tau
-    alone (1 kHz, encoder noise): the model file by itself predicts the
-    torques to the noise."""
+    alone (200 Hz, encoder noise): the model file by itself predicts the
+    torques to the noise (tests/reference/rnea.py on the parsed file)."""
     model, ch, bp, ex = kr6
-    meas = S.simulate(ch, ex, np.zeros((3, 4)), rate_hz=500.0, sigma_q=S.SIGMA_Q, seed=22)
+    meas = S.simulate(ch, ex, np.zeros((3, 4)), rate_hz=200.0, sigma_q=S.SIGMA_Q, seed=22)
     data = tmp_path / "q_tau.csv"
     write_csv(data, meas, columns=("q", "tau"))
     out = tmp_path / "id.toml"
@@ -269,9 +282,10 @@ def test_no_drive_model_predicts_alone(kr6, tmp_path):
     text = out.read_text()
     assert "q and tau (qd, qdd by zero-phase Butterworth" in text and "I_a =" not in text
     m2 = parse_model(text, out)
-    pred = S.InverseDynamics(serial_from_model(m2))(meas.q_true, meas.qd, meas.qdd)
-    rms = np.sqrt(np.mean((meas.tau - pred) ** 2, axis=0))
-    assert np.all(np.abs(rms / meas.sigma_tau - 1) <= 5 * np.sqrt(2 / meas.t.shape[0]))
+    sub = slice(None, None, 8)  # 500 samples: the reference is a per-sample loop
+    pred = model_torques(m2, meas.q_true[sub], meas.qd[sub], meas.qdd[sub])
+    rms = np.sqrt(np.mean((meas.tau[sub] - pred) ** 2, axis=0))
+    assert np.all(np.abs(rms / meas.sigma_tau - 1) <= 5 * np.sqrt(2 / pred.shape[0]))
 
 
 BAD = [
