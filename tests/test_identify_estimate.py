@@ -282,6 +282,8 @@ def test_no_drive_model_predicts_alone(kr6, tmp_path):
     text = out.read_text()
     assert "q and tau (qd, qdd by zero-phase Butterworth" in text and "I_a =" not in text
     m2 = parse_model(text, out)
+    for link in m2.links:  # printed into the headers: one short ASCII line
+        assert len(link.source) <= 200 and link.source.isascii()
     sub = slice(None, None, 8)  # 500 samples: the reference is a per-sample loop
     pred = model_torques(m2, meas.q_true[sub], meas.qd[sub], meas.qdd[sub])
     rms = np.sqrt(np.mean((meas.tau[sub] - pred) ** 2, axis=0))

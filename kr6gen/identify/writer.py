@@ -8,9 +8,10 @@ physically consistent standard parameters (estimate.consistent), and the
 link: link n carries both).  Every other table (robot, lengths, chain, joints,
 gravity, ik_newton, and whatever later versions add) is copied as the prior
 has it, through tomllib, key for key; comments of the prior are not copied.
-Each identified number's source names the data file and its sha256, the
-number of samples and the method: no timestamps, so identification rerun on
-the same data writes the same bytes.  The identified base parameters (with
+Each identified link's source names the data file and its sha256 and the
+number of samples (a comment above it the method and what the data could not
+identify): no timestamps, so identification rerun on the same data writes
+the same bytes.  The identified base parameters (with
 their standard deviations) and the drive parameters, which today's model-file
 format has no keys for, are listed in comment lines at the end.
 """
@@ -25,6 +26,7 @@ from .base import BaseParameters
 from .estimate import Consistent, Estimate, pseudo_from_link
 
 _BARE = re.compile(r"^[A-Za-z0-9_-]+$")
+_PLAIN = re.compile(r"^[A-Za-z0-9_.+-]{1,60}$")
 
 
 def _key(k: str) -> str:
@@ -79,18 +81,24 @@ def value(v) -> str:
 def dumps(data: dict, comments: dict | None = None) -> str:
     """TOML text of a model file's dictionary: scalars and inline tables inside
     [table]s, lists of tables as [[table]]s, in the dictionary's order.
-    `comments` maps a top-level key to comment lines written before it."""
+    `comments` maps a top-level key, or (key, index) of a list's table, to
+    comment lines written before it."""
     comments = comments or {}
     out = []
-    for top, v in data.items():
-        for c in comments.get(top, ()):
+
+    def note(key):
+        for c in comments.get(key, ()):
             out.append(f"# {c}" if c else "#")
+
+    for top, v in data.items():
+        note(top)
         if isinstance(v, dict):
             out.append(f"[{_key(top)}]")
             out += [f"{_key(k)} = {value(x)}" for k, x in v.items()]
             out.append("")
         elif isinstance(v, list) and v and all(isinstance(x, dict) for x in v):
-            for item in v:
+            for i, item in enumerate(v):
+                note((top, i))
                 out.append(f"[[{_key(top)}]]")
                 out += [f"{_key(k)} = {value(x)}" for k, x in item.items()]
                 out.append("")
@@ -113,10 +121,14 @@ def identified_text(prior_text: str, bp: BaseParameters, est: Estimate, cons: Co
     unid = {names[k] for k in bp.unidentifiable}
     how = {"full": "q, qd, qdd and tau",
            "q_tau": "q and tau (qd, qdd by zero-phase Butterworth and central differences)"}[method]
-    origin = (f"identified by kr6gen identify from {data_name} (sha256 {data_sha256}), "
-              f"{est.samples} samples of {how}: weighted least squares on {bp.r} base "
-              f"parameters, physically consistent by a log-Cholesky fit to them")
-    links = []
+    # a source is printed into the generated headers: one short ASCII line
+    # (kr6gen's text check: at most 200 characters, no quotes, backslashes or
+    # comment delimiters), so it names the data file only when its name is
+    # plain, and the sha256 always
+    named = data_name if _PLAIN.match(data_name) else "data"
+    origin = (f"identified by kr6gen identify from {named} (sha256 {data_sha256}), "
+              f"{est.samples} samples")
+    links, notes = [], {}
     old = data.get("links", [])
     payload = data.get("payload")
     for j in range(n):
@@ -124,17 +136,19 @@ def identified_text(prior_text: str, bp: BaseParameters, est: Estimate, cons: Co
         J = pseudo_from_link(p)
         J = 0.5 * (J + J.T)
         keep = [nm for nm in names[10 * j:10 * j + 10] if nm in unid]
-        src = origin
+        lines = [f"link {j + 1}: identified from {how}; weighted least squares on {bp.r} base",
+                 "parameters, physically consistent by a log-Cholesky fit to them."]
         if keep:
-            src += (f"; not identifiable from the data: {', '.join(keep)} (from the prior "
-                    f"{model_name}, as far as consistency allows)")
+            lines += [f"Not identifiable from the data: {', '.join(keep)}: from the prior",
+                      f"{model_name}, as far as consistency allows."]
         if j == n - 1 and payload is not None:
-            src += "; includes the prior's payload, which the data cannot tell from the link"
+            lines.append("Includes the prior's payload, which the data cannot tell from the link.")
+        notes[("links", j)] = lines
         table = {}
         if j < len(old) and "name" in old[j]:
             table["name"] = old[j]["name"]
         table.update({"form": "pseudo", "frame": "joint",
-                      "J": [[float(x) for x in row] for row in J], "source": src})
+                      "J": [[float(x) for x in row] for row in J], "source": origin})
         links.append(table)
     out = {}
     for k, v in data.items():
@@ -143,11 +157,12 @@ def identified_text(prior_text: str, bp: BaseParameters, est: Estimate, cons: Co
         out[k] = links if k == "links" else v
     if "links" not in out:
         out["links"] = links
-    text = dumps(out, comments={"robot": [
+    notes["robot"] = [
         f"Identified model of {data.get('robot', {}).get('name', 'the arm')}: the prior "
         f"{model_name} with its inertial data",
-        f"{origin}.",
-        "Regenerate the kernels from it: kr6gen generate --model THIS_FILE"]})
+        f"{origin} of {how}.",
+        "Regenerate the kernels from it: kr6gen generate --model THIS_FILE"]
+    text = dumps(out, comments=notes)
     lines = ["", "# Base parameters (the combinations the data determine) and their weighted",
              "# least-squares estimates; 'consistent': those of the links above",
              f"# (cond of the weighted regressor {_g(est.cond)}; per-joint noise "
