@@ -33,12 +33,13 @@ regressor.  They are found in two steps:
    large prime (a nonzero minor modulo p is a nonzero integer), which proves
    them independent as functions.  Each other column's K is solved exactly on
    the kept columns the numeric solution involves, and Y_2 = Y_1 K is checked
-   exactly at every row, including states drawn only for the check.
-   Y_2 - Y_1 K is a rational function of the state, and a nonzero one
-   vanishes at a random point of a set of 2001 values per coordinate with
-   probability at most its degree (below 4 n) over 2001 per state
-   (Schwartz-Zippel): the check at several independent states leaves no
-   practical doubt.  K comes out with small rationals (0, +-1, +-2, ...)
+   exactly at every row, including check_states (4) states drawn only for
+   the check.  Y_2 - Y_1 K is a vector of rational functions of the state
+   whose numerators have total degree d <= 6 n + 2 in (t_j, qd_j, qdd_j)
+   (each entry is at most cubic in each joint's s_j, c_j); a nonzero one
+   vanishes at a random state, each coordinate from 2000 values, with
+   probability at most d / 2000 (Schwartz-Zippel), so a wrong K passes the
+   4 check states with probability below (d / 2000)^4: 4e-7 for 7 joints.  K comes out with small rationals (0, +-1, +-2, ...)
    where the grouping is structural and exact polynomials of the chain's
    lengths where it is geometric.  A chain whose rotations are not exactly
    orthonormal (read from a URDF's rpy angles) cannot have exact dependences;
@@ -63,8 +64,8 @@ from .regressor import INERTIA_INDEX, LINK_KINDS, Regressor, evaluate_rows
 
 # rank decision of the numeric step: |R_kk| / |R_00| of the column-scaled,
 # pivoted QR; exact dependences sit at ~1e-15, the weakest independent
-# columns of the test arms above 1e-5 (the gap is reported, the exact step
-# confirms)
+# columns of the test arms at 2e-2 or more (the gap is reported, the exact
+# step confirms)
 RANK_TOL = 1e-9
 
 
@@ -80,8 +81,8 @@ SUPPORT_TOL = 1e-14
 # are orthonormal only to delta = max |R^T R - I| (1e-16 for a generic angle,
 # 2.4e-23 for the UR5's rpy 1.570796325): no dependence among its columns can
 # then be exact, and the check allows a relative residual of
-# DEFECT_FACTOR n delta.  Measured on the test arms (UR5; 15 random chains of
-# 1 to 7 joints with 0.3 rad turns): residual / (n delta) at most 300, so
+# DEFECT_FACTOR n delta.  Measured on the UR5 and 16 random chains of 1 to 7
+# joints with 0.3 rad turns: residual / (n delta) at most 300, so
 # 1e4 leaves a factor 30; for 7 joints the bound is 6e-11 relative, while a
 # column wrongly taken for dependent leaves a residual of the order of the
 # rank gap (the weakest kept column is above 1e-2 of the strongest on every
@@ -332,7 +333,7 @@ def _exact_rows(fn: Compiled, reg: Regressor, rnd, states: int, w: int) -> list:
     return rows
 
 
-def base_parameters(reg: Regressor, seed: int = 0, check_states: int = 2) -> BaseParameters:
+def base_parameters(reg: Regressor, seed: int = 0, check_states: int = 4) -> BaseParameters:
     """The base parameters of reg (module docstring): numeric selection, then
     the exact regrouping, checked at `check_states` further random states."""
     n, P = reg.n, len(reg.params)

@@ -29,7 +29,7 @@ inequality).  We parametrise J by its log-Cholesky factor (Rucker & Wensing
                              [0, 0, e^d3, t3], [0, 0, 0, 1]],
 which maps R^10 one to one onto the positive definite 4x4 matrices, and
 solve the nonlinear least squares
-    min |R (M pi(theta, d) - beta_hat)|^2 + lam |theta - theta_0|^2 + lam |d - d_0|^2
+    min |R (M pi(theta, d) - beta_hat)|^2 + lam |theta - theta_0|^2 + lam w^2 |d - d_0|^2
 with R the triangular factor of A (so the first term is exactly the weighted
 least-squares cost minus its minimum: beta moves away from beta_hat only as
 far as consistency demands, in units of the estimate's own uncertainty), M
@@ -40,23 +40,25 @@ the directions the data cannot see: the unidentifiable standard parameters
 stay at the prior, and so do the links' members of a regrouped sum, while its
 drive members (weight w = 1e-3: a model file has no drive data worth
 keeping) take up the difference: I_zz1 + ... + I_a1 is matched by I_a1 as far
-as I_a1 >= 0 allows.  Why this and not a semidefinite
-program: it needs no SDP solver (scipy's trust-region least squares is
-enough), it yields a strictly positive definite J (an SDP's optimum sits on
-the boundary, a massless or flat body, whenever the unconstrained estimate is
-inconsistent), it is smooth, and the starting point (the prior) is already
-consistent.  It is not convex; started at a consistent prior and with the
-objective's quadratic part dominant it converges to the estimate's
-neighbourhood in our tests, and the result states how far its base
-parameters are from beta_hat (in standard deviations).
+as I_a1 >= 0 allows.  Why this and not a semidefinite program: it needs no
+SDP solver (Gauss-Newton on r + P residuals in P unknowns, independent of the
+number of samples, converges in 10 to 20 steps, 0.04 s for the KR 6), it
+yields a strictly positive definite J (an SDP's optimum sits on the boundary,
+a massless or flat body, whenever the unconstrained estimate is
+inconsistent), it is smooth, and its starting point (the prior) is already
+consistent.  It is not convex; the result states how far its base
+parameters are from beta_hat (z and chi^2 in the estimate's covariance), and
+the tests check that it is at least as close as the true (consistent)
+parameters of a simulated arm.
 
 From q and tau alone.  derivatives() filters q with a zero-phase Butterworth
 low-pass (scipy.signal.sosfiltfilt: forward and backward, so no phase lag;
 the magnitude response is the filter's squared) and differentiates the result
 by central differences, qd_k = (q_(k+1) - q_(k-1)) / (2 dt) and
 qdd_k = (q_(k+1) - 2 q_k + q_(k-1)) / dt^2, and drops the samples within
-`trim` of either end (the filter's edge transients).  tau is left as
-measured: its noise then stays white, so the standard deviations above stay
+`trim` of either end (the filter's edge transients) and those where some
+|qd_j| is within sign_margin (4) noise levels of 0, where sign(qd_j), which
+the Coulomb term reads, is the noise's.  tau is left as measured: its noise then stays white, so the standard deviations above stay
 valid.  Filtering tau too (filter_tau=True: the classical parallel
 filtering, which makes both sides of tau = Y_b beta see the same low-pass)
 lowers the noise but correlates it over about fs / (2 f_c) samples, so the
@@ -64,10 +66,11 @@ least-squares standard deviations come out too small by about the square root
 of that (11 at 1 kHz and 4 Hz) unless the data are decimated to about 2 f_c
 afterwards, and it smooths the Coulomb steps F_c sign(qd) that Y_b keeps
 sharp, a bias.  The cost of the path: the derivatives carry the filtered
-encoder noise (with sigma_q = 2e-5 rad, 1 kHz and a 4 Hz cutoff, about 1e-3
-rad/s^2 on qdd) and the filter's attenuation near the cutoff (negligible for
-an excitation whose highest harmonic is an eighth of it); simulate.py
-measures what it does to the recovered parameters.
+encoder noise (sigma_q = 2e-5 rad at 1 kHz with a 4 Hz cutoff: 2.3e-5 rad/s
+on qd, 4.5e-4 rad/s^2 on qdd, from the impulse response) and the filter's
+attenuation near the cutoff (1e-8 for an excitation whose highest harmonic is
+an eighth of it); on the simulated KR 6 the estimate moves by at most 0.03 of
+its standard deviations against exact derivatives (simulate.py).
 """
 
 from __future__ import annotations
