@@ -508,3 +508,558 @@ def prove(ch: Serial, ex: Exact) -> Proof:
             terms += len(t)
             bound = max(bound, float(sum(abs(cf) for _, cf in t)))
     return Proof(terms, bound, compared)
+
+
+# ---------------------------------------------------------------------------
+# The solution: reference in Python (double, or mpmath for golden references)
+# ---------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Resolution:
+    """The kernel's bands.  pos [m]: the position resolution (the reach bands,
+    the base-axis test); rot [rad]: the orientation resolution, below which
+    |sin t5| counts as wrist singular; ortho: the largest |(R^T R - I)_ij| an
+    input rotation may have."""
+    pos: float
+    rot: float
+    ortho: float
+
+
+def resolution(variant, params: OPWParams) -> Resolution:
+    """The variant's bands for an arm: its position resolution (1e-9 m in f64,
+    1e-6 m in f32), at least 4 units in the last place of the arm's size (the
+    rounding of a target in the variant's type); the orientation resolution,
+    the variant's position resolution over 1 m; and the orthonormality
+    tolerance, 1e-9 (f64) or 1e-5 (f32): far above the few units of roundoff
+    of a rotation computed in the variant's arithmetic, and the orientation
+    error a rotation within it can cause (about its size) stays at the
+    orientation resolution's scale."""
+    size = params.size
+    ulp = 2.0 * variant.u * 2.0 ** math.floor(math.log2(size)) if size > 0 else 0.0
+    pos = max(variant.pos_res, 4.0 * ulp)
+    return Resolution(pos, variant.pos_res, 1e-9 if variant.ctype == "double" else 1e-5)
+
+
+class _Float:
+    """Double-precision arithmetic (Python floats)."""
+    pi = math.pi
+
+    @staticmethod
+    def num(x):
+        return float(x)
+
+    atan2 = staticmethod(math.atan2)
+    sqrt = staticmethod(math.sqrt)
+    sin = staticmethod(math.sin)
+    cos = staticmethod(math.cos)
+    floor = staticmethod(math.floor)
+    ceil = staticmethod(math.ceil)
+
+    @staticmethod
+    def finite(x) -> bool:
+        return math.isfinite(x)
+
+
+class _MP:
+    """mpmath at `dps` digits."""
+
+    def __init__(self, dps: int = 50):
+        import mpmath
+
+        self.mp = mpmath.mp.clone() if hasattr(mpmath.mp, "clone") else mpmath.mp
+        self.mp.dps = dps
+        self.pi = self.mp.pi
+
+    def num(self, x):
+        if isinstance(x, sp.Basic):
+            return self.mp.mpf(str(sp.N(x, self.mp.dps + 10)))
+        return self.mp.mpf(x)
+
+    def atan2(self, y, x):
+        return self.mp.atan2(y, x)
+
+    def sqrt(self, x):
+        return self.mp.sqrt(x)
+
+    def sin(self, x):
+        return self.mp.sin(x)
+
+    def cos(self, x):
+        return self.mp.cos(x)
+
+    def floor(self, x):
+        return int(self.mp.floor(x))
+
+    def ceil(self, x):
+        return int(self.mp.ceil(x))
+
+    def finite(self, x) -> bool:
+        return bool(self.mp.isfinite(x))
+
+
+@dataclass
+class Solutions:
+    """All 8 solutions: q[i] (6 angles, rad) and status[i], i the label bits;
+    count the number with status >= 0 and inside the limits (or E_INPUT)."""
+    q: list
+    status: list
+    count: int
+    sin_beta: list = field(default_factory=lambda: [None, None])  # per shoulder side
+    sin_t5: list = field(default_factory=lambda: [None] * 8)
+    rho: object = None  # distance of the wrist centre from joint 1's axis [m]
+
+
+class OPWSolver:
+    """The closed form for one arm: parameters, joint limits [rad], speed
+    limits [rad/s] (the weights of the distance; None: all 1) and bands.
+
+    solve(R, p, q_prev): all 8 solutions (Solutions); nearest(R, p, q_prev):
+    (status, q) of the in-limit solution a synchronous move reaches soonest,
+    the smallest max_j |q_j - q_prev_j| / vmax_j (ties: the smaller
+    sum_j ((q_j - q_prev_j) / vmax_j)^2); an out-of-limit solution (LIMITS)
+    only where none is inside; E_UNREACHABLE (q = q_prev) where none exists.
+
+    With exact=True the arithmetic is mpmath's at `dps` digits and the
+    parameters are the chain's exact ones (golden references); the bands stay
+    the variant's."""
+
+    def __init__(self, params: OPWParams, lower, upper, vmax=None, res: Resolution | None = None,
+                 exact: bool = False, dps: int = 50):
+        self.params = params
+        self.m = _MP(dps) if exact else _Float()
+        m = self.m
+        if res is None:
+            from ..codegen.variants import F64
+
+            res = resolution(F64, params)
+        self.res = res
+        ex = params.exact
+        if exact:
+            N = m.num
+            d2x, d2z = N(ex.d2[0]), N(ex.d2[1])
+            self.c2 = m.sqrt(d2x * d2x + d2z * d2z)
+            o2 = m.atan2(d2x, d2z)
+            op = {k: m.atan2(N(v[1]), N(v[0])) for k, v in ex.pairs.items()}
+            o3 = op["o23"] - o2
+            self.o = [op["o1"], o2, o3, op["o4"], op["o5"], op["o6"]]
+            self.a1, self.b, self.c1 = N(ex.a1), N(ex.b), N(ex.c1)
+            self.a2, self.c3, self.c4 = N(ex.a2), N(ex.c3), N(ex.c4)
+            Bm, Em = [[N(ex.B[i, k]) for k in range(4)] for i in range(4)], \
+                [[N(ex.E[i, k]) for k in range(4)] for i in range(4)]
+        else:
+            N = float
+            self.c2 = params.c2
+            self.o = list(params.offsets)
+            self.a1, self.b, self.c1 = params.a1, params.b, params.c1
+            self.a2, self.c3, self.c4 = params.a2, params.c3, params.c4
+            Bm, Em = params.base.tolist(), params.tool.tolist()
+        self.sg = list(params.signs)
+        self.k = m.sqrt(self.a2 * self.a2 + self.c3 * self.c3)
+        self.phi3 = m.atan2(self.a2, self.c3)
+        self.cphi, self.sphi = self.c3 / self.k, self.a2 / self.k
+        self.RB = [[Bm[i][k] for k in range(3)] for i in range(3)]
+        self.tB = [Bm[i][3] for i in range(3)]
+        RE = [[Em[i][k] for k in range(3)] for i in range(3)]
+        self.RE = RE
+        tz = [Em[0][3], Em[1][3], Em[2][3] + self.c4]
+        # the wrist centre in the end frame: -R_E^T (t_E + c4 e_z)
+        self.we = [-(RE[0][i] * tz[0] + RE[1][i] * tz[1] + RE[2][i] * tz[2]) for i in range(3)]
+        self.lo = [m.num(x) for x in lower]
+        self.hi = [m.num(x) for x in upper]
+        self.w = [m.num(1) / m.num(v) for v in vmax] if vmax is not None else [m.num(1)] * 6
+        one = m.num(1)
+        pos = m.num(res.pos)
+        self.band_c = pos * (self.c2 + self.k) / (self.c2 * self.k)
+        self.band_b = 2 * abs(self.b) * pos + pos * pos
+        self.pos2 = pos * pos
+        self.rot = m.num(res.rot)
+        self.ortho = m.num(res.ortho)
+        self.one = one
+
+    # -- helpers (as templates/helpers.c.j2's clamp_ and wrap_) ------------------
+    @staticmethod
+    def _clamp(x, lo, hi):
+        return lo if x < lo else (hi if x > hi else x)
+
+    def _wrap(self, a, ref, lo, hi, flags):
+        m = self.m
+        two_pi = 2 * m.pi
+        r = self._clamp(ref, lo, hi)
+        if a - r > m.pi or r - a > m.pi:
+            a = a + two_pi * m.floor((r - a) / two_pi + m.num(0.5))
+        if a > hi and a - two_pi >= lo:
+            a = a - two_pi
+        elif a < lo and a + two_pi <= hi:
+            a = a + two_pi
+        if a < lo or a > hi:
+            flags[0] |= STATUS["LIMITS"]
+        return a
+
+    def _split(self, a4, a6, psi, q_prev):
+        """(q4, q6) on a4 q4 + a6 q6 = psi + 2 pi k (some k) inside the limits with
+        the smallest max(w4 |q4 - p4|, w6 |q6 - p6|), p = q_prev clamped into the
+        limits; None where no such line crosses the limits' box."""
+        m = self.m
+        two_pi = 2 * m.pi
+        lo4, hi4, lo6, hi6 = self.lo[3], self.hi[3], self.lo[5], self.hi[5]
+        w4, w6 = self.w[3], self.w[5]
+        p4, p6 = self._clamp(q_prev[3], lo4, hi4), self._clamp(q_prev[5], lo6, hi6)
+        mlo = min(a4 * lo4, a4 * hi4) + min(a6 * lo6, a6 * hi6)
+        mhi = max(a4 * lo4, a4 * hi4) + max(a6 * lo6, a6 * hi6)
+        best, bcost = None, None
+        for kk in range(m.ceil((mlo - psi) / two_pi), m.floor((mhi - psi) / two_pi) + 1):
+            delta = psi + two_pi * kk - a4 * p4 - a6 * p6
+            q4s = p4 + a4 * delta * w6 / (w4 + w6)
+            q6s = p6 + a6 * delta * w4 / (w4 + w6)
+            slo, shi = lo4 - q4s, hi4 - q4s
+            if a4 * a6 > 0:  # q6 = q6s - s
+                slo, shi = max(slo, q6s - hi6), min(shi, q6s - lo6)
+            else:  # q6 = q6s + s
+                slo, shi = max(slo, lo6 - q6s), min(shi, hi6 - q6s)
+            if slo > shi:
+                continue
+            s = self._clamp(0 * slo, slo, shi)
+            q4 = q4s + s
+            q6 = q6s - s if a4 * a6 > 0 else q6s + s
+            cost = max(w4 * abs(q4 - p4), w6 * abs(q6 - p6))
+            if bcost is None or cost < bcost:
+                best, bcost = (q4, q6), cost
+        if best is None:  # no line crosses the box: the nearest one, outside the limits
+            delta = psi - a4 * p4 - a6 * p6
+            delta = delta - two_pi * m.floor(delta / two_pi + m.num(0.5))
+            best = (p4 + a4 * delta * w6 / (w4 + w6), p6 + a6 * delta * w4 / (w4 + w6))
+        return best
+
+    # -- the solution ----------------------------------------------------------
+    def solve(self, R, p, q_prev) -> Solutions:
+        m = self.m
+        N = m.num
+        R = [N(x) for x in np.asarray(R, dtype=object).ravel()] if not isinstance(R, list) \
+            else [N(x) for x in R]
+        p = [N(x) for x in p]
+        qp = [N(x) for x in q_prev]
+        E_INPUT, E_UNR = STATUS["E_INPUT"], STATUS["E_UNREACHABLE"]
+        if not all(m.finite(x) for x in qp):
+            return Solutions([[N(0)] * 6 for _ in range(8)], [E_INPUT] * 8, E_INPUT)
+        bad = not all(m.finite(x) for x in R + p)
+        if not bad:
+            for i in range(3):
+                for k in range(i, 3):
+                    g = R[i] * R[k] + R[3 + i] * R[3 + k] + R[6 + i] * R[6 + k]
+                    if abs(g - (1 if i == k else 0)) > self.ortho:
+                        bad = True
+        if bad:
+            return Solutions([list(qp) for _ in range(8)], [E_INPUT] * 8, E_INPUT)
+        Rm = [[R[3 * i + k] for k in range(3)] for i in range(3)]
+        RB, RE, tB, we = self.RB, self.RE, self.tB, self.we
+        # R_o = R_B^T R R_E^T, the wrist centre C = R_B^T (p + R w_e - t_B)
+        RRE = [[sum(Rm[i][j] * RE[k][j] for j in range(3)) for k in range(3)] for i in range(3)]
+        Ro = [[sum(RB[j][i] * RRE[j][k] for j in range(3)) for k in range(3)] for i in range(3)]
+        wc = [p[i] + sum(Rm[i][j] * we[j] for j in range(3)) - tB[i] for i in range(3)]
+        cx, cy, cz = (sum(RB[j][i] * wc[j] for j in range(3)) for i in range(3))
+        a1, b, c1, c2, k = self.a1, self.b, self.c1, self.c2, self.k
+        sg, o, lo, hi = self.sg, self.o, self.lo, self.hi
+        rho2 = cx * cx + cy * cy
+        r2 = rho2 - b * b
+        out = Solutions([list(qp) for _ in range(8)], [E_UNR] * 8, 0)
+        out.rho = m.sqrt(rho2)
+        if r2 < -self.band_b:
+            return out
+        base = 0
+        base_axis = rho2 <= self.pos2
+        if base_axis:
+            base |= STATUS["BASE_AXIS"]
+            t1p = sg[0] * self._clamp(qp[0], lo[0], hi[0]) + o[0]
+            cp, spn = m.cos(t1p), m.sin(t1p)
+            xr = cp * cx + spn * cy
+        else:
+            if r2 <= self.band_b and b != 0:
+                base |= STATUS["BOUNDARY"]
+            r = m.sqrt(r2) if r2 > 0 else N(0)
+        for side in (0, 1):
+            sgn = 1 if side == 0 else -1
+            if base_axis:
+                cs, ss = sgn * cp, sgn * spn
+                X = sgn * xr - a1
+            else:
+                cs = (sgn * r * cx + b * cy) / rho2
+                ss = (sgn * r * cy - b * cx) / rho2
+                X = sgn * r - a1
+            th1 = m.atan2(ss, cs)
+            Z = cz - c1
+            D = X * X + Z * Z
+            cb = (D - c2 * c2 - k * k) / (2 * c2 * k)
+            if cb > 1 + self.band_c or cb < -1 - self.band_c:
+                continue
+            fl = base
+            if cb >= 1 - self.band_c:
+                fl |= STATUS["BOUNDARY"]
+                cb = min(cb, N(1))
+            elif cb <= -1 + self.band_c:
+                fl |= STATUS["BOUNDARY"]
+                cb = max(cb, N(-1))
+            sb = m.sqrt(1 - cb * cb)
+            out.sin_beta[side] = sb
+            beta = m.atan2(sb, cb)
+            col = [[Ro[0][e], Ro[1][e], Ro[2][e]] for e in range(3)]
+            h = [cs * v[0] + ss * v[1] for v in col]
+            g = [-ss * v[0] + cs * v[1] for v in col]
+            for el in (0, 1):
+                sbe, be = (sb, beta) if el == 0 else (-sb, -beta)
+                K1, K2 = c2 + k * cb, k * sbe
+                if D <= self.pos2:  # on joint 2's axis (c2 = k, folded): t2 is free
+                    th2 = sg[1] * self._clamp(qp[1], lo[1], hi[1]) + o[1]
+                    st2, ct2 = m.sin(th2), m.cos(th2)
+                else:
+                    A, Bv = K1 * X - K2 * Z, K2 * X + K1 * Z
+                    th2 = m.atan2(A, Bv)
+                    st2, ct2 = A / D, Bv / D
+                sf, cf = st2 * cb + ct2 * sbe, ct2 * cb - st2 * sbe
+                s23, c23 = sf * self.cphi - cf * self.sphi, cf * self.cphi + sf * self.sphi
+                th3 = be - self.phi3
+                M1 = [c23 * h[e] - s23 * col[e][2] for e in range(3)]
+                M3z = s23 * h[2] + c23 * col[2][2]
+                s5 = m.sqrt(M1[2] * M1[2] + g[2] * g[2])
+                arm = [sg[0] * (th1 - o[0]), sg[1] * (th2 - o[1]), sg[2] * (th3 - o[2])]
+                for wr in (0, 1):
+                    i = el | (side << 1) | (wr << 2)
+                    out.sin_t5[i] = s5 if wr == 0 else -s5
+                    flags = [fl]
+                    q = [None] * 6
+                    if s5 > self.rot:
+                        th4 = m.atan2(g[2], M1[2])
+                        th5 = m.atan2(s5, M3z)
+                        th6 = m.atan2(M1[2] * g[0] - g[2] * M1[0], M1[2] * g[1] - g[2] * M1[1])
+                        if wr:
+                            th4, th5, th6 = th4 + m.pi, -th5, th6 + m.pi
+                        wq = [sg[3] * (th4 - o[3]), sg[4] * (th5 - o[4]), sg[5] * (th6 - o[5])]
+                        for j in range(3):
+                            q[j] = self._wrap(arm[j], qp[j], lo[j], hi[j], flags)
+                        for j in range(3):
+                            q[3 + j] = self._wrap(wq[j], qp[3 + j], lo[3 + j], hi[3 + j], flags)
+                    else:
+                        flags[0] |= STATUS["WRIST_SINGULAR"]
+                        if M3z > 0:  # t5 = 0: t4 + t6 = phi
+                            phi = m.atan2(g[0] - M1[1], M1[0] + g[1])
+                            th5 = N(0)
+                            a6 = sg[5]
+                            psi = phi - o[3] - o[5]
+                        else:  # t5 = +-pi: t4 - t6 = phi
+                            phi = m.atan2(-M1[1] - g[0], g[1] - M1[0])
+                            th5 = m.pi if wr == 0 else -m.pi
+                            a6 = -sg[5]
+                            psi = phi - o[3] + o[5]
+                        q4, q6 = self._split(sg[3], a6, psi, qp)
+                        for j in range(3):
+                            q[j] = self._wrap(arm[j], qp[j], lo[j], hi[j], flags)
+                        q[3], q[5] = q4, q6
+                        if q4 < lo[3] or q4 > hi[3] or q6 < lo[5] or q6 > hi[5]:
+                            flags[0] |= STATUS["LIMITS"]
+                        q[4] = self._wrap(sg[4] * (th5 - o[4]), qp[4], lo[4], hi[4], flags)
+                    out.q[i] = q
+                    out.status[i] = flags[0]
+        out.count = sum(1 for s in out.status if s >= 0 and not s & STATUS["LIMITS"])
+        return out
+
+    def distance(self, q, q_prev) -> tuple:
+        d = [self.w[j] * abs(q[j] - q_prev[j]) for j in range(6)]
+        return max(d), sum(x * x for x in d)
+
+    def nearest(self, R, p, q_prev):
+        sol = self.solve(R, p, q_prev)
+        if sol.count == STATUS["E_INPUT"]:
+            return STATUS["E_INPUT"], sol.q[0]
+        qp = [self.m.num(x) for x in q_prev]
+        best = None
+        for i in range(8):
+            s = sol.status[i]
+            if s < 0:
+                continue
+            key = (1 if s & STATUS["LIMITS"] else 0, *self.distance(sol.q[i], qp))
+            if best is None or key < best[0]:
+                best = (key, i)
+        if best is None:
+            return STATUS["E_UNREACHABLE"], list(qp)
+        return sol.status[best[1]], sol.q[best[1]]
+
+
+def opw_angles(params: OPWParams, q) -> list[float]:
+    """theta_j = sigma_j q_j + o_j."""
+    return [params.signs[j] * q[j] + params.offsets[j] for j in range(6)]
+
+
+def label(params: OPWParams, q) -> int:
+    """The label bits of the solution that q is (module docstring)."""
+    t = opw_angles(params, q)
+    k = params.k
+    phi3 = math.atan2(params.a2, params.c3)
+    x_arm = params.a1 + params.c2 * math.sin(t[1]) + k * math.sin(t[1] + t[2] + phi3)
+    beta = math.sin(t[2] + phi3)
+    return (1 if beta < 0 else 0) | (2 if x_arm < 0 else 0) | (4 if math.sin(t[4]) < 0 else 0)
+
+
+def conditioning(params: OPWParams, q) -> dict:
+    """How far q is from each singularity: |sin beta| (stretched or folded
+    elbow), |sin t5| (wrist), and the wrist centre's distance from the
+    cylinder of radius |b| about joint 1's axis, r = sqrt(rho^2 - b^2) [m]
+    (shoulder)."""
+    t = opw_angles(params, q)
+    phi3 = math.atan2(params.a2, params.c3)
+    x_arm = params.a1 + params.c2 * math.sin(t[1]) + params.k * math.sin(t[1] + t[2] + phi3)
+    return {"elbow": abs(math.sin(t[2] + phi3)), "wrist": abs(math.sin(t[4])),
+            "shoulder": abs(x_arm)}
+
+
+class ChainFK:
+    """The chain's end frame (4x4) at q in double, from its own factors (not
+    from the closed form's parameters): an oracle independent of them."""
+
+    def __init__(self, ch: Serial):
+        self.C = [np.array(J.C.evalf(), dtype=float) for J in ch.joints]
+        self.ax = [(J.axis, J.sign) for J in ch.joints]
+        self.end = np.array(ch.end.evalf(), dtype=float)
+
+    def __call__(self, q) -> np.ndarray:
+        T = np.eye(4)
+        for j, (axis, sign) in enumerate(self.ax):
+            c, s = math.cos(q[j]), sign * math.sin(q[j])
+            M = np.eye(4)
+            i, k = [(1, 2), (2, 0), (0, 1)][axis]
+            M[i, i], M[i, k], M[k, i], M[k, k] = c, -s, s, c
+            T = T @ self.C[j] @ M
+        return T @ self.end
+
+
+# ---------------------------------------------------------------------------
+# The C kernel (templates/ik_opw.c.j2)
+# ---------------------------------------------------------------------------
+
+TEMPLATE = "ik_opw.c.j2"
+USES = {"finite", "atan2", "wrap"}  # templates/helpers.c.j2's helpers the template calls
+
+
+def kernel_signatures(T: str) -> dict[str, str]:
+    """Parameter lists of the two kernels, for a real type T."""
+    return {"ik_pose_all": f"const {T} R[9], const {T} p[3], const {T} q_prev[6], {T} q[48], "
+                           "int status[8]",
+            "ik_pose": f"const {T} R[9], const {T} p[3], const {T} q_prev[6], {T} q[6]"}
+
+
+def frame_block(params: OPWParams):
+    """The CSE'd IR block that takes the target (R, p) into the closed form's
+    frames: e[] = R_B^T R R_E^T (row-major) and w[] = R_B^T (p + R w_e - t_B),
+    w_e = -R_E^T (t_E + c4 e_z) the wrist centre in the end frame; exact
+    constants (a rotation by a multiple of pi/2 costs nothing)."""
+    from ..codegen.ir import build_block, floatify
+
+    ex = params.exact
+    Rs = sp.Matrix(3, 3, sp.symbols("R0:9", real=True))
+    ps = sp.Matrix(sp.symbols("p0:3", real=True))
+    RB, tB = ex.B[:3, :3], ex.B[:3, 3]
+    RE, tE = ex.E[:3, :3], ex.E[:3, 3]
+    we = -RE.T * (tE + sp.Matrix([0, 0, ex.c4]))
+    Ro = RB.T * Rs * RE.T
+    wc = RB.T * (ps + Rs * we - tB)
+    names = {s: f"R[{i}]" for i, s in enumerate(Rs)}
+    names.update({s: f"p[{i}]" for i, s in enumerate(ps)})
+    outs = [(f"e[{i}]", floatify(sp.expand(Ro[i // 3, i % 3]))) for i in range(9)]
+    outs += [(f"w[{i}]", floatify(sp.expand(wc[i]))) for i in range(3)]
+    return build_block(outs, names, prefix="f")
+
+
+def kernel_constants(params: OPWParams, lower, upper, vmax, variant) -> dict[str, str]:
+    """The template's k.c: every constant as the variant's literal."""
+    v = variant
+    res = resolution(v, params)
+    k = params.k
+    lo, hi = list(lower), list(upper)
+    w = [1.0 / x for x in vmax] if vmax is not None else [1.0] * 6
+    vals = {"A1": params.a1, "B": params.b, "B2": params.b * params.b, "C1": params.c1,
+            "C2": params.c2, "K": k, "SUMSQ": params.c2 ** 2 + k * k,
+            "INV2C2K": 1.0 / (2 * params.c2 * k), "PHI3": math.atan2(params.a2, params.c3),
+            "CPHI": params.c3 / k, "SPHI": params.a2 / k,
+            "POS2": res.pos ** 2, "BAND_B": 2 * abs(params.b) * res.pos + res.pos ** 2,
+            "BAND_C": res.pos * (params.c2 + k) / (params.c2 * k), "ROT": res.rot,
+            "ORTHO": res.ortho,
+            "M4LO": min(params.signs[3] * lo[3], params.signs[3] * hi[3]),
+            "M4HI": max(params.signs[3] * lo[3], params.signs[3] * hi[3]),
+            "WSHARE4": w[5] / (w[3] + w[5]), "WSHARE6": w[3] / (w[3] + w[5])}
+    for j in range(6):
+        vals[f"SG{j}"] = float(params.signs[j])
+        vals[f"O{j}"] = params.offsets[j]
+        vals[f"LO{j}"], vals[f"HI{j}"] = lo[j], hi[j]
+        vals[f"W{j}"] = w[j]
+    vals["NSG5"], vals["NLO5"], vals["NHI5"] = -float(params.signs[5]), -lo[5], -hi[5]
+    out = {n: v.literal(x) for n, x in vals.items()}
+    out["ORTHO_TEXT"] = f"{res.ortho:g}"
+    out["SPLIT_LINES"] = str(int((hi[3] - lo[3] + hi[5] - lo[5]) / (2 * math.pi)) + 1)
+    return out
+
+
+def template_context(params: OPWParams, lower, upper, vmax, variant, prefix: str) -> dict:
+    """The Jinja2 context templates/ik_opw.c.j2 and helpers.c.j2 read, as
+    kr6gen.codegen.render builds it (prefix, P, v, f, lit, uses), and the two
+    kernels' k (name, ret, params, c, blocks)."""
+    from ..codegen.render import block_lines
+
+    v = variant
+    T = v.ctype
+    sig = kernel_signatures(T)
+    c = kernel_constants(params, lower, upper, vmax, v)
+    frame = block_lines(frame_block(params), v, prefix + "_sincos_")
+    ks = [{"name": f"{prefix}_{n}", "ret": "int", "params": sig[n], "c": c,
+           "blocks": {"frame": frame}} for n in ("ik_pose_all", "ik_pose")]
+    lit = {"zero": v.literal(0.0), "one": v.literal(1.0), "half": v.literal(0.5),
+           "pi": v.literal(math.pi), "half_pi": v.literal(math.pi / 2),
+           "two_pi": v.literal(2 * math.pi), "inv_two_pi": v.literal(1 / (2 * math.pi)),
+           "max": "DBL_MAX" if T == "double" else "FLT_MAX"}
+    return {"prefix": prefix + "_", "P": prefix.upper() + "_",
+            "v": {"name": v.name, "T": T, "std": v.std},
+            "f": {n: v.fn(n) for n in ("sin", "cos", "sqrt", "atan2", "atan", "floor", "fabs")},
+            "lit": lit, "uses": sorted(USES), "kernels": ks}
+
+
+STATUS_ALL = [("OK", 0), ("BOUNDARY", 1), ("BASE_AXIS", 2), ("LIMITS", 4),
+              ("WRIST_SINGULAR", 32), ("E_UNREACHABLE", -1), ("E_INPUT", -5)]
+
+
+def render_standalone(params: OPWParams, lower, upper, vmax, variant,
+                      prefix: str = "opw") -> dict[str, str]:
+    """{prefix.h, prefix.c}: the two kernels alone, with the helpers they call
+    and the status macros, for tests and the benchmark (the generic pipeline
+    renders the same template inside the model's kernels.c.j2)."""
+    from ..codegen.render import environment
+
+    env = environment()
+    ctx = template_context(params, lower, upper, vmax, variant, prefix)
+    P = prefix.upper()
+    T = variant.ctype
+    head = [f"/* generated by kr6gen from template {TEMPLATE}; do not edit. */",
+            f"#ifndef {P}_OPW_{variant.name.upper()}_H", f"#define {P}_OPW_{variant.name.upper()}_H",
+            ""]
+    head += [f"#define {P}_{n} ({val})" if val < 0 else f"#define {P}_{n} {val}"
+             for n, val in STATUS_ALL]
+    head += ["", f"int {prefix}_ik_pose_all({kernel_signatures(T)['ik_pose_all']});",
+             f"int {prefix}_ik_pose({kernel_signatures(T)['ik_pose']});", "", "#endif", ""]
+    helpers = env.get_template("helpers.c.j2").render(**ctx)
+    body = [env.get_template(TEMPLATE).render(**ctx, k=k) for k in ctx["kernels"]]
+    src = (f"/* generated by kr6gen from template {TEMPLATE}; do not edit. */\n"
+           "#include <float.h>\n#include <math.h>\n\n"
+           f'#include "{prefix}.h"\n\n' + helpers + "\n" + "\n".join(body))
+    return {f"{prefix}.h": "\n".join(head), f"{prefix}.c": src}
+
+
+def build_standalone(params: OPWParams, lower, upper, vmax, variant, prefix: str = "opw",
+                     opt: str = "-O2"):
+    """Render, compile with the variant's strict flags and load through cffi:
+    (lib, ffi) (kr6gen.verify.build)."""
+    import tempfile
+    from pathlib import Path
+
+    from ..verify.build import build
+
+    files = render_standalone(params, lower, upper, vmax, variant, prefix)
+    with tempfile.TemporaryDirectory(prefix="kr6gen-opw-") as d:
+        for name, text in files.items():
+            (Path(d) / name).write_text(text)
+        return build(Path(d), prefix=prefix, std=variant.std, opt=opt)
