@@ -935,7 +935,32 @@ class ChainFK:
 # ---------------------------------------------------------------------------
 
 TEMPLATE = "ik_opw.c.j2"
-USES = {"finite", "atan2", "wrap"}  # templates/helpers.c.j2's helpers the template calls
+USES = {"finite", "wrap"}  # templates/helpers.c.j2's helpers the template calls
+
+# The template's own atan2 (opw_atan2_): |result - atan2(y, x)| <= ATAN_ERR_U * u for
+# every finite (y, x), u the variant's unit roundoff.  First order in u, with
+# t = min(|x|, |y|) / max(|x|, |y|) = tau (1 + e), |e| <= u:
+#   t's rounding moves atan t by tau u / (1 + tau^2) <= u / 2;
+#   d = (t - c) / (1 + t c): t - c is exact (Sterbenz: c = j/32 and |t - c| <= 1/64
+#   give c/2 <= t <= 2c for j >= 1; c = 0 for j = 0), t c, 1 + t c and the quotient
+#   round, 3 u |d|; the series' sum rounds, u |d|; its truncation is below
+#   |d|^11 / 11 < 2^-70 (alternating, decreasing terms): 4 u / 64 = u / 16 in all;
+#   the table entry (rounded to nearest: u/2 of atan c <= pi/4) and the sum: (u / 2 +
+#   u) pi / 4 < 1.18 u;
+#   pi/2 - a: the constant (u) and the difference (u, the result below 2);
+#   pi - a: the constant (2 u) and the difference (2 u, the result below 4).
+# 0.5 + 0.0625 + 1.18 + 2 + 4 = 7.74 < 8.  Negation is exact.
+ATAN_ERR_U = 8.0
+
+
+def atan_table(v) -> list[str]:
+    """atan(j/32), j = 0..32, correctly rounded to the variant (mpmath at 40
+    digits, then to nearest), as literals, four per line."""
+    import mpmath
+
+    with mpmath.workdps(40):
+        vals = [v.literal(float(mpmath.atan(mpmath.mpf(j) / 32))) for j in range(33)]
+    return [", ".join(vals[i:i + 4]) + ("," if i + 4 < 33 else "") for i in range(0, 33, 4)]
 
 
 def kernel_signatures(T: str) -> dict[str, str]:
@@ -990,7 +1015,10 @@ def kernel_constants(params: OPWParams, lower, upper, vmax, variant) -> dict[str
         vals[f"LO{j}"], vals[f"HI{j}"] = lo[j], hi[j]
         vals[f"W{j}"] = w[j]
     vals["NSG5"], vals["NLO5"], vals["NHI5"] = -float(params.signs[5]), -lo[5], -hi[5]
+    vals.update({"THIRTY_TWO": 32.0, "ONE_32ND": 1 / 32, "AT3": -1 / 3, "AT5": 1 / 5,
+                 "AT7": -1 / 7, "AT9": 1 / 9})
     out = {n: v.literal(x) for n, x in vals.items()}
+    out["ATAN_TABLE"] = atan_table(v)
     out["ORTHO_TEXT"] = f"{res.ortho:g}"
     out["SPLIT_LINES"] = str(int((hi[3] - lo[3] + hi[5] - lo[5]) / (2 * math.pi)) + 1)
     return out
