@@ -919,6 +919,18 @@ class ChainFK:
         self.ax = [(J.axis, J.sign) for J in ch.joints]
         self.end = np.array(ch.end.evalf(), dtype=float)
 
+    def batch(self, Q) -> np.ndarray:
+        """(N, 4, 4) end frames for an (N, 6) array of configurations."""
+        Q = np.asarray(Q, dtype=float)
+        T = np.broadcast_to(np.eye(4), (len(Q), 4, 4)).copy()
+        for j, (axis, sign) in enumerate(self.ax):
+            c, s = np.cos(Q[:, j]), sign * np.sin(Q[:, j])
+            M = np.broadcast_to(np.eye(4), (len(Q), 4, 4)).copy()
+            i, k = [(1, 2), (2, 0), (0, 1)][axis]
+            M[:, i, i], M[:, i, k], M[:, k, i], M[:, k, k] = c, -s, s, c
+            T = T @ self.C[j] @ M
+        return T @ self.end
+
     def __call__(self, q) -> np.ndarray:
         T = np.eye(4)
         for j, (axis, sign) in enumerate(self.ax):
@@ -1091,3 +1103,58 @@ def build_standalone(params: OPWParams, lower, upper, vmax, variant, prefix: str
         for name, text in files.items():
             (Path(d) / name).write_text(text)
         return build(Path(d), prefix=prefix, std=variant.std, opt=opt)
+
+
+# ---------------------------------------------------------------------------
+# What a returned solution's FK is held to
+# ---------------------------------------------------------------------------
+
+# Roundings counted per joint angle, in units of u: its atan2 (ATAN_ERR_U), the
+# angle pair it was computed from off the unit circle (4: a product, a sum and
+# a quotient of the normalisation), the offset subtracted and the 2 pi steps of
+# wrap_ (19, as kr6gen/verify/ik_error.py counts them: the constant, the
+# difference and at most two steps of 8 u); and what the frame block, the
+# law of cosines and M's entries add to the quantities the angles are computed
+# from (16 for the position of the wrist centre relative to the arm's size, 16
+# for M's entries: each a dot product of three terms, twice).
+ANGLE_ERR_U = ATAN_ERR_U + 4 + 19
+FRAME_ERR_U = 16
+
+
+def fk_bound(params: OPWParams, variant, status: int, res: Resolution | None = None,
+             ortho_err: float = 0.0) -> tuple[float, float]:
+    """(position [m], orientation [rad]) bounds on |FK(q) - target| for a
+    solution the kernel returned with `status`, first order in u.
+
+    Backward error: every joint angle the kernel returns is within ANGLE_ERR_U
+    u of the angle its own sines and cosines stand for, and those reproduce
+    the target's wrist centre and R_o within FRAME_ERR_U u (relative to the
+    arm's size S) and FRAME_ERR_U u (entries).  An angle's error turns the end
+    frame by as much and moves the flange by at most S times it; six of them,
+    and the target's own roundings:
+
+        orientation <= (6 ANGLE_ERR_U + FRAME_ERR_U) u
+        position    <= (6 ANGLE_ERR_U + 2 FRAME_ERR_U) u S
+
+    None of these divides by sin beta, sin t5 or rho: near a singularity the
+    angles' errors grow, but the wrist centre and R_o the kernel reproduces do
+    not.  The bands add: BOUNDARY (clamped at a reach boundary) and BASE_AXIS
+    (the azimuth ignored within the position resolution) up to the position
+    resolution twice; WRIST_SINGULAR (t5 set to 0 or pi) up to the orientation
+    resolution, and as much times |c4| + |t_E| at the flange; an input R off
+    orthonormal by ortho_err (max |(R^T R - I)_ij|, within the kernel's
+    tolerance) adds 3 ortho_err to the orientation and as much times the
+    flange's distance from the wrist."""
+    res = res or resolution(variant, params)
+    u, S = variant.u, params.size
+    rot = (6 * ANGLE_ERR_U + FRAME_ERR_U) * u
+    pos = (6 * ANGLE_ERR_U + 2 * FRAME_ERR_U) * u * S
+    lever = abs(params.c4) + float(np.linalg.norm(params.tool[:3, 3]))
+    if status & (STATUS["BOUNDARY"] | STATUS["BASE_AXIS"]):
+        pos += 2 * res.pos
+    if status & STATUS["WRIST_SINGULAR"]:
+        rot += res.rot
+        pos += res.rot * lever
+    rot += 3 * ortho_err
+    pos += 3 * ortho_err * lever
+    return pos, rot
