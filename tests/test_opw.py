@@ -180,7 +180,8 @@ def test_refusals_name_the_joint_and_the_property():
          "wrist_offset", 6, "passes 0.05 m from the wrist centre"),
         (_mutate(ch, 4, J[4].C * hom(rot3(1, sp.Rational(3, 5), sp.Rational(4, 5)), [0, 0, 0])),
          "wrist_not_perpendicular", 5, "joints 4 and 5: axes not perpendicular"),
-        (_mutate(ch, 1, J[1].C * tilt), "basis_not_perpendicular", 2,
+        (_mutate(ch, 1, J[1].C * hom(rot3(1, sp.Rational(3, 5), sp.Rational(4, 5)), [0, 0, 0])),
+         "basis_not_perpendicular", 2,
          "joints 1 and 2: axes not perpendicular"),
         (_mutate(ch, 2, J[2].C * tilt), "basis_not_parallel", 3, "joints 2 and 3: axes not parallel"),
     ]
