@@ -813,7 +813,9 @@ class OPWSolver:
                 else:
                     A, Bv = K1 * X - K2 * Z, K2 * X + K1 * Z
                     th2 = m.atan2(A, Bv)
-                    st2, ct2 = A / D, Bv / D
+                    # |(A, B)| = |(K1, K2)| sqrt(D) = D, but where cos beta was clamped
+                    nrm = m.sqrt(A * A + Bv * Bv) if fl & STATUS["BOUNDARY"] else D
+                    st2, ct2 = A / nrm, Bv / nrm
                 sf, cf = st2 * cb + ct2 * sbe, ct2 * cb - st2 * sbe
                 s23, c23 = sf * self.cphi - cf * self.sphi, cf * self.cphi + sf * self.sphi
                 th3 = be - self.phi3

@@ -1,0 +1,339 @@
+"""The closed-form six-axis IK's C kernels (templates/ik_opw.c.j2, rendered by
+kr6gen/ik/opw.py, f64 and f32) through cffi: round trips on the six-axis KR 6
+and random arms of the family, the edge poses with their statuses, the
+nearest-solution kernel, the kernel's atan2, the reference in Python and in
+mpmath, and py-opw-kinematics side by side.  The full counts (100,000
+configurations per model and variant): python -m kr6gen.ik.opw_check."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from kr6gen.codegen.variants import F32, F64
+from kr6gen.ik import opw
+from kr6gen.ik import opw_check as oc
+
+S = opw.STATUS
+TWO_PI = 2 * math.pi
+
+
+@pytest.fixture(scope="module")
+def kr6():
+    ch, lo, hi, vm = oc.kr6_6axis()
+    return {v.name: oc.Kernel(ch, lo, hi, vm, v) for v in (F64, F32)}
+
+
+def _wrapped(a, b) -> float:
+    d = np.asarray(a) - np.asarray(b)
+    return float(np.max(np.abs(d - TWO_PI * np.round(d / TWO_PI))))
+
+
+def test_round_trip_kr6_f64(kr6):
+    """3,000 configurations uniform in the limits: the generating q is the
+    solution with its label within 1e-9 rad wherever it is away from the
+    singularities (opw_check's AWAY), every returned solution's FK within
+    opw.fk_bound, no NaN anywhere."""
+    r = oc.round_trip(kr6["f64"], 3000, seed=11)
+    assert r["nan"] == 0 and r["label_missing"] == 0
+    assert r["away"] >= 2900 and r["recovered"] == r["away"]
+    assert r["solutions"] > 3000 and r["within_bound"] == r["solutions"]
+
+
+def test_round_trip_kr6_f32(kr6):
+    """f32: every configuration inside the limits gets its labelled solution
+    (status >= 0), every returned solution within its FK bound, no NaN."""
+    r = oc.round_trip(kr6["f32"], 1500, seed=12)
+    assert r["nan"] == 0 and r["label_missing"] == 0
+    assert r["within_bound"] == r["solutions"]
+
+
+@pytest.mark.parametrize("seed", [2, 3])
+def test_round_trip_random_arms(seed):
+    """Random arms of the family (random placement and tool frame), f64."""
+    rng = np.random.default_rng(seed)
+    ch, _ = oc.random_member(rng)
+    lo, hi, vm = oc.random_limits(rng)
+    K = oc.Kernel(ch, lo, hi, vm, F64)
+    r = oc.round_trip(K, 600, seed=seed)
+    assert r["nan"] == 0 and r["label_missing"] == 0
+    assert r["recovered"] == r["away"] and r["away"] >= 550
+    assert r["within_bound"] == r["solutions"]
+
+
+def test_c_kernel_is_the_python_reference(kr6):
+    """The C kernel and opw.OPWSolver agree: statuses exactly, angles within
+    1e-12 rad modulo 2 pi (an angle half a turn from q_prev is a tie the two
+    may break differently); and the mpmath reference at 50 digits is within
+    1e-12 rad of the f64 kernel where the arm is well conditioned."""
+    K = kr6["f64"]
+    ref = opw.OPWSolver(K.params, K.lo, K.hi, K.vm, K.res)
+    mp = opw.OPWSolver(K.params, K.lo, K.hi, K.vm, K.res, exact=True)
+    rng = np.random.default_rng(5)
+    for t in range(300):
+        q = rng.uniform(K.lo, K.hi)
+        T = K.fk(q)
+        qp = q + rng.normal(0, 0.05, 6)
+        n, qs, st = K.all(T[:3, :3], T[:3, 3], qp)
+        sol = ref.solve(T[:3, :3].ravel(), T[:3, 3], qp)
+        assert st == sol.status and n == sol.count
+        for i in range(8):
+            assert _wrapped(qs[i], sol.q[i]) <= 1e-12
+        if t < 10 and min(opw.conditioning(K.params, q).values()) > 1e-2:
+            m = mp.solve(T[:3, :3].ravel(), T[:3, 3], qp)
+            assert m.status == st
+            for i in range(8):
+                if st[i] >= 0:
+                    assert _wrapped(qs[i], [float(x) for x in m.q[i]]) <= 1e-12
+
+
+def _pose(K, q):
+    T = K.fk(q)
+    return T[:3, :3].copy(), T[:3, 3].copy()
+
+
+def _check_fk(K, q_sol, R, p, status, extra_pos=0.0):
+    T2 = K.fk(q_sol)
+    T1 = np.eye(4)
+    T1[:3, :3], T1[:3, 3] = R, p
+    dp, dr = oc.fk_errors(T1, T2)
+    bp, br = opw.fk_bound(K.params, K.variant, status, K.res)
+    assert dp <= bp + extra_pos and dr <= br, (dp, bp, dr, br)
+
+
+@pytest.mark.parametrize("variant", ["f64", "f32"])
+def test_edge_wrist_singular_at_zero(kr6, variant):
+    """t5 = 0 (q5 = 0 on the KR 6): every solution flagged WRIST_SINGULAR,
+    q4 and q6 the split of q4 + q6 nearest q_prev within the limits (the
+    smallest max(|dq4| / vmax4, |dq6| / vmax6) over the line, checked on a
+    fine grid of it), and the FK within its bound."""
+    K = kr6[variant]
+    q = np.array([0.3, -0.5, 0.9, 1.1, 0.0, -0.4])
+    R, p = _pose(K, q)
+    qp = q + np.array([0.01, -0.01, 0.01, 0.3, 0.02, -0.2])
+    n, qs, st = K.all(R, p, qp)
+    lab = opw.label(K.params, q) & 3
+    assert st[lab] & S["WRIST_SINGULAR"] and st[lab] >= 0
+    assert np.all(np.isfinite(qs))
+    for i in range(8):
+        if st[i] >= 0:
+            _check_fk(K, qs[i], R, p, st[i])
+    # q4 + q6 is what the pose fixes (sigma4 = sigma6 = +1 and o4 = o6 = 0 on the KR 6)
+    s46 = q[3] + q[5]
+    assert _wrapped(qs[lab][3] + qs[lab][5], s46) <= (1e-12 if variant == "f64" else 1e-5)
+    w4, w6 = 1 / K.vm[3], 1 / K.vm[5]
+    cost = max(w4 * abs(qs[lab][3] - qp[3]), w6 * abs(qs[lab][5] - qp[5]))
+    for k in (-1, 0, 1):
+        for x in np.linspace(K.lo[3], K.hi[3], 4001):
+            y = s46 + TWO_PI * k - x
+            if K.lo[5] <= y <= K.hi[5]:
+                assert max(w4 * abs(x - qp[3]), w6 * abs(y - qp[5])) >= cost - 1e-5
+
+
+def test_edge_wrist_singular_at_pi(kr6):
+    """t5 = +-pi: q4 - q6 is what the pose fixes; both wrist labels get the
+    split; on the KR 6 q5 = pi lies outside A5's +-130 deg (LIMITS)."""
+    K = kr6["f64"]
+    q = np.array([0.3, -0.5, 0.9, 1.1, math.pi, -0.4])
+    R, p = _pose(K, q)
+    n, qs, st = K.all(R, p, q)
+    lab = opw.label(K.params, [q[0], q[1], q[2], 0, 0.5, 0]) & 3
+    assert st[lab] & S["WRIST_SINGULAR"] and st[lab] & S["LIMITS"]
+    assert _wrapped(qs[lab][3] - qs[lab][5], q[3] - q[5]) <= 1e-12
+    _check_fk(K, qs[lab], R, p, st[lab])
+
+
+def test_edge_shoulder_singular_keeps_q1(kr6):
+    """The wrist centre on joint 1's axis (b = 0 on the KR 6): BASE_AXIS, q1 is
+    q_prev's, the FK within its bound."""
+    K = kr6["f64"]
+    P = K.params
+    t2 = -0.6  # OPW angle; solve a1 + c2 sin t2 + k sin(t23 + phi3) = 0 for t23
+    phi3 = math.atan2(P.a2, P.c3)
+    t23 = math.asin(-(P.a1 + P.c2 * math.sin(t2)) / P.k) - phi3
+    th = [0.0, t2, t23 - t2, 0.4, 0.8, 0.2]
+    q = [P.signs[j] * (th[j] - P.offsets[j]) for j in range(6)]
+    R, p = _pose(K, q)
+    qp = np.array(q) + np.array([0.7, 0.01, 0.01, 0.01, 0.01, 0.01])
+    n, qs, st = K.all(R, p, qp)
+    assert all(s & S["BASE_AXIS"] for s in st if s >= 0) and n > 0
+    for i in range(8):
+        if st[i] >= 0:
+            assert _wrapped(qs[i][0], qp[0]) <= 1e-12 or _wrapped(qs[i][0], qp[0] + math.pi) <= 1e-12
+            _check_fk(K, qs[i], R, p, st[i])
+
+
+@pytest.mark.parametrize("beta, name", [(0.0, "stretched"), (math.pi, "folded")])
+def test_edge_elbow_boundary(kr6, beta, name):
+    """Stretched and folded elbow: BOUNDARY, both elbows the same posture, the
+    FK within its bound; pushed 1e-12 m out of reach (below the position
+    resolution) still BOUNDARY, and out by twice the band E_UNREACHABLE on
+    that side, q = q_prev."""
+    K = kr6["f64"]
+    P = K.params
+    phi3 = math.atan2(P.a2, P.c3)
+    th = [0.2, 0.3, beta - phi3, 0.4, 0.8, 0.2]
+    q = [P.signs[j] * (th[j] - P.offsets[j]) for j in range(6)]
+    R, p = _pose(K, q)
+    n, qs, st = K.all(R, p, q)
+    assert st[0] >= 0 and st[0] & S["BOUNDARY"] and st[1] & S["BOUNDARY"]
+    _check_fk(K, qs[0], R, p, st[0])
+    # the direction from joint 2's axis to the wrist centre, in the base frame
+    W = p - P.c4 * R[:, 2]
+    J2 = np.array([P.a1 * math.cos(th[0]), P.a1 * math.sin(th[0]), P.c1])
+    u = (W - J2) / np.linalg.norm(W - J2)
+    out = 1.0 if beta == 0 else -1.0  # stretched: outwards; folded: inwards
+    for d, expect in ((1e-12, "boundary"), (4 * K.res.pos * (P.c2 + P.k) / P.k, "unreachable")):
+        n, qs, st = K.all(R, p + out * d * u, q)
+        if expect == "boundary":
+            assert st[0] >= 0 and st[0] & S["BOUNDARY"]
+            _check_fk(K, qs[0], R, p + out * d * u, st[0], extra_pos=d)
+        else:
+            assert st[0] == st[1] == S["E_UNREACHABLE"]
+            assert np.array_equal(qs[0], q) and np.array_equal(qs[1], q)
+
+
+@pytest.mark.parametrize("variant", ["f64", "f32"])
+def test_edge_non_finite_inputs(kr6, variant):
+    """NaN or Inf in R, p or q_prev: E_INPUT, every output finite (q_prev, or
+    0 where q_prev is not finite), from both kernels."""
+    K = kr6[variant]
+    q = np.array([0.3, -0.5, 0.9, 1.1, 0.6, -0.4])
+    R, p = _pose(K, q)
+    for bad in (math.nan, math.inf, -math.inf):
+        for where in ("R", "p", "q"):
+            R2, p2, q2 = R.copy(), p.copy(), q.copy()
+            {"R": R2.ravel(), "p": p2, "q": q2}[where][1] = bad
+            if where == "R":
+                R2 = R2.reshape(3, 3)
+            n, qs, st = K.all(R2, p2, q2)
+            assert n == S["E_INPUT"] and st == [S["E_INPUT"]] * 8
+            assert np.all(np.isfinite(qs))
+            assert np.all(qs == (0.0 if where == "q" else q2))
+            s1, q1 = K.nearest(R2, p2, q2)
+            assert s1 == S["E_INPUT"] and np.all(np.isfinite(q1))
+
+
+@pytest.mark.parametrize("variant", ["f64", "f32"])
+def test_edge_non_orthonormal_rotation(kr6, variant):
+    """R off orthonormal by more than the tolerance (opw.resolution: 1e-9 in
+    f64, 1e-5 in f32; max |(R^T R - I)_ij|): E_INPUT.  Within it: solved as
+    given, the FK within its bound plus the non-orthonormality's share."""
+    K = kr6[variant]
+    q = np.array([0.3, -0.5, 0.9, 1.1, 0.6, -0.4])
+    R, p = _pose(K, q)
+    tol = K.res.ortho
+    n, qs, st = K.all(R * (1 + 2 * tol), p, q)  # R^T R - I = 4 tol on the diagonal
+    assert n == S["E_INPUT"] and np.all(qs == q)
+    Rs = R * (1 + tol / 4)
+    n, qs, st = K.all(Rs, p, q)
+    lab = opw.label(K.params, q)
+    assert st[lab] >= 0
+    err = float(np.max(np.abs(Rs.T @ Rs - np.eye(3))))
+    T2 = K.fk(qs[lab])
+    T1 = np.eye(4)
+    T1[:3, :3], T1[:3, 3] = R, p
+    dp, dr = oc.fk_errors(T1, T2)
+    bp, br = opw.fk_bound(K.params, K.variant, st[lab], K.res, ortho_err=err)
+    assert dp <= bp and dr <= br
+
+
+def test_nearest_kernel(kr6):
+    """ik_pose: the in-limit solution with the smallest max_j |dq_j| / vmax_j
+    (ties by the sum of squares) among ik_pose_all's, with its status; where
+    none exists, E_UNREACHABLE and q = q_prev."""
+    K = kr6["f64"]
+    rng = np.random.default_rng(8)
+    for _ in range(200):
+        q = rng.uniform(K.lo, K.hi)
+        R, p = _pose(K, q)
+        qp = q + rng.normal(0, 0.3, 6)
+        n, qs, st = K.all(R, p, qp)
+        s, q1 = K.nearest(R, p, qp)
+        keys = [((st[i] & S["LIMITS"]) != 0,
+                 max(abs(qs[i] - qp) / K.vm), float(np.sum(((qs[i] - qp) / K.vm) ** 2)))
+                for i in range(8) if st[i] >= 0]
+        best = min(range(len(keys)), key=lambda i: keys[i])
+        idx = [i for i in range(8) if st[i] >= 0][best]
+        assert s == st[idx] and np.array_equal(q1, qs[idx])
+    R, p = _pose(K, [0.3, -0.5, 0.9, 1.1, 0.6, -0.4])
+    qp = np.zeros(6)
+    s, q1 = K.nearest(R, p + np.array([5.0, 0, 0]), qp)
+    assert s == S["E_UNREACHABLE"] and np.array_equal(q1, qp)
+
+
+def _atan2_lib(variant):
+    """The kernel's atan2 (static in the source), with a public wrapper."""
+    import tempfile
+    from pathlib import Path
+
+    from kr6gen.verify.build import build
+
+    ch, lo, hi, vm = oc.kr6_6axis()
+    files = opw.render_standalone(opw.detect(ch).params, lo, hi, vm, variant, "opw")
+    T = variant.ctype
+    files["opw.h"] = files["opw.h"].replace("#endif", f"{T} opw_atan2_test({T} y, {T} x);\n#endif")
+    files["opw.c"] += f"\n{T} opw_atan2_test({T} y, {T} x)\n{{\n    return opw_opw_atan2_(y, x);\n}}\n"
+    with tempfile.TemporaryDirectory() as d:
+        for n, t in files.items():
+            (Path(d) / n).write_text(t)
+        return build(Path(d), "opw", std=variant.std)
+
+
+@pytest.mark.parametrize("variant", [F64, F32])
+def test_kernel_atan2_within_its_bound(variant):
+    """|opw_atan2_(y, x) - atan2(y, x)| <= ATAN_ERR_U u (opw.py derives it),
+    against mpmath at 40 digits on 20,000 random inputs of every quadrant and
+    scale, the axes, the diagonals and the table's nodes."""
+    import mpmath
+
+    lib, ffi = _atan2_lib(variant)
+    rng = np.random.default_rng(9)
+    pts = list(zip(rng.normal(size=20000) * 10.0 ** rng.integers(-8, 8, 20000),
+                   rng.normal(size=20000) * 10.0 ** rng.integers(-8, 8, 20000)))
+    for j in range(33):
+        t = j / 32
+        pts += [(t, 1.0), (1.0, t), (-t, -1.0), (t * (1 + 1e-9), 1.0)]
+    pts += [(0.0, 1.0), (0.0, -1.0), (1.0, 0.0), (-1.0, 0.0), (0.0, 0.0), (1.0, 1.0)]
+    worst = 0.0
+    with mpmath.workdps(40):
+        for y, x in pts:
+            y, x = variant.round(y), variant.round(x)
+            got = lib.opw_atan2_test(y, x)
+            ref = mpmath.atan2(y, x) if (x, y) != (0.0, 0.0) else mpmath.mpf(0)
+            e = abs(mpmath.mpf(got) - ref)
+            e = min(e, abs(e - 2 * mpmath.pi))  # atan2(0, -1): +pi and -pi are one angle
+            worst = max(worst, float(e) / variant.u)
+    assert worst <= opw.ATAN_ERR_U, worst
+
+
+def test_side_by_side_with_py_opw_kinematics(kr6):
+    """py-opw-kinematics (the Rust crate rs-opw-kinematics behind it) on the
+    same poses, with the parameters the detection derived (its offsets are
+    -o, its flip_axes the joints with sigma = -1): every solution it finds is
+    one of ours (modulo 2 pi, within 1e-9 rad), and where it gives NaN we
+    return statuses, never NaN."""
+    pk = pytest.importorskip("py_opw_kinematics")
+    K = kr6["f64"]
+    P = K.params
+    km = pk.KinematicModel(a1=P.a1, a2=P.a2, b=P.b, c1=P.c1, c2=P.c2, c3=P.c3, c4=P.c4,
+                           offsets=tuple(-o for o in P.offsets),
+                           flip_axes=tuple(s < 0 for s in P.signs))
+    rob = pk._internal.Robot(km, False)
+    rng = np.random.default_rng(10)
+    Q = rng.uniform(K.lo, K.hi, size=(400, 6))
+    poses = K.fk.batch(Q).reshape(400, 16)
+    joints = rob.reach(poses, None, None, 1)[0]
+    theirs_nan = 0
+    for t in range(400):
+        T = poses[t].reshape(4, 4)
+        n, qs, st = K.all(T[:3, :3], T[:3, 3], Q[t])
+        assert np.all(np.isfinite(qs))
+        for row in joints[t]:
+            if np.any(np.isnan(row)):
+                theirs_nan += 1
+                continue
+            assert min(_wrapped(row, qs[i]) for i in range(8) if st[i] >= 0) <= 1e-9
+    assert theirs_nan > 0  # the back reach of most poses: NaN there, E_UNREACHABLE here
