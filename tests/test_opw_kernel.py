@@ -169,8 +169,8 @@ def test_edge_shoulder_singular_keeps_q1(kr6):
 def test_edge_elbow_boundary(kr6, beta, name):
     """Stretched and folded elbow: BOUNDARY, both elbows the same posture, the
     FK within its bound; pushed 1e-12 m out of reach (below the position
-    resolution) still BOUNDARY, and out by twice the band E_UNREACHABLE on
-    that side, q = q_prev."""
+    resolution) still BOUNDARY, and out by 4 times the position resolution
+    E_UNREACHABLE on that side, q = q_prev."""
     K = kr6["f64"]
     P = K.params
     phi3 = math.atan2(P.a2, P.c3)
@@ -185,7 +185,7 @@ def test_edge_elbow_boundary(kr6, beta, name):
     J2 = np.array([P.a1 * math.cos(th[0]), P.a1 * math.sin(th[0]), P.c1])
     u = (W - J2) / np.linalg.norm(W - J2)
     out = 1.0 if beta == 0 else -1.0  # stretched: outwards; folded: inwards
-    for d, expect in ((1e-12, "boundary"), (4 * K.res.pos * (P.c2 + P.k) / P.k, "unreachable")):
+    for d, expect in ((1e-12, "boundary"), (4 * K.res.pos, "unreachable")):
         n, qs, st = K.all(R, p + out * d * u, q)
         if expect == "boundary":
             assert st[0] >= 0 and st[0] & S["BOUNDARY"]
@@ -211,7 +211,7 @@ def test_edge_non_finite_inputs(kr6, variant):
             n, qs, st = K.all(R2, p2, q2)
             assert n == S["E_INPUT"] and st == [S["E_INPUT"]] * 8
             assert np.all(np.isfinite(qs))
-            assert np.all(qs == (0.0 if where == "q" else q2))
+            assert np.all(qs == (0.0 if where == "q" else K.variant.np_dtype(q2)))
             s1, q1 = K.nearest(R2, p2, q2)
             assert s1 == S["E_INPUT"] and np.all(np.isfinite(q1))
 
@@ -226,7 +226,7 @@ def test_edge_non_orthonormal_rotation(kr6, variant):
     R, p = _pose(K, q)
     tol = K.res.ortho
     n, qs, st = K.all(R * (1 + 2 * tol), p, q)  # R^T R - I = 4 tol on the diagonal
-    assert n == S["E_INPUT"] and np.all(qs == q)
+    assert n == S["E_INPUT"] and np.all(qs == K.variant.np_dtype(q))
     Rs = R * (1 + tol / 4)
     n, qs, st = K.all(Rs, p, q)
     lab = opw.label(K.params, q)
@@ -274,8 +274,8 @@ def _atan2_lib(variant):
     ch, lo, hi, vm = oc.kr6_6axis()
     files = opw.render_standalone(opw.detect(ch).params, lo, hi, vm, variant, "opw")
     T = variant.ctype
-    files["opw.h"] = files["opw.h"].replace("#endif", f"{T} opw_atan2_test({T} y, {T} x);\n#endif")
-    files["opw.c"] += f"\n{T} opw_atan2_test({T} y, {T} x)\n{{\n    return opw_opw_atan2_(y, x);\n}}\n"
+    files["opw.h"] = files["opw.h"].replace("#endif", f"void opw_atan2_test({T} y, {T} x, {T} *a);\n#endif")
+    files["opw.c"] += f"\nvoid opw_atan2_test({T} y, {T} x, {T} *a)\n{{\n    *a = opw_opw_atan2_(y, x);\n}}\n"
     with tempfile.TemporaryDirectory() as d:
         for n, t in files.items():
             (Path(d) / n).write_text(t)
@@ -298,10 +298,12 @@ def test_kernel_atan2_within_its_bound(variant):
         pts += [(t, 1.0), (1.0, t), (-t, -1.0), (t * (1 + 1e-9), 1.0)]
     pts += [(0.0, 1.0), (0.0, -1.0), (1.0, 0.0), (-1.0, 0.0), (0.0, 0.0), (1.0, 1.0)]
     worst = 0.0
+    out = ffi.new(f"{variant.ctype} *")
     with mpmath.workdps(40):
         for y, x in pts:
             y, x = variant.round(y), variant.round(x)
-            got = lib.opw_atan2_test(y, x)
+            lib.opw_atan2_test(y, x, out)
+            got = out[0]
             ref = mpmath.atan2(y, x) if (x, y) != (0.0, 0.0) else mpmath.mpf(0)
             e = abs(mpmath.mpf(got) - ref)
             e = min(e, abs(e - 2 * mpmath.pi))  # atan2(0, -1): +pi and -pi are one angle

@@ -669,7 +669,11 @@ class OPWSolver:
         self.w = [m.num(1) / m.num(v) for v in vmax] if vmax is not None else [m.num(1)] * 6
         one = m.num(1)
         pos = m.num(res.pos)
-        self.band_c = pos * (self.c2 + self.k) / (self.c2 * self.k)
+        # the reach annulus of the wrist centre about joint 2's axis, D = distance^2
+        far, near = self.c2 + self.k, abs(self.c2 - self.k)
+        self.dmax, self.dbhi = (far + pos) ** 2, (far - pos) ** 2
+        self.dmin = (near - pos) ** 2 if near > pos else N(0)
+        self.dblo = (near + pos) ** 2
         self.band_b = 2 * abs(self.b) * pos + pos * pos
         self.pos2 = pos * pos
         self.rot = m.num(res.rot)
@@ -789,13 +793,13 @@ class OPWSolver:
             Z = cz - c1
             D = X * X + Z * Z
             cb = (D - c2 * c2 - k * k) / (2 * c2 * k)
-            if cb > 1 + self.band_c or cb < -1 - self.band_c:
+            if D > self.dmax or D < self.dmin:
                 continue
             fl = base
-            if cb >= 1 - self.band_c:
+            if D >= self.dbhi:
                 fl |= STATUS["BOUNDARY"]
                 cb = min(cb, N(1))
-            elif cb <= -1 + self.band_c:
+            elif D <= self.dblo:
                 fl |= STATUS["BOUNDARY"]
                 cb = max(cb, N(-1))
             sb = m.sqrt(1 - cb * cb)
@@ -1018,7 +1022,10 @@ def kernel_constants(params: OPWParams, lower, upper, vmax, variant) -> dict[str
             "INV2C2K": 1.0 / (2 * params.c2 * k), "PHI3": math.atan2(params.a2, params.c3),
             "CPHI": params.c3 / k, "SPHI": params.a2 / k,
             "POS2": res.pos ** 2, "BAND_B": 2 * abs(params.b) * res.pos + res.pos ** 2,
-            "BAND_C": res.pos * (params.c2 + k) / (params.c2 * k), "ROT": res.rot,
+            "DMAX": (params.c2 + k + res.pos) ** 2,
+            "DMIN": max(0.0, abs(params.c2 - k) - res.pos) ** 2,
+            "DBHI": (params.c2 + k - res.pos) ** 2, "DBLO": (abs(params.c2 - k) + res.pos) ** 2,
+            "ROT": res.rot,
             "ORTHO": res.ortho,
             "M4LO": min(params.signs[3] * lo[3], params.signs[3] * hi[3]),
             "M4HI": max(params.signs[3] * lo[3], params.signs[3] * hi[3]),
