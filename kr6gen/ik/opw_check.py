@@ -213,6 +213,48 @@ def round_trip(K: Kernel, n: int, seed: int) -> dict:
     return out
 
 
+def side_by_side(K: Kernel, n: int, seed: int) -> dict | None:
+    """py-opw-kinematics' Robot.reach (all 8 branches, no limits) and the f64
+    kernel on the same n poses: their NaN rows, their rows that are one of
+    our returned solutions (modulo 2 pi, 1e-9 rad), ours they lack, and poses
+    where they return 8 NaN rows but we return solutions."""
+    try:
+        import py_opw_kinematics as pk
+    except ImportError:
+        return None
+    P = K.params
+    if not (P.base_identity and P.tool_identity):
+        return None
+    km = pk.KinematicModel(a1=P.a1, a2=P.a2, b=P.b, c1=P.c1, c2=P.c2, c3=P.c3, c4=P.c4,
+                           offsets=tuple(-o for o in P.offsets),
+                           flip_axes=tuple(s < 0 for s in P.signs))
+    rob = pk._internal.Robot(km, False)
+    rng = np.random.default_rng(seed)
+    Q = rng.uniform(K.lo, K.hi, size=(n, 6))
+    Ts = K.fk.batch(Q)
+    joints = rob.reach(np.ascontiguousarray(Ts.reshape(n, 16)), None, None, 1)[0]
+    out = {"poses": n, "their_rows": 8 * n, "their_nan_rows": 0, "their_rows_matched": 0,
+           "ours_returned": 0, "ours_unmatched": 0, "their_all_nan_we_solve": 0, "our_nan": 0}
+    for t in range(n):
+        T = Ts[t]
+        cnt, qs, st = K.all(T[:3, :3], T[:3, 3], Q[t])
+        out["our_nan"] += int(not np.all(np.isfinite(qs)))
+        ours = [qs[i] for i in range(8) if st[i] >= 0]
+        out["ours_returned"] += len(ours)
+        rows = [r for r in joints[t] if not np.any(np.isnan(r))]
+        out["their_nan_rows"] += 8 - len(rows)
+        if not rows and ours:
+            out["their_all_nan_we_solve"] += 1
+
+        def near(a, b):
+            d = np.asarray(a) - np.asarray(b)
+            return float(np.max(np.abs(d - 2 * math.pi * np.round(d / (2 * math.pi))))) <= 1e-9
+
+        out["their_rows_matched"] += sum(1 for r in rows if any(near(r, o) for o in ours))
+        out["ours_unmatched"] += sum(1 for o in ours if not any(near(r, o) for r in rows))
+    return out
+
+
 def arms(n_random: int, seed: int):
     """[(name, Serial, lo, hi, vm)]: the six-axis KR 6 and random arms."""
     ch, lo, hi, vm = kr6_6axis()
@@ -243,6 +285,13 @@ def main(argv=None) -> int:
             print(f"{name} | {v.name} | {r['away']} | {r['recovered']} | {r['label_status_ok']} | "
                   f"{r['solutions']} | {r['within_bound']} | {r['worst_ratio']:.3g} | "
                   f"{r['worst_dq_away']:.3g} | {r['nan']} | {time.time() - t0:.0f} s", flush=True)
+    ch, lo, hi, vm = kr6_6axis()
+    sbs = side_by_side(Kernel(ch, lo, hi, vm, F64), a.n, a.seed + 7)
+    if sbs is None:
+        print("py-opw-kinematics not installed: no side by side (pip install py-opw-kinematics)")
+    else:
+        print("side by side with py-opw-kinematics (KR 6 six-axis, f64): " +
+              ", ".join(f"{k} {v}" for k, v in sbs.items()))
     return 0
 
 
