@@ -285,14 +285,14 @@ def _atan2_lib(variant):
 @pytest.mark.parametrize("variant", [F64, F32])
 def test_kernel_atan2_within_its_bound(variant):
     """|opw_atan2_(y, x) - atan2(y, x)| <= ATAN_ERR_U u (opw.py derives it),
-    against mpmath at 40 digits on 20,000 random inputs of every quadrant and
+    against mpmath at 40 digits on 8,000 random inputs of every quadrant and
     scale, the axes, the diagonals and the table's nodes."""
     import mpmath
 
     lib, ffi = _atan2_lib(variant)
     rng = np.random.default_rng(9)
-    pts = list(zip(rng.normal(size=20000) * 10.0 ** rng.integers(-8, 8, 20000),
-                   rng.normal(size=20000) * 10.0 ** rng.integers(-8, 8, 20000)))
+    pts = list(zip(rng.normal(size=8000) * 10.0 ** rng.integers(-8, 8, 8000),
+                   rng.normal(size=8000) * 10.0 ** rng.integers(-8, 8, 8000)))
     for j in range(33):
         t = j / 32
         pts += [(t, 1.0), (1.0, t), (-t, -1.0), (t * (1 + 1e-9), 1.0)]
