@@ -1004,6 +1004,29 @@ def _retarget_spec(sp_: Spec, fn) -> Spec:
     return Spec(tuple((fn(t), e) for t, e in sp_.outs), sp_.names, sp_.prologue, sp_.defs)
 
 
+def closed_form_ik(model: Model) -> tuple[IKGeometry | None, str]:
+    """(geometry, "") when the closed-form 3R IK (kr6gen.symbolic.ik) serves the
+    chain, else (None, the reason): its shape, and q2, q3 within 360 deg (the IK
+    has no previous angle for them and returns the representative nearest the
+    middle of the range: over a wider range one pose has two angles within the
+    limits and a path through their midpoint would turn the joint by a full turn;
+    q1 follows q_prev and may span 720 deg)."""
+    try:
+        geo = match_chain(model)
+    except ChainShapeError as e:
+        return None, str(e)
+    for i in (1, 2):
+        j = model.joints[i]
+        width = math.degrees(j.upper - j.lower)
+        if width > 360.0:
+            return None, (f"q{i + 1}'s range is {width:.6g} deg, wider than 360 deg: the "
+                          f"closed-form IK returns for q{i + 1} the angle nearest the middle of "
+                          f"its range (it has no previous angle for it), so over a wider range "
+                          f"one pose has two angles within the limits and a path through "
+                          f"their midpoint would turn the joint by a full turn")
+    return geo, ""
+
+
 @dataclass
 class KernelSet:
     model: Model
@@ -1027,11 +1050,9 @@ def build_kernels(model: Model, progress=None) -> KernelSet:
 
     d = Derivation.of(model)
     notes = []
-    try:
-        geo = match_chain(model)
-    except ChainShapeError as e:
-        geo = None
-        notes.append(f"ik (closed form) left out: {e}; ik_newton serves this chain")
+    geo, why = closed_form_ik(model)
+    if geo is None:
+        notes.append(f"ik (closed form) left out: {why}; ik_newton serves this chain")
     kernels = step("kinematics: FK pose, FK position, Jacobians",
                    lambda: kinematics_kernels(model, d, geo))
     if geo is not None:

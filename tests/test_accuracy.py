@@ -13,7 +13,6 @@ import re
 import numpy as np
 import pytest
 
-from kr6gen.codegen.ir import build_block
 from kr6gen.codegen.render import domain_box
 from kr6gen.codegen.variants import F64, VARIANTS
 from kr6gen.verify.bounds import domain_bounds, evaluate_block
@@ -43,8 +42,7 @@ def test_stated_domain_bounds_hold(ks, compiled, variant):
         assert computed <= stated <= computed * 1.11  # rounded up to 2 digits, never down
         ins = [v.np_dtype(a).astype(float) for a in domain_inputs(ks, k, 400)]
         got = ck.expr(k, ins)
-        outs, names, pro = k.spec
-        plain = build_block(outs, names, prologue=pro, cse=False)
+        plain = k.spec.block()  # un-CSE'd, with the recursive forms' named intermediates
         ref = call(block_function(k.name, plain, dict(expr_inputs(k)), out.name, out.size), *ins)
         env = {f"{n}[{i}]": a[:, i] for (n, size), a in zip(expr_inputs(k), ins)
                for i in range(size)}
@@ -74,7 +72,7 @@ def test_header_states_the_domain_of_its_accuracy_statements(model, variant):
             assert abs(got - w) <= 5e-6 * abs(w), (i, got, w)
     g = re.search(r"gravity \((\S+), (\S+), (\S+)\) m/s\^2", header)
     assert g and np.allclose([float(x) for x in g.groups()], model.gravity, rtol=5e-6, atol=0)
-    p = re.search(r"payload (\S+) kg", header)
+    p = re.search(r"payload: (\S+) kg", header)
     assert p and abs(float(p[1]) - model.payload.mass) <= 5e-6 * model.payload.mass
 
 

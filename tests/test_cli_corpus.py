@@ -90,15 +90,11 @@ def domain_cases():
     yield ("limits offset by 1e6 deg",
            _mut("lower_deg = -185.0\nupper_deg = 185.0",
                 "lower_deg = 1000000.0\nupper_deg = 1000090.0"), "joints[0].lower_deg")
-    yield ("600 deg on q2", _mut("lower_deg = -125.0\nupper_deg = 65.0",
-                                 "lower_deg = -300.0\nupper_deg = 300.0"), "joints[1].upper_deg")
     yield ("range 1e-300 deg", _mut("lower_deg = -185.0\nupper_deg = 185.0",
                                     "lower_deg = 0.0\nupper_deg = 1e-300"), "joints[0].upper_deg")
     yield ("L3 = L4 = 1000 m", _mut("L3 = { value = 0.680,", "L3 = { value = 1000.0,")
            .replace("L4 = { value = 0.6709135562797938,", "L4 = { value = 1000.0,"),
            "lengths.L3.value")
-    yield ("L3 = 0", _mut("L3 = { value = 0.680,", "L3 = { value = 0.0,"), "chain.factors")
-    yield ("another chain shape", _mut('"Tx(L3)",', '"Tx(L3)", "Ty(0.1)",'), "chain.factors")
     yield ("lower above upper", _mut("lower_deg = -125.0", "lower_deg = 70.0"),
            "joints[1].lower_deg")
     yield ("800 deg on q1", _mut("lower_deg = -185.0\nupper_deg = 185.0",
@@ -115,7 +111,7 @@ def domain_cases():
 
 
 def structure_cases():
-    yield ("empty file", "", "chain")
+    yield ("empty file", "", "gravity")
     yield ("TOML syntax", BUILTIN + "\n[[joints]\n", "(syntax)")
     yield ("nested 200000 deep", BUILTIN + "x = " + "[" * 200_000 + "]" * 200_000 + "\n",
            "(syntax)")

@@ -55,7 +55,8 @@ def out_arg(fk):
 
 # -- what is generated ---------------------------------------------------------
 
-EXPRESSION_KERNELS = ["fk_pose", "fk_position", "jacobian", "mass_matrix", "coriolis_matrices",
+EXPRESSION_KERNELS = ["fk_pose", "fk_position", "jacobian", "geometric_jacobian", "mass_matrix",
+                      "coriolis_matrices",
                       "coriolis", "gravity", "inverse_dynamics", "energy"]
 
 

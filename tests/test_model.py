@@ -91,7 +91,6 @@ BAD = [
     ("joint order", _mutate('"Rz(q2)", "Tx(L3)",\n           "Rz(-pi/2)", "Rz(q3)"',
                             '"Rz(q3)", "Tx(L3)",\n           "Rz(-pi/2)", "Rz(q2)"'),
      "chain.factors", "q1..qn in order"),
-    ("joint about x", _mutate('"Rz(q2)"', '"Rx(q2)"'), "chain.factors[5]", "z axis"),
     ("mass", _mutate('mass = 25.0', 'mass = 0.0'), "links[2].mass", "> 0"),
     ("not PD", _mutate('xx = 0.08, yy = 0.975', 'xx = -0.08, yy = 0.975'), "links[2].inertia",
      "positive definite"),
@@ -147,12 +146,6 @@ BAD = [
     ("upper limit 459 deg", _mutate('lower_deg = -185.0\nupper_deg = 185.0',
                                     'lower_deg = 100.0\nupper_deg = 459.0'),
      "joints[0].upper_deg", "|angle| < 8 rad"),
-    ("600 deg range on q2", _mutate('lower_deg = -125.0\nupper_deg = 65.0',
-                                    'lower_deg = -300.0\nupper_deg = 300.0'),
-     "joints[1].upper_deg", "wider than 360 deg"),
-    ("361 deg range on q3", _mutate('lower_deg = -66.99034497516537',
-                                    'lower_deg = -143.99034497516537'),
-     "joints[2].upper_deg", "wider than 360 deg"),
     ("range of 1e-300 deg", _mutate('lower_deg = -185.0\nupper_deg = 185.0',
                                     'lower_deg = 0.0\nupper_deg = 1e-300'),
      "joints[0].upper_deg", "below 0.1 deg"),
@@ -223,33 +216,33 @@ def test_a_file_that_is_not_utf8_is_a_model_error(tmp_path):
     assert str(bad) in str(e.value)
 
 
-def test_an_arm_without_shoulder_offset_is_a_model_and_l3_zero_is_not(tmp_path):
-    """L2 = 0 (no offset between A1 and A2, as on many arms) is a valid model with its
-    closed-form IK; L3 = 0 is refused when the model is loaded (the servability
-    stage runs the IK's shape check), naming the field and the reason."""
-    from kr6gen.symbolic.ik import match_chain
+def test_the_closed_form_ik_serves_the_chains_it_fits(tmp_path):
+    """L2 = 0 (no offset between A1 and A2, as on many arms) keeps the closed-form
+    IK; an arm the closed form does not fit is still a model (every other kernel,
+    Newton IK for its IK), and its generation says why the closed form is left
+    out: L3 = 0 (2 L3 L4 divides the law of cosines), another chain shape, q2 or
+    q3 beyond 360 deg."""
+    from kr6gen.kernels import closed_form_ik
 
     flat = tmp_path / "no_offset.toml"
     flat.write_text(_mutate('L2 = { value = 0.260,', 'L2 = { value = 0.0,'))
-    geo = match_chain(load_model(flat))
+    geo, _ = closed_form_ik(load_model(flat))
     assert geo.L2 == 0.0 and geo.L3 > 0 and geo.L4 > 0
-    bad = tmp_path / "no_upper_arm.toml"
-    bad.write_text(_mutate('L3 = { value = 0.680,', 'L3 = { value = 0.0,'))
-    with pytest.raises(ModelError, match="L3 > 0 and L4 > 0") as e:
-        load_model(bad)
-    assert e.value.field == "chain.factors"
-
-
-def test_chain_of_another_shape_is_rejected_before_writing(tmp_path):
-    """Kernels, golden vectors and the fixed-point variant need the closed-form IK's shape."""
-    bad = tmp_path / "ty.toml"
-    bad.write_text(_mutate('"Tx(L3)",', '"Tx(L3)", "Ty(0.1)",'))
-    out = tmp_path / "gen"
-    r = subprocess.run([sys.executable, "-m", "kr6gen", "generate", "--model", str(bad),
-                        "--out", str(out)], capture_output=True, text=True)
-    assert r.returncode == 2
-    assert f"{bad}: chain.factors: the closed-form IK needs a chain of the shape" in r.stderr
-    assert not out.exists()
+    cases = {
+        "no_upper_arm": (_mutate('L3 = { value = 0.680,', 'L3 = { value = 0.0,'),
+                         "L3 > 0 and L4 > 0"),
+        "ty": (_mutate('"Tx(L3)",', '"Tx(L3)", "Ty(0.1)",'), "needs a chain of the shape"),
+        "joint_about_x": (_mutate('"Rz(q2)"', '"Rx(q2)"'), "needs a chain of the shape"),
+        "q2_600": (_mutate('lower_deg = -125.0\nupper_deg = 65.0',
+                           'lower_deg = -300.0\nupper_deg = 300.0'), "wider than 360 deg"),
+        "q3_361": (_mutate('lower_deg = -66.99034497516537', 'lower_deg = -143.99034497516537'),
+                   "wider than 360 deg"),
+    }
+    for name, (text, why) in cases.items():
+        f = tmp_path / f"{name}.toml"
+        f.write_text(text)
+        geo, reason = closed_form_ik(load_model(f))  # a model: no ModelError
+        assert geo is None and why in reason, (name, reason)
 
 
 def test_mangled_model_files_never_crash_the_parser():

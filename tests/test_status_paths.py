@@ -1,25 +1,23 @@
 """Status paths no other test reaches, for the f64 and f32 variants of generated/.
 
-(a) KR6_E_NOT_PD. kr6_forward_dynamics returns it when its static helper
-    kr6_ldl3_ (the 3x3 L diag(d) L^T solve in kr6.c) fails, which no finite input
-    can make happen (D(q) is positive definite with a margin). So kr6_ldl3_ is
-    called directly, through a cffi module whose source is `#include "kr6.c"`
-    (generated/<variant>/ on the include path, nothing copied or changed): it must
-    return the failure value its comment states, with x = 0, for a zero pivot, a
-    negative pivot and a pivot at or below the comment's relative threshold
-    (d_i <= C a_ii), whatever the scale of A; and solve a positive definite system
-    within the bound derived below. Then kr6_forward_dynamics's own path, by fault
-    injection in a temporary copy of kr6.c (only its call of kr6_ldl3_ goes through
-    a hook, which hands the real kr6_ldl3_ a zero matrix when told to): valid
-    inputs, KR6_E_NOT_PD and qdd = 0 as its header documents.
+(a) KR6_E_NOT_PD. kr6_forward_dynamics solves D qdd = b by an L diag(d) L^T
+    block (kernels.ldl_block, printed into the function) and tests its pivots
+    d_i against the threshold its comment states (d_0 > 0, d_i > C D_ii); no
+    finite input makes that fail (D(q) is positive definite with a margin). So a
+    temporary copy of kr6.c hands the solve chosen matrices: right before the
+    solve block a hook replaces A (D's packed lower triangle) and b when told
+    to. With it: zero, negative and small pivots (at or below C a_ii) return
+    KR6_E_NOT_PD with qdd = 0, whatever the scale of A; positive definite
+    systems return KR6_OK with the solution within the bound derived below; and
+    the untouched path (hook off) its usual KR6_OK.
 
 (b) kr6_ik_newton with a non-finite tol (NaN, +Inf, -Inf), tol < 0 or max_iter < 0
     returns KR6_E_INPUT with the outputs its header documents (q = q_init, or 0
     when q_init is not finite; *iterations = 0), checked on sentinel-filled output
     buffers; tol = +-0 and max_iter = 0 are valid and must not be refused.
 
-Status values are read from each variant's header, the threshold and the
-failure value of kr6_ldl3_ from the comment above it in kr6.c.
+Status values are read from each variant's header, the pivot threshold from
+the comment above the pivot test in kr6.c.
 """
 
 from __future__ import annotations
@@ -69,15 +67,15 @@ def doc_of(text: str, marker: str) -> str:
     return " ".join(ln.strip().lstrip("*").strip() for ln in body.splitlines()).strip()
 
 
-def ldl3_contract(variant: str) -> tuple[int, float]:
-    """(failure value, relative threshold C) from the comment above kr6_ldl3_:
-    'Returns 0, or F (x = 0) when a pivot d0 <= 0 or d_i <= C * a_ii (i > 0)'."""
-    src = (GENERATED / variant / "kr6.c").read_text()
-    doc = doc_of(src, "static int kr6_ldl3_(")
-    m = re.search(r"Returns 0, or (-?\d+) \(x = 0\) when a pivot d0 <= 0 or "
-                  r"d_i <= ([0-9.eE+-]+)F? \* a_ii \(i > 0\)", doc)
-    assert m, doc
-    return int(m.group(1)), float(m.group(2))
+PIVOT_TEST = re.compile(r"D positive definite to working precision: d_0 > 0, d_i > "
+                        r"([0-9.eE+-]+)F? D_ii")
+
+
+def pivot_threshold(variant: str) -> float:
+    """C of the forward dynamics' pivot test 'd_0 > 0, d_i > C D_ii' (its comment)."""
+    m = PIVOT_TEST.search((GENERATED / variant / "kr6.c").read_text())
+    assert m, "the forward dynamics' pivot test comment"
+    return float(m.group(1))
 
 
 def _module(variant: str, source: str, cdef: str, tmp):
@@ -92,27 +90,52 @@ def _module(variant: str, source: str, cdef: str, tmp):
 
 
 @pytest.fixture(scope="module", params=list(NP))
-def ldl3(request, tmp_path_factory):
-    """(variant, lib with t_ldl3 = kr6_ldl3_ of the unmodified generated kr6.c, ffi)."""
+def fd_hooked(request, tmp_path_factory):
+    """(variant, lib, ffi) of a copy of kr6.c in which kr6_forward_dynamics's solve
+    block reads A and b from t_set's arrays while the hook is on."""
     v = request.param
     ct = VARIANTS[v].ctype
-    sig = f"int t_ldl3(const {ct} A[6], const {ct} b[3], {ct} x[3])"
-    source = f'#include "kr6.c"\n{sig} {{ return kr6_ldl3_(A, b, x); }}\n'
-    lib, ffi = _module(v, source, sig + ";", tmp_path_factory.mktemp(f"ldl3-{v}"))
+    src = (GENERATED / v / "kr6.c").read_text()
+    start = src.index("\nint kr6_forward_dynamics(")
+    mark = src.index("/* D qdd = b by L diag(d) L^T", start)
+    line = src.rindex("\n", 0, mark) + 1
+    assert src.count("/* D qdd = b by L diag(d) L^T") == 1
+    hook = ("    if (kr6g_on_) {\n        int r_;\n"
+            "        for (r_ = 0; r_ < 6; ++r_) {\n            A[r_] = kr6g_A_[r_];\n        }\n"
+            "        for (r_ = 0; r_ < 3; ++r_) {\n            b[r_] = kr6g_b_[r_];\n        }\n"
+            "    }\n")
+    glob = f"\nstatic int kr6g_on_ = 0;\nstatic {ct} kr6g_A_[6], kr6g_b_[3];\n"
+    # the hook goes before the solve's own block (a statement list: C89 allows it there)
+    block = src.rindex("    {\n", 0, mark)
+    tmp = tmp_path_factory.mktemp(f"fd-{v}")
+    (tmp / "kr6_hooked.c").write_text(src[:start] + glob + src[start:block] + hook
+                                      + src[block:])
+    source = ('#include "kr6_hooked.c"\n'
+              f"void t_set(int on, const {ct} A[6], const {ct} b[3])\n"
+              "{ int i; kr6g_on_ = on; for (i = 0; i < 6; ++i) kr6g_A_[i] = A[i];"
+              " for (i = 0; i < 3; ++i) kr6g_b_[i] = b[i]; }\n")
+    lib, ffi = _module(v, source, prototypes(header(v)) +
+                       f"\nvoid t_set(int on, const {ct} A[6], const {ct} b[3]);", tmp)
     return v, lib, ffi
 
 
-def call_ldl3(ldl3, A, b):
-    v, lib, ffi = ldl3
+Q0, QD0, TAU0 = [0.3, -0.5, 1.1], [0.2, -0.1, 0.4], [10.0, -50.0, 5.0]
+
+
+def call_solve(fd_hooked, A, b):
+    """kr6_forward_dynamics with its solve handed A, b: (status, qdd)."""
+    v, lib, ffi = fd_hooked
     ct = VARIANTS[v].ctype
-    x = ffi.new(f"{ct}[3]", [7.0, 7.0, 7.0])  # sentinel: a failure must overwrite it
-    st = lib.t_ldl3(ffi.new(f"{ct}[6]", [float(a) for a in A]),
-                    ffi.new(f"{ct}[3]", [float(c) for c in b]), x)
+    lib.t_set(1, ffi.new(f"{ct}[6]", [float(a) for a in A]), ffi.new(f"{ct}[3]", [float(c) for c in b]))
+    x = ffi.new(f"{ct}[3]", [7.0, 7.0, 7.0])  # sentinel: every path must overwrite it
+    st = lib.kr6_forward_dynamics(ffi.new(f"{ct}[3]", Q0), ffi.new(f"{ct}[3]", QD0),
+                                  ffi.new(f"{ct}[3]", TAU0), x)
+    lib.t_set(0, ffi.new(f"{ct}[6]"), ffi.new(f"{ct}[3]"))
     return st, np.array(list(x))
 
 
 def packed(M) -> list:
-    """[a00, a10, a11, a20, a21, a22]: kr6_ldl3_'s packed lower triangle."""
+    """[a00, a10, a11, a20, a21, a22]: D's packed lower triangle, row by row."""
     return [M[0][0], M[1][0], M[1][1], M[2][0], M[2][1], M[2][2]]
 
 
@@ -145,9 +168,10 @@ def frobenius_condition(A) -> float:
 
 
 def solve_bound(variant: str, A, x_hat) -> float:
-    """Bound on |x_hat - A^-1 b|_2 for kr6_ldl3_'s operations, unit roundoff u of the
-    variant, gamma_k = k u / (1 - k u).  Each computed quantity is one rounding per
-    operation, as in kr6.c: the factorization gives L D L^T = A + dA1 with
+    """Bound on |x_hat - A^-1 b|_2 for the solve block's operations, unit roundoff u
+    of the variant, gamma_k = k u / (1 - k u).  Each computed quantity is one
+    rounding per operation, as in kr6.c (w_ij = A_ij - sum l_ik w_jk, l_ij = w_ij /
+    d_j, d_i = A_ii - sum w_ik l_ik): the factorization gives L D L^T = A + dA1 with
     |dA1| <= gamma_3 |L||D||L^T| (each entry of A is the sum of at most 3 terms, each
     carrying at most 3 rounding factors), the forward substitution (L + dL) y = b
     with |dL| <= gamma_2 |L|, and x_i = y_i / d_i - sum_j l_ji x_j gives
@@ -178,19 +202,22 @@ def _near(variant, C, factor):
 SCALES = (2.0 ** -30, 1.0, 2.0 ** 30)  # powers of two: scaling is exact
 
 
-def test_ldl3_documented_contract(ldl3):
-    """The comment states a failure value and a relative threshold this test can use."""
-    v = ldl3[0]
-    fail, C = ldl3_contract(v)
-    assert fail != 0
+def test_pivot_test_is_documented(fd_hooked):
+    """The comment states a relative threshold this test can use, the header the status."""
+    v = fd_hooked[0]
+    C = pivot_threshold(v)
     u = float(np.finfo(NP[v]).eps) / 2
     assert u < C < 1e-3  # a relative pivot threshold: above rounding, far below 1
+    ct = VARIANTS[v].ctype
+    doc = doc_of(header(v), f"int kr6_forward_dynamics(const {ct}")
+    assert "Errors (qdd = 0): E_NOT_PD if D is not positive definite" in doc
+    assert "KR6_E_NOT_PD" in returns_of(doc)
 
 
 @pytest.mark.parametrize("s", SCALES)
-def test_ldl3_rejects_zero_negative_and_small_pivots(ldl3, s):
-    v = ldl3[0]
-    fail, C = ldl3_contract(v)
+def test_solve_rejects_zero_negative_and_small_pivots(fd_hooked, s):
+    v = fd_hooked[0]
+    C = pivot_threshold(v)
     lo, d_lo = _near(v, C, 0.5)  # a pivot at half the threshold
     assert 0 < d_lo <= 0.6 * C * lo  # clearly at or below C a_ii: must fail
     b = [1.0, -2.0, 0.5]
@@ -203,25 +230,25 @@ def test_ldl3_rejects_zero_negative_and_small_pivots(ldl3, s):
         "negative d0": [-1, 0, 1, 0, 0, 1],
         "negative d1": [1, 2, 1, 0, 0, 1],
         "negative d2": [1, 0, 1, 1, 1, 1],
-        # d1 = a11 - a10^2 / a00 = delta exactly (Sterbenz), a11 = 1 + delta
+        # d1 = a11 - a10 l10 = delta exactly (Sterbenz), a11 = 1 + delta
         "small d1": [1, 1, lo, 0, 0, 1],
-        # d2 = a22 - a21^2 / a11 = delta exactly, a22 = 1 + delta
+        # d2 = a22 - w21 l21 = delta exactly, a22 = 1 + delta
         "small d2": [1, 0, 1, 0, 1, lo],
     }
     for name, A in cases.items():
         A = rounded(v, [s * a for a in A])
-        st, x = call_ldl3(ldl3, A, b)
-        assert st == fail, (v, s, name, st)
+        st, x = call_solve(fd_hooked, A, b)
+        assert st == status(v, "E_NOT_PD"), (v, s, name, st)
         assert np.array_equal(x, np.zeros(3)), (v, s, name, x)
 
 
-def test_ldl3_solves_positive_definite_systems(ldl3):
-    """Status 0 and the solution within solve_bound of the exact one (rational
+def test_solve_is_accurate_on_positive_definite_systems(fd_hooked):
+    """KR6_OK and the solution within solve_bound of the exact one (rational
     arithmetic on the same binary inputs): well-conditioned random matrices at
     three scales (the threshold is relative: a11 = 2^-30 must pass), and pivots at
     twice the threshold, the closest the comment lets pass."""
-    v = ldl3[0]
-    _, C = ldl3_contract(v)
+    v = fd_hooked[0]
+    C = pivot_threshold(v)
     rng = np.random.default_rng(20240611)
     systems = []
     for s in SCALES:
@@ -236,57 +263,26 @@ def test_ldl3_solves_positive_definite_systems(ldl3):
         systems.append((rounded(v, [s * a for a in (1, 0, 1, 0, 1, hi)]), [1.0, -2.0, 0.5]))
     worst = 0.0
     for A, b in systems:  # positive definite: exact pivots > 0 by construction
-        st, x = call_ldl3(ldl3, A, b)
-        assert st == 0, (v, A, st)
+        st, x = call_solve(fd_hooked, A, b)
+        assert st == status(v, "OK"), (v, A, st)
         assert np.all(np.isfinite(x))
         err = math.sqrt(sum(float((Fraction(float(a)) - e) ** 2)
                             for a, e in zip(x, exact_solve(A, b))))
         bound = solve_bound(v, A, x)
         assert err <= bound, (v, A, b, err, bound)
         worst = max(worst, err / bound)
-    print(f"{v} kr6_ldl3_: worst |x - A^-1 b| / bound {worst:.3g} over {len(systems)} systems")
+    print(f"{v} forward dynamics' solve: worst |x - A^-1 b| / bound {worst:.3g} over "
+          f"{len(systems)} systems")
 
 
-@pytest.fixture(scope="module", params=list(NP))
-def fd_hooked(request, tmp_path_factory):
-    """(variant, lib, ffi) of a copy of kr6.c in which kr6_forward_dynamics calls
-    kr6_ldl3_ through a hook that, when t_fail(1) is set, hands it a zero matrix."""
-    v = request.param
-    ct = VARIANTS[v].ctype
-    src = (GENERATED / v / "kr6.c").read_text()
-    start = src.index("\nint kr6_forward_dynamics(")
-    end = src.index("\n}\n", start)
-    body = src[start:end]
-    assert body.count("kr6_ldl3_(") == 1, "forward_dynamics: one call of kr6_ldl3_ expected"
-    hook = (f"\nstatic int kr6g_fail_ = 0;\n"
-            f"static int kr6g_ldl3_hook_(const {ct} A[6], const {ct} b[3], {ct} x[3])\n"
-            f"{{\n    static const {ct} zero[6] = {{0, 0, 0, 0, 0, 0}};\n"
-            f"    return kr6_ldl3_(kr6g_fail_ ? zero : A, b, x);\n}}\n")
-    tmp = tmp_path_factory.mktemp(f"fd-{v}")
-    (tmp / "kr6_hooked.c").write_text(src[:start] + hook + body.replace(
-        "kr6_ldl3_(", "kr6g_ldl3_hook_(") + src[end:])
-    source = '#include "kr6_hooked.c"\nvoid t_fail(int on) { kr6g_fail_ = on; }\n'
-    lib, ffi = _module(v, source, prototypes(header(v)) + "\nvoid t_fail(int on);", tmp)
-    return v, lib, ffi
-
-
-def test_forward_dynamics_returns_not_pd_when_the_solve_fails(fd_hooked):
+def test_forward_dynamics_unhooked_path_is_ok(fd_hooked):
+    """With the hook off, the copy computes what generated/ computes: KR6_OK."""
     v, lib, ffi = fd_hooked
     ct = VARIANTS[v].ctype
-    doc = doc_of(header(v), f"int kr6_forward_dynamics(const {ct}")
-    assert "Errors (qdd = 0): E_NOT_PD if D is not positive definite" in doc
-    assert "KR6_E_NOT_PD" in returns_of(doc)
-    q, qd, tau = [0.3, -0.5, 1.1], [0.2, -0.1, 0.4], [10.0, -50.0, 5.0]
-    for fail, want in ((0, "OK"), (1, "E_NOT_PD"), (0, "OK")):
-        lib.t_fail(fail)
-        qdd = ffi.new(f"{ct}[3]", [7.0, 7.0, 7.0])
-        st = lib.kr6_forward_dynamics(ffi.new(f"{ct}[3]", q), ffi.new(f"{ct}[3]", qd),
-                                      ffi.new(f"{ct}[3]", tau), qdd)
-        assert st == status(v, want), (v, fail, st)
-        if fail:
-            assert list(qdd) == [0.0, 0.0, 0.0]
-        else:
-            assert all(math.isfinite(a) and a != 7.0 for a in qdd)
+    qdd = ffi.new(f"{ct}[3]", [7.0, 7.0, 7.0])
+    st = lib.kr6_forward_dynamics(ffi.new(f"{ct}[3]", Q0), ffi.new(f"{ct}[3]", QD0),
+                                  ffi.new(f"{ct}[3]", TAU0), qdd)
+    assert st == status(v, "OK") and all(math.isfinite(a) and a != 7.0 for a in qdd)
 
 
 # -- (b) kr6_ik_newton: invalid tol and max_iter -------------------------------------
