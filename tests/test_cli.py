@@ -111,6 +111,10 @@ def test_check_passes_every_kernel_of_every_variant(check_run, ks):
             assert m[5] == "yes", m[0]
             assert int(m[3]) > 0, m[0]
             assert math.isfinite(float(m[4])), m[0]
+    # the KR 6's domain holds its singular postures: the fixed damped branch is exercised
+    jv = next(line for line in out.splitlines() if line.startswith("fixed") and "joint_velocity" in line)
+    damped = re.search(r"on (\d+) damped samples", jv)
+    assert damped and int(damped[1]) > 0, jv
 
 
 def test_check_names_the_kernel_whose_constant_was_changed(tmp_path, ks):

@@ -6,7 +6,8 @@ process, as `kr6gen generate` does: every variant and the golden vectors):
 
 * bench, a horizontal test bench: gravity 0 (the gravity kernel's outputs are
   constant), no shoulder offset (L2 = 0), q1 and q3 over exactly -360..360 deg,
-  q1 up to 1e20 deg/s and 1e-3 deg/s^2, q2 up to 1e-3 deg/s and 1e6 deg/s^2, a
+  q1 up to 1e12 deg/s (about the largest speed the model validation accepts with
+  these masses) and 1e-3 deg/s^2, q2 up to 1e-3 deg/s and 1e6 deg/s^2, a
   1e6 kg carousel and a 1 g forearm, no payload;
 * restricted: a subnormal gravity (5e-324 m/s^2), links of 40 m and 20 m, a
   3000 kg payload, and joint limits that exclude every special posture of the KR 6
@@ -76,7 +77,7 @@ def bench() -> str:
     t = builtin_model_path().read_text()
     t = _sub(t, "vector = [0.0, 0.0, -9.81]", "vector = [0.0, 0.0, 0.0]")
     t = _sub(t, "L2 = { value = 0.260,", "L2 = { value = 0.0,")
-    t = _joint(t, "q1", lower_deg=-360.0, upper_deg=360.0, max_speed_deg_s=1e20,
+    t = _joint(t, "q1", lower_deg=-360.0, upper_deg=360.0, max_speed_deg_s=1e12,
                max_accel_deg_s2=1e-3)
     t = _joint(t, "q2", max_speed_deg_s=1e-3, max_accel_deg_s2=1e6)
     t = _joint(t, "q3", lower_deg=-360.0, upper_deg=360.0)
@@ -100,13 +101,7 @@ MODELS = {"bench": bench, "restricted": restricted}
 
 # fixed-point failures of these models that the fixed variant's owner is fixing
 # (issue 16, bug 4's fixed-point part and bug 10): (model, what) -> reason
-FIXED_XFAIL = {
-    ("bench", "compile"): "a speed limit of 1e20 deg/s leaves kr6x_sat_ and kr6x_recip_ "
-                          "unused in the fixed-point source (-Werror=unused-function)",
-    ("bench", "check"): "the fixed-point source does not compile (see the compile test); "
-                        "with a range of -360..360 deg its check also stopped with an "
-                        "OverflowError (q_prev beyond the Q2.29 angle format: bug 1)",
-}
+FIXED_XFAIL: dict = {}
 
 
 @pytest.fixture(scope="module", params=list(MODELS))
@@ -234,19 +229,19 @@ def test_golden_cases_follow_the_limits(edge):
         assert all(lo[i] - 1e-6 <= q_prev[i] <= hi[i] + 1e-6 for i in range(3)), (what, q_prev)
 
 
-def test_no_statement_where_the_domain_overflows_the_type(edge, checked):
-    """The bench's carousel of 1e6 kg at 1e20 deg/s has kinetic energies near 1e41 J,
-    beyond FLT_MAX: the f32 header states no bound for the energy there (it claimed
-    2.4e34 J while the kernel returned Inf, and check passed, comparing Inf with an
-    infinite tolerance), and check leaves those samples out, saying so; f64 states its
-    bound."""
+def test_every_statement_holds_at_the_largest_accepted_speeds(edge, checked):
+    """The bench's carousel of 1e6 kg at 1e12 deg/s, about the largest speed the
+    model validation accepts (kr6gen.model.check_servable keeps the dynamics below
+    1e30, far below float32's 3.4e38): both float headers state the energy's bound
+    (none says "not stated: over the declared domain") and check compares every
+    sample, leaving none out."""
     name, model, ks, out = edge
     if name != "bench":
-        pytest.skip("the bench model is the one whose domain overflows float32")
-    for variant, overflows in (("f32", True), ("f64", False)):
+        pytest.skip("the bench model has the largest speeds")
+    for variant in ("f32", "f64"):
         header = (out / variant / f"{model.prefix}.h").read_text()
         i = header.index(f"/* {model.prefix}_energy:")
         doc = header[i:header.index("*/", i)]
-        assert ("accuracy: not stated: over the declared domain" in doc) == overflows, doc
+        assert "accuracy: |E[i] - exact| <=" in doc and "not stated" not in doc, doc
     row = next(r for r in checked["f32"] if r.kernel == "energy")
-    assert row.ok and "may overflow float (no statement there), left out" in row.tol_text
+    assert row.ok and "left out" not in row.tol_text

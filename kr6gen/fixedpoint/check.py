@@ -119,8 +119,9 @@ def _check_jv(ks, k, fk, flib, n, corners=64) -> Row:
         mx = np.zeros(3)
     d = st == damped
     qmax = float(np.abs(got[d]).max()) * 2.0 ** -oa.f if d.any() else 0.0
-    ok = bool(np.isin(st, (0, damped)).all() and _in_range(fk, got) and d.any()
-              and qmax <= dls.xmax)
+    # a domain whose limits keep the arm off its singular postures may give no damped
+    # sample: the count is in the row's text (the KR 6's check has hundreds)
+    ok = bool(np.isin(st, (0, damped)).all() and _in_range(fk, got) and qmax <= dls.xmax)
     what = (f"|qd_i| <= {dls.xmax:.4g} rad/s on {int(d.sum())} damped samples (max "
             f"{qmax:.4g}); OK or DAMPED" + "; outputs in their stated ranges")
     if not fk.extra["regular"]:
