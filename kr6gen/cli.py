@@ -209,8 +209,9 @@ class Parser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     ap = Parser(prog="kr6gen", description=(
-        "Turn a robot model file into verified C kernels: kinematics, inverse kinematics "
-        "and Lagrange-Euler dynamics of the KUKA KR 6 (Archila & Dutra 2008)."),
+        "Turn a serial arm's model (a model file, a DH table or a URDF) into verified C "
+        "kernels: kinematics, inverse kinematics and dynamics, in double, float and fixed "
+        "point (built in: the KUKA KR 6 of Archila & Dutra 2008)."),
         epilog="exit status: 0 success; 1 a check found a difference or a failure; "
                "2 invalid input or environment (model file, output folder, missing "
                "optional dependency, usage); 3 an internal error (KR6GEN_TRACEBACK=1 "
@@ -220,7 +221,7 @@ def build_parser() -> argparse.ArgumentParser:
     out = str(default_out())
 
     g = sub.add_parser("generate", help="derive the kernels and write generated/")
-    g.add_argument("--model", help="robot model file (TOML); default: the built-in KR 6")
+    g.add_argument("--model", help="robot model file (TOML) or URDF; default: the built-in KR 6")
     g.add_argument("--out", default=out, help="output folder (default: %(default)s)")
     g.add_argument("--check", action="store_true",
                    help="write nothing; exit 1 with a diff if the folder differs from a fresh "
@@ -232,14 +233,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     c = sub.add_parser("check", help="compile generated/, load it through cffi and compare "
                                      "every kernel of every variant with its references")
-    c.add_argument("--model", help="robot model file (TOML); default: the built-in KR 6")
+    c.add_argument("--model", help="robot model file (TOML) or URDF; default: the built-in KR 6")
     c.add_argument("--out", default=out,
                    help="generated folder to check (default: %(default)s)")
     c.set_defaults(fn=cmd_check)
 
     bd = sub.add_parser("bounds", help="print the sound error bound of every kernel output "
                                        "in every variant over the model's domain")
-    bd.add_argument("--model", help="robot model file (TOML); default: the built-in KR 6")
+    bd.add_argument("--model", help="robot model file (TOML) or URDF; default: the built-in KR 6")
     bd.set_defaults(fn=cmd_bounds)
 
     b = sub.add_parser("bench", help="measure every kernel's speed, instructions and op "
@@ -256,6 +257,16 @@ def build_parser() -> argparse.ArgumentParser:
 
     report.add_arguments(r)
     r.set_defaults(fn=report.run)
+
+    # commands with parsers of their own: the rest of the command line is theirs
+    # (kr6gen import --help prints its own usage)
+    # commands with parsers of their own (main hands them the rest of the command line)
+    for name, helptext in (
+            ("import", "write an editable model file from a URDF (kr6gen import ROBOT.urdf "
+                       "-o ROBOT.toml)"),
+            ("identify", "identify an arm's inertial and drive parameters from measured "
+                         "joint data, or write an excitation trajectory")):
+        sub.add_parser(name, help=helptext, add_help=False)
     return ap
 
 
@@ -281,8 +292,16 @@ def internal_error(e: BaseException) -> str:
             f"KR6GEN_TRACEBACK=1 shows the traceback)")
 
 
+DELEGATED = {"import": "kr6gen.importers.cli", "identify": "kr6gen.identify.cli"}
+
+
 def main(argv=None) -> int:
     try:
+        argv = list(sys.argv[1:] if argv is None else argv)
+        if argv and argv[0] in DELEGATED:  # their own parsers, --help included
+            import importlib
+
+            return importlib.import_module(DELEGATED[argv[0]]).main(argv[1:])
         args = build_parser().parse_args(argv)
         return args.fn(args)
     except InputError as e:

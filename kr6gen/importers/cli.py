@@ -16,7 +16,6 @@ import argparse
 import os
 import sys
 import tempfile
-import traceback
 from pathlib import Path
 
 from .urdf import URDFImportError, import_urdf
@@ -57,11 +56,8 @@ def main(argv: list[str] | None = None) -> int:
     except URDFImportError as e:
         print(f"kr6gen: error: {e}", file=sys.stderr)
         return 2
-    except Exception:  # a bug: say so, with the traceback to report
-        traceback.print_exc()
-        print("kr6gen: internal error (a bug in kr6gen: please report it with the traceback "
-              "above)", file=sys.stderr)
-        return 3
+    # anything else is a bug: through `kr6gen import`, kr6gen.cli.main reports it in
+    # one line (exit 3, KR6GEN_TRACEBACK=1 for the traceback)
 
 
 def _run(args) -> int:
