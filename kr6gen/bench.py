@@ -274,7 +274,6 @@ def generation(model, notes):
 def op_counts(ks, variants) -> dict:
     from .benchmarks.baselines import floor_name, trig_joints, trig_spec
     from .benchmarks.discover import header_costs
-    from .codegen.ir import build_block
 
     costs = {}
     for v in variants:

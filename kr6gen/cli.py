@@ -49,7 +49,7 @@ def default_out():
 
 def cmd_generate(args) -> int:
     from . import manifest as mf
-    from .generate import MANIFEST, check_out, diff_tree, generate_files, probe_writable, \
+    from .generate import MANIFEST, check_out, diff_tree, fresh_files, probe_writable, \
         write_out
     from .model import load_model
 
@@ -81,7 +81,7 @@ def cmd_generate(args) -> int:
         raise UsageError("(command line)", "--against", f"{against} holds no {MANIFEST} "
                          f"written by kr6gen (an output of this kr6gen, or of a later one)")
     print(f"kr6gen: {model.name} from {one_line(model.path)}", flush=True)
-    ks, files = generate_files(model, progress=_progress)
+    ks, files = fresh_files(model, progress=_progress)
     for note in ks.notes:
         print(f"  note: {note}")
     new = json.loads(files[MANIFEST])

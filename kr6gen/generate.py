@@ -186,10 +186,14 @@ _FRESH: dict = {}
 def fresh_files(model, progress=None):
     """generate_files(model), computed once per model file text in this process
     (`kr6gen check` regenerates in memory to compare every file; a test session
-    checking several copies of one folder pays for one generation)."""
-    key = (Path(model.path).name, model.source_text)
+    checking several copies of one folder, or running `kr6gen generate` in
+    process, pays for one generation).  The key holds the generate_files
+    function itself, so a test that replaces it never reads, nor leaves, another
+    function's result."""
+    gen = generate_files  # this module's, as it is now
+    key = (Path(model.path).name, model.source_text, gen)
     if key not in _FRESH:
-        _FRESH[key] = generate_files(model, progress=progress)
+        _FRESH[key] = gen(model, progress=progress)
     return _FRESH[key]
 
 

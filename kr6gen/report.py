@@ -300,10 +300,10 @@ def _run(args) -> int:
             generated_from = f"from the folder `{args.generated}`"
             prog.stage(f"kernels from {gen}")
         else:
-            from .generate import generate_files, write_tree
+            from .generate import fresh_files, write_tree
 
             prog.stage("generating fresh kernels for the model")
-            _, files = generate_files(model, progress=prog.note)
+            _, files = fresh_files(model, progress=prog.note)
             gen = tmp / "generated"
             write_tree(gen, files)
             generated_from = ("generated fresh from the model by `kr6gen.generate` into a "

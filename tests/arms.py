@@ -20,9 +20,9 @@ from pathlib import Path
 
 import numpy as np
 
-from kr6gen.codegen.render import render
 from kr6gen.codegen.variants import VARIANTS
-from kr6gen.kernels import KernelSet, build_kernels
+from kr6gen.generate import fresh_files
+from kr6gen.kernels import KernelSet
 from kr6gen.model import Model, load_model
 from kr6gen.verify.build import build
 from kr6gen.verify.check import CKernels
@@ -37,8 +37,9 @@ URDF_ARMS = {
     "panda": ("panda_description/urdf/panda.urdf",
               [f"panda_joint{i}" for i in range(1, 8)], "panda_hand_tcp"),
 }
-FILE_ARMS = {"planar2": "planar2.toml", "scara": "scara.toml", "arm4": "arm4.toml",
-             "kr6_offset": "kr6_offset.toml"}
+# arm4.toml (the KR 6 with a wrist pitch) is a model for the bench: its Lagrange-Euler
+# expansion takes a minute; the SCARA is the test arms' 4-joint arm
+FILE_ARMS = {"planar2": "planar2.toml", "scara": "scara.toml", "kr6_offset": "kr6_offset.toml"}
 RANDOM_ARMS = {f"random{n}": n for n in range(1, 8)}
 ARMS = ["kr6", *URDF_ARMS, *FILE_ARMS, *RANDOM_ARMS]
 
@@ -48,22 +49,37 @@ class Arm:
     name: str
     model: Model
     ks: KernelSet
+    files: dict  # the generation: {relative path: text}, every variant and golden/
     urdf: Path | None  # the URDF Pinocchio loads
     tip: str | None
     joints: list[str] | None
     work: Path
     libs: dict = field(default_factory=dict)
 
+    @cached_property
+    def out(self) -> Path:
+        """The generation written to a folder (as `kr6gen generate --out` writes it)."""
+        from kr6gen.generate import write_tree
+
+        d = self.work / "generated"
+        write_tree(d, self.files)
+        return d
+
     def c(self, variant: str) -> CKernels:
         if variant not in self.libs:
             v = VARIANTS[variant]
-            d = self.work / variant
-            d.mkdir(parents=True, exist_ok=True)
-            for fname, text in render(self.ks, v).items():
-                (d / fname).write_text(text)
-            lib, ffi = build(d, prefix=self.model.prefix, std=v.std)
+            lib, ffi = build(self.out / variant, prefix=self.model.prefix, std=v.std)
             self.libs[variant] = CKernels(lib, ffi, v, self.model.prefix)
         return self.libs[variant]
+
+    @cached_property
+    def fixed(self):
+        """FixedLib of the fixed-point variant (kr6gen.fixedpoint.verify)."""
+        from kr6gen.fixedpoint import build_fixed
+        from kr6gen.fixedpoint.verify import FixedLib
+
+        lib, ffi = build(self.out / "fixed", prefix=self.model.prefix, std="c99")
+        return FixedLib(lib, ffi, build_fixed(self.ks))
 
     @cached_property
     def pin(self):
@@ -109,6 +125,7 @@ def arm(name: str) -> Arm:
             model = random_arm(RANDOM_ARMS[name], seed=40 + RANDOM_ARMS[name])
         path = work / f"{model.prefix}.urdf"
         path.write_text(urdf(pin_model(model), model.prefix))
-    a = Arm(name, model, build_kernels(model), path, tip, joints, work)
+    ks, files = fresh_files(model)  # the session's one generation of this model
+    a = Arm(name, model, ks, files, path, tip, joints, work)
     _CACHE[name] = a
     return a

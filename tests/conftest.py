@@ -10,7 +10,6 @@ from pathlib import Path
 import pytest
 
 from kr6gen.codegen.variants import VARIANTS
-from kr6gen.kernels import build_kernels
 from kr6gen.model import load_model
 from kr6gen.verify.build import build
 from kr6gen.verify.check import CKernels
@@ -35,8 +34,27 @@ def model():
 
 
 @pytest.fixture(scope="session")
-def ks(model):
-    return build_kernels(model)
+def generation(model):
+    """(KernelSet, {relative path: text}) of the built-in model: one generation per
+    test session, shared by every test and every in-process `kr6gen generate`,
+    `generate --check` and `check` (kr6gen.generate.fresh_files)."""
+    from kr6gen.generate import fresh_files
+
+    return fresh_files(model)
+
+
+@pytest.fixture(scope="session")
+def ks(generation):
+    return generation[0]
+
+
+def generation_of(path) -> tuple:
+    """(model, KernelSet, files) of another model file, once per session."""
+    from kr6gen.generate import fresh_files
+
+    m = load_model(path)
+    ks, files = fresh_files(m)
+    return m, ks, files
 
 
 @pytest.fixture(scope="session")

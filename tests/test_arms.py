@@ -26,7 +26,6 @@ method integrating a system that conserves it; 16 in theory).
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 import pytest
@@ -198,3 +197,45 @@ def test_physics(name):
     d1, d2 = drift(40), drift(80)
     scale = abs(energy(x0)) + 1e-3
     assert d2 <= d1 / 8 or d2 <= 1e-12 * scale, (name, d1, d2)
+
+
+FIXED_EXPR = ("fk_pose", "fk_position", "jacobian", "geometric_jacobian", "mass_matrix",
+              "coriolis", "gravity", "inverse_dynamics", "energy")
+# the kernels issue 17 requires proven in fixed point for every test arm
+FIXED_REQUIRED = ("fk_pose", "fk_position", "jacobian", "gravity", "inverse_dynamics")
+
+
+@pytest.mark.parametrize("name", ARMS)
+def test_fixed_point_against_pinocchio(name):
+    """The fixed-point variant: FK, Jacobian, gravity and inverse dynamics are
+    generated (proven: ranges and formats from the interval analysis) for every
+    arm, and every expression kernel it has agrees with Pinocchio within the
+    bound its header states per output (plus 1e-12 of the scale for Pinocchio's
+    own rounding), at random inputs of the declared domain, quantised exactly as
+    the kernel reads them; the kernels it leaves out say why."""
+    a = arm(name)
+    fl = a.fixed
+    have = set(fl.by_name)
+    missing = [k for k in FIXED_REQUIRED if k not in have]
+    assert not missing, (missing, fl.fs.skipped)
+    assert all(why for _, why in fl.fs.skipped)
+    rng = np.random.default_rng(3)
+    for kname in FIXED_EXPR:
+        if kname not in have:
+            continue
+        fk = fl.by_name[kname]
+        ins = [x for x in fk.args if not x.out]
+        out = next(x for x in fk.args if x.out)
+        cols = [rng.integers(np.array(x.lo_int), np.array(x.hi_int) + 1, size=(8, x.size))
+                for x in ins]
+        got, st = fl.call_expr(kname, cols)
+        assert np.all((st & ~16) == 0), (kname, st)  # OK (inside the domain: no CLAMPED)
+        for s in range(8):
+            vals = {x.name: cols[i][s] * 2.0 ** -x.f for i, x in enumerate(ins)}
+            n = a.model.n
+            ref = pin_refs(a, vals["q"], vals.get("qd", np.zeros(n)),
+                           vals.get("qdd", np.zeros(n)))[kname]
+            value = got[s] * 2.0 ** -out.f
+            tol = np.asarray(out.bounds) + REL * max(np.max(np.abs(ref)), 1e-300)
+            err = np.abs(value - ref)
+            assert np.all(err <= tol), (name, kname, float(np.max(err - tol)))

@@ -22,7 +22,6 @@ import os
 import re
 import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -55,18 +54,14 @@ def missing(msg: str):
 
 
 @pytest.fixture(scope="session")
-def kernel_set():
-    from kr6gen.kernels import build_kernels
-    from kr6gen.model import load_model
-
-    return build_kernels(load_model())
+def kernel_set(ks):
+    return ks
 
 
 @pytest.fixture(scope="session")
-def fresh_golden(kernel_set):
-    from kr6gen.golden import golden_files
-
-    return golden_files(kernel_set)
+def fresh_golden(generation):
+    """The golden files of the session's generation (conftest)."""
+    return {rel: text for rel, text in generation[1].items() if rel.startswith("golden/")}
 
 
 @pytest.fixture(scope="session")
@@ -111,19 +106,11 @@ def closing_line(out: str) -> tuple[int, int]:
 
 
 def test_golden_reproducible(kernel_set, fresh_golden):
-    """Byte-for-byte: a second call and another PYTHONHASHSEED give the same text."""
+    """A second call gives the same text (another hash seed: tests/test_determinism.py's
+    subprocess generation, golden files included)."""
     from kr6gen.golden import golden_files
 
     assert golden_files(kernel_set) == fresh_golden
-    code = ("import hashlib, sys; from kr6gen.kernels import build_kernels; "
-            "from kr6gen.model import load_model; from kr6gen.golden import golden_files; "
-            "fs = golden_files(build_kernels(load_model())); "
-            "print({k: hashlib.sha256(v.encode()).hexdigest() for k, v in fs.items()})")
-    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO,
-                       env={**os.environ, "PYTHONHASHSEED": "4242"}, timeout=300)
-    assert r.returncode == 0, r.stderr
-    ours = {k: hashlib.sha256(v.encode()).hexdigest() for k, v in fresh_golden.items()}
-    assert r.stdout.strip() == str(ours)
 
 
 def test_golden_content(fresh_golden):

@@ -1,4 +1,10 @@
-"""generated/ is byte-for-byte reproducible and matches a fresh generation."""
+"""generated/ is byte-for-byte reproducible and matches a fresh generation.
+
+The session's generation (conftest's `generation`) is compared with generated/
+and with one more generation in a subprocess under another hash seed (this
+process's is random: PYTHONHASHSEED unset), which is also the second,
+independent generation of the same model: every file, golden vectors and
+the fixed-point variant included, must have the same bytes."""
 
 from __future__ import annotations
 
@@ -8,7 +14,7 @@ import shutil
 import subprocess
 import sys
 
-from kr6gen.generate import diff_tree, generate_files
+from kr6gen.generate import diff_tree
 
 from conftest import GENERATED, REPO
 
@@ -21,40 +27,34 @@ def digest(files) -> str:
     return hashlib.sha256(repr(sorted(files.items())).encode()).hexdigest()
 
 
-def test_generated_matches_a_fresh_generation(model):
-    _, files = generate_files(model)
+def test_generated_matches_a_fresh_generation(generation):
+    _, files = generation
     assert diff_tree(GENERATED, files) == [], "run `kr6gen generate` and commit generated/"
 
 
-def test_two_generations_are_identical(model):
-    assert digest(generate_files(model)[1]) == digest(generate_files(model)[1])
+def test_generation_does_not_depend_on_hash_seed(generation):
+    env = {**os.environ, "PYTHONHASHSEED": "4242"}
+    r = subprocess.run([sys.executable, "-c", DIGEST], capture_output=True, text=True,
+                       env=env, cwd=REPO, check=True)
+    assert r.stdout.strip() == digest(generation[1]), "PYTHONHASHSEED=4242"
 
 
-def test_generation_does_not_depend_on_hash_seed(model):
-    expected = digest(generate_files(model)[1])
-    for seed in ("0", "1", "4242"):
-        env = {**os.environ, "PYTHONHASHSEED": seed}
-        r = subprocess.run([sys.executable, "-c", DIGEST], capture_output=True, text=True,
-                           env=env, cwd=REPO, check=True)
-        assert r.stdout.strip() == expected, f"PYTHONHASHSEED={seed}"
+def test_check_flag_reports_a_stale_tree(tmp_path, generation, capsys):
+    from kr6gen.cli import main
 
-
-def test_check_flag_reports_a_stale_tree(tmp_path):
     out = tmp_path / "generated"
     shutil.copytree(GENERATED, out)
-    ok = subprocess.run([sys.executable, "-m", "kr6gen", "generate", "--check", "--out", str(out)],
-                        capture_output=True, text=True)
-    assert ok.returncode == 0, ok.stdout + ok.stderr
+    assert main(["generate", "--check", "--out", str(out)]) == 0, capsys.readouterr()
     src = out / "f64" / "kr6.c"
     text = src.read_text()
     line = next(x for x in text.splitlines() if x.startswith("    const double s1 = "))
     src.write_text(text.replace(line, line.replace("sin(q[0])", "sin(q[1])"), 1))
     before = src.read_text()
-    bad = subprocess.run([sys.executable, "-m", "kr6gen", "generate", "--check", "--out",
-                          str(out)], capture_output=True, text=True)
-    assert bad.returncode == 1
-    assert "-" + line.replace("sin(q[0])", "sin(q[1])") in bad.stdout.splitlines()
-    assert "+" + line in bad.stdout.splitlines()
+    capsys.readouterr()
+    assert main(["generate", "--check", "--out", str(out)]) == 1
+    stdout = capsys.readouterr().out
+    assert "-" + line.replace("sin(q[0])", "sin(q[1])") in stdout.splitlines()
+    assert "+" + line in stdout.splitlines()
     assert src.read_text() == before  # --check writes nothing
 
 

@@ -87,7 +87,10 @@ def test_kr6_matches_rnea(model, ks):
     print(f"KR 6: max |tau_LE - tau_RNEA| / scale = {worst:.2e}")
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2, 3, 4, 5])
+# seed 0 mounts the arm on the floor, seed 1 draws a random gravity direction
+# (tests/reference/random_models.py); random chains of every shape and joint type
+# against Pinocchio: tests/test_arms.py
+@pytest.mark.parametrize("seed", [0, 1])
 def test_random_models_match_rnea(seed):
     m = random_model(seed)
     ks = build_kernels(m)

@@ -15,7 +15,6 @@ import os
 import re
 import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -298,19 +297,8 @@ def test_narrowed_domain(ks, fs):
     assert "narrowed by the user" in h
 
 
-def test_deterministic_under_hash_seeds():
-    code = ("import hashlib; from kr6gen.kernels import build_kernels; "
-            "from kr6gen.model import load_model; from kr6gen.fixedpoint import fixed_files; "
-            "f = fixed_files(build_kernels(load_model())); "
-            "print(hashlib.sha256(repr(sorted(f.items())).encode()).hexdigest())")
-    outs = []
-    for seed in ("0", "4242"):
-        env = dict(os.environ, PYTHONHASHSEED=seed)
-        r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                           env=env, timeout=300)
-        assert r.returncode == 0, r.stderr
-        outs.append(r.stdout.strip())
-    assert outs[0] == outs[1] and len(outs[0]) == 64
+# (the fixed-point files under another hash seed: tests/test_determinism.py's subprocess
+# generation compares every generated file, fixed/ included)
 
 
 # -- Cortex-M4F --------------------------------------------------------------------------

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from kr6gen.model import load_model
+
 from kr6gen.reporting import document
 from kr6gen.symbolic.ik import branch_of, fk_eq10, match_chain
 from kr6gen.verify import cases

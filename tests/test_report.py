@@ -34,7 +34,7 @@ import pytest
 
 from kr6gen import report
 from kr6gen.codegen.variants import VARIANTS
-from kr6gen.generate import generate_files, write_tree
+from kr6gen.generate import fresh_files, generate_files, write_tree
 from kr6gen.model import load_model
 from kr6gen.reporting import cvariant
 from kr6gen.reporting.document import PAPER, RPM, TABLE4, _vec, fmt
@@ -61,7 +61,10 @@ def run_captured(argv):
 
 
 def generate(model_path, out: Path, variants=None) -> Path:
-    _, files = generate_files(load_model(model_path), variants=variants)
+    """The model's kernels written to out: the session's one generation per model
+    (kr6gen.generate.fresh_files, which the report's own generation shares)."""
+    m = load_model(model_path)
+    _, files = fresh_files(m) if variants is None else generate_files(m, variants=variants)
     write_tree(out, files)
     return out
 

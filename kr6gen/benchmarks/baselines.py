@@ -28,7 +28,7 @@ from pathlib import Path
 
 import sympy as sp
 
-from ..codegen.ir import build_block, floatify
+from ..codegen.ir import floatify
 from ..kernels import Kernel
 from .discover import Proto
 

@@ -151,8 +151,6 @@ def serial_from_model(model) -> Serial:
     """The Serial of a kr6gen model: its factor list split at the joints, its
     link inertias (Fu's pseudo-inertias, kr6gen.inertia) moved into the joint
     frames and the payload merged into the last body, all exactly."""
-    from .. import inertia as _  # noqa: F401  (the LinkInertia type)
-
     def factor(f) -> sp.Matrix:
         if f.kind[0] == "R":
             c, s = exact_angle(f.value)

@@ -67,12 +67,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from functools import cached_property
 
 import numpy as np
 import sympy as sp
 
-from ..derive.serial import Serial, rot3
+from ..derive.serial import Serial
 
 # Statuses the kernels return.  The values of kr6gen/kernels.py's STATUS, plus
 # WRIST_SINGULAR, a flag the list does not have yet (16 is the fixed-point
