@@ -34,15 +34,25 @@ import math
 import mpmath
 import numpy as np
 
-# the test as the headers and the report state it, per variant
+# the test as the headers and the report state it, per variant (3 x 3 J)
 TEXT = {"f64": "|det J| / |adj J|_F", "f32": "|det J| / |adj J|_F",
         "fixed": "2 |det J| / |J|_F^2"}
+# a 3 x n J with n != 3 (kr6gen.derive.linalg): G = J J^T (n > 3) or J^T J (n < 3),
+# sigma = sqrt(det G / |adj G|_F); in J's m = min(n, 3) singular values
+# det G / |adj G|_F = 1 / sqrt(sum_i sigma_i^-4), so sigma = (sum_i sigma_i^-4)^(-1/4)
+TEXT_GRAM = "sqrt(det G / |adj G|_F), G = J J^T (n > 3) or J^T J (n < 3)"
+
+
+def text(variant: str, n: int = 3) -> str:
+    """The test as the header states it for an n-joint arm."""
+    return TEXT[variant] if n == 3 else TEXT_GRAM
 
 
 def singular_values(J, exact: bool = False) -> np.ndarray:
     """J's singular values, descending. exact: from mpmath at 30 digits, the same
     bits on every machine (the golden vectors' choices); else numpy's SVD."""
-    J = np.asarray(J, dtype=float).reshape(3, 3)
+    J = np.asarray(J, dtype=float)
+    J = J.reshape(3, -1) if J.ndim == 1 else J
     if not exact:
         return np.linalg.svd(J, compute_uv=False)
     with mpmath.workdps(30):
@@ -51,8 +61,15 @@ def singular_values(J, exact: bool = False) -> np.ndarray:
 
 
 def bound_from_singular_values(s, variant: str) -> float:
-    """The variant's lower bound on sigma_3 (module docstring), from s = (s1, s2, s3)."""
-    s1, s2, s3 = (float(x) for x in s)
+    """The variant's lower bound on sigma_min (module docstring), from J's singular
+    values s: three of a 3 x 3 J; else min(n, 3) of a 3 x n J (the Gram form, every
+    variant that has one)."""
+    s = [float(x) for x in s]
+    if len(s) != 3 or variant == "gram":
+        if min(s) <= 0:
+            return 0.0
+        return sum(x ** -4 for x in s) ** -0.25
+    s1, s2, s3 = s
     if variant == "fixed":
         fro2 = s1 * s1 + s2 * s2 + s3 * s3
         return 2.0 * s1 * s2 * s3 / fro2 if fro2 > 0 else 0.0
@@ -64,8 +81,11 @@ def bound_from_singular_values(s, variant: str) -> float:
 
 def sigma_bound(J, variant: str, exact: bool = False) -> float:
     """The lower bound on sigma_min(J) whose falling below sigma_d makes the
-    variant damp (module docstring)."""
-    return bound_from_singular_values(singular_values(J, exact), variant)
+    variant damp (module docstring); J 3 x n (flat row-major of 3 n entries, or 3 x n)."""
+    J = np.asarray(J, dtype=float)
+    J = J.reshape(3, -1) if J.ndim == 1 else J
+    s = singular_values(J, exact)
+    return bound_from_singular_values(s, variant if J.shape[1] == 3 else "gram")
 
 
 def damped(J, variant: str, sigma_d: float, exact: bool = False) -> bool:
