@@ -91,3 +91,38 @@ def sigma_bound(J, variant: str, exact: bool = False) -> float:
 def damped(J, variant: str, sigma_d: float, exact: bool = False) -> bool:
     """Whether the variant's test, in exact arithmetic, damps at J."""
     return sigma_bound(J, variant, exact) < sigma_d
+
+
+def bound_mp(J) -> "mpmath.mpf":
+    """The same lower bound (f64, f32) from J's entries, at mpmath's working
+    precision: |det J| / |adj J|_F for a 3 x 3 J, sqrt(det G / |adj G|_F) for
+    any other 3 x n (G = J J^T for n > 3, J^T J for n < 3), with J a 3 x n
+    mpmath matrix (or rows of numbers).  Cheaper than an SVD: the objective of
+    the golden vectors' search for near-singular configurations
+    (kr6gen.verify.cases.near_singular), whose results are judged by
+    sigma_bound."""
+    J = mpmath.matrix(J)
+    n = J.cols
+    if n == 3:
+        C = [[J[(i + 1) % 3, (k + 1) % 3] * J[(i + 2) % 3, (k + 2) % 3]
+              - J[(i + 1) % 3, (k + 2) % 3] * J[(i + 2) % 3, (k + 1) % 3]
+              for k in range(3)] for i in range(3)]
+        det = mpmath.fsum(J[0, k] * C[0][k] for k in range(3))
+        adj = mpmath.sqrt(mpmath.fsum(c * c for row in C for c in row))
+        return abs(det) / adj if adj > 0 else mpmath.mpf(0)
+    G = J * J.T if n > 3 else J.T * J
+    m = G.rows
+    if m == 1:
+        return mpmath.sqrt(G[0, 0])
+    if m == 2:
+        det = G[0, 0] * G[1, 1] - G[0, 1] * G[1, 0]
+        adj2 = G[0, 0] ** 2 + G[1, 1] ** 2 + 2 * G[0, 1] ** 2
+    else:
+        C = [[G[(i + 1) % 3, (k + 1) % 3] * G[(i + 2) % 3, (k + 2) % 3]
+              - G[(i + 1) % 3, (k + 2) % 3] * G[(i + 2) % 3, (k + 1) % 3]
+              for k in range(3)] for i in range(3)]
+        det = mpmath.fsum(G[0, k] * C[0][k] for k in range(3))
+        adj2 = mpmath.fsum(c * c for row in C for c in row)
+    if not (det > 0 and adj2 > 0):
+        return mpmath.mpf(0)
+    return mpmath.sqrt(det / mpmath.sqrt(adj2))
