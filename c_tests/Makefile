@@ -9,14 +9,17 @@
 #   make -C c_tests update-sizes the same, copied to the committed arm/SIZES.md
 #   make -C c_tests run-gcc-f32  one configuration (run-<cc>-<variant>[-san])
 #
-# Inputs: GEN (the folder with f64/, f32/ and fixed/, default ../generated), GOLDEN
-# (the folder with <PREFIX>_golden.h, default $(GEN)/golden) and PREFIX (the
-# model's C prefix, default kr6). Everything is written under BUILD (default
+# Inputs: GEN (the folder with f64/, f32/ and fixed/, default ../generated: any
+# model's, as `kr6gen generate --model M --out DIR` writes it), GOLDEN (the
+# folder with <PREFIX>_golden.h, default $(GEN)/golden) and PREFIX (the model's C
+# prefix; default: the one the golden header in GOLDEN is named after,
+# <PREFIX>_golden.h, else kr6). Everything is written under BUILD (default
 # build/, gitignored).
 
 GEN ?= ../generated
 GOLDEN ?= $(GEN)/golden
-PREFIX ?= kr6
+GOLDEN_FOUND := $(notdir $(firstword $(sort $(wildcard $(GOLDEN)/*_golden.h))))
+PREFIX ?= $(if $(GOLDEN_FOUND),$(GOLDEN_FOUND:_golden.h=),kr6)
 BUILD ?= build
 COMPILERS ?= gcc clang
 VARIANTS := f64 f32
@@ -27,8 +30,7 @@ CFLAGS_f64 := -std=c89 $(WARN)
 CFLAGS_f32 := -std=c99 $(WARN) -Wdouble-promotion -Wfloat-conversion
 DEFS_f64 :=
 DEFS_f32 := -DKR6G_F32
-NAMES := -DKR6G_KERNELS_INCLUDE='"$(PREFIX).h"' -DKR6G_GOLDEN_INCLUDE='"$(PREFIX)_golden.h"' \
-         -DKR6G_FN_PREFIX=$(PREFIX)
+NAMES := -DKR6G_KERNELS_INCLUDE='"$(PREFIX).h"' -DKR6G_GOLDEN_INCLUDE='"$(PREFIX)_golden.h"'
 # the error bounds model every operation rounded on its own: no contraction to FMA
 FP := -ffp-contract=off
 SAN := -fsanitize=address,undefined,float-divide-by-zero -fno-sanitize-recover=all \
@@ -114,10 +116,10 @@ $(A)/$(1)/runner.elf: $(A)/$(1)/startup.o $(A)/$(1)/runner.o $(A)/$(1)/kernels.o
                       arm/mps2_an386.ld
 	$(ARM_CC) $(ARM_CPU) $(ARM_LD) -Wl,-Map=$(A)/$(1)/runner.map \
 	  $(A)/$(1)/startup.o $(A)/$(1)/runner.o $(A)/$(1)/kernels.o -lm -o $$@
-$(A)/$(1)/kernels_only.o: arm/kernels_only.c $(call KHDR,$(1)) Makefile
+$(A)/$(1)/kernels_only.o: arm/kernels_only.c $(GHDR) $(call KHDR,$(1)) Makefile
 	@mkdir -p $$(@D)
 	$(ARM_CC) $(ARM_CPU) $(ARM_OPT) $(FP) $(CFLAGS_$(1)) $(DEFS_$(1)) $(NAMES) \
-	  -I$(GEN)/$(1) -c $$< -o $$@
+	  -I$(GEN)/$(1) -I$(GOLDEN) -c $$< -o $$@
 $(A)/$(1)/kernels_only.elf: $(A)/$(1)/startup.o $(A)/$(1)/kernels_only.o $(A)/$(1)/kernels.o \
                             arm/mps2_an386.ld
 	$(ARM_CC) $(ARM_CPU) $(ARM_LD) $(A)/$(1)/startup.o $(A)/$(1)/kernels_only.o \

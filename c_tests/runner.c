@@ -1,15 +1,20 @@
 /* Pure-C test runner of the generated kernels against the golden vectors.
  *
- * Built once per variant against generated/<variant>/ (the kernels) and
- * generated/golden/ (kr6gen/golden.py): f64 as C89, f32 as C99 with
- * -DKR6G_F32. No Python, no allocation; runs on a host and, through
- * semihosting, on a Cortex-M4F under qemu. Every golden vector is one test;
- * it passes when every status, every output (finite, within its tolerance)
- * and every stated property holds. The last line printed is exactly
- * "N passed, N failed"; the exit status is non-zero on any failure.
+ * Built once per variant against <GEN>/<variant>/ (the kernels) and
+ * <GEN>/golden/ (kr6gen/golden.py): f64 as C89, f32 as C99 with -DKR6G_F32.
+ * Any serial arm: the golden header gives the number of joints (KR6G_NJ),
+ * every kernel's argument sizes (KR6G_SIZE_<kernel>_<argument>), the joint
+ * kinds and the chain as a table of factors. No Python, no allocation; runs
+ * on a host and, through semihosting, on a Cortex-M4F under qemu. Every golden
+ * vector is one test; it passes when every status, every output (finite,
+ * within its tolerance) and every stated property holds. The last line
+ * printed is exactly "N passed, N failed"; the exit status is non-zero on any
+ * failure.
  *
  * The runner itself computes FK residuals and comparisons in double (in the
- * f32 build too): only the kernel object is held to single precision.
+ * f32 build too), with an FK of its own (fk_ref: the product of the chain's
+ * factors), independent of the kernels: only the kernel object is held to
+ * single precision.
  */
 #include <math.h>
 #include <stdio.h>
@@ -40,6 +45,8 @@ typedef double real;
 #define VNAME "f64"
 #endif
 
+#define NJ KR6G_NJ
+
 static int n_passed = 0;
 static int n_failed = 0;
 static int verbose = 0;
@@ -52,11 +59,30 @@ static int finite_d(double x)
     return (x == x) && (x - x == 0.0);
 }
 
+static int finite_n(const double *x, int n)
+{
+    int i;
+    for (i = 0; i < n; ++i) {
+        if (!finite_d(x[i])) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
 static real nonfinite(int kind)
 {
     volatile double big = HUGE_VAL;
     double v = kind == 1 ? big - big : (kind == 2 ? big : -big);
     return (real)v;
+}
+
+static void fill_nan(real *a, int n)
+{
+    int i;
+    for (i = 0; i < n; ++i) {
+        a[i] = nonfinite(1);
+    }
 }
 
 /* The golden inputs are float32 numbers: the cast to real must be exact. */
@@ -72,16 +98,61 @@ static int load(real *dst, const double *src, int n)
     return exact;
 }
 
-static void poison(const int p[3], int arg, real *a)
+/* Argument `arg` (1-based) of n scalars gets the case's non-finite value; 0 if the
+ * case names an index outside it (a malformed golden file). */
+static int poison(const int p[3], int arg, real *a, int n)
 {
     if (p[0] == arg) {
+        if (p[1] < 0 || p[1] >= n) {
+            return 0;
+        }
         a[p[1]] = nonfinite(p[2]);
     }
+    return 1;
 }
 
-static double norm3(const double a[3])
+static double norm_n(const double *a, int n)
 {
-    return sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]);
+    double s = 0.0;
+    int i;
+    for (i = 0; i < n; ++i) {
+        s += a[i] * a[i];
+    }
+    return sqrt(s);
+}
+
+/* |a - b|_2 */
+static double dist_n(const double *a, const double *b, int n)
+{
+    double s = 0.0, d;
+    int i;
+    for (i = 0; i < n; ++i) {
+        d = a[i] - b[i];
+        s += d * d;
+    }
+    return sqrt(s);
+}
+
+static int equal_n(const real *a, const double *b, int n)
+{
+    int i;
+    for (i = 0; i < n; ++i) {
+        if (!((double)a[i] == b[i])) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
+static int zero_n(const double *a, int n)
+{
+    int i;
+    for (i = 0; i < n; ++i) {
+        if (!(a[i] == 0.0)) {
+            return 0;
+        }
+    }
+    return 1;
 }
 
 static void to_double(double *dst, const real *src, int n)
@@ -92,28 +163,51 @@ static void to_double(double *dst, const real *src, int n)
     }
 }
 
-#if defined(KR6G_N_IK) || defined(KR6G_N_NEWTON)
-/* Eq. (10) in double: the wrist centre of joint angles q [m]. */
-static void fk_ref(const double q[3], double p[3])
+/* The chain's FK in double: R <- R F and p <- p + R e_axis d for the factors of
+ * kr6g_chain from the base frame (R = I, p = 0), the position of the chain's
+ * end [m]. Its rounding is within KR6G_FK_ERROR (kr6gen.golden.fk_table_error),
+ * which every residual tolerance includes. */
+static void fk_ref(const double q[NJ], double p[3])
 {
-    double t1 = q[1] + KR6G_ALPHA, t2 = q[2] + KR6G_BETA;
-    double r = KR6G_L2 + KR6G_L3 * cos(t1) + KR6G_L4 * cos(t1 + t2);
-    p[0] = r * cos(q[0]);
-    p[1] = r * sin(q[0]);
-    p[2] = KR6G_L1 + KR6G_L3 * sin(t1) + KR6G_L4 * sin(t1 + t2);
+    double R[3][3], x, c, s, a, b;
+    int f, i, k, u, w;
+    for (i = 0; i < 3; ++i) {
+        for (k = 0; k < 3; ++k) {
+            R[i][k] = i == k ? 1.0 : 0.0;
+        }
+        p[i] = 0.0;
+    }
+    for (f = 0; f < KR6G_NFACTORS; ++f) {
+        const kr6g_factor *F = &kr6g_chain[f];
+        k = F->axis;
+        x = F->joint < 0 ? F->value : (F->sign < 0 ? -q[F->joint] : q[F->joint]);
+        if (F->kind == 1) {
+            for (i = 0; i < 3; ++i) {
+                p[i] += R[i][k] * x;
+            }
+        } else {
+            /* about axis k: the columns u = k + 1, w = k + 2 (cyclic) turn by x */
+            c = cos(x);
+            s = sin(x);
+            u = (k + 1) % 3;
+            w = (k + 2) % 3;
+            for (i = 0; i < 3; ++i) {
+                a = R[i][u];
+                b = R[i][w];
+                R[i][u] = a * c + b * s;
+                R[i][w] = b * c - a * s;
+            }
+        }
+    }
 }
 
-static double fk_residual(const real q[3], const double target[3])
+static double fk_residual(const real *q, const double target[3])
 {
-    double qq[3], p[3], d[3];
-    to_double(qq, q, 3);
+    double qq[NJ], p[3];
+    to_double(qq, q, NJ);
     fk_ref(qq, p);
-    d[0] = p[0] - target[0];
-    d[1] = p[1] - target[1];
-    d[2] = p[2] - target[2];
-    return norm3(d);
+    return dist_n(p, target, 3);
 }
-#endif
 
 static void result(const char *kernel, int index, const char *what, int ok, const char *why)
 {
@@ -126,6 +220,56 @@ static void result(const char *kernel, int index, const char *what, int ok, cons
         ++n_failed;
         printf("FAIL %s[%d] %s: %s\n", kernel, index, what, why);
     }
+}
+
+/* ---------------------------------------------------------------------- */
+/* the header's own consistency                                           */
+
+static void check_status_codes(void)
+{
+    int ok = 1;
+#define CHECK_CODE(name, value) \
+    if ((name) != (value)) {    \
+        ok = 0;                 \
+    }
+    KR6G_STATUS_CODES(CHECK_CODE)
+#undef CHECK_CODE
+    result("status_codes", 0, "header status codes match the golden file", ok,
+           "the kernels' header and the golden header disagree");
+}
+
+/* The factor table: every joint's factor exactly once, of its joint's kind, and
+ * every field in range (the FK residuals read it). */
+static void check_chain_table(void)
+{
+    int seen[NJ], f, j, ok = 1;
+    char why[160];
+    why[0] = '\0';
+    for (j = 0; j < NJ; ++j) {
+        seen[j] = 0;
+    }
+    for (f = 0; f < KR6G_NFACTORS; ++f) {
+        const kr6g_factor *F = &kr6g_chain[f];
+        if (F->kind < 0 || F->kind > 1 || F->axis < 0 || F->axis > 2 ||
+            (F->sign != 1 && F->sign != -1) || F->joint < -1 || F->joint >= NJ ||
+            !finite_d(F->value)) {
+            ok = 0;
+            sprintf(why, "factor %d out of range", f);
+        } else if (F->joint >= 0) {
+            ++seen[F->joint];
+            if (F->kind != kr6g_joint_kind[F->joint]) {
+                ok = 0;
+                sprintf(why, "factor %d moves joint %d against its kind", f, F->joint);
+            }
+        }
+    }
+    for (j = 0; j < NJ; ++j) {
+        if (seen[j] != 1) {
+            ok = 0;
+            sprintf(why, "joint %d appears %d times in the chain", j, seen[j]);
+        }
+    }
+    result("chain_table", 0, "the chain's factors name each joint once, of its kind", ok, why);
 }
 
 /* ---------------------------------------------------------------------- */
@@ -143,16 +287,14 @@ typedef void (*expr_fn)(const real *q, const real *qd, const real *qdd, real *ou
     static void wrap_##name(const real *iq, const real *iqd, const real *iqdd, \
                             real *out)                                         \
     {                                                                          \
-        real q[3], qd[3], qdd[3], o[nout];                                     \
+        real q[NJ], qd[NJ], qdd[NJ], o[nout];                                  \
         int i;                                                                 \
-        for (i = 0; i < 3; ++i) {                                              \
+        for (i = 0; i < NJ; ++i) {                                             \
             q[i] = iq[i];                                                      \
             qd[i] = iqd[i];                                                    \
             qdd[i] = iqdd[i];                                                  \
         }                                                                      \
-        for (i = 0; i < nout; ++i) {                                           \
-            o[i] = nonfinite(1);                                               \
-        }                                                                      \
+        fill_nan(o, nout);                                                     \
         CALL_##nin(name);                                                      \
         (void)qd;                                                              \
         (void)qdd;                                                             \
@@ -168,11 +310,11 @@ static void check_expr(const char *name, expr_fn f, int nout, const double *expe
     int i, k, worst_i = 0, worst_k = 0;
     double worst = 0.0;
     for (i = 0; i < KR6G_N; ++i) {
-        real q[3], qd[3], qdd[3], out[KR6G_MAX_OUT];
+        real q[NJ], qd[NJ], qdd[NJ], out[KR6G_MAX_OUT];
         int ok = 1, exact;
         char why[160];
         why[0] = '\0';
-        exact = load(q, kr6g_q[i], 3) & load(qd, kr6g_qd[i], 3) & load(qdd, kr6g_qdd[i], 3);
+        exact = load(q, kr6g_q[i], NJ) & load(qd, kr6g_qd[i], NJ) & load(qdd, kr6g_qdd[i], NJ);
         f(q, qd, qdd, out);
         if (!exact) {
             ok = 0;
@@ -209,32 +351,30 @@ static void check_expr(const char *name, expr_fn f, int nout, const double *expe
 static void check_ik(void)
 {
 #ifdef KR6G_N_IK
-    int i, k;
+    int i;
     double worst_res = 0.0, worst_ang = 0.0;
     for (i = 0; i < KR6G_N_IK; ++i) {
         const kr6g_ik_case *c = &kr6g_ik_cases[i];
-        real p[3], qp[3], q[3];
-        double qd[3], d[3], res, ang;
+        real p[KR6G_SIZE_ik_p], qp[KR6G_SIZE_ik_q_prev], q[KR6G_SIZE_ik_q];
+        double qd[KR6G_SIZE_ik_q], res, ang;
         int st, ok = 1, exact;
         char why[200];
         why[0] = '\0';
-        exact = load(p, c->p[VI], 3) & load(qp, c->q_prev, 3);
-        poison(c->poison, 1, p);
-        poison(c->poison, 2, qp);
-        for (k = 0; k < 3; ++k) {
-            q[k] = nonfinite(1);
-        }
+        exact = load(p, c->p[VI], KR6G_SIZE_ik_p) & load(qp, c->q_prev, KR6G_SIZE_ik_q_prev);
+        exact &= poison(c->poison, 1, p, KR6G_SIZE_ik_p) &
+                 poison(c->poison, 2, qp, KR6G_SIZE_ik_q_prev);
+        fill_nan(q, KR6G_SIZE_ik_q);
         st = KR6G_FN(ik)(p, qp, c->branch, q);
-        to_double(qd, q, 3);
+        to_double(qd, q, KR6G_SIZE_ik_q);
         if (!exact) {
             ok = 0;
-            sprintf(why, "golden input not exactly representable");
+            sprintf(why, "golden input not exactly representable, or a poison index outside it");
         }
         if (st != c->status[VI]) {
             ok = 0;
             sprintf(why, "status %d, expected %d", st, c->status[VI]);
         }
-        if (!(finite_d(qd[0]) && finite_d(qd[1]) && finite_d(qd[2]))) {
+        if (!finite_n(qd, KR6G_SIZE_ik_q)) {
             ok = 0;
             sprintf(why, "q not finite");
         }
@@ -249,10 +389,9 @@ static void check_ik(void)
             }
         }
         if (c->mode == 0 || c->mode == 3) {
-            d[0] = c->mode == 3 ? 0.0 : qd[0] - c->q[0];
-            d[1] = qd[1] - c->q[1];
-            d[2] = qd[2] - c->q[2];
-            ang = norm3(d);
+            /* mode 3 (base axis): q[0] is q_prev's, the others are compared */
+            ang = c->mode == 3 ? dist_n(qd + 1, c->q + 1, KR6G_SIZE_ik_q - 1)
+                               : dist_n(qd, c->q, KR6G_SIZE_ik_q);
             if (ang / c->ang_tol[VI] > worst_ang) {
                 worst_ang = ang / c->ang_tol[VI];
             }
@@ -261,8 +400,7 @@ static void check_ik(void)
                 sprintf(why, "|q - q_expected| = %.3g rad > %.3g rad", ang, c->ang_tol[VI]);
             }
         }
-        if (c->mode == 2 && !((double)q[0] == c->q_prev[0] && (double)q[1] == c->q_prev[1] &&
-                              (double)q[2] == c->q_prev[2])) {
+        if (c->mode == 2 && !equal_n(q, c->q_prev, KR6G_SIZE_ik_q)) {
             ok = 0;
             sprintf(why, "q != q_prev");
         }
@@ -270,7 +408,7 @@ static void check_ik(void)
             ok = 0;
             sprintf(why, "q[0] = %.17g != q_prev[0]", qd[0]);
         }
-        if (c->mode == 4 && !(qd[0] == 0.0 && qd[1] == 0.0 && qd[2] == 0.0)) {
+        if (c->mode == 4 && !zero_n(qd, KR6G_SIZE_ik_q)) {
             ok = 0;
             sprintf(why, "q != 0 with a non-finite q_prev");
         }
@@ -283,57 +421,46 @@ static void check_ik(void)
 
 static void check_newton(void)
 {
-#ifdef KR6G_N_NEWTON
     int i;
     double worst_res = 0.0, worst_ang = 0.0;
     for (i = 0; i < KR6G_N_NEWTON; ++i) {
         const kr6g_newton_case *c = &kr6g_newton_cases[i];
-        real t[3], q0[3], q[3], tol;
-        double qd[3], d[3], res, ang;
-        int st, it = -1, ok = 1, exact;
+        real t[KR6G_SIZE_ik_newton_target], q0[KR6G_SIZE_ik_newton_q_init];
+        real q[KR6G_SIZE_ik_newton_q], qn[KR6G_SIZE_ik_newton_q], tol;
+        double qd[KR6G_SIZE_ik_newton_q], res, ang;
+        int st, stn, it = -1, ok = 1, exact;
         char why[200];
         why[0] = '\0';
-        exact = load(t, c->target, 3) & load(q0, c->q_init, 3) & load(&tol, &c->tol[VI], 1);
-        poison(c->poison, 1, t);
-        poison(c->poison, 2, q0);
-        q[0] = q[1] = q[2] = nonfinite(1);
+        exact = load(t, c->target[VI], KR6G_SIZE_ik_newton_target) &
+                load(q0, c->q_init, KR6G_SIZE_ik_newton_q_init) & load(&tol, &c->tol[VI], 1);
+        exact &= poison(c->poison, 1, t, KR6G_SIZE_ik_newton_target) &
+                 poison(c->poison, 2, q0, KR6G_SIZE_ik_newton_q_init);
+        fill_nan(q, KR6G_SIZE_ik_newton_q);
         st = KR6G_FN(ik_newton)(t, q0, tol, c->max_iter, q, &it);
-        to_double(qd, q, 3);
-        {
-            /* iterations may be NULL: the same status and q, the count not written */
-            real qn[3];
-            int stn;
-            qn[0] = qn[1] = qn[2] = nonfinite(1);
-            stn = KR6G_FN(ik_newton)(t, q0, tol, c->max_iter, qn, NULL);
-            if (stn != st || !(qn[0] == q[0] && qn[1] == q[1] && qn[2] == q[2])) {
-                ok = 0;
-                sprintf(why, "with iterations = NULL: status %d, q (%.17g, %.17g, %.17g)", stn,
-                        (double)qn[0], (double)qn[1], (double)qn[2]);
-            }
+        to_double(qd, q, KR6G_SIZE_ik_newton_q);
+        /* iterations may be NULL: the same status and q, the count not written */
+        fill_nan(qn, KR6G_SIZE_ik_newton_q);
+        stn = KR6G_FN(ik_newton)(t, q0, tol, c->max_iter, qn, NULL);
+        if (stn != st || !equal_n(qn, qd, KR6G_SIZE_ik_newton_q)) {
+            ok = 0;
+            sprintf(why, "with iterations = NULL: status %d and another q", stn);
         }
         if (!exact) {
             ok = 0;
-            sprintf(why, "golden input not exactly representable");
+            sprintf(why, "golden input not exactly representable, or a poison index outside it");
         }
         if (st != c->status[VI]) {
             ok = 0;
             sprintf(why, "status %d, expected %d (after %d iterations)", st, c->status[VI], it);
         }
-        if (!(finite_d(qd[0]) && finite_d(qd[1]) && finite_d(qd[2]))) {
+        if (!finite_n(qd, KR6G_SIZE_ik_newton_q)) {
             ok = 0;
             sprintf(why, "q not finite");
         }
-        if (c->mode == 0) {
-            res = fk_residual(q, c->target);
-            d[0] = qd[0] - c->q[0];
-            d[1] = qd[1] - c->q[1];
-            d[2] = qd[2] - c->q[2];
-            ang = norm3(d);
+        if (c->mode == 0 || c->mode == 4) {
+            res = fk_residual(q, c->target[VI]);
             if (res / c->res_tol[VI] > worst_res) {
                 worst_res = res / c->res_tol[VI];
-            }
-            if (ang / c->ang_tol[VI] > worst_ang) {
-                worst_ang = ang / c->ang_tol[VI];
             }
             if (it < 1 || it > c->max_iter) {
                 ok = 0;
@@ -343,12 +470,19 @@ static void check_newton(void)
                 ok = 0;
                 sprintf(why, "FK residual %.3g m > %.3g m", res, c->res_tol[VI]);
             }
-            if (!(ang <= c->ang_tol[VI])) {
-                ok = 0;
-                sprintf(why, "|q - q_expected| = %.3g rad > %.3g rad", ang, c->ang_tol[VI]);
+            if (c->mode == 0) {
+                /* the solution is locally unique: the angles too */
+                ang = dist_n(qd, c->q[VI], KR6G_SIZE_ik_newton_q);
+                if (ang / c->ang_tol[VI] > worst_ang) {
+                    worst_ang = ang / c->ang_tol[VI];
+                }
+                if (!(ang <= c->ang_tol[VI])) {
+                    ok = 0;
+                    sprintf(why, "|q - q_expected| = %.3g > %.3g", ang, c->ang_tol[VI]);
+                }
             }
         } else if (c->mode == 1) {
-            res = fk_residual(q, c->target);
+            res = fk_residual(q, c->target[VI]);
             if (it != c->max_iter) {
                 ok = 0;
                 sprintf(why, "%d iterations, expected %d", it, c->max_iter);
@@ -359,12 +493,11 @@ static void check_newton(void)
                         c->res_min);
             }
         } else if (c->mode == 2) {
-            if (it != 0 || !((double)q[0] == c->q_init[0] && (double)q[1] == c->q_init[1] &&
-                             (double)q[2] == c->q_init[2])) {
+            if (it != 0 || !equal_n(q, c->q_init, KR6G_SIZE_ik_newton_q)) {
                 ok = 0;
                 sprintf(why, "q != q_init or iterations %d != 0", it);
             }
-        } else if (it != 0 || !(qd[0] == 0.0 && qd[1] == 0.0 && qd[2] == 0.0)) {
+        } else if (it != 0 || !zero_n(qd, KR6G_SIZE_ik_newton_q)) {
             ok = 0;
             sprintf(why, "iterations %d != 0 or q != 0 with a non-finite q_init", it);
         }
@@ -372,7 +505,6 @@ static void check_newton(void)
     }
     printf("%-18s %3d cases    worst residual/tol %.3g, angle/tol %.3g\n", "ik_newton",
            KR6G_N_NEWTON, worst_res, worst_ang);
-#endif
 }
 
 static void check_fd(void)
@@ -381,25 +513,28 @@ static void check_fd(void)
     double worst = 0.0;
     for (i = 0; i < KR6G_N_FD; ++i) {
         const kr6g_fd_case *c = &kr6g_fd_cases[i];
-        real q[3], qd[3], tau[3], qdd[3];
+        real q[KR6G_SIZE_forward_dynamics_q], qd[KR6G_SIZE_forward_dynamics_qd];
+        real tau[KR6G_SIZE_forward_dynamics_tau], qdd[KR6G_SIZE_forward_dynamics_qdd];
         int st, ok = 1, exact;
         char why[200];
         why[0] = '\0';
-        exact = load(q, c->q, 3) & load(qd, c->qd, 3) & load(tau, c->tau, 3);
-        poison(c->poison, 1, q);
-        poison(c->poison, 2, qd);
-        poison(c->poison, 3, tau);
-        qdd[0] = qdd[1] = qdd[2] = nonfinite(1);
+        exact = load(q, c->q, KR6G_SIZE_forward_dynamics_q) &
+                load(qd, c->qd, KR6G_SIZE_forward_dynamics_qd) &
+                load(tau, c->tau, KR6G_SIZE_forward_dynamics_tau);
+        exact &= poison(c->poison, 1, q, KR6G_SIZE_forward_dynamics_q) &
+                 poison(c->poison, 2, qd, KR6G_SIZE_forward_dynamics_qd) &
+                 poison(c->poison, 3, tau, KR6G_SIZE_forward_dynamics_tau);
+        fill_nan(qdd, KR6G_SIZE_forward_dynamics_qdd);
         st = KR6G_FN(forward_dynamics)(q, qd, tau, qdd);
         if (!exact) {
             ok = 0;
-            sprintf(why, "golden input not exactly representable");
+            sprintf(why, "golden input not exactly representable, or a poison index outside it");
         }
         if (st != c->status[VI]) {
             ok = 0;
             sprintf(why, "status %d, expected %d", st, c->status[VI]);
         }
-        for (k = 0; k < 3; ++k) {
+        for (k = 0; k < KR6G_SIZE_forward_dynamics_qdd; ++k) {
             double got = (double)qdd[k], err = fabs(got - c->qdd[k]), t = c->tol[VI][k];
             if (!finite_d(got)) {
                 ok = 0;
@@ -429,30 +564,32 @@ static void check_jv(void)
     double worst = 0.0;
     for (i = 0; i < KR6G_N_JV; ++i) {
         const kr6g_jv_case *c = &kr6g_jv_cases[i];
-        real q[3], v[3], qd[3];
-        double qdd[3];
+        real q[KR6G_SIZE_joint_velocity_q], v[KR6G_SIZE_joint_velocity_v];
+        real qd[KR6G_SIZE_joint_velocity_qd];
+        double qdd[KR6G_SIZE_joint_velocity_qd];
         int st, ok = 1, exact;
         char why[200];
         why[0] = '\0';
-        exact = load(q, c->q, 3) & load(v, c->v, 3);
-        poison(c->poison, 1, q);
-        poison(c->poison, 2, v);
-        qd[0] = qd[1] = qd[2] = nonfinite(1);
+        exact = load(q, c->q, KR6G_SIZE_joint_velocity_q) &
+                load(v, c->v, KR6G_SIZE_joint_velocity_v);
+        exact &= poison(c->poison, 1, q, KR6G_SIZE_joint_velocity_q) &
+                 poison(c->poison, 2, v, KR6G_SIZE_joint_velocity_v);
+        fill_nan(qd, KR6G_SIZE_joint_velocity_qd);
         st = KR6G_FN(joint_velocity)(q, v, qd);
-        to_double(qdd, qd, 3);
+        to_double(qdd, qd, KR6G_SIZE_joint_velocity_qd);
         if (!exact) {
             ok = 0;
-            sprintf(why, "golden input not exactly representable");
+            sprintf(why, "golden input not exactly representable, or a poison index outside it");
         }
         if (st != c->status[VI]) {
             ok = 0;
             sprintf(why, "status %d, expected %d", st, c->status[VI]);
         }
-        if (!(finite_d(qdd[0]) && finite_d(qdd[1]) && finite_d(qdd[2]))) {
+        if (!finite_n(qdd, KR6G_SIZE_joint_velocity_qd)) {
             ok = 0;
             sprintf(why, "qd not finite");
         } else if (c->mode == 0) {
-            for (k = 0; k < 3; ++k) {
+            for (k = 0; k < KR6G_SIZE_joint_velocity_qd; ++k) {
                 double err = fabs(qdd[k] - c->qd[k]), t = c->tol[VI][k];
                 if (t > 0.0 && err / t > worst) {
                     worst = err / t;
@@ -464,11 +601,12 @@ static void check_jv(void)
                 }
             }
         } else if (c->mode == 1) {
-            if (!(norm3(qdd) <= c->norm_max)) {
+            if (!(norm_n(qdd, KR6G_SIZE_joint_velocity_qd) <= c->norm_max)) {
                 ok = 0;
-                sprintf(why, "|qd| = %.3g > %.3g", norm3(qdd), c->norm_max);
+                sprintf(why, "|qd| = %.3g > %.3g", norm_n(qdd, KR6G_SIZE_joint_velocity_qd),
+                        c->norm_max);
             }
-        } else if (!(qdd[0] == 0.0 && qdd[1] == 0.0 && qdd[2] == 0.0)) {
+        } else if (!zero_n(qdd, KR6G_SIZE_joint_velocity_qd)) {
             ok = 0;
             sprintf(why, "qd != 0");
         }
@@ -477,25 +615,13 @@ static void check_jv(void)
     printf("%-18s %3d cases    worst err/tol %.3g\n", "joint_velocity", KR6G_N_JV, worst);
 }
 
-static void check_status_codes(void)
-{
-    int ok = 1;
-#define CHECK_CODE(name, value) \
-    if ((name) != (value)) {    \
-        ok = 0;                 \
-    }
-    KR6G_STATUS_CODES(CHECK_CODE)
-#undef CHECK_CODE
-    result("status_codes", 0, "header status codes match the golden file", ok,
-           "kr6.h and kr6_golden.h disagree");
-}
-
 int main(int argc, char **argv)
 {
     verbose = argc > 1 && argv[1][0] == '-' && argv[1][1] == 'v';
-    printf("%s c_tests: variant %s, %d expression vectors per kernel\n", KR6G_PREFIX, VNAME,
-           KR6G_N);
+    printf("%s c_tests: variant %s, %d joints, %d expression vectors per kernel\n", KR6G_PREFIX,
+           VNAME, NJ, KR6G_N);
     check_status_codes();
+    check_chain_table();
 #define RUN_EXPR(name, nin, nout) \
     check_expr(#name, wrap_##name, nout, &kr6g_##name##_out[0][0], &kr6g_##name##_tol[VI][0][0]);
     KR6G_EXPR_KERNELS(RUN_EXPR)

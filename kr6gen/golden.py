@@ -2,69 +2,96 @@
 
 golden_files(ks) returns {"golden/<prefix>_golden.h": text}: one C89 header of
 fixed-seed inputs, expected outputs from a high-precision reference, expected
-statuses, and a sound tolerance per output and per variant (f64, f32).
+statuses, and a sound tolerance per output and per variant (f64, f32), for a
+chain of any n joints (revolute or prismatic, about or along any axis).
+
+Everything comes from the model itself: its joint limits, speed and
+acceleration limits, its chain and its own size; no case assumes the KR 6.
+
+Configurations.  The expression kernels see fixed-seed joint samples within
+the limits, then the special configurations (Golden.special_configs): for a
+chain of the closed-form IK's 3R shape the stretched, folded and base-axis
+postures of its geometry and limits (kr6gen.verify.cases.singular_postures);
+for every chain the configurations where the kernels' lower bound on the
+position Jacobian's smallest singular value is smallest (a deterministic
+search over the joint ranges, kr6gen.verify.cases.near_singular) and the range
+ends (kr6gen.verify.cases.range_ends).
 
 Inputs.  Every input is a float32 number stored as a double, so the f64 and
 the f32 kernels see exactly the same values (the C cast is exact) and one
-reference serves both.  The exceptions are the IK edge cases whose geometry
-must hold exactly in each variant's own arithmetic (the shoulder axis and the
-stretched arm at full reach): those carry one input per variant.
+reference serves both.  The exceptions carry one input per variant: the IK
+edge cases whose geometry must hold exactly in each variant's own arithmetic
+(the shoulder axis and the stretched arm at full reach), and the Newton
+targets of a chain of fewer than 3 joints, whose reachable positions form a
+surface that a float32 rounding of a target leaves (by up to 2^-24 of its
+size, far above the f64 tolerance).
 
 Reference.  mpmath at DPS = 50 significant digits evaluates the SymPy
-expressions of k.spec = (outputs, names, prologue) directly (not the IR, the
-CSE or the printer), with their exact rational coefficients: the model's own
-function, which the running error bounds of kr6gen.verify.bounds refer to
-(they charge each printed coefficient its rounding from the exact rational of
-the form the kernel computes, which need not be the spec's form; a reference
-with the spec's coefficients rounded would differ from the exact function by
-their roundings, which nothing charges: visible where large coefficients
-cancel, a centre of mass 45 m out).  Every reference value is evaluated again at GUARD_DPS = 60 digits; the
-two must agree to 1e-6 of the smallest tolerance they are used with (checked
-here; measured: at most 4e-36 of it), so the reference's own error is
+expressions of k.spec (outputs, names, prologue and the named intermediates
+defs) directly (not the IR, the CSE or the printer), with their exact rational
+coefficients: the model's own function, which the running error bounds of
+kr6gen.verify.bounds refer to (they charge each printed coefficient its
+rounding from the exact rational of the form the kernel computes, which need
+not be the spec's form; a reference with the spec's coefficients rounded would
+differ from the exact function by their roundings, which nothing charges:
+visible where large coefficients cancel, a centre of mass 45 m out).  Every
+reference value of an expression kernel is evaluated again at GUARD_DPS = 60
+digits; the two must agree to 1e-6 of the smallest tolerance they are used with
+(checked here; measured: at most 4e-36 of it), so the reference's own error is
 negligible and is not added.  The procedural kernels' references are exact
-solves of the same expressions (mpmath lu_solve) or the closed-form IK in
-mpmath.
+solves of the same expressions at 50 digits (mpmath's lu_solve: no LAPACK), the
+closed-form IK in mpmath, and the Newton iteration in mpmath.
 
 Tolerances (expression kernels, forward dynamics, joint velocity regular):
 
     tol = 1.01 (B_v + 2^-53 |expected|)
 
 B_v is the running error bound of the variant's arithmetic (evaluate_block of
-the kernel's CSE'd block; for the two solves, the bound carried on through an
-IR mirror of templates/helpers.c.j2's kr6_ldl3_ and kr6_dls_, see below);
-2^-53 |expected| covers the rounding of the printed reference to a double
-(2^-1074 more where that double is subnormal: printed_rounding);
-1.01 covers the bound's own rounding (relative 1e-16) and the comparison in
-the C runner.  IK and Newton are held to FK residuals (1e-9 m f64, 1e-6 m
-f32, see the cases) and angles within 2 r_tol / sigma_min(J).
+the kernel's CSE'd block; for the two solves, the bound carried on through the
+kernel's own solve blocks: k.blocks["ldl"] after the forward dynamics' "db"
+block, kernels.dls_regular_block(n, ...) after the joint velocity's "jac"
+block); 2^-53 |expected| covers the rounding of the printed reference to a
+double (2^-1074 more where that double is subnormal: printed_rounding); 1.01
+covers the bound's own rounding (relative 1e-16) and the comparison in the C
+runner.  IK and Newton are held to FK residuals and, where the solution is
+locally unique, to angles within 2 r_tol / sigma_min(J); the runner computes
+the residuals with an FK of its own in double, the product of the chain's
+factors from the header's table (fk_table_error bounds its rounding).
 
-Byte-for-byte reproducible: fixed seeds, deterministic order, doubles printed
-with 17 significant digits, no timestamps.
+Byte-for-byte reproducible: fixed seeds, deterministic order; every printed
+input and expected value, and every choice between candidate configurations,
+computed in mpmath or in correctly rounded IEEE operations (no LAPACK, no numpy
+sin and cos; the tolerances, which take their last bits from numpy's sin and
+cos, are printed rounded up to 4 digits); doubles printed with 17 significant
+digits, no timestamps.
 """
 
 from __future__ import annotations
 
 import math
 import re
+import textwrap
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import mpmath
 import numpy as np
 import sympy as sp
 
 from .codegen.variants import VARIANTS, position_resolution
-from .kernels import STATUS, KernelSet, newton_tol
+from .kernels import STATUS, KernelSet, arm_size, dls_regular_block, newton_tol
 from .symbolic.ik import branch_of
 from .verify import cases, damping
 from .verify.bounds import Evaluator
-from .kernels import dls_regular_block
+from .verify.ik_error import ik_error
 
 VARIANT_ORDER = ("f64", "f32")  # index 0, 1 of every per-variant golden array
-from .verify.ik_error import ik_error, residual_tolerance
 
 DPS = 50
 GUARD_DPS = 60
-N_RANDOM = 20  # random joint samples per expression kernel (+ the singular configurations)
+SEARCH_DPS = 20  # the search for near-singular configurations (its choices only)
+N_RANDOM = 20  # random joint samples per expression kernel (+ the special configurations)
+N_NEAR = 3  # near-singular configurations from the search
 STATUS_VALUE = {name: value for name, value, _ in STATUS}
 U53 = 2.0 ** -53
 TINY = 2.0 ** -1074  # the smallest subnormal double
@@ -79,14 +106,16 @@ def printed_rounding(exp, exact) -> np.ndarray:
     nonzero = np.array([x != 0 for x in np.ravel(exact)], dtype=bool).reshape(exp.shape)
     return U53 * exp + np.where(nonzero & (exp < 2.0 ** -1022), TINY, 0.0)
 
+
 # poison kinds: replace one input scalar by a non-finite value in the C runner
 NAN, PINF, MINF = 1, 2, 3
 
 
 def sigma_min(J) -> float:
-    """The smallest singular value of a small double matrix, from mpmath at 30
-    digits: the same bits on every machine (LAPACK's last bits vary between
-    numpy builds, and golden values are printed to 17 digits)."""
+    """The smallest singular value of a small double matrix (3 x n: the smallest of
+    its min(n, 3)), from mpmath at 30 digits: the same bits on every machine
+    (LAPACK's last bits vary between numpy builds, and golden values are printed
+    to 17 digits)."""
     J = np.asarray(J, dtype=float)
     with mpmath.workdps(30):
         sv = mpmath.svd_r(mpmath.matrix(J.tolist()), compute_uv=False)
@@ -103,54 +132,172 @@ def f32(x):
     return np.asarray(x, dtype=np.float32).astype(np.float64)
 
 
+def fk_table_error(model) -> float:
+    """A bound [m] on the rounding error of the runner's FK in double (c_tests/
+    runner.c's fk_ref: the product of the chain's factors of the header's table,
+    R <- R F, p <- p + R e_a d, from R = I, p = 0).
+
+    With u = 2^-53: each rotation's cos and sin come from libm within 1 ulp (u
+    for |x| < 1; the model's own constant rotations are the doubles' cos and sin
+    or, for quarter turns, exact, so a constant's entries are within 2u of the
+    model's), |F^ - F|_F <= 4u; the two columns it changes are sums of two
+    rounded products, |Delta|_F <= sqrt(6) gamma_2 (1 + e) |R|: so the computed
+    rotation's error e = |R^ - R|_F grows by at most 9u (1 + e) per rotation,
+    e <= 9.001 K_R u after K_R of them.  A translation by d adds e |d| +
+    u (1 + e) |d| and a rounding u |p| of the sum, with |p| <= P = arm_size
+    (kr6gen.kernels.arm_size: every translation's |d|, a prismatic joint's
+    largest |q|, summed) at every stage, for q within the joint limits (the
+    residuals are taken there: a converged Newton case's solution lies inside
+    them by 1% of each range).  So |p^ - p| <= P u (9.001 K_R + 1.001
+    + 1.001 K_T) <= 12 K u P for K = K_R + K_T >= 1 factors.  The residual's own
+    evaluation, sqrt of a sum of squared differences, adds a relative 4u that the
+    tolerances' factor 1.01 covers."""
+    return 12.0 * len(model.chain) * U53 * arm_size(model)
+
+
+def chain_table(model) -> list[tuple[int, int, int, int, float]]:
+    """The chain as the runner's FK reads it: (kind 0 rotation / 1 translation,
+    axis 0 x / 1 y / 2 z, joint index or -1 for a constant, sign, value: rad or m,
+    0 for a joint), factor by factor from the base frame."""
+    rows = []
+    for f in model.chain:
+        kind = 0 if f.kind[0] == "R" else 1
+        axis = "xyz".index(f.kind[1])
+        if f.joint is None:
+            rows.append((kind, axis, -1, 1, float(f.value)))
+        else:
+            rows.append((kind, axis, int(f.joint), int(f.sign), 0.0))
+    return rows
+
+
+def joint_step(model) -> np.ndarray:
+    """A few degrees, or millimetres for a prismatic joint: 2 deg and 2 mm, at most
+    a twentieth of the joint's range (the Newton cases' warm starts)."""
+    out = []
+    for j in model.joints:
+        step = math.radians(2.0) if j.revolute else 2e-3
+        out.append(min(step, (j.upper - j.lower) / 20.0))
+    return np.array(out)
+
+
 # --------------------------------------------------------------------------
 # mpmath evaluation of SymPy expressions
 
+_IN, _CONST, _FLOAT, _ADD, _MUL, _POW, _SQRT, _RSQRT, _SIN, _COS, _ATAN2 = range(11)
+_RND = mpmath.libmp.round_nearest
 
-def _mp_eval(e: sp.Expr, env: dict, cache: dict):
-    """Evaluate e at the current mpmath precision; env maps symbols to mpf."""
-    try:
-        return cache[e]
-    except KeyError:
-        pass
-    if e.is_Symbol:
-        v = env[e]
-    elif e.is_Float:
-        v = mpmath.mpf(e._mpf_)  # the exact binary value
-    elif e.is_Rational:
-        v = mpmath.mpf(e.p) / e.q
-    elif e.is_Add:
-        v = mpmath.fsum([_mp_eval(a, env, cache) for a in e.args])
-    elif e.is_Mul:
-        v = mpmath.fprod([_mp_eval(a, env, cache) for a in e.args])
-    elif e.is_Pow:
-        b, x = e.args
-        bv = _mp_eval(b, env, cache)
-        if x.is_Integer:
-            v = bv ** int(x)
-        elif x == sp.Rational(1, 2):
-            v = mpmath.sqrt(bv)
-        elif x == -sp.Rational(1, 2):
-            v = 1 / mpmath.sqrt(bv)
+
+class _Program:
+    """SymPy expressions compiled once into a list of operations on mpmath's raw
+    numbers (mpmath.libmp), evaluated at any precision: each operation correctly
+    rounded to the working precision (a product of several factors rounded after
+    each factor, a sum of several terms once), as mpmath's fprod and fsum do.
+    Assignments (symbol, expression) are evaluated in order before the outputs and
+    may be read by later expressions; every other symbol is an input."""
+
+    def __init__(self, assigns, outputs, inputs: dict):
+        self.ops: list = []
+        self.slot: dict = {}
+        self.inputs = inputs  # symbol -> (array name, index)
+        self._consts: dict = {}
+        for sym, e in assigns:
+            self.slot[sym] = self._compile(e)
+        self.outs = [self._compile(e) for e in outputs]
+
+    def _add(self, op) -> int:
+        self.ops.append(op)
+        return len(self.ops) - 1
+
+    def _compile(self, e) -> int:
+        try:
+            return self.slot[e]
+        except KeyError:
+            pass
+        if e.is_Symbol:
+            if e not in self.inputs:
+                raise ValueError(f"golden: {e} is neither an input nor defined before its use")
+            i = self._add((_IN, self.inputs[e]))
+        elif e.is_Float:
+            i = self._add((_FLOAT, e._mpf_))  # the exact binary value
+        elif e.is_Rational:
+            i = self._add((_CONST, (int(e.p), int(e.q))))
+        elif e.is_Add:
+            i = self._add((_ADD, [self._compile(a) for a in e.args]))
+        elif e.is_Mul:
+            i = self._add((_MUL, [self._compile(a) for a in e.args]))
+        elif e.is_Pow:
+            b, x = e.args
+            if x.is_Integer:
+                i = self._add((_POW, (self._compile(b), int(x))))
+            elif x == sp.Rational(1, 2):
+                i = self._add((_SQRT, self._compile(b)))
+            elif x == -sp.Rational(1, 2):
+                i = self._add((_RSQRT, self._compile(b)))
+            else:
+                raise ValueError(f"golden: unsupported power {e}")
+        elif e.func == sp.sin:
+            i = self._add((_SIN, self._compile(e.args[0])))
+        elif e.func == sp.cos:
+            i = self._add((_COS, self._compile(e.args[0])))
+        elif e.func == sp.atan2:
+            i = self._add((_ATAN2, (self._compile(e.args[0]), self._compile(e.args[1]))))
         else:
-            raise ValueError(f"golden: unsupported power {e}")
-    elif e.func == sp.sin:
-        v = mpmath.sin(_mp_eval(e.args[0], env, cache))
-    elif e.func == sp.cos:
-        v = mpmath.cos(_mp_eval(e.args[0], env, cache))
-    elif e.func == sp.atan2:
-        v = mpmath.atan2(_mp_eval(e.args[0], env, cache), _mp_eval(e.args[1], env, cache))
-    else:
-        raise ValueError(f"golden: no mpmath evaluation for {e.func}")
-    cache[e] = v
-    return v
+            raise ValueError(f"golden: no mpmath evaluation for {e.func}")
+        self.slot[e] = i
+        return i
+
+    def consts(self, prec: int) -> dict:
+        """The constants rounded to prec bits, computed once per precision."""
+        L = mpmath.libmp
+        if prec not in self._consts:
+            self._consts[prec] = {
+                k: (L.from_rational(a[0], a[1], prec, _RND) if code == _CONST
+                    else L.mpf_pos(a, prec, _RND))
+                for k, (code, a) in enumerate(self.ops) if code in (_CONST, _FLOAT)}
+        return self._consts[prec]
+
+    def run(self, values: dict, dps: int) -> list:
+        """values: {array name: sequence of floats or mpf}; the outputs as mpf."""
+        L = mpmath.libmp
+        with mpmath.workdps(dps):
+            prec = mpmath.mp.prec
+            consts = self.consts(prec)
+            v: list = [None] * len(self.ops)
+            for k, (code, a) in enumerate(self.ops):
+                if code == _ADD:
+                    v[k] = L.mpf_sum([v[j] for j in a], prec, _RND)
+                elif code == _MUL:
+                    r = v[a[0]]
+                    for j in a[1:]:
+                        r = L.mpf_mul(r, v[j], prec, _RND)
+                    v[k] = r
+                elif code == _IN:
+                    x = values[a[0]][a[1]]
+                    v[k] = (L.mpf_pos(x._mpf_, prec, _RND) if isinstance(x, mpmath.mpf)
+                            else L.mpf_pos(L.from_float(float(x)), prec, _RND))
+                elif code in (_CONST, _FLOAT):
+                    v[k] = consts[k]
+                elif code == _POW:
+                    v[k] = L.mpf_pow_int(v[a[0]], a[1], prec, _RND)
+                elif code == _SQRT:
+                    v[k] = L.mpf_sqrt(v[a], prec, _RND)
+                elif code == _RSQRT:
+                    v[k] = L.mpf_div(L.fone, L.mpf_sqrt(v[a], prec, _RND), prec, _RND)
+                elif code == _SIN:
+                    v[k] = L.mpf_sin(v[a], prec, _RND)
+                elif code == _COS:
+                    v[k] = L.mpf_cos(v[a], prec, _RND)
+                else:  # _ATAN2
+                    v[k] = L.mpf_atan2(v[a[0]], v[a[1]], prec, _RND)
+            return [mpmath.mpf(v[j]) for j in self.outs]
 
 
 _ARRAY_NAME = re.compile(r"(\w+)\[(\d+)\]")
 
 
 class SpecRef:
-    """High-precision reference of one expression spec (outputs, names, prologue)."""
+    """High-precision reference of one expression spec (outputs, names, prologue and
+    the named intermediates defs), compiled once (_Program)."""
 
     def __init__(self, spec):
         outs, names, pro = spec
@@ -164,21 +311,12 @@ class SpecRef:
             if m:
                 self.inputs[sym] = (m[1], int(m[2]))
             self.by_name[cname] = sym
-        self.prologue = [(self.by_name[n], e) for n, e in pro if n in self.by_name]
+        self.prologue = [(self.by_name[n], sp.sympify(e)) for n, e in pro if n in self.by_name]
+        self.program = _Program(self.prologue + self.defs, self.exprs, self.inputs)
 
     def eval(self, values: dict, dps: int = DPS) -> list:
         """values: {array name: sequence of floats or mpf}; returns mpf outputs."""
-        with mpmath.workdps(dps):
-            env = {s: mpmath.mpf(values[a][i]) if isinstance(values[a][i], mpmath.mpf)
-                   else mpmath.mpf(float(values[a][i]))
-                   for s, (a, i) in self.inputs.items() if a in values}
-            cache: dict = {}
-            for sym, e in self.prologue:
-                env[sym] = _mp_eval(e, env, cache)
-            cache = {}
-            for sym, e in self.defs:  # the recursive derivations' named intermediates
-                env[sym] = _mp_eval(e, env, cache)
-            return [+_mp_eval(e, env, cache) for e in self.exprs]
+        return self.program.run(values, dps)
 
 
 def _evaluator(variant, env):
@@ -211,14 +349,35 @@ def _mp_list(xs):
     return [mpmath.mpf(float(x)) for x in xs]
 
 
+def _rows_of(flat, n: int) -> list[list]:
+    """A 3 x n row-major list as rows."""
+    return [list(flat[n * i:n * i + n]) for i in range(3)]
+
+
+def regular_solution(J: mpmath.matrix, v: mpmath.matrix) -> mpmath.matrix:
+    """The joint velocities' regular solution of J x = v for a 3 x n J, as the
+    kernels define it (kr6gen.derive.linalg): J^-1 v for n = 3, the minimum-norm
+    J^T (J J^T)^-1 v for n > 3, the least-squares (J^T J)^-1 J^T v for n < 3;
+    exact solves at the working precision (mpmath's lu_solve)."""
+    n = J.cols
+    if n == 3:
+        return mpmath.lu_solve(J, v)
+    if n > 3:
+        return J.T * mpmath.lu_solve(J * J.T, v)
+    return mpmath.lu_solve(J.T * J, J.T * v)
+
+
 class Golden:
     def __init__(self, ks: KernelSet):
         self.ks = ks
         self.m = ks.model
+        self.n = ks.model.n
         self.geo = ks.geometry
         self.k = {k.name: k for k in ks.kernels}
         self.refs = {k.name: SpecRef(k.spec) for k in ks.kernels if k.spec is not None}
         self.worst_guard = 0.0  # worst (reference error / tolerance) seen
+        self.fk_err = fk_table_error(self.m)
+        self.notes: list[str] = []  # what the header says about left-out cases
 
     # -- the reference, with its guard --------------------------------------
     def ref2(self, name: str, values: dict):
@@ -244,11 +403,33 @@ class Golden:
             raise AssertionError(f"golden: {name} reference not converged: {diffs}")
         return v
 
-    # -- expression kernels ---------------------------------------------------
+    # -- configurations -----------------------------------------------------------
+    def measure_mp(self, q, dps: int = SEARCH_DPS):
+        """The kernels' lower bound on sigma_min(J) at q (damping.bound_mp), from the
+        Jacobian's spec at `dps` digits."""
+        J = self.refs["jacobian"].eval({"q": q}, dps)
+        with mpmath.workdps(dps):
+            return damping.bound_mp(_rows_of(J, self.n))
+
+    @cached_property
+    def near_singular(self) -> list[np.ndarray]:
+        """Float32 configurations where the kernels' bound on sigma_min(J) is smallest
+        over the joint ranges (cases.near_singular's search), each inside the limits."""
+        found = cases.near_singular(self.m, self.measure_mp, count=N_NEAR)
+        return [self.inside(q) for q, _ in found]
+
+    def special_configs(self) -> np.ndarray:
+        """The configurations every expression kernel is checked at besides the
+        samples: the 3R shape's singular postures (when the chain has it), the
+        near-singular configurations of the search, the range ends."""
+        rows = [cases.singular_configs(self.m, self.geo)]
+        rows += [np.array(self.near_singular).reshape(-1, self.n)]
+        rows += [np.array([self.inside(r) for r in cases.range_ends(self.m)])]
+        return np.vstack(rows)
+
     def expr_inputs(self):
         m = self.m
-        q = f32(np.vstack([cases.joint_samples(m, N_RANDOM),
-                           cases.singular_configs(m, self.geo)]))
+        q = f32(np.vstack([cases.joint_samples(m, N_RANDOM), self.special_configs()]))
         qd, qdd = cases.velocity_samples(m, q.shape[0])
         qd, qdd = self.tame(q, f32(qd), f32(qdd),
                             [k.block for k in self.ks.kernels if k.block is not None])
@@ -264,7 +445,7 @@ class Golden:
         qd, qdd = qd.copy(), qdd.copy()
         for _ in range(64):
             env = {f"{a}[{i}]": x[:, i] for a, x in (("q", q), ("qd", qd), ("qdd", qdd))
-                   for i in range(3)}
+                   for i in range(self.n)}
             over = np.zeros(len(q), dtype=bool)
             for b in blocks:
                 ev = _evaluator(v, {kk: vv.astype(np.float32) for kk, vv in env.items()})
@@ -278,9 +459,10 @@ class Golden:
         raise AssertionError("golden: no sample of speeds and accelerations the float32 "
                              "kernels can compute")
 
+    # -- expression kernels ---------------------------------------------------
     def expr_kernels(self, pool) -> list[ExprKernel]:
         out = []
-        n = pool["q"].shape[0]
+        N = pool["q"].shape[0]
         for k in self.ks.kernels:
             if k.block is None:
                 continue
@@ -289,7 +471,7 @@ class Golden:
                 raise ValueError(f"golden: expression kernel {k.name} takes {ins}; the C runner "
                                  "calls expression kernels with a prefix of (q, qd, qdd)")
             oarg = next(a for a in k.args if a.out)
-            env = {f"{a}[{i}]": pool[a][:, i] for a in ins for i in range(3)}
+            env = {f"{a}[{i}]": pool[a][:, i] for a in ins for i in range(self.n)}
             targets = [t for t, _ in k.block.outputs]
             tol = {}
             bounds = {}
@@ -297,11 +479,11 @@ class Golden:
                 v = VARIANTS[vn]
                 res = _evaluator(v, {kk: vv.astype(v.np_dtype) for kk, vv in env.items()}) \
                     .block(k.block)
-                bounds[vn] = np.stack([np.broadcast_to(np.asarray(res[t][1], float), (n,))
+                bounds[vn] = np.stack([np.broadcast_to(np.asarray(res[t][1], float), (N,))
                                        for t in targets], axis=1)
-            exp = np.empty((n, oarg.size))
+            exp = np.empty((N, oarg.size))
             diffs, refs = [], []
-            for s in range(n):
+            for s in range(N):
                 ref, d = self.ref2(k.name, {a: pool[a][s] for a in ins})
                 exp[s] = [float(x) for x in ref]
                 diffs.append(d)
@@ -309,7 +491,7 @@ class Golden:
             rounding = printed_rounding(exp, refs)
             for vn in VARIANT_ORDER:
                 tol[vn] = 1.01 * (bounds[vn] + rounding)
-            for s in range(n):
+            for s in range(N):
                 self.guard(k.name, diffs[s], [tol[vn][s] for vn in VARIANT_ORDER])
             exp_order = [t for t, _ in k.spec.outs]
             assert exp_order == targets, (k.name, exp_order, targets)
@@ -317,11 +499,47 @@ class Golden:
         return out
 
     # -- geometry helpers -----------------------------------------------------
-    def fk_mp(self, q) -> list:
-        return self.refs["fk_position"].eval({"q": q})
+    def fk_mp(self, q, dps: int = DPS) -> list:
+        return self.refs["fk_position"].eval({"q": q}, dps)
+
+    def jac_mp(self, q, dps: int = DPS) -> mpmath.matrix:
+        """The position Jacobian at q, a 3 x n mpmath matrix at `dps` digits."""
+        J = self.refs["jacobian"].eval({"q": q}, dps)
+        with mpmath.workdps(dps):
+            return mpmath.matrix(_rows_of(J, self.n))
 
     def jac_np(self, q) -> np.ndarray:
-        return np.array([float(x) for x in self.refs["jacobian"].eval({"q": q})]).reshape(3, 3)
+        return np.array([float(x) for x in self.refs["jacobian"].eval({"q": q})]) \
+            .reshape(3, self.n)
+
+    def sigma_kernel(self, J: np.ndarray) -> float:
+        """The float kernels' lower bound on sigma_min(J) (kr6gen.verify.damping: n = 3
+        |det J| / |adj J|_F, else sqrt(det G / |adj G|_F)), whose falling below sigma_d
+        makes them damp; from an SVD at 30 digits: the same bits on every machine."""
+        return damping.sigma_bound(J, "f64", exact=True)
+
+    def inside(self, q) -> np.ndarray:
+        """q clamped into the joint limits (float32 values; a limit that float32 does
+        not hold is replaced by the nearest float32 value inside it)."""
+        q = f32(np.clip(np.asarray(q, dtype=float), self.m.lower, self.m.upper))
+        lo, hi = self.m.lower, self.m.upper
+        for i in range(self.n):
+            if q[i] < lo[i]:
+                q[i] = float(np.nextafter(np.float32(q[i]), np.float32(np.inf)))
+            elif q[i] > hi[i]:
+                q[i] = float(np.nextafter(np.float32(q[i]), np.float32(-np.inf)))
+        return q
+
+    def q_at(self, *fractions) -> np.ndarray:
+        """Joint positions at fractions of each joint's range (float32 values); one
+        fraction per joint, the last repeated for the joints beyond those given."""
+        lo, hi = self.m.lower, self.m.upper
+        fr = list(fractions) + [fractions[-1]] * (self.n - len(fractions))
+        return self.inside([lo[i] + fr[i] * (hi[i] - lo[i]) for i in range(self.n)])
+
+    def index(self, i: int) -> int:
+        """Joint index i, or the last joint's for a chain of fewer joints."""
+        return min(i, self.n - 1)
 
     def shoulder(self, q1):
         g = self.geo
@@ -397,15 +615,6 @@ class Golden:
         post = cases.singular_postures(self.m, self.geo)
         return [post[k][0] for k in ("stretched", "folded", "base_axis") if len(post[k])]
 
-    def inside(self, q) -> np.ndarray:
-        """q clamped into the joint limits (float32 values)."""
-        return f32(np.clip(np.asarray(q, dtype=float), self.m.lower, self.m.upper))
-
-    def q_at(self, *fractions) -> np.ndarray:
-        """Joint angles at fractions of each joint's range (float32 values)."""
-        lo, hi = self.m.lower, self.m.upper
-        return f32([lo[i] + f * (hi[i] - lo[i]) for i, f in enumerate(fractions)])
-
     def mp_angle(self, a: float):
         """An angle offset of the chain (alpha, beta) in mpmath: k pi / 2 exactly where
         the double is that multiple's rounding, else the double."""
@@ -468,7 +677,7 @@ class Golden:
             out.append(Case(f"round trip, branch {b}", dict(
                 p=[p, p], q_prev=q, branch=b, status=[0, 0], mode=0, q=qe,
                 ang_tol=[1.01 * bd.angle_norm for bd in bounds],
-                res_tol=[residual_tolerance(g, te, VARIANTS[v]) for v in VARIANT_ORDER],
+                res_tol=[self.residual_tol(te, VARIANTS[v]) for v in VARIANT_ORDER],
                 poison=[0, 0, 0])))
             branches.add(b)
             picked += 1
@@ -534,7 +743,7 @@ class Golden:
             out.append(Case(f"base axis x = y = 0, q1 kept ({float(qp[0]):.6g})", dict(
                 p=[p, p], q_prev=qp, branch=b, status=[flags, flags], mode=3, q=qe,
                 ang_tol=[1.01 * math.hypot(bd.angles[1], bd.angles[2]) for bd in bounds],
-                res_tol=[residual_tolerance(g, te, VARIANTS[v]) for v in VARIANT_ORDER],
+                res_tol=[self.residual_tol(te, VARIANTS[v]) for v in VARIANT_ORDER],
                 poison=[0, 0, 0])))
         # non-finite inputs
         p = f32([float(x) for x in self.fk_mp(mid)])
@@ -594,7 +803,7 @@ class Golden:
                 # rounded to the variant, p may lie up to u |p| outside the rim; the
                 # kernel's residual bound holds at t2 = 0 and pi (kr6gen.verify.ik_error)
                 tb = np.array([q[0], t1, math.pi if folded else 0.0])
-                tol = [residual_tolerance(g, tb, VARIANTS[v]) + VARIANTS[v].u * norm(p)
+                tol = [self.residual_tol(tb, VARIANTS[v]) + VARIANTS[v].u * norm(p)
                        for v in VARIANT_ORDER]
                 st = BND | lim
                 out.append(Case(f"boundary: {name} arm at {where} (q1 = {float(q[0]):.6g}"
@@ -605,182 +814,332 @@ class Golden:
                 q1_seen.add(float(q[0]))
         return out
 
+    def residual_tol(self, t, v) -> float:
+        """Tolerance [m] of the runner's FK residual of the IK's solution (angles t) of
+        an exact target: the kernel's first-order residual bound
+        (kr6gen.verify.ik_error) plus the rounding of the runner's FK in double
+        (fk_table_error), times 1.01."""
+        return 1.01 * (ik_error(self.geo, t, v).residual + self.fk_err)
+
     # -- Newton -------------------------------------------------------------------
+    def newton_step_cap(self, dq):
+        """The kernel's cap on a step (templates/ik_newton.c.j2): no revolute joint
+        moves more than max_step, no prismatic one more than max_step_m."""
+        ns = self.m.newton
+        lim = [ns.max_step if j.revolute else ns.max_step_m for j in self.m.joints]
+        m = max(abs(d) / mpmath.mpf(x) for d, x in zip(dq, lim))
+        return 1 / m if m > 1 else mpmath.mpf(1)
+
+    def newton_mp(self, target, q0, dps: int = 30, steps: int = 60):
+        """The kernel's iteration in exact arithmetic (to `dps` digits) where J stays
+        regular: x <- x - a J^+(x) f(x), f = p(x) - target, J^+ f the regular
+        solution (regular_solution), a the step cap, until the step is below
+        10^(8 - dps). Returns (x, |f| at each iterate, the first before any
+        step, the smallest sigma bound of J met at an iterate), or None when
+        `steps` steps do not converge."""
+        with mpmath.workdps(dps):
+            x = _mp_list(q0)
+            t = _mp_list(target)
+            path = []
+            lowest = mpmath.inf
+            for _ in range(steps):
+                p = self.fk_mp(x, dps)
+                f = mpmath.matrix([p[i] - t[i] for i in range(3)])
+                J = self.jac_mp(x, dps)
+                lowest = min(lowest, damping.bound_mp(J))
+                path.append(mpmath.norm(f))
+                dq = regular_solution(J, f)
+                a = self.newton_step_cap(dq)
+                x = [x[i] - a * dq[i] for i in range(self.n)]
+                if mpmath.norm(dq) * a < mpmath.mpf(10) ** (8 - dps):
+                    break
+            else:
+                return None
+            p = self.fk_mp(x, dps)
+            path.append(mpmath.norm(mpmath.matrix([p[i] - t[i] for i in range(3)])))
+            return x, path, lowest
+
+    def fk_bound(self, q, v) -> float:
+        """B_FK: the 2-norm of the running bound of the fk_position block in variant v
+        at q: how far the kernel's own residual can be from the exact one."""
+        env = {f"q[{i}]": np.asarray([q[i]], v.np_dtype) for i in range(self.n)}
+        b = _evaluator(v, env).block(self.k["fk_position"].block)
+        return math.sqrt(sum(float(np.max(b[f"p[{i}]"][1])) ** 2 for i in range(3)))
+
     def newton_cases(self) -> list[Case]:
-        g, m = self.geo, self.m
-        fk = self.k["fk_position"].block
+        """Warm starts a few degrees (mm) from a configuration q within the limits,
+        the target the FK of q: converged, the residual within its tolerance and, where
+        the solution is locally unique (n <= 3, J of full rank), the angles too;
+        targets out of the arm's reach even outside its limits (cases.far_targets;
+        for the 3R shape also 1% outside its reach): not converged; non-finite
+        inputs."""
+        m, n = self.m, self.n
         ns = m.newton
-        # tol argument: the header's recommended KR6_IK_NEWTON_TOL of each variant
+        # tol argument: the header's recommended IK_NEWTON_TOL of each variant
         tol_arg = [newton_tol(m, VARIANTS[v]) for v in VARIANT_ORDER]
         tol_arg = [t if v == "f64" else float(f32(t)) for t, v in zip(tol_arg, VARIANT_ORDER)]
+        sd = ns.sigma_damping
+        lo, hi = m.lower, m.upper
+        width = hi - lo
+        step = joint_step(m)
         out = []
         rng = np.random.default_rng(5)
-        qs = f32(cases.joint_samples(m, 100, seed=13))
-        for q in qs:
-            if not self.regular_for_ik(q):
-                continue
-            p = f32([float(x) for x in self.fk_mp(q)])
-            qe, flags = self.ik_mp(p, q, branch_of(g, q))
-            qe = np.array([float(x) for x in qe])
-            # the representative nearest q (Newton starts 2 deg from q; with a joint range
-            # wider than 2 pi the closed form's may lie a turn away)
-            qe -= 2 * math.pi * np.round((qe - q) / (2 * math.pi))
-            q0 = f32(q + np.radians(2.0) * rng.choice([-1.0, 1.0], size=3))
-            sig = sigma_min(self.jac_np(qe))
-            res_tol, ang_tol = [], []
-            for vi, vn in enumerate(VARIANT_ORDER):
-                v = VARIANTS[vn]
-                # B_FK: the running bound of the FK in the variant's arithmetic
-                # (fk_position's block) at the solution: how far the kernel's own
-                # residual can be from the true one
-                env = {f"q[{i}]": np.asarray([qe[i]], v.np_dtype) for i in range(3)}
-                b = _evaluator(v, env).block(fk)
-                bfk = math.sqrt(sum(float(np.max(b[f"p[{i}]"][1])) ** 2 for i in range(3)))
-                rt = 1.01 * (tol_arg[vi] + bfk)
-                res_tol.append(rt)
-                ang_tol.append(2 * rt / sig)
-            out.append(Case("warm start 2 deg off: converges", dict(
-                target=p, q_init=q0, tol=tol_arg, max_iter=ns.max_iterations,
-                status=[0, 0], mode=0, q=list(qe), ang_tol=ang_tol, res_tol=res_tol,
-                res_min=0.0, poison=[0, 0, 0])))
+        for q in f32(cases.joint_samples(m, 400, seed=13)):
             if len(out) >= 10:
                 break
-        # 1% outside the reach, in the arm plane of q1: the distance to the
-        # workspace is 0.01 reach, so no iterate can get closer than that
-        for f, el in ((0.6, 0.3), (0.2, 1.1)):
-            q1 = float(self.q_at(f, 0.5, 0.5)[0])
-            d = np.array([math.cos(q1) * math.cos(el), math.sin(q1) * math.cos(el), math.sin(el)])
-            target = f32(self.shoulder(q1) + 1.01 * g.reach * d)
-            q0 = f32([q1, el - g.alpha + 0.1, -g.beta - 0.3])
-            out.append(Case("target 1% outside the reach: not converged, finite", dict(
-                target=target, q_init=q0, tol=tol_arg, max_iter=ns.max_iterations,
-                status=[STATUS_VALUE["E_NOT_CONVERGED"]] * 2, mode=1, q=[0.0] * 3,
-                ang_tol=[0, 0], res_tol=[0, 0], res_min=0.99 * 0.01 * g.reach,
-                poison=[0, 0, 0])))
-        q0 = self.q_at(0.5, 0.5, 0.5)
+            # q well inside its limits (5% of each range), J regular there (2 sigma_d)
+            if not (np.all(q >= lo + 0.05 * width) and np.all(q <= hi - 0.05 * width)):
+                continue
+            if not self.measure_mp(q) >= 2 * sd:
+                continue
+            p = self.fk_mp(q)
+            # one float32 target for both (n >= 3); for n < 3 the double nearest p in
+            # f64, whose target then lies on the reachable surface to within 2^-53 |p|
+            targets = [f32([float(x) for x in p])] * 2
+            if n < 3:
+                targets[0] = np.array([float(x) for x in p])
+            q0 = self.inside(q + step * rng.choice([-1.0, 1.0], size=n))
+            sols, ok = [], True
+            for vi, vn in enumerate(VARIANT_ORDER):
+                if vi == 1 and n >= 3:
+                    sols.append(sols[0])
+                    continue
+                r = self.newton_mp(targets[vi], q0)
+                if r is None:
+                    ok = False
+                    break
+                x, path, lowest = r
+                xs = np.array([float(a) for a in x])
+                # regular all the way (the kernel's dls_ does not damp: bound >= sigma_d,
+                # with half of it to spare), converged well within max_iter, and the
+                # solution inside its limits by 1% of each range (the float iterations
+                # end within rounding of it: no LIMITS flag can depend on that)
+                inside = np.all(xs >= lo + 0.01 * width) and np.all(xs <= hi - 0.01 * width)
+                fast = next((i for i, r_ in enumerate(path) if r_ <= tol_arg[vi] / 4),
+                            None)
+                if not (lowest >= 1.5 * sd and inside and fast is not None
+                        and fast <= ns.max_iterations // 2):
+                    ok = False
+                    break
+                dist = float(path[-1])  # |p(x) - target|: 0 unless n < 3
+                sols.append((xs, dist))
+            if not ok:
+                continue
+            res_tol, ang_tol, qe = [], [], []
+            for vi, vn in enumerate(VARIANT_ORDER):
+                v = VARIANTS[vn]
+                xs, dist = sols[vi]
+                bfk = self.fk_bound(xs, v)
+                if n < 3 and not dist + bfk <= 0.5 * tol_arg[vi]:
+                    ok = False  # the kernel's stopping rule might not be met near x
+                    break
+                # on success the kernel's computed |f| <= tol, so the exact residual is
+                # within tol + B_FK; the runner's FK adds its own rounding
+                rt = 1.01 * (tol_arg[vi] + bfk + self.fk_err)
+                res_tol.append(rt)
+                qe.append(list(xs))
+                if n <= 3:
+                    # locally unique: |p(q) - p(x)| <= rt + dist moves q by at most
+                    # (rt + dist) / sigma_min(J(x)) to first order, doubled for the second
+                    ang_tol.append(2 * (rt + dist) / sigma_min(self.jac_np(xs)))
+                else:
+                    ang_tol.append(0.0)
+            if not ok:
+                continue
+            what = ("warm start a few deg/mm off: converges" if n <= 3 else
+                    "warm start a few deg/mm off: converges (redundant: residual only)")
+            out.append(Case(what, dict(
+                target=targets, q_init=q0, tol=tol_arg, max_iter=ns.max_iterations,
+                status=[0, 0], mode=0 if n <= 3 else 4, q=qe, ang_tol=ang_tol,
+                res_tol=res_tol, res_min=0.0, poison=[0, 0, 0])))
+        if not out:
+            self.notes.append("no converging Newton case: no sample of the limits is regular "
+                              "(sigma bound >= 2 sigma_d) with its solution inside the limits")
+        zero = [[0.0] * n] * 2
+        NC = [STATUS_VALUE["E_NOT_CONVERGED"]] * 2
+        # far from every position the chain reaches, even outside its limits (the
+        # iteration is unconstrained): cases.far_targets, each at least `dist` away
+        far = cases.far_targets(m)
+        for (t, dist), frac in zip(far, (0.5, 0.3)):
+            target = f32(t)
+            out.append(Case("target out of the arm's reach: not converged, finite", dict(
+                target=[target, target], q_init=self.q_at(frac), tol=tol_arg,
+                max_iter=ns.max_iterations, status=NC, mode=1, q=zero, ang_tol=[0, 0],
+                res_tol=[0, 0], res_min=0.99 * dist, poison=[0, 0, 0])))
+        if not far:
+            self.notes.append("no unreachable Newton target: the prismatic joints' axes turn "
+                              "with the joints or span every direction, so every position is "
+                              "reachable with the joints outside their limits")
+        if self.geo is not None:
+            g = self.geo
+            # 1% outside the reach, in the arm plane of q1: the distance to the
+            # workspace is 0.01 reach, so no iterate can get closer than that
+            for f, el in ((0.6, 0.3), (0.2, 1.1)):
+                q1 = float(self.q_at(f, 0.5, 0.5)[0])
+                d = np.array([math.cos(q1) * math.cos(el), math.sin(q1) * math.cos(el),
+                              math.sin(el)])
+                target = f32(self.shoulder(q1) + 1.01 * g.reach * d)
+                q0 = f32([q1, el - g.alpha + 0.1, -g.beta - 0.3])
+                out.append(Case("target 1% outside the reach: not converged, finite", dict(
+                    target=[target, target], q_init=q0, tol=tol_arg,
+                    max_iter=ns.max_iterations, status=NC, mode=1, q=zero, ang_tol=[0, 0],
+                    res_tol=[0, 0], res_min=0.99 * 0.01 * g.reach, poison=[0, 0, 0])))
+        q0 = self.q_at(0.5)
         target = f32([float(x) for x in self.fk_mp(self.q_at(0.4, 0.6, 0.3))])
         # a non-finite q_init cannot be the fallback: q = 0
         for poison, what, mode in (([1, 1, NAN], "target[1] = NaN", 2),
                                    ([2, 0, PINF], "q_init[0] = +Inf: q = 0", 3)):
             out.append(Case(f"non-finite input: {what}", dict(
-                target=target, q_init=q0, tol=tol_arg, max_iter=ns.max_iterations,
-                status=[STATUS_VALUE["E_INPUT"]] * 2, mode=mode, q=[0.0] * 3, ang_tol=[0, 0],
+                target=[target, target], q_init=q0, tol=tol_arg, max_iter=ns.max_iterations,
+                status=[STATUS_VALUE["E_INPUT"]] * 2, mode=mode, q=zero, ang_tol=[0, 0],
                 res_tol=[0, 0], res_min=0.0, poison=poison)))
         return out
 
     # -- forward dynamics -------------------------------------------------------
     def fd_cases(self) -> list[Case]:
-        m = self.m
+        m, n = self.m, self.n
         db = self.k["forward_dynamics"].blocks["db"]
-        q = f32(np.vstack([cases.joint_samples(m, 12, seed=17),
-                           *self.one_of_each_singularity()]))
+        ldl = self.k["forward_dynamics"].blocks["ldl"]
+        extra = self.one_of_each_singularity() if self.geo is not None else []
+        extra = [*extra, *self.near_singular[:1], *(self.inside(r) for r in cases.range_ends(m)[:2])]
+        q = f32(np.vstack([cases.joint_samples(m, 12, seed=17), *extra]))
         qd, qdd = cases.velocity_samples(m, q.shape[0], seed=19)
         qd, qdd = self.tame(q, f32(qd), f32(qdd), [
             k.block for k in self.ks.kernels if k.name in ("inverse_dynamics", "coriolis")])
-        out = []
-        for s in range(q.shape[0]):
+        S = q.shape[0]
+        taus, exps, roundings = [], [], []
+        for s in range(S):
             tau = f32([float(x) for x in self.ref("inverse_dynamics",
                                                   {"q": q[s], "qd": qd[s], "qdd": qdd[s]})])
             with mpmath.workdps(DPS):
-                D = mpmath.matrix(3, 3)
-                for i, x in enumerate(self.ref("mass_matrix", {"q": q[s]})):
-                    D[i // 3, i % 3] = x
+                Dl = self.ref("mass_matrix", {"q": q[s]})
+                D = mpmath.matrix([Dl[n * i:n * i + n] for i in range(n)])
                 h = self.ref("coriolis", {"q": q[s], "qd": qd[s]})
                 c = self.ref("gravity", {"q": q[s]})
-                b = mpmath.matrix([mpmath.mpf(float(tau[i])) - h[i] - c[i] for i in range(3)])
+                b = mpmath.matrix([mpmath.mpf(float(tau[i])) - h[i] - c[i] for i in range(n)])
                 x = mpmath.lu_solve(D, b)
-                exp = [float(x[i]) for i in range(3)]
-                rounding = printed_rounding(exp, [x[i] for i in range(3)])
-                Dinv = np.array((D ** -1).tolist(), dtype=float)
+                exp = [float(x[i]) for i in range(n)]
+                rounding = printed_rounding(exp, [x[i] for i in range(n)])
+                Dinv = D ** -1
+                Dinv = [[float(abs(Dinv[i, k])) for k in range(n)] for i in range(n)]
             # the round trip: FD(ID(qdd)) = qdd + D^-1 dtau exactly, dtau the float32
             # rounding of tau (|dtau_i| <= 2^-24 |tau_i| (1 + 2^-23), from 50 digits
             # through double); exp's own rounding u |exp|; 1.01 for evaluating it
-            dtau = (2.0 ** -24 + 2.0 ** -46) * np.abs(np.array(tau, dtype=float))
-            lim = 1.01 * (np.abs(Dinv) @ dtau + rounding)
-            assert np.all(np.abs(np.array(exp) - qdd[s]) <= lim), (exp, qdd[s], lim)
-            tol = []
-            for vn in VARIANT_ORDER:
-                v = VARIANTS[vn]
-                env = {**{f"q[{i}]": q[s:s + 1, i] for i in range(3)},
-                       **{f"qd[{i}]": qd[s:s + 1, i] for i in range(3)},
-                       **{f"tau[{i}]": np.array([tau[i]]) for i in range(3)}}
-                ev = _evaluator(v, {kk: vv.astype(v.np_dtype) for kk, vv in env.items()})
-                res = ev.block(db)
-                for t, val in res.items():
-                    ev.env[t] = val
-                r2 = ev.block(self.k["forward_dynamics"].blocks["ldl"])
-                bnd = np.array([float(np.max(r2[f"qdd[{i}]"][1])) for i in range(3)])
-                tol.append(list(1.01 * (bnd + rounding)))
+            dtau = [(2.0 ** -24 + 2.0 ** -46) * abs(float(t)) for t in tau]
+            for i in range(n):
+                lim = 1.01 * (math.fsum(Dinv[i][k] * dtau[k] for k in range(n)) + rounding[i])
+                assert abs(exp[i] - qdd[s][i]) <= lim, (exp, qdd[s], lim)
+            taus.append(tau)
+            exps.append(exp)
+            roundings.append(rounding)
+        taus = np.array(taus)
+        # the bounds of every case at once: the db block, then the kernel's own solve
+        bnd = {}
+        for vn in VARIANT_ORDER:
+            v = VARIANTS[vn]
+            env = {**{f"q[{i}]": q[:, i] for i in range(n)},
+                   **{f"qd[{i}]": qd[:, i] for i in range(n)},
+                   **{f"tau[{i}]": taus[:, i] for i in range(n)}}
+            ev = _evaluator(v, {kk: vv.astype(v.np_dtype) for kk, vv in env.items()})
+            for t, val in ev.block(db).items():
+                ev.env[t] = val
+            r2 = ev.block(ldl)
+            bnd[vn] = np.stack([np.broadcast_to(np.asarray(r2[f"qdd[{i}]"][1], float), (S,))
+                                for i in range(n)], axis=1)
+        out = []
+        for s in range(S):
+            tol = [list(1.01 * (bnd[vn][s] + roundings[s])) for vn in VARIANT_ORDER]
             out.append(Case("round trip tau = ID(q, qd, qdd)", dict(
-                q=q[s], qd=qd[s], tau=tau, status=[0, 0], mode=0, qdd=exp, tol=tol,
+                q=q[s], qd=qd[s], tau=taus[s], status=[0, 0], mode=0, qdd=exps[s], tol=tol,
                 poison=[0, 0, 0])))
-        for poison, what in (([3, 1, NAN], "tau[1] = NaN"), ([1, 2, PINF], "q[2] = +Inf"),
+        zero = [0.0] * n
+        for poison, what in (([3, self.index(1), NAN], f"tau[{self.index(1)}] = NaN"),
+                             ([1, self.index(2), PINF], f"q[{self.index(2)}] = +Inf"),
                              ([2, 0, MINF], "qd[0] = -Inf")):
             out.append(Case(f"non-finite input: {what}", dict(
-                q=q[0], qd=qd[0], tau=[1.0, 2.0, 3.0], status=[STATUS_VALUE["E_INPUT"]] * 2,
-                mode=1, qdd=[0.0] * 3, tol=[[0.0] * 3] * 2, poison=poison)))
+                q=q[0], qd=qd[0], tau=[float(i + 1) for i in range(n)],
+                status=[STATUS_VALUE["E_INPUT"]] * 2, mode=1, qdd=zero, tol=[zero, zero],
+                poison=poison)))
         return out
 
     # -- joint velocity ---------------------------------------------------------
-    def sigma_kernel(self, J: np.ndarray) -> float:
-        """The float kernels' lower bound on sigma_min(J), |det J| / |adj J|_F, whose
-        falling below sigma_d makes them damp (kr6gen.verify.damping; from an SVD
-        at 30 digits: the same bits on every machine)."""
-        return damping.sigma_bound(J, "f64", exact=True)
-
     def jv_cases(self) -> list[Case]:
-        m, ns = self.m, self.m.newton
+        m, n, ns = self.m, self.n, self.m.newton
         jac = self.k["joint_velocity"].blocks["jac"]
+        regular = dls_regular_block(n, [f"qd[{i}]" for i in range(n)])
         rng = np.random.default_rng(29)
         out = []
+        zero = [0.0] * n
+        picked = []
         for q in f32(cases.joint_samples(m, 100, seed=23)):
             J = self.jac_np(q)
             if self.sigma_kernel(J) < 1.5 * ns.sigma_damping:
                 continue
             v = f32(rng.uniform(-1.0, 1.0, size=3))
             with mpmath.workdps(DPS):
-                Jm = mpmath.matrix(3, 3)
-                for i, x in enumerate(self.ref("jacobian", {"q": q})):
-                    Jm[i // 3, i % 3] = x
-                x = mpmath.lu_solve(Jm, mpmath.matrix(_mp_list(v)))
-                exp = [float(x[i]) for i in range(3)]
-                rounding = printed_rounding(exp, [x[i] for i in range(3)])
-            tol = []
+                x = regular_solution(self.jac_mp(q), mpmath.matrix(_mp_list(v)))
+                exp = [float(x[i]) for i in range(n)]
+                rounding = printed_rounding(exp, [x[i] for i in range(n)])
+            picked.append((q, v, exp, rounding))
+            if len(picked) >= 10:
+                break
+        # the bounds of every case at once: the J block, then the regular solve
+        bnd = {}
+        if picked:
+            qs = np.array([c[0] for c in picked])
+            vs = np.array([c[1] for c in picked])
             for vn in VARIANT_ORDER:
                 var = VARIANTS[vn]
-                env = {**{f"q[{i}]": np.array([q[i]]) for i in range(3)},
-                       **{f"v[{i}]": np.array([v[i]]) for i in range(3)}}
+                env = {**{f"q[{i}]": qs[:, i] for i in range(n)},
+                       **{f"v[{i}]": vs[:, i] for i in range(3)}}
                 ev = _evaluator(var, {kk: vv.astype(var.np_dtype) for kk, vv in env.items()})
                 for t, val in ev.block(jac).items():
                     ev.env[t] = val
-                r = ev.block(dls_regular_block(3, [f"qd[{i}]" for i in range(3)]))
-                bnd = np.array([float(np.max(r[f"qd[{i}]"][1])) for i in range(3)])
-                tol.append(list(1.01 * (bnd + rounding)))
-            out.append(Case("regular J: J qd = v", dict(
+                r = ev.block(regular)
+                bnd[vn] = np.stack([np.broadcast_to(np.asarray(r[f"qd[{i}]"][1], float),
+                                                    (len(picked),)) for i in range(n)], axis=1)
+        what = ("regular J: J qd = v" if n == 3 else
+                "regular J: minimum-norm J qd = v" if n > 3 else
+                "regular J: least-squares J qd = v")
+        for s, (q, v, exp, rounding) in enumerate(picked):
+            tol = [list(1.01 * (bnd[vn][s] + rounding)) for vn in VARIANT_ORDER]
+            out.append(Case(what, dict(
                 q=q, v=v, status=[0, 0], mode=0, qd=exp, tol=tol, norm_max=0.0,
                 poison=[0, 0, 0])))
-            if len(out) >= 10:
-                break
-        # singular J: the damped least-squares solution minimises |J qd - v|^2 +
+        # near-singular J: the damped least-squares solution minimises |J qd - v|^2 +
         # lambda^2 |qd|^2, so |qd| <= |v| / (2 lambda) <= |v| / lambda_max while
         # lambda >= lambda_max / 2 (sigma / sigma_d <= 0.86; here sigma < 0.5 sigma_d)
         DMP = STATUS_VALUE["DAMPED"]
-        for q, what in zip(self.one_of_each_singularity(),
-                           ("stretched", "folded", "wrist centre on the base axis")):
+        named = []
+        if self.geo is not None:
+            named = list(zip(self.one_of_each_singularity(),
+                             ("stretched", "folded", "wrist centre on the base axis")))
+        named += [(q, "the search's smallest sigma bound") for q in self.near_singular]
+        damped, lowest = 0, math.inf
+        for q, what in named:
             q = f32(q)
             v = f32([0.3, -0.2, 0.1])
-            if not self.sigma_kernel(self.jac_np(q)) < 0.5 * ns.sigma_damping:
-                # q's float32 rounding left J too far from singular for the bound below
-                # (a very large arm): not a damped case
+            sig = self.sigma_kernel(self.jac_np(q))
+            lowest = min(lowest, sig)
+            if not sig < 0.5 * ns.sigma_damping:
+                # too far from singular for the bound below (the model's limits keep
+                # the arm away from its singularities, or q's float32 rounding did)
                 continue
+            damped += 1
             out.append(Case(f"singular J ({what}): damped, bounded", dict(
-                q=q, v=v, status=[DMP, DMP], mode=1, qd=[0.0] * 3, tol=[[0.0] * 3] * 2,
+                q=q, v=v, status=[DMP, DMP], mode=1, qd=zero, tol=[zero, zero],
                 norm_max=norm(v) / ns.lambda_max, poison=[0, 0, 0])))
-        for poison, what in (([2, 0, NAN], "v[0] = NaN"), ([1, 1, PINF], "q[1] = +Inf")):
+        if not damped:
+            self.notes.append(
+                f"no damped joint-velocity case: the smallest sigma bound the search found, "
+                f"{lowest:.4g} m/rad, is not below sigma_d / 2 = {0.5 * ns.sigma_damping:g} m/rad "
+                f"(the limits keep J away from singular)")
+        for poison, what in (([2, 0, NAN], "v[0] = NaN"),
+                             ([1, self.index(1), PINF], f"q[{self.index(1)}] = +Inf")):
             out.append(Case(f"non-finite input: {what}", dict(
                 q=self.q_at(0.5, 0.4, 0.6), v=f32([0.3, -0.2, 0.1]),
-                status=[STATUS_VALUE["E_INPUT"]] * 2, mode=2, qd=[0.0] * 3,
-                tol=[[0.0] * 3] * 2, norm_max=0.0, poison=poison)))
+                status=[STATUS_VALUE["E_INPUT"]] * 2, mode=2, qd=zero,
+                tol=[zero, zero], norm_max=0.0, poison=poison)))
         return out
 
 
@@ -841,9 +1200,15 @@ def _rows(rows, indent="    ") -> list[str]:
     return [indent + r + ("," if i + 1 < len(rows) else "") for i, r in enumerate(rows)]
 
 
+def _pair(xs, fmt=arr) -> str:
+    """A per-variant pair {f64, f32} of arrays."""
+    return "{" + fmt(xs[0]) + ", " + fmt(xs[1]) + "}"
+
+
 def render(ks: KernelSet) -> str:
     g = Golden(ks)
     m = ks.model
+    n = m.n
     P = m.prefix.upper()
     # the golden header's own names live in kr6gen's namespace (KR6G_, kr6g_),
     # whatever the model's prefix; the kernels are reached through KR6G_FN
@@ -852,15 +1217,18 @@ def render(ks: KernelSet) -> str:
     pool = g.expr_inputs()
     ek = g.expr_kernels(pool)
     ik = g.ik_cases() if ks.geometry is not None else []
-    nw = g.newton_cases() if ks.geometry is not None else []
+    nw = g.newton_cases()
     fd = g.fd_cases()
     jv = g.jv_cases()
-    n = pool["q"].shape[0]
-    geo = ks.geometry
+    N = pool["q"].shape[0]
+    n_special = N - N_RANDOM
+    table = chain_table(m)
+    kinds = ["revolute" if j.revolute else "prismatic" for j in m.joints]
     L = []
     w = L.append
     w("/* generated by kr6gen from kr6gen/golden.py; do not edit.")
-    w(f" * Robot: {m.name}. Golden vectors for the pure-C tests of c_tests/ (C89).")
+    w(f" * Robot: {m.name}, {n} joint{'s' if n != 1 else ''} ({', '.join(kinds)}).")
+    w(" * Golden vectors for the pure-C tests of c_tests/ (C89).")
     w(" *")
     w(" * Inputs are float32 numbers stored as doubles: the f64 and f32 kernels see")
     w(" * the same values (the cast to float is exact). Expected values come from")
@@ -871,8 +1239,18 @@ def render(ks: KernelSet) -> str:
     w(" * bound of that variant's arithmetic (kr6gen.verify.bounds), 2^-53 |expected|")
     w(" * the rounding of the printed reference (2^-1074 more where it is subnormal),")
     w(" * 1.01 the bound's own rounding.")
-    w(f" * Seeds: joint samples {N_RANDOM} (seed 20080630) + {n - N_RANDOM} singular configurations;")
-    w(" * velocities seed 7; IK 11, Newton 13 (+5), FD 17/19, joint velocity 23/29.")
+    special = (["the 3R shape's stretched, folded and base-axis postures"]
+               if g.geo is not None else []) + [
+        f"the {len(g.near_singular)} where the kernels' bound on sigma_min(J) is smallest (a "
+        "deterministic search over the joint ranges)", "the range ends"]
+    text = (f"Configurations: {N_RANDOM} joint samples within the limits (seed 20080630), "
+            f"then {n_special} special ones from the model itself: " + ", ".join(special)
+            + ". Seeds: velocities 7; IK 11, Newton 13 (+5), FD 17/19, joint velocity 23/29.")
+    L.extend(textwrap.wrap(text, 82, initial_indent=" * ", subsequent_indent=" * ",
+                           break_on_hyphens=False))
+    for note in g.notes:
+        L.extend(textwrap.wrap(f"Left out: {note}.", 82, initial_indent=" * ",
+                               subsequent_indent=" * ", break_on_hyphens=False))
     w(" */")
     w(f"#ifndef {G}_GOLDEN_H")
     w(f"#define {G}_GOLDEN_H")
@@ -885,27 +1263,58 @@ def render(ks: KernelSet) -> str:
     w(f"#elif defined({P}_F64_H)")
     w(f"#define {G}_KERNELS_F64 1")
     w("#endif")
-    w(f"#define {G}_N {n} /* vectors of every expression kernel */")
+    w(f"#define {G}_NJ {n} /* joints */")
+    w(f"#define {G}_N {N} /* vectors of every expression kernel */")
     w(f"#define {G}_MAX_OUT {max(e.nout for e in ek)}")
     w("")
     w("/* status codes the golden expectations use: the runner checks the header agrees */")
     w(f"#define {G}_STATUS_CODES(X) \\")
     w(" \\\n".join(f"    X({P}_{name}, {value})" for name, value, _ in STATUS))
     w("")
-    if geo is not None:
-        w("/* geometry of eq. (10), for the runner's double-precision FK residuals [m, rad] */")
-        for nm, val in (("L1", geo.L1), ("L2", geo.L2), ("L3", geo.L3), ("L4", geo.L4),
-                        ("ALPHA", geo.alpha), ("BETA", geo.beta)):
-            w(f"#define {G}_{nm} ({lit(val)})")
-        w("")
+    w("/* argument sizes (scalars) of every kernel, as the kernels' header declares them */")
+    for k in ks.kernels:
+        for a in k.args:
+            w(f"#define {G}_SIZE_{k.name}_{a.name} {a.size}")
+    w("")
+    w("/* X(name, number of inputs (a prefix of q, qd, qdd), number of outputs) */")
+    w(f"#define {G}_EXPR_KERNELS(X) \\")
+    w(" \\\n".join(f"    X({e.name}, {len(e.inputs)}, {e.nout})" for e in ek))
+    w("")
+    w(f"/* {G}_SIZES_ONLY defined before the header: its macros alone, without its data")
+    w(" * (c_tests/arm/kernels_only.c) */")
+    w(f"#ifndef {G}_SIZES_ONLY")
+    w("")
+    w("/* joint kinds: 0 revolute [rad], 1 prismatic [m] */")
+    w(f"static const int {low}_joint_kind[{G}_NJ] = "
+      + iarr([0 if j.revolute else 1 for j in m.joints]) + ";")
+    w("")
+    w("/* The chain, for the runner's FK residuals in double (an FK of its own, not the")
+    w(" * kernels'): the factors right-multiplied from the base frame, each {kind (0 a")
+    w(" * rotation Rx/Ry/Rz, 1 a translation Tx/Ty/Tz), axis (0 x, 1 y, 2 z), joint (its")
+    w(" * index, the factor's argument sign * q[joint]; -1 a constant), sign, value (the")
+    w(" * constant's angle [rad] or length [m])}. FK_ERROR bounds that FK's rounding [m]")
+    w(" * (kr6gen.golden.fk_table_error; included in every residual tolerance). */")
+    w("typedef struct {")
+    w("    int kind;")
+    w("    int axis;")
+    w("    int joint;")
+    w("    int sign;")
+    w("    double value;")
+    w(f"}} {low}_factor;")
+    w(f"#define {G}_NFACTORS {len(table)}")
+    w(f"#define {G}_FK_ERROR ({tol_lit(g.fk_err)})")
+    w(f"static const {low}_factor {low}_chain[{G}_NFACTORS] = {{")
+    L.extend(_rows(["{" + f"{kd}, {ax}, {jt}, {sg}, {lit(val)}" + "}"
+                    for kd, ax, jt, sg, val in table]))
+    w("};")
+    w("")
     w("/* poison: {argument (1-based, 0 none), index, kind 1 NaN / 2 +Inf / 3 -Inf} */")
     w("")
     for name in ("q", "qd", "qdd"):
-        w(f"static const double {low}_{name}[{G}_N][3] = {{")
+        w(f"static const double {low}_{name}[{G}_N][{G}_NJ] = {{")
         L.extend(_rows([arr(r) for r in pool[name]]))
         w("};")
         w("")
-    xs = []
     for e in ek:
         w(f"/* {e.name}: {e.doc}; outputs {', '.join(e.targets[:3])}{', ...' if e.nout > 3 else ''} */")
         w(f"static const double {low}_{e.name}_out[{G}_N][{e.nout}] = {{")
@@ -918,13 +1327,8 @@ def render(ks: KernelSet) -> str:
         L.extend(_rows(blocks))
         w("};")
         w("")
-        xs.append(f"    X({e.name}, {len(e.inputs)}, {e.nout})")
-    w("/* X(name, number of inputs (a prefix of q, qd, qdd), number of outputs) */")
-    w(f"#define {G}_EXPR_KERNELS(X) \\")
-    w(" \\\n".join(xs))
-    w("")
 
-    def table(name, fields, rows, doc):
+    def table_of(name, fields, rows, doc):
         w(f"/* {doc} */")
         w("typedef struct {")
         for decl in fields:
@@ -944,57 +1348,58 @@ def render(ks: KernelSet) -> str:
                 "{" + arr(f["p"][0]) + ", " + arr(f["p"][1]) + "}", arr(f["q_prev"]),
                 str(f["branch"]), iarr(f["status"]), str(f["mode"]), arr(f["q"]),
                 tarr(f["ang_tol"]), tarr(f["res_tol"]), iarr(f["poison"]), cstr(c.what)]) + "}")
-        table("ik", ["double p[2][3]", "double q_prev[3]", "int branch", "int status[2]",
-                           "int mode", "double q[3]", "double ang_tol[2]", "double res_tol[2]",
-                           "int poison[3]", "const char *what"], rows,
-              "closed-form IK. p per variant; mode 0 round trip (status, FK residual <= "
-              "res_tol [m], |q - q_exp|_2 <= ang_tol [rad]), 1 status + residual, 2 status + "
-              "q == q_prev exactly, 3 base axis: status, q[0] == q_prev[0], residual, "
-              "|q[1..2] - q_exp[1..2]| <= ang_tol, 4 status and q == 0; res_tol and ang_tol: "
-              "the kernel's first-order error bounds in the variant's arithmetic, plus "
-              "fk_ref's in double (kr6gen/verify/ik_error.py)")
-    if nw:
-        rows = []
-        for c in nw:
-            f = c.fields
-            rows.append("{" + ", ".join([
-                arr(f["target"]), arr(f["q_init"]), arr(f["tol"]), str(f["max_iter"]),
-                iarr(f["status"]), str(f["mode"]), arr(f["q"]), tarr(f["ang_tol"]),
-                tarr(f["res_tol"]), low_lit(f["res_min"]), iarr(f["poison"]), cstr(c.what)]) + "}")
-        table("newton", ["double target[3]", "double q_init[3]", "double tol[2]",
-                               "int max_iter", "int status[2]", "int mode", "double q[3]",
-                               "double ang_tol[2]", "double res_tol[2]", "double res_min",
-                               "int poison[3]", "const char *what"], rows,
-              "Newton IK. mode 0 converged (status, 1 <= iterations <= max_iter, residual <= "
-              "res_tol = 1.01 (tol + |B_FK|) in double, angles within ang_tol), 1 not "
-              "converged (status, iterations == max_iter, finite q, residual >= res_min), "
-              "2 input error (status, q == q_init, iterations == 0), 3 status, "
-              "iterations == 0 and q == 0")
+        table_of("ik", ["double p[2][3]", "double q_prev[3]", "int branch", "int status[2]",
+                        "int mode", "double q[3]", "double ang_tol[2]", "double res_tol[2]",
+                        "int poison[3]", "const char *what"], rows,
+                 "closed-form IK. p per variant; mode 0 round trip (status, FK residual <= "
+                 "res_tol [m], |q - q_exp|_2 <= ang_tol [rad]), 1 status + residual, 2 status + "
+                 "q == q_prev exactly, 3 base axis: status, q[0] == q_prev[0], residual, "
+                 "|q[1..2] - q_exp[1..2]| <= ang_tol, 4 status and q == 0; res_tol and ang_tol: "
+                 "the kernel's first-order error bounds in the variant's arithmetic "
+                 "(kr6gen/verify/ik_error.py), plus the runner's FK's in double")
+    rows = []
+    for c in nw:
+        f = c.fields
+        rows.append("{" + ", ".join([
+            _pair(f["target"]), arr(f["q_init"]), arr(f["tol"]), str(f["max_iter"]),
+            iarr(f["status"]), str(f["mode"]), _pair(f["q"]), tarr(f["ang_tol"]),
+            tarr(f["res_tol"]), low_lit(f["res_min"]), iarr(f["poison"]), cstr(c.what)]) + "}")
+    table_of("newton", ["double target[2][3]", f"double q_init[{G}_NJ]", "double tol[2]",
+                        "int max_iter", "int status[2]", "int mode", f"double q[2][{G}_NJ]",
+                        "double ang_tol[2]", "double res_tol[2]", "double res_min",
+                        "int poison[3]", "const char *what"], rows,
+             "Newton IK. target and q per variant; mode 0 converged (status, 1 <= iterations "
+             "<= max_iter, residual <= res_tol = 1.01 (tol + |B_FK| + FK_ERROR) in double, "
+             "|q - q_exp|_2 <= ang_tol: the solution is locally unique), 4 the same without "
+             "the angles (a redundant chain: the solutions near q_init form a manifold), "
+             "1 not converged (status, iterations == max_iter, finite q, residual >= res_min), "
+             "2 input error (status, q == q_init, iterations == 0), 3 status, "
+             "iterations == 0 and q == 0")
     rows = []
     for c in fd:
         f = c.fields
         rows.append("{" + ", ".join([
             arr(f["q"]), arr(f["qd"]), arr(f["tau"]), iarr(f["status"]), str(f["mode"]),
-            arr(f["qdd"]), "{" + tarr(f["tol"][0]) + ", " + tarr(f["tol"][1]) + "}",
-            iarr(f["poison"]), cstr(c.what)]) + "}")
-    table("fd", ["double q[3]", "double qd[3]", "double tau[3]", "int status[2]",
-                       "int mode", "double qdd[3]", "double tol[2][3]", "int poison[3]",
-                       "const char *what"], rows,
-          "forward dynamics. mode 0: status, |qdd - qdd_exp| <= tol (running bound of the "
-          "D, b block and the LDL^T solve); 1: status, qdd == 0")
+            arr(f["qdd"]), _pair(f["tol"], tarr), iarr(f["poison"]), cstr(c.what)]) + "}")
+    table_of("fd", [f"double q[{G}_NJ]", f"double qd[{G}_NJ]", f"double tau[{G}_NJ]",
+                    "int status[2]", "int mode", f"double qdd[{G}_NJ]",
+                    f"double tol[2][{G}_NJ]", "int poison[3]", "const char *what"], rows,
+             "forward dynamics. mode 0: status, |qdd - qdd_exp| <= tol (running bound of the "
+             "D, b block and the L diag(d) L^T solve); 1: status, qdd == 0")
     rows = []
     for c in jv:
         f = c.fields
         rows.append("{" + ", ".join([
             arr(f["q"]), arr(f["v"]), iarr(f["status"]), str(f["mode"]), arr(f["qd"]),
-            "{" + tarr(f["tol"][0]) + ", " + tarr(f["tol"][1]) + "}", tol_lit(f["norm_max"]),
-            iarr(f["poison"]), cstr(c.what)]) + "}")
-    table("jv", ["double q[3]", "double v[3]", "int status[2]", "int mode",
-                       "double qd[3]", "double tol[2][3]", "double norm_max", "int poison[3]",
-                       "const char *what"], rows,
-          "joint velocity. mode 0: status, |qd - J^-1 v| <= tol (running bound of the J "
-          "block and the adjugate solve); 1 damped: "
-          "status, |qd|_2 <= norm_max; 2: status, qd == 0")
+            _pair(f["tol"], tarr), tol_lit(f["norm_max"]), iarr(f["poison"]),
+            cstr(c.what)]) + "}")
+    table_of("jv", [f"double q[{G}_NJ]", "double v[3]", "int status[2]", "int mode",
+                    f"double qd[{G}_NJ]", f"double tol[2][{G}_NJ]", "double norm_max",
+                    "int poison[3]", "const char *what"], rows,
+             "joint velocity. mode 0: status, |qd - J^+ v| <= tol (running bound of the J "
+             "block and the regular solve: J^-1 v, n = 3; minimum-norm, n > 3; least squares, "
+             "n < 3); 1 damped: status, |qd|_2 <= norm_max; 2: status, qd == 0")
+    w(f"#endif /* {G}_SIZES_ONLY */")
     w(f"#endif /* {G}_GOLDEN_H */")
     return "\n".join(L) + "\n"
 
@@ -1007,7 +1412,8 @@ def golden_files(ks: KernelSet) -> dict[str, str]:
 def write_fresh(out, model_path=None) -> dict[str, str]:
     """A fresh generation of the f64 and f32 kernels and the golden files into `out`,
     which, as for `kr6gen generate --out`, must be new, empty or a previous kr6gen
-    output (kr6gen.generate.OutputError otherwise: nothing else is replaced)."""
+    output (kr6gen.generate.OutputError otherwise: nothing else is replaced).
+    model_path: a model file or a URDF (kr6gen.model.load_model), None the KR 6."""
     from .generate import check_out, generate_files, write_out
     from .model import load_model
 
@@ -1019,16 +1425,17 @@ def write_fresh(out, model_path=None) -> dict[str, str]:
     return files
 
 
-if __name__ == "__main__":  # python -m kr6gen.golden OUT_DIR
+if __name__ == "__main__":  # python -m kr6gen.golden OUT_DIR [MODEL]
     import sys
 
+    from .fields import ModelError
     from .generate import OutputError
 
-    if len(sys.argv) != 2:
-        sys.exit("usage: python -m kr6gen.golden OUT_DIR")
+    if len(sys.argv) not in (2, 3):
+        sys.exit("usage: python -m kr6gen.golden OUT_DIR [MODEL]")
     try:
-        written = write_fresh(sys.argv[1])
-    except OutputError as e:
+        written = write_fresh(sys.argv[1], sys.argv[2] if len(sys.argv) == 3 else None)
+    except (OutputError, ModelError) as e:
         sys.exit(f"kr6gen.golden: error: {e}")
     for rel in sorted(written):
         print(f"wrote {sys.argv[1]}/{rel}")

@@ -1,17 +1,17 @@
 /* Every kernel called once, nothing else: the Cortex-M4F image of the kernels
  * alone, whose symbols show which run-time helpers the kernels pull in (the
- * f32 image must hold no __aeabi_d* soft-double helper, no double libm). */
+ * f32 image must hold no __aeabi_d* soft-double helper, no double libm). Any
+ * model: the kernels and their argument sizes come from the golden header's
+ * macros (KR6G_SIZES_ONLY: its macros without its data). */
 #ifndef KR6G_KERNELS_INCLUDE
 #define KR6G_KERNELS_INCLUDE "kr6.h"
 #endif
-#ifndef KR6G_FN_PREFIX
-#define KR6G_FN_PREFIX kr6
+#ifndef KR6G_GOLDEN_INCLUDE
+#define KR6G_GOLDEN_INCLUDE "kr6_golden.h"
 #endif
 #include KR6G_KERNELS_INCLUDE
-
-#define CAT2(a, b) a##_##b
-#define CAT(a, b) CAT2(a, b)
-#define FN(name) CAT(KR6G_FN_PREFIX, name)
+#define KR6G_SIZES_ONLY 1
+#include KR6G_GOLDEN_INCLUDE
 
 #ifdef KR6G_F32
 typedef float real;
@@ -30,42 +30,36 @@ static void use(const real *x, int n)
     }
 }
 
+#define CALL_1(name) KR6G_FN(name)(q, o)
+#define CALL_2(name) KR6G_FN(name)(q, qd, o)
+#define CALL_3(name) KR6G_FN(name)(q, qd, qdd, o)
+#define CALL_EXPR(name, nin, nout) \
+    CALL_##nin(name);              \
+    use(o, nout);
+
 int main(void)
 {
-    real q[3], qd[3], qdd[3], p[3], o[27];
+    real q[KR6G_NJ], qd[KR6G_NJ], qdd[KR6G_NJ], p[3], o[KR6G_MAX_OUT];
     int i, it = 0;
-    for (i = 0; i < 3; ++i) {
+    for (i = 0; i < KR6G_NJ; ++i) {
         q[i] = sink;
         qd[i] = sink;
         qdd[i] = sink;
+    }
+    for (i = 0; i < 3; ++i) {
         p[i] = sink;
     }
-    FN(fk_pose)(q, o);
-    use(o, 12);
-    FN(fk_position)(q, o);
-    use(o, 3);
-    FN(jacobian)(q, o);
-    use(o, 9);
-    isink = FN(ik)(p, q, isink, o);
-    use(o, 3);
-    isink = FN(ik_newton)(p, q, sink, isink, o, &it);
-    use(o, 3);
+    KR6G_EXPR_KERNELS(CALL_EXPR)
+#ifdef KR6G_SIZE_ik_q
+    isink = KR6G_FN(ik)(p, q, isink, o);
+    use(o, KR6G_SIZE_ik_q);
+#endif
+    isink = KR6G_FN(ik_newton)(p, q, sink, isink, o, &it);
+    use(o, KR6G_NJ);
     isink = it;
-    FN(mass_matrix)(q, o);
-    use(o, 9);
-    FN(coriolis_matrices)(q, o);
-    use(o, 27);
-    FN(coriolis)(q, qd, o);
-    use(o, 3);
-    FN(gravity)(q, o);
-    use(o, 3);
-    FN(inverse_dynamics)(q, qd, qdd, o);
-    use(o, 3);
-    isink = FN(forward_dynamics)(q, qd, qdd, o);
-    use(o, 3);
-    isink = FN(joint_velocity)(q, p, o);
-    use(o, 3);
-    FN(energy)(q, qd, o);
-    use(o, 2);
+    isink = KR6G_FN(forward_dynamics)(q, qd, qdd, o);
+    use(o, KR6G_NJ);
+    isink = KR6G_FN(joint_velocity)(q, p, o);
+    use(o, KR6G_NJ);
     return isink;
 }
