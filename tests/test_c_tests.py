@@ -83,12 +83,13 @@ def gen(fresh_golden):
 
 
 def golden_counts(golden_dir: Path, prefix: str = "kr6") -> int:
-    """The number of tests the runner must report: from the golden header."""
+    """The number of tests the runner must report: from the golden header (the
+    status codes' and the chain table's checks, then every vector and case)."""
     text = (golden_dir / f"{prefix}_golden.h").read_text()
     n = int(re.search(r"#define KR6G_N (\d+)", text)[1])
     n_expr = len(re.findall(r"^    X\(\w+, \d, \d+\)", text, flags=re.M))
     cases = sum(int(x) for x in re.findall(r"#define KR6G_N_\w+ (\d+)", text))
-    return 1 + n * n_expr + cases
+    return 2 + n * n_expr + cases
 
 
 def make(target: str, gen_dirs, build: Path = BUILD, extra=(), timeout=300):
@@ -154,7 +155,8 @@ def test_golden_covers_every_kernel(kernel_set, fresh_golden):
     for name in ("IK", "NEWTON", "FD", "JV"):
         assert int(re.search(rf"#define KR6G_N_{name} (\d+)", text)[1]) > 0
     for what in ("unreachable", "boundary", "shoulder axis", "base axis", "non-finite",
-                 "1% outside", "warm start", "round trip", "singular J", "regular J"):
+                 "1% outside", "out of the arm's reach", "warm start", "round trip",
+                 "singular J", "regular J"):
         assert what in text, what
     # all four IK branches among the round trips
     branches = set(re.findall(r"round trip, branch (\d)", text))

@@ -1,0 +1,452 @@
+"""Golden vectors and the pure-C runner for arms other than the KR 6.
+
+* three arms, each generated once per session (f64, f32 and the golden vectors,
+  kr6gen.golden.write_fresh): the UR5 from example-robot-data's URDF (6
+  revolute joints, a redundant 3 x 6 position Jacobian), a two-link planar arm
+  (3 x 2: least squares) and a SCARA with a prismatic quill (tests/data/);
+  c_tests on the host (gcc, f64 and f32) for each, the UR5's f32 on the
+  emulated Cortex-M4F;
+* what their golden headers carry: n, the chain's factor table, the joint kinds,
+  every kernel's argument sizes, no IK cases without the closed form, the Newton
+  angles checked only where the solution is locally unique;
+* the runner's own FK (the factor table) catches a wrong table and a kernel that
+  stops early (mutants);
+* the pieces the cases are made of, against independent references: the
+  rounding bound of the runner's FK (mpmath), the search for near-singular
+  configurations (a closed form), the targets no configuration reaches (sampled
+  far outside the limits), the regular solutions (numpy's pseudo-inverse), the
+  damping bound from J's entries (an SVD).
+
+Everything is built under c_tests/build/pytest/.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import mpmath
+import numpy as np
+import pytest
+
+from kr6gen.model import load_model, parse_model
+from kr6gen.verify import cases, damping
+
+from test_c_tests import BUILD, closing_line, golden_counts, make, missing, need
+
+REPO = Path(__file__).resolve().parents[1]
+DATA = REPO / "tests" / "data"
+
+
+def ur5_urdf() -> Path:
+    from reference.pinocchio_urdf import erd
+
+    return erd("ur_description/urdf/ur5_robot.urdf")
+
+
+ARMS = {"planar2": lambda: DATA / "planar2.toml", "scara": lambda: DATA / "scara.toml",
+        "ur5": ur5_urdf}
+
+
+@pytest.fixture(scope="session")
+def arm_gen():
+    """name -> (model, folder, kernel set): each arm's f64, f32 and golden files,
+    generated once (what kr6gen.golden.write_fresh writes)."""
+    from kr6gen.generate import generate_files, write_out
+    from kr6gen.golden import golden_files
+
+    made: dict = {}
+
+    def get(name: str):
+        if name not in made:
+            path = ARMS[name]()
+            model = load_model(path)
+            out = BUILD / f"arm-{name}"
+            if out.exists():
+                shutil.rmtree(out)
+            ks, files = generate_files(model, variants=["f64", "f32"])
+            write_out(out, {**files, **golden_files(ks)}, "OUT_DIR")
+            made[name] = (model, out, ks)
+        return made[name]
+
+    return get
+
+
+def golden_text(arm_gen, name: str) -> tuple:
+    model, out, _ = arm_gen(name)
+    return model, (out / "golden" / f"{model.prefix}_golden.h").read_text()
+
+
+def c_array(text: str, name: str) -> str:
+    """The initialiser of `static const ... name[...] = {...};`."""
+    i = text.index(f" {name}[")
+    j = text.index("= {", i) + 2
+    return text[j:text.index("};", j) + 1]
+
+
+def top_fields(init: str) -> list[str]:
+    """The comma-separated fields of a C initialiser {...} at its top level."""
+    assert init[0] == "{" and init[-1] == "}", init[:40]
+    out, depth, cur, quoted = [], 0, "", False
+    for ch in init[1:-1]:
+        if ch == '"':
+            quoted = not quoted
+        if not quoted and ch == "{":
+            depth += 1
+        elif not quoted and ch == "}":
+            depth -= 1
+        if ch == "," and depth == 0 and not quoted:
+            out.append(cur.strip())
+            cur = ""
+        else:
+            cur += ch
+    out.append(cur.strip())
+    return out
+
+
+# --------------------------------------------------------------------------
+# c_tests on the host and on the Cortex-M4F
+
+
+@pytest.mark.parametrize("variant", ["f64", "f32"])
+@pytest.mark.parametrize("name", list(ARMS))
+def test_arm_host_runner(name, variant, arm_gen):
+    """gcc, the Makefile's strict flags; PREFIX left to the Makefile (the golden
+    header's name)."""
+    need("make", "make")
+    need("gcc", "gcc")
+    model, out, _ = arm_gen(name)
+    r = make(f"run-gcc-{variant}", (out, out / "golden"), build=BUILD / f"arm-{name}-build")
+    passed, failed = closing_line(r.stdout)
+    fails = [ln for ln in r.stdout.splitlines() if ln.startswith("FAIL")]
+    assert failed == 0 and not fails and r.returncode == 0, "\n".join(fails[:20]) + r.stderr[-2000:]
+    assert passed == golden_counts(out / "golden", model.prefix)
+    assert f"{model.prefix} c_tests: variant {variant}, {model.n} joints" in r.stdout
+
+
+def test_ur5_f32_on_the_cortex_m4f(arm_gen):
+    """The UR5's f32 kernels and golden vectors on qemu's mps2-an386 (hard float)."""
+    need("make", "make")
+    need("arm-none-eabi-gcc", "gcc-arm-none-eabi")
+    need("qemu-system-arm", "qemu-system-arm")
+    need("timeout", "coreutils")
+    r = subprocess.run(["arm-none-eabi-gcc", "-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16",
+                        "-mfloat-abi=hard", "-print-file-name=librdimon.a"],
+                       capture_output=True, text=True)
+    if not os.path.isabs(r.stdout.strip()):
+        missing("newlib with semihosting (librdimon.a) not found: install the Debian package "
+                "libnewlib-arm-none-eabi")
+    model, out, _ = arm_gen("ur5")
+    r = make("run-arm-f32", (out, out / "golden"), build=BUILD / "arm-ur5-build",
+             extra=["QEMU_TIMEOUT=120"], timeout=300)
+    text = r.stdout + r.stderr
+    assert "FAULT" not in text, text[-3000:]
+    passed, failed = closing_line(r.stdout)
+    assert failed == 0 and r.returncode == 0, text[-3000:]
+    assert passed == golden_counts(out / "golden", model.prefix)
+
+
+# --------------------------------------------------------------------------
+# what the golden headers carry
+
+
+@pytest.mark.parametrize("name", list(ARMS))
+def test_arm_golden_header(name, arm_gen):
+    model, _, ks = arm_gen(name)
+    _, text = golden_text(arm_gen, name)
+    n = model.n
+    assert int(re.search(r"#define KR6G_NJ (\d+)", text)[1]) == n
+    # the chain table: one row per factor of the model's chain, in order
+    rows = [top_fields(r) for r in top_fields(c_array(text, "kr6g_chain"))]
+    assert len(rows) == len(model.chain) == int(re.search(r"#define KR6G_NFACTORS (\d+)", text)[1])
+    for (kind, axis, joint, sign, value), f in zip(rows, model.chain):
+        assert int(kind) == (0 if f.kind[0] == "R" else 1)
+        assert int(axis) == "xyz".index(f.kind[1])
+        assert int(joint) == (-1 if f.joint is None else f.joint)
+        if f.joint is None:
+            assert float(value) == f.value
+        else:
+            assert int(sign) == f.sign
+    kinds = [int(x) for x in top_fields(c_array(text, "kr6g_joint_kind"))]
+    assert kinds == [0 if j.revolute else 1 for j in model.joints]
+    # every kernel's argument sizes, as its signature has them
+    sizes = dict(re.findall(r"#define KR6G_SIZE_(\w+) (\d+)", text))
+    assert sizes == {f"{k.name}_{a.name}": str(a.size) for k in ks.kernels for a in k.args}
+    assert "KR6G_N_IK" not in text  # no closed form for these chains
+    # no KR 6 constant: the runner's FK is the table's
+    assert not re.search(r"#define KR6G_(L[1-4]|ALPHA|BETA)\b", text)
+    # Newton: the angles held only where the solution is locally unique (n <= 3)
+    newton = [top_fields(r) for r in top_fields(c_array(text, "kr6g_newton_cases"))]
+    modes = {f[5] for f in newton if f[-1].startswith('"warm start')}
+    assert modes == ({"0"} if n <= 3 else {"4"})
+    assert sum(f[-1].startswith('"warm start') for f in newton) >= 5
+    # every arm here has a singularity inside its limits and a target out of its reach
+    assert "singular J (the search's smallest sigma bound): damped, bounded" in text
+    assert "target out of the arm's reach: not converged, finite" in text
+    assert "Left out" not in text
+
+
+def test_golden_reproducible_for_another_arm(arm_gen):
+    """The SCARA's golden header, byte for byte, under another PYTHONHASHSEED."""
+    _, text = golden_text(arm_gen, "scara")
+    code = ("import hashlib; from kr6gen.kernels import build_kernels; "
+            "from kr6gen.model import load_model; from kr6gen.golden import golden_files; "
+            f"fs = golden_files(build_kernels(load_model({str(DATA / 'scara.toml')!r}))); "
+            "print(hashlib.sha256(fs['golden/scara_golden.h'].encode()).hexdigest())")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO,
+                       env={**os.environ, "PYTHONHASHSEED": "977"}, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == hashlib.sha256(text.encode()).hexdigest()
+
+
+def _copy(arm_gen, name: str, tag: str) -> tuple[Path, Path]:
+    model, out, _ = arm_gen(name)
+    dst = BUILD / f"arm-{name}-{tag}"
+    if dst.exists():
+        shutil.rmtree(dst)
+    shutil.copytree(out, dst)
+    return dst, dst / "golden"
+
+
+def test_runner_fk_catches_a_wrong_table_and_an_early_stop(arm_gen):
+    """Mutants of the planar arm: a link length off by 1 mm in the golden header's
+    factor table (the kernels untouched), and a Newton kernel whose stopping rule
+    is 100 times too loose (|f|^2 <= 1e4 tol^2). The runner's own FK must fail
+    converged Newton cases, and nothing else may fail."""
+    need("make", "make")
+    need("gcc", "gcc")
+    # the table: Tx(L1) = 0.5 -> 0.501
+    g, gd = _copy(arm_gen, "planar2", "table")
+    h = gd / "planar2_golden.h"
+    text = h.read_text()
+    assert text.count("{1, 0, -1, 1, 0.5}") == 1
+    h.write_text(text.replace("{1, 0, -1, 1, 0.5}", "{1, 0, -1, 1, 0.501}"))
+    # the kernel: |f| <= 100 tol instead of tol
+    k, kd = _copy(arm_gen, "planar2", "stop")
+    for v in ("f64", "f32"):
+        src = k / v / "planar2.c"
+        text = src.read_text()
+        assert text.count("r2 <= tol * tol") == 2
+        src.write_text(text.replace("r2 <= tol * tol", "r2 <= 1e4F * tol * tol"
+                                    if v == "f32" else "r2 <= 1e4 * tol * tol"))
+    for tag, dirs in (("table", (g, gd)), ("stop", (k, kd))):
+        for v in ("f64", "f32"):
+            r = make(f"run-gcc-{v}", dirs, build=BUILD / f"arm-planar2-{tag}-build")
+            passed, failed = closing_line(r.stdout)
+            fails = [ln for ln in r.stdout.splitlines() if ln.startswith("FAIL")]
+            assert r.returncode != 0 and failed == len(fails) > 0, (tag, v)
+            # the table: only the residuals (the kernel's angles are right); the early
+            # stop: the residuals, or the angles where they are checked
+            caught = ("FK residual",) if tag == "table" else ("FK residual", "|q - q_expected|")
+            assert all(ln.startswith("FAIL ik_newton[") and "warm start" in ln
+                       and any(c in ln for c in caught) for ln in fails), (tag, v, fails)
+            assert any("FK residual" in ln for ln in fails), (tag, v, fails)
+            assert passed + failed == golden_counts(gd, "planar2")
+
+
+# --------------------------------------------------------------------------
+# the pieces, against independent references
+
+
+def fk_runner(model, q) -> np.ndarray:
+    """c_tests/runner.c's fk_ref, operation for operation, in Python floats (libm's
+    cos and sin, IEEE double arithmetic)."""
+    R = [[1.0 if i == k else 0.0 for k in range(3)] for i in range(3)]
+    p = [0.0, 0.0, 0.0]
+    for f in model.chain:
+        k = "xyz".index(f.kind[1])
+        x = f.value if f.joint is None else (-q[f.joint] if f.sign < 0 else q[f.joint])
+        if f.kind[0] == "T":
+            for i in range(3):
+                p[i] += R[i][k] * x
+        else:
+            c, s = math.cos(x), math.sin(x)
+            u, w = (k + 1) % 3, (k + 2) % 3
+            for i in range(3):
+                a, b = R[i][u], R[i][w]
+                R[i][u] = a * c + b * s
+                R[i][w] = b * c - a * s
+    return np.array(p)
+
+
+def fk_exact(model, q) -> list:
+    """The chain's end position in mpmath at 40 digits: the product of its factors,
+    quarter turns exact, other constant angles the doubles' cos and sin (the
+    model's own convention, kr6gen.derive.serial.exact_angle)."""
+    with mpmath.workdps(40):
+        T = mpmath.eye(4)
+        for f in model.chain:
+            k = "xyz".index(f.kind[1])
+            x = f.value if f.joint is None else f.sign * mpmath.mpf(float(q[f.joint]))
+            M = mpmath.eye(4)
+            if f.kind[0] == "T":
+                M[k, 3] = mpmath.mpf(x)
+            else:
+                if f.joint is None:
+                    t = x / (math.pi / 2)
+                    if abs(t - round(t)) < 1e-12:
+                        c, s = [(1, 0), (0, 1), (-1, 0), (0, -1)][int(round(t)) % 4]
+                    else:
+                        c, s = math.cos(x), math.sin(x)
+                    c, s = mpmath.mpf(c), mpmath.mpf(s)
+                else:
+                    c, s = mpmath.cos(x), mpmath.sin(x)
+                u, w = (k + 1) % 3, (k + 2) % 3
+                M[u, u], M[u, w], M[w, u], M[w, w] = c, -s, s, c
+            T = T * M
+        return [T[i, 3] for i in range(3)]
+
+
+def test_fk_table_error_bounds_the_runners_fk():
+    """|fk_ref - exact| <= fk_table_error over 300 samples within the limits of the
+    KR 6, the planar arm, the SCARA and the Puma 560's DH table, and the bound is
+    not vacuous (within 1e4 of the largest error seen)."""
+    from kr6gen.golden import fk_table_error
+
+    for path in (None, DATA / "planar2.toml", DATA / "scara.toml", DATA / "puma560_dh.toml"):
+        m = load_model(path)
+        bound = fk_table_error(m)
+        worst = 0.0
+        for q in cases.joint_samples(m, 300, seed=3):
+            got = fk_runner(m, q)
+            exact = fk_exact(m, q)
+            err = math.sqrt(sum(float(got[i] - exact[i]) ** 2 for i in range(3)))
+            worst = max(worst, err)
+        assert 0.0 < worst <= bound <= 1e4 * worst, (m.name, worst, bound)
+
+
+def test_near_singular_search():
+    """On the planar arm, with its position Jacobian written by hand (independent of
+    the kernels) and the kernels' bound from its entries: the search finds the
+    stretched arm, q2 = 0 (the middle of q2's range), within its finest step, the
+    same configurations twice, smallest first, inside the limits."""
+    m = load_model(DATA / "planar2.toml")
+    L1, L2 = 0.5, 0.4
+
+    def measure(q):
+        with mpmath.workdps(20):
+            q1, q2 = (mpmath.mpf(x) for x in q)
+            s1, c1 = mpmath.sin(q1), mpmath.cos(q1)
+            s12, c12 = mpmath.sin(q1 + q2), mpmath.cos(q1 + q2)
+            J = [[-L1 * s1 - L2 * s12, -L2 * s12], [L1 * c1 + L2 * c12, L2 * c12], [0, 0]]
+            return damping.bound_mp(J)
+
+    a = cases.near_singular(m, measure, count=3)
+    b = cases.near_singular(m, measure, count=3)
+    assert [list(q) for q, _ in a] == [list(q) for q, _ in b]
+    q, v = a[0]
+    width = m.upper[1] - m.lower[1]
+    assert abs(q[1]) <= width / 1024 and v <= 1e-3
+    assert all(v0 <= v1 for (_, v0), (_, v1) in zip(a, a[1:]))
+    for q, _ in a:
+        assert np.all(q >= m.lower) and np.all(q <= m.upper)
+
+
+def test_range_ends():
+    m = load_model(DATA / "scara.toml")
+    ends = cases.range_ends(m)
+    lo, hi = m.lower, m.upper
+    assert ends.shape == (4, 4)
+    assert list(ends[0]) == list(lo) and list(ends[1]) == list(hi)
+    assert list(ends[2]) == [lo[0], hi[1], lo[2], hi[3]]
+    assert list(ends[3]) == [hi[0], lo[1], hi[2], lo[3]]
+
+
+POLAR = """
+[robot]
+name = "polar test arm"
+prefix = "polar"
+[chain]
+factors = ["Rz(q1)", "Tz(0.3)", "Tx(q2)"]
+[[joints]]
+name = "q1"
+lower_deg = -170.0
+upper_deg = 170.0
+max_speed_deg_s = 90.0
+max_accel_deg_s2 = 180.0
+source = "test"
+[[joints]]
+name = "q2"
+type = "prismatic"
+lower_m = 0.1
+upper_m = 0.5
+max_speed_m_s = 0.5
+max_accel_m_s2 = 1.0
+source = "test"
+[gravity]
+vector = [0.0, 0.0, -9.81]
+[[links]]
+form = "central"
+frame = "joint"
+mass = 2.0
+com = [0.0, 0.0, 0.1]
+inertia = { xx = 0.01, yy = 0.01, zz = 0.005, xy = 0.0, xz = 0.0, yz = 0.0 }
+products = "tensor"
+source = "test"
+[[links]]
+form = "central"
+frame = "joint"
+mass = 1.0
+com = [-0.1, 0.0, 0.0]
+inertia = { xx = 0.001, yy = 0.004, zz = 0.004, xy = 0.0, xz = 0.0, yz = 0.0 }
+products = "tensor"
+source = "test"
+"""
+
+
+def test_far_targets():
+    """The SCARA's quill is vertical in every configuration: its targets lie in the
+    horizontal plane, at least 0.5 P from every position the chain reaches with its
+    joints anywhere (sampled: angles over +-4 pi, the quill over +-100 m); a polar arm
+    whose prismatic axis turns with its base joint has none; an arm of revolute
+    joints (the KR 6) has two, 1.5 times the sum of its translations out."""
+    m = load_model(DATA / "scara.toml")
+    assert cases.prismatic_directions(m) == [[0, 0, 1]]
+    far = cases.far_targets(m)
+    assert len(far) == 2
+    rng = np.random.default_rng(8)
+    for t, dist in far:
+        assert t[2] == 0.0 and dist == pytest.approx(0.5 * 0.95)
+        for _ in range(2000):
+            q = rng.uniform(-4 * np.pi, 4 * np.pi, size=4)
+            q[2] = rng.uniform(-100.0, 100.0)
+            assert np.linalg.norm(fk_runner(m, q) - t) >= dist
+    polar = parse_model(POLAR)
+    assert cases.prismatic_directions(polar) is None and cases.far_targets(polar) == []
+    kr6 = load_model()
+    far = cases.far_targets(kr6)
+    P = sum(abs(f.value) for f in kr6.chain if f.kind[0] == "T")
+    assert [d for _, d in far] == [0.5 * P] * 2
+    assert all(np.linalg.norm(t) == pytest.approx(1.5 * P) for t, _ in far)
+
+
+def test_regular_solution_and_the_damping_bound():
+    """regular_solution is numpy's pseudo-inverse solution (least squares for n < 3,
+    minimum norm for n > 3, J^-1 v for n = 3) to 1e-12 on well-conditioned J
+    (kappa <= 100: the pseudo-inverse in double is within ~1e-14 of it);
+    damping.bound_mp is damping.sigma_bound (from an SVD) to 1e-12, n = 1..7."""
+    from kr6gen.golden import regular_solution
+
+    rng = np.random.default_rng(12)
+    for n in range(1, 8):
+        tried = 0
+        while tried < 4:
+            J = rng.standard_normal((3, n))
+            s = np.linalg.svd(J, compute_uv=False)
+            if s[0] / s[-1] > 100:
+                continue
+            tried += 1
+            v = rng.standard_normal(3)
+            with mpmath.workdps(30):
+                x = regular_solution(mpmath.matrix(J.tolist()), mpmath.matrix(v.tolist()))
+                x = np.array([float(a) for a in x])
+                b = float(damping.bound_mp(J.tolist()))
+            assert np.allclose(x, np.linalg.pinv(J) @ v, rtol=1e-12, atol=1e-12), n
+            assert math.isclose(b, damping.sigma_bound(J, "f64", exact=True), rel_tol=1e-12)
+            assert b <= s[-1] * (1 + 1e-12)
