@@ -1284,6 +1284,8 @@ def render(ks: KernelSet) -> str:
     w(" * (c_tests/arm/kernels_only.c) */")
     w(f"#ifndef {G}_SIZES_ONLY")
     w("")
+    w("/* poison: {argument (1-based, 0 none), index, kind 1 NaN / 2 +Inf / 3 -Inf} */")
+    w("")
     w("/* joint kinds: 0 revolute [rad], 1 prismatic [m] */")
     w(f"static const int {low}_joint_kind[{G}_NJ] = "
       + iarr([0 if j.revolute else 1 for j in m.joints]) + ";")
@@ -1307,8 +1309,6 @@ def render(ks: KernelSet) -> str:
     L.extend(_rows(["{" + f"{kd}, {ax}, {jt}, {sg}, {lit(val)}" + "}"
                     for kd, ax, jt, sg, val in table]))
     w("};")
-    w("")
-    w("/* poison: {argument (1-based, 0 none), index, kind 1 NaN / 2 +Inf / 3 -Inf} */")
     w("")
     for name in ("q", "qd", "qdd"):
         w(f"static const double {low}_{name}[{G}_N][{G}_NJ] = {{")
