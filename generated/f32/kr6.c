@@ -678,6 +678,7 @@ int kr6_ik_newton(const float target[3], const float q_init[3], float tol, int m
     for (i = 0; i < 3; ++i) {
         x[i] = q_init[i];
         best[i] = q_init[i];
+        sol[i] = q_init[i]; /* read only after it is set (moved != 0); defined for the compiler */
         sn[i] = 0.0F;
         cs[i] = 1.0F;
     }

@@ -1122,6 +1122,7 @@ int kr6_ik_newton(const double target[3], const double q_init[3], double tol, in
     for (i = 0; i < 3; ++i) {
         x[i] = q_init[i];
         best[i] = q_init[i];
+        sol[i] = q_init[i]; /* read only after it is set (moved != 0); defined for the compiler */
         sn[i] = 0.0;
         cs[i] = 1.0;
     }
