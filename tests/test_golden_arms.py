@@ -450,3 +450,32 @@ def test_regular_solution_and_the_damping_bound():
             assert np.allclose(x, np.linalg.pinv(J) @ v, rtol=1e-12, atol=1e-12), n
             assert math.isclose(b, damping.sigma_bound(J, "f64", exact=True), rel_tol=1e-12)
             assert b <= s[-1] * (1 + 1e-12)
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "kr6gen/symbolic/dynamics.py: Fu's U_jk and U_jkm multiply by A_range(k - 1, j), which "
+    "for k = 1 is 0A_j and includes the base factors a second time: for a chain whose base "
+    "factors turn the frame before joint 1 (a wall-mounted arm) the Lagrange-Euler spec, and "
+    "every kernel whose block is taken from it, is wrong (D of one joint depends on q)"))
+def test_wall_mounted_planar_arm(tmp_path):
+    """The planar arm on a base turned by Ry(pi/2) before joint 1 (its plane now the
+    base frame's y-z plane, gravity still along -y: the same physics in another base
+    frame): its kernels must pass their golden vectors."""
+    need("make", "make")
+    need("gcc", "gcc")
+    from kr6gen.golden import write_fresh
+
+    text = (DATA / "planar2.toml").read_text()
+    old = 'factors = ["Rz(q1)", "Tx(L1)", "Rz(q2)", "Tx(L2)"]'
+    assert text.count(old) == 1
+    model = tmp_path / "wall.toml"
+    model.write_text(text.replace(old, 'factors = ["Ry(pi/2)", "Rz(q1)", "Tx(L1)", "Rz(q2)", '
+                                  '"Tx(L2)"]'))
+    out = BUILD / "arm-wall"
+    if out.exists():
+        shutil.rmtree(out)
+    write_fresh(out, model)
+    r = make("run-gcc-f64", (out, out / "golden"), build=BUILD / "arm-wall-build")
+    passed, failed = closing_line(r.stdout)
+    assert failed == 0 and r.returncode == 0, "\n".join(
+        ln for ln in r.stdout.splitlines() if ln.startswith("FAIL"))[:3000]
