@@ -454,8 +454,21 @@ def test_main_dispatches_each_subcommand_to_its_handler(monkeypatch):
             return code
         return handler
 
+    def delegated_recorder(cmd, code):
+        def main(argv):
+            calls.append((cmd, cmd))
+            assert argv == [], (cmd, argv)  # the subcommand's own arguments, its name off
+            return code
+        return main
+
     expected = {}
     for code, cmd in enumerate(cmds, start=10):
+        if cmd in cli.DELEGATED:  # a subcommand with its own parser: its main(argv)
+            owner, attr = importlib.import_module(cli.DELEGATED[cmd]), "main"
+            fn = delegated_recorder(cmd, code)
+            monkeypatch.setattr(owner, attr, fn)
+            expected[cmd] = (fn, code)
+            continue
         if hasattr(cli, f"cmd_{cmd}"):
             owner, attr = cli, f"cmd_{cmd}"
         else:

@@ -217,6 +217,12 @@ def test_golden_cases_follow_the_limits(edge):
     rows = re.findall(r"^    \{\{\{(.*)\}, \"([^\"]*)\"\}", text, flags=re.M)
     ik = [(body, what) for body, what in rows if what.startswith(("boundary", "base axis",
                                                                    "round trip"))]
+    if ks.geometry is None:
+        # the closed form does not serve this chain (the generation's notes say why):
+        # no closed-form IK cases, the Newton IK's cases still from the limits
+        assert not ik and any("ik (closed form) left out" in n for n in ks.notes)
+        assert "Newton IK." in text
+        return
     assert ik
     if name == "restricted":
         boundary = [(b, w) for b, w in ik if w.startswith("boundary")]

@@ -474,6 +474,10 @@ def test_cli_internal_error(tmp_path, capsys, monkeypatch):
 
     monkeypatch.setattr(cli, "import_urdf", broken)
     urdf = write(tmp_path, mixed_parts())
-    assert main([str(urdf), "-o", str(tmp_path / "arm.toml")]) == 3
+    # `kr6gen import` reports a bug as every subcommand does: one line, exit 3
+    from kr6gen.cli import main as kr6gen_main
+
+    assert kr6gen_main(["import", str(urdf), "-o", str(tmp_path / "arm.toml")]) == 3
+    assert not (tmp_path / "arm.toml").exists()
     err = capsys.readouterr().err
-    assert "RuntimeError: a bug" in err and "kr6gen: internal error" in err
+    assert "kr6gen: internal error: RuntimeError" in err and ": a bug" in err
