@@ -77,10 +77,12 @@ def cmd_generate(args) -> int:
         check_out(out)  # before the derivation: refuse a folder kr6gen did not write
         probe_writable(out)  # and a place that cannot be written
     previous = mf.read(against) if against.is_dir() else None
+    had_files = against.is_dir() and any(against.iterdir())  # before this generation writes
     if args.against and previous is None:
         raise UsageError("(command line)", "--against", f"{against} holds no {MANIFEST} "
                          f"written by kr6gen (an output of this kr6gen, or of a later one)")
     print(f"kr6gen: {model.name} from {one_line(model.path)}", flush=True)
+    _warn(model)
     ks, files = fresh_files(model, progress=_progress)
     for note in ks.notes:
         print(f"  note: {note}")
@@ -107,18 +109,26 @@ def cmd_generate(args) -> int:
         print(f"  note: {note}", file=sys.stderr)
     for rel in sorted(files):
         print(f"  wrote {out / rel}")
-    _summary(against, previous, new)
+    _summary(against, previous, new, had_files)
     print(f"kr6gen: kernels {counts}; {len(files)} files in "
           f"{time.perf_counter() - t0:.1f} s")
     return 0
 
 
-def _summary(folder: Path, old: dict | None, new: dict) -> None:
-    """What this generation changed against the previous output (manifest.json)."""
+def _warn(model) -> None:
+    """The data the model validation kept with a warning (a link kept with
+    triangle_inequality = "warn", an implausible URDF value), on standard error."""
+    for w in model.warnings:
+        print(f"kr6gen: warning: {one_line(model.path)}: {one_line(w)}", file=sys.stderr)
+
+
+def _summary(folder: Path, old: dict | None, new: dict, had_files: bool = True) -> None:
+    """What this generation changed against the previous output (manifest.json);
+    had_files: the folder held files before this generation (else it is new)."""
     from . import manifest as mf
 
     if old is None:
-        if folder.is_dir() and any(folder.iterdir()):
+        if had_files:
             print(f"kr6gen: no change summary: {one_line(folder)} had no {mf.NAME} written "
                   f"by kr6gen (an older kr6gen's output)")
         return

@@ -30,9 +30,9 @@ from kr6gen.model import load_model
 
 
 @pytest.fixture(scope="module")
-def fresh():
-    """(kernel set, {relative path: text}) of one generation of the built-in KR 6."""
-    return gen.generate_files(load_model())
+def fresh(generation):
+    """(kernel set, {relative path: text}) of the session's generation of the KR 6."""
+    return generation
 
 
 @pytest.fixture
@@ -216,6 +216,8 @@ def test_a_new_or_empty_folder_is_generated(kind, fresh, cached, tmp_path):
     assert cached  # the CLI's generation ran
     assert files_in(out) == expected(fresh)
     assert sorted(p.name for p in out.parent.iterdir()) == ["fw"]
+    # a first generation has nothing to compare with, and says nothing about it
+    assert "no change summary" not in stdout + err, stdout + err
 
 
 def test_regenerating_over_a_previous_output_replaces_it(fresh, cached, tmp_path):
@@ -413,3 +415,18 @@ def test_an_unwritable_out_is_refused_before_the_derivation(tmp_path, no_derivat
     assert rc == 2, stdout + err
     assert err.startswith(f"kr6gen: error: {place / 'gen'}: --out: cannot write in {place}:"), err
     assert stdout == ""
+
+
+def test_the_models_warnings_are_printed_before_the_derivation(tmp_path, no_derivation):
+    """Data the validation keeps with a warning (the Puma 560's published link 3
+    inertia, kept with triangle_inequality = "warn") is named on standard error, with
+    the file and the field, before the work starts."""
+    from conftest import REPO
+
+    puma = REPO / "tests" / "data" / "puma560_dh.toml"
+    rc, stdout, err = run(["generate", "--model", str(puma), "--out", str(tmp_path / "fw")])
+    assert rc == 3  # no_derivation's AssertionError, after the warning
+    warned = [ln for ln in err.splitlines() if ln.startswith("kr6gen: warning: ")]
+    assert warned and all(str(puma) in ln for ln in warned), err
+    assert any("links[2].inertia" in ln and "triangle" in ln for ln in warned), err  # link 3, 0-based
+    assert err.index("kr6gen: warning: ") < err.index("kr6gen: internal error")

@@ -452,11 +452,6 @@ def test_regular_solution_and_the_damping_bound():
             assert b <= s[-1] * (1 + 1e-12)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "kr6gen/symbolic/dynamics.py: Fu's U_jk and U_jkm multiply by A_range(k - 1, j), which "
-    "for k = 1 is 0A_j and includes the base factors a second time: for a chain whose base "
-    "factors turn the frame before joint 1 (a wall-mounted arm) the Lagrange-Euler spec, and "
-    "every kernel whose block is taken from it, is wrong (D of one joint depends on q)"))
 def test_wall_mounted_planar_arm(tmp_path):
     """The planar arm on a base turned by Ry(pi/2) before joint 1 (its plane now the
     base frame's y-z plane, gravity still along -y: the same physics in another base

@@ -233,6 +233,9 @@ def test_the_closed_form_ik_serves_the_chains_it_fits(tmp_path):
                          "L3 > 0 and L4 > 0"),
         "ty": (_mutate('"Tx(L3)",', '"Tx(L3)", "Ty(0.1)",'), "needs a chain of the shape"),
         "joint_about_x": (_mutate('"Rz(q2)"', '"Rx(q2)"'), "needs a chain of the shape"),
+        # a negated joint turns the other way than the closed form's angles
+        "negated_q2": (_mutate('"Rz(q2)"', '"Rz(-q2)"'), "needs a chain of the shape"),
+        "negated_q1": (_mutate('"Rz(q1)"', '"Rz(-q1)"'), "needs a chain of the shape"),
         "q2_600": (_mutate('lower_deg = -125.0\nupper_deg = 65.0',
                            'lower_deg = -300.0\nupper_deg = 300.0'), "wider than 360 deg"),
         "q3_361": (_mutate('lower_deg = -66.99034497516537', 'lower_deg = -143.99034497516537'),

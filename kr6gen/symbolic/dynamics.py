@@ -70,17 +70,31 @@ class Dynamics:
         return {(i, j): self.ch.A_range(i, j) for i in range(self.n + 1)
                 for j in range(i, self.n + 1)}
 
+    @cached_property
+    def _between(self):
+        """The motion from joint i's frame to link j's, i < j: iA_j, except that for
+        i = 0 it leaves the base factors out (they stand left of Q_1, in 0A_0)."""
+        out = dict(self._A)
+        for j in range(self.n + 1):
+            T = sp.eye(4)
+            for k in range(1, j + 1):
+                T = T * self.ch.A(k)
+            out[(0, j)] = T
+        return out
+
     def U(self, j: int, k: int) -> sp.Matrix:
+        """U_jk = d 0A_j / d q_k = 0A_(k-1) Q_k (k-1)A_j (Fu eq. 3.2-17)."""
         if k > j:
             return sp.zeros(4, 4)
-        return (self._A[(0, k - 1)] * self.ch.Q(k) * self._A[(k - 1, j)]).applyfunc(sp.expand)
+        return (self._A[(0, k - 1)] * self.ch.Q(k) *
+                self._between[(k - 1, j)]).applyfunc(sp.expand)
 
     def U2(self, j: int, k: int, m: int) -> sp.Matrix:
         a, b = min(k, m), max(k, m)
         if b > j:
             return sp.zeros(4, 4)
-        return (self._A[(0, a - 1)] * self.ch.Q(a) * self._A[(a - 1, b - 1)] * self.ch.Q(b) *
-                self._A[(b - 1, j)]).applyfunc(sp.expand)
+        return (self._A[(0, a - 1)] * self.ch.Q(a) * self._between[(a - 1, b - 1)] *
+                self.ch.Q(b) * self._between[(b - 1, j)]).applyfunc(sp.expand)
 
     @cached_property
     def _U(self):

@@ -69,7 +69,9 @@ def match_chain(model: Model) -> IKGeometry:
         def take(kind, joint=None):
             nonlocal i
             g = f[i]
-            if g.kind != kind or g.joint != joint:
+            # a joint enters positively: Rz(-q2) turns the other way, which the
+            # closed form's angles do not (write such an axis with axis_sign = -1)
+            if g.kind != kind or g.joint != joint or (joint is not None and g.sign != 1):
                 raise IndexError
             i += 1
             return g
