@@ -2,9 +2,9 @@
 
 ARMS names every arm: the UR5 and the Panda (URDFs of example-robot-data,
 loaded by kr6gen's importer and, as the oracle, by Pinocchio's own parser),
-the model-file arms of tests/data/arms/ (a 2-link planar arm, a SCARA with a
-prismatic joint, a 4-joint arm, the KR 6 with its forearm offset as a factor
-of its own), random chains of 1 to 7 joints (tests/reference/random_arms.py)
+the model-file arms (tests/data/planar2.toml and scara.toml, a 2-link planar
+arm and a SCARA with a prismatic joint, shared with the c_tests; the KR 6 with
+its forearm offset as a factor of its own, tests/data/arms/), random chains of 1 to 7 joints (tests/reference/random_arms.py)
 and the built-in KR 6.  `arm(name)` returns an Arm with the model, its kernel
 set, the f64 and f32 sources compiled through cffi, and Pinocchio's model of
 the same arm (from the URDF itself, or from the URDF kr6gen writes for a
@@ -39,7 +39,10 @@ URDF_ARMS = {
 }
 # arm4.toml (the KR 6 with a wrist pitch) is a model for the bench: its Lagrange-Euler
 # expansion takes a minute; the SCARA is the test arms' 4-joint arm
-FILE_ARMS = {"planar2": "planar2.toml", "scara": "scara.toml", "kr6_offset": "kr6_offset.toml"}
+# the planar arm and the SCARA are the c_tests' (tests/test_golden_arms.py): one
+# generation of each per session serves both
+FILE_ARMS = {"planar2": "../planar2.toml", "scara": "../scara.toml",
+             "kr6_offset": "kr6_offset.toml"}
 RANDOM_ARMS = {f"random{n}": n for n in range(1, 8)}
 ARMS = ["kr6", *URDF_ARMS, *FILE_ARMS, *RANDOM_ARMS]
 

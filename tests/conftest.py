@@ -28,6 +28,20 @@ def need_tool(name: str, package: str):
         pytest.skip(msg)
 
 
+# Files whose tests share one session's generations (tests/arms.py's arms: the UR5,
+# the planar arm and the SCARA serve both) run in one worker under pytest-xdist.
+SHARED_GROUPS = {"test_arms.py": "arms", "test_golden_arms.py": "arms"}
+
+
+def pytest_collection_modifyitems(config, items):
+    """Under `pytest -n N --dist loadgroup` (the README's command), each test file is
+    one group, so that its module-scoped fixtures (generations, builds) run once, in
+    one worker; files sharing generations share a group."""
+    for item in items:
+        name = item.path.name
+        item.add_marker(pytest.mark.xdist_group(SHARED_GROUPS.get(name, name)))
+
+
 @pytest.fixture(scope="session")
 def model():
     return load_model()

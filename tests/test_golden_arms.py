@@ -58,8 +58,7 @@ ARMS = {"planar2": lambda: DATA / "planar2.toml", "scara": lambda: DATA / "scara
 def arm_gen():
     """name -> (model, folder, kernel set): each arm's f64, f32 and golden files,
     generated once (what kr6gen.golden.write_fresh writes)."""
-    from kr6gen.generate import generate_files, write_out
-    from kr6gen.golden import golden_files
+    from kr6gen.generate import fresh_files, write_out
 
     made: dict = {}
 
@@ -70,8 +69,9 @@ def arm_gen():
             out = BUILD / f"arm-{name}"
             if out.exists():
                 shutil.rmtree(out)
-            ks, files = generate_files(model, variants=["f64", "f32"])
-            write_out(out, {**files, **golden_files(ks)}, "OUT_DIR")
+            ks, files = fresh_files(model)  # the session's one generation (tests/arms.py)
+            write_out(out, {r: t for r, t in files.items()
+                            if r.split("/")[0] in ("f64", "f32", "golden")}, "OUT_DIR")
             made[name] = (model, out, ks)
         return made[name]
 

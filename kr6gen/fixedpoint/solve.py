@@ -361,8 +361,11 @@ def lower_joint_velocity(k: Kernel, intervals: dict, sc: SinCos) -> FxKernel:
     def times(e: str, p: int) -> str:  # no "* 1": MISRA 2.2, an operation without effect
         return e if p == 0 else f"{e} * {2 ** p}"
 
-    lhs = times("((int64_t)det < 0 ? -(int64_t)det : (int64_t)det)", F - det.f + 1)
-    rhs = times("(int64_t)den", F - den.f)
+    # det and den in C: temporaries, or literals where the chain makes them constant
+    # (an arm of prismatic joints only has a constant J; det is 0 where J has rank < 3)
+    dc, nc = det.c, den.c
+    lhs = times(f"((int64_t){dc} < 0 ? -(int64_t){dc} : (int64_t){dc})", F - det.f + 1)
+    rhs = times(f"(int64_t){nc}", F - den.f)
     xmax = dls.xmax
     if regular:
         oa = FxArg(out_arg.name, out_arg.size, True, f, out_arg.doc,
@@ -379,12 +382,12 @@ def lower_joint_velocity(k: Kernel, intervals: dict, sc: SinCos) -> FxKernel:
     head = ["int st = KR6X_OK;", "int32_t J[9];"] + \
         clamp_lines(fxargs, read_inputs(used, live | {"v_0", "v_1", "v_2"})) + \
         stmt_lines(hstmts)
-    branch = [f"if ({lhs} >= {rhs} && det != 0) {{"] + \
+    branch = [f"if ({lhs} >= {rhs} && {dc} != 0) {{"] + \
         ["    " + x for x in stmt_lines(rstmts)] + ["    return st;", "}"] if regular else []
     body = head + branch + [
         "{",
         "    const int32_t vv[3] = {v_0, v_1, v_2};",
-        f"    {dls.name}(J, vv, det, den, w, qd);",
+        f"    {dls.name}(J, vv, {dc}, {nc}, w, qd);",
         "}",
         "return st | KR6X_DAMPED;"]
     # the kernel's body, with the damping's weight w (Q1.30) as a parameter: the public
