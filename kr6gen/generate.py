@@ -197,6 +197,13 @@ def fresh_files(model, progress=None):
     return _FRESH[key]
 
 
+def forget_fresh(model) -> None:
+    """Drop fresh_files' results for this model file's text (a process generating
+    many models, as the test session does, need not hold every derivation)."""
+    for key in [k for k in _FRESH if k[1] == model.source_text]:
+        del _FRESH[key]
+
+
 def diff_tree(out: Path, files: dict[str, str]) -> list[str]:
     """Unified diff lines between the folder and the fresh files (empty if equal)."""
     lines: list[str] = []

@@ -103,6 +103,20 @@ class Arm:
 
 _CACHE: dict[str, Arm] = {}
 
+# arms whose generation other tests of the session read as well (the built-in
+# KR 6: conftest's `generation`; the c_tests' planar arm, SCARA and UR5)
+SHARED = {"kr6", "planar2", "scara", "ur5"}
+
+
+def release(name: str) -> None:
+    """Let go of an arm's kernel set and sources (and its cached generation, unless
+    other tests share it): a Panda's symbolic kernels take about a gigabyte."""
+    from kr6gen.generate import forget_fresh
+
+    a = _CACHE.pop(name, None)
+    if a is not None and name not in SHARED:
+        forget_fresh(a.model)
+
 
 def arm(name: str) -> Arm:
     if name in _CACHE:

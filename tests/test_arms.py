@@ -32,7 +32,7 @@ import pytest
 
 pin = pytest.importorskip("pinocchio")
 
-from arms import ARMS, arm  # noqa: E402
+from arms import ARMS, arm, release  # noqa: E402
 from reference.chain_compare import pin_q  # noqa: E402
 
 REL = 1e-12
@@ -89,8 +89,16 @@ def stated(a, variant: str, name: str) -> float | None:
     return max(block_bounds(k, a.ks, v).values())
 
 
+@pytest.fixture(scope="module", params=ARMS)
+def name(request):
+    """One arm at a time (pytest orders the tests by this module-scoped parameter):
+    its tests run together, then its symbolic kernels are let go (arms.release), so
+    the session holds one arm's derivation at a time, not thirteen."""
+    yield request.param
+    release(request.param)
+
+
 @pytest.mark.parametrize("variant", ["f64", "f32"])
-@pytest.mark.parametrize("name", ARMS)
 def test_kernels_against_pinocchio(name, variant):
     a = arm(name)
     ck = a.c(variant)
@@ -149,7 +157,6 @@ def test_kernels_against_pinocchio(name, variant):
             f"{name} {variant} forward_dynamics: status {st}, error {np.max(np.abs(got - refq)):.3e} > {tol:.3e}"
 
 
-@pytest.mark.parametrize("name", ARMS)
 def test_physics(name):
     """D symmetric positive definite; forward(inverse(qdd)) = qdd; energy conserved."""
     a = arm(name)
@@ -205,7 +212,6 @@ FIXED_EXPR = ("fk_pose", "fk_position", "jacobian", "geometric_jacobian", "mass_
 FIXED_REQUIRED = ("fk_pose", "fk_position", "jacobian", "gravity", "inverse_dynamics")
 
 
-@pytest.mark.parametrize("name", ARMS)
 def test_fixed_point_against_pinocchio(name):
     """The fixed-point variant: FK, Jacobian, gravity and inverse dynamics are
     generated (proven: ranges and formats from the interval analysis) for every

@@ -183,3 +183,13 @@ def test_the_readme_compiler_commands_build_and_run(tmp_path):
                        timeout=60)
     assert r.returncode == 0, r.stderr
     _check_output(r.stdout, load_model())
+
+
+def test_the_readme_names_the_test_command_ci_runs():
+    """The README's second set-up command, `bash .ci/run`, runs the test command the
+    README states: the same pytest line in both."""
+    run = (REPO / ".ci" / "run").read_text()
+    cmds = [ln.strip() for ln in run.splitlines() if ln.strip().startswith("python3 -m pytest")]
+    assert len(cmds) == 1, cmds
+    assert f"`{cmds[0]}`" in README.read_text().replace("\n", " "), cmds[0]
+    assert "    bash .ci/run\n" in README.read_text()

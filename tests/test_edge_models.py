@@ -1,7 +1,7 @@
 """Every model `kr6gen generate` accepts yields C that compiles warning-free and
 passes `kr6gen check`: a family of edge models, not only the KR 6.
 
-Two models carry the edge conditions between them (each generated once, in
+Three models carry the edge conditions between them (each generated once, in
 process, as `kr6gen generate` does: every variant and the golden vectors):
 
 * bench, a horizontal test bench: gravity 0 (the gravity kernel's outputs are
@@ -12,7 +12,9 @@ process, as `kr6gen generate` does: every variant and the golden vectors):
 * restricted: a subnormal gravity (5e-324 m/s^2), links of 40 m and 20 m, a
   3000 kg payload, and joint limits that exclude every special posture of the KR 6
   (q3 in -30..80 deg: neither the stretched nor the folded arm; q2 in -70..-10
-  deg: the wrist centre never on the base axis; q1 in -90..120 deg).
+  deg: the wrist centre never on the base axis; q1 in -90..120 deg);
+* wide: q2 over a 600 deg range, which the closed-form IK does not serve: the
+  checks of ik_newton read no closed-form geometry.
 
 For each: gcc and clang at the strict flags of tests/test_build.py, every
 variant; the checks `kr6gen check` runs (f64 and f32 against the interpreter,
@@ -97,7 +99,14 @@ def restricted() -> str:
     return _sub(t, "mass = 16.0\n", "mass = 3000.0\n")
 
 
-MODELS = {"bench": bench, "restricted": restricted}
+def wide() -> str:
+    """q2 over -300..300 deg (a 600 deg range): too wide for the closed-form IK (it
+    has no previous angle for q2), so ik_newton is the arm's IK in every variant."""
+    t = builtin_model_path().read_text()
+    return _joint(t, "q2", lower_deg=-300.0, upper_deg=300.0)
+
+
+MODELS = {"bench": bench, "restricted": restricted, "wide": wide}
 
 # fixed-point failures of these models that the fixed variant's owner is fixing
 # (issue 16, bug 4's fixed-point part and bug 10): (model, what) -> reason

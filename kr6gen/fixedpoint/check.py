@@ -155,11 +155,10 @@ def _check_ik(ks, k, fk, flib, n) -> Row:
 
 
 def _check_newton(ks, fk, flib, n) -> Row:
-    from ..symbolic.ik import fk_eq10
     from ..verify import cases
-    from ..verify.ik_error import fk_eq10_error
+    from ..verify.check import fk_reference
 
-    geo = ks.geometry
+    ref = fk_reference(ks)  # the end position in double and its rounding bound
     E = fk.extra["guarantee"]
     ta, qa = (next(a for a in fk.args if a.name == n) for n in ("target", "q_init"))
     FP, FQ = 2.0 ** ta.f, 2.0 ** qa.f
@@ -172,7 +171,7 @@ def _check_newton(ks, fk, flib, n) -> Row:
     worst, dmax, n_ok, ok = 0.0, 0.0, 0, True
     fn = getattr(flib.lib, flib.fs.prefix + "ik_newton")
     for q in qs:
-        p = to_int(fk_eq10(geo, geo.q_to_t(q)), ta.f)
+        p = to_int(ref(q)[0], ta.f)
         q0 = np.clip(to_int(q + np.radians(2.0) * rng.choice([-1.0, 1.0], size=3), qa.f),
                      lo, hi)
         qo, it = flib.ffi.new("int32_t[3]"), flib.ffi.new("int *")
@@ -183,8 +182,9 @@ def _check_newton(ks, fk, flib, n) -> Row:
             continue  # only a success carries the guarantee
         n_ok += 1
         qd = np.array(list(qo), float) / FQ
-        d = float(np.linalg.norm(fk_eq10(geo, geo.q_to_t(qd)) - p / FP))
-        slack = tol_m + E + fk_eq10_error(geo, geo.q_to_t(qd))
+        pd, e_ref = ref(qd)
+        d = float(np.linalg.norm(pd - p / FP))
+        slack = tol_m + E + e_ref
         worst, dmax = max(worst, d / slack), max(dmax, d)
         ok = ok and d <= slack
     return Row("fixed", fk.name, n_ok, dmax,

@@ -366,6 +366,16 @@ def jv_damped_points(ks: KernelSet, fk: FxKernel, n: int, seed: int = 17):
     qa, va = in_args(fk)
     rng = np.random.default_rng(seed)
     sing = cases.singular_configs(ks.model, ks.geometry)
+    if not len(sing):  # no closed-form geometry: where sigma_min(J) is smallest
+        from ..verify.check import _interp, call
+
+        jac = _interp(ks, "jacobian")
+
+        def sigma_min(q):
+            J = call(jac, np.asarray([q], float))[0].reshape(3, -1)
+            return float(np.linalg.svd(J, compute_uv=False)[-1])
+
+        sing = np.array([q for q, _ in cases.near_singular(ks.model, sigma_min)])
     q = sing[rng.integers(0, len(sing), size=n)]
     q = q + rng.normal(0, 1, (n, 3)) * 10.0 ** rng.uniform(-9, -1, (n, 1))
     qi = np.clip(to_int(q, qa.f), qa.lo_int, qa.hi_int)

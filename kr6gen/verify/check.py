@@ -160,6 +160,30 @@ def _perturb(model, q, rng, deg: float = 2.0, mm: float = 2.0):
     return q + step * rng.choice([-1.0, 1.0], size=len(q))
 
 
+def fk_reference(ks: KernelSet):
+    """q -> (p, bound): the end position in double and a bound on its rounding error:
+    fk_eq10 and its bound (kr6gen.verify.ik_error) for the closed-form IK's shape,
+    else the interpreter's un-CSE'd fk_position in double and its running bound."""
+    geo, m = ks.geometry, ks.model
+    if geo is not None:
+        from ..symbolic.ik import fk_eq10
+        from .ik_error import fk_eq10_error
+
+        def ref(q):
+            t = geo.q_to_t(q)
+            return fk_eq10(geo, t), fk_eq10_error(geo, t)
+        return ref
+    fk = next(k for k in ks.kernels if k.name == "fk_position")
+    fki, plain = _interp(ks, "fk_position"), fk.spec.block()
+
+    def ref(q):
+        p = call(fki, np.asarray([q], float))[0]
+        e = evaluate_block(plain, VARIANTS["f64"], {f"q[{i}]": np.asarray([q[i]])
+                                                   for i in range(m.n)})
+        return p, math.sqrt(sum(float(np.max(e[t][1])) ** 2 for t, _ in plain.outputs))
+    return ref
+
+
 def check_newton(ck: CKernels, ks: KernelSet, n: int) -> Row:
     """Warm starts 2 deg (2 mm) off: converged, and the residual in double within
     tol plus what separates it from the residual the kernel saw: the kernel's FK
@@ -171,26 +195,12 @@ def check_newton(ck: CKernels, ks: KernelSet, n: int) -> Row:
     the residual is held (as for every n)."""
     from ..kernels import newton_tol
 
-    geo, v, m = ks.geometry, ck.v, ks.model
+    v, m = ck.v, ks.model
     fk = next(k for k in ks.kernels if k.name == "fk_position")
     rng = np.random.default_rng(5)
     qs = cases.joint_samples(m, n, seed=13)
     tol = newton_tol(m, v)  # the header's recommended KR6_IK_NEWTON_TOL
-    if geo is not None:
-        from ..symbolic.ik import fk_eq10
-        from .ik_error import fk_eq10_error
-
-        def ref(q):
-            t = geo.q_to_t(q)
-            return fk_eq10(geo, t), fk_eq10_error(geo, t)
-    else:
-        fki, plain = _interp(ks, "fk_position"), fk.spec.block()
-
-        def ref(q):
-            p = call(fki, np.asarray([q], float))[0]
-            e = evaluate_block(plain, VARIANTS["f64"], {f"q[{i}]": np.asarray([q[i]])
-                                                       for i in range(m.n)})
-            return p, math.sqrt(sum(float(np.max(e[t][1])) ** 2 for t, _ in plain.outputs))
+    ref = fk_reference(ks)
     # where the kernel's sigma bound is below 2 sigma_d the steps are damped (damped
     # least squares, slow near the singularity by design): there E_NOT_CONVERGED is
     # allowed, a success must still meet the residual bound
