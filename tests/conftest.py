@@ -28,18 +28,16 @@ def need_tool(name: str, package: str):
         pytest.skip(msg)
 
 
-# Files whose tests share one session's generations (tests/arms.py's arms: the UR5,
-# the planar arm and the SCARA serve both) run in one worker under pytest-xdist.
-SHARED_GROUPS = {"test_arms.py": "arms", "test_golden_arms.py": "arms"}
-
-
 def pytest_collection_modifyitems(config, items):
     """Under `pytest -n N --dist loadgroup` (the README's command), each test file is
     one group, so that its module-scoped fixtures (generations, builds) run once, in
-    one worker; files sharing generations share a group."""
+    one worker; tests/test_arms.py is one group per arm (each arm's tests share only
+    that arm's generation), which spreads its thirteen arms over the workers."""
     for item in items:
-        name = item.path.name
-        item.add_marker(pytest.mark.xdist_group(SHARED_GROUPS.get(name, name)))
+        group = item.path.name
+        if group == "test_arms.py" and hasattr(item, "callspec"):
+            group = f"arm-{item.callspec.params['name']}"
+        item.add_marker(pytest.mark.xdist_group(group))
 
 
 @pytest.fixture(scope="session")

@@ -238,18 +238,21 @@ LARGE = {
     "4 m links": (("L3 = { value = 0.680,", "L3 = { value = 4.0,"),
                   ("L4 = { value = 0.6709135562797938,", "L4 = { value = 4.0,")),
     # 60x: a float32 target at full reach is only resolved to ~8e-6 m, which the IK's
-    # position resolution (its reach band) must follow
-    "40 m links": (("L3 = { value = 0.680,", "L3 = { value = 40.0,"),
-                   ("L4 = { value = 0.6709135562797938,", "L4 = { value = 40.0,")),
-    # a payload 190x the KR 6's: tau's float32 rounding moves qdd by D^-1 dtau
-    "3000 kg payload": (("mass = 16.0\n", "mass = 3000.0\n"),),
+    # position resolution (its reach band) must follow; L3 = L4: no hole at the
+    # folded arm; with a payload 190x the KR 6's: tau's float32 rounding moves qdd by
+    # D^-1 dtau (tests/test_edge_models.py's restricted arm has 40 m and 20 m links
+    # and the same payload)
+    "40 m links, 3000 kg payload": (("L3 = { value = 0.680,", "L3 = { value = 40.0,"),
+                                    ("L4 = { value = 0.6709135562797938,",
+                                     "L4 = { value = 40.0,"),
+                                    ("mass = 16.0\n", "mass = 3000.0\n")),
 }
 
 
 @pytest.mark.parametrize("case", list(LARGE))
 def test_large_arms(case, make_tool, tmp_path):
-    """Models far from the KR 6 (4 m and 40 m upper arm and forearm, a 3000 kg
-    payload) generate golden vectors, and the kernels pass them, f64 and f32."""
+    """Models far from the KR 6 (4 m and 40 m upper arm and forearm, the latter
+    with a 3000 kg payload) generate golden vectors, and the kernels pass them, f64 and f32."""
     need("gcc", "gcc")
     from kr6gen.golden import write_fresh
     from kr6gen.model import builtin_model_path

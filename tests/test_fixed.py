@@ -23,7 +23,7 @@ import pytest
 from kr6gen.codegen.variants import F64
 from kr6gen.fixedpoint import FixedDomain, build_fixed, fixed_bounds_table, \
     fixed_files
-from kr6gen.fixedpoint.verify import domain_points, measure
+from kr6gen.fixedpoint.verify import call_ik, domain_points, measure
 from kr6gen.verify.bounds import evaluate_block
 
 from conftest import need_tool
@@ -81,7 +81,9 @@ def test_strict_flags_and_no_float(src, cc, tmp_path):
     for name in ("kr6.c", "kr6.h"):
         text = (src / name).read_text()
         assert not re.search(r"\b(float|double|math\.h)\b", text), name
-        assert re.findall(r"#include <([^>]+)>", text) in (["stdint.h"], ["stdint.h", "stdlib.h"])
+        # freestanding headers only (<stdlib.h>'s abort() under KR6X_CHECK_RANGE alone)
+        assert re.findall(r"#include <([^>]+)>", text) in (
+            ["stdint.h"], ["stddef.h", "stdint.h", "stdlib.h"]), name
 
 
 def test_header_documents_formats_and_bounds(src, fs):
@@ -690,3 +692,33 @@ def test_a_constant_output_attains_its_bound_and_says_so(fs, measured, src):
     bad = err.copy()
     bad[8] = 1.5 * b[8]
     assert not _row(fk, 10, bad, b, True, "x").ok
+
+
+def test_ik_boundary_band_at_both_rims_is_what_the_header_states(ks, fs, flib, src, geo):
+    """kr6x_ik's boundary band is a width in cos t2; the header states it as a
+    width in position at each rim (the folded rim's is (L3 + L4) / |L3 - L4| times
+    the stretched rim's). A target inside the hole by half the stated width is
+    served with BOUNDARY; by twice that width it is E_UNREACHABLE (the Q2.29
+    rounding of the target, 2^-30 m, is far below both widths)."""
+    h = (src / "kr6.h").read_text().replace("\n *  ", " ")
+    m = re.search(r"the band's width is\s+(\S+) m at the stretched arm's rim .*? and\s+(\S+) m "
+                  r"at the folded arm's rim", h, flags=re.S)
+    assert m, "the header states the band at both rims"
+    w_s, w_f = float(m[1]), float(m[2])
+    L3, L4 = geo.L3, geo.L4
+    # 3 significant digits each: a relative rounding of at most 5e-3 in each width
+    assert w_f == pytest.approx(w_s * (L3 + L4) / abs(L3 - L4), rel=1.01e-2)
+    qp = [0, 0, 0]
+    elev, t0 = 0.3, 0.2
+    for rim, inward, width in ((L3 + L4, -1.0, w_s), (abs(L3 - L4), 1.0, w_f)):
+        # outside the annulus: beyond the stretched rim, into the hole at the folded one
+        for k, expect in ((0.5, "boundary"), (2.0, "unreachable")):
+            r = rim - inward * k * width
+            X, Z = r * math.cos(elev), r * math.sin(elev)
+            rho = X + geo.L2
+            p = [round(v * 2 ** 29) for v in (rho * math.cos(t0), rho * math.sin(t0), Z + geo.L1)]
+            st, _ = call_ik(flib, p, qp, 0)
+            if expect == "boundary":
+                assert st >= 0 and st & 1, (rim, k, st)
+            else:
+                assert st == -1, (rim, k, st)

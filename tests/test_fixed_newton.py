@@ -284,3 +284,24 @@ def test_narrowed_domain_keeps_one_angle_format_and_the_newton_ik(ks):
     assert set(angles.values()) == {29} and fsn.sincos.fa == 29, angles
     h = fixed_files(ks, small)["fixed/kr6.h"]
     assert "int kr6x_ik_newton(" in h and "#define KR6X_Q_FRAC (29)" in h
+
+
+def test_iterations_may_be_null(ks, fs, flib, src):
+    """kr6x_ik_newton with iterations = NULL (a caller that does not want the count):
+    the header allows it, and the status and q are those of a call with a counter,
+    on converging, non-converging and saturated calls (it crashed before)."""
+    assert "iterations may be NULL" in (src / "kr6.h").read_text()
+    P, Q0, _ = warm_cases(ks, fs, 6, 5)
+    fn = getattr(flib.lib, "kr6x_ik_newton")
+    tol = round(1e-6 * F)
+    seen = set()
+    for p, q0 in zip(P, Q0):
+        for t, n in ((tol, 30), (tol, 1), (-5, 30)):  # 1 step: E_NOT_CONVERGED; tol < 0
+            st, q, it = newton(flib, p, q0, t, n)
+            out = flib.ffi.new("int32_t[3]")
+            st_null = fn(flib.ffi.new("int32_t[3]", [int(v) for v in p]),
+                         flib.ffi.new("int32_t[3]", [int(v) for v in q0]), t, n, out,
+                         flib.ffi.NULL)
+            assert st_null == st and list(out) == [int(v) for v in q], (p, q0, t, n)
+            seen.add(st)
+    assert len(seen) >= 2, seen  # a success and E_NOT_CONVERGED at least

@@ -15,7 +15,7 @@
 # links it):
 #   kr6gen::f64    <prefix>_ kernels in IEEE double, ISO C90, <math.h>; links libm
 #   kr6gen::f32    <prefix>_ kernels in IEEE float, ISO C99, <math.h>; links libm
-#   kr6gen::fixed  <prefix>x_ kernels in 32-bit fixed point, ISO C99, <stdint.h> only
+#   kr6gen::fixed  <prefix>x_ kernels in 32-bit fixed point, ISO C99, <stdint.h> and <stddef.h> only
 # f64 and f32 define the same <prefix>_ names: link one of them (either links
 # beside fixed).
 #

@@ -155,6 +155,12 @@ def lower_ik(k, fkp: FxKernel, at: Atan2) -> FxKernel:
     oa = next(a for a in fkp.args if a.out)
     info = analyse_ik(k, list(zip(oa.lo, oa.hi)), qlim, at, qa.f)
     pp = info.parts
+    # the band in cos t2 as a band in r: d cos t2 / dr = r / (L3 L4) at each rim
+    L3, L4 = k.consts["L3"], k.consts["L4"]
+    rim_s = pp["band"] * L3 * L4 / (L3 + L4)
+    rim_f = (f"{pp['band'] * L3 * L4 / abs(L3 - L4):.3g} m at the folded arm's rim"
+             if L3 != L4 else  # r^2 = 2 L3 L4 (1 + cos t2): the band is sqrt(2 L3 L4 band)
+             f"{math.sqrt(2 * L3 * L4 * pp['band']):.3g} m at the folded arm's rim")
     # the fixed variant's own text (the float doc speaks of non-finite inputs): the
     # statuses and outputs of templates/fixed/ik.c.j2
     doc = [
@@ -176,7 +182,10 @@ def lower_ik(k, fkp: FxKernel, at: Atan2) -> FxKernel:
         "base axis). Outside S the statuses and angles are those of the f64 and f32 variants'",
         f"method without an accuracy claim. Position resolution {pp['POS_RES']:g} m: base axis",
         "rho <= it (BASE_AXIS), shoulder axis r <= it (E_SHOULDER_AXIS), boundary band",
-        f"|cos t2| >= 1 - {pp['band']:.3g} (BOUNDARY). p and q_prev outside their boxes",
+        f"|cos t2| >= 1 - {pp['band']:.3g} (BOUNDARY): in position, the band's width is",
+        f"{rim_s:.3g} m at the stretched arm's rim (r = L3 + L4) and {rim_f}",
+        "(r = |L3 - L4|): a target that far inside the hole is served with BOUNDARY and",
+        "that residual. p and q_prev outside their boxes",
         "are saturated (CLAMPED). On LIMITS the angle is the representative nearest the",
         "reference (q_prev[0] for q1, the middle of the range for q2, q3), moved by whole",
         f"turns into [-{2.0 ** (31 - qa.f):g}, {2.0 ** (31 - qa.f):g}) rad if it lies beyond the angle format {qa.qname}.",
