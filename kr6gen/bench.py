@@ -54,15 +54,24 @@ QUICK = {"reps": 5, "batch_ms": 0.1, "callgrind_calls": 256, "opt": ["O2"]}
 BASELINES = ("casadi", "sympy", "pinocchio", "floor", "m4f")
 
 # Pinocchio algorithm per kr6gen kernel: (algorithm, wrapper, (ret, [(const, size)]))
-PIN_MAP = {
-    "inverse_dynamics": ("rnea", "bench_pin_rnea",
-                         ("void", [(True, 3), (True, 3), (True, 3), (False, 3)])),
-    "mass_matrix": ("crba", "bench_pin_crba", ("void", [(True, 3), (False, 9)])),
-    "gravity": ("computeGeneralizedGravity", "bench_pin_gravity",
-                ("void", [(True, 3), (False, 3)])),
-    "forward_dynamics": ("aba", "bench_pin_aba",
-                         ("int", [(True, 3), (True, 3), (True, 3), (False, 3)])),
-}
+# for an arm of n joints (bench/pinocchio_arm.cpp; the wrappers have the f64
+# kernels' signatures)
+def pin_map(n: int) -> dict:
+    return {
+        "inverse_dynamics": ("rnea", "bench_pin_rnea",
+                             ("void", [(True, n), (True, n), (True, n), (False, n)])),
+        "mass_matrix": ("crba", "bench_pin_crba", ("void", [(True, n), (False, n * n)])),
+        "gravity": ("computeGeneralizedGravity", "bench_pin_gravity",
+                    ("void", [(True, n), (False, n)])),
+        "forward_dynamics": ("aba", "bench_pin_aba",
+                             ("int", [(True, n), (True, n), (True, n), (False, n)])),
+        "geometric_jacobian": ("computeFrameJacobian", "bench_pin_jacobian",
+                               ("void", [(True, n), (False, 6 * n)])),
+        "fk_pose": ("forwardKinematics + updateFramePlacement", "bench_pin_fk",
+                    ("void", [(True, n), (False, 12)])),
+    }
+
+
 PIN_TOL = 1e-9  # relative agreement required before Pinocchio is timed
 SCALAR_ARGS = ("tol", "max_iter", "branch")  # by-value inputs the harness knows
 
@@ -91,6 +100,26 @@ TARGETS = [
      "below", ("f64/ik_newton",), 150.0),
 ]
 
+# The targets for any arm (issue 17; the UR5 and the Panda), f64, -O2, one run
+ARM_TARGETS = [
+    ("arm_inverse_dynamics_vs_rnea", "inverse dynamics >= 10x faster than Pinocchio's RNEA",
+     "speedup", ("pinocchio/inverse_dynamics", "f64/inverse_dynamics"), 10.0),
+    ("arm_mass_matrix_vs_crba", "D >= 10x faster than Pinocchio's CRBA",
+     "speedup", ("pinocchio/mass_matrix", "f64/mass_matrix"), 10.0),
+    ("arm_forward_dynamics_vs_aba", "forward dynamics >= 5x faster than Pinocchio's ABA",
+     "speedup", ("pinocchio/forward_dynamics", "f64/forward_dynamics"), 5.0),
+    ("arm_ops_inverse_dynamics", "inverse dynamics: operations <= 0.7x the plain SymPy "
+     "Newton-Euler with sympy.cse", "ops", ("inverse_dynamics",), 0.7),
+    ("arm_ops_mass_matrix", "D: operations <= 0.7x the plain SymPy Newton-Euler (unit "
+     "accelerations) with sympy.cse", "ops", ("mass_matrix",), 0.7),
+    ("arm_ops_gravity", "gravity: operations <= 0.7x the plain SymPy Newton-Euler with "
+     "sympy.cse", "ops", ("gravity",), 0.7),
+    ("arm_generation_seconds", "generation <= 60 s for 6 joints, <= 180 s for 7",
+     "generation", ("seconds",), None),
+    ("arm_generation_memory", "generation peak memory <= 4 GB", "generation",
+     ("max_rss_bytes",), 4e9),
+]
+
 PAPER_IK = {"seconds": 0.55e-3, "hardware": "Analog Devices SHARC DSP",
             "source": "Archila & Dutra (2008)"}
 
@@ -102,8 +131,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "--with-pinocchio; writes no BENCHMARKS.md or chart unless asked"
                         % (QUICK["reps"], QUICK["batch_ms"], QUICK["callgrind_calls"]))
     p.add_argument("--model", help="robot model file (TOML); default: the built-in KR 6")
-    p.add_argument("--generated", default=str(REPO / "generated"),
-                   help="folder of generated variants to time (default: %(default)s)")
+    p.add_argument("--generated",
+                   help="folder of generated variants to time (default: generated/ for the "
+                        "built-in KR 6; for --model, the benchmark generates the arm's "
+                        "kernels into OUT/generated, measuring the generation)")
     p.add_argument("--out", default=str(DEFAULT_OUT),
                    help="work and output folder, bench.json goes here (default: %(default)s)")
     p.add_argument("--reps", type=int, help="timed batches per item (default %d)" % FULL["reps"])
@@ -123,6 +154,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--chart", help="write the PNG chart here (full run default: docs/bench.png; "
                                    "--quick: none)")
     p.add_argument("--no-report", action="store_true", help="write only bench.json")
+    p.add_argument("--scaling", action="store_true",
+                   help="also run the derivation study: random chains of 3 to 7 joints, "
+                        "operations and time of the Lagrange-Euler and the recursive "
+                        "derivation (kr6gen/benchmarks/scaling.py; long: each derivation "
+                        "up to --scaling-limit)")
+    p.add_argument("--scaling-limit", type=float, default=600.0,
+                   help="seconds per derivation in the study (default %(default)g)")
+    p.add_argument("--scaling-json", metavar="JSON",
+                   help="take the derivation study from an earlier run's JSON "
+                        "(python -m kr6gen.benchmarks.scaling --json) instead of running it")
     p.add_argument("--from-json", metavar="BENCH_JSON",
                    help="measure nothing: print the tables and write the report and chart "
                         "(defaults as a full run) from an earlier bench.json")
@@ -156,7 +197,7 @@ class Settings:
     callgrind: bool
     baselines: list[str]
     out: Path
-    generated: Path
+    generated: Path | None  # None: generate the model's kernels into out/generated
     report: Path | None
     chart: Path | None
     command: str
@@ -193,10 +234,13 @@ def settings(args) -> Settings:
         cmd += ["--skip", s]
     if args.with_pinocchio:
         cmd.append("--with-pinocchio")
+    if args.scaling:
+        cmd += ["--scaling", "--scaling-limit", f"{args.scaling_limit:g}"]
     if args.no_callgrind:
         cmd.append("--no-callgrind")
     return Settings(args.quick, reps, batch_ms * 1e6, opts, calls, not args.no_callgrind,
-                    baselines, Path(args.out).resolve(), Path(args.generated).resolve(),
+                    baselines, Path(args.out).resolve(),
+                    Path(args.generated).resolve() if args.generated else None,
                     report, chart, " ".join(cmd))
 
 
@@ -238,7 +282,7 @@ def git_head() -> str | None:
 # ---------------------------------------------------------------------------
 
 
-def generation(model, notes):
+def generation(model, notes, render: bool = True):
     """kr6gen.kernels.build_kernels timed per kernel group (its progress callback),
     then a full render (generate_files) for the comparison with generated/; a
     failing render is noted, not fatal.  Returns (KernelSet, files or None, timings)."""
@@ -261,7 +305,11 @@ def generation(model, notes):
     files = None
     t0 = time.perf_counter()
     try:
+        if not render:
+            raise _NoRender
         _, files = generate_files(model, progress=rmsgs.append)
+    except _NoRender:
+        pass
     except Exception as e:  # noqa: BLE001 - the lead's generator may be mid-change
         notes.append(f"generate_files failed ({type(e).__name__}: {e}); no render timings, "
                      "generated/ not compared with a fresh generation")
@@ -271,14 +319,59 @@ def generation(model, notes):
                        "generate_files_seconds": render if files is not None else None}
 
 
+class _NoRender(Exception):
+    """generation(render=False): the child process rendered the files already."""
+
+
+# the plain SymPy Newton-Euler is derived in the run up to this many joints (seconds
+# for 3; 7 joints take minutes): beyond it, --quick reads its cache only
+QUICK_SYMPY_NE_JOINTS = 3
+
+
+def sympy_ne_baseline(model, st: Settings, notes) -> dict:
+    """The op-count baseline (kr6gen.benchmarks.sympy_ne), cached in cache_dir()."""
+    from .benchmarks import sympy_ne
+
+    compute = not st.quick or model.n <= QUICK_SYMPY_NE_JOINTS
+    try:
+        r = sympy_ne.baseline(model, cache_dir(), log=_log, compute=compute)
+    except Exception as e:  # noqa: BLE001 - a baseline must not stop the run
+        notes.append(f"plain SymPy Newton-Euler: failed ({type(e).__name__}: {e})")
+        return {"available": False, "reason": f"{type(e).__name__}: {e}", "kernels": {}}
+    if r["missing"]:
+        notes.append(f"plain SymPy Newton-Euler of {', '.join(r['missing'])}: not in the "
+                     f"cache, and --quick does not derive it for {model.n} joints (a full "
+                     f"run does, and caches it)")
+    r["available"] = bool(r["kernels"])
+    return r
+
+
+def ops_vs_sympy_ne(ks, ne: dict) -> dict:
+    """kr6gen's operations (after CSE) over the plain SymPy Newton-Euler's, per kernel."""
+    out = {}
+    kern = {k.name: k for k in ks.kernels}
+    for name, r in ne.get("kernels", {}).items():
+        k = kern.get(name)
+        if k is None:
+            continue
+        ours, theirs = k.ops.as_dict(), r["ops"]
+        out[name] = {"kr6gen": ours, "sympy_ne": theirs,
+                     "ratio": ours["total"] / theirs["total"] if theirs["total"] else None,
+                     "sympy_ne_seconds": r["derive_seconds"] + r["cse_seconds"]}
+    return out
+
+
 def op_counts(ks, variants) -> dict:
     from .benchmarks.baselines import floor_name, trig_joints, trig_spec
-    from .benchmarks.discover import header_costs
-    from .codegen.ir import build_block
+    from .manifest import read
 
+    # the cost each variant states for a kernel, as its manifest records it (the
+    # CSE'd blocks' operations; a procedural kernel adds its template's loop)
+    man = (read(variants[0].dir.parent) if variants else None) or {}
     costs = {}
     for v in variants:
-        costs[v.name] = header_costs(v.header.read_text(encoding="utf-8"), ks.model.prefix)
+        kinfo = {k["name"]: k for k in man.get("variants", {}).get(v.name, {}).get("kernels", [])}
+        costs[v.name] = {name: _cost_text(k) for name, k in kinfo.items()}
     out = {}
     for k in ks.kernels:
         before = None
@@ -292,6 +385,21 @@ def op_counts(ks, variants) -> dict:
                        "trig_floor": floor_name(trig_spec(k)) if tj else None,
                        "header_cost": {v: c.get(k.name) for v, c in costs.items()}}
     return out
+
+
+def _cost_text(k: dict) -> str | None:
+    """A manifest kernel's operation count as one line ("10 mul, 6 add, 0 div, 3 cos,
+    3 sin (22 ops)"; fixed point: its shifts and sincos calls)."""
+    o = k.get("ops")
+    if not o:
+        return None
+    order = ("mul", "add", "div", "shift", "cos", "sin", "sincos", "sqrt")
+    parts = [f"{o[f]} {f}" for f in order if f in o and (o[f] or f in ("mul", "add", "div"))]
+    total = o.get("total", sum(o.get(f, 0) for f in order if f not in ("cos", "sin")))
+    text = ", ".join(parts) + f" ({total} ops)"
+    if k.get("template"):
+        text = f"CSE'd blocks {text}, plus the loop of its template {k['template']}"
+    return text
 
 
 def model_prefix(ks) -> str:
@@ -390,7 +498,7 @@ def make_items(ks, variants, st: Settings, notes: list[str]):
                 items.append(Item(f"{b}/{k.name}", b, k.name, labels[b],
                                   f"bench_{b}_{k.name}", p, ref=f"f64/{k.name}"))
     if "pinocchio" in st.baselines and f64 is not None:
-        for kname, (alg, fn, shape) in PIN_MAP.items():
+        for kname, (alg, fn, shape) in pin_map(n).items():
             p = f64.proto(kname)
             if p is None or _shape(p) != (shape[0], list(shape[1])):
                 notes.append(f"pinocchio {alg}: kr6gen f64 kernel {kname} missing or with an "
@@ -408,7 +516,6 @@ def write_sources(build: Path, ks, variants, items, expr, st: Settings, notes, i
     """Everything per run into build/ (except items.c, written by write_items)."""
     from .benchmarks import baselines as bl
     from .benchmarks.csrc import rename_header
-    from .benchmarks.pin_model import cpp_header, pin_model, urdf
 
     if build.exists():
         shutil.rmtree(build)
@@ -452,22 +559,26 @@ def write_sources(build: Path, ks, variants, items, expr, st: Settings, notes, i
         info["sympy"] = bl.sympy_source(expr, build)
         groups["sympy"] = [(build / "sympy_ccode.c", "c", "c99", [])]
     if "pinocchio" in st.baselines and any(it.impl == "pinocchio" for it in items):
+        from .benchmarks import pin_arm
         from .benchmarks.build import find_pinocchio
 
         setup = find_pinocchio()
         info["pinocchio"] = {"available": setup.available, "reason": setup.reason,
                              "version": setup.version, "include": setup.include,
                              "eigen": setup.eigen}
-        pm = pin_model(ks.model)
-        (build / "pin_model.h").write_text(cpp_header(pm))
-        (st.out / f"{ks.model.prefix}.urdf").write_text(urdf(pm, ks.model.prefix))
-        info["pinocchio"]["urdf"] = str(st.out / f"{ks.model.prefix}.urdf")
-        if setup.available:
+        try:
+            arm = pin_arm.parse(ks.model, st.out)
+        except (pin_arm.PinArmError, OSError, RuntimeError, ValueError) as e:
+            info["pinocchio"].update(available=False, reason=f"Pinocchio's model: {e}")
+        else:
+            info["pinocchio"].update(pin_arm.describe(arm))
+            (build / "pin_model.c").write_text(pin_arm.data_source(arm))
+        if info["pinocchio"]["available"]:
             flags = []
             for inc in setup.include + [setup.eigen]:
                 flags += ["-isystem", inc]
-            groups["pinocchio"] = [(BENCH_DIR / "pinocchio_kr6.cpp", "c++", None,
-                                    ["-I", str(build), *flags])]
+            groups["pinocchio"] = [(BENCH_DIR / "pinocchio_arm.cpp", "c++", None, flags),
+                                   (build / "pin_model.c", "c", "c99", [])]
             info["pinocchio_setup"] = setup
     return groups
 
@@ -493,8 +604,9 @@ def compile_all(build: Path, groups: dict, st: Settings, tc, info, notes) -> dic
                            "-c", str(src), "-o", str(obj)]
                     setup = info["pinocchio_setup"]
                     flags = " ".join(cmd[:-4]).replace(str(build), "<build>")
-                    key = cache_key(src.read_text(), (build / "pin_model.h").read_text(),
-                                    flags, tc.cxx_version, setup.version, setup.eigen)
+                    # the arm is data (pin_model.c): one compile serves every arm
+                    key = cache_key(src.read_text(), "", flags, tc.cxx_version,
+                                    setup.version, setup.eigen)
                 jobs.append(Job(src, obj, cmd, key))
                 owner[obj] = (opt, g)
     if any(j.cache_key for j in jobs):
@@ -592,13 +704,40 @@ def run(args) -> int:
     info: dict = {}
 
     model = load_model(args.model)
+    measured = None
+    own = st.generated is None and args.model is not None
+    if st.generated is None and not own:
+        st.generated = (REPO / "generated").resolve()
+    if own or not st.quick:
+        # generation in a child process of its own, as /usr/bin/time measures it;
+        # for --model it is also the folder the benchmark times
+        from .benchmarks.generation import measure_generation
+
+        gdir = st.out / ("generated" if own else "generation")
+        if gdir.exists():
+            shutil.rmtree(gdir)
+        _log(f"kr6gen bench: generating {model.name} in a child process (measured) ...")
+        measured = measure_generation(None if args.model is None else args.model, gdir)
+        _log(f"  {measured['seconds']:.1f} s, peak {measured['max_rss_bytes'] / 1e9:.2f} GB"
+             + (f"; {measured['error']}" if measured.get("error") else ""))
+        if measured.get("golden_error"):
+            notes.append(f"generation: the golden vectors were not computed "
+                         f"({measured['golden_error']}); the kernels and manifest.json were "
+                         f"written, and the generation's time and memory are without them")
+        if own:
+            if measured.get("error"):
+                _log(f"kr6gen bench: the generation failed: {measured['error']}")
+                return 1
+            st.generated = gdir
     _log(f"kr6gen bench: {model.name}; timing {st.generated}")
-    ks, files, gen = generation(model, notes)
+    ks, files, gen = generation(model, notes, render=not own)
+    gen["measured"] = measured
     matches = None if files is None else not diff_tree(st.generated, files)
     if matches is False:
         notes.append(f"{st.generated} differs from a fresh generation: timings are of the "
                      "files in it, op counts of the fresh generation")
-    variants = find_variants(st.generated, model.prefix)
+    ne = sympy_ne_baseline(model, st, notes)
+    variants = find_variants(st.generated, model.prefix, notes)
     if not variants:
         _log(f"kr6gen bench: no variant with {model.prefix}.h/.c in {st.generated}")
         return 1
@@ -751,7 +890,8 @@ def run(args) -> int:
         "command": st.command,
         "date": time.strftime("%Y-%m-%d"),
         "git_head": git_head(),
-        "model": {"name": model.name, "path": model.path, "prefix": model.prefix},
+        "model": {"name": model.name, "path": model.path, "prefix": model.prefix,
+                  "n": model.n, "joints": [j.name for j in model.joints]},
         "machine": machine,
         "compiler": {"cc": tc.cc, "cc_version": tc.cc_version, "cxx": tc.cxx,
                      "cxx_version": tc.cxx_version},
@@ -775,6 +915,8 @@ def run(args) -> int:
                       "skipped": skipped},
         "generation": gen,
         "kernels": ops,
+        "op_baseline": {"sympy_ne": {k: v for k, v in ne.items() if k != "kernels"},
+                        "kernels": ops_vs_sympy_ne(ks, ne)},
         "baselines": {k: {kk: vv for kk, vv in v.items() if kk != "notes"}
                       for k, v in info.items() if k != "pinocchio_setup"},
         "checks": verify,
@@ -785,7 +927,15 @@ def run(args) -> int:
         "paper_reference": PAPER_IK,
         "notes": notes,
     }
+    if args.scaling_json:
+        doc["scaling"] = json.loads(Path(args.scaling_json).read_text())
+    elif args.scaling:
+        from .benchmarks import scaling
+
+        _log(f"  derivation study (random chains, limit {args.scaling_limit:g} s each)")
+        doc["scaling"] = scaling.study(limit=args.scaling_limit, log=_log)
     doc["targets"] = evaluate_targets(doc)
+    doc["arm_targets"] = evaluate_targets(doc, ARM_TARGETS)
     doc["machine"]["loadavg_end"] = list(os.getloadavg()) if hasattr(os, "getloadavg") else None
     doc["elapsed_seconds"] = time.perf_counter() - t_start
     out_json = st.out / "bench.json"
@@ -819,9 +969,9 @@ def _ns(doc, item_id, opt="O2"):
     return t["median"] if t else None
 
 
-def evaluate_targets(doc) -> list[dict]:
+def evaluate_targets(doc, targets=None) -> list[dict]:
     out = []
-    for key, text, kind, ids, thr in TARGETS:
+    for key, text, kind, ids, thr in TARGETS if targets is None else targets:
         row = {"key": key, "target": text, "threshold": thr, "opt": "O2", "value": None,
                "met": None, "detail": ""}
         if kind == "speedup":
@@ -840,6 +990,32 @@ def evaluate_targets(doc) -> list[dict]:
                     row["ceiling"] = base / fns
                     row["detail"] += (f"; at most {base / fns:.2f}x with the kernels' sin "
                                       f"and cos ({base:.1f} ns / floor {fns:.1f} ns)")
+        elif kind == "ops":
+            r = doc.get("op_baseline", {}).get("kernels", {}).get(ids[0])
+            if not r or r.get("ratio") is None:
+                row["detail"] = "not measured (no plain SymPy Newton-Euler for this kernel)"
+            else:
+                row["value"] = r["ratio"]
+                row["met"] = r["ratio"] <= thr
+                row["detail"] = (f"{r['kr6gen']['total']} ops / {r['sympy_ne']['total']} ops "
+                                 f"(kr6gen after CSE / SymPy Newton-Euler after sympy.cse)")
+        elif kind == "generation":
+            g = (doc.get("generation") or {}).get("measured")
+            n = doc.get("model", {}).get("n")
+            if thr is None:  # the time limit depends on the number of joints
+                thr = 60.0 if n is not None and n <= 6 else 180.0
+                row["threshold"] = thr
+            if not g or g.get("error"):
+                row["detail"] = "not measured" + (f" ({g['error']})" if g else
+                                                  " (a full run or --model measures it)")
+            else:
+                row["value"] = g[ids[0]]
+                row["met"] = row["value"] <= thr
+                row["detail"] = (f"{g['seconds']:.1f} s wall, {g['user_seconds']:.1f} s user"
+                                 if ids[0] == "seconds" else
+                                 f"{g['max_rss_bytes'] / 1e9:.2f} GB peak resident set")
+                if g.get("golden_error"):
+                    row["detail"] += "; without the golden vectors (not computed)"
         elif kind == "floor":
             ours = _ns(doc, ids[0])
             fl = doc["results"].get(ids[0], {}).get("floor")

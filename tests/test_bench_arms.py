@@ -8,17 +8,55 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import shutil
 import sys
 
 import numpy as np
 import pytest
 
+from kr6gen.benchmarks import discover
 from kr6gen.benchmarks.generation import run_measured
 
 HAVE_PIN = importlib.util.find_spec("pinocchio") is not None
 need_pin = pytest.mark.skipif(not HAVE_PIN, reason="pinocchio is not installed (pip install pin)")
 
 EPS = np.finfo(float).eps
+
+
+def test_variants_come_from_the_manifest(tmp_path):
+    """Signatures from manifest.json: f64 first, an int output of one element is
+    the C prototype's `int *iterations`, fixed point carries its fraction bits;
+    a variant whose file is not the one the manifest hashes is refused."""
+    from conftest import GENERATED
+
+    notes = []
+    vs = discover.find_variants(GENERATED, "kr6", notes)
+    assert [v.name for v in vs][0] == "f64" and {"f32", "fixed"} <= {v.name for v in vs}
+    f64 = vs[0]
+    nt = f64.proto("ik_newton")
+    it = next(a for a in nt.args if a.name == "iterations")
+    assert it.pointer and it.size is None and it.out
+    assert "int *iterations" in nt.signature()
+    assert f64.proto("mass_matrix").outputs[0].size == 9
+    fixed = next(v for v in vs if v.name == "fixed")
+    assert fixed.real == "int32_t" and fixed.sincos and fixed.angle_frac
+    assert all(a.frac is not None for p in fixed.protos for a in p.args
+               if a.ctype == "int32_t" and a.size)
+    assert not notes, notes
+
+    # a hand-edited copy: the variant is left out and the note says why
+    shutil.copytree(GENERATED, tmp_path / "g")
+    src = tmp_path / "g" / "f32" / "kr6.c"
+    src.write_text(src.read_text() + "\n/* edited */\n")
+    notes = []
+    vs = discover.find_variants(tmp_path / "g", "kr6", notes)
+    assert "f32" not in {v.name for v in vs} and "f64" in {v.name for v in vs}
+    assert any("f32" in n and "sha256" in n for n in notes), notes
+    # no manifest: nothing to time, with the reason
+    (tmp_path / "g" / "manifest.json").unlink()
+    notes = []
+    assert discover.find_variants(tmp_path / "g", "kr6", notes) == []
+    assert "manifest" in notes[0]
 
 
 def _rebuild(arm):

@@ -28,7 +28,7 @@ from pathlib import Path
 
 import sympy as sp
 
-from ..codegen.ir import build_block, floatify
+from ..codegen.ir import floatify
 from ..kernels import Kernel
 from .discover import Proto
 
@@ -128,15 +128,19 @@ def casadi_sources(kernels: list[tuple[Kernel, Proto]], outdir: Path) -> dict:
 
 
 # The kernels the model-built CasADi baseline provides (the issue's list:
-# FK, Jacobian, D, h, c, inverse dynamics; and the energies)
-CASADI_MODEL_KERNELS = ("fk_pose", "fk_position", "jacobian", "mass_matrix", "coriolis",
-                        "gravity", "inverse_dynamics", "energy")
+# FK, Jacobians, D, h, c, inverse dynamics; and the energies)
+CASADI_MODEL_KERNELS = ("fk_pose", "fk_position", "jacobian", "geometric_jacobian",
+                        "mass_matrix", "coriolis", "gravity", "inverse_dynamics", "energy")
 
 
 def casadi_model_exprs(model) -> dict:
-    """The KR 6 built natively in CasADi from its URDF-level description: SX
-    expressions of every kernel in CASADI_MODEL_KERNELS, with kr6gen's output
-    layouts (row-major), keyed by kernel name; and the SX inputs."""
+    """The arm built natively in CasADi from its URDF-level description (joint
+    placements, joint kinds and axes, masses, centres of mass, central inertias:
+    kr6gen.benchmarks.pin_model): SX expressions of every kernel in
+    CASADI_MODEL_KERNELS, with kr6gen's output layouts (row-major), keyed by
+    kernel name; and the SX inputs.  Any serial chain: a revolute joint turns
+    about its unit axis (Rodrigues' formula, so an axis along x, y or z gives
+    the plain rotation), a prismatic one slides along it."""
     import casadi as ca
     import numpy as np
 
@@ -146,19 +150,28 @@ def casadi_model_exprs(model) -> dict:
     n = len(pm.bodies)
     q, qd, qdd = ca.SX.sym("q", n), ca.SX.sym("qd", n), ca.SX.sym("qdd", n)
 
-    def rz(a):
-        c, s = ca.cos(a), ca.sin(a)
-        return ca.vertcat(ca.horzcat(c, -s, 0, 0), ca.horzcat(s, c, 0, 0),
-                          ca.horzcat(0, 0, 1, 0), ca.horzcat(0, 0, 0, 1))
+    def motion(b, x):
+        T = ca.SX.eye(4)
+        ax = [float(v) for v in b.axis]
+        if b.kind == "P":
+            for i in range(3):
+                if ax[i]:
+                    T[i, 3] = ax[i] * x
+            return T
+        K = ca.DM([[0.0, -ax[2], ax[1]], [ax[2], 0.0, -ax[0]], [-ax[1], ax[0], 0.0]])
+        T[:3, :3] = ca.DM.eye(3) + ca.sin(x) * K + (1 - ca.cos(x)) * ca.DM(np.array(K) @ np.array(K))
+        return T
 
     T = ca.SX.eye(4)
     frames = []
     for j, b in enumerate(pm.bodies):
-        T = ca.mtimes(ca.mtimes(T, ca.DM(b.placement)), rz(q[j]))
+        T = ca.mtimes(ca.mtimes(T, ca.DM(b.placement)), motion(b, q[j]))
         frames.append(T)
     end = ca.mtimes(T, ca.DM(pm.end))
     p = end[:3, 3]
     g = ca.DM(pm.gravity)
+    zs = [ca.mtimes(frames[j][:3, :3], ca.DM(b.axis)) if b.kind == "R" else ca.SX.zeros(3, 1)
+          for j, b in enumerate(pm.bodies)]
     D = ca.SX.zeros(n, n)
     P = ca.SX(0)
     for j, b in enumerate(pm.bodies):
@@ -166,7 +179,7 @@ def casadi_model_exprs(model) -> dict:
         R = F[:3, :3]
         pc = ca.mtimes(F, ca.DM(np.append(b.com, 1.0)))[:3]
         Jv = ca.jacobian(pc, q)
-        Jw = ca.horzcat(*[frames[i][:3, 2] if i <= j else ca.SX.zeros(3, 1) for i in range(n)])
+        Jw = ca.horzcat(*[zs[i] if i <= j else ca.SX.zeros(3, 1) for i in range(n)])
         Iw = ca.mtimes(ca.mtimes(R, ca.DM(b.inertia)), R.T)
         D += b.mass * ca.mtimes(Jv.T, Jv) + ca.mtimes(ca.mtimes(Jw.T, Iw), Jw)
         P -= b.mass * ca.dot(g, pc)
@@ -175,8 +188,10 @@ def casadi_model_exprs(model) -> dict:
     h = ca.mtimes(ca.jacobian(ca.mtimes(D, qd), q), qd) - ca.gradient(K, q)
     rows = lambda M: ca.vertcat(*[M[i, k] for i in range(M.shape[0])  # noqa: E731
                                   for k in range(M.shape[1])])
+    Jp = ca.jacobian(p, q)
     return {"inputs": {"q": q, "qd": qd, "qdd": qdd},
-            "fk_pose": rows(end[:3, :]), "fk_position": p, "jacobian": rows(ca.jacobian(p, q)),
+            "fk_pose": rows(end[:3, :]), "fk_position": p, "jacobian": rows(Jp),
+            "geometric_jacobian": rows(ca.vertcat(Jp, ca.horzcat(*zs))),
             "mass_matrix": rows(D), "coriolis": h, "gravity": c,
             "inverse_dynamics": ca.mtimes(D, qdd) + h + c, "energy": ca.vertcat(K, P)}
 

@@ -12,6 +12,10 @@ BENCH_NIN sets per argument name, drawn once from a fixed seed:
                       random signs: the warm start of the Newton benchmark
     anything else     uniform in [-1, 1], with a note
 
+FK and the position Jacobian are evaluated numerically from the arm as
+kr6gen.benchmarks.pin_model describes it (the joint placements of the exact
+chain, rounded once to double), for any number of joints and any joint kind.
+
 Scalars passed by value come from SCALARS (tol 1 um: the Newton target of the
 benchmark; the model's iteration cap; branch 0, elbow up).
 """
@@ -22,11 +26,8 @@ import math
 import zlib
 
 import numpy as np
-import sympy as sp
 
 from ..model import Model
-from ..symbolic import kinematics as kin
-from ..symbolic.chain import Chain
 
 NIN = 256
 SEED = 20080601
@@ -34,23 +35,69 @@ NEWTON_TOL = 1e-6  # m: "to 1 micrometre"
 WARM_START_DEG = 2.0
 
 
-def _fk_funcs(model: Model):
-    ch = Chain(model)
-    subs = ch.trig_subs()
-    p = kin.fk_position(ch)
-    J = kin.jacobian(ch)
-    fp = sp.lambdify([ch.q], [e.xreplace(subs) for e in p], "numpy")
-    fj = sp.lambdify([ch.q], [[J[i, k].xreplace(subs) for k in range(3)] for i in range(3)],
-                     "numpy")
-    return (lambda q: np.array(fp(q), float)), (lambda q: np.array(fj(q), float))
+# a q_true draw is well conditioned when this bound on sigma_min(J) [m/rad] holds;
+# draws stop after MAX_DRAWS (an arm that is seldom that well conditioned then
+# takes its best-conditioned draws)
+WELL_CONDITIONED = 0.05
+MAX_DRAWS = 200 * NIN
+
+
+def _motion(kind: str, axis: np.ndarray, q: float) -> np.ndarray:
+    T = np.eye(4)
+    if kind == "P":
+        T[:3, 3] = axis * q
+        return T
+    x, y, z = axis
+    c, s = math.cos(q), math.sin(q)
+    K = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+    T[:3, :3] = np.eye(3) + s * K + (1.0 - c) * (K @ K)  # Rodrigues, |axis| = 1
+    return T
+
+
+def kinematics(model: Model):
+    """(fk(q) -> end position, jac(q) -> 3 x n position Jacobian), numerically."""
+    from .pin_model import pin_model
+
+    pm = pin_model(model)
+
+    def frames(q):
+        T, out = np.eye(4), []
+        for b, qj in zip(pm.bodies, q):
+            T = T @ b.placement @ _motion(b.kind, b.axis, qj)
+            out.append(T)
+        return out, T @ pm.end
+
+    def fk(q):
+        return frames(q)[1][:3, 3].copy()
+
+    def jac(q):
+        fr, E = frames(q)
+        pe = E[:3, 3]
+        cols = []
+        for b, T in zip(pm.bodies, fr):
+            z = T[:3, :3] @ b.axis
+            cols.append(np.cross(z, pe - T[:3, 3]) if b.kind == "R" else z)
+        return np.array(cols).T
+
+    return fk, jac
+
+
+def conditioning(J: np.ndarray) -> float:
+    """A lower bound on sigma_min of the 3 x n position Jacobian [m/rad]: 2 |det J| /
+    |J|_F^2 for a 3 x 3 J (the bound the KR 6's benchmark has always drawn with),
+    else sigma_min itself."""
+    if J.shape == (3, 3):
+        return 2 * abs(np.linalg.det(J)) / np.sum(J * J)
+    return float(np.linalg.svd(J, compute_uv=False)[-1])
 
 
 def make_inputs(model: Model) -> tuple[dict[str, np.ndarray], list[str]]:
-    """{name: (NIN, 3) array} and notes."""
+    """{name: (NIN, size) array} and notes."""
     rng = np.random.default_rng(SEED)
     lo, hi = model.lower, model.upper
     n = model.n
-    fk, jac = _fk_funcs(model)
+    notes = []
+    fk, jac = kinematics(model)
     q = rng.uniform(lo, hi, (NIN, n))
     qd = rng.uniform(-1, 1, (NIN, n)) * np.array([j.max_speed for j in model.joints])
     qdd = rng.uniform(-1, 1, (NIN, n)) * np.array([j.max_accel for j in model.joints])
@@ -58,21 +105,30 @@ def make_inputs(model: Model) -> tuple[dict[str, np.ndarray], list[str]]:
     v = rng.uniform(-1, 1, (NIN, 3))
     p = np.array([fk(x) for x in q])
     q_prev = q + rng.uniform(-1, 1, (NIN, n)) * math.radians(5)
-    # Newton: well-conditioned targets (sigma_min bound 2|det J|/|J|_F^2 >= 0.05 m/rad),
-    # so every solve is a plain Newton run from 2 deg off
-    qt = []
-    while len(qt) < NIN:
+    # Newton: well-conditioned targets, so every solve is a plain Newton run from
+    # 2 deg off
+    qt, rest, draws = [], [], 0
+    while len(qt) < NIN and draws < MAX_DRAWS:
         x = rng.uniform(lo, hi)
-        J = jac(x)
-        if 2 * abs(np.linalg.det(J)) / np.sum(J * J) >= 0.05:
+        draws += 1
+        kappa = conditioning(jac(x))
+        if kappa >= WELL_CONDITIONED:
             qt.append(x)
+        else:
+            rest.append((-kappa, draws, x))
+    if len(qt) < NIN:
+        rest.sort(key=lambda r: r[:2])
+        notes.append(f"Newton targets: {len(qt)} of {MAX_DRAWS} draws had sigma_min(J) >= "
+                     f"{WELL_CONDITIONED} m/rad; the {NIN - len(qt)} best-conditioned of the "
+                     f"others fill the {NIN} targets")
+        qt += [x for _, _, x in rest[:NIN - len(qt)]]
     qt = np.array(qt)
     signs = rng.choice([-1.0, 1.0], (NIN, n))
     q_init = qt + signs * math.radians(WARM_START_DEG)
     target = np.array([fk(x) for x in qt])
     data = {"q": q, "qd": qd, "qdd": qdd, "tau": tau, "v": v, "p": p, "q_prev": q_prev,
             "q_true": qt, "q_init": q_init, "target": target}
-    return data, []
+    return data, notes
 
 
 SCALARS = {"tol": NEWTON_TOL, "branch": 0}

@@ -10,8 +10,8 @@ inertias moved into the joint frames, the payload merged into the last one):
 mass, centre of mass and central inertia.  Everything comes from the exact
 Serial, rounded once to double.
 
-The same numbers go to a C++ header for the benchmark and to a URDF (a model
-file's arm loaded by Pinocchio's own parser in the tests, and bench/out/).
+The same numbers go to a URDF: a model file's arm as Pinocchio's own parser
+loads it, in the tests and in the benchmark (kr6gen/benchmarks/pin_arm.py).
 """
 
 from __future__ import annotations
@@ -70,26 +70,6 @@ def pin_model(model: Model) -> PinModel:
 
 def _c(x: float) -> str:
     return repr(float(x))
-
-
-def cpp_header(pm: PinModel) -> str:
-    n = len(pm.bodies)
-    rows = lambda vals: "{" + ", ".join(_c(v) for v in vals) + "}"  # noqa: E731
-    out = ["/* written by kr6gen/benchmarks/pin_model.py for bench/pinocchio_kr6.cpp */",
-           "#ifndef KR6GEN_PIN_MODEL_H", "#define KR6GEN_PIN_MODEL_H",
-           f"#define PIN_NJ {n}",
-           "static const double pin_placement_R[PIN_NJ][9] = {"
-           + ", ".join(rows(b.placement[:3, :3].ravel()) for b in pm.bodies) + "};",
-           "static const double pin_placement_p[PIN_NJ][3] = {"
-           + ", ".join(rows(b.placement[:3, 3]) for b in pm.bodies) + "};",
-           "static const double pin_mass[PIN_NJ] = " + rows([b.mass for b in pm.bodies]) + ";",
-           "static const double pin_com[PIN_NJ][3] = {"
-           + ", ".join(rows(b.com) for b in pm.bodies) + "};",
-           "static const double pin_inertia[PIN_NJ][9] = {"
-           + ", ".join(rows(b.inertia.ravel()) for b in pm.bodies) + "};",
-           "static const double pin_gravity[3] = " + rows(pm.gravity) + ";",
-           "#endif", ""]
-    return "\n".join(out)
 
 
 def _rpy(R: np.ndarray) -> tuple[float, float, float]:

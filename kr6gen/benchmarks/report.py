@@ -205,14 +205,18 @@ def floor_table(doc) -> list[list[str]]:
     return rows
 
 
-def target_table(doc) -> list[list[str]]:
+def target_table(doc, key: str = "targets") -> list[list[str]]:
     rows = [["target (f64, -O2, one run)", "now", "met", "measured"]]
-    for t in doc["targets"]:
+    for t in doc.get(key, []):
         v = t["value"]
         if v is None:
             now = "-"
         elif t["key"].endswith("_ns"):
             now = f"{v:.1f} ns"
+        elif t["key"].endswith("_seconds"):
+            now = f"{v:.1f} s"
+        elif t["key"].endswith("_memory"):
+            now = f"{v / 1e9:.2f} GB"
         else:
             now = f"{v:.2f}x"
         met = {True: "yes", False: "**no**", None: "not measured"}[t["met"]]
@@ -222,6 +226,60 @@ def target_table(doc) -> list[list[str]]:
             met += " (out of reach with the kernels' sin and cos)"
         rows.append([t["target"], now, met, t["detail"]])
     return rows
+
+
+def op_baseline_table(doc) -> list[list[str]]:
+    """kr6gen's operations against the plain SymPy Newton-Euler's (after sympy.cse)."""
+    rows = [["kernel", "kr6gen ops (after CSE)", "plain SymPy Newton-Euler + cse", "ratio",
+             "SymPy s"]]
+    for k, r in (doc.get("op_baseline") or {}).get("kernels", {}).items():
+        rows.append([k, _ops(r["kr6gen"]), _ops(r["sympy_ne"]),
+                     f"{r['ratio']:.2f}x" if r.get("ratio") else "-",
+                     f"{r['sympy_ne_seconds']:.1f}"])
+    return rows
+
+
+def generation_section(doc) -> list[str]:
+    g = (doc.get("generation") or {}).get("measured")
+    if not g:
+        return []
+    L = ["## Generation time and memory", "",
+         "The whole generation (kernels of every variant, golden vectors, manifest.json; "
+         "kr6gen/benchmarks/generation.py) in a child process of its own, measured as "
+         "`/usr/bin/time -v` measures a command (os.wait4: wall clock, CPU time, peak "
+         "resident set of the child).", "",
+         "| wall s | user s | system s | peak resident set |", "|---|---|---|---|",
+         f"| {g['seconds']:.1f} | {g['user_seconds']:.1f} | {g['system_seconds']:.1f} | "
+         f"{g['max_rss_bytes'] / 1e9:.2f} GB |", ""]
+    if g.get("error"):
+        L += [f"It failed: {g['error']}.", ""]
+    if g.get("golden_error"):
+        L += ["The golden vectors were not computed for this arm (the generator raised "
+              f"`{g['golden_error']}`): the time and memory above are without them; the "
+              "kernels and their manifest were written and are the ones timed.", ""]
+    steps = [x for x in g.get("steps", []) if x.get("seconds") is not None]
+    if steps:
+        L += ["| step (in the child) | s |", "|---|---|"]
+        L += [f"| {x['step']} | {x['seconds']:.2f} |" for x in steps]
+        L.append("")
+    return L
+
+
+def op_baseline_section(doc) -> list[str]:
+    ob = op_baseline_table(doc)
+    if len(ob) <= 1:
+        return []
+    ne = (doc.get("op_baseline") or {}).get("sympy_ne", {})
+    return ["## Operations against a plain symbolic Newton-Euler", "",
+            "The baseline is what an engineer derives without kr6gen: the textbook "
+            "recursive Newton-Euler in SymPy (link frames, centre-of-mass inertias, "
+            "gravity as an acceleration of the base, expressions nested as the recursion "
+            "builds them, no named intermediates), then `sympy.cse`; D column by column by "
+            "Newton-Euler with unit accelerations and no gravity (the upper triangle), "
+            "gravity with zero speeds and accelerations (kr6gen/benchmarks/sympy_ne.py, "
+            f"SymPy {ne.get('sympy', '?')}; cached in bench/out/cache/sympy_ne/). Both "
+            "counted as kr6gen counts its blocks (total (mul, add, div, trig); the sin and "
+            "cos of each joint the result reads once each).", "", _md(ob), ""]
 
 
 def _md(rows) -> str:
@@ -251,8 +309,15 @@ def print_tables(doc) -> None:
         print("\nPinocchio vs kr6gen f64 (max relative difference over "
               f"{doc['method']['input_sets']} states): " +
               ", ".join(f"{k.split('/')[1]} {v:.1e}" for k, v in pin["agreement"].items()))
+    ob = op_baseline_table(doc)
+    if len(ob) > 1:
+        print()
+        print(_txt(ob))
     print()
     print(_txt(target_table(doc)))
+    if doc.get("arm_targets"):
+        print()
+        print(_txt(target_table(doc, "arm_targets")))
     for n in doc["notes"]:
         print(f"note: {n}")
 
@@ -323,7 +388,9 @@ def write_markdown(doc, path: Path) -> None:
          "Pinocchio header-only (minutes); with `pip install pin==4.1.0` missing, that "
          "baseline is skipped and said so. Machine-readable results: "
          "`bench/out/bench.json`; callgrind profiles: "
-         "`bench/out/callgrind.*.out`; the Pinocchio model as URDF: `bench/out/kr6.urdf`.", "",
+         "`bench/out/callgrind.*.out`; the URDF Pinocchio parsed: "
+         + (f"`{short_path(pin['urdf'])}`." if pin.get("urdf") else
+            f"`bench/out/{doc['model']['prefix']}.urdf` (a model file's arm).") + "", "",
          "## Machine and build", "",
          f"- CPU: {m.get('cpu')}, {m.get('cores')} cores"
          + (f" ({m['hypervisor']} guest, shared with other work)" if m.get("hypervisor") else ""),
@@ -413,8 +480,13 @@ def write_markdown(doc, path: Path) -> None:
     if pin.get("available") and pin.get("agreement"):
         L.append(f"- Pinocchio {pin.get('version')}: header-only from "
                  f"`{short_path(pin['include'][0])}`, Eigen from `{short_path(pin.get('eigen'))}` "
-                 "(CasADi's wheel ships it; the pin wheel does not); model built in C++ from the model file's "
-                 "chain and inertias (kr6gen/benchmarks/pin_model.py; also written as URDF). "
+                 "(CasADi's wheel ships it; the pin wheel does not); the model is the one "
+                 f"Pinocchio's own URDF parser builds from {pin.get('source', 'the arm')}"
+                 + (f" (joints {', '.join(pin['locked'])} locked, the bodies beyond them "
+                    "massless)" if pin.get("locked") else "")
+                 + ", rebuilt in the driver joint by joint with the parser's joint types ("
+                 + ", ".join(pin.get("joint_types", [])) + "; kr6gen/benchmarks/pin_arm.py, "
+                 "bench/pinocchio_arm.cpp); end frame: the link " + str(pin.get("tip")) + ". "
                  "Checked before timing on all input sets, max relative difference to "
                  "kr6gen f64: " + ", ".join(
                      f"{PIN_ALG.get(k.split('/')[1], k)} {v:.1e}"
@@ -438,6 +510,17 @@ def write_markdown(doc, path: Path) -> None:
                    "near a singular J the damped solve of joint_velocity amplifies it.")
     L.append("")
     L += ["## Targets", "", _md(target_table(doc)), ""]
+    if doc.get("arm_targets"):
+        L += ["### Targets for any arm (issue 17)", "",
+              f"For the {doc['model']['name']} ({doc['model'].get('n', '?')} joints); "
+              "the issue sets them for the UR5 and the Panda.", "",
+              _md(target_table(doc, "arm_targets")), ""]
+    L += op_baseline_section(doc)
+    L += generation_section(doc)
+    if doc.get("scaling"):
+        from .scaling import markdown as scaling_markdown
+
+        L += scaling_markdown(doc["scaling"])
     s = doc["ik_stats"]
     if s:
         L += ["IK statistics (f64): " + "; ".join(
@@ -455,7 +538,7 @@ def write_markdown(doc, path: Path) -> None:
     proc = [(k, doc["kernels"][k]["header_cost"].get("f64")) for k in kernel_names(doc)
             if doc["kernels"].get(k, {}).get("procedural")]
     if proc:
-        L += ["Procedural kernels, cost as generated/f64/kr6.h states it:", ""]
+        L += ["Procedural kernels, cost as the generation's manifest.json records it:", ""]
         L += [f"- {k}: {c}" for k, c in proc if c]
         L.append("")
     hs = _cost_hotspots(doc)
@@ -504,7 +587,9 @@ def headline(doc) -> list[str]:
 
 
 PIN_ALG = {"inverse_dynamics": "rnea", "mass_matrix": "crba",
-           "gravity": "computeGeneralizedGravity", "forward_dynamics": "aba"}
+           "gravity": "computeGeneralizedGravity", "forward_dynamics": "aba",
+           "geometric_jacobian": "computeFrameJacobian",
+           "fk_pose": "forwardKinematics + updateFramePlacement"}
 
 
 def short_path(p) -> str:

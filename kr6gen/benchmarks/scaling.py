@@ -179,7 +179,7 @@ def study(ns=DEFAULT_NS, limit: float = DEFAULT_LIMIT, log=print, seed: int = SE
                 rows.append(row)
                 continue
             log(f"  n = {n}, {which}: deriving (limit {limit:g} s) ...")
-            r = run_python(__name__, "derive", [text, n, which], limit)
+            r = run_python("kr6gen.benchmarks.scaling", "derive", [text, n, which], limit)
             row.update({"seconds": r["seconds"], "max_rss_bytes": r["max_rss_bytes"]})
             if r["timed_out"]:
                 row["status"] = "over the limit"
