@@ -101,3 +101,48 @@ def test_kr6_recursive_equals_lagrange():
         got_D = evaluate(ser, Bd, list(D), q, qd, qdd)
         assert np.max(np.abs(got_tau - ref_tau)) <= 1e-13 * np.max(np.abs(ref_tau))
         assert np.max(np.abs(got_D - ref_D)) <= 1e-13 * np.max(np.abs(ref_D))
+
+
+def _urdf_model(rel, lock):
+    model = pin.buildModelFromUrdf(str(_erd(rel)))
+    ids = [model.getJointId(name) for name in lock]
+    if ids:
+        for i in ids:
+            model.inertias[i] = pin.Inertia.Zero()
+        model = pin.buildReducedModel(model, ids, pin.neutral(model))
+    return model
+
+
+@pytest.mark.parametrize("arm", ["ur5", "panda", *[f"random{n}" for n in range(1, 8)]])
+def test_gravity_by_composite_first_moments(arm):
+    """kr6gen.derive.gravity against Pinocchio's computeGeneralizedGravity (the
+    same REL = 1e-12 of the largest entry as every derivation here), on the URDF
+    arms and on random chains of every joint type; and, on the URDF arms, fewer
+    operations after kr6gen's CSE than Newton-Euler at zero speed and
+    acceleration."""
+    from kr6gen.codegen.ir import build_block
+    from kr6gen.derive.gravity import gravity
+    from kr6gen.kernels import base_names, trig_prologue
+
+    if arm == "ur5":
+        model = _urdf_model("ur_description/urdf/ur5_robot.urdf", ())
+    elif arm == "panda":
+        model = _urdf_model("panda_description/urdf/panda.urdf",
+                            ("panda_finger_joint1", "panda_finger_joint2"))
+    else:
+        n = int(arm[len("random"):])
+        model = random_model(n, np.random.default_rng(100 + n))
+    ch = serial_from_pinocchio(model)
+    B = Binder()
+    c = gravity(ch, B)
+    compare(model, ch, samples=3, seed=5, kernels=("c",), derived={"c": (B, c)})
+    if arm not in ("ur5", "panda"):
+        return
+
+    def ops(B, exprs):
+        b = build_block([(f"y[{i}]", e) for i, e in enumerate(exprs)], base_names(ch),
+                        prologue=trig_prologue(ch), defs=B.defs)
+        return b.ops.as_dict()["total"]
+
+    Bn = Binder()
+    assert ops(B, c) <= ops(Bn, rc.rnea(ch, Bn, qd=False, qdd=False))
