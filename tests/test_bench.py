@@ -119,11 +119,32 @@ def test_baselines_compute_the_same_numbers(quick):
     assert s["f64/ik_newton.max_residual_m"] <= 1e-6
 
 
+def test_op_counts_against_the_plain_sympy_newton_euler(quick):
+    """The op-count baseline is in every run (cheap for 3 joints): kr6gen's count is
+    the kernel's own (after CSE), the ratio is the two totals', and the targets of
+    issue 17 evaluate it; the generation targets say a --quick run of the built-in
+    arm does not measure the generation."""
+    _, doc = quick
+    ob = doc["op_baseline"]
+    assert ob["sympy_ne"]["available"]
+    for k in ("inverse_dynamics", "mass_matrix", "gravity"):
+        r = ob["kernels"][k]
+        assert r["kr6gen"] == doc["kernels"][k]["ops_after_cse"]
+        assert r["sympy_ne"]["total"] > 0
+        assert r["ratio"] == r["kr6gen"]["total"] / r["sympy_ne"]["total"]
+    rows = {t["key"]: t for t in doc["arm_targets"]}
+    assert rows["arm_ops_inverse_dynamics"]["value"] == ob["kernels"]["inverse_dynamics"]["ratio"]
+    assert rows["arm_generation_seconds"]["met"] is None
+    assert doc["generation"]["measured"] is None
+    assert doc["model"]["n"] == 3
+
+
 def test_report_and_chart(quick):
     out, doc = quick
     md = (out / "BENCHMARKS.md").read_text()
     for heading in ("## Reproduce", "## Machine and build", "## kr6gen kernels", "## Targets",
-                    "0.55 ms"):
+                    "0.55 ms", "### Targets for any arm (issue 17)",
+                    "## Operations against a plain symbolic Newton-Euler"):
         assert heading in md
     if HAVE_MPL:
         assert (out / "bench.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -214,7 +235,9 @@ def test_quick_with_pinocchio(tmp_path):
     doc = json.loads((tmp_path / "bench.json").read_text())
     pin_ = doc["baselines"]["pinocchio"]
     assert pin_["available"] and pin_["agrees"], pin_
-    assert pin_["agreement"]["pinocchio/inverse_dynamics"] <= 1e-9
+    # every algorithm of the driver, on Pinocchio's own parse of the arm's URDF
+    assert set(pin_["agreement"]) == {f"pinocchio/{k}" for k in bench.pin_map(3)}
+    assert all(v <= 1e-9 for v in pin_["agreement"].values()), pin_["agreement"]
     assert math.isfinite(doc["ratios"]["inverse_dynamics"]["pinocchio"]["O2"])
 
 
@@ -244,3 +267,29 @@ def test_m4f_instruction_counts_harness(tmp_path):
         for name, x in got.items():
             assert x > 0 and math.isclose(x * m4f.CALLS / m4f.TICK_INSNS,
                                           round(x * m4f.CALLS / m4f.TICK_INSNS), abs_tol=1e-6)
+
+
+def test_any_arm_from_its_model_file(tmp_path):
+    """`kr6gen bench --model` for another arm (the 2-link planar arm): the benchmark
+    generates its kernels into OUT/generated in a measured child process and times
+    every kernel with the shapes its manifest gives (n = 2), beside the baselines
+    that apply; nothing about the KR 6 is assumed."""
+    from conftest import REPO
+
+    argv = ["--quick", "--no-callgrind", "--skip", "casadi", "--skip", "sympy", "--skip", "floor",
+            "--model", str(REPO / "tests" / "data" / "arms" / "planar2.toml"),
+            "--out", str(tmp_path)]
+    assert _run(argv) == 0
+    doc = json.loads((tmp_path / "bench.json").read_text())
+    assert doc["model"]["n"] == 2 and doc["generated"]["dir"] == str(tmp_path / "generated")
+    man = json.loads((tmp_path / "generated" / "manifest.json").read_text())
+    f64 = {k["name"]: k for k in man["variants"]["f64"]["kernels"]}
+    assert [a["shape"] for a in f64["mass_matrix"]["args"]] == [[2], [4]]
+    for k in ("inverse_dynamics", "mass_matrix", "gravity", "forward_dynamics", "fk_pose"):
+        assert doc["results"][f"f64/{k}"]["ns"]["O2"]["median"] > 0
+    g = doc["generation"]["measured"]
+    assert g["returncode"] == 0 and g["seconds"] > 0 and g["max_rss_bytes"] > 0
+    rows = {t["key"]: t for t in doc["arm_targets"]}
+    assert rows["arm_generation_memory"]["value"] == g["max_rss_bytes"]
+    assert rows["arm_generation_seconds"]["threshold"] == 60.0
+    assert set(doc["op_baseline"]["kernels"]) == {"inverse_dynamics", "mass_matrix", "gravity"}

@@ -159,7 +159,8 @@ def casadi_model_exprs(model) -> dict:
                     T[i, 3] = ax[i] * x
             return T
         K = ca.DM([[0.0, -ax[2], ax[1]], [ax[2], 0.0, -ax[0]], [-ax[1], ax[0], 0.0]])
-        T[:3, :3] = ca.DM.eye(3) + ca.sin(x) * K + (1 - ca.cos(x)) * ca.DM(np.array(K) @ np.array(K))
+        K2 = ca.DM(np.array(K) @ np.array(K))
+        T[:3, :3] = ca.DM.eye(3) + ca.sin(x) * K + (1 - ca.cos(x)) * K2  # Rodrigues
         return T
 
     T = ca.SX.eye(4)
