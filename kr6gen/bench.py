@@ -150,9 +150,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--with-pinocchio", action="store_true",
                    help="build Pinocchio even with --quick")
     p.add_argument("--report", help="write the Markdown report here (full run default: "
-                                    "BENCHMARKS.md; --quick: none)")
-    p.add_argument("--chart", help="write the PNG chart here (full run default: docs/bench.png; "
-                                   "--quick: none)")
+                                    "BENCHMARKS.md, for --model BENCHMARKS_<PREFIX>.md; "
+                                    "--quick: none)")
+    p.add_argument("--chart", help="write the PNG chart here (full run default: docs/bench.png, "
+                                   "for --model docs/bench_<prefix>.png; --quick: none)")
     p.add_argument("--no-report", action="store_true", help="write only bench.json")
     p.add_argument("--scaling", action="store_true",
                    help="also run the derivation study: random chains of 3 to 7 joints, "
@@ -680,10 +681,13 @@ def run(args) -> int:
 
     if args.from_json:
         doc = json.loads(Path(args.from_json).read_text())
+        if args.scaling_json:
+            doc["scaling"] = json.loads(Path(args.scaling_json).read_text())
         from .paths import default_dir
 
         report = Path(args.report) if args.report else default_dir("BENCHMARKS.md")
         chart = Path(args.chart) if args.chart else default_dir("docs/bench.png")
+        doc["chart"] = os.path.relpath(chart.resolve(), report.resolve().parent)
         print_tables(doc)
         if not args.no_report:
             write_markdown(doc, report)
@@ -704,6 +708,12 @@ def run(args) -> int:
     info: dict = {}
 
     model = load_model(args.model)
+    if args.model is not None and not args.quick and not args.no_report:
+        # another arm's full run: its own report and chart beside the KR 6's
+        if not args.report:
+            st.report = REPO / f"BENCHMARKS_{model.prefix.upper()}.md"
+        if not args.chart:
+            st.chart = REPO / "docs" / f"bench_{model.prefix}.png"
     measured = None
     own = st.generated is None and args.model is not None
     if st.generated is None and not own:
@@ -934,6 +944,8 @@ def run(args) -> int:
 
         _log(f"  derivation study (random chains, limit {args.scaling_limit:g} s each)")
         doc["scaling"] = scaling.study(limit=args.scaling_limit, log=_log)
+    if st.report and st.chart:
+        doc["chart"] = os.path.relpath(st.chart, st.report.parent)
     doc["targets"] = evaluate_targets(doc)
     doc["arm_targets"] = evaluate_targets(doc, ARM_TARGETS)
     doc["machine"]["loadavg_end"] = list(os.getloadavg()) if hasattr(os, "getloadavg") else None

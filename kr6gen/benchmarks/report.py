@@ -379,7 +379,9 @@ def write_markdown(doc, path: Path) -> None:
     meth = doc["method"]
     paper = doc["paper_reference"]
     ik = _ns(doc, "f64/ik", "O2")
-    L = ["# Benchmarks", "",
+    mod = doc.get("model", {})
+    L = [f"# Benchmarks: {mod.get('name', '?')}"
+         + (f" ({mod['n']} joints)" if mod.get("n") else ""), "",
          "Written by `kr6gen bench` (kr6gen/bench.py, bench/); the numbers below are one "
          "run's, and every ratio compares measurements from that same run and binary.", "",
          *headline(doc),
@@ -492,7 +494,14 @@ def write_markdown(doc, path: Path) -> None:
                      f"{PIN_ALG.get(k.split('/')[1], k)} {v:.1e}"
                      for k, v in pin["agreement"].items())
                  + f" (required for RNEA: <= {pin.get('tolerance')})"
-                 + ("." if pin.get("agrees") else ": **disagrees, not timed**."))
+                 + ("." if pin.get("agrees") else ": **disagrees, not timed**.")
+                 + (" Differences well above double rounding come from the two models' "
+                    "numbers, not the algorithms: kr6gen's URDF importer takes a rotation "
+                    "within 1e-9 rad of a quarter turn as the quarter turn (the UR5's "
+                    "1.57079632679 rad, 4.9e-12 rad short of pi/2); Pinocchio keeps the "
+                    "URDF's number." if max(pin["agreement"].values()) > 1e-13
+                    and str(pin.get("urdf", "")).endswith(".urdf")
+                    and "model file" not in str(pin.get("source", "")) else ""))
     else:
         L.append(f"- Pinocchio: not built: {pin.get('reason') or 'unavailable'}.")
     checks = doc["checks"].get(opts[0], {})
@@ -559,7 +568,8 @@ def write_markdown(doc, path: Path) -> None:
         from ..bench import REPO
         L += ["## Notes", "", *[f"- {n}".replace(str(REPO) + "/", "") for n in doc["notes"]],
               ""]
-    L += ["## Chart", "", "![ns per call, per kernel and implementation](docs/bench.png)", ""]
+    L += ["## Chart", "", "![ns per call, per kernel and implementation]("
+          + doc.get("chart", "docs/bench.png") + ")", ""]
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text("\n".join(L))
 
