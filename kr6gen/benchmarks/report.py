@@ -591,8 +591,13 @@ def headline(doc) -> list[str]:
                 parts.append(f"{t[key]['value']:.2f}x faster than {what}")
         if t.get("inverse_dynamics_vs_floor", {}).get("value"):
             parts.append(f"{t['inverse_dynamics_vs_floor']['value']:.2f}x the trig floor")
+    at = doc.get("arm_targets") or []
+    arm = (f" Targets for any arm (issue 17): {sum(1 for r in at if r['met'])} of "
+           f"{sum(1 for r in at if r['met'] is not None)} measured met"
+           + (" (missed: " + "; ".join(r["target"] for r in at if r["met"] is False) + ")"
+              if any(r["met"] is False for r in at) else "") + "." if at else "")
     out = [f"**Summary:** {', '.join(parts)}. Targets met: {met} of {meas} measured "
-           f"({len(doc['targets'])} in all); see [Targets](#targets)."] if parts else []
+           f"({len(doc['targets'])} in all); see [Targets](#targets).{arm}"] if parts else []
     return out + [""]
 
 
