@@ -320,6 +320,9 @@ def generation(model, notes, render: bool = True):
                        "generate_files_seconds": render if files is not None else None}
 
 
+_QUICK_GENERATION: dict = {}  # (model path, model text, render) -> generation() of --quick
+
+
 class _NoRender(Exception):
     """generation(render=False): the child process rendered the files already."""
 
@@ -740,7 +743,18 @@ def run(args) -> int:
                 return 1
             st.generated = gdir
     _log(f"kr6gen bench: {model.name}; timing {st.generated}")
-    ks, files, gen = generation(model, notes, render=not own)
+    key = (str(model.path), model.source_text, not own)
+    if st.quick and key in _QUICK_GENERATION:
+        # --quick: a second run in one process (the tests) reuses the first's
+        # derivation, and says so; a full run always derives and times it afresh
+        ks, files, gen = _QUICK_GENERATION[key]
+        gen = dict(gen)
+        notes.append("generation: derived once in this process by an earlier --quick run; "
+                     "its timings are that run's")
+    else:
+        ks, files, gen = generation(model, notes, render=not own)
+        if st.quick:
+            _QUICK_GENERATION[key] = (ks, files, gen)
     gen["measured"] = measured
     matches = None if files is None else not diff_tree(st.generated, files)
     if matches is False:
