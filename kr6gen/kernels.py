@@ -778,8 +778,12 @@ def dynamics_kernels(model: Model, d: Derivation) -> list[Kernel]:
         return rec.rnea(ser, B, qdd=False, gravity=False), B
 
     def r_c():
+        # composite first moments (kr6gen.derive.gravity): Newton-Euler's c(q) in
+        # fewer operations (the UR5's 123 -> 34 after CSE)
+        from .derive.gravity import gravity as composite_gravity
+
         B = Binder()
-        return rec.rnea(ser, B, qd=False, qdd=False), B
+        return composite_gravity(ser, B), B
 
     def r_tau():
         B = Binder()

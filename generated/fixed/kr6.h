@@ -498,7 +498,10 @@ int kr6x_geometric_jacobian(const int32_t q[3], int32_t J[18]);
  *   base axis). Outside S the statuses and angles are those of the f64 and f32 variants'
  *   method without an accuracy claim. Position resolution 1e-08 m: base axis
  *   rho <= it (BASE_AXIS), shoulder axis r <= it (E_SHOULDER_AXIS), boundary band
- *   |cos t2| >= 1 - 2.96e-08 (BOUNDARY). p and q_prev outside their boxes
+ *   |cos t2| >= 1 - 2.96e-08 (BOUNDARY): in position, the band's width is
+ *   1e-08 m at the stretched arm's rim (r = L3 + L4) and 1.49e-06 m at the folded arm's rim
+ *   (r = |L3 - L4|): a target that far inside the hole is served with BOUNDARY and
+ *   that residual. p and q_prev outside their boxes
  *   are saturated (CLAMPED). On LIMITS the angle is the representative nearest the
  *   reference (q_prev[0] for q1, the middle of the range for q2, q3), moved by whole
  *   turns into [-4, 4) rad if it lies beyond the angle format Q2.29.
@@ -539,7 +542,8 @@ int kr6x_ik(const int32_t p[3], const int32_t q_prev[3], int branch, int32_t q[3
  *   workspace box (fk_position's proven output range), q_init to the joint limits,
  *   tol and max_iter to >= 0: the CLAMPED flag is OR-ed into a success
  *   (E_NOT_CONVERGED is returned alone).
- *   q is always within the joint limits; *iterations = number of steps taken.
+ *   q is always within the joint limits; *iterations = number of steps taken;
+ *   iterations may be NULL (the count is then not written).
  *   Guarantee: on a success |FK(q) - target| <= tol + 1.525e-08 m, the Euclidean norm
  *   of kr6x_fk_position's bounds (FK(q) the exact real value, target and tol the
  *   saturated ones). tol below ~2e-08 m may not be reachable (the position
