@@ -277,7 +277,7 @@ def test_any_arm_from_its_model_file(tmp_path):
     from conftest import REPO
 
     argv = ["--quick", "--no-callgrind", "--skip", "casadi", "--skip", "sympy", "--skip", "floor",
-            "--model", str(REPO / "tests" / "data" / "arms" / "planar2.toml"),
+            "--model", str(REPO / "tests" / "data" / "planar2.toml"),
             "--out", str(tmp_path)]
     assert _run(argv) == 0
     doc = json.loads((tmp_path / "bench.json").read_text())

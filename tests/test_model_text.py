@@ -240,3 +240,34 @@ def test_harmless_strings_change_no_object_code(ks, fs, tmp_path):
     assert man["model"]["file"] == name
     assert [b["name"] for b in man["model"]["numbers"]["links"]] == \
         [HARMLESS[f"links[{i}].name"] for i in range(3)]
+
+
+# the model file v2's further strings, in a built-in file that has them: a joint's
+# label, a tool and a named frame (kr6gen.model parses them through the same
+# Reader.string check)
+V2_ADDED = ('\nlabel = "shoulder_pan"', '\n[tool]\nfactors = ["Tz(0.1)"]\nsource = "flange"\n'
+            '\n[[frames]]\nname = "wrist"\njoint = "q3"\nfactors = ["Tx(0.1)"]\n'
+            'source = "wrist flange"\n')
+V2_FIELDS = {"joints[0].label": 'label = "shoulder_pan"', "tool.source": 'source = "flange"',
+             "frames[0].source": 'source = "wrist flange"'}
+
+
+def test_the_v2_fields_refuse_every_hostile_string():
+    """joints[].label, [tool]'s and [[frames]]'s sources: each hostile string refused
+    with its own field named, as for the fields of FIELDS."""
+    text = BUILTIN.replace('name = "q1"', 'name = "q1"' + V2_ADDED[0], 1)
+    text = text.replace("[ik_newton]", V2_ADDED[1] + "\n[ik_newton]", 1)
+    parse_model(text, "v2.toml")  # valid as written
+    wrong = []
+    for fld, line in V2_FIELDS.items():
+        assert text.count(line) == 1, line
+        key = line.partition('"')[0]
+        for label, s in HOSTILE:
+            try:
+                parse_model(text.replace(line, key + toml_str(s), 1), "hostile.toml")
+            except ModelError as e:
+                if e.field != fld or e.path != "hostile.toml" or "\n" in str(e):
+                    wrong.append((fld, label, str(e)[:200]))
+            else:
+                wrong.append((fld, label, "accepted"))
+    assert not wrong, wrong
