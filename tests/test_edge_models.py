@@ -25,8 +25,7 @@ KR 6's postures (a stretched arm with q3 = 1.5608 rad whatever the limits) made
 c_tests fail on a valid model.
 
 A model the validation refuses is not part of the family (the test says so and
-skips); the fixed-point failures its owner has not fixed yet are marked xfail
-with the reason.
+skips).
 """
 
 from __future__ import annotations
@@ -108,11 +107,6 @@ def wide() -> str:
 
 MODELS = {"bench": bench, "restricted": restricted, "wide": wide}
 
-# fixed-point failures of these models that the fixed variant's owner is fixing
-# (issue 16, bug 4's fixed-point part and bug 10): (model, what) -> reason
-FIXED_XFAIL: dict = {}
-
-
 @pytest.fixture(scope="module", params=list(MODELS))
 def edge(request, tmp_path_factory):
     """(name, model, ks, folder with every variant and golden/) of one edge model."""
@@ -136,12 +130,6 @@ def edge(request, tmp_path_factory):
     return name, model, ks, out
 
 
-def _xfail(name: str, variant: str, what: str):
-    reason = FIXED_XFAIL.get((name, what)) if variant == "fixed" else None
-    if reason:
-        pytest.xfail(reason)
-
-
 @pytest.mark.parametrize("variant", ["f64", "f32", "fixed"])
 def test_compiles_warning_free(edge, variant, tmp_path):
     from kr6gen.verify.build import compile_strict
@@ -153,7 +141,6 @@ def test_compiles_warning_free(edge, variant, tmp_path):
         try:
             compile_strict(src, tmp_path / f"{cc}.o", std=STD[variant], opt="-O2", cc=cc)
         except RuntimeError as e:
-            _xfail(name, variant, "compile")
             raise AssertionError(f"{name}/{variant} with {cc}: {e}") from None
 
 
@@ -188,14 +175,10 @@ def checked(edge):
 def test_passes_check(edge, checked, variant):
     """What `kr6gen check` runs (f64 and f32 against the interpreter within the
     running bounds, fixed point against exact references within its header's)."""
-    name = edge[0]
     rows = checked[variant]
     if isinstance(rows, Exception):
-        _xfail(name, variant, "check")
         raise rows
     bad = [r for r in rows if not r.ok]
-    if bad:
-        _xfail(name, variant, "check")
     assert rows and not bad, bad
 
 

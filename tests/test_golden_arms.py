@@ -130,6 +130,23 @@ def test_arm_host_runner(name, variant, arm_gen):
     assert f"{model.prefix} c_tests: variant {variant}, {model.n} joints" in r.stdout
 
 
+@pytest.mark.parametrize("variant", ["f64", "f32"])
+@pytest.mark.parametrize("name", list(ARMS))
+def test_arm_runner_under_clang_with_sanitizers(name, variant, arm_gen):
+    """clang with AddressSanitizer and UndefinedBehaviorSanitizer (the Makefile's
+    -san configurations): no report, every golden case passes."""
+    need("make", "make")
+    need("clang", "clang")
+    model, out, _ = arm_gen(name)
+    r = make(f"run-clang-{variant}-san", (out, out / "golden"),
+             build=BUILD / f"arm-{name}-build")
+    text = r.stdout + r.stderr
+    assert "runtime error" not in text and "AddressSanitizer" not in text, text[-3000:]
+    passed, failed = closing_line(r.stdout)
+    assert failed == 0 and r.returncode == 0, text[-3000:]
+    assert passed == golden_counts(out / "golden", model.prefix)
+
+
 def test_ur5_f32_on_the_cortex_m4f(arm_gen):
     """The UR5's f32 kernels and golden vectors on qemu's mps2-an386 (hard float)."""
     need("make", "make")
