@@ -514,6 +514,27 @@ class Derivation:
         R, p = rec.end_pose(self.ser, B, fr)
         return [R[i, j] if j < 3 else p[i] for i in range(3) for j in range(4)], B
 
+    def rec_frame_pose(self, frame):
+        """A named frame's pose ([[frames]]): the frame right after its joint's factor
+        (the base frame for "base") times the frame's constant factors, exactly."""
+        from .derive.serial import exact_angle, hom, rot3
+
+        B = Binder()
+        fr = rec.frames(self.ser, B)
+        R, p = fr[frame.joint] if frame.joint >= 0 else (sp.eye(3), [sp.Integer(0)] * 3)
+        E = sp.eye(4)
+        for f in frame.factors:
+            ax = "xyz".index(f.kind[1])
+            if f.kind[0] == "R":
+                E = E * hom(rot3(ax, *exact_angle(f.value)), [0, 0, 0])
+            else:
+                v = [sp.Integer(0)] * 3
+                v[ax] = sp.Rational(f.value)
+                E = E * hom(sp.eye(3), v)
+        Rf = R * E[:3, :3]
+        pf = [p[i] + sum((R[i, k] * E[k, 3] for k in range(3)), sp.Integer(0)) for i in range(3)]
+        return [Rf[i, j] if j < 3 else pf[i] for i in range(3) for j in range(4)], B
+
     def rec_position(self):
         B = Binder()
         fr = rec.frames(self.ser, B)
@@ -585,6 +606,17 @@ def kinematics_kernels(model: Model, d: Derivation, geo) -> list[Kernel]:
                [q_arg(model), Arg("J", 6 * n, f"6x{n} row-major (rows 0-2 [m/rad], 3-5 [1])",
                                   out=True, unit="(m/rad for rows 0-2, 1 for rows 3-5)")],
                **d.kernel_kw("J", None, d.rec_geometric_jacobian)),
+    ] + [
+        Kernel(f"fk_{f.name}", "kinematics", f"forward kinematics: pose of the frame {f.name}",
+               [f"T = the named frame {f.name} in the base frame: "
+                + ("the base frame" if f.joint < 0 else f"the frame right after q{f.joint + 1}'s factor")
+                + (" times " + " ".join(g.text for g in f.factors) if f.factors else "")
+                + " (the model file's [[frames]]).",
+                "Only the top 3 rows are written: T[0..11] = [R | p] row-major."],
+               [q_arg(model), Arg("T", 12, "[R | p], 3x4 row-major (R unitless, p in m)", out=True,
+                                  unit="(1 for R, m for p)")],
+               **d.kernel_kw("T", None, lambda f=f: d.rec_frame_pose(f)))
+        for f in model.frames
     ]
 
 

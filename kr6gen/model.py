@@ -654,6 +654,9 @@ def parse_frames(rd: Reader, fl, lengths: dict[str, float], n: int) -> tuple[Fra
             rd.fail(f"{fld}.name", f"{shown(name)}: a frame's name is part of its kernel's C "
                                    f"name (fk_<name>): a lower-case identifier of at most 24 "
                                    f"characters, each name once")
+        if name in ("pose", "position"):  # fk_pose and fk_position are the end frame's
+            rd.fail(f"{fld}.name", f"{shown(name)}: fk_{name} is the end frame's kernel: "
+                                   f"name the frame otherwise")
         seen.add(name)
         jn = rd.string(f, "joint", fld)
         m = re.fullmatch(r"q(\d+)", jn)

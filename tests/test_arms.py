@@ -245,3 +245,99 @@ def test_fixed_point_against_pinocchio(name):
             tol = np.asarray(out.bounds) + REL * max(np.max(np.abs(ref)), 1e-300)
             err = np.abs(value - ref)
             assert np.all(err <= tol), (name, kname, float(np.max(err - tol)))
+
+
+# named frames ([[frames]]): after a joint's factor (mid-chain, the last joint) and
+# on the base, with turns that are not quarter turns
+FRAMES = '''
+[[frames]]
+name = "quill_top"
+joint = "q2"
+factors = ["Rx(pi/2)", "Tx(0.05)", "Rz(0.3)"]
+source = "test frame"
+
+[[frames]]
+name = "camera"
+joint = "q4"
+factors = ["Ty(-0.02)", "Ry(-pi/3)"]
+source = "test frame"
+
+[[frames]]
+name = "stand"
+joint = "base"
+factors = ["Tz(0.4)", "Rz(pi/4)"]
+source = "test frame"
+'''
+
+
+def _factor_np(text: str) -> np.ndarray:
+    """A constant factor as a 4x4 matrix, parsed here (independent of kr6gen's)."""
+    import re
+
+    kind, arg = re.fullmatch(r"([RT][xyz])\((.*)\)", text).groups()
+    v = float(eval(arg, {"pi": np.pi}))  # the test's own factor strings only
+    M = np.eye(4)
+    ax = "xyz".index(kind[1])
+    if kind[0] == "T":
+        M[ax, 3] = v
+        return M
+    c, s = np.cos(v), np.sin(v)
+    i, j = (ax + 1) % 3, (ax + 2) % 3  # the cyclic pair: Ry has s at (z, x)
+    M[i, i], M[i, j], M[j, i], M[j, j] = c, -s, s, c
+    return M
+
+
+def test_named_frames_against_pinocchio(tmp_path):
+    """The SCARA with three named frames: each fk_<name> kernel (f64, generated,
+    compiled, called) is Pinocchio's placement of a frame added with the same
+    constant transform to the joint's frame (or the universe), relative 1e-12 of
+    the arm's reach."""
+    import pinocchio as pin
+
+    from kr6gen.benchmarks.pin_model import pin_model, python_model
+    from kr6gen.codegen.variants import VARIANTS
+    from kr6gen.generate import fresh_files, forget_fresh
+    from kr6gen.model import load_model
+    from kr6gen.verify.build import build
+    from kr6gen.verify.check import CKernels
+
+    from arms import DATA
+
+    path = tmp_path / "scara_frames.toml"
+    path.write_text((DATA / ".." / "scara.toml").read_text() + FRAMES)
+    model = load_model(path)
+    assert [f.name for f in model.frames] == ["quill_top", "camera", "stand"]
+    ks, files = fresh_files(model)
+    try:
+        out = tmp_path / "gen"
+        for rel, text in files.items():
+            (out / rel).parent.mkdir(parents=True, exist_ok=True)
+            (out / rel).write_text(text)
+        header = (out / "f64" / f"{model.prefix}.h").read_text()
+        lib, ffi = build(out / "f64", prefix=model.prefix, std="c89")
+        ck = CKernels(lib, ffi, VARIANTS["f64"], model.prefix)
+        pm = python_model(pin_model(model))
+        joint_of = {"quill_top": 2, "camera": 4, "stand": 0}  # Pinocchio joint ids
+        texts = {"quill_top": ["Rx(pi/2)", "Tx(0.05)", "Rz(0.3)"],
+                 "camera": ["Ty(-0.02)", "Ry(-pi/3)"], "stand": ["Tz(0.4)", "Rz(pi/4)"]}
+        fids = {}
+        for name, jid in joint_of.items():
+            E = np.linalg.multi_dot([np.eye(4)] + [_factor_np(t) for t in texts[name]])
+            fids[name] = pm.addFrame(pin.Frame(name, jid, 0, pin.SE3(E[:3, :3], E[:3, 3]),
+                                               pin.FrameType.OP_FRAME))
+        data = pm.createData()
+        rng = np.random.default_rng(8)
+        reach = 1.0 + sum(abs(f.value) for f in model.chain if f.joint is None and f.kind[0] == "T")
+        for _ in range(20):
+            q = rng.uniform(model.lower, model.upper)
+            pin.framesForwardKinematics(pm, data, pin_q(pm, q))
+            for name in texts:
+                assert f"void {model.prefix}_fk_{name}(const double q[{model.n}], double T[12]);" \
+                    in header
+                k = next(k for k in ks.kernels if k.name == f"fk_{name}")
+                got = ck.expr(k, [q[None, :]])[0].reshape(3, 4)
+                M = data.oMf[fids[name]]
+                ref = np.hstack([M.rotation, M.translation[:, None]])
+                assert np.max(np.abs(got - ref)) <= 1e-12 * reach, (name, q, got, ref)
+    finally:
+        forget_fresh(model)

@@ -274,3 +274,29 @@ def test_mangled_model_files_never_crash_the_parser():
             parse_model("".join(text), f"mangled-{i}.toml")
         except ModelError as e:
             assert e.path == f"mangled-{i}.toml" and e.field and e.reason
+
+
+def test_named_frames_are_validated():
+    """[[frames]]: a lower-case identifier, once each, not the end frame's kernels'
+    names (fk_pose, fk_position); a joint q1..qn or "base"; constant factors only."""
+    def frames(*tables):
+        return BUILTIN.replace("[ik_newton]", "".join(
+            f'[[frames]]\nname = "{n}"\njoint = "{j}"\nfactors = {fs}\n\n' for n, j, fs in tables)
+            + "[ik_newton]", 1)
+
+    m = parse_model(frames(("wrist", "q3", '["Tx(0.1)", "Rz(pi/2)"]'), ("stand", "base", "[]")),
+                    "f.toml")
+    assert [(f.name, f.joint, len(f.factors)) for f in m.frames] == [("wrist", 2, 2),
+                                                                      ("stand", -1, 0)]
+    bad = {
+        "pose": ((("pose", "q3", "[]"),), "frames[0].name"),
+        "position": ((("position", "q1", "[]"),), "frames[0].name"),
+        "twice": ((("a", "q1", "[]"), ("a", "q2", "[]")), "frames[1].name"),
+        "upper case": ((("Wrist", "q1", "[]"),), "frames[0].name"),
+        "no such joint": ((("w", "q4", "[]"),), "frames[0].joint"),
+        "a joint factor": ((("w", "q1", '["Rz(q2)"]'),), "frames[0].factors"),
+    }
+    for what, (tables, fld) in bad.items():
+        with pytest.raises(ModelError) as e:
+            parse_model(frames(*tables), "f.toml")
+        assert e.value.field.startswith(fld), (what, e.value)
