@@ -156,7 +156,7 @@ def _summary(folder: Path, old: dict | None, new: dict, had_files: bool = True) 
 
 
 def cmd_check(args) -> int:
-    from .verify.check import run_check
+    from .checking import run_check
 
     return run_check(args.model, Path(args.out), progress=_progress)
 

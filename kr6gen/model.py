@@ -801,3 +801,13 @@ def dynamics_magnitude(m: Model) -> dict[str, float]:
     qdd1 = sum(j.max_accel for j in m.joints)
     accel, speed = 3.0 * K * qdd1, 9.0 * K * qd1 * qd1
     return {"K": K, "accel": accel, "speed": speed, "gravity": G, "tau": accel + speed + G}
+
+
+def domain_box(model) -> dict[str, tuple[float, float]]:
+    """The declared domain: joint limits, speed and acceleration limits."""
+    box = {}
+    for i, j in enumerate(model.joints):
+        box[f"q[{i}]"] = (j.lower, j.upper)
+        box[f"qd[{i}]"] = (-j.max_speed, j.max_speed)
+        box[f"qdd[{i}]"] = (-j.max_accel, j.max_accel)
+    return box

@@ -16,7 +16,6 @@ name the same model file hash).  A bad model file fails before anything is
 written, with the file, the field and the reason.
 
     kr6gen report [--model FILE] [--out DIR] [--generated DIR] ...
-    python -m kr6gen.report ...        (the same, without the CLI)
 """
 
 from __future__ import annotations
@@ -449,14 +448,3 @@ def _time_variant(bench, cv, run, line, model, kern, args) -> dict:
                        f"per point the median over {args.repeats} repeats of {args.inner} "
                        f"calls on that point's inputs (Newton warm-started from its previous "
                        f"solution, as along the line)")}
-
-
-def main(argv=None) -> int:
-    """python -m kr6gen.report: the same as `kr6gen report`, with its exit statuses."""
-    from .cli import main as cli_main
-
-    return cli_main(["report", *(sys.argv[1:] if argv is None else argv)])
-
-
-if __name__ == "__main__":
-    sys.exit(main())

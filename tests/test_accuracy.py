@@ -13,7 +13,7 @@ import re
 import numpy as np
 import pytest
 
-from kr6gen.codegen.render import domain_box
+from kr6gen.model import domain_box
 from kr6gen.codegen.variants import F64, VARIANTS
 from kr6gen.verify.bounds import domain_bounds, evaluate_block
 from kr6gen.verify.check import domain_inputs, expr_inputs

@@ -267,7 +267,7 @@ def test_check_names_a_changed_golden_file_and_its_line(tmp_path):
     (compare_files, the comparison `kr6gen check` prints, on a copy)."""
     from kr6gen.generate import fresh_files
     from kr6gen.model import load_model
-    from kr6gen.verify.check import compare_files
+    from kr6gen.checking import compare_files
 
     _, files = fresh_files(load_model())
     copy = tmp_path / "generated"

@@ -1,6 +1,6 @@
-"""No import cycles inside kr6gen/: among the modules' top-level imports (those that
-run when a module is imported; an import inside a function is a deliberate late
-binding) the graph has no strongly connected component of two or more modules."""
+"""Import cycles inside kr6gen/: among the modules' top-level imports (those that run
+when a module is imported) there is none; counting the imports inside functions too
+(late bindings, still a dependency), the two listed in KNOWN remain, and no other."""
 
 from __future__ import annotations
 
@@ -10,7 +10,14 @@ from pathlib import Path
 PKG = Path(__file__).resolve().parents[1] / "kr6gen"
 
 
-def import_graph() -> dict[str, set[str]]:
+# module pairs that still reach each other through imports inside functions:
+# the trig table's proof uses the interval bounds, which use the table's proven
+# error; `python -m kr6gen.golden DIR` (golden.write_fresh) generates, and generation
+# writes the golden vectors
+KNOWN = [["kr6gen.codegen.trig", "kr6gen.verify.bounds"], ["kr6gen.generate", "kr6gen.golden"]]
+
+
+def import_graph(late: bool = False) -> dict[str, set[str]]:
     mods = {}
     for p in PKG.rglob("*.py"):
         parts = p.relative_to(PKG.parent).with_suffix("").parts
@@ -19,7 +26,8 @@ def import_graph() -> dict[str, set[str]]:
     graph: dict[str, set[str]] = {m: set() for m in mods}
     for m, p in mods.items():
         pkg = m if p.name == "__init__.py" else m.rsplit(".", 1)[0]
-        for node in ast.parse(p.read_text(encoding="utf-8")).body:
+        tree = ast.parse(p.read_text(encoding="utf-8"))
+        for node in (ast.walk(tree) if late else tree.body):
             if isinstance(node, ast.ImportFrom):
                 if node.level:
                     base = pkg.split(".")[:len(pkg.split(".")) - node.level + 1]
@@ -79,3 +87,8 @@ def test_no_import_cycles_inside_kr6gen():
     graph = import_graph()
     assert len(graph) > 50 and sum(len(e) for e in graph.values()) > 100  # the parse found edges
     assert cycles(graph) == []
+
+
+def test_with_the_late_imports_only_the_known_cycles_remain():
+    found = cycles(import_graph(late=True))
+    assert sorted(found) == KNOWN, found

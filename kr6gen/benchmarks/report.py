@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+REPO = Path(__file__).resolve().parents[2]  # the repository (kr6gen.bench.REPO)
+
 IMPL_ORDER = ["f64", "f32", "fixed", "casadi", "casadi_model", "sympy", "pinocchio"]
 BASELINE_IMPLS = ("casadi", "casadi_model", "sympy", "pinocchio")
 IMPL_LABEL = {"f64": "kr6gen f64", "f32": "kr6gen f32", "fixed": "kr6gen fixed",
@@ -565,7 +567,6 @@ def write_markdown(doc, path: Path) -> None:
                   f"{doc['generation']['generate_files_seconds']:.2f} |"]
         L.append("")
     if doc["notes"]:
-        from ..bench import REPO
         L += ["## Notes", "", *[f"- {n}".replace(str(REPO) + "/", "") for n in doc["notes"]],
               ""]
     L += ["## Chart", "", "![ns per call, per kernel and implementation]("
@@ -610,7 +611,6 @@ PIN_ALG = {"inverse_dynamics": "rnea", "mass_matrix": "crba",
 def short_path(p) -> str:
     """Repository-relative, or from site-packages on, so the report carries no home paths."""
     p = str(p)
-    from ..bench import REPO
     root = str(REPO) + "/"
     if p.startswith(root):
         return p[len(root):]

@@ -14,6 +14,7 @@ import jinja2
 import numpy as np
 
 from ..kernels import STATUS, Kernel, KernelSet, LagrangeForm
+from ..model import domain_box
 from ..paths import TEMPLATE_DIR
 from .ir import Block, Node
 from .trig import RANGE, guard_lines, table_for, trig_ulps
@@ -164,16 +165,6 @@ def round_up(x: float, digits: int = 2) -> str:
 
     d = Context(prec=digits, rounding=ROUND_CEILING).create_decimal(Decimal(repr(x)))
     return format(float(d), f".{digits}g")
-
-
-def domain_box(model) -> dict[str, tuple[float, float]]:
-    """The declared domain: joint limits, speed and acceleration limits."""
-    box = {}
-    for i, j in enumerate(model.joints):
-        box[f"q[{i}]"] = (j.lower, j.upper)
-        box[f"qd[{i}]"] = (-j.max_speed, j.max_speed)
-        box[f"qdd[{i}]"] = (-j.max_accel, j.max_accel)
-    return box
 
 
 def _n(x: float) -> str:

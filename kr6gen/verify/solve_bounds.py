@@ -50,7 +50,7 @@ def fd_block(db: Block, ldl: Block) -> Block:
 
 
 def forward_dynamics_bound(ks, v: FloatVariant) -> FdBound:
-    from ..codegen.render import domain_box
+    from ..model import domain_box
 
     kfd = next(k for k in ks.kernels if k.name == "forward_dynamics")
     kid = next(k for k in ks.kernels if k.name == "inverse_dynamics")
