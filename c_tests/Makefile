@@ -55,7 +55,7 @@ san: $(addprefix run-,$(SAN_CONFIGS))
 
 $(GHDR):
 	@echo "$@ is missing: run 'kr6gen generate' (it writes generated/golden/), or" \
-	  "'python -m kr6gen.golden DIR' and pass GEN=DIR" >&2; exit 1
+	  "'kr6gen generate --out DIR' and pass GEN=DIR" >&2; exit 1
 
 # $(1) compiler, $(2) variant, $(3) "" or -san, $(4) extra flags
 define HOST

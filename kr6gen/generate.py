@@ -390,3 +390,20 @@ def generate(model_path=None, out: Path = DEFAULT_OUT, progress=None):
     ks, files = generate_files(model, progress=progress)
     write_out(out, files)
     return ks, files
+
+
+def write_fresh(out, model_path=None) -> dict[str, str]:
+    """A fresh generation of the f64 and f32 kernels and the golden files into `out`
+    (what c_tests/ runs; `kr6gen generate --out` writes the fixed point too), which,
+    as for `kr6gen generate --out`, must be new, empty or a previous kr6gen output
+    (OutputError otherwise: nothing else is replaced).  model_path: a model file or
+    a URDF (kr6gen.model.load_model), None the KR 6."""
+    from .golden import VARIANT_ORDER, golden_files
+    from .model import load_model
+
+    model = load_model(model_path)
+    check_out(out, "OUT_DIR")
+    ks, files = generate_files(model, variants=list(VARIANT_ORDER))
+    files = {**files, **golden_files(ks)}
+    write_out(out, files, "OUT_DIR")
+    return files

@@ -1407,35 +1407,3 @@ def render(ks: KernelSet) -> str:
 def golden_files(ks: KernelSet) -> dict[str, str]:
     """The golden files, relative to generated/."""
     return {f"golden/{ks.model.prefix}_golden.h": render(ks)}
-
-
-def write_fresh(out, model_path=None) -> dict[str, str]:
-    """A fresh generation of the f64 and f32 kernels and the golden files into `out`,
-    which, as for `kr6gen generate --out`, must be new, empty or a previous kr6gen
-    output (kr6gen.generate.OutputError otherwise: nothing else is replaced).
-    model_path: a model file or a URDF (kr6gen.model.load_model), None the KR 6."""
-    from .generate import check_out, generate_files, write_out
-    from .model import load_model
-
-    model = load_model(model_path)
-    check_out(out, "OUT_DIR")
-    ks, files = generate_files(model, variants=list(VARIANT_ORDER))
-    files = {**files, **golden_files(ks)}
-    write_out(out, files, "OUT_DIR")
-    return files
-
-
-if __name__ == "__main__":  # python -m kr6gen.golden OUT_DIR [MODEL]
-    import sys
-
-    from .fields import ModelError
-    from .generate import OutputError
-
-    if len(sys.argv) not in (2, 3):
-        sys.exit("usage: python -m kr6gen.golden OUT_DIR [MODEL]")
-    try:
-        written = write_fresh(sys.argv[1], sys.argv[2] if len(sys.argv) == 3 else None)
-    except (OutputError, ModelError) as e:
-        sys.exit(f"kr6gen.golden: error: {e}")
-    for rel in sorted(written):
-        print(f"wrote {sys.argv[1]}/{rel}")

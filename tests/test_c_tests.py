@@ -70,7 +70,7 @@ def gen(fresh_golden):
     checked_in = REPO / "generated"
     if (checked_in / "golden" / "kr6_golden.h").is_file():
         return checked_in, checked_in / "golden"
-    from kr6gen.golden import write_fresh
+    from kr6gen.generate import write_fresh
 
     out = BUILD / "fresh"
     write_fresh(out)
@@ -218,7 +218,7 @@ def test_another_model(make_tool, tmp_path_factory):
     other = REPO / "tests" / "data" / "other_arm.toml"
     if not other.is_file():
         pytest.skip("tests/data/other_arm.toml not present")
-    from kr6gen.golden import write_fresh
+    from kr6gen.generate import write_fresh
 
     out = BUILD / "other-model"
     files = write_fresh(out, other)
@@ -254,7 +254,7 @@ def test_large_arms(case, make_tool, tmp_path):
     """Models far from the KR 6 (4 m and 40 m upper arm and forearm, the latter
     with a 3000 kg payload) generate golden vectors, and the kernels pass them, f64 and f32."""
     need("gcc", "gcc")
-    from kr6gen.golden import write_fresh
+    from kr6gen.generate import write_fresh
     from kr6gen.model import builtin_model_path
 
     text = builtin_model_path().read_text()

@@ -1,7 +1,7 @@
 """Golden vectors and the pure-C runner for arms other than the KR 6.
 
 * three arms, each generated once per session (f64, f32 and the golden vectors,
-  kr6gen.golden.write_fresh): the UR5 from example-robot-data's URDF (6
+  kr6gen.generate.write_fresh): the UR5 from example-robot-data's URDF (6
   revolute joints, a redundant 3 x 6 position Jacobian), a two-link planar arm
   (3 x 2: least squares) and a SCARA with a prismatic quill (tests/data/);
   c_tests on the host (gcc, f64 and f32) for each, the UR5's f32 on the
@@ -57,7 +57,7 @@ ARMS = {"planar2": lambda: DATA / "planar2.toml", "scara": lambda: DATA / "scara
 @pytest.fixture(scope="session")
 def arm_gen():
     """name -> (model, folder, kernel set): each arm's f64, f32 and golden files,
-    generated once (what kr6gen.golden.write_fresh writes)."""
+    generated once (what kr6gen.generate.write_fresh writes)."""
     from kr6gen.generate import fresh_files, write_out
 
     made: dict = {}
@@ -475,7 +475,7 @@ def test_wall_mounted_planar_arm(tmp_path):
     frame): its kernels must pass their golden vectors."""
     need("make", "make")
     need("gcc", "gcc")
-    from kr6gen.golden import write_fresh
+    from kr6gen.generate import write_fresh
 
     text = (DATA / "planar2.toml").read_text()
     old = 'factors = ["Rz(q1)", "Tx(L1)", "Rz(q2)", "Tx(L2)"]'
