@@ -1,6 +1,6 @@
 """Import cycles inside kr6gen/: among the modules' top-level imports (those that run
 when a module is imported) there is none; counting the imports inside functions too
-(late bindings, still a dependency), the one listed in KNOWN remains, and no other."""
+(late bindings, still a dependency), none either (KNOWN lists what would remain)."""
 
 from __future__ import annotations
 
@@ -10,10 +10,10 @@ from pathlib import Path
 PKG = Path(__file__).resolve().parents[1] / "kr6gen"
 
 
-# module pairs that still reach each other through imports inside functions: the
-# trig table's proof uses the interval bounds, which charge the table's proven
-# error to every sin and cos
-KNOWN = [["kr6gen.codegen.trig", "kr6gen.verify.bounds"]]
+# module pairs that still reach each other through imports inside functions: none
+# (the trig table's proof, kr6gen.verify.trig_table, sits between the interval
+# recurrences, kr6gen.verify.rounding, and the bounds that charge its result)
+KNOWN: list[list[str]] = []
 
 
 def import_graph(late: bool = False) -> dict[str, set[str]]:

@@ -14,7 +14,8 @@ import mpmath
 import numpy as np
 import pytest
 
-from kr6gen.codegen.trig import RANGE, guard_lines, table_for, trig_ulps
+from kr6gen.codegen.trig import RANGE, guard_lines, table_for
+from kr6gen.verify.trig_table import trig_ulps
 from kr6gen.codegen.variants import VARIANTS
 from kr6gen.verify.build import compile_strict, load_module
 

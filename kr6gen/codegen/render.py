@@ -16,8 +16,9 @@ import numpy as np
 from ..kernels import STATUS, Kernel, KernelSet, LagrangeForm
 from ..model import domain_box
 from ..paths import TEMPLATE_DIR
+from ..verify.trig_table import trig_ulps
 from .ir import Block, Node
-from .trig import RANGE, guard_lines, table_for, trig_ulps
+from .trig import RANGE, guard_lines, table_for
 from .variants import FloatVariant, position_resolution, reach_band
 
 

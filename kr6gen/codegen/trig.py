@@ -26,10 +26,10 @@ overlap the angles, and gives the same bits on every platform that evaluates
 IEEE arithmetic as written, whatever its libm. (One difference from libm:
 sin(-0.0) is +0.0.)
 
-The error of the table path is proven here (`TrigTable.bound`), not assumed:
-the table's actual rounding errors (computed exactly with mpmath), the Taylor
-truncation, and every rounding of the polynomial and of the combination
-(kr6gen.verify.bounds.IntervalBound over d in [-h/2, h/2]); the header
+The error of the table path is proven (kr6gen.verify.trig_table), not assumed:
+the table's actual rounding errors (computed exactly with mpmath, `entries`
+here), the Taylor truncation, and every rounding of the polynomial and of the
+combination (the interval recurrences over d in [-h/2, h/2]); the header
 bounds charge it for every sin and cos of a block.
 """
 
@@ -137,50 +137,6 @@ class TrigTable:
             r = +x  # mpmath rounds to nearest at the working precision
         return float(r)
 
-    # -- the proof ----------------------------------------------------------
-    @cached_property
-    def bound(self) -> float:
-        """A sound bound, in units of u, on |computed - exact| of sin and cos
-        on the table path, over every entry and every |d| <= h/2.
-
-        Per entry k, IntervalBound (the same recurrences as the header
-        bounds) bounds the error of w = C p + S m (sin) and C m - S p (cos)
-        with S, C carrying their exact table errors and p, m their rounding
-        plus the Taylor truncation. The final y = S + w has exact value v,
-        |v| <= 1, and |y - v| <= E; if |y| <= 1 its rounding is at most half
-        an ulp of [1/2, 1), u/2; if |y| > 1 then E < u implies |y| < 1 + u,
-        which rounds to 1, between v and y: no worse than E. So the error is
-        at most E + u/2 in both cases (checked: E < u)."""
-        from ..verify.bounds import IntervalBound
-
-        u, hd = self.v.u, self.h / 2
-        ts, tc = self.truncation
-        poly = _poly_block(self)
-        pieces = 8
-        ep = em = 0.0
-        P = M = 0.0
-        for j in range(pieces):
-            lo, hi = -hd + 2 * hd * j / pieces, -hd + 2 * hd * (j + 1) / pieces
-            r = IntervalBound(self.v, {"d": (lo, hi)}).block(poly)
-            P = max(P, abs(r["p"][0]), abs(r["p"][1]))
-            M = max(M, abs(r["m"][0]), abs(r["m"][1]))
-            ep, em = max(ep, r["p"][2]), max(em, r["m"][2])
-        comb = _combine_block()
-        worst = 0.0
-        for S, C, es, ec in self.entries:
-            env = {"S": (S, S), "C": (C, C), "p": (-P, P), "m": (-M, M)}
-            ib = IntervalBound(self.v, env)
-            ib.env["S"], ib.env["C"] = (S, S, es), (C, C, ec)
-            ib.env["p"], ib.env["m"] = (-P, P, ep + ts), (-M, M, em + tc)
-            r = ib.block(comb)
-            E_s = es + r["ws"][2]
-            E_c = ec + r["wc"][2]
-            E = max(E_s, E_c)
-            if E >= u:
-                raise AssertionError(f"table sin/cos: pre-rounding error {E / u:.3f} u >= u")
-            worst = max(worst, E + u / 2)
-        return worst / u
-
     # -- C --------------------------------------------------------------------
     def table_c(self, name: str) -> list[str]:
         """The table as one flat array: S_k at [n + k], then C_k at [3 n + 1 + k]
@@ -205,7 +161,7 @@ class TrigTable:
         fabs = v.fn("fabs")
         x, r, k, d, z, p, m, j, i, e, f = (f"{c}{base}_" for c in "xrkdzpmjief")
 
-        pn, mn = _poly_nodes(self, d_name=d, z_name=z)
+        pn, mn = poly_nodes(self, d_name=d, z_name=z)
         lines = [f"/* {comment} */"]
         if not _is_lvalue(arg):
             a = f"a{base}_"
@@ -241,7 +197,7 @@ def _is_lvalue(text: str) -> bool:
     return re.fullmatch(r"[A-Za-z_]\w*(\[\d+\])?", text) is not None
 
 
-def _poly_nodes(tab: TrigTable, d_name: str = "d", z_name: str = "z") -> tuple[Node, Node]:
+def poly_nodes(tab: TrigTable, d_name: str = "d", z_name: str = "z") -> tuple[Node, Node]:
     """p = d + d z (s0 + z (s1 + ...)), m = z (c0 + z (c1 + ...)) as IR: what is
     printed is what is bounded."""
     d, z = ("var", d_name), ("var", z_name)
@@ -255,21 +211,6 @@ def _poly_nodes(tab: TrigTable, d_name: str = "d", z_name: str = "z") -> tuple[N
     p = ("add", d, ("mul", ("mul", d, z), horner(tab.sin_coeffs)))
     m = ("mul", z, horner(tab.cos_coeffs))
     return p, m
-
-
-def _poly_block(tab: TrigTable):
-    from .ir import Block
-
-    p, m = _poly_nodes(tab)
-    return Block(temps=(("z", ("mul", ("var", "d"), ("var", "d"))),), outputs=(("p", p), ("m", m)))
-
-
-def _combine_block():
-    from .ir import Block
-
-    ws = ("add", ("mul", ("var", "C"), ("var", "p")), ("mul", ("var", "S"), ("var", "m")))
-    wc = ("sub", ("mul", ("var", "C"), ("var", "m")), ("mul", ("var", "S"), ("var", "p")))
-    return Block(temps=(), outputs=(("ws", ws), ("wc", wc)))
 
 
 def guard_lines(v: FloatVariant, who: str) -> list[str]:
@@ -364,10 +305,3 @@ def guard_lines(v: FloatVariant, who: str) -> list[str]:
 @lru_cache(maxsize=None)
 def table_for(v: FloatVariant) -> TrigTable:
     return TrigTable(v, TABLE_BITS[v.name])
-
-
-def trig_ulps(v: FloatVariant) -> float:
-    """The proven bound of the table path, times 1.01 for the double-precision
-    evaluation of the bound itself (as the callers of kr6gen.verify.bounds do),
-    rounded up to 1/1024 u."""
-    return math.ceil(table_for(v).bound * 1.01 * 1024) / 1024

@@ -255,7 +255,7 @@ def _excite(args) -> int:
            f"(seed {args.seed}): a finite Fourier series per joint,",
            f"# period {ex.period!r} s, {ex.harmonics} harmonics, cond(Y_b) = {d.cond:.6g} "
            f"along it; q_j(t) = q0_j + sum_l a_jl/(w l) sin(w l t) - b_jl/(w l) cos(w l t),",
-           f"# w = 2 pi / period; at rest at t = 0. Certified over all t (not only the samples):"]
+           "# w = 2 pi / period; at rest at t = 0. Certified over all t (not only the samples):"]
     for j in range(n):
         out.append(f"#   q{j + 1}: q0 = {ex.q0[j]!r}, a = {[float(x) for x in ex.a[j]]}, "
                    f"b = {[float(x) for x in ex.b[j]]}")

@@ -318,7 +318,6 @@ def consistent(bp: BaseParameters, est: Estimate, prior_pi, lam: float = REGULAR
         raise IdentificationError(f"the prior has {prior_pi.shape[0]} parameters, the "
                                   f"regressor {P}")
     th0 = _prior_theta(bp, prior_pi)
-    nd = P - 10 * n
     M = bp.map
     R = est.R
     sl = np.sqrt(lam)

@@ -539,7 +539,6 @@ def import_urdf(path, base: str | None = None, tip: str | None = None,
         path_joints.append(r.parent_joint[ln])
         ln = r.joints[path_joints[-1]].parent
     path_joints.reverse()
-    path_links = [base] + [r.joints[jn].child for jn in path_joints]
 
     # the factors, joint by joint
     factors: list[ChainFactor] = []
