@@ -25,6 +25,7 @@ from .codegen.variants import position_resolution
 from .derive import recursive as rec
 from .derive.binder import Binder
 from .derive.serial import Serial, serial_from_model
+from .derive.regroup import grouped
 from .model import Model
 from .symbolic import kinematics as kin
 from .symbolic.chain import Chain
@@ -792,22 +793,43 @@ def dynamics_kernels(model: Model, d: Derivation) -> list[Kernel]:
         return [(f"{target}[{i}]", e) for i, e in enumerate(exprs)]
 
     # -- the recursive forms -------------------------------------------------------
-    def r_D():
+    # D, H, h, tau and the forward dynamics' terms are the same functions of the
+    # chain's own bodies and of its grouped ones (kr6gen.derive.regroup: fewer
+    # non-zero parameters); each kernel is derived from whichever gives fewer
+    # operations after CSE (the Panda's inverse dynamics: 793 -> 663)
+    gser = grouped(ser)
+    pro = trig_prologue(d.syms)
+
+    def fewest(make):
+        def r():
+            best = None
+            for s in (ser, gser):
+                e, B = make(s)
+                ops = build_block(outs("o", e), names, prologue=pro, defs=B.defs).ops.total
+                if best is None or ops < best[0]:
+                    best = (ops, e, B)
+            return best[1], best[2]
+        return r
+
+    @fewest
+    def r_D(s):
         B = Binder()
-        D = rec.crba(ser, B)
+        D = rec.crba(s, B)
         return [D[i, k] for i in range(n) for k in range(n)], B
 
-    def r_H():
+    @fewest
+    def r_H(s):
         B = Binder()
-        D = rec.crba(ser, B)
+        D = rec.crba(s, B)
         flat = [D[i, k] for i in range(n) for k in range(n)]
-        dD = [rec.derivative_defs(ser, B, flat, m, f"d{m + 1}_") for m in range(n)]
+        dD = [rec.derivative_defs(s, B, flat, m, f"d{m + 1}_") for m in range(n)]
         return [(dD[m][i * n + k] + dD[k][i * n + m] - dD[i][k * n + m]) / 2
                 for i in range(n) for k in range(n) for m in range(n)], B
 
-    def r_h():
+    @fewest
+    def r_h(s):
         B = Binder()
-        return rec.rnea(ser, B, qdd=False, gravity=False), B
+        return rec.rnea(s, B, qdd=False, gravity=False), B
 
     def r_c():
         # composite first moments (kr6gen.derive.gravity): Newton-Euler's c(q) in
@@ -817,14 +839,16 @@ def dynamics_kernels(model: Model, d: Derivation) -> list[Kernel]:
         B = Binder()
         return composite_gravity(ser, B), B
 
-    def r_tau():
+    @fewest
+    def r_tau(s):
         B = Binder()
-        return rec.rnea(ser, B), B
+        return rec.rnea(s, B), B
 
-    def r_fd():
+    @fewest
+    def r_fd(s):
         B = Binder()
-        D = rec.crba(ser, B)
-        bias = rec.rnea(ser, B, qdd=False)
+        D = rec.crba(s, B)
+        bias = rec.rnea(s, B, qdd=False)
         return [D[i, k] for i, k in packed] + [tau[i] - bias[i] for i in range(n)], B
 
     def r_E():

@@ -146,3 +146,35 @@ def test_gravity_by_composite_first_moments(arm):
 
     Bn = Binder()
     assert ops(B, c) <= ops(Bn, rc.rnea(ch, Bn, qd=False, qdd=False))
+
+
+@pytest.mark.parametrize("arm", ["ur5", "panda", *[f"random{n}" for n in range(1, 8)]])
+def test_grouped_parameters_give_the_same_dynamics(arm):
+    """kr6gen.derive.regroup: the chain with grouped bodies gives Pinocchio's joint
+    torques, D and h (REL = 1e-12 of the largest entry, as every derivation here),
+    on the URDF arms and on random chains of every joint type; each body keeps
+    no mass and no first moment along a revolute joint's axis, no inertia for a
+    prismatic joint; and fewer parameters are non-zero (the Panda: 70 -> 49)."""
+    from kr6gen.derive.regroup import grouped, nonzero
+
+    if arm == "ur5":
+        model = _urdf_model("ur_description/urdf/ur5_robot.urdf", ())
+    elif arm == "panda":
+        model = _urdf_model("panda_description/urdf/panda.urdf",
+                            ("panda_finger_joint1", "panda_finger_joint2"))
+    else:
+        n = int(arm[len("random"):])
+        model = random_model(n, np.random.default_rng(100 + n))
+    ch = serial_from_pinocchio(model)
+    g = grouped(ch)
+    derived = {}
+    B = Binder(); derived["tau"] = (B, rc.rnea(g, B))
+    B = Binder(); derived["h"] = (B, rc.rnea(g, B, qdd=False, gravity=False))
+    B = Binder(); derived["D"] = (B, list(rc.crba(g, B)))
+    compare(model, ch, samples=3, seed=7, kernels=("tau", "h", "D"), derived=derived)
+    for J, b in zip(g.joints, g.bodies):
+        if J.kind == "R":
+            assert b.m == 0 and b.mc[J.axis] == 0
+        else:
+            assert all(x == 0 for x in b.Io)
+    assert nonzero(g) < nonzero(ch)
