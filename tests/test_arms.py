@@ -341,3 +341,38 @@ def test_named_frames_against_pinocchio(tmp_path):
                 assert np.max(np.abs(got - ref)) <= 1e-12 * reach, (name, q, got, ref)
     finally:
         forget_fresh(model)
+
+
+def test_joint_macros(name, tmp_path):
+    """The f64 and f32 headers name each joint's limits, speed, acceleration and
+    effort bounds as the model file gives them (N_JOINTS, Qi_MIN, Qi_MAX, QDi_MAX,
+    QDDi_MAX, TAUi_MAX where the model has an effort limit), the fixed header its
+    N_JOINTS: a program that includes each header prints them, and each equals the
+    model's number rounded once to the variant's type."""
+    import subprocess
+
+    a = arm(name)
+    m = a.model
+    P = m.prefix.upper()
+    for variant in ("f64", "f32", "fixed"):
+        mp = P + ("X_" if variant == "fixed" else "_")
+        names = [f"{mp}N_JOINTS"]
+        want = [float(m.n)]
+        if variant != "fixed":
+            for i, j in enumerate(m.joints):
+                names += [f"{mp}Q{i}_MIN", f"{mp}Q{i}_MAX", f"{mp}QD{i}_MAX", f"{mp}QDD{i}_MAX"]
+                want += [j.lower, j.upper, j.max_speed, j.max_accel]
+                if j.max_effort is not None:
+                    names.append(f"{mp}TAU{i}_MAX")
+                    want.append(j.max_effort)
+        src = tmp_path / f"macros_{variant}.c"
+        src.write_text(f'#include <stdio.h>\n#include "{m.prefix}.h"\nint main(void)\n{{\n'
+                       + "".join(f'    printf("%.17g\\n", (double)({nm}));\n' for nm in names)
+                       + "    return 0;\n}\n")
+        exe = tmp_path / f"macros_{variant}"
+        subprocess.run(["cc", "-std=c99", "-Wall", "-Werror", f"-I{a.out / variant}", str(src),
+                        "-o", str(exe)], check=True)
+        got = [float(x) for x in subprocess.run([str(exe)], check=True, capture_output=True,
+                                                text=True).stdout.split()]
+        rnd = np.float32 if variant == "f32" else np.float64
+        assert got == [float(rnd(x)) for x in want], (variant, names)

@@ -3,10 +3,11 @@
  * Variant f64: DSP target, IEEE double, C89.
  *
  * Conventions: units are m, rad, s, kg, N m; matrices are row-major arrays;
- * q = (q1, q2, q3) are the joint angles of eq. (2) of Archila & Dutra (2008),
- * the base frame has z up. The caller owns every array; no function allocates,
- * keeps state or touches globals, so all of them are reentrant. Outputs must
- * not overlap inputs unless a function says so.
+ * q[0..2] are the coordinates of the model's 3 joints in the chain's order
+ * (below): rad for a revolute joint, m for a prismatic one. Gravity is given
+ * in the base frame (below). The caller owns every array; no function
+ * allocates, keeps state or touches globals, so all of them are reentrant.
+ * Outputs must not overlap inputs unless a function says so.
  *
  * The model's numbers, and the domain over which every accuracy statement
  * below holds ("within the joint limits"; the speeds and accelerations bound
@@ -74,6 +75,23 @@ extern "C" {
 #define KR6_E_NOT_PD (-4) /* error: mass matrix not positive definite; outputs set to 0 */
 #define KR6_E_INPUT (-5) /* error: non-finite or invalid input; outputs: see the function */
 #define KR6_E_RANGE (-6) /* error: a result overflowed (inputs far outside any physical range); outputs set to 0 */
+
+/* The joints, as in the model file (index i = 0..2, as in q[i]): limits, and the
+ * speed, acceleration (and effort) bounds of the domain the accuracy statements
+ * hold over. */
+#define KR6_N_JOINTS (3) /* joints, the length of q */
+#define KR6_Q0_MIN (-3.2288591161895095) /* q[0] lower limit [rad] */
+#define KR6_Q0_MAX (3.2288591161895095) /* q[0] upper limit [rad] */
+#define KR6_QD0_MAX (2.7227136331111539) /* |qd[0]| bound [rad/s] */
+#define KR6_QDD0_MAX (5.2359877559829888) /* |qdd[0]| bound [rad/s^2] */
+#define KR6_Q1_MIN (-2.1816615649929121) /* q[1] lower limit [rad] */
+#define KR6_Q1_MAX (1.1344640137963142) /* q[1] upper limit [rad] */
+#define KR6_QD1_MAX (2.7227136331111539) /* |qd[1]| bound [rad/s] */
+#define KR6_QDD1_MAX (5.2359877559829888) /* |qdd[1]| bound [rad/s^2] */
+#define KR6_Q2_MIN (-1.1692020868634747) /* q[2] lower limit [rad] */
+#define KR6_Q2_MAX (3.7875329888004217) /* q[2] upper limit [rad] */
+#define KR6_QD2_MAX (2.7227136331111539) /* |qd[2]| bound [rad/s] */
+#define KR6_QDD2_MAX (5.2359877559829888) /* |qdd[2]| bound [rad/s^2] */
 
 /* kr6_fk_pose: forward kinematics: pose of the end frame.
  *   T = 0A_3, the end frame in the base frame (after the chain's last factor).

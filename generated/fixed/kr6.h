@@ -3,11 +3,12 @@
  * Variant fixed: 32-bit fixed point for DSPs and MCUs without an FPU, C99.
  *
  * Conventions: units are m, rad, s, kg, N m; matrices are row-major arrays;
- * q = (q1, q2, q3) are the joint angles of eq. (2) of Archila & Dutra (2008),
- * the base frame has z up. The caller owns every array; no function allocates,
- * keeps state or touches globals, so all of them are reentrant. Outputs must
- * not overlap inputs. Symbols carry the prefix kr6x_ (KR6X_ for macros),
- * so this variant links beside the floating-point ones.
+ * q[0..2] are the coordinates of the model's 3 joints in the chain's order
+ * (below): rad for a revolute joint, m for a prismatic one. Gravity is given
+ * in the base frame (below). The caller owns every array; no function
+ * allocates, keeps state or touches globals, so all of them are reentrant.
+ * Outputs must not overlap inputs. Symbols carry the prefix kr6x_ (KR6X_ for
+ * macros), so this variant links beside the floating-point ones.
  *
  * Numbers: a Qm.f value is an int32_t n standing for n * 2^-f (m integer bits
  * and a sign bit, 1 + m + f = 32). Angles are radians in Q form, not binary
@@ -96,6 +97,7 @@ extern "C" {
 
 /* The domain in integers (saturation limits) and the fraction bits f of each
  * argument and output (value = int32 * 2^-f). */
+#define KR6X_N_JOINTS (3) /* joints, the length of q */
 #define KR6X_Q_FRAC (29) /* q: Q2.29 */
 #define KR6X_Q0_MIN (-1733480538) /* q[0] >= -3.22886 */
 #define KR6X_Q0_MAX (1733480538) /* q[0] <= 3.22886 */

@@ -186,8 +186,9 @@ def model_lines(model) -> list[str]:
     out = ["lengths " + ", ".join(f"{k} = {_n(v)} m" for k, v in sorted(model.lengths.items())),
            "chain " + " ".join(f.text for f in model.chain)]
     for i, j in enumerate(model.joints):
-        out.append(f"q[{i}] in [{j.lower:.6g}, {j.upper:.6g}] rad (joint limits), "
-                   f"|qd[{i}]| <= {j.max_speed:.6g} rad/s, |qdd[{i}]| <= {j.max_accel:.6g} rad/s^2")
+        u = "rad" if j.revolute else "m"
+        out.append(f"q[{i}] in [{j.lower:.6g}, {j.upper:.6g}] {u} (joint limits), "
+                   f"|qd[{i}]| <= {j.max_speed:.6g} {u}/s, |qdd[{i}]| <= {j.max_accel:.6g} {u}/s^2")
     out.append("gravity (" + ", ".join(_n(g) for g in model.gravity) + ") m/s^2 in the "
                "base frame")
     out.append("links (frame: joint = just after the joint's rotation, link = Fu's link "
@@ -210,6 +211,27 @@ def model_lines(model) -> list[str]:
     out.append(f"  damped below sigma_min(J) = {_n(nt.sigma_damping)} m/rad (lambda up to "
                f"{_n(nt.lambda_max)} m/rad), fading below a residual of "
                f"{_n(nt.damping_residual)} m")
+    return out
+
+
+def joint_macros(model, P: str, literal) -> list[dict]:
+    """The header's joint macros: P N_JOINTS, and per joint i (as in q[i]) its limits
+    Qi_MIN, Qi_MAX, its speed and acceleration bounds QDi_MAX, QDDi_MAX and, where the
+    model gives one, its effort limit TAUi_MAX, in SI units (rad or m), each printed
+    as a literal of the variant's type."""
+    out = [{"name": f"{P}N_JOINTS", "value": str(model.n), "doc": "joints, the length of q"}]
+    for i, j in enumerate(model.joints):
+        u = "rad" if j.revolute else "m"
+        what = f"q[{i}]" + (f" ({j.label})" if j.label else "")
+        out += [{"name": f"{P}Q{i}_MIN", "value": literal(j.lower), "doc": f"{what} lower limit [{u}]"},
+                {"name": f"{P}Q{i}_MAX", "value": literal(j.upper), "doc": f"{what} upper limit [{u}]"},
+                {"name": f"{P}QD{i}_MAX", "value": literal(j.max_speed),
+                 "doc": f"|qd[{i}]| bound [{u}/s]"},
+                {"name": f"{P}QDD{i}_MAX", "value": literal(j.max_accel),
+                 "doc": f"|qdd[{i}]| bound [{u}/s^2]"}]
+        if j.max_effort is not None:
+            out.append({"name": f"{P}TAU{i}_MAX", "value": literal(j.max_effort),
+                        "doc": f"|tau[{i}]| effort limit [{'N m' if j.revolute else 'N'}]"})
     return out
 
 
@@ -388,6 +410,8 @@ def render(ks: KernelSet, v: FloatVariant) -> dict[str, str]:
         "kernels": [kernel_context(k, ks, v) for k in ks.kernels],
         "notes": ks.notes,
         "model_lines": model_lines(m),
+        "n_joints": m.n,
+        "joint_macros": joint_macros(m, P + "_", v.literal),
         "header": f"{m.prefix}.h",
         "mant": 53 if v.ctype == "double" else 24,
         "lit": {"zero": v.literal(0.0), "one": v.literal(1.0), "two": v.literal(2.0),

@@ -305,7 +305,7 @@ def fixed_files(ks: KernelSet, domain: FixedDomain | None = None) -> dict[str, s
         dlines.append("  of J(q) qd over the (q, qd) domain")
     for name, why in fs.skipped:
         dlines.append(f"not in this variant: {name} ({why})")
-    macros, seen = [], {}
+    macros, seen = [(f"{P}N_JOINTS", str(m.n), "joints, the length of q")], {}
     for k in fs.kernels:
         for a in k.args:
             if a.ctype != "q":
@@ -356,6 +356,7 @@ def fixed_files(ks: KernelSet, domain: FixedDomain | None = None) -> dict[str, s
         "model_file": Path(m.path).name,
         "model_sha256": m.digest,
         "model_lines": model_lines(m),
+        "n_joints": m.n,
         "header": f"{m.prefix}.h",
         "domain_source": dom.source,
         "domain": dlines,
