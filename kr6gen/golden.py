@@ -183,7 +183,7 @@ def joint_step(model) -> np.ndarray:
 # --------------------------------------------------------------------------
 # mpmath evaluation of SymPy expressions
 
-_IN, _CONST, _FLOAT, _ADD, _MUL, _POW, _SQRT, _RSQRT, _SIN, _COS, _ATAN2 = range(11)
+_IN, _CONST, _FLOAT, _ADD, _MUL, _POW, _SQRT, _RSQRT, _SIN, _COS, _ATAN2, _SIGN = range(12)
 _RND = mpmath.libmp.round_nearest
 
 
@@ -241,6 +241,8 @@ class _Program:
             i = self._add((_COS, self._compile(e.args[0])))
         elif e.func == sp.atan2:
             i = self._add((_ATAN2, (self._compile(e.args[0]), self._compile(e.args[1]))))
+        elif e.func == sp.sign:  # the drives' Coulomb friction
+            i = self._add((_SIGN, self._compile(e.args[0])))
         else:
             raise ValueError(f"golden: no mpmath evaluation for {e.func}")
         self.slot[e] = i
@@ -287,6 +289,8 @@ class _Program:
                     v[k] = L.mpf_sin(v[a], prec, _RND)
                 elif code == _COS:
                     v[k] = L.mpf_cos(v[a], prec, _RND)
+                elif code == _SIGN:
+                    v[k] = L.from_int(L.mpf_sign(v[a]))
                 else:  # _ATAN2
                     v[k] = L.mpf_atan2(v[a[0]], v[a[1]], prec, _RND)
             return [mpmath.mpf(v[j]) for j in self.outs]
@@ -1014,9 +1018,9 @@ class Golden:
             with mpmath.workdps(DPS):
                 Dl = self.ref("mass_matrix", {"q": q[s]})
                 D = mpmath.matrix([Dl[n * i:n * i + n] for i in range(n)])
-                h = self.ref("coriolis", {"q": q[s], "qd": qd[s]})
-                c = self.ref("gravity", {"q": q[s]})
-                b = mpmath.matrix([mpmath.mpf(float(tau[i])) - h[i] - c[i] for i in range(n)])
+                # h + c (+ the drives' friction): the inverse dynamics at qdd = 0
+                hc = self.ref("inverse_dynamics", {"q": q[s], "qd": qd[s], "qdd": [0.0] * n})
+                b = mpmath.matrix([mpmath.mpf(float(tau[i])) - hc[i] for i in range(n)])
                 x = mpmath.lu_solve(D, b)
                 exp = [float(x[i]) for i in range(n)]
                 rounding = printed_rounding(exp, [x[i] for i in range(n)])

@@ -792,6 +792,15 @@ def dynamics_kernels(model: Model, d: Derivation) -> list[Kernel]:
     def outs(target, exprs):
         return [(f"{target}[{i}]", e) for i, e in enumerate(exprs)]
 
+    # the drive trains (kr6gen.model.Drive): rotor inertia on D's diagonal (the
+    # exact rational of each double G^2 I_m), friction at the joint
+    Ia = [sp.Rational(x) for x in model.reflected_inertia]
+    fr = [sp.Integer(0) if dr is None else
+          sp.Rational(dr.viscous) * qd[i] + sp.Rational(dr.coulomb) * sp.sign(qd[i])
+          + sp.Rational(dr.friction_offset) for i, dr in enumerate(model.friction_drives)]
+    has_rotor, has_friction = any(Ia), any(f != 0 for f in fr)
+    rotor_K = sum((Ia[i] * qd[i] ** 2 for i in range(n)), sp.Integer(0)) / 2
+
     # -- the recursive forms -------------------------------------------------------
     # D, H, h, tau and the forward dynamics' terms are the same functions of the
     # chain's own bodies and of its grouped ones (kr6gen.derive.regroup: fewer
@@ -815,7 +824,7 @@ def dynamics_kernels(model: Model, d: Derivation) -> list[Kernel]:
     def r_D(s):
         B = Binder()
         D = rec.crba(s, B)
-        return [D[i, k] for i in range(n) for k in range(n)], B
+        return [D[i, k] + (Ia[i] if i == k else 0) for i in range(n) for k in range(n)], B
 
     @fewest
     def r_H(s):
@@ -842,26 +851,27 @@ def dynamics_kernels(model: Model, d: Derivation) -> list[Kernel]:
     @fewest
     def r_tau(s):
         B = Binder()
-        return rec.rnea(s, B), B
+        return [t + Ia[i] * qdd[i] + fr[i] for i, t in enumerate(rec.rnea(s, B))], B
 
     @fewest
     def r_fd(s):
         B = Binder()
         D = rec.crba(s, B)
         bias = rec.rnea(s, B, qdd=False)
-        return [D[i, k] for i, k in packed] + [tau[i] - bias[i] for i in range(n)], B
+        return [D[i, k] + (Ia[i] if i == k else 0) for i, k in packed] + \
+            [tau[i] - bias[i] - fr[i] for i in range(n)], B
 
     def r_E():
         B = Binder()
-        fr = rec.frames(ser, B)
-        return list(rec.energies(ser, B, fr)), B
+        K, P = rec.energies(ser, B, rec.frames(ser, B))
+        return [K + rotor_K, P], B
 
     if d.lag is not None:
         ch = d.lag
         dyn = d.dynamics
-        D, H, c = dyn.D, dyn.H, dyn.c
+        D, H, c = dyn.D + sp.diag(*Ia), dyn.H, dyn.c
         h = dyn.h(qd)
-        tau_expr = D * sp.Matrix(qdd) + h + c
+        tau_expr = D * sp.Matrix(qdd) + h + c + sp.Matrix(fr)
         K = sp.Rational(1, 2) * (sp.Matrix(qd).T * D * sp.Matrix(qd))[0, 0]
         # the same terms in named intermediates D_ik, dD_ik/dq_j (LagrangeForm): with one
         # sin and cos per joint (angle_sum_block tries its angle sums), and written
@@ -873,7 +883,7 @@ def dynamics_kernels(model: Model, d: Derivation) -> list[Kernel]:
             return [hi + f.rewrite(ci) for hi, ci in zip(f.h(qd), c)]
 
         def tau_of(f):
-            return [sum((f.D[i, k] * qdd[k] for k in range(n)), hc)
+            return [sum((f.D[i, k] * qdd[k] for k in range(n)), hc) + fr[i]
                     for i, hc in enumerate(hc_of(f))]
 
         def forms_of(make):
@@ -903,11 +913,12 @@ def dynamics_kernels(model: Model, d: Derivation) -> list[Kernel]:
             return best_block(ch, outs(target, exprs), names, cands, blocks,
                               spec_sums=len(forms) == 1, recursive=(outs(target, rexprs), B.defs))
 
-        b = sp.Matrix(tau) - h - c
+        b = sp.Matrix(tau) - h - c - sp.Matrix(fr)
         fd_lag = [D[i, k] for i, k in packed] + [b[i] for i in range(n)]
 
         def fd_of(f):
-            return ([f.D[i, k] for i, k in packed] + [tau[i] - hc for i, hc in enumerate(hc_of(f))],
+            return ([f.D[i, k] for i, k in packed]
+                    + [tau[i] - hc - fr[i] for i, hc in enumerate(hc_of(f))],
                     f.D_defs + f.dD_defs)
 
         def H_of(f):
@@ -951,7 +962,9 @@ def dynamics_kernels(model: Model, d: Derivation) -> list[Kernel]:
     return [
         Kernel("mass_matrix", "dynamics", f"inertia matrix D(q){geo_text}",
                ["The joint-space inertia matrix: symmetric positive definite.",
-                f"D[{n}*i + k], {n}x{n} row-major [kg m^2; kg m and kg for prismatic joints]."],
+                f"D[{n}*i + k], {n}x{n} row-major [kg m^2; kg m and kg for prismatic joints]."]
+               + (["With the drives' rotor inertia seen at the joint (G^2 I_m, the model's",
+                   "[joints.drive]) on its diagonal."] if has_rotor else []),
                [QA, Arg("D", n * n, f"{n}x{n} row-major [kg m^2]", out=True, unit="kg m^2")],
                **kws["D"]),
         Kernel("coriolis_matrices", "dynamics", "Coriolis and centrifugal matrices H_i(q)",
@@ -970,12 +983,20 @@ def dynamics_kernels(model: Model, d: Derivation) -> list[Kernel]:
                [QA, Arg("c", n, effort, out=True, unit="N m")],
                **kws["c"]),
         Kernel("inverse_dynamics", "dynamics", "inverse dynamics tau = D qdd + h + c",
-               ["Joint torques (forces) that produce qdd at (q, qd) [N m]."],
+               ["Joint torques (forces) that produce qdd at (q, qd) [N m]."]
+               + (["D includes the drives' rotor inertia; tau the drives' friction",
+                   "tau_f = viscous qd + coulomb sign(qd) + friction_offset per joint (the",
+                   "model's [joints.drive]; sign(0) = 0, the exact sign)."] if has_friction
+                  else ["D includes the drives' rotor inertia (the model's [joints.drive])."]
+                  if has_rotor else []),
                [QA, QD, QDD, Arg("tau", n, effort, out=True, unit="N m")],
                **kws["tau"]),
         Kernel("forward_dynamics", "dynamics", "forward dynamics qdd = D^-1 (tau - h - c)",
-               [f"L diag(d) L^T solve of D qdd = tau - h - c ({n}x{n}, unrolled).",
-                "Errors (qdd = 0): E_NOT_PD if D is not positive definite to working",
+               [f"L diag(d) L^T solve of D qdd = tau - h - c{' - tau_f' if has_friction else ''} "
+                f"({n}x{n}, unrolled)."]
+               + (["tau_f: the drives' friction at qd, as in inverse_dynamics (sign(0) = 0)."]
+                  if has_friction else [])
+               + ["Errors (qdd = 0): E_NOT_PD if D is not positive definite to working",
                 "precision, E_INPUT for non-finite inputs, E_RANGE if D, b or qdd overflowed",
                 "(finite inputs far outside any physical range)."],
                [QA, QD, Arg("tau", n, "joint torques [N m; N]"),
@@ -1002,7 +1023,8 @@ def dynamics_kernels(model: Model, d: Derivation) -> list[Kernel]:
                consts={"SIGMA_D": ns.sigma_damping, "LAMBDA_MAX": ns.lambda_max}),
         Kernel("energy", "dynamics", "kinetic and potential energy",
                ["E[0] = K = 1/2 qd^T D qd, E[1] = P = -sum_j m_j g.c_j (c_j body j's centre of "
-                "mass) [J]."],
+                "mass) [J]."] + (["K includes the rotors' (D's rotor inertia)."] if has_rotor
+                                 else []),
                [QA, QD, Arg("E", 2, "kinetic, potential energy [J]", out=True, unit="J")],
                **kws["E"]),
     ]

@@ -60,6 +60,45 @@ class Factor:
 
 
 @dataclass(frozen=True)
+class Drive:
+    """A joint's drive train ([joints.drive]): gear_ratio G = d(motor angle)/dq (motor
+    turns per joint turn; for a prismatic joint motor turns per metre), the rotor's
+    inertia on the motor side, and the friction at the joint: tau_f = viscous qd +
+    coulomb sign(qd) + friction_offset (sign(0) = 0).  reflected is the rotor
+    inertia seen at the joint: G^2 rotor_inertia (revolute), (2 pi G)^2 rotor_inertia
+    (prismatic, kg)."""
+
+    gear_ratio: float = 1.0
+    rotor_inertia: float = 0.0  # kg m^2, motor side
+    viscous: float = 0.0  # N m s/rad or N s/m
+    coulomb: float = 0.0  # N m or N
+    friction_offset: float = 0.0  # N m or N
+    source: str = ""
+    revolute: bool = True
+
+    @property
+    def reflected(self) -> float:
+        g = self.gear_ratio if self.revolute else 2 * math.pi * self.gear_ratio
+        return g * g * self.rotor_inertia
+
+    @property
+    def has_friction(self) -> bool:
+        return bool(self.viscous or self.coulomb or self.friction_offset)
+
+
+@dataclass(frozen=True)
+class Encoder:
+    """A joint's encoder ([joints.encoder]): counts = offset + sign counts_per_rev
+    (motor turns), motor turns = G q / (2 pi) for a revolute joint and G q for a
+    prismatic one (G the drive's gear_ratio, 1 without a drive)."""
+
+    counts_per_rev: int
+    sign: int
+    offset: int
+    source: str = ""
+
+
+@dataclass(frozen=True)
 class Joint:
     name: str
     lower: float  # rad (revolute) or m (prismatic)
@@ -73,6 +112,17 @@ class Joint:
     kind: str = "revolute"  # or "prismatic"
     label: str = ""
     max_effort: float | None = None  # N m or N
+    drive: Drive | None = None
+    encoder: Encoder | None = None
+
+    @property
+    def counts_per_unit(self) -> float:
+        """Encoder counts per rad (m) of q, signed; None without an encoder."""
+        if self.encoder is None:
+            return None
+        g = self.drive.gear_ratio if self.drive is not None else 1.0
+        turns = g / (2 * math.pi) if self.revolute else g
+        return self.encoder.sign * self.encoder.counts_per_rev * turns
 
     @property
     def revolute(self) -> bool:
@@ -121,6 +171,20 @@ class Model:
     source_text: str = field(repr=False, default="")
     frames: tuple[Frame, ...] = ()
     warnings: tuple[str, ...] = ()  # data kept with a warning ("field: reason")
+    friction: bool = True  # [dynamics] friction: the drives' friction in the dynamics
+
+    @property
+    def reflected_inertia(self) -> list[float]:
+        """Per joint the drive's rotor inertia seen at the joint (0 without a drive)."""
+        return [j.drive.reflected if j.drive is not None else 0.0 for j in self.joints]
+
+    @property
+    def friction_drives(self) -> list:
+        """Per joint the Drive whose friction the dynamics include, else None."""
+        if not self.friction:
+            return [None] * self.n
+        return [j.drive if j.drive is not None and j.drive.has_friction else None
+                for j in self.joints]
 
     @property
     def n(self) -> int:
@@ -383,6 +447,7 @@ def _kind(mode: int) -> str:
 
 
 _TOP = {"robot", "lengths", "chain", "dh", "tool", "frames", "joints", "gravity", "links",
+        "dynamics",
         "payload", "ik_newton"}
 
 
@@ -563,6 +628,12 @@ def parse_model(text: str, path: str | Path = "<string>") -> Model:
         rd.fail("ik_newton.max_iterations", f"{newton.max_iterations} is above 10000 "
                                             "(it must fit a 16-bit int on old DSPs)")
 
+    dyn_t = rd.table(data.get("dynamics", {}), "dynamics", {"friction", "source"}, set())
+    friction = dyn_t.get("friction", True)
+    if not isinstance(friction, bool):
+        rd.fail("dynamics.friction", f"expected true or false, got {shown(friction)}")
+    _source(rd, dyn_t, "dynamics")
+
     from .importers.plausibility import model_findings
 
     # a violated triangle inequality the parser kept (triangle_inequality = "warn")
@@ -572,7 +643,8 @@ def parse_model(text: str, path: str | Path = "<string>") -> Model:
     model = Model(path=str(path), name=name, prefix=prefix, lengths=lengths,
                   length_sources=length_sources, chain=chain, joints=tuple(joints),
                   gravity=gravity, links=tuple(links), payload=payload, newton=newton,
-                  source_text=text, frames=frames, warnings=tuple(warnings))
+                  source_text=text, frames=frames, warnings=tuple(warnings),
+                  friction=friction)
     check_servable(rd, model)
     return model
 
@@ -594,7 +666,7 @@ def parse_joint(rd: Reader, j, i: int) -> Joint:
             else "max_speed_m_s", "accel": "max_accel_deg_s2" if rev else "max_accel_m_s2",
             "offset": f"axis_offset_{u}"}
     rd.table(j, fld, {"name", "label", "type", "max_effort", "axis_name", "axis_sign",
-                      "source", *keys.values()},
+                      "source", "drive", "encoder", *keys.values()},
              {"name", keys["lower"], keys["upper"], keys["speed"], keys["accel"], "source"})
     jname = rd.string(j, "name", fld)
     lo = rd.number(j, keys["lower"], fld)
@@ -632,13 +704,61 @@ def parse_joint(rd: Reader, j, i: int) -> Joint:
     effort = None
     if "max_effort" in j:
         effort = rd.number(j, "max_effort", fld, positive=True)
+    drive = parse_drive(rd, j["drive"], f"{fld}.drive", rev) if "drive" in j else None
+    encoder = parse_encoder(rd, j["encoder"], f"{fld}.encoder") if "encoder" in j else None
     return Joint(
+        drive=drive, encoder=encoder,
         name=jname, lower=conv(lo), upper=conv(hi),
         max_speed=conv(rd.number(j, keys["speed"], fld, positive=True)),
         max_accel=conv(rd.number(j, keys["accel"], fld, positive=True)),
         axis_name=rd.string(j, "axis_name", fld, default=f"A{i + 1}"),
         axis_sign=sign, axis_offset=conv(offset), source=rd.string(j, "source", fld),
         kind=kind, label=rd.string(j, "label", fld, default=""), max_effort=effort)
+
+
+MAX_DRIVE = 1e6  # kg m^2 (reflected), N m, N m s/rad: far above any drive train
+
+
+def parse_drive(rd: Reader, d, fld: str, rev: bool) -> Drive:
+    """[joints.drive]: gear ratio, rotor inertia, friction (docs/MODEL_FILE.md)."""
+    rd.table(d, fld, {"gear_ratio", "rotor_inertia", "viscous", "coulomb", "friction_offset",
+                      "source"}, {"source"})
+    gear = rd.number(d, "gear_ratio", fld, positive=True, default=1.0)
+    vals = {}
+    for key in ("rotor_inertia", "viscous", "coulomb"):
+        v = rd.number(d, key, fld, default=0.0)
+        if v < 0:
+            rd.fail(f"{fld}.{key}", f"must be >= 0, got {v}")
+        vals[key] = v
+    off = rd.number(d, "friction_offset", fld, default=0.0)
+    dr = Drive(gear, vals["rotor_inertia"], vals["viscous"], vals["coulomb"], off,
+               rd.string(d, "source", fld), rev)
+    unit = "kg m^2" if rev else "kg"
+    if not dr.reflected <= MAX_DRIVE:
+        rd.fail(f"{fld}.rotor_inertia", f"the rotor inertia seen at the joint, "
+                                        f"{dr.reflected:.3g} {unit}, is beyond {MAX_DRIVE:g} "
+                                        f"{unit}: no drive train is that large")
+    for key in ("viscous", "coulomb", "friction_offset"):
+        if not abs(getattr(dr, key)) <= MAX_DRIVE:
+            rd.fail(f"{fld}.{key}", f"{getattr(dr, key):.3g} is beyond {MAX_DRIVE:g}: no "
+                                    f"drive train's friction is that large")
+    return dr
+
+
+def parse_encoder(rd: Reader, e, fld: str) -> Encoder:
+    """[joints.encoder]: counts per motor turn, sign, offset (docs/MODEL_FILE.md)."""
+    rd.table(e, fld, {"counts_per_rev", "sign", "offset", "source"},
+             {"counts_per_rev", "source"})
+    cpr = rd.integer(e, "counts_per_rev", fld, 1, 0)
+    if cpr > 2 ** 31 - 1:
+        rd.fail(f"{fld}.counts_per_rev", f"{cpr} is above 2^31 - 1")
+    sign = rd.integer(e, "sign", fld, -1, 1)
+    if sign not in (1, -1):
+        rd.fail(f"{fld}.sign", f"must be +1 or -1, got {sign}")
+    off = rd.integer(e, "offset", fld, -(2 ** 31), 0)
+    if off > 2 ** 31 - 1:
+        rd.fail(f"{fld}.offset", f"{off} is beyond a 32-bit count")
+    return Encoder(cpr, sign, off, rd.string(e, "source", fld))
 
 
 def parse_frames(rd: Reader, fl, lengths: dict[str, float], n: int) -> tuple[Frame, ...]:

@@ -86,7 +86,10 @@ class Arm:
 
     @cached_property
     def pin(self):
-        """(Pinocchio model, frame id of the end frame)."""
+        """(Pinocchio model, frame id of the end frame).  URDF has no drive train: the
+        model's rotor inertias (G^2 I_m, computed here from the model file's numbers)
+        become Pinocchio's armature, which its rnea, crba, aba and kinetic energy
+        include; the friction is not Pinocchio's (see friction())."""
         import pinocchio as pin
 
         from reference.pinocchio_urdf import arm_model, snap_rotations
@@ -95,10 +98,30 @@ class Arm:
             model, fid = arm_model(self.urdf, self.joints, self.tip)
             # the importer takes every angle within 1e-9 rad of a quarter turn as that
             # quarter turn (the UR5's 1.57079632679 rad): the same placements here
-            return snap_rotations(model), fid
-        model = pin.buildModelFromUrdf(str(self.urdf))
-        model.gravity.linear = np.array(self.model.gravity, float)
-        return model, model.getFrameId("end")
+            model = snap_rotations(model)
+        else:
+            model = pin.buildModelFromUrdf(str(self.urdf))
+            model.gravity.linear = np.array(self.model.gravity, float)
+            fid = model.getFrameId("end")
+        arm = []
+        for j in self.model.joints:
+            d = j.drive
+            g = 0.0 if d is None else d.gear_ratio * (1.0 if j.revolute else 2 * np.pi)
+            arm.append(0.0 if d is None else g * g * d.rotor_inertia)
+        model.armature = np.array(arm)
+        return model, fid
+
+    def friction(self, qd) -> np.ndarray:
+        """The drives' friction torques at qd, from the model file's numbers:
+        viscous qd + coulomb sign(qd) + friction_offset ([dynamics] friction = false: 0)."""
+        out = np.zeros(self.model.n)
+        if not self.model.friction:
+            return out
+        for i, j in enumerate(self.model.joints):
+            d = j.drive
+            if d is not None:
+                out[i] = d.viscous * qd[i] + d.coulomb * np.sign(qd[i]) + d.friction_offset
+        return out
 
 
 _CACHE: dict[str, Arm] = {}

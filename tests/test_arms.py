@@ -53,13 +53,15 @@ def pin_refs(a, q, qd, qdd) -> dict:
     model, fid = a.pin
     data = model.createData()
     qp = pin_q(model, q)
-    ref = {"inverse_dynamics": pin.rnea(model, data, qp, qd, qdd).copy(),
+    # Pinocchio's rnea with the rotors (armature); the drives' friction added
+    rnea = pin.rnea(model, data, qp, qd, qdd).copy()
+    ref = {"inverse_dynamics": rnea + a.friction(qd), "rnea": rnea,
            "gravity": pin.computeGeneralizedGravity(model, data, qp).copy()}
     ref["coriolis"] = pin.rnea(model, data, qp, qd, np.zeros(model.nv)) - ref["gravity"]
     M = pin.crba(model, data, qp)
     M = np.triu(M) + np.triu(M, 1).T
     ref["mass_matrix"] = M.ravel()
-    ref["forward_dynamics"] = pin.aba(model, data, qp, qd, ref["inverse_dynamics"]).copy()
+    ref["forward_dynamics"] = pin.aba(model, data, qp, qd, rnea).copy()
     ref["energy"] = np.array([pin.computeKineticEnergy(model, data, qp, qd),
                               pin.computePotentialEnergy(model, data, qp)])
     pin.forwardKinematics(model, data, qp)
@@ -143,7 +145,8 @@ def test_kernels_against_pinocchio(name, variant):
         st = ck.fn("forward_dynamics")(ck.arr(q[s]), ck.arr(qd[s]), ck.arr(tau), out)
         got = np.array(list(out))
         M = ref["M"]
-        refq = pin.aba(a.pin[0], a.pin[0].createData(), pin_q(a.pin[0], q[s]), qd[s], tau)
+        refq = pin.aba(a.pin[0], a.pin[0].createData(), pin_q(a.pin[0], q[s]), qd[s],
+                       tau - a.friction(qd[s]))
         sv = np.linalg.svd(M, compute_uv=False)
         kappa = sv[0] / sv[-1]
         x = np.max(np.abs(refq))
@@ -180,14 +183,16 @@ def test_physics(name):
         x = np.max(np.abs(qdd[s]))
         tol = 2 * 1.01 * (n * bid / sv[-1] + (n * (n + 1) + 16) * u * sv[0] / sv[-1] * x)
         assert st == 0 and np.max(np.abs(back - qdd[s])) <= tol, (name, s, back, qdd[s], tol)
-    # free motion from rest (tau = 0, under gravity) for 0.2 s, RK4 at two step sizes
+    # free motion from rest (under gravity, the drives' friction cancelled by tau =
+    # friction(qd) from the model file's numbers) for 0.2 s, RK4 at two step sizes
     x0 = np.concatenate([0.5 * (a.model.lower + a.model.upper), np.zeros(n)])
 
     def energy(x):
         return float(np.sum(ck.expr(kern["energy"], [x[None, :n], x[None, n:]])[0]))
 
     def f(x):
-        st = ck.fn("forward_dynamics")(ck.arr(x[:n]), ck.arr(x[n:]), ck.arr(np.zeros(n)), out)
+        st = ck.fn("forward_dynamics")(ck.arr(x[:n]), ck.arr(x[n:]), ck.arr(a.friction(x[n:])),
+                                       out)
         assert st == 0
         return np.concatenate([x[n:], np.array(list(out))])
 
@@ -376,3 +381,79 @@ def test_joint_macros(name, tmp_path):
                                                 text=True).stdout.split()]
         rnd = np.float32 if variant == "f32" else np.float64
         assert got == [float(rnd(x)) for x in want], (variant, names)
+
+
+def test_encoder_conversions(name, tmp_path):
+    """Encoder counts <-> q in every header (kr6gen.encoders), for each joint with an
+    [joints.encoder]: a C program converts counts spread over the joint's limits (and
+    the limits' own counts) and back; against the model file's numbers, counts =
+    offset + sign counts_per_rev G q / (2 pi) (G q for a prismatic joint), in exact
+    rational arithmetic here:
+    * f64: q within 2 ulps of |q| (one rounding of 1/K, of the difference, of the
+      product), f32 within 3 float32 ulps plus the count's own 2^-24 rounding;
+      counts from that q: the same count back (f32: within the header's 1 + |K q|
+      2^-22 counts, float's 24 bits);
+    * fixed: q within the bound its header states (in units of q's format), and the
+      count back exact.
+    An arm without encoders has no conversions."""
+    import subprocess
+    from fractions import Fraction
+
+    a = arm(name)
+    m = a.model
+    enc = [(i, j) for i, j in enumerate(m.joints) if j.encoder is not None]
+    if not enc:
+        for v in ("f64", "f32", "fixed"):
+            assert "_FROM_COUNTS" not in a.files[f"{v}/{m.prefix}.h"].upper()
+        return
+    P = m.prefix.upper()
+    px = m.prefix + "x_"
+    qf = int(next(line.split()[2].strip("()") for line in
+                  a.files[f"fixed/{m.prefix}.h"].splitlines()
+                  if line.startswith(f"#define {P}X_Q_FRAC ")))
+    for i, j in enc:
+        K = Fraction(j.encoder.sign * j.encoder.counts_per_rev) * Fraction(
+            j.drive.gear_ratio if j.drive is not None else 1.0)
+        if j.revolute:
+            K /= 2 * Fraction(np.pi)
+        c_lo = j.encoder.offset + float(K) * j.lower
+        c_hi = j.encoder.offset + float(K) * j.upper
+        lo, hi = sorted((int(np.ceil(c_lo)), int(np.floor(c_hi))) if K > 0 else
+                        (int(np.ceil(c_hi)), int(np.floor(c_lo))))
+        counts = sorted({lo, hi, j.encoder.offset, *np.linspace(lo, hi, 41).astype(int).tolist()})
+        exact = [float((c - j.encoder.offset) / K) for c in counts]
+        for variant in ("f64", "f32", "fixed"):
+            if variant == "fixed":
+                body = "".join(
+                    f'    {{ int32_t q = {px}q{i}_from_counts({c}); printf("%ld %ld\\n", '
+                    f'(long)q, (long){px}counts{i}_from_q(q)); }}\n' for c in counts)
+            else:
+                T = "double" if variant == "f64" else "float"
+                body = "".join(
+                    f'    {{ {T} q = {P}_Q{i}_FROM_COUNTS({c}L); printf("%.17g %ld\\n", '
+                    f'(double)q, (long)({P}_COUNTS{i}_FROM_Q(q))); }}\n' for c in counts)
+            src = tmp_path / f"enc_{variant}_{i}.c"
+            src.write_text(f'#include <stdio.h>\n#include <stdint.h>\n#include "{m.prefix}.h"\n'
+                           f"int main(void)\n{{\n{body}    return 0;\n}}\n")
+            exe = tmp_path / f"enc_{variant}_{i}"
+            subprocess.run(["cc", "-std=c99", "-Wall", "-Werror", f"-I{a.out / variant}",
+                            str(src), "-o", str(exe), "-lm"], check=True)
+            rows = [r.split() for r in subprocess.run([str(exe)], check=True,
+                                                      capture_output=True,
+                                                      text=True).stdout.splitlines()]
+            for c, x, (qs, back) in zip(counts, exact, rows):
+                if variant == "fixed":
+                    hdr = a.files[f"fixed/{m.prefix}.h"]
+                    doc = next(line for line in hdr.splitlines()
+                               if line.startswith(f"/* {px}q{i}_from_counts:"))
+                    bound = float(doc.split("within ")[1].split()[0])
+                    assert abs(int(qs) - x * 2 ** qf) <= bound, (name, i, c, qs, x)
+                else:
+                    ulp = np.spacing(np.float64(abs(x))) if variant == "f64" else \
+                        float(np.spacing(np.float32(abs(x))))
+                    tol = 2 * ulp if variant == "f64" else 3 * ulp + 2.0 ** -24 * abs(x)
+                    assert abs(float(qs) - x) <= tol, (name, variant, i, c, qs, x)
+                # the count back: exact, except float's 24 bits beyond 2^22 counts (the
+                # header's 1 + |K q| 2^-22)
+                slack = 0 if variant != "f32" else 1 + abs(c - j.encoder.offset) * 2.0 ** -22
+                assert abs(int(back) - c) <= slack, (name, variant, i, c, back)

@@ -300,3 +300,47 @@ def test_named_frames_are_validated():
         with pytest.raises(ModelError) as e:
             parse_model(frames(*tables), "f.toml")
         assert e.value.field.startswith(fld), (what, e.value)
+
+
+def test_drive_trains_and_encoders_are_read_and_validated():
+    """[joints.drive], [joints.encoder] and [dynamics] (docs/MODEL_FILE.md): the numbers
+    as written, the reflected inertia G^2 I_m ((2 pi G)^2 I_m for a prismatic joint),
+    counts per unit sign counts_per_rev G / (2 pi); friction = false leaves the
+    friction out of the model's dynamics; each bad value names its field."""
+    from pathlib import Path
+
+    scara = (Path(__file__).resolve().parent / "data" / "scara.toml").read_text()
+    m = parse_model(scara, "scara.toml")
+    d0, d2 = m.joints[0].drive, m.joints[2].drive
+    assert (d0.gear_ratio, d0.rotor_inertia, d0.viscous, d0.coulomb, d0.friction_offset) == \
+        (80.0, 3.3e-5, 0.9, 1.8, 0.05)
+    assert m.reflected_inertia[0] == 80.0 ** 2 * 3.3e-5
+    assert m.reflected_inertia[2] == (2 * math.pi * 50.0) ** 2 * 0.6e-5
+    e1 = m.joints[1].encoder
+    assert (e1.counts_per_rev, e1.sign, e1.offset) == (131072, -1, 52000)
+    assert m.joints[1].counts_per_unit == -131072 * 50.0 / (2 * math.pi)
+    assert m.joints[3].encoder is None and m.friction
+    assert all(dr is not None for dr in m.friction_drives)
+    off = parse_model(scara.replace("[gravity]", "[dynamics]\nfriction = false\n\n[gravity]", 1),
+                      "scara.toml")
+    assert not off.friction and off.friction_drives == [None] * 4
+    assert off.reflected_inertia == m.reflected_inertia
+    bad = {
+        "rotor_inertia = 3.3e-5": ("rotor_inertia = -3.3e-5", "joints[0].drive.rotor_inertia"),
+        "viscous = 0.9": ("viscous = -0.9", "joints[0].drive.viscous"),
+        "gear_ratio = 80.0": ("gear_ratio = 0.0", "joints[0].drive.gear_ratio"),
+        "coulomb = 1.8": ("coulomb = 1.8\nstiction = 2.0", "joints[0].drive.stiction"),
+        "counts_per_rev = 1048576": ("counts_per_rev = 0", "joints[0].encoder.counts_per_rev"),
+        "sign = -1": ("sign = 2", "joints[1].encoder.sign"),
+        "offset = 52000": ("offset = 52000.5", "joints[1].encoder.offset"),
+        "[gravity]": ("[dynamics]\nfriction = 1\n\n[gravity]", "dynamics.friction"),
+    }
+    for old, (new, fld) in bad.items():
+        assert old in scara, old
+        with pytest.raises(ModelError) as e:
+            parse_model(scara.replace(old, new, 1), "scara.toml")
+        assert e.value.field == fld, (old, e.value)
+    with pytest.raises(ModelError) as e:  # a rotor no drive train has
+        parse_model(scara.replace("rotor_inertia = 3.3e-5", "rotor_inertia = 300.0", 1),
+                    "scara.toml")
+    assert e.value.field == "joints[0].drive.rotor_inertia"

@@ -11,7 +11,7 @@ Node kinds:
     ("const", value)         a real constant (a float)
     ("add", a, b) ("sub", a, b) ("mul", a, b) ("div", a, b)
     ("neg", a)
-    ("call", fname, a[, b])  sin cos sqrt atan2
+    ("call", fname, a[, b])  sin cos sqrt atan2 sign
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ import sympy as sp
 
 Node = tuple
 
-FUNCS = {sp.sin: "sin", sp.cos: "cos", sp.atan2: "atan2", sp.acos: "acos"}
+FUNCS = {sp.sin: "sin", sp.cos: "cos", sp.atan2: "atan2", sp.acos: "acos", sp.sign: "sign"}
 
 
 def _mul_chain(nodes: list[Node]) -> Node:
@@ -276,7 +276,7 @@ def horner(e: sp.Expr) -> sp.Expr:
 # and cos after its argument (argument reduction, polynomials and combination:
 # 13 dependent operations, kr6gen.codegen.trig)
 DIV_LATENCY = 4
-CALL_LATENCY = {"sin": 13, "cos": 13, "sqrt": 5, "atan2": 20, "acos": 20}
+CALL_LATENCY = {"sin": 13, "cos": 13, "sqrt": 5, "atan2": 20, "acos": 20, "sign": 2}
 
 
 def _chain(n: Node, kinds: tuple[str, ...], sign: int, out: list) -> None:

@@ -15,6 +15,7 @@ import numpy as np
 
 from ..kernels import STATUS, Kernel, KernelSet, LagrangeForm
 from ..model import domain_box
+from .. import encoders
 from ..paths import TEMPLATE_DIR
 from ..verify.trig_table import trig_ulps
 from .ir import Block, Node
@@ -412,6 +413,7 @@ def render(ks: KernelSet, v: FloatVariant) -> dict[str, str]:
         "model_lines": model_lines(m),
         "n_joints": m.n,
         "joint_macros": joint_macros(m, P + "_", v.literal),
+        "encoder_macros": encoders.float_macros(m, P + "_", v),
         "header": f"{m.prefix}.h",
         "mant": 53 if v.ctype == "double" else 24,
         "lit": {"zero": v.literal(0.0), "one": v.literal(1.0), "two": v.literal(2.0),

@@ -72,6 +72,10 @@ class FloatVariant:
         if kind == "const":
             text = self.literal(n[1])
             return (text, 9) if not text.startswith("-") else (text, 3)
+        if kind == "call" and n[1] == "sign":  # sign(0) = 0; of a variable (qd[i]) or temporary
+            a = self._p(n[2])[0]
+            one, zero = self.literal(1.0), self.literal(0.0)
+            return f"({a} > {zero} ? {one} : ({a} < {zero} ? -{one} : {zero}))", 9
         if kind == "call":
             args = ", ".join(self._p(a)[0] for a in n[2:])
             return f"{self.fn(n[1])}({args})", 9

@@ -169,6 +169,7 @@ class Lowering:
         self.stmts: list[Stmt] = []
         self.counts = Counts()
         self.sincos_done: dict[str, tuple[Val, Val]] = {}
+        self.sign_done: dict[str, Val] = {}
         self.vals: dict[str, Val] = {}  # every named statement's Val (for the report)
 
     # -- leaves --------------------------------------------------------------
@@ -198,6 +199,21 @@ class Lowering:
             self.sincos_done[name] = (sv, cv)
             self.vals[cs[0]], self.vals[cs[1]] = sv, cv
         return self.sincos_done[name][0 if fname == "sin" else 1]
+
+    def sign(self, arg: Node) -> Val:
+        """sign(x) of an input (the drives' Coulomb friction, of qd): -1, 0 or 1 as an
+        int32 with f = 0, exact (an input's sign is the sign of its exact value)."""
+        if arg[0] != "var" or arg[1] not in self.env or self.env[arg[1]].kind != "in":
+            raise FixedPointError(f"kernel {self.kernel}: sign of a computed argument "
+                                  f"{arg!r}; the fixed variant takes the sign of inputs only")
+        a = self.env[arg[1]]
+        name = f"sg_{a.c}"
+        if name not in self.sign_done:
+            self.stmts.append(Stmt(name, f"({a.c} > 0) - ({a.c} < 0)", 0, True, "sign"))
+            z = np.zeros(self.nbox)
+            self.sign_done[name] = self.vals[name] = Val(name, 0, np.sign(a.lo), np.sign(a.hi),
+                                                         z, kind="temp")
+        return self.sign_done[name]
 
     # -- statements ----------------------------------------------------------
     def _finish(self, target: str, decl: bool, kind: str, E: str, FE: int, lo, hi, eprop,
@@ -356,13 +372,14 @@ class Lowering:
 
         child.env = {k: cut(v) for k, v in self.env.items()}
         child.sincos_done = {k: (cut(a), cut(b)) for k, (a, b) in self.sincos_done.items()}
+        child.sign_done = {k: cut(v) for k, v in self.sign_done.items()}
         child.vals = {}
         return child
 
     def lower_temps(self, temps) -> None:
         """Lower (name, node) pairs into the environment, in order."""
         for name, node in temps:
-            if node[0] == "var" or (node[0] == "call" and node[1] in ("sin", "cos")):
+            if node[0] == "var" or (node[0] == "call" and node[1] in ("sin", "cos", "sign")):
                 self.env[name] = self.leaf(node)
             elif node[0] == "const":
                 self.env[name] = self.const(node[1])
@@ -407,13 +424,15 @@ class Lowering:
             return self.const(n[1])
         if n[0] == "call" and n[1] in ("sin", "cos"):
             return self.trig(n[1], n[2])
+        if n[0] == "call" and n[1] == "sign":
+            return self.sign(n[2])
         raise FixedPointError(f"kernel {self.kernel}: call {n[1]} is not supported in a "
                               f"straight-line block")
 
     def block(self, b: Block, out_f: dict[str, int] | None = None) -> dict[str, Val]:
         """Lower the temps and outputs of b; outputs formatted at out_f[target] if given."""
         for name, node in b.temps:
-            if node[0] == "var" or (node[0] == "call" and node[1] in ("sin", "cos")):
+            if node[0] == "var" or (node[0] == "call" and node[1] in ("sin", "cos", "sign")):
                 self.env[name] = self.leaf(node)
                 continue
             if node[0] == "const":

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import jinja2
 
+from .. import encoders
 from ..codegen.render import model_lines
 from ..kernels import STATUS, KernelSet, LagrangeForm
 from ..paths import TEMPLATE_DIR as _TEMPLATES
@@ -349,6 +350,7 @@ def fixed_files(ks: KernelSet, domain: FixedDomain | None = None) -> dict[str, s
     ctx = {
         "macros": [{"name": n, "value": v, "doc": d} for n, v, d in macros],
         "conversions": conversions(fs),
+        "encoders": encoders.fixed_functions(m, px, q_frac(fs)),
         "prefix": px,
         "P": P,
         "guard": f"{P}FIXED_H",
@@ -388,6 +390,11 @@ def fixed_files(ks: KernelSet, domain: FixedDomain | None = None) -> dict[str, s
 FEEDS = {("fk_position", "p"): ("p", "target"), ("ik", "q"): ("q", "q_prev", "q_init"),
          ("ik_newton", "q"): ("q", "q_prev", "q_init"), ("inverse_dynamics", "tau"): ("tau",),
          ("forward_dynamics", "qdd"): ("qdd",), ("joint_velocity", "qd"): ("qd",)}
+
+
+def q_frac(fs: FixedSet) -> int:
+    """The fraction bits of q, the joint coordinates every kernel takes alike."""
+    return next(a.f for k in fs.kernels for a in k.args if a.name == "q" and not a.out)
 
 
 def conversions(fs: FixedSet) -> dict:

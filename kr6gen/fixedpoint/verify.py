@@ -27,7 +27,8 @@ def to_int(x: np.ndarray, f: int) -> np.ndarray:
 
 def mp_eval(b: Block, env: dict[str, mpmath.mpf]) -> dict[str, mpmath.mpf]:
     env = dict(env)
-    fns = {"sin": mpmath.sin, "cos": mpmath.cos, "sqrt": mpmath.sqrt, "atan2": mpmath.atan2}
+    fns = {"sin": mpmath.sin, "cos": mpmath.cos, "sqrt": mpmath.sqrt, "atan2": mpmath.atan2,
+           "sign": mpmath.sign}
 
     def ev(n: Node):
         k = n[0]

@@ -12,6 +12,8 @@ With unit roundoff u, for an operation o on operands (a, ea), (b, eb):
     sin/cos : e = ea                             + k_t u         (the inline table, proven
                                                                   k_t ulp; libm's k beyond it)
     atan2   : e = (|x| ey + |y| ex) / (x^2 + y^2 - 2 (|x| ex + |y| ey)) + k u |v|
+    sign    : e = 0 where ea = 0 or |a| > ea (the sign is certain), else 2
+              (the drives' Coulomb friction takes the sign of an input, qd: exact)
     const c : e = |c - fl(c)| + u_f64 |c| + eta (fl: to the variant; u_f64 |c| + eta:
                                                  the coefficient's own rounding from its
                                                  exact rational, not charged for integers)

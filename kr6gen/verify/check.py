@@ -253,15 +253,12 @@ def check_forward_dynamics(ck: CKernels, ks: KernelSet, n: int) -> Row:
     k = next(k for k in ks.kernels if k.name == "forward_dynamics")
     q = np.vstack([cases.joint_samples(m, n, seed=21), cases.singular_configs(m, ks.geometry)])
     qd, qdd0 = cases.velocity_samples(m, len(q), seed=22)
-    D = call(_interp(ks, "mass_matrix"), q).reshape(-1, N, N)
-    h = call(_interp(ks, "coriolis"), q, qd)
-    c = call(_interp(ks, "gravity"), q)
-    tau = np.einsum("nij,nj->ni", D, qdd0) + h + c
+    # h + c (+ the drives' friction): the inverse dynamics at qdd = 0
+    tau = call(_interp(ks, "inverse_dynamics"), q, qd, qdd0)
     ins = [v.np_dtype(a).astype(float) for a in (q, qd, tau)]
     D = call(_interp(ks, "mass_matrix"), ins[0]).reshape(-1, N, N)
-    h = call(_interp(ks, "coriolis"), ins[0], ins[1])
-    c = call(_interp(ks, "gravity"), ins[0])
-    ref = np.linalg.solve(D, (ins[2] - h - c)[..., None])[..., 0]
+    hc = call(_interp(ks, "inverse_dynamics"), ins[0], ins[1], np.zeros_like(ins[1]))
+    ref = np.linalg.solve(D, (ins[2] - hc)[..., None])[..., 0]
     env = {f"{name}[{i}]": a[:, i] for name, a in zip(("q", "qd", "tau"), ins) for i in range(N)}
     ev = Evaluator(v, env, np.float64 if v.name == "f64" else v.np_dtype)
     bd = ev.block(k.blocks["db"])

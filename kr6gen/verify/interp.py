@@ -13,7 +13,8 @@ import numpy as np
 
 from ..codegen.ir import Block, Node
 
-_CALLS = {"sin": ca.sin, "cos": ca.cos, "sqrt": ca.sqrt, "atan2": ca.atan2, "acos": ca.acos}
+_CALLS = {"sin": ca.sin, "cos": ca.cos, "sqrt": ca.sqrt, "atan2": ca.atan2, "acos": ca.acos,
+          "sign": ca.sign}
 
 
 def node_to_casadi(n: Node, env: dict):

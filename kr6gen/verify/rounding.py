@@ -74,6 +74,9 @@ class Evaluator(_TrigK):
                 prop = np.minimum(np.sqrt(ea),
                                   np.where(den > 0, ea / np.where(den > 0, den, 1.0), np.inf))
                 return v, prop + u * np.abs(v.astype(float)) + self.v.eta
+            if f == "sign":  # exact where the argument's sign is certain, else off by 2
+                v = np.sign(a)
+                return v, np.where((ea == 0) | (np.abs(a.astype(float)) > ea), 0.0, 2.0)
             if f == "atan2":
                 (x, ex) = args[1]
                 v = np.arctan2(a, x)
@@ -161,6 +164,9 @@ class IntervalBound(_TrigK):
                 a, b = _sin_range(lo - e + shift, hi + e + shift)
                 k = self.kt if max(abs(lo), abs(hi)) + e < RANGE else max(self.kt, self.k)
                 return a, b, e + k * u + self.v.eta
+            if f == "sign":
+                a, b = float(np.sign(lo)), float(np.sign(hi))
+                return a, b, 0.0 if e == 0 or lo - e > 0 or hi + e < 0 else 2.0
             if f == "sqrt":
                 if lo - e < 0:
                     raise ValueError("sqrt of a possibly negative interval")
@@ -250,6 +256,9 @@ class BoxBound(_TrigK):
                 far = np.maximum(np.abs(lo), np.abs(hi)) + e >= RANGE
                 k = np.where(far, max(self.kt, self.k), self.kt)
                 return a, b, e + k * u + self.v.eta
+            if f == "sign":
+                sure = (e == 0) | (lo - e > 0) | (hi + e < 0)
+                return np.sign(lo), np.sign(hi), np.where(sure, 0.0, 2.0)
             if f == "sqrt":
                 if np.any(lo - e < 0):
                     raise ValueError("sqrt of a possibly negative interval")
