@@ -234,7 +234,8 @@ def write_csv(path: Path, meas, columns=("q", "qd", "qdd", "tau")) -> None:
 def test_identified_model_file(kr6, tmp_path):
     """kr6gen identify on simulated data writes a model file that kr6gen's own
     validator accepts and whose dynamics (tests/reference/rnea.py on the parsed
-    file, with the drive parameters it lists)
+    file, with the drive trains its [joints.drive] tables hold, the numbers its
+    comment lines list to 9 digits)
     predict the measured torques to the noise: RMS / sigma within
     1 +- 5 sqrt(2 / N) (module docstring; 0.32 for the 500 samples compared);
     identification rerun, also in a fresh process with
@@ -256,11 +257,16 @@ def test_identified_model_file(kr6, tmp_path):
     assert f"run1.csv (sha256 {sha})" in text and "[payload]" not in text
     m2 = parse_model(text, out1)
     assert [ln.frame for ln in m2.links] == ["joint"] * 3 and m2.payload is None
-    drive = []
+    listed = []
     for line in text.splitlines():
         if line.startswith("#   q") and "I_a =" in line:
-            drive.append([float(part.split("=")[1].split()[0]) for part in line.split(",")])
-    assert len(drive) == 3
+            listed.append([float(part.split("=")[1].split()[0]) for part in line.split(",")])
+    # the drive parameters as the parsed file's [joints.drive] holds them (what its
+    # regenerated kernels include), the same numbers the comment lines list
+    drive = [[m2.reflected_inertia[j], j_.drive.viscous, j_.drive.coulomb,
+              j_.drive.friction_offset] for j, j_ in enumerate(m2.joints)]
+    # (printed to 9 significant digits: relative 5e-9 of each)
+    assert np.allclose(drive, listed, rtol=5.1e-9, atol=0), (drive, listed)
     sub = slice(None, None, 4)  # 500 samples: the reference is a per-sample loop
     q, qd, qdd = meas.q[sub], meas.qd[sub], meas.qdd[sub]
     pred = model_torques(m2, q, qd, qdd) + S.drive_torque(drive, qd, qdd)

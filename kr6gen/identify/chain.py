@@ -75,6 +75,18 @@ def serial_from_model(model: Model, payload: bool = True) -> Serial:
     return Serial(joints, bodies, sp.ImmutableMatrix(end), g)
 
 
+def model_drive(model: Model) -> np.ndarray:
+    """(n, 4) [I_a, F_v, F_c, F_o] of the model's drive trains ([joints.drive]: the
+    rotor inertia seen at the joint; 0 where a joint has none, and the friction 0
+    with [dynamics] friction = false)."""
+    out = np.zeros((model.n, 4))
+    out[:, 0] = model.reflected_inertia
+    for j, dr in enumerate(model.friction_drives):
+        if dr is not None:
+            out[j, 1:] = dr.viscous, dr.coulomb, dr.friction_offset
+    return out
+
+
 def model_pi(model: Model, drive=None) -> np.ndarray:
     """The model's standard parameters (regressor order, payload merged), with
     `drive` ((n, 4) [I_a, F_v, F_c, F_o]) appended when given."""

@@ -155,7 +155,7 @@ def _identify(args) -> int:
     from ..fields import ModelError
     from ..model import load_model
     from .base import base_parameters
-    from .chain import model_pi, serial_from_model
+    from .chain import model_drive, model_pi, serial_from_model
     from .estimate import IdentificationError, consistent, derivatives, wls
     from .regressor import regressor
     from .writer import identified_text
@@ -180,7 +180,7 @@ def _identify(args) -> int:
             q, qd, qdd, tau = der.q, der.qd, der.qdd, der.tau
         bp = base_parameters(regressor(serial_from_model(model), drive=not args.no_drive))
         est = wls(bp, q, qd, qdd, tau)
-        prior = model_pi(model, None if args.no_drive else np.zeros((n, 4)))
+        prior = model_pi(model, None if args.no_drive else model_drive(model))
         cons = consistent(bp, est, prior)
     except IdentificationError as e:
         raise InputError(f"{args.data}: {e}") from None

@@ -12,8 +12,10 @@ Each identified link's source names the data file and its sha256 and the
 number of samples (a comment above it the method and what the data could not
 identify): no timestamps, so identification rerun on the same data writes
 the same bytes.  The identified base parameters (with
-their standard deviations) and the drive parameters, which today's model-file
-format has no keys for, are listed in comment lines at the end.
+their standard deviations) and the drive parameters are listed in comment
+lines at the end; the drive parameters are also written into each joint's
+[joints.drive] (the prior's gear ratio kept, the rotor inertia the identified
+inertia at the joint over its square).
 """
 
 from __future__ import annotations
@@ -155,6 +157,21 @@ def identified_text(prior_text: str, bp: BaseParameters, est: Estimate, cons: Co
         if k == "payload":
             continue
         out[k] = links if k == "links" else v
+    if reg.drive:  # the identified drive parameters into each joint's [joints.drive]
+        joints = [dict(t) for t in out.get("joints", [])]
+        for j, t in enumerate(joints[:n]):
+            Ia, Fv, Fc, Fo = (float(x) for x in cons.pi[10 * n + 4 * j:10 * n + 4 * j + 4])
+            prior = dict(t.get("drive", {}))
+            G = float(prior.get("gear_ratio", 1.0))
+            g = G if t.get("type", "revolute") == "revolute" else 2 * math.pi * G
+            drive = {"gear_ratio": G} if "gear_ratio" in prior else {}
+            drive.update({"rotor_inertia": Ia / (g * g), "viscous": Fv, "coulomb": Fc,
+                          "friction_offset": Fo, "source": origin})
+            t["drive"] = drive
+            notes[("joints", j)] = [
+                f"q{j + 1}'s drive: identified from {how}; the rotor inertia is the identified",
+                "inertia at the joint divided by the square of the gear ratio."]
+        out["joints"] = joints
     if "links" not in out:
         out["links"] = links
     notes["robot"] = [
@@ -172,8 +189,8 @@ def identified_text(prior_text: str, bp: BaseParameters, est: Estimate, cons: Co
         lines.append(f"#   {bp.names[k]} | {bp.units[k]} | {_g(est.beta[k])} | "
                      f"{_g(est.std[k])} | {_g(cons.beta[k])}")
     if reg.drive:
-        lines += ["#", "# Drive parameters per joint (the model-file format has no keys for them",
-                  "# yet): reflected rotor inertia I_a, viscous F_v, Coulomb F_c, offset F_o,",
+        lines += ["#", "# Drive parameters per joint (in each joint's [joints.drive] above):",
+                  "# rotor inertia at the joint I_a, viscous F_v, Coulomb F_c, offset F_o,",
                   "# physically consistent (I_a, F_v, F_c >= 0)."]
         for j in range(n):
             vals = cons.pi[10 * n + 4 * j:10 * n + 4 * j + 4]
