@@ -1030,6 +1030,44 @@ def dynamics_kernels(model: Model, d: Derivation) -> list[Kernel]:
     ]
 
 
+def regressor_kernels(model: Model, d: Derivation) -> list[Kernel]:
+    """The base regressor Y_b(q, qd, qdd) ([dynamics] regressor = true): tau = Y_b beta
+    for the base parameters beta = M pi of the standard parameters pi (ten per
+    link, then four per joint's drive train; kr6gen.identify.regressor and .base:
+    the numeric QR's choice of columns, verified exactly).  The Coulomb columns
+    are sign(qd_j), computed in the kernel (an IR call)."""
+    try:
+        from .identify.base import base_parameters
+        from .identify.regressor import regressor
+    except ImportError as e:  # scipy: the identify extra
+        raise RuntimeError(f"[dynamics] regressor = true needs kr6gen's identify extra "
+                           f"(pip install 'kr6gen[identify]'): {e}") from None
+    n = model.n
+    reg = regressor(serial_from_model(model), drive=True)
+    bp = base_parameters(reg)
+    sign = {s: sp.sign(q) for s, q in zip(reg.sg, reg.chain.qd)}
+    outs = [(t, e.xreplace(sign)) for t, e in bp.outputs("Yb")]
+    defs = [(s, e.xreplace(sign)) for s, e in reg.defs]
+    names = {k: v for k, v in reg.names().items() if k not in sign}
+    pro = reg.prologue()
+    r = bp.r
+    doc = [f"tau = Y_b beta, Y_b[{r}*i + k] ({n}x{r} row-major) the regressor of the base",
+           "parameter beta_k, a combination of the standard parameters (ten per link in its",
+           "joint frame: m, mc_x, mc_y, mc_z, I_xx, I_xy, I_yy, I_xz, I_yz, I_zz about the",
+           "frame's origin, I_xy = -integral x y dm; then per joint its drive: I_a the rotor",
+           "inertia at the joint, F_v, F_c, F_o) that the torques determine",
+           "(kr6gen identify estimates them; docs/IDENTIFICATION.md). beta_k [unit]:"]
+    doc += [f"  beta_{k}: {nm} [{u}]" for k, (nm, u) in enumerate(bp.table())]
+    return [Kernel(
+        "base_regressor", "dynamics", "base regressor Y_b(q, qd, qdd), tau = Y_b beta", doc,
+        [q_arg(model), Arg("qd", n, "joint velocities [rad/s or m/s]"),
+         Arg("qdd", n, "joint accelerations [rad/s^2 or m/s^2]"),
+         Arg("Yb", n * r, f"{n}x{r} row-major (the unit of tau over beta_k's)", out=True,
+             unit="N m / beta")],
+        block=build_block(outs, names, prologue=pro, defs=defs),
+        spec=Spec(tuple(outs), names, tuple(pro), tuple(defs)))]
+
+
 def ldl_block(n: int) -> Block:
     """The forward dynamics' D qdd = b solve (kr6gen.derive.linalg.ldl_solve): reads
     A (D's packed lower triangle) and b, writes qdd and the pivots piv."""
@@ -1143,4 +1181,6 @@ def build_kernels(model: Model, progress=None) -> KernelSet:
     kernels += step("inverse kinematics: Newton", lambda: newton_kernels(model, d))
     kernels += step("dynamics: D, H_i, h, c, tau, forward dynamics, energies",
                     lambda: dynamics_kernels(model, d))
+    if model.regressor:
+        kernels += step("dynamics: the base regressor", lambda: regressor_kernels(model, d))
     return KernelSet(model, d.lag, d.dynamics, geo, kernels, notes, d.ser)

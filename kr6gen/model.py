@@ -172,6 +172,7 @@ class Model:
     frames: tuple[Frame, ...] = ()
     warnings: tuple[str, ...] = ()  # data kept with a warning ("field: reason")
     friction: bool = True  # [dynamics] friction: the drives' friction in the dynamics
+    regressor: bool = False  # [dynamics] regressor: the base regressor kernel
 
     @property
     def reflected_inertia(self) -> list[float]:
@@ -628,10 +629,14 @@ def parse_model(text: str, path: str | Path = "<string>") -> Model:
         rd.fail("ik_newton.max_iterations", f"{newton.max_iterations} is above 10000 "
                                             "(it must fit a 16-bit int on old DSPs)")
 
-    dyn_t = rd.table(data.get("dynamics", {}), "dynamics", {"friction", "source"}, set())
+    dyn_t = rd.table(data.get("dynamics", {}), "dynamics", {"friction", "regressor", "source"},
+                     set())
     friction = dyn_t.get("friction", True)
     if not isinstance(friction, bool):
         rd.fail("dynamics.friction", f"expected true or false, got {shown(friction)}")
+    with_regressor = dyn_t.get("regressor", False)
+    if not isinstance(with_regressor, bool):
+        rd.fail("dynamics.regressor", f"expected true or false, got {shown(with_regressor)}")
     _source(rd, dyn_t, "dynamics")
 
     from .importers.plausibility import model_findings
@@ -644,7 +649,7 @@ def parse_model(text: str, path: str | Path = "<string>") -> Model:
                   length_sources=length_sources, chain=chain, joints=tuple(joints),
                   gravity=gravity, links=tuple(links), payload=payload, newton=newton,
                   source_text=text, frames=frames, warnings=tuple(warnings),
-                  friction=friction)
+                  friction=friction, regressor=with_regressor)
     check_servable(rd, model)
     return model
 

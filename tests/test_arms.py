@@ -457,3 +457,41 @@ def test_encoder_conversions(name, tmp_path):
                 # header's 1 + |K q| 2^-22)
                 slack = 0 if variant != "f32" else 1 + abs(c - j.encoder.offset) * 2.0 ** -22
                 assert abs(int(back) - c) <= slack, (name, variant, i, c, back)
+
+
+def test_base_regressor(name):
+    """The base regressor kernel ([dynamics] regressor = true) in f64 and f32: Y_b beta,
+    beta = M pi the base parameters of the model's own standard parameters (links and
+    drive trains; kr6gen.identify), equals Pinocchio's rnea plus the drives'
+    friction from the model file's numbers (f64: REL of the largest torque; f32: the
+    header's bound of Y_b times |beta|_1 plus REL); Y_b stacked over the samples has
+    rank r, the number of base parameters (numpy's SVD rank, in f64).  An arm that
+    does not ask for it has no such kernel."""
+    a = arm(name)
+    kern = {k.name: k for k in a.ks.kernels}
+    if not a.model.regressor:
+        assert "base_regressor" not in kern
+        return
+    from kr6gen.derive.serial import serial_from_model
+    from kr6gen.identify.base import base_parameters
+    from kr6gen.identify.chain import model_drive, model_pi
+    from kr6gen.identify.regressor import regressor
+
+    m = a.model
+    n = m.n
+    bp = base_parameters(regressor(serial_from_model(m), drive=True))
+    beta = bp.beta(model_pi(m, model_drive(m)))
+    q, qd, qdd = states(a, SAMPLES, seed=3)
+    for variant in ("f64", "f32"):
+        ck = a.c(variant)
+        qv, qdv, qddv = (ck.v.np_dtype(x).astype(float) for x in (q, qd, qdd))
+        Yb = ck.expr(kern["base_regressor"], [qv, qdv, qddv]).reshape(SAMPLES, n, bp.r)
+        if variant == "f64":
+            assert np.linalg.matrix_rank(Yb.reshape(-1, bp.r)) == bp.r
+        bY = 0.0 if variant == "f64" else stated(a, variant, "base_regressor")
+        for s in range(SAMPLES):
+            ref = pin_refs(a, qv[s], qdv[s], qddv[s])["inverse_dynamics"]
+            scale = np.max(np.abs(ref))
+            tol = REL * scale + bY * np.sum(np.abs(beta)) * (1 + 1e-12)
+            err = np.max(np.abs(Yb[s] @ beta - ref))
+            assert err <= tol, (name, variant, s, err, tol)
