@@ -1147,6 +1147,25 @@ def closed_form_ik(model: Model) -> tuple[IKGeometry | None, str]:
     return geo, ""
 
 
+@dataclass(frozen=True)
+class IKSolver:
+    """A closed-form inverse kinematics that a chain matches or not (a plugin of
+    build_kernels): match(model) -> (geometry, "") or (None, the reason);
+    kernels(model, derivation, geometry) -> its kernels.  A chain no solver
+    matches still gets every other kernel, and ik_newton."""
+
+    kernel: str  # the kernel's name
+    label: str  # in the generation's notes and progress lines
+    match: object
+    kernels: object
+
+
+IK_SOLVERS = (
+    IKSolver("ik", "closed form", closed_form_ik,
+             lambda model, d, geo: ik_kernels(model, d.lag, geo)),
+)
+
+
 @dataclass
 class KernelSet:
     model: Model
@@ -1170,14 +1189,20 @@ def build_kernels(model: Model, progress=None) -> KernelSet:
 
     d = Derivation.of(model)
     notes = []
-    geo, why = closed_form_ik(model)
-    if geo is None:
-        notes.append(f"ik (closed form) left out: {why}; ik_newton serves this chain")
+    matched = []
+    for solver in IK_SOLVERS:
+        g, why = solver.match(model)
+        if g is None:
+            notes.append(f"{solver.kernel} ({solver.label}) left out: {why}; ik_newton serves "
+                         f"this chain")
+        else:
+            matched.append((solver, g))
+    geo = next((g for s_, g in matched if s_.kernel == "ik"), None)
     kernels = step("kinematics: FK pose, FK position, Jacobians",
                    lambda: kinematics_kernels(model, d, geo))
-    if geo is not None:
-        kernels += step("inverse kinematics: closed form",
-                        lambda: ik_kernels(model, d.lag, geo))
+    for solver, g in matched:
+        kernels += step(f"inverse kinematics: {solver.label}",
+                        lambda solver=solver, g=g: solver.kernels(model, d, g))
     kernels += step("inverse kinematics: Newton", lambda: newton_kernels(model, d))
     kernels += step("dynamics: D, H_i, h, c, tau, forward dynamics, energies",
                     lambda: dynamics_kernels(model, d))
