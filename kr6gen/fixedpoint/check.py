@@ -5,7 +5,8 @@ represented inputs, within the error bounds its header states.
     expression kernels   in-domain samples and the domain's corners (domain_points),
                          |C 2^-f - exact| <= the per-output bound
     forward_dynamics     the same against the exact D^-1 (tau - h - c); status OK
-    joint_velocity       regular samples (status OK) against the exact J^-1 v; damped
+    joint_velocity       regular samples (status OK) against the exact J^-1 v (J^+ v of a
+                         3 x n J: minimum norm for n > 3, least squares for n < 3); damped
                          ones (near the singular configurations, v at its box's corners)
                          within the stated maximum |qd_i|
     ik                   targets on the sub-domain S the header names (|sin t2| >=
@@ -115,8 +116,8 @@ def _check_jv(ks, k, fk, flib, n, corners=64) -> Row:
     if fk.extra["regular"]:
         mx, st, got, _ = measure_solve(k, fk, flib, pts, jv_reference)
     else:
-        got, st = call_kernel(flib, fk.name, pts)
-        mx = np.zeros(3)
+        got, st = call_kernel(flib, fk.name, pts, nout=oa.size)
+        mx = np.zeros(oa.size)
     d = st == damped
     qmax = float(np.abs(got[d]).max()) * 2.0 ** -oa.f if d.any() else 0.0
     # a domain whose limits keep the arm off its singular postures may give no damped
@@ -167,16 +168,17 @@ def _check_newton(ks, fk, flib, n) -> Row:
     tol_m = tol / FP
     lo, hi = np.array(qa.lo_int), np.array(qa.hi_int)
     rng = np.random.default_rng(13)
+    nq = qa.size
     qs = cases.joint_samples(ks.model, n, seed=13)
     worst, dmax, n_ok, ok = 0.0, 0.0, 0, True
     fn = getattr(flib.lib, flib.fs.prefix + "ik_newton")
     for q in qs:
         p = to_int(ref(q)[0], ta.f)
-        q0 = np.clip(to_int(q + np.radians(2.0) * rng.choice([-1.0, 1.0], size=3), qa.f),
+        q0 = np.clip(to_int(q + np.radians(2.0) * rng.choice([-1.0, 1.0], size=nq), qa.f),
                      lo, hi)
-        qo, it = flib.ffi.new("int32_t[3]"), flib.ffi.new("int *")
+        qo, it = flib.ffi.new(f"int32_t[{nq}]"), flib.ffi.new("int *")
         st = fn(flib.ffi.new("int32_t[3]", [int(v) for v in p]),
-                flib.ffi.new("int32_t[3]", [int(v) for v in q0]), tol,
+                flib.ffi.new(f"int32_t[{nq}]", [int(v) for v in q0]), tol,
                 ks.model.newton.max_iterations, qo, it)
         if st != 0:
             continue  # only a success carries the guarantee

@@ -258,3 +258,242 @@ static int64_t kr6x_satx_(int64_t x, int64_t m)
     return x > m ? m : (x < -m ? -m : x);
 }
 """
+
+
+# -- any n != 3: a 3 x n position Jacobian ---------------------------------------------
+#
+# The damped solution x = (J^T J + lambda^2 I)^-1 J^T v = J^T (J J^T + lambda^2 I)^-1 v
+# (the two are equal for lambda > 0) by Givens QR of a tall matrix with orthogonal
+# rotations, as for n = 3:
+#
+#   n < 3 ("ls"): A = [J; lambda I_n], (3 + n) x n, and b = [v; 0]: R x = (Q^T b)_1..n.
+#   n > 3 ("mn"): A = [J^T; lambda I_3], (n + 3) x 3: R^T R = J J^T + lambda^2 I, so
+#                 R^T z = v, R y = z, x = J^T y (a QR of [J; lambda I] itself would have
+#                 pivots down to lambda alone: J^T J is singular for n > 3).
+#
+# In both, sigma_min(A)^2 = sigma_min(J)^2 + lambda^2 >= P = min(lambda_max, sigma_d)^2
+# with w = 1 (sigma of the regular test <= sigma_min(J); lambda^2 + sigma^2 is linear in
+# sigma^2 between lambda_max^2 and sigma_d^2), and every singular value s of J obeys
+# s^2 + lambda^2 >= P, so the exact |x| <= |v| max_s s / (s^2 + lambda^2) <= |v| / sqrt(P),
+# |z| <= |v| / sqrt(P) and |y| <= |v| / P.  The rotations: 3 per column (ls) or n per
+# column (mn), 3 n in all; each column of A keeps its 2-norm, which bounds its entries.
+
+
+def sigma_fixed(s) -> float:
+    """The fixed variant's lower bound of sigma_min(J) for a 3 x n J (n != 3: module
+    kr6gen.fixedpoint.solve_n; n = 3: 2 |det J| / |J|_F^2), from J's min(n, 3) singular
+    values s: sqrt((m - 1)^(m - 1) prod s_i^2 / (sum s_i^2)^(m - 1))."""
+    s = [float(x) for x in s]
+    m = len(s)
+    fro2 = sum(x * x for x in s)
+    if fro2 <= 0:
+        return 0.0
+    prod = 1.0
+    for x in s:
+        prod *= x
+    if m == 3:
+        return 2.0 * prod / fro2
+    c = (m - 1) ** (m - 1) if m > 1 else 1
+    return math.sqrt(c * prod * prod / fro2 ** (m - 1))
+
+
+def make_dls_n(kname: str, n: int, fJ: int, fv: int, vmax: list[float], jmax: list[float],
+               det_f: int, den_f: int, c: int, sigma_d: float, lambda_max: float,
+               xf: int | None = None) -> Dls:
+    """The damped solve of a 3 x n J (n != 3) as a static C function, and its formats.
+
+    fJ, fv, det_f, den_f: the formats of J (row-major J[n i + k]), v, det G and den =
+    sigma_d^2 |J|_F^(2(m-1)); c: the regular test's factor (r^2 = c det G / den);
+    vmax, jmax: |v_i|, |J_ik| bounds over the domain; xf: x's format (None: the finest
+    that holds XMAX).  The C function x(J, v, det, den, w) writes x[n]; it is x = 0 only
+    if a pivot falls below its floor with w = 1 (cannot happen in a correct computation:
+    see make_dls)."""
+    if not 1 <= n <= 7 or n == 3:
+        raise ValueError(f"make_dls_n: n = {n}")
+    mode = "mn" if n > 3 else "ls"
+    name = f"kr6x_dls_{kname}_"
+    lam2max = lambda_max ** 2
+    P = min(lambda_max, sigma_d) ** 2
+    if not P > 0:
+        raise FixedPointError(f"kernel {kname}: damped least squares needs lambda_max > 0")
+    V2 = math.sqrt(sum(v * v for v in vmax))
+    Xm = V2 / math.sqrt(P / 2)
+    if mode == "ls":
+        rows, cols = 3 + n, n
+        norms = [math.sqrt(sum(jmax[n * i + j] ** 2 for i in range(3)) + lam2max)
+                 for j in range(n)]
+    else:
+        rows, cols = n + 3, 3
+        norms = [math.sqrt(sum(jmax[n * j + k] ** 2 for k in range(n)) + lam2max)
+                 for j in range(3)]
+    n_rot = 3 * n
+    slack = max(SLACK, n_rot)
+    CW = max(norms)
+    fW = _fmt(2 * (CW * GROW), "the rotated matrix", min(fJ, 30))
+    fx = _fmt(Xm, "x") if xf is None else xf
+    fl = _fmt(lam2max, "lambda^2")
+    LM2, _ = quantize(lambda_max ** 2, fl)
+    RCHK = max(1, math.floor(math.sqrt(P / 2) * 2 ** fW))
+    RMIN = max(1, math.ceil(1024 * (n_rot * (3 * 2.0 ** -30 * CW * 2 ** fW + 1))))
+    XMAX = min(2 ** 31 - 1, math.ceil(Xm * 2 ** fx))
+    wmax = (CW * GROW + slack * 2.0 ** -fW) * 2 ** fW
+    F = max(det_f, den_f)
+    e = 30 + den_f - det_f
+    checks = {
+        "W in int32 with a pivot's headroom": 2 * wmax < 2 ** 31,
+        "lambda at 2^-fW from lambda^2": 2 * fW - fl >= 0 and lam2max * 4 ** fW < 2 ** 62,
+        "J to W": fJ >= fW,
+        "r^2: c det aligned": 2 ** 31 * c * 2.0 ** (F - det_f) < 2 ** 62,
+        "r^2: den aligned": F - den_f <= 31,
+        "r^2 in Q1.30": e >= -31,
+    }
+    parts = {"P": P, "C_max": CW, "V2": V2, "x_max": Xm, "rcheck": RCHK * 2.0 ** -fW,
+             "lambda_max2": lam2max, "mode": mode, "rotations": n_rot}
+    if mode == "ls":
+        fY = _fmt(V2 * GROW, "the rotated right-hand side", min(fv, 30))
+        ymax = (V2 * GROW + slack * 2.0 ** -fY) * 2 ** fY
+        ky = fW + fx - fY
+        checks.update({"y in int32": ymax < 2 ** 31, "v to y": fv >= fY,
+                       "numerator terms < 2^61": wmax * XMAX < 2 ** 61
+                       and ymax * 2.0 ** ky < 2 ** 61})
+        parts["formats"] = {"W": fW, "y": fY, "x": fx, "lambda2": fl}
+    else:
+        Zm, Ym = Xm, V2 / (P / 2)
+        fz = _fmt(Zm, "z = R^-T v")
+        fy = _fmt(Ym, "y = R^-1 z")
+        jint = [min(2 ** 31, jmax[i] * 2 ** fJ + 1) for i in range(3 * n)]
+        colsum = max(sum(jint[n * i + k] for i in range(3)) for k in range(n))
+        while fy > -31 and colsum * math.ceil(Ym * 2 ** fy) >= 2 ** 62:
+            fy -= 1
+        ZMAX = min(2 ** 31 - 1, math.ceil(Zm * 2 ** fz))
+        YMAX = min(2 ** 31 - 1, math.ceil(Ym * 2 ** fy))
+        kv, kz, kx = fW + fz - fv, fW + fy - fz, fJ + fy - fx
+        vint = max(math.ceil(v * 2 ** fv) + 1 for v in vmax)
+        checks.update({
+            "z numerator terms < 2^61": wmax * ZMAX < 2 ** 61 and vint * 2.0 ** kv < 2 ** 61,
+            "y numerator terms < 2^61": wmax * YMAX < 2 ** 61 and ZMAX * 2.0 ** kz < 2 ** 61,
+            "x = J^T y in int64": colsum * YMAX < 2 ** 62,
+            "shifts": abs(kv) <= 62 and abs(kz) <= 62 and abs(kx) <= 62,
+            "x from J^T y": kx >= 0 or colsum * YMAX * 2.0 ** -kx < 2 ** 62,
+        })
+        parts["formats"] = {"W": fW, "z": fz, "y": fy, "x": fx, "lambda2": fl}
+    bad = [k for k, ok in checks.items() if not ok]
+    if bad:
+        raise FixedPointError(f"kernel {kname}: damped least-squares formats out of range: {bad}")
+    cdet = f"dp * INT64_C({c * 2 ** (F - det_f)})" if c * 2 ** (F - det_f) != 1 else "dp"
+    cden = "(int64_t)den" + (f" * INT64_C({2 ** (F - den_f)})" if F != den_f else "")
+    num = "dp" if c == 1 else f"dp * {c}"
+    if e >= 0:
+        rq = f"kr6x_div_({num} * INT64_C({2 ** e}), (int64_t)den)"
+    else:
+        rq = f"kr6x_div_({num}, (int64_t)den * INT64_C({2 ** -e}))"
+    L = []
+    a = L.append
+    what = ("Givens QR of [J; lambda I] and of [v; 0], back substitution" if mode == "ls" else
+            "Givens QR of [J^T; lambda I], R^T z = v, R y = z, x = J^T y")
+    a(f"/* damped least squares for {kname} (kr6gen.fixedpoint.dls.make_dls_n, J 3 x {n}):")
+    a(f" * {what}; the working matrix W in Q{31 - fW}.{fW}, x in Q{31 - fx}.{fx},")
+    a(f" * each x_k saturated to +-{XMAX} (XMAX = {Xm:.4g}); pivots checked >= {RCHK} "
+      f"(sqrt(P/2) = {math.sqrt(P / 2):.4g}). */")
+    a(f"static void {name}(const int32_t J[{3 * n}], const int32_t v[3], int32_t det, "
+      f"int32_t den, int32_t w, int32_t x[{n}])")
+    a("{")
+    a("    const int64_t dp = det > 0 ? (int64_t)det : 0;")
+    a(f"    const int64_t r2 = (den <= 0 || {cdet} >= {cden}) ? 1073741824 : {rq};")
+    a("    int64_t n;")
+    ny = ", y[%d]" % rows if mode == "ls" else ", z[3], y[3]"
+    a(f"    int32_t W[{rows * cols}]{ny}, c, s, wt = w;")
+    a("    int i, j, k;")
+    a(f"    for (i = 0; i < {n}; ++i) {{")
+    a("        x[i] = 0;")
+    a("    }")
+    a("    /* with w < 1 (ik_newton near convergence) the pivots may fall below the floor,")
+    a("     * which only w = 1 guarantees: then the system is solved again with w = 1 */")
+    a("    for (;;) {")
+    a(f"        const int64_t lam0 = kr6x_rsh_((1073741824 - r2) * {LM2}, 30);")
+    a("        const int64_t lam = kr6x_rsh_(lam0 * wt, 30);")
+    a(f"        const int32_t lw = kr6x_n_(kr6x_isqrt_((uint64_t)lam * UINT64_C({2 ** (2 * fW - fl)})));")
+    a("        int32_t pf;")
+    a(f"        /* A and its lambda I; lambda = sqrt(lambda^2) at 2^-{fW}, correctly rounded */")
+    a(f"        for (i = 0; i < {rows * cols}; ++i) {{")
+    a("            W[i] = 0;")
+    a("        }")
+    if mode == "ls":
+        a("        for (i = 0; i < 3; ++i) {")
+        a(f"            for (j = 0; j < {n}; ++j) {{")
+        a(f"                W[{n} * i + j] = kr6x_n_({_scale(f'(int64_t)J[{n} * i + j]', fJ, fW)});")
+        a("            }")
+        a(f"            y[i] = kr6x_n_({_scale('(int64_t)v[i]', fv, fY)});")
+        a("        }")
+        a(f"        for (j = 0; j < {n}; ++j) {{")
+        a(f"            W[{n} * (3 + j) + j] = lw;")
+        a("            y[3 + j] = 0;")
+        a("        }")
+    else:
+        a(f"        for (i = 0; i < {n}; ++i) {{")
+        a("            for (j = 0; j < 3; ++j) {")
+        a(f"                W[3 * i + j] = kr6x_n_({_scale(f'(int64_t)J[{n} * j + i]', fJ, fW)});")
+        a("            }")
+        a("        }")
+        a("        for (j = 0; j < 3; ++j) {")
+        a(f"            W[3 * ({n} + j) + j] = lw;")
+        a("        }")
+    a("        /* the pivots' floor: with w = 1 the proven sqrt(P / 2); with w < 1 half of")
+    a("         * lambda (sigma_min(A) >= lambda), but not below the rotations' noise */")
+    a(f"        pf = wt >= 1073741824 ? {RCHK} : (lw / 2 > {RMIN} ? lw / 2 : {RMIN});")
+    a(f"        /* Q^T A: zero column j below the diagonal, rows j+1..{rows - 1}, into row j */")
+    a(f"        for (j = 0; j < {cols}; ++j) {{")
+    a(f"            for (i = j + 1; i < {rows}; ++i) {{")
+    a(f"                if (W[{cols} * i + j] != 0) {{")
+    a(f"                    kr6x_givens_(&W[{cols} * j + j], &W[{cols} * i + j], &c, &s);")
+    a(f"                    for (k = j + 1; k < {cols}; ++k) {{")
+    a(f"                        kr6x_rot_(&W[{cols} * j + k], &W[{cols} * i + k], c, s);")
+    a("                    }")
+    if mode == "ls":
+        a("                    kr6x_rot_(&y[j], &y[i], c, s);")
+    a("                }")
+    a("            }")
+    a("        }")
+    piv = " && ".join(f"W[{cols * j + j}] >= pf" for j in range(cols))
+    a(f"        if ({piv}) {{")
+    a("            break;")
+    a("        }")
+    a("        if (wt >= 1073741824) {")
+    a("            return; /* x = 0 */")
+    a("        }")
+    a("        wt = 1073741824;")
+    a("    }")
+
+    def up(expr: str, k: int) -> str:
+        return f"(int64_t){expr}" if k == 0 else (
+            f"(int64_t){expr} * INT64_C({2 ** k})" if k > 0 else f"kr6x_rsh_((int64_t){expr}, {-k})")
+
+    if mode == "ls":
+        a(f"    /* R x = y: numerators at 2^-{fW + fx} (terms < 2^61), quotients rounded once to "
+          f"2^-{fx} */")
+        for j in reversed(range(n)):
+            terms = "".join(f" - (int64_t)W[{n * j + k}] * x[{k}]" for k in range(j + 1, n))
+            a(f"    n = {up(f'y[{j}]', ky)}{terms};")
+            a(f"    x[{j}] = kr6x_n_(kr6x_satx_(kr6x_div_(n, W[{n * j + j}]), {XMAX}));")
+    else:
+        a(f"    /* R^T z = v: numerators at 2^-{fW + fz} (terms < 2^61), z in Q{31 - fz}.{fz} "
+          f"saturated to +-{ZMAX} */")
+        for j in range(3):
+            terms = "".join(f" - (int64_t)W[{3 * k + j}] * z[{k}]" for k in range(j))
+            a(f"    n = {up(f'v[{j}]', kv)}{terms};")
+            a(f"    z[{j}] = kr6x_n_(kr6x_satx_(kr6x_div_(n, W[{4 * j}]), {ZMAX}));")
+        a(f"    /* R y = z: numerators at 2^-{fW + fy}, y in Q{31 - fy}.{fy} saturated to "
+          f"+-{YMAX} */")
+        for j in reversed(range(3)):
+            terms = "".join(f" - (int64_t)W[{3 * j + k}] * y[{k}]" for k in range(j + 1, 3))
+            a(f"    n = {up(f'z[{j}]', kz)}{terms};")
+            a(f"    y[{j}] = kr6x_n_(kr6x_satx_(kr6x_div_(n, W[{4 * j}]), {YMAX}));")
+        a(f"    /* x = J^T y: each sum of three products below 2^62, at 2^-{fJ + fy} */")
+        a(f"    for (k = 0; k < {n}; ++k) {{")
+        a(f"        n = (int64_t)J[k] * y[0] + (int64_t)J[{n} + k] * y[1] + "
+          f"(int64_t)J[{2 * n} + k] * y[2];")
+        sc = "n" if kx == 0 else (f"kr6x_rsh_(n, {kx})" if kx > 0 else f"n * INT64_C({2 ** -kx})")
+        a(f"        x[k] = kr6x_n_(kr6x_satx_({sc}, {XMAX}));")
+        a("    }")
+    a("}")
+    return Dls(name, L, fx, XMAX * 2.0 ** -fx, P, parts)

@@ -71,7 +71,12 @@ def lower_ik_newton(k: Kernel, fkp: FxKernel, jv: FxKernel, max_iterations: int)
     # |f_i| = |p~_i - t_i|: p~_i within fk_position's range (rounded outwards), t_i in P
     fmax = [max(abs(math.floor(po.lo[i] * 2 ** fp) - P[i][1]),
                 abs(math.ceil(po.hi[i] * 2 ** fp) - P[i][0])) + 2 for i in range(3)]
-    vcap = min(min(-lo, hi) for lo, hi in zip(jva.lo_int, jva.hi_int))
+    # a component whose box is [0, 0] is a row of J that vanishes over the whole domain (a
+    # planar arm's z): joint_velocity saturates its v_i to 0, which its step ignores anyway
+    # (J^T v does not read it); the cap holds for the others
+    live = [(lo, hi) for lo, hi in zip(jva.lo_int, jva.hi_int) if (lo, hi) != (0, 0)] \
+        if qa.size != 3 else list(zip(jva.lo_int, jva.hi_int))
+    vcap = min(min(-lo, hi) for lo, hi in live) if live else 0
     if vcap < 2:
         raise FixedPointError("kernel ik_newton: joint_velocity's v box holds no step")
     # the residual in Q.ff, ff = fp - d: the largest ff at which every |f_i| (the difference
@@ -122,9 +127,14 @@ def lower_ik_newton(k: Kernel, fkp: FxKernel, jv: FxKernel, max_iterations: int)
               "FNAME": f"Q{31 - ff}.{ff}", "FD2_M": f"UINT64_C({fd2_m})",
               "E_NEG": e_min < 0, "S_POS": s_lo >= 0, "S_NEG": s_hi < 0,
               "FD2_S": str(min(fd2_s, 63))}
-    for i in range(3):
+    nq = qa.size
+    for i in range(nq):
         consts[f"Q{i}_LO"] = _lit(qa.lo_int[i])
         consts[f"Q{i}_HI"] = _lit(qa.hi_int[i])
+    if nq != 3:  # templates/fixed/ik_newton_n.c.j2: the joint vectors' size and limits
+        consts["N"] = str(nq)
+        consts["Q_LO"] = ", ".join(_lit(x) for x in qa.lo_int)
+        consts["Q_HI"] = ", ".join(_lit(x) for x in qa.hi_int)
     fc, jc = fkp.counts, jv.counts
     per = Counts(fc.mul + jc.mul, fc.add + jc.add, fc.shift + jc.shift, fc.sincos + jc.sincos,
                  fc.div + jc.div)
@@ -160,23 +170,32 @@ def lower_ik_newton(k: Kernel, fkp: FxKernel, jv: FxKernel, max_iterations: int)
         f"saturated ones). tol below ~{max(E, res):.0e} m may not be reachable (the position",
         f"resolution is 2^-{fp} m, the angle resolution 2^-{fa} rad).",
     ]
+    if nq != 3:  # a 3 x n J: the pseudo-inverse step and the Gram form of the test
+        kind = "minimum-norm" if nq > 3 else "least-squares"
+        doc[0] = (f"Iterates x <- x - J^+ f, f = p(x) - target (eq. 7), from q_init, x in "
+                  f"{qa.qname}.")
+        doc[3] = (f"keeps its relative precision), then dq = qd 2^-e: the {kind} J^+ f "
+                  f"where the regular test")
+        doc[4] = (f"of kr6x_joint_velocity holds (sigma_d = {ns['SIGMA_D']:g} m/rad), "
+                  "else the")
     lo_q = [a * 2.0 ** -fa for a in qa.lo_int]
     hi_q = [a * 2.0 ** -fa for a in qa.hi_int]
     args = [
         FxArg("target", 3, False, fp, k.args[0].doc, [lo * 2.0 ** -fp for lo, _ in P],
               [hi * 2.0 ** -fp for _, hi in P], [lo for lo, _ in P], [hi for _, hi in P]),
-        FxArg("q_init", 3, False, fa, k.args[1].doc, lo_q, hi_q, list(qa.lo_int),
+        FxArg("q_init", nq, False, fa, k.args[1].doc, lo_q, hi_q, list(qa.lo_int),
               list(qa.hi_int)),
         FxArg("tol", 1, False, fp, k.args[2].doc, [0.0], [(2 ** 31 - 1) * 2.0 ** -fp], [0],
               [2 ** 31 - 1], pointer=False),
         FxArg("max_iter", 1, False, 0, k.args[3].doc + f" (>= 0; model: "
               f"{max_iterations})", [0], [2 ** 31 - 1], ctype="int",
               pointer=False),
-        FxArg("q", 3, True, fa, k.args[4].doc + ", within the joint limits", lo_q, hi_q),
+        FxArg("q", nq, True, fa, k.args[4].doc + ", within the joint limits", lo_q, hi_q),
         FxArg("iterations", 1, True, 0, k.args[5].doc, [0], [2 ** 31 - 1], ctype="intp"),
     ]
     fk = FxKernel(k.name, k.brief, doc, args, [], per,
-                  ["OK", "CLAMPED", "E_NOT_CONVERGED"], template="ik_newton.c.j2")
+                  ["OK", "CLAMPED", "E_NOT_CONVERGED"],
+                  template="ik_newton.c.j2" if nq == 3 else "ik_newton_n.c.j2")
     fk.extra = {"consts": consts, "guarantee": E, "cost": cost, "max_step": ms,
                 "pbox": [(lo * 2.0 ** -fp, hi * 2.0 ** -fp) for lo, hi in P],
                 "bounds_title": f"guarantee on success: |FK(q) - target| <= tol + {E:.3e} m "

@@ -27,6 +27,7 @@ from .elementary import Atan2, SinCos, make_atan2, make_sincos
 from .ik import S_MIN, analyse_ik, ik_args
 from .newton import lower_ik_newton
 from .solve import lower_forward_dynamics, lower_joint_velocity, tau_domain, v_domain
+from .solve_n import lower_joint_velocity_n, v_domain_n
 from .expr import FxArg, FxKernel, angle_format, lower_expr_kernel
 
 TEMPLATE_DIR = _TEMPLATES / "fixed"
@@ -115,10 +116,15 @@ def build_fixed(ks: KernelSet, domain: FixedDomain | None = None) -> FixedSet:
             if lower(k, lower_ik, k, by["fk_position"], at):
                 derived["p"] = by["ik"].extra["pbox"]
         elif k.name == "joint_velocity" and ks.model.n != 3:
-            skipped.append((k.name, f"the fixed-point joint velocities (the adjugate solve, "
-                                    f"damped by Givens QR with proven integer sizes) are "
-                                    f"derived for a square 3 x 3 J; this arm's J is 3 x "
-                                    f"{ks.model.n}"))
+            # a 3 x n J: the Gram-matrix solve and the damped QR (kr6gen.fixedpoint.solve_n)
+            try:
+                intervals["v"] = v_domain_n(k, ks.model.n, intervals, sc)
+            except FixedPointError as e:
+                why = str(e).replace("kernel joint_velocity (v domain): ", "")
+                skipped.append((k.name, f"kernel {k.name}: the wrist velocities' box: {why}"))
+                continue
+            derived["v"] = intervals["v"]
+            lower(k, lower_joint_velocity_n, k, intervals, sc)
         elif k.name == "joint_velocity":
             try:
                 intervals["v"] = v_domain(k, intervals, sc)

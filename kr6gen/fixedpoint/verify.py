@@ -175,35 +175,44 @@ def fd_reference(k: Kernel, fk: FxKernel, inputs, i) -> list:
     """Exact D^-1 b of the block's D and b at the exactly represented inputs (mpmath)."""
     mpmath.mp.dps = 40
     vals = mp_eval(k.blocks["db"], _env(fk, inputs, i))
-    A = [vals[f"A[{r}]"] for r in range(6)]
-    D = mpmath.matrix([[A[0], A[1], A[3]], [A[1], A[2], A[4]], [A[3], A[4], A[5]]])
-    b = mpmath.matrix([vals[f"b[{r}]"] for r in range(3)])
+    n = next(a for a in fk.args if a.out).size
+    D = mpmath.matrix([[vals[f"A[{max(r, c) * (max(r, c) + 1) // 2 + min(r, c)}]"]
+                        for c in range(n)] for r in range(n)])
+    b = mpmath.matrix([vals[f"b[{r}]"] for r in range(n)])
     return list(mpmath.lu_solve(D, b))
 
 
 def jacobian_exact(k: Kernel, fk: FxKernel, inputs, i):
+    """The block's 3 x n J at the exactly represented inputs (mpmath, 40 digits)."""
     mpmath.mp.dps = 40
+    n = in_args(fk)[0].size
     vals = mp_eval(k.blocks["jac"], _env(fk, inputs, i))
-    return mpmath.matrix([[vals[f"J[{3 * r + c}]"] for c in range(3)] for r in range(3)])
+    return mpmath.matrix([[vals[f"J[{n * r + c}]"] for c in range(n)] for r in range(3)])
 
 
 def jv_reference(k: Kernel, fk: FxKernel, inputs, i) -> list:
+    """The exact regular solution: J^-1 v (n = 3), the minimum-norm J^T (J J^T)^-1 v
+    (n > 3), the least-squares (J^T J)^-1 J^T v (n < 3)."""
     J = jacobian_exact(k, fk, inputs, i)
     v = mpmath.matrix([mpmath.ldexp(int(inputs[1][i, j]), -in_args(fk)[1].f) for j in range(3)])
-    return list(mpmath.lu_solve(J, v))
+    if J.cols == 3:
+        return list(mpmath.lu_solve(J, v))
+    if J.cols > 3:
+        return list(J.T * mpmath.lu_solve(J * J.T, v))
+    return list(mpmath.lu_solve(J.T * J, J.T * v))
 
 
 def measure_solve(k: Kernel, fk: FxKernel, lib: FixedLib, inputs, ref, ok_status=(0,)):
     """(max error per output over the samples whose status is in ok_status, statuses, outputs,
     errors per sample)."""
-    got, st = call_kernel(lib, k.name, inputs)
     out = next(a for a in fk.args if a.out)
-    errs = np.full((got.shape[0], 3), np.nan)
+    got, st = call_kernel(lib, k.name, inputs, nout=out.size)
+    errs = np.full((got.shape[0], out.size), np.nan)
     for i in range(got.shape[0]):
         if st[i] not in ok_status:
             continue
         r = ref(k, fk, inputs, i)
-        for j in range(3):
+        for j in range(out.size):
             errs[i, j] = float(abs(mpmath.ldexp(int(got[i, j]), -out.f) - r[j]))
     mx = np.nanmax(np.where(np.isnan(errs), -1, errs), axis=0)
     return mx, st, got, errs
@@ -352,10 +361,21 @@ def dls_reference(k: Kernel, fk: FxKernel, inputs, i) -> list:
     the exact r = min(1, 2 |det J| / (sigma_d |J|_F^2)) (mpmath, 40 digits)."""
     J = jacobian_exact(k, fk, inputs, i)
     v = mpmath.matrix([mpmath.ldexp(int(inputs[1][i, j]), -in_args(fk)[1].f) for j in range(3)])
-    fro2 = sum(J[r, c] ** 2 for r in range(3) for c in range(3))
-    r = min(mpmath.mpf(1), 2 * abs(mpmath.det(J)) / (mpmath.mpf(k.consts["SIGMA_D"]) * fro2))
-    lam2 = mpmath.mpf(k.consts["LAMBDA_MAX"]) ** 2 * (1 - r * r)
-    A = J.T * J + lam2 * mpmath.eye(3)
+    n = J.cols
+    fro2 = sum(J[r, c] ** 2 for r in range(3) for c in range(n))
+    sd = mpmath.mpf(k.consts["SIGMA_D"])
+    if n == 3:
+        r = min(mpmath.mpf(1), 2 * abs(mpmath.det(J)) / (sd * fro2))
+        r2 = r * r
+    else:  # kr6gen.fixedpoint.solve_n: r^2 = c det G / (sigma_d^2 |J|_F^(2(m-1)))
+        G = J * J.T if n > 3 else J.T * J
+        m = G.rows
+        c = (m - 1) ** (m - 1) if m > 1 else 1
+        r2 = min(mpmath.mpf(1), c * mpmath.det(G) / (sd * sd * fro2 ** (m - 1)))
+    lam2 = mpmath.mpf(k.consts["LAMBDA_MAX"]) ** 2 * (1 - r2)
+    if n > 3:
+        return list(J.T * mpmath.lu_solve(J * J.T + lam2 * mpmath.eye(3), v))
+    A = J.T * J + lam2 * mpmath.eye(n)
     return list(mpmath.lu_solve(A, J.T * v))
 
 
@@ -377,7 +397,7 @@ def jv_damped_points(ks: KernelSet, fk: FxKernel, n: int, seed: int = 17):
 
         sing = np.array([q for q, _ in cases.near_singular(ks.model, sigma_min)])
     q = sing[rng.integers(0, len(sing), size=n)]
-    q = q + rng.normal(0, 1, (n, 3)) * 10.0 ** rng.uniform(-9, -1, (n, 1))
+    q = q + rng.normal(0, 1, (n, qa.size)) * 10.0 ** rng.uniform(-9, -1, (n, 1))
     qi = np.clip(to_int(q, qa.f), qa.lo_int, qa.hi_int)
     lo, hi = np.array(va.lo_int), np.array(va.hi_int)
     vi = np.where(rng.random((n, 3)) < 0.5, lo, hi)
