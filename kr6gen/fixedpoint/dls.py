@@ -263,26 +263,46 @@ static int64_t kr6x_satx_(int64_t x, int64_t m)
 # -- any n != 3: a 3 x n position Jacobian ---------------------------------------------
 #
 # The damped solution x = (J^T J + lambda^2 I)^-1 J^T v = J^T (J J^T + lambda^2 I)^-1 v
-# (the two are equal for lambda > 0) by Givens QR of a tall matrix with orthogonal
-# rotations, as for n = 3:
+# (the two are equal for lambda > 0) by Givens QR of a tall matrix, as for n = 3:
 #
-#   n < 3 ("ls"): A = [J; lambda I_n], (3 + n) x n, and b = [v; 0]: R x = (Q^T b)_1..n.
-#   n > 3 ("mn"): A = [J^T; lambda I_3], (n + 3) x 3: R^T R = J J^T + lambda^2 I, so
-#                 R^T z = v, R y = z, x = J^T y (a QR of [J; lambda I] itself would have
-#                 pivots down to lambda alone: J^T J is singular for n > 3).
+#   n < 3 ("ls"): A = [J; lambda I_n], (3 + n) x n, and b = [v; 0]: R x = (Q^T b)_1..n,
+#                 the least-squares solution of A x = b.
+#   n > 3 ("mn"): A = [J^T; lambda I_3], (n + 3) x 3 = Q [R; 0]: then [J lambda I] =
+#                 [R^T 0] Q^T and its minimum-norm solution u = Q [R^-T v; 0] has
+#                 x = u_1..n (the last 3 entries are lambda y, y = (J J^T + lambda^2 I)^-1 v).
+#                 The rotations are kept and applied to [z; 0] in reverse: backward
+#                 stable, where forming y = R^-1 R^-T v and J^T y would square
+#                 sigma_max / sigma_min in the error (QR of [J; lambda I] itself would
+#                 have pivots down to lambda alone: J^T J is singular for n > 3).
 #
-# In both, sigma_min(A)^2 = sigma_min(J)^2 + lambda^2 >= P = min(lambda_max, sigma_d)^2
+# With lambda = 0 (r = 1: the regular test holds) both are the regular solution:
+# least squares (n < 3) or minimum norm (n > 3) of J x = v, so one solver serves both
+# branches.  sigma_min(A)^2 = sigma_min(J)^2 + lambda^2 >= P = min(lambda_max, sigma_d)^2
 # with w = 1 (sigma of the regular test <= sigma_min(J); lambda^2 + sigma^2 is linear in
-# sigma^2 between lambda_max^2 and sigma_d^2), and every singular value s of J obeys
-# s^2 + lambda^2 >= P, so the exact |x| <= |v| max_s s / (s^2 + lambda^2) <= |v| / sqrt(P),
-# |z| <= |v| / sqrt(P) and |y| <= |v| / P.  The rotations: 3 per column (ls) or n per
-# column (mn), 3 n in all; each column of A keeps its 2-norm, which bounds its entries.
+# sigma^2 between lambda_max^2 and sigma_d^2), and every singular value t of J has
+# t^2 + lambda^2 >= P, so the exact |x| <= |v| max_t t / (t^2 + lambda^2) <= |v| / sqrt(P)
+# and |z| = |R^-T v| <= |v| / sqrt(P).  Rotations: 3 per column (ls), n per column (mn),
+# 3 n in all; each column of A keeps its 2-norm, which bounds its entries.
+
+MU_WEDIN = (1 + 5 ** 0.5) / 2  # |B^+ - A^+|_2 <= mu |A^+|_2 |B^+|_2 |B - A|_2, equal ranks
+
+ROTT_C = """/* (a, b) <- (c a - s b, s a + c b): the transpose of kr6x_rot_'s rotation, each rounded
+ * once (|c|, |s| <= 2^30, so each exact sum is below 2^30 (|a| + |b|) < 2^62). */
+static void kr6x_rott_(int32_t *a, int32_t *b, int32_t c, int32_t s)
+{
+    const int64_t u = (int64_t)c * *a - (int64_t)s * *b;
+    const int64_t v = (int64_t)s * *a + (int64_t)c * *b;
+    *a = kr6x_n_(kr6x_rsh_(u, 30));
+    *b = kr6x_n_(kr6x_rsh_(v, 30));
+}
+"""
 
 
 def sigma_fixed(s) -> float:
-    """The fixed variant's lower bound of sigma_min(J) for a 3 x n J (n != 3: module
-    kr6gen.fixedpoint.solve_n; n = 3: 2 |det J| / |J|_F^2), from J's min(n, 3) singular
-    values s: sqrt((m - 1)^(m - 1) prod s_i^2 / (sum s_i^2)^(m - 1))."""
+    """The fixed variant's lower bound of sigma_min(J) for a 3 x n J from its min(n, 3)
+    singular values s (n = 3: 2 |det J| / |J|_F^2; any other n:
+    kr6gen.fixedpoint.solve_n, sqrt((m - 1)^(m - 1) prod s_i^2 / (sum s_i^2)^(m - 1)),
+    the square of the n = 3 one for m = 3)."""
     s = [float(x) for x in s]
     m = len(s)
     fro2 = sum(x * x for x in s)
@@ -300,14 +320,14 @@ def sigma_fixed(s) -> float:
 def make_dls_n(kname: str, n: int, fJ: int, fv: int, vmax: list[float], jmax: list[float],
                det_f: int, den_f: int, c: int, sigma_d: float, lambda_max: float,
                xf: int | None = None) -> Dls:
-    """The damped solve of a 3 x n J (n != 3) as a static C function, and its formats.
+    """The solve of a 3 x n J (n != 3), regular and damped, as a static C function.
 
     fJ, fv, det_f, den_f: the formats of J (row-major J[n i + k]), v, det G and den =
-    sigma_d^2 |J|_F^(2(m-1)); c: the regular test's factor (r^2 = c det G / den);
-    vmax, jmax: |v_i|, |J_ik| bounds over the domain; xf: x's format (None: the finest
-    that holds XMAX).  The C function x(J, v, det, den, w) writes x[n]; it is x = 0 only
-    if a pivot falls below its floor with w = 1 (cannot happen in a correct computation:
-    see make_dls)."""
+    sigma_d^2 |J|_F^(2(m-1)); c: the regular test's factor (r^2 = c det G / den, clamped
+    to 1: lambda = 0 where c det G >= den); vmax, jmax: |v_i|, |J_ik| bounds over the
+    domain; xf: x's format (None: the finest that holds the working range).  The C
+    function (J, v, det, den, w) -> x[n] is x = 0 only if a pivot falls below its floor
+    with w = 1 (cannot happen in a correct computation: see make_dls)."""
     if not 1 <= n <= 7 or n == 3:
         raise ValueError(f"make_dls_n: n = {n}")
     mode = "mn" if n > 3 else "ls"
@@ -327,10 +347,13 @@ def make_dls_n(kname: str, n: int, fJ: int, fv: int, vmax: list[float], jmax: li
         norms = [math.sqrt(sum(jmax[n * j + k] ** 2 for k in range(n)) + lam2max)
                  for j in range(3)]
     n_rot = 3 * n
-    slack = max(SLACK, n_rot)
+    n_pairs = sum(rows - 1 - j for j in range(cols))  # the loop's (j, i) pairs
+    slack = max(SLACK, n_pairs)
     CW = max(norms)
     fW = _fmt(2 * (CW * GROW), "the rotated matrix", min(fJ, 30))
-    fx = _fmt(Xm, "x") if xf is None else xf
+    # mn: u = Q [z; 0] holds |z|_2 <= sqrt(3) XMAX in every entry
+    um = (math.sqrt(3) if mode == "mn" else 1.0) * Xm * GROW
+    fx = _fmt(um + slack * 2.0 ** -31 * 4, "x") if xf is None else xf
     fl = _fmt(lam2max, "lambda^2")
     LM2, _ = quantize(lambda_max ** 2, fl)
     RCHK = max(1, math.floor(math.sqrt(P / 2) * 2 ** fW))
@@ -348,7 +371,8 @@ def make_dls_n(kname: str, n: int, fJ: int, fv: int, vmax: list[float], jmax: li
         "r^2 in Q1.30": e >= -31,
     }
     parts = {"P": P, "C_max": CW, "V2": V2, "x_max": Xm, "rcheck": RCHK * 2.0 ** -fW,
-             "lambda_max2": lam2max, "mode": mode, "rotations": n_rot}
+             "lambda_max2": lam2max, "mode": mode, "rotations": n_rot, "cols": cols,
+             "pairs": n_pairs}
     if mode == "ls":
         fY = _fmt(V2 * GROW, "the rotated right-hand side", min(fv, 30))
         ymax = (V2 * GROW + slack * 2.0 ** -fY) * 2 ** fY
@@ -358,25 +382,15 @@ def make_dls_n(kname: str, n: int, fJ: int, fv: int, vmax: list[float], jmax: li
                        and ymax * 2.0 ** ky < 2 ** 61})
         parts["formats"] = {"W": fW, "y": fY, "x": fx, "lambda2": fl}
     else:
-        Zm, Ym = Xm, V2 / (P / 2)
-        fz = _fmt(Zm, "z = R^-T v")
-        fy = _fmt(Ym, "y = R^-1 z")
-        jint = [min(2 ** 31, jmax[i] * 2 ** fJ + 1) for i in range(3 * n)]
-        colsum = max(sum(jint[n * i + k] for i in range(3)) for k in range(n))
-        while fy > -31 and colsum * math.ceil(Ym * 2 ** fy) >= 2 ** 62:
-            fy -= 1
-        ZMAX = min(2 ** 31 - 1, math.ceil(Zm * 2 ** fz))
-        YMAX = min(2 ** 31 - 1, math.ceil(Ym * 2 ** fy))
-        kv, kz, kx = fW + fz - fv, fW + fy - fz, fJ + fy - fx
+        kv = fW + fx - fv
         vint = max(math.ceil(v * 2 ** fv) + 1 for v in vmax)
+        umax = (um + slack * 2.0 ** -fx) * 2 ** fx
         checks.update({
-            "z numerator terms < 2^61": wmax * ZMAX < 2 ** 61 and vint * 2.0 ** kv < 2 ** 61,
-            "y numerator terms < 2^61": wmax * YMAX < 2 ** 61 and ZMAX * 2.0 ** kz < 2 ** 61,
-            "x = J^T y in int64": colsum * YMAX < 2 ** 62,
-            "shifts": abs(kv) <= 62 and abs(kz) <= 62 and abs(kx) <= 62,
-            "x from J^T y": kx >= 0 or colsum * YMAX * 2.0 ** -kx < 2 ** 62,
+            "z numerator terms < 2^61": wmax * XMAX < 2 ** 61 and vint * 2.0 ** kv < 2 ** 61,
+            "u = Q [z; 0] in int32": umax < 2 ** 31,
+            "shift": abs(kv) <= 62,
         })
-        parts["formats"] = {"W": fW, "z": fz, "y": fy, "x": fx, "lambda2": fl}
+        parts["formats"] = {"W": fW, "x": fx, "lambda2": fl}
     bad = [k for k, ok in checks.items() if not ok]
     if bad:
         raise FixedPointError(f"kernel {kname}: damped least-squares formats out of range: {bad}")
@@ -390,8 +404,9 @@ def make_dls_n(kname: str, n: int, fJ: int, fv: int, vmax: list[float], jmax: li
     L = []
     a = L.append
     what = ("Givens QR of [J; lambda I] and of [v; 0], back substitution" if mode == "ls" else
-            "Givens QR of [J^T; lambda I], R^T z = v, R y = z, x = J^T y")
-    a(f"/* damped least squares for {kname} (kr6gen.fixedpoint.dls.make_dls_n, J 3 x {n}):")
+            "Givens QR of [J^T; lambda I] = Q [R; 0], R^T z = v, x = (Q [z; 0])_1..n")
+    a(f"/* least squares for {kname} (kr6gen.fixedpoint.dls.make_dls_n, J 3 x {n}), lambda = 0 "
+      "where the regular test holds:")
     a(f" * {what}; the working matrix W in Q{31 - fW}.{fW}, x in Q{31 - fx}.{fx},")
     a(f" * each x_k saturated to +-{XMAX} (XMAX = {Xm:.4g}); pivots checked >= {RCHK} "
       f"(sqrt(P/2) = {math.sqrt(P / 2):.4g}). */")
@@ -401,9 +416,10 @@ def make_dls_n(kname: str, n: int, fJ: int, fv: int, vmax: list[float], jmax: li
     a("    const int64_t dp = det > 0 ? (int64_t)det : 0;")
     a(f"    const int64_t r2 = (den <= 0 || {cdet} >= {cden}) ? 1073741824 : {rq};")
     a("    int64_t n;")
-    ny = ", y[%d]" % rows if mode == "ls" else ", z[3], y[3]"
-    a(f"    int32_t W[{rows * cols}]{ny}, c, s, wt = w;")
-    a("    int i, j, k;")
+    extra = f", y[{rows}]" if mode == "ls" else \
+        f", u[{rows}], cs[{n_pairs}], sn[{n_pairs}], sg[3]"
+    a(f"    int32_t W[{rows * cols}]{extra}, c, s, wt = w;")
+    a("    int i, j, k;" if mode == "ls" else "    int i, j, k, t;")
     a(f"    for (i = 0; i < {n}; ++i) {{")
     a("        x[i] = 0;")
     a("    }")
@@ -438,12 +454,16 @@ def make_dls_n(kname: str, n: int, fJ: int, fv: int, vmax: list[float], jmax: li
         a("        for (j = 0; j < 3; ++j) {")
         a(f"            W[3 * ({n} + j) + j] = lw;")
         a("        }")
+        a("        t = 0;")
     a("        /* the pivots' floor: with w = 1 the proven sqrt(P / 2); with w < 1 half of")
     a("         * lambda (sigma_min(A) >= lambda), but not below the rotations' noise */")
     a(f"        pf = wt >= 1073741824 ? {RCHK} : (lw / 2 > {RMIN} ? lw / 2 : {RMIN});")
     a(f"        /* Q^T A: zero column j below the diagonal, rows j+1..{rows - 1}, into row j */")
     a(f"        for (j = 0; j < {cols}; ++j) {{")
     a(f"            for (i = j + 1; i < {rows}; ++i) {{")
+    if mode == "mn":
+        a("                c = 1073741824; /* kept for Q [z; 0]: the identity where skipped */")
+        a("                s = 0;")
     a(f"                if (W[{cols} * i + j] != 0) {{")
     a(f"                    kr6x_givens_(&W[{cols} * j + j], &W[{cols} * i + j], &c, &s);")
     a(f"                    for (k = j + 1; k < {cols}; ++k) {{")
@@ -452,6 +472,22 @@ def make_dls_n(kname: str, n: int, fJ: int, fv: int, vmax: list[float], jmax: li
     if mode == "ls":
         a("                    kr6x_rot_(&y[j], &y[i], c, s);")
     a("                }")
+    if mode == "mn":
+        a("                cs[t] = c;")
+        a("                sn[t] = s;")
+        a("                ++t;")
+    a("            }")
+    a("        }")
+    a("        /* a pivot no rotation reached (lambda = 0 and zeros below it) keeps its sign:")
+    a("         * make it positive by negating its row of R (and of Q^T b, or noting it for z) */")
+    a(f"        for (j = 0; j < {cols}; ++j) {{")
+    if mode == "mn":
+        a("            sg[j] = 1;")
+    a(f"            if (W[{cols + 1} * j] < 0) {{")
+    a(f"                for (k = j; k < {cols}; ++k) {{")
+    a(f"                    W[{cols} * j + k] = -W[{cols} * j + k];")
+    a("                }")
+    a("                y[j] = -y[j];" if mode == "ls" else "                sg[j] = -1;")
     a("            }")
     a("        }")
     piv = " && ".join(f"W[{cols * j + j}] >= pf" for j in range(cols))
@@ -476,24 +512,66 @@ def make_dls_n(kname: str, n: int, fJ: int, fv: int, vmax: list[float], jmax: li
             a(f"    n = {up(f'y[{j}]', ky)}{terms};")
             a(f"    x[{j}] = kr6x_n_(kr6x_satx_(kr6x_div_(n, W[{n * j + j}]), {XMAX}));")
     else:
-        a(f"    /* R^T z = v: numerators at 2^-{fW + fz} (terms < 2^61), z in Q{31 - fz}.{fz} "
-          f"saturated to +-{ZMAX} */")
+        a(f"    /* R^T z = v into u[0..2]: numerators at 2^-{fW + fx} (terms < 2^61), each z_j "
+          f"rounded once to 2^-{fx}, saturated to +-{XMAX} */")
         for j in range(3):
-            terms = "".join(f" - (int64_t)W[{3 * k + j}] * z[{k}]" for k in range(j))
+            terms = "".join(f" - (int64_t)W[{3 * k + j}] * u[{k}]" for k in range(j))
             a(f"    n = {up(f'v[{j}]', kv)}{terms};")
-            a(f"    z[{j}] = kr6x_n_(kr6x_satx_(kr6x_div_(n, W[{4 * j}]), {ZMAX}));")
-        a(f"    /* R y = z: numerators at 2^-{fW + fy}, y in Q{31 - fy}.{fy} saturated to "
-          f"+-{YMAX} */")
-        for j in reversed(range(3)):
-            terms = "".join(f" - (int64_t)W[{3 * j + k}] * y[{k}]" for k in range(j + 1, 3))
-            a(f"    n = {up(f'z[{j}]', kz)}{terms};")
-            a(f"    y[{j}] = kr6x_n_(kr6x_satx_(kr6x_div_(n, W[{4 * j}]), {YMAX}));")
-        a(f"    /* x = J^T y: each sum of three products below 2^62, at 2^-{fJ + fy} */")
+            a(f"    u[{j}] = kr6x_n_(kr6x_satx_(kr6x_div_(n, W[{4 * j}]), {XMAX}));")
+        a("    /* z = D z' for the rows of R made positive above (R = D R', (D R')^T z' = v) */")
+        a("    for (j = 0; j < 3; ++j) {")
+        a("        u[j] = sg[j] < 0 ? -u[j] : u[j];")
+        a("    }")
+        a(f"    for (i = 3; i < {rows}; ++i) {{")
+        a("        u[i] = 0;")
+        a("    }")
+        a("    /* u = Q [z; 0]: the rotations' transposes in reverse order */")
+        a("    for (j = 2; j >= 0; --j) {")
+        a(f"        for (i = {rows - 1}; i > j; --i) {{")
+        a("            --t;")
+        a("            kr6x_rott_(&u[j], &u[i], cs[t], sn[t]);")
+        a("        }")
+        a("    }")
         a(f"    for (k = 0; k < {n}; ++k) {{")
-        a(f"        n = (int64_t)J[k] * y[0] + (int64_t)J[{n} + k] * y[1] + "
-          f"(int64_t)J[{2 * n} + k] * y[2];")
-        sc = "n" if kx == 0 else (f"kr6x_rsh_(n, {kx})" if kx > 0 else f"n * INT64_C({2 ** -kx})")
-        a(f"        x[k] = kr6x_n_(kr6x_satx_({sc}, {XMAX}));")
+        a(f"        x[k] = kr6x_n_(kr6x_satx_(u[k], {XMAX}));")
         a("    }")
     a("}")
     return Dls(name, L, fx, XMAX * 2.0 ** -fx, P, parts)
+
+
+def regular_bound_n(dls: Dls, n: int, eJ: float, s: float) -> float:
+    """A bound on |x~ - x|_2 for make_dls_n's result x~ where the regular test holds
+    (lambda = 0), x = J^+ v the exact regular solution of the exact J (least squares for
+    n < 3, minimum norm for n > 3), sigma_min(J) >= s.
+
+    The computed R is the exact QR factor of B = [J; 0] + E (ls) or of B^T = [J^T; 0] + E
+    (mn), E the Frobenius sum of J~ - J (eJ) and of every rotation's backward error: a
+    computed rotation is within 3 2^-30 of an exact one on the pair of rows (of norm at
+    most |A|_F) plus two units per entry.  x~ is then the exact least-squares (ls) or
+    minimum-norm (mn) solution of B x = b + d, d the rounding of the right-hand side
+    (ls: its rotations and conversion; both: each quotient's rounding times its pivot,
+    and for mn the rotations Q [z; 0] applied afterwards, charged to x directly).  With
+    Wedin's theorem, |B^+ - A^+| <= mu |A^+| |B^+| |E|, |A^+| <= 1 / s and |B^+| <=
+    1 / (s - |E|):  |x~ - x| <= mu |E| |v| / (s (s - |E|)) + |d| / (s - |E|) (+ mn's
+    application error)."""
+    p = dls.parts
+    fm = p["formats"]
+    C, V2, cols = p["C_max"] * GROW, p["V2"], p["cols"]
+    AF = math.sqrt(cols) * C
+    pairs = p["pairs"]
+    E = eJ + pairs * (3 * 2.0 ** -30 * AF + 2 * math.sqrt(cols) * 2.0 ** -fm["W"])
+    if not E < s / 2:
+        raise FixedPointError(f"the regular branch's backward error {E:.3g} is not below half "
+                              f"of sigma_min(J) >= {s:.3g}")
+    if not s - E >= math.sqrt(p["P"] / 2) * (1 + 2.0 ** -20):
+        raise FixedPointError("the regular branch's pivots are not proven above their floor")
+    ux = 2.0 ** -fm["x"]
+    if p["mode"] == "ls":
+        uy = 2.0 ** -fm["y"]
+        d = pairs * (3 * 2.0 ** -30 * V2 + 2 * uy) + math.sqrt(3) * uy + \
+            math.sqrt(n) * (C * ux + 2 * uy)
+        return (MU_WEDIN * E * V2 / (s * (s - E)) + d / (s - E)) * (1 + 2.0 ** -30)
+    d = math.sqrt(3) * (C + 1) * ux
+    U = (V2 + d) / (s - E)
+    app = pairs * (3 * 2.0 ** -30 * U + 2 * ux)
+    return (MU_WEDIN * E * V2 / (s * (s - E)) + d / (s - E) + app) * (1 + 2.0 ** -30)

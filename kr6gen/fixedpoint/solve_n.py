@@ -34,11 +34,13 @@ singular values (the tests' oracle of the DAMPED flag).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..kernels import Arg, Kernel
 from .analysis import FixedPointError, Lowering
-from .dls import GIVENS_C, make_dls_n
+from .dls import GIVENS_C, ROTT_C, make_dls_n, regular_bound_n
 from .elementary import TRIG_F, SinCos
 from .expr import FxArg, FxKernel, block_vars, clamp_lines, make_inputs, out_format, \
     prune, read_inputs, recount, stmt_lines
@@ -76,7 +78,9 @@ def gram_consts(n: int) -> tuple[int, int]:
     return m, (m - 1) ** (m - 1) if m > 1 else 1
 
 
-def _jvn_pass(k: Kernel, n: int, vals, nbox, sc: SinCos, fJ: int | None, out_f: int | None):
+def _jvn_pass(k: Kernel, n: int, vals, nbox, sc: SinCos, fJ: int | None, out_f=None):
+    """J (fJ None: its natural formats, the first pass), then at fJ the regular test's
+    G, det G, |J|_F^2 and den, and the boxes where the test can pass."""
     low = Lowering(k.name, vals, sc.bound, TRIG_F, sc.name, nbox)
     blk = k.blocks["jac"]
     low.lower_temps(blk.temps)
@@ -156,36 +160,7 @@ def _jvn_pass(k: Kernel, n: int, vals, nbox, sc: SinCos, fJ: int | None, out_f: 
     amin = (den.lo - den.err - c * det.err) / c * (1 - 2.0 ** -40)
     info = {"det": det, "den": den, "fro2": fro2, "feasible": feasible, "reg": None,
             "amin": None, "m": m, "c": c}
-    if not feasible.any():
-        return low, {}, info
-    reg = low.restrict(feasible)
-    dv = reg.env["det"]
-    am = np.maximum(amin[feasible], np.maximum(dv.lo, 0.0))
-    reg.recip(dv, am, "rdet")
-    reg.env["rdet"] = reg.vals["rdet"]
-    o2 = Ops(reg)
-
-    def dot2(pairs):
-        e = ("const", 0.0)
-        for a, b in pairs:
-            e = o2.add(e, o2.mul(a, b))
-        return e
-
-    vv = [V(f"v[{i}]") for i in range(3)]
-    outs = {}
-    if n > 3:
-        for a in range(3):
-            lower_named(reg, f"y{a}", dot2([(adj[a, kk], vv[kk]) for kk in range(3)]))
-        w = [dot2([(j[n * a + kk], V(f"y{a}")) for a in range(3)]) for kk in range(n)]
-    else:
-        for kk in range(n):
-            lower_named(reg, f"gv{kk}", dot2([(j[n * r + kk], vv[r]) for r in range(3)]))
-        w = [dot2([(adj[a, kk], V(f"gv{kk}")) for kk in range(n)]) for a in range(n)]
-    for i in range(n):
-        lower_named(reg, f"w{i}", w[i])
-        outs[f"qd[{i}]"] = reg.lower(("mul", V(f"w{i}"), V("rdet")), f"qd[{i}]", False, out_f)
-    info.update(reg=reg, amin=float(np.min(am)))
-    return low, outs, info
+    return low, {}, info
 
 
 def lower_joint_velocity_n(k: Kernel, intervals: dict, sc: SinCos) -> FxKernel:
@@ -201,25 +176,21 @@ def lower_joint_velocity_n(k: Kernel, intervals: dict, sc: SinCos) -> FxKernel:
     fxargs, vals, nbox, _ = make_inputs(ins, intervals, angles, used)
     _, J0, _ = _jvn_pass(k, n, vals, nbox, sc, None, None)
     fJ = out_format(J0)
-    _, first, info0 = _jvn_pass(k, n, vals, nbox, sc, fJ, None)
+    low, _, info0 = _jvn_pass(k, n, vals, nbox, sc, fJ, None)
     va = next(a for a in fxargs if a.name == "v")
     vmax = [max(abs(lo), abs(hi)) for lo, hi in zip(va.lo, va.hi)]
     jmax = [float(np.max(J0[f"J[{i}]"].mag + J0[f"J[{i}]"].err)) for i in range(3 * n)]
     m, c = info0["m"], info0["c"]
 
-    def dls_for(xf):
-        return make_dls_n(k.name, n, fJ, va.f, vmax, jmax, info0["det"].f, info0["den"].f, c,
-                          k.consts["SIGMA_D"], k.consts["LAMBDA_MAX"], xf)
-
-    regular = bool(first)
-    f = min(out_format(first), dls_for(None).xf) if regular else dls_for(None).xf
-    low, outs, info = _jvn_pass(k, n, vals, nbox, sc, fJ, f)
-    dls = dls_for(f)
-    targets = [f"qd[{i}]" for i in range(n)]
+    dls = make_dls_n(k.name, n, fJ, va.f, vmax, jmax, info0["det"].f, info0["den"].f, c,
+                     k.consts["SIGMA_D"], k.consts["LAMBDA_MAX"], None)
+    f = dls.xf
+    info = info0
     det, den = info["det"], info["den"]
+    regular = bool(info["feasible"].any())  # some box can pass the regular test
     dc, nc = det.c, den.c
-    # the computed test c det~ >= den~, aligned exactly in int64 (dls.make_dls_n proves
-    # the alignment in range: |det| 2^(F - det_f) c < 2^62, den 2^(F - den_f) < 2^62)
+    # the computed test c det~ >= den~, aligned exactly in int64 (make_dls_n proves the
+    # alignment in range: c |det| 2^(F - det_f) < 2^62, den 2^(F - den_f) < 2^62)
     F = max(det.f, den.f)
 
     def times(e: str, p: int) -> str:
@@ -230,73 +201,86 @@ def lower_joint_velocity_n(k: Kernel, intervals: dict, sc: SinCos) -> FxKernel:
         lhs = f"{lhs} * {c}"
     rhs = times(f"(int64_t){nc}", F - den.f)
     xmax = dls.xmax
+    sd = k.consts["SIGMA_D"]
+    J_err = [float(np.max(low.env[f"J[{i}]"].err)) for i in range(3 * n)]
+    e_det, e_den = float(np.max(det.err)), float(np.max(den.err))
+    den_lo = float(np.min(den.lo))
+    bound = None
     if regular:
-        oa = FxArg(out_arg.name, n, True, f, out_arg.doc,
-                   [min(float(np.min(outs[t].lo - outs[t].err)), -xmax) for t in targets],
-                   [max(float(np.max(outs[t].hi + outs[t].err)), xmax) for t in targets],
-                   bounds=[float(np.max(outs[t].err)) for t in targets])
+        # the computed test passes => c det >= den - (c e_det + e_den), so sigma_min(J)^2 >=
+        # sigma^2 >= sigma_d^2 (1 - (c e_det + e_den) / den_lo)
+        q = 1 - (c * e_det + e_den) / den_lo
+        if not q > 0.5:
+            raise FixedPointError(f"kernel {k.name}: the regular test's rounding ({c * e_det + e_den:.3g}) "
+                                  f"is not small against sigma_d^2 |J|_F^(2(m-1)) >= {den_lo:.3g}")
+        s_reg = sd * math.sqrt(q) * (1 - 2.0 ** -40)
+        try:
+            bound = regular_bound_n(dls, n, math.sqrt(sum(e * e for e in J_err)), s_reg)
+        except FixedPointError as e:
+            raise FixedPointError(f"kernel {k.name}: {e}") from None
+        oa = FxArg(out_arg.name, n, True, f, out_arg.doc, [-xmax] * n, [xmax] * n,
+                   bounds=[bound] * n)
     else:
         oa = FxArg(out_arg.name, n, True, f, out_arg.doc, [-xmax] * n, [xmax] * n)
-    reg = info["reg"]
-    rstmts, rlive = prune(reg.stmts) if regular else ([], set())
-    hstmts, live = prune(low.stmts, rlive | {dc, nc})
+    hstmts, live = prune(low.stmts, {dc, nc})
     head = ["int st = KR6X_OK;", f"int32_t J[{3 * n}];"] + \
         clamp_lines(fxargs, read_inputs(used, live | {"v_0", "v_1", "v_2"})) + \
         stmt_lines(hstmts)
-    branch = [f"if ({lhs} >= {rhs} && {dc} > 0) {{"] + \
-        ["    " + x for x in stmt_lines(rstmts)] + ["    return st;", "}"] if regular else []
-    body = head + branch + [
+    body = head + [
         "{",
         "    const int32_t vv[3] = {v_0, v_1, v_2};",
         f"    {dls.name}(J, vv, {dc}, {nc}, w, qd);",
-        "}",
-        "return st | KR6X_DAMPED;"]
+        "}"]
+    if regular:
+        body += [f"if ({lhs} >= {rhs} && {dc} > 0) {{", "    return st;", "}"]
+    body += ["return st | KR6X_DAMPED;"]
     weighted = ["/* kr6x_joint_velocity with the damped branch's weight w in Q1.30 (the kernel: "
                 "w = 1) */",
                 f"static int kr6x_joint_velocity_w_(const int32_t q[{n}], const int32_t v[3], "
                 f"int32_t w, int32_t qd[{n}])", "{"] + ["    " + x for x in body] + ["}"]
     lines = ["return kr6x_joint_velocity_w_(q, v, 1073741824, qd);"]
-    sd = k.consts["SIGMA_D"]
     kind = "minimum-norm" if n > 3 else "least-squares"
-    sol = "J^T adj(G) v / det G, G = J J^T" if n > 3 else "adj(G) J^T v / det G, G = J^T J"
     test = {1: "|J|_F^2 >= sigma_d^2", 2: "det G >= sigma_d^2 |J|_F^2",
             3: "4 det G >= sigma_d^2 |J|_F^4"}[m]
-    how = ("Givens QR of [J^T; lambda I], then R^T R y = v and qd = J^T y" if n > 3 else
-           "Givens QR of [J; lambda I] and back substitution")
-    damped = [f"least-squares solution (lambda^2 = lambda_max^2 (1 - (sigma/sigma_d)^2), "
-              f"lambda_max = {k.consts['LAMBDA_MAX']:g},",
-              f"by {how}) with the DAMPED flag:",
-              f"no accuracy claim; |qd_i| <= {xmax:.4g} always (each component is saturated "
-              "there).",
-              "The damped solution itself obeys it: |qd| <= |v| / sqrt(sigma_min(J)^2 + "
-              "lambda^2),",
-              f"and sigma_min(J)^2 + lambda^2 >= {dls.P:.4g} (m/rad)^2 = min(lambda_max, "
-              "sigma_d)^2."]
+    how = ("Givens QR of [J^T; lambda I] = Q [R; 0], R^T z = v, qd = (Q [z; 0])_1..n"
+           if n > 3 else "Givens QR of [J; lambda I] and back substitution")
     gname = "J J^T" if n > 3 else "J^T J"
     sig = {1: "sigma^2 = |J|_F^2", 2: "sigma^2 = det G / |J|_F^2",
            3: "sigma^2 = 4 det G / |J|_F^4"}[m]
     lead = [f"Joint velocities that move the end frame's origin at v ({kind}: J is 3 x {n}).",
             f"The regular test: {sig} (G = {gname}), a lower bound of sigma_min(J)^2,",
-            f"at least sigma_d^2 (sigma_d = {sd:g} m/rad): {test}, computed."]
+            f"at least sigma_d^2 (sigma_d = {sd:g} m/rad): {test}, computed.",
+            f"One solver, {how},",
+            "serves both branches: with lambda = 0 where the test holds (the regular "
+            f"{kind}",
+            f"solution), else lambda^2 = lambda_max^2 (1 - (sigma/sigma_d)^2), lambda_max = "
+            f"{k.consts['LAMBDA_MAX']:g}, and the DAMPED flag."]
+    damped = [f"Damped: no accuracy claim; |qd_i| <= {xmax:.4g} always (each component is "
+              "saturated there).",
+              "The damped solution itself obeys it: |qd| <= |v| / sqrt(sigma_min(J)^2 + "
+              "lambda^2),",
+              f"and sigma_min(J)^2 + lambda^2 >= {dls.P:.4g} (m/rad)^2 = min(lambda_max, "
+              "sigma_d)^2."]
     if regular:
-        doc = lead + [f"Where it holds: qd = {sol}, the reciprocal by exact int64",
-                      f"division; the bounds below hold there (on it det G >= {info['amin']:.4g}",
-                      "is proven). Otherwise the damped", *damped]
-        notes = [f"regular branch: det G >= {info['amin']:.4g}"]
+        doc = lead + [f"Regular: sigma_min(J) >= {s_reg:.4g} is proven there; the bound below is "
+                      "on |qd - J^+ v|_2",
+                      "(the QR's backward error and Wedin's perturbation bound of J^+: "
+                      "kr6gen.fixedpoint.dls.regular_bound_n).", *damped]
+        notes = [f"regular branch: sigma_min(J) >= {s_reg:.4g}"]
     else:
-        doc = lead + ["It holds nowhere in the domain: every result is the damped", *damped]
+        doc = lead + ["The test holds nowhere in the domain: every result is damped.", *damped]
         notes = ["no regular branch: sigma_d above the arm's reach of sigma"]
-    counts = recount(hstmts + rstmts)
+    counts = recount(hstmts)
     fk = FxKernel(k.name, k.brief, doc, fxargs + [oa], lines, counts,
                   ["OK", "CLAMPED", "DAMPED"] if regular else ["CLAMPED", "DAMPED"],
                   vals=low.vals, notes=notes)
-    fk.statics = GIVENS_C.rstrip("\n").split("\n") + [""] + dls.lines + [""] + weighted
+    fk.statics = GIVENS_C.rstrip("\n").split("\n") + [""] + \
+        (ROTT_C.rstrip("\n").split("\n") + [""] if n > 3 else []) + dls.lines + [""] + weighted
     fk.extra["bounds_title"] = ("error bounds on the regular branch (status without DAMPED), "
                                 "|result - exact|:" if regular else
                                 "no error bounds: every result is damped")
-    fk.extra = {**fk.extra, "fJ": fJ, "det_f": det.f, "den_f": den.f, "amin": info["amin"],
-                "dls": dls, "regular": regular, "n": n, "m": m, "c": c,
-                "J_err": [float(np.max(low.env[f"J[{i}]"].err)) for i in range(3 * n)],
-                "det_err": float(np.max(det.err)), "den_err": float(np.max(den.err)),
-                "den_lo": float(np.min(den.lo)), "lam2_f": dls.parts["formats"]["lambda2"]}
+    fk.extra = {**fk.extra, "fJ": fJ, "det_f": det.f, "den_f": den.f,
+                "dls": dls, "regular": regular, "n": n, "m": m, "c": c, "bound": bound,
+                "s_reg": s_reg if regular else None, "J_err": J_err, "det_err": e_det,
+                "den_err": e_den, "den_lo": den_lo, "lam2_f": dls.parts["formats"]["lambda2"]}
     return fk
