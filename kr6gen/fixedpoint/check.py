@@ -31,8 +31,8 @@ from ..kernels import STATUS, KernelSet
 from ..verify.check import Row
 from .render import build_fixed
 from .verify import (FixedLib, call_ik, call_kernel, circ, domain_points, fd_reference,
-                     ik_points, ik_reference, jv_damped_points, jv_reference, measure,
-                     measure_solve, to_int)
+                     ik_points, ik_reference, jacobian_exact, jv_damped_points, jv_reference,
+                     measure, measure_solve, to_int)
 
 def _bounds(fk) -> np.ndarray:
     return np.array(next(a for a in fk.args if a.out).bounds)
@@ -115,6 +115,7 @@ def _check_jv(ks, k, fk, flib, n, corners=64) -> Row:
     pts = [np.vstack([a, b]) for a, b in zip(pts, hard)]
     if fk.extra["regular"]:
         mx, st, got, _ = measure_solve(k, fk, flib, pts, jv_reference)
+        mx = np.maximum(mx, 0.0)  # no regular sample: no error measured
     else:
         got, st = call_kernel(flib, fk.name, pts, nout=oa.size)
         mx = np.zeros(oa.size)
@@ -125,12 +126,45 @@ def _check_jv(ks, k, fk, flib, n, corners=64) -> Row:
     ok = bool(np.isin(st, (0, damped)).all() and _in_range(fk, got) and qmax <= dls.xmax)
     what = (f"|qd_i| <= {dls.xmax:.4g} rad/s on {int(d.sum())} damped samples (max "
             f"{qmax:.4g}); OK or DAMPED" + "; outputs in their stated ranges")
+    if fk.extra.get("n", 3) != 3:
+        # a 3 x n J: the DAMPED flag against the test's exact value (kr6gen.fixedpoint.dls.
+        # sigma_fixed from the exact J's singular values), outside the computed test's margin
+        flag_ok, n_sure = _jv_flags_n(k, fk, pts, st, damped)
+        ok = ok and flag_ok
+        what += f"; the DAMPED flag as the exact test on {n_sure} samples outside its margin"
     if not fk.extra["regular"]:
         return Row("fixed", fk.name, int(d.sum()), 0.0, "no regular branch: " + what, ok,
                    qmax / dls.xmax)
-    ok = ok and (st == 0).sum() > len(st) // 4
+    if fk.extra.get("n", 3) == 3:
+        ok = ok and (st == 0).sum() > len(st) // 4
     return _row(fk, int((st == 0).sum()), mx, _bounds(fk), ok,
                 "header's bound per output (regular samples); " + what)
+
+
+def _jv_flags_n(k, fk, pts, st, damped) -> tuple[bool, int]:
+    """(every sample's status agrees with the exact regular test where the test's value
+    is outside the computed test's rounding margin, how many samples are outside it)."""
+    from .dls import sigma_fixed
+
+    sd2 = k.consts["SIGMA_D"] ** 2
+    c = fk.extra["c"]
+    # the kernel's test c det~ >= den~ + M (M = the margin plus a unit) and the exact c det
+    # - den = den (r^2 - 1) differ by at most 2 M + 1 unit: outside, the flag is determined
+    M = 2 * fk.extra["margin"] + 2.0 ** -min(fk.extra["det_f"], fk.extra["den_f"]) * 4
+    ok, sure = True, 0
+    for i in range(len(st)):
+        J = np.array(jacobian_exact(k, fk, pts, i).tolist(), float)
+        fro2 = float(np.sum(J * J))
+        den = sd2 * fro2 ** (min(J.shape[1], 3) - 1)
+        r2 = sigma_fixed(np.linalg.svd(J, compute_uv=False)) ** 2 / sd2
+        gap = den * (r2 - 1)  # c det G - den, from the singular values
+        if gap > M + 1e-9 * den:
+            sure += 1
+            ok = ok and st[i] in (0, 16)
+        elif gap < -M - 1e-9 * den:
+            sure += 1
+            ok = ok and st[i] & damped != 0
+    return ok, sure
 
 
 def _check_ik(ks, k, fk, flib, n) -> Row:

@@ -318,16 +318,19 @@ def sigma_fixed(s) -> float:
 
 
 def make_dls_n(kname: str, n: int, fJ: int, fv: int, vmax: list[float], jmax: list[float],
-               det_f: int, den_f: int, c: int, sigma_d: float, lambda_max: float,
-               xf: int | None = None) -> Dls:
+               det_f: int, den_f: int, c: int, margin: float, sigma_d: float,
+               lambda_max: float, xf: int | None = None) -> Dls:
     """The solve of a 3 x n J (n != 3), regular and damped, as a static C function.
 
     fJ, fv, det_f, den_f: the formats of J (row-major J[n i + k]), v, det G and den =
-    sigma_d^2 |J|_F^(2(m-1)); c: the regular test's factor (r^2 = c det G / den, clamped
-    to 1: lambda = 0 where c det G >= den); vmax, jmax: |v_i|, |J_ik| bounds over the
+    sigma_d^2 |J|_F^(2(m-1)); c: the regular test's factor; margin: a bound on the
+    computed c det~ - den~'s error, c e_det + e_den.  The test is c det~ >= den~ + M
+    (M = margin plus a unit, exact in int64), so where it holds the exact c det G > den
+    and sigma_min(J) >= sigma >= sigma_d; there lambda = 0, else r^2 = c det~ / (den~ +
+    M) < 1 (den~ + M > 0 always), rounded down in Q1.30.  vmax, jmax: |v_i|, |J_ik| bounds over the
     domain; xf: x's format (None: the finest that holds the working range).  The C
-    function (J, v, det, den, w) -> x[n] is x = 0 only if a pivot falls below its floor
-    with w = 1 (cannot happen in a correct computation: see make_dls)."""
+    function (J, v, det, den, w) -> x[n] returns 0 where the regular test holds, else 1
+    (damped); x = 0 only if a pivot falls below its floor with w = 1 (see make_dls)."""
     if not 1 <= n <= 7 or n == 3:
         raise ValueError(f"make_dls_n: n = {n}")
     mode = "mn" if n > 3 else "ls"
@@ -361,14 +364,13 @@ def make_dls_n(kname: str, n: int, fJ: int, fv: int, vmax: list[float], jmax: li
     XMAX = min(2 ** 31 - 1, math.ceil(Xm * 2 ** fx))
     wmax = (CW * GROW + slack * 2.0 ** -fW) * 2 ** fW
     F = max(det_f, den_f)
-    e = 30 + den_f - det_f
+    MI = math.ceil(margin * 2.0 ** F) + 1
     checks = {
         "W in int32 with a pivot's headroom": 2 * wmax < 2 ** 31,
         "lambda at 2^-fW from lambda^2": 2 * fW - fl >= 0 and lam2max * 4 ** fW < 2 ** 62,
         "J to W": fJ >= fW,
-        "r^2: c det aligned": 2 ** 31 * c * 2.0 ** (F - det_f) < 2 ** 62,
-        "r^2: den aligned": F - den_f <= 31,
-        "r^2 in Q1.30": e >= -31,
+        "the test: c det aligned": 2 ** 31 * c * 2.0 ** (F - det_f) < 2 ** 62,
+        "the test: den + M aligned": 2 ** 31 * 2.0 ** (F - den_f) + MI < 2 ** 62,
     }
     parts = {"P": P, "C_max": CW, "V2": V2, "x_max": Xm, "rcheck": RCHK * 2.0 ** -fW,
              "lambda_max2": lam2max, "mode": mode, "rotations": n_rot, "cols": cols,
@@ -396,11 +398,6 @@ def make_dls_n(kname: str, n: int, fJ: int, fv: int, vmax: list[float], jmax: li
         raise FixedPointError(f"kernel {kname}: damped least-squares formats out of range: {bad}")
     cdet = f"dp * INT64_C({c * 2 ** (F - det_f)})" if c * 2 ** (F - det_f) != 1 else "dp"
     cden = "(int64_t)den" + (f" * INT64_C({2 ** (F - den_f)})" if F != den_f else "")
-    num = "dp" if c == 1 else f"dp * {c}"
-    if e >= 0:
-        rq = f"kr6x_div_({num} * INT64_C({2 ** e}), (int64_t)den)"
-    else:
-        rq = f"kr6x_div_({num}, (int64_t)den * INT64_C({2 ** -e}))"
     L = []
     a = L.append
     what = ("Givens QR of [J; lambda I] and of [v; 0], back substitution" if mode == "ls" else
@@ -410,18 +407,31 @@ def make_dls_n(kname: str, n: int, fJ: int, fv: int, vmax: list[float], jmax: li
     a(f" * {what}; the working matrix W in Q{31 - fW}.{fW}, x in Q{31 - fx}.{fx},")
     a(f" * each x_k saturated to +-{XMAX} (XMAX = {Xm:.4g}); pivots checked >= {RCHK} "
       f"(sqrt(P/2) = {math.sqrt(P / 2):.4g}). */")
-    a(f"static void {name}(const int32_t J[{3 * n}], const int32_t v[3], int32_t det, "
+    a(f"static int {name}(const int32_t J[{3 * n}], const int32_t v[3], int32_t det, "
       f"int32_t den, int32_t w, int32_t x[{n}])")
     a("{")
     a("    const int64_t dp = det > 0 ? (int64_t)det : 0;")
-    a(f"    const int64_t r2 = (den <= 0 || {cdet} >= {cden}) ? 1073741824 : {rq};")
-    a("    int64_t n;")
+    a(f"    /* the regular test c det >= den + M at 2^-{F}: both sides below 2^62, den + M > 0 */")
+    a(f"    const int64_t ta = {cdet};")
+    a(f"    const int64_t tb = {cden} + INT64_C({MI});")
+    a("    const int damped = ta >= tb ? 0 : 1;")
+    a("    int64_t n, r2 = 1073741824;")
     extra = f", y[{rows}]" if mode == "ls" else \
         f", u[{rows}], cs[{n_pairs}], sn[{n_pairs}], sg[3]"
     a(f"    int32_t W[{rows * cols}]{extra}, c, s, wt = w;")
     a("    int i, j, k;" if mode == "ls" else "    int i, j, k, t;")
     a(f"    for (i = 0; i < {n}; ++i) {{")
     a("        x[i] = 0;")
+    a("    }")
+    a("    if (damped != 0) {")
+    a("        /* r^2 = ta / tb < 1 in Q1.30, rounded down: tb scaled below 2^32 first (a")
+    a("         * relative change below 2^-31), so ta 2^30 < tb 2^30 < 2^62 */")
+    a("        int64_t sa = ta, sb = tb;")
+    a("        while (sb >= INT64_C(4294967296)) {")
+    a("            sa /= 2;")
+    a("            sb /= 2;")
+    a("        }")
+    a("        r2 = sa * INT64_C(1073741824) / sb;")
     a("    }")
     a("    /* with w < 1 (ik_newton near convergence) the pivots may fall below the floor,")
     a("     * which only w = 1 guarantees: then the system is solved again with w = 1 */")
@@ -495,7 +505,7 @@ def make_dls_n(kname: str, n: int, fJ: int, fv: int, vmax: list[float], jmax: li
     a("            break;")
     a("        }")
     a("        if (wt >= 1073741824) {")
-    a("            return; /* x = 0 */")
+    a("            return damped; /* x = 0 */")
     a("        }")
     a("        wt = 1073741824;")
     a("    }")
@@ -535,6 +545,7 @@ def make_dls_n(kname: str, n: int, fJ: int, fv: int, vmax: list[float], jmax: li
         a(f"    for (k = 0; k < {n}; ++k) {{")
         a(f"        x[k] = kr6x_n_(kr6x_satx_(u[k], {XMAX}));")
         a("    }")
+    a("    return damped;")
     a("}")
     return Dls(name, L, fx, XMAX * 2.0 ** -fx, P, parts)
 

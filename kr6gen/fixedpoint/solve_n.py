@@ -8,13 +8,14 @@ with m = min(n, 3) and the m x m Gram matrix G (J J^T for n > 3, J^T J for n < 3
     n < 3:  qd = adj(G) J^T v / det G    (the least-squares solution)
 
 where J is regular enough, and else the damped least-squares solution with the
-DAMPED flag (kr6gen.fixedpoint.dls.make_dls_n), with the float variants'
-damping law lambda^2 = w lambda_max^2 (1 - r^2), r = sigma / sigma_d clamped to 1.
+DAMPED flag, with the float variants' damping law lambda^2 = w lambda_max^2 (1 - r^2),
+r = sigma / sigma_d.  One solver serves both (kr6gen.fixedpoint.dls.make_dls_n: Givens
+QR, lambda = 0 on the regular branch), so both are backward stable.
 
 The regular test.  The float variants test sigma = sqrt(det G / |adj G|_F); the
 fixed variant, as for n = 3 (2 |det J| >= sigma_d |J|_F^2), tests a lower bound of
-sigma_min(J) whose denominator is |J|_F^2 = trace G, which the range analysis
-bounds away from zero over the domain (|adj G|_F is not: it vanishes at rank 1):
+sigma_min(J) with |J|_F^2 = trace G in the denominator, which needs neither a
+division nor a square root:
 
     sigma^2 = (m - 1)^(m - 1) det G / |J|_F^(2 (m - 1))      (m = 1: sigma^2 = G)
 
@@ -22,14 +23,14 @@ a lower bound of lambda_min(G) = sigma_min(J)^2 since the product of the m - 1
 other eigenvalues is at most ((trace G) / (m - 1))^(m - 1) (AM-GM).  For n = 3 it
 is the square of the 3 x 3 test.  The computed test is
 
-    c det G >= den,   c = (m - 1)^(m - 1),  den = sigma_d^2 |J|_F^(2 (m - 1)),
+    c det~ >= den~ + M,   c = (m - 1)^(m - 1),  den = sigma_d^2 |J|_F^(2 (m - 1)),
 
-aligned exactly in int64; where it holds, the exact det G >= (den_lo - e_den -
-c e_det) / c, proven positive on every sub-box where the test can pass (the
-others provably fail it), so the reciprocal 1/det G is an exact int64 division
-with a proven range and the regular branch's outputs have the range analysis'
-error bounds.  kr6gen.fixedpoint.dls.sigma_fixed states the same bound from J's
-singular values (the tests' oracle of the DAMPED flag).
+in int64, M = c e_det + e_den (the range analysis' error bounds of the computed det G
+and den, over the domain) plus a unit: where it holds, the exact c det G > den, so
+sigma_min(J) >= sigma >= sigma_d is proven and the regular result carries the bound
+of kr6gen.fixedpoint.dls.regular_bound_n (the QR's backward error through Wedin's
+perturbation bound of J^+).  kr6gen.fixedpoint.dls.sigma_fixed states the same
+sigma from J's singular values (the checks' oracle of the DAMPED flag).
 """
 
 from __future__ import annotations
@@ -142,8 +143,6 @@ def _jvn_pass(k: Kernel, n: int, vals, nbox, sc: SinCos, fJ: int | None, out_f=N
     for i in range(3 * n):
         fro = o.add(fro, o.mul(j[i], j[i]))
     fro2 = lower_named(low, "fro2", fro)
-    if not np.all(fro2.lo > fro2.err):
-        raise FixedPointError(f"kernel {k.name}: |J|_F^2 not bounded away from 0")
     s2 = ("const", k.consts["SIGMA_D"] ** 2)
     if m == 1:
         den = lower_named(low, "den", s2)
@@ -152,14 +151,9 @@ def _jvn_pass(k: Kernel, n: int, vals, nbox, sc: SinCos, fJ: int | None, out_f=N
     else:
         lower_named(low, "sf2", ("mul", s2, V("fro2")))
         den = lower_named(low, "den", ("mul", V("sf2"), V("fro2")))
-    if not np.all(den.lo > den.err):
-        raise FixedPointError(f"kernel {k.name}: sigma_d^2 |J|_F^(2(m-1)) not bounded away "
-                              f"from 0")
-    # regular branch: computed c det~ >= den~  =>  c det >= den_lo - e_den - c e_det
+    # the test c det~ >= den~ + M can pass only where c (det + e_det) >= den - e_den
     feasible = c * (det.hi + det.err) >= den.lo - den.err
-    amin = (den.lo - den.err - c * det.err) / c * (1 - 2.0 ** -40)
-    info = {"det": det, "den": den, "fro2": fro2, "feasible": feasible, "reg": None,
-            "amin": None, "m": m, "c": c}
+    info = {"det": det, "den": den, "fro2": fro2, "feasible": feasible, "m": m, "c": c}
     return low, {}, info
 
 
@@ -182,38 +176,22 @@ def lower_joint_velocity_n(k: Kernel, intervals: dict, sc: SinCos) -> FxKernel:
     jmax = [float(np.max(J0[f"J[{i}]"].mag + J0[f"J[{i}]"].err)) for i in range(3 * n)]
     m, c = info0["m"], info0["c"]
 
-    dls = make_dls_n(k.name, n, fJ, va.f, vmax, jmax, info0["det"].f, info0["den"].f, c,
+    det, den = info0["det"], info0["den"]
+    e_det, e_den = float(np.max(det.err)), float(np.max(den.err))
+    # the computed c det~ - den~ is within c e_det + e_den of the exact c det G - den
+    margin = (c * e_det + e_den) * (1 + 2.0 ** -40)
+    dls = make_dls_n(k.name, n, fJ, va.f, vmax, jmax, det.f, den.f, c, margin,
                      k.consts["SIGMA_D"], k.consts["LAMBDA_MAX"], None)
     f = dls.xf
-    info = info0
-    det, den = info["det"], info["den"]
-    regular = bool(info["feasible"].any())  # some box can pass the regular test
+    regular = bool(info0["feasible"].any())  # some box can pass the regular test
     dc, nc = det.c, den.c
-    # the computed test c det~ >= den~, aligned exactly in int64 (make_dls_n proves the
-    # alignment in range: c |det| 2^(F - det_f) < 2^62, den 2^(F - den_f) < 2^62)
-    F = max(det.f, den.f)
-
-    def times(e: str, p: int) -> str:
-        return e if p == 0 else f"{e} * INT64_C({2 ** p})"
-
-    lhs = times(f"(int64_t){dc}", F - det.f)
-    if c != 1:
-        lhs = f"{lhs} * {c}"
-    rhs = times(f"(int64_t){nc}", F - den.f)
     xmax = dls.xmax
     sd = k.consts["SIGMA_D"]
     J_err = [float(np.max(low.env[f"J[{i}]"].err)) for i in range(3 * n)]
-    e_det, e_den = float(np.max(det.err)), float(np.max(den.err))
-    den_lo = float(np.min(den.lo))
-    bound = None
+    bound = s_reg = None
     if regular:
-        # the computed test passes => c det >= den - (c e_det + e_den), so sigma_min(J)^2 >=
-        # sigma^2 >= sigma_d^2 (1 - (c e_det + e_den) / den_lo)
-        q = 1 - (c * e_det + e_den) / den_lo
-        if not q > 0.5:
-            raise FixedPointError(f"kernel {k.name}: the regular test's rounding ({c * e_det + e_den:.3g}) "
-                                  f"is not small against sigma_d^2 |J|_F^(2(m-1)) >= {den_lo:.3g}")
-        s_reg = sd * math.sqrt(q) * (1 - 2.0 ** -40)
+        # the test passes => the exact c det G > den => sigma_min(J) >= sigma >= sigma_d
+        s_reg = sd
         try:
             bound = regular_bound_n(dls, n, math.sqrt(sum(e * e for e in J_err)), s_reg)
         except FixedPointError as e:
@@ -229,11 +207,11 @@ def lower_joint_velocity_n(k: Kernel, intervals: dict, sc: SinCos) -> FxKernel:
     body = head + [
         "{",
         "    const int32_t vv[3] = {v_0, v_1, v_2};",
-        f"    {dls.name}(J, vv, {dc}, {nc}, w, qd);",
-        "}"]
-    if regular:
-        body += [f"if ({lhs} >= {rhs} && {dc} > 0) {{", "    return st;", "}"]
-    body += ["return st | KR6X_DAMPED;"]
+        f"    if ({dls.name}(J, vv, {dc}, {nc}, w, qd) == 0) {{",
+        "        return st;",
+        "    }",
+        "}",
+        "return st | KR6X_DAMPED;"]
     weighted = ["/* kr6x_joint_velocity with the damped branch's weight w in Q1.30 (the kernel: "
                 "w = 1) */",
                 f"static int kr6x_joint_velocity_w_(const int32_t q[{n}], const int32_t v[3], "
@@ -249,7 +227,8 @@ def lower_joint_velocity_n(k: Kernel, intervals: dict, sc: SinCos) -> FxKernel:
            3: "sigma^2 = 4 det G / |J|_F^4"}[m]
     lead = [f"Joint velocities that move the end frame's origin at v ({kind}: J is 3 x {n}).",
             f"The regular test: {sig} (G = {gname}), a lower bound of sigma_min(J)^2,",
-            f"at least sigma_d^2 (sigma_d = {sd:g} m/rad): {test}, computed.",
+            f"at least sigma_d^2 (sigma_d = {sd:g} m/rad): {test}, computed with its",
+            f"rounding's margin ({margin:.3g}) on the safe side, so that it implies the exact test.",
             f"One solver, {how},",
             "serves both branches: with lambda = 0 where the test holds (the regular "
             f"{kind}",
@@ -281,6 +260,6 @@ def lower_joint_velocity_n(k: Kernel, intervals: dict, sc: SinCos) -> FxKernel:
                                 "no error bounds: every result is damped")
     fk.extra = {**fk.extra, "fJ": fJ, "det_f": det.f, "den_f": den.f,
                 "dls": dls, "regular": regular, "n": n, "m": m, "c": c, "bound": bound,
-                "s_reg": s_reg if regular else None, "J_err": J_err, "det_err": e_det,
-                "den_err": e_den, "den_lo": den_lo, "lam2_f": dls.parts["formats"]["lambda2"]}
+                "s_reg": s_reg, "J_err": J_err, "det_err": e_det,
+                "den_err": e_den, "margin": margin, "lam2_f": dls.parts["formats"]["lambda2"]}
     return fk
