@@ -341,3 +341,89 @@ def test_named_frames_against_pinocchio(tmp_path):
                 assert np.max(np.abs(got - ref)) <= 1e-12 * reach, (name, q, got, ref)
     finally:
         forget_fresh(model)
+
+
+def test_fixed_solves_against_pinocchio(name):
+    """The fixed-point joint_velocity and ik_newton of every arm with n != 3 joints
+    (kr6gen.fixedpoint.solve_n; n = 3: tests/test_fixed*.py), against Pinocchio:
+
+    * joint_velocity at random inputs of its domain: where it returns OK, qd is the
+      regular solution J^+ v of Pinocchio's J (minimum norm for n > 3, least squares
+      for n < 3) within the Euclidean bound the header states, plus what Pinocchio's
+      own rounding of J can move J^+ v (Wedin: mu |dJ| |v| / sigma_min^2, |dJ| <=
+      1e-13 |J|_F, far above double rounding of a chain of products); its DAMPED flag
+      is the exact test (sigma_fixed of Pinocchio's singular values) wherever the test's
+      value lies outside the kernel's rounding margin; damped results within the
+      stated maximum;
+    * ik_newton from warm starts 2 deg off: every success lands within tol plus the
+      stated guarantee of the target, by Pinocchio's forward kinematics (plus 1e-12
+      of the reach for its rounding); most starts succeed."""
+    from kr6gen.fixedpoint.dls import MU_WEDIN, sigma_fixed
+    from kr6gen.fixedpoint.verify import call_kernel
+
+    a = arm(name)
+    n = a.model.n
+    fl = a.fixed
+    have = set(fl.by_name)
+    if n == 3:
+        pytest.skip("the 3-joint fixed solves: tests/test_fixed.py, test_fixed_newton.py")
+    missing = [k for k in ("joint_velocity", "ik_newton") if k not in have]
+    assert not missing, (missing, fl.fs.skipped)
+    fk = fl.by_name["joint_velocity"]
+    qa, va = (x for x in fk.args if not x.out)
+    oa = next(x for x in fk.args if x.out)
+    dls = fk.extra["dls"]
+    rng = np.random.default_rng(5)
+    k = 24
+    qi = rng.integers(np.array(qa.lo_int), np.array(qa.hi_int) + 1, size=(k, n))
+    vi = rng.integers(np.array(va.lo_int), np.array(va.hi_int) + 1, size=(k, 3))
+    got, st = call_kernel(fl, "joint_velocity", [qi, vi], nout=n)
+    sd2 = fk.extra and a.ks.model.newton.sigma_damping ** 2
+    M = 2 * fk.extra["margin"] + 4 * 2.0 ** -min(fk.extra["det_f"], fk.extra["den_f"])
+    n_ok = 0
+    for s in range(k):
+        q, v = qi[s] * 2.0 ** -qa.f, vi[s] * 2.0 ** -va.f
+        J = pin_refs(a, q, np.zeros(n), np.zeros(n))["jacobian"].reshape(3, n)
+        sv = np.linalg.svd(J, compute_uv=False)
+        x = got[s] * 2.0 ** -oa.f
+        den = sd2 * float(np.sum(J * J)) ** (min(n, 3) - 1)
+        gap = den * (sigma_fixed(sv) ** 2 / sd2 - 1)  # c det G - den
+        if st[s] == 0:
+            n_ok += 1
+            ref = np.linalg.pinv(J) @ v
+            fro = float(np.sqrt(np.sum(J * J)))
+            tol = oa.bounds[0] + MU_WEDIN * 1e-13 * fro * fro * np.linalg.norm(v) / sv[-1] ** 2
+            assert np.linalg.norm(x - ref) <= tol, (name, s, np.linalg.norm(x - ref), tol)
+            assert gap >= -M - 1e-9 * den, (name, s, gap)  # OK only where the test can hold
+        else:
+            assert st[s] == 4, (name, s, st[s])  # DAMPED (inside the domain: no CLAMPED)
+            assert np.all(np.abs(x) <= dls.xmax), (name, s)
+            assert gap <= M + 1e-9 * den, (name, s, gap)
+    # ik_newton: warm starts
+    from kr6gen.fixedpoint.verify import to_int
+
+    nk = fl.by_name["ik_newton"]
+    ta = next(x for x in nk.args if x.name == "target")
+    E = nk.extra["guarantee"]
+    FP, FQ = 2.0 ** ta.f, 2.0 ** qa.f
+    tol = max(round(1e-6 * FP), int(np.ceil(2 * E * FP)))
+    fn = getattr(fl.lib, fl.fs.prefix + "ik_newton")
+    lo, hi = np.array(qa.lo_int), np.array(qa.hi_int)
+    reach = 1.0 + float(np.max(np.abs(np.array(nk.extra["pbox"]))))
+    succ, tries = 0, 8
+    for s in range(tries):
+        q = rng.uniform(a.model.lower, a.model.upper)
+        p = to_int(pin_refs(a, q, np.zeros(n), np.zeros(n))["fk_position"], ta.f)
+        q0 = np.clip(to_int(q + np.radians(2.0) * rng.choice([-1.0, 1.0], size=n), qa.f), lo, hi)
+        qo, it = fl.ffi.new(f"int32_t[{n}]"), fl.ffi.new("int *")
+        r = fn(fl.ffi.new("int32_t[3]", [int(c) for c in p]),
+               fl.ffi.new(f"int32_t[{n}]", [int(c) for c in q0]), tol,
+               a.model.newton.max_iterations, qo, it)
+        assert r in (0, -5) or r == 16, (name, r)
+        if r != 0:
+            continue
+        succ += 1
+        pd = pin_refs(a, np.array(list(qo), float) / FQ, np.zeros(n), np.zeros(n))["fk_position"]
+        d = float(np.linalg.norm(pd - p / FP))
+        assert d <= tol / FP + E + REL * reach, (name, s, d)
+    assert succ > tries // 2, (name, succ)

@@ -31,8 +31,8 @@ from ..kernels import STATUS, KernelSet
 from ..verify.check import Row
 from .render import build_fixed
 from .verify import (FixedLib, call_ik, call_kernel, circ, domain_points, fd_reference,
-                     ik_points, ik_reference, jacobian_exact, jv_damped_points, jv_reference,
-                     measure, measure_solve, to_int)
+                     ik_points, ik_reference, jacobian_exact, jv_damped_points, jv_flag_expected,
+                     jv_reference, measure, measure_solve, to_int)
 
 def _bounds(fk) -> np.ndarray:
     return np.array(next(a for a in fk.args if a.out).bounds)
@@ -143,27 +143,15 @@ def _check_jv(ks, k, fk, flib, n, corners=64) -> Row:
 
 def _jv_flags_n(k, fk, pts, st, damped) -> tuple[bool, int]:
     """(every sample's status agrees with the exact regular test where the test's value
-    is outside the computed test's rounding margin, how many samples are outside it)."""
-    from .dls import sigma_fixed
-
-    sd2 = k.consts["SIGMA_D"] ** 2
-    c = fk.extra["c"]
-    # the kernel's test c det~ >= den~ + M (M = the margin plus a unit) and the exact c det
-    # - den = den (r^2 - 1) differ by at most 2 M + 1 unit: outside, the flag is determined
-    M = 2 * fk.extra["margin"] + 2.0 ** -min(fk.extra["det_f"], fk.extra["den_f"]) * 4
+    is outside its margin (verify.jv_flag_expected), how many samples are outside it)."""
     ok, sure = True, 0
     for i in range(len(st)):
         J = np.array(jacobian_exact(k, fk, pts, i).tolist(), float)
-        fro2 = float(np.sum(J * J))
-        den = sd2 * fro2 ** (min(J.shape[1], 3) - 1)
-        r2 = sigma_fixed(np.linalg.svd(J, compute_uv=False)) ** 2 / sd2
-        gap = den * (r2 - 1)  # c det G - den, from the singular values
-        if gap > M + 1e-9 * den:
-            sure += 1
-            ok = ok and st[i] in (0, 16)
-        elif gap < -M - 1e-9 * den:
-            sure += 1
-            ok = ok and st[i] & damped != 0
+        want = jv_flag_expected(fk, J, k.consts["SIGMA_D"])
+        if want is None:
+            continue
+        sure += 1
+        ok = ok and bool(st[i] & damped) == bool(want)
     return ok, sure
 
 

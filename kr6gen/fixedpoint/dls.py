@@ -318,19 +318,24 @@ def sigma_fixed(s) -> float:
 
 
 def make_dls_n(kname: str, n: int, fJ: int, fv: int, vmax: list[float], jmax: list[float],
-               det_f: int, den_f: int, c: int, margin: float, sigma_d: float,
-               lambda_max: float, xf: int | None = None) -> Dls:
-    """The solve of a 3 x n J (n != 3), regular and damped, as a static C function.
+               sigma_d: float, lambda_max: float, xf: int | None = None) -> Dls:
+    """The solve of a 3 x n J (n != 3), regular and damped, as a static C function
+    (J, v, w) -> x[n], returning 0 where the regular test holds, else 1 (damped).
 
-    fJ, fv, det_f, den_f: the formats of J (row-major J[n i + k]), v, det G and den =
-    sigma_d^2 |J|_F^(2(m-1)); c: the regular test's factor; margin: a bound on the
-    computed c det~ - den~'s error, c e_det + e_den.  The test is c det~ >= den~ + M
-    (M = margin plus a unit, exact in int64), so where it holds the exact c det G > den
-    and sigma_min(J) >= sigma >= sigma_d; there lambda = 0, else r^2 = c det~ / (den~ +
-    M) < 1 (den~ + M > 0 always), rounded down in Q1.30.  vmax, jmax: |v_i|, |J_ik| bounds over the
-    domain; xf: x's format (None: the finest that holds the working range).  The C
-    function (J, v, det, den, w) -> x[n] returns 0 where the regular test holds, else 1
-    (damped); x = 0 only if a pivot falls below its floor with w = 1 (see make_dls)."""
+    fJ, fv: the formats of J (row-major J[n i + k]) and v; vmax, jmax: |v_i|, |J_ik|
+    bounds over the domain; xf: x's format (None: the finest that holds the working
+    range).  A first QR with lambda = 0 gives R, and the regular test is evaluated on
+    it (|R|_F = |J~ + E|_F and R's singular values are those of J~ + E, E the QR's
+    backward error):
+
+        sigma = K prod_j R_jj / |R|_F^(m-1) >= sigma_d,   K = (m - 1)^((m - 1) / 2),
+
+    (kr6gen.fixedpoint.solve_n: a lower bound of sigma_min) in Q1.30 as K prod_j a_j >=
+    sigma_d / |R|_F + MARG, a_j = R_jj / |R|_F, |R|_F = isqrt(sum R_ij^2) correctly
+    rounded.  Where it holds R solves the regular problem; else r = sigma / sigma_d,
+    lambda^2 = w lambda_max^2 (1 - r^2) and the damped system is factored again; with
+    w = 1 a pivot below sqrt(P / 2) (cannot happen in a correct computation, see
+    make_dls) gives x = 0."""
     if not 1 <= n <= 7 or n == 3:
         raise ValueError(f"make_dls_n: n = {n}")
     mode = "mn" if n > 3 else "ls"
@@ -349,6 +354,8 @@ def make_dls_n(kname: str, n: int, fJ: int, fv: int, vmax: list[float], jmax: li
         rows, cols = n + 3, 3
         norms = [math.sqrt(sum(jmax[n * j + k] ** 2 for k in range(n)) + lam2max)
                  for j in range(3)]
+    m = cols if mode == "ls" else 3
+    K = 2 if m == 3 else 1  # (m - 1)^((m - 1) / 2): 1, 1, 2
     n_rot = 3 * n
     n_pairs = sum(rows - 1 - j for j in range(cols))  # the loop's (j, i) pairs
     slack = max(SLACK, n_pairs)
@@ -363,18 +370,23 @@ def make_dls_n(kname: str, n: int, fJ: int, fv: int, vmax: list[float], jmax: li
     RMIN = max(1, math.ceil(1024 * (n_rot * (3 * 2.0 ** -30 * CW * 2 ** fW + 1))))
     XMAX = min(2 ** 31 - 1, math.ceil(Xm * 2 ** fx))
     wmax = (CW * GROW + slack * 2.0 ** -fW) * 2 ** fW
-    F = max(det_f, den_f)
-    MI = math.ceil(margin * 2.0 ** F) + 1
+    # sigma_d at 2^-fW, rounded up; the test's margin in units of 2^-30 (see test_margin_n)
+    SDI = math.ceil(sigma_d * 2 ** fW)
+    MARG = 8
+    # where the test holds, |R|_F >= sigma_d / (K m^(-m/2) + 2^-27) (K prod a_j <= K
+    # m^(-m/2) by AM-GM, sum a_j^2 <= 1): the root's half unit is relatively small
+    sf_min = sigma_d * 2 ** fW / (K * m ** (-m / 2) + 2.0 ** -27)
+    sd_eff = sigma_d * (1 - (m - 1) / (2 * (sf_min - 1))) * (1 - 2.0 ** -40)
     checks = {
         "W in int32 with a pivot's headroom": 2 * wmax < 2 ** 31,
         "lambda at 2^-fW from lambda^2": 2 * fW - fl >= 0 and lam2max * 4 ** fW < 2 ** 62,
         "J to W": fJ >= fW,
-        "the test: c det aligned": 2 ** 31 * c * 2.0 ** (F - det_f) < 2 ** 62,
-        "the test: den + M aligned": 2 ** 31 * 2.0 ** (F - den_f) + MI < 2 ** 62,
+        "sigma_d at 2^-fW": 2 <= SDI < 2 ** 31,
+        "the regular pivots above the floor": sd_eff > math.sqrt(P / 2),
     }
     parts = {"P": P, "C_max": CW, "V2": V2, "x_max": Xm, "rcheck": RCHK * 2.0 ** -fW,
              "lambda_max2": lam2max, "mode": mode, "rotations": n_rot, "cols": cols,
-             "pairs": n_pairs}
+             "pairs": n_pairs, "sigma_eff": sd_eff, "m": m, "K": K}
     if mode == "ls":
         fY = _fmt(V2 * GROW, "the rotated right-hand side", min(fv, 30))
         ymax = (V2 * GROW + slack * 2.0 ** -fY) * 2 ** fY
@@ -395,52 +407,35 @@ def make_dls_n(kname: str, n: int, fJ: int, fv: int, vmax: list[float], jmax: li
         parts["formats"] = {"W": fW, "x": fx, "lambda2": fl}
     bad = [k for k, ok in checks.items() if not ok]
     if bad:
-        raise FixedPointError(f"kernel {kname}: damped least-squares formats out of range: {bad}")
-    cdet = f"dp * INT64_C({c * 2 ** (F - det_f)})" if c * 2 ** (F - det_f) != 1 else "dp"
-    cden = "(int64_t)den" + (f" * INT64_C({2 ** (F - den_f)})" if F != den_f else "")
+        raise FixedPointError(f"kernel {kname}: least-squares formats out of range: {bad}")
     L = []
     a = L.append
     what = ("Givens QR of [J; lambda I] and of [v; 0], back substitution" if mode == "ls" else
             "Givens QR of [J^T; lambda I] = Q [R; 0], R^T z = v, x = (Q [z; 0])_1..n")
-    a(f"/* least squares for {kname} (kr6gen.fixedpoint.dls.make_dls_n, J 3 x {n}), lambda = 0 "
-      "where the regular test holds:")
-    a(f" * {what}; the working matrix W in Q{31 - fW}.{fW}, x in Q{31 - fx}.{fx},")
-    a(f" * each x_k saturated to +-{XMAX} (XMAX = {Xm:.4g}); pivots checked >= {RCHK} "
-      f"(sqrt(P/2) = {math.sqrt(P / 2):.4g}). */")
-    a(f"static int {name}(const int32_t J[{3 * n}], const int32_t v[3], int32_t det, "
-      f"int32_t den, int32_t w, int32_t x[{n}])")
+    a(f"/* least squares for {kname} (kr6gen.fixedpoint.dls.make_dls_n, J 3 x {n}): {what};")
+    a(" * first with lambda = 0, the regular test on its R; where it fails, again with the")
+    a(f" * damping. W in Q{31 - fW}.{fW}, x in Q{31 - fx}.{fx}, each x_k saturated to +-{XMAX} "
+      f"(XMAX = {Xm:.4g});")
+    a(f" * damped pivots checked >= {RCHK} (sqrt(P/2) = {math.sqrt(P / 2):.4g}). Returns 1 if "
+      "damped, else 0. */")
+    a(f"static int {name}(const int32_t J[{3 * n}], const int32_t v[3], int32_t w, "
+      f"int32_t x[{n}])")
     a("{")
-    a("    const int64_t dp = det > 0 ? (int64_t)det : 0;")
-    a(f"    /* the regular test c det >= den + M at 2^-{F}: both sides below 2^62, den + M > 0 */")
-    a(f"    const int64_t ta = {cdet};")
-    a(f"    const int64_t tb = {cden} + INT64_C({MI});")
-    a("    const int damped = ta >= tb ? 0 : 1;")
-    a("    int64_t n, r2 = 1073741824;")
+    a("    int64_t n, lam0 = 0;")
     extra = f", y[{rows}]" if mode == "ls" else \
         f", u[{rows}], cs[{n_pairs}], sn[{n_pairs}], sg[3]"
-    a(f"    int32_t W[{rows * cols}]{extra}, c, s, wt = w;")
-    a("    int i, j, k;" if mode == "ls" else "    int i, j, k, t;")
+    a(f"    int32_t W[{rows * cols}]{extra}, c, s, wt = w, lw = 0;")
+    a("    int i, j, k, pass, damped = 0;" if mode == "ls" else
+      "    int i, j, k, t, pass, damped = 0;")
     a(f"    for (i = 0; i < {n}; ++i) {{")
     a("        x[i] = 0;")
     a("    }")
-    a("    if (damped != 0) {")
-    a("        /* r^2 = ta / tb < 1 in Q1.30, rounded down: tb scaled below 2^32 first (a")
-    a("         * relative change below 2^-31), so ta 2^30 < tb 2^30 < 2^62 */")
-    a("        int64_t sa = ta, sb = tb;")
-    a("        while (sb >= INT64_C(4294967296)) {")
-    a("            sa /= 2;")
-    a("            sb /= 2;")
-    a("        }")
-    a("        r2 = sa * INT64_C(1073741824) / sb;")
-    a("    }")
-    a("    /* with w < 1 (ik_newton near convergence) the pivots may fall below the floor,")
-    a("     * which only w = 1 guarantees: then the system is solved again with w = 1 */")
-    a("    for (;;) {")
-    a(f"        const int64_t lam0 = kr6x_rsh_((1073741824 - r2) * {LM2}, 30);")
-    a("        const int64_t lam = kr6x_rsh_(lam0 * wt, 30);")
-    a(f"        const int32_t lw = kr6x_n_(kr6x_isqrt_((uint64_t)lam * UINT64_C({2 ** (2 * fW - fl)})));")
+    a("    /* pass 0: lambda = 0 and the regular test; pass 1: the damped system; with w < 1")
+    a("     * (ik_newton near convergence) a pivot below the floor, which only w = 1")
+    a("     * guarantees, solves it again with w = 1 */")
+    a("    for (pass = 0;; ++pass) {")
     a("        int32_t pf;")
-    a(f"        /* A and its lambda I; lambda = sqrt(lambda^2) at 2^-{fW}, correctly rounded */")
+    a(f"        /* A and its lambda I (lambda at 2^-{fW}) */")
     a(f"        for (i = 0; i < {rows * cols}; ++i) {{")
     a("            W[i] = 0;")
     a("        }")
@@ -465,9 +460,6 @@ def make_dls_n(kname: str, n: int, fJ: int, fv: int, vmax: list[float], jmax: li
         a(f"            W[3 * ({n} + j) + j] = lw;")
         a("        }")
         a("        t = 0;")
-    a("        /* the pivots' floor: with w = 1 the proven sqrt(P / 2); with w < 1 half of")
-    a("         * lambda (sigma_min(A) >= lambda), but not below the rotations' noise */")
-    a(f"        pf = wt >= 1073741824 ? {RCHK} : (lw / 2 > {RMIN} ? lw / 2 : {RMIN});")
     a(f"        /* Q^T A: zero column j below the diagonal, rows j+1..{rows - 1}, into row j */")
     a(f"        for (j = 0; j < {cols}; ++j) {{")
     a(f"            for (i = j + 1; i < {rows}; ++i) {{")
@@ -500,14 +492,59 @@ def make_dls_n(kname: str, n: int, fJ: int, fv: int, vmax: list[float], jmax: li
     a("                y[j] = -y[j];" if mode == "ls" else "                sg[j] = -1;")
     a("            }")
     a("        }")
+    a("        if (pass == 0) {")
+    a(f"            /* the regular test K prod a_j >= sigma_d / |R|_F + {MARG} 2^-30, a_j = R_jj / "
+      f"|R|_F, in Q1.30 (K = {K}): every R_ij^2 < 2^60, their sum < 2^63 */")
+    a("            uint64_t fr = 0;")
+    a("            int64_t sf, p = 1073741824, rhs, r = 0;")
+    a(f"            for (i = 0; i < {cols}; ++i) {{")
+    a(f"                for (j = i; j < {cols}; ++j) {{")
+    a(f"                    fr += (uint64_t)((int64_t)W[{cols} * i + j] * W[{cols} * i + j]);")
+    a("                }")
+    a("            }")
+    a("            sf = (int64_t)kr6x_isqrt_(fr);")
+    a("            if (sf > 0) {")
+    a(f"                for (j = 0; j < {cols}; ++j) {{")
+    a(f"                    p = kr6x_rsh_(p * kr6x_div_((int64_t)W[{cols + 1} * j] * INT64_C(1073741824), sf), 30);")
+    a("                }")
+    if K != 1:
+        a(f"                p *= {K};")
+    a(f"                rhs = kr6x_div_(INT64_C({SDI}) * INT64_C(1073741824), sf);")
+    a(f"                if (p >= rhs + {MARG}) {{")
+    a("                    r = 1073741824;")
+    a("                } else {")
+    a("                    /* r = sigma / sigma_d < 1 + 2^-27: p < rhs + MARG < 2^32 */")
+    a("                    r = p >= rhs ? 1073741824 : kr6x_div_(p * INT64_C(1073741824), rhs);")
+    a("                    damped = 1;")
+    a("                }")
+    a("            } else {")
+    a("                damped = 1;")
+    a("            }")
+    a("            if (damped == 0) {")
+    a("                if (" + " && ".join(f"W[{cols * j + j}] >= {RCHK}" for j in range(cols)) +
+      ") {")
+    a("                    break;")
+    a("                }")
+    a("                return 0; /* x = 0: not in a correct computation (sigma >= sigma_d) */")
+    a("            }")
+    a("            /* lambda^2 = lambda_max^2 (1 - r^2) at 2^-%d, then times w" % fl)
+    a("             * (r <= 2^30, (2^30 - r^2) lambda_max^2 < 2^61) */")
+    a(f"            lam0 = kr6x_rsh_((1073741824 - kr6x_rsh_(r * r, 30)) * {LM2}, 30);")
+    a(f"            lw = kr6x_n_(kr6x_isqrt_((uint64_t)kr6x_rsh_(lam0 * wt, 30) * UINT64_C({2 ** (2 * fW - fl)})));")
+    a("            continue;")
+    a("        }")
+    a("        /* the pivots' floor: with w = 1 the proven sqrt(P / 2); with w < 1 half of")
+    a("         * lambda (sigma_min(A) >= lambda), but not below the rotations' noise */")
+    a(f"        pf = wt >= 1073741824 ? {RCHK} : (lw / 2 > {RMIN} ? lw / 2 : {RMIN});")
     piv = " && ".join(f"W[{cols * j + j}] >= pf" for j in range(cols))
     a(f"        if ({piv}) {{")
     a("            break;")
     a("        }")
     a("        if (wt >= 1073741824) {")
-    a("            return damped; /* x = 0 */")
+    a("            return 1; /* x = 0 */")
     a("        }")
     a("        wt = 1073741824;")
+    a(f"        lw = kr6x_n_(kr6x_isqrt_((uint64_t)lam0 * UINT64_C({2 ** (2 * fW - fl)})));")
     a("    }")
 
     def up(expr: str, k: int) -> str:
@@ -550,39 +587,39 @@ def make_dls_n(kname: str, n: int, fJ: int, fv: int, vmax: list[float], jmax: li
     return Dls(name, L, fx, XMAX * 2.0 ** -fx, P, parts)
 
 
-def regular_bound_n(dls: Dls, n: int, eJ: float, s: float) -> float:
-    """A bound on |x~ - x|_2 for make_dls_n's result x~ where the regular test holds
-    (lambda = 0), x = J^+ v the exact regular solution of the exact J (least squares for
-    n < 3, minimum norm for n > 3), sigma_min(J) >= s.
+def regular_bound_n(dls: Dls, n: int, eJ: float) -> tuple[float, float]:
+    """(a bound on |x~ - x|_2 for make_dls_n's result x~ where the regular test holds, s)
+    with x = J^+ v the exact regular solution of the exact J (least squares for n < 3,
+    minimum norm for n > 3) and s <= sigma_min(J) proven there.
 
     The computed R is the exact QR factor of B = [J; 0] + E (ls) or of B^T = [J^T; 0] + E
     (mn), E the Frobenius sum of J~ - J (eJ) and of every rotation's backward error: a
     computed rotation is within 3 2^-30 of an exact one on the pair of rows (of norm at
-    most |A|_F) plus two units per entry.  x~ is then the exact least-squares (ls) or
-    minimum-norm (mn) solution of B x = b + d, d the rounding of the right-hand side
-    (ls: its rotations and conversion; both: each quotient's rounding times its pivot,
-    and for mn the rotations Q [z; 0] applied afterwards, charged to x directly).  With
-    Wedin's theorem, |B^+ - A^+| <= mu |A^+| |B^+| |E|, |A^+| <= 1 / s and |B^+| <=
-    1 / (s - |E|):  |x~ - x| <= mu |E| |v| / (s (s - |E|)) + |d| / (s - |E|) (+ mn's
-    application error)."""
+    most |A|_F) plus two units per entry.  The test on R proves sigma_min(B) >= sigma_eff
+    (make_dls_n), so sigma_min(J) >= s = sigma_eff - |E|.  x~ is then the exact
+    least-squares (ls) or minimum-norm (mn) solution of B x = b + d, d the rounding of the
+    right-hand side (ls: its rotations and conversion; both: each quotient's rounding
+    times its pivot; for mn the rotations Q [z; 0] applied afterwards are charged to x
+    directly).  With Wedin's theorem, |B^+ - A^+| <= mu |A^+| |B^+| |E|, |A^+| <= 1 / s
+    and |B^+| <= 1 / (s - |E|):  |x~ - x| <= mu |E| |v| / (s (s - |E|)) + |d| / (s - |E|)
+    (+ mn's application error)."""
     p = dls.parts
     fm = p["formats"]
     C, V2, cols = p["C_max"] * GROW, p["V2"], p["cols"]
     AF = math.sqrt(cols) * C
     pairs = p["pairs"]
     E = eJ + pairs * (3 * 2.0 ** -30 * AF + 2 * math.sqrt(cols) * 2.0 ** -fm["W"])
+    s = p["sigma_eff"] - E
     if not E < s / 2:
         raise FixedPointError(f"the regular branch's backward error {E:.3g} is not below half "
                               f"of sigma_min(J) >= {s:.3g}")
-    if not s - E >= math.sqrt(p["P"] / 2) * (1 + 2.0 ** -20):
-        raise FixedPointError("the regular branch's pivots are not proven above their floor")
     ux = 2.0 ** -fm["x"]
     if p["mode"] == "ls":
         uy = 2.0 ** -fm["y"]
         d = pairs * (3 * 2.0 ** -30 * V2 + 2 * uy) + math.sqrt(3) * uy + \
             math.sqrt(n) * (C * ux + 2 * uy)
-        return (MU_WEDIN * E * V2 / (s * (s - E)) + d / (s - E)) * (1 + 2.0 ** -30)
+        return (MU_WEDIN * E * V2 / (s * (s - E)) + d / (s - E)) * (1 + 2.0 ** -30), s
     d = math.sqrt(3) * (C + 1) * ux
     U = (V2 + d) / (s - E)
     app = pairs * (3 * 2.0 ** -30 * U + 2 * ux)
-    return (MU_WEDIN * E * V2 / (s * (s - E)) + d / (s - E) + app) * (1 + 2.0 ** -30)
+    return (MU_WEDIN * E * V2 / (s * (s - E)) + d / (s - E) + app) * (1 + 2.0 ** -30), s

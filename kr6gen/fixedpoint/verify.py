@@ -440,3 +440,32 @@ def dls_error_bound(fk: FxKernel, vnorm) -> np.ndarray:
     eb = 9 * (3 * 2.0 ** -30 * vn + 2 * 2.0 ** -fm["y"]) + math.sqrt(3) * C * 2.0 ** -(fm["x"] + 1)
     xn = math.sqrt(3) * xmax
     return xn * d2 / s2 + (eA * xn + eb) / math.sqrt(s2) + eA * vn / s2
+
+
+def jv_flag_expected(fk: FxKernel, J, sigma_d: float) -> int | None:
+    """joint_velocity's DAMPED flag (1) or not (0) that an n != 3 kernel must return at
+    the exact 3 x n J by its regular test (kr6gen.fixedpoint.dls.sigma_fixed >= sigma_d,
+    evaluated on the QR factor of J~ + E), or None within the test's margin: sigma_fixed
+    moves by at most (m |E| / sigma_min + (m - 1) |E| / |J|_F) relatively under the
+    perturbation E (each singular value by |E|, |J|_F by |E|), and the Q1.30 test's own
+    margin (8 units and 5 of rounding against sigma_d / |R|_F, plus the rounding of
+    sigma_d) is 14 2^-30 |J|_F / sigma_d relatively; 2^-20 more for the reference's own
+    rounding of J and its singular values."""
+    from .dls import sigma_fixed
+
+    J = np.asarray(J, float).reshape(3, -1)
+    sv = np.linalg.svd(J, compute_uv=False)
+    m = len(sv)
+    E = fk.extra["E"]
+    fro = float(np.linalg.norm(J))
+    if sv[-1] <= 2 * E:
+        return 1 if sigma_fixed(sv) + (m + 1) * E < sigma_d else None
+    delta = m * E / sv[-1] + (m - 1) * E / max(fro, 1e-300) + \
+        14 * 2.0 ** -30 * fro / sigma_d + (1 - fk.extra["dls"].parts["sigma_eff"] / sigma_d) + \
+        2.0 ** -20
+    r = sigma_fixed(sv) / sigma_d
+    if r >= 1 + delta:
+        return 0
+    if r <= 1 - delta:
+        return 1
+    return None
