@@ -352,14 +352,14 @@ def test_fixed_solves_against_pinocchio(name):
       for n < 3) within the Euclidean bound the header states, plus what Pinocchio's
       own rounding of J can move J^+ v (Wedin: mu |dJ| |v| / sigma_min^2, |dJ| <=
       1e-13 |J|_F, far above double rounding of a chain of products); its DAMPED flag
-      is the exact test (sigma_fixed of Pinocchio's singular values) wherever the test's
-      value lies outside the kernel's rounding margin; damped results within the
-      stated maximum;
+      is the exact test (kr6gen.fixedpoint.dls.sigma_fixed of Pinocchio's singular
+      values) wherever the test's value lies outside the kernel's rounding margin
+      (verify.jv_flag_expected); damped results within the stated maximum;
     * ik_newton from warm starts 2 deg off: every success lands within tol plus the
       stated guarantee of the target, by Pinocchio's forward kinematics (plus 1e-12
       of the reach for its rounding); most starts succeed."""
-    from kr6gen.fixedpoint.dls import MU_WEDIN, sigma_fixed
-    from kr6gen.fixedpoint.verify import call_kernel
+    from kr6gen.fixedpoint.dls import MU_WEDIN
+    from kr6gen.fixedpoint.verify import call_kernel, jv_flag_expected, to_int
 
     a = arm(name)
     n = a.model.n
@@ -378,30 +378,24 @@ def test_fixed_solves_against_pinocchio(name):
     qi = rng.integers(np.array(qa.lo_int), np.array(qa.hi_int) + 1, size=(k, n))
     vi = rng.integers(np.array(va.lo_int), np.array(va.hi_int) + 1, size=(k, 3))
     got, st = call_kernel(fl, "joint_velocity", [qi, vi], nout=n)
-    sd2 = fk.extra and a.ks.model.newton.sigma_damping ** 2
-    M = 2 * fk.extra["margin"] + 4 * 2.0 ** -min(fk.extra["det_f"], fk.extra["den_f"])
-    n_ok = 0
+    sd = a.model.newton.sigma_damping
     for s in range(k):
         q, v = qi[s] * 2.0 ** -qa.f, vi[s] * 2.0 ** -va.f
         J = pin_refs(a, q, np.zeros(n), np.zeros(n))["jacobian"].reshape(3, n)
         sv = np.linalg.svd(J, compute_uv=False)
         x = got[s] * 2.0 ** -oa.f
-        den = sd2 * float(np.sum(J * J)) ** (min(n, 3) - 1)
-        gap = den * (sigma_fixed(sv) ** 2 / sd2 - 1)  # c det G - den
+        want = jv_flag_expected(fk, J, sd)  # None: within the test's rounding margin
         if st[s] == 0:
-            n_ok += 1
             ref = np.linalg.pinv(J) @ v
-            fro = float(np.sqrt(np.sum(J * J)))
+            fro = float(np.linalg.norm(J))
             tol = oa.bounds[0] + MU_WEDIN * 1e-13 * fro * fro * np.linalg.norm(v) / sv[-1] ** 2
             assert np.linalg.norm(x - ref) <= tol, (name, s, np.linalg.norm(x - ref), tol)
-            assert gap >= -M - 1e-9 * den, (name, s, gap)  # OK only where the test can hold
+            assert want in (0, None), (name, s)
         else:
             assert st[s] == 4, (name, s, st[s])  # DAMPED (inside the domain: no CLAMPED)
             assert np.all(np.abs(x) <= dls.xmax), (name, s)
-            assert gap <= M + 1e-9 * den, (name, s, gap)
+            assert want in (1, None), (name, s)
     # ik_newton: warm starts
-    from kr6gen.fixedpoint.verify import to_int
-
     nk = fl.by_name["ik_newton"]
     ta = next(x for x in nk.args if x.name == "target")
     E = nk.extra["guarantee"]

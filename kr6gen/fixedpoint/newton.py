@@ -74,8 +74,7 @@ def lower_ik_newton(k: Kernel, fkp: FxKernel, jv: FxKernel, max_iterations: int)
     # a component whose box is [0, 0] is a row of J that vanishes over the whole domain (a
     # planar arm's z): joint_velocity saturates its v_i to 0, which its step ignores anyway
     # (J^T v does not read it); the cap holds for the others
-    live = [(lo, hi) for lo, hi in zip(jva.lo_int, jva.hi_int) if (lo, hi) != (0, 0)] \
-        if qa.size != 3 else list(zip(jva.lo_int, jva.hi_int))
+    live = [(lo, hi) for lo, hi in zip(jva.lo_int, jva.hi_int) if (lo, hi) != (0, 0)]
     vcap = min(min(-lo, hi) for lo, hi in live) if live else 0
     if vcap < 2:
         raise FixedPointError("kernel ik_newton: joint_velocity's v box holds no step")
