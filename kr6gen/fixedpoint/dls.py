@@ -43,6 +43,10 @@ sigma_min(A)); tests/test_fixed_models.py measures it against the exact damped
 solution of the kernel's own J and lambda at the KR 6's size and at 40 m and
 100 m.  The damped result carries the DAMPED flag and no error bound (the float
 variants make none either).
+
+A 3 x n J (n != 3) has make_dls_n below: one Givens solver for the regular and the
+damped solution (lambda = 0 where the regular test, evaluated on its own R, holds),
+with the same integer-size arguments and regular_bound_n, the regular result's bound.
 """
 
 from __future__ import annotations
@@ -593,7 +597,8 @@ def regular_bound_n(dls: Dls, n: int, eJ: float) -> tuple[float, float]:
     minimum norm for n > 3) and s <= sigma_min(J) proven there.
 
     The computed R is the exact QR factor of B = [J; 0] + E (ls) or of B^T = [J^T; 0] + E
-    (mn), E the Frobenius sum of J~ - J (eJ) and of every rotation's backward error: a
+    (mn), E the Frobenius sum of J~ - J (eJ), of J~'s rounding into the working format
+    and of every rotation's backward error: a
     computed rotation is within 3 2^-30 of an exact one on the pair of rows (of norm at
     most |A|_F) plus two units per entry.  The test on R proves sigma_min(B) >= sigma_eff
     (make_dls_n), so sigma_min(J) >= s = sigma_eff - |E|.  x~ is then the exact
@@ -608,7 +613,10 @@ def regular_bound_n(dls: Dls, n: int, eJ: float) -> tuple[float, float]:
     C, V2, cols = p["C_max"] * GROW, p["V2"], p["cols"]
     AF = math.sqrt(cols) * C
     pairs = p["pairs"]
-    E = eJ + pairs * (3 * 2.0 ** -30 * AF + 2 * math.sqrt(cols) * 2.0 ** -fm["W"])
+    # J~'s error, its rounding into W (half a unit of each of the 3 n entries) and the
+    # rotations' backward error
+    E = eJ + math.sqrt(3 * n) * 2.0 ** -(fm["W"] + 1) + \
+        pairs * (3 * 2.0 ** -30 * AF + 2 * math.sqrt(cols) * 2.0 ** -fm["W"])
     s = p["sigma_eff"] - E
     if not E < s / 2:
         raise FixedPointError(f"the regular branch's backward error {E:.3g} is not below half "

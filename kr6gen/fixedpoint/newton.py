@@ -33,6 +33,13 @@ generation (FixedPointError otherwise):
       qd 2^(SH-e) (exact product or rounded shift); so |dq_i| <= MAX_STEP.
   x - dq: int64, then clamped to the joint limits (int32).
 
+Any n from 1 to 7 (templates/fixed/ik_newton_n.c.j2 for n != 3): the iterate x and q
+have n entries, the residual f and v three; qd = kr6x_joint_velocity's J^+ v
+(kr6gen.fixedpoint.solve_n: the minimum-norm step for n > 3, the least-squares step
+for n < 3, or the damped one). A component of v whose box is [0, 0] (a row of J that
+vanishes over the whole domain: a planar arm's z) is left out of V_CAP; joint_velocity
+saturates that v_i to 0, which its step does not read (J^T v ignores it).
+
 Guarantee (a posteriori, no claim on the path): the kernel returns OK only when
 the computed residual satisfies r2 <= tol^2 exactly (integers), i.e.
 |p~(q) - t| <= tol, so |FK(q) - t| <= tol + |e|_2 with e the fk_position bounds.
