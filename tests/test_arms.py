@@ -359,8 +359,11 @@ def test_fixed_solves_against_pinocchio(name):
       stated guarantee of the target, by Pinocchio's forward kinematics (plus 1e-12
       of the reach for its rounding); most starts succeed."""
     from kr6gen.fixedpoint.dls import MU_WEDIN
+    from kr6gen.kernels import STATUS
     from kr6gen.fixedpoint.verify import call_kernel, jv_flag_expected, to_int
 
+    code = {c: v for c, v, _ in STATUS}
+    DAMPED, NOT_CONVERGED = code["DAMPED"], code["E_NOT_CONVERGED"]
     a = arm(name)
     n = a.model.n
     fl = a.fixed
@@ -392,7 +395,7 @@ def test_fixed_solves_against_pinocchio(name):
             assert np.linalg.norm(x - ref) <= tol, (name, s, np.linalg.norm(x - ref), tol)
             assert want in (0, None), (name, s)
         else:
-            assert st[s] == 4, (name, s, st[s])  # DAMPED (inside the domain: no CLAMPED)
+            assert st[s] == DAMPED, (name, s, st[s])  # inside the domain: no CLAMPED
             assert np.all(np.abs(x) <= dls.xmax), (name, s)
             assert want in (1, None), (name, s)
     # ik_newton: warm starts
@@ -413,7 +416,7 @@ def test_fixed_solves_against_pinocchio(name):
         r = fn(fl.ffi.new("int32_t[3]", [int(c) for c in p]),
                fl.ffi.new(f"int32_t[{n}]", [int(c) for c in q0]), tol,
                a.model.newton.max_iterations, qo, it)
-        assert r in (0, -5) or r == 16, (name, r)
+        assert r in (0, NOT_CONVERGED), (name, r)  # inside the domain: no CLAMPED
         if r != 0:
             continue
         succ += 1
