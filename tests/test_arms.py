@@ -424,3 +424,90 @@ def test_fixed_solves_against_pinocchio(name):
         d = float(np.linalg.norm(pd - p / FP))
         assert d <= tol / FP + E + REL * reach, (name, s, d)
     assert succ > tries // 2, (name, succ)
+
+
+# the small arms of each solver mode (least squares n = 1, 2; minimum norm n = 4): their
+# fixed sources build with UBSan in a few seconds (the UR5's and the Panda's take 10 to
+# 25 s: the same harness over them is a manual run, see the fixed solver's docstring)
+SANITIZED = ("random1", "planar2", "scara")
+FUZZ_C = r"""
+#include <stdio.h>
+#include <stdlib.h>
+#include "%(h)s"
+static unsigned long long s = 0x9E3779B97F4A7C15ull;
+static unsigned long long nx(void) { s ^= s << 13; s ^= s >> 7; s ^= s << 17; return s; }
+/* the box's ends, a few units inside them, anything at all (saturated), or inside */
+static int32_t pick(int32_t lo, int32_t hi) {
+    switch (nx() %% 8) {
+    case 0: return lo;
+    case 1: return hi;
+    case 2: return (int32_t)(nx() >> 32);
+    case 3: return (int32_t)((int64_t)lo + (int64_t)(nx() %% 3u));
+    default: return (int32_t)((int64_t)lo + (int64_t)(nx() %% (unsigned long long)((int64_t)hi - lo + 1)));
+    }
+}
+int main(void) {
+    static const int32_t lo[%(n)d] = {%(lo)s}, hi[%(n)d] = {%(hi)s};
+    static const int32_t vlo[3] = {%(vlo)s}, vhi[3] = {%(vhi)s};
+    int32_t q[%(n)d], v[3], qd[%(n)d], p[3], t[3], q0[%(n)d];
+    long i, damped = 0;
+    int j, st, it;
+    for (i = 0; i < %(iters)d; ++i) {
+        for (j = 0; j < %(n)d; ++j) q[j] = pick(lo[j], hi[j]);
+        for (j = 0; j < 3; ++j) v[j] = pick(vlo[j], vhi[j]);
+        st = %(px)sjoint_velocity(q, v, qd);
+        if ((st & ~(16 | 8)) != 0) { printf("status %%d\n", st); abort(); }
+        damped += (st & 8) != 0;
+        for (j = 0; j < %(n)d; ++j) if (qd[j] > %(dmax)d || qd[j] < -%(dmax)d) abort();
+        if (i %% 8 == 0) {
+            for (j = 0; j < %(n)d; ++j) q0[j] = pick(lo[j], hi[j]);
+            (void)%(px)sfk_position(q0, p);
+            for (j = 0; j < 3; ++j) t[j] = (i %% 32 == 0) ? (int32_t)(nx() >> 32) : p[j];
+            for (j = 0; j < %(n)d; ++j) q0[j] = pick(lo[j], hi[j]);
+            st = %(px)sik_newton(t, q0, (int32_t)(nx() %% 100000u) - 1000, (int)(nx() %% 40u) - 2, q, &it);
+            if (st != 0 && st != 16 && st != %(nc)d) abort();
+            for (j = 0; j < %(n)d; ++j) if (q[j] < lo[j] || q[j] > hi[j]) abort();
+        }
+    }
+    printf("fuzz done: %%ld damped\n", damped);
+    return 0;
+}
+"""
+
+
+def test_fixed_solves_sanitized(name, tmp_path):
+    """The fixed joint_velocity and ik_newton of a 3 x n J under UBSan with every int64 ->
+    int32 narrowing checked (<P>X_CHECK_RANGE: an abort on overflow), on 4000 inputs at
+    the domain's ends, just inside them, inside, and anywhere in int32 (saturated):
+    statuses within OK, CLAMPED and DAMPED, damped results within the stated maximum,
+    ik_newton's iterates within the joint limits whatever the target, tol and count."""
+    import subprocess
+
+    from conftest import need_tool
+    from kr6gen.kernels import STATUS
+
+    if name not in SANITIZED:
+        pytest.skip(f"the sanitized run is over {', '.join(SANITIZED)}")
+    need_tool("gcc", "gcc")
+    a = arm(name)
+    fl = a.fixed
+    fk = fl.by_name["joint_velocity"]
+    qa, va = (x for x in fk.args if not x.out)
+    oa = next(x for x in fk.args if x.out)
+    px = fl.fs.prefix
+    src = tmp_path / "fuzz.c"
+    src.write_text(FUZZ_C % {
+        "h": f"{a.model.prefix}.h", "n": a.model.n, "px": px, "iters": 4000,
+        "lo": ", ".join(map(str, qa.lo_int)), "hi": ", ".join(map(str, qa.hi_int)),
+        "vlo": ", ".join(map(str, va.lo_int)), "vhi": ", ".join(map(str, va.hi_int)),
+        "dmax": round(fk.extra["dls"].xmax * 2 ** oa.f),
+        "nc": next(v for c, v, _ in STATUS if c == "E_NOT_CONVERGED")})
+    exe = tmp_path / "fuzz"
+    d = a.out / "fixed"
+    r = subprocess.run(["gcc", "-std=c99", "-O1", "-fsanitize=undefined",
+                        "-fno-sanitize-recover=all", f"-D{px.upper()}CHECK_RANGE", f"-I{d}",
+                        str(src), str(d / f"{a.model.prefix}.c"), "-o", str(exe)],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
+    r = subprocess.run([str(exe)], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0 and "fuzz done" in r.stdout, (r.stdout[-500:], r.stderr[-1500:])
