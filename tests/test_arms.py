@@ -26,6 +26,7 @@ method integrating a system that conserves it; 16 in theory).
 
 from __future__ import annotations
 
+import os
 
 import numpy as np
 import pytest
@@ -428,7 +429,9 @@ def test_fixed_solves_against_pinocchio(name):
 
 # the small arms of each solver mode (least squares n = 1, 2; minimum norm n = 4): their
 # fixed sources build with UBSan in a few seconds (the UR5's and the Panda's take 10 to
-# 25 s: the same harness over them is a manual run, see the fixed solver's docstring)
+# 25 s); KR6GEN_FIXED_FUZZ_ALL=1 runs the harness on every arm with n != 3, 20000
+# inputs each (pytest tests/test_arms.py -k sanitized)
+FUZZ_ALL = os.environ.get("KR6GEN_FIXED_FUZZ_ALL") == "1"
 SANITIZED = ("random1", "planar2", "scara")
 FUZZ_C = r"""
 #include <stdio.h>
@@ -486,8 +489,9 @@ def test_fixed_solves_sanitized(name, tmp_path):
     from conftest import need_tool
     from kr6gen.kernels import STATUS
 
-    if name not in SANITIZED:
-        pytest.skip(f"the sanitized run is over {', '.join(SANITIZED)}")
+    if name not in SANITIZED and not (FUZZ_ALL and arm(name).model.n != 3):
+        pytest.skip(f"the sanitized run is over {', '.join(SANITIZED)} "
+                    "(KR6GEN_FIXED_FUZZ_ALL=1: every arm with n != 3)")
     need_tool("gcc", "gcc")
     a = arm(name)
     fl = a.fixed
@@ -497,10 +501,10 @@ def test_fixed_solves_sanitized(name, tmp_path):
     px = fl.fs.prefix
     src = tmp_path / "fuzz.c"
     src.write_text(FUZZ_C % {
-        "h": f"{a.model.prefix}.h", "n": a.model.n, "px": px, "iters": 4000,
+        "h": f"{a.model.prefix}.h", "n": a.model.n, "px": px,
         "lo": ", ".join(map(str, qa.lo_int)), "hi": ", ".join(map(str, qa.hi_int)),
         "vlo": ", ".join(map(str, va.lo_int)), "vhi": ", ".join(map(str, va.hi_int)),
-        "dmax": round(fk.extra["dls"].xmax * 2 ** oa.f),
+        "dmax": round(fk.extra["dls"].xmax * 2 ** oa.f), "iters": 20000 if FUZZ_ALL else 4000,
         "nc": next(v for c, v, _ in STATUS if c == "E_NOT_CONVERGED")})
     exe = tmp_path / "fuzz"
     d = a.out / "fixed"
