@@ -350,7 +350,7 @@ def test_fixed_solves_against_pinocchio(name):
 
     * joint_velocity at random inputs of its domain: where it returns OK, qd is the
       regular solution J^+ v of Pinocchio's J (minimum norm for n > 3, least squares
-      for n < 3) within the Euclidean bound the header states, plus what Pinocchio's
+      for n < 3) within the Euclidean bound A |v| + B the header states, plus what Pinocchio's
       own rounding of J can move J^+ v (Wedin: mu |dJ| |v| / sigma_min^2, |dJ| <=
       1e-13 |J|_F, far above double rounding of a chain of products); its DAMPED flag
       is the exact test (kr6gen.fixedpoint.dls.sigma_fixed of Pinocchio's singular
@@ -392,7 +392,9 @@ def test_fixed_solves_against_pinocchio(name):
         if st[s] == 0:
             ref = np.linalg.pinv(J) @ v
             fro = float(np.linalg.norm(J))
-            tol = oa.bounds[0] + MU_WEDIN * 1e-13 * fro * fro * np.linalg.norm(v) / sv[-1] ** 2
+            pin_err = MU_WEDIN * 1e-13 * fro * fro * np.linalg.norm(v) / sv[-1] ** 2
+            A, B = fk.extra["affine"]  # the header's A |v| + B, at most its stated bound
+            tol = min(oa.bounds[0], A * np.linalg.norm(v) + B) + pin_err
             assert np.linalg.norm(x - ref) <= tol, (name, s, np.linalg.norm(x - ref), tol)
             assert want in (0, None), (name, s)
         else:

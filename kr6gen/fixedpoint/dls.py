@@ -592,6 +592,7 @@ def make_dls_n(kname: str, n: int, fJ: int, fv: int, vmax: list[float], jmax: li
 
 
 def regular_bound_n(dls: Dls, n: int, eJ: float) -> tuple[float, float]:
+    # the bound at the v box's largest |v|_2 = V2: affine_bound_n's A V2 + B
     """(a bound on |x~ - x|_2 for make_dls_n's result x~ where the regular test holds, s)
     with x = J^+ v the exact regular solution of the exact J (least squares for n < 3,
     minimum norm for n > 3) and s <= sigma_min(J) proven there.
@@ -621,13 +622,24 @@ def regular_bound_n(dls: Dls, n: int, eJ: float) -> tuple[float, float]:
     if not E < s / 2:
         raise FixedPointError(f"the regular branch's backward error {E:.3g} is not below half "
                               f"of sigma_min(J) >= {s:.3g}")
+    A, B = affine_bound_n(p, n, E, s)
+    return (A * V2 + B) * (1 + 2.0 ** -30), s
+
+
+def affine_bound_n(p: dict, n: int, E: float, s: float) -> tuple[float, float]:
+    """(A, B) with |x~ - x|_2 <= A |v|_2 + B for every |v|_2 <= V2 (regular_bound_n's
+    terms, split by their factor |v|): E the backward error, s <= sigma_min(J)."""
+    fm = p["formats"]
+    C, pairs = p["C_max"] * GROW, p["pairs"]
     ux = 2.0 ** -fm["x"]
+    A = MU_WEDIN * E / (s * (s - E))
     if p["mode"] == "ls":
         uy = 2.0 ** -fm["y"]
-        d = pairs * (3 * 2.0 ** -30 * V2 + 2 * uy) + math.sqrt(3) * uy + \
-            math.sqrt(n) * (C * ux + 2 * uy)
-        return (MU_WEDIN * E * V2 / (s * (s - E)) + d / (s - E)) * (1 + 2.0 ** -30), s
+        A += pairs * 3 * 2.0 ** -30 / (s - E)
+        B = (pairs * 2 * uy + math.sqrt(3) * uy + math.sqrt(n) * (C * ux + 2 * uy)) / (s - E)
+        return A, B
     d = math.sqrt(3) * (C + 1) * ux
-    U = (V2 + d) / (s - E)
-    app = pairs * (3 * 2.0 ** -30 * U + 2 * ux)
-    return (MU_WEDIN * E * V2 / (s * (s - E)) + d / (s - E) + app) * (1 + 2.0 ** -30), s
+    # the application of Q: 3 2^-30 |u| per pair, |u| <= (|v| + d) / (s - E)
+    A += pairs * 3 * 2.0 ** -30 / (s - E)
+    B = d / (s - E) + pairs * (3 * 2.0 ** -30 * d / (s - E) + 2 * ux)
+    return A, B

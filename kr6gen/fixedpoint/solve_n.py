@@ -38,7 +38,7 @@ import numpy as np
 
 from ..kernels import Arg, Kernel
 from .analysis import FixedPointError, Lowering
-from .dls import GIVENS_C, ROTT_C, make_dls_n, regular_bound_n
+from .dls import GIVENS_C, ROTT_C, affine_bound_n, make_dls_n, regular_bound_n
 from .elementary import TRIG_F, SinCos
 from .expr import FxArg, FxKernel, block_vars, clamp_lines, make_inputs, out_format, \
     prune, read_inputs, recount, stmt_lines
@@ -102,10 +102,13 @@ def lower_joint_velocity_n(k: Kernel, intervals: dict, sc: SinCos) -> FxKernel:
     f = dls.xf
     xmax = dls.xmax
     J_err = [float(np.max(low.env[f"J[{i}]"].err)) for i in range(3 * n)]
+    eJ = math.sqrt(sum(e * e for e in J_err))
     try:
-        bound, s_reg = regular_bound_n(dls, n, math.sqrt(sum(e * e for e in J_err)))
+        bound, s_reg = regular_bound_n(dls, n, eJ)
     except FixedPointError as e:
         raise FixedPointError(f"kernel {k.name}: {e}") from None
+    E = dls.parts["sigma_eff"] - s_reg
+    A, B = affine_bound_n(dls.parts, n, E, s_reg)
     oa = FxArg(out_arg.name, n, True, f, out_arg.doc, [-xmax] * n, [xmax] * n,
                bounds=[bound] * n)
     hstmts, live = prune(low.stmts, set())
@@ -137,7 +140,9 @@ def lower_joint_velocity_n(k: Kernel, intervals: dict, sc: SinCos) -> FxKernel:
            "values), computed in Q1.30 with a margin on the safe side. Where it holds, the",
            f"regular {kind} qd = J^+ v; sigma_min(J) >= {s_reg:.6g} is proven there and the bound",
            "below is on |qd - J^+ v|_2 (the QR's backward error and Wedin's perturbation",
-           "bound of J^+: kr6gen.fixedpoint.dls.regular_bound_n). Otherwise the damped",
+           "bound of J^+: kr6gen.fixedpoint.dls.regular_bound_n), for every v:",
+           f"|qd - J^+ v|_2 <= {A:.4g} |v|_2 + {B:.4g} (its value at the v box's largest |v|_2 "
+           f"= {dls.parts['V2']:.4g} below). Otherwise the damped",
            f"least-squares solution, lambda^2 = lambda_max^2 (1 - (sigma/sigma_d)^2), lambda_max = "
            f"{k.consts['LAMBDA_MAX']:g},",
            "with the DAMPED flag: no accuracy claim; |qd_i| <= "
@@ -156,6 +161,6 @@ def lower_joint_velocity_n(k: Kernel, intervals: dict, sc: SinCos) -> FxKernel:
     fk.extra = {**fk.extra, "fJ": fJ, "dls": dls, "regular": True, "n": n, "m": m,
                 "bound": bound, "s_reg": s_reg, "J_err": J_err,
                 # |J~ + E - J|_F: the QR's backward error with J's rounding (regular_bound_n)
-                "E": dls.parts["sigma_eff"] - s_reg,
+                "E": E, "affine": (A, B),
                 "lam2_f": dls.parts["formats"]["lambda2"]}
     return fk
