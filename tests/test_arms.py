@@ -26,6 +26,7 @@ method integrating a system that conserves it; 16 in theory).
 
 from __future__ import annotations
 
+import os
 
 import numpy as np
 import pytest
@@ -495,3 +496,178 @@ def test_base_regressor(name):
             tol = REL * scale + bY * np.sum(np.abs(beta)) * (1 + 1e-12)
             err = np.max(np.abs(Yb[s] @ beta - ref))
             assert err <= tol, (name, variant, s, err, tol)
+
+
+def test_fixed_solves_against_pinocchio(name):
+    """The fixed-point joint_velocity and ik_newton of every arm with n != 3 joints
+    (kr6gen.fixedpoint.solve_n; n = 3: tests/test_fixed*.py), against Pinocchio:
+
+    * joint_velocity at random inputs of its domain: where it returns OK, qd is the
+      regular solution J^+ v of Pinocchio's J (minimum norm for n > 3, least squares
+      for n < 3) within the Euclidean bound A |v| + B the header states, plus what Pinocchio's
+      own rounding of J can move J^+ v (Wedin: mu |dJ| |v| / sigma_min^2, |dJ| <=
+      1e-13 |J|_F, far above double rounding of a chain of products); its DAMPED flag
+      is the exact test (kr6gen.fixedpoint.dls.sigma_fixed of Pinocchio's singular
+      values) wherever the test's value lies outside the kernel's rounding margin
+      (verify.jv_flag_expected); damped results within the stated maximum;
+    * ik_newton from warm starts 2 deg off: every success lands within tol plus the
+      stated guarantee of the target, by Pinocchio's forward kinematics (plus 1e-12
+      of the reach for its rounding); most starts succeed."""
+    from kr6gen.fixedpoint.dls import MU_WEDIN
+    from kr6gen.kernels import STATUS
+    from kr6gen.fixedpoint.verify import call_kernel, jv_flag_expected, to_int
+
+    code = {c: v for c, v, _ in STATUS}
+    DAMPED, NOT_CONVERGED = code["DAMPED"], code["E_NOT_CONVERGED"]
+    a = arm(name)
+    n = a.model.n
+    fl = a.fixed
+    have = set(fl.by_name)
+    if n == 3:
+        pytest.skip("the 3-joint fixed solves: tests/test_fixed.py, test_fixed_newton.py")
+    missing = [k for k in ("joint_velocity", "ik_newton") if k not in have]
+    assert not missing, (missing, fl.fs.skipped)
+    fk = fl.by_name["joint_velocity"]
+    qa, va = (x for x in fk.args if not x.out)
+    oa = next(x for x in fk.args if x.out)
+    dls = fk.extra["dls"]
+    rng = np.random.default_rng(5)
+    k = 24
+    qi = rng.integers(np.array(qa.lo_int), np.array(qa.hi_int) + 1, size=(k, n))
+    vi = rng.integers(np.array(va.lo_int), np.array(va.hi_int) + 1, size=(k, 3))
+    got, st = call_kernel(fl, "joint_velocity", [qi, vi], nout=n)
+    sd = a.model.newton.sigma_damping
+    for s in range(k):
+        q, v = qi[s] * 2.0 ** -qa.f, vi[s] * 2.0 ** -va.f
+        J = pin_refs(a, q, np.zeros(n), np.zeros(n))["jacobian"].reshape(3, n)
+        sv = np.linalg.svd(J, compute_uv=False)
+        x = got[s] * 2.0 ** -oa.f
+        want = jv_flag_expected(fk, J, sd)  # None: within the test's rounding margin
+        if st[s] == 0:
+            ref = np.linalg.pinv(J) @ v
+            fro = float(np.linalg.norm(J))
+            pin_err = MU_WEDIN * 1e-13 * fro * fro * np.linalg.norm(v) / sv[-1] ** 2
+            A, B = fk.extra["affine"]  # the header's A |v| + B, at most its stated bound
+            tol = min(oa.bounds[0], A * np.linalg.norm(v) + B) + pin_err
+            assert np.linalg.norm(x - ref) <= tol, (name, s, np.linalg.norm(x - ref), tol)
+            assert want in (0, None), (name, s)
+        else:
+            assert st[s] == DAMPED, (name, s, st[s])  # inside the domain: no CLAMPED
+            assert np.all(np.abs(x) <= dls.xmax), (name, s)
+            assert want in (1, None), (name, s)
+    # ik_newton: warm starts
+    nk = fl.by_name["ik_newton"]
+    ta = next(x for x in nk.args if x.name == "target")
+    E = nk.extra["guarantee"]
+    FP, FQ = 2.0 ** ta.f, 2.0 ** qa.f
+    tol = max(round(1e-6 * FP), int(np.ceil(2 * E * FP)))
+    fn = getattr(fl.lib, fl.fs.prefix + "ik_newton")
+    lo, hi = np.array(qa.lo_int), np.array(qa.hi_int)
+    reach = 1.0 + float(np.max(np.abs(np.array(nk.extra["pbox"]))))
+    succ, tries = 0, 8
+    for s in range(tries):
+        q = rng.uniform(a.model.lower, a.model.upper)
+        p = to_int(pin_refs(a, q, np.zeros(n), np.zeros(n))["fk_position"], ta.f)
+        q0 = np.clip(to_int(q + np.radians(2.0) * rng.choice([-1.0, 1.0], size=n), qa.f), lo, hi)
+        qo, it = fl.ffi.new(f"int32_t[{n}]"), fl.ffi.new("int *")
+        r = fn(fl.ffi.new("int32_t[3]", [int(c) for c in p]),
+               fl.ffi.new(f"int32_t[{n}]", [int(c) for c in q0]), tol,
+               a.model.newton.max_iterations, qo, it)
+        assert r in (0, NOT_CONVERGED), (name, r)  # inside the domain: no CLAMPED
+        if r != 0:
+            continue
+        succ += 1
+        pd = pin_refs(a, np.array(list(qo), float) / FQ, np.zeros(n), np.zeros(n))["fk_position"]
+        d = float(np.linalg.norm(pd - p / FP))
+        assert d <= tol / FP + E + REL * reach, (name, s, d)
+    assert succ > tries // 2, (name, succ)
+
+
+# the small arms of each solver mode (least squares n = 1, 2; minimum norm n = 4): their
+# fixed sources build with UBSan in a few seconds (the UR5's and the Panda's take 10 to
+# 25 s); KR6GEN_FIXED_FUZZ_ALL=1 runs the harness on every arm with n != 3, 20000
+# inputs each (pytest tests/test_arms.py -k sanitized)
+FUZZ_ALL = os.environ.get("KR6GEN_FIXED_FUZZ_ALL") == "1"
+SANITIZED = ("random1", "planar2", "scara")
+FUZZ_C = r"""
+#include <stdio.h>
+#include <stdlib.h>
+#include "%(h)s"
+static unsigned long long s = 0x9E3779B97F4A7C15ull;
+static unsigned long long nx(void) { s ^= s << 13; s ^= s >> 7; s ^= s << 17; return s; }
+/* the box's ends, a few units inside them, anything at all (saturated), or inside */
+static int32_t pick(int32_t lo, int32_t hi) {
+    switch (nx() %% 8) {
+    case 0: return lo;
+    case 1: return hi;
+    case 2: return (int32_t)(nx() >> 32);
+    case 3: return (int32_t)((int64_t)lo + (int64_t)(nx() %% 3u));
+    default: return (int32_t)((int64_t)lo + (int64_t)(nx() %% (unsigned long long)((int64_t)hi - lo + 1)));
+    }
+}
+int main(void) {
+    static const int32_t lo[%(n)d] = {%(lo)s}, hi[%(n)d] = {%(hi)s};
+    static const int32_t vlo[3] = {%(vlo)s}, vhi[3] = {%(vhi)s};
+    int32_t q[%(n)d], v[3], qd[%(n)d], p[3], t[3], q0[%(n)d];
+    long i, damped = 0;
+    int j, st, it;
+    for (i = 0; i < %(iters)d; ++i) {
+        for (j = 0; j < %(n)d; ++j) q[j] = pick(lo[j], hi[j]);
+        for (j = 0; j < 3; ++j) v[j] = pick(vlo[j], vhi[j]);
+        st = %(px)sjoint_velocity(q, v, qd);
+        if ((st & ~(16 | 8)) != 0) { printf("status %%d\n", st); abort(); }
+        damped += (st & 8) != 0;
+        for (j = 0; j < %(n)d; ++j) if (qd[j] > %(dmax)d || qd[j] < -%(dmax)d) abort();
+        if (i %% 8 == 0) {
+            for (j = 0; j < %(n)d; ++j) q0[j] = pick(lo[j], hi[j]);
+            (void)%(px)sfk_position(q0, p);
+            for (j = 0; j < 3; ++j) t[j] = (i %% 32 == 0) ? (int32_t)(nx() >> 32) : p[j];
+            for (j = 0; j < %(n)d; ++j) q0[j] = pick(lo[j], hi[j]);
+            st = %(px)sik_newton(t, q0, (int32_t)(nx() %% 100000u) - 1000, (int)(nx() %% 40u) - 2, q, &it);
+            if (st != 0 && st != 16 && st != %(nc)d) abort();
+            for (j = 0; j < %(n)d; ++j) if (q[j] < lo[j] || q[j] > hi[j]) abort();
+        }
+    }
+    printf("fuzz done: %%ld damped\n", damped);
+    return 0;
+}
+"""
+
+
+def test_fixed_solves_sanitized(name, tmp_path):
+    """The fixed joint_velocity and ik_newton of a 3 x n J under UBSan with every int64 ->
+    int32 narrowing checked (<P>X_CHECK_RANGE: an abort on overflow), on 4000 inputs at
+    the domain's ends, just inside them, inside, and anywhere in int32 (saturated):
+    statuses within OK, CLAMPED and DAMPED, damped results within the stated maximum,
+    ik_newton's iterates within the joint limits whatever the target, tol and count."""
+    import subprocess
+
+    from conftest import need_tool
+    from kr6gen.kernels import STATUS
+
+    if name not in SANITIZED and not (FUZZ_ALL and arm(name).model.n != 3):
+        pytest.skip(f"the sanitized run is over {', '.join(SANITIZED)} "
+                    "(KR6GEN_FIXED_FUZZ_ALL=1: every arm with n != 3)")
+    need_tool("gcc", "gcc")
+    a = arm(name)
+    fl = a.fixed
+    fk = fl.by_name["joint_velocity"]
+    qa, va = (x for x in fk.args if not x.out)
+    oa = next(x for x in fk.args if x.out)
+    px = fl.fs.prefix
+    src = tmp_path / "fuzz.c"
+    src.write_text(FUZZ_C % {
+        "h": f"{a.model.prefix}.h", "n": a.model.n, "px": px,
+        "lo": ", ".join(map(str, qa.lo_int)), "hi": ", ".join(map(str, qa.hi_int)),
+        "vlo": ", ".join(map(str, va.lo_int)), "vhi": ", ".join(map(str, va.hi_int)),
+        "dmax": round(fk.extra["dls"].xmax * 2 ** oa.f), "iters": 20000 if FUZZ_ALL else 4000,
+        "nc": next(v for c, v, _ in STATUS if c == "E_NOT_CONVERGED")})
+    exe = tmp_path / "fuzz"
+    d = a.out / "fixed"
+    r = subprocess.run(["gcc", "-std=c99", "-O1", "-fsanitize=undefined",
+                        "-fno-sanitize-recover=all", f"-D{px.upper()}CHECK_RANGE", f"-I{d}",
+                        str(src), str(d / f"{a.model.prefix}.c"), "-o", str(exe)],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
+    r = subprocess.run([str(exe)], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0 and "fuzz done" in r.stdout, (r.stdout[-500:], r.stderr[-1500:])

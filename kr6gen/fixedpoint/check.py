@@ -5,7 +5,8 @@ represented inputs, within the error bounds its header states.
     expression kernels   in-domain samples and the domain's corners (domain_points),
                          |C 2^-f - exact| <= the per-output bound
     forward_dynamics     the same against the exact D^-1 (tau - h - c); status OK
-    joint_velocity       regular samples (status OK) against the exact J^-1 v; damped
+    joint_velocity       regular samples (status OK) against the exact J^-1 v (J^+ v of a
+                         3 x n J: minimum norm for n > 3, least squares for n < 3); damped
                          ones (near the singular configurations, v at its box's corners)
                          within the stated maximum |qd_i|
     ik                   targets on the sub-domain S the header names (|sin t2| >=
@@ -30,8 +31,8 @@ from ..kernels import STATUS, KernelSet
 from ..verify.check import Row
 from .render import build_fixed
 from .verify import (FixedLib, call_ik, call_kernel, circ, domain_points, fd_reference,
-                     ik_points, ik_reference, jv_damped_points, jv_reference, measure,
-                     measure_solve, to_int)
+                     ik_points, ik_reference, jacobian_exact, jv_damped_points, jv_flag_expected,
+                     jv_reference, measure, measure_solve, to_int)
 
 def _bounds(fk) -> np.ndarray:
     return np.array(next(a for a in fk.args if a.out).bounds)
@@ -114,9 +115,10 @@ def _check_jv(ks, k, fk, flib, n, corners=64) -> Row:
     pts = [np.vstack([a, b]) for a, b in zip(pts, hard)]
     if fk.extra["regular"]:
         mx, st, got, _ = measure_solve(k, fk, flib, pts, jv_reference)
+        mx = np.maximum(mx, 0.0)  # no regular sample: no error measured
     else:
-        got, st = call_kernel(flib, fk.name, pts)
-        mx = np.zeros(3)
+        got, st = call_kernel(flib, fk.name, pts, nout=oa.size)
+        mx = np.zeros(oa.size)
     d = st == damped
     qmax = float(np.abs(got[d]).max()) * 2.0 ** -oa.f if d.any() else 0.0
     # a domain whose limits keep the arm off its singular postures may give no damped
@@ -124,12 +126,33 @@ def _check_jv(ks, k, fk, flib, n, corners=64) -> Row:
     ok = bool(np.isin(st, (0, damped)).all() and _in_range(fk, got) and qmax <= dls.xmax)
     what = (f"|qd_i| <= {dls.xmax:.4g} rad/s on {int(d.sum())} damped samples (max "
             f"{qmax:.4g}); OK or DAMPED" + "; outputs in their stated ranges")
+    if fk.extra.get("n", 3) != 3:
+        # a 3 x n J: the DAMPED flag against the test's exact value (kr6gen.fixedpoint.dls.
+        # sigma_fixed from the exact J's singular values), outside the computed test's margin
+        flag_ok, n_sure = _jv_flags_n(k, fk, pts, st, damped)
+        ok = ok and flag_ok
+        what += f"; the DAMPED flag as the exact test on {n_sure} samples outside its margin"
     if not fk.extra["regular"]:
         return Row("fixed", fk.name, int(d.sum()), 0.0, "no regular branch: " + what, ok,
                    qmax / dls.xmax)
-    ok = ok and (st == 0).sum() > len(st) // 4
+    if fk.extra.get("n", 3) == 3:
+        ok = ok and (st == 0).sum() > len(st) // 4
     return _row(fk, int((st == 0).sum()), mx, _bounds(fk), ok,
                 "header's bound per output (regular samples); " + what)
+
+
+def _jv_flags_n(k, fk, pts, st, damped) -> tuple[bool, int]:
+    """(every sample's status agrees with the exact regular test where the test's value
+    is outside its margin (verify.jv_flag_expected), how many samples are outside it)."""
+    ok, sure = True, 0
+    for i in range(len(st)):
+        J = np.array(jacobian_exact(k, fk, pts, i).tolist(), float)
+        want = jv_flag_expected(fk, J, k.consts["SIGMA_D"])
+        if want is None:
+            continue
+        sure += 1
+        ok = ok and bool(st[i] & damped) == bool(want)
+    return ok, sure
 
 
 def _check_ik(ks, k, fk, flib, n) -> Row:
@@ -167,16 +190,17 @@ def _check_newton(ks, fk, flib, n) -> Row:
     tol_m = tol / FP
     lo, hi = np.array(qa.lo_int), np.array(qa.hi_int)
     rng = np.random.default_rng(13)
+    nq = qa.size
     qs = cases.joint_samples(ks.model, n, seed=13)
     worst, dmax, n_ok, ok = 0.0, 0.0, 0, True
     fn = getattr(flib.lib, flib.fs.prefix + "ik_newton")
     for q in qs:
         p = to_int(ref(q)[0], ta.f)
-        q0 = np.clip(to_int(q + np.radians(2.0) * rng.choice([-1.0, 1.0], size=3), qa.f),
+        q0 = np.clip(to_int(q + np.radians(2.0) * rng.choice([-1.0, 1.0], size=nq), qa.f),
                      lo, hi)
-        qo, it = flib.ffi.new("int32_t[3]"), flib.ffi.new("int *")
+        qo, it = flib.ffi.new(f"int32_t[{nq}]"), flib.ffi.new("int *")
         st = fn(flib.ffi.new("int32_t[3]", [int(v) for v in p]),
-                flib.ffi.new("int32_t[3]", [int(v) for v in q0]), tol,
+                flib.ffi.new(f"int32_t[{nq}]", [int(v) for v in q0]), tol,
                 ks.model.newton.max_iterations, qo, it)
         if st != 0:
             continue  # only a success carries the guarantee
