@@ -1006,7 +1006,9 @@ def dynamics_kernels(model: Model, d: Derivation) -> list[Kernel]:
                template="forward_dynamics.c.j2", blocks={"db": fdk["block"], "ldl": ldl_block(n)},
                blocks_per_joint={"db": fdk["block_per_joint"]} if "block_per_joint" in fdk
                else {}, spec=fdk["spec"]),
-        Kernel("joint_velocity", "dynamics", "joint velocities qd = J^-1 v (the paper's Fig. 14)",
+        Kernel("joint_velocity", "dynamics",
+               "joint velocities qd = J^-1 v (the paper's Fig. 14)" if n == 3 else
+               f"joint velocities qd = J^+ v ({'minimum norm' if n > 3 else 'least squares'})",
                ["Joint velocities that move the end frame's origin at v (J from the jacobian "
                 "kernel).",
                 f"Where the lower bound {damping.text('f64', n)} of sigma_min(J) falls below",

@@ -85,6 +85,10 @@ def sigma_bound(J, variant: str, exact: bool = False) -> float:
     J = np.asarray(J, dtype=float)
     J = J.reshape(3, -1) if J.ndim == 1 else J
     s = singular_values(J, exact)
+    if J.shape[1] != 3 and variant == "fixed":  # the fixed variant's test on its QR's R
+        from ..fixedpoint.dls import sigma_fixed
+
+        return float(sigma_fixed(s))
     return bound_from_singular_values(s, variant if J.shape[1] == 3 else "gram")
 
 
