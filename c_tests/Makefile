@@ -169,25 +169,30 @@ clean:
 
 # The fixed-point variant: its property harness (c_tests/fuzz/fuzz_fixed.c:
 # every kernel on fixed-seed in-domain and raw inputs; statuses, saturation,
-# the stopping rule, outputs in range, every int64 -> int32 narrowing checked)
-# replayed without libFuzzer, on the host under UBSan and on the Cortex-M4F.
+# the stopping rule, outputs in range and written on every path, the identities
+# between kernels within the header's bounds, every int64 -> int32 narrowing
+# checked) replayed without libFuzzer, on the host under UBSan and on the
+# Cortex-M4F, for any arm of 1 to 7 joints.
 # The kernels are $(GEN)/fixed/$(PREFIX).{c,h} (symbols $(PREFIX)x_, macros
 # <PREFIX>X_). The harness is written against kr6.h and the kr6x_/KR6X_ names:
 # for another PREFIX it gets a kr6.h of its own ($(FX)/names/kr6.h, made from
 # the header: it includes $(PREFIX).h and #defines each kr6x_/KR6X_ name it uses
-# to the model's), found first on the include path.
+# to the model's), found first on the include path. Its sizes and boxes come from
+# $(FX)/names/fx_arrays.h (fuzz/fx_arrays.awk: every per-index family of the
+# header's macros, <PREFIX>X_Q0_MIN.., as one initialiser FX_Q_MIN and its count
+# FX_Q_MIN_N, which is n), made for every PREFIX.
 FX := $(BUILD)/fixed
 FXP := $(PREFIX)x_
 FXM := $(shell echo '$(PREFIX)' | tr '[:lower:]' '[:upper:]')X
 FXSRC := $(GEN)/fixed/$(PREFIX).c
 FXHDR := $(GEN)/fixed/$(PREFIX).h
+FXARRAYS := $(FX)/names/fx_arrays.h
 ifeq ($(PREFIX),kr6)
-FXNAMES :=
-FXINC := -I$(GEN)/fixed
+FXNAMES := $(FXARRAYS)
 else
-FXNAMES := $(FX)/names/kr6.h
-FXINC := -I$(FX)/names -I$(GEN)/fixed
+FXNAMES := $(FX)/names/kr6.h $(FXARRAYS)
 endif
+FXINC := -I$(FX)/names -I$(GEN)/fixed
 $(FX)/names/kr6.h: $(FXHDR) Makefile
 	@mkdir -p $(@D)
 	{ echo '/* made by c_tests/Makefile from $<: the kr6x_ and KR6X_ names of'; \
@@ -196,6 +201,15 @@ $(FX)/names/kr6.h: $(FXHDR) Makefile
 	  echo '#include "$(PREFIX).h"'; \
 	  grep -owE '$(FXP)[A-Za-z0-9_]+|$(FXM)_[A-Za-z0-9_]+' $< | LC_ALL=C sort -u | \
 	    sed -E 's/^$(FXP)(.*)$$/#define kr6x_\1 $(FXP)\1/; s/^$(FXM)_(.*)$$/#define KR6X_\1 $(FXM)_\1/'; \
+	  echo '#endif'; } > $@.tmp
+	mv $@.tmp $@
+$(FXARRAYS): $(FXHDR) fuzz/fx_arrays.awk Makefile
+	@mkdir -p $(@D)
+	{ echo '/* made by c_tests/Makefile from $< with fuzz/fx_arrays.awk: the per-index'; \
+	  echo ' * macros of $(FXM)_ as initialisers FX_<NAME>_<MIN|MAX|ERR> and their counts */'; \
+	  echo '#ifndef KR6G_FX_ARRAYS_H'; echo '#define KR6G_FX_ARRAYS_H'; \
+	  echo '#include "$(PREFIX).h"'; \
+	  awk -v M='$(FXM)' -f fuzz/fx_arrays.awk $<; \
 	  echo '#endif'; } > $@.tmp
 	mv $@.tmp $@
 fixed: $(FX)/host/fuzz_fixed

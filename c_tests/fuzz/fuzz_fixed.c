@@ -1,21 +1,46 @@
-/* libFuzzer harness for the fixed-point variant (generated/fixed/kr6.h).
+/* libFuzzer harness for the fixed-point variant of any arm of 1 to 7 joints
+ * (generated/fixed/kr6.h, or another model's <prefix>.h through c_tests/Makefile's
+ * names header).
+ *
+ * The arm's sizes and boxes come from the header: fx_arrays.h (made by
+ * c_tests/Makefile with fuzz/fx_arrays.awk) lists each per-index family of its
+ * macros as an initialiser, FX_Q_MIN = {KR6X_Q0_MIN, ..} and FX_Q_MIN_N = n, the
+ * same for every input box (QD, QDD, TAU, V, P, TARGET) and every output's error
+ * bounds (FX_MASS_MATRIX_D_ERR, ..). Every kernel the header announces
+ * (KR6X_HAS_<KERNEL>) is called, with argument sizes from n (checked against the
+ * header's own count of each output's bounds); the rest are left out.
  *
  * Each input is read as a mode byte and little-endian 32-bit words. Mode bit 0
  * set: the words are mapped into the declared domain (KR6X_*_MIN/MAX), and
  * every kernel must return KR6X_OK. Clear: the words are used raw (mostly
  * outside the domain), and every kernel must return KR6X_OK or KR6X_CLAMPED,
- * the latter exactly when an input lies outside the domain. sincos gets a raw
- * word and must return |s|, |c| <= 1 + its bound (Q1.30); sqrt gets a raw word
- * and a scale and must return the correctly rounded root. Then forward_dynamics
- * (OK or CLAMPED as above), joint_velocity (the same, with DAMPED allowed, and
- * |qd_i| within the header's stated maximum on DAMPED), ik
- * (documented flags only, CLAMPED exactly when p or q_prev lies outside its box,
- * angles within the joint limits unless LIMITS, errors only UNREACHABLE and
- * SHOULDER_AXIS; and in-domain: the target fk_position(q) with q_prev = q gives back
- * q1 within the header's bound, as the representative nearest q_prev), ik_newton (max_iter 0..23 in-domain, -4..19 raw; statuses,
- * CLAMPED exactly when target, q_init, tol or max_iter is saturated, iterations,
- * q in the joint limits, the stopping rule re-checked by kr6x_fk_position) and
- * atan2 (|result| <= pi + its bound).
+ * the latter exactly when an input lies outside the domain. Every kernel is
+ * called twice, into output buffers filled with two different patterns: the
+ * two calls must return the same status and the same outputs (each output
+ * written on every path, nothing read from the output buffer), and the words
+ * past each output's size must keep their pattern (no write beyond it).
+ *
+ * Between kernels, at the saturated inputs, the identities of the model hold
+ * within the header's bounds (each kernel within its bound of the exact
+ * value, the harness's own products and sums in double with their rounding
+ * charged): fk_pose's p column = fk_position; the position Jacobian = the
+ * geometric Jacobian's rows 0-2; coriolis h_i = qd^T H_i qd (coriolis_matrices);
+ * inverse_dynamics = D qdd + h + c; energy E[0] = qd^T D qd / 2; and D qdd + h
+ * + c = tau at forward_dynamics' qdd.
+ *
+ * sincos gets a raw word and must return |s|, |c| <= 1 + its bound (Q1.30);
+ * sqrt gets a raw word and a scale and must return the correctly rounded root.
+ * Then forward_dynamics (OK or CLAMPED as above), joint_velocity (the same,
+ * with DAMPED allowed, and |qd_i| within the header's stated maximum on
+ * DAMPED), ik (the closed form of a 3-joint arm: documented flags only,
+ * CLAMPED exactly when p or q_prev lies outside its box, angles within the
+ * joint limits unless LIMITS, errors only UNREACHABLE and SHOULDER_AXIS; and
+ * in-domain: the target fk_position(q) with q_prev = q gives back q1 within
+ * the header's bound, as the representative nearest q_prev), ik_newton
+ * (max_iter 0..23 in-domain, -4..19 raw; statuses, CLAMPED exactly when target,
+ * q_init, tol or max_iter is saturated, iterations, q in the joint limits, the
+ * stopping rule re-checked by kr6x_fk_position) and atan2 (|result| <= pi + its
+ * bound).
  *
  * Built with clang -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all
  * -DKR6X_CHECK_RANGE: any signed overflow, bad shift or out-of-range int64 ->
@@ -26,8 +51,81 @@
 #include <stddef.h>
 #include <stdint.h>
 #include <stdlib.h>
+#include <string.h>
 
 #include "kr6.h"
+#include "fx_arrays.h"
+
+/* the arm's joints */
+#define NJ FX_Q_MIN_N
+#if NJ < 1 || NJ > 7 || FX_Q_MAX_N != NJ
+#error "fuzz_fixed.c: the header's joint limits KR6X_Q<i>_MIN/MAX must give 1 to 7 joints"
+#endif
+/* the longer of n and 3 (the position and velocity vectors of the end frame) */
+#define NL (NJ > 3 ? NJ : 3)
+
+/* each output's size from n, against the header's count of its bounds */
+#define SZ_FK_POSE 12
+#define SZ_FK_POSITION 3
+#define SZ_JACOBIAN (3 * NJ)
+#define SZ_GEOMETRIC_JACOBIAN (6 * NJ)
+#define SZ_MASS_MATRIX (NJ * NJ)
+#define SZ_CORIOLIS_MATRICES (NJ * NJ * NJ)
+#define SZ_ENERGY 2
+#if defined(KR6X_HAS_FK_POSE) && FX_FK_POSE_T_ERR_N != SZ_FK_POSE
+#error "fuzz_fixed.c: fk_pose's T is not 12 values"
+#endif
+#if defined(KR6X_HAS_FK_POSITION) && FX_FK_POSITION_P_ERR_N != SZ_FK_POSITION
+#error "fuzz_fixed.c: fk_position's p is not 3 values"
+#endif
+#if defined(KR6X_HAS_JACOBIAN) && FX_JACOBIAN_J_ERR_N != SZ_JACOBIAN
+#error "fuzz_fixed.c: jacobian's J is not 3 x n"
+#endif
+#if defined(KR6X_HAS_GEOMETRIC_JACOBIAN) && FX_GEOMETRIC_JACOBIAN_J_ERR_N != SZ_GEOMETRIC_JACOBIAN
+#error "fuzz_fixed.c: geometric_jacobian's J is not 6 x n"
+#endif
+#if defined(KR6X_HAS_MASS_MATRIX) && FX_MASS_MATRIX_D_ERR_N != SZ_MASS_MATRIX
+#error "fuzz_fixed.c: mass_matrix's D is not n x n"
+#endif
+#if defined(KR6X_HAS_CORIOLIS_MATRICES) && FX_CORIOLIS_MATRICES_H_ERR_N != SZ_CORIOLIS_MATRICES
+#error "fuzz_fixed.c: coriolis_matrices' H is not n x n x n"
+#endif
+#if defined(KR6X_HAS_CORIOLIS) && FX_CORIOLIS_H_ERR_N != NJ
+#error "fuzz_fixed.c: coriolis' h is not n values"
+#endif
+#if defined(KR6X_HAS_GRAVITY) && FX_GRAVITY_C_ERR_N != NJ
+#error "fuzz_fixed.c: gravity's c is not n values"
+#endif
+#if defined(KR6X_HAS_INVERSE_DYNAMICS) && FX_INVERSE_DYNAMICS_TAU_ERR_N != NJ
+#error "fuzz_fixed.c: inverse_dynamics' tau is not n values"
+#endif
+#if defined(KR6X_HAS_ENERGY) && FX_ENERGY_E_ERR_N != SZ_ENERGY
+#error "fuzz_fixed.c: energy's E is not 2 values"
+#endif
+#if defined(KR6X_HAS_FORWARD_DYNAMICS) && (FX_TAU_MIN_N != NJ || FX_FORWARD_DYNAMICS_QDD_ERR_N != NJ)
+#error "fuzz_fixed.c: forward_dynamics' tau and qdd are not n values"
+#endif
+#if defined(KR6X_HAS_JOINT_VELOCITY) && FX_V_MIN_N != 3
+#error "fuzz_fixed.c: joint_velocity's v is not 3 values"
+#endif
+#if defined(KR6X_HAS_IK) && (NJ != 3 || FX_P_MIN_N != 3)
+#error "fuzz_fixed.c: the closed-form ik is the 3-joint arm's"
+#endif
+#if defined(KR6X_HAS_IK_NEWTON) && FX_TARGET_MIN_N != 3
+#error "fuzz_fixed.c: ik_newton's target is not 3 values"
+#endif
+
+/* one output buffer: the largest output, and GUARD words past it */
+#define SZ_MAX (SZ_CORIOLIS_MATRICES > SZ_GEOMETRIC_JACOBIAN ? SZ_CORIOLIS_MATRICES + SZ_FK_POSE \
+                                                             : SZ_GEOMETRIC_JACOBIAN + SZ_FK_POSE)
+#define GUARD 4
+#define FILL_A ((int32_t)0x5a5a5a5a)
+#define FILL_B ((int32_t)-0x25a5a5a6)
+
+/* the input words each input holds: 3n for (q, qd, qdd), 4 max(n, 3) for (tau, v,
+ * p, q_prev), 2 + 2 max(n, 3) for Newton, 4 more; the KR 6's 3 joints keep the
+ * 128 bytes (and so the inputs) the harness has always replayed */
+#define FX_FUZZ_BYTES (NJ <= 3 ? 128 : 1 + 4 * (3 * NJ + 6 * NL + 8))
 
 typedef struct {
     const uint8_t *d;
@@ -54,13 +152,22 @@ static int32_t into(int32_t w, int32_t lo, int32_t hi)
     return (int32_t)((int64_t)lo + (int64_t)(u % span));
 }
 
-static int outside(const int32_t *x, const int32_t *lo, const int32_t *hi)
+static int outside_n(const int32_t *x, const int32_t *lo, const int32_t *hi, int n)
 {
     int i, o = 0;
-    for (i = 0; i < 3; ++i) {
+    for (i = 0; i < n; ++i) {
         o |= x[i] < lo[i] || x[i] > hi[i];
     }
     return o;
+}
+
+/* x saturated to [lo, hi], what the kernels compute with */
+static void saturate(int32_t *s, const int32_t *x, const int32_t *lo, const int32_t *hi, int n)
+{
+    int i;
+    for (i = 0; i < n; ++i) {
+        s[i] = x[i] < lo[i] ? lo[i] : (x[i] > hi[i] ? hi[i] : x[i]);
+    }
 }
 
 static void expect(int st, int out)
@@ -70,24 +177,173 @@ static void expect(int st, int out)
     }
 }
 
+static void fill(int32_t *b, int n, int32_t v)
+{
+    int i;
+    for (i = 0; i < n + GUARD; ++i) {
+        b[i] = v;
+    }
+}
+
+/* nothing written past the output's n words */
+static void guard_intact(const int32_t *b, int n, int32_t v)
+{
+    int i;
+    for (i = n; i < n + GUARD; ++i) {
+        if (b[i] != v) {
+            abort();
+        }
+    }
+}
+
+static int32_t outa[SZ_MAX + GUARD], outb[SZ_MAX + GUARD];
+
+/* st = CALL with o = outa (filled with FILL_A), then again with o = outb (FILL_B):
+ * the same status, the same n outputs, both guards intact; the outputs are in outa */
+#define RUN(n, CALL)                                                                    \
+    do {                                                                                \
+        int32_t *o = outa;                                                              \
+        fill(o, (n), FILL_A);                                                           \
+        st = (CALL);                                                                    \
+        guard_intact(o, (n), FILL_A);                                                   \
+        o = outb;                                                                       \
+        fill(o, (n), FILL_B);                                                           \
+        if ((CALL) != st || memcmp(outa, outb, (size_t)(n) * sizeof outa[0]) != 0) {    \
+            abort();                                                                    \
+        }                                                                               \
+        guard_intact(o, (n), FILL_B);                                                   \
+    } while (0)
+
+/* a 2^-fa and b 2^-fb, each within its bound (ea 2^-fa, eb 2^-fb) of one exact
+ * value, differ by at most the sum of the bounds: exact in int64 (|a| 2^31 < 2^62) */
+/* the identities between kernels, by number (worst[]: with -DKR6X_FUZZ_REPORT the
+ * standalone main prints the largest |difference| / tolerance seen of each) */
+enum { ID_POSE, ID_JACOBIAN, ID_CORIOLIS, ID_INVERSE_DYNAMICS, ID_ENERGY, ID_FORWARD_DYNAMICS, N_ID };
+#ifdef KR6X_FUZZ_REPORT
+static const char *const id_name[N_ID] = {
+    "fk_pose p = fk_position", "jacobian = geometric_jacobian rows 0-2",
+    "coriolis h_i = qd^T H_i qd", "inverse_dynamics = D qdd + h + c",
+    "energy E[0] = qd^T D qd / 2", "D qdd + h + c = tau at forward_dynamics' qdd"};
+#endif
+static double worst[N_ID];
+static long checked[N_ID];
+
+static void seen(int which, double ratio)
+{
+    checked[which]++;
+    if (ratio > worst[which]) {
+        worst[which] = ratio;
+    }
+}
+
+static void agree(int which, int32_t a, int fa, int32_t ea, int32_t b, int fb, int32_t eb)
+{
+    int f = fa > fb ? fa : fb;
+    int64_t sa = (int64_t)1 << (f - fa), sb = (int64_t)1 << (f - fb);
+    int64_t d = (int64_t)a * sa - (int64_t)b * sb, t = (int64_t)ea * sa + (int64_t)eb * sb;
+    if (d > t || -d > t) {
+        abort();
+    }
+    seen(which, t > 0 ? (double)(d < 0 ? -d : d) / (double)t : 0.0);
+}
+
+/* The double-precision side of the identities: the value n 2^-f of a Q format
+ * (exact: a power-of-two scale), and a sum of products of such values with the
+ * bound of its rounding. acc.s is the computed sum of m terms, each a product of
+ * at most 3 factors (2 roundings, relative 2^-53 each) and one addition; acc.a
+ * the sum of their magnitudes: |acc.s - exact| <= gamma_(m+2) acc.a <= (m + 3)
+ * 2^-53 acc.a (gamma_k = k u / (1 - k u), u = 2^-53, k << 2^40). */
+typedef struct {
+    double s, a, tol;
+    int m;
+} acc;
+
+static double val(int32_t n, int f)
+{
+    return (double)n / (double)((int64_t)1 << f);
+}
+
+static double mag(double x)
+{
+    return x < 0 ? -x : x;
+}
+
+static void add(acc *c, double t)
+{
+    c->s += t;
+    c->a += mag(t);
+    c->m++;
+}
+
+/* |acc.s| must be within acc.tol (the kernels' bounds, a sum of nonnegative terms
+ * with relative rounding below 2^-40, covered by the factor) plus the rounding of
+ * acc.s itself */
+static void vanishes(int which, const acc *c)
+{
+    double eps = 1.1102230246251565e-16; /* 2^-53 */
+    double t = c->tol * (1.0 + 1e-12) + (double)(c->m + 3) * eps * c->a;
+    if (mag(c->s) > t) {
+        abort();
+    }
+    seen(which, t > 0 ? mag(c->s) / t : 0.0);
+}
+
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
-    static const int32_t qlo[3] = {KR6X_Q0_MIN, KR6X_Q1_MIN, KR6X_Q2_MIN};
-    static const int32_t qhi[3] = {KR6X_Q0_MAX, KR6X_Q1_MAX, KR6X_Q2_MAX};
+    static const int32_t qlo[NJ] = FX_Q_MIN, qhi[NJ] = FX_Q_MAX;
     /* the header defines an input's domain where a kernel of the variant takes it */
 #ifdef KR6X_QD_FRAC
-    static const int32_t vlo[3] = {KR6X_QD0_MIN, KR6X_QD1_MIN, KR6X_QD2_MIN};
-    static const int32_t vhi[3] = {KR6X_QD0_MAX, KR6X_QD1_MAX, KR6X_QD2_MAX};
+    static const int32_t vlo[NJ] = FX_QD_MIN, vhi[NJ] = FX_QD_MAX;
 #endif
 #ifdef KR6X_QDD_FRAC
-    static const int32_t alo[3] = {KR6X_QDD0_MIN, KR6X_QDD1_MIN, KR6X_QDD2_MIN};
-    static const int32_t ahi[3] = {KR6X_QDD0_MAX, KR6X_QDD1_MAX, KR6X_QDD2_MAX};
+    static const int32_t alo[NJ] = FX_QDD_MIN, ahi[NJ] = FX_QDD_MAX;
 #endif
     reader r;
-    int32_t q[3], qd[3], qdd[3], out[27], s, c, a;
-    int i, mode, oq, oqd, oqdd;
+    int32_t q[NJ], qd[NJ], qdd[NJ], qs[NJ], qds[NJ], qdds[NJ], s, c, a;
+    int i, k, mode, oq, oqd, oqdd, st;
+    /* each present kernel's outputs, for the identities between kernels */
+#ifdef KR6X_HAS_FK_POSE
+    int32_t T[SZ_FK_POSE];
+    static const int32_t eT[SZ_FK_POSE] = FX_FK_POSE_T_ERR;
+#endif
+#ifdef KR6X_HAS_FK_POSITION
+    int32_t P[SZ_FK_POSITION];
+    static const int32_t eP[SZ_FK_POSITION] = FX_FK_POSITION_P_ERR;
+#endif
+#ifdef KR6X_HAS_JACOBIAN
+    int32_t J[SZ_JACOBIAN];
+    static const int32_t eJ[SZ_JACOBIAN] = FX_JACOBIAN_J_ERR;
+#endif
+#ifdef KR6X_HAS_GEOMETRIC_JACOBIAN
+    int32_t G[SZ_GEOMETRIC_JACOBIAN];
+    static const int32_t eG[SZ_GEOMETRIC_JACOBIAN] = FX_GEOMETRIC_JACOBIAN_J_ERR;
+#endif
+#ifdef KR6X_HAS_MASS_MATRIX
+    int32_t D[SZ_MASS_MATRIX];
+    static const int32_t eD[SZ_MASS_MATRIX] = FX_MASS_MATRIX_D_ERR;
+#endif
+#ifdef KR6X_HAS_CORIOLIS_MATRICES
+    static int32_t H[SZ_CORIOLIS_MATRICES];
+    static const int32_t eH[SZ_CORIOLIS_MATRICES] = FX_CORIOLIS_MATRICES_H_ERR;
+#endif
+#ifdef KR6X_HAS_CORIOLIS
+    int32_t h[NJ];
+    static const int32_t eh[NJ] = FX_CORIOLIS_H_ERR;
+#endif
+#ifdef KR6X_HAS_GRAVITY
+    int32_t g[NJ];
+    static const int32_t eg[NJ] = FX_GRAVITY_C_ERR;
+#endif
+#ifdef KR6X_HAS_INVERSE_DYNAMICS
+    int32_t tau_id[NJ];
+    static const int32_t etau[NJ] = FX_INVERSE_DYNAMICS_TAU_ERR;
+#endif
+#ifdef KR6X_HAS_ENERGY
+    int32_t E[SZ_ENERGY];
+    static const int32_t eE[SZ_ENERGY] = FX_ENERGY_E_ERR;
+#endif
     if (size < 1) {
         return 0;
     }
@@ -95,7 +351,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     r.n = size;
     r.pos = 1;
     mode = data[0] & 1;
-    for (i = 0; i < 3; ++i) {
+    for (i = 0; i < NJ; ++i) {
         q[i] = next_word(&r);
         qd[i] = next_word(&r);
         qdd[i] = next_word(&r);
@@ -109,114 +365,236 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 #endif
         }
     }
-    oq = outside(q, qlo, qhi);
+    oq = outside_n(q, qlo, qhi, NJ);
+    saturate(qs, q, qlo, qhi, NJ);
 #ifdef KR6X_QD_FRAC
-    oqd = outside(qd, vlo, vhi);
+    oqd = outside_n(qd, vlo, vhi, NJ);
+    saturate(qds, qd, vlo, vhi, NJ);
 #else
     oqd = 0;
+    memcpy(qds, qd, sizeof qd);
 #endif
 #ifdef KR6X_QDD_FRAC
-    oqdd = outside(qdd, alo, ahi);
+    oqdd = outside_n(qdd, alo, ahi, NJ);
+    saturate(qdds, qdd, alo, ahi, NJ);
 #else
     oqdd = 0;
+    memcpy(qdds, qdd, sizeof qdd);
 #endif
-    (void)out; /* every use below may be left out */
-    (void)qd;
-    (void)qdd;
+    /* every use below may be left out */
+    (void)qds;
+    (void)qdds;
     (void)oqd;
     (void)oqdd;
+    (void)k;
     /* a model whose ranges one kernel's integers cannot hold has a variant without
      * it (the header's "not in this variant"): each kernel only where KR6X_HAS_ */
 #ifdef KR6X_HAS_FK_POSE
-    expect(kr6x_fk_pose(q, out), oq);
+    RUN(SZ_FK_POSE, kr6x_fk_pose(q, o));
+    expect(st, oq);
+    memcpy(T, outa, sizeof T);
 #endif
 #ifdef KR6X_HAS_FK_POSITION
-    expect(kr6x_fk_position(q, out), oq);
+    RUN(SZ_FK_POSITION, kr6x_fk_position(q, o));
+    expect(st, oq);
+    memcpy(P, outa, sizeof P);
 #endif
 #ifdef KR6X_HAS_JACOBIAN
-    expect(kr6x_jacobian(q, out), oq);
+    RUN(SZ_JACOBIAN, kr6x_jacobian(q, o));
+    expect(st, oq);
+    memcpy(J, outa, sizeof J);
+#endif
+#ifdef KR6X_HAS_GEOMETRIC_JACOBIAN
+    RUN(SZ_GEOMETRIC_JACOBIAN, kr6x_geometric_jacobian(q, o));
+    expect(st, oq);
+    memcpy(G, outa, sizeof G);
 #endif
 #ifdef KR6X_HAS_MASS_MATRIX
-    expect(kr6x_mass_matrix(q, out), oq);
+    RUN(SZ_MASS_MATRIX, kr6x_mass_matrix(q, o));
+    expect(st, oq);
+    memcpy(D, outa, sizeof D);
 #endif
 #ifdef KR6X_HAS_CORIOLIS_MATRICES
-    expect(kr6x_coriolis_matrices(q, out), oq);
+    RUN(SZ_CORIOLIS_MATRICES, kr6x_coriolis_matrices(q, o));
+    expect(st, oq);
+    memcpy(H, outa, sizeof H);
 #endif
 #ifdef KR6X_HAS_CORIOLIS
-    expect(kr6x_coriolis(q, qd, out), oq || oqd);
+    RUN(NJ, kr6x_coriolis(q, qd, o));
+    expect(st, oq || oqd);
+    memcpy(h, outa, sizeof h);
 #endif
 #ifdef KR6X_HAS_GRAVITY
-    expect(kr6x_gravity(q, out), oq);
+    RUN(NJ, kr6x_gravity(q, o));
+    expect(st, oq);
+    memcpy(g, outa, sizeof g);
 #endif
 #ifdef KR6X_HAS_INVERSE_DYNAMICS
-    expect(kr6x_inverse_dynamics(q, qd, qdd, out), oq || oqd || oqdd);
+    RUN(NJ, kr6x_inverse_dynamics(q, qd, qdd, o));
+    expect(st, oq || oqd || oqdd);
+    memcpy(tau_id, outa, sizeof tau_id);
 #endif
 #ifdef KR6X_HAS_ENERGY
-    expect(kr6x_energy(q, qd, out), oq || oqd);
+    RUN(SZ_ENERGY, kr6x_energy(q, qd, o));
+    expect(st, oq || oqd);
+    memcpy(E, outa, sizeof E);
 #endif
+
+    /* the identities between the kernels, at the saturated inputs (qs, qds, qdds) */
+#if defined(KR6X_HAS_FK_POSE) && defined(KR6X_HAS_FK_POSITION)
+    for (i = 0; i < 3; ++i) { /* T = [R | p], 3 x 4 row-major */
+        agree(ID_POSE, T[4 * i + 3], KR6X_FK_POSE_T_FRAC, eT[4 * i + 3], P[i], KR6X_FK_POSITION_P_FRAC, eP[i]);
+    }
+#endif
+#if defined(KR6X_HAS_JACOBIAN) && defined(KR6X_HAS_GEOMETRIC_JACOBIAN)
+    for (i = 0; i < SZ_JACOBIAN; ++i) { /* rows 0-2 of the 6 x n J */
+        agree(ID_JACOBIAN, J[i], KR6X_JACOBIAN_J_FRAC, eJ[i], G[i], KR6X_GEOMETRIC_JACOBIAN_J_FRAC, eG[i]);
+    }
+#endif
+#if defined(KR6X_HAS_CORIOLIS) && defined(KR6X_HAS_CORIOLIS_MATRICES)
+    for (i = 0; i < NJ; ++i) { /* h_i - sum_km H_ikm qd_k qd_m */
+        acc e = {0.0, 0.0, 0.0, 0};
+        int m;
+        add(&e, val(h[i], KR6X_CORIOLIS_H_FRAC));
+        e.tol = val(eh[i], KR6X_CORIOLIS_H_FRAC);
+        for (k = 0; k < NJ; ++k) {
+            for (m = 0; m < NJ; ++m) {
+                double w = val(qds[k], KR6X_QD_FRAC) * val(qds[m], KR6X_QD_FRAC);
+                add(&e, -val(H[NJ * NJ * i + NJ * k + m], KR6X_CORIOLIS_MATRICES_H_FRAC) * w);
+                e.tol += val(eH[NJ * NJ * i + NJ * k + m], KR6X_CORIOLIS_MATRICES_H_FRAC) * mag(w);
+            }
+        }
+        vanishes(ID_CORIOLIS, &e);
+    }
+#endif
+#if defined(KR6X_HAS_INVERSE_DYNAMICS) && defined(KR6X_HAS_MASS_MATRIX) && \
+    defined(KR6X_HAS_CORIOLIS) && defined(KR6X_HAS_GRAVITY)
+    for (i = 0; i < NJ; ++i) { /* tau_i - sum_k D_ik qdd_k - h_i - c_i */
+        acc e = {0.0, 0.0, 0.0, 0};
+        add(&e, val(tau_id[i], KR6X_INVERSE_DYNAMICS_TAU_FRAC));
+        add(&e, -val(h[i], KR6X_CORIOLIS_H_FRAC));
+        add(&e, -val(g[i], KR6X_GRAVITY_C_FRAC));
+        e.tol = val(etau[i], KR6X_INVERSE_DYNAMICS_TAU_FRAC) + val(eh[i], KR6X_CORIOLIS_H_FRAC) +
+                val(eg[i], KR6X_GRAVITY_C_FRAC);
+        for (k = 0; k < NJ; ++k) {
+            double x = val(qdds[k], KR6X_QDD_FRAC);
+            add(&e, -val(D[NJ * i + k], KR6X_MASS_MATRIX_D_FRAC) * x);
+            e.tol += val(eD[NJ * i + k], KR6X_MASS_MATRIX_D_FRAC) * mag(x);
+        }
+        vanishes(ID_INVERSE_DYNAMICS, &e);
+    }
+#endif
+#if defined(KR6X_HAS_ENERGY) && defined(KR6X_HAS_MASS_MATRIX)
+    { /* E[0] - qd^T D qd / 2 */
+        acc e = {0.0, 0.0, 0.0, 0};
+        add(&e, val(E[0], KR6X_ENERGY_E_FRAC));
+        e.tol = val(eE[0], KR6X_ENERGY_E_FRAC);
+        for (i = 0; i < NJ; ++i) {
+            for (k = 0; k < NJ; ++k) {
+                double w = 0.5 * val(qds[i], KR6X_QD_FRAC) * val(qds[k], KR6X_QD_FRAC);
+                add(&e, -val(D[NJ * i + k], KR6X_MASS_MATRIX_D_FRAC) * w);
+                e.tol += val(eD[NJ * i + k], KR6X_MASS_MATRIX_D_FRAC) * mag(w);
+            }
+        }
+        vanishes(ID_ENERGY, &e);
+    }
+#endif
+
     /* the procedural kernels: forward dynamics, joint velocities, closed-form IK */
     {
 #ifdef KR6X_HAS_FORWARD_DYNAMICS
-        static const int32_t tlo[3] = {KR6X_TAU0_MIN, KR6X_TAU1_MIN, KR6X_TAU2_MIN};
-        static const int32_t thi[3] = {KR6X_TAU0_MAX, KR6X_TAU1_MAX, KR6X_TAU2_MAX};
+        static const int32_t tlo[NJ] = FX_TAU_MIN, thi[NJ] = FX_TAU_MAX;
+        static const int32_t efd[NJ] = FX_FORWARD_DYNAMICS_QDD_ERR;
 #endif
 #ifdef KR6X_HAS_JOINT_VELOCITY
-        static const int32_t wlo[3] = {KR6X_V0_MIN, KR6X_V1_MIN, KR6X_V2_MIN};
-        static const int32_t whi[3] = {KR6X_V0_MAX, KR6X_V1_MAX, KR6X_V2_MAX};
+        static const int32_t wlo[3] = FX_V_MIN, whi[3] = FX_V_MAX;
 #endif
 #ifdef KR6X_HAS_IK
-        static const int32_t plo[3] = {KR6X_P0_MIN, KR6X_P1_MIN, KR6X_P2_MIN};
-        static const int32_t phi[3] = {KR6X_P0_MAX, KR6X_P1_MAX, KR6X_P2_MAX};
+        static const int32_t plo[3] = FX_P_MIN, phi[3] = FX_P_MAX;
         int op, oqp, branch;
 #endif
-        int32_t tau[3], v[3], p[3], qp[3], o3[3];
-        int st;
-        for (i = 0; i < 3; ++i) {
-            tau[i] = next_word(&r);
-            v[i] = next_word(&r);
-            p[i] = next_word(&r);
-            qp[i] = next_word(&r);
+        int32_t tau[NJ], v[3], p[3], qp[NJ];
+        /* the KR 6's order of the words (i < 3: tau, v, p, q_prev), extended */
+        for (i = 0; i < NL; ++i) {
+            if (i < NJ) {
+                tau[i] = next_word(&r);
+            }
+            if (i < 3) {
+                v[i] = next_word(&r);
+                p[i] = next_word(&r);
+            }
+            if (i < NJ) {
+                qp[i] = next_word(&r);
+            }
             if (mode) {
 #ifdef KR6X_HAS_FORWARD_DYNAMICS
-                tau[i] = into(tau[i], tlo[i], thi[i]);
+                if (i < NJ) {
+                    tau[i] = into(tau[i], tlo[i], thi[i]);
+                }
 #endif
 #ifdef KR6X_HAS_JOINT_VELOCITY
-                v[i] = into(v[i], wlo[i], whi[i]);
+                if (i < 3) {
+                    v[i] = into(v[i], wlo[i], whi[i]);
+                }
 #endif
 #ifdef KR6X_HAS_IK
                 p[i] = into(p[i], plo[i], phi[i]);
 #endif
-                qp[i] = into(qp[i], qlo[i], qhi[i]);
+                if (i < NJ) {
+                    qp[i] = into(qp[i], qlo[i], qhi[i]);
+                }
             }
         }
         (void)tau;
         (void)v;
         (void)p;
         (void)qp;
-        (void)st;
 #ifdef KR6X_HAS_FORWARD_DYNAMICS
-        expect(kr6x_forward_dynamics(q, qd, tau, o3), oq || oqd || outside(tau, tlo, thi));
+        RUN(NJ, kr6x_forward_dynamics(q, qd, tau, o));
+        expect(st, oq || oqd || outside_n(tau, tlo, thi, NJ));
+#if defined(KR6X_HAS_MASS_MATRIX) && defined(KR6X_HAS_CORIOLIS) && defined(KR6X_HAS_GRAVITY)
+        { /* D qdd + h + c - tau at the returned qdd: (D - D*) qdd + D* (qdd - qdd*) + (h
+           * - h*) + (c - c*), |D*_ik| <= |D_ik| + its bound (* the exact values) */
+            int32_t taus[NJ];
+            saturate(taus, tau, tlo, thi, NJ);
+            for (i = 0; i < NJ; ++i) {
+                acc e = {0.0, 0.0, 0.0, 0};
+                add(&e, -val(taus[i], KR6X_TAU_FRAC));
+                add(&e, val(h[i], KR6X_CORIOLIS_H_FRAC));
+                add(&e, val(g[i], KR6X_GRAVITY_C_FRAC));
+                e.tol = val(eh[i], KR6X_CORIOLIS_H_FRAC) + val(eg[i], KR6X_GRAVITY_C_FRAC);
+                for (k = 0; k < NJ; ++k) {
+                    double x = val(outa[k], KR6X_FORWARD_DYNAMICS_QDD_FRAC);
+                    double d = val(D[NJ * i + k], KR6X_MASS_MATRIX_D_FRAC);
+                    double ed = val(eD[NJ * i + k], KR6X_MASS_MATRIX_D_FRAC);
+                    add(&e, d * x);
+                    e.tol += ed * mag(x) + (mag(d) + ed) * val(efd[k], KR6X_FORWARD_DYNAMICS_QDD_FRAC);
+                }
+                vanishes(ID_FORWARD_DYNAMICS, &e);
+            }
+        }
+#endif
 #endif
 #ifdef KR6X_HAS_JOINT_VELOCITY
-        st = kr6x_joint_velocity(q, v, o3);
-        expect(st & ~KR6X_DAMPED, oq || outside(v, wlo, whi));
-        for (i = 0; i < 3; ++i) {
+        RUN(NJ, kr6x_joint_velocity(q, v, o));
+        expect(st & ~KR6X_DAMPED, oq || outside_n(v, wlo, whi, 3));
+        for (i = 0; i < NJ; ++i) {
             /* |qd| within its documented range (the format's, the header's Qm.f) */
-            if (o3[i] == INT32_MIN) {
+            if (outa[i] == INT32_MIN) {
                 abort();
             }
             /* the damped branch: |qd_i| within the maximum the header states */
-            if ((st & KR6X_DAMPED) != 0 && (o3[i] > KR6X_JOINT_VELOCITY_QD_DAMPED_MAX ||
-                                            o3[i] < -KR6X_JOINT_VELOCITY_QD_DAMPED_MAX)) {
+            if ((st & KR6X_DAMPED) != 0 && (outa[i] > KR6X_JOINT_VELOCITY_QD_DAMPED_MAX ||
+                                            outa[i] < -KR6X_JOINT_VELOCITY_QD_DAMPED_MAX)) {
                 abort();
             }
         }
 #endif
 #ifdef KR6X_HAS_IK
         branch = (int)(data[0] >> 1) & 3;
-        op = outside(p, plo, phi);
-        oqp = outside(qp, qlo, qhi);
-        st = kr6x_ik(p, qp, branch, o3);
+        op = outside_n(p, plo, phi, 3);
+        oqp = outside_n(qp, qlo, qhi, 3);
+        RUN(3, kr6x_ik(p, qp, branch, o));
         if (st < 0) {
             if (st != KR6X_E_UNREACHABLE && st != KR6X_E_SHOULDER_AXIS) {
                 abort();
@@ -231,11 +609,11 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             }
             for (i = 0; i < 3; ++i) {
                 /* in the joint limits, or LIMITS */
-                if ((o3[i] < qlo[i] || o3[i] > qhi[i]) && (st & KR6X_LIMITS) == 0) {
+                if ((outa[i] < qlo[i] || outa[i] > qhi[i]) && (st & KR6X_LIMITS) == 0) {
                     abort();
                 }
                 /* on or beyond a limit (an angle just outside rounds onto it) */
-                lim |= o3[i] <= qlo[i] || o3[i] >= qhi[i];
+                lim |= outa[i] <= qlo[i] || outa[i] >= qhi[i];
             }
             /* and LIMITS only for a solution that leaves the limits */
             if ((st & KR6X_LIMITS) != 0 && !lim) {
@@ -252,12 +630,11 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
          * which is within asin(|d| / rho) <= 1.01 |d| / rho (|d| / rho <= 0.1) of q1,
          * |d| <= the fk_position bounds of x and y (+ their rescaling to p's format). */
         if (mode) {
-            int32_t pk[3], pq[3], qk[3];
+            int32_t pq[3], qk[3];
             int64_t rho = 0, exy, tol;
             int sk;
-            (void)kr6x_fk_position(q, pk);
             for (i = 0; i < 3; ++i) {
-                pq[i] = KR6X_P_FROM_FK_POSITION_P(pk[i]);
+                pq[i] = KR6X_P_FROM_FK_POSITION_P(P[i]);
             }
             kr6x_sincos(q[0], &s, &c);
             for (i = 0; i < 2; ++i) {
@@ -287,23 +664,34 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
          * success the computed residual |fk_position(q) - target| <= tol exactly */
 #ifdef KR6X_HAS_IK_NEWTON
         {
-            static const int32_t nlo[3] = {KR6X_TARGET0_MIN, KR6X_TARGET1_MIN, KR6X_TARGET2_MIN};
-            static const int32_t nhi[3] = {KR6X_TARGET0_MAX, KR6X_TARGET1_MAX, KR6X_TARGET2_MAX};
-            int32_t tg[3], qi[3], tol = next_word(&r), tc[3], pk[3];
-            int mi = (int)(uint8_t)next_word(&r) % 24 - (mode ? 0 : 4), iters = -1, ot;
-            for (i = 0; i < 3; ++i) {
-                tg[i] = next_word(&r);
-                qi[i] = next_word(&r);
+            static const int32_t nlo[3] = FX_TARGET_MIN, nhi[3] = FX_TARGET_MAX;
+            int32_t tg[3], qi[NJ], tol = next_word(&r), tc[3], pk[3];
+            int mi = (int)(uint8_t)next_word(&r) % 24 - (mode ? 0 : 4), iters = -1, iters2 = -1, ot;
+            for (i = 0; i < NL; ++i) {
+                if (i < 3) {
+                    tg[i] = next_word(&r);
+                }
+                if (i < NJ) {
+                    qi[i] = next_word(&r);
+                }
                 if (mode) {
-                    tg[i] = into(tg[i], nlo[i], nhi[i]);
-                    qi[i] = into(qi[i], qlo[i], qhi[i]);
+                    if (i < 3) {
+                        tg[i] = into(tg[i], nlo[i], nhi[i]);
+                    }
+                    if (i < NJ) {
+                        qi[i] = into(qi[i], qlo[i], qhi[i]);
+                    }
                 }
             }
             if (mode) {
                 tol = into(tol, 0, (int32_t)1 << (10 + ((data[size - 1] >> 3) & 15)));
             }
-            ot = outside(tg, nlo, nhi) || outside(qi, qlo, qhi) || tol < 0 || mi < 0;
-            st = kr6x_ik_newton(tg, qi, tol, mi, o3, &iters);
+            ot = outside_n(tg, nlo, nhi, 3) || outside_n(qi, qlo, qhi, NJ) || tol < 0 || mi < 0;
+            /* the second call's count must be the first's */
+            RUN(NJ, kr6x_ik_newton(tg, qi, tol, mi, o, o == outa ? &iters : &iters2));
+            if (iters2 != iters) {
+                abort();
+            }
             mi = mi < 0 ? 0 : mi;
             if (st == KR6X_E_NOT_CONVERGED) {
                 if (iters != mi) {
@@ -312,12 +700,12 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             } else if (st != (ot ? KR6X_CLAMPED : KR6X_OK) || iters < 0 || iters > mi) {
                 abort();
             }
-            if (outside(o3, qlo, qhi)) {
+            if (outside_n(outa, qlo, qhi, NJ)) {
                 abort();
             }
             if (st >= 0) {
                 int64_t e2 = 0, tl = tol < 0 ? 0 : tol;
-                (void)kr6x_fk_position(o3, pk);
+                (void)kr6x_fk_position(outa, pk);
                 for (i = 0; i < 3; ++i) {
                     tc[i] = tg[i] < nlo[i] ? nlo[i] : (tg[i] > nhi[i] ? nhi[i] : tg[i]);
                     e2 += ((int64_t)pk[i] - tc[i]) * ((int64_t)pk[i] - tc[i]) / 4;
@@ -370,7 +758,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 #endif
 int main(int argc, char **argv)
 {
-    uint8_t buf[128];
+    static uint8_t buf[FX_FUZZ_BYTES];
     uint64_t x = 0x9e3779b97f4a7c15u;
     long n = argc > 1 ? atol(argv[1]) : KR6X_FUZZ_N, k;
     size_t j;
@@ -390,6 +778,14 @@ int main(int argc, char **argv)
         }
         (void)LLVMFuzzerTestOneInput(buf, sizeof buf);
     }
+#ifdef KR6X_FUZZ_REPORT
+    for (j = 0; j < N_ID; ++j) {
+        if (checked[j] > 0) {
+            printf("%-46s %9ld checks, worst |difference| / tolerance %.3g\n", id_name[j],
+                   checked[j], worst[j]);
+        }
+    }
+#endif
     /* every check aborts on failure: reaching here means all inputs passed */
     printf("%ld passed, 0 failed\n", n);
     return 0;
