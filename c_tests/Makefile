@@ -46,6 +46,7 @@ HOST_CONFIGS := $(foreach c,$(COMPILERS),$(foreach v,$(VARIANTS),$(c)-$(v)))
 SAN_CONFIGS := $(addsuffix -san,$(HOST_CONFIGS))
 
 .PHONY: all test host san valgrind arm sizes update-sizes nm-check clean fixed fixed-arm \
+        fixed-golden fixed-golden-arm \
         $(addprefix run-,$(HOST_CONFIGS) $(SAN_CONFIGS)) run-arm-f32 run-arm-f64
 
 all test: host san
@@ -212,22 +213,53 @@ $(FXARRAYS): $(FXHDR) fuzz/fx_arrays.awk Makefile
 	  awk -v M='$(FXM)' -f fuzz/fx_arrays.awk $<; \
 	  echo '#endif'; } > $@.tmp
 	mv $@.tmp $@
-fixed: $(FX)/host/fuzz_fixed
-	$< 100000
-$(FX)/host/fuzz_fixed: fuzz/fuzz_fixed.c $(FXSRC) $(FXHDR) $(FXNAMES) Makefile
+FXCFLAGS := -std=c99 $(WARN) -D$(FXM)_CHECK_RANGE
+FXSAN := -fsanitize=undefined -fno-sanitize-recover=all
+# the kernels, once per target: UBSan + range checks on the host, -O2 on the Cortex-M4F
+$(FX)/host/$(PREFIX).o: $(FXSRC) $(FXHDR) Makefile
 	@mkdir -p $(@D)
-	gcc -O1 -g -std=c99 $(WARN) -fsanitize=undefined -fno-sanitize-recover=all \
-	  -D$(FXM)_CHECK_RANGE -DKR6X_FUZZ_STANDALONE $(FXINC) fuzz/fuzz_fixed.c \
-	  $(FXSRC) -o $@
-$(FX)/arm/fuzz_fixed.elf: fuzz/fuzz_fixed.c $(FXSRC) $(FXHDR) $(FXNAMES) \
+	gcc -O1 -g $(FXCFLAGS) $(FXSAN) -I$(GEN)/fixed -c $< -o $@
+$(FX)/arm/$(PREFIX).o: $(FXSRC) $(FXHDR) Makefile
+	@mkdir -p $(@D)
+	$(ARM_CC) $(ARM_CPU) $(ARM_OPT) $(FXCFLAGS) -I$(GEN)/fixed -c $< -o $@
+# inputs `make fixed` replays
+FIXED_N ?= 100000
+fixed: $(FX)/host/fuzz_fixed
+	$< $(FIXED_N)
+$(FX)/host/fuzz_fixed: fuzz/fuzz_fixed.c $(FX)/host/$(PREFIX).o $(FXHDR) $(FXNAMES) Makefile
+	@mkdir -p $(@D)
+	gcc -O1 -g $(FXCFLAGS) $(FXSAN) -DKR6X_FUZZ_STANDALONE $(FXINC) fuzz/fuzz_fixed.c \
+	  $(FX)/host/$(PREFIX).o -o $@
+$(FX)/arm/fuzz_fixed.elf: fuzz/fuzz_fixed.c $(FX)/arm/$(PREFIX).o $(FXHDR) $(FXNAMES) \
                           $(A)/f32/startup.o arm/mps2_an386.ld Makefile
 	@mkdir -p $(@D)
-	$(ARM_CC) $(ARM_CPU) $(ARM_OPT) -std=c99 $(WARN) -D$(FXM)_CHECK_RANGE -DKR6X_FUZZ_STANDALONE \
-	  -DKR6X_FUZZ_N=5000L $(FXINC) -c fuzz/fuzz_fixed.c -o $(FX)/arm/fuzz_fixed.o
-	$(ARM_CC) $(ARM_CPU) $(ARM_OPT) -std=c99 $(WARN) -D$(FXM)_CHECK_RANGE -I$(GEN)/fixed \
-	  -c $(FXSRC) -o $(FX)/arm/$(PREFIX).o
+	$(ARM_CC) $(ARM_CPU) $(ARM_OPT) $(FXCFLAGS) -DKR6X_FUZZ_STANDALONE -DKR6X_FUZZ_N=5000L \
+	  $(FXINC) -c fuzz/fuzz_fixed.c -o $(FX)/arm/fuzz_fixed.o
 	$(ARM_CC) $(ARM_CPU) $(ARM_LD) $(A)/f32/startup.o $(FX)/arm/fuzz_fixed.o $(FX)/arm/$(PREFIX).o \
 	  -o $@
 fixed-arm: $(FX)/arm/fuzz_fixed.elf
+	timeout $(QEMU_TIMEOUT) $(QEMU) -M mps2-an386 -nographic -monitor none -serial none \
+	  -semihosting-config enable=on,target=native -kernel $<
+
+# The fixed-point variant against the golden vectors (golden_fixed.c): every
+# expression kernel's vectors, the forward dynamics' round trips and the regular
+# joint velocities whose inputs the fixed formats hold exactly, the outputs within
+# the fixed header's bounds of the golden reference; on the host (UBSan, range
+# checks) and on the Cortex-M4F.
+FXGNAMES := -DKR6G_GOLDEN_INCLUDE='"$(PREFIX)_golden.h"'
+fixed-golden: $(FX)/host/golden_fixed
+	$<
+$(FX)/host/golden_fixed: golden_fixed.c $(FX)/host/$(PREFIX).o $(FXHDR) $(FXNAMES) $(GHDR) Makefile
+	@mkdir -p $(@D)
+	gcc -O1 -g $(FXCFLAGS) $(FXSAN) $(FXGNAMES) $(FXINC) -I$(GOLDEN) golden_fixed.c \
+	  $(FX)/host/$(PREFIX).o -o $@
+$(FX)/arm/golden_fixed.elf: golden_fixed.c $(FX)/arm/$(PREFIX).o $(FXHDR) $(FXNAMES) $(GHDR) \
+                            $(A)/f32/startup.o arm/mps2_an386.ld Makefile
+	@mkdir -p $(@D)
+	$(ARM_CC) $(ARM_CPU) $(ARM_OPT) $(FXCFLAGS) $(FXGNAMES) $(FXINC) -I$(GOLDEN) \
+	  -c golden_fixed.c -o $(FX)/arm/golden_fixed.o
+	$(ARM_CC) $(ARM_CPU) $(ARM_LD) $(A)/f32/startup.o $(FX)/arm/golden_fixed.o \
+	  $(FX)/arm/$(PREFIX).o -o $@
+fixed-golden-arm: $(FX)/arm/golden_fixed.elf
 	timeout $(QEMU_TIMEOUT) $(QEMU) -M mps2-an386 -nographic -monitor none -serial none \
 	  -semihosting-config enable=on,target=native -kernel $<

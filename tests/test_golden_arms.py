@@ -1,11 +1,13 @@
 """Golden vectors and the pure-C runner for arms other than the KR 6.
 
-* three arms, each generated once per session (f64, f32 and the golden vectors,
-  kr6gen.generate.write_fresh): the UR5 from example-robot-data's URDF (6
-  revolute joints, a redundant 3 x 6 position Jacobian), a two-link planar arm
-  (3 x 2: least squares) and a SCARA with a prismatic quill (tests/data/);
-  c_tests on the host (gcc, f64 and f32) for each, the UR5's f32 on the
-  emulated Cortex-M4F;
+* three arms, each generated once per session (f64, f32, fixed and the golden
+  vectors): the UR5 from example-robot-data's URDF (6 revolute joints, a
+  redundant 3 x 6 position Jacobian), a two-link planar arm (3 x 2: least
+  squares) and a SCARA with a prismatic quill (tests/data/); c_tests on the host
+  (gcc, f64 and f32) for each, the UR5's f32 on the emulated Cortex-M4F;
+* the fixed-point variant's property harness (c_tests/fuzz/fuzz_fixed.c) for
+  each arm on the host (UBSan, range checks), the UR5's on the Cortex-M4F, and
+  mutants of the SCARA's kernels it must catch;
 * what their golden headers carry: n, the chain's factor table, the joint kinds,
   every kernel's argument sizes, no IK cases without the closed form, the Newton
   angles checked only where the solution is locally unique;
@@ -27,6 +29,7 @@ import math
 import os
 import re
 import shutil
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -56,8 +59,9 @@ ARMS = {"planar2": lambda: DATA / "planar2.toml", "scara": lambda: DATA / "scara
 
 @pytest.fixture(scope="session")
 def arm_gen():
-    """name -> (model, folder, kernel set): each arm's f64, f32 and golden files,
-    generated once (what kr6gen.generate.write_fresh writes)."""
+    """name -> (model, folder, kernel set): each arm's f64, f32, fixed and golden
+    files, generated once (what kr6gen.generate.write_fresh writes, and the fixed
+    variant)."""
     from kr6gen.generate import fresh_files, write_out
 
     made: dict = {}
@@ -71,7 +75,7 @@ def arm_gen():
                 shutil.rmtree(out)
             ks, files = fresh_files(model)  # the session's one generation (tests/arms.py)
             write_out(out, {r: t for r, t in files.items()
-                            if r.split("/")[0] in ("f64", "f32", "golden")}, "OUT_DIR")
+                            if r.split("/")[0] in ("f64", "f32", "fixed", "golden")}, "OUT_DIR")
             made[name] = (model, out, ks)
         return made[name]
 
@@ -167,6 +171,216 @@ def test_ur5_f32_on_the_cortex_m4f(arm_gen):
     passed, failed = closing_line(r.stdout)
     assert failed == 0 and r.returncode == 0, text[-3000:]
     assert passed == golden_counts(out / "golden", model.prefix)
+
+
+# --------------------------------------------------------------------------
+# the fixed-point variant: the property harness c_tests/fuzz/fuzz_fixed.c
+# (every check in it aborts; a clean exit with its closing line means every input
+# passed)
+
+
+def fixed_has(out: Path, prefix: str) -> list[str]:
+    """The kernels the fixed header announces (<PREFIX>X_HAS_<KERNEL>)."""
+    text = (out / "fixed" / f"{prefix}.h").read_text()
+    return [k.lower() for k in re.findall(rf"#define {prefix.upper()}X_HAS_(\w+) \(1\)", text)]
+
+
+def fixed_harness(gen: Path, build: Path, n: int) -> subprocess.CompletedProcess:
+    """Build the harness through the Makefile's own rule (the strict flags and UBSan
+    of `make fixed`, PREFIX from the golden header's name) over gen/fixed, and
+    replay n of its fixed-seed inputs."""
+    exe = build / "fixed" / "host" / "fuzz_fixed"  # the Makefile's $(FX)/host/fuzz_fixed
+    r = make(str(exe), (gen, gen / "golden"), build=build)
+    assert r.returncode == 0 and exe.is_file(), r.stdout[-2000:] + r.stderr[-2000:]
+    return subprocess.run([str(exe), str(n)], capture_output=True, text=True, timeout=600)
+
+
+def test_ur5_fixed_harness_on_the_host(arm_gen):
+    """`make fixed` for the UR5: fixed-seed inputs under UBSan with every int64 ->
+    int32 narrowing range-checked, every kernel its header announces; 20,000 of
+    them (1.5 s; the target's default, 100,000, takes 7 s)."""
+    need("make", "make")
+    need("gcc", "gcc")
+    model, out, _ = arm_gen("ur5")
+    has = fixed_has(out, "ur5")
+    # what the UR5's fixed variant has today; the harness calls whatever is announced
+    assert {"fk_pose", "jacobian", "mass_matrix", "coriolis_matrices",
+            "inverse_dynamics", "energy"} <= set(has)
+    r = make("fixed", (out, out / "golden"), build=BUILD / "arm-ur5-build",
+             extra=["FIXED_N=20000"])
+    text = r.stdout + r.stderr
+    assert r.returncode == 0 and "runtime error" not in text, text[-3000:]
+    assert re.search(r"^20000 passed, 0 failed$", r.stdout, flags=re.M), text[-3000:]
+
+
+@pytest.mark.parametrize("name", ["planar2", "scara"])
+def test_arm_fixed_harness_on_the_host(name, arm_gen):
+    """The same harness for 2 joints (3 x 2 J) and 4 (a prismatic joint, and the
+    fixed forward dynamics): 20,000 of its inputs (`make fixed` replays 100,000)."""
+    need("make", "make")
+    need("gcc", "gcc")
+    model, out, _ = arm_gen(name)
+    assert "forward_dynamics" in fixed_has(out, model.prefix)
+    r = fixed_harness(out, BUILD / f"arm-{name}-build", 20000)
+    text = r.stdout + r.stderr
+    assert r.returncode == 0 and "runtime error" not in text, text[-3000:]
+    assert re.search(r"^20000 passed, 0 failed$", r.stdout, flags=re.M), text[-3000:]
+
+
+def test_ur5_fixed_on_the_cortex_m4f(arm_gen):
+    """`make fixed-arm` for the UR5: the harness on qemu's mps2-an386, 5,000 inputs;
+    the harness object calls exactly the kernels the header announces (its
+    undefined ur5x_ symbols), sincos and sqrt."""
+    need("make", "make")
+    need("arm-none-eabi-gcc", "gcc-arm-none-eabi")
+    need("arm-none-eabi-nm", "gcc-arm-none-eabi")
+    need("qemu-system-arm", "qemu-system-arm")
+    need("timeout", "coreutils")
+    model, out, _ = arm_gen("ur5")
+    build = BUILD / "arm-ur5-build"
+    r = make("fixed-arm", (out, out / "golden"), build=build, extra=["QEMU_TIMEOUT=120"],
+             timeout=300)
+    text = r.stdout + r.stderr
+    assert r.returncode == 0, text[-3000:]
+    assert re.search(r"^5000 passed, 0 failed$", r.stdout, flags=re.M), text[-3000:]
+    nm = subprocess.run(["arm-none-eabi-nm", "-u", str(build / "fixed" / "arm" / "fuzz_fixed.o")],
+                        capture_output=True, text=True, check=True).stdout
+    called = {ln.split()[-1] for ln in nm.splitlines() if ln.split()[-1].startswith("ur5x_")}
+    assert called == {f"ur5x_{k}" for k in fixed_has(out, "ur5")} | {"ur5x_sincos", "ur5x_sqrt"}
+
+
+# mutants of the SCARA's fixed kernels: (what, the line as generated, its mutant)
+SCARA_MUTANTS = {
+    # D_22 (the second joint's inertia, a constant) off by 1000 units of Q format:
+    # inverse_dynamics and energy no longer agree with D within the bounds
+    "mass_matrix_entry": ("    D[5] = 275897962;\n", "    D[5] = 275897962 + 1000;\n"),
+    # one word past D[16]: the guard after the output
+    "write_past_the_output": ("    D[15] = 429497;\n    return st;\n",
+                              "    D[15] = 429497;\n    D[16] = 0;\n    return st;\n"),
+    # c[3] never written: the two calls into differently filled buffers differ
+    "output_not_written": ("    c[3] = 0;\n", ""),
+    # h_2 off by 4 units against qd^T H_2 qd and tau = D qdd + h + c
+    "coriolis_term": ("    h[1] = scarax_n_(scarax_rsh_((int64_t)h_1_1 * sin_q_1, 32));\n",
+                      "    h[1] = scarax_n_(scarax_rsh_((int64_t)h_1_1 * sin_q_1, 32) + 4);\n"),
+}
+
+
+@pytest.mark.parametrize("mutant", list(SCARA_MUTANTS))
+def test_the_fixed_harness_catches_a_broken_scara(mutant, arm_gen):
+    """Each mutant builds through the Makefile's own rule (a compile failure cannot
+    pass for a detection) and must stop the harness's replay by its own abort():
+    SIGABRT, no closing line, no UBSan report. The unmutated SCARA passing the
+    same replay is test_arm_fixed_harness_on_the_host."""
+    need("make", "make")
+    need("gcc", "gcc")
+    model, out, _ = arm_gen("scara")
+    gen = BUILD / f"arm-scara-mutant-{mutant}"
+    if gen.exists():
+        shutil.rmtree(gen)
+    (gen / "fixed").mkdir(parents=True)
+    shutil.copytree(out / "golden", gen / "golden")
+    shutil.copy(out / "fixed" / "scara.h", gen / "fixed" / "scara.h")
+    src = (out / "fixed" / "scara.c").read_text()
+    old, new = SCARA_MUTANTS[mutant]
+    assert src.count(old) == 1, mutant
+    (gen / "fixed" / "scara.c").write_text(src.replace(old, new))
+    r = fixed_harness(gen, gen / "build", 20000)
+    text = r.stdout + r.stderr
+    assert r.returncode == -signal.SIGABRT, (r.returncode, text[-2000:])
+    assert not re.search(r"^\d+ passed", r.stdout, flags=re.M), text[-2000:]
+    assert "runtime error" not in text, text[-2000:]
+
+
+# the fixed variant against the golden vectors (c_tests/golden_fixed.c): the cases
+# whose inputs the fixed formats hold exactly, within the fixed header's bounds
+FIXED_GOLDEN_LINE = re.compile(r"^(\w+) +(\d+) passed, (\d+) failed, +(\d+) skipped .*"
+                               r"worst \|error\| / bound (\S+)$", flags=re.M)
+
+
+def fixed_golden_lines(stdout: str) -> dict:
+    """kernel -> (passed, failed, skipped, worst |error| / bound)."""
+    return {m[1]: (int(m[2]), int(m[3]), int(m[4]), float(m[5]))
+            for m in FIXED_GOLDEN_LINE.finditer(stdout)}
+
+
+# the golden cases each arm's inputs put on the fixed grid (of 27 expression vectors;
+# the others have an input below the grid's resolution in float32, or at a limit
+# that float32 rounds outside the domain): at least these must be checked
+FIXED_GOLDEN_MIN = {"ur5": 27, "planar2": 24, "scara": 20}
+
+
+@pytest.mark.parametrize("name", ["planar2", "scara", "ur5"])
+def test_arm_fixed_against_the_golden_vectors(name, arm_gen):
+    """`make fixed-golden` (UBSan, range checks): every kernel the fixed header
+    announces and the golden header has cases for, each checked case within the
+    header's bounds of the golden reference, and no bound a loose one (the worst
+    ratio above 0.05: the bounds are within a factor 20 of the errors seen)."""
+    need("make", "make")
+    need("gcc", "gcc")
+    model, out, _ = arm_gen(name)
+    r = make("fixed-golden", (out, out / "golden"), build=BUILD / f"arm-{name}-build")
+    text = r.stdout + r.stderr
+    assert r.returncode == 0 and "runtime error" not in text, text[-3000:]
+    passed, failed = closing_line(r.stdout)
+    lines = fixed_golden_lines(r.stdout)
+    has = [k for k in fixed_has(out, model.prefix) if k not in ("ik", "ik_newton")]
+    assert sorted(lines) == sorted(has), (lines, has)
+    assert failed == 0 and passed == sum(v[0] for v in lines.values())
+    for k, (p, f, skipped, worst) in lines.items():
+        if k == "forward_dynamics" and name == "scara":
+            # the wrist's torque of every round trip is below 0.5 N m, off the
+            # Q7.24 grid in float32: no case; the planar arm's and the KR 6's are
+            continue
+        assert p >= (FIXED_GOLDEN_MIN[name] if k != "forward_dynamics" else 10), (k, p, skipped)
+        assert 0.05 < worst <= 1.0, (k, worst)
+
+
+def test_ur5_fixed_against_the_golden_vectors_on_the_cortex_m4f(arm_gen):
+    """`make fixed-golden-arm`: the same checks on qemu's mps2-an386, the same counts."""
+    need("make", "make")
+    need("arm-none-eabi-gcc", "gcc-arm-none-eabi")
+    need("qemu-system-arm", "qemu-system-arm")
+    need("timeout", "coreutils")
+    model, out, _ = arm_gen("ur5")
+    r = make("fixed-golden-arm", (out, out / "golden"), build=BUILD / "arm-ur5-build",
+             extra=["QEMU_TIMEOUT=120"], timeout=300)
+    text = r.stdout + r.stderr
+    assert r.returncode == 0, text[-3000:]
+    passed, failed = closing_line(r.stdout)
+    lines = fixed_golden_lines(r.stdout)
+    assert failed == 0 and passed == 27 * len(lines) and len(lines) >= 10, text[-3000:]
+
+
+def test_the_fixed_golden_check_holds_each_output_to_its_bound(arm_gen):
+    """A SCARA whose constant D_22 is off by its header bound + 1 unit (its error
+    then exceeds the bound by at least half a unit) fails exactly the mass matrix's
+    checked cases, and only that output; the harness's identities need not see it."""
+    need("make", "make")
+    need("gcc", "gcc")
+    model, out, _ = arm_gen("scara")
+    gen = BUILD / "arm-scara-mutant-golden"
+    if gen.exists():
+        shutil.rmtree(gen)
+    (gen / "fixed").mkdir(parents=True)
+    shutil.copytree(out / "golden", gen / "golden")
+    hdr = (out / "fixed" / "scara.h").read_text()
+    (gen / "fixed" / "scara.h").write_text(hdr)
+    err = int(re.search(r"#define SCARAX_MASS_MATRIX_D5_ERR \((\d+)\)", hdr)[1])
+    src = (out / "fixed" / "scara.c").read_text()
+    old = "    D[5] = 275897962;\n"
+    assert src.count(old) == 1
+    (gen / "fixed" / "scara.c").write_text(src.replace(old, f"    D[5] = 275897962 + {err + 1};\n"))
+    r = make("fixed-golden", (gen, gen / "golden"), build=gen / "build", extra=["-k"])
+    assert r.returncode != 0 and "runtime error" not in r.stdout + r.stderr
+    lines = fixed_golden_lines(r.stdout)
+    mm = lines.pop("mass_matrix")
+    assert mm[0] == 0 and mm[1] >= FIXED_GOLDEN_MIN["scara"], mm
+    assert all(f == 0 for _, f, _, _ in lines.values()), lines
+    exe = gen / "build" / "fixed" / "host" / "golden_fixed"
+    v = subprocess.run([str(exe), "-v"], capture_output=True, text=True, timeout=60).stdout
+    fails = [ln for ln in v.splitlines() if ln.startswith("FAIL")]
+    assert fails and all(ln.startswith("FAIL mass_matrix[") and " output 5:" in ln
+                         for ln in fails), fails[:5]
 
 
 # --------------------------------------------------------------------------
