@@ -8,6 +8,11 @@
 #   make -C c_tests sizes        per-kernel code size and stack table -> build/arm/SIZES.md
 #   make -C c_tests update-sizes the same, copied to the committed arm/SIZES.md
 #   make -C c_tests run-gcc-f32  one configuration (run-<cc>-<variant>[-san])
+#   make -C c_tests fixed        fixed point: the property harness fuzz/fuzz_fixed.c,
+#                                FIXED_N (100,000) inputs, UBSan + range checks;
+#                                fixed-arm: 5,000 on the Cortex-M4F
+#   make -C c_tests fixed-golden fixed point against the golden vectors (golden_fixed.c);
+#                                fixed-golden-arm on the Cortex-M4F
 #
 # Inputs: GEN (the folder with f64/, f32/ and fixed/, default ../generated: any
 # model's, as `kr6gen generate --model M --out DIR` writes it), GOLDEN (the

@@ -2,7 +2,8 @@
 every int64 -> int32 narrowing range-checked) and `make -C c_tests fixed-arm`
 (Cortex-M4F on qemu), each replaying the property harness c_tests/fuzz/fuzz_fixed.c
 on fixed-seed inputs; every check in it aborts, so a clean exit with its closing
-line means every input passed."""
+line means every input passed. `make -C c_tests fixed-golden` holds the kernels to
+the golden vectors (c_tests/golden_fixed.c)."""
 
 from __future__ import annotations
 
@@ -35,6 +36,23 @@ def test_fixed_cortex_m4f(tmp_path):
     out = _make("fixed-arm", tmp_path)
     m = re.search(r"^(\d+) passed, 0 failed$", out, flags=re.M)
     assert m and int(m.group(1)) == 5000
+
+
+def test_fixed_against_the_golden_vectors(tmp_path):
+    """`make fixed-golden` (c_tests/golden_fixed.c, UBSan): every golden case of the KR 6
+    whose inputs the fixed formats hold exactly, each output within the fixed header's
+    bound of the golden reference; every kernel with golden values of its own (the
+    expression kernels, forward dynamics, the regular joint velocities) has cases."""
+    need_tool("gcc", "gcc")
+    out = _make("fixed-golden", tmp_path)
+    m = re.search(r"^(\d+) passed, 0 failed$", out, flags=re.M)
+    kernels = re.findall(r"^(\w+) +(\d+) passed, 0 failed", out, flags=re.M)
+    assert m and int(m.group(1)) == sum(int(k) for _, k in kernels), out[-3000:]
+    assert {k for k, _ in kernels} == {
+        "fk_pose", "fk_position", "jacobian", "geometric_jacobian", "mass_matrix",
+        "coriolis_matrices", "coriolis", "gravity", "inverse_dynamics", "energy",
+        "forward_dynamics", "joint_velocity"}
+    assert all(int(k) >= 5 for _, k in kernels), kernels
 
 
 def test_a_broken_kernel_fails(tmp_path):
