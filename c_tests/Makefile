@@ -198,7 +198,7 @@ FXNAMES := $(FXARRAYS)
 else
 FXNAMES := $(FX)/names/kr6.h $(FXARRAYS)
 endif
-FXINC := -I$(FX)/names -I$(GEN)/fixed
+FXINC := -I$(FX)/names -I$(GEN)/fixed -DKR6X_FX_ARRAYS='"fx_arrays.h"'
 $(FX)/names/kr6.h: $(FXHDR) Makefile
 	@mkdir -p $(@D)
 	{ echo '/* made by c_tests/Makefile from $<: the kr6x_ and KR6X_ names of'; \

@@ -140,3 +140,36 @@ def test_the_harness_on_angles_in_q3_28(ks, tmp_path):
         (gen / rel).write_text(text)
     r = _harness(gen, tmp_path / "build", 20000)
     assert r.returncode == 0 and "20000 passed, 0 failed" in r.stdout, r.stdout + r.stderr
+
+
+def test_the_harness_builds_for_any_set_of_kernels(tmp_path):
+    """A variant may leave out any kernel its integers cannot hold (the header's "not
+    in this variant"): the harness compiles under the strict flags (-Werror, unused
+    variables and functions included) with each of these kernels' KR6X_HAS_ removed,
+    and with none of them announced; the identities it checks are those whose
+    kernels are all present."""
+    need_tool("gcc", "gcc")
+    header = (GENERATED / "fixed" / "kr6.h").read_text()
+    has = re.findall(r"^#define KR6X_HAS_(\w+) \(1\).*$", header, flags=re.M)
+    assert len(has) == 14, has
+    drops = [["MASS_MATRIX"], ["CORIOLIS"], ["GRAVITY"], ["FK_POSITION"], ["ENERGY"],
+             ["CORIOLIS_MATRICES", "GEOMETRIC_JACOBIAN", "FK_POSE"],
+             ["JOINT_VELOCITY", "IK_NEWTON", "IK"], has]
+    for drop in drops:
+        d = tmp_path / "_".join(drop)[:60]
+        d.mkdir()
+        lines = [ln for ln in header.splitlines()
+                 if not any(ln.startswith(f"#define KR6X_HAS_{k} ") for k in drop)]
+        assert len(lines) == len(header.splitlines()) - len(drop), drop
+        (d / "kr6.h").write_text("\n".join(lines) + "\n")
+        r = subprocess.run(["gcc", "-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Wconversion",
+                            "-Werror", "-DKR6X_CHECK_RANGE", "-DKR6X_FUZZ_STANDALONE",
+                            f"-I{d}", "-c", str(REPO / "c_tests" / "fuzz" / "fuzz_fixed.c"),
+                            "-o", str(d / "fuzz_fixed.o")], capture_output=True, text=True)
+        assert r.returncode == 0, (drop, r.stderr[-2000:])
+        # it calls exactly the kernels left announced (and the elementary functions)
+        nm = subprocess.run(["nm", "-u", str(d / "fuzz_fixed.o")], capture_output=True,
+                            text=True, check=True).stdout
+        called = {ln.split()[-1] for ln in nm.splitlines() if ln.split()[-1].startswith("kr6x_")}
+        left = {f"kr6x_{k.lower()}" for k in has if k not in drop}
+        assert called - {"kr6x_sincos", "kr6x_sqrt", "kr6x_atan2", "kr6x_rescale"} == left, drop

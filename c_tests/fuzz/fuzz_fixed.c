@@ -3,10 +3,12 @@
  * names header).
  *
  * The arm's sizes and boxes come from the header: fx_arrays.h (made by
- * c_tests/Makefile with fuzz/fx_arrays.awk) lists each per-index family of its
- * macros as an initialiser, FX_Q_MIN = {KR6X_Q0_MIN, ..} and FX_Q_MIN_N = n, the
- * same for every input box (QD, QDD, TAU, V, P, TARGET) and every output's error
- * bounds (FX_MASS_MATRIX_D_ERR, ..). Every kernel the header announces
+ * c_tests/Makefile with fuzz/fx_arrays.awk, included as -DKR6X_FX_ARRAYS='"fx_arrays.h"')
+ * lists each per-index family of its macros as an initialiser, FX_Q_MIN =
+ * {KR6X_Q0_MIN, ..} and FX_Q_MIN_N = n, the same for every input box (QD, QDD,
+ * TAU, V, P, TARGET) and every output's error bounds (FX_MASS_MATRIX_D_ERR, ..).
+ * Without it (a bare compile beside the header) the harness takes a 3-joint arm's
+ * families by name, and refuses another arm. Every kernel the header announces
  * (KR6X_HAS_<KERNEL>) is called, with argument sizes from n (checked against the
  * header's own count of each output's bounds); the rest are left out.
  *
@@ -54,7 +56,84 @@
 #include <string.h>
 
 #include "kr6.h"
-#include "fx_arrays.h"
+#ifdef KR6X_FX_ARRAYS
+#include KR6X_FX_ARRAYS
+#else
+/* built without the Makefile's fx_arrays.h (a bare compile of this file beside a
+ * fixed header, as tests/test_fuzz.py's libFuzzer build does): the arrays of a
+ * 3-joint arm (the KR 6's) from the header's macros by name */
+#if !defined(KR6X_Q2_MIN) || defined(KR6X_Q3_MIN)
+#error "fuzz_fixed.c: for an arm of other than 3 joints, build through c_tests/Makefile (fx_arrays.h)"
+#endif
+#define FX_I(P, i, S) P##i##S
+#define FX_L2(P, S) {FX_I(P, 0, S), FX_I(P, 1, S)}
+#define FX_L3(P, S) {FX_I(P, 0, S), FX_I(P, 1, S), FX_I(P, 2, S)}
+#define FX_L9(P, S) {FX_I(P, 0, S), FX_I(P, 1, S), FX_I(P, 2, S), FX_I(P, 3, S), FX_I(P, 4, S), \
+    FX_I(P, 5, S), FX_I(P, 6, S), FX_I(P, 7, S), FX_I(P, 8, S)}
+#define FX_L12(P, S) {FX_I(P, 0, S), FX_I(P, 1, S), FX_I(P, 2, S), FX_I(P, 3, S), FX_I(P, 4, S), \
+    FX_I(P, 5, S), FX_I(P, 6, S), FX_I(P, 7, S), FX_I(P, 8, S), FX_I(P, 9, S), \
+    FX_I(P, 10, S), FX_I(P, 11, S)}
+#define FX_L18(P, S) {FX_I(P, 0, S), FX_I(P, 1, S), FX_I(P, 2, S), FX_I(P, 3, S), FX_I(P, 4, S), \
+    FX_I(P, 5, S), FX_I(P, 6, S), FX_I(P, 7, S), FX_I(P, 8, S), FX_I(P, 9, S), \
+    FX_I(P, 10, S), FX_I(P, 11, S), FX_I(P, 12, S), FX_I(P, 13, S), FX_I(P, 14, S), \
+    FX_I(P, 15, S), FX_I(P, 16, S), FX_I(P, 17, S)}
+#define FX_L27(P, S) {FX_I(P, 0, S), FX_I(P, 1, S), FX_I(P, 2, S), FX_I(P, 3, S), FX_I(P, 4, S), \
+    FX_I(P, 5, S), FX_I(P, 6, S), FX_I(P, 7, S), FX_I(P, 8, S), FX_I(P, 9, S), \
+    FX_I(P, 10, S), FX_I(P, 11, S), FX_I(P, 12, S), FX_I(P, 13, S), FX_I(P, 14, S), \
+    FX_I(P, 15, S), FX_I(P, 16, S), FX_I(P, 17, S), FX_I(P, 18, S), FX_I(P, 19, S), \
+    FX_I(P, 20, S), FX_I(P, 21, S), FX_I(P, 22, S), FX_I(P, 23, S), FX_I(P, 24, S), \
+    FX_I(P, 25, S), FX_I(P, 26, S)}
+#define FX_Q_MIN FX_L3(KR6X_Q, _MIN)
+#define FX_Q_MIN_N 3
+#define FX_Q_MAX FX_L3(KR6X_Q, _MAX)
+#define FX_Q_MAX_N 3
+#define FX_QD_MIN FX_L3(KR6X_QD, _MIN)
+#define FX_QD_MIN_N 3
+#define FX_QD_MAX FX_L3(KR6X_QD, _MAX)
+#define FX_QD_MAX_N 3
+#define FX_QDD_MIN FX_L3(KR6X_QDD, _MIN)
+#define FX_QDD_MIN_N 3
+#define FX_QDD_MAX FX_L3(KR6X_QDD, _MAX)
+#define FX_QDD_MAX_N 3
+#define FX_TAU_MIN FX_L3(KR6X_TAU, _MIN)
+#define FX_TAU_MIN_N 3
+#define FX_TAU_MAX FX_L3(KR6X_TAU, _MAX)
+#define FX_TAU_MAX_N 3
+#define FX_V_MIN FX_L3(KR6X_V, _MIN)
+#define FX_V_MIN_N 3
+#define FX_V_MAX FX_L3(KR6X_V, _MAX)
+#define FX_V_MAX_N 3
+#define FX_P_MIN FX_L3(KR6X_P, _MIN)
+#define FX_P_MIN_N 3
+#define FX_P_MAX FX_L3(KR6X_P, _MAX)
+#define FX_P_MAX_N 3
+#define FX_TARGET_MIN FX_L3(KR6X_TARGET, _MIN)
+#define FX_TARGET_MIN_N 3
+#define FX_TARGET_MAX FX_L3(KR6X_TARGET, _MAX)
+#define FX_TARGET_MAX_N 3
+#define FX_FK_POSE_T_ERR FX_L12(KR6X_FK_POSE_T, _ERR)
+#define FX_FK_POSE_T_ERR_N 12
+#define FX_FK_POSITION_P_ERR FX_L3(KR6X_FK_POSITION_P, _ERR)
+#define FX_FK_POSITION_P_ERR_N 3
+#define FX_JACOBIAN_J_ERR FX_L9(KR6X_JACOBIAN_J, _ERR)
+#define FX_JACOBIAN_J_ERR_N 9
+#define FX_GEOMETRIC_JACOBIAN_J_ERR FX_L18(KR6X_GEOMETRIC_JACOBIAN_J, _ERR)
+#define FX_GEOMETRIC_JACOBIAN_J_ERR_N 18
+#define FX_MASS_MATRIX_D_ERR FX_L9(KR6X_MASS_MATRIX_D, _ERR)
+#define FX_MASS_MATRIX_D_ERR_N 9
+#define FX_CORIOLIS_MATRICES_H_ERR FX_L27(KR6X_CORIOLIS_MATRICES_H, _ERR)
+#define FX_CORIOLIS_MATRICES_H_ERR_N 27
+#define FX_CORIOLIS_H_ERR FX_L3(KR6X_CORIOLIS_H, _ERR)
+#define FX_CORIOLIS_H_ERR_N 3
+#define FX_GRAVITY_C_ERR FX_L3(KR6X_GRAVITY_C, _ERR)
+#define FX_GRAVITY_C_ERR_N 3
+#define FX_INVERSE_DYNAMICS_TAU_ERR FX_L3(KR6X_INVERSE_DYNAMICS_TAU, _ERR)
+#define FX_INVERSE_DYNAMICS_TAU_ERR_N 3
+#define FX_ENERGY_E_ERR FX_L2(KR6X_ENERGY_E, _ERR)
+#define FX_ENERGY_E_ERR_N 2
+#define FX_FORWARD_DYNAMICS_QDD_ERR FX_L3(KR6X_FORWARD_DYNAMICS_QDD, _ERR)
+#define FX_FORWARD_DYNAMICS_QDD_ERR_N 3
+#endif
 
 /* the arm's joints */
 #define NJ FX_Q_MIN_N
@@ -170,6 +249,14 @@ static void saturate(int32_t *s, const int32_t *x, const int32_t *lo, const int3
     }
 }
 
+/* any kernel at all (a variant may have none of them) */
+#if defined(KR6X_HAS_FK_POSE) || defined(KR6X_HAS_FK_POSITION) || defined(KR6X_HAS_JACOBIAN) || \
+    defined(KR6X_HAS_GEOMETRIC_JACOBIAN) || defined(KR6X_HAS_MASS_MATRIX) || defined(KR6X_HAS_CORIOLIS_MATRICES) || \
+    defined(KR6X_HAS_CORIOLIS) || defined(KR6X_HAS_GRAVITY) || defined(KR6X_HAS_INVERSE_DYNAMICS) || \
+    defined(KR6X_HAS_ENERGY) || defined(KR6X_HAS_FORWARD_DYNAMICS) || defined(KR6X_HAS_JOINT_VELOCITY) || \
+    defined(KR6X_HAS_IK) || defined(KR6X_HAS_IK_NEWTON)
+#define FX_ANY_KERNEL
+
 static void expect(int st, int out)
 {
     if (st != (out ? KR6X_CLAMPED : KR6X_OK)) {
@@ -197,6 +284,7 @@ static void guard_intact(const int32_t *b, int n, int32_t v)
 }
 
 static int32_t outa[SZ_MAX + GUARD], outb[SZ_MAX + GUARD];
+#endif
 
 /* st = CALL with o = outa (filled with FILL_A), then again with o = outb (FILL_B):
  * the same status, the same n outputs, both guards intact; the outputs are in outa */
@@ -216,6 +304,19 @@ static int32_t outa[SZ_MAX + GUARD], outb[SZ_MAX + GUARD];
 
 /* a 2^-fa and b 2^-fb, each within its bound (ea 2^-fa, eb 2^-fb) of one exact
  * value, differ by at most the sum of the bounds: exact in int64 (|a| 2^31 < 2^62) */
+/* which identities the variant's kernels allow (the helpers below only then) */
+#if (defined(KR6X_HAS_FK_POSE) && defined(KR6X_HAS_FK_POSITION)) || \
+    (defined(KR6X_HAS_JACOBIAN) && defined(KR6X_HAS_GEOMETRIC_JACOBIAN))
+#define FX_INT_IDENTITIES
+#endif
+#if (defined(KR6X_HAS_CORIOLIS) && defined(KR6X_HAS_CORIOLIS_MATRICES)) || \
+    (defined(KR6X_HAS_MASS_MATRIX) && (defined(KR6X_HAS_ENERGY) || \
+     (defined(KR6X_HAS_CORIOLIS) && defined(KR6X_HAS_GRAVITY) && \
+      (defined(KR6X_HAS_INVERSE_DYNAMICS) || defined(KR6X_HAS_FORWARD_DYNAMICS)))))
+#define FX_DOUBLE_IDENTITIES
+#endif
+#if defined(FX_INT_IDENTITIES) || defined(FX_DOUBLE_IDENTITIES)
+
 /* the identities between kernels, by number (worst[]: with -DKR6X_FUZZ_REPORT the
  * standalone main prints the largest |difference| / tolerance seen of each) */
 enum { ID_POSE, ID_JACOBIAN, ID_CORIOLIS, ID_INVERSE_DYNAMICS, ID_ENERGY, ID_FORWARD_DYNAMICS, N_ID };
@@ -236,6 +337,9 @@ static void seen(int which, double ratio)
     }
 }
 
+#endif
+
+#ifdef FX_INT_IDENTITIES
 static void agree(int which, int32_t a, int fa, int32_t ea, int32_t b, int fb, int32_t eb)
 {
     int f = fa > fb ? fa : fb;
@@ -247,6 +351,9 @@ static void agree(int which, int32_t a, int fa, int32_t ea, int32_t b, int fb, i
     seen(which, t > 0 ? (double)(d < 0 ? -d : d) / (double)t : 0.0);
 }
 
+#endif
+
+#ifdef FX_DOUBLE_IDENTITIES
 /* The double-precision side of the identities: the value n 2^-f of a Q format
  * (exact: a power-of-two scale), and a sum of products of such values with the
  * bound of its rounding. acc.s is the computed sum of m terms, each a product of
@@ -287,6 +394,8 @@ static void vanishes(int which, const acc *c)
     }
     seen(which, t > 0 ? mag(c->s) / t : 0.0);
 }
+
+#endif
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
@@ -344,6 +453,37 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     int32_t E[SZ_ENERGY];
     static const int32_t eE[SZ_ENERGY] = FX_ENERGY_E_ERR;
 #endif
+    /* the bounds of a kernel whose partner in an identity is not in the variant */
+#ifdef KR6X_HAS_FK_POSE
+    (void)eT;
+#endif
+#ifdef KR6X_HAS_FK_POSITION
+    (void)eP;
+#endif
+#ifdef KR6X_HAS_JACOBIAN
+    (void)eJ;
+#endif
+#ifdef KR6X_HAS_GEOMETRIC_JACOBIAN
+    (void)eG;
+#endif
+#ifdef KR6X_HAS_MASS_MATRIX
+    (void)eD;
+#endif
+#ifdef KR6X_HAS_CORIOLIS_MATRICES
+    (void)eH;
+#endif
+#ifdef KR6X_HAS_CORIOLIS
+    (void)eh;
+#endif
+#ifdef KR6X_HAS_GRAVITY
+    (void)eg;
+#endif
+#ifdef KR6X_HAS_INVERSE_DYNAMICS
+    (void)etau;
+#endif
+#ifdef KR6X_HAS_ENERGY
+    (void)eE;
+#endif
     if (size < 1) {
         return 0;
     }
@@ -382,6 +522,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     memcpy(qdds, qdd, sizeof qdd);
 #endif
     /* every use below may be left out */
+    (void)st;
+    (void)oq;
     (void)qds;
     (void)qdds;
     (void)oqd;
@@ -514,6 +656,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         int op, oqp, branch;
 #endif
         int32_t tau[NJ], v[3], p[3], qp[NJ];
+#ifdef KR6X_HAS_FORWARD_DYNAMICS
+        (void)efd; /* used where D, h and c are in the variant */
+#endif
         /* the KR 6's order of the words (i < 3: tau, v, p, q_prev), extended */
         for (i = 0; i < NL; ++i) {
             if (i < NJ) {
@@ -703,6 +848,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             if (outside_n(outa, qlo, qhi, NJ)) {
                 abort();
             }
+#ifdef KR6X_HAS_FK_POSITION /* (the Newton IK's variant always has it) */
             if (st >= 0) {
                 int64_t e2 = 0, tl = tol < 0 ? 0 : tol;
                 (void)kr6x_fk_position(outa, pk);
@@ -714,6 +860,10 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
                     abort();
                 }
             }
+#else
+            (void)tc;
+            (void)pk;
+#endif
         }
 #endif
 #ifdef KR6X_HAS_IK /* kr6x_atan2 comes with the closed-form IK */
@@ -778,7 +928,7 @@ int main(int argc, char **argv)
         }
         (void)LLVMFuzzerTestOneInput(buf, sizeof buf);
     }
-#ifdef KR6X_FUZZ_REPORT
+#if defined(KR6X_FUZZ_REPORT) && (defined(FX_INT_IDENTITIES) || defined(FX_DOUBLE_IDENTITIES))
     for (j = 0; j < N_ID; ++j) {
         if (checked[j] > 0) {
             printf("%-46s %9ld checks, worst |difference| / tolerance %.3g\n", id_name[j],
