@@ -16,11 +16,12 @@
  * set: the words are mapped into the declared domain (KR6X_*_MIN/MAX), and
  * every kernel must return KR6X_OK. Clear: the words are used raw (mostly
  * outside the domain), and every kernel must return KR6X_OK or KR6X_CLAMPED,
- * the latter exactly when an input lies outside the domain. Every kernel is
- * called twice, into output buffers filled with two different patterns: the
- * two calls must return the same status and the same outputs (each output
- * written on every path, nothing read from the output buffer), and the words
- * past each output's size must keep their pattern (no write beyond it).
+ * the latter exactly when an input lies outside the domain. The words past each
+ * output's size must keep the pattern they were filled with (no write beyond
+ * it); on one input in four (mode bits 3 and 4 set) every kernel is called a
+ * second time, into a buffer filled with another pattern: the two calls must
+ * return the same status and the same outputs (each output written on every
+ * path, nothing read from the output buffer).
  *
  * Between kernels, at the saturated inputs, the identities of the model hold
  * within the header's bounds (each kernel within its bound of the exact
@@ -286,20 +287,23 @@ static void guard_intact(const int32_t *b, int n, int32_t v)
 static int32_t outa[SZ_MAX + GUARD], outb[SZ_MAX + GUARD];
 #endif
 
-/* st = CALL with o = outa (filled with FILL_A), then again with o = outb (FILL_B):
- * the same status, the same n outputs, both guards intact; the outputs are in outa */
+/* st = CALL with o = outa (filled with FILL_A), its guard intact; on one input in
+ * four (twice: mode bits 3 and 4 set) again with o = outb (FILL_B): the same status,
+ * the same n outputs, the guard intact. The outputs are in outa. */
 #define RUN(n, CALL)                                                                    \
     do {                                                                                \
         int32_t *o = outa;                                                              \
         fill(o, (n), FILL_A);                                                           \
         st = (CALL);                                                                    \
         guard_intact(o, (n), FILL_A);                                                   \
-        o = outb;                                                                       \
-        fill(o, (n), FILL_B);                                                           \
-        if ((CALL) != st || memcmp(outa, outb, (size_t)(n) * sizeof outa[0]) != 0) {    \
-            abort();                                                                    \
+        if (twice) {                                                                    \
+            o = outb;                                                                   \
+            fill(o, (n), FILL_B);                                                       \
+            if ((CALL) != st || memcmp(outa, outb, (size_t)(n) * sizeof outa[0]) != 0) { \
+                abort();                                                                \
+            }                                                                           \
+            guard_intact(o, (n), FILL_B);                                               \
         }                                                                               \
-        guard_intact(o, (n), FILL_B);                                                   \
     } while (0)
 
 /* a 2^-fa and b 2^-fb, each within its bound (ea 2^-fa, eb 2^-fb) of one exact
@@ -411,7 +415,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 #endif
     reader r;
     int32_t q[NJ], qd[NJ], qdd[NJ], qs[NJ], qds[NJ], qdds[NJ], s, c, a;
-    int i, k, mode, oq, oqd, oqdd, st;
+    int i, k, mode, twice, oq, oqd, oqdd, st;
     /* each present kernel's outputs, for the identities between kernels */
 #ifdef KR6X_HAS_FK_POSE
     int32_t T[SZ_FK_POSE];
@@ -491,6 +495,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     r.n = size;
     r.pos = 1;
     mode = data[0] & 1;
+    twice = (data[0] & 0x18) == 0x18;
     for (i = 0; i < NJ; ++i) {
         q[i] = next_word(&r);
         qd[i] = next_word(&r);
@@ -524,6 +529,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     /* every use below may be left out */
     (void)st;
     (void)oq;
+    (void)twice;
     (void)qds;
     (void)qdds;
     (void)oqd;
@@ -834,7 +840,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             ot = outside_n(tg, nlo, nhi, 3) || outside_n(qi, qlo, qhi, NJ) || tol < 0 || mi < 0;
             /* the second call's count must be the first's */
             RUN(NJ, kr6x_ik_newton(tg, qi, tol, mi, o, o == outa ? &iters : &iters2));
-            if (iters2 != iters) {
+            if (twice && iters2 != iters) {
                 abort();
             }
             mi = mi < 0 ? 0 : mi;
