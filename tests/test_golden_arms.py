@@ -249,20 +249,28 @@ def test_ur5_fixed_on_the_cortex_m4f(arm_gen):
     assert called == {f"ur5x_{k}" for k in fixed_has(out, "ur5")} | {"ur5x_sincos", "ur5x_sqrt"}
 
 
-# mutants of the SCARA's fixed kernels: (what, the line as generated, its mutant)
+# mutants of the SCARA's fixed kernels: what -> (a pattern of its generated lines, the
+# mutant of the match); the constants come from the generation, not from here
 SCARA_MUTANTS = {
-    # D_22 (the second joint's inertia, a constant) off by 1000 units of Q format:
-    # inverse_dynamics and energy no longer agree with D within the bounds
-    "mass_matrix_entry": ("    D[5] = 275897962;\n", "    D[5] = 275897962 + 1000;\n"),
+    # D_22 (the second joint's inertia, a constant) 0.1 % too large: inverse_dynamics
+    # and energy no longer agree with D within the bounds
+    "mass_matrix_entry": (r"^    D\[5\] = (\d+);$",
+                          lambda m: f"    D[5] = {int(m[1]) + int(m[1]) // 1000};"),
     # one word past D[16]: the guard after the output
-    "write_past_the_output": ("    D[15] = 429497;\n    return st;\n",
-                              "    D[15] = 429497;\n    D[16] = 0;\n    return st;\n"),
+    "write_past_the_output": (r"^(    D\[15\] = [^;]+;\n)(    return st;)$",
+                              lambda m: f"{m[1]}    D[16] = 0;\n{m[2]}"),
     # c[3] never written: the two calls into differently filled buffers differ
-    "output_not_written": ("    c[3] = 0;\n", ""),
-    # h_2 off by 4 units against qd^T H_2 qd and tau = D qdd + h + c
-    "coriolis_term": ("    h[1] = scarax_n_(scarax_rsh_((int64_t)h_1_1 * sin_q_1, 32));\n",
-                      "    h[1] = scarax_n_(scarax_rsh_((int64_t)h_1_1 * sin_q_1, 32) + 4);\n"),
+    "output_not_written": (r"^    c\[3\] = 0;\n", lambda m: ""),
+    # h_2 off by 4 units against qd^T H_2 qd (and tau = D qdd + h + c without friction)
+    "coriolis_term": (r"^    h\[1\] = (scarax_n_\(.+\));$", lambda m: f"    h[1] = {m[1]} + 4;"),
 }
+
+
+def scara_mutant(src: str, what: str) -> str:
+    pattern, repl = SCARA_MUTANTS[what]
+    found = list(re.finditer(pattern, src, flags=re.M))
+    assert len(found) == 1, (what, len(found))
+    return src[:found[0].start()] + repl(found[0]) + src[found[0].end():]
 
 
 @pytest.mark.parametrize("mutant", list(SCARA_MUTANTS))
@@ -281,9 +289,7 @@ def test_the_fixed_harness_catches_a_broken_scara(mutant, arm_gen):
     shutil.copytree(out / "golden", gen / "golden")
     shutil.copy(out / "fixed" / "scara.h", gen / "fixed" / "scara.h")
     src = (out / "fixed" / "scara.c").read_text()
-    old, new = SCARA_MUTANTS[mutant]
-    assert src.count(old) == 1, mutant
-    (gen / "fixed" / "scara.c").write_text(src.replace(old, new))
+    (gen / "fixed" / "scara.c").write_text(scara_mutant(src, mutant))
     r = fixed_harness(gen, gen / "build", 20000)
     text = r.stdout + r.stderr
     assert r.returncode == -signal.SIGABRT, (r.returncode, text[-2000:])
@@ -353,8 +359,9 @@ def test_ur5_fixed_against_the_golden_vectors_on_the_cortex_m4f(arm_gen):
 
 def test_the_fixed_golden_check_holds_each_output_to_its_bound(arm_gen):
     """A SCARA whose constant D_22 is off by its header bound + 1 unit (its error
-    then exceeds the bound by at least half a unit) fails exactly the mass matrix's
-    checked cases, and only that output; the harness's identities need not see it."""
+    then exceeds the bound by at least half a unit: the constant is within half a
+    unit of the exact value) fails exactly the mass matrix's checked cases, and only
+    that output; the harness's identities need not see it."""
     need("make", "make")
     need("gcc", "gcc")
     model, out, _ = arm_gen("scara")
@@ -367,9 +374,10 @@ def test_the_fixed_golden_check_holds_each_output_to_its_bound(arm_gen):
     (gen / "fixed" / "scara.h").write_text(hdr)
     err = int(re.search(r"#define SCARAX_MASS_MATRIX_D5_ERR \((\d+)\)", hdr)[1])
     src = (out / "fixed" / "scara.c").read_text()
-    old = "    D[5] = 275897962;\n"
-    assert src.count(old) == 1
-    (gen / "fixed" / "scara.c").write_text(src.replace(old, f"    D[5] = 275897962 + {err + 1};\n"))
+    found = re.findall(r"^    D\[5\] = (\d+);$", src, flags=re.M)
+    assert len(found) == 1
+    (gen / "fixed" / "scara.c").write_text(src.replace(
+        f"    D[5] = {found[0]};\n", f"    D[5] = {int(found[0]) + err + 1};\n"))
     r = make("fixed-golden", (gen, gen / "golden"), build=gen / "build", extra=["-k"])
     assert r.returncode != 0 and "runtime error" not in r.stdout + r.stderr
     lines = fixed_golden_lines(r.stdout)

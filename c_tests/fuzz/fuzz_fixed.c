@@ -29,7 +29,11 @@
  * charged): fk_pose's p column = fk_position; the position Jacobian = the
  * geometric Jacobian's rows 0-2; coriolis h_i = qd^T H_i qd (coriolis_matrices);
  * inverse_dynamics = D qdd + h + c; energy E[0] = qd^T D qd / 2; and D qdd + h
- * + c = tau at forward_dynamics' qdd.
+ * + c = tau at forward_dynamics' qdd. For a model whose drives' friction tau_f(qd)
+ * is in tau (FX_TAU_FRICTION, which fx_arrays.h defines from the header's
+ * inverse_dynamics documentation; the header does not carry the friction's
+ * parameters) the two identities with tau become tau(q, qd, qdd) - tau(q, qd, 0)
+ * = D qdd, in which tau_f, h and c cancel, and the forward dynamics' is left out.
  *
  * sincos gets a raw word and must return |s|, |c| <= 1 + its bound (Q1.30);
  * sqrt gets a raw word and a scale and must return the correctly rounded root.
@@ -314,9 +318,11 @@ static int32_t outa[SZ_MAX + GUARD], outb[SZ_MAX + GUARD];
 #define FX_INT_IDENTITIES
 #endif
 #if (defined(KR6X_HAS_CORIOLIS) && defined(KR6X_HAS_CORIOLIS_MATRICES)) || \
-    (defined(KR6X_HAS_MASS_MATRIX) && (defined(KR6X_HAS_ENERGY) || \
-     (defined(KR6X_HAS_CORIOLIS) && defined(KR6X_HAS_GRAVITY) && \
-      (defined(KR6X_HAS_INVERSE_DYNAMICS) || defined(KR6X_HAS_FORWARD_DYNAMICS)))))
+    (defined(KR6X_HAS_MASS_MATRIX) && defined(KR6X_HAS_ENERGY)) || \
+    (!defined(FX_TAU_FRICTION) && defined(KR6X_HAS_MASS_MATRIX) && defined(KR6X_HAS_CORIOLIS) && \
+     defined(KR6X_HAS_GRAVITY) && \
+     (defined(KR6X_HAS_INVERSE_DYNAMICS) || defined(KR6X_HAS_FORWARD_DYNAMICS))) || \
+    (defined(FX_TAU_FRICTION) && defined(KR6X_HAS_INVERSE_DYNAMICS) && defined(KR6X_HAS_MASS_MATRIX))
 #define FX_DOUBLE_IDENTITIES
 #endif
 #if defined(FX_INT_IDENTITIES) || defined(FX_DOUBLE_IDENTITIES)
@@ -327,7 +333,12 @@ enum { ID_POSE, ID_JACOBIAN, ID_CORIOLIS, ID_INVERSE_DYNAMICS, ID_ENERGY, ID_FOR
 #ifdef KR6X_FUZZ_REPORT
 static const char *const id_name[N_ID] = {
     "fk_pose p = fk_position", "jacobian = geometric_jacobian rows 0-2",
-    "coriolis h_i = qd^T H_i qd", "inverse_dynamics = D qdd + h + c",
+    "coriolis h_i = qd^T H_i qd",
+#ifdef FX_TAU_FRICTION
+    "inverse_dynamics(qdd) - (qdd = 0) = D qdd",
+#else
+    "inverse_dynamics = D qdd + h + c",
+#endif
     "energy E[0] = qd^T D qd / 2", "D qdd + h + c = tau at forward_dynamics' qdd"};
 #endif
 static double worst[N_ID];
@@ -615,7 +626,27 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         vanishes(ID_CORIOLIS, &e);
     }
 #endif
-#if defined(KR6X_HAS_INVERSE_DYNAMICS) && defined(KR6X_HAS_MASS_MATRIX) && \
+#if defined(FX_TAU_FRICTION) && defined(KR6X_HAS_INVERSE_DYNAMICS) && defined(KR6X_HAS_MASS_MATRIX)
+    { /* with the drives' friction tau_f(qd) in tau (whose parameters the header does not
+       * carry): tau(q, qd, qdd) - tau(q, qd, 0) - D qdd, tau_f and h + c cancelling */
+        static const int32_t zero[NJ];
+        int32_t tau0[NJ], z[NJ];
+        saturate(z, zero, alo, ahi, NJ); /* qdd = 0, or the box's nearest point */
+        (void)kr6x_inverse_dynamics(q, qd, z, tau0);
+        for (i = 0; i < NJ; ++i) {
+            acc e = {0.0, 0.0, 0.0, 0};
+            add(&e, val(tau_id[i], KR6X_INVERSE_DYNAMICS_TAU_FRAC));
+            add(&e, -val(tau0[i], KR6X_INVERSE_DYNAMICS_TAU_FRAC));
+            e.tol = 2.0 * val(etau[i], KR6X_INVERSE_DYNAMICS_TAU_FRAC);
+            for (k = 0; k < NJ; ++k) {
+                double x = val(qdds[k], KR6X_QDD_FRAC) - val(z[k], KR6X_QDD_FRAC); /* exact */
+                add(&e, -val(D[NJ * i + k], KR6X_MASS_MATRIX_D_FRAC) * x);
+                e.tol += val(eD[NJ * i + k], KR6X_MASS_MATRIX_D_FRAC) * mag(x);
+            }
+            vanishes(ID_INVERSE_DYNAMICS, &e);
+        }
+    }
+#elif defined(KR6X_HAS_INVERSE_DYNAMICS) && defined(KR6X_HAS_MASS_MATRIX) && \
     defined(KR6X_HAS_CORIOLIS) && defined(KR6X_HAS_GRAVITY)
     for (i = 0; i < NJ; ++i) { /* tau_i - sum_k D_ik qdd_k - h_i - c_i */
         acc e = {0.0, 0.0, 0.0, 0};
@@ -703,7 +734,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 #ifdef KR6X_HAS_FORWARD_DYNAMICS
         RUN(NJ, kr6x_forward_dynamics(q, qd, tau, o));
         expect(st, oq || oqd || outside_n(tau, tlo, thi, NJ));
-#if defined(KR6X_HAS_MASS_MATRIX) && defined(KR6X_HAS_CORIOLIS) && defined(KR6X_HAS_GRAVITY)
+#if defined(KR6X_HAS_MASS_MATRIX) && defined(KR6X_HAS_CORIOLIS) && defined(KR6X_HAS_GRAVITY) && \
+    !defined(FX_TAU_FRICTION)
         { /* D qdd + h + c - tau at the returned qdd: (D - D*) qdd + D* (qdd - qdd*) + (h
            * - h*) + (c - c*), |D*_ik| <= |D_ik| + its bound (* the exact values) */
             int32_t taus[NJ];
