@@ -8,6 +8,11 @@
 #   make -C c_tests sizes        per-kernel code size and stack table -> build/arm/SIZES.md
 #   make -C c_tests update-sizes the same, copied to the committed arm/SIZES.md
 #   make -C c_tests run-gcc-f32  one configuration (run-<cc>-<variant>[-san])
+#   make -C c_tests fixed        fixed point: the property harness fuzz/fuzz_fixed.c,
+#                                FIXED_N (100,000) inputs, UBSan + range checks;
+#                                fixed-arm: 5,000 on the Cortex-M4F
+#   make -C c_tests fixed-golden fixed point against the golden vectors (golden_fixed.c);
+#                                fixed-golden-arm on the Cortex-M4F
 #
 # Inputs: GEN (the folder with f64/, f32/ and fixed/, default ../generated: any
 # model's, as `kr6gen generate --model M --out DIR` writes it), GOLDEN (the
@@ -46,6 +51,7 @@ HOST_CONFIGS := $(foreach c,$(COMPILERS),$(foreach v,$(VARIANTS),$(c)-$(v)))
 SAN_CONFIGS := $(addsuffix -san,$(HOST_CONFIGS))
 
 .PHONY: all test host san valgrind arm sizes update-sizes nm-check clean fixed fixed-arm \
+        fixed-golden fixed-golden-arm \
         $(addprefix run-,$(HOST_CONFIGS) $(SAN_CONFIGS)) run-arm-f32 run-arm-f64
 
 all test: host san
@@ -169,25 +175,30 @@ clean:
 
 # The fixed-point variant: its property harness (c_tests/fuzz/fuzz_fixed.c:
 # every kernel on fixed-seed in-domain and raw inputs; statuses, saturation,
-# the stopping rule, outputs in range, every int64 -> int32 narrowing checked)
-# replayed without libFuzzer, on the host under UBSan and on the Cortex-M4F.
+# the stopping rule, outputs in range and written on every path, the identities
+# between kernels within the header's bounds, every int64 -> int32 narrowing
+# checked) replayed without libFuzzer, on the host under UBSan and on the
+# Cortex-M4F, for any arm of 1 to 7 joints.
 # The kernels are $(GEN)/fixed/$(PREFIX).{c,h} (symbols $(PREFIX)x_, macros
 # <PREFIX>X_). The harness is written against kr6.h and the kr6x_/KR6X_ names:
 # for another PREFIX it gets a kr6.h of its own ($(FX)/names/kr6.h, made from
 # the header: it includes $(PREFIX).h and #defines each kr6x_/KR6X_ name it uses
-# to the model's), found first on the include path.
+# to the model's), found first on the include path. Its sizes and boxes come from
+# $(FX)/names/fx_arrays.h (fuzz/fx_arrays.awk: every per-index family of the
+# header's macros, <PREFIX>X_Q0_MIN.., as one initialiser FX_Q_MIN and its count
+# FX_Q_MIN_N, which is n), made for every PREFIX.
 FX := $(BUILD)/fixed
 FXP := $(PREFIX)x_
 FXM := $(shell echo '$(PREFIX)' | tr '[:lower:]' '[:upper:]')X
 FXSRC := $(GEN)/fixed/$(PREFIX).c
 FXHDR := $(GEN)/fixed/$(PREFIX).h
+FXARRAYS := $(FX)/names/fx_arrays.h
 ifeq ($(PREFIX),kr6)
-FXNAMES :=
-FXINC := -I$(GEN)/fixed
+FXNAMES := $(FXARRAYS)
 else
-FXNAMES := $(FX)/names/kr6.h
-FXINC := -I$(FX)/names -I$(GEN)/fixed
+FXNAMES := $(FX)/names/kr6.h $(FXARRAYS)
 endif
+FXINC := -I$(FX)/names -I$(GEN)/fixed -DKR6X_FX_ARRAYS='"fx_arrays.h"'
 $(FX)/names/kr6.h: $(FXHDR) Makefile
 	@mkdir -p $(@D)
 	{ echo '/* made by c_tests/Makefile from $<: the kr6x_ and KR6X_ names of'; \
@@ -198,22 +209,64 @@ $(FX)/names/kr6.h: $(FXHDR) Makefile
 	    sed -E 's/^$(FXP)(.*)$$/#define kr6x_\1 $(FXP)\1/; s/^$(FXM)_(.*)$$/#define KR6X_\1 $(FXM)_\1/'; \
 	  echo '#endif'; } > $@.tmp
 	mv $@.tmp $@
-fixed: $(FX)/host/fuzz_fixed
-	$< 100000
-$(FX)/host/fuzz_fixed: fuzz/fuzz_fixed.c $(FXSRC) $(FXHDR) $(FXNAMES) Makefile
+$(FXARRAYS): $(FXHDR) fuzz/fx_arrays.awk Makefile
 	@mkdir -p $(@D)
-	gcc -O1 -g -std=c99 $(WARN) -fsanitize=undefined -fno-sanitize-recover=all \
-	  -D$(FXM)_CHECK_RANGE -DKR6X_FUZZ_STANDALONE $(FXINC) fuzz/fuzz_fixed.c \
-	  $(FXSRC) -o $@
-$(FX)/arm/fuzz_fixed.elf: fuzz/fuzz_fixed.c $(FXSRC) $(FXHDR) $(FXNAMES) \
+	{ echo '/* made by c_tests/Makefile from $< with fuzz/fx_arrays.awk: the per-index'; \
+	  echo ' * macros of $(FXM)_ as initialisers FX_<NAME>_<MIN|MAX|ERR> and their counts */'; \
+	  echo '#ifndef KR6G_FX_ARRAYS_H'; echo '#define KR6G_FX_ARRAYS_H'; \
+	  echo '#include "$(PREFIX).h"'; \
+	  awk -v M='$(FXM)' -f fuzz/fx_arrays.awk $<; \
+	  if grep -q "tau the drives' friction" $<; then \
+	    echo "#define FX_TAU_FRICTION 1 /* tau includes the drives' friction tau_f(qd) */"; fi; \
+	  echo '#endif'; } > $@.tmp
+	mv $@.tmp $@
+FXCFLAGS := -std=c99 $(WARN) -D$(FXM)_CHECK_RANGE
+FXSAN := -fsanitize=undefined -fno-sanitize-recover=all
+# the kernels, once per target: UBSan + range checks on the host, -O2 on the Cortex-M4F
+$(FX)/host/$(PREFIX).o: $(FXSRC) $(FXHDR) Makefile
+	@mkdir -p $(@D)
+	gcc -O1 -g $(FXCFLAGS) $(FXSAN) -I$(GEN)/fixed -c $< -o $@
+$(FX)/arm/$(PREFIX).o: $(FXSRC) $(FXHDR) Makefile
+	@mkdir -p $(@D)
+	$(ARM_CC) $(ARM_CPU) $(ARM_OPT) $(FXCFLAGS) -I$(GEN)/fixed -c $< -o $@
+# inputs `make fixed` replays
+FIXED_N ?= 100000
+fixed: $(FX)/host/fuzz_fixed
+	$< $(FIXED_N)
+$(FX)/host/fuzz_fixed: fuzz/fuzz_fixed.c $(FX)/host/$(PREFIX).o $(FXHDR) $(FXNAMES) Makefile
+	@mkdir -p $(@D)
+	gcc -O1 -g $(FXCFLAGS) $(FXSAN) -DKR6X_FUZZ_STANDALONE $(FXINC) fuzz/fuzz_fixed.c \
+	  $(FX)/host/$(PREFIX).o -o $@
+$(FX)/arm/fuzz_fixed.elf: fuzz/fuzz_fixed.c $(FX)/arm/$(PREFIX).o $(FXHDR) $(FXNAMES) \
                           $(A)/f32/startup.o arm/mps2_an386.ld Makefile
 	@mkdir -p $(@D)
-	$(ARM_CC) $(ARM_CPU) $(ARM_OPT) -std=c99 $(WARN) -D$(FXM)_CHECK_RANGE -DKR6X_FUZZ_STANDALONE \
-	  -DKR6X_FUZZ_N=5000L $(FXINC) -c fuzz/fuzz_fixed.c -o $(FX)/arm/fuzz_fixed.o
-	$(ARM_CC) $(ARM_CPU) $(ARM_OPT) -std=c99 $(WARN) -D$(FXM)_CHECK_RANGE -I$(GEN)/fixed \
-	  -c $(FXSRC) -o $(FX)/arm/$(PREFIX).o
+	$(ARM_CC) $(ARM_CPU) $(ARM_OPT) $(FXCFLAGS) -DKR6X_FUZZ_STANDALONE -DKR6X_FUZZ_N=5000L \
+	  $(FXINC) -c fuzz/fuzz_fixed.c -o $(FX)/arm/fuzz_fixed.o
 	$(ARM_CC) $(ARM_CPU) $(ARM_LD) $(A)/f32/startup.o $(FX)/arm/fuzz_fixed.o $(FX)/arm/$(PREFIX).o \
 	  -o $@
 fixed-arm: $(FX)/arm/fuzz_fixed.elf
+	timeout $(QEMU_TIMEOUT) $(QEMU) -M mps2-an386 -nographic -monitor none -serial none \
+	  -semihosting-config enable=on,target=native -kernel $<
+
+# The fixed-point variant against the golden vectors (golden_fixed.c): every
+# expression kernel's vectors, the forward dynamics' round trips and the regular
+# joint velocities whose inputs the fixed formats hold exactly, the outputs within
+# the fixed header's bounds of the golden reference; on the host (UBSan, range
+# checks) and on the Cortex-M4F.
+FXGNAMES := -DKR6G_GOLDEN_INCLUDE='"$(PREFIX)_golden.h"'
+fixed-golden: $(FX)/host/golden_fixed
+	$<
+$(FX)/host/golden_fixed: golden_fixed.c $(FX)/host/$(PREFIX).o $(FXHDR) $(FXNAMES) $(GHDR) Makefile
+	@mkdir -p $(@D)
+	gcc -O1 -g $(FXCFLAGS) $(FXSAN) $(FXGNAMES) $(FXINC) -I$(GOLDEN) golden_fixed.c \
+	  $(FX)/host/$(PREFIX).o -o $@
+$(FX)/arm/golden_fixed.elf: golden_fixed.c $(FX)/arm/$(PREFIX).o $(FXHDR) $(FXNAMES) $(GHDR) \
+                            $(A)/f32/startup.o arm/mps2_an386.ld Makefile
+	@mkdir -p $(@D)
+	$(ARM_CC) $(ARM_CPU) $(ARM_OPT) $(FXCFLAGS) $(FXGNAMES) $(FXINC) -I$(GOLDEN) \
+	  -c golden_fixed.c -o $(FX)/arm/golden_fixed.o
+	$(ARM_CC) $(ARM_CPU) $(ARM_LD) $(A)/f32/startup.o $(FX)/arm/golden_fixed.o \
+	  $(FX)/arm/$(PREFIX).o -o $@
+fixed-golden-arm: $(FX)/arm/golden_fixed.elf
 	timeout $(QEMU_TIMEOUT) $(QEMU) -M mps2-an386 -nographic -monitor none -serial none \
 	  -semihosting-config enable=on,target=native -kernel $<

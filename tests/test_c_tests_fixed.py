@@ -2,7 +2,8 @@
 every int64 -> int32 narrowing range-checked) and `make -C c_tests fixed-arm`
 (Cortex-M4F on qemu), each replaying the property harness c_tests/fuzz/fuzz_fixed.c
 on fixed-seed inputs; every check in it aborts, so a clean exit with its closing
-line means every input passed."""
+line means every input passed. `make -C c_tests fixed-golden` holds the kernels to
+the golden vectors (c_tests/golden_fixed.c)."""
 
 from __future__ import annotations
 
@@ -35,6 +36,23 @@ def test_fixed_cortex_m4f(tmp_path):
     out = _make("fixed-arm", tmp_path)
     m = re.search(r"^(\d+) passed, 0 failed$", out, flags=re.M)
     assert m and int(m.group(1)) == 5000
+
+
+def test_fixed_against_the_golden_vectors(tmp_path):
+    """`make fixed-golden` (c_tests/golden_fixed.c, UBSan): every golden case of the KR 6
+    whose inputs the fixed formats hold exactly, each output within the fixed header's
+    bound of the golden reference; every kernel with golden values of its own (the
+    expression kernels, forward dynamics, the regular joint velocities) has cases."""
+    need_tool("gcc", "gcc")
+    out = _make("fixed-golden", tmp_path)
+    m = re.search(r"^(\d+) passed, 0 failed$", out, flags=re.M)
+    kernels = re.findall(r"^(\w+) +(\d+) passed, 0 failed", out, flags=re.M)
+    assert m and int(m.group(1)) == sum(int(k) for _, k in kernels), out[-3000:]
+    assert {k for k, _ in kernels} == {
+        "fk_pose", "fk_position", "jacobian", "geometric_jacobian", "mass_matrix",
+        "coriolis_matrices", "coriolis", "gravity", "inverse_dynamics", "energy",
+        "forward_dynamics", "joint_velocity"}
+    assert all(int(k) >= 5 for _, k in kernels), kernels
 
 
 def test_a_broken_kernel_fails(tmp_path):
@@ -122,3 +140,36 @@ def test_the_harness_on_angles_in_q3_28(ks, tmp_path):
         (gen / rel).write_text(text)
     r = _harness(gen, tmp_path / "build", 20000)
     assert r.returncode == 0 and "20000 passed, 0 failed" in r.stdout, r.stdout + r.stderr
+
+
+def test_the_harness_builds_for_any_set_of_kernels(tmp_path):
+    """A variant may leave out any kernel its integers cannot hold (the header's "not
+    in this variant"): the harness compiles under the strict flags (-Werror, unused
+    variables and functions included) with each of these kernels' KR6X_HAS_ removed,
+    and with none of them announced; the identities it checks are those whose
+    kernels are all present."""
+    need_tool("gcc", "gcc")
+    header = (GENERATED / "fixed" / "kr6.h").read_text()
+    has = re.findall(r"^#define KR6X_HAS_(\w+) \(1\).*$", header, flags=re.M)
+    assert len(has) == 14, has
+    drops = [["MASS_MATRIX"], ["CORIOLIS"], ["GRAVITY"], ["FK_POSITION"], ["ENERGY"],
+             ["CORIOLIS_MATRICES", "GEOMETRIC_JACOBIAN", "FK_POSE"],
+             ["JOINT_VELOCITY", "IK_NEWTON", "IK"], has]
+    for drop in drops:
+        d = tmp_path / "_".join(drop)[:60]
+        d.mkdir()
+        lines = [ln for ln in header.splitlines()
+                 if not any(ln.startswith(f"#define KR6X_HAS_{k} ") for k in drop)]
+        assert len(lines) == len(header.splitlines()) - len(drop), drop
+        (d / "kr6.h").write_text("\n".join(lines) + "\n")
+        r = subprocess.run(["gcc", "-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Wconversion",
+                            "-Werror", "-DKR6X_CHECK_RANGE", "-DKR6X_FUZZ_STANDALONE",
+                            f"-I{d}", "-c", str(REPO / "c_tests" / "fuzz" / "fuzz_fixed.c"),
+                            "-o", str(d / "fuzz_fixed.o")], capture_output=True, text=True)
+        assert r.returncode == 0, (drop, r.stderr[-2000:])
+        # it calls exactly the kernels left announced (and the elementary functions)
+        nm = subprocess.run(["nm", "-u", str(d / "fuzz_fixed.o")], capture_output=True,
+                            text=True, check=True).stdout
+        called = {ln.split()[-1] for ln in nm.splitlines() if ln.split()[-1].startswith("kr6x_")}
+        left = {f"kr6x_{k.lower()}" for k in has if k not in drop}
+        assert called - {"kr6x_sincos", "kr6x_sqrt", "kr6x_atan2", "kr6x_rescale"} == left, drop
