@@ -216,8 +216,9 @@ $(FXARRAYS): $(FXHDR) fuzz/fx_arrays.awk Makefile
 	  echo '#ifndef KR6G_FX_ARRAYS_H'; echo '#define KR6G_FX_ARRAYS_H'; \
 	  echo '#include "$(PREFIX).h"'; \
 	  awk -v M='$(FXM)' -f fuzz/fx_arrays.awk $<; \
-	  if grep -q "tau the drives' friction" $<; then \
-	    echo "#define FX_TAU_FRICTION 1 /* tau includes the drives' friction tau_f(qd) */"; fi; \
+	  echo '#ifdef $(FXM)_TAU_FRICTION'; \
+	  echo '#define FX_TAU_FRICTION 1 /* tau includes the drives friction tau_f(qd) */'; \
+	  echo '#endif'; \
 	  echo '#endif'; } > $@.tmp
 	mv $@.tmp $@
 FXCFLAGS := -std=c99 $(WARN) -D$(FXM)_CHECK_RANGE

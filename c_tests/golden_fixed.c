@@ -249,6 +249,13 @@ int main(int argc, char **argv)
         expr("energy", 2, FN(kr6x_energy), KR6X_ENERGY_E_FRAC, e, &kr6g_energy_out[0][0], 2);
     }
 #endif
+#ifdef KR6X_HAS_BASE_REGRESSOR
+    {
+        static const int32_t e[] = FX_BASE_REGRESSOR_YB_ERR;
+        expr("base_regressor", 3, FN(kr6x_base_regressor), KR6X_BASE_REGRESSOR_YB_FRAC, e,
+             &kr6g_base_regressor_out[0][0], FX_BASE_REGRESSOR_YB_ERR_N);
+    }
+#endif
 #ifdef KR6X_HAS_FORWARD_DYNAMICS
     { /* the round trips (mode 0); the non-finite inputs (mode 1) have no fixed form */
         static const int32_t e[] = FX_FORWARD_DYNAMICS_QDD_ERR;

@@ -337,7 +337,17 @@ def test_arm_fixed_against_the_golden_vectors(name, arm_gen):
             # the wrist's torque of every round trip is below 0.5 N m, off the
             # Q7.24 grid in float32: no case; the planar arm's and the KR 6's are
             continue
-        assert p >= (FIXED_GOLDEN_MIN[name] if k != "forward_dynamics" else 10), (k, p, skipped)
+        if k == "joint_velocity" and model.n != 3:
+            # the regular cases only, those whose inputs the formats hold (none of the
+            # planar arm's): each within its bound (failed == 0 above); that bound,
+            # Wedin's perturbation bound over the interval enclosure of J, is sound and
+            # loose, so it is not held to the factor 20 (tests/test_arms.py holds these
+            # kernels to Pinocchio's J^+ v)
+            assert worst <= 1.0, (k, worst)
+            continue
+        # the forward dynamics: the round trips whose inputs the formats hold
+        least = 10 if k == "forward_dynamics" else FIXED_GOLDEN_MIN[name]
+        assert p >= least, (k, p, skipped)
         assert 0.05 < worst <= 1.0, (k, worst)
 
 
@@ -354,7 +364,10 @@ def test_ur5_fixed_against_the_golden_vectors_on_the_cortex_m4f(arm_gen):
     assert r.returncode == 0, text[-3000:]
     passed, failed = closing_line(r.stdout)
     lines = fixed_golden_lines(r.stdout)
-    assert failed == 0 and passed == 27 * len(lines) and len(lines) >= 10, text[-3000:]
+    expr = {k: v for k, v in lines.items() if k != "joint_velocity"}
+    assert failed == 0 and len(expr) >= 10 and all(v[0] == 27 for v in expr.values()), \
+        text[-3000:]
+    assert passed == sum(v[0] for v in lines.values()), text[-3000:]
 
 
 def test_the_fixed_golden_check_holds_each_output_to_its_bound(arm_gen):

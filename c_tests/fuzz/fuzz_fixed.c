@@ -31,8 +31,8 @@
  * inverse_dynamics = D qdd + h + c; energy E[0] = qd^T D qd / 2; and D qdd + h
  * + c = tau at forward_dynamics' qdd. For a model whose drives' friction tau_f(qd)
  * is in tau (FX_TAU_FRICTION, which fx_arrays.h defines from the header's
- * inverse_dynamics documentation; the header does not carry the friction's
- * parameters) the two identities with tau become tau(q, qd, qdd) - tau(q, qd, 0)
+ * <P>X_TAU_FRICTION; the header does not carry the friction's parameters) the
+ * two identities with tau become tau(q, qd, qdd) - tau(q, qd, 0)
  * = D qdd, in which tau_f, h and c cancel, and the forward dynamics' is left out.
  *
  * sincos gets a raw word and must return |s|, |c| <= 1 + its bound (Q1.30);

@@ -313,6 +313,10 @@ def fixed_files(ks: KernelSet, domain: FixedDomain | None = None) -> dict[str, s
     for name, why in fs.skipped:
         dlines.append(f"not in this variant: {name} ({why})")
     macros, seen = [(f"{P}N_JOINTS", str(m.n), "joints, the length of q")], {}
+    if any(dr is not None for dr in m.friction_drives):
+        macros.append((f"{P}TAU_FRICTION", "1", "inverse_dynamics' tau includes the drives' "
+                       "friction tau_f(qd) (the model's [joints.drive]), forward_dynamics "
+                       "subtracts it"))
     for k in fs.kernels:
         for a in k.args:
             if a.ctype != "q":
