@@ -218,8 +218,15 @@ def angle_sum_block(ch: Chain, outs, names, plain: Block, defs=()):
     return best
 
 
+def _cached(built, B, target: str):
+    """The block built for Binder B (outputs o[i]) with its outputs named target[i]."""
+    if not built or id(B) not in built:
+        return None
+    return _retarget(built[id(B)], lambda t: f"{target}[{t[2:-1]}]")
+
+
 def best_block(ch: Chain, outs, names, candidates, blocks=(), spec_sums: bool = True,
-               recursive=None) -> dict:
+               recursive=None, recursive_block=None) -> dict:
     """Keyword arguments of Kernel for an expression kernel whose outputs `outs`
     (the spec: what the kernel computes, as derived) may also be written other
     ways: `candidates` is a list of (outputs, defs), each the same functions in
@@ -250,7 +257,8 @@ def best_block(ch: Chain, outs, names, candidates, blocks=(), spec_sums: bool = 
         if not summed or summed[0]:
             tries.append(angle_sum_block(ch, c_outs, names, pj, c_defs))
     if recursive is not None:
-        rb = build_block(recursive[0], names, prologue=pro, defs=recursive[1])
+        rb = recursive_block if recursive_block is not None else \
+            build_block(recursive[0], names, prologue=pro, defs=recursive[1])
         tries.append(rb)
         if rb.ops.total < per_joint.ops.total:
             per_joint = rb
@@ -493,19 +501,24 @@ class Derivation:
         return names
 
     def kernel_kw(self, target: str, lag_exprs, rec_make, names=None, candidates=(),
-                  blocks=(), spec_sums: bool = True) -> dict:
+                  blocks=(), spec_sums: bool = True, built=None) -> dict:
         """Kernel keyword arguments for outputs target[i]: the expanded expressions
         lag_exprs (None: no expanded form), the recursive form rec_make() ->
-        (expressions, Binder)."""
+        (expressions, Binder).  built: {id(Binder): its block, outputs o[i]}, the
+        recursive forms' blocks already built (dynamics_kernels' choice between the
+        chain's own and its grouped bodies), reused rather than built again."""
         names = names or self.names()
         rexprs, B = rec_make()
         routs = [(f"{target}[{i}]", e) for i, e in enumerate(rexprs)]
+        rb = _cached(built, B, target)
         if self.lag is not None and lag_exprs is not None:
             outs = [(f"{target}[{i}]", e) for i, e in enumerate(lag_exprs)]
             return best_block(self.lag, outs, names, list(candidates), blocks,
-                              spec_sums=spec_sums, recursive=(routs, B.defs))
+                              spec_sums=spec_sums, recursive=(routs, B.defs),
+                              recursive_block=rb)
         pro = trig_prologue(self.syms)
-        return {"block": build_block(routs, names, prologue=pro, defs=B.defs),
+        return {"block": rb if rb is not None else
+                build_block(routs, names, prologue=pro, defs=B.defs),
                 "spec": Spec(tuple(routs), names, tuple(pro), tuple(B.defs))}
 
     # -- the recursive forms ---------------------------------------------------
@@ -809,14 +822,17 @@ def dynamics_kernels(model: Model, d: Derivation) -> list[Kernel]:
     gser = grouped(ser)
     pro = trig_prologue(d.syms)
 
+    built: dict = {}  # id(Binder) -> its block (outputs o[i]), reused by kernel_kw
+
     def fewest(make):
         def r():
             best = None
             for s in (ser, gser):
                 e, B = make(s)
-                ops = build_block(outs("o", e), names, prologue=pro, defs=B.defs).ops.total
-                if best is None or ops < best[0]:
-                    best = (ops, e, B)
+                blk = build_block(outs("o", e), names, prologue=pro, defs=B.defs)
+                if best is None or blk.ops.total < best[0]:
+                    best = (blk.ops.total, e, B, blk)
+            built[id(best[2])] = best[3]
             return best[1], best[2]
         return r
 
@@ -826,8 +842,10 @@ def dynamics_kernels(model: Model, d: Derivation) -> list[Kernel]:
         D = rec.crba(s, B)
         return [D[i, k] + (Ia[i] if i == k else 0) for i in range(n) for k in range(n)], B
 
-    @fewest
-    def r_H(s):
+    def r_H(s=gser):
+        # the grouped bodies only: the Christoffel symbols' block costs most to build
+        # (the Panda's 12 s), and it is the grouped one that has fewer operations
+        # wherever both were measured (the Panda's 1424 against 1451)
         B = Binder()
         D = rec.crba(s, B)
         flat = [D[i, k] for i in range(n) for k in range(n)]
@@ -901,9 +919,10 @@ def dynamics_kernels(model: Model, d: Derivation) -> list[Kernel]:
 
         def kw(target, exprs, make, r_make):
             rexprs, B = r_make()
+            rb = _cached(built, B, target)
             if make is None:
                 return best_block(ch, outs(target, exprs), names, [],
-                                  recursive=(outs(target, rexprs), B.defs))
+                                  recursive=(outs(target, rexprs), B.defs), recursive_block=rb)
 
             def made(f):
                 o, df = make(f)
@@ -911,7 +930,8 @@ def dynamics_kernels(model: Model, d: Derivation) -> list[Kernel]:
 
             cands, blocks = forms_of(made)
             return best_block(ch, outs(target, exprs), names, cands, blocks,
-                              spec_sums=len(forms) == 1, recursive=(outs(target, rexprs), B.defs))
+                              spec_sums=len(forms) == 1, recursive=(outs(target, rexprs), B.defs),
+                              recursive_block=rb)
 
         b = sp.Matrix(tau) - h - c - sp.Matrix(fr)
         fd_lag = [D[i, k] for i, k in packed] + [b[i] for i in range(n)]
@@ -941,7 +961,7 @@ def dynamics_kernels(model: Model, d: Derivation) -> list[Kernel]:
             "E": kw("E", [K, dyn.potential], K_of, r_E),
         }
     else:
-        kws = {key: d.kernel_kw(key, None, fn, names=names) for key, fn in
+        kws = {key: d.kernel_kw(key, None, fn, names=names, built=built) for key, fn in
                (("D", r_D), ("H", r_H), ("h", r_h), ("c", r_c), ("tau", r_tau), ("fd", r_fd),
                 ("E", r_E))}
     # the forward dynamics' block writes A (D's lower triangle) and b = tau - h - c

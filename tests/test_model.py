@@ -321,7 +321,7 @@ def test_drive_trains_and_encoders_are_read_and_validated():
     assert m.joints[1].counts_per_unit == -131072 * 50.0 / (2 * math.pi)
     assert m.joints[3].encoder is None and m.friction
     assert all(dr is not None for dr in m.friction_drives)
-    off = parse_model(scara.replace("[gravity]", "[dynamics]\nfriction = false\n\n[gravity]", 1),
+    off = parse_model(scara.replace("regressor = true", "regressor = true\nfriction = false", 1),
                       "scara.toml")
     assert not off.friction and off.friction_drives == [None] * 4
     assert off.reflected_inertia == m.reflected_inertia
@@ -333,7 +333,7 @@ def test_drive_trains_and_encoders_are_read_and_validated():
         "counts_per_rev = 1048576": ("counts_per_rev = 0", "joints[0].encoder.counts_per_rev"),
         "sign = -1": ("sign = 2", "joints[1].encoder.sign"),
         "offset = 52000": ("offset = 52000.5", "joints[1].encoder.offset"),
-        "[gravity]": ("[dynamics]\nfriction = 1\n\n[gravity]", "dynamics.friction"),
+        "regressor = true": ("regressor = true\nfriction = 1", "dynamics.friction"),
     }
     for old, (new, fld) in bad.items():
         assert old in scara, old
