@@ -219,10 +219,13 @@ def angle_sum_block(ch: Chain, outs, names, plain: Block, defs=()):
 
 
 def _cached(built, B, target: str):
-    """The block built for Binder B (outputs o[i]) with its outputs named target[i]."""
-    if not built or id(B) not in built:
+    """The block built for Binder B (outputs o[i]) with its outputs named target[i].
+    built holds (B, block) under id(B), so B lives as long as its entry and no
+    other Binder can come to have its id."""
+    entry = built.get(id(B)) if built else None
+    if entry is None or entry[0] is not B:
         return None
-    return _retarget(built[id(B)], lambda t: f"{target}[{t[2:-1]}]")
+    return _retarget(entry[1], lambda t: f"{target}[{t[2:-1]}]")
 
 
 def best_block(ch: Chain, outs, names, candidates, blocks=(), spec_sums: bool = True,
@@ -822,7 +825,7 @@ def dynamics_kernels(model: Model, d: Derivation) -> list[Kernel]:
     gser = grouped(ser)
     pro = trig_prologue(d.syms)
 
-    built: dict = {}  # id(Binder) -> its block (outputs o[i]), reused by kernel_kw
+    built: dict = {}  # id(Binder) -> (Binder, its block, outputs o[i]), for kernel_kw
 
     def fewest(make):
         def r():
@@ -832,7 +835,7 @@ def dynamics_kernels(model: Model, d: Derivation) -> list[Kernel]:
                 blk = build_block(outs("o", e), names, prologue=pro, defs=B.defs)
                 if best is None or blk.ops.total < best[0]:
                     best = (blk.ops.total, e, B, blk)
-            built[id(best[2])] = best[3]
+            built[id(best[2])] = (best[2], best[3])
             return best[1], best[2]
         return r
 
