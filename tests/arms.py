@@ -136,9 +136,18 @@ def release(name: str) -> None:
     other tests share it): a Panda's symbolic kernels take about a gigabyte."""
     from kr6gen.generate import forget_fresh
 
+    import gc
+
+    from sympy.core.cache import clear_cache
+
     a = _CACHE.pop(name, None)
     if a is not None and name not in SHARED:
         forget_fresh(a.model)
+    # SymPy's own cache holds on to every expression the derivation built (gigabytes
+    # after the thirteen arms): let it go with the arm
+    del a
+    clear_cache()
+    gc.collect()
 
 
 def arm(name: str) -> Arm:
