@@ -113,6 +113,17 @@ def _urdf_model(rel, lock):
     return model
 
 
+def arm_model(arm: str):
+    """Pinocchio's model of a test arm: the UR5, the Panda (fingers locked), randomN."""
+    if arm == "ur5":
+        return _urdf_model("ur_description/urdf/ur5_robot.urdf", ())
+    if arm == "panda":
+        return _urdf_model("panda_description/urdf/panda.urdf",
+                           ("panda_finger_joint1", "panda_finger_joint2"))
+    n = int(arm[len("random"):])
+    return random_model(n, np.random.default_rng(100 + n))
+
+
 @pytest.mark.parametrize("arm", ["ur5", "panda", *[f"random{n}" for n in range(1, 8)]])
 def test_gravity_by_composite_first_moments(arm):
     """kr6gen.derive.gravity against Pinocchio's computeGeneralizedGravity (the
@@ -124,14 +135,7 @@ def test_gravity_by_composite_first_moments(arm):
     from kr6gen.derive.gravity import gravity
     from kr6gen.kernels import base_names, trig_prologue
 
-    if arm == "ur5":
-        model = _urdf_model("ur_description/urdf/ur5_robot.urdf", ())
-    elif arm == "panda":
-        model = _urdf_model("panda_description/urdf/panda.urdf",
-                            ("panda_finger_joint1", "panda_finger_joint2"))
-    else:
-        n = int(arm[len("random"):])
-        model = random_model(n, np.random.default_rng(100 + n))
+    model = arm_model(arm)
     ch = serial_from_pinocchio(model)
     B = Binder()
     c = gravity(ch, B)
@@ -157,14 +161,7 @@ def test_grouped_parameters_give_the_same_dynamics(arm):
     prismatic joint; and fewer parameters are non-zero (the Panda: 70 -> 49)."""
     from kr6gen.derive.regroup import grouped, nonzero
 
-    if arm == "ur5":
-        model = _urdf_model("ur_description/urdf/ur5_robot.urdf", ())
-    elif arm == "panda":
-        model = _urdf_model("panda_description/urdf/panda.urdf",
-                            ("panda_finger_joint1", "panda_finger_joint2"))
-    else:
-        n = int(arm[len("random"):])
-        model = random_model(n, np.random.default_rng(100 + n))
+    model = arm_model(arm)
     ch = serial_from_pinocchio(model)
     g = grouped(ch)
     derived = {}
