@@ -152,7 +152,7 @@ def lower_ik_newton(k: Kernel, fkp: FxKernel, jv: FxKernel, max_iterations: int)
     doc = [
         f"Iterates x <- x - J^-1 f, f = p(x) - target (eq. 7), from q_init, x in {qa.qname}.",
         "Each step is kr6x_joint_velocity(x, v) at v = f 2^e (block scaling: the largest",
-        f"e with v inside joint_velocity's v box, so v is never saturated and the step",
+        "e with v inside joint_velocity's v box, so v is never saturated and the step",
         "keeps its relative precision), then dq = qd 2^-e: J^-1 f where the regular test",
         f"2 |det J| >= sigma_d |J|_F^2 holds (sigma_d = {ns['SIGMA_D']:g} m/rad), else the",
         f"damped least-squares step (lambda_max = {ns['LAMBDA_MAX']:g}; as in the f64 and f32",

@@ -265,7 +265,9 @@ def det_enclosure(Jr: list, rng) -> tuple:
     return lo, hi
 
 
-def _jv_pass(k: Kernel, vals, nbox, sc: SinCos, fJ: int | None, out_f: int | None):
+def jacobian_lowered(k: Kernel, vals, nbox, sc: SinCos, fJ: int | None):
+    """(Lowering, {J output: Val}): the joint velocity's jacobian block lowered at its
+    natural formats (fJ None) or at fJ."""
     low = Lowering(k.name, vals, sc.bound, TRIG_F, sc.name, nbox)
     blk = k.blocks["jac"]
     low.lower_temps(blk.temps)
@@ -275,6 +277,11 @@ def _jv_pass(k: Kernel, vals, nbox, sc: SinCos, fJ: int | None, out_f: int | Non
             (low.lower(n, t, False, None) if n[0] not in ("var", "const", "call")
              else low.leaf(n))
         low.env[t] = J[t]
+    return low, J
+
+
+def _jv_pass(k: Kernel, vals, nbox, sc: SinCos, fJ: int | None, out_f: int | None):
+    low, J = jacobian_lowered(k, vals, nbox, sc, fJ)
     if fJ is None:
         return low, J, None
     o = Ops(low)

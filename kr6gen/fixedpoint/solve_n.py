@@ -42,7 +42,7 @@ from .dls import GIVENS_C, ROTT_C, affine_bound_n, make_dls_n, regular_bound_n
 from .elementary import TRIG_F, SinCos
 from .expr import FxArg, FxKernel, block_vars, clamp_lines, make_inputs, out_format, \
     prune, read_inputs, recount, stmt_lines
-from .solve import Ops, V, _arr_name, block_as_temps, lower_named
+from .solve import Ops, V, _arr_name, block_as_temps, jacobian_lowered, lower_named
 
 
 def v_domain_n(k: Kernel, n: int, intervals: dict, sc: SinCos) -> list[tuple[float, float]]:
@@ -65,20 +65,6 @@ def v_domain_n(k: Kernel, n: int, intervals: dict, sc: SinCos) -> list[tuple[flo
     return out
 
 
-def _jacobian(k: Kernel, vals, nbox, sc: SinCos, fJ: int | None):
-    """The jacobian block lowered: at its natural formats (fJ None) or at fJ."""
-    low = Lowering(k.name, vals, sc.bound, TRIG_F, sc.name, nbox)
-    blk = k.blocks["jac"]
-    low.lower_temps(blk.temps)
-    J = {}
-    for t, node in blk.outputs:
-        J[t] = low.lower(node, t, False, fJ) if fJ is not None else \
-            (low.lower(node, t, False, None) if node[0] not in ("var", "const", "call")
-             else low.leaf(node))
-        low.env[t] = J[t]
-    return low, J
-
-
 def lower_joint_velocity_n(k: Kernel, intervals: dict, sc: SinCos) -> FxKernel:
     """The fixed-point joint_velocity of an n-joint arm, n != 3 (module docstring)."""
     ins = [a for a in k.args if not a.out]
@@ -91,9 +77,9 @@ def lower_joint_velocity_n(k: Kernel, intervals: dict, sc: SinCos) -> FxKernel:
     used, angles = block_vars(blk)
     used |= {f"v[{i}]" for i in range(3)}
     fxargs, vals, nbox, _ = make_inputs(ins, intervals, angles, used)
-    _, J0 = _jacobian(k, vals, nbox, sc, None)
+    _, J0 = jacobian_lowered(k, vals, nbox, sc, None)
     fJ = out_format(J0)
-    low, _ = _jacobian(k, vals, nbox, sc, fJ)
+    low, _ = jacobian_lowered(k, vals, nbox, sc, fJ)
     va = next(a for a in fxargs if a.name == "v")
     vmax = [max(abs(lo), abs(hi)) for lo, hi in zip(va.lo, va.hi)]
     jmax = [float(np.max(J0[f"J[{i}]"].mag + J0[f"J[{i}]"].err)) for i in range(3 * n)]
