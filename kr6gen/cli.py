@@ -231,7 +231,8 @@ def build_parser() -> argparse.ArgumentParser:
     out = str(default_out())
 
     g = sub.add_parser("generate", help="derive the kernels and write generated/")
-    g.add_argument("--model", help="robot model file (TOML) or URDF; default: the built-in KR 6")
+    g.add_argument("--model", help="robot model file (TOML) or URDF, or a built-in model's name: kr6 (the "
+                   "default, the paper's 3-axis KR 6) or kr6_6axis (the KR 6 with its wrist)")
     g.add_argument("--out", default=out, help="output folder (default: %(default)s)")
     g.add_argument("--check", action="store_true",
                    help="write nothing; exit 1 with a diff if the folder differs from a fresh "
@@ -243,14 +244,16 @@ def build_parser() -> argparse.ArgumentParser:
 
     c = sub.add_parser("check", help="compile generated/, load it through cffi and compare "
                                      "every kernel of every variant with its references")
-    c.add_argument("--model", help="robot model file (TOML) or URDF; default: the built-in KR 6")
+    c.add_argument("--model", help="robot model file (TOML) or URDF, or a built-in model's name: kr6 (the "
+                   "default, the paper's 3-axis KR 6) or kr6_6axis (the KR 6 with its wrist)")
     c.add_argument("--out", default=out,
                    help="generated folder to check (default: %(default)s)")
     c.set_defaults(fn=cmd_check)
 
     bd = sub.add_parser("bounds", help="print the sound error bound of every kernel output "
                                        "in every variant over the model's domain")
-    bd.add_argument("--model", help="robot model file (TOML) or URDF; default: the built-in KR 6")
+    bd.add_argument("--model", help="robot model file (TOML) or URDF, or a built-in model's name: kr6 (the "
+                   "default, the paper's 3-axis KR 6) or kr6_6axis (the KR 6 with its wrist)")
     bd.set_defaults(fn=cmd_bounds)
 
     b = sub.add_parser("bench", help="measure every kernel's speed, instructions and op "

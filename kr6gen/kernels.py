@@ -21,7 +21,7 @@ from fractions import Fraction
 import sympy as sp
 
 from .codegen.ir import Block, OpCount, build_block
-from .codegen.variants import position_resolution
+from .codegen.variants import VARIANTS, position_resolution
 from .derive import recursive as rec
 from .derive.binder import Binder
 from .derive.serial import Serial, serial_from_model
@@ -103,6 +103,14 @@ class Kernel:
     block_per_joint: Block | None = None
     # the same for a procedural kernel's blocks (joint_velocity's Jacobian)
     blocks_per_joint: dict[str, Block] = field(default_factory=dict)
+    # a procedural kernel whose template reads constants that depend on the variant
+    # beyond literals of `consts` (tables, texts): (variant, prefix) -> the entries of
+    # its template context k it sets (e.g. "c", "blocks")
+    context_of: object = None
+    # (variant) -> its accuracy statement for the header, where it is not a block's
+    accuracy_of: object = None
+    # why the fixed-point variant leaves it out, where it does by design
+    fixed_reason: str | None = None
 
     @property
     def ops(self) -> OpCount:
@@ -644,6 +652,8 @@ STATUS = [
     ("BASE_AXIS", 2, "flag: IK target on the base axis (x = y = 0); q1 kept from q_prev"),
     ("LIMITS", 4, "flag: the solution lies outside the model's joint limits"),
     ("DAMPED", 8, "flag: J near singular; damped least-squares solution returned"),
+    ("WRIST_SINGULAR", 32, "flag: wrist axes 4 and 6 aligned (sin t5 within the orientation "
+                           "resolution of 0); t4, t6 split nearest q_prev"),
     ("E_UNREACHABLE", -1, "error: target out of reach; outputs set to q_prev"),
     ("E_SHOULDER_AXIS", -2, "error: target on the A2 axis (X = Z = 0); outputs set to q_prev"),
     ("E_NOT_CONVERGED", -3, "error: Newton iteration did not reach the tolerance; best iterate returned"),
@@ -1185,9 +1195,128 @@ class IKSolver:
     kernels: object
 
 
+def opw_ik(model: Model):
+    """(kr6gen.ik.opw's Detection, "") when the chain is a six-axis arm with an
+    ortho-parallel basis and a spherical wrist, its closed form proven equal to
+    the chain's forward kinematics; (None, the reason) for another six-joint
+    chain; (None, "") for any other n (no note: the family has six joints)."""
+    from .ik import opw
+
+    if model.n != 6:
+        return None, ""
+    det = opw.detect(serial_from_model(model))
+    if not det.ok:
+        return None, str(det.refusal)
+    if not det.proof.exact:
+        # a constant rotation of the chain that is a rational of doubles, not exactly
+        # orthogonal: the identity holds up to the proof's bound, which must stay far
+        # below the kernel's own resolution (the smaller, f64's)
+        res = opw.resolution(VARIANTS["f64"], det.params)
+        if det.proof.bound > res.pos / 16:
+            return None, (f"the closed form's forward kinematics differs from the chain's by up "
+                          f"to {det.proof.bound:.3g} (the chain's constant rotations are not "
+                          f"exactly orthogonal), above 1/16 of the kernel's position resolution")
+    return det, ""
+
+
+def opw_kernels(model: Model, det) -> list[Kernel]:
+    """ik_pose_all and ik_pose: the closed form of kr6gen.ik.opw, rendered from
+    templates/ik_opw.c.j2 with the constants of opw.template_context."""
+    from .ik import opw
+
+    P, pre = det.params, model.prefix.upper()
+    lo = [j.lower for j in model.joints]
+    hi = [j.upper for j in model.joints]
+    vmax = [j.max_speed for j in model.joints]
+    sig = ", ".join(f"{'-' if s < 0 else ''}q{i + 1}"
+                    + ("" if o == 0 else f" {'+' if o > 0 else '-'} {abs(o):.10g}")
+                    for i, (s, o) in enumerate(zip(P.signs, P.offsets)))
+
+    def context_of(i):
+        def ctx(v, prefix):
+            k = opw.template_context(P, lo, hi, vmax, v, prefix)["kernels"][i]
+            return {"c": k["c"], "blocks": k["blocks"]}
+        return ctx
+
+    def accuracy(v):
+        pos, rot = opw.fk_bound(P, v, 0)
+        r = opw.resolution(v, P)
+        return (f"every returned solution with status OK: |FK(q) - target| <= {pos:.2g} m in "
+                f"position and {rot:.2g} rad in orientation (first order in the unit roundoff, "
+                f"kr6gen.ik.opw.fk_bound); BOUNDARY and BASE_AXIS add twice the position "
+                f"resolution {r.pos:.2g} m, WRIST_SINGULAR the orientation resolution "
+                f"{r.rot:.2g} rad (and as much times the flange's distance from the wrist "
+                f"centre in position)")
+
+    params = (f"a1 = {P.a1:.10g}, a2 = {P.a2:.10g}, b = {P.b:.10g}, c1 = {P.c1:.10g}, "
+              f"c2 = {P.c2:.10g}, c3 = {P.c3:.10g}, c4 = {P.c4:.10g} m")
+    family = [
+        "The chain is an ortho-parallel arm with a spherical wrist (Brandstotter, Angerer",
+        "and Hofbaur 2014), proven symbolically: T(q) = B T_opw(theta(q)) E, with",
+        f"{params};",
+        f"theta = ({sig}) rad;",
+        f"B {'= I' if P.base_identity else '(the closed form base frame in the chain base frame)'}"
+        f", E {'= I' if P.tool_identity else '(the end frame in the closed form flange frame)'}"
+        " (kr6gen.ik.opw, docs/SIX_AXIS.md).",
+        "Target: the end frame's pose in the base frame, R row-major (3 x 3) and p [m];",
+        "R must be orthonormal within "
+        f"{pre}_IK_POSE_ORTHO ((R^T R - I)_ij), else E_INPUT.",
+    ]
+    labels = [
+        "Solution i (q[6 i .. 6 i + 5]): bit 0 elbow (0 up, 1 down), bit 1 shoulder (0 front,",
+        "1 back, over the shoulder), bit 2 wrist (0 t5 >= 0, 1 flipped: t4 + pi, -t5, t6 + pi).",
+        "status[i]: OK, a sum of flags (BOUNDARY: clamped at a reach boundary; BASE_AXIS: the",
+        "wrist centre on joint 1's axis, q1 kept from q_prev; WRIST_SINGULAR: q4, q6 split",
+        "nearest q_prev, weighted by 1 / max speed; LIMITS: outside the joint limits), or",
+        "E_UNREACHABLE (the solution's outputs are q_prev). Every angle is the 2 pi",
+        "equivalent nearest q_prev inside the limits (q_prev clamped into them).",
+    ]
+    consts_doc = {"IK_POSE_POSITION_RESOLUTION": (
+        lambda v: opw.resolution(v, P).pos, False,
+        "position resolution [m] of ik_pose_all: its reach bands and base-axis test"),
+        "IK_POSE_ORIENTATION_RESOLUTION": (
+        lambda v: opw.resolution(v, P).rot, False,
+        "orientation resolution [rad] of ik_pose_all: |sin t5| below it is wrist singular"),
+        "IK_POSE_ORTHO": (
+        lambda v: opw.resolution(v, P).ortho, False,
+        "largest |(R^T R - I)_ij| ik_pose_all and ik_pose accept in R")}
+    st = ["OK", "BOUNDARY", "BASE_AXIS", "LIMITS", "WRIST_SINGULAR", "E_UNREACHABLE",
+          "E_INPUT"]
+    why_fixed = ("the closed form's fixed-point lowering (its atan2, square roots and 2 pi "
+                 "selection over the joint ranges) is not done; the float variants serve it")
+    frame = {"frame": opw.frame_block(P)}
+    pose_in = [Arg("R", 9, "target orientation of the end frame, row-major, orthonormal"),
+               Arg("p", 3, "target position of the end frame [m]"),
+               Arg("q_prev", 6, "previous joint angles [rad] (continuity and fallback)")]
+    all_k = Kernel(
+        "ik_pose_all", "ik", "closed-form pose IK, all 8 solutions (six-axis ortho-parallel arm)",
+        family + labels + [
+            "Returns the number of solutions inside the limits (status >= 0 without LIMITS),",
+            "0..8, or E_INPUT (non-finite input or R not orthonormal: every status E_INPUT,",
+            "q = q_prev, or 0 when q_prev is not finite). Never writes NaN or Inf."],
+        pose_in + [Arg("q", 48, "the 8 solutions, 6 angles each [rad]", out=True),
+                   Arg("status", 8, "each solution's status", out=True, ctype="int")],
+        returns_status=True, statuses=st, template=opw.TEMPLATE, blocks=dict(frame),
+        defines=consts_doc, context_of=context_of(0), accuracy_of=accuracy,
+        fixed_reason=why_fixed)
+    near_k = Kernel(
+        "ik_pose", "ik", "closed-form pose IK, the solution nearest q_prev",
+        family + [
+            "Of ik_pose_all's solutions, the one nearest q_prev: those inside the limits",
+            "first, then the smallest max_j |q_j - q_prev_j| / max speed_j (the time the",
+            "slowest joint needs), ties by the sum of squares. Returns its status; without",
+            "any solution E_UNREACHABLE and q = q_prev; E_INPUT as ik_pose_all."],
+        pose_in + [Arg("q", 6, "joint angles [rad]", out=True)],
+        returns_status=True, statuses=st, template=opw.TEMPLATE, blocks=dict(frame),
+        context_of=context_of(1), accuracy_of=accuracy, fixed_reason=why_fixed)
+    return [all_k, near_k]
+
+
 IK_SOLVERS = (
     IKSolver("ik", "closed form", closed_form_ik,
              lambda model, d, geo: ik_kernels(model, d.lag, geo)),
+    IKSolver("ik_pose_all", "closed form, ortho-parallel six-axis arm", opw_ik,
+             lambda model, d, det: opw_kernels(model, det)),
 )
 
 
@@ -1200,6 +1329,9 @@ class KernelSet:
     kernels: list[Kernel]
     notes: list[str]
     serial: Serial | None = None
+    # each matched closed-form IK's geometry, by its kernel (IK_SOLVERS): "ik" the 3R
+    # shape's IKGeometry, "ik_pose_all" kr6gen.ik.opw's Detection
+    solved: dict = field(default_factory=dict)
 
 
 def build_kernels(model: Model, progress=None) -> KernelSet:
@@ -1217,10 +1349,10 @@ def build_kernels(model: Model, progress=None) -> KernelSet:
     matched = []
     for solver in IK_SOLVERS:
         g, why = solver.match(model)
-        if g is None:
+        if g is None and why:
             notes.append(f"{solver.kernel} ({solver.label}) left out: {why}; ik_newton serves "
                          f"this chain")
-        else:
+        elif g is not None:
             matched.append((solver, g))
     geo = next((g for s_, g in matched if s_.kernel == "ik"), None)
     kernels = step("kinematics: FK pose, FK position, Jacobians",
@@ -1233,4 +1365,5 @@ def build_kernels(model: Model, progress=None) -> KernelSet:
                     lambda: dynamics_kernels(model, d))
     if model.regressor:
         kernels += step("dynamics: the base regressor", lambda: regressor_kernels(model, d))
-    return KernelSet(model, d.lag, d.dynamics, geo, kernels, notes, d.ser)
+    return KernelSet(model, d.lag, d.dynamics, geo, kernels, notes, d.ser,
+                     {s_.kernel: g for s_, g in matched})

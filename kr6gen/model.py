@@ -452,10 +452,16 @@ _TOP = {"robot", "lengths", "chain", "dh", "tool", "frames", "joints", "gravity"
         "payload", "ik_newton"}
 
 
+# The built-in models, by the name `--model` takes where no file of that name exists:
+# the paper's 3-axis KR 6 (the default) and the KR 6 with its wrist (six axes).
+BUILTIN = {"kr6": "kr6.toml", "kr6_6axis": "kr6_6axis.toml"}
+
+
 def load_model(path: str | Path | None = None) -> Model:
-    """Load and validate a model file; None loads the built-in KR 6."""
-    if path is None:
-        ref = resources.files("kr6gen") / "robots" / "kr6.toml"
+    """Load and validate a model file; None loads the built-in KR 6, and a built-in
+    model's name (BUILTIN) that names no file loads that model."""
+    if path is None or (isinstance(path, str) and path in BUILTIN and not Path(path).exists()):
+        ref = resources.files("kr6gen") / "robots" / BUILTIN[path or "kr6"]
         text = ref.read_text(encoding="utf-8")
         path = Path(str(ref))
     else:

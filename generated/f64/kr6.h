@@ -69,6 +69,7 @@ extern "C" {
 #define KR6_BASE_AXIS (2) /* flag: IK target on the base axis (x = y = 0); q1 kept from q_prev */
 #define KR6_LIMITS (4) /* flag: the solution lies outside the model's joint limits */
 #define KR6_DAMPED (8) /* flag: J near singular; damped least-squares solution returned */
+#define KR6_WRIST_SINGULAR (32) /* flag: wrist axes 4 and 6 aligned (sin t5 within the orientation resolution of 0); t4, t6 split nearest q_prev */
 #define KR6_E_UNREACHABLE (-1) /* error: target out of reach; outputs set to q_prev */
 #define KR6_E_SHOULDER_AXIS (-2) /* error: target on the A2 axis (X = Z = 0); outputs set to q_prev */
 #define KR6_E_NOT_CONVERGED (-3) /* error: Newton iteration did not reach the tolerance; best iterate returned */

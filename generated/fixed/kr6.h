@@ -88,6 +88,7 @@ extern "C" {
 #define KR6X_LIMITS (4) /* flag: the solution lies outside the model's joint limits */
 #define KR6X_CLAMPED (16) /* flag: an input lay outside the declared domain and was saturated to it */
 #define KR6X_DAMPED (8) /* flag: J near singular; damped least-squares solution returned */
+#define KR6X_WRIST_SINGULAR (32) /* flag: wrist axes 4 and 6 aligned (sin t5 within the orientation resolution of 0); t4, t6 split nearest q_prev (no kernel of this variant returns it; defined as in the f64 and f32 variants) */
 #define KR6X_E_UNREACHABLE (-1) /* error: target out of reach; outputs set to q_prev */
 #define KR6X_E_SHOULDER_AXIS (-2) /* error: target on the A2 axis (X = Z = 0); outputs set to q_prev */
 #define KR6X_E_NOT_CONVERGED (-3) /* error: Newton iteration did not reach the tolerance; best iterate returned */

@@ -39,6 +39,7 @@
     X(KR6_BASE_AXIS, 2) \
     X(KR6_LIMITS, 4) \
     X(KR6_DAMPED, 8) \
+    X(KR6_WRIST_SINGULAR, 32) \
     X(KR6_E_UNREACHABLE, -1) \
     X(KR6_E_SHOULDER_AXIS, -2) \
     X(KR6_E_NOT_CONVERGED, -3) \

@@ -32,10 +32,18 @@ USES = {
 }
 
 
+def _template_uses(template: str | None) -> set[str]:
+    if template == "ik_opw.c.j2":
+        from ..ik import opw
+
+        return set(opw.USES)
+    return set(USES.get(template, set()))
+
+
 def uses(k: Kernel, model) -> set[str]:
     """The helpers a kernel's template calls (the Newton loop wraps angles only if
     the arm has a revolute joint)."""
-    out = set(USES.get(k.template, set()))
+    out = _template_uses(k.template)
     if k.template == "ik_newton.c.j2" and not any(j.revolute for j in model.joints):
         out.discard("wrap")
     return out
@@ -285,6 +293,8 @@ def accuracy_text(k: Kernel, ks: KernelSet, v: FloatVariant) -> str | None:
     """A sound bound on |output - exact| over the declared domain (expression kernels)."""
     if k.name == "forward_dynamics":
         return forward_dynamics_accuracy(ks, v)
+    if k.accuracy_of is not None:
+        return k.accuracy_of(v)
     if k.block is None:
         return None
     b, peak = block_bounds(k, ks, v), block_peak(k, ks, v)
@@ -344,6 +354,13 @@ def _rot_small(v: FloatVariant) -> float:
 
 
 def kernel_context(k: Kernel, ks: KernelSet, v: FloatVariant) -> dict:
+    kc = _kernel_context(k, ks, v)
+    if k.context_of is not None:
+        kc.update(k.context_of(v, ks.model.prefix))
+    return kc
+
+
+def _kernel_context(k: Kernel, ks: KernelSet, v: FloatVariant) -> dict:
     prefix = ks.model.prefix + "_"
     table = prefix + "sincos_"
     ret = "int" if k.returns_status else "void"

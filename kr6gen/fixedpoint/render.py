@@ -138,7 +138,8 @@ def build_fixed(ks: KernelSet, domain: FixedDomain | None = None) -> FixedSet:
         elif k.name == "ik_newton" and {"fk_position", "joint_velocity"} <= names:
             continue  # lowered below, once joint_velocity is
         else:
-            skipped.append((k.name, "procedural kernel: not yet generated in fixed point"))
+            skipped.append((k.name, k.fixed_reason
+                            or "procedural kernel: not yet generated in fixed point"))
     for k in ks.kernels:
         if k.name == "ik_newton" and {"fk_position", "joint_velocity"} <= names:
             missing = [n for n in ("fk_position", "joint_velocity") if n not in by]

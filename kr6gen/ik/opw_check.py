@@ -135,25 +135,41 @@ class Kernel:
         self.ch, self.params, self.variant = ch, det.params, variant
         self.lo, self.hi, self.vm = lo, hi, vm
         self.lib, self.ffi = opw.build_standalone(det.params, lo, hi, vm, variant, "opw")
-        self.T = variant.ctype
-        self.fk = opw.ChainFK(ch)
-        self.res = opw.resolution(variant, det.params)
+        self._bind("opw")
+
+    @classmethod
+    def of_library(cls, ch: Serial, params, lo, hi, vm, variant, lib, ffi, prefix: str):
+        """The kernels of a generated model's compiled variant (prefix_ik_pose_all,
+        prefix_ik_pose), as `kr6gen check` reaches them."""
+        self = cls.__new__(cls)
+        self.ch, self.params, self.variant = ch, params, variant
+        self.lo, self.hi, self.vm = lo, hi, vm
+        self.lib, self.ffi = lib, ffi
+        self._bind(prefix)
+        return self
+
+    def _bind(self, prefix: str):
+        self.T = self.variant.ctype
+        self.fk = opw.ChainFK(self.ch)
+        self.res = opw.resolution(self.variant, self.params)
+        self._all = getattr(self.lib, f"{prefix}_ik_pose_all")
+        self._nearest = getattr(self.lib, f"{prefix}_ik_pose")
 
     def all(self, R, p, q_prev):
         f, T = self.ffi, self.T
         q = f.new(f"{T}[48]")
         st = f.new("int[8]")
-        n = self.lib.opw_ik_pose_all(f.new(f"{T}[9]", [float(x) for x in np.ravel(R)]),
-                                     f.new(f"{T}[3]", [float(x) for x in p]),
-                                     f.new(f"{T}[6]", [float(x) for x in q_prev]), q, st)
+        n = self._all(f.new(f"{T}[9]", [float(x) for x in np.ravel(R)]),
+                      f.new(f"{T}[3]", [float(x) for x in p]),
+                      f.new(f"{T}[6]", [float(x) for x in q_prev]), q, st)
         return n, np.array(list(q)).reshape(8, 6), list(st)
 
     def nearest(self, R, p, q_prev):
         f, T = self.ffi, self.T
         q = f.new(f"{T}[6]")
-        s = self.lib.opw_ik_pose(f.new(f"{T}[9]", [float(x) for x in np.ravel(R)]),
-                                 f.new(f"{T}[3]", [float(x) for x in p]),
-                                 f.new(f"{T}[6]", [float(x) for x in q_prev]), q)
+        s = self._nearest(f.new(f"{T}[9]", [float(x) for x in np.ravel(R)]),
+                           f.new(f"{T}[3]", [float(x) for x in p]),
+                           f.new(f"{T}[6]", [float(x) for x in q_prev]), q)
         return s, np.array(list(q))
 
 

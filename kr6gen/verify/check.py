@@ -357,6 +357,70 @@ def check_joint_velocity(ck: CKernels, ks: KernelSet, n: int) -> Row:
                "DAMPED, finite (singular)", bad == 0, worst)
 
 
+def _opw_kernel(ck: CKernels, ks: KernelSet):
+    from ..ik import opw_check
+
+    m = ks.model
+    return opw_check.Kernel.of_library(
+        ks.serial, ks.solved["ik_pose_all"].params, [j.lower for j in m.joints],
+        [j.upper for j in m.joints], [j.max_speed for j in m.joints], ck.v, ck.lib, ck.ffi,
+        m.prefix)
+
+
+def check_ik_pose_all(ck: CKernels, ks: KernelSet, n: int) -> Row:
+    """Round trip: q uniform in the limits -> the chain's FK in double (numpy,
+    kr6gen.ik.opw.ChainFK) -> every solution with q_prev = q.  Holds: no NaN; the
+    solution labelled as q is returned (status >= 0); away from the elbow, wrist
+    and shoulder singularities (1e-4) it is q within 1e-9 rad (f64; f32: 1e-3);
+    every returned solution's FK is within the kernel's bound for its status
+    (kr6gen.ik.opw.fk_bound)."""
+    from ..ik import opw_check
+
+    K = _opw_kernel(ck, ks)
+    r = opw_check.round_trip(K, n, seed=31)
+    ok = (r["nan"] == 0 and r["label_missing"] == 0 and r["within_bound"] == r["solutions"]
+          and (ck.v.name != "f64" or r["recovered"] == r["away"]))
+    return Row(ck.v.name, "ik_pose_all", n, r["worst_dq_away"],
+               f"labelled solution returned {r['label_status_ok']}/{n}, recovered "
+               f"{r['recovered']}/{r['away']} away from singularities (within "
+               f"{opw_check.RECOVER[ck.v.name]:g} rad), {r['within_bound']}/{r['solutions']} "
+               f"solutions within their FK bound", ok, r["worst_ratio"])
+
+
+def check_ik_pose(ck: CKernels, ks: KernelSet, n: int) -> Row:
+    """The nearest solution: with q_prev = q (q uniform in the limits) it is one of
+    ik_pose_all's solutions, inside the limits, with ik_pose_all's status, and
+    no farther from q_prev (max_j |q_j - q_prev_j| / vmax_j) than any other of them
+    inside the limits; away from singularities it is q itself (as above)."""
+    from ..ik import opw, opw_check
+
+    K = _opw_kernel(ck, ks)
+    rng = np.random.default_rng(37)
+    Q = rng.uniform(K.lo, K.hi, size=(n, 6))
+    Ts = K.fk.batch(Q)
+    w = 1.0 / np.asarray(K.vm)
+    tol = opw_check.RECOVER[ck.v.name]
+    bad, worst = 0, 0.0
+    for q, T in zip(Q, Ts):
+        cnt, qs, st = K.all(T[:3, :3], T[:3, 3], q)
+        s, qn = K.nearest(T[:3, :3], T[:3, 3], q)
+        inside = [i for i in range(8) if st[i] >= 0 and not st[i] & opw.STATUS["LIMITS"]]
+        match = [i for i in inside if np.array_equal(qs[i], qn)]
+        d = float(np.max(w * np.abs(qn - q)))
+        closest = min((float(np.max(w * np.abs(qs[i] - q))) for i in inside), default=None)
+        cond = opw.conditioning(K.params, q)
+        away = min(cond["elbow"], cond["wrist"], cond["shoulder"] / K.params.size) >= \
+            opw_check.AWAY
+        dq = float(np.max(np.abs(qn - q)))
+        if away:
+            worst = max(worst, dq)
+        if not (match and s == st[match[0]] and d <= closest and (not away or dq <= tol)):
+            bad += 1
+    return Row(ck.v.name, "ik_pose", n, worst,
+               f"one of ik_pose_all's in-limit solutions, the nearest; q recovered within "
+               f"{tol:g} rad away from singularities", bad == 0, worst / tol)
+
+
 def check_all(ks: KernelSet, variant: FloatVariant, lib, ffi, n: int = 300) -> list[Row]:
     ck = CKernels(lib, ffi, variant, ks.model.prefix)
     rows = []
@@ -371,4 +435,8 @@ def check_all(ks: KernelSet, variant: FloatVariant, lib, ffi, n: int = 300) -> l
             rows.append(check_forward_dynamics(ck, ks, n))
         elif k.name == "joint_velocity":
             rows.append(check_joint_velocity(ck, ks, n))
+        elif k.name == "ik_pose_all":
+            rows.append(check_ik_pose_all(ck, ks, n))
+        elif k.name == "ik_pose":
+            rows.append(check_ik_pose(ck, ks, n))
     return rows
