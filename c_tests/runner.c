@@ -167,9 +167,9 @@ static void to_double(double *dst, const real *src, int n)
  * kr6g_chain from the base frame (R = I, p = 0), the position of the chain's
  * end [m]. Its rounding is within KR6G_FK_ERROR (kr6gen.golden.fk_table_error),
  * which every residual tolerance includes. */
-static void fk_ref(const double q[NJ], double p[3])
+static void fk_ref_pose(const double q[NJ], double R[3][3], double p[3])
 {
-    double R[3][3], x, c, s, a, b;
+    double x, c, s, a, b;
     int f, i, k, u, w;
     for (i = 0; i < 3; ++i) {
         for (k = 0; k < 3; ++k) {
@@ -199,6 +199,12 @@ static void fk_ref(const double q[NJ], double p[3])
             }
         }
     }
+}
+
+static void fk_ref(const double q[NJ], double p[3])
+{
+    double R[3][3];
+    fk_ref_pose(q, R, p);
 }
 
 static double fk_residual(const real *q, const double target[3])
@@ -419,6 +425,154 @@ static void check_ik(void)
 #endif
 }
 
+/* The angle [rad] between the orientations Rt (row-major) and R: of Rt^T R, from
+ * its skew part and trace (exact for small angles). */
+static double rot_distance(const double Rt[9], double R[3][3])
+{
+    double M[3][3], w0, w1, w2;
+    int i, k;
+    for (i = 0; i < 3; ++i) {
+        for (k = 0; k < 3; ++k) {
+            M[i][k] = Rt[i] * R[0][k] + Rt[3 + i] * R[1][k] + Rt[6 + i] * R[2][k];
+        }
+    }
+    w0 = 0.5 * (M[2][1] - M[1][2]);
+    w1 = 0.5 * (M[0][2] - M[2][0]);
+    w2 = 0.5 * (M[1][0] - M[0][1]);
+    return atan2(sqrt(w0 * w0 + w1 * w1 + w2 * w2), 0.5 * (M[0][0] + M[1][1] + M[2][2] - 1.0));
+}
+
+static void check_pose(void)
+{
+#ifdef KR6G_N_POSE
+    int i, j, s;
+    double worst_res = 0.0, worst_ang = 0.0;
+    for (i = 0; i < KR6G_N_POSE; ++i) {
+        const kr6g_pose_case *c = &kr6g_pose_cases[i];
+        real R[9], p[3], qp[6], q[48], qn[6];
+        int st[8], n, sn, ok = 1, exact;
+        char why[200];
+        why[0] = '\0';
+        exact = load(R, c->R[VI], 9) & load(p, c->p[VI], 3) & load(qp, c->q_prev, 6);
+        exact &= poison(c->poison, 1, R, 9) & poison(c->poison, 2, p, 3) &
+                 poison(c->poison, 3, qp, 6);
+        fill_nan(q, 48);
+        fill_nan(qn, 6);
+        for (s = 0; s < 8; ++s) {
+            st[s] = 12345;
+        }
+        n = KR6G_FN(ik_pose_all)(R, p, qp, q, st);
+        sn = KR6G_FN(ik_pose)(R, p, qp, qn);
+        if (!exact) {
+            ok = 0;
+            sprintf(why, "golden input not exactly representable, or a poison index outside it");
+        }
+        if (n != c->count[VI]) {
+            ok = 0;
+            sprintf(why, "returned %d, expected %d", n, c->count[VI]);
+        }
+        for (s = 0; s < 48; ++s) {
+            if (!finite_d((double)q[s])) {
+                ok = 0;
+                sprintf(why, "q[%d] not finite", s);
+            }
+        }
+        for (s = 0; s < 8 && c->mode == 0; ++s) {
+            double qd[6], Rr[3][3], pr[3], res, rot, ang;
+            if (st[s] != c->status[VI][s]) {
+                ok = 0;
+                sprintf(why, "solution %d: status %d, expected %d", s, st[s], c->status[VI][s]);
+                continue;
+            }
+            if (st[s] < 0) {
+                if (!equal_n(q + 6 * s, c->q_prev, 6)) {
+                    ok = 0;
+                    sprintf(why, "solution %d: E_UNREACHABLE but q != q_prev", s);
+                }
+                continue;
+            }
+            to_double(qd, q + 6 * s, 6);
+            fk_ref_pose(qd, Rr, pr);
+            res = dist_n(pr, c->p[VI], 3);
+            rot = rot_distance(c->R[VI], Rr);
+            if (res / c->pos_tol[VI][s] > worst_res) {
+                worst_res = res / c->pos_tol[VI][s];
+            }
+            if (rot / c->rot_tol[VI][s] > worst_res) {
+                worst_res = rot / c->rot_tol[VI][s];
+            }
+            if (!(res <= c->pos_tol[VI][s]) || !(rot <= c->rot_tol[VI][s])) {
+                ok = 0;
+                sprintf(why, "solution %d: FK residual %.3g m, %.3g rad > %.3g m, %.3g rad", s,
+                        res, rot, c->pos_tol[VI][s], c->rot_tol[VI][s]);
+            }
+            if (c->ang_tol[VI][s] >= 0.0) {
+                ang = dist_n(qd, c->q[VI][s], 6);
+                if (ang / c->ang_tol[VI][s] > worst_ang) {
+                    worst_ang = ang / c->ang_tol[VI][s];
+                }
+                if (!(ang <= c->ang_tol[VI][s])) {
+                    ok = 0;
+                    sprintf(why, "solution %d: |q - q_expected| = %.3g rad > %.3g rad", s, ang,
+                            c->ang_tol[VI][s]);
+                }
+            }
+        }
+        if (c->mode != 0) {
+            for (s = 0; s < 8; ++s) {
+                if (st[s] != c->status[VI][s]) {
+                    ok = 0;
+                    sprintf(why, "solution %d: status %d, expected %d", s, st[s],
+                            c->status[VI][s]);
+                }
+                for (j = 0; j < 6; ++j) {
+                    double want = c->mode == 1 ? c->q_prev[j] : 0.0;
+                    if (!((double)q[6 * s + j] == want)) {
+                        ok = 0;
+                        sprintf(why, "solution %d: q[%d] = %.17g, expected %.17g", s, j,
+                                (double)q[6 * s + j], want);
+                    }
+                }
+            }
+        }
+        /* the nearest solution: its status, and exactly ik_pose_all's angles of one of
+         * the solutions of that posture (the bits of nearest); none (0): q == q_prev
+         * (q == 0 for a non-finite q_prev) */
+        if (sn != c->nearest_status[VI]) {
+            ok = 0;
+            sprintf(why, "ik_pose returned %d, expected %d", sn, c->nearest_status[VI]);
+        }
+        {
+            int b, found = 0;
+            for (b = 0; b < 8; ++b) {
+                if ((c->nearest[VI] >> b) & 1) {
+                    int same = 1;
+                    for (j = 0; j < 6; ++j) {
+                        same = same && (qn[j] == q[6 * b + j]);
+                    }
+                    found = found || same;
+                }
+            }
+            if (c->nearest[VI] == 0) {
+                found = 1;
+                for (j = 0; j < 6; ++j) {
+                    double want = c->mode == 2 ? 0.0 : c->q_prev[j];
+                    found = found && ((double)qn[j] == want);
+                }
+            }
+            if (!found) {
+                ok = 0;
+                sprintf(why, "ik_pose's q is none of the expected solutions (mask %d)",
+                        c->nearest[VI]);
+            }
+        }
+        result("ik_pose_all", i, c->what, ok, why);
+    }
+    printf("%-18s %3d cases    worst residual/tol %.3g, angle/tol %.3g\n", "ik_pose_all",
+           KR6G_N_POSE, worst_res, worst_ang);
+#endif
+}
+
 static void check_newton(void)
 {
     int i;
@@ -627,6 +781,7 @@ int main(int argc, char **argv)
     KR6G_EXPR_KERNELS(RUN_EXPR)
 #undef RUN_EXPR
     check_ik();
+    check_pose();
     check_newton();
     check_fd();
     check_jv();

@@ -1403,6 +1403,11 @@ def render(ks: KernelSet) -> str:
              "joint velocity. mode 0: status, |qd - J^+ v| <= tol (running bound of the J "
              "block and the regular solve: J^-1 v, n = 3; minimum-norm, n > 3; least squares, "
              "n < 3); 1 damped: status, |qd|_2 <= norm_max; 2: status, qd == 0")
+    if "ik_pose_all" in ks.solved:
+        from .ik import opw_golden
+
+        L.extend(opw_golden.table_lines(ks, [VARIANTS[vn] for vn in VARIANT_ORDER], g.fk_err,
+                                        low, G, lit, tarr, iarr, cstr, _rows))
     w(f"#endif /* {G}_SIZES_ONLY */")
     w(f"#endif /* {G}_GOLDEN_H */")
     return "\n".join(L) + "\n"

@@ -39,7 +39,7 @@ def six(tmp_path_factory):
         v = VARIANTS[name]
         lib, ffi = build(out / name, prefix=model.prefix, std=v.std)
         libs[name] = check.CKernels(lib, ffi, v, model.prefix)
-    return {"model": model, "ks": ks, "files": files, "c": libs}
+    return {"model": model, "ks": ks, "files": files, "c": libs, "out": out}
 
 
 def test_the_builtin_name_loads_the_six_axis_model():
@@ -146,3 +146,36 @@ def test_the_ur5_is_refused_with_its_reason():
 def test_other_joint_counts_get_no_note():
     det, why = opw_ik(load_model())
     assert det is None and why == ""
+
+
+@pytest.mark.parametrize("variant", ["f64", "f32"])
+def test_the_pure_c_runner_holds_the_pose_golden_vectors(six, variant, tmp_path):
+    """c_tests/runner.c's check_pose on the generation's golden pose cases
+    (kr6gen/ik/opw_golden.py: 20 random poses, the wrist, shoulder and elbow
+    singular ones, q_prev 30 deg away, unreachable, NaN, a non-orthonormal R,
+    an infinite q_prev): every case passes, and a kernel whose flipped wrist
+    turns t6 by 3.1415926 instead of pi fails them."""
+    import shutil
+
+    from test_c_tests import closing_line, golden_counts, make, need
+
+    need("make", "make")
+    need("gcc", "gcc")
+    out, prefix = six["out"], six["model"].prefix
+    assert "#define KR6G_N_POSE" in (out / "golden" / f"{prefix}_golden.h").read_text()
+    r = make(f"run-gcc-{variant}", (out, out / "golden"), build=tmp_path / "build")
+    passed, failed = closing_line(r.stdout)
+    fails = [ln for ln in r.stdout.splitlines() if ln.startswith("FAIL")]
+    assert failed == 0 and not fails and r.returncode == 0, "\n".join(fails[:20])
+    assert passed == golden_counts(out / "golden", prefix)
+    assert "ik_pose_all         " in r.stdout
+    # the mutant
+    mut = tmp_path / "mutant"
+    shutil.copytree(out, mut)
+    src = mut / variant / f"{prefix}.c"
+    text = src.read_text()
+    pi = "3.1415926535897931" if variant == "f64" else "3.14159274F"
+    assert text.count(f"th6 + {pi}") == 1
+    src.write_text(text.replace(f"th6 + {pi}", "th6 + 3.1415926" + ("" if variant == "f64" else "F")))
+    r = make(f"run-gcc-{variant}", (mut, mut / "golden"), build=tmp_path / "build-mutant")
+    assert r.returncode != 0 and any(ln.startswith("FAIL ik_pose_all") for ln in r.stdout.splitlines())
