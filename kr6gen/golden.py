@@ -436,7 +436,8 @@ class Golden:
         q = f32(np.vstack([cases.joint_samples(m, N_RANDOM), self.special_configs()]))
         qd, qdd = cases.velocity_samples(m, q.shape[0])
         qd, qdd = self.tame(q, f32(qd), f32(qdd),
-                            [k.block for k in self.ks.kernels if k.block is not None])
+                            [k.block for k in self.ks.kernels if k.block is not None
+                             and not _takes_payload(k)])
         return {"q": q, "qd": qd, "qdd": qdd}
 
     def tame(self, q, qd, qdd, blocks):
@@ -469,6 +470,11 @@ class Golden:
         N = pool["q"].shape[0]
         for k in self.ks.kernels:
             if k.block is None:
+                continue
+            if _takes_payload(k):
+                self.notes.append(f"{k.name}: the runner calls expression kernels with "
+                                  f"(q, qd, qdd) only, not the runtime payload (kr6gen check "
+                                  f"and the tests verify it)")
                 continue
             ins = [a.name for a in k.args if not a.out]
             if ins != ["q", "qd", "qdd"][: len(ins)]:
@@ -1207,6 +1213,12 @@ def _rows(rows, indent="    ") -> list[str]:
 def _pair(xs, fmt=arr) -> str:
     """A per-variant pair {f64, f32} of arrays."""
     return "{" + fmt(xs[0]) + ", " + fmt(xs[1]) + "}"
+
+
+def _takes_payload(k) -> bool:
+    """A runtime payload kernel (kr6gen.payload_kernels): its payload argument is no
+    input the C runner's expression-kernel table has."""
+    return any(a.name == "payload" and not a.out for a in k.args)
 
 
 def render(ks: KernelSet) -> str:

@@ -1233,4 +1233,9 @@ def build_kernels(model: Model, progress=None) -> KernelSet:
                     lambda: dynamics_kernels(model, d))
     if model.regressor:
         kernels += step("dynamics: the base regressor", lambda: regressor_kernels(model, d))
+    if model.payload_range is not None:
+        from .payload_kernels import payload_kernels
+
+        kernels += step("dynamics: D, c and tau with a runtime payload",
+                        lambda: payload_kernels(model, d))
     return KernelSet(model, d.lag, d.dynamics, geo, kernels, notes, d.ser)

@@ -35,6 +35,7 @@ import numpy as np
 
 from .fields import LENGTH_WHY, MAX_LENGTH, ModelError, Reader, check_text, shown
 from .inertia import LinkInertia, parse_inertia
+from .payload import PayloadRange, parse_payload_range
 
 
 # --------------------------------------------------------------------------
@@ -173,6 +174,8 @@ class Model:
     warnings: tuple[str, ...] = ()  # data kept with a warning ("field: reason")
     friction: bool = True  # [dynamics] friction: the drives' friction in the dynamics
     regressor: bool = False  # [dynamics] regressor: the base regressor kernel
+    # [payload_range]: the range of the runtime payload kernels' payload argument
+    payload_range: PayloadRange | None = None
 
     @property
     def reflected_inertia(self) -> list[float]:
@@ -449,7 +452,7 @@ def _kind(mode: int) -> str:
 
 _TOP = {"robot", "lengths", "chain", "dh", "tool", "frames", "joints", "gravity", "links",
         "dynamics",
-        "payload", "ik_newton"}
+        "payload", "payload_range", "ik_newton"}
 
 
 def load_model(path: str | Path | None = None) -> Model:
@@ -603,6 +606,8 @@ def parse_model(text: str, path: str | Path = "<string>") -> Model:
     payload = None
     if "payload" in data:
         payload = parse_inertia(rd, data["payload"], "payload", frames=("end",))
+    payload_range = parse_payload_range(rd, data["payload_range"]) \
+        if "payload_range" in data else None
 
     nt = data.get("ik_newton", {})
     rd.table(nt, "ik_newton", {"tolerance_m", "max_iterations", "max_step_deg", "max_step_m",
@@ -649,7 +654,7 @@ def parse_model(text: str, path: str | Path = "<string>") -> Model:
                   length_sources=length_sources, chain=chain, joints=tuple(joints),
                   gravity=gravity, links=tuple(links), payload=payload, newton=newton,
                   source_text=text, frames=frames, warnings=tuple(warnings),
-                  friction=friction, regressor=with_regressor)
+                  friction=friction, regressor=with_regressor, payload_range=payload_range)
     check_servable(rd, model)
     return model
 
@@ -929,10 +934,15 @@ def dynamics_magnitude(m: Model) -> dict[str, float]:
 
 
 def domain_box(model) -> dict[str, tuple[float, float]]:
-    """The declared domain: joint limits, speed and acceleration limits."""
+    """The declared domain: joint limits, speed and acceleration limits, and with a
+    [payload_range] the box of the runtime payload's ten parameters
+    (kr6gen.payload.PayloadRange.parameter_box)."""
     box = {}
     for i, j in enumerate(model.joints):
         box[f"q[{i}]"] = (j.lower, j.upper)
         box[f"qd[{i}]"] = (-j.max_speed, j.max_speed)
         box[f"qdd[{i}]"] = (-j.max_accel, j.max_accel)
+    if getattr(model, "payload_range", None) is not None:
+        for i, iv in enumerate(model.payload_range.parameter_box()):
+            box[f"payload[{i}]"] = iv
     return box

@@ -206,6 +206,10 @@ def model_lines(model) -> list[str]:
                 ("yz", 1, 2))) + " kg m^2"))
     if model.payload is None:
         out.append("  no payload")
+    if getattr(model, "payload_range", None) is not None:
+        from ..payload import range_lines
+
+        out.extend("  " + x for x in range_lines(model.payload_range))
     nt = model.newton
     out.append(f"Newton IK: tolerance {_n(nt.tolerance)} m, at most {nt.max_iterations} "
                f"iterations, steps of at most {_n(math.degrees(nt.max_step))} deg;")
@@ -294,6 +298,7 @@ def accuracy_text(k: Kernel, ks: KernelSet, v: FloatVariant) -> str | None:
     return (f"|{out.name}[i] - exact| <= {stated(max(b.values()))} {out.unit} for every q within the joint "
             f"limits{', |qd| within the speed limits' if any(a.name == 'qd' for a in k.args) else ''}"
             f"{', |qdd| within the acceleration limits' if any(a.name == 'qdd' for a in k.args) else ''}"
+            f"{', the payload within the declared range' if any(a.name == 'payload' for a in k.args) else ''}"
             f" (running error analysis over the domain; {trig_note(v)})")
 
 

@@ -63,6 +63,8 @@ def build_fixed(ks: KernelSet, domain: FixedDomain | None = None) -> FixedSet:
         return _CACHE[key][1]
     dom = domain or FixedDomain.from_model(ks.model)
     intervals = {a: dom.intervals(a) for a in ("q", "qd", "qdd")}
+    if ks.model.payload_range is not None:  # the runtime payload kernels' argument
+        intervals["payload"] = ks.model.payload_range.parameter_box()
     fq = angle_format(intervals["q"])
     px = ks.model.prefix + "x_"
     sc = make_sincos(fq, px + "sincos")

@@ -83,6 +83,8 @@ def domain_inputs(ks: KernelSet, k: Kernel, n: int) -> list[np.ndarray]:
     q = np.vstack([cases.joint_samples(m, n), cases.singular_configs(m, ks.geometry)])
     qd, qdd = cases.velocity_samples(m, q.shape[0])
     pool = {"q": q, "qd": qd, "qdd": qdd}
+    if m.payload_range is not None:  # the runtime payload kernels': payloads of the range
+        pool["payload"] = m.payload_range.samples(q.shape[0])
     return [pool[name] for name, _ in expr_inputs(k)]
 
 
@@ -371,4 +373,9 @@ def check_all(ks: KernelSet, variant: FloatVariant, lib, ffi, n: int = 300) -> l
             rows.append(check_forward_dynamics(ck, ks, n))
         elif k.name == "joint_velocity":
             rows.append(check_joint_velocity(ck, ks, n))
+    if ks.model.payload_range is not None:  # the runtime payload kernels at baked payloads
+        from .payload_check import BAKED, check_payload_baked
+
+        rows += [check_payload_baked(ck, ks, k, max(20, n // 10)) for k in ks.kernels
+                 if k.name in BAKED]
     return rows
