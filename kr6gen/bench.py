@@ -120,6 +120,15 @@ ARM_TARGETS = [
      ("max_rss_bytes",), 4e9),
 ]
 
+# The runtime payload's target (issue 19; models with a [payload_range]), f64, -O2, one
+# run: the payload-argument inverse dynamics at most 1.5x the time of the baked one,
+# i.e. baked / payload >= 1 / 1.5
+PAYLOAD_TARGETS = [
+    ("payload_inverse_dynamics_vs_baked", "payload-argument inverse dynamics <= 1.5x the "
+     "baked one (shown: baked ns / payload ns, >= 0.667)", "speedup",
+     ("f64/inverse_dynamics", "f64/inverse_dynamics_payload"), 1 / 1.5),
+]
+
 PAPER_IK = {"seconds": 0.55e-3, "hardware": "Analog Devices SHARC DSP",
             "source": "Archila & Dutra (2008)"}
 
@@ -962,6 +971,8 @@ def run(args) -> int:
         doc["chart"] = os.path.relpath(st.chart, st.report.parent)
     doc["targets"] = evaluate_targets(doc)
     doc["arm_targets"] = evaluate_targets(doc, ARM_TARGETS)
+    if model.payload_range is not None:
+        doc["arm_targets"] += evaluate_targets(doc, PAYLOAD_TARGETS)
     doc["machine"]["loadavg_end"] = list(os.getloadavg()) if hasattr(os, "getloadavg") else None
     doc["elapsed_seconds"] = time.perf_counter() - t_start
     out_json = st.out / "bench.json"

@@ -7,6 +7,7 @@ BENCH_NIN sets per argument name, drawn once from a fixed seed:
     tau               uniform in +-300 N m
     v                 uniform in +-1 m/s per axis
     p                 FK of q (reachable targets for the closed-form IK)
+    payload           payloads of the model's [payload_range] (PayloadRange.samples)
     q_prev            q + uniform +-5 deg (IK continuity input)
     target, q_init    FK of well-conditioned q_true; q_true + 2 deg per joint with
                       random signs: the warm start of the Newton benchmark
@@ -128,6 +129,9 @@ def make_inputs(model: Model) -> tuple[dict[str, np.ndarray], list[str]]:
     target = np.array([fk(x) for x in qt])
     data = {"q": q, "qd": qd, "qdd": qdd, "tau": tau, "v": v, "p": p, "q_prev": q_prev,
             "q_true": qt, "q_init": q_init, "target": target}
+    if getattr(model, "payload_range", None) is not None:
+        # the runtime payload kernels': payloads of the declared range
+        data["payload"] = model.payload_range.samples(NIN)
     return data, notes
 
 
