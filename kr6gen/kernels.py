@@ -1205,6 +1205,8 @@ class KernelSet:
 def build_kernels(model: Model, progress=None) -> KernelSet:
     import time
 
+    from .ik.pose_newton import MIN_JOINTS as POSE_NEWTON_MIN_JOINTS, pose_newton_kernels
+
     def step(label, fn):
         t0 = time.perf_counter()
         out = fn()
@@ -1229,6 +1231,8 @@ def build_kernels(model: Model, progress=None) -> KernelSet:
         kernels += step(f"inverse kinematics: {solver.label}",
                         lambda solver=solver, g=g: solver.kernels(model, d, g))
     kernels += step("inverse kinematics: Newton", lambda: newton_kernels(model, d))
+    if model.n >= POSE_NEWTON_MIN_JOINTS:
+        kernels += step("inverse kinematics: pose Newton", lambda: pose_newton_kernels(model, d, kernels))
     kernels += step("dynamics: D, H_i, h, c, tau, forward dynamics, energies",
                     lambda: dynamics_kernels(model, d))
     if model.regressor:

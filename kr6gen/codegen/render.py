@@ -27,6 +27,7 @@ from .variants import FloatVariant, position_resolution, reach_band
 USES = {
     "ik.c.j2": {"finite", "wrap", "atan2"},
     "ik_newton.c.j2": {"finite", "dls", "wrap"},
+    "ik_pose_newton.c.j2": {"finite", "wrap", "atan2"},
     "joint_velocity.c.j2": {"finite", "dls"},
     "forward_dynamics.c.j2": {"finite"},
 }
@@ -36,7 +37,8 @@ def uses(k: Kernel, model) -> set[str]:
     """The helpers a kernel's template calls (the Newton loop wraps angles only if
     the arm has a revolute joint)."""
     out = set(USES.get(k.template, set()))
-    if k.template == "ik_newton.c.j2" and not any(j.revolute for j in model.joints):
+    if k.template in ("ik_newton.c.j2", "ik_pose_newton.c.j2") and \
+            not any(j.revolute for j in model.joints):
         out.discard("wrap")
     return out
 

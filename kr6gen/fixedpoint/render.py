@@ -137,6 +137,10 @@ def build_fixed(ks: KernelSet, domain: FixedDomain | None = None) -> FixedSet:
             lower(k, lower_joint_velocity, k, intervals, sc)
         elif k.name == "ik_newton" and {"fk_position", "joint_velocity"} <= names:
             continue  # lowered below, once joint_velocity is
+        elif k.name == "ik_pose_newton":
+            from ..ik.pose_newton import FIXED_POINT_REASON
+
+            skipped.append((k.name, FIXED_POINT_REASON))
         else:
             skipped.append((k.name, "procedural kernel: not yet generated in fixed point"))
     for k in ks.kernels:
