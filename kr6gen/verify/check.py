@@ -367,6 +367,10 @@ def check_all(ks: KernelSet, variant: FloatVariant, lib, ffi, n: int = 300) -> l
             rows.append(check_ik(ck, ks, n))
         elif k.name == "ik_newton":
             rows.append(check_newton(ck, ks, n))
+        elif k.name == "ik_pose_newton":
+            from ..ik.pose_newton_check import check_pose_newton
+
+            rows.append(check_pose_newton(ck, ks, n))
         elif k.name == "forward_dynamics":
             rows.append(check_forward_dynamics(ck, ks, n))
         elif k.name == "joint_velocity":
