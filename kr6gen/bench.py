@@ -114,6 +114,8 @@ ARM_TARGETS = [
      "accelerations) with sympy.cse", "ops", ("mass_matrix",), 0.7),
     ("arm_ops_gravity", "gravity: operations <= 0.7x the plain SymPy Newton-Euler with "
      "sympy.cse", "ops", ("gravity",), 0.7),
+    ("arm_ik_pose_newton_warm_ns", "pose Newton IK from a 2 deg warm start <= 1 us (6 joints), "
+     "to 1 um and 1 urad", "below", ("f64/ik_pose_newton",), 1000.0),
     ("arm_generation_seconds", "generation <= 60 s for 6 joints, <= 180 s for 7",
      "generation", ("seconds",), None),
     ("arm_generation_memory", "generation peak memory <= 4 GB", "generation",

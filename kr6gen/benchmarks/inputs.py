@@ -10,14 +10,16 @@ BENCH_NIN sets per argument name, drawn once from a fixed seed:
     q_prev            q + uniform +-5 deg (IK continuity input)
     target, q_init    FK of well-conditioned q_true; q_true + 2 deg per joint with
                       random signs: the warm start of the Newton benchmark
+    pose              the end frame's [R | p] (fk_pose's layout) at q_true: the pose
+                      Newton's target from the same warm start
     anything else     uniform in [-1, 1], with a note
 
 FK and the position Jacobian are evaluated numerically from the arm as
 kr6gen.benchmarks.pin_model describes it (the joint placements of the exact
 chain, rounded once to double), for any number of joints and any joint kind.
 
-Scalars passed by value come from SCALARS (tol 1 um: the Newton target of the
-benchmark; the model's iteration cap; branch 0, elbow up).
+Scalars passed by value come from SCALARS (tol and tol_p 1 um: the Newton target
+of the benchmark, tol_r 1 urad; the model's iteration cap; branch 0, elbow up).
 """
 
 from __future__ import annotations
@@ -70,6 +72,9 @@ def kinematics(model: Model):
     def fk(q):
         return frames(q)[1][:3, 3].copy()
 
+    def fk_pose(q):
+        return frames(q)[1][:3, :4].ravel().copy()
+
     def jac(q):
         fr, E = frames(q)
         pe = E[:3, 3]
@@ -79,6 +84,7 @@ def kinematics(model: Model):
             cols.append(np.cross(z, pe - T[:3, 3]) if b.kind == "R" else z)
         return np.array(cols).T
 
+    fk.pose = fk_pose
     return fk, jac
 
 
@@ -127,11 +133,12 @@ def make_inputs(model: Model) -> tuple[dict[str, np.ndarray], list[str]]:
     q_init = qt + signs * math.radians(WARM_START_DEG)
     target = np.array([fk(x) for x in qt])
     data = {"q": q, "qd": qd, "qdd": qdd, "tau": tau, "v": v, "p": p, "q_prev": q_prev,
-            "q_true": qt, "q_init": q_init, "target": target}
+            "q_true": qt, "q_init": q_init, "target": target,
+            "pose": np.array([fk.pose(x) for x in qt])}
     return data, notes
 
 
-SCALARS = {"tol": NEWTON_TOL, "branch": 0}
+SCALARS = {"tol": NEWTON_TOL, "tol_p": NEWTON_TOL, "tol_r": 1e-6, "branch": 0}
 
 
 def scalar_value(name: str, ctype: str, model: Model) -> str:
