@@ -73,7 +73,7 @@ def pin_map(n: int) -> dict:
 
 
 PIN_TOL = 1e-9  # relative agreement required before Pinocchio is timed
-SCALAR_ARGS = ("tol", "max_iter", "branch")  # by-value inputs the harness knows
+SCALAR_ARGS = ("tol", "tol_p", "tol_r", "max_iter", "branch")  # by-value inputs the harness knows
 
 # The targets the lead works towards (f64, host, -O2, one run)
 TARGETS = [
