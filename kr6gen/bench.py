@@ -73,7 +73,7 @@ def pin_map(n: int) -> dict:
 
 
 PIN_TOL = 1e-9  # relative agreement required before Pinocchio is timed
-SCALAR_ARGS = ("tol", "max_iter", "branch")  # by-value inputs the harness knows
+SCALAR_ARGS = ("tol", "tol_p", "tol_r", "max_iter", "branch")  # by-value inputs the harness knows
 
 # The targets the lead works towards (f64, host, -O2, one run)
 TARGETS = [
@@ -114,6 +114,8 @@ ARM_TARGETS = [
      "accelerations) with sympy.cse", "ops", ("mass_matrix",), 0.7),
     ("arm_ops_gravity", "gravity: operations <= 0.7x the plain SymPy Newton-Euler with "
      "sympy.cse", "ops", ("gravity",), 0.7),
+    ("arm_ik_pose_newton_warm_ns", "pose Newton IK from a 2 deg warm start <= 1 us (6 joints), "
+     "to 1 um and 1 urad", "below", ("f64/ik_pose_newton",), 1000.0),
     ("arm_generation_seconds", "generation <= 60 s for 6 joints, <= 180 s for 7",
      "generation", ("seconds",), None),
     ("arm_generation_memory", "generation peak memory <= 4 GB", "generation",
