@@ -1349,13 +1349,19 @@ def build_kernels(model: Model, progress=None) -> KernelSet:
     d = Derivation.of(model)
     notes = []
     matched = []
+    refused = []
     for solver in IK_SOLVERS:
         g, why = solver.match(model)
         if g is None and why:
-            notes.append(f"{solver.kernel} ({solver.label}) left out: {why}; ik_newton serves "
-                         f"this chain")
+            refused.append((solver, why))
         elif g is not None:
             matched.append((solver, g))
+    for solver, why in refused:
+        serves = [s_.kernel for s_, _ in matched] + ["ik_newton"] + (
+            ["ik_pose_newton"] if model.n >= POSE_NEWTON_MIN_JOINTS else [])
+        notes.append(f"{solver.kernel} ({solver.label}) left out: {why}; "
+                     f"{', '.join(serves[:-1]) + ' and ' if len(serves) > 1 else ''}{serves[-1]} "
+                     f"serve{'' if len(serves) > 1 else 's'} this chain")
     geo = next((g for s_, g in matched if s_.kernel == "ik"), None)
     kernels = step("kinematics: FK pose, FK position, Jacobians",
                    lambda: kinematics_kernels(model, d, geo))
@@ -1364,7 +1370,8 @@ def build_kernels(model: Model, progress=None) -> KernelSet:
                         lambda solver=solver, g=g: solver.kernels(model, d, g))
     kernels += step("inverse kinematics: Newton", lambda: newton_kernels(model, d))
     if model.n >= POSE_NEWTON_MIN_JOINTS:
-        kernels += step("inverse kinematics: pose Newton", lambda: pose_newton_kernels(model, d, kernels))
+        kernels += step("inverse kinematics: pose Newton",
+                        lambda: pose_newton_kernels(model, d, kernels))
     kernels += step("dynamics: D, H_i, h, c, tau, forward dynamics, energies",
                     lambda: dynamics_kernels(model, d))
     if model.regressor:

@@ -154,7 +154,7 @@ def test_the_pure_c_runner_holds_the_pose_golden_vectors(six, variant, tmp_path)
     (kr6gen/ik/opw_golden.py: 20 random poses, the wrist, shoulder and elbow
     singular ones, q_prev 30 deg away, unreachable, NaN, a non-orthonormal R,
     an infinite q_prev): every case passes, and a kernel whose flipped wrist
-    turns t6 by 3.1415926 instead of pi fails them."""
+    turns t6 by 3.1415926 (f32: 3.142) instead of pi fails them."""
     import shutil
 
     from test_c_tests import closing_line, golden_counts, make, need
@@ -176,6 +176,8 @@ def test_the_pure_c_runner_holds_the_pose_golden_vectors(six, variant, tmp_path)
     text = src.read_text()
     pi = "3.1415926535897931" if variant == "f64" else "3.14159274F"
     assert text.count(f"th6 + {pi}") == 1
-    src.write_text(text.replace(f"th6 + {pi}", "th6 + 3.1415926" + ("" if variant == "f64" else "F")))
+    # 5e-8 rad off in f64 (its rotation bound 3.8e-14 rad), 4e-4 rad in f32 (1.2e-5 rad)
+    src.write_text(text.replace(f"th6 + {pi}", "th6 + " + ("3.1415926" if variant == "f64"
+                                                         else "3.142F")))
     r = make(f"run-gcc-{variant}", (mut, mut / "golden"), build=tmp_path / "build-mutant")
     assert r.returncode != 0 and any(ln.startswith("FAIL ik_pose_all") for ln in r.stdout.splitlines())

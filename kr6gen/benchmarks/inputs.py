@@ -135,7 +135,9 @@ def make_inputs(model: Model) -> tuple[dict[str, np.ndarray], list[str]]:
     target = np.array([fk(x) for x in qt])
     data = {"q": q, "qd": qd, "qdd": qdd, "tau": tau, "v": v, "p": p, "q_prev": q_prev,
             "q_true": qt, "q_init": q_init, "target": target,
-            "pose": np.array([fk.pose(x) for x in qt])}
+            "pose": np.array([fk.pose(x) for x in qt]),
+            # the closed-form pose IK's target orientation, of the same q as p
+            "R": np.array([fk.pose(x) for x in q])[:, [0, 1, 2, 4, 5, 6, 8, 9, 10]]}
     if getattr(model, "payload_range", None) is not None:
         # the runtime payload kernels': payloads of the declared range
         data["payload"] = model.payload_range.samples(NIN)
