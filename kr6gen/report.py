@@ -51,7 +51,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--model", help="robot model file (TOML); default: the built-in KR 6")
     parser.add_argument("--out", default=str(DEFAULT_OUT),
                         help="output folder for REPORT.md, report.json and the PNG figures "
-                             "(default: docs/report)")
+                             "(default: docs/report; docs/report/six_axis for a six-axis "
+                             "arm with the closed-form pose IK)")
     parser.add_argument("--generated", metavar="DIR",
                         help="use the variants in this generated/ folder (it must come from "
                              "the same model file); default: generate fresh kernels for the "
@@ -275,6 +276,11 @@ def _run(args) -> int:
                                                         f"{getattr(args, k)}")
     t_start = time.perf_counter()
     model = load_model(args.model)  # ModelError: nothing written yet
+    from .reporting import wrist_page
+
+    det = wrist_page.six_axis(model)
+    if det is not None:  # a six-axis arm with the closed-form pose IK: its own page
+        return wrist_page.run_page(args, model, det, t_start, DEFAULT_OUT)
     check_out_dir(Path(args.out))
     if args.generated and not Path(args.generated).is_dir():
         raise InputError(args.generated, "--generated", "not a folder")
