@@ -520,3 +520,133 @@ def test_header_reader_understands_q_formats_and_refuses_to_guess():
     assert list(cvariant.decode(q, enc)) == x
     with pytest.raises(cvariant.NotCallable, match="gravity.q: int32_t without a Qm.f"):
         cvariant.check_callable(protos["gravity"])
+
+
+# --------------------------------------------------------------------------
+# the six-axis page (kr6gen.reporting.wrist_line, wrist_page)
+
+
+@pytest.fixture(scope="module")
+def wrist_page(tmp_path_factory):
+    """The six-axis KR 6's page computed with its ik_pose kernels rendered alone
+    from the same template and constants as its generation (kr6gen.ik.opw.
+    build_standalone; the generated kr6w_ik_pose is tests/test_six_axis.py's), on
+    a short line (0.2 m, 401 samples at 0.5 m/s and 1 ms) and three parallel
+    lines, and the page written from it."""
+    from kr6gen.codegen.variants import F32, F64
+    from kr6gen.derive.serial import serial_from_model
+    from kr6gen.ik.opw import build_standalone
+    from kr6gen.ik.opw_check import Kernel
+    from kr6gen.reporting import wrist_page as wp
+
+    model = load_model("kr6_6axis")
+    det = wp.six_axis(model)
+    assert det is not None and wp.six_axis(load_model()) is None
+    ch = serial_from_model(model)
+    lo = [j.lower for j in model.joints]
+    hi = [j.upper for j in model.joints]
+    vm = [j.max_speed for j in model.joints]
+    kernels = {}
+    for v in (F64, F32):
+        lib, ffi = build_standalone(det.params, lo, hi, vm, v, "opw")
+        kernels[v.name] = Kernel.of_library(ch, det.params, lo, hi, vm, v, lib, ffi, "opw")
+    line, runs, misses = wp.compute(kernels, model, det, 0.5, 1e-3, math.radians(30.0),
+                                    offsets=(1e-10, 1e-3, 0.1), length=0.2)
+    out = tmp_path_factory.mktemp("six")
+    names = [j.axis_name for j in model.joints]
+    wp.write_figures(out, line, runs, misses, vm, names)
+    info = {"command": "kr6gen report --model kr6_6axis", "machine": "test", "machine_info": {},
+            "generated_from": "test", "model_file": "kr6_6axis", "model_sha": "0" * 64,
+            "sha256": {}, "run_time_s": 0.0}
+    S = wp.summarize(line, runs, misses, model, det, info)
+    (out / "REPORT.md").write_text(wp.markdown(S))
+    return {"model": model, "ch": ch, "line": line, "runs": runs, "misses": misses, "S": S,
+            "out": out, "vm": np.array(vm), "kernels": kernels, "det": det}
+
+
+def test_wrist_line_is_straight_within_the_kernels_bound(wrist_page):
+    from kr6gen.ik import opw
+
+    line, ch = wrist_page["line"], wrist_page["ch"]
+    fk = opw.ChainFK(ch)  # the chain's own factors, not the closed form's parameters
+    # the line: p_i - p_0 parallel to u (the rounding of p* + s u, a few ulp of
+    # 1 m: below 1e-15 m)
+    d = line.p - line.p[0]
+    assert np.max(np.linalg.norm(np.cross(d, line.u), axis=1)) < 1e-15
+    assert line.n_points == 401 and line.i_s == 200
+    for n, r in wrist_page["runs"].items():
+        assert r.nan == 0 and np.all(np.isfinite(r.q))
+        assert np.all(r.status >= 0)
+        T = fk.batch(r.q)
+        dp = np.linalg.norm(T[:, :3, 3] - line.p, axis=1)
+        dR = np.abs(T[:, :3, :3] - line.R).max(axis=(1, 2))
+        v = wrist_page["kernels"][n].variant
+        # each sample within the bound kr6gen.ik.opw.fk_bound states for its status
+        for i, st in enumerate(r.status):
+            pos, rot = opw.fk_bound(wrist_page["det"].params, v, int(st))
+            assert dp[i] <= pos, (n, i, dp[i], pos)
+            # |R entry difference| <= the rotation angle (for small angles)
+            assert dR[i] <= rot, (n, i, dR[i], rot)
+
+
+def test_wrist_singular_exactly_where_sin_theta5_crosses_the_resolution(wrist_page):
+    from kr6gen.reporting.wrist_line import wrist_sine
+
+    line, ch = wrist_page["line"], wrist_page["ch"]
+    # the oracle: |sin theta5| of every target from the f64 solution's q1..q3 (a
+    # posture within ~1e-15 rad of the exact one) and the target's orientation
+    s5 = wrist_sine(ch, wrist_page["runs"]["f64"].q, line.R)
+    assert s5[line.i_s] < 1e-14  # the singular posture is a sample exactly
+    for n, r in wrist_page["runs"].items():
+        res = wrist_page["kernels"][n].res.rot  # 1e-9 (f64), 1e-6 (f32)
+        # the kernel's own |sin t5| differs from the oracle by its rounding (the
+        # target rounded to the variant, a few u): far below res / 10 in both
+        # variants, so no sample may lie in [res / 10, 10 res], and outside it
+        # the flag must be exactly |sin theta5| <= res
+        assert not np.any((s5 >= res / 10) & (s5 <= 10 * res))
+        flagged = (r.status & 32) != 0
+        assert np.array_equal(flagged, s5 <= res), (n, np.flatnonzero(flagged))
+        assert np.flatnonzero(flagged).tolist() == [line.i_s]
+        # theta5 changes sign through it: the wrist label changes once, there
+        assert np.flatnonzero(np.diff(r.wrist_bit)).tolist() == [line.i_s - 1]
+        assert wrist_page["S"]["variants"][n]["wrist_singular_samples"] == [line.i_s]
+
+
+def test_wrist_line_is_continuous_and_the_split_follows_the_speed_limits(wrist_page):
+    vm, line = wrist_page["vm"], wrist_page["line"]
+    S = wrist_page["S"]
+    md = (wrist_page["out"] / "REPORT.md").read_text()
+    for n, r in wrist_page["runs"].items():
+        step = np.abs(np.diff(r.q, axis=0))
+        # no joint moves more than its speed limit times dt in one step; the page
+        # says so (the line through the singularity demands no peak)
+        assert np.all(step <= vm * line.dt), (n, np.argwhere(step > vm * line.dt))
+        assert S["variants"][n]["over_limit_steps"] == 0
+        # the split at the singular sample: the change of sigma4 q4 + sigma6 q6
+        # shared in the ratio vmax4 : vmax6 (f64: to rounding, relative 1e-9 of a
+        # share computed from differences of ~1e-4 rad; f32: 1e-2)
+        sp = S["variants"][n]["split"]
+        tol = 1e-9 if n == "f64" else 1e-2
+        assert abs(sp["q4_share"] - vm[3] / (vm[3] + vm[5])) <= tol
+    assert "No step of the line exceeds a joint's speed limit times dt" in md
+
+
+def test_near_misses_exceed_the_limits_and_the_page_says_where(wrist_page):
+    vm = wrist_page["vm"]
+    m = {x.offset: x for x in wrist_page["misses"]}
+    # below the resolution the nearest sample is flagged and split: within limits
+    assert m[1e-10].statuses.get(32) == 1 and np.all(m[1e-10].peak <= vm)
+    # 1 mm off: A4 must turn by about 180 deg within a few mm of flange travel:
+    # far above its limit, over a few ms only
+    assert m[1e-3].peak[3] > 10 * vm[3] and 32 not in m[1e-3].statuses
+    assert 0 < m[1e-3].over_ms[3] < 0.05
+    # 0.1 m off: within every limit
+    assert np.all(m[0.1].peak <= vm)
+    S = wrist_page["S"]
+    lim = S["miss_limit_m"]["A4"]
+    assert lim is not None and 1e-3 < lim < 0.1
+    md = (wrist_page["out"] / "REPORT.md").read_text()
+    assert f"below {fmt(lim * 1e3, 3)} mm" in md
+    for name in ("wrist_angles.png", "wrist_speeds.png", "wrist_split.png", "wrist_status.png",
+                 "wrist_error.png", "wrist_miss.png"):
+        assert (wrist_page["out"] / name).stat().st_size > 10_000

@@ -474,7 +474,7 @@ def kernels_of(gen: Path, model, det, variants=VARIANTS) -> tuple[dict, dict]:
 
 
 def compute(kernels: dict, model, det, speed: float, period: float, azimuth: float,
-            offsets=wl.MISS, tick=None):
+            offsets=wl.MISS, tick=None, length: float = wl.LENGTH):
     """(line, runs, misses): the line of wrist_line.design followed by every
     kernel, and the parallel lines followed by the f64 kernel (the first one
     given where there is no f64)."""
@@ -486,7 +486,7 @@ def compute(kernels: dict, model, det, speed: float, period: float, azimuth: flo
     hi = [j.upper for j in model.joints]
     vm = [j.max_speed for j in model.joints]
     fk = opw.ChainFK(ch)
-    line = wl.design(det.params, fk, lo, hi, speed, period, azimuth)
+    line = wl.design(det.params, fk, lo, hi, speed, period, azimuth, length)
     runs = {}
     names = {v: k for k, v in opw.STATUS.items()}
     for n, K in kernels.items():
