@@ -63,7 +63,7 @@ def _figure(name):
 
     matplotlib.rcdefaults()
     matplotlib.rcParams.update({"font.size": 9, "axes.grid": True, "grid.alpha": 0.3,
-                                "legend.fontsize": 8})
+                                "legend.fontsize": 8, "svg.hashsalt": "kr6gen"})
     from matplotlib.figure import Figure
 
     return Figure(figsize=FIGURES[name], dpi=DPI, layout="constrained")
@@ -177,7 +177,7 @@ def write_figures(out: Path, line, runs: dict, misses, vmax, names) -> None:
     ax1, ax2 = fig.subplots(1, 2)
     d = np.array([m.offset for m in misses]) * 1e3
     for j, c in ((3, "C0"), (5, "C1")):
-        ax1.loglog(d, [np.degrees(m.peak[j]) for m in misses], "o-", color=c,
+        ax1.loglog(d, [np.degrees(m.peak[j]) for m in misses], "o", color=c,
                    label=f"{names[j]} peak")
         ax1.axhline(vm[j], color=c, ls="--", lw=0.8, label=f"{names[j]} limit {vm[j]:g} deg/s")
     ax1.set_xlabel("miss distance d [mm]")
