@@ -423,28 +423,39 @@ def check_ik_pose(ck: CKernels, ks: KernelSet, n: int) -> Row:
                f"{tol:g} rad away from singularities", bad == 0, worst / tol)
 
 
+def _check_pose_newton(ck: CKernels, ks: KernelSet, n: int) -> Row:
+    from ..ik.pose_newton_check import check_pose_newton
+
+    return check_pose_newton(ck, ks, n)
+
+
+# The check of every procedural kernel, by its name: what it promises (statuses, the FK
+# of its result, agreement with the interpreter's formula on regular inputs)
+PROCEDURAL_CHECKS = {
+    "ik": check_ik,
+    "ik_newton": check_newton,
+    "ik_pose_newton": _check_pose_newton,
+    "ik_pose_all": check_ik_pose_all,
+    "ik_pose": check_ik_pose,
+    "forward_dynamics": check_forward_dynamics,
+    "joint_velocity": check_joint_velocity,
+}
+
+
 def check_all(ks: KernelSet, variant: FloatVariant, lib, ffi, n: int = 300) -> list[Row]:
+    """Every kernel of the set: expression kernels against the interpreter, procedural
+    ones by PROCEDURAL_CHECKS; a procedural kernel without a check is an error (no
+    kernel ships unchecked)."""
     ck = CKernels(lib, ffi, variant, ks.model.prefix)
     rows = []
     for k in ks.kernels:
         if k.block is not None:
             rows.append(check_expr(ck, ks, k, n))
-        elif k.name == "ik":
-            rows.append(check_ik(ck, ks, n))
-        elif k.name == "ik_newton":
-            rows.append(check_newton(ck, ks, n))
-        elif k.name == "ik_pose_newton":
-            from ..ik.pose_newton_check import check_pose_newton
-
-            rows.append(check_pose_newton(ck, ks, n))
-        elif k.name == "forward_dynamics":
-            rows.append(check_forward_dynamics(ck, ks, n))
-        elif k.name == "joint_velocity":
-            rows.append(check_joint_velocity(ck, ks, n))
-        elif k.name == "ik_pose_all":
-            rows.append(check_ik_pose_all(ck, ks, n))
-        elif k.name == "ik_pose":
-            rows.append(check_ik_pose(ck, ks, n))
+        elif k.name in PROCEDURAL_CHECKS:
+            rows.append(PROCEDURAL_CHECKS[k.name](ck, ks, n))
+        else:
+            raise KeyError(f"procedural kernel {k.name} has no check in "
+                           f"kr6gen.verify.check.PROCEDURAL_CHECKS")
     if ks.model.payload_range is not None:  # the runtime payload kernels at baked payloads
         from .payload_check import BAKED, check_payload_baked
 
