@@ -573,6 +573,90 @@ static void check_pose(void)
 #endif
 }
 
+static void check_pose_newton(void)
+{
+#ifdef KR6G_N_POSE_NEWTON
+    int i, j;
+    double worst_res = 0.0, worst_ang = 0.0;
+    for (i = 0; i < KR6G_N_POSE_NEWTON; ++i) {
+        const kr6g_pose_newton_case *c = &kr6g_pose_newton_cases[i];
+        real pose[12], qi[NJ], q[NJ];
+        double qd[NJ], Rr[3][3], pr[3], Rt[9], pt[3], res, rot, ang;
+        int st, it = -1, ok = 1, exact;
+        char why[200];
+        why[0] = '\0';
+        exact = load(pose, c->pose[VI], 12) & load(qi, c->q_init, NJ);
+        exact &= poison(c->poison, 1, pose, 12) & poison(c->poison, 2, qi, NJ);
+        fill_nan(q, NJ);
+        st = KR6G_FN(ik_pose_newton)(pose, qi, (real)c->tol_p[VI], (real)c->tol_r[VI],
+                                     c->max_iter, q, &it);
+        to_double(qd, q, NJ);
+        if (!exact || (double)(real)c->tol_p[VI] != c->tol_p[VI] ||
+            (double)(real)c->tol_r[VI] != c->tol_r[VI]) {
+            ok = 0;
+            sprintf(why, "golden input not exactly representable, or a poison index outside it");
+        }
+        if (st != c->status[VI]) {
+            ok = 0;
+            sprintf(why, "status %d, expected %d", st, c->status[VI]);
+        }
+        if (!finite_n(qd, NJ)) {
+            ok = 0;
+            sprintf(why, "q not finite");
+        }
+        if (c->mode == 0) {
+            for (j = 0; j < 3; ++j) {
+                Rt[3 * j] = c->pose[VI][4 * j];
+                Rt[3 * j + 1] = c->pose[VI][4 * j + 1];
+                Rt[3 * j + 2] = c->pose[VI][4 * j + 2];
+                pt[j] = c->pose[VI][4 * j + 3];
+            }
+            fk_ref_pose(qd, Rr, pr);
+            res = dist_n(pr, pt, 3);
+            rot = rot_distance(Rt, Rr);
+            ang = dist_n(qd, c->q, NJ);
+            if (res / c->pos_tol[VI] > worst_res) {
+                worst_res = res / c->pos_tol[VI];
+            }
+            if (rot / c->rot_tol[VI] > worst_res) {
+                worst_res = rot / c->rot_tol[VI];
+            }
+            if (ang / c->ang_tol[VI] > worst_ang) {
+                worst_ang = ang / c->ang_tol[VI];
+            }
+            if (!(res <= c->pos_tol[VI]) || !(rot <= c->rot_tol[VI])) {
+                ok = 0;
+                sprintf(why, "FK residual %.3g m, %.3g rad > %.3g m, %.3g rad", res, rot,
+                        c->pos_tol[VI], c->rot_tol[VI]);
+            }
+            if (!(ang <= c->ang_tol[VI])) {
+                ok = 0;
+                sprintf(why, "|q - q_true| = %.3g rad > %.3g rad", ang, c->ang_tol[VI]);
+            }
+            if (it < 1 || it > c->max_iter) {
+                ok = 0;
+                sprintf(why, "iterations %d outside 1..%d", it, c->max_iter);
+            }
+        }
+        if (c->mode == 1 && (it < 0 || it > c->max_iter)) {
+            ok = 0;
+            sprintf(why, "iterations %d outside 0..%d", it, c->max_iter);
+        }
+        if (c->mode == 2 && (!equal_n(q, c->q_init, NJ) || it != 0)) {
+            ok = 0;
+            sprintf(why, "q != q_init or iterations %d != 0", it);
+        }
+        if (c->mode == 3 && (!zero_n(qd, NJ) || it != 0)) {
+            ok = 0;
+            sprintf(why, "q != 0 or iterations %d != 0 with a non-finite q_init", it);
+        }
+        result("ik_pose_newton", i, c->what, ok, why);
+    }
+    printf("%-18s %3d cases    worst residual/tol %.3g, angle/tol %.3g\n", "ik_pose_newton",
+           KR6G_N_POSE_NEWTON, worst_res, worst_ang);
+#endif
+}
+
 static void check_newton(void)
 {
     int i;
@@ -782,6 +866,7 @@ int main(int argc, char **argv)
 #undef RUN_EXPR
     check_ik();
     check_pose();
+    check_pose_newton();
     check_newton();
     check_fd();
     check_jv();

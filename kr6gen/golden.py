@@ -1264,6 +1264,10 @@ def render(ks: KernelSet) -> str:
             + ". Seeds: velocities 7; IK 11, Newton 13 (+5), FD 17/19, joint velocity 23/29.")
     L.extend(textwrap.wrap(text, 82, initial_indent=" * ", subsequent_indent=" * ",
                            break_on_hyphens=False))
+    if any(k.name == "ik_pose_newton" for k in ks.kernels) and n != 6:
+        g.notes.append("ik_pose_newton: with more than six joints the poses near q_init are "
+                       "reached by a manifold of solutions, so no golden angles exist; kr6gen "
+                       "check holds its residuals")
     for note in g.notes:
         L.extend(textwrap.wrap(f"Left out: {note}.", 82, initial_indent=" * ",
                                subsequent_indent=" * ", break_on_hyphens=False))
@@ -1415,6 +1419,11 @@ def render(ks: KernelSet) -> str:
              "joint velocity. mode 0: status, |qd - J^+ v| <= tol (running bound of the J "
              "block and the regular solve: J^-1 v, n = 3; minimum-norm, n > 3; least squares, "
              "n < 3); 1 damped: status, |qd|_2 <= norm_max; 2: status, qd == 0")
+    if any(k.name == "ik_pose_newton" for k in ks.kernels) and n == 6:
+        from .ik import pose_newton_golden
+
+        L.extend(pose_newton_golden.table_lines(ks, [VARIANTS[vn] for vn in VARIANT_ORDER],
+                                                g.fk_err, low, G, lit, tarr, iarr, cstr, _rows))
     if "ik_pose_all" in ks.solved:
         from .ik import opw_golden
 
