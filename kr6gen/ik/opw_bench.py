@@ -1,18 +1,27 @@
-"""Benchmark of the closed-form six-axis IK kernels (f64 -O2), beside
+"""Benchmark of the closed-form six-axis IK kernels (-O2), beside
 py-opw-kinematics in the same run:
 
-    python -m kr6gen.ik.opw_bench [--model kr6|random] [--calls 200000]
+    python -m kr6gen.ik.opw_bench [--model kr6|random] [--variant f64 f32]
+                                  [--calls 200000] [--rounds 15]
+                                  [--against OTHER_ik_opw.c.j2]
 
-ns per call of opw_ik_pose_all (all 8 solutions) and opw_ik_pose (the nearest)
-in a C loop over 256 precomputed poses (FK of configurations uniform in the
-limits, q_prev 2 deg off the generating q, per joint a random sign), the
-kernels in their own translation unit (no inlining into the loop), the
-results summed into a volatile sink; the median of 15 rounds.  Beside it,
-py-opw-kinematics' Robot.reach on the same poses (all 8 branches per pose,
-one thread, a batch of 256 poses per call: the Python call's cost spread over
-them) and its inverse (one pose per call, ranked by q_prev), through Python.
-Also the operations the template writes (kr6gen.codegen.render.source_ops)
-and, with valgrind, instructions per call."""
+ns per call of PREFIX_ik_pose_all (all 8 solutions) and PREFIX_ik_pose (the
+nearest) in a C loop over 256 precomputed poses (FK of configurations uniform
+in the limits, q_prev 2 deg off the generating q, per joint a random sign),
+the kernels in their own translation unit compiled as the project compiles
+them (-O2 -ffp-contract=off, C89 for f64, C99 for f32), called through a
+pointer (no inlining into the loop), the results summed into a volatile sink;
+the median of the rounds.  With --against, the same kernels rendered from
+another version of templates/ik_opw.c.j2 (for instance
+`git show main:templates/ik_opw.c.j2 > /tmp/before.j2`) are linked into the
+same program under another prefix and timed in the same rounds, interleaved,
+so that both see the same load.  Instructions per call: callgrind with
+--toggle-collect on the kernel (its helpers included), over one pass of 2,560
+calls.  Beside them, py-opw-kinematics' Robot.reach on the same poses (all 8
+branches per pose, one thread, a batch of 256 poses per call: the Python
+call's cost spread over them) and its inverse (one pose per call, ranked by
+q_prev), through Python.  Also the operations the template writes
+(kr6gen.codegen.render.source_ops)."""
 
 from __future__ import annotations
 
@@ -28,98 +37,143 @@ from pathlib import Path
 import numpy as np
 
 from ..codegen.render import source_ops
-from ..codegen.variants import F64
+from ..codegen.variants import F32, F64
 from . import opw
 from . import opw_check as oc
 
+VARIANTS = {"f64": F64, "f32": F32}
+
 DRIVER = r"""
+#define _POSIX_C_SOURCE 199309L
 #include <stdio.h>
+#include <stdlib.h>
 #include <time.h>
-#include "opw.h"
+{includes}
 #define NP 256
-extern double poses[NP][18];
-static double now(void) { struct timespec t; clock_gettime(CLOCK_MONOTONIC, &t); return t.tv_sec + 1e-9 * t.tv_nsec; }
+typedef {T} real;
+extern real poses[NP][18];
+typedef int (*all_fn)(const real *, const real *, const real *, real *, int *);
+typedef int (*near_fn)(const real *, const real *, const real *, real *);
+static all_fn ALL[] = {{{alls}}};
+static near_fn NEAR[] = {{{nears}}};
+#define NK {nk}
+static double now(void) {{ struct timespec t; clock_gettime(CLOCK_MONOTONIC, &t); return t.tv_sec + 1e-9 * t.tv_nsec; }}
+static volatile double sink = 0.0;
+static void run_all(all_fn f, long n) {{ long it; int i, st[8]; real q[48];
+    for (it = 0; it < n; ++it) {{ i = (int)(it & (NP - 1));
+        sink += f(poses[i], poses[i] + 9, poses[i] + 12, q, st) + q[0] + q[47] + st[3]; }} }}
+static void run_near(near_fn f, long n) {{ long it; int i; real q[6];
+    for (it = 0; it < n; ++it) {{ i = (int)(it & (NP - 1));
+        sink += f(poses[i], poses[i] + 9, poses[i] + 12, q) + q[5]; }} }}
+/* bench N ROUNDS: the timings, a line per round (all, nearest per kernel set);
+ * bench N 1 K: only kernel K (2 s: all of set s, 2 s + 1: its nearest), untimed */
 int main(int argc, char **argv)
-{
-    long n = argc > 1 ? atol(argv[1]) : 200000, it; int r, i; double q[48]; int st[8];
-    int rounds = argc > 2 ? atoi(argv[2]) : 15;
-    volatile double sink = 0.0;
-    for (r = 0; r < rounds; ++r) {
-        double t0 = now(), t1, t2;
-        for (it = 0; it < n; ++it) { i = (int)(it & (NP - 1));
-            opw_ik_pose_all(poses[i], poses[i] + 9, poses[i] + 12, q, st); sink += q[0] + q[47] + st[3]; }
-        t1 = now();
-        for (it = 0; it < n; ++it) { i = (int)(it & (NP - 1));
-            sink += opw_ik_pose(poses[i], poses[i] + 9, poses[i] + 12, q) + q[5]; }
-        t2 = now();
-        printf("%.3f %.3f\n", (t1 - t0) / n * 1e9, (t2 - t1) / n * 1e9);
-    }
+{{
+    long n = argc > 1 ? atol(argv[1]) : 200000;
+    int rounds = argc > 2 ? atoi(argv[2]) : 15, r, s;
+    if (argc > 3) {{
+        int k = atoi(argv[3]);
+        if (k % 2 == 0) run_all(ALL[k / 2], n); else run_near(NEAR[k / 2], n);
+        return 0;
+    }}
+    for (r = 0; r < rounds; ++r) {{
+        for (s = 0; s < NK; ++s) {{
+            double t0 = now(), t1, t2;
+            run_all(ALL[s], n);
+            t1 = now();
+            run_near(NEAR[s], n);
+            t2 = now();
+            printf("%.3f %.3f ", (t1 - t0) / n * 1e9, (t2 - t1) / n * 1e9);
+        }}
+        printf("\n");
+    }}
     return 0;
-}
+}}
 """
 
 
-def _poses(K, rng) -> np.ndarray:
+def _poses(K, rng) -> tuple[np.ndarray, np.ndarray]:
     Q = rng.uniform(K.lo, K.hi, size=(256, 6))
     T = K.fk.batch(Q)
     qp = Q + np.radians(2.0) * rng.choice([-1.0, 1.0], size=Q.shape)
     return np.hstack([T[:, :3, :3].reshape(256, 9), T[:, :3, 3], qp]), T
 
 
-def run(model: str = "kr6", calls: int = 200000, seed: int = 1) -> dict:
-    rng = np.random.default_rng(seed)
-    if model == "kr6":
-        ch, lo, hi, vm = oc.kr6_6axis()
-    else:
-        ch, _ = oc.random_member(rng)
-        lo, hi, vm = oc.random_limits(rng)
-    K = oc.Kernel(ch, lo, hi, vm, F64)
-    data, T = _poses(K, rng)
-    files = opw.render_standalone(K.params, lo, hi, vm, F64, "opw")
-    out = {"model": model, "ops_written": source_ops(files["opw.c"])}
+def _instructions(exe: Path, d: Path, k: int, fn: str, calls: int = 2560) -> float:
+    """Instructions per call of kernel k (named fn) under callgrind, its callees
+    included."""
+    cg = d / f"cg{k}.out"
+    subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={cg}",
+                    f"--toggle-collect={fn}", str(exe), str(calls), "1", str(k)],
+                   capture_output=True, check=True)
+    for line in cg.read_text().splitlines():
+        if line.startswith("totals:") or line.startswith("summary:"):
+            return int(line.split()[1]) / calls
+    raise RuntimeError("no totals in callgrind's output")
+
+
+def time_kernels(K, lo, hi, vm, variant, data, calls: int, rounds: int,
+                 against: str | None = None) -> dict:
+    """{"this": {...}, "against": {...}}: all_ns, nearest_ns (medians over the
+    rounds), all_instr, nearest_instr (callgrind, where valgrind is installed)
+    and ops_written, for the template in templates/ and for `against` (the text
+    of another version of it)."""
+    sets = [("this", "opw", None, None)]
+    if against is not None:
+        sets.append(("against", "old", against, {"finite", "wrap"}))
+    out: dict = {}
     with tempfile.TemporaryDirectory(prefix="kr6gen-opw-bench-") as d:
         d = Path(d)
-        for n, t in files.items():
-            (d / n).write_text(t)
-        (d / "main.c").write_text("#define _POSIX_C_SOURCE 199309L\n#include <stdlib.h>\n" + DRIVER)
-        rows = ",\n".join("{" + ", ".join(repr(float(x)) for x in row) + "}" for row in data)
-        (d / "poses.c").write_text(f"double poses[256][18] = {{\n{rows}\n}};\n")
-        cc = ["cc", "-O2", "-ffp-contract=off"]
-        subprocess.run(cc + ["-std=c89", "-c", str(d / "opw.c"), "-o", str(d / "opw.o")], check=True)
-        subprocess.run(cc + ["-std=c99", str(d / "main.c"), str(d / "poses.c"), str(d / "opw.o"),
-                             "-o", str(d / "bench"), "-lm"], check=True)
-        r = subprocess.run([str(d / "bench"), str(calls)], capture_output=True, text=True, check=True)
-        vals = [tuple(float(x) for x in line.split()) for line in r.stdout.split("\n") if line]
-        out["all_ns"] = statistics.median(v[0] for v in vals)
-        out["nearest_ns"] = statistics.median(v[1] for v in vals)
-        if shutil.which("valgrind"):
-            # instructions per call: one round of 2560 calls of each kernel against
-            # one of 0 calls (the program around them), callgrind's totals
-            def total(calls: int) -> int:
-                cg = d / f"cg{calls}.out"
-                subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={cg}",
-                                str(d / "bench"), str(calls), "1"], capture_output=True, check=True)
-                for line in cg.read_text().splitlines():
-                    if line.startswith("totals:") or line.startswith("summary:"):
-                        return int(line.split()[1])
-                raise RuntimeError("no totals in callgrind's output")
+        objs = []
+        for name, prefix, text, uses in sets:
+            files = opw._render_standalone(K.params, lo, hi, vm, variant, prefix, text, uses)
+            for n, t in files.items():
+                (d / n).write_text(t)
+            out[name] = {"ops_written": source_ops(files[f"{prefix}.c"])}
+            obj = d / f"{prefix}.o"
+            subprocess.run(["cc", "-O2", "-ffp-contract=off", f"-std={variant.std}", "-c",
+                            str(d / f"{prefix}.c"), "-o", str(obj)], check=True)
+            objs.append(str(obj))
+        prefixes = [s[1] for s in sets]
+        (d / "main.c").write_text(DRIVER.format(
+            T=variant.ctype, nk=len(sets),
+            includes="\n".join(f'#include "{p}.h"' for p in prefixes),
+            alls=", ".join(f"{p}_ik_pose_all" for p in prefixes),
+            nears=", ".join(f"{p}_ik_pose" for p in prefixes)))
+        rows = ",\n".join("{" + ", ".join(repr(float(variant.round(x))) for x in row) + "}"
+                          for row in data)
+        (d / "poses.c").write_text(f"{variant.ctype} poses[256][18] = {{\n{rows}\n}};\n")
+        exe = d / "bench"
+        subprocess.run(["cc", "-O2", "-std=c99", str(d / "main.c"), str(d / "poses.c"), *objs,
+                        "-o", str(exe), "-lm"], check=True)
+        r = subprocess.run([str(exe), str(calls), str(rounds)], capture_output=True, text=True,
+                           check=True)
+        vals = [[float(x) for x in line.split()] for line in r.stdout.split("\n") if line.strip()]
+        for s, (name, prefix, _, _) in enumerate(sets):
+            out[name]["all_ns"] = statistics.median(v[2 * s] for v in vals)
+            out[name]["nearest_ns"] = statistics.median(v[2 * s + 1] for v in vals)
+            if shutil.which("valgrind"):
+                out[name]["all_instr"] = _instructions(exe, d, 2 * s, f"{prefix}_ik_pose_all")
+                out[name]["nearest_instr"] = _instructions(exe, d, 2 * s + 1, f"{prefix}_ik_pose")
+    return out
 
-            out["both_instr_per_call_pair"] = (total(2560) - total(0)) / 2560
-        out["sink"] = r.stdout.count("\n")
+
+def py_opw(K, data, T) -> dict:
+    """py-opw-kinematics on the same poses: reach (all branches, batches of 256)
+    and inverse (one pose, ranked by q_prev), ns per pose."""
     try:
         import py_opw_kinematics as pk
     except ImportError:
-        out["py_opw"] = "not installed (pip install py-opw-kinematics)"
-        return out
+        return {"py_opw": "not installed (pip install py-opw-kinematics)"}
     P = K.params
     if not (P.base_identity and P.tool_identity):
-        out["py_opw"] = "skipped: the arm has a base or tool transform"
-        return out
+        return {"py_opw": "skipped: the arm has a base or tool transform"}
     km = pk.KinematicModel(a1=P.a1, a2=P.a2, b=P.b, c1=P.c1, c2=P.c2, c3=P.c3, c4=P.c4,
                            offsets=tuple(-o for o in P.offsets),
                            flip_axes=tuple(s < 0 for s in P.signs))
     rob = pk._internal.Robot(km, False)
     flat = np.ascontiguousarray(T.reshape(256, 16))
+    out = {}
     ts = []
     for _ in range(15):
         t0 = time.perf_counter()
@@ -137,19 +191,61 @@ def run(model: str = "kr6", calls: int = 200000, seed: int = 1) -> dict:
     return out
 
 
+def run(model: str = "kr6", calls: int = 200000, seed: int = 1, variants=("f64",),
+        rounds: int = 15, against: str | None = None) -> dict:
+    """The figures for one arm: per variant name, time_kernels' dict; at the top
+    level, f64's figures under the keys all_ns, nearest_ns, all_instr,
+    nearest_instr, ops_written, and py-opw-kinematics' (py_opw_reach_ns,
+    py_opw_inverse_ns)."""
+    rng = np.random.default_rng(seed)
+    if model == "kr6":
+        ch, lo, hi, vm = oc.kr6_6axis()
+    else:
+        ch, _ = oc.random_member(rng)
+        lo, hi, vm = oc.random_limits(rng)
+    out: dict = {"model": model}
+    data = T = None
+    for name in variants:
+        K = oc.Kernel(ch, lo, hi, vm, VARIANTS[name])
+        if data is None:
+            data, T = _poses(K, rng)
+        out[name] = time_kernels(K, lo, hi, vm, VARIANTS[name], data, calls, rounds, against)
+    if "f64" in out:
+        out.update({k: v for k, v in out["f64"]["this"].items()})
+    out.update(py_opw(K, data, T))
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m kr6gen.ik.opw_bench", description=__doc__.split("\n\n")[0])
     ap.add_argument("--model", choices=["kr6", "random"], default="kr6")
+    ap.add_argument("--variant", nargs="+", choices=sorted(VARIANTS), default=["f64", "f32"])
     ap.add_argument("--calls", type=int, default=200000)
+    ap.add_argument("--rounds", type=int, default=15)
+    ap.add_argument("--against", metavar="TEMPLATE",
+                    help="another version of templates/ik_opw.c.j2, timed in the same run")
     a = ap.parse_args(argv)
+    against = Path(a.against).read_text() if a.against else None
     with open("/proc/loadavg") as f:
         load0 = f.read().split()[:3]
-    r = run(a.model, a.calls)
+    r = run(a.model, a.calls, variants=tuple(a.variant), rounds=a.rounds, against=against)
     with open("/proc/loadavg") as f:
         load1 = f.read().split()[:3]
-    print(f"load average at start / end: {' '.join(load0)} / {' '.join(load1)}")
-    for k, v in r.items():
-        print(f"{k}: {v:.1f}" if isinstance(v, float) else f"{k}: {v}")
+    print(f"model: {r['model']}; load average at start / end: {' '.join(load0)} / {' '.join(load1)}")
+    cols = ("all_ns", "nearest_ns", "all_instr", "nearest_instr")
+    print(f"{'variant':8} {'template':9} " + " ".join(f"{c:>13}" for c in cols))
+    for name in a.variant:
+        for which, fig in r[name].items():
+            label = "templates" if which == "this" else "against"
+            print(f"{name:8} {label:9} " + " ".join(
+                f"{fig[c]:13.1f}" if c in fig else f"{'-':>13}" for c in cols))
+    for name in a.variant:
+        for which, fig in r[name].items():
+            print(f"ops written ({name}, {'templates' if which == 'this' else 'against'}): "
+                  f"{fig['ops_written']}")
+    for k in ("py_opw_reach_ns", "py_opw_inverse_ns", "py_opw"):
+        if k in r:
+            print(f"{k}: {r[k]:.1f}" if isinstance(r[k], float) else f"{k}: {r[k]}")
     return 0
 
 
