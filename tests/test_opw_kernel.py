@@ -339,3 +339,81 @@ def test_side_by_side_with_py_opw_kinematics(kr6):
                 continue
             assert min(_wrapped(row, qs[i]) for i in range(8) if st[i] >= 0) <= 1e-9
     assert theirs_nan > 0  # the back reach of most poses: NaN there, E_UNREACHABLE here
+
+
+def _nearest_by_selection(K, qs, st, qp):
+    """The nearest solution as the kernel documents it, chosen here from all 8:
+    inside the limits first, then the smallest max_j |dq_j| / vmax_j, then the
+    smallest sum of squares, then the lower label; (E_UNREACHABLE, q_prev) if none."""
+    keys = []
+    for i in range(8):
+        if st[i] >= 0:
+            d = np.abs(qs[i] - qp) / K.vm
+            keys.append(((st[i] & S["LIMITS"]) != 0, float(np.max(d)), float(np.sum(d * d)), i))
+    if not keys:
+        return S["E_UNREACHABLE"], np.asarray(qp, dtype=float)
+    i = min(keys)[3]
+    return st[i], qs[i]
+
+
+@pytest.mark.parametrize("variant", ["f64", "f32"])
+def test_nearest_kernel_pruning_loses_nothing(kr6, variant):
+    """ik_pose skips the wrist of a branch whose arm joints alone are farther from
+    q_prev than a solution already found.  Whatever it skips, it returns exactly
+    the solution (status and bits) that the selection over ik_pose_all's 8 picks,
+    on poses chosen to make the pruning matter: q_prev anywhere in the limits (the
+    nearest branch is then not the generating one), q_prev outside the limits,
+    wrist-singular poses, the stretched elbow (two identical solutions: the tie
+    goes to the lower label) and poses out of reach."""
+    K = kr6[variant]
+    P = K.params
+    rng = np.random.default_rng(21)
+    phi3 = math.atan2(P.a2, P.c3)
+    cases = []
+    for t in range(240):
+        q = rng.uniform(K.lo, K.hi)
+        if t % 6 == 1:
+            q[4] = 0.0  # wrist singular (theta5 = 0 on the KR 6)
+        if t % 6 == 2:  # stretched elbow: theta3 = -phi3
+            q[2] = P.signs[2] * (-phi3 - P.offsets[2])
+        qp = rng.uniform(K.lo, K.hi) if t % 2 else q + rng.normal(0, 0.3, 6)
+        if t % 6 == 3:
+            qp = qp + rng.choice([-1, 1], 6) * rng.uniform(0, 8, 6)  # often outside the limits
+        R, p = _pose(K, q)
+        if t % 12 == 5:
+            p = p + np.array([3.0, 0.0, 0.0])  # out of reach
+        cases.append((R, p, qp))
+    pruned = 0
+    for R, p, qp in cases:
+        n, qs, st = K.all(R, p, qp)
+        s_ref, q_ref = _nearest_by_selection(K, qs, st, K.variant.np_dtype(qp))
+        s, q1 = K.nearest(R, p, qp)
+        assert s == s_ref and np.array_equal(q1, q_ref), (s, s_ref)
+        pruned += sum(1 for x in st if x >= 0) > 2
+    assert pruned > 100  # most poses have more than one reachable branch to prune
+
+
+def test_c_kernel_is_the_python_reference_on_random_arms():
+    """As test_c_kernel_is_the_python_reference, on a random arm of the family with
+    b != 0 (the back shoulder's t1 computed by its own atan2, not as the front's +
+    pi) and with q_prev far outside the limits (the 2 pi selection from a clamped
+    q_prev), statuses exactly and angles within 1e-12 rad modulo 2 pi."""
+    rng = np.random.default_rng(31)
+    done = 0
+    while done < 1:
+        ch, par = oc.random_member(rng)
+        if par["b"] == 0:
+            continue
+        lo, hi, vm = oc.random_limits(rng)
+        K = oc.Kernel(ch, lo, hi, vm, F64)
+        ref = opw.OPWSolver(K.params, K.lo, K.hi, K.vm, K.res)
+        for t in range(200):
+            q = rng.uniform(K.lo, K.hi)
+            T = K.fk(q)
+            qp = q + rng.normal(0, 0.05, 6) if t % 3 else q + rng.choice([-1, 1], 6) * 12.0
+            n, qs, st = K.all(T[:3, :3], T[:3, 3], qp)
+            sol = ref.solve(T[:3, :3].ravel(), T[:3, 3], qp)
+            assert st == sol.status and n == sol.count
+            for i in range(8):
+                assert _wrapped(qs[i], sol.q[i]) <= 1e-12
+        done += 1
