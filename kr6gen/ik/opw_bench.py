@@ -2,7 +2,7 @@
 py-opw-kinematics in the same run:
 
     python -m kr6gen.ik.opw_bench [--model kr6|random] [--variant f64 f32]
-                                  [--calls 200000] [--rounds 15]
+                                  [--calls 2560] [--rounds 801] [--poses 256]
                                   [--against OTHER_ik_opw.c.j2]
 
 ns per call of PREFIX_ik_pose_all (all 8 solutions) and PREFIX_ik_pose (the
@@ -11,7 +11,11 @@ in the limits, q_prev 2 deg off the generating q, per joint a random sign),
 the kernels in their own translation unit compiled as the project compiles
 them (-O2 -ffp-contract=off, C89 for f64, C99 for f32), called through a
 pointer (no inlining into the loop), the results summed into a volatile sink;
-the median of the rounds.  With --against, the same kernels rendered from
+rounds of `calls` calls, the median of the rounds and their minimum (a round
+of 2,560 calls takes well under a millisecond, so on a shared machine some run
+with the core to themselves: the minimum is the kernel's own speed, the median
+includes whatever else the machine runs).  The poses repeat, so the branch
+predictor learns them; --poses 4096 makes that harder.  With --against, the same kernels rendered from
 another version of templates/ik_opw.c.j2 (for instance
 `git show main:templates/ik_opw.c.j2 > /tmp/before.j2`) are linked into the
 same program under another prefix and timed in the same rounds, interleaved,
@@ -49,7 +53,7 @@ DRIVER = r"""
 #include <stdlib.h>
 #include <time.h>
 {includes}
-#define NP 256
+#define NP {np}
 typedef {T} real;
 extern real poses[NP][18];
 typedef int (*all_fn)(const real *, const real *, const real *, real *, int *);
@@ -59,13 +63,18 @@ static near_fn NEAR[] = {{{nears}}};
 #define NK {nk}
 static double now(void) {{ struct timespec t; clock_gettime(CLOCK_MONOTONIC, &t); return t.tv_sec + 1e-9 * t.tv_nsec; }}
 static volatile double sink = 0.0;
-static void run_all(all_fn f, long n) {{ long it; int i, st[8]; real q[48];
-    for (it = 0; it < n; ++it) {{ i = (int)(it & (NP - 1));
-        sink += f(poses[i], poses[i] + 9, poses[i] + 12, q, st) + q[0] + q[47] + st[3]; }} }}
-static void run_near(near_fn f, long n) {{ long it; int i; real q[6];
-    for (it = 0; it < n; ++it) {{ i = (int)(it & (NP - 1));
-        sink += f(poses[i], poses[i] + 9, poses[i] + 12, q) + q[5]; }} }}
-/* bench N ROUNDS: the timings, a line per round (all, nearest per kernel set);
+/* each kernel's rounds go on through the poses where its last round stopped */
+static long pos_all[NK], pos_near[NK];
+static void run_all(int s, long n) {{ long it; int i, st[8]; real q[48]; all_fn f = ALL[s];
+    for (it = 0; it < n; ++it) {{ i = (int)((pos_all[s] + it) & (NP - 1));
+        sink += f(poses[i], poses[i] + 9, poses[i] + 12, q, st) + q[0] + q[47] + st[3]; }}
+    pos_all[s] += n; }}
+static void run_near(int s, long n) {{ long it; int i; real q[6]; near_fn f = NEAR[s];
+    for (it = 0; it < n; ++it) {{ i = (int)((pos_near[s] + it) & (NP - 1));
+        sink += f(poses[i], poses[i] + 9, poses[i] + 12, q) + q[5]; }}
+    pos_near[s] += n; }}
+/* bench N ROUNDS: after ROUNDS / 4 rounds untimed, the timings, a line per round
+ * (all, nearest per kernel set);
  * bench N 1 K: only kernel K (2 s: all of set s, 2 s + 1: its nearest), untimed */
 int main(int argc, char **argv)
 {{
@@ -73,15 +82,21 @@ int main(int argc, char **argv)
     int rounds = argc > 2 ? atoi(argv[2]) : 15, r, s;
     if (argc > 3) {{
         int k = atoi(argv[3]);
-        if (k % 2 == 0) run_all(ALL[k / 2], n); else run_near(NEAR[k / 2], n);
+        if (k % 2 == 0) run_all(k / 2, n); else run_near(k / 2, n);
         return 0;
+    }}
+    for (r = 0; r < rounds / 4; ++r) {{ /* warm-up: caches, predictors, clock */
+        for (s = 0; s < NK; ++s) {{
+            run_all(s, n);
+            run_near(s, n);
+        }}
     }}
     for (r = 0; r < rounds; ++r) {{
         for (s = 0; s < NK; ++s) {{
             double t0 = now(), t1, t2;
-            run_all(ALL[s], n);
+            run_all(s, n);
             t1 = now();
-            run_near(NEAR[s], n);
+            run_near(s, n);
             t2 = now();
             printf("%.3f %.3f ", (t1 - t0) / n * 1e9, (t2 - t1) / n * 1e9);
         }}
@@ -92,11 +107,11 @@ int main(int argc, char **argv)
 """
 
 
-def _poses(K, rng) -> tuple[np.ndarray, np.ndarray]:
-    Q = rng.uniform(K.lo, K.hi, size=(256, 6))
+def _poses(K, rng, n: int = 256) -> tuple[np.ndarray, np.ndarray]:
+    Q = rng.uniform(K.lo, K.hi, size=(n, 6))
     T = K.fk.batch(Q)
     qp = Q + np.radians(2.0) * rng.choice([-1.0, 1.0], size=Q.shape)
-    return np.hstack([T[:, :3, :3].reshape(256, 9), T[:, :3, 3], qp]), T
+    return np.hstack([T[:, :3, :3].reshape(n, 9), T[:, :3, 3], qp]), T
 
 
 def _instructions(exe: Path, d: Path, k: int, fn: str, calls: int = 2560) -> float:
@@ -115,7 +130,7 @@ def _instructions(exe: Path, d: Path, k: int, fn: str, calls: int = 2560) -> flo
 def time_kernels(K, lo, hi, vm, variant, data, calls: int, rounds: int,
                  against: str | None = None) -> dict:
     """{"this": {...}, "against": {...}}: all_ns, nearest_ns (medians over the
-    rounds), all_instr, nearest_instr (callgrind, where valgrind is installed)
+    rounds), all_ns_min, nearest_ns_min (their minima), all_instr, nearest_instr (callgrind, where valgrind is installed)
     and ops_written, for the template in templates/ and for `against` (the text
     of another version of it)."""
     sets = [("this", "opw", None, None)]
@@ -136,13 +151,13 @@ def time_kernels(K, lo, hi, vm, variant, data, calls: int, rounds: int,
             objs.append(str(obj))
         prefixes = [s[1] for s in sets]
         (d / "main.c").write_text(DRIVER.format(
-            T=variant.ctype, nk=len(sets),
+            T=variant.ctype, nk=len(sets), np=len(data),
             includes="\n".join(f'#include "{p}.h"' for p in prefixes),
             alls=", ".join(f"{p}_ik_pose_all" for p in prefixes),
             nears=", ".join(f"{p}_ik_pose" for p in prefixes)))
         rows = ",\n".join("{" + ", ".join(repr(float(variant.round(x))) for x in row) + "}"
                           for row in data)
-        (d / "poses.c").write_text(f"{variant.ctype} poses[256][18] = {{\n{rows}\n}};\n")
+        (d / "poses.c").write_text(f"{variant.ctype} poses[{len(data)}][18] = {{\n{rows}\n}};\n")
         exe = d / "bench"
         subprocess.run(["cc", "-O2", "-std=c99", str(d / "main.c"), str(d / "poses.c"), *objs,
                         "-o", str(exe), "-lm"], check=True)
@@ -152,6 +167,8 @@ def time_kernels(K, lo, hi, vm, variant, data, calls: int, rounds: int,
         for s, (name, prefix, _, _) in enumerate(sets):
             out[name]["all_ns"] = statistics.median(v[2 * s] for v in vals)
             out[name]["nearest_ns"] = statistics.median(v[2 * s + 1] for v in vals)
+            out[name]["all_ns_min"] = min(v[2 * s] for v in vals)
+            out[name]["nearest_ns_min"] = min(v[2 * s + 1] for v in vals)
             if shutil.which("valgrind"):
                 out[name]["all_instr"] = _instructions(exe, d, 2 * s, f"{prefix}_ik_pose_all")
                 out[name]["nearest_instr"] = _instructions(exe, d, 2 * s + 1, f"{prefix}_ik_pose")
@@ -172,6 +189,7 @@ def py_opw(K, data, T) -> dict:
                            offsets=tuple(-o for o in P.offsets),
                            flip_axes=tuple(s < 0 for s in P.signs))
     rob = pk._internal.Robot(km, False)
+    T = T[:256]
     flat = np.ascontiguousarray(T.reshape(256, 16))
     out = {}
     ts = []
@@ -191,8 +209,8 @@ def py_opw(K, data, T) -> dict:
     return out
 
 
-def run(model: str = "kr6", calls: int = 200000, seed: int = 1, variants=("f64",),
-        rounds: int = 15, against: str | None = None) -> dict:
+def run(model: str = "kr6", calls: int = 2560, seed: int = 1, variants=("f64",),
+        rounds: int = 801, against: str | None = None, poses: int = 256) -> dict:
     """The figures for one arm: per variant name, time_kernels' dict; at the top
     level, f64's figures under the keys all_ns, nearest_ns, all_instr,
     nearest_instr, ops_written, and py-opw-kinematics' (py_opw_reach_ns,
@@ -208,7 +226,7 @@ def run(model: str = "kr6", calls: int = 200000, seed: int = 1, variants=("f64",
     for name in variants:
         K = oc.Kernel(ch, lo, hi, vm, VARIANTS[name])
         if data is None:
-            data, T = _poses(K, rng)
+            data, T = _poses(K, rng, poses)
         out[name] = time_kernels(K, lo, hi, vm, VARIANTS[name], data, calls, rounds, against)
     if "f64" in out:
         out.update({k: v for k, v in out["f64"]["this"].items()})
@@ -220,25 +238,30 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m kr6gen.ik.opw_bench", description=__doc__.split("\n\n")[0])
     ap.add_argument("--model", choices=["kr6", "random"], default="kr6")
     ap.add_argument("--variant", nargs="+", choices=sorted(VARIANTS), default=["f64", "f32"])
-    ap.add_argument("--calls", type=int, default=200000)
-    ap.add_argument("--rounds", type=int, default=15)
+    ap.add_argument("--calls", type=int, default=2560, help="calls per round")
+    ap.add_argument("--rounds", type=int, default=801)
+    ap.add_argument("--poses", type=int, default=256, help="distinct poses (a power of 2)")
     ap.add_argument("--against", metavar="TEMPLATE",
                     help="another version of templates/ik_opw.c.j2, timed in the same run")
     a = ap.parse_args(argv)
     against = Path(a.against).read_text() if a.against else None
     with open("/proc/loadavg") as f:
         load0 = f.read().split()[:3]
-    r = run(a.model, a.calls, variants=tuple(a.variant), rounds=a.rounds, against=against)
+    if a.poses < 256 or a.poses & (a.poses - 1):
+        ap.error("--poses: a power of 2, at least 256")
+    r = run(a.model, a.calls, variants=tuple(a.variant), rounds=a.rounds, against=against,
+            poses=a.poses)
     with open("/proc/loadavg") as f:
         load1 = f.read().split()[:3]
-    print(f"model: {r['model']}; load average at start / end: {' '.join(load0)} / {' '.join(load1)}")
-    cols = ("all_ns", "nearest_ns", "all_instr", "nearest_instr")
-    print(f"{'variant':8} {'template':9} " + " ".join(f"{c:>13}" for c in cols))
+    print(f"model: {r['model']}, {a.poses} poses, {a.rounds} rounds of {a.calls} calls; "
+          f"load average at start / end: {' '.join(load0)} / {' '.join(load1)}")
+    cols = ("all_ns", "all_ns_min", "nearest_ns", "nearest_ns_min", "all_instr", "nearest_instr")
+    print(f"{'variant':8} {'template':9} " + " ".join(f"{c:>14}" for c in cols))
     for name in a.variant:
         for which, fig in r[name].items():
             label = "templates" if which == "this" else "against"
             print(f"{name:8} {label:9} " + " ".join(
-                f"{fig[c]:13.1f}" if c in fig else f"{'-':>13}" for c in cols))
+                f"{fig[c]:14.1f}" if c in fig else f"{'-':>14}" for c in cols))
     for name in a.variant:
         for which, fig in r[name].items():
             print(f"ops written ({name}, {'templates' if which == 'this' else 'against'}): "
