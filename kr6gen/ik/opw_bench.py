@@ -229,7 +229,10 @@ def run(model: str = "kr6", calls: int = 2560, seed: int = 1, variants=("f64",),
             data, T = _poses(K, rng, poses)
         out[name] = time_kernels(K, lo, hi, vm, VARIANTS[name], data, calls, rounds, against)
     if "f64" in out:
-        out.update({k: v for k, v in out["f64"]["this"].items()})
+        f = out["f64"]["this"]
+        out.update(f)
+        if "all_instr" in f:  # the figure the earlier version of this bench printed
+            out["both_instr_per_call_pair"] = f["all_instr"] + f["nearest_instr"]
     out.update(py_opw(K, data, T))
     return out
 
