@@ -42,6 +42,13 @@ def six(tmp_path_factory):
     return {"model": model, "ks": ks, "files": files, "c": libs, "out": out}
 
 
+def test_the_closed_forms_statuses_are_the_shared_ones():
+    from kr6gen.ik import opw
+
+    shared = {n: v for n, v, _ in STATUS}
+    assert all(shared[n] == v for n, v in opw.STATUS.items())
+
+
 def test_the_builtin_name_loads_the_six_axis_model():
     m = load_model("kr6_6axis")
     assert m.n == 6 and m.prefix == "kr6w" and Path(m.path).name == "kr6_6axis.toml"

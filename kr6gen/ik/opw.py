@@ -73,9 +73,9 @@ import sympy as sp
 
 from ..derive.serial import Serial
 
-# Statuses the kernels return.  The values of kr6gen/kernels.py's STATUS, plus
-# WRIST_SINGULAR, a flag the list does not have yet (16 is the fixed-point
-# variant's CLAMPED).
+# Statuses the kernels return: the values of kr6gen/kernels.py's STATUS (whose
+# WRIST_SINGULAR, 32, is this kernel's; 16 is the fixed-point variant's CLAMPED);
+# tests/test_six_axis.py holds the two lists equal.
 STATUS = {"OK": 0, "BOUNDARY": 1, "BASE_AXIS": 2, "LIMITS": 4, "WRIST_SINGULAR": 32,
           "E_UNREACHABLE": -1, "E_INPUT": -5}
 STATUS_DOC = {
