@@ -126,6 +126,10 @@ class Result:
     cond_design: float
     seconds: float
     settings: dict = field(default_factory=dict)
+    # the samples the estimate used, for plots: t (N,) and, each (N, n), q (the
+    # true joint angles), tau (measured), tau_true (noise-free), tau_hat = Y_b
+    # beta_hat and tau_cons = Y_b beta_consistent at the identification's inputs
+    series: dict | None = None
 
     @property
     def r(self) -> int:
@@ -175,7 +179,8 @@ def run(model=None, mode: str = "full", periods: int = 2, rate_hz: float | None 
     z = dv / est.std
     chi2 = float(dv @ np.linalg.solve(est.cov, dv))
     Yb = bp.numeric(q, qd, qdd)
-    res = tau - np.einsum("kir,r->ki", Yb, est.beta)
+    tau_hat = np.einsum("kir,r->ki", Yb, est.beta)
+    res = tau - tau_hat
     qt, qdt, qddt = (meas.q_true, meas.qd, meas.qdd) if mode == "full" else \
         (meas.q_true[keep], meas.qd[keep], meas.qdd[keep])
     pred = np.einsum("kir,r->ki", bp.numeric(qt, qdt, qddt), cons.beta)
@@ -191,7 +196,10 @@ def run(model=None, mode: str = "full", periods: int = 2, rate_hz: float | None 
                             "harmonics": excitation.harmonics,
                             "cutoff_hz": cutoff_hz if mode == "q_tau" else None,
                             "sigma_q": sigma_q if mode == "q_tau" else 0.0,
-                            "dropped": der.dropped if mode == "q_tau" else 0})
+                            "dropped": der.dropped if mode == "q_tau" else 0},
+                  series={"t": meas.t if mode == "full" else der.t, "q": qt, "tau": tau,
+                          "tau_true": true_here, "tau_hat": tau_hat,
+                          "tau_cons": np.einsum("kir,r->ki", Yb, cons.beta)})
 
 
 def _g(x: float) -> str:
