@@ -6,6 +6,9 @@ trajectory to measure it on.
     kr6gen identify --excite TRAJECTORY.csv [--model ROBOT.toml]
                     [--period S] [--harmonics L] [--rate HZ] [--periods K] [--seed N]
                     [--starts K] [--iterations K]
+    kr6gen identify --demo [--out DIR] [--model ROBOT.toml] [--seed N]
+                    [--period S] [--harmonics L] [--periods K] [--starts K]
+                    [--iterations K] [--rate HZ] [--state-rate HZ] [--cutoff HZ]
 
 The data file (CSV, UTF-8).  Lines starting with '#' are comments; the first
 other line names the columns, comma-separated, in any order:
@@ -36,6 +39,16 @@ acceleration limits (kr6gen.identify.excitation): columns t, q1.., qd1..,
 qdd1.., the Fourier coefficients in its comment lines.  Run the arm along it,
 add the measured tau1..taun columns, and identify from the result.
 
+--demo writes the identification page (kr6gen.identify.page): the model's
+arm (the built-in KR 6) with a drive train simulated along an excitation
+designed as --excite designs it (--period, --harmonics, --starts,
+--iterations, --seed), with torque noise, identified from the full state at
+--state-rate (200 Hz) and from q (encoder noise) and tau alone at --rate
+(1000 Hz), over --periods periods; REPORT.md, report.json and PNG figures in
+--out (default docs/report/identification).  --seed seeds the design and
+the noise: the same command writes the same bytes.  Needs the [identify] and
+[report] extras (SciPy, matplotlib); says so before any work.
+
 Exit status: 0 on success, 2 for unusable input (the message names the file,
 the line or column, and the reason).
 """
@@ -63,7 +76,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("data", nargs="?", help="CSV of samples: t, q1.., qd1.., qdd1.., tau1.. "
                                            "(qd, qdd optional)")
     p.add_argument("--model", help="the prior model file (default: the built-in KR 6)")
-    p.add_argument("-o", "--out", help="the identified model file to write")
+    p.add_argument("-o", "--out", help="the identified model file to write (with --demo: the "
+                                        "page's folder, default docs/report/identification)")
     p.add_argument("--no-drive", action="store_true",
                    help="leave rotor inertia, friction and offset out of the regressor")
     p.add_argument("--cutoff", type=float, default=4.0,
@@ -71,11 +85,18 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--report", help="also write the identification's figures as Markdown")
     p.add_argument("--excite", metavar="TRAJECTORY.csv",
                    help="write an excitation trajectory instead of identifying")
+    p.add_argument("--demo", action="store_true",
+                   help="simulate the arm with measurement noise, identify it and write the "
+                        "identification page (REPORT.md, report.json, figures) into --out")
+    p.add_argument("--state-rate", type=float, default=200.0,
+                   help="--demo: samples per s of the full-state data (200)")
     p.add_argument("--period", type=float, default=10.0, help="excitation period, s (10)")
     p.add_argument("--harmonics", type=int, default=5, help="excitation harmonics (5)")
-    p.add_argument("--rate", type=float, default=1000.0, help="excitation samples per s (1000)")
+    p.add_argument("--rate", type=float, default=1000.0,
+                   help="excitation samples per s (1000); --demo: of the q-and-tau data")
     p.add_argument("--periods", type=int, default=2, help="excitation periods written (2)")
-    p.add_argument("--seed", type=int, default=0, help="excitation optimiser seed (0)")
+    p.add_argument("--seed", type=int, default=0,
+                   help="excitation optimiser seed (0); --demo: and the noise's")
     p.add_argument("--starts", type=int, default=4,
                    help="excitation optimiser: random starting points (4)")
     p.add_argument("--iterations", type=int, default=60,
@@ -271,10 +292,113 @@ def _excite(args) -> int:
           f"(best random start {d.cond_start:.4g}); wrote {args.excite} ({N} samples)")
     return 0
 
+# what --demo imports beyond kr6gen's own dependencies: (module, what it does
+# here, the extra that brings it); checked before any work, as kr6gen report does
+DEMO_NEEDS = (("scipy", "identifies the arm", "identify"),
+              ("matplotlib", "draws the figures", "report"))
+
+
+def check_demo_dependencies() -> None:
+    import importlib
+
+    from ..fields import InputError as FieldError
+
+    for module, why, extra in DEMO_NEEDS:
+        try:
+            importlib.import_module(module)
+        except ImportError as e:
+            raise InputError(str(FieldError("(environment)", module, (
+                f"not installed ({e}); kr6gen identify --demo needs it ({why}): pip install "
+                f"'kr6gen[{extra}]' (in a checkout of the repository: pip install -e "
+                f"'.[{extra}]')")))) from None
+
+
+def _demo_command(args, out: Path) -> str:
+    """The command line that writes this page, as the page quotes it."""
+    from ..paths import REPO
+
+    parts = ["kr6gen identify --demo"]
+    try:
+        parts.append(f"--out {out.resolve().relative_to(REPO).as_posix()}")
+    except ValueError:
+        parts.append(f"--out {out}")
+    if args.model:
+        parts.append(f"--model {args.model}")
+    for k, d in (("seed", 0), ("period", 10.0), ("harmonics", 5), ("periods", 2),
+                 ("starts", 4), ("iterations", 60), ("rate", 1000.0), ("state_rate", 200.0),
+                 ("cutoff", 4.0)):
+        v = getattr(args, k)
+        if v != d:
+            parts.append(f"--{k.replace('_', '-')} {v:g}")
+    return " ".join(parts)
+
+
+def _demo(args) -> int:
+    import math
+    import time
+
+    from ..fields import InputError as FieldError
+    from ..fields import ModelError, one_line
+    from ..model import load_model
+    from ..paths import default_dir
+    from ..report import check_out_dir
+
+    t0 = time.perf_counter()
+    for name, v, ok in (("--period", args.period, args.period > 0),
+                        ("--harmonics", args.harmonics, args.harmonics >= 2),
+                        ("--rate", args.rate, args.rate > 0),
+                        ("--state-rate", args.state_rate, args.state_rate > 0),
+                        ("--periods", args.periods, args.periods >= 1),
+                        ("--starts", args.starts, args.starts >= 1),
+                        ("--iterations", args.iterations, args.iterations >= 0),
+                        ("--cutoff", args.cutoff, 0 < args.cutoff < args.rate / 2)):
+        if not (ok and math.isfinite(v)):
+            raise InputError(f"{name} {v}: out of range (period, rates > 0; harmonics >= 2; "
+                             f"periods, starts >= 1; iterations >= 0; 0 < cutoff < rate / 2)")
+    try:
+        model = load_model(args.model)
+    except ModelError as e:
+        raise InputError(one_line(e)) from None
+    if model.n != 3:
+        raise InputError(f"{args.model}: --demo simulates an arm of 3 joints (the KR 6's "
+                         f"drive train and noise levels, kr6gen.identify.simulate); this "
+                         f"model has {model.n}")
+    out = Path(args.out) if args.out else default_dir("docs/report/identification")
+    try:
+        check_out_dir(out)
+    except FieldError as e:
+        raise InputError(one_line(e)) from None
+    check_demo_dependencies()
+    from .page import compute, write_page
+
+    model_file = args.model or "kr6gen/robots/kr6.toml (built-in)"
+    print(f"kr6gen identify --demo: {model.name} from {model_file}", flush=True)
+    page = compute(model, seed=args.seed, periods=args.periods, rate_full=args.state_rate,
+                   rate_q=args.rate, cutoff_hz=args.cutoff,
+                   design_kw={"period": args.period, "harmonics": args.harmonics,
+                              "starts": args.starts, "iterations": args.iterations})
+    S = write_page(out, page, _demo_command(args, out), model_file,
+                   note=lambda s: print(f"  {s}", flush=True))
+    for mode in ("full", "q_tau"):
+        M = S["modes"][mode]
+        print(f"  {mode}: {M['samples']} samples, max |z| {M['max_abs_z']:.3g} (bound "
+              f"{M['z_bound']:.3g}), chi^2 {M['chi2']:.3g} (bound {M['chi2_bound']:.3g}), "
+              f"cond {M['cond_weighted']:.4g}")
+    print(f"kr6gen identify: {out / 'REPORT.md'} ({time.perf_counter() - t0:.1f} s)")
+    return 0
+
 
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     try:
+        if args.demo:
+            for given, what in ((args.data, "DATA.csv"), (args.excite, "--excite"),
+                                (args.no_drive, "--no-drive"), (args.report, "--report")):
+                if given:
+                    raise InputError(f"--demo: {what} does not go with it (the demo simulates "
+                                     f"its data, identifies the drive train and writes its "
+                                     f"own page)")
+            return _demo(args)
         if args.excite:
             if args.data:
                 raise InputError("give either DATA.csv (identify) or --excite (write a "
