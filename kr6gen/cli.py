@@ -278,7 +278,8 @@ def build_parser() -> argparse.ArgumentParser:
             ("import", "write an editable model file from a URDF (kr6gen import ROBOT.urdf "
                        "-o ROBOT.toml)"),
             ("identify", "identify an arm's inertial and drive parameters from measured "
-                         "joint data, or write an excitation trajectory")):
+                         "joint data, write an excitation trajectory (--excite), or the "
+                         "identification page of the simulated KR 6 (--demo)")):
         sub.add_parser(name, help=helptext, add_help=False)
     return ap
 

@@ -71,8 +71,9 @@ def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="kr6gen identify",
         description="Identify an arm's inertial and drive parameters from measured joint "
-                    "data and write them as a model file, or write an excitation "
-                    "trajectory (--excite).")
+                    "data and write them as a model file, write an excitation "
+                    "trajectory (--excite), or write the identification page of the arm "
+                    "simulated with measurement noise (--demo).")
     p.add_argument("data", nargs="?", help="CSV of samples: t, q1.., qd1.., qdd1.., tau1.. "
                                            "(qd, qdd optional)")
     p.add_argument("--model", help="the prior model file (default: the built-in KR 6)")
