@@ -122,6 +122,34 @@ ARM_TARGETS = [
      ("max_rss_bytes",), 4e9),
 ]
 
+# The closed-form pose IK's targets (issue 18; six-axis arms of the ortho-parallel
+# family), f64, -O2, one run; py-opw-kinematics beside them (doc["py_opw"])
+OPW_TARGETS = [
+    ("opw_ik_pose_all_ns", "closed-form pose IK, all 8 solutions <= 250 ns", "below",
+     ("f64/ik_pose_all",), 250.0),
+    ("opw_ik_pose_ns", "closed-form pose IK, the nearest solution <= 300 ns", "below",
+     ("f64/ik_pose",), 300.0),
+]
+
+
+def py_opw_baseline(ks) -> dict:
+    """py-opw-kinematics (its batch Robot.reach, all branches, and Robot.inverse, one
+    pose ranked by q_prev) on 256 poses of the arm, ns per pose through its Python
+    binding (kr6gen.ik.opw_bench.py_opw): the usual implementation, beside the
+    generated kernels' figures of the same run."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from .ik import opw, opw_bench
+
+    m = ks.model
+    K = SimpleNamespace(params=ks.solved["ik_pose_all"].params, fk=opw.ChainFK(ks.serial),
+                        lo=[j.lower for j in m.joints], hi=[j.upper for j in m.joints])
+    data, T = opw_bench._poses(K, np.random.default_rng(1))
+    return opw_bench.py_opw(K, data, T)
+
+
 # The runtime payload's target (issue 19; models with a [payload_range]), f64, -O2, one
 # run: the payload-argument inverse dynamics at most 1.5x the time of the baked one,
 # i.e. baked / payload >= 1 / 1.5
@@ -975,6 +1003,15 @@ def run(args) -> int:
     doc["arm_targets"] = evaluate_targets(doc, ARM_TARGETS)
     if model.payload_range is not None:
         doc["arm_targets"] += evaluate_targets(doc, PAYLOAD_TARGETS)
+    if "ik_pose_all" in ks.solved:
+        doc["arm_targets"] += evaluate_targets(doc, OPW_TARGETS)
+        doc["py_opw"] = py_opw_baseline(ks)
+        po = doc["py_opw"]
+        doc["notes"].append(
+            "py-opw-kinematics on the same arm, through its Python binding: " + (
+                f"all branches (Robot.reach, batches of 256) {po['py_opw_reach_ns']:.0f} ns "
+                f"per pose, one pose (Robot.inverse) {po['py_opw_inverse_ns']:.0f} ns"
+                if "py_opw_reach_ns" in po else po.get("py_opw", "not measured")))
     doc["machine"]["loadavg_end"] = list(os.getloadavg()) if hasattr(os, "getloadavg") else None
     doc["elapsed_seconds"] = time.perf_counter() - t_start
     out_json = st.out / "bench.json"

@@ -182,9 +182,10 @@ def test_the_pure_c_runner_holds_the_pose_golden_vectors(six, variant, tmp_path)
     src = mut / variant / f"{prefix}.c"
     text = src.read_text()
     pi = "3.1415926535897931" if variant == "f64" else "3.14159274F"
-    assert text.count(f"th6 + {pi}") == 1
+    assert text.count(f"th6 + {pi}") >= 1  # the flipped wrist's t6, in each kernel
     # 5e-8 rad off in f64 (its rotation bound 3.8e-14 rad), 4e-4 rad in f32 (1.2e-5 rad)
     src.write_text(text.replace(f"th6 + {pi}", "th6 + " + ("3.1415926" if variant == "f64"
                                                          else "3.142F")))
     r = make(f"run-gcc-{variant}", (mut, mut / "golden"), build=tmp_path / "build-mutant")
-    assert r.returncode != 0 and any(ln.startswith("FAIL ik_pose_all") for ln in r.stdout.splitlines())
+    fails = [ln for ln in r.stdout.splitlines() if ln.startswith("FAIL")]
+    assert r.returncode != 0 and fails and all(ln.startswith("FAIL ik_pose_all") for ln in fails)

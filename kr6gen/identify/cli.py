@@ -299,17 +299,17 @@ DEMO_NEEDS = (("scipy", "identifies the arm", "identify"),
               ("matplotlib", "draws the figures", "report"))
 
 
-def check_demo_dependencies() -> None:
+def check_demo_dependencies(needs=DEMO_NEEDS, what: str = "kr6gen identify --demo") -> None:
     import importlib
 
     from ..fields import InputError as FieldError
 
-    for module, why, extra in DEMO_NEEDS:
+    for module, why, extra in needs:
         try:
             importlib.import_module(module)
         except ImportError as e:
             raise InputError(str(FieldError("(environment)", module, (
-                f"not installed ({e}); kr6gen identify --demo needs it ({why}): pip install "
+                f"not installed ({e}); {what} needs it ({why}): pip install "
                 f"'kr6gen[{extra}]' (in a checkout of the repository: pip install -e "
                 f"'.[{extra}]')")))) from None
 
@@ -404,9 +404,11 @@ def main(argv=None) -> int:
             if args.data:
                 raise InputError("give either DATA.csv (identify) or --excite (write a "
                                  "trajectory), not both")
+            check_demo_dependencies(DEMO_NEEDS[:1], "kr6gen identify --excite")
             return _excite(args)
         if not args.data:
             raise InputError("DATA.csv: missing (or --excite TRAJECTORY.csv)")
+        check_demo_dependencies(DEMO_NEEDS[:1], "kr6gen identify")
         return _identify(args)
     except InputError as e:
         print(f"kr6gen: error: {e}", file=sys.stderr)
