@@ -1077,14 +1077,14 @@ def regressor_kernels(model: Model, d: Derivation) -> list[Kernel]:
     except ImportError as e:  # scipy: the identify extra
         raise RuntimeError(f"[dynamics] regressor = true needs kr6gen's identify extra "
                            f"(pip install 'kr6gen[identify]'): {e}") from None
+    from .identify import kernel as regressor_kernel
+
     n = model.n
-    reg = regressor(serial_from_model(model), drive=True)
-    bp = base_parameters(reg)
-    sign = {s: sp.sign(q) for s, q in zip(reg.sg, reg.chain.qd)}
-    outs = [(t, e.xreplace(sign)) for t, e in bp.outputs("Yb")]
-    defs = [(s, e.xreplace(sign)) for s, e in reg.defs]
-    names = {k: v for k, v in reg.names().items() if k not in sign}
-    pro = reg.prologue()
+    ser = serial_from_model(model)
+    bp = base_parameters(regressor(ser, drive=True))
+    # the kernel: the same columns in the link-wrench form, printed body by body
+    block, outs, defs, names, pro = regressor_kernel.base_regressor_block(
+        regressor_kernel.regressor(ser, drive=True), bp.base, "Yb")
     r = bp.r
     doc = [f"tau = Y_b beta, Y_b[{r}*i + k] ({n}x{r} row-major) the regressor of the base",
            "parameter beta_k, a combination of the standard parameters (ten per link in its",
@@ -1099,8 +1099,7 @@ def regressor_kernels(model: Model, d: Derivation) -> list[Kernel]:
          Arg("qdd", n, "joint accelerations [rad/s^2 or m/s^2]"),
          Arg("Yb", n * r, f"{n}x{r} row-major (the unit of tau over beta_k's)", out=True,
              unit="N m / beta")],
-        block=build_block(outs, names, prologue=pro, defs=defs),
-        spec=Spec(tuple(outs), names, tuple(pro), tuple(defs)))]
+        block=block, spec=Spec(tuple(outs), names, tuple(pro), tuple(defs)))]
 
 
 def ldl_block(n: int) -> Block:

@@ -153,11 +153,20 @@ class Block:
 
     temps:   ((name, node), ...) each assigned once, in order
     outputs: ((target, node), ...) target is a C lvalue such as "T[3]"
+    order:   the printers' order of the temporaries (names) and outputs
+             (targets) when it is not temps, then outputs: a kernel with
+             hundreds of outputs (the base regressor) writes each output as
+             soon as what it reads is computed, so that its temporaries need
+             not stay live to the end (kr6gen.identify.kernel.print_order).
+             It names every temporary and output once, each after the
+             temporaries it reads; the analyses read temps and outputs and
+             are unaffected (outputs never overlap inputs).
     """
 
     temps: tuple[tuple[str, Node], ...]
     outputs: tuple[tuple[str, Node], ...]
     inputs: tuple[str, ...] = field(default=())
+    order: tuple[str, ...] = field(default=())
 
     @property
     def ops(self) -> OpCount:

@@ -85,6 +85,7 @@ def block_lines(b: Block, v: FloatVariant, table: str) -> list[str]:
     lines: list[str] = []
     done: set[Node] = set()
     bases: set[str] = set()
+    temp_line: dict[str, list[str]] = {}
     for name, node in b.temps:
         if node[0] == "call" and node[1] in ("sin", "cos"):
             arg = node[2]
@@ -101,11 +102,33 @@ def block_lines(b: Block, v: FloatVariant, table: str) -> list[str]:
         if _has_trig(node):
             raise ValueError(f"{name}: sin/cos inside an expression; the blocks take them "
                              "from the trig prologue")
-        lines.append(f"const {v.ctype} {name} = {v.expr(node)};")
+        if b.order:
+            temp_line[name] = [f"{name} = {v.expr(node)};"]
+        else:
+            lines.append(f"const {v.ctype} {name} = {v.expr(node)};")
     for target, node in b.outputs:
         if _has_trig(node):
             raise ValueError(f"{target}: sin/cos inside an expression")
-        lines.append(f"{target} = {v.expr(node)};")
+        temp_line[target] = [f"{target} = {v.expr(node)};"]
+        if not b.order:
+            lines += temp_line[target]
+    if b.order:
+        # the trig expansions first (the block's prologue), then the given order;
+        # C89 (the f64 variant) declares before the first statement, so the
+        # temporaries are declared here and assigned where the order puts them
+        decl = [name for name in b.order if name in temp_line and not name.endswith("]")]
+        row: list[str] = []
+        for name in decl:
+            if row and len(", ".join(row + [name])) > 80:
+                lines.append(f"{v.ctype} {', '.join(row)};")
+                row = []
+            row.append(name)
+        if row:
+            lines.append(f"{v.ctype} {', '.join(row)};")
+        for name in b.order:
+            lines += temp_line.pop(name, [])
+        if temp_line:
+            raise ValueError(f"the block's order leaves out {sorted(temp_line)[:3]}")
     return lines
 
 
