@@ -23,6 +23,11 @@
 //                       both in the base frame                 geometric_jacobian
 //   bench_pin_fk        forwardKinematics + updateFramePlacement: [R | p]
 //                                                              fk_pose
+//   bench_pin_regressor computeJointTorqueRegressor, its columns of the base
+//                       parameters (pin_reg_cols, kr6gen's order: ten per link
+//                       in Pinocchio's own order, then I_a, F_v, F_c, F_o per
+//                       joint, whose columns are qdd_j, qd_j, sign(qd_j) and 1
+//                       in row j)                              base_regressor
 #if __has_include(<pinocchio/multibody.hpp>)
 #include <pinocchio/multibody.hpp>  // Pinocchio 4
 #else
@@ -33,6 +38,7 @@
 #include <pinocchio/algorithm/crba.hpp>
 #include <pinocchio/algorithm/frames.hpp>
 #include <pinocchio/algorithm/kinematics.hpp>
+#include <pinocchio/algorithm/regressor.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
 
 #include <string>
@@ -50,6 +56,8 @@ extern const double pin_gravity[3];
 extern const int pin_tip_parent;
 extern const double pin_tip_R[9];
 extern const double pin_tip_p[3];
+extern const int pin_reg_r;       // base parameters (0: the arm has no base_regressor)
+extern const int pin_reg_cols[];  // their columns in the standard parameter vector
 }
 
 namespace {
@@ -190,5 +198,27 @@ extern "C" void bench_pin_fk(const double *q, double *T)
             T[4 * a + b] = M.rotation()(a, b);
         }
         T[4 * a + 3] = M.translation()[a];
+    }
+}
+
+extern "C" void bench_pin_regressor(const double *q, const double *qd, const double *qdd,
+                                    double *Yb)
+{
+    const Eigen::MatrixXd &Y = pinocchio::computeJointTorqueRegressor(
+        *g_model, *g_data, load(g_q, q), load(g_v, qd), load(g_a, qdd));
+    const int r = pin_reg_r;
+    for (int i = 0; i < g_n; ++i) {
+        for (int c = 0; c < r; ++c) {
+            const int k = pin_reg_cols[c];
+            double y = 0.0;
+            if (k < 10 * g_n) {
+                y = Y(i, k);
+            } else if ((k - 10 * g_n) / 4 == i) {
+                const int kind = (k - 10 * g_n) % 4;
+                y = kind == 0 ? qdd[i] : kind == 1 ? qd[i]
+                    : kind == 2 ? (double)((qd[i] > 0.0) - (qd[i] < 0.0)) : 1.0;
+            }
+            Yb[r * i + c] = y;
+        }
     }
 }

@@ -116,6 +116,10 @@ ARM_TARGETS = [
      "sympy.cse", "ops", ("gravity",), 0.7),
     ("arm_ik_pose_newton_warm_ns", "pose Newton IK from a 2 deg warm start <= 1 us (6 joints), "
      "to 1 um and 1 urad", "below", ("f64/ik_pose_newton",), 1000.0),
+    ("arm_base_regressor_vs_inverse_dynamics", "base regressor <= 3x inverse dynamics "
+     "(issue 19; shown: inverse dynamics ns / base regressor ns, >= 0.333; models with "
+     "[dynamics] regressor = true)", "speedup",
+     ("f64/inverse_dynamics", "f64/base_regressor"), 1 / 3),
     ("arm_generation_seconds", "generation <= 60 s for 6 joints, <= 180 s for 7",
      "generation", ("seconds",), None),
     ("arm_generation_memory", "generation peak memory <= 4 GB", "generation",
@@ -513,7 +517,14 @@ def make_items(ks, variants, st: Settings, notes: list[str]):
                 items.append(Item(f"{b}/{k.name}", b, k.name, labels[b],
                                   f"bench_{b}_{k.name}", p, ref=f"f64/{k.name}"))
     if "pinocchio" in st.baselines and f64 is not None:
-        for kname, (alg, fn, shape) in pin_map(n).items():
+        pins = dict(pin_map(n))
+        reg = f64.proto("base_regressor")
+        if reg is not None:
+            # Y_b is n x r: the shape from the kernel's own prototype
+            pins["base_regressor"] = ("computeJointTorqueRegressor", "bench_pin_regressor",
+                                      ("void", [(True, n), (True, n), (True, n),
+                                                (False, _shape(reg)[1][-1][1])]))
+        for kname, (alg, fn, shape) in pins.items():
             p = f64.proto(kname)
             if p is None or _shape(p) != (shape[0], list(shape[1])):
                 notes.append(f"pinocchio {alg}: kr6gen f64 kernel {kname} missing or with an "
@@ -587,7 +598,8 @@ def write_sources(build: Path, ks, variants, items, expr, st: Settings, notes, i
             info["pinocchio"].update(available=False, reason=f"Pinocchio's model: {e}")
         else:
             info["pinocchio"].update(pin_arm.describe(arm))
-            (build / "pin_model.c").write_text(pin_arm.data_source(arm))
+            (build / "pin_model.c").write_text(pin_arm.data_source(arm)
+                                               + pin_regressor_source(ks))
         if info["pinocchio"]["available"]:
             flags = []
             for inc in setup.include + [setup.eigen]:
@@ -596,6 +608,25 @@ def write_sources(build: Path, ks, variants, items, expr, st: Settings, notes, i
                                    (build / "pin_model.c", "c", "c99", [])]
             info["pinocchio_setup"] = setup
     return groups
+
+
+def pin_regressor_source(ks) -> str:
+    """pin_reg_r and pin_reg_cols for bench/pinocchio_arm.cpp's bench_pin_regressor:
+    the base parameters' columns in the standard parameter vector, as the
+    base_regressor kernel was generated with them (kr6gen.identify.base on the
+    model's chain; r = 0 without that kernel)."""
+    cols: tuple = ()
+    if any(k.name == "base_regressor" for k in ks.kernels):
+        from .derive.serial import serial_from_model
+        from .identify.base import base_parameters
+        from .identify.regressor import regressor
+
+        ser = ks.serial if ks.serial is not None else serial_from_model(ks.model)
+        cols = base_parameters(regressor(ser, drive=True)).base
+    return ("/* the base regressor's columns (kr6gen.identify.base), written by kr6gen/bench.py */\n"
+            f"const int pin_reg_r = {len(cols)};\n"
+            "const int pin_reg_cols[] = {" + ", ".join(str(c) for c in (cols or (-1,)))
+            + "};\n")
 
 
 def compile_all(build: Path, groups: dict, st: Settings, tc, info, notes) -> dict:
@@ -848,6 +879,11 @@ def run(args) -> int:
             notes.append(f"pinocchio: RNEA differs from kr6gen's inverse dynamics by {rnea} "
                          f"(relative, > {PIN_TOL}): the models differ; Pinocchio not timed")
             excluded |= {it.id for it in items if it.impl == "pinocchio"}
+        reg = agree.get("pinocchio/base_regressor", {}).get("max_rel")
+        if ok and reg is not None and not reg <= PIN_TOL:
+            notes.append(f"pinocchio: computeJointTorqueRegressor's base columns differ from "
+                         f"kr6gen's base regressor by {reg} (relative, > {PIN_TOL}): not timed")
+            excluded.add("pinocchio/base_regressor")
         for k, v in agree.items():
             _log(f"  check {k} vs {v.get('ref')}: max relative difference {v.get('max_rel'):.2e}")
     timed = [it.id for it in items if it.id not in excluded]

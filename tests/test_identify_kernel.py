@@ -196,3 +196,33 @@ def _renamed(block: Block) -> Block:
 
     return Block(temps=tuple((_c(t), ren(x)) for t, x in block.temps),
                  outputs=tuple((_c(t), ren(x)) for t, x in block.outputs))
+
+
+def test_bench_row_and_target():
+    """kr6gen bench's Pinocchio row gets the kernel's base columns
+    (pin_regressor_source: r and the columns of base.py, r = 0 without the kernel),
+    and the arm target `base regressor <= 3x inverse dynamics` holds at 3x and
+    fails above it."""
+    from types import SimpleNamespace
+
+    from kr6gen import bench
+
+    _, ch = chain("kr6")
+    bp = base_parameters(regressor(ch, drive=True))
+    with_k = SimpleNamespace(kernels=[SimpleNamespace(name="base_regressor")], serial=ch,
+                             model=None)
+    text = bench.pin_regressor_source(with_k)
+    assert f"const int pin_reg_r = {bp.r};" in text
+    assert "{" + ", ".join(str(c) for c in bp.base) + "}" in text
+    without = SimpleNamespace(kernels=[SimpleNamespace(name="inverse_dynamics")], serial=ch,
+                              model=None)
+    assert "const int pin_reg_r = 0;" in bench.pin_regressor_source(without)
+    target = [t for t in bench.ARM_TARGETS if t[0] == "arm_base_regressor_vs_inverse_dynamics"]
+    assert len(target) == 1
+
+    def met(id_ns, br_ns):
+        doc = {"results": {"f64/inverse_dynamics": {"ns": {"O2": {"median": id_ns}}},
+                           "f64/base_regressor": {"ns": {"O2": {"median": br_ns}}}}}
+        return bench.evaluate_targets(doc, target)[0]["met"]
+
+    assert met(50.0, 149.9) and not met(50.0, 150.1)

@@ -3,10 +3,12 @@ of the CSE'd IR blocks and Python-side evaluation times, with Pinocchio's
 regressor and RNEA in the same run.
 
 For a Serial, both blocks are built by kr6gen.codegen.ir.build_block from the
-named intermediates (the base regressor from base.py, drive columns included;
-the inverse dynamics from kr6gen.derive.recursive.rnea), with the sine and
-cosine of each revolute joint as the prologue: their operation counts are
-what the C kernels will execute.  The times are of each block compiled to one
+named intermediates (the base regressor as the generated kernel builds it,
+kr6gen.identify.kernel: base.py's columns in the link-wrench form, drive
+columns and their n sign calls included; the inverse dynamics from
+kr6gen.derive.recursive.rnea on the chain's own bodies, without the grouping
+the generated inverse dynamics kernel may choose), with the sine and cosine
+of each revolute joint as the prologue.  The times are of each block compiled to one
 straight-line Python function (scalar floats and math.sin/cos, one statement
 per temporary: the same evaluator for both, so their ratio estimates the C
 kernels' ratio, interpreter overhead per operation included), and of
@@ -51,6 +53,15 @@ def _py(node) -> str:
     raise ValueError(f"unknown node {kind}")
 
 
+class _Calls:
+    """The op trees' calls: libm's, and sign with sign(0) = 0."""
+    sin, cos, sqrt, atan2, acos = math.sin, math.cos, math.sqrt, math.atan2, math.acos
+
+    @staticmethod
+    def sign(x):
+        return (x > 0) - (x < 0)
+
+
 def block_function(block: Block, out: str, size: int, signs: list[tuple[str, str]] = ()):
     """f(q, qd, qdd) -> list of `size` outputs named out[k], from the block's op
     trees; signs: (name, qd lvalue) pairs computed as sign(qd) first."""
@@ -62,7 +73,7 @@ def block_function(block: Block, out: str, size: int, signs: list[tuple[str, str
     for target, node in block.outputs:
         lines.append(f"    {target} = {_py(node)}")
     lines.append(f"    return {out}")
-    env = {"_m": math}
+    env = {"_m": _Calls}
     exec(compile("\n".join(lines), "<kr6gen.identify.bench>", "exec"), env)
     return env["f"]
 
@@ -94,11 +105,13 @@ def _per_call(f, args, repeats: int) -> float:
 
 
 def measure(name: str, ch: Serial, pin_model=None, repeats: int = 200, seed: int = 0) -> ArmFigures:
+    from . import kernel
+
     reg = regressor(ch, drive=True)
     bp = base_parameters(reg)
     names, pro = reg.names(), reg.prologue()
     t0 = time.perf_counter()
-    bblock = build_block(bp.outputs("Yb"), names, prologue=pro, defs=reg.defs)
+    bblock = kernel.base_regressor_block(kernel.regressor(ch, drive=True), bp.base, "Yb")[0]
     t1 = time.perf_counter()
     B = Binder()
     tau = rc.rnea(ch, B)
@@ -106,8 +119,7 @@ def measure(name: str, ch: Serial, pin_model=None, repeats: int = 200, seed: int
                          defs=B.defs)
     t2 = time.perf_counter()
     n = ch.n
-    fb = block_function(bblock, "Yb", n * bp.r, [(s, f"qd[{j}]") for j, (s, _) in
-                                                 enumerate(reg.sign_inputs())])
+    fb = block_function(bblock, "Yb", n * bp.r)
     fi = block_function(iblock, "tau", n)
     rng = np.random.default_rng(seed)
     args = [tuple([float(x) for x in rng.uniform(-2, 2, n)] for _ in range(3))
