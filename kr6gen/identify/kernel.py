@@ -25,15 +25,16 @@ are sparse where axes are parallel or perpendicular).  The expressions per
 pair that regressor.py forms (z x w, w . v, v x dw) are gone; what the
 pairs share is the wrench, bound once as a named intermediate.  The UR5 of
 example-robot-data: 830 operations after CSE (regressor.py's form) against
-666 here, the inverse dynamics 331.
+666 here, the n sign calls aside; its generated inverse dynamics has 331.
 
 The print order.  A 6-joint arm's Y_b has a few hundred outputs; printed after
 all temporaries (the default), every intermediate an output reads stays live
 to the end, and the compiler spills most of them.  print_order writes each
 output as soon as the temporaries it reads are computed, body by body (body
 j's outputs in every row, then body j + 1's), each temporary just before the
-first statement that reads it: the UR5's kernel then runs in about 108
-instead of 127 ns (gcc -O2, the same operations).
+first statement that reads it: the UR5's kernel then ran in about 108
+instead of 127 ns in one run (gcc 12 -O2, the same operations, its outputs
+not summed).
 """
 
 from __future__ import annotations
