@@ -1200,6 +1200,11 @@ class KernelSet:
     kernels: list[Kernel]
     notes: list[str]
     serial: Serial | None = None
+    # what is computed from these kernels (their error bounds, the fixed-point set of
+    # kr6gen.fixedpoint.build_fixed), kept with them so that it lives exactly as long
+    # as they do: a module-level cache would hold every kernel set a process derived
+    # (a test session's thirteen arms).  Not copied by dataclasses.replace.
+    memo: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
 
 def build_kernels(model: Model, progress=None) -> KernelSet:

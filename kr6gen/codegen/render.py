@@ -236,19 +236,14 @@ def joint_macros(model, P: str, literal) -> list[dict]:
     return out
 
 
-_BOUNDS: dict[tuple, tuple[list, dict]] = {}
-
-
 def _memo(ks: KernelSet, key: tuple, fn):
     """fn(), once per derived kernels and declared domain (the bounds depend on
     nothing else): the header and the manifest (kr6gen.manifest) state the same
-    bounds, computed once; the 4 latest kernel sets are kept."""
-    at = (id(ks.kernels), tuple(sorted(domain_box(ks.model).items())))
-    entry = _BOUNDS.get(at)
+    bounds, computed once.  Kept in the kernel set's memo, so they go with it."""
+    at = ("bounds", tuple(sorted(domain_box(ks.model).items())))
+    entry = ks.memo.get(at)
     if entry is None or entry[0] is not ks.kernels:
-        if len(_BOUNDS) >= 4:
-            _BOUNDS.pop(next(iter(_BOUNDS)))
-        entry = _BOUNDS[at] = (ks.kernels, {})
+        entry = ks.memo[at] = (ks.kernels, {})
     if key not in entry[1]:
         entry[1][key] = fn()
     return entry[1][key]

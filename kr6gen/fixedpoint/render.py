@@ -54,13 +54,12 @@ class FixedSet:
     derived: dict | None = None  # derived input domains: tau, v, p
 
 
-_CACHE: dict = {}
-
-
 def build_fixed(ks: KernelSet, domain: FixedDomain | None = None) -> FixedSet:
-    key = (id(ks), domain)
-    if key in _CACHE and _CACHE[key][0] is ks:
-        return _CACHE[key][1]
+    """The fixed-point set of the kernels over the domain (the model's when None),
+    once per kernel set and domain: kept in the kernel set's memo, so it goes with it."""
+    key = ("fixed", domain)
+    if key in ks.memo and ks.memo[key][0] is ks.kernels:
+        return ks.memo[key][1]
     dom = domain or FixedDomain.from_model(ks.model)
     intervals = {a: dom.intervals(a) for a in ("q", "qd", "qdd")}
     fq = angle_format(intervals["q"])
@@ -152,7 +151,7 @@ def build_fixed(ks: KernelSet, domain: FixedDomain | None = None) -> FixedSet:
     order = {k.name: i for i, k in enumerate(ks.kernels)}
     kernels.sort(key=lambda k: order[k.name])
     fs = FixedSet(px, dom, sc, kernels, skipped, at, derived)
-    _CACHE[key] = (ks, fs)
+    ks.memo[key] = (ks.kernels, fs)
     return fs
 
 
