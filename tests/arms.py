@@ -126,14 +126,16 @@ class Arm:
 
 _CACHE: dict[str, Arm] = {}
 
-# arms whose generation other tests of the session read as well (the built-in
-# KR 6: conftest's `generation`; the c_tests' planar arm, SCARA and UR5)
-SHARED = {"kr6", "planar2", "scara", "ur5"}
+# the built-in KR 6's generation is the session's (conftest's `generation`, read by
+# most test files): letting the arm go keeps it
+SHARED = {"kr6"}
 
 
 def release(name: str) -> None:
-    """Let go of an arm's kernel set and sources (and its cached generation, unless
-    other tests share it): a Panda's symbolic kernels take about a gigabyte."""
+    """Let go of an arm: its kernel set, sources, compiled libraries and (unless
+    shared) its cached generation; a Panda's symbolic kernels take about a gigabyte.
+    tests/conftest.py calls it once the last test of the session that uses the arm
+    (in tests/test_arms.py or tests/test_golden_arms.py) has run."""
     from kr6gen.generate import forget_fresh
 
     import gc

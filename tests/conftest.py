@@ -28,16 +28,77 @@ def need_tool(name: str, package: str):
         pytest.skip(msg)
 
 
+# the test files whose tests run on the arms of tests/arms.py: a test's arm is its
+# `name` parameter, or its @pytest.mark.arm("...")
+ARM_FILES = ("test_arms.py", "test_golden_arms.py")
+
+
+def pytest_configure(config):
+    config.addinivalue_line(
+        "markers", "arm(name): the test runs on that arm of tests/arms.py (its xdist group "
+                   "is the arm's, and the arm is let go after the group's last test)")
+
+
+def arm_of(item) -> str | None:
+    """The arm of tests/arms.py a test runs on, or None."""
+    mark = item.get_closest_marker("arm")
+    if mark is not None:
+        return mark.args[0]
+    if item.path.name in ARM_FILES and hasattr(item, "callspec"):
+        return item.callspec.params.get("name")
+    return None
+
+
+def group_of(item) -> str:
+    """A test's xdist group: its arm's (every test of tests/test_arms.py and
+    tests/test_golden_arms.py on one arm shares that arm's one generation), else its
+    file's (its module-scoped fixtures, generations and builds, run once, in one
+    worker)."""
+    a = arm_of(item)
+    return f"arm-{a}" if a is not None else item.path.name
+
+
+@pytest.hookimpl(trylast=True)  # after pytest's own ordering by fixture parameters
 def pytest_collection_modifyitems(config, items):
-    """Under `pytest -n N --dist loadgroup` (the README's command), each test file is
-    one group, so that its module-scoped fixtures (generations, builds) run once, in
-    one worker; tests/test_arms.py is one group per arm (each arm's tests share only
-    that arm's generation), which spreads its thirteen arms over the workers."""
+    """Under `pytest -n N --dist loadgroup` (the README's command), each test runs in
+    its group (group_of), which spreads the thirteen arms over the workers; the
+    items are ordered group by group, so that an arm's tests run one after another
+    and it can be let go after the last of them (pytest_runtest_teardown), also
+    without xdist."""
+    groups: dict[str, list] = {}
     for item in items:
-        group = item.path.name
-        if group == "test_arms.py" and hasattr(item, "callspec"):
-            group = f"arm-{item.callspec.params['name']}"
+        group = group_of(item)
         item.add_marker(pytest.mark.xdist_group(group))
+        groups.setdefault(group, []).append(item)
+    items[:] = [item for group in groups.values() for item in group]
+
+
+# arm -> the number of the session's tests on it that have not yet run
+_ARM_TESTS: dict[str, int] = {}
+
+
+def pytest_collection_finish(session):
+    _ARM_TESTS.clear()
+    for item in session.items:
+        a = arm_of(item)
+        if a is not None:
+            _ARM_TESTS[a] = _ARM_TESTS.get(a, 0) + 1
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_runtest_teardown(item, nextitem):
+    """After the session's last test on an arm, let the arm go (tests/arms.py
+    release): a worker then holds one arm's derivation at a time, not every arm it
+    ran.  Under xdist each worker collects every test but runs whole groups, so the
+    count reaches 0 in the worker that ran the arm's group."""
+    a = arm_of(item)
+    if a is None or a not in _ARM_TESTS:
+        return
+    _ARM_TESTS[a] -= 1
+    if _ARM_TESTS[a] == 0:
+        from arms import release
+
+        release(a)
 
 
 @pytest.fixture(scope="session")

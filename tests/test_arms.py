@@ -33,7 +33,7 @@ import pytest
 
 pin = pytest.importorskip("pinocchio")
 
-from arms import ARMS, arm, release  # noqa: E402
+from arms import ARMS, arm  # noqa: E402
 from reference.chain_compare import pin_q  # noqa: E402
 
 REL = 1e-12
@@ -94,11 +94,11 @@ def stated(a, variant: str, name: str) -> float | None:
 
 @pytest.fixture(scope="module", params=ARMS)
 def name(request):
-    """One arm at a time (pytest orders the tests by this module-scoped parameter):
-    its tests run together, then its symbolic kernels are let go (arms.release), so
-    the session holds one arm's derivation at a time, not thirteen."""
-    yield request.param
-    release(request.param)
+    """One arm at a time (pytest orders the tests by this module-scoped parameter, and
+    tests/conftest.py keeps each arm's tests here and in tests/test_golden_arms.py
+    together): after the last of them the arm is let go (arms.release, called by
+    tests/conftest.py), so the session holds one arm's derivation at a time."""
+    return request.param
 
 
 @pytest.mark.parametrize("variant", ["f64", "f32"])

@@ -47,37 +47,33 @@ REPO = Path(__file__).resolve().parents[1]
 DATA = REPO / "tests" / "data"
 
 
-def ur5_urdf() -> Path:
-    from reference.pinocchio_urdf import erd
-
-    return erd("ur_description/urdf/ur5_robot.urdf")
-
-
-ARMS = {"planar2": lambda: DATA / "planar2.toml", "scara": lambda: DATA / "scara.toml",
-        "ur5": ur5_urdf}
+# the arms of tests/arms.py these tests run on (tests/data/planar2.toml, scara.toml,
+# the UR5 of example-robot-data)
+ARMS = ["planar2", "scara", "ur5"]
 
 
 @pytest.fixture(scope="session")
 def arm_gen():
     """name -> (model, folder, kernel set): each arm's f64, f32, fixed and golden
-    files, generated once (what kr6gen.generate.write_fresh writes, and the fixed
-    variant)."""
-    from kr6gen.generate import fresh_files, write_out
+    files (what kr6gen.generate.write_fresh writes, and the fixed variant), from the
+    session's one generation of the arm (tests/arms.py, which tests/test_arms.py
+    reads too: the tests of one arm in both files form one xdist group, and the arm
+    is let go after the last of them, tests/conftest.py), written once."""
+    from arms import arm
+    from kr6gen.generate import write_out
 
-    made: dict = {}
+    written: set = set()
 
     def get(name: str):
-        if name not in made:
-            path = ARMS[name]()
-            model = load_model(path)
-            out = BUILD / f"arm-{name}"
+        a = arm(name)
+        out = BUILD / f"arm-{name}"
+        if name not in written:
             if out.exists():
                 shutil.rmtree(out)
-            ks, files = fresh_files(model)  # the session's one generation (tests/arms.py)
-            write_out(out, {r: t for r, t in files.items()
+            write_out(out, {r: t for r, t in a.files.items()
                             if r.split("/")[0] in ("f64", "f32", "fixed", "golden")}, "OUT_DIR")
-            made[name] = (model, out, ks)
-        return made[name]
+            written.add(name)
+        return a.model, out, a.ks
 
     return get
 
@@ -151,6 +147,7 @@ def test_arm_runner_under_clang_with_sanitizers(name, variant, arm_gen):
     assert passed == golden_counts(out / "golden", model.prefix)
 
 
+@pytest.mark.arm("ur5")
 def test_ur5_f32_on_the_cortex_m4f(arm_gen):
     """The UR5's f32 kernels and golden vectors on qemu's mps2-an386 (hard float)."""
     need("make", "make")
@@ -195,6 +192,7 @@ def fixed_harness(gen: Path, build: Path, n: int) -> subprocess.CompletedProcess
     return subprocess.run([str(exe), str(n)], capture_output=True, text=True, timeout=600)
 
 
+@pytest.mark.arm("ur5")
 def test_ur5_fixed_harness_on_the_host(arm_gen):
     """`make fixed` for the UR5: fixed-seed inputs under UBSan with every int64 ->
     int32 narrowing range-checked, every kernel its header announces; 20,000 of
@@ -227,6 +225,7 @@ def test_arm_fixed_harness_on_the_host(name, arm_gen):
     assert re.search(r"^20000 passed, 0 failed$", r.stdout, flags=re.M), text[-3000:]
 
 
+@pytest.mark.arm("ur5")
 def test_ur5_fixed_on_the_cortex_m4f(arm_gen):
     """`make fixed-arm` for the UR5: the harness on qemu's mps2-an386, 5,000 inputs;
     the harness object calls exactly the kernels the header announces (its
@@ -273,6 +272,7 @@ def scara_mutant(src: str, what: str) -> str:
     return src[:found[0].start()] + repl(found[0]) + src[found[0].end():]
 
 
+@pytest.mark.arm("scara")
 @pytest.mark.parametrize("mutant", list(SCARA_MUTANTS))
 def test_the_fixed_harness_catches_a_broken_scara(mutant, arm_gen):
     """Each mutant builds through the Makefile's own rule (a compile failure cannot
@@ -351,6 +351,7 @@ def test_arm_fixed_against_the_golden_vectors(name, arm_gen):
         assert 0.05 < worst <= 1.0, (k, worst)
 
 
+@pytest.mark.arm("ur5")
 def test_ur5_fixed_against_the_golden_vectors_on_the_cortex_m4f(arm_gen):
     """`make fixed-golden-arm`: the same checks on qemu's mps2-an386, the same counts."""
     need("make", "make")
@@ -370,6 +371,7 @@ def test_ur5_fixed_against_the_golden_vectors_on_the_cortex_m4f(arm_gen):
     assert passed == sum(v[0] for v in lines.values()), text[-3000:]
 
 
+@pytest.mark.arm("scara")
 def test_the_fixed_golden_check_holds_each_output_to_its_bound(arm_gen):
     """A SCARA whose constant D_22 is off by its header bound + 1 unit (its error
     then exceeds the bound by at least half a unit: the constant is within half a
@@ -444,6 +446,7 @@ def test_arm_golden_header(name, arm_gen):
     assert "Left out" not in text
 
 
+@pytest.mark.arm("scara")
 def test_golden_reproducible_for_another_arm(arm_gen):
     """The SCARA's golden header, byte for byte, under another PYTHONHASHSEED."""
     _, text = golden_text(arm_gen, "scara")
@@ -466,6 +469,7 @@ def _copy(arm_gen, name: str, tag: str) -> tuple[Path, Path]:
     return dst, dst / "golden"
 
 
+@pytest.mark.arm("planar2")
 def test_runner_fk_catches_a_wrong_table_and_an_early_stop(arm_gen):
     """Mutants of the planar arm: a link length off by 1 mm in the golden header's
     factor table (the kernels untouched), and a Newton kernel whose stopping rule
