@@ -18,7 +18,8 @@ maps its words into the domains itself, so comparison-guided mutations add littl
 -max_total_time is only a safety stop: reaching it fails the test (fewer runs
 than asked). KR6_FUZZ_RUNS sets the runs for a longer campaign; with the default,
 200,000 runs, the whole test (generation, compile, fuzzing) took about 11 s on a
-loaded 2-core machine (the fuzzing about 5 s of it).
+loaded 2-core machine (the fuzzing about 5 s of it); it renders the session's
+kernels of the KR 6 (conftest's `ks`) rather than deriving them again.
 """
 
 from __future__ import annotations
@@ -32,8 +33,6 @@ from pathlib import Path
 import pytest
 
 from kr6gen.fixedpoint import fixed_files
-from kr6gen.kernels import build_kernels
-from kr6gen.model import load_model
 
 ROOT = Path(__file__).resolve().parents[1]
 HARNESS = ROOT / "c_tests" / "fuzz" / "fuzz_fixed.c"
@@ -48,13 +47,14 @@ def _missing(reason: str):
     pytest.skip(reason)
 
 
-def test_fuzz_fixed_variant(tmp_path):
+def test_fuzz_fixed_variant(ks, tmp_path):
     clang = shutil.which("clang")
     if clang is None:
         _missing("clang not installed")
     src = tmp_path / "src"
     src.mkdir()
-    for rel, text in fixed_files(build_kernels(load_model())).items():
+    # the session's kernels of the built-in model (conftest's `ks`), not a second derivation
+    for rel, text in fixed_files(ks).items():
         (src / Path(rel).name).write_text(text)
     exe = tmp_path / "fuzz_fixed"
     cmd = [clang, "-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Wconversion", "-Werror",
