@@ -37,6 +37,12 @@ def pytest_configure(config):
     config.addinivalue_line(
         "markers", "arm(name): the test runs on that arm of tests/arms.py (its xdist group "
                    "is the arm's, and the arm is let go after the group's last test)")
+    # xdist's loadgroup hands out the groups in the order of the collection
+    # (pytest_collection_modifyitems puts the longest first), not by their number of
+    # tests: a long group handed out last (an arm's derivation) keeps one worker busy
+    # while the other idles
+    if getattr(config.option, "loadscopereorder", None):
+        config.option.loadscopereorder = False
 
 
 def arm_of(item) -> str | None:
@@ -58,19 +64,40 @@ def group_of(item) -> str:
     return f"arm-{a}" if a is not None else item.path.name
 
 
+# the groups' durations in seconds, one worker's share of a run of the README's command
+# on a 2-core machine (a group not listed counts 1 s per test).  Only their order
+# matters: the longest groups are handed out first, so that the last ones handed
+# out are short and both workers finish together (longest processing time first).
+GROUP_SECONDS = {
+    "arm-random7": 400, "arm-random6": 300, "arm-random5": 220, "arm-random4": 150,
+    "arm-panda": 110, "arm-ur5": 100, "arm-scara": 90, "arm-planar2": 60,
+    "arm-kr6_offset": 40, "arm-kr6": 30, "arm-random3": 25, "arm-random2": 20,
+    "arm-random1": 10,
+    "test_edge_models.py": 200, "test_c_tests.py": 180, "test_fixed.py": 140,
+    "test_report.py": 100, "test_derive.py": 60, "test_identify_estimate.py": 35,
+    "test_rnea_reference.py": 30, "test_identify.py": 25,
+    # files of few tests that derive a model or run a toolchain
+    "test_install.py": 60, "test_determinism.py": 60, "test_fixed_models.py": 60,
+    "test_dynamics_rnea.py": 40, "test_static_analysis.py": 40, "test_fixed_newton.py": 40,
+    "test_fixed_procedural.py": 40, "test_bench.py": 40,
+}
+
+
 @pytest.hookimpl(trylast=True)  # after pytest's own ordering by fixture parameters
 def pytest_collection_modifyitems(config, items):
     """Under `pytest -n N --dist loadgroup` (the README's command), each test runs in
-    its group (group_of), which spreads the thirteen arms over the workers; the
-    items are ordered group by group, so that an arm's tests run one after another
-    and it can be let go after the last of them (pytest_runtest_teardown), also
-    without xdist."""
+    its group (group_of), which spreads the thirteen arms over the workers.  The
+    items are ordered group by group, the longest groups first (GROUP_SECONDS; the
+    order within a group kept), so that an arm's tests run one after another and
+    it can be let go after the last of them (pytest_runtest_teardown), also without
+    xdist, and so that xdist hands out the long groups first."""
     groups: dict[str, list] = {}
     for item in items:
         group = group_of(item)
         item.add_marker(pytest.mark.xdist_group(group))
         groups.setdefault(group, []).append(item)
-    items[:] = [item for group in groups.values() for item in group]
+    order = sorted(groups, key=lambda g: -GROUP_SECONDS.get(g, len(groups[g])))
+    items[:] = [item for group in order for item in groups[group]]
 
 
 # arm -> the number of the session's tests on it that have not yet run
