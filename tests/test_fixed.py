@@ -523,9 +523,15 @@ def test_ik_target_beyond_the_reach_returns_unreachable_before_any_arithmetic(fs
 def test_a_long_upper_arm_gets_the_fixed_ik(tmp_path):
     """L2 = 0.4, L3 = 1.2, L4 = 0.3 m: the p box's corner is 2.7 m from the base axis,
     so X = rho + L2 would pass 2^1.5 m and X^2 the 64 bits, had the kernel not stopped
-    at the reach first (2 L3 L4 and the reach still fit the kernel's formats)."""
-    from kr6gen.kernels import build_kernels
+    at the reach first (2 L3 L4 and the reach still fit the kernel's formats).
+    The kernel set holds what the fixed IK is lowered from, the forward kinematics
+    (its p box) and the closed-form IK, built as build_kernels builds them; the
+    dynamics, which the IK does not read, are not derived."""
+    from kr6gen.derive.serial import serial_from_model
+    from kr6gen.kernels import Derivation, KernelSet, ik_kernels, kinematics_kernels
     from kr6gen.model import load_model
+    from kr6gen.symbolic.chain import Chain
+    from kr6gen.symbolic.ik import match_chain
 
     text = (ROOT / "kr6gen" / "robots" / "kr6.toml").read_text()
     for old, new in (("L2 = { value = 0.260", "L2 = { value = 0.400"),
@@ -535,7 +541,11 @@ def test_a_long_upper_arm_gets_the_fixed_ik(tmp_path):
         text = text.replace(old, new, 1)
     path = tmp_path / "long_upper_arm.toml"
     path.write_text(text)
-    ks2 = build_kernels(load_model(path))
+    m2 = load_model(path)
+    d = Derivation(m2, serial_from_model(m2), Chain(m2))
+    geo = match_chain(m2)
+    ks2 = KernelSet(m2, d.lag, None, geo,
+                    kinematics_kernels(m2, d, geo) + ik_kernels(m2, d.lag, geo), [])
     fs2 = build_fixed(ks2)
     fk = next((k for k in fs2.kernels if k.name == "ik"), None)
     assert fk is not None, fs2.skipped
