@@ -64,22 +64,23 @@ def group_of(item) -> str:
     return f"arm-{a}" if a is not None else item.path.name
 
 
-# the groups' durations in seconds, one worker's share of a run of the README's command
-# on a 2-core machine (a group not listed counts 1 s per test).  Only their order
-# matters: the longest groups are handed out first, so that the last ones handed
-# out are short and both workers finish together (longest processing time first).
+# the groups' durations in seconds (the sum of their tests' --durations, one run of
+# the README's command on the 2-core machine, shared with other work; a group not
+# listed counts 1 s per test).  Only their order matters: the longest groups are
+# handed out first, so that the last ones handed out are short and both workers
+# finish together (longest processing time first).  A group's first need of the
+# KR 6's generation (conftest's `generation`) adds about 20 s to it.
 GROUP_SECONDS = {
-    "arm-random7": 400, "arm-random6": 300, "arm-random5": 220, "arm-random4": 150,
-    "arm-panda": 110, "arm-ur5": 100, "arm-scara": 90, "arm-planar2": 60,
-    "arm-kr6_offset": 40, "arm-kr6": 30, "arm-random3": 25, "arm-random2": 20,
-    "arm-random1": 10,
-    "test_edge_models.py": 200, "test_c_tests.py": 180, "test_fixed.py": 140,
-    "test_report.py": 100, "test_derive.py": 60, "test_identify_estimate.py": 35,
-    "test_rnea_reference.py": 30, "test_identify.py": 25,
-    # files of few tests that derive a model or run a toolchain
-    "test_install.py": 60, "test_determinism.py": 60, "test_fixed_models.py": 60,
-    "test_dynamics_rnea.py": 40, "test_static_analysis.py": 40, "test_fixed_newton.py": 40,
-    "test_fixed_procedural.py": 40, "test_bench.py": 40,
+    "test_c_tests.py": 185, "test_edge_models.py": 171, "test_report.py": 117,
+    "test_bench.py": 109, "test_static_analysis.py": 105, "arm-ur5": 91, "arm-random6": 88,
+    "test_dynamics_rnea.py": 87, "arm-random4": 81, "arm-random7": 77,
+    "test_fixed_models.py": 77, "arm-scara": 72, "arm-panda": 72, "test_c_tests_fixed.py": 68,
+    "test_fixed.py": 50, "test_cli.py": 51, "arm-planar2": 45, "arm-kr6_offset": 33,
+    "test_derive.py": 29, "test_install.py": 28, "test_rnea_reference.py": 27,
+    "test_determinism.py": 26, "test_identify_estimate.py": 25, "arm-random5": 25,
+    "test_golden_arms.py": 23, "test_build.py": 17, "test_damping.py": 16,
+    "test_fixed_procedural.py": 12, "arm-kr6": 12, "test_fixed_newton.py": 11,
+    "test_kinematics.py": 11, "test_imports.py": 10,
 }
 
 

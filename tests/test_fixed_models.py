@@ -115,6 +115,14 @@ def _generate(ks, d: Path, domain=None) -> Built:
 _CACHE: dict = {}
 
 
+@pytest.fixture(scope="module", autouse=True)
+def _let_go():
+    """The models and domains built here serve this file's tests only: let them go
+    (their kernel sets, some hundreds of megabytes each) after the last of them."""
+    yield
+    _CACHE.clear()
+
+
 def _built_model(name, tmp_path_factory) -> Built:
     """Each model derived and built once per session."""
     if name not in _CACHE:
