@@ -1331,6 +1331,11 @@ class KernelSet:
     # each matched closed-form IK's geometry, by its kernel (IK_SOLVERS): "ik" the 3R
     # shape's IKGeometry, "ik_pose_all" kr6gen.ik.opw's Detection
     solved: dict = field(default_factory=dict)
+    # what is computed from these kernels (their error bounds, the fixed-point set of
+    # kr6gen.fixedpoint.build_fixed), kept with them so that it lives exactly as long
+    # as they do: a module-level cache would hold every kernel set a process derived
+    # (a test session's thirteen arms).  Not copied by dataclasses.replace.
+    memo: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
 
 def build_kernels(model: Model, progress=None) -> KernelSet:
