@@ -30,7 +30,7 @@ def need_tool(name: str, package: str):
 
 # the test files whose tests run on the arms of tests/arms.py: a test's arm is its
 # `name` parameter, or its @pytest.mark.arm("...")
-ARM_FILES = ("test_arms.py", "test_golden_arms.py")
+ARM_FILES = ("test_arms.py", "test_golden_arms.py", "test_pose_newton.py")
 
 
 def pytest_configure(config):
@@ -81,6 +81,10 @@ GROUP_SECONDS = {
     "test_golden_arms.py": 23, "test_build.py": 17, "test_damping.py": 16,
     "test_fixed_procedural.py": 12, "arm-kr6": 12, "test_fixed_newton.py": 11,
     "test_kinematics.py": 11, "test_imports.py": 10,
+    # the six-axis KR 6's generation and c_tests, the runtime-payload SCARA's, the
+    # identification page (estimates of single runs)
+    "test_six_axis.py": 110, "test_payload.py": 90, "test_identify_page.py": 15,
+    "test_identify_kernel.py": 10,
 }
 
 

@@ -130,6 +130,7 @@ def _pose_cases(name):
     return a, o, m, q
 
 
+@pytest.mark.arm("ur5")  # the session's UR5 (tests/arms.py), in its group
 @pytest.mark.parametrize("variant", ["f64", "f32"])
 def test_input_errors(variant):
     """E_INPUT: q = q_init (0 when q_init is not finite), *iterations = 0."""
@@ -165,6 +166,7 @@ def v_dtype(ck):
     return np.float64 if ck.v.name == "f64" else np.float32
 
 
+@pytest.mark.arm("ur5")  # the session's UR5 (tests/arms.py), in its group
 @pytest.mark.parametrize("variant", ["f64", "f32"])
 def test_unreachable_pose(variant):
     """A target 3 arm sizes away: E_NOT_CONVERGED after max_iter steps, the best
@@ -186,6 +188,7 @@ def test_unreachable_pose(variant):
     assert merit(out) <= merit(q) * (1 + 64 * ck.v.u)
 
 
+@pytest.mark.arm("ur5")  # the session's UR5 (tests/arms.py), in its group
 @pytest.mark.parametrize("variant", ["f64", "f32"])
 def test_rotation_by_pi(variant):
     """The target turned by exactly pi about the last joint's axis: the rotation
@@ -209,6 +212,7 @@ def test_rotation_by_pi(variant):
     assert dp <= ap and dr <= ar
 
 
+@pytest.mark.arm("ur5")  # the session's UR5 (tests/arms.py), in its group
 @pytest.mark.parametrize("variant", ["f64", "f32"])
 def test_singular_starts_and_targets(variant):
     """Starts and targets at the UR5's singularities (the wrist at q5 = 0, axes 4
@@ -239,6 +243,7 @@ def test_singular_starts_and_targets(variant):
             assert st in (OK, LIMITS), (q0, st)
 
 
+@pytest.mark.arm("ur5")  # the session's UR5 (tests/arms.py), in its group
 def test_zero_iterations_and_null_count():
     """max_iter = 0: no step; OK when q_init already meets the rule (then q = q_init),
     else E_NOT_CONVERGED with q = q_init.  iterations may be NULL."""
@@ -263,6 +268,7 @@ def test_fewer_than_six_joints_get_no_pose_newton():
     assert pose_newton_kernels(Chain, None, []) == []
 
 
+@pytest.mark.arm("ur5")  # the session's UR5 (tests/arms.py), in its group
 def test_fixed_point_notes_the_reason():
     """The fixed-point variant leaves ik_pose_newton out and says why."""
     a = arm("ur5")

@@ -21,9 +21,6 @@ from kr6gen.model import load_model
 from kr6gen.verify import check
 from kr6gen.verify.build import build
 
-pytestmark = pytest.mark.xdist_group("six_axis")
-
-
 @pytest.fixture(scope="module")
 def six(tmp_path_factory):
     """The six-axis KR 6's generation (once per session) and its float variants,
