@@ -425,6 +425,7 @@ static void check_ik(void)
 #endif
 }
 
+#if defined(KR6G_N_POSE) || defined(KR6G_N_POSE_NEWTON)
 /* The angle [rad] between the orientations Rt (row-major) and R: of Rt^T R, from
  * its skew part and trace (exact for small angles). */
 static double rot_distance(const double Rt[9], double R[3][3])
@@ -441,6 +442,7 @@ static double rot_distance(const double Rt[9], double R[3][3])
     w2 = 0.5 * (M[1][0] - M[0][1]);
     return atan2(sqrt(w0 * w0 + w1 * w1 + w2 * w2), 0.5 * (M[0][0] + M[1][1] + M[2][2] - 1.0));
 }
+#endif
 
 static void check_pose(void)
 {
