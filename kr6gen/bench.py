@@ -327,11 +327,11 @@ def git_head() -> str | None:
 
 
 def generation(model, notes, render: bool = True):
-    """kr6gen.kernels.build_kernels timed per kernel group (its progress callback),
+    """kr6gen.pipeline.build_kernels timed per kernel group (its progress callback),
     then a full render (generate_files) for the comparison with generated/; a
     failing render is noted, not fatal.  Returns (KernelSet, files or None, timings)."""
     from .generate import generate_files
-    from .kernels import build_kernels
+    from .pipeline import build_kernels
 
     def parse(msgs):
         out = []

@@ -10,7 +10,8 @@ from pathlib import Path
 import cffi
 
 from .codegen.variants import VARIANTS
-from .verify.check import Row, check_all
+from .verify.check import Row
+from .verify.checks import check_all
 
 
 def compare_files(out: Path, files: dict[str, str]) -> list[str]:

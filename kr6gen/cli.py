@@ -172,7 +172,7 @@ def cmd_bounds(args) -> int:
     from .codegen.render import block_bounds
     from .codegen.variants import VARIANTS
     from .fixedpoint import fixed_bounds_table
-    from .kernels import build_kernels
+    from .pipeline import build_kernels
     from .verify.solve_bounds import forward_dynamics_bound
 
     ks = build_kernels(model, progress=_err_progress)

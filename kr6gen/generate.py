@@ -152,7 +152,7 @@ def generate_files(model, progress=None, variants=None):
     None) also the golden vectors and manifest.json."""
     from .codegen.render import render
     from .codegen.variants import VARIANTS
-    from .kernels import build_kernels
+    from .pipeline import build_kernels
 
     ks = build_kernels(model, progress=progress)
     files: dict[str, str] = {}

@@ -1268,6 +1268,10 @@ def render(ks: KernelSet) -> str:
         g.notes.append("ik_pose_newton: with more than six joints the poses near q_init are "
                        "reached by a manifold of solutions, so no golden angles exist; kr6gen "
                        "check holds its residuals")
+    elif any(k.name == "ik_pose_newton" for k in ks.kernels) and \
+            not all(j.revolute for j in m.joints):
+        g.notes.append("ik_pose_newton: the pose cases' reference FK (kr6gen/ik/opw_golden.py) "
+                       "turns revolute joints only; kr6gen check holds this arm's residuals")
     for note in g.notes:
         L.extend(textwrap.wrap(f"Left out: {note}.", 82, initial_indent=" * ",
                                subsequent_indent=" * ", break_on_hyphens=False))
@@ -1419,7 +1423,8 @@ def render(ks: KernelSet) -> str:
              "joint velocity. mode 0: status, |qd - J^+ v| <= tol (running bound of the J "
              "block and the regular solve: J^-1 v, n = 3; minimum-norm, n > 3; least squares, "
              "n < 3); 1 damped: status, |qd|_2 <= norm_max; 2: status, qd == 0")
-    if any(k.name == "ik_pose_newton" for k in ks.kernels) and n == 6:
+    if any(k.name == "ik_pose_newton" for k in ks.kernels) and n == 6 and \
+            all(j.revolute for j in m.joints):
         from .ik import pose_newton_golden
 
         L.extend(pose_newton_golden.table_lines(ks, [VARIANTS[vn] for vn in VARIANT_ORDER],

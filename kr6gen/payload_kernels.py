@@ -26,7 +26,7 @@ valid: adding the payload to the last body of the grouped chain adds Y_end
 payload as well (linearity), so each kernel takes whichever of the chain's own
 and its grouped bodies gives fewer operations, as the baked kernels do.
 
-Entry point (kr6gen.kernels.build_kernels wires it in):
+Entry point (kr6gen.pipeline.build_kernels wires it in):
 
     payload_kernels(model, d) -> [Kernel, Kernel, Kernel]   (needs model.payload_range)
     payload_serial(model, params) -> Serial                  (the arm with that payload)

@@ -280,7 +280,8 @@ def _run(args) -> int:
 
     det = wrist_page.six_axis(model)
     if det is not None:  # a six-axis arm with the closed-form pose IK: its own page
-        return wrist_page.run_page(args, model, det, t_start, DEFAULT_OUT)
+        return wrist_page.run_page(args, model, det, t_start, DEFAULT_OUT,
+                                   sys.modules[__name__])
     check_out_dir(Path(args.out))
     if args.generated and not Path(args.generated).is_dir():
         raise InputError(args.generated, "--generated", "not a folder")

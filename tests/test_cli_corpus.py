@@ -256,13 +256,13 @@ def unwritable(folder: str) -> bool:
 @pytest.fixture
 def no_derivation(monkeypatch):
     """Every case must be refused before the kernels are derived."""
-    import kr6gen.kernels
+    import kr6gen.pipeline
     from kr6gen import generate
 
     def too_late(*a, **k):
         raise AssertionError("the derivation started: the refusal came too late")
 
-    monkeypatch.setattr(kr6gen.kernels, "build_kernels", too_late)
+    monkeypatch.setattr(kr6gen.pipeline, "build_kernels", too_late)
     monkeypatch.setattr(generate, "generate_files", too_late)
 
 

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from kr6gen.codegen.variants import F64
-from kr6gen.kernels import build_kernels
+from kr6gen.pipeline import build_kernels
 from kr6gen.verify import cases
 from kr6gen.verify.bounds import evaluate_block
 

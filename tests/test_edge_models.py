@@ -149,7 +149,7 @@ def checked(edge):
     """{variant: the rows of what `kr6gen check` runs, on the generation's own
     KernelSet, or the exception that stopped it}: each variant built and checked once."""
     from kr6gen.verify.build import build
-    from kr6gen.verify.check import check_all
+    from kr6gen.verify.checks import check_all
 
     name, model, ks, out = edge
     rows = {}

@@ -8,7 +8,7 @@ from __future__ import annotations
 import pytest
 
 from kr6gen.codegen.variants import VARIANTS
-from kr6gen.verify.check import check_all
+from kr6gen.verify.checks import check_all
 
 
 @pytest.mark.parametrize("variant", list(VARIANTS))

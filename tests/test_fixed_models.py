@@ -40,7 +40,7 @@ from kr6gen.fixedpoint.check import check_fixed
 from kr6gen.fixedpoint.expr import angle_format
 from kr6gen.fixedpoint.verify import FixedLib, call_ik, call_kernel, dls_error_bound, \
     jacobian_f64, jv_damped_points, to_int
-from kr6gen.kernels import build_kernels
+from kr6gen.pipeline import build_kernels
 from kr6gen.model import builtin_model_path, load_model
 from kr6gen.symbolic.ik import branch_of, fk_eq10
 from kr6gen.verify.build import build

@@ -450,7 +450,7 @@ def test_arm_golden_header(name, arm_gen):
 def test_golden_reproducible_for_another_arm(arm_gen):
     """The SCARA's golden header, byte for byte, under another PYTHONHASHSEED."""
     _, text = golden_text(arm_gen, "scara")
-    code = ("import hashlib; from kr6gen.kernels import build_kernels; "
+    code = ("import hashlib; from kr6gen.pipeline import build_kernels; "
             "from kr6gen.model import load_model; from kr6gen.golden import golden_files; "
             f"fs = golden_files(build_kernels(load_model({str(DATA / 'scara.toml')!r}))); "
             "print(hashlib.sha256(fs['golden/scara_golden.h'].encode()).hexdigest())")

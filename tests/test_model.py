@@ -222,7 +222,7 @@ def test_the_closed_form_ik_serves_the_chains_it_fits(tmp_path):
     Newton IK for its IK), and its generation says why the closed form is left
     out: L3 = 0 (2 L3 L4 divides the law of cosines), another chain shape, q2 or
     q3 beyond 360 deg."""
-    from kr6gen.kernels import closed_form_ik
+    from kr6gen.pipeline import closed_form_ik
 
     flat = tmp_path / "no_offset.toml"
     flat.write_text(_mutate('L2 = { value = 0.260,', 'L2 = { value = 0.0,'))

@@ -260,7 +260,7 @@ def test_zero_iterations_and_null_count():
 
 
 def test_fewer_than_six_joints_get_no_pose_newton():
-    """Chains of 1 to 5 joints: no ik_pose_newton (kernels.build_kernels asks only for
+    """Chains of 1 to 5 joints: no ik_pose_newton (pipeline.build_kernels asks only for
     n >= 6); the built-in KR 6's generation is unchanged (tests/test_generate's
     `kr6gen generate --check` holds it)."""
     class Chain:

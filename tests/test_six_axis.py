@@ -16,7 +16,8 @@ import pytest
 
 from kr6gen.codegen.variants import VARIANTS
 from kr6gen.generate import fresh_files
-from kr6gen.kernels import STATUS, opw_ik
+from kr6gen.kernels import STATUS
+from kr6gen.pipeline import opw_ik
 from kr6gen.model import load_model
 from kr6gen.verify import check
 from kr6gen.verify.build import build
@@ -39,8 +40,11 @@ def six(tmp_path_factory):
     return {"model": model, "ks": ks, "files": files, "c": libs, "out": out}
 
 
-def test_the_closed_forms_statuses_are_the_shared_ones():
+def test_the_closed_forms_statuses_and_helpers_are_the_renderers():
+    from kr6gen.codegen.render import USES
     from kr6gen.ik import opw
+
+    assert USES["ik_opw.c.j2"] == set(opw.USES)
 
     shared = {n: v for n, v, _ in STATUS}
     assert all(shared[n] == v for n, v in opw.STATUS.items())

@@ -558,7 +558,7 @@ def write_markdown(doc, path: Path) -> None:
     if doc["generation"]["groups"]:
         L += ["## Generation time", "", "| group | s |", "|---|---|"]
         L += [f"| {g['group']} | {_f(g['seconds'], 2)} |" for g in doc["generation"]["groups"]]
-        L += [f"| total: kr6gen.kernels.build_kernels (derivation and CSE) | "
+        L += [f"| total: kr6gen.pipeline.build_kernels (derivation and CSE) | "
               f"{doc['generation']['derive_seconds']:.2f} |"]
         L += [f"| {g['group']} (generate_files) | {_f(g['seconds'], 2)} |"
               for g in doc["generation"].get("render", [])]

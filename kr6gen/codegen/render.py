@@ -30,14 +30,13 @@ USES = {
     "ik_pose_newton.c.j2": {"finite", "wrap", "atan2"},
     "joint_velocity.c.j2": {"finite", "dls"},
     "forward_dynamics.c.j2": {"finite"},
+    # the closed-form pose IK writes its own helpers (kr6gen.ik.opw.USES, which
+    # tests/test_six_axis.py holds equal to this entry)
+    "ik_opw.c.j2": set(),
 }
 
 
 def _template_uses(template: str | None) -> set[str]:
-    if template == "ik_opw.c.j2":
-        from ..ik import opw
-
-        return set(opw.USES)
     return set(USES.get(template, set()))
 
 

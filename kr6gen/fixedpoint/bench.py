@@ -197,7 +197,7 @@ def format_rows(rows: list[dict]) -> str:
 
 
 def main(argv=None) -> int:
-    from ..kernels import build_kernels
+    from ..pipeline import build_kernels
     from ..model import load_model
 
     ap = argparse.ArgumentParser(prog="python -m kr6gen.fixedpoint.bench")

@@ -87,7 +87,11 @@ def newton_cases(ks, variants, fk_error: float, n_random: int = 12, seed: int = 
         step = np.radians(2.0) * rng.choice([-1.0, 1.0], n)
         configs.append((f"2 deg warm start {len(configs) + 1}", q, [_f32(x) for x in np.array(q) + step],
                         0))
-    q0, qi0 = configs[0][1], configs[0][2]
+    if configs:
+        q0, qi0 = configs[0][1], configs[0][2]
+    else:  # no draw is regular enough for a plain Newton run: the input cases alone
+        q0 = [_f32(x) for x in 0.5 * (lo + hi)]
+        qi0 = [_f32(x + np.radians(2.0)) for x in q0]
     configs += [("target 2 m beyond the reach", q0, qi0, 1), ("pose[5] NaN", q0, qi0, 2),
                 ("R scaled by 1.01 (not a rotation)", q0, qi0, 2),
                 ("tol_p negative", q0, qi0, 2), ("q_init[1] -Inf", q0, qi0, 3)]

@@ -48,7 +48,7 @@ def six_axis(model):
     pose IK (ik_pose_all, ik_pose), else None."""
     if model.n != 6:
         return None
-    from ..kernels import opw_ik
+    from ..pipeline import opw_ik
 
     det, _ = opw_ik(model)
     return det
@@ -506,10 +506,15 @@ def compute(kernels: dict, model, det, speed: float, period: float, azimuth: flo
     return line, runs, misses
 
 
-def run_page(args, model, det, t_start: float, default_out: Path) -> int:
-    """`kr6gen report` for a six-axis model with the closed-form pose IK."""
-    from ..report import Progress, _check_hash, check_dependencies, check_out_dir, discover, \
-        machine_info
+def run_page(args, model, det, t_start: float, default_out: Path, report) -> int:
+    """`kr6gen report` for a six-axis model with the closed-form pose IK; `report`:
+    the kr6gen.report module, whose helpers (its progress lines, checks of --out,
+    --generated and the dependencies, machine facts) the page shares (handed in:
+    kr6gen.report dispatches to this page, so importing it here would be a cycle)."""
+    Progress, _check_hash, check_dependencies = (report.Progress, report._check_hash,
+                                                 report.check_dependencies)
+    check_out_dir, discover, machine_info = (report.check_out_dir, report.discover,
+                                             report.machine_info)
 
     out = Path(args.out)
     if out.resolve() == Path(default_out).resolve():
