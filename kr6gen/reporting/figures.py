@@ -37,7 +37,9 @@ def pixel_size(name: str) -> tuple[int, int]:
     return round(w * DPI), round(h * DPI)
 
 
-def _figure(name):
+def new_figure(size: tuple[float, float], dpi: int = DPI):
+    """A matplotlib Figure in the style of every kr6gen page (the same fonts and grid,
+    defaults reset first: the bytes do not depend on what ran before)."""
     import matplotlib
 
     matplotlib.rcdefaults()
@@ -45,16 +47,24 @@ def _figure(name):
                                 "legend.fontsize": 8, "svg.hashsalt": "kr6gen"})
     from matplotlib.figure import Figure
 
-    return Figure(figsize=FIGURES[name], dpi=DPI, layout="constrained")
+    return Figure(figsize=size, dpi=dpi, layout="constrained")
 
 
-def _save(fig, out: Path, name: str) -> Path:
+def save_png(fig, path: Path, dpi: int = DPI) -> Path:
+    """The figure as a PNG without a Software or time stamp (reproducible bytes)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
     FigureCanvasAgg(fig)
-    path = out / name
-    fig.savefig(path, dpi=DPI, format="png", metadata={"Software": None})
+    fig.savefig(path, dpi=dpi, format="png", metadata={"Software": None})
     return path
+
+
+def _figure(name):
+    return new_figure(FIGURES[name])
+
+
+def _save(fig, out: Path, name: str) -> Path:
+    return save_png(fig, out / name)
 
 
 def _style(name: str) -> str:

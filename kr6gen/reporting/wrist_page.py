@@ -59,21 +59,15 @@ def six_axis(model):
 
 
 def _figure(name):
-    import matplotlib
+    from .figures import new_figure, save_png
 
-    matplotlib.rcdefaults()
-    matplotlib.rcParams.update({"font.size": 9, "axes.grid": True, "grid.alpha": 0.3,
-                                "legend.fontsize": 8, "svg.hashsalt": "kr6gen"})
-    from matplotlib.figure import Figure
-
-    return Figure(figsize=FIGURES[name], dpi=DPI, layout="constrained")
+    return new_figure(FIGURES[name], DPI)
 
 
 def _save(fig, out: Path, name: str) -> None:
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from .figures import new_figure, save_png
 
-    FigureCanvasAgg(fig)
-    fig.savefig(out / name, dpi=DPI, format="png", metadata={"Software": None})
+    save_png(fig, out / name, DPI)
 
 
 def _mark(ax, t_s):
