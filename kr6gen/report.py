@@ -299,21 +299,7 @@ def _run(args) -> int:
 
     with tempfile.TemporaryDirectory(prefix="kr6gen-report-") as tmp:
         tmp = Path(tmp)
-        if args.generated:
-            gen = Path(args.generated)
-            if not gen.is_dir():
-                raise InputError(gen, "--generated", "not a folder")
-            generated_from = f"from the folder `{args.generated}`"
-            prog.stage(f"kernels from {gen}")
-        else:
-            from .generate import fresh_files, write_tree
-
-            prog.stage("generating fresh kernels for the model")
-            _, files = fresh_files(model, progress=prog.note)
-            gen = tmp / "generated"
-            write_tree(gen, files)
-            generated_from = ("generated fresh from the model by `kr6gen.generate` into a "
-                              "temporary folder")
+        gen, generated_from = generated_folder(args, model, tmp, prog)
         found = discover(gen, model.prefix)
         if args.generated:
             _check_hash(found, model.prefix, model.digest, model_file)
@@ -407,6 +393,25 @@ def _run(args) -> int:
     print(f"kr6gen report: {out / 'REPORT.md'} ({time.perf_counter() - prog.t0:.1f} s)",
           flush=True)
     return 0
+
+
+def generated_folder(args, model, tmp: Path, prog) -> tuple[Path, str]:
+    """(the folder of generated kernels the report reads, how the page says where they
+    came from): --generated's, or a fresh generation of the model written under tmp."""
+    if args.generated:
+        gen = Path(args.generated)
+        if not gen.is_dir():
+            raise InputError(gen, "--generated", "not a folder")
+        prog.stage(f"kernels from {gen}")
+        return gen, f"from the folder `{args.generated}`"
+    from .generate import fresh_files, write_tree
+
+    prog.stage("generating fresh kernels for the model")
+    _, files = fresh_files(model, progress=prog.note)
+    gen = tmp / "generated"
+    write_tree(gen, files)
+    return gen, ("generated fresh from the model by `kr6gen.generate` into a temporary "
+                 "folder")
 
 
 def _check_hash(found: dict, prefix: str, digest: str, model_file: str) -> None:

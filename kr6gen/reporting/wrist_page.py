@@ -524,20 +524,9 @@ def run_page(args, model, det, t_start: float, default_out: Path, report) -> int
     prog.stage(f"model {model.name} from {model_file}: six axes, closed-form pose IK")
     with tempfile.TemporaryDirectory(prefix="kr6gen-report-") as tmp:
         tmp = Path(tmp)
+        gen, generated_from = report.generated_folder(args, model, tmp, prog)
         if args.generated:
-            gen = Path(args.generated)
             _check_hash(discover(gen, model.prefix), model.prefix, model.digest, model_file)
-            generated_from = f"from the folder `{args.generated}`"
-            prog.stage(f"kernels from {gen}")
-        else:
-            from ..generate import fresh_files, write_tree
-
-            prog.stage("generating fresh kernels for the model")
-            _, files = fresh_files(model, progress=prog.note)
-            gen = tmp / "generated"
-            write_tree(gen, files)
-            generated_from = ("generated fresh from the model by `kr6gen.generate` into a "
-                              "temporary folder")
         prog.stage("compiling and loading f64 and f32 through cffi")
         kernels, sha_files = kernels_of(gen, model, det)
         if not kernels:
