@@ -382,17 +382,23 @@ def _run(args) -> int:
         (stage / "report.json").write_text(json.dumps(S, indent=1) + "\n", encoding="utf-8")
         (stage / "REPORT.md").write_text(document.markdown(S), encoding="utf-8")
 
-        prog.stage(f"writing {args.out}")
         out = Path(args.out)
-        out.mkdir(parents=True, exist_ok=True)
-        for f in sorted(stage.iterdir()):
-            part = out / f".{f.name}.part"
-            shutil.copyfile(f, part)
-            os.replace(part, out / f.name)
-            prog.note(f"wrote {out / f.name}")
+        publish(stage, out, prog)
     print(f"kr6gen report: {out / 'REPORT.md'} ({time.perf_counter() - prog.t0:.1f} s)",
           flush=True)
     return 0
+
+
+def publish(stage: Path, out: Path, prog) -> None:
+    """Every file of the staging folder into out, each replaced whole (copied beside
+    it, then renamed): a failed report leaves out's files as they were."""
+    prog.stage(f"writing {out}")
+    out.mkdir(parents=True, exist_ok=True)
+    for f in sorted(stage.iterdir()):
+        part = out / f".{f.name}.part"
+        shutil.copyfile(f, part)
+        os.replace(part, out / f.name)
+        prog.note(f"wrote {out / f.name}")
 
 
 def generated_folder(args, model, tmp: Path, prog) -> tuple[Path, str]:

@@ -43,10 +43,10 @@ import sympy as sp
 
 from ..codegen.ir import Block, build_block, reads
 from ..derive.binder import Binder
-from ..derive.recursive import cross, mtv
+from ..derive.recursive import cross
 from ..derive.serial import Serial
 from .regressor import (INERTIA_INDEX, LINK_KINDS, ZERO, Regressor, _dot, _kinematics,
-                        standard_params)
+                        joint_twists, standard_params)
 
 
 def link_wrenches(B: Binder, w, dw, a, tag: str) -> dict:
@@ -86,15 +86,7 @@ def regressor(ch: Serial, drive: bool = True) -> Regressor:
     Z: dict = {}
     V: dict = {}
     for j in range(n):
-        J = ch.joints[j]
-        R, p = L[j]
-        for i in range(j):
-            zp, vp = Z[i, j - 1], V[i, j - 1]
-            Z[i, j] = B.vec(mtv(R, zp), f"yz{i + 1}_{j + 1}")
-            zxp = cross(zp, p)
-            V[i, j] = B.vec(mtv(R, [vp[k] + zxp[k] for k in range(3)]), f"yv{i + 1}_{j + 1}")
-        Z[j, j] = J.e if J.kind == "R" else [ZERO] * 3
-        V[j, j] = [ZERO] * 3 if J.kind == "R" else J.e
+        joint_twists(B, ch, L, Z, V, j)
         wr = link_wrenches(B, W[j], DW[j], A[j], f"yl{j + 1}")
         for i in range(j + 1):
             for k, kind in enumerate(LINK_KINDS):

@@ -337,13 +337,13 @@ def markdown(S: dict) -> str:
 
 
 def _figure(name):
-    from ..reporting.figures import new_figure, save_png
+    from ..reporting.figures import new_figure
 
     return new_figure(FIGURES[name], DPI)
 
 
 def _save(fig, out: Path, name: str) -> None:
-    from ..reporting.figures import new_figure, save_png
+    from ..reporting.figures import save_png
 
     save_png(fig, out / name, DPI)
 

@@ -268,6 +268,21 @@ def _block(B: Binder, z, v, w, dw, a, ww, tag: str) -> list:
     return out
 
 
+def joint_twists(B: Binder, ch: Serial, L, Z: dict, V: dict, j: int) -> None:
+    """Joint i's unit twist (z_ij, v_ij) in frame j, for i <= j, into Z and V: those
+    of frame j - 1 carried over by frame j's rotation R and offset p (L[j]), and
+    joint j's own (its axis; a prismatic joint's as a translation)."""
+    J = ch.joints[j]
+    R, p = L[j]
+    for i in range(j):
+        zp, vp = Z[i, j - 1], V[i, j - 1]
+        Z[i, j] = B.vec(mtv(R, zp), f"yz{i + 1}_{j + 1}")
+        zxp = cross(zp, p)
+        V[i, j] = B.vec(mtv(R, [vp[k] + zxp[k] for k in range(3)]), f"yv{i + 1}_{j + 1}")
+    Z[j, j] = J.e if J.kind == "R" else [ZERO] * 3
+    V[j, j] = [ZERO] * 3 if J.kind == "R" else J.e
+
+
 def regressor(ch: Serial, drive: bool = True) -> Regressor:
     """Y(q, qd, qdd) of the chain, tau = Y pi (module docstring)."""
     n = ch.n
@@ -279,16 +294,7 @@ def regressor(ch: Serial, drive: bool = True) -> Regressor:
     Z: dict = {}
     V: dict = {}
     for j in range(n):
-        J = ch.joints[j]
-        R, p = L[j]
-        for i in range(j):
-            zp, vp = Z[i, j - 1], V[i, j - 1]
-            Z[i, j] = B.vec(mtv(R, zp), f"yz{i + 1}_{j + 1}")
-            zxp = cross(zp, p)
-            V[i, j] = B.vec(mtv(R, [vp[k] + zxp[k] for k in range(3)]), f"yv{i + 1}_{j + 1}")
-        e = J.e
-        Z[j, j] = e if J.kind == "R" else [ZERO] * 3
-        V[j, j] = [ZERO] * 3 if J.kind == "R" else e
+        joint_twists(B, ch, L, Z, V, j)
         ww = B(_dot(W[j], W[j]), f"yww{j + 1}")
         for i in range(j + 1):
             blk = _block(B, Z[i, j], V[i, j], W[j], DW[j], A[j], ww, f"yb{i + 1}_{j + 1}")

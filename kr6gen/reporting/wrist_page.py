@@ -14,8 +14,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import os
-import shutil
 import tempfile
 import time
 from pathlib import Path
@@ -59,13 +57,13 @@ def six_axis(model):
 
 
 def _figure(name):
-    from .figures import new_figure, save_png
+    from .figures import new_figure
 
     return new_figure(FIGURES[name], DPI)
 
 
 def _save(fig, out: Path, name: str) -> None:
-    from .figures import new_figure, save_png
+    from .figures import save_png
 
     save_png(fig, out / name, DPI)
 
@@ -554,13 +552,7 @@ def run_page(args, model, det, t_start: float, default_out: Path, report) -> int
         S = summarize(line, runs, misses, model, det, info)
         (stage / "report.json").write_text(json.dumps(S, indent=1) + "\n", encoding="utf-8")
         (stage / "REPORT.md").write_text(markdown(S), encoding="utf-8")
-        prog.stage(f"writing {out}")
-        out.mkdir(parents=True, exist_ok=True)
-        for f in sorted(stage.iterdir()):
-            part = out / f".{f.name}.part"
-            shutil.copyfile(f, part)
-            os.replace(part, out / f.name)
-            prog.note(f"wrote {out / f.name}")
+        report.publish(stage, out, prog)
     print(f"kr6gen report: {out / 'REPORT.md'} ({time.perf_counter() - t_start:.1f} s)",
           flush=True)
     return 0
