@@ -281,34 +281,46 @@ static void check_chain_table(void)
 /* ---------------------------------------------------------------------- */
 /* expression kernels                                                     */
 
-typedef void (*expr_fn)(const real *q, const real *qd, const real *qdd, real *out);
+typedef void (*expr_fn)(const real *q, const real *qd, const real *qdd, const real *pl,
+                        real *out);
 
 #define CALL_1(name) KR6G_FN(name)(q, o)
 #define CALL_2(name) KR6G_FN(name)(q, qd, o)
 #define CALL_3(name) KR6G_FN(name)(q, qd, qdd, o)
+/* the runtime payload kernels: the payload after their (q, qd, qdd) prefix */
+#define PCALL_1(name) KR6G_FN(name)(q, p, o)
+#define PCALL_2(name) KR6G_FN(name)(q, qd, p, o)
+#define PCALL_3(name) KR6G_FN(name)(q, qd, qdd, p, o)
 
 /* Exact-size local arrays (so the sanitizers see any access out of bounds);
  * outputs pre-filled with NaN, so an output the kernel does not write fails. */
-#define DEFINE_WRAP(name, nin, nout)                                           \
+#define DEFINE_WRAP_WITH(name, nin, nout, CALL)                                \
     static void wrap_##name(const real *iq, const real *iqd, const real *iqdd, \
-                            real *out)                                         \
+                            const real *ipl, real *out)                        \
     {                                                                          \
-        real q[NJ], qd[NJ], qdd[NJ], o[nout];                                  \
+        real q[NJ], qd[NJ], qdd[NJ], p[KR6G_NPAYLOAD], o[nout];                \
         int i;                                                                 \
         for (i = 0; i < NJ; ++i) {                                             \
             q[i] = iq[i];                                                      \
             qd[i] = iqd[i];                                                    \
             qdd[i] = iqdd[i];                                                  \
         }                                                                      \
+        for (i = 0; i < KR6G_NPAYLOAD; ++i) {                                  \
+            p[i] = ipl[i];                                                     \
+        }                                                                      \
         fill_nan(o, nout);                                                     \
-        CALL_##nin(name);                                                      \
+        CALL##nin(name);                                                       \
         (void)qd;                                                              \
         (void)qdd;                                                             \
+        (void)p;                                                               \
         for (i = 0; i < nout; ++i) {                                           \
             out[i] = o[i];                                                     \
         }                                                                      \
     }
+#define DEFINE_WRAP(name, nin, nout) DEFINE_WRAP_WITH(name, nin, nout, CALL_)
+#define DEFINE_PWRAP(name, nin, nout) DEFINE_WRAP_WITH(name, nin, nout, PCALL_)
 KR6G_EXPR_KERNELS(DEFINE_WRAP)
+KR6G_PAYLOAD_KERNELS(DEFINE_PWRAP)
 
 static void check_expr(const char *name, expr_fn f, int nout, const double *expected,
                        const double *tol)
@@ -316,12 +328,17 @@ static void check_expr(const char *name, expr_fn f, int nout, const double *expe
     int i, k, worst_i = 0, worst_k = 0;
     double worst = 0.0;
     for (i = 0; i < KR6G_N; ++i) {
-        real q[NJ], qd[NJ], qdd[NJ], out[KR6G_MAX_OUT];
+        real q[NJ], qd[NJ], qdd[NJ], pl[KR6G_NPAYLOAD], out[KR6G_MAX_OUT];
         int ok = 1, exact;
         char why[160];
         why[0] = '\0';
         exact = load(q, kr6g_q[i], NJ) & load(qd, kr6g_qd[i], NJ) & load(qdd, kr6g_qdd[i], NJ);
-        f(q, qd, qdd, out);
+#ifdef KR6G_HAS_PAYLOAD
+        exact &= load(pl, kr6g_payload[i], KR6G_NPAYLOAD);
+#else
+        fill_nan(pl, KR6G_NPAYLOAD); /* no kernel reads it */
+#endif
+        f(q, qd, qdd, pl, out);
         if (!exact) {
             ok = 0;
             sprintf(why, "golden input not exactly representable");
@@ -865,6 +882,7 @@ int main(int argc, char **argv)
 #define RUN_EXPR(name, nin, nout) \
     check_expr(#name, wrap_##name, nout, &kr6g_##name##_out[0][0], &kr6g_##name##_tol[VI][0][0]);
     KR6G_EXPR_KERNELS(RUN_EXPR)
+    KR6G_PAYLOAD_KERNELS(RUN_EXPR)
 #undef RUN_EXPR
     check_ik();
     check_pose();

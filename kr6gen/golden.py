@@ -341,6 +341,11 @@ class ExprKernel:
     expected: np.ndarray  # (N, nout)
     tol: dict[str, np.ndarray]  # variant -> (N, nout)
     doc: str
+    payload: bool = False  # takes the runtime payload after its (q, qd, qdd) prefix
+
+    @property
+    def n_joint_inputs(self) -> int:
+        return len(self.inputs) - self.payload
 
 
 @dataclass
@@ -432,25 +437,34 @@ class Golden:
         return np.vstack(rows)
 
     def expr_inputs(self):
+        """The vectors of every expression kernel: q, qd, qdd (and the runtime
+        payload, for a model with [payload_range]: its samples (the heaviest and the
+        lightest at the com box's corners, then random ones), rounded to float32),
+        all float32 numbers."""
         m = self.m
         q = f32(np.vstack([cases.joint_samples(m, N_RANDOM), self.special_configs()]))
         qd, qdd = cases.velocity_samples(m, q.shape[0])
-        qd, qdd = self.tame(q, f32(qd), f32(qdd),
-                            [k.block for k in self.ks.kernels if k.block is not None
-                             and not _takes_payload(k)])
-        return {"q": q, "qd": qd, "qdd": qdd}
+        pool = {"q": q}
+        if any(_takes_payload(k) for k in self.ks.kernels):
+            pool["payload"] = f32(m.payload_range.samples(q.shape[0]))
+        qd, qdd = self.tame(pool, f32(qd), f32(qdd),
+                            [k.block for k in self.ks.kernels if k.block is not None])
+        return {**pool, "qd": qd, "qdd": qdd}
 
-    def tame(self, q, qd, qdd, blocks):
+    def tame(self, pool, qd, qdd, blocks):
         """(qd, qdd), each sample scaled by a power of 2 (exact in float32, and still
         inside the domain) until no block's float32 values may overflow there
         (Evaluator.peak below FLT_MAX): the header states no bound where the domain
         overflows a type (a speed limit of 1e20 deg/s with a 1e6 kg link), and a
         golden vector has to be one both variants can compute."""
         v = VARIANTS["f32"]
+        q = pool["q"]
         qd, qdd = qd.copy(), qdd.copy()
         for _ in range(64):
             env = {f"{a}[{i}]": x[:, i] for a, x in (("q", q), ("qd", qd), ("qdd", qdd))
                    for i in range(self.n)}
+            if "payload" in pool:
+                env.update({f"payload[{i}]": pool["payload"][:, i] for i in range(10)})
             over = np.zeros(len(q), dtype=bool)
             for b in blocks:
                 ev = _evaluator(v, {kk: vv.astype(np.float32) for kk, vv in env.items()})
@@ -471,17 +485,16 @@ class Golden:
         for k in self.ks.kernels:
             if k.block is None:
                 continue
-            if _takes_payload(k):
-                self.notes.append(f"{k.name}: the runner calls expression kernels with "
-                                  f"(q, qd, qdd) only, not the runtime payload (kr6gen check "
-                                  f"and the tests verify it)")
-                continue
             ins = [a.name for a in k.args if not a.out]
-            if ins != ["q", "qd", "qdd"][: len(ins)]:
+            pl = _takes_payload(k)
+            joint_ins = ins[:-1] if pl else ins
+            if joint_ins != ["q", "qd", "qdd"][: len(joint_ins)] or (pl and ins[-1] != "payload"):
                 raise ValueError(f"golden: expression kernel {k.name} takes {ins}; the C runner "
-                                 "calls expression kernels with a prefix of (q, qd, qdd)")
+                                 "calls expression kernels with a prefix of (q, qd, qdd), "
+                                 "then the payload if they take one")
             oarg = next(a for a in k.args if a.out)
-            env = {f"{a}[{i}]": pool[a][:, i] for a in ins for i in range(self.n)}
+            env = {f"{a}[{i}]": pool[a][:, i] for a in ins
+                   for i in range(pool[a].shape[1])}
             targets = [t for t, _ in k.block.outputs]
             tol = {}
             bounds = {}
@@ -505,7 +518,7 @@ class Golden:
                 self.guard(k.name, diffs[s], [tol[vn][s] for vn in VARIANT_ORDER])
             exp_order = [t for t, _ in k.spec.outs]
             assert exp_order == targets, (k.name, exp_order, targets)
-            out.append(ExprKernel(k.name, ins, oarg.size, targets, exp, tol, k.brief))
+            out.append(ExprKernel(k.name, ins, oarg.size, targets, exp, tol, k.brief, pl))
         return out
 
     # -- geometry helpers -----------------------------------------------------
@@ -1014,7 +1027,7 @@ class Golden:
         extra = [*extra, *self.near_singular[:1], *(self.inside(r) for r in cases.range_ends(m)[:2])]
         q = f32(np.vstack([cases.joint_samples(m, 12, seed=17), *extra]))
         qd, qdd = cases.velocity_samples(m, q.shape[0], seed=19)
-        qd, qdd = self.tame(q, f32(qd), f32(qdd), [
+        qd, qdd = self.tame({"q": q}, f32(qd), f32(qdd), [
             k.block for k in self.ks.kernels if k.name in ("inverse_dynamics", "coriolis")])
         S = q.shape[0]
         taus, exps, roundings = [], [], []
@@ -1216,8 +1229,8 @@ def _pair(xs, fmt=arr) -> str:
 
 
 def _takes_payload(k) -> bool:
-    """A runtime payload kernel (kr6gen.payload_kernels): its payload argument is no
-    input the C runner's expression-kernel table has."""
+    """A runtime payload kernel (kr6gen.payload_kernels): the runner calls it with its
+    (q, qd, qdd) prefix and a payload of the golden pool (KR6G_PAYLOAD_KERNELS)."""
     return any(a.name == "payload" and not a.out for a in k.args)
 
 
@@ -1302,7 +1315,18 @@ def render(ks: KernelSet) -> str:
     w("")
     w("/* X(name, number of inputs (a prefix of q, qd, qdd), number of outputs) */")
     w(f"#define {G}_EXPR_KERNELS(X) \\")
-    w(" \\\n".join(f"    X({e.name}, {len(e.inputs)}, {e.nout})" for e in ek))
+    w(" \\\n".join(f"    X({e.name}, {e.n_joint_inputs}, {e.nout})" for e in ek
+                    if not e.payload))
+    w("")
+    pek = [e for e in ek if e.payload]
+    w("/* the runtime payload kernels, X as above: each called with its prefix of (q, qd,")
+    w(" * qdd), then the payload of the same vector (kr6g_payload, ten parameters in the")
+    w(" * order of kr6gen.payload.PARAMETERS) */")
+    w(f"#define {G}_PAYLOAD_KERNELS(X)" + "".join(
+        f" \\\n    X({e.name}, {e.n_joint_inputs}, {e.nout})" for e in pek))
+    w(f"#define {G}_NPAYLOAD 10 /* parameters of a payload */")
+    if pek:
+        w(f"#define {G}_HAS_PAYLOAD 1")
     w("")
     w(f"/* {G}_SIZES_ONLY defined before the header: its macros alone, without its data")
     w(" * (c_tests/arm/kernels_only.c) */")
@@ -1337,6 +1361,15 @@ def render(ks: KernelSet) -> str:
     for name in ("q", "qd", "qdd"):
         w(f"static const double {low}_{name}[{G}_N][{G}_NJ] = {{")
         L.extend(_rows([arr(r) for r in pool[name]]))
+        w("};")
+        w("")
+    if pek:
+        pr = m.payload_range
+        w("/* payloads of [payload_range] (m in [%s, %s] kg, largest central moment <= %s"
+          % (lit(pr.mass[0]), lit(pr.mass[1]), lit(pr.inertia_max)))
+        w(" * kg m^2): m, m c [kg m], the inertia about the end frame's origin [kg m^2] */")
+        w(f"static const double {low}_payload[{G}_N][{G}_NPAYLOAD] = {{")
+        L.extend(_rows([arr(r) for r in pool["payload"]]))
         w("};")
         w("")
     for e in ek:

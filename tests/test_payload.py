@@ -12,6 +12,8 @@ Pinocchio without compiling."""
 from __future__ import annotations
 
 import dataclasses
+import re
+import shutil
 import tempfile
 from pathlib import Path
 
@@ -40,7 +42,8 @@ def scara_text(extra: str = RANGE) -> str:
 
 @pytest.fixture(scope="module")
 def scara():
-    """(model, kernel set, {variant: CKernels}, FixedLib) of the SCARA with the range."""
+    """(model, kernel set, {variant: CKernels}, FixedLib, files, generated folder) of the
+    SCARA with the range."""
     from kr6gen.fixedpoint import build_fixed
     from kr6gen.fixedpoint.verify import FixedLib
     from kr6gen.generate import fresh_files, write_tree
@@ -57,7 +60,7 @@ def scara():
         lib, ffi = build(out / name, prefix=model.prefix, std=v.std)
         libs[name] = CKernels(lib, ffi, v, model.prefix)
     lib, ffi = build(out / "fixed", prefix=model.prefix, std="c99")
-    return model, ks, libs, FixedLib(lib, ffi, build_fixed(ks)), files
+    return model, ks, libs, FixedLib(lib, ffi, build_fixed(ks)), files, out
 
 
 def kern(ks, name):
@@ -185,7 +188,7 @@ def _against_pinocchio(model, call, samples=20):
 
 
 def test_scara_against_pinocchio(scara):
-    model, ks, libs, _, _ = scara
+    model, ks, libs, _, _, _ = scara
     ck = libs["f64"]
 
     def call(name, q, qd, qdd, p):
@@ -205,7 +208,7 @@ def test_scara_equals_baked(scara):
     from kr6gen.verify.check import check_expr
     from kr6gen.verify.payload_check import check_payload_baked
 
-    model, ks, libs, _, _ = scara
+    model, ks, libs, _, _, _ = scara
     for name in ("f32", "f64"):
         for k in ks.kernels:
             if k.name.endswith("_payload"):
@@ -220,7 +223,7 @@ def test_scara_fixed_within_bounds(scara):
     points and corners), with status OK."""
     from kr6gen.fixedpoint.verify import domain_points, measure
 
-    model, ks, _, flib, files = scara
+    model, ks, _, flib, files, _ = scara
     for name in ("mass_matrix_payload", "gravity_payload", "inverse_dynamics_payload"):
         fk = flib.by_name[name]
         assert next(a for a in fk.args if a.name == "payload").size == 10
@@ -241,7 +244,7 @@ def test_scara_outside_the_range(scara):
     from kr6gen.verify import cases
     from kr6gen.verify.payload_check import baked_block
 
-    model, ks, libs, flib, _ = scara
+    model, ks, libs, flib, _, _ = scara
     # 3 kg (the range: up to 2), its centre of mass 5 cm off the roll axis and 20 cm
     # below the flange (the box: 3 cm, 12 cm): outside the range, inside the Q2.29 of
     # the payload argument
@@ -295,3 +298,55 @@ def test_ur5_against_pinocchio():
         return np.array([float(np.ravel(res[t][0])[0]) for t, _ in k.block.outputs])
 
     _against_pinocchio(model, call, samples=10)
+
+
+# -- the pure-C runner -----------------------------------------------------------------
+
+@pytest.mark.parametrize("target", ["run-gcc-f64", "run-gcc-f32", "run-clang-f64-san"])
+def test_the_pure_c_runner_holds_the_payload_golden_vectors(target, scara):
+    """c_tests/runner.c calls each payload kernel with the golden pool's payloads (the
+    range's corners and random ones, kr6gen.golden): every output within its stated
+    tolerance, in f64 and f32, and clean under the sanitizers."""
+    from test_c_tests import BUILD, closing_line, golden_counts, make, need
+
+    need("make", "make")
+    need(target.split("-")[1], target.split("-")[1])
+    model, ks, _, _, files, out = scara
+    golden = files[f"golden/{model.prefix}_golden.h"]
+    names = [k.name for k in ks.kernels if any(a.name == "payload" for a in k.args)]
+    assert names == ["mass_matrix_payload", "gravity_payload", "inverse_dynamics_payload"]
+    for name in names:  # in the runner's table and with a pool of payloads of the range
+        assert f"X({name}, " in golden.split("_PAYLOAD_KERNELS(X)")[1].split("#define")[0]
+    assert "kr6g_payload[KR6G_N][KR6G_NPAYLOAD]" in golden
+    r = make(target, (out, out / "golden"), build=BUILD / "payload-scara")
+    text = r.stdout + r.stderr
+    assert "runtime error" not in text and "AddressSanitizer" not in text, text[-3000:]
+    passed, failed = closing_line(r.stdout)
+    fails = [ln for ln in r.stdout.splitlines() if ln.startswith("FAIL")]
+    assert failed == 0 and not fails and r.returncode == 0, "\n".join(fails[:20]) + text[-2000:]
+    assert passed == golden_counts(out / "golden", model.prefix)
+    for name in names:
+        assert re.search(rf"^{name} +\d+ vectors", r.stdout, flags=re.M), r.stdout[-2000:]
+
+
+@pytest.mark.parametrize("variant", ["f64", "f32"])
+def test_the_runner_catches_a_payload_kernel_that_ignores_its_payload(variant, scara, tmp_path):
+    """The golden vectors see the payload: the same kernels with the payload's mass read
+    as zero (payload[0] replaced by 0 in the generated source) fail the runner."""
+    from test_c_tests import closing_line, make, need
+
+    need("make", "make")
+    need("gcc", "gcc")
+    model, _, _, _, _, out = scara
+    gen = tmp_path / "generated"
+    shutil.copytree(out, gen)
+    src = gen / variant / f"{model.prefix}.c"
+    text = src.read_text()
+    assert text.count("payload[0]") >= 3
+    src.write_text(text.replace("payload[0]", "(payload[0] * 0)"))
+    r = make(f"run-gcc-{variant}", (gen, gen / "golden"), build=tmp_path / "build")
+    passed, failed = closing_line(r.stdout)
+    fails = {ln.split()[1].split("[")[0] for ln in r.stdout.splitlines()
+             if ln.startswith("FAIL")}
+    assert failed > 0 and r.returncode != 0
+    assert {"mass_matrix_payload", "gravity_payload", "inverse_dynamics_payload"} <= fails, fails

@@ -103,6 +103,12 @@
     X(inverse_dynamics, 3, 3) \
     X(energy, 2, 2)
 
+/* the runtime payload kernels, X as above: each called with its prefix of (q, qd,
+ * qdd), then the payload of the same vector (kr6g_payload, ten parameters in the
+ * order of kr6gen.payload.PARAMETERS) */
+#define KR6G_PAYLOAD_KERNELS(X)
+#define KR6G_NPAYLOAD 10 /* parameters of a payload */
+
 /* KR6G_SIZES_ONLY defined before the header: its macros alone, without its data
  * (c_tests/arm/kernels_only.c) */
 #ifndef KR6G_SIZES_ONLY
