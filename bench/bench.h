@@ -4,9 +4,10 @@
  * sources are written by kr6gen/benchmarks/ into bench/out/build/ for every run.
  * Every measured item is a function bench_run_<id>(n) that makes n calls of one
  * implementation, cycling through BENCH_NIN precomputed input sets (so nothing
- * can be hoisted out of the loop) and summing every output into a local
- * accumulator that is finally added to the volatile bench_sink (so no call can
- * be dropped). Kernels live in other translation units and there is no LTO.
+ * can be hoisted out of the loop) and handing every output object to BENCH_KEEP
+ * (so no call and no store can be dropped, while the loop adds no arithmetic of
+ * its own, whatever the number of outputs). Kernels live in other translation
+ * units and there is no LTO.
  */
 #ifndef KR6GEN_BENCH_H
 #define KR6GEN_BENCH_H
@@ -30,6 +31,11 @@ typedef struct {
 } bench_check;
 
 extern volatile double bench_sink;
+
+/* The compiler must assume the object at p is read here (an empty GNU C asm
+ * statement with a memory clobber, as Google Benchmark's DoNotOptimize): it
+ * emits no instruction. gcc and clang accept it in every -std mode. */
+#define BENCH_KEEP(p) __asm__ __volatile__("" : : "r"((const void *)(p)) : "memory")
 
 /* written per run (bench_table.c) */
 extern const bench_item bench_items[];

@@ -3,9 +3,11 @@
 Every item's loop is written from the C prototype of the function it calls
 (kr6gen's kernels as the header declares them, the baselines with the f64
 kernel's signature), so all implementations of a kernel go through the same
-loop: inputs cycle through BENCH_NIN sets, every output is summed (pairwise,
-so the sum is no serial bottleneck) into a local accumulator that ends in the
-volatile bench_sink.
+loop: inputs cycle through BENCH_NIN sets, and every output object is handed to
+BENCH_KEEP (an empty asm statement that reads it), so the call and its stores
+stay while the loop adds no arithmetic of its own: a kernel with 348 outputs
+(a six-joint arm's base regressor) is not charged 348 additions that one with
+six outputs is spared.
 """
 
 from __future__ import annotations
@@ -52,12 +54,6 @@ def real_type(p: Proto) -> str:
     return types.pop() if len(types) == 1 else "double"
 
 
-def acc_type(p: Proto) -> str:
-    """The loop's accumulator: the real type, or wrapping unsigned for integers."""
-    T = real_type(p)
-    return T if T in ("double", "float") else "unsigned long long"
-
-
 def _arr(name: str, ctype: str, frac: int | None = None) -> str:
     if ctype == "float":
         return "BINF_" + name
@@ -97,27 +93,19 @@ def call_expr(p: Proto, func: str, model: Model, prefix: str,
     return decls, call, outs
 
 
-def tree_sum(terms: list[str]) -> str:
-    if not terms:
-        return "0"
-    while len(terms) > 1:
-        nxt = [f"({terms[i]} + {terms[i + 1]})" for i in range(0, len(terms) - 1, 2)]
-        if len(terms) % 2:
-            nxt.append(terms[-1])
-        terms = nxt
-    return terms[0]
-
-
 def run_loop(item: Item, model: Model) -> str:
-    T = acc_type(item.proto)
-    decls, call, outs = call_expr(item.proto, item.func, model, "o_")
-    outs = [(o if T == real_type(item.proto) and num else f"({T}){o}", num)
-            for o, num, _ in outs]
-    body = [f"void {item.run_fn}(long n)", "{", f"    {T} acc = 0;", "    long i;",
+    decls, call, _ = call_expr(item.proto, item.func, model, "o_")
+    kept = []
+    for a in item.proto.args:
+        if a.out:
+            kept.append(f"o_{a.name}" if a.size is not None else f"&o_{a.name}")
+    if item.proto.ret == "int":
+        kept.append("&o_st")
+    body = [f"void {item.run_fn}(long n)", "{", "    long i;",
             "    for (i = 0; i < n; ++i) {", "        const long k = i & BENCH_MASK;"]
     body += [f"        {d}" for d in decls]
-    body += [f"        {call}", f"        acc += {tree_sum([o for o, _ in outs])};", "    }",
-             "    bench_sink += (double)acc;", "}", ""]
+    body += [f"        {call}"] + [f"        BENCH_KEEP({v});" for v in kept]
+    body += ["    }", "}", ""]
     return "\n".join(body)
 
 

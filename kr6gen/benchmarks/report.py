@@ -419,16 +419,18 @@ def write_markdown(doc, path: Path) -> None:
          f"- run on {doc['date']}, {doc['elapsed_seconds']:.0f} s", "",
          "## Method", "",
          f"- ns per call: every implementation is called in a loop over {meth['input_sets']} "
-         "precomputed input sets (inputs vary, so nothing can be hoisted), all outputs are "
-         "summed into a volatile sink, and the kernels sit in their own translation units "
-         "(no LTO), so no call can be dropped or inlined into the loop. This is throughput: "
+         "precomputed input sets (inputs vary, so nothing can be hoisted), every output "
+         "object is handed to an empty asm statement that reads it (BENCH_KEEP in "
+         "bench/bench.h: no instruction, so a kernel with many outputs pays nothing for "
+         "them in the loop), and the kernels sit in their own translation units (no LTO), "
+         "so no call or store can be dropped or inlined into the loop. This is throughput: "
          "consecutive independent calls may overlap in the out-of-order core.",
          f"- each item is calibrated to batches of at least {meth['batch_ms']:g} ms; then "
          f"{meth['reps']} rounds go round robin over all items, so a change in machine load "
          "hits every item alike; the table shows the median over the rounds.",
          "- instructions per call: `valgrind --tool=callgrind` inclusive cost of each loop "
          f"function over {meth['callgrind_calls']} calls (exactly repeatable; includes the "
-         "loop and the summing of the outputs, see the `noop` row)." if meth.get(
+         "loop and the call, see the `noop` row)." if meth.get(
              "callgrind_calls") else "- instructions per call: not measured (see notes).",
          "- ops before CSE: `build_block(..., cse=False)` of the kernel's spec (trig of each "
          "joint still computed once); after CSE: the kernel's `ops` (what is generated). "
