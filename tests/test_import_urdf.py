@@ -481,3 +481,24 @@ def test_cli_internal_error(tmp_path, capsys, monkeypatch):
     assert not (tmp_path / "arm.toml").exists()
     err = capsys.readouterr().err
     assert "kr6gen: internal error: RuntimeError" in err and ": a bug" in err
+
+
+def test_the_bench_model_of_issue_19_is_the_ur5_import_plus_its_three_tables(tmp_path):
+    """bench/models/ur5_identify.toml (docs/IDENTIFICATION.md's speed figures) is what
+    `kr6gen import` writes for example-robot-data's UR5 today, then [dynamics],
+    [payload] and [payload_range]; nothing else edited."""
+    from kr6gen.model import load_model
+
+    path = Path(__file__).resolve().parents[1] / "bench" / "models" / "ur5_identify.toml"
+    out = tmp_path / "ur5.toml"
+    assert main([str(erd(UR5)), "-o", str(out)]) == 0
+    text = path.read_text()
+    body = text[text.index("# kr6gen model file, imported"):]
+    imported = out.read_text()
+    assert body.startswith(imported)
+    added = body[len(imported):]
+    assert re.findall(r"^\[(\w+)\]$", added, flags=re.M) == ["dynamics", "payload",
+                                                             "payload_range"]
+    m = load_model(path)
+    assert m.regressor and m.payload is not None and m.payload_range is not None
+    assert m.payload_range.mass == (0.0, 5.0) and m.n == 6
