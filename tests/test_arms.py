@@ -253,6 +253,46 @@ def test_fixed_point_against_pinocchio(name):
             assert np.all(err <= tol), (name, kname, float(np.max(err - tol)))
 
 
+
+def test_fixed_forward_dynamics_against_pinocchio(name):
+    """Where the fixed variant has forward_dynamics (its D proven positive definite over
+    the domain, a constant D included: its L diag(d) L^T then multiplies constants,
+    folded at generation), qdd at random inputs of the domain (q, qd and tau within
+    the inverse dynamics' range, quantised exactly as the kernel reads them) is
+    Pinocchio's aba of tau minus the drives' friction, within the bound the header
+    states per output plus REL times kappa(D) of the scale for Pinocchio's own
+    rounding; status OK. Where it is left out, the reason is given."""
+    from kr6gen.fixedpoint.verify import call_kernel
+
+    a = arm(name)
+    fl = a.fixed
+    if "forward_dynamics" not in fl.by_name:
+        why = [w for k, w in fl.fs.skipped if k == "forward_dynamics"]
+        assert why and why[0], fl.fs.skipped
+        pytest.skip(f"{name}: fixed forward_dynamics left out: {why[0][:100]}")
+    n = a.model.n
+    fk = fl.by_name["forward_dynamics"]
+    ins = [x for x in fk.args if not x.out]
+    out = next(x for x in fk.args if x.out)
+    assert [x.name for x in ins] == ["q", "qd", "tau"]
+    rng = np.random.default_rng(7)
+    cols = [rng.integers(np.array(x.lo_int), np.array(x.hi_int) + 1, size=(8, x.size))
+            for x in ins]
+    got, st = call_kernel(fl, "forward_dynamics", cols, nout=n)
+    assert np.all(st == 0), st
+    model = a.pin[0]
+    for s in range(8):
+        q, qd, tau = (cols[i][s] * 2.0 ** -x.f for i, x in enumerate(ins))
+        qp = pin_q(model, q)
+        ref = pin.aba(model, model.createData(), qp, qd, tau - a.friction(qd))
+        M = pin.crba(model, model.createData(), qp)
+        M = np.triu(M) + np.triu(M, 1).T
+        sv = np.linalg.svd(M, compute_uv=False)
+        value = got[s] * 2.0 ** -out.f
+        tol = np.asarray(out.bounds) + REL * sv[0] / sv[-1] * max(np.max(np.abs(ref)), 1e-300)
+        err = np.abs(value - ref)
+        assert np.all(err <= tol), (name, float(np.max(err - tol)), out.bounds)
+
 # named frames ([[frames]]): after a joint's factor (mid-chain, the last joint) and
 # on the base, with turns that are not quarter turns
 FRAMES = '''

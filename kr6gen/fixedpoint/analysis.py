@@ -268,9 +268,34 @@ class Lowering:
             return v.c if v.kind == "const" else f"(int64_t){v.c}"
         return f"(int64_t){v.c} * {pow2(k)}"
 
+    def fold(self, target, decl, force_f, rng, exact: Fraction, eprop) -> Val:
+        """Two constants combined at generation time (a constant D's L diag(d) L^T
+        multiplies constant entries by constant reciprocals): `exact`, the result of
+        their represented values in exact arithmetic, rounded once to the finest format
+        its magnitude allows (an output's format where force_f is given); the error
+        bound is the operands' propagated (eprop) plus that rounding."""
+        lo, hi = rng
+        m = float(iv.up(float(abs(exact))))
+        f = const_frac(m) if force_f is None else force_f
+        if not fits(f, m):
+            raise FixedPointError(f"kernel {self.kernel}: constant {target} (|value| <= "
+                                  f"{m:.6g}) does not fit its format Q{31 - f}.{f}")
+        n = math.floor(exact * Fraction(2) ** f + Fraction(1, 2))
+        q = abs(exact - Fraction(n) / Fraction(2) ** f)
+        err = iv.up(eprop + (float(iv.up(float(q))) if q else 0.0))
+        if force_f is None:
+            v = Val(lit(n), f, lo, hi, err, kind="const", ival=n)
+        else:
+            self.stmts.append(Stmt(target, lit(n), f, decl, "const"))
+            v = Val(target, f, lo, hi, err)
+        self.vals[target] = v
+        return v
+
     def mul(self, a: Val, b: Val, target, decl, force_f):
         if a.kind == "const" and b.kind == "const":
-            raise FixedPointError(f"kernel {self.kernel}: product of two constants at {target}")
+            exact = Fraction(a.ival) * Fraction(b.ival) / Fraction(2) ** (a.f + b.f)
+            return self.fold(target, decl, force_f, iv.mul(a.rng, b.rng), exact,
+                             iv.up(a.mag * b.err + b.mag * a.err + a.err * b.err))
         if a.kind == "const":
             a, b = b, a
         same = a is b or (a.c == b.c and a.kind != "const")
@@ -299,7 +324,11 @@ class Lowering:
                 else:
                     b = x2
         if a.kind == "const" and b.kind == "const":
-            raise FixedPointError(f"kernel {self.kernel}: sum of two constants at {target}")
+            sa = Fraction(a.ival) / Fraction(2) ** a.f
+            sb = Fraction(b.ival) / Fraction(2) ** b.f
+            rng = iv.add(a.rng, b.rng) if op == "add" else iv.sub(a.rng, b.rng)
+            return self.fold(target, decl, force_f, rng, sa + sb if op == "add" else sa - sb,
+                             iv.up(a.err + b.err))
         F = max(a.f, b.f)
         ta, tb = self.term(a, F - a.f), self.term(b, F - b.f)
         lo, hi = iv.add(a.rng, b.rng) if op == "add" else iv.sub(a.rng, b.rng)
