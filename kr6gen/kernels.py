@@ -542,20 +542,14 @@ class Derivation:
     def rec_frame_pose(self, frame):
         """A named frame's pose ([[frames]]): the frame right after its joint's factor
         (the base frame for "base") times the frame's constant factors, exactly."""
-        from .derive.serial import exact_angle, hom, rot3
+        from .derive.serial import constant_factor
 
         B = Binder()
         fr = rec.frames(self.ser, B)
         R, p = fr[frame.joint] if frame.joint >= 0 else (sp.eye(3), [sp.Integer(0)] * 3)
         E = sp.eye(4)
         for f in frame.factors:
-            ax = "xyz".index(f.kind[1])
-            if f.kind[0] == "R":
-                E = E * hom(rot3(ax, *exact_angle(f.value)), [0, 0, 0])
-            else:
-                v = [sp.Integer(0)] * 3
-                v[ax] = sp.Rational(f.value)
-                E = E * hom(sp.eye(3), v)
+            E = E * constant_factor(f)
         Rf = R * E[:3, :3]
         pf = [p[i] + sum((R[i, k] * E[k, 3] for k in range(3)), sp.Integer(0)) for i in range(3)]
         return [Rf[i, j] if j < 3 else pf[i] for i in range(3) for j in range(4)], B

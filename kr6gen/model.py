@@ -828,26 +828,14 @@ def _fmm(A, B):
 
 
 def _factor_fraction(f: Factor):
-    """A constant factor as an exact 4x4 matrix of Fractions (quarter turns
-    exact, other angles the doubles' cos and sin)."""
+    """A constant factor as an exact 4x4 matrix of Fractions, the derivation's own
+    (kr6gen.derive.serial.constant_factor: quarter turns exact, other angles the
+    doubles' cos and sin)."""
     from fractions import Fraction
 
-    M = [[Fraction(int(a == b)) for b in range(4)] for a in range(4)]
-    ax = "xyz".index(f.kind[1])
-    if f.kind[0] == "T":
-        M[ax][3] = Fraction(f.value)
-        return M
-    k = f.value / (math.pi / 2)
-    if abs(k - round(k)) < 1e-12:
-        c, s_ = [(1, 0), (0, 1), (-1, 0), (0, -1)][int(round(k)) % 4]
-        c, s_ = Fraction(c), Fraction(s_)
-    else:
-        c, s_ = Fraction(math.cos(f.value)), Fraction(math.sin(f.value))
-    a, b = [x for x in range(3) if x != ax]
-    if ax == 1:  # Ry: [[c, 0, s], [0, 1, 0], [-s, 0, c]]
-        a, b = 2, 0
-    M[a][a], M[a][b], M[b][a], M[b][b] = c, -s_, s_, c
-    return M
+    from .derive.serial import constant_factor
+
+    return [[Fraction(x) for x in row] for row in constant_factor(f).tolist()]
 
 
 # --------------------------------------------------------------------------

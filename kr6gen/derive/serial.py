@@ -29,15 +29,30 @@ from functools import cached_property
 import sympy as sp
 
 
+# An angle within this many quarter turns of a multiple of pi/2 is that multiple
+# (the model file's "pi/2" is the double nearest it, 1.5707963267948966).
+QUARTER_TURN_TOL = 1e-12
+
+
 def exact_angle(v: float):
-    """(cos v, sin v) exactly for multiples of pi/2, else the doubles' rationals."""
-    k = v / (math.pi / 2)
-    if abs(k - round(k)) < 1e-12:
-        return [(1, 0), (0, 1), (-1, 0), (0, -1)][int(round(k)) % 4]
+    """(cos v, sin v) of a constant angle v [rad], exactly as every derivation takes it:
+    for a multiple of pi/2 (within QUARTER_TURN_TOL quarter turns) the integers 0 and
+    +-1, else the exact rationals of the doubles cos(v) and sin(v).  The one
+    definition of the rule: the chains (kr6gen.symbolic.chain, serial_from_model),
+    the importers and the model's DH-frame inertias (kr6gen.model) all read it."""
+    if is_quarter_turn(v):
+        return [(1, 0), (0, 1), (-1, 0), (0, -1)][int(round(v / (math.pi / 2))) % 4]
     return sp.Rational(math.cos(v)), sp.Rational(math.sin(v))
 
 
+def is_quarter_turn(v: float) -> bool:
+    """Whether exact_angle takes v as a multiple of pi/2."""
+    k = v / (math.pi / 2)
+    return abs(k - round(k)) < QUARTER_TURN_TOL
+
+
 def rot3(axis: int, c, s) -> sp.Matrix:
+    """The rotation about axis 0 (x), 1 (y) or 2 (z) with cosine c and sine s."""
     if axis == 0:
         return sp.Matrix([[1, 0, 0], [0, c, -s], [0, s, c]])
     if axis == 1:
@@ -50,6 +65,19 @@ def hom(R: sp.Matrix, p) -> sp.Matrix:
     T[:3, :3] = R
     T[:3, 3] = sp.Matrix(p)
     return T
+
+
+def constant_factor(f) -> sp.Matrix:
+    """The exact 4x4 of a model's constant factor f (kr6gen.model.Factor with
+    joint None): Rx/Ry/Rz(value) by exact_angle, Tx/Ty/Tz(value) the double's
+    rational."""
+    ax = "xyz".index(f.kind[1])
+    if f.kind[0] == "R":
+        c, s = exact_angle(f.value)
+        return hom(rot3(ax, c, s), [0, 0, 0])
+    p = [sp.Integer(0)] * 3
+    p[ax] = sp.Rational(f.value)
+    return hom(sp.eye(3), p)
 
 
 @dataclass(frozen=True)
@@ -151,14 +179,6 @@ def serial_from_model(model) -> Serial:
     """The Serial of a kr6gen model: its factor list split at the joints, its
     link inertias (Fu's pseudo-inertias, kr6gen.inertia) moved into the joint
     frames and the payload merged into the last body, all exactly."""
-    def factor(f) -> sp.Matrix:
-        if f.kind[0] == "R":
-            c, s = exact_angle(f.value)
-            return hom(rot3("xyz".index(f.kind[1]), c, s), [0, 0, 0])
-        p = [sp.Integer(0)] * 3
-        p["xyz".index(f.kind[1])] = sp.Rational(f.value)
-        return hom(sp.eye(3), p)
-
     joints: list[SJoint] = []
     pending = sp.eye(4)
     after: list[sp.Matrix] = []  # F_j: the constant factors after joint j (Fu's link frame)
@@ -170,7 +190,7 @@ def serial_from_model(model) -> Serial:
             pending = sp.eye(4)
             after.append(sp.eye(4))
         else:
-            M = factor(f)
+            M = constant_factor(f)
             pending = pending * M
             if after:
                 after[-1] = after[-1] * M

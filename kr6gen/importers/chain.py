@@ -28,10 +28,11 @@ from fractions import Fraction
 
 import sympy as sp
 
-from ..derive.serial import SBody, Serial, SJoint, exact_angle, hom, rot3
+from ..derive.serial import (QUARTER_TURN_TOL, SBody, Serial, SJoint, exact_angle, hom,
+                             is_quarter_turn, rot3)
 
 HALF_PI = math.pi / 2
-PARSER_SNAP_QUARTER_TURNS = 1e-12  # kr6gen.derive.serial.exact_angle
+PARSER_SNAP_QUARTER_TURNS = QUARTER_TURN_TOL  # kr6gen.derive.serial.exact_angle's
 AXES = "xyz"
 KINDS = ("Rx", "Ry", "Rz", "Tx", "Ty", "Tz")
 
@@ -64,8 +65,7 @@ def pi_form(k: int) -> tuple[str, float]:
 
 def snaps_in_parser(v: float) -> bool:
     """True where kr6gen.derive.serial.exact_angle takes v as a multiple of pi/2."""
-    k = v / HALF_PI
-    return abs(k - round(k)) < PARSER_SNAP_QUARTER_TURNS
+    return is_quarter_turn(v)
 
 
 def angle_text(v: float) -> tuple[str, float]:
@@ -273,12 +273,7 @@ def _frac(x) -> Fraction:
 def frot(axis: int, value: float):
     """The rotation about one axis by `value` exactly as the derivation takes it
     (multiples of pi/2 exact, else the doubles' cos and sin)."""
-    c, s = (_frac(x) for x in exact_angle(value))
-    if axis == 0:
-        return [[Fraction(1), Fraction(0), Fraction(0)], [Fraction(0), c, -s], [Fraction(0), s, c]]
-    if axis == 1:
-        return [[c, Fraction(0), s], [Fraction(0), Fraction(1), Fraction(0)], [-s, Fraction(0), c]]
-    return [[c, -s, Fraction(0)], [s, c, Fraction(0)], [Fraction(0), Fraction(0), Fraction(1)]]
+    return [[_frac(x) for x in row] for row in rot3(axis, *exact_angle(value)).tolist()]
 
 
 @dataclass

@@ -18,30 +18,18 @@ z axis of frame j - 1 is joint j's axis, as Fu's U_jk formula needs.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from functools import cached_property
 
 import sympy as sp
 
+from ..derive.serial import exact_angle, hom, rot3
 from ..model import Model
 
 
-def _exact_angle(v: float):
-    """cos and sin of a fixed angle; exact when it is a multiple of pi/2."""
-    k = v / (math.pi / 2)
-    if abs(k - round(k)) < 1e-12:
-        k = int(round(k)) % 4
-        return [(1, 0), (0, 1), (-1, 0), (0, -1)][k]
-    return sp.Rational(math.cos(v)), sp.Rational(math.sin(v))
-
-
 def rot(axis: str, c, s) -> sp.Matrix:
-    if axis == "x":
-        return sp.Matrix([[1, 0, 0, 0], [0, c, -s, 0], [0, s, c, 0], [0, 0, 0, 1]])
-    if axis == "y":
-        return sp.Matrix([[c, 0, s, 0], [0, 1, 0, 0], [-s, 0, c, 0], [0, 0, 0, 1]])
-    return sp.Matrix([[c, -s, 0, 0], [s, c, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]])
+    """The 4x4 rotation about axis "x", "y" or "z" with cosine c and sine s."""
+    return hom(rot3("xyz".index(axis), c, s), [0, 0, 0])
 
 
 def trans(axis: str, d) -> sp.Matrix:
@@ -107,8 +95,7 @@ class Chain:
                 return trans(f.kind[1], f.sign * self.q[f.joint])
             return rot(f.kind[1], self.c[f.joint], f.sign * self.s[f.joint])
         if f.kind[0] == "R":
-            c, s = _exact_angle(f.value)
-            return rot(f.kind[1], c, s)
+            return rot(f.kind[1], *exact_angle(f.value))
         return trans(f.kind[1], self.length(f))
 
     @cached_property
