@@ -24,6 +24,7 @@ from .codegen.ir import Block, OpCount, build_block
 from .codegen.variants import VARIANTS, position_resolution
 from .derive import recursive as rec
 from .derive.binder import Binder
+from .derive.drive import drive_terms
 from .derive.serial import Serial, serial_from_model
 from .derive.regroup import grouped
 from .model import Model
@@ -812,14 +813,12 @@ def dynamics_kernels(model: Model, d: Derivation) -> list[Kernel]:
     def outs(target, exprs):
         return [(f"{target}[{i}]", e) for i, e in enumerate(exprs)]
 
-    # the drive trains (kr6gen.model.Drive): rotor inertia on D's diagonal (the
-    # exact rational of each double G^2 I_m), friction at the joint
-    Ia = [sp.Rational(x) for x in model.reflected_inertia]
-    fr = [sp.Integer(0) if dr is None else
-          sp.Rational(dr.viscous) * qd[i] + sp.Rational(dr.coulomb) * sp.sign(qd[i])
-          + sp.Rational(dr.friction_offset) for i, dr in enumerate(model.friction_drives)]
-    has_rotor, has_friction = any(Ia), any(f != 0 for f in fr)
-    rotor_K = sum((Ia[i] * qd[i] ** 2 for i in range(n)), sp.Integer(0)) / 2
+    # the drive trains (kr6gen.derive.drive): rotor inertia on D's diagonal,
+    # friction at the joint
+    drive = drive_terms(model, qd)
+    Ia, fr = drive.rotor, drive.friction
+    has_rotor, has_friction = drive.has_rotor, drive.has_friction
+    rotor_K = drive.kinetic(qd)
 
     # -- the recursive forms -------------------------------------------------------
     # D, H, h, tau and the forward dynamics' terms are the same functions of the
@@ -846,8 +845,7 @@ def dynamics_kernels(model: Model, d: Derivation) -> list[Kernel]:
     @fewest
     def r_D(s):
         B = Binder()
-        D = rec.crba(s, B)
-        return [D[i, k] + (Ia[i] if i == k else 0) for i in range(n) for k in range(n)], B
+        return drive.mass_matrix(rec.crba(s, B)), B
 
     def r_H(s=gser):
         # the grouped bodies only: the Christoffel symbols' block costs most to build
@@ -876,14 +874,14 @@ def dynamics_kernels(model: Model, d: Derivation) -> list[Kernel]:
     @fewest
     def r_tau(s):
         B = Binder()
-        return [t + Ia[i] * qdd[i] + fr[i] for i, t in enumerate(rec.rnea(s, B))], B
+        return drive.torques(rec.rnea(s, B), qdd), B
 
     @fewest
     def r_fd(s):
         B = Binder()
         D = rec.crba(s, B)
         bias = rec.rnea(s, B, qdd=False)
-        return [D[i, k] + (Ia[i] if i == k else 0) for i, k in packed] + \
+        return [drive.mass_entry(D, i, k) for i, k in packed] + \
             [tau[i] - bias[i] - fr[i] for i in range(n)], B
 
     def r_E():

@@ -41,6 +41,7 @@ import sympy as sp
 from .codegen.ir import build_block
 from .derive import recursive as rec
 from .derive.binder import Binder
+from .derive.drive import drive_terms
 from .derive.regroup import grouped, pseudo
 from .derive.serial import SBody, Serial, body_from_pseudo, serial_from_model
 from .kernels import Arg, Kernel, Spec, array_names, base_names, q_arg, trig_prologue
@@ -100,11 +101,8 @@ def payload_kernels(model: Model, d=None) -> list[Kernel]:
     names = {**base_names(ser), **array_names(qd, "qd"),
              **array_names(qdd, "qdd"), **array_names(P, "payload")}
     pro = trig_prologue(ser)
-    Ia = [sp.Rational(x) for x in model.reflected_inertia]
-    fr = [sp.Integer(0) if dr is None else
-          sp.Rational(dr.viscous) * qd[i] + sp.Rational(dr.coulomb) * sp.sign(qd[i])
-          + sp.Rational(dr.friction_offset) for i, dr in enumerate(model.friction_drives)]
-    has_rotor, has_friction = any(Ia), any(f != 0 for f in fr)
+    drive = drive_terms(model, qd)  # rotor inertia and friction (kr6gen.derive.drive)
+    has_rotor, has_friction = drive.has_rotor, drive.has_friction
 
     def fewest(target, make):
         """The block with fewer operations of the chain's own and its grouped bodies."""
@@ -118,8 +116,7 @@ def payload_kernels(model: Model, d=None) -> list[Kernel]:
         return {"block": best[0], "spec": best[1]}
 
     def m_D(s, B):
-        D = rec.crba(s, B)
-        return [D[i, k] + (Ia[i] if i == k else 0) for i in range(n) for k in range(n)]
+        return drive.mass_matrix(rec.crba(s, B))
 
     def m_c(s, B):
         from .derive.gravity import gravity as composite_gravity
@@ -127,7 +124,7 @@ def payload_kernels(model: Model, d=None) -> list[Kernel]:
         return composite_gravity(s, B)
 
     def m_tau(s, B):
-        return [t + Ia[i] * qdd[i] + fr[i] for i, t in enumerate(rec.rnea(s, B))]
+        return drive.torques(rec.rnea(s, B), qdd)
 
     PA = Arg("payload", 10, "m [kg], m c [kg m], I_o xx, xy, yy, xz, yz, zz [kg m^2]")
     QA = q_arg(model)

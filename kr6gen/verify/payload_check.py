@@ -16,12 +16,12 @@ baked), so their sum bounds the difference; 1.01 the bounds' own rounding.
 from __future__ import annotations
 
 import numpy as np
-import sympy as sp
 
 from ..codegen.ir import build_block
 from ..codegen.variants import VARIANTS
 from ..derive import recursive as rec
 from ..derive.binder import Binder
+from ..derive.drive import drive_terms
 from ..derive.serial import serial_from_model
 from ..kernels import Kernel, KernelSet, array_names, base_names, trig_prologue
 from ..payload import baked
@@ -35,20 +35,15 @@ BAKED = {"mass_matrix_payload": "D", "gravity_payload": "c", "inverse_dynamics_p
 def baked_block(model, name: str):
     """The un-CSE'd block of the baked model's term for runtime kernel `name`."""
     ser = serial_from_model(model)
-    n = ser.n
     qd, qdd = ser.qd, ser.qdd
-    Ia = [sp.Rational(x) for x in model.reflected_inertia]
-    fr = [sp.Integer(0) if dr is None else
-          sp.Rational(dr.viscous) * qd[i] + sp.Rational(dr.coulomb) * sp.sign(qd[i])
-          + sp.Rational(dr.friction_offset) for i, dr in enumerate(model.friction_drives)]
+    drive = drive_terms(model, qd)
     B = Binder()
     if name == "mass_matrix_payload":
-        D = rec.crba(ser, B)
-        exprs = [D[i, k] + (Ia[i] if i == k else 0) for i in range(n) for k in range(n)]
+        exprs = drive.mass_matrix(rec.crba(ser, B))
     elif name == "gravity_payload":  # Newton-Euler at rest (the kernel: composite moments)
         exprs = rec.rnea(ser, B, qd=False, qdd=False)
     else:
-        exprs = [t + Ia[i] * qdd[i] + fr[i] for i, t in enumerate(rec.rnea(ser, B))]
+        exprs = drive.torques(rec.rnea(ser, B), qdd)
     names = {**base_names(ser), **array_names(qd, "qd"), **array_names(qdd, "qdd")}
     outs = [(f"{BAKED[name]}[{i}]", e) for i, e in enumerate(exprs)]
     return build_block(outs, names, prologue=trig_prologue(ser), cse=False, defs=B.defs)
