@@ -2,8 +2,9 @@
 
 With [payload_range], kr6gen generates dynamics kernels that take the payload
 as an argument (kr6gen.payload_kernels): the body fixed to the end frame (the
-tool frame with a [tool]), as ten standard parameters in the order of the
-regressor's (kr6gen.identify.regressor, docs/IDENTIFICATION.md):
+tool frame with a [tool]), as ten standard parameters in the order the
+regressor's link parameters share (kr6gen.parameters; kr6gen.identify.regressor,
+docs/IDENTIFICATION.md):
 
     payload = (m, m c_x, m c_y, m c_z, I_xx, I_xy, I_yy, I_xz, I_yz, I_zz)
 
@@ -32,12 +33,11 @@ from fractions import Fraction
 import numpy as np
 
 from .fields import MAX_LENGTH, Reader
+from .parameters import INERTIA_INDEX, inertia_tensor, pseudo_inertia
+from .parameters import PARAMETERS  # noqa: F401 (re-exported: the argument's order)
 
-PARAMETERS = ("m", "mc_x", "mc_y", "mc_z", "I_xx", "I_xy", "I_yy", "I_xz", "I_yz", "I_zz")
 UNITS = ("kg", "kg m", "kg m", "kg m", "kg m^2", "kg m^2", "kg m^2", "kg m^2", "kg m^2",
-         "kg m^2")
-# (row, column) of each inertia parameter in the tensor
-INERTIA_INDEX = ((0, 0), (0, 1), (1, 1), (0, 2), (1, 2), (2, 2))
+         "kg m^2")  # of PARAMETERS
 MAX_MASS = 1e6  # kg, as a link's (kr6gen.inertia)
 MAX_INERTIA = 1e10  # kg m^2, as a link's inertia components
 # the sampled payloads' grid, 2^-GRID: sums and halves of such numbers below 2^16 are
@@ -59,7 +59,7 @@ class PayloadRange:
         L = self.inertia_max
         box = [m] + [_mul(m, ci) for ci in c]
         sq = [_sq(ci) for ci in c]
-        for r, k in INERTIA_INDEX:
+        for r, k in INERTIA_INDEX.values():
             if r == k:  # I_c,rr in [0, L]; m (c_a^2 + c_b^2) for the other two axes
                 a, b = [i for i in range(3) if i != r]
                 lo, hi = _mul(m, (sq[a][0] + sq[b][0], sq[a][1] + sq[b][1]))
@@ -126,21 +126,13 @@ def payload_parameters(mass: float, com, Ic) -> np.ndarray:
     (3 x 3, off-diagonal elements -integral x y dm)."""
     c = np.asarray(com, dtype=float)
     Io = np.asarray(Ic, dtype=float) + mass * (c @ c * np.eye(3) - np.outer(c, c))
-    return np.array([mass, *(mass * c)] + [Io[r, k] for r, k in INERTIA_INDEX])
+    return np.array([mass, *(mass * c)] + [Io[r, k] for r, k in INERTIA_INDEX.values()])
 
 
 def pseudo_exact(p) -> list[list[Fraction]]:
     """Fu's pseudo-inertia [[E, m c], [m c^T, m]], E = tr(I_o)/2 1 - I_o, of the ten
-    parameters p, exactly (the doubles' rationals)."""
-    f = [Fraction(float(x)) for x in p]
-    Io = [[Fraction(0)] * 3 for _ in range(3)]
-    for (r, k), v in zip(INERTIA_INDEX, f[4:]):
-        Io[r][k] = Io[k][r] = v
-    tr = Io[0][0] + Io[1][1] + Io[2][2]
-    J = [[(tr / 2 if a == b else 0) - Io[a][b] for b in range(3)] + [f[1 + a]]
-         for a in range(3)]
-    J.append(f[1:4] + [f[0]])
-    return J
+    parameters p, exactly (the doubles' rationals; kr6gen.parameters.pseudo_inertia)."""
+    return pseudo_inertia([Fraction(float(x)) for x in p])
 
 
 def baked(model, p):
@@ -163,9 +155,7 @@ def central(p) -> tuple[float, np.ndarray, np.ndarray]:
     p = np.asarray(p, dtype=float)
     m = float(p[0])
     c = p[1:4] / m if m > 0 else np.zeros(3)
-    Io = np.zeros((3, 3))
-    for (r, k), v in zip(INERTIA_INDEX, p[4:]):
-        Io[r, k] = Io[k, r] = v
+    Io = np.array(inertia_tensor(p), dtype=float)
     return m, c, Io - m * (c @ c * np.eye(3) - np.outer(c, c))
 
 

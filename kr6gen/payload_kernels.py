@@ -46,21 +46,19 @@ from .derive.regroup import grouped, pseudo
 from .derive.serial import SBody, Serial, body_from_pseudo, serial_from_model
 from .kernels import Arg, Kernel, Spec, array_names, base_names, q_arg, trig_prologue
 from .model import Model
-from .payload import INERTIA_INDEX, range_lines
+from .parameters import inertia_tensor
+from .payload import range_lines
 
 
 def payload_symbols() -> tuple:
-    """The ten symbols of the payload argument, in kr6gen.payload.PARAMETERS order."""
+    """The ten symbols of the payload argument, in kr6gen.parameters.PARAMETERS order."""
     return sp.symbols("pl0:10", real=True)
 
 
 def payload_body(params) -> SBody:
     """The SBody (end frame) of ten parameters (numbers or symbols)."""
     p = [sp.sympify(x) for x in params]
-    Io = sp.zeros(3, 3)
-    for (r, k), v in zip(INERTIA_INDEX, p[4:]):
-        Io[r, k] = Io[k, r] = v
-    return SBody(p[0], tuple(p[1:4]), sp.ImmutableMatrix(Io))
+    return SBody(p[0], tuple(p[1:4]), sp.ImmutableMatrix(inertia_tensor(p)))
 
 
 def with_payload(ser: Serial, params) -> Serial:

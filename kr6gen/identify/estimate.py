@@ -81,7 +81,7 @@ import numpy as np
 import scipy.signal
 
 from .base import BaseParameters
-from .regressor import INERTIA_INDEX, LINK_KINDS
+from ..parameters import INERTIA_INDEX, pseudo_inertia
 
 REGULARISATION = 1e-6
 # the drive parameters' share of the regulariser: the prior speaks for the
@@ -180,16 +180,9 @@ def wls(bp: BaseParameters, q, qd, qdd, tau, sigma=None) -> Estimate:
 # physical consistency
 
 def pseudo_from_link(p) -> np.ndarray:
-    """Fu's pseudo-inertia J (4x4) from a link's ten standard parameters."""
-    m, mx, my, mz = p[:4]
-    I = np.zeros((3, 3))
-    for k, (a, c) in zip(LINK_KINDS[4:], INERTIA_INDEX.values()):
-        I[a, c] = I[c, a] = p[LINK_KINDS.index(k)]
-    J = np.zeros((4, 4))
-    J[:3, :3] = np.trace(I) / 2 * np.eye(3) - I
-    J[:3, 3] = J[3, :3] = [mx, my, mz]
-    J[3, 3] = m
-    return J
+    """Fu's pseudo-inertia J (4x4) from a link's ten standard parameters, in double
+    (kr6gen.parameters.pseudo_inertia)."""
+    return np.array(pseudo_inertia([float(x) for x in p[:10]]), dtype=float)
 
 
 def link_from_pseudo(J) -> np.ndarray:

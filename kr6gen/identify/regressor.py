@@ -6,7 +6,8 @@ vector pi is, in this order:
 
 * per link j = 1..n, the ten standard parameters of body j in its joint frame
   (the frame right after joint j's motion, kr6gen.derive.serial), in
-  Pinocchio's order
+  Pinocchio's order, the one the runtime payload argument shares
+  (kr6gen.parameters)
       [m, mc_x, mc_y, mc_z, I_xx, I_xy, I_yy, I_xz, I_yz, I_zz]
   with m the mass [kg], mc = m c the first moment [kg m] and I the inertia
   tensor about the frame's origin [kg m^2] (Serial's Io; I_xy the tensor's
@@ -53,14 +54,15 @@ import sympy as sp
 from ..derive.binder import Binder
 from ..derive.recursive import cross, mtv
 from ..derive.serial import Serial
+from ..parameters import INERTIA_INDEX, PARAMETERS
 from .evaluate import Compiled
 
 ZERO = sp.Integer(0)
 
-LINK_KINDS = ("m", "mc_x", "mc_y", "mc_z", "I_xx", "I_xy", "I_yy", "I_xz", "I_yz", "I_zz")
+# a link's ten, the order the runtime payload shares (kr6gen.parameters); I_ab's
+# (row, column) in INERTIA_INDEX
+LINK_KINDS = PARAMETERS
 DRIVE_KINDS = ("I_a", "F_v", "F_c", "F_o")
-INERTIA_INDEX = {"I_xx": (0, 0), "I_xy": (0, 1), "I_yy": (1, 1), "I_xz": (0, 2),
-                 "I_yz": (1, 2), "I_zz": (2, 2)}
 _LINK_UNITS = {"m": "kg", "mc": "kg m", "I": "kg m^2"}
 _DRIVE_UNITS = {"R": {"I_a": "kg m^2", "F_v": "N m s/rad", "F_c": "N m", "F_o": "N m"},
                 "P": {"I_a": "kg", "F_v": "N s/m", "F_c": "N", "F_o": "N"}}
