@@ -84,6 +84,7 @@ from .symbolic.ik import branch_of
 from .verify import cases, damping
 from .verify.bounds import Evaluator
 from .verify.ik_error import ik_error
+from .verify.ik_exact import law_of_cosines_mp
 
 VARIANT_ORDER = ("f64", "f32")  # index 0, 1 of every per-variant golden array
 
@@ -581,36 +582,19 @@ class Golden:
         return a, bool(a < lo or a > hi)
 
     def ik_mp(self, p, q_prev, branch):
-        """The closed form in mpmath (regular targets): q (mpf) and the LIMITS flag."""
-        g = self.geo
+        """The closed form in mpmath (regular targets; kr6gen.verify.ik_exact), wrapped
+        as the kernel wraps: q (mpf) and the BASE_AXIS and LIMITS flags."""
         with mpmath.workdps(DPS):
-            x, y, z = _mp_list(p)
-            L1, L2, L3, L4 = (mpmath.mpf(v) for v in (g.L1, g.L2, g.L3, g.L4))
-            rho = mpmath.sqrt(x * x + y * y)
-            flags = 0
-            if rho == 0:
-                # the kernel keeps q_prev's q1, clamped into its limits
-                t0 = mpmath.mpf(min(max(float(q_prev[0]), self.m.lower[0]), self.m.upper[0]))
-                X = x * mpmath.cos(t0) + y * mpmath.sin(t0) - L2
-                flags |= STATUS_VALUE["BASE_AXIS"]
-            elif branch & 2:
-                t0 = mpmath.atan2(y, x) + mpmath.pi
-                X = -rho - L2
-            else:
-                t0 = mpmath.atan2(y, x)
-                X = rho - L2
-            Z = z - L1
-            c2 = (X * X + Z * Z - L3 * L3 - L4 * L4) / (2 * L3 * L4)
-            assert abs(c2) < 1, c2
-            s2 = mpmath.sqrt(1 - c2 * c2) * (1 if branch & 1 else -1)
-            k1, k2 = L3 + L4 * c2, L4 * s2
-            t1 = mpmath.atan2(Z * k1 - X * k2, X * k1 + Z * k2)
-            t2 = mpmath.atan2(s2, c2)
+            # on the base axis the kernel keeps q_prev's q1, clamped into its limits
+            keep = mpmath.mpf(min(max(float(q_prev[0]), self.m.lower[0]), self.m.upper[0]))
+            r = law_of_cosines_mp(_mp_list(p), self.geo, branch, DPS, base_angle=keep)
+            assert r is not None and abs(r.c2) < 1, p
+            flags = STATUS_VALUE["BASE_AXIS"] if r.base_axis else 0
             lo, hi = self.m.lower, self.m.upper
             mid = 0.5 * (lo + hi)
-            q0, o0 = self.wrap_mp(t0, mpmath.mpf(float(q_prev[0])), lo[0], hi[0])
-            q1, o1 = self.wrap_mp(t1 - mpmath.mpf(g.alpha), mpmath.mpf(mid[1]), lo[1], hi[1])
-            q2, o2 = self.wrap_mp(t2 - mpmath.mpf(g.beta), mpmath.mpf(mid[2]), lo[2], hi[2])
+            q0, o0 = self.wrap_mp(r.q[0], mpmath.mpf(float(q_prev[0])), lo[0], hi[0])
+            q1, o1 = self.wrap_mp(r.q[1], mpmath.mpf(mid[1]), lo[1], hi[1])
+            q2, o2 = self.wrap_mp(r.q[2], mpmath.mpf(mid[2]), lo[2], hi[2])
             if o0 or o1 or o2:
                 flags |= STATUS_VALUE["LIMITS"]
             return [q0, q1, q2], flags

@@ -16,7 +16,9 @@ import numpy as np
 
 from ..codegen.ir import Block, Node
 from ..kernels import Kernel, KernelSet
+from ..symbolic.ik import IKGeometry
 from ..verify import cases
+from ..verify.ik_exact import law_of_cosines_mp
 from .expr import FxArg, FxKernel
 from .render import FixedSet
 
@@ -300,27 +302,18 @@ def jv_hard_points(ks: KernelSet, fk: FxKernel, n: int, sigma_d: float, seed: in
 
 
 def ik_reference(k: Kernel, p_int, branch: int) -> list:
-    """Exact closed-form angles (eq. 2) at the exactly represented target p_int 2^-29, or None
-    where the target is unreachable (mpmath, 40 digits)."""
+    """Exact closed-form angles (eq. 2; kr6gen.verify.ik_exact, 40 digits, cos t2 from the
+    kernel's constants SUMSQ and INV2L3L4 as its bound takes them) at the exactly
+    represented target p_int 2^-29, and |sin t2|; None where the target is unreachable.
+    Leaves mpmath at 40 digits, as this module's other references do."""
     mpmath.mp.dps = 40
     c = k.consts
-    x, y, z = (mpmath.ldexp(int(v), -29) for v in p_int)
-    rho = mpmath.sqrt(x * x + y * y)
-    if branch & 2:
-        t0 = mpmath.atan2(-y, -x)
-        X = -rho - c["L2"]
-    else:
-        t0 = mpmath.atan2(y, x)
-        X = rho - c["L2"]
-    Z = z - c["L1"]
-    c2 = (X * X + Z * Z - c["SUMSQ"]) * mpmath.mpf(c["INV2L3L4"])
-    if abs(c2) > 1:
+    geo = IKGeometry(c["L1"], c["L2"], c["L3"], c["L4"], c["ALPHA"], c["BETA"])
+    p = [mpmath.ldexp(int(v), -29) for v in p_int]
+    r = law_of_cosines_mp(p, geo, branch, 40, c2_constants=(c["SUMSQ"], c["INV2L3L4"]))
+    if r is None:
         return None
-    s2 = mpmath.sqrt(1 - c2 * c2) * (1 if branch & 1 else -1)
-    k1, k2 = c["L3"] + c["L4"] * c2, c["L4"] * s2
-    t1 = mpmath.atan2(Z * k1 - X * k2, X * k1 + Z * k2)
-    t2 = mpmath.atan2(s2, c2)
-    return [t0, t1 - c["ALPHA"], t2 - c["BETA"]], float(abs(s2))
+    return r.q, float(abs(r.s2))
 
 
 def circ(a, b) -> float:
