@@ -946,6 +946,27 @@ class ChainFK:
             T = T @ self.C[j] @ M
         return T @ self.end
 
+    def jacobian(self, q, L: float = 1.0) -> np.ndarray:
+        """A = [J_v; L J_w] (6 x n) at q: the geometric Jacobian (linear velocity of
+        the end frame's origin [m], angular velocity, both in the base frame) by
+        central differences of this FK in double, step h = 1e-6 (a relative error
+        near 1e-8; the golden vectors use its sigma_min against a threshold and
+        in angle tolerances that carry a factor 2).  L scales the angular rows (a
+        length [m]; 1 for J itself)."""
+        h = 1e-6
+        n = len(q)
+        A = np.zeros((6, n))
+        R0 = self(q)[:3, :3]
+        for j in range(n):
+            qa, qb = np.array(q, float), np.array(q, float)
+            qa[j] += h
+            qb[j] -= h
+            Ta, Tb = self(qa), self(qb)
+            A[:3, j] = (Ta[:3, 3] - Tb[:3, 3]) / (2 * h)
+            dR = (Ta[:3, :3] - Tb[:3, :3]) / (2 * h) @ R0.T
+            A[3:, j] = L * np.array([dR[2, 1], dR[0, 2], dR[1, 0]])
+        return A
+
 
 # ---------------------------------------------------------------------------
 # The C kernel (templates/ik_opw.c.j2)

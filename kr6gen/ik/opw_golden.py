@@ -82,19 +82,10 @@ def _ortho_err(R) -> float:
 
 def _sigma_min(fk: opw.ChainFK, q) -> float:
     """sigma_min of the geometric Jacobian (rows: linear velocity [m], angular
-    velocity) at q, by central differences of the chain's FK in double (a
-    relative error near 1e-8, far below the factor 2 of ang_tol)."""
-    h = 1e-6
-    J = np.zeros((6, 6))
-    for j in range(6):
-        qa, qb = np.array(q, float), np.array(q, float)
-        qa[j] += h
-        qb[j] -= h
-        Ta, Tb = fk(qa), fk(qb)
-        J[:3, j] = (Ta[:3, 3] - Tb[:3, 3]) / (2 * h)
-        dR = (Ta[:3, :3] - Tb[:3, :3]) / (2 * h) @ fk(q)[:3, :3].T
-        J[3:, j] = [dR[2, 1], dR[0, 2], dR[1, 0]]
-    return float(np.linalg.svd(J, compute_uv=False)[-1])
+    velocity) at q, by central differences of the chain's FK in double
+    (opw.ChainFK.jacobian: a relative error near 1e-8, far below the factor 2 of
+    ang_tol)."""
+    return float(np.linalg.svd(fk.jacobian(q), compute_uv=False)[-1])
 
 
 def _f32(x) -> float:

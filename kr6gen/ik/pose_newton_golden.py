@@ -44,23 +44,6 @@ from .opw_golden import ExactFK, _f32
 from .pose_newton import KERNEL, length_scale, pose_tolerances
 
 
-def _jacobian(fk: opw.ChainFK, q, L: float) -> np.ndarray:
-    """A = [J_v; L J_w] at q by central differences of the chain's FK in double."""
-    h = 1e-6
-    n = len(q)
-    A = np.zeros((6, n))
-    R0 = fk(q)[:3, :3]
-    for j in range(n):
-        qa, qb = np.array(q, float), np.array(q, float)
-        qa[j] += h
-        qb[j] -= h
-        Ta, Tb = fk(qa), fk(qb)
-        A[:3, j] = (Ta[:3, 3] - Tb[:3, 3]) / (2 * h)
-        dR = (Ta[:3, :3] - Tb[:3, :3]) / (2 * h) @ R0.T
-        A[3:, j] = L * np.array([dR[2, 1], dR[0, 2], dR[1, 0]])
-    return A
-
-
 def newton_cases(ks, variants, fk_error: float, n_random: int = 12, seed: int = 41) -> list[dict]:
     m = ks.model
     n = m.n
@@ -81,7 +64,7 @@ def newton_cases(ks, variants, fk_error: float, n_random: int = 12, seed: int = 
     while len(configs) < n_random and draws < 2000:
         draws += 1
         q = [_f32(x) for x in rng.uniform(lo + margin, hi - margin)]
-        if np.linalg.svd(_jacobian(nfk, q, L), compute_uv=False)[-1] < \
+        if np.linalg.svd(nfk.jacobian(q, L), compute_uv=False)[-1] < \
                 2.0 * m.newton.sigma_damping:
             continue
         step = np.radians(2.0) * rng.choice([-1.0, 1.0], n)
@@ -137,7 +120,7 @@ def newton_cases(ks, variants, fk_error: float, n_random: int = 12, seed: int = 
                 np.array(pose64)[[3, 7, 11]]))
             pt = 1.01 * (tols[vi][0] + Bp + fk_error)
             rt = 1.01 * (tols[vi][1] + 3 * BR + 4 * v.u + 3 * math.sqrt(3) * eu + rot_ref)
-            sm = float(np.linalg.svd(_jacobian(nfk, q, L), compute_uv=False)[-1])
+            sm = float(np.linalg.svd(nfk.jacobian(q, L), compute_uv=False)[-1])
             c["pos_tol"].append(pt)
             c["rot_tol"].append(rt)
             c["ang_tol"].append(2.0 * math.hypot(pt + ep, L * (rt + eu)) / sm)
