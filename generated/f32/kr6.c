@@ -138,16 +138,17 @@ static int kr6_finite_(float x)
     return (x >= -FLT_MAX) && (x <= FLT_MAX);
 }
 
-/* 1 if a[0..n-1] are all finite. */
+/* 1 if a[0..n-1] are all finite: a - a is 0 for every finite a and NaN for NaN and
+ * +-Inf, and a NaN term makes the sum NaN, so the sum is 0 exactly when all are
+ * finite (one compare, no branch per element). */
 static int kr6_finite_n_(const float *a, int n)
 {
+    float s = 0.0F;
     int i;
     for (i = 0; i < n; ++i) {
-        if (!kr6_finite_(a[i])) {
-            return 0;
-        }
+        s += a[i] - a[i];
     }
-    return 1;
+    return s == 0.0F;
 }
 
 /* atan2(y, x) through atan of a ratio in [-1, 1], with the quadrant restored
