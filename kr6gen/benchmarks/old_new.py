@@ -10,8 +10,10 @@ compiles kernels (-O2 -ffp-contract=off, the variant's C standard), the old ones
 with every kr6_ identifier renamed old_kr6_ (a forced include of #defines), and
 linked into one program with bench/driver.c: the same loops (kr6gen/benchmarks/
 csrc.py), the same input sets (kr6gen/benchmarks/inputs.py), timed round robin
-in the same rounds, so a change in machine load hits both alike.  Compared are
-the kernels whose declaration is the same text in both headers; the check mode
+in the same rounds, so a change in machine load hits both alike.  The earlier
+commit's generated/ has no manifest.json, so the signatures come from today's
+manifest, and only the kernels whose declaration is the same text in both
+headers are compared (a kernel whose signature changed is listed, not called); the check mode
 first reports the largest relative difference between their outputs on every
 input set (the two compute the same functions, up to their roundings).  Beside
 the times: instructions per call under callgrind (exactly repeatable) and the
