@@ -25,11 +25,11 @@ from .variants import FloatVariant, position_resolution, reach_band
 
 # The static helpers of templates/helpers.c.j2 each procedural template calls.
 USES = {
-    "ik.c.j2": {"finite", "wrap", "atan2"},
-    "ik_newton.c.j2": {"finite", "dls", "wrap"},
-    "ik_pose_newton.c.j2": {"finite", "wrap", "atan2"},
-    "joint_velocity.c.j2": {"finite", "dls"},
-    "forward_dynamics.c.j2": {"finite"},
+    "ik.c.j2": {"finite_n", "wrap", "atan2"},
+    "ik_newton.c.j2": {"finite", "finite_n", "dls", "wrap"},
+    "ik_pose_newton.c.j2": {"finite", "finite_n", "wrap", "atan2"},
+    "joint_velocity.c.j2": {"finite_n", "dls"},
+    "forward_dynamics.c.j2": {"finite_n"},
     # the closed-form pose IK writes its own helpers (kr6gen.ik.opw.USES, which
     # tests/test_six_axis.py holds equal to this entry)
     "ik_opw.c.j2": set(),

@@ -135,7 +135,7 @@ def time_kernels(K, lo, hi, vm, variant, data, calls: int, rounds: int,
     of another version of it)."""
     sets = [("this", "opw", None, None)]
     if against is not None:
-        sets.append(("against", "old", against, {"finite", "wrap"}))
+        sets.append(("against", "old", against, {"finite", "finite_n", "wrap"}))
     out: dict = {}
     with tempfile.TemporaryDirectory(prefix="kr6gen-opw-bench-") as d:
         d = Path(d)
