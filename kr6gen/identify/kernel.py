@@ -46,7 +46,7 @@ from ..derive.binder import Binder
 from ..derive.recursive import cross
 from ..derive.serial import Serial
 from .regressor import (INERTIA_INDEX, LINK_KINDS, ZERO, Regressor, _dot, _kinematics,
-                        joint_twists, standard_params)
+                        drive_columns, joint_twists, standard_params)
 
 
 def link_wrenches(B: Binder, w, dw, a, tag: str) -> dict:
@@ -92,13 +92,7 @@ def regressor(ch: Serial, drive: bool = True) -> Regressor:
             for k, kind in enumerate(LINK_KINDS):
                 f, nn = wr[kind]
                 Y[i][10 * j + k] = _dot(V[i, j], f) + _dot(Z[i, j], nn)
-    sg = ()
-    if drive:
-        sg = tuple(sp.symbols(f"sg1:{n + 1}", real=True))
-        for j in range(n):
-            base = 10 * n + 4 * j
-            Y[j][base:base + 4] = [ch.qdd[j], ch.qd[j], sg[j], sp.Integer(1)]
-    return Regressor(ch, B.defs, Y, params, drive, sg)
+    return Regressor(ch, B.defs, Y, params, drive, drive_columns(Y, ch, n, drive))
 
 
 def print_order(block: Block, groups: list[list[str]]) -> tuple[str, ...]:

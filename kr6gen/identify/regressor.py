@@ -302,10 +302,18 @@ def regressor(ch: Serial, drive: bool = True) -> Regressor:
             blk = _block(B, Z[i, j], V[i, j], W[j], DW[j], A[j], ww, f"yb{i + 1}_{j + 1}")
             for k, x in enumerate(blk):
                 Y[i][10 * j + k] = x
-    sg = ()
-    if drive:
-        sg = tuple(sp.symbols(f"sg1:{n + 1}", real=True))
-        for j in range(n):
-            base = 10 * n + 4 * j
-            Y[j][base:base + 4] = [ch.qdd[j], ch.qd[j], sg[j], sp.Integer(1)]
-    return Regressor(ch, B.defs, Y, params, drive, sg)
+    return Regressor(ch, B.defs, Y, params, drive, drive_columns(Y, ch, n, drive))
+
+
+def drive_columns(Y: list, ch, n: int, drive: bool) -> tuple:
+    """Joint j's four drive columns of Y (rotor inertia I_a, viscous F_v, Coulomb F_c,
+    offset F_o: qdd_j, qd_j, sign(qd_j), 1) written into row j after the 10 n link
+    columns, for either form of the regressor; returns the symbols standing for
+    sign(qd_j) (none without the drive train)."""
+    if not drive:
+        return ()
+    sg = tuple(sp.symbols(f"sg1:{n + 1}", real=True))
+    for j in range(n):
+        base = 10 * n + 4 * j
+        Y[j][base:base + 4] = [ch.qdd[j], ch.qd[j], sg[j], sp.Integer(1)]
+    return sg
