@@ -24,3 +24,12 @@ TEMPLATE_DIR = (PACKAGE / "_templates" if (PACKAGE / "_templates").is_dir()
 def default_dir(relative: str) -> Path:
     """REPO/relative in a checkout, else ./<last part of relative>."""
     return REPO / relative if IN_CHECKOUT else Path.cwd() / Path(relative).name
+
+
+def shown(path) -> str:
+    """A path as a page quotes its command: relative to the repository (POSIX
+    separators) when it lies inside the checkout, else as given."""
+    try:
+        return Path(path).resolve().relative_to(REPO).as_posix()
+    except ValueError:
+        return str(path)

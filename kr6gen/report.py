@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from .fields import InputError, one_line
-from .paths import REPO, default_dir
+from .paths import default_dir, shown
 
 DEFAULT_OUT = default_dir("docs/report")
 KNOWN_ORDER = ("f64", "f32", "fixed")
@@ -244,12 +244,7 @@ def _command(args) -> str:
     parts = ["kr6gen report"]
     if args.model:
         parts.append(f"--model {args.model}")
-    out = Path(args.out)
-    try:
-        rel = out.resolve().relative_to(REPO)
-        parts.append(f"--out {rel.as_posix()}")
-    except ValueError:
-        parts.append(f"--out {args.out}")
+    parts.append(f"--out {shown(args.out)}")
     if args.generated:
         parts.append(f"--generated {args.generated}")
     for k, d in (("speed", 0.5), ("period", 1.17e-3), ("azimuth", 30.0), ("repeats", 7),

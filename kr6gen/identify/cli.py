@@ -316,13 +316,9 @@ def check_demo_dependencies(needs=DEMO_NEEDS, what: str = "kr6gen identify --dem
 
 def _demo_command(args, out: Path) -> str:
     """The command line that writes this page, as the page quotes it."""
-    from ..paths import REPO
+    from ..paths import shown
 
-    parts = ["kr6gen identify --demo"]
-    try:
-        parts.append(f"--out {out.resolve().relative_to(REPO).as_posix()}")
-    except ValueError:
-        parts.append(f"--out {out}")
+    parts = ["kr6gen identify --demo", f"--out {shown(out)}"]
     if args.model:
         parts.append(f"--model {args.model}")
     for k, d in (("seed", 0), ("period", 10.0), ("harmonics", 5), ("periods", 2),

@@ -424,13 +424,9 @@ def markdown(S: dict) -> str:
 
 
 def _command(args, out: Path, model_name: str) -> str:
-    from ..paths import REPO
+    from ..paths import shown
 
-    parts = ["kr6gen report", f"--model {args.model or model_name}"]
-    try:
-        parts.append(f"--out {out.resolve().relative_to(REPO).as_posix()}")
-    except ValueError:
-        parts.append(f"--out {out}")
+    parts = ["kr6gen report", f"--model {args.model or model_name}", f"--out {shown(out)}"]
     if args.generated:
         parts.append(f"--generated {args.generated}")
     for k, d in (("speed", 0.5), ("period", 1.17e-3), ("azimuth", 30.0)):
