@@ -983,15 +983,16 @@ USES: set[str] = set()
 #   t's rounding moves atan t by tau u / (1 + tau^2) <= u / 2;
 #   d = (t - c) / (1 + t c): t - c is exact (Sterbenz: c = j/32 and |t - c| <= 1/64
 #   give c/2 <= t <= 2c for j >= 1; c = 0 for j = 0), t c, 1 + t c and the quotient
-#   round, 3 u |d|; the series' sum rounds, u |d|; its truncation is below
-#   |d|^11 / 11 < 2^-70 (alternating, decreasing terms): 4 u / 64 = u / 16 in all;
+#   round, 3 u |d|; the series' sum rounds, u |d|: 4 u / 64 = u / 16; the series
+#   stops at d^7, and the rest is below |d|^9 / 9 < 2^-57 = u / 16 (alternating,
+#   decreasing terms);
 #   the table entry (rounded to nearest: u/2 of atan c <= pi/4) and the sum: (u / 2 +
 #   u) pi / 4 < 1.18 u;
 #   the octant restored in one step, base + sign * a with base in {0, +-pi/2, +-pi}
 #   (pi - (pi/2 - a) written as pi/2 + a): the constant (at most 2 u for pi) and
 #   the sum (at most 2 u, the result below 4).
-# 0.5 + 0.0625 + 1.18 + 2 + 2 = 5.74 < 8.  The sign is exact.  In f32 the series
-# stops at d^5 (the rest below |d|^7 / 7 < 2^-44, 2^-20 u): the same sum.
+# 0.5 + 0.0625 + 0.0625 + 1.18 + 2 + 2 = 5.81 < 8.  The sign is exact.  In f32 the
+# series stops at d^3 (the rest below |d|^5 / 5 < 2^-32, u / 256): the same sum.
 # ATAN_ERR_U stays 8 (the figure of the earlier, two-step octant restoration,
 # 7.74), so that fk_bound's ANGLE_ERR_U and the bounds stated from it do not move.
 ATAN_ERR_U = 8.0
@@ -1063,11 +1064,11 @@ def kernel_constants(params: OPWParams, lower, upper, vmax, variant) -> dict[str
         vals[f"W{j}"] = w[j]
     vals["NSG5"], vals["NLO5"], vals["NHI5"] = -float(params.signs[5]), -lo[5], -hi[5]
     vals.update({"THIRTY_TWO": 32.0, "ONE_32ND": 1 / 32, "AT3": -1 / 3, "AT5": 1 / 5,
-                 "AT7": -1 / 7, "AT9": 1 / 9})
+                 "AT7": -1 / 7})
     out = {n: v.literal(x) for n, x in vals.items()}
     out["ATAN_TABLE"] = atan_table(v)
     f64 = v.ctype == "double"
-    out["AT_DEGREE"], out["AT_REST"] = ("9", "11") if f64 else ("5", "7")
+    out["AT_DEGREE"], out["AT_REST"] = ("7", "9") if f64 else ("3", "5")
     out["ATAN_ERR_TEXT"] = f"{ATAN_ERR_U:g}"
     out["B_ZERO"] = params.b == 0.0
     # The template's wrap takes floor((r - a) / (2 pi) + 1/2) as the truncation of
@@ -1085,6 +1086,8 @@ def kernel_constants(params: OPWParams, lower, upper, vmax, variant) -> dict[str
     # limits that span 2 pi and more (by far more than the roundings of the steps):
     # a representative lies inside them, and wrap returns it
     out["WRAP_INSIDE"] = [hi[j] - lo[j] >= two_pi + 1e-6 for j in range(6)]
+    # limits symmetric about 0, tested as |x| > hi (the same test, exactly)
+    out["SYMMETRIC"] = [lo[j] == -hi[j] for j in range(6)]
     for j in range(6):
         if hi[j] - lo[j] >= two_pi:
             out["WRAP_UP"].append(f"> {out[f'HI{j}']}")
