@@ -151,7 +151,10 @@ def py_opw_baseline(ks) -> dict:
     K = SimpleNamespace(params=ks.solved["ik_pose_all"].params, fk=opw.ChainFK(ks.serial),
                         lo=[j.lower for j in m.joints], hi=[j.upper for j in m.joints])
     data, T = opw_bench._poses(K, np.random.default_rng(1))
-    return opw_bench.py_opw(K, data, T)
+    out = opw_bench.py_opw(K, data, T)
+    # the textbook closed form in C with libm, beside the kernel in one program
+    out.update(opw_bench.textbook(K.params, K.lo, K.hi, [j.max_speed for j in m.joints], data))
+    return out
 
 
 # The runtime payload's target (issue 19; models with a [payload_range]), f64, -O2, one
@@ -1048,6 +1051,18 @@ def run(args) -> int:
                 f"all branches (Robot.reach, batches of 256) {po['py_opw_reach_ns']:.0f} ns "
                 f"per pose, one pose (Robot.inverse) {po['py_opw_inverse_ns']:.0f} ns"
                 if "py_opw_reach_ns" in po else po.get("py_opw", "not measured")))
+        doc["notes"].append(
+            "the textbook closed form in C (the paper's equations with libm's atan2, acos, "
+            "sqrt, sin and cos, as the usual implementations write them: no limits, no 2 pi "
+            "choice, no singular case, NaN for a branch that does not exist; "
+            "kr6gen/ik/opw_bench.py TEXTBOOK), -O2, in one program with this arm's "
+            "ik_pose_all (rendered standalone), their rounds interleaved: " + (
+                f"{po['textbook_ns']:.1f} ns for all 8 branches against kr6gen's "
+                f"{po['kr6gen_all_ns']:.1f} ns ({po['textbook_over_kr6gen']:.2f}x); "
+                f"{po['textbook_finite_rows']} of its {po['textbook_rows']} rows are not NaN, "
+                f"and {po['textbook_rows_matched']} of them are one of kr6gen's returned "
+                "solutions (modulo 2 pi, 1e-9 rad)"
+                if "textbook_ns" in po else po.get("textbook", "not measured")))
     doc["machine"]["loadavg_end"] = list(os.getloadavg()) if hasattr(os, "getloadavg") else None
     doc["elapsed_seconds"] = time.perf_counter() - t_start
     out_json = st.out / "bench.json"

@@ -341,6 +341,22 @@ def test_side_by_side_with_py_opw_kinematics(kr6):
     assert theirs_nan > 0  # the back reach of most poses: NaN there, E_UNREACHABLE here
 
 
+def test_the_textbook_closed_form_in_c_finds_only_our_solutions(kr6):
+    """kr6gen/ik/opw_bench.py's TEXTBOOK (the paper's equations with libm's
+    atan2, acos, sqrt, sin and cos, the benchmark's baseline) compiled into one
+    program with the f64 kernel, on the benchmark's 256 poses: every row it does
+    not return as NaN is one of the kernel's returned solutions (modulo 2 pi,
+    within 1e-9 rad), so the baseline computes the same thing; some rows are NaN
+    (the back reach of most poses)."""
+    from kr6gen.ik import opw_bench as ob
+
+    K = kr6["f64"]
+    data, _ = ob._poses(K, np.random.default_rng(1))
+    r = ob.textbook(K.params, K.lo, K.hi, K.vm, data, calls=16, rounds=4)
+    assert 0 < r["textbook_finite_rows"] < r["textbook_rows"] == 8 * len(data)
+    assert r["textbook_rows_matched"] == r["textbook_finite_rows"]
+
+
 def _nearest_by_selection(K, qs, st, qp):
     """The nearest solution as the kernel documents it, chosen here from all 8:
     inside the limits first, then the smallest max_j |dq_j| / vmax_j, then the

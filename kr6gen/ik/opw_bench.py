@@ -24,7 +24,10 @@ so that both see the same load.  Instructions per call: callgrind with
 calls.  Beside them, py-opw-kinematics' Robot.reach on the same poses (all 8
 branches per pose, one thread, a batch of 256 poses per call: the Python
 call's cost spread over them) and its inverse (one pose per call, ranked by
-q_prev), through Python.  Also the operations the template writes
+q_prev), through Python; and the textbook closed form in C with libm (TEXTBOOK,
+below: what the usual implementations compute), compiled into one program with
+the f64 all-8 kernel and timed in interleaved rounds, its rows checked against
+the kernel's solutions.  Also the operations the template writes
 (kr6gen.codegen.render.source_ops)."""
 
 from __future__ import annotations
@@ -105,6 +108,182 @@ int main(int argc, char **argv)
     return 0;
 }}
 """
+
+
+# The textbook closed form, as the usual implementations write it (Brandstotter,
+# Angerer, Hofbaur 2014, eqs. for theta_1..theta_6): libm's atan2, acos, sqrt, sin
+# and cos, the seven parameters read at run time, all 8 branches, no joint limits,
+# no choice among the 2 pi equivalents, no singular case; a branch that does not
+# exist comes out NaN.  A baseline only: kr6gen never generates it.  theta_j =
+# sign_j q_j + offset_j (kr6gen/ik/opw.py), so q_j = sign_j (theta_j - offset_j).
+TEXTBOOK = r"""
+#include <math.h>
+typedef struct {{ double a1, a2, b, c1, c2, c3, c4, off[6], sgn[6]; }} tb_params;
+static const tb_params tb_P = {{ {params} }};
+int tb_ik_pose_all(const double *R, const double *p, const double *q_prev, double *q, int *st)
+{{
+    const tb_params *P = &tb_P;
+    const double pi = 3.14159265358979323846;
+    double cx = p[0] - P->c4 * R[2], cy = p[1] - P->c4 * R[5], cz = p[2] - P->c4 * R[8];
+    double nx1 = sqrt(cx * cx + cy * cy - P->b * P->b) - P->a1, zc = cz - P->c1;
+    double s1_2 = nx1 * nx1 + zc * zc;
+    double s2_2 = (nx1 + 2.0 * P->a1) * (nx1 + 2.0 * P->a1) + zc * zc;
+    double k_2 = P->a2 * P->a2 + P->c3 * P->c3, c2_2 = P->c2 * P->c2;
+    double s1 = sqrt(s1_2), s2 = sqrt(s2_2), k = sqrt(k_2);
+    double az = atan2(cy, cx), ab = atan2(P->b, nx1 + P->a1);
+    double A = acos((s1_2 + c2_2 - k_2) / (2.0 * s1 * P->c2)), B = atan2(nx1, zc);
+    double C = acos((s2_2 + c2_2 - k_2) / (2.0 * s2 * P->c2)), D = atan2(nx1 + 2.0 * P->a1, zc);
+    double E = acos((s1_2 - c2_2 - k_2) / (2.0 * P->c2 * k));
+    double F = acos((s2_2 - c2_2 - k_2) / (2.0 * P->c2 * k)), ph = atan2(P->a2, P->c3);
+    double t1[4], t2[4], t3[4];
+    int i, j;
+    (void)q_prev;
+    t1[0] = t1[1] = az - ab;
+    t1[2] = t1[3] = az + ab - pi;
+    t2[0] = -A + B; t2[1] = A + B; t2[2] = -C - D; t2[3] = C - D;
+    t3[0] = E - ph; t3[1] = -E - ph; t3[2] = F - ph; t3[3] = -F - ph;
+    for (i = 0; i < 4; ++i) {{
+        double sn1 = sin(t1[i]), cs1 = cos(t1[i]), s23 = sin(t2[i] + t3[i]), c23 = cos(t2[i] + t3[i]);
+        double m = R[2] * s23 * cs1 + R[5] * s23 * sn1 + R[8] * c23;
+        double t4 = atan2(R[5] * cs1 - R[2] * sn1, R[2] * c23 * cs1 + R[5] * c23 * sn1 - R[8] * s23);
+        double t5 = atan2(sqrt(1.0 - m * m), m);
+        double t6 = atan2(R[1] * s23 * cs1 + R[4] * s23 * sn1 + R[7] * c23,
+                          -R[0] * s23 * cs1 - R[3] * s23 * sn1 - R[6] * c23);
+        double th[2][6];
+        th[0][0] = th[1][0] = t1[i];
+        th[0][1] = th[1][1] = t2[i];
+        th[0][2] = th[1][2] = t3[i];
+        th[0][3] = t4; th[1][3] = t4 + pi;
+        th[0][4] = t5; th[1][4] = -t5;
+        th[0][5] = t6; th[1][5] = t6 - pi;
+        for (j = 0; j < 6; ++j) {{
+            q[6 * i + j] = P->sgn[j] * (th[0][j] - P->off[j]);
+            q[6 * (i + 4) + j] = P->sgn[j] * (th[1][j] - P->off[j]);
+        }}
+        st[i] = st[i + 4] = 0;
+    }}
+    return 8;
+}}
+"""
+
+TB_DRIVER = r"""
+#define _POSIX_C_SOURCE 199309L
+#include <stdio.h>
+#include <stdlib.h>
+#include <time.h>
+#include "opw.h"
+#define NP {np}
+extern double poses[NP][18];
+int tb_ik_pose_all(const double *R, const double *p, const double *q_prev, double *q, int *st);
+typedef int (*all_fn)(const double *, const double *, const double *, double *, int *);
+static all_fn ALL[2] = {{opw_ik_pose_all, tb_ik_pose_all}};
+static double now(void) {{ struct timespec t; clock_gettime(CLOCK_MONOTONIC, &t); return t.tv_sec + 1e-9 * t.tv_nsec; }}
+static volatile double sink = 0.0;
+static long pos[2];
+static void run(int s, long n) {{ long it; int i, st[8]; double q[48]; all_fn f = ALL[s];
+    for (it = 0; it < n; ++it) {{ i = (int)((pos[s] + it) & (NP - 1));
+        sink += f(poses[i], poses[i] + 9, poses[i] + 12, q, st) + q[0] + q[47] + st[3]; }}
+    pos[s] += n; }}
+/* tb N ROUNDS: the two kernels' rounds interleaved, "ns_kr6gen ns_textbook" a line;
+ * tb dump: every pose's 8 solutions of both, "k s i q0..q5" (s = 0 kr6gen with
+ * status, 1 the textbook) */
+int main(int argc, char **argv)
+{{
+    int r, s;
+    if (argc > 1 && argv[1][0] == 'd') {{
+        int i, k, j, st[8];
+        double q[48];
+        for (k = 0; k < NP; ++k) {{
+            for (s = 0; s < 2; ++s) {{
+                ALL[s](poses[k], poses[k] + 9, poses[k] + 12, q, st);
+                for (i = 0; i < 8; ++i) {{
+                    printf("%d %d %d", k, s, st[i]);
+                    for (j = 0; j < 6; ++j) printf(" %.17g", q[6 * i + j]);
+                    printf("\n");
+                }}
+            }}
+        }}
+        return 0;
+    }}
+    {{
+        long n = atol(argv[1]);
+        int rounds = atoi(argv[2]);
+        for (r = 0; r < rounds / 4; ++r) for (s = 0; s < 2; ++s) run(s, n);
+        for (r = 0; r < rounds; ++r) {{
+            for (s = 0; s < 2; ++s) {{
+                double t0 = now();
+                run(s, n);
+                printf("%.3f ", (now() - t0) / n * 1e9);
+            }}
+            printf("\n");
+        }}
+    }}
+    return 0;
+}}
+"""
+
+
+def textbook(P, lo, hi, vm, data, calls: int = 2560, rounds: int = 401) -> dict:
+    """The f64 kernel's all-8 (the arm's OPWParams P, limits lo, hi and speed
+    limits vm, rendered standalone) beside TEXTBOOK in one program, their rounds
+    interleaved: textbook_ns, kr6gen_all_ns (medians), their ratio, and the
+    agreement on `data`'s poses: the textbook's rows that are not NaN, and how
+    many of them are one of the kernel's returned solutions (modulo 2 pi, 1e-9
+    rad).  {"textbook": reason} for an arm with a base or tool transform (the
+    textbook has none)."""
+    if not (P.base_identity and P.tool_identity):
+        return {"textbook": "skipped: the arm has a base or tool transform"}
+    vals = [P.a1, P.a2, P.b, P.c1, P.c2, P.c3, P.c4]
+    params = ", ".join(repr(float(x)) for x in vals)
+    params += ", {" + ", ".join(repr(float(o)) for o in P.offsets) + "}"
+    params += ", {" + ", ".join(repr(float(s)) for s in P.signs) + "}"
+    with tempfile.TemporaryDirectory(prefix="kr6gen-opw-textbook-") as d:
+        d = Path(d)
+        files = opw._render_standalone(P, lo, hi, vm, F64, "opw", None, None)
+        for n, t in files.items():
+            (d / n).write_text(t)
+        (d / "tb.c").write_text(TEXTBOOK.format(params=params))
+        (d / "main.c").write_text(TB_DRIVER.format(np=len(data)))
+        rows = ",\n".join("{" + ", ".join(repr(float(x)) for x in row) + "}" for row in data)
+        (d / "poses.c").write_text(f"double poses[{len(data)}][18] = {{\n{rows}\n}};\n")
+        objs = []
+        for src, std in (("opw.c", F64.std), ("tb.c", "c99")):
+            obj = d / (src + ".o")
+            subprocess.run(["cc", "-O2", "-ffp-contract=off", f"-std={std}", "-c", str(d / src),
+                            "-o", str(obj)], check=True)
+            objs.append(str(obj))
+        exe = d / "tb"
+        subprocess.run(["cc", "-O2", "-std=c99", str(d / "main.c"), str(d / "poses.c"), *objs,
+                        "-o", str(exe), "-lm"], check=True)
+        r = subprocess.run([str(exe), str(calls), str(rounds)], capture_output=True, text=True,
+                           check=True)
+        vals = [[float(x) for x in line.split()] for line in r.stdout.split("\n") if line.strip()]
+        dump = subprocess.run([str(exe), "dump"], capture_output=True, text=True, check=True)
+    out = {"kr6gen_all_ns": statistics.median(v[0] for v in vals),
+           "textbook_ns": statistics.median(v[1] for v in vals)}
+    out["textbook_over_kr6gen"] = out["textbook_ns"] / out["kr6gen_all_ns"]
+    ours: dict = {}
+    theirs: dict = {}
+    for line in dump.stdout.split("\n"):
+        if not line.strip():
+            continue
+        f = line.split()
+        k, s, st = int(f[0]), int(f[1]), int(f[2])
+        q = np.array([float(x) for x in f[3:]])
+        if s == 0 and st >= 0:
+            ours.setdefault(k, []).append(q)
+        elif s == 1 and np.all(np.isfinite(q)):
+            theirs.setdefault(k, []).append(q)
+
+    def near(a, b):
+        dq = a - b
+        return float(np.max(np.abs(dq - 2 * np.pi * np.round(dq / (2 * np.pi))))) <= 1e-9
+
+    out["textbook_rows"] = 8 * len(data)
+    out["textbook_finite_rows"] = sum(len(v) for v in theirs.values())
+    out["textbook_rows_matched"] = sum(1 for k, v in theirs.items() for r in v
+                                       if any(near(r, o) for o in ours.get(k, [])))
+    return out
 
 
 def _poses(K, rng, n: int = 256) -> tuple[np.ndarray, np.ndarray]:
@@ -234,6 +413,8 @@ def run(model: str = "kr6", calls: int = 2560, seed: int = 1, variants=("f64",),
         if "all_instr" in f:  # the figure the earlier version of this bench printed
             out["both_instr_per_call_pair"] = f["all_instr"] + f["nearest_instr"]
     out.update(py_opw(K, data, T))
+    if "f64" in out:
+        out.update(textbook(K.params, lo, hi, vm, data, calls, min(rounds, 401)))
     return out
 
 
@@ -269,6 +450,13 @@ def main(argv=None) -> int:
         for which, fig in r[name].items():
             print(f"ops written ({name}, {'templates' if which == 'this' else 'against'}): "
                   f"{fig['ops_written']}")
+    if "textbook_ns" in r:
+        print(f"textbook closed form (libm), one program with the f64 kernel: "
+              f"{r['textbook_ns']:.1f} ns against {r['kr6gen_all_ns']:.1f} ns "
+              f"({r['textbook_over_kr6gen']:.2f}x); rows not NaN {r['textbook_finite_rows']} of "
+              f"{r['textbook_rows']}, of them one of ours: {r['textbook_rows_matched']}")
+    elif "textbook" in r:
+        print(f"textbook: {r['textbook']}")
     for k in ("py_opw_reach_ns", "py_opw_inverse_ns", "py_opw"):
         if k in r:
             print(f"{k}: {r[k]:.1f}" if isinstance(r[k], float) else f"{k}: {r[k]}")
