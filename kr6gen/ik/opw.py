@@ -1063,10 +1063,12 @@ def kernel_constants(params: OPWParams, lower, upper, vmax, variant) -> dict[str
         vals[f"LO{j}"], vals[f"HI{j}"] = lo[j], hi[j]
         vals[f"W{j}"] = w[j]
     vals["NSG5"], vals["NLO5"], vals["NHI5"] = -float(params.signs[5]), -lo[5], -hi[5]
-    vals.update({"THIRTY_TWO": 32.0, "ONE_32ND": 1 / 32, "AT3": -1 / 3, "AT5": 1 / 5,
+    vals.update({"THIRTY_TWO": 32.0, "AT3": -1 / 3, "AT5": 1 / 5,
                  "AT7": -1 / 7})
     out = {n: v.literal(x) for n, x in vals.items()}
     out["ATAN_TABLE"] = atan_table(v)
+    cs = [v.literal(j / 32) for j in range(33)]
+    out["C_TABLE"] = [", ".join(cs[i:i + 4]) + ("," if i + 4 < 33 else "") for i in range(0, 33, 4)]
     f64 = v.ctype == "double"
     out["AT_DEGREE"], out["AT_REST"] = ("7", "9") if f64 else ("3", "5")
     out["ATAN_ERR_TEXT"] = f"{ATAN_ERR_U:g}"
