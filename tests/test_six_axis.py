@@ -183,12 +183,12 @@ def test_the_pure_c_runner_holds_the_pose_golden_vectors(six, variant, tmp_path)
     src = mut / variant / f"{prefix}.c"
     text = src.read_text()
     pi = "3.1415926535897931" if variant == "f64" else "3.14159274F"
-    # the flipped wrist's half turn (opw_half_, read by both kernels): 5e-8 rad off in
-    # f64 (its rotation bound 3.8e-14 rad), 4e-4 rad in f32 (1.2e-5 rad)
-    half = f"opw_half_[2] = {{ -{pi}, {pi} }};"
+    # the flipped wrist's half turn (the tables' last row, read by both kernels): 5e-8
+    # rad off in f64 (its rotation bound 3.8e-14 rad), 4e-4 rad in f32 (1.2e-5 rad)
+    half = f"    {{ -{pi}, {pi} }}\n}};"
     assert text.count(half) == 1
     bad = "3.1415926" if variant == "f64" else "3.142F"
-    src.write_text(text.replace(half, f"opw_half_[2] = {{ -{bad}, {bad} }};"))
+    src.write_text(text.replace(half, f"    {{ -{bad}, {bad} }}\n}};"))
     r = make(f"run-gcc-{variant}", (mut, mut / "golden"), build=tmp_path / "build-mutant")
     fails = [ln for ln in r.stdout.splitlines() if ln.startswith("FAIL")]
     assert r.returncode != 0 and fails and all(ln.startswith("FAIL ik_pose_all") for ln in fails)
