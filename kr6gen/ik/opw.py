@@ -1065,6 +1065,9 @@ def kernel_constants(params: OPWParams, lower, upper, vmax, variant) -> dict[str
     vals["NSG5"], vals["NLO5"], vals["NHI5"] = -float(params.signs[5]), -lo[5], -hi[5]
     vals.update({"THIRTY_TWO": 32.0, "AT3": -1 / 3, "AT5": 1 / 5,
                  "AT7": -1 / 7})
+    # read only by earlier versions of the template (its atan2 to d^9, its table
+    # points converted), so that `opw_bench --against` still renders them
+    vals.update({"AT9": 1 / 9, "ONE_32ND": 1 / 32})
     out = {n: v.literal(x) for n, x in vals.items()}
     out["ATAN_TABLE"] = atan_table(v)
     cs = [v.literal(j / 32) for j in range(33)]
