@@ -23,7 +23,9 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 CT = REPO / "c_tests"
-BUILD = CT / "build" / "pytest" / "static"
+# one work folder per xdist worker: two workers copying into and analysing the same
+# folder would read each other's half-written dump files
+BUILD = CT / "build" / "pytest" / ("static-" + os.environ.get("PYTEST_XDIST_WORKER", "main"))
 DEVIATIONS = CT / "MISRA_DEVIATIONS.md"
 IN_CI = os.environ.get("CI", "").lower() == "true"
 STD = {"f64": "c89", "f32": "c99", "fixed": "c99"}
