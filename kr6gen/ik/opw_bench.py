@@ -244,20 +244,13 @@ def textbook(P, lo, hi, vm, data, calls: int = 2560, rounds: int = 401) -> dict:
             (d / n).write_text(t)
         (d / "tb.c").write_text(TEXTBOOK.format(params=params))
         (d / "main.c").write_text(TB_DRIVER.format(np=len(data)))
-        rows = ",\n".join("{" + ", ".join(repr(float(x)) for x in row) + "}" for row in data)
-        (d / "poses.c").write_text(f"double poses[{len(data)}][18] = {{\n{rows}\n}};\n")
         objs = []
         for src, std in (("opw.c", F64.std), ("tb.c", "c99")):
             obj = d / (src + ".o")
             subprocess.run(["cc", "-O2", "-ffp-contract=off", f"-std={std}", "-c", str(d / src),
                             "-o", str(obj)], check=True)
             objs.append(str(obj))
-        exe = d / "tb"
-        subprocess.run(["cc", "-O2", "-std=c99", str(d / "main.c"), str(d / "poses.c"), *objs,
-                        "-o", str(exe), "-lm"], check=True)
-        r = subprocess.run([str(exe), str(calls), str(rounds)], capture_output=True, text=True,
-                           check=True)
-        vals = [[float(x) for x in line.split()] for line in r.stdout.split("\n") if line.strip()]
+        exe, vals = _link_and_time(d, objs, data, F64, "tb", calls, rounds)
         dump = subprocess.run([str(exe), "dump"], capture_output=True, text=True, check=True)
     out = {"kr6gen_all_ns": statistics.median(v[0] for v in vals),
            "textbook_ns": statistics.median(v[1] for v in vals)}
@@ -291,6 +284,21 @@ def _poses(K, rng, n: int = 256) -> tuple[np.ndarray, np.ndarray]:
     T = K.fk.batch(Q)
     qp = Q + np.radians(2.0) * rng.choice([-1.0, 1.0], size=Q.shape)
     return np.hstack([T[:, :3, :3].reshape(n, 9), T[:, :3, 3], qp]), T
+
+
+def _link_and_time(d: Path, objs: list, data, variant, exe_name: str, calls: int,
+                   rounds: int) -> tuple[Path, list]:
+    """poses.c from data (rounded to the variant), the program d/exe_name linked from
+    d/main.c, poses.c and objs, and its timing rounds: (exe, one list of ns per line)."""
+    rows = ",\n".join("{" + ", ".join(repr(float(variant.round(x))) for x in row) + "}"
+                      for row in data)
+    (d / "poses.c").write_text(f"{variant.ctype} poses[{len(data)}][18] = {{\n{rows}\n}};\n")
+    exe = d / exe_name
+    subprocess.run(["cc", "-O2", "-std=c99", str(d / "main.c"), str(d / "poses.c"), *objs,
+                    "-o", str(exe), "-lm"], check=True)
+    r = subprocess.run([str(exe), str(calls), str(rounds)], capture_output=True, text=True,
+                       check=True)
+    return exe, [[float(x) for x in line.split()] for line in r.stdout.split("\n") if line.strip()]
 
 
 def _instructions(exe: Path, d: Path, k: int, fn: str, calls: int = 2560) -> float:
@@ -334,15 +342,7 @@ def time_kernels(K, lo, hi, vm, variant, data, calls: int, rounds: int,
             includes="\n".join(f'#include "{p}.h"' for p in prefixes),
             alls=", ".join(f"{p}_ik_pose_all" for p in prefixes),
             nears=", ".join(f"{p}_ik_pose" for p in prefixes)))
-        rows = ",\n".join("{" + ", ".join(repr(float(variant.round(x))) for x in row) + "}"
-                          for row in data)
-        (d / "poses.c").write_text(f"{variant.ctype} poses[{len(data)}][18] = {{\n{rows}\n}};\n")
-        exe = d / "bench"
-        subprocess.run(["cc", "-O2", "-std=c99", str(d / "main.c"), str(d / "poses.c"), *objs,
-                        "-o", str(exe), "-lm"], check=True)
-        r = subprocess.run([str(exe), str(calls), str(rounds)], capture_output=True, text=True,
-                           check=True)
-        vals = [[float(x) for x in line.split()] for line in r.stdout.split("\n") if line.strip()]
+        exe, vals = _link_and_time(d, objs, data, variant, "bench", calls, rounds)
         for s, (name, prefix, _, _) in enumerate(sets):
             out[name]["all_ns"] = statistics.median(v[2 * s] for v in vals)
             out[name]["nearest_ns"] = statistics.median(v[2 * s + 1] for v in vals)
