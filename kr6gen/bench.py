@@ -974,7 +974,8 @@ def run(args) -> int:
         specs = sorted({tuple((fn, tuple(a)) for fn, a in it.extra["spec"]) for it in items
                         if it.impl == "floor-f64" and not it.extra.get("reference_only")})
         _log("  Cortex-M4F: cross-compiling and counting instructions on qemu (mps2-an386)")
-        info["m4f"] = m4f.measure(REPO, st.generated, build, specs, ks.model.n)
+        info["m4f"] = m4f.measure(REPO, st.generated, build, specs, ks.model.n,
+                                  prefix=ks.model.prefix)
         if not info["m4f"]["available"]:
             notes.append(f"m4f: {info['m4f']['reason']}; not measured")
         for vname, r in info["m4f"].get("results", {}).items():

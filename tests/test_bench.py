@@ -10,6 +10,7 @@ import json
 import math
 import os
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -258,7 +259,7 @@ def test_m4f_instruction_counts_harness(tmp_path):
         got = r["results"][v]
         assert "error" not in got, got
         ctype = "float" if v == "f32" else "double"
-        kernels = [n for n, _, _ in m4f._kernels((GENERATED / v / "kr6.h").read_text(), ctype)]
+        kernels = [n for n, _, _ in m4f._kernels((GENERATED / v / "kr6.h").read_text(), ctype, 3)]
         assert {"kr6_mass_matrix", "kr6_inverse_dynamics", "kr6_fk_pose"} <= set(kernels)
         expect = {k[len("kr6_"):] for k in kernels} | {"loop", "floor/sincos_q2q3",
                                                         "floor/libm_sincos_q2q3"}
@@ -267,6 +268,33 @@ def test_m4f_instruction_counts_harness(tmp_path):
         for name, x in got.items():
             assert x > 0 and math.isclose(x * m4f.CALLS / m4f.TICK_INSNS,
                                           round(x * m4f.CALLS / m4f.TICK_INSNS), abs_tol=1e-6)
+
+
+def test_m4f_harness_serves_any_arm(tmp_path):
+    """The same harness on another arm (the 2-joint planar arm, its own prefix and
+    q[2] inputs): a count for every expression kernel of both float variants, and
+    the arm's inverse dynamics costs more instructions than its gravity alone."""
+    from conftest import generation_of, need_tool
+
+    from kr6gen.benchmarks import m4f
+
+    need_tool("arm-none-eabi-gcc", "gcc-arm-none-eabi")
+    need_tool("qemu-system-arm", "qemu-system-arm")
+    m, _, files = generation_of(Path(__file__).parent / "data" / "planar2.toml")
+    gen = tmp_path / "generated"
+    for rel, text in files.items():
+        (gen / rel).parent.mkdir(parents=True, exist_ok=True)
+        (gen / rel).write_text(text)
+    r = m4f.measure(bench.REPO, gen, tmp_path / "build", [], m.n, prefix=m.prefix)
+    assert r["available"], r
+    for v in ("f32", "f64"):
+        got = r["results"][v]
+        assert "error" not in got, got
+        ctype = "float" if v == "f32" else "double"
+        kernels = m4f._kernels((gen / v / f"{m.prefix}.h").read_text(), ctype, m.n)
+        assert {f"{m.prefix}_inverse_dynamics", f"{m.prefix}_gravity"} <= {k for k, _, _ in kernels}
+        assert set(got) == {k[len(m.prefix) + 1:] for k, _, _ in kernels} | {"loop"}
+        assert got["inverse_dynamics"] > got["gravity"] > got["loop"] > 0
 
 
 def test_any_arm_from_its_model_file(tmp_path):

@@ -41,15 +41,15 @@ def unavailable(repo: Path) -> str | None:
 _PROTO = re.compile(r"^void (\w+)\(([^;]*)\);$", re.M)
 
 
-def _kernels(header: str, ctype: str):
+def _kernels(header: str, ctype: str, n: int):
     """(name, inputs, n_out) of the header's expression kernels: const arrays of
-    q, qd, qdd in, one array out."""
+    q, qd, qdd (n joints) in, one array out."""
     out = []
     for name, params in _PROTO.findall(header):
         ps = [p.strip() for p in params.split(",")]
         ins = []
         for p in ps[:-1]:
-            m = re.fullmatch(rf"const {ctype} (q|qd|qdd)\[3\]", p)
+            m = re.fullmatch(rf"const {ctype} (q|qd|qdd)\[{n}\]", p)
             if not m:
                 break
             ins.append(m.group(1))
@@ -60,33 +60,35 @@ def _kernels(header: str, ctype: str):
     return out
 
 
-def driver_source(kernels, floors, ctype: str, prefix: str) -> str:
+def driver_source(kernels, floors, ctype: str, prefix: str, n: int) -> str:
     f = "f" if ctype == "float" else ""
+    # the output buffer: the largest kernel output (an n^3 Coriolis tensor) or floor
+    size = max([64] + [k for _, _, k in kernels] + [2 * k for _, k in floors])
     L = ["/* written by kr6gen/benchmarks/m4f.py: instructions per call on qemu */",
          "#include <stdio.h>", "#include <stdint.h>", f'#include "{prefix}.h"', "",
          "#define SYST_CSR (*(volatile uint32_t *)0xE000E010)",
          "#define SYST_RVR (*(volatile uint32_t *)0xE000E014)",
          "#define SYST_CVR (*(volatile uint32_t *)0xE000E018)",
          f"volatile {ctype} sink;",
-         f"static {ctype} Q[64][3], QD[64][3], QDD[64][3];",
+         f"static {ctype} Q[64][{n}], QD[64][{n}], QDD[64][{n}];",
          "static uint32_t lcg = 12345u;",
          f"static {ctype} uni({ctype} lo, {ctype} hi)",
          "{",
          "    lcg = lcg * 1664525u + 1013904223u;",
          f"    return lo + (hi - lo) * ({ctype})(lcg >> 8) * ({ctype})(1.0 / 16777216.0);",
          "}"]
-    L += [f"void {fn}(const {ctype} q[3], {ctype} out[{n}]);" for fn, n in floors]
+    L += [f"void {fn}(const {ctype} q[{n}], {ctype} out[{k}]);" for fn, k in floors]
     L += [f"#define N {CALLS}L",
           "#define TIME(name, body) do { uint32_t t0, t1; long i; " + ctype + " acc = 0; \\",
           "    t0 = SYST_CVR; for (i = 0; i < N; ++i) { int j = (int)(i & 63); body; } \\",
           "    t1 = SYST_CVR; sink = acc; \\",
           "    printf(\"I %s %lu\\n\", name, (unsigned long)((t0 - t1) & 0xFFFFFFu)); \\",
           "} while (0)",
-          "int main(void)", "{", f"    {ctype} o[64];", "    int i;",
+          "int main(void)", "{", f"    static {ctype} o[{size}];", "    int i;",
           "    SYST_RVR = 0xFFFFFFu;", "    SYST_CVR = 0u;", "    SYST_CSR = 5u;",
           "    for (i = 0; i < 64; ++i) {",
           "        int k;",
-          "        for (k = 0; k < 3; ++k) {",
+          f"        for (k = 0; k < {n}; ++k) {{",
           f"            Q[i][k] = uni(-2.6{f}, 2.6{f});",
           f"            QD[i][k] = uni(-2{'.0' + f if f else '.0'}, 2.0{f});",
           f"            QDD[i][k] = uni(-5.0{f}, 5.0{f});",
@@ -104,8 +106,10 @@ def driver_source(kernels, floors, ctype: str, prefix: str) -> str:
 
 
 def measure(repo: Path, generated: Path, build: Path, floor_specs, n: int,
-            variants=("f32", "f64"), timeout: int = 300) -> dict:
-    """{"available", "reason", "qemu", "results": {variant: {name: instructions}}}."""
+            variants=("f32", "f64"), timeout: int = 300, prefix: str = "kr6") -> dict:
+    """{"available", "reason", "qemu", "results": {variant: {name: instructions}}}:
+    the expression kernels of generated/<variant>/<prefix>.{c,h} (an arm of n
+    joints) and the trig floors of floor_specs."""
     from .baselines import floor_name, floor_source, has_table
 
     why = unavailable(repo)
@@ -120,7 +124,7 @@ def measure(repo: Path, generated: Path, build: Path, floor_specs, n: int,
     arm = repo / "c_tests" / "arm"
     for v in variants:
         src_dir = generated / v
-        if not (src_dir / "kr6.c").is_file():
+        if not (src_dir / f"{prefix}.c").is_file():
             continue
         ctype = "double" if v == "f64" else "float"
         std = "c89" if v == "f64" else "c99"
@@ -128,9 +132,9 @@ def measure(repo: Path, generated: Path, build: Path, floor_specs, n: int,
         if d.exists():
             shutil.rmtree(d)
         d.mkdir(parents=True)
-        kernels = _kernels((src_dir / "kr6.h").read_text(), ctype)
+        kernels = _kernels((src_dir / f"{prefix}.h").read_text(), ctype, n)
         specs = list(floor_specs)
-        table = has_table((src_dir / "kr6.c").read_text(), "kr6")
+        table = has_table((src_dir / f"{prefix}.c").read_text(), prefix)
         (d / "floor.c").write_text(floor_source(v, ctype, specs, n, table=table))
         floors = []
         for spec in specs:
@@ -138,11 +142,11 @@ def measure(repo: Path, generated: Path, build: Path, floor_specs, n: int,
             floors += [(f"bench_floor_{v}_{nm}", len(spec))]
             if table:
                 floors += [(f"bench_floor_{v}_libm_{nm}", len(spec))]
-        (d / "driver.c").write_text(driver_source(kernels, floors, ctype, "kr6"))
+        (d / "driver.c").write_text(driver_source(kernels, floors, ctype, prefix, n))
         cc = ["arm-none-eabi-gcc", *CPU, "-O2", "-ffp-contract=off"]
         try:
             for src, obj, s in ((arm / "startup.c", "startup.o", "c99"),
-                                (src_dir / "kr6.c", "kr6.o", std),
+                                (src_dir / f"{prefix}.c", "kernels.o", std),
                                 (d / "floor.c", "floor.o", "c99"),
                                 (d / "driver.c", "driver.o", "c99")):
                 subprocess.run([*cc, f"-std={s}", "-I", str(src_dir), "-c", str(src), "-o",
@@ -150,7 +154,7 @@ def measure(repo: Path, generated: Path, build: Path, floor_specs, n: int,
             elf = d / "m4f.elf"
             subprocess.run([*cc, "-T", str(arm / "mps2_an386.ld"), "-nostartfiles",
                             "--specs=rdimon.specs", "-Wl,--gc-sections",
-                            *[str(d / o) for o in ("startup.o", "driver.o", "kr6.o", "floor.o")],
+                            *[str(d / o) for o in ("startup.o", "driver.o", "kernels.o", "floor.o")],
                             "-lm", "-o", str(elf)], check=True, capture_output=True, text=True)
             run = subprocess.run(["qemu-system-arm", "-M", "mps2-an386", "-nographic",
                                   "-monitor", "none", "-serial", "none", "-icount", "shift=0",
