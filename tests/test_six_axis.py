@@ -192,3 +192,26 @@ def test_the_pure_c_runner_holds_the_pose_golden_vectors(six, variant, tmp_path)
     r = make(f"run-gcc-{variant}", (mut, mut / "golden"), build=tmp_path / "build-mutant")
     fails = [ln for ln in r.stdout.splitlines() if ln.startswith("FAIL")]
     assert r.returncode != 0 and fails and all(ln.startswith("FAIL ik_pose_all") for ln in fails)
+
+
+def test_the_cortex_m4f_harness_counts_the_closed_form(six, tmp_path):
+    """kr6gen bench's Cortex-M4F harness (qemu) on the six-axis KR 6's generation:
+    besides the expression kernels it times ik_pose_all and ik_pose, their targets
+    made on the target by the arm's fk_pose at q in the limits; in both float
+    variants the nearest costs fewer instructions than all 8, as its pruning of
+    branches promises."""
+    from conftest import need_tool
+
+    from kr6gen.benchmarks import m4f
+
+    need_tool("arm-none-eabi-gcc", "gcc-arm-none-eabi")
+    need_tool("qemu-system-arm", "qemu-system-arm")
+    prefix = six["model"].prefix
+    header = six["files"][f"f32/{prefix}.h"]
+    assert m4f.pose_ik(header, "float", prefix) == ["ik_pose_all", "ik_pose"]
+    r = m4f.measure(Path(__file__).resolve().parents[1], six["out"], tmp_path, [], 6, prefix=prefix)
+    assert r["available"], r
+    for v in ("f32", "f64"):
+        got = r["results"][v]
+        assert "error" not in got, got
+        assert got["fk_pose"] < got["ik_pose"] < got["ik_pose_all"], got

@@ -1,7 +1,8 @@
 """Instructions per call on the Cortex-M4F, the firmware target: the generated
-kernels and the trig floors (the kernels' table sin/cos against newlib's
-sinf/cosf, sin/cos), cross-compiled with arm-none-eabi-gcc and run on qemu's
-mps2-an386 with -icount shift=0.
+expression kernels of any arm, the closed-form pose IK of a six-axis arm (its
+targets made on the target by the arm's fk_pose), and the trig floors (the
+kernels' table sin/cos against newlib's sinf/cosf, sin/cos), cross-compiled
+with arm-none-eabi-gcc and run on qemu's mps2-an386 with -icount shift=0.
 
 With -icount shift=0 qemu advances its virtual clock by 1 ns per executed
 instruction, and the SysTick timer (processor clock, 25 MHz on mps2-an386)
@@ -60,7 +61,20 @@ def _kernels(header: str, ctype: str, n: int):
     return out
 
 
-def driver_source(kernels, floors, ctype: str, prefix: str, n: int) -> str:
+def pose_ik(header: str, ctype: str, prefix: str) -> list[str]:
+    """The closed-form pose IK kernels the header declares (a six-axis arm of the
+    ortho-parallel family: ik_pose_all, ik_pose) where it also has fk_pose, which
+    makes their targets."""
+    if f"void {prefix}_fk_pose(const {ctype} q[6], {ctype} T[12]);" not in header:
+        return []
+    sig = {"ik_pose_all": f"const {ctype} q_prev[6], {ctype} q[48], int status[8]);",
+           "ik_pose": f"const {ctype} q_prev[6], {ctype} q[6]);"}
+    return [k for k, s in sig.items()
+            if f"int {prefix}_{k}(const {ctype} R[9], const {ctype} p[3], {s}" in header]
+
+
+def driver_source(kernels, floors, ctype: str, prefix: str, n: int,
+                  pose_kernels: list[str] = ()) -> str:
     f = "f" if ctype == "float" else ""
     # the output buffer: the largest kernel output (an n^3 Coriolis tensor) or floor
     size = max([64] + [k for _, _, k in kernels] + [2 * k for _, k in floors])
@@ -94,6 +108,27 @@ def driver_source(kernels, floors, ctype: str, prefix: str, n: int) -> str:
           f"            QDD[i][k] = uni(-5.0{f}, 5.0{f});",
           "        }", "    }",
           '    TIME("loop", acc += Q[j][0]);']
+    if pose_kernels:
+        # targets: the arm's own FK (R and p of fk_pose's [R | p]) at q uniform in
+        # its joint limits (the header's Qk_MIN, Qk_MAX), q_prev 0.05 rad off, so the
+        # closed form runs on reachable poses
+        P = prefix.upper()
+        L[L.index("int main(void)"):L.index("int main(void)")] = [
+            f"static {ctype} RR[64][9], PP[64][3], QP[64][6];", "static int stt[8];", ""]
+        L += ["    for (i = 0; i < 64; ++i) {", f"        {ctype} T[12], qt[6];", "        int k;",
+              *[f"        qt[{k}] = uni({P}_Q{k}_MIN, {P}_Q{k}_MAX);" for k in range(6)],
+              f"        {prefix}_fk_pose(qt, T);",
+              "        for (k = 0; k < 3; ++k) {",
+              "            RR[i][3 * k] = T[4 * k];",
+              "            RR[i][3 * k + 1] = T[4 * k + 1];",
+              "            RR[i][3 * k + 2] = T[4 * k + 2];",
+              "            PP[i][k] = T[4 * k + 3];",
+              "        }",
+              f"        for (k = 0; k < 6; ++k) QP[i][k] = qt[k] + ({ctype})0.05;", "    }"]
+        for k in pose_kernels:
+            extra = ", stt" if k == "ik_pose_all" else ""
+            L.append(f'    TIME("{k}", acc += ({ctype}){prefix}_{k}(RR[j], PP[j], QP[j], o{extra}) '
+                     '+ o[0]);')
     arr = {"q": "Q[j]", "qd": "QD[j]", "qdd": "QDD[j]"}
     for name, ins, _ in kernels:
         short = name[len(prefix) + 1:]
@@ -142,7 +177,8 @@ def measure(repo: Path, generated: Path, build: Path, floor_specs, n: int,
             floors += [(f"bench_floor_{v}_{nm}", len(spec))]
             if table:
                 floors += [(f"bench_floor_{v}_libm_{nm}", len(spec))]
-        (d / "driver.c").write_text(driver_source(kernels, floors, ctype, prefix, n))
+        poses = pose_ik((src_dir / f"{prefix}.h").read_text(), ctype, prefix)
+        (d / "driver.c").write_text(driver_source(kernels, floors, ctype, prefix, n, poses))
         cc = ["arm-none-eabi-gcc", *CPU, "-O2", "-ffp-contract=off"]
         try:
             for src, obj, s in ((arm / "startup.c", "startup.o", "c99"),
@@ -154,7 +190,8 @@ def measure(repo: Path, generated: Path, build: Path, floor_specs, n: int,
             elf = d / "m4f.elf"
             subprocess.run([*cc, "-T", str(arm / "mps2_an386.ld"), "-nostartfiles",
                             "--specs=rdimon.specs", "-Wl,--gc-sections",
-                            *[str(d / o) for o in ("startup.o", "driver.o", "kernels.o", "floor.o")],
+                            *[str(d / o) for o in ("startup.o", "driver.o", "kernels.o",
+                                                   "floor.o")],
                             "-lm", "-o", str(elf)], check=True, capture_output=True, text=True)
             run = subprocess.run(["qemu-system-arm", "-M", "mps2-an386", "-nographic",
                                   "-monitor", "none", "-serial", "none", "-icount", "shift=0",
