@@ -125,11 +125,20 @@ def test_edge_wrist_singular_at_zero(kr6, variant):
     assert _wrapped(qs[lab][3] + qs[lab][5], s46) <= (1e-12 if variant == "f64" else 1e-5)
     w4, w6 = 1 / K.vm[3], 1 / K.vm[5]
     cost = max(w4 * abs(qs[lab][3] - qp[3]), w6 * abs(qs[lab][5] - qp[5]))
-    for k in (-1, 0, 1):
+    # every line q4 + q6 = s46 + 2 pi k that crosses the limits' box, on a grid of
+    # q4: no grid point is nearer than the kernel's split, up to the rounding of
+    # the kernel's cost (8 units of the variant's u of the angles it adds, times
+    # the larger weight)
+    kmin = math.ceil((K.lo[3] + K.lo[5] - s46) / TWO_PI)
+    kmax = math.floor((K.hi[3] + K.hi[5] - s46) / TWO_PI)
+    assert kmax - kmin >= 2
+    u = 2.0 ** -53 if variant == "f64" else 2.0 ** -24
+    slack = 8 * u * (abs(s46) + TWO_PI * max(abs(kmin), abs(kmax)) + np.abs(qp).max()) * max(w4, w6)
+    for k in range(kmin, kmax + 1):
         for x in np.linspace(K.lo[3], K.hi[3], 4001):
             y = s46 + TWO_PI * k - x
             if K.lo[5] <= y <= K.hi[5]:
-                assert max(w4 * abs(x - qp[3]), w6 * abs(y - qp[5])) >= cost - 1e-5
+                assert max(w4 * abs(x - qp[3]), w6 * abs(y - qp[5])) >= cost - slack
 
 
 def test_edge_wrist_singular_at_pi(kr6):
@@ -193,6 +202,47 @@ def test_edge_elbow_boundary(kr6, beta, name):
         else:
             assert st[0] == st[1] == S["E_UNREACHABLE"]
             assert np.array_equal(qs[0], q) and np.array_equal(qs[1], q)
+
+
+@pytest.fixture(scope="module")
+def equal_arms():
+    """Two arms whose forearm k = hypot(a2, c3) equals the upper arm c2, so the
+    folded elbow puts the wrist centre on joint 2's axis: a2 = 0, c3 = c2, and
+    a2, c3, c2 = 0.3, 0.4, 0.5 (k = c2 to within an ulp); every joint +-350 deg."""
+    rng = np.random.default_rng(7)
+    lo, hi = np.radians([-350.0] * 6), np.radians([350.0] * 6)
+    arms = []
+    for a2, c3, c2 in (("0", "1/2", "1/2"), ("3/10", "2/5", "1/2")):
+        ch = oc.member({"a1": "1/10", "b": "0", "c1": "1/2", "c2": c2, "a2": a2, "c3": c3,
+                        "c4": "1/10"}, rng, placement=True)
+        arms.append({v.name: oc.Kernel(ch, lo, hi, np.radians([150.0] * 6), v)
+                     for v in (F64, F32)})
+    return arms
+
+
+@pytest.mark.parametrize("variant", ["f64", "f32"])
+@pytest.mark.parametrize("arm", [0, 1])
+def test_edge_folded_elbow_with_equal_arms(equal_arms, arm, variant):
+    """c2 = k, the elbow folded by delta from pi, delta from 0 to 1e-2 rad:
+    where cos beta is near -1, c2 + k cos beta and sin beta cancel, and the
+    kernel takes them from D (the wrist centre's squared distance from joint 2)
+    instead. The generating configuration's label is returned (status >= 0) and
+    every returned solution's FK lies within opw.fk_bound: before, delta = 3e-9
+    came back OK with the pose 0.12 m off."""
+    K = equal_arms[arm][variant]
+    P = K.params
+    assert abs(P.k - P.c2) <= 1e-15
+    phi3 = math.atan2(P.a2, P.c3)
+    for delta in (0.0, 1e-9, 3e-9, 1e-8, 1e-7, 1e-6, 1e-5, 1e-4, 1e-3, 1e-2):
+        for sgn in (1, -1):
+            th = [0.2, 0.3, math.pi - phi3 + sgn * delta, 0.4, 0.8, 0.2]
+            q = [P.signs[j] * (th[j] - P.offsets[j]) for j in range(6)]
+            R, p = _pose(K, q)
+            n, qs, st = K.all(R, p, q)
+            assert n > 0 and min(st[0], st[1]) >= 0, (delta, st)
+            for i in range(8):
+                if st[i] >= 0:
+                    _check_fk(K, qs[i], R, p, st[i])
 
 
 @pytest.mark.parametrize("variant", ["f64", "f32"])
@@ -328,17 +378,19 @@ def test_side_by_side_with_py_opw_kinematics(kr6):
     Q = rng.uniform(K.lo, K.hi, size=(400, 6))
     poses = K.fk.batch(Q).reshape(400, 16)
     joints = rob.reach(poses, None, None, 1)[0]
-    theirs_nan = 0
+    theirs_nan = ours_unreachable = 0
     for t in range(400):
         T = poses[t].reshape(4, 4)
         n, qs, st = K.all(T[:3, :3], T[:3, 3], Q[t])
         assert np.all(np.isfinite(qs))
+        ours_unreachable += sum(1 for x in st if x == S["E_UNREACHABLE"])
         for row in joints[t]:
             if np.any(np.isnan(row)):
                 theirs_nan += 1
                 continue
             assert min(_wrapped(row, qs[i]) for i in range(8) if st[i] >= 0) <= 1e-9
-    assert theirs_nan > 0  # the back reach of most poses: NaN there, E_UNREACHABLE here
+    # the back reach of most poses: NaN there, E_UNREACHABLE here, as many of each
+    assert theirs_nan == ours_unreachable > 0
 
 
 def test_the_textbook_closed_form_in_c_finds_only_our_solutions(kr6):

@@ -673,6 +673,8 @@ class OPWSolver:
         self.dmax, self.dbhi = (far + pos) ** 2, (far - pos) ** 2
         self.dmin = (near - pos) ** 2 if near > pos else N(0)
         self.dblo = (near + pos) ** 2
+        self.sum2, self.diff2 = far * far, (self.c2 - self.k) ** 2
+        self.c2mk2 = (self.c2 - self.k) * (self.c2 + self.k)
         self.band_b = 2 * abs(self.b) * pos + pos * pos
         self.pos2 = pos * pos
         self.rot = m.num(res.rot)
@@ -801,7 +803,9 @@ class OPWSolver:
             elif D <= self.dblo:
                 fl |= STATUS["BOUNDARY"]
                 cb = max(cb, N(-1))
-            sb = m.sqrt(1 - cb * cb)
+            # sin beta and K1 = c2 + k cos beta from D itself (the kernel's comment)
+            sb = (self.sum2 - D) * (D - self.diff2)
+            sb = m.sqrt(sb) / (2 * c2 * k) if sb > 0 else N(0)
             out.sin_beta[side] = sb
             beta = m.atan2(sb, cb)
             col = [[Ro[0][e], Ro[1][e], Ro[2][e]] for e in range(3)]
@@ -809,7 +813,7 @@ class OPWSolver:
             g = [-ss * v[0] + cs * v[1] for v in col]
             for el in (0, 1):
                 sbe, be = (sb, beta) if el == 0 else (-sb, -beta)
-                K1, K2 = c2 + k * cb, k * sbe
+                K1, K2 = (D + self.c2mk2) / (2 * c2), k * sbe
                 if D <= self.pos2:  # on joint 2's axis (c2 = k, folded): t2 is free
                     th2 = sg[1] * self._clamp(qp[1], lo[1], hi[1]) + o[1]
                     st2, ct2 = m.sin(th2), m.cos(th2)
@@ -1046,7 +1050,9 @@ def kernel_constants(params: OPWParams, lower, upper, vmax, variant) -> dict[str
     w = [1.0 / x for x in vmax] if vmax is not None else [1.0] * 6
     vals = {"A1": params.a1, "B": params.b, "B2": params.b * params.b, "C1": params.c1,
             "C2": params.c2, "K": k, "SUMSQ": params.c2 ** 2 + k * k,
-            "INV2C2K": 1.0 / (2 * params.c2 * k), "PHI3": math.atan2(params.a2, params.c3),
+            "INV2C2K": 1.0 / (2 * params.c2 * k), "INV2C2": 0.5 / params.c2,
+            "SUM2": (params.c2 + k) ** 2, "DIFF2": (params.c2 - k) ** 2,
+            "C2MK2": (params.c2 - k) * (params.c2 + k), "PHI3": math.atan2(params.a2, params.c3),
             "CPHI": params.c3 / k, "SPHI": params.a2 / k,
             "POS2": res.pos ** 2, "BAND_B": 2 * abs(params.b) * res.pos + res.pos ** 2,
             "DMAX": (params.c2 + k + res.pos) ** 2,
@@ -1217,7 +1223,8 @@ def fk_bound(params: OPWParams, variant, status: int, res: Resolution | None = N
 
     None of these divides by sin beta, sin t5 or rho: near a singularity the
     angles' errors grow, but the wrist centre and R_o the kernel reproduces do
-    not.  The bands add: BOUNDARY (clamped at a reach boundary) and BASE_AXIS
+    not (which needs sin beta and c2 + k cos beta taken from D, not from a cos
+    beta near +-1: the kernel's comment).  The bands add: BOUNDARY (clamped at a reach boundary) and BASE_AXIS
     (the azimuth ignored within the position resolution) up to the position
     resolution twice; WRIST_SINGULAR (t5 set to 0 or pi) up to the orientation
     resolution, and as much times |c4| + |t_E| at the flange; an input R off

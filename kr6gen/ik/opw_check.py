@@ -9,8 +9,8 @@ prints, per model and variant: configurations, how many had their generating
 q recovered by the solution with its label (within 1e-9 rad in f64, 1e-3 rad
 in f32) among those away from singularities, how many solutions were returned
 and how many were within their FK bound (opw.fk_bound), and the worst ratio;
-then the edge poses with their statuses, and the side by side.  The tests run
-a representative subset (tests/test_opw_kernel.py).
+then the side by side.  The edge poses with their statuses, and a
+representative subset of the round trips, are tests/test_opw_kernel.py's.
 
 "Away from singularities": |sin beta| >= 1e-4 (elbow), |sin t5| >= 1e-4
 (wrist) and r = sqrt(rho^2 - b^2) >= 1e-4 * size (shoulder), opw.conditioning."""
@@ -90,6 +90,15 @@ def random_member(rng, placement: bool = True) -> tuple[Serial, dict]:
     par = {"a1": _len(rng, -0.3, 0.4, 0.2), "b": _len(rng, -0.2, 0.2, 0.5),
            "c1": _len(rng, 0.2, 0.9), "c2": _len(rng, 0.3, 1.0), "a2": _len(rng, -0.2, 0.2, 0.3),
            "c3": _len(rng, 0.3, 1.0), "c4": _len(rng, 0.0, 0.25)}
+    return member(par, rng, placement), par
+
+
+def member(par: dict, rng, placement: bool = True) -> Serial:
+    """The arm of the family with the seven parameters par (exact SymPy numbers
+    or strings): random joint offsets and signs, each joint written about a
+    random axis of a randomly turned frame, and (placement) a random rigid base
+    placement and tool frame."""
+    par = {k: sp.nsimplify(v) if isinstance(v, str) else v for k, v in par.items()}
     opw_axes = [2, 1, 1, 2, 1, 2]
     K = [hom(sp.eye(3), [par["a1"], par["b"], par["c1"]]), hom(sp.eye(3), [0, 0, par["c2"]]),
          hom(sp.eye(3), [par["a2"], 0, par["c3"]]), sp.eye(4), sp.eye(4), sp.eye(4)]
@@ -113,7 +122,7 @@ def random_member(rng, placement: bool = True) -> tuple[Serial, dict]:
         prev = Pm.T * K[j]
     end = prev * hom(sp.eye(3), [0, 0, par["c4"]]) * E
     zero = SBody(sp.Integer(0), (sp.Integer(0),) * 3, sp.ImmutableMatrix(sp.zeros(3, 3)))
-    return Serial(joints, [zero] * 6, sp.ImmutableMatrix(end), (0, 0, 0)), par
+    return Serial(joints, [zero] * 6, sp.ImmutableMatrix(end), (0, 0, 0))
 
 
 def random_limits(rng):
