@@ -794,7 +794,7 @@ class OPWSolver:
             Z = cz - c1
             D = X * X + Z * Z
             cb = (D - c2 * c2 - k * k) / (2 * c2 * k)
-            if D > self.dmax or D < self.dmin:
+            if not (self.dmin <= D <= self.dmax):
                 continue
             fl = base
             if D >= self.dbhi:
