@@ -245,6 +245,75 @@ def test_edge_folded_elbow_with_equal_arms(equal_arms, arm, variant):
                     _check_fk(K, qs[i], R, p, st[i])
 
 
+def _wrist_centre_opw(P, T):
+    """The wrist centre in the closed form's base frame (B^-1 T E^-1, back by c4)."""
+    To = np.linalg.inv(P.base) @ T @ np.linalg.inv(P.tool)
+    return To[:3, 3] - P.c4 * To[:3, 2]
+
+
+@pytest.mark.parametrize("variant", [F64, F32])
+@pytest.mark.parametrize("b", ["1/100", "3/20"])
+def test_edge_just_inside_the_shoulder_cylinder(variant, b):
+    """An arm with a shoulder offset b != 0 (base and tool frames placed at
+    random), the wrist centre on the cylinder of radius |b| about axis 1 and
+    then moved towards the axis by up to 0.99 of the position resolution: every
+    solution BOUNDARY, and its FK within its bound plus the move (the
+    orientation within the bound alone). Before, t1's cosine and sine were
+    scaled by |b| / rho there, and the orientation came back pos / |b| off."""
+    rng = np.random.default_rng(2)
+    ch = oc.member({"a1": "1/10", "b": b, "c1": "1/2", "c2": "3/5", "a2": "1/20", "c3": "11/20",
+                    "c4": "1/10"}, rng, placement=True)
+    lo, hi = np.radians([-185.0, -185, -185, -350, -185, -350]), np.radians([185.0, 185, 185, 350, 185, 350])
+    K = oc.Kernel(ch, lo, hi, np.radians([150.0, 150, 150, 300, 300, 600]), variant)
+    P = K.params
+    k, phi3 = P.k, math.atan2(P.a2, P.c3)
+    # t2 with the wrist centre on the cylinder: a1 + c2 sin t2 + k sin(t2 + t3 + phi3) = 0
+    t3 = 1.1
+    A, Bc = P.c2 + k * math.cos(t3 + phi3), k * math.sin(t3 + phi3)
+    t2 = math.asin(-P.a1 / math.hypot(A, Bc)) - math.atan2(Bc, A)
+    th = [0.3, t2, t3, 0.4, 0.9, -0.7]
+    q = [P.signs[j] * (th[j] - P.offsets[j]) for j in range(6)]
+    T = K.fk(q)
+    w = _wrist_centre_opw(P, T)
+    rho = math.hypot(w[0], w[1])
+    for frac in (0.0, 0.25, 0.5, 0.9, 0.99):
+        delta = frac * K.res.pos
+        d = -np.array([w[0], w[1], 0.0]) / rho * (rho - (abs(P.b) - delta))
+        T2 = T.copy()
+        T2[:3, 3] += P.base[:3, :3] @ d
+        n, qs, st = K.all(T2[:3, :3], T2[:3, 3], q)
+        assert n > 0 and all(x >= 0 and x & S["BOUNDARY"] for x in st), (frac, st)
+        for i in range(8):
+            _check_fk(K, qs[i], T2[:3, :3], T2[:3, 3], st[i], extra_pos=delta)
+
+
+def test_the_wrist_singular_split_stays_inside_the_limits():
+    """Asymmetric limits, q_prev on them or far outside, poses with t5 = 0 or
+    pi: a solution returned without LIMITS lies inside the limits exactly (f64;
+    the split is clamped after its rounding, which could otherwise put a q4 or
+    q6 placed on a limit an ulp beyond it)."""
+    rng = np.random.default_rng(9)
+    ch = oc.member({"a1": "1/10", "b": "3/20", "c1": "1/2", "c2": "3/5", "a2": "1/20",
+                    "c3": "11/20", "c4": "1/10"}, rng, placement=True)
+    lo = np.radians([-350.0, -30, -200, -350, -10, -20])
+    hi = np.radians([10.0, 170, 20, 5, 200, 340])
+    K = oc.Kernel(ch, lo, hi, np.radians([150.0, 150, 150, 300, 300, 600]), F64)
+    P = K.params
+    singular = 0
+    for trial in range(400):
+        q = rng.uniform(lo, hi)
+        t5 = rng.choice([0.0, math.pi, -math.pi])
+        q[4] = P.signs[4] * (t5 - P.offsets[4])
+        T = K.fk(q)
+        qp = np.where(rng.random(6) < 0.5, lo, hi) if trial % 2 == 0 else q + rng.uniform(-40, 40, 6)
+        n, qs, st = K.all(T[:3, :3], T[:3, 3], qp)
+        for i in range(8):
+            if st[i] >= 0 and not st[i] & S["LIMITS"]:
+                singular += bool(st[i] & S["WRIST_SINGULAR"])
+                assert np.all(qs[i] >= lo) and np.all(qs[i] <= hi), (trial, i, qs[i] - lo, hi - qs[i])
+    assert singular > 100
+
+
 @pytest.mark.parametrize("variant", ["f64", "f32"])
 def test_edge_non_finite_inputs(kr6, variant):
     """NaN or Inf in R, p or q_prev: E_INPUT, every output finite (q_prev, or

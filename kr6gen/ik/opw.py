@@ -724,8 +724,9 @@ class OPWSolver:
             if slo > shi:
                 continue
             s = self._clamp(0 * slo, slo, shi)
-            q4 = q4s + s
-            q6 = q6s - s if a4 * a6 > 0 else q6s + s
+            # clamped, so that a split on a limit does not round across it
+            q4 = self._clamp(q4s + s, lo4, hi4)
+            q6 = self._clamp(q6s - s if a4 * a6 > 0 else q6s + s, lo6, hi6)
             cost = max(w4 * abs(q4 - p4), w6 * abs(q6 - p6))
             if bcost is None or cost < bcost:
                 best, bcost = (q4, q6), cost
@@ -780,15 +781,16 @@ class OPWSolver:
         else:
             if r2 <= self.band_b and b != 0:
                 base |= STATUS["BOUNDARY"]
-            r = m.sqrt(r2) if r2 > 0 else N(0)
+            # just inside the cylinder (its band): r = 0, and |(b cy, -b cx)| = |b| rho
+            r, den = (m.sqrt(r2), rho2) if r2 > 0 else (N(0), m.sqrt(b * b * rho2))
         for side in (0, 1):
             sgn = 1 if side == 0 else -1
             if base_axis:
                 cs, ss = sgn * cp, sgn * spn
                 X = sgn * xr - a1
             else:
-                cs = (sgn * r * cx + b * cy) / rho2
-                ss = (sgn * r * cy - b * cx) / rho2
+                cs = (sgn * r * cx + b * cy) / den
+                ss = (sgn * r * cy - b * cx) / den
                 X = sgn * r - a1
             th1 = m.atan2(ss, cs)
             Z = cz - c1
