@@ -359,6 +359,23 @@ def test_edge_non_orthonormal_rotation(kr6, variant):
     assert dp <= bp and dr <= br
 
 
+@pytest.mark.parametrize("variant", ["f64", "f32"])
+def test_edge_reflection(kr6, variant):
+    """An R with R^T R = I but det R = -1 (a column negated, so the wrist
+    centre stays reachable): E_INPUT from both kernels, q = q_prev, not a
+    wrist solved from a reflection (before: status OK, up to pi/2 off)."""
+    K = kr6[variant]
+    q = np.array([0.3, -0.5, 0.9, 1.1, 0.7, -0.4])
+    R, p = _pose(K, q)
+    for flip in ([-1.0, 1, 1], [1.0, -1, 1], [-1.0, -1, -1]):
+        Rf = R @ np.diag(flip)
+        n, qs, st = K.all(Rf, p, q)
+        assert n == S["E_INPUT"] and st == [S["E_INPUT"]] * 8
+        assert np.all(qs == K.variant.np_dtype(q))
+        s, qn = K.nearest(Rf, p, q)
+        assert s == S["E_INPUT"] and np.all(qn == K.variant.np_dtype(q))
+
+
 def test_nearest_kernel(kr6):
     """ik_pose: the in-limit solution with the smallest max_j |dq_j| / vmax_j
     (ties by the sum of squares) among ik_pose_all's, with its status; where

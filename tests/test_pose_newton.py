@@ -130,6 +130,54 @@ def _pose_cases(name):
     return a, o, m, q
 
 
+def _kernel_misses(ck, q, target):
+    """(|f_p|, theta) recomputed in double from the kernel's own fk_pose at q."""
+    T = ck.ffi.new(f"{ck.v.ctype}[12]")
+    ck.fn("fk_pose")(ck.arr(q), T)
+    P = np.array(list(T)).reshape(3, 4)
+    Tt = np.asarray(target, dtype=float).reshape(3, 4)
+    return float(np.linalg.norm(P[:, 3] - Tt[:, 3])), rotation_error(P[:, :3], Tt[:, :3])
+
+
+@pytest.mark.arm("ur5")
+@pytest.mark.parametrize("variant", ["f64", "f32"])
+def test_success_meets_both_tolerances(variant):
+    """OK or LIMITS means the returned q meets tol_p and tol_r, also for loose
+    and unbalanced pairs, where an iterate can pass the test with a larger
+    |f_p|^2 + L^2 theta^2 than an earlier one that failed it (before, the
+    kernel returned that earlier one: 0.015 m against tol_p = 0.01). The test
+    recomputes |f_p| and theta in double from the kernel's own fk_pose; the
+    kernel computed them in its variant from the same numbers, which 16 units
+    of the variant's roundoff (of |p| + 1 m, and in rad) cover."""
+    a = arm("ur5")
+    ck = a.c(variant)
+    m = a.model
+    u = VARIANTS[variant].u
+    T = ck.ffi.new(f"{ck.v.ctype}[12]")
+    qt = np.array([-0.45256517463170365, 5.223471106666844, -2.9938141452101226,
+                   -5.696837614739605, -3.2502436141594258, 4.943084573477554])
+    q0 = np.array([-0.46581920452172937, 5.039175393985158, -3.2039166176701817,
+                   -5.223059237437656, -3.7274712745907554, 4.8556772164234845])
+    cases = [(qt, q0, 1e-2, 0.3)]
+    rng = np.random.default_rng(21)
+    lo, hi = np.asarray(m.lower), np.asarray(m.upper)
+    for i in range(600):
+        q = rng.uniform(lo, hi)
+        tp, tr = ((1e-2, 0.3), (5e-2, 4.0), (1e-3, 0.05))[i % 3]
+        cases.append((q, q + rng.normal(0, 0.3, m.n), tp, tr))
+    met = 0
+    for q, qi, tp, tr in cases:
+        ck.fn("fk_pose")(ck.arr(q), T)
+        target = np.array(list(T))
+        st, out, it = solve(ck, target, qi, tp, tr, 30)
+        if st in (OK, LIMITS):
+            met += 1
+            dp, dr = _kernel_misses(ck, out, target)
+            slack = 16 * u * (float(np.linalg.norm(target[[3, 7, 11]])) + 1.0)
+            assert dp <= tp + slack and dr <= tr + 16 * u, (q, qi, tp, tr, dp, dr)
+    assert met > 500
+
+
 @pytest.mark.arm("ur5")  # the session's UR5 (tests/arms.py), in its group
 @pytest.mark.parametrize("variant", ["f64", "f32"])
 def test_input_errors(variant):
@@ -151,6 +199,10 @@ def test_input_errors(variant):
     s[[0, 1, 2, 4, 5, 6, 8, 9, 10]] *= 1.01
     cm = np.asarray(T).reshape(3, 4).T.ravel()
     cases += [(s, q0, 1e-6, 1e-6, 10), (cm, q0, 1e-6, 1e-6, 10)]
+    # a reflection: R R^T = I exactly, det R = -1 (no rotation reaches it)
+    refl = np.asarray(T, dtype=float).reshape(3, 4).copy()
+    refl[:, :3] = -refl[:, :3]
+    cases += [(refl.ravel(), q0, 1e-6, 1e-6, 10), (refl.ravel(), q, 1e-6, 3.2, 10)]
     for t, qi, tp, tr, mi in cases:
         st, out, it = solve(ck, t, qi, tp, tr, mi)
         assert st == E_INPUT and it == 0 and np.array_equal(out, np.asarray(qi, v_dtype(ck)))

@@ -91,8 +91,8 @@ STATUS_DOC = {
                       "nearest q_prev within the limits returned",
     "E_UNREACHABLE": "error: no solution on this shoulder side or elbow (the wrist centre "
                      "out of reach); q = q_prev",
-    "E_INPUT": "error: non-finite input, or R not orthonormal within the stated tolerance; "
-               "q = q_prev (0 where q_prev is not finite)",
+    "E_INPUT": "error: non-finite input, or R not orthonormal within the stated tolerance, "
+               "or a reflection (det R < 0); q = q_prev (0 where q_prev is not finite)",
 }
 
 
@@ -754,6 +754,10 @@ class OPWSolver:
                     g = R[i] * R[k] + R[3 + i] * R[3 + k] + R[6 + i] * R[6 + k]
                     if abs(g - (1 if i == k else 0)) > self.ortho:
                         bad = True
+            # and proper (det R = +-1 within 3 ortho): no reflection
+            det = (R[0] * (R[4] * R[8] - R[5] * R[7]) - R[1] * (R[3] * R[8] - R[5] * R[6])
+                   + R[2] * (R[3] * R[7] - R[4] * R[6]))
+            bad = bad or not det > 0.5
         if bad:
             return Solutions([list(qp) for _ in range(8)], [E_INPUT] * 8, E_INPUT)
         Rm = [[R[3 * i + k] for k in range(3)] for i in range(3)]

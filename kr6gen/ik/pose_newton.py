@@ -310,7 +310,8 @@ def pose_newton_kernels(model, d, kernels) -> list[Kernel]:
         "*iterations = number of steps taken; iterations may be NULL. E_INPUT (q = q_init,",
         "or 0 when q_init is not finite; *iterations = 0) for a non-finite pose, tol_p or",
         "tol_r, tol_p < 0, tol_r < 0, max_iter < 0, or a pose whose R is not a rotation",
-        f"(an entry of R R^T - I beyond {P}_IK_POSE_NEWTON_ORTHO_TOL). R is used as given: a",
+        f"(an entry of R R^T - I beyond {P}_IK_POSE_NEWTON_ORTHO_TOL, or det R < 0: a",
+        "reflection). R is used as given: a",
         "rotation with rounding errors is served (theta is measured from the skew part",
         "and the trace, which see R's nearest rotation to first order).",
         "Never writes NaN or Inf."]
