@@ -263,7 +263,8 @@ def test_edge_just_inside_the_shoulder_cylinder(variant, b):
     rng = np.random.default_rng(2)
     ch = oc.member({"a1": "1/10", "b": b, "c1": "1/2", "c2": "3/5", "a2": "1/20", "c3": "11/20",
                     "c4": "1/10"}, rng, placement=True)
-    lo, hi = np.radians([-185.0, -185, -185, -350, -185, -350]), np.radians([185.0, 185, 185, 350, 185, 350])
+    hi = np.radians([185.0, 185, 185, 350, 185, 350])
+    lo = -hi
     K = oc.Kernel(ch, lo, hi, np.radians([150.0, 150, 150, 300, 300, 600]), variant)
     P = K.params
     k, phi3 = P.k, math.atan2(P.a2, P.c3)
@@ -305,12 +306,16 @@ def test_the_wrist_singular_split_stays_inside_the_limits():
         t5 = rng.choice([0.0, math.pi, -math.pi])
         q[4] = P.signs[4] * (t5 - P.offsets[4])
         T = K.fk(q)
-        qp = np.where(rng.random(6) < 0.5, lo, hi) if trial % 2 == 0 else q + rng.uniform(-40, 40, 6)
+        if trial % 2 == 0:
+            qp = np.where(rng.random(6) < 0.5, lo, hi)
+        else:
+            qp = q + rng.uniform(-40, 40, 6)
         n, qs, st = K.all(T[:3, :3], T[:3, 3], qp)
         for i in range(8):
             if st[i] >= 0 and not st[i] & S["LIMITS"]:
                 singular += bool(st[i] & S["WRIST_SINGULAR"])
-                assert np.all(qs[i] >= lo) and np.all(qs[i] <= hi), (trial, i, qs[i] - lo, hi - qs[i])
+                inside = np.all(qs[i] >= lo) and np.all(qs[i] <= hi)
+                assert inside, (trial, i, qs[i] - lo, hi - qs[i])
     assert singular > 100
 
 

@@ -1230,7 +1230,8 @@ def fk_bound(params: OPWParams, variant, status: int, res: Resolution | None = N
     None of these divides by sin beta, sin t5 or rho: near a singularity the
     angles' errors grow, but the wrist centre and R_o the kernel reproduces do
     not (which needs sin beta and c2 + k cos beta taken from D, not from a cos
-    beta near +-1: the kernel's comment).  The bands add: BOUNDARY (clamped at a reach boundary) and BASE_AXIS
+    beta near +-1: the kernel's comment).  The bands add: BOUNDARY (clamped at
+    a reach boundary) and BASE_AXIS
     (the azimuth ignored within the position resolution) up to the position
     resolution twice; WRIST_SINGULAR (t5 set to 0 or pi) up to the orientation
     resolution, and as much times |c4| + |t_E| at the flange; an input R off

@@ -263,7 +263,8 @@ def markdown(S: dict) -> str:
         f"constant orientation through a wrist-singular pose (theta5 = 0: axes A4 and A6 "
         f"aligned), sampled every {fmt(L['dt_s'] * 1e3)} ms at {fmt(L['speed_m_s'])} m/s, and "
         f"every sample is solved with the generated closed-form pose IK "
-        f"`{S['prefix']}_ik_pose` (the solution nearest q_prev, inside the limits where one is, q_prev the previous "
+        f"`{S['prefix']}_ik_pose` (the solution nearest q_prev, inside the limits where one is, "
+        f"q_prev the previous "
         f"sample's solution), in f64 and f32, compiled and called through cffi.",
         "",
         f"Command: `{S['command']}` ({fmt(S['run_time_s'], 3)} s on {S['machine']}); kernels "
