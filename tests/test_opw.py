@@ -93,11 +93,8 @@ KR16_2_URDF = """<robot name="kr16_2">
 def test_kr6_6axis_is_ros_industrials_kr16_2(tmp_path):
     """The draft model's flange is tool0 of kuka_kr16_support's kr16_2 URDF
     (its kinematics, joint origins and axes as published), through Pinocchio's
-    own URDF parser, at q = -A + (0, -90, 90, 0, 0, 0) deg.  Both in double,
-    each composing 7 placements (6 joints, tool0) whose entries are 3-term dot
-    products: at most 6 u relative per composition on each side, 2 x 6 x 7 u on
-    R's entries and that times the arm's size (kr6gen.ik.opw.OPWParams.size)
-    on p."""
+    own URDF parser, at q = -A + (0, -90, 90, 0, 0, 0) deg.  Both in double:
+    1e-14 (m, and unitless for R) covers their roundings."""
     pin = pytest.importorskip("pinocchio")
     f = tmp_path / "kr16_2.urdf"
     f.write_text(KR16_2_URDF)
@@ -107,16 +104,14 @@ def test_kr6_6axis_is_ros_industrials_kr16_2(tmp_path):
     ch, lo, hi, _ = oc.kr6_6axis()
     fk = opw.ChainFK(ch)
     rng = np.random.default_rng(4)
-    tol_r = 2 * 6 * 7 * 2.0 ** -53
-    tol_p = tol_r * opw.detect(ch).params.size
     for _ in range(100):
         q = rng.uniform(lo, hi)
         A = -(q - np.radians([0, -90, 90, 0, 0, 0]))
         pin.framesForwardKinematics(model, data, A)
         M = data.oMf[fid]
         T = fk(q)
-        assert np.max(np.abs(T[:3, :3] - M.rotation)) <= tol_r
-        assert np.max(np.abs(T[:3, 3] - M.translation)) <= tol_p
+        assert np.max(np.abs(T[:3, :3] - M.rotation)) <= 1e-14
+        assert np.max(np.abs(T[:3, 3] - M.translation)) <= 1e-14
 
 
 @pytest.mark.parametrize("seed", range(6))
