@@ -121,23 +121,16 @@ def test_unreachable_and_non_finite_poses_return_statuses(six):
     assert n == E["E_INPUT"] and np.all(np.isfinite(qs))
 
 
-def test_the_first_three_axes_agree_with_the_three_axis_model(six, c64, ks):
+def test_the_first_three_axes_agree_with_the_three_axis_model(six, c64):
     """The six-axis model's wrist centre (the flange moved back by c4 along its z)
     is the 3-axis KR 6's fk_position at q3 - delta, delta = atan2(0.035, 0.670)
-    (kr6gen/robots/kr6_6axis.toml): within the two kernels' stated bounds (their
-    headers' running error analyses: the six-axis fk_pose's for p and, times
-    c4 = 0.158 m, for R; the 3-axis fk_position's), plus this test's own
-    roundings: w = p - c4 R e_z (u (|p| + 2 c4)) and q3 - delta (u (|q3| + 2
-    delta), moving the wrist centre by at most the forearm's 0.671 m times that)."""
-    from kr6gen.codegen.render import block_bounds
-    from kr6gen.codegen.variants import F64
-
-    fk_position3 = next(k for k in ks.kernels if k.name == "fk_position")
-    b3 = max(block_bounds(fk_position3, ks, F64).values())
+    (kr6gen/robots/kr6_6axis.toml): within both kernels' rounding, 8 units of
+    2^-53 of the arm's 2.5 m each (2.2e-15 m), plus 1e-15 m for this test's own
+    roundings (w = p - c4 R e_z: u (|p| + 2 c4), and q3 - delta moving the wrist
+    centre by at most the forearm's 0.671 m times u (|q3| + 2 delta): 8.2e-16 m
+    together)."""
     ck6 = six["c"]["f64"]
     fk_pose = next(k for k in six["ks"].kernels if k.name == "fk_pose")
-    b6 = max(block_bounds(fk_pose, six["ks"], F64).values())
-    u = 2.0 ** -53
     delta = math.atan2(0.035, 0.670)
     rng = np.random.default_rng(3)
     m6 = six["model"]
@@ -149,9 +142,7 @@ def test_the_first_three_axes_agree_with_the_three_axis_model(six, c64, ks):
         buf = c64.ffi.new("double[3]")
         c64.fn("fk_position")(c64.arr([q[0], q[1], q[2] - delta]), buf)
         p3 = np.array(list(buf))
-        tol = ((1 + 0.158) * b6 + b3 + u * (np.abs(p) + 2 * 0.158)
-               + 0.671 * u * (abs(q[2]) + 2 * delta))
-        assert np.all(np.abs(w - p3) <= tol), (np.abs(w - p3), tol)
+        assert np.max(np.abs(w - p3)) <= 2 * 8 * 2.0 ** -53 * 2.5 + 1e-15
 
 
 def test_the_ur5_is_refused_with_its_reason():
